@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.22)
+project(tripod VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(TRIPOD_BUILD_TESTS "Build the tests" ON)
+option(TRIPOD_BUILD_BENCH "Build the benchmarks" OFF)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Boost REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+# the core: pure computation, no I/O
+add_library(tripod_core
+  src/robot.cpp
+  src/kinematics.cpp
+  src/limits.cpp
+  src/intervals.cpp
+  src/workspace.cpp
+  src/positioning.cpp
+  src/identify.cpp
+)
+target_include_directories(tripod_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(tripod_core PUBLIC Eigen3::Eigen Boost::headers)
+
+# the edge: robot files and data files
+add_library(tripod_io src/io/robot_file.cpp src/io/files.cpp)
+target_link_libraries(tripod_io PUBLIC tripod_core PRIVATE yaml-cpp)
+
+# the command-line tool
+add_executable(tripod apps/tripod/main.cpp apps/tripod/cli_util.cpp)
+target_link_libraries(tripod PRIVATE tripod_io CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(tripod PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+add_executable(example_01_kinematics examples/01_kinematics.cpp)
+target_link_libraries(example_01_kinematics PRIVATE tripod_core)
+
+if(TRIPOD_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+if(TRIPOD_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

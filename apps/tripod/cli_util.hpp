@@ -1,0 +1,36 @@
+#pragma once
+// Helpers of the command-line tool: strict number parsing, JSON of core results, readable text.
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "tripod/limits.hpp"
+#include "tripod/workspace.hpp"
+
+namespace tripod::cli {
+
+// bad input on the command line: exit 2 with one line
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+// a failure while doing the work (an invalid robot file, lengths that cannot be assembled): exit 1
+struct RunError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// a finite number, or UsageError naming the option
+double parse_number(const std::string& option, const std::string& text);
+// exactly `count` comma-separated finite numbers
+std::vector<double> parse_list(const std::string& option, const std::string& text, size_t count);
+
+nlohmann::json to_json(const Violation& v);
+nlohmann::json to_json(const std::vector<Violation>& vs);
+nlohmann::json to_json(const Vec3& v);
+nlohmann::json to_json(const Singularity& s);
+
+std::string fmt(const char* f, ...) __attribute__((format(printf, 1, 2)));
+
+}  // namespace tripod::cli

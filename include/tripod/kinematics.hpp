@@ -1,0 +1,63 @@
+#pragma once
+//! Kinematics of eqs. 1 and 2: gripper pose q = (x, y, z, phi) <-> link lengths l = (l1, l2, l3, l4).
+
+#include <array>
+
+#include <Eigen/Core>
+
+#include "tripod/robot.hpp"
+
+namespace tripod {
+
+//! Gripper pose in the tripod frame: p_OM = (x, y, z) [m] and base tilt phi [rad].
+struct Pose {
+  Vec3 p_OM = Vec3::Zero();
+  double phi = 0;
+};
+
+using Lengths = std::array<double, 4>;  //!< l1..l4 [m]
+using Mat4 = Eigen::Matrix4d;
+using Vec4 = Eigen::Vector4d;
+
+//! Assembly branch: the side of the plane through A, B, C on which M lies. The working branch has the
+//! gripper in front of the base (u > 0 in base coordinates), the mirror branch behind it.
+enum class Branch { working, mirror };
+
+//! Position of hinge A of link 1 on the base tilted by phi, p_OA [m].
+Vec3 p_OA(const Robot& r, double phi);
+//! Fixed hinges: p_OB, p_OC, p_OD [m].
+Vec3 p_OB(const Robot& r);
+Vec3 p_OC(const Robot& r);
+Vec3 p_OD(const Robot& r);
+
+//! Inverse kinematics, eq. 1. Always defined (lengths may lie outside their ranges: see limits.hpp).
+Lengths inverse_kinematics(const Robot& r, const Pose& q);
+
+//! Forward kinematics, eq. 2, in closed form. Fails (not_assemblable) when no configuration realises
+//! the lengths: link 4 out of reach of the base's circle, or links 1..3 not meeting in a point.
+//! phi is the root on the working side of the tilt axis (|phi - psi| <= pi/2, docs/model.md).
+Outcome<Pose> forward_kinematics(const Robot& r, const Lengths& l, Branch b = Branch::working);
+
+//! The branch a pose is on.
+Branch branch_of(const Robot& r, const Pose& q);
+
+//! Jacobian J = dl/dq (4x4, q = (x, y, z, phi)): ldot = J qdot.
+Mat4 jacobian(const Robot& r, const Pose& q);
+
+//! Distance to singularity, in [0, 1]: `gripper` = |det| of the three unit link vectors at M (0 when M
+//! lies in the plane of A, B, C); `base` = |cos| of the angle between link 4 and the path of A (0 when
+//! link 4 is square to it). `measure` is the smaller.
+struct Singularity {
+  double gripper = 0;
+  double base = 0;
+  double measure = 0;
+  bool singular = false;  //!< measure below the robot's singularity_threshold
+};
+Singularity singularity(const Robot& r, const Pose& q);
+
+//! Inverse Jacobian: qdot from ldot. Fails (singular) instead of dividing through a singular pose.
+Outcome<Vec4> pose_rates(const Robot& r, const Pose& q, const Vec4& ldot);
+//! The inverse Jacobian itself, dq/dl, or singular.
+Outcome<Mat4> inverse_jacobian(const Robot& r, const Pose& q);
+
+}  // namespace tripod

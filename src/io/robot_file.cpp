@@ -1,0 +1,173 @@
+#include "tripod/io/robot_file.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+namespace tripod::io {
+
+namespace {
+
+// a parse failure carrying its line; caught below, never leaves this file
+struct Fail {
+  int line;
+  std::string key, what;
+};
+
+class Reader {
+ public:
+  explicit Reader(std::map<std::string, int>& lines) : lines_(lines) {}
+
+  static int line_of(const YAML::Node& n) { return n.Mark().line + 1; }
+
+  // a mapping with exactly the allowed keys
+  void keys(const YAML::Node& n, const std::string& path, const std::set<std::string>& allowed) {
+    if (!n.IsMap()) throw Fail{line_of(n), path.empty() ? "(top level)" : path, "expected a mapping"};
+    for (const auto& kv : n) {
+      const std::string k = kv.first.as<std::string>();
+      const std::string full = path.empty() ? k : path + "." + k;
+      lines_[full] = line_of(kv.first);
+      if (!allowed.count(k)) {
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        throw Fail{line_of(kv.first), full, "unknown key; expected one of " + list};
+      }
+    }
+  }
+
+  YAML::Node child(const YAML::Node& n, const std::string& path, const std::string& k) {
+    const YAML::Node c = n[k];
+    if (!c) throw Fail{line_of(n), path.empty() ? k : path + "." + k, "missing"};
+    return c;
+  }
+
+  double number(const YAML::Node& n, const std::string& key) {
+    if (!n.IsScalar()) throw Fail{line_of(n), key, "expected a number"};
+    const std::string s = n.Scalar();
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v))
+      throw Fail{line_of(n), key, "expected a finite number, got '" + s + "'"};
+    return v;
+  }
+
+  double number_at(const YAML::Node& n, const std::string& path, const std::string& k) {
+    return number(child(n, path, k), path.empty() ? k : path + "." + k);
+  }
+
+  bool boolean(const YAML::Node& n, const std::string& key) {
+    if (!n.IsScalar()) throw Fail{line_of(n), key, "expected true or false"};
+    const std::string s = n.Scalar();
+    if (s == "true") return true;
+    if (s == "false") return false;
+    throw Fail{line_of(n), key, "expected true or false, got '" + s + "'"};
+  }
+
+  Vec3 vec3(const YAML::Node& n, const std::string& key) {
+    if (!n.IsSequence() || n.size() != 3) throw Fail{line_of(n), key, "expected a list of three numbers"};
+    return Vec3(number(n[0], key), number(n[1], key), number(n[2], key));
+  }
+
+ private:
+  std::map<std::string, int>& lines_;
+};
+
+RobotSpec read_spec(const YAML::Node& root, Reader& rd) {
+  RobotSpec s = paper_spec();  // hinge defaults; every other field is required below
+  rd.keys(root, "", {"name", "geometry", "links", "actuator", "masses", "gravity", "singularity_threshold",
+                     "hinge_limits"});
+  const YAML::Node name = rd.child(root, "", "name");
+  if (!name.IsScalar()) throw Fail{Reader::line_of(name), "name", "expected a string"};
+  s.name = name.Scalar();
+
+  const YAML::Node geo = rd.child(root, "", "geometry");
+  rd.keys(geo, "geometry", {"OB", "OA", "OK", "DK"});
+  s.OB = rd.number_at(geo, "geometry", "OB");
+  s.OA = rd.number_at(geo, "geometry", "OA");
+  s.OK = rd.number_at(geo, "geometry", "OK");
+  s.DK = rd.number_at(geo, "geometry", "DK");
+
+  const YAML::Node links = rd.child(root, "", "links");
+  rd.keys(links, "links", {"l1", "l2", "l3", "l4"});
+  for (int i = 0; i < 4; ++i) {
+    const std::string k = "l" + std::to_string(i + 1), path = "links." + k;
+    const YAML::Node l = rd.child(links, "links", k);
+    rd.keys(l, path, {"min", "max"});
+    s.length[i] = Range{rd.number_at(l, path, "min"), rd.number_at(l, path, "max")};
+  }
+
+  const YAML::Node act = rd.child(root, "", "actuator");
+  rd.keys(act, "actuator", {"force_max", "speed_unloaded", "speed_full_load"});
+  s.force_max = rd.number_at(act, "actuator", "force_max");
+  s.speed_unloaded = rd.number_at(act, "actuator", "speed_unloaded");
+  s.speed_full_load = rd.number_at(act, "actuator", "speed_full_load");
+
+  const YAML::Node ms = rd.child(root, "", "masses");
+  rd.keys(ms, "masses", {"m", "m_A", "m_G"});
+  s.m = rd.number_at(ms, "masses", "m");
+  s.m_A = rd.number_at(ms, "masses", "m_A");
+  s.m_G = rd.number_at(ms, "masses", "m_G");
+
+  if (root["gravity"]) s.gravity = rd.number_at(root, "", "gravity");
+  if (root["singularity_threshold"]) s.singularity_threshold = rd.number_at(root, "", "singularity_threshold");
+
+  if (const YAML::Node hl = root["hinge_limits"]) {
+    rd.keys(hl, "hinge_limits", {"enabled", "A", "B", "C", "D", "A4"});
+    if (hl["enabled"]) s.hinge_limits = rd.boolean(hl["enabled"], "hinge_limits.enabled");
+    for (int i = 0; i < kHingeCount; ++i) {
+      const std::string k = hinge_name(static_cast<HingeId>(i)), path = "hinge_limits." + k;
+      const YAML::Node h = hl[k];
+      if (!h) continue;
+      rd.keys(h, path, {"enabled", "axis", "half_angle"});
+      HingeLimit& lim = s.hinge[i];
+      if (h["enabled"]) lim.enabled = rd.boolean(h["enabled"], path + ".enabled");
+      lim.axis = rd.vec3(rd.child(h, path, "axis"), path + ".axis");
+      lim.half_angle = rd.number_at(h, path, "half_angle");
+    }
+  }
+  return s;
+}
+
+}  // namespace
+
+Outcome<Robot> parse_robot(const std::string& text, const std::string& file) {
+  std::map<std::string, int> lines;
+  Reader rd(lines);
+  RobotSpec spec;
+  try {
+    const YAML::Node root = YAML::Load(text);
+    if (!root || root.IsNull()) return Error{Error::Code::invalid_robot, file + ": empty robot file"};
+    spec = read_spec(root, rd);
+  } catch (const Fail& f) {
+    return Error{Error::Code::invalid_robot, file + ":" + std::to_string(f.line) + ": " + f.key + ": " + f.what};
+  } catch (const YAML::Exception& e) {
+    return Error{Error::Code::invalid_robot,
+                 file + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg};
+  }
+  auto robot = make_robot(spec);
+  if (!robot) {
+    // the core names the key; add the line it was given on
+    const std::string& msg = robot.error().message;
+    const std::string key = msg.substr(0, msg.find(':'));
+    std::string where = file;
+    auto it = lines.find(key);
+    if (it == lines.end()) it = lines.find(key.substr(0, key.rfind('.')));
+    if (it != lines.end()) where += ":" + std::to_string(it->second);
+    return Error{Error::Code::invalid_robot, where + ": " + msg};
+  }
+  return robot;
+}
+
+Outcome<Robot> load_robot(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Error{Error::Code::invalid_robot, path + ": cannot read the robot file"};
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_robot(ss.str(), path);
+}
+
+}  // namespace tripod::io

@@ -1,0 +1,85 @@
+#include "tripod/limits.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace tripod {
+
+namespace {
+
+// a tripod-frame direction in base coordinates (x, u, v)
+Vec3 to_base(const Vec3& w, double s, double c) {
+  return Vec3(w.x(), w.y() * c + w.z() * s, -w.y() * s + w.z() * c);
+}
+
+}  // namespace
+
+std::array<double, kHingeCount> hinge_cosines(const Robot& r, const Pose& q) {
+  const double s = std::sin(q.phi), c = std::cos(q.phi);
+  const Vec3 A = p_OA(r, q.phi);
+  const Vec3 M = q.p_OM;
+  const Vec3 dAD = (A - p_OD(r)).normalized();
+  std::array<double, kHingeCount> cs{};
+  auto cosine = [&](HingeId h, const Vec3& dir_base_or_tripod) {
+    cs[static_cast<int>(h)] = r.hinge(h).axis.dot(dir_base_or_tripod);
+  };
+  cosine(HingeId::A, to_base((M - A).normalized(), s, c));
+  cosine(HingeId::B, to_base((M - p_OB(r)).normalized(), s, c));
+  cosine(HingeId::C, to_base((M - p_OC(r)).normalized(), s, c));
+  cosine(HingeId::D, dAD);
+  cosine(HingeId::A4, to_base(-dAD, s, c));
+  return cs;
+}
+
+std::array<double, kHingeCount> hinge_angles(const Robot& r, const Pose& q) {
+  auto cs = hinge_cosines(r, q);
+  std::array<double, kHingeCount> a{};
+  for (int i = 0; i < kHingeCount; ++i) a[i] = std::acos(std::clamp(cs[i], -1.0, 1.0));
+  return a;
+}
+
+std::vector<Violation> check_limits(const Robot& r, const Pose& q) {
+  return check_limits(r, q, inverse_kinematics(r, q));
+}
+
+std::vector<Violation> check_limits(const Robot& r, const Pose& q, const Lengths& l) {
+  std::vector<Violation> out;
+  for (int i = 0; i < 4; ++i) {
+    const Range& rg = r.spec.length[i];
+    if (l[i] < rg.min) out.push_back({Violation::Kind::too_short, i + 1, HingeId::A, l[i], rg.min, rg.min - l[i]});
+    if (l[i] > rg.max) out.push_back({Violation::Kind::too_long, i + 1, HingeId::A, l[i], rg.max, l[i] - rg.max});
+  }
+  if (!r.spec.hinge_limits) return out;
+  const auto cs = hinge_cosines(r, q);
+  for (int i = 0; i < kHingeCount; ++i) {
+    const auto h = static_cast<HingeId>(i);
+    if (!r.hinge_active(h)) continue;
+    // the decision compares cosines, as the service area does; the amount is an angle
+    if (cs[i] < r.hinge(h).cos_half_angle) {
+      const double ang = std::acos(std::clamp(cs[i], -1.0, 1.0));
+      out.push_back({Violation::Kind::hinge, hinge_link(h), h, ang, r.hinge(h).half_angle,
+                     std::max(ang - r.hinge(h).half_angle, 0.0)});
+    }
+  }
+  return out;
+}
+
+std::string describe(const Violation& v) {
+  char buf[160];
+  switch (v.kind) {
+    case Violation::Kind::too_short:
+      std::snprintf(buf, sizeof buf, "link %d too short by %.4f m (%.4f < %.4f)", v.link, v.amount, v.value, v.limit);
+      break;
+    case Violation::Kind::too_long:
+      std::snprintf(buf, sizeof buf, "link %d too long by %.4f m (%.4f > %.4f)", v.link, v.amount, v.value, v.limit);
+      break;
+    case Violation::Kind::hinge:
+      std::snprintf(buf, sizeof buf, "hinge %s of link %d past its limit by %.4f rad (%.4f > %.4f)",
+                    hinge_name(v.hinge), v.link, v.amount, v.value, v.limit);
+      break;
+  }
+  return buf;
+}
+
+}  // namespace tripod

@@ -1,0 +1,183 @@
+#include "tripod/robot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <string>
+
+#include "tripod/kinematics.hpp"
+#include "tripod/limits.hpp"
+#include "tripod/workspace.hpp"
+
+namespace tripod {
+
+const char* hinge_name(HingeId h) {
+  switch (h) {
+    case HingeId::A: return "A";
+    case HingeId::B: return "B";
+    case HingeId::C: return "C";
+    case HingeId::D: return "D";
+    case HingeId::A4: return "A4";
+  }
+  return "?";
+}
+
+int hinge_link(HingeId h) {
+  switch (h) {
+    case HingeId::A: return 1;
+    case HingeId::B: return 2;
+    case HingeId::C: return 3;
+    case HingeId::D: return 4;
+    case HingeId::A4: return 4;
+  }
+  return 0;
+}
+
+RobotSpec paper_spec() {
+  RobotSpec s;
+  s.name = "paper";
+  s.OB = 0.3553;
+  s.OA = 0.7911;
+  s.OK = 0.5554;
+  s.DK = 0.100;
+  s.length = {Range{1.160, 1.770}, Range{1.140, 1.750}, Range{1.140, 1.750}, Range{0.843, 1.300}};
+  s.force_max = 2300;
+  s.speed_unloaded = 0.065;
+  s.speed_full_load = 0.045;
+  s.m = 50;
+  s.m_A = 60;
+  s.m_G = 15;
+  const double deg = std::numbers::pi / 180;
+  // links 1..3: a cone of 60 deg about the base's forward axis u
+  for (HingeId h : {HingeId::A, HingeId::B, HingeId::C})
+    s.hinge[static_cast<int>(h)] = HingeLimit{true, Vec3(0, 1, 0), 60 * deg, std::cos(60 * deg)};
+  // link 4 at D: 35 deg about a line leaning 37.5 deg forward from vertical
+  s.hinge[static_cast<int>(HingeId::D)] =
+      HingeLimit{true, Vec3(0, std::sin(37.5 * deg), std::cos(37.5 * deg)), 35 * deg, std::cos(35 * deg)};
+  // link 4 at A: 60 deg about the base's -v axis (from A back down towards O)
+  s.hinge[static_cast<int>(HingeId::A4)] =
+      HingeLimit{true, Vec3(0, 0, -1), 60 * deg, std::cos(60 * deg)};
+  return s;
+}
+
+namespace {
+
+Error bad(const std::string& what) { return Error{Error::Code::invalid_robot, what}; }
+
+bool finite(double v) { return std::isfinite(v); }
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+// phi at which l4 takes the value `l` on the working root, clamped to the root's domain
+double phi_of_l4(const Robot& r, double l) {
+  const double s = (r.c_l4 - l * l) * r.inv_2OA_R;
+  return r.psi + std::asin(std::clamp(s, -1.0, 1.0));
+}
+
+// whether link 4's hinges allow phi
+bool link4_hinges_ok(const Robot& r, double phi) {
+  const Pose q{Vec3::Zero(), phi};
+  const auto cs = hinge_cosines(r, q);
+  for (HingeId h : {HingeId::D, HingeId::A4}) {
+    if (!r.hinge_active(h)) continue;
+    if (cs[static_cast<int>(h)] < r.hinge(h).cos_half_angle) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Outcome<Robot> make_robot(const RobotSpec& spec) {
+  const struct { const char* name; double v; } geo[] = {
+      {"geometry.OB", spec.OB}, {"geometry.OA", spec.OA}, {"geometry.OK", spec.OK}};
+  for (auto& g : geo)
+    if (!finite(g.v) || g.v <= 0) return bad(std::string(g.name) + ": expected a positive length in m, got " + num(g.v));
+  if (!finite(spec.DK) || spec.DK < 0) return bad("geometry.DK: expected a length >= 0 in m, got " + num(spec.DK));
+  for (int i = 0; i < 4; ++i) {
+    const Range& rg = spec.length[i];
+    const std::string key = "links.l" + std::to_string(i + 1);
+    if (!finite(rg.min) || rg.min <= 0) return bad(key + ".min: expected a positive length in m, got " + num(rg.min));
+    if (!finite(rg.max) || rg.max <= 0) return bad(key + ".max: expected a positive length in m, got " + num(rg.max));
+    if (rg.min >= rg.max) return bad(key + ": expected min < max, got min " + num(rg.min) + " >= max " + num(rg.max));
+  }
+  if (!finite(spec.force_max) || spec.force_max <= 0) return bad("actuator.force_max: expected a positive force in N");
+  if (!finite(spec.speed_unloaded) || spec.speed_unloaded <= 0) return bad("actuator.speed_unloaded: expected a positive speed in m/s");
+  if (!finite(spec.speed_full_load) || spec.speed_full_load <= 0) return bad("actuator.speed_full_load: expected a positive speed in m/s");
+  if (spec.speed_full_load > spec.speed_unloaded) return bad("actuator.speed_full_load: expected at most speed_unloaded");
+  if (!finite(spec.m) || spec.m <= 0) return bad("masses.m: expected a positive mass in kg");
+  if (!finite(spec.m_A) || spec.m_A <= 0) return bad("masses.m_A: expected a positive mass in kg");
+  if (!finite(spec.m_G) || spec.m_G < 0) return bad("masses.m_G: expected a mass >= 0 in kg");
+  if (!finite(spec.gravity) || spec.gravity < 0) return bad("gravity: expected a value >= 0 in m/s^2");
+  if (!finite(spec.singularity_threshold) || spec.singularity_threshold <= 0 || spec.singularity_threshold >= 1)
+    return bad("singularity_threshold: expected a value in (0, 1)");
+
+  Robot r;
+  r.spec = spec;
+  for (int i = 0; i < kHingeCount; ++i) {
+    HingeLimit& h = r.spec.hinge[i];
+    const std::string key = std::string("hinge_limits.") + hinge_name(static_cast<HingeId>(i));
+    if (!h.axis.allFinite() || h.axis.norm() < 1e-9) return bad(key + ".axis: expected a non-zero 3-vector");
+    if (!finite(h.half_angle) || h.half_angle <= 0 || h.half_angle > std::numbers::pi)
+      return bad(key + ".half_angle: expected an angle in (0, pi] rad, got " + num(h.half_angle));
+    h.axis.normalize();
+    h.cos_half_angle = std::cos(h.half_angle);
+  }
+
+  r.R_DK = std::hypot(spec.OK, spec.DK);
+  r.psi = std::atan2(spec.DK, spec.OK);
+  r.sin_psi = std::sin(r.psi);
+  r.cos_psi = std::cos(r.psi);
+  r.inv_4OB = 1 / (4 * spec.OB);
+  r.inv_2OA = 1 / (2 * spec.OA);
+  r.c_l4 = spec.OK * spec.OK + spec.DK * spec.DK + spec.OA * spec.OA;
+  r.inv_2OA_R = 1 / (2 * spec.OA * r.R_DK);
+
+  // link 4's length range as a phi interval; l4 falls as phi rises on the working root
+  const double l4_reach_min = std::abs(r.R_DK - spec.OA), l4_reach_max = r.R_DK + spec.OA;
+  const Range& l4 = spec.length[3];
+  if (l4.max < l4_reach_min || l4.min > l4_reach_max)
+    return bad("links.l4: the range [" + num(l4.min) + ", " + num(l4.max) + "] m cannot join D to the base, whose reach is [" +
+               num(l4_reach_min) + ", " + num(l4_reach_max) + "] m (impossible geometry)");
+  r.phi_range_lengths = Range{phi_of_l4(r, l4.max), phi_of_l4(r, l4.min)};
+  r.phi_range = r.phi_range_lengths;
+
+  // link 4's hinges narrow the interval; they must leave one piece
+  if (r.spec.hinge_limits) {
+    const int n = 4000;
+    const double a = r.phi_range_lengths.min, b = r.phi_range_lengths.max;
+    int first = -1, last = -1, pieces = 0;
+    bool prev = false;
+    for (int i = 0; i <= n; ++i) {
+      const bool ok = link4_hinges_ok(r, a + (b - a) * i / n);
+      if (ok && !prev) ++pieces;
+      if (ok) { if (first < 0) first = i; last = i; }
+      prev = ok;
+    }
+    if (pieces == 0) return bad("hinge_limits: link 4's hinges D and A4 allow no tilt within its length range (impossible geometry)");
+    if (pieces > 1) return bad("hinge_limits: link 4's hinges D and A4 split the tilt range in pieces; expected one interval");
+    // refine each end by bisection between the last failing and first passing sample
+    auto refine = [&](double in, double out) {
+      for (int k = 0; k < 60; ++k) {
+        const double mid = 0.5 * (in + out);
+        (link4_hinges_ok(r, mid) ? in : out) = mid;
+      }
+      return in;
+    };
+    const double h = (b - a) / n;
+    r.phi_range.min = first == 0 ? a : refine(a + first * h, a + (first - 1) * h);
+    r.phi_range.max = last == n ? b : refine(a + last * h, a + (last + 1) * h);
+  }
+
+  if (spec.length[1].max <= spec.OB || spec.length[2].max <= spec.OB)
+    return bad("links.l2/l3: the longest link 2 or 3 is shorter than OB; links 2 and 3 cannot meet (impossible geometry)");
+  if (!service_area_nonempty(r))
+    return bad("the length ranges and hinge limits leave no point the gripper can reach (impossible geometry)");
+  return r;
+}
+
+}  // namespace tripod
