@@ -31,12 +31,16 @@ Outcome<SingleIdentification> identify_one(const Reading& rd, double DK) {
   const double disc = v * v - M.squaredNorm() + rd.l[0] * rd.l[0];
   if (disc < 0) return Error{Error::Code::invalid_argument, "reading: link 1 is too short to reach from any OA"};
   out.OA = v + std::sqrt(disc);
+  if (v - std::sqrt(disc) > 0) out.OA_alternative = v - std::sqrt(disc);
   if (!(out.OB > 0) || !(out.OA > 0)) return Error{Error::Code::invalid_argument, "reading: gives a non-positive OB or OA"};
   // (OK - OA sin(phi))^2 + (OA cos(phi) + DK)^2 = l4^2, the root with OK > OA sin(phi)
   out.DK_assumed = DK;
   const double h = out.OA * std::cos(rd.q.phi) + DK;
   const double d4 = rd.l[3] * rd.l[3] - h * h;
-  if (d4 >= 0) out.OK = out.OA * std::sin(rd.q.phi) + std::sqrt(d4);
+  if (d4 >= 0) {
+    out.OK = out.OA * std::sin(rd.q.phi) + std::sqrt(d4);
+    if (out.OA * std::sin(rd.q.phi) - std::sqrt(d4) > 0) out.OK_alternative = out.OA * std::sin(rd.q.phi) - std::sqrt(d4);
+  }
   return out;
 }
 

@@ -19,15 +19,16 @@ std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3&
   double best_cost = 0;
   auto consider = [&](double ph) {
     const double c = positioning_cost(r, l0, p, ph);
-    if (!best || c < best_cost) best = ph, best_cost = c;
+    if (best && c >= best_cost) return;
+    if (!check_limits(r, Pose{p, ph}).empty()) return;  // only verified tilts
+    best = ph, best_cost = c;
   };
   for (const auto& iv : f) {
-    const double lo = iv.length() > 2 * kInset ? iv.lo + kInset : 0.5 * (iv.lo + iv.hi);
-    const double hi = iv.length() > 2 * kInset ? iv.hi - kInset : lo;
-    if (hi <= lo) {
-      consider(lo);
+    if (iv.length() <= 2 * kInset) {  // a sliver: on the boundary within rounding
+      consider(0.5 * (iv.lo + iv.hi));
       continue;
     }
+    const double lo = iv.lo + kInset, hi = iv.hi - kInset;
     // a scan against several local minima, then Brent's method in the best bracket
     const int n = std::max(4, static_cast<int>(std::ceil((hi - lo) / 0.02)));
     int ib = 0;
@@ -40,8 +41,9 @@ std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3&
     const double b = lo + (hi - lo) * std::min(ib + 1, n) / n;
     const auto m = boost::math::tools::brent_find_minima(
         [&](double ph) { return positioning_cost(r, l0, p, ph); }, a, b, 52);
-    consider(lo + (hi - lo) * ib / n);
     consider(m.first);
+    consider(lo + (hi - lo) * ib / n);
+    consider(0.5 * (lo + hi));  // a verified fallback should rounding spoil both
   }
   return best;
 }
@@ -69,7 +71,7 @@ Outcome<Positioning> position(const Robot& r, const Lengths& l0, const Vec3& p) 
   out.pose = Pose{goal, *phi};
   out.l = inverse_kinematics(r, out.pose);
   out.cost = positioning_cost(r, l0, goal, *phi);
-  // the promise: never a configuration past a limit
+  // the promise: never a configuration past a limit (optimal_phi verified it; this guards the guard)
   if (!check_limits(r, out.pose, out.l).empty())
     return Error{Error::Code::internal, "positioning produced a configuration past a limit"};
   return out;

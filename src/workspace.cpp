@@ -200,6 +200,24 @@ bool contains(const Robot& r, const Vec3& p, const PhiChoice& phi) {
   return base_arcs(r, p.x(), rho).contains_angle(std::atan2(p.z(), p.y()) - *phi);
 }
 
+std::optional<double> verified_tilt(const Robot& r, const Vec3& p, const PhiChoice& phi) {
+  if (phi) {
+    if (check_limits(r, Pose{p, *phi}).empty()) return *phi;
+    return std::nullopt;
+  }
+  // the middle of each window, widest first
+  const IntervalSet f = feasible_phi(r, p);
+  std::array<const Interval*, IntervalSet::kMax> order{};
+  int n = 0;
+  for (const auto& iv : f) order[n++] = &iv;
+  std::sort(order.begin(), order.begin() + n, [](const Interval* a, const Interval* b) { return a->length() > b->length(); });
+  for (int i = 0; i < n; ++i) {
+    const double mid = 0.5 * (order[i]->lo + order[i]->hi);
+    if (check_limits(r, Pose{p, mid}).empty()) return mid;
+  }
+  return std::nullopt;
+}
+
 Membership classify(const Robot& r, const Vec3& p, const PhiChoice& phi) {
   Membership m;
   if (phi) {
@@ -209,16 +227,10 @@ Membership classify(const Robot& r, const Vec3& p, const PhiChoice& phi) {
     m.phi_out_of_range = !r.phi_range.contains(*phi);
     return m;
   }
-  const IntervalSet f = feasible_phi(r, p);
-  if (!f.is_empty()) {
-    // the middle of the widest window of feasible tilts
-    const Interval* best = f.begin();
-    for (const auto& iv : f)
-      if (iv.length() > best->length()) best = &iv;
-    m.phi = 0.5 * (best->lo + best->hi);
-    m.reasons = check_limits(r, Pose{p, m.phi});
-    m.inside = m.reasons.empty();
-    if (m.inside) return m;
+  if (const auto t = verified_tilt(r, p, std::nullopt)) {
+    m.phi = *t;
+    m.inside = true;
+    return m;
   }
   // outside: the tilt that comes closest, by a scan and a golden-section refinement
   auto cost = [&](double ph) {
@@ -266,7 +278,7 @@ double volume_at(const Robot& r, const PhiChoice& phi, int n) {
 }
 
 VolumeResult volume(const Robot& r, const PhiChoice& phi, int n, const Progress& progress) {
-  n = std::max(4, n + (n & 1));
+  n = std::max(8, n + (n % 4 ? 4 - n % 4 : 0));
   VolumeResult out;
   out.n = n;
   if (phi && !r.phi_range.contains(*phi)) return out;
@@ -302,7 +314,10 @@ VolumeResult volume(const Robot& r, const PhiChoice& phi, int n, const Progress&
     if (progress) progress(0.8 * (i + 1) / n);
   }
   out.volume = v;
-  out.error_estimate = std::abs(v - volume_at(r, phi, n / 2));
+  // the midpoint rule's error is not monotone in n here (kinks where limits switch): take the larger
+  // of the last two differences
+  const double v2 = volume_at(r, phi, n / 2), v4 = volume_at(r, phi, n / 4);
+  out.error_estimate = std::max(std::abs(v - v2), std::abs(v2 - v4));
   if (progress) progress(1.0);
   if (v > 0) out.min = lo, out.max = hi;
   return out;
@@ -481,11 +496,32 @@ Section section(const Robot& r, const PhiChoice& phi, char axis, double value, i
   return s;
 }
 
-Outcome<Vec3> nearest_point(const Robot& r, const Vec3& P, const PhiChoice& phi) {
+namespace {
+
+// the robot with every limit pulled in by d ([m] for lengths, [rad] for hinge cones): its service
+// area lies inside the true one with a margin that rounding cannot spoil
+Outcome<Robot> shrunk(const Robot& r, double d) {
+  RobotSpec s = r.spec;
+  for (auto& rg : s.length) rg.min += d, rg.max -= d;
+  for (auto& h : s.hinge) h.half_angle -= d;
+  return make_robot(s);
+}
+
+}  // namespace
+
+Outcome<Vec3> nearest_point(const Robot& robot, const Vec3& P, const PhiChoice& phi) {
   if (!P.allFinite()) return Error{Error::Code::invalid_argument, "the point must be finite"};
-  if (contains(r, P, phi)) return P;
-  if (phi && !r.phi_range.contains(*phi))
+  if (verified_tilt(robot, P, phi)) return P;
+  if (phi && !robot.phi_range.contains(*phi))
     return Error{Error::Code::not_reachable, "the tilt is outside the range link 4 allows"};
+  // search the service area of a robot whose limits are pulled in by 1e-11: what it finds is strictly
+  // reachable, and farther than the true nearest point by about 1e-11 m (more in the tip of a thin
+  // wedge, where the pulled-in walls meet further back: 1e-11 / the wedge's angle)
+  const auto inner = shrunk(robot, 1e-11);
+  if (!inner) return inner.error();
+  const Robot& r = *inner;
+  PhiChoice phi_in = phi;
+  if (phi) phi_in = std::clamp(*phi, r.phi_range.min, r.phi_range.max);
   const XRange xr = x_extent(r);
   const double thP = std::atan2(P.z(), P.y());
   struct Cand {
@@ -493,62 +529,71 @@ Outcome<Vec3> nearest_point(const Robot& r, const Vec3& P, const PhiChoice& phi)
     double x = 0, t = 0;
     Vec3 p = Vec3::Zero();
   };
-  const double inset = 1e-9;
   // the best point at (x, t): t in [0, 1] spans the rho^2 interval links 2 and 3 allow
-  auto eval = [&](double x, double t, double eps) {
+  auto eval = [&](double x, double t) {
     Cand c;
     c.x = x, c.t = t;
     const Interval w = rho2_extent(r, x);
     if (w.lo > w.hi) return c;
     const double rho = std::sqrt(std::max(0.0, w.lo + t * (w.hi - w.lo)));
-    const IntervalSet arcs = world_arcs(r, x, rho, phi);
+    const IntervalSet arcs = world_arcs(r, x, rho, phi_in);
     for (const auto& a : arcs) {
-      double th;
-      if (a.length() <= 2 * eps) th = 0.5 * (a.lo + a.hi);
-      else {
-        const double p = thP - kTwoPi * std::round((thP - 0.5 * (a.lo + a.hi)) / kTwoPi);  // nearest copy
-        th = std::clamp(p, a.lo + eps, a.hi - eps);
-      }
-      const Vec3 q = point_at(x, rho, th);
+      const double p = thP - kTwoPi * std::round((thP - 0.5 * (a.lo + a.hi)) / kTwoPi);  // nearest copy
+      const Vec3 q = point_at(x, rho, std::clamp(p, a.lo, a.hi));
       const double d2 = (q - P).squaredNorm();
       if (d2 < c.d2) c.d2 = d2, c.p = q;
     }
     return c;
   };
+  // a coarse grid over (x, t), ends included
   const int N = 64;
-  const double xa = xr.lo + inset, xb = xr.hi - inset;
   std::vector<Cand> coarse;
   for (int i = 0; i < N; ++i)
     for (int j = 0; j < N; ++j) {
-      Cand c = eval(xa + (xb - xa) * i / (N - 1), inset + (1 - 2 * inset) * j / (N - 1), 1e-9);
+      Cand c = eval(xr.lo + (xr.hi - xr.lo) * i / (N - 1), static_cast<double>(j) / (N - 1));
       if (c.d2 < 1e300) coarse.push_back(c);
     }
   if (coarse.empty()) return Error{Error::Code::not_reachable, "the service area is empty"};
   std::sort(coarse.begin(), coarse.end(), [](const Cand& a, const Cand& b) { return a.d2 < b.d2; });
+  // local refinement by zooming grids: each level a 13 x 13 grid over a window about the best point
+  // so far, the window half the last. Unlike a pattern search this keeps sampling around the
+  // best point, so it follows the thin wedges where two limits meet. Starts: the best coarse points
+  // and the target's own (x, t), which finds the boundary when the target lies just outside it.
+  std::vector<Cand> starts(coarse.begin(), coarse.begin() + std::min<size_t>(2, coarse.size()));
+  {
+    const Interval w = rho2_extent(r, P.x());
+    const double rho2 = P.y() * P.y() + P.z() * P.z();
+    Cand own;
+    own.x = std::clamp(P.x(), xr.lo, xr.hi);
+    own.t = w.hi > w.lo ? std::clamp((rho2 - w.lo) / (w.hi - w.lo), 0.0, 1.0) : 0.5;
+    starts.push_back(own);  // d2 stays "none found" until a grid point is reachable
+  }
   Cand best = coarse.front();
-  // local refinement around the best few coarse candidates
-  for (int c = 0; c < std::min<int>(6, coarse.size()); ++c) {
-    Cand cur = coarse[c];
-    double sx = (xb - xa) / (N - 1), st = 1.0 / (N - 1);
-    for (int level = 0; level < 28; ++level) {
-      Cand lb = cur;
-      for (int a = -3; a <= 3; ++a)
-        for (int b = -3; b <= 3; ++b) {
-          const double x = std::clamp(cur.x + a * sx / 3, xa, xb);
-          const double t = std::clamp(cur.t + b * st / 3, inset, 1 - inset);
-          const Cand e = eval(x, t, 1e-9);
-          if (e.d2 < lb.d2) lb = e;
+  const int G = 6;  // grid points each side of the centre
+  auto zoom = [&](Cand cur, bool fixed_centre) {
+    double hx = 2 * (xr.hi - xr.lo) / (N - 1), ht = 2.0 / (N - 1);
+    const double cx = cur.x, ct = cur.t;
+    for (int level = 0; level < 60 && hx > 1e-11; ++level) {
+      const double ox = fixed_centre ? cx : cur.x, ot = fixed_centre ? ct : cur.t;
+      for (int a = -G; a <= G; ++a)
+        for (int b = -G; b <= G; ++b) {
+          const Cand e = eval(std::clamp(ox + hx * a / G, xr.lo, xr.hi), std::clamp(ot + ht * b / G, 0.0, 1.0));
+          if (e.d2 < cur.d2) cur = e;
         }
-      if (lb.d2 < cur.d2) cur = lb;
-      else sx *= 0.5, st *= 0.5;
+      hx *= 0.5, ht *= 0.5;
     }
+    return cur;
+  };
+  for (size_t i = 0; i < starts.size(); ++i) {
+    Cand cur = starts[i];
+    // the target's own start first zooms about the target, then about the best point it found
+    if (i + 1 == starts.size()) cur = zoom(cur, true);
+    if (cur.d2 < 1e300) cur = zoom(cur, false);
     if (cur.d2 < best.d2) best = cur;
   }
-  // make sure the answer is reachable, stepping further inside if rounding put it on the edge
-  Vec3 p = best.p;
-  for (double eps = 1e-8; !contains(r, p, phi) && eps < 1e-3; eps *= 10) p = eval(best.x, best.t, eps).p;
-  if (!contains(r, p, phi)) return Error{Error::Code::internal, "could not place a reachable nearest point"};
-  return p;
+  if (!verified_tilt(robot, best.p, phi))
+    return Error{Error::Code::internal, "could not place a reachable nearest point"};
+  return best.p;
 }
 
 bool service_area_nonempty(const Robot& r) {

@@ -379,10 +379,13 @@ int main(int argc, char** argv) {
       if (rd->size() == 1) {
         auto one = identify_one(rd->front(), r.spec.DK);
         if (!one) throw RunError("identify: " + one.error().message);
-        json j{{"readings", 1}, {"OB", one->OB}, {"OA", one->OA}, {"DK_assumed", one->DK_assumed},
-               {"OK", one->OK ? json(*one->OK) : json(nullptr)},
+        auto opt = [](const std::optional<double>& v) { return v ? json(*v) : json(nullptr); };
+        json j{{"readings", 1}, {"OB", one->OB}, {"OA", one->OA}, {"OA_alternative", opt(one->OA_alternative)},
+               {"DK_assumed", one->DK_assumed}, {"OK", opt(one->OK)}, {"OK_alternative", opt(one->OK_alternative)},
                {"note", "one reading fixes OB and OA; OK follows only for an assumed DK (the robot file's)"}};
         std::string t = fmt("from one reading: OB = %.4f m, OA = %.4f m\n", one->OB, one->OA);
+        if (one->OA_alternative)
+          t += fmt("  (link 1's equation has a second positive root, OA = %.4f m: one reading cannot tell)\n", *one->OA_alternative);
         t += one->OK ? fmt("with DK = %.4f m assumed: OK = %.4f m\n", one->DK_assumed, *one->OK)
                      : fmt("with DK = %.4f m assumed, link 4 cannot reach: no OK\n", one->DK_assumed);
         emit(g, j, t);

@@ -19,12 +19,16 @@ struct Geometry {
   double OB = 0, OA = 0, OK = 0, DK = 0;  //!< [m]
 };
 
-//! What one reading gives: OB from links 2 and 3, OA from link 1 (the positive root), and OK for an
-//! assumed DK (one equation cannot fix both).
+//! What one reading gives: OB from links 2 and 3, OA from link 1, and OK for an assumed DK (one
+//! equation cannot fix both). Link 1's and link 4's equations are quadratic: `OA` and `OK` are the
+//! larger roots, and where the other root is positive too it is given as the alternative, since one
+//! reading cannot tell them apart.
 struct SingleIdentification {
   double OB = 0, OA = 0;
+  std::optional<double> OA_alternative;
   double DK_assumed = 0;
   std::optional<double> OK;  //!< nullopt when link 4 cannot reach at the assumed DK
+  std::optional<double> OK_alternative;
 };
 Outcome<SingleIdentification> identify_one(const Reading& reading, double DK_assumed);
 

@@ -37,6 +37,10 @@ IntervalSet feasible_phi(const Robot& r, const Vec3& p_OM);
 //! Whether the service area contains p_OM.
 bool contains(const Robot& r, const Vec3& p_OM, const PhiChoice& phi = std::nullopt);
 
+//! A tilt at which p_OM passes the strict limit check (check_limits), if there is one: the middle of a
+//! window of feasible_phi(), or the given phi. On the boundary, within rounding, there may be none.
+std::optional<double> verified_tilt(const Robot& r, const Vec3& p_OM, const PhiChoice& phi = std::nullopt);
+
 //! A point's membership, and when outside, why: the limits broken at the tilt that comes closest
 //! (for a fixed phi, at that phi).
 struct Membership {
@@ -50,11 +54,12 @@ Membership classify(const Robot& r, const Vec3& p_OM, const PhiChoice& phi = std
 //! Volume [m^3] with its error estimate and the axis-aligned bounds of the service area.
 struct VolumeResult {
   double volume = 0;
-  double error_estimate = 0;  //!< |V(n) - V(n/2)|, a bound on the error of V(n) (docs/model.md)
+  double error_estimate = 0;  //!< max(|V(n) - V(n/2)|, |V(n/2) - V(n/4)|) (docs/model.md)
   Vec3 min = Vec3::Zero(), max = Vec3::Zero();
   int n = 0;                  //!< cells per axis of the (x, rho^2) grid
 };
-//! Integrates the arc measure over (x, rho^2) with the midpoint rule on n x n cells (n even).
+//! Integrates the arc measure over (x, rho^2) with the midpoint rule on n x n cells (n rounded up to
+//! a multiple of 4).
 VolumeResult volume(const Robot& r, const PhiChoice& phi = std::nullopt, int n = 256,
                     const Progress& progress = {});
 //! The midpoint-rule volume alone, for refinement studies.
@@ -76,7 +81,8 @@ struct Section {
 };
 Section section(const Robot& r, const PhiChoice& phi, char axis, double value, int n = 200);
 
-//! The reachable point nearest to p_OM (p_OM itself when it is reachable).
+//! The reachable point nearest to p_OM (p_OM itself when it is reachable); the answer passes the
+//! strict limit check at verified_tilt().
 Outcome<Vec3> nearest_point(const Robot& r, const Vec3& p_OM, const PhiChoice& phi = std::nullopt);
 
 //! True when some point can be reached (a coarse scan); used to reject impossible robots.

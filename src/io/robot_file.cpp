@@ -41,7 +41,11 @@ class Reader {
 
   YAML::Node child(const YAML::Node& n, const std::string& path, const std::string& k) {
     const YAML::Node c = n[k];
-    if (!c) throw Fail{line_of(n), path.empty() ? k : path + "." + k, "missing"};
+    if (!c) {
+      // point at the key of the mapping that lacks it, where there is one
+      const auto it = lines_.find(path);
+      throw Fail{it != lines_.end() ? it->second : line_of(n), path.empty() ? k : path + "." + k, "missing"};
+    }
     return c;
   }
 

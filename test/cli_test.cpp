@@ -1,0 +1,206 @@
+// The command-line contract: JSON shapes, exit codes, one-line errors.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "tripod/io/robot_file.hpp"
+#include "tripod/workspace.hpp"
+
+using nlohmann::json;
+
+namespace {
+
+struct RunResult {
+  int code;
+  std::string out, err;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+const std::string& tmpdir() {
+  static const std::string d = [] {
+    char tmpl[] = "/tmp/tripod_cli_XXXXXX";
+    return std::string(mkdtemp(tmpl));
+  }();
+  return d;
+}
+
+RunResult run(const std::string& args) {
+  const std::string o = tmpdir() + "/stdout", e = tmpdir() + "/stderr";
+  const std::string cmd = std::string(TRIPOD_BIN) + " " + args + " >" + o + " 2>" + e + " </dev/null";
+  const int st = std::system(cmd.c_str());
+  return RunResult{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(o), slurp(e)};
+}
+
+json run_json(const std::string& args) {
+  const RunResult r = run(args + " --json");
+  EXPECT_EQ(r.code, 0) << args << "\n" << r.err;
+  try {
+    return json::parse(r.out);  // exactly one JSON object: parse() rejects trailing content
+  } catch (const std::exception& ex) {
+    ADD_FAILURE() << args << ": not one JSON object: " << ex.what() << "\n" << r.out;
+    return json();
+  }
+}
+
+void expect_bad(const std::string& args, const std::string& fragment = "") {
+  const RunResult r = run(args);
+  EXPECT_NE(r.code, 0) << args;
+  EXPECT_LT(r.code, 128) << args << ": crashed";
+  EXPECT_TRUE(r.out.empty()) << args << ": printed on stdout: " << r.out;
+  ASSERT_FALSE(r.err.empty()) << args;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": not one line: " << r.err;
+  EXPECT_EQ(r.err.rfind("tripod: error: ", 0), 0u) << r.err;
+  if (!fragment.empty()) EXPECT_NE(r.err.find(fragment), std::string::npos) << args << ": " << r.err;
+}
+
+}  // namespace
+
+TEST(Cli, InverseKinematics) {
+  const json j = run_json("ik --x -0.297 --y 1.117 --z 0.759 --phi 0.323");
+  ASSERT_EQ(j["l"].size(), 4u);
+  const double l0[4] = {1.400, 1.500, 1.352, 0.903};
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(j["l"][i].get<double>(), l0[i], 1e-3);
+  EXPECT_TRUE(j["within_limits"].get<bool>());
+  EXPECT_TRUE(j["violations"].empty());
+  // outside the ranges is an answer, not an error
+  const json k = run_json("ik --x 0 --y 2.5 --z 0 --phi 0");
+  EXPECT_FALSE(k["within_limits"].get<bool>());
+  EXPECT_GE(k["violations"].size(), 2u);
+  EXPECT_EQ(k["violations"][0]["kind"], "too_long");
+}
+
+TEST(Cli, ForwardKinematics) {
+  const json j = run_json("fk --l 1.4,1.5,1.352,0.903");
+  EXPECT_NEAR(j["x"].get<double>(), -0.297, 1e-3);
+  EXPECT_NEAR(j["y"].get<double>(), 1.117, 1e-3);
+  EXPECT_NEAR(j["z"].get<double>(), 0.759, 1e-3);
+  EXPECT_NEAR(j["phi"].get<double>(), 0.323, 1e-3);
+  const json m = run_json("fk --l 1.4,1.5,1.352,0.903 --branch mirror");
+  EXPECT_EQ(m["branch"], "mirror");
+  EXPECT_NEAR(m["x"].get<double>(), j["x"].get<double>(), 1e-12);
+  EXPECT_GT(std::abs(m["y"].get<double>() - j["y"].get<double>()), 0.1);
+  expect_bad("fk --l 1.4,1.5,1.352,3.0", "cannot");
+}
+
+TEST(Cli, Position) {
+  const json j = run_json("position --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2");
+  EXPECT_TRUE(j["reachable"].get<bool>());
+  EXPECT_EQ(j["l"].size(), 4u);
+  EXPECT_EQ(j["reason"], "");
+  const json k = run_json("position --from 1.4,1.5,1.352,0.903 --to 0.3,1.5,-0.7");
+  EXPECT_FALSE(k["reachable"].get<bool>());
+  EXPECT_NE(k["reason"].get<std::string>().find("link 3 too long"), std::string::npos);
+  EXPECT_EQ(k["nearest"].size(), 3u);
+  EXPECT_TRUE(k["phi"].is_number());
+  expect_bad("position --from 1.4,1.5,1.352 --to 0.3,1.5,-0.7", "expected 4");
+  expect_bad("position --from 1.4,1.5,1.352,0.903 --to 0.3,x,-0.7", "expected a number");
+}
+
+TEST(Cli, Workspace) {
+  const auto robot = *tripod::io::load_robot(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml");
+  const json j = run_json("workspace");
+  EXPECT_NEAR(j["volume_m3"].get<double>(), tripod::volume(robot).volume, 1e-9);
+  EXPECT_EQ(j["bounds"]["min"].size(), 3u);
+  EXPECT_LT(j["bounds"]["min"][1].get<double>(), j["bounds"]["max"][1].get<double>());
+  const json c = run_json("workspace --contains 0.3,1.5,-0.7");
+  EXPECT_FALSE(c["inside"].get<bool>());
+  EXPECT_EQ(c["reasons"][0]["link"], 3);
+  const json in = run_json("workspace --phi 0.323 --contains -0.297,1.117,0.7595");
+  EXPECT_TRUE(in["inside"].get<bool>());
+  EXPECT_LT(in["volume_m3"].get<double>(), j["volume_m3"].get<double>());
+  const json nh = run_json("--no-hinge-limits workspace");
+  EXPECT_GT(nh["volume_m3"].get<double>(), j["volume_m3"].get<double>());
+  // files
+  const std::string csv = tmpdir() + "/sec.csv", ply = tmpdir() + "/mesh.ply", obj = tmpdir() + "/mesh.obj";
+  const json s = run_json("workspace --section z=0.2 --out " + csv + " --mesh " + ply + " --mesh-n 24");
+  EXPECT_GT(s["section"]["points"].get<int>(), 10);
+  EXPECT_EQ(slurp(csv).rfind("curve,x,y,z\n", 0), 0u);
+  EXPECT_EQ(slurp(ply).rfind("ply\n", 0), 0u);
+  EXPECT_GT(s["mesh"]["triangles"].get<int>(), 100);
+  run_json("workspace --mesh " + obj + " --mesh-n 16");
+  EXPECT_EQ(slurp(obj).rfind("# tripod", 0), 0u);
+  expect_bad("workspace --section w=1 --out " + csv, "--section");
+  expect_bad("workspace --section z=0", "--out");
+  expect_bad("workspace --mesh " + tmpdir() + "/mesh.txt", ".ply or .obj");
+  expect_bad("workspace --contains 1,2", "expected 3");
+  expect_bad("workspace --phi nan", "finite");
+}
+
+TEST(Cli, Identify) {
+  const std::string one = tmpdir() + "/one.csv", many = tmpdir() + "/many.csv", bad = tmpdir() + "/bad.csv";
+  std::ofstream(one) << "l1,l2,l3,l4,x,y,z,phi\n1.400,1.500,1.352,0.903,-0.297,1.117,0.759,0.323\n";
+  const json j = run_json("identify --readings " + one);
+  EXPECT_NEAR(j["OB"].get<double>(), 0.3553, 5e-5);
+  EXPECT_NEAR(j["OA"].get<double>(), 0.7911, 5e-5);
+  // several exact readings of the paper's robot: the fit returns its geometry
+  const auto robot = *tripod::io::load_robot(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml");
+  {
+    std::ofstream f(many);
+    f << "# synthetic\nphi,x,y,z,l1,l2,l3,l4\n";
+    const double pts[][4] = {{-0.3, 1.1, 0.7, 0.3}, {0.2, 1.3, 0.1, -0.2}, {0.1, 1.2, -0.4, -0.6}, {-0.2, 1.0, 0.9, 0.4}};
+    for (const auto& p : pts) {
+      const tripod::Pose q{tripod::Vec3(p[0], p[1], p[2]), p[3]};
+      const auto l = tripod::inverse_kinematics(robot, q);
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "%.12f,%.12f,%.12f,%.12f,%.12f,%.12f,%.12f,%.12f\n", p[3], p[0], p[1], p[2], l[0], l[1], l[2], l[3]);
+      f << buf;
+    }
+  }
+  const json k = run_json("identify --readings " + many);
+  EXPECT_EQ(k["readings"], 4);
+  EXPECT_NEAR(k["OK"].get<double>(), 0.5554, 1e-8);
+  EXPECT_NEAR(k["DK"].get<double>(), 0.100, 1e-8);
+  EXPECT_LT(k["max_abs"].get<double>(), 1e-9);
+  std::ofstream(bad) << "l1,l2,l3,l4,x,y,z,phi\n1.4,1.5,oops,0.9,0,1,0,0\n";
+  expect_bad("identify --readings " + bad, ":2:");
+  expect_bad("identify --readings /nonexistent.csv", "cannot read");
+}
+
+TEST(Cli, Robot) {
+  const json j = run_json("robot");
+  EXPECT_EQ(j["name"], "paper");
+  EXPECT_NEAR(j["derived"]["phi_range"][0].get<double>(), -0.81, 0.01);
+  EXPECT_NEAR(j["derived"]["phi_range"][1].get<double>(), 0.44, 0.01);
+  EXPECT_TRUE(j["hinge_limits"]["enabled"].get<bool>());
+  const json nh = run_json("robot --no-hinge-limits");
+  EXPECT_FALSE(nh["hinge_limits"]["enabled"].get<bool>());
+}
+
+TEST(Cli, BadInput) {
+  expect_bad("ik --x abc --y 1 --z 0 --phi 0", "--x");
+  expect_bad("ik --x nan --y 1 --z 0 --phi 0", "finite");
+  expect_bad("ik --x inf --y 1 --z 0 --phi 0", "finite");
+  expect_bad("ik --x 1 --y 1 --z 0", "phi");
+  expect_bad("ik --x 1 --y 1 --z 0 --phi 0 --bogus");
+  expect_bad("fk --l 1.4,1.5,1.352", "expected 4");
+  expect_bad("fk --l 1.4,1.5,,1.352", "expected a number");
+  expect_bad("fk --l 1.4,1.5,1.352,0.903 --branch left");
+  expect_bad("frobnicate");
+  expect_bad("");
+  expect_bad("--config /nonexistent.yaml robot", "cannot read");
+  const std::string broken = tmpdir() + "/broken.yaml";
+  std::ofstream(broken) << "name: x\ngeometry: {OB: 0.3, OA: 0.8, OK: 0.5}\n";
+  expect_bad("--config " + broken + " robot", "geometry.DK");
+}
+
+TEST(Cli, Demo) {
+  const std::string out = tmpdir() + "/demo";
+  const RunResult r = run("demo --out " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("initial reading"), std::string::npos);
+  EXPECT_NE(r.out.find("NOT reachable"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(out + "/service_area.ply"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/section_z0.csv"));
+}
