@@ -31,6 +31,8 @@ add_library(tripod_core
   src/identify.cpp
 )
 target_include_directories(tripod_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# the core never reads errno: let sqrt be one instruction instead of a call guarded by a check
+target_compile_options(tripod_core PRIVATE -fno-math-errno)
 target_link_libraries(tripod_core PUBLIC Eigen3::Eigen Boost::headers)
 
 # the edge: robot files and data files
@@ -42,8 +44,10 @@ add_executable(tripod apps/tripod/main.cpp apps/tripod/cli_util.cpp)
 target_link_libraries(tripod PRIVATE tripod_io CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(tripod PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
-add_executable(example_01_kinematics examples/01_kinematics.cpp)
-target_link_libraries(example_01_kinematics PRIVATE tripod_core)
+foreach(ex 01_kinematics 02_volume_study)
+  add_executable(example_${ex} examples/${ex}.cpp)
+  target_link_libraries(example_${ex} PRIVATE tripod_core)
+endforeach()
 
 if(TRIPOD_BUILD_TESTS)
   enable_testing()

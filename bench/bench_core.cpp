@@ -1,0 +1,90 @@
+// Speed of the core: kinematics, positioning, service area. Run: build/bin/bench_core
+#include <benchmark/benchmark.h>
+
+#include <random>
+#include <vector>
+
+#include "tripod/positioning.hpp"
+#include "tripod/workspace.hpp"
+
+using namespace tripod;
+
+namespace {
+
+const Robot& robot() {
+  static const Robot r = *make_robot(paper_spec());
+  return r;
+}
+
+// poses inside the service area, seeded
+const std::vector<Pose>& poses() {
+  static const std::vector<Pose> ps = [] {
+    std::vector<Pose> out;
+    std::mt19937_64 rng(1);
+    std::uniform_real_distribution<double> ux(-1.1, 1.1), uy(0.1, 1.7), uz(-1.2, 1.6);
+    while (out.size() < 1024) {
+      const Vec3 p(ux(rng), uy(rng), uz(rng));
+      const IntervalSet f = feasible_phi(robot(), p);
+      if (!f.is_empty()) out.push_back(Pose{p, 0.5 * (f[0].lo + f[0].hi)});
+    }
+    return out;
+  }();
+  return ps;
+}
+
+void BM_InverseKinematics(benchmark::State& st) {
+  const auto& ps = poses();
+  size_t i = 0;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(inverse_kinematics(robot(), ps[i++ & 1023]));
+  }
+}
+BENCHMARK(BM_InverseKinematics);
+
+void BM_ForwardKinematics(benchmark::State& st) {
+  std::vector<Lengths> ls;
+  for (const auto& q : poses()) ls.push_back(inverse_kinematics(robot(), q));
+  size_t i = 0;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(forward_kinematics(robot(), ls[i++ & 1023]));
+  }
+}
+BENCHMARK(BM_ForwardKinematics);
+
+void BM_Jacobian(benchmark::State& st) {
+  const auto& ps = poses();
+  size_t i = 0;
+  for (auto _ : st) benchmark::DoNotOptimize(jacobian(robot(), ps[i++ & 1023]));
+}
+BENCHMARK(BM_Jacobian);
+
+void BM_Contains(benchmark::State& st) {
+  const auto& ps = poses();
+  size_t i = 0;
+  for (auto _ : st) benchmark::DoNotOptimize(contains(robot(), ps[i++ & 1023].p_OM));
+}
+BENCHMARK(BM_Contains);
+
+void BM_PositionReachable(benchmark::State& st) {
+  const auto& ps = poses();
+  const Lengths l0{1.400, 1.500, 1.352, 0.903};
+  size_t i = 0;
+  for (auto _ : st) benchmark::DoNotOptimize(position(robot(), l0, ps[i++ & 1023].p_OM));
+}
+BENCHMARK(BM_PositionReachable)->Unit(benchmark::kMicrosecond);
+
+void BM_PositionUnreachable(benchmark::State& st) {
+  const Lengths l0{1.400, 1.500, 1.352, 0.903};
+  for (auto _ : st) benchmark::DoNotOptimize(position(robot(), l0, Vec3(0.3, 1.5, -0.7)));
+}
+BENCHMARK(BM_PositionUnreachable)->Unit(benchmark::kMillisecond);
+
+// the service-area volume with its error estimate, n = 256 (the default): well inside 0.5 %
+void BM_Volume(benchmark::State& st) {
+  for (auto _ : st) benchmark::DoNotOptimize(volume(robot(), std::nullopt, static_cast<int>(st.range(0))));
+}
+BENCHMARK(BM_Volume)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
