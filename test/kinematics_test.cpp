@@ -80,7 +80,9 @@ TEST(Kinematics, RoundTripOverTheServiceArea) {
   }
   EXPECT_LT(worst_p, 1e-9);
   EXPECT_LT(worst_phi, 1e-9);
-  RecordProperty("worst_position_error_m", std::to_string(worst_p));
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", worst_p);
+  RecordProperty("worst_position_error_m", buf);
   RecordProperty("mirror_branch_poses", mirror);
 }
 
@@ -98,6 +100,21 @@ TEST(Kinematics, MirrorBranchIsTheReflectionThroughThePlaneABC) {
   const double c = std::cos(w->phi), s = std::sin(w->phi);
   EXPECT_NEAR(w->p_OM.y() * c + w->p_OM.z() * s, -(m->p_OM.y() * c + m->p_OM.z() * s), 1e-12);
   EXPECT_NEAR(w->p_OM.x(), m->p_OM.x(), 1e-15);
+}
+
+TEST(Kinematics, RoundTripOnTheMirrorBranch) {
+  // the service area's poses reflected through the plane of A, B, C
+  const Robot& r = paper_robot();
+  double worst = 0;
+  for (const Pose& q : test::sample_poses(r, 10000, 43)) {
+    const Vec3 n(0, std::cos(q.phi), std::sin(q.phi));
+    const Pose m{q.p_OM - 2 * n.dot(q.p_OM) * n, q.phi};
+    ASSERT_EQ(branch_of(r, m), Branch::mirror);
+    auto f = forward_kinematics(r, inverse_kinematics(r, m), Branch::mirror);
+    ASSERT_TRUE(f.ok());
+    worst = std::max({worst, (f->p_OM - m.p_OM).norm(), std::abs(f->phi - m.phi)});
+  }
+  EXPECT_LT(worst, 1e-9);
 }
 
 TEST(Kinematics, LengthsThatCannotBeAssembled) {
