@@ -29,6 +29,11 @@ add_library(tripod_core
   src/workspace.cpp
   src/positioning.cpp
   src/identify.cpp
+  src/dynamics.cpp
+  src/motion.cpp
+  src/analysis.cpp
+  src/topp.cpp
+  src/planner.cpp
 )
 target_include_directories(tripod_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # the core never reads errno: let sqrt be one instruction instead of a call guarded by a check

@@ -4,6 +4,8 @@
 
 #include <boost/math/tools/minima.hpp>
 
+#include "tripod/dynamics.hpp"
+
 namespace tripod {
 
 double positioning_cost(const Robot& r, const Lengths& l0, const Vec3& p, double phi) {
@@ -11,10 +13,41 @@ double positioning_cost(const Robot& r, const Lengths& l0, const Vec3& p, double
   return (l[0] - l0[0]) * (l[0] - l0[0]) + (l[3] - l0[3]) * (l[3] - l0[3]);
 }
 
-std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3& p) {
+IntervalSet static_force_windows(const Robot& r, const Vec3& p, const IntervalSet& windows, double payload,
+                                 double fraction) {
+  auto ok = [&](double phi) {
+    auto F = inverse_dynamics(r, Pose{p, phi}, Vec4::Zero(), payload);
+    return F.ok() && F->cwiseAbs().maxCoeff() <= fraction * r.spec.force_max;
+  };
+  IntervalSet out;
+  for (const auto& iv : windows) {
+    const int n = std::max(2, static_cast<int>(std::ceil(iv.length() / 0.002)));
+    auto edge = [&](double in, double outside) {
+      for (int k = 0; k < 60; ++k) {
+        const double m = 0.5 * (in + outside);
+        (ok(m) ? in : outside) = m;
+      }
+      return in;
+    };
+    double start = 0;
+    bool inside = false;
+    double prev = iv.lo;
+    for (int k = 0; k <= n; ++k) {
+      const double phi = iv.lo + iv.length() * k / n;
+      const bool o = ok(phi);
+      if (o && !inside) start = k == 0 ? phi : edge(phi, prev), inside = true;
+      if (!o && inside) out.add(start, edge(prev, phi)), inside = false;
+      prev = phi;
+    }
+    if (inside) out.add(start, iv.hi);
+  }
+  return out;
+}
+
+std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3& p, const IntervalSet* windows) {
   // keep clear of the window ends by a hair so the result passes the strict limit check
   constexpr double kInset = 1e-10;
-  const IntervalSet f = feasible_phi(r, p);
+  const IntervalSet f = windows ? *windows : feasible_phi(r, p);
   std::optional<double> best;
   double best_cost = 0;
   auto consider = [&](double ph) {
@@ -48,10 +81,14 @@ std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3&
   return best;
 }
 
-Outcome<Positioning> position(const Robot& r, const Lengths& l0, const Vec3& p) {
+Outcome<Positioning> position(const Robot& r, const Lengths& l0, const Vec3& p, const PositioningOptions& opt) {
   for (double v : l0)
     if (!std::isfinite(v)) return Error{Error::Code::invalid_argument, "start lengths must be finite"};
   if (!p.allFinite()) return Error{Error::Code::invalid_argument, "the target must be finite"};
+  if (!(opt.hold_fraction > 0 && opt.hold_fraction <= 1))
+    return Error{Error::Code::invalid_argument, "the hold fraction must be in (0, 1]"};
+  if (opt.hold_payload && !(*opt.hold_payload >= 0 && std::isfinite(*opt.hold_payload)))
+    return Error{Error::Code::invalid_argument, "the held payload must be >= 0"};
   Positioning out;
   out.target = p;
   Vec3 goal = p;
@@ -67,10 +104,21 @@ Outcome<Positioning> position(const Robot& r, const Lengths& l0, const Vec3& p) 
     phi = optimal_phi(r, l0, goal);
     if (!phi) return Error{Error::Code::internal, "the nearest reachable point has no feasible tilt"};
   }
+  if (opt.hold_payload) {
+    // only the tilts at which the links hold the payload at rest
+    const IntervalSet w = static_force_windows(r, goal, feasible_phi(r, goal), *opt.hold_payload, opt.hold_fraction);
+    if (auto held = optimal_phi(r, l0, goal, &w)) {
+      phi = held;
+    } else {
+      out.force_limited = true;  // every reachable tilt overloads a link: eq. 4's tilt is kept, flagged
+      out.reachable = false;
+    }
+  }
   out.nearest = goal;
   out.pose = Pose{goal, *phi};
   out.l = inverse_kinematics(r, out.pose);
   out.cost = positioning_cost(r, l0, goal, *phi);
+  if (auto F = inverse_dynamics(r, out.pose, Vec4::Zero(), opt.hold_payload.value_or(0))) out.static_force = *F;
   // the promise: never a configuration past a limit (optimal_phi verified it; this guards the guard)
   if (!check_limits(r, out.pose, out.l).empty())
     return Error{Error::Code::internal, "positioning produced a configuration past a limit"};

@@ -1,0 +1,45 @@
+#pragma once
+//! Dynamics of eq. 3: two lumped masses, m (+ payload) at the gripper M and m_A at hinge A, massless
+//! links. With q = (x, y, z, phi), Lagrange's equations give
+//!   Mq qdd + G(q) = J(q)^T F,   Mq = diag(m, m, m, m_A OA^2),   G = (0, 0, m g, -m_A g OA sin phi),
+//! J = dl/dq (kinematics.hpp), F the link forces [N], F > 0 extending the link. There are no velocity
+//! terms in these coordinates (docs/model.md).
+
+#include <functional>
+#include <vector>
+
+#include "tripod/kinematics.hpp"
+
+namespace tripod {
+
+//! Mass at M [kg]: m plus the payload.
+double gripper_mass(const Robot& r, double payload);
+
+//! Link forces that realise acceleration qdd at pose q. Fails (singular) where J^T cannot be inverted.
+Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, double payload = 0);
+
+//! Acceleration qdd from link forces F at pose q (defined everywhere: J^T F needs no inverse).
+Vec4 forward_dynamics(const Robot& r, const Pose& q, const Vec4& F, double payload = 0);
+
+//! Potential energy [J] (zero at z = 0 and A level with O) and kinetic energy [J].
+double potential_energy(const Robot& r, const Pose& q, double payload = 0);
+double kinetic_energy(const Robot& r, const Vec4& qd, double payload = 0);
+
+//! The mechanism's state for simulation: pose and its rates.
+struct DynState {
+  double t = 0;
+  Vec4 q = Vec4::Zero();   //!< (x, y, z, phi)
+  Vec4 qd = Vec4::Zero();
+};
+
+//! Integrates eq. 3 from `start` to t_end under forces F(t, state), with Boost.Odeint's
+//! Runge-Kutta-Dormand-Prince 5(4) and error control (abs_tol, rel_tol), recording a state every
+//! `dt_out` [s]. Returns the recorded states, the first being `start`.
+std::vector<DynState> simulate(const Robot& r, const DynState& start, double t_end, double dt_out,
+                               const std::function<Vec4(double, const DynState&)>& forces, double payload = 0,
+                               double abs_tol = 1e-10, double rel_tol = 1e-10);
+
+//! One fixed step of the classical Runge-Kutta scheme (4th order), for fast fixed-rate simulation.
+DynState rk4_step(const Robot& r, const DynState& s, double h, const Vec4& F, double payload = 0);
+
+}  // namespace tripod

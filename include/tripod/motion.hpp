@@ -1,0 +1,74 @@
+#pragma once
+//! Motion laws (section 5 and 6): trajectories that give, at any time, the link lengths and the
+//! gripper pose with their first and second derivatives, analytically.
+
+#include <string>
+#include <vector>
+
+#include "tripod/kinematics.hpp"
+
+namespace tripod {
+
+//! The laws. link_sine: eq. 5 in link space. line_cubic: the straight line M0 -> Mk with eq. 14's
+//! cubic timing (phi by eq. 17, the same cubic). line_soft: the straight line with a quintic timing,
+//! zero velocity and acceleration at both ends (phi with the same quintic). fastest: the link-space
+//! straight line of link_sine with the time-optimal timing (topp.hpp).
+enum class Law { link_sine, line_cubic, line_soft, fastest };
+const char* law_name(Law law);
+bool parse_law(const std::string& s, Law& law);
+
+//! A normalised timing s(tau) on tau in [0, 1], s(0) = 0, s(1) = 1, with its derivatives d/dtau.
+struct Timing {
+  double s, ds, dds;
+};
+Timing sine_timing(double tau);     //!< eq. 5: tau - sin(2 pi tau) / (2 pi)
+Timing cubic_timing(double tau);    //!< eq. 14: 3 tau^2 - 2 tau^3
+Timing quintic_timing(double tau);  //!< 10 tau^3 - 15 tau^4 + 6 tau^5
+
+//! The state of a move at time t.
+struct MotionState {
+  double t = 0;
+  Lengths l{}, ld{}, ldd{};          //!< link lengths [m] and their rates [m/s], [m/s^2]
+  Pose q;                            //!< gripper pose
+  Vec4 qd = Vec4::Zero(), qdd = Vec4::Zero();  //!< (x, y, z, phi) rates
+  bool ok = true;                    //!< false where the pose could not be found (not assemblable, singular)
+};
+
+//! l_ddot from pose, rates and accelerations: ldd = J qdd + c(q, qd), c the velocity-product terms.
+Vec4 length_accelerations(const Robot& r, const Pose& q, const Vec4& qd, const Vec4& qdd);
+
+//! A piecewise-constant-acceleration timing s(t) (the time-optimal one): knots s_k, rates sd_k.
+struct TabulatedTiming {
+  std::vector<double> t, s, sd, sdd;  //!< knot times, positions, rates; sdd per segment
+  Timing at(double time) const;       //!< s, ds/dt, d2s/dt2 (not normalised by T)
+};
+
+//! A move from l0 (pose q0) to lk (pose qk) in time T by one law.
+class Trajectory {
+ public:
+  //! Link-space law (link_sine): every link from l0 to lk.
+  static Trajectory link_space(const Robot& r, const Lengths& l0, const Lengths& lk, double T);
+  //! Line law (line_cubic, line_soft): the gripper along q0 -> qk (tilt by the same timing).
+  static Trajectory line(const Robot& r, Law law, const Pose& q0, const Pose& qk, double T);
+  //! Link-space line with a tabulated timing (fastest).
+  static Trajectory link_space_timed(const Robot& r, const Lengths& l0, const Lengths& lk, TabulatedTiming timing);
+
+  Law law() const { return law_; }
+  double duration() const { return T_; }
+  MotionState at(double t) const;
+  const Lengths& l0() const { return l0_; }
+  const Lengths& lk() const { return lk_; }
+  const Pose& q0() const { return q0_; }
+  const Pose& qk() const { return qk_; }
+
+ private:
+  const Robot* r_ = nullptr;
+  Law law_ = Law::link_sine;
+  double T_ = 1;
+  Lengths l0_{}, lk_{};
+  Pose q0_, qk_;
+  Branch branch_ = Branch::working;
+  TabulatedTiming tab_;
+};
+
+}  // namespace tripod

@@ -1,0 +1,63 @@
+#pragma once
+//! Planning one move: positioning (eq. 4), a law, the checks over the whole duration, and the least
+//! feasible duration.
+
+#include <optional>
+#include <string>
+
+#include "tripod/analysis.hpp"
+#include "tripod/positioning.hpp"
+#include "tripod/topp.hpp"
+
+namespace tripod {
+
+//! How the line laws end the tilt: eq. 17 with its factor mu (phi(T) = 12 phi0 / (12 + mu)), or on
+//! the optimal tilt of eq. 4 (the mu that does so is reported).
+enum class PhiLaw { eq17, positioning };
+
+struct PlanOptions {
+  Law law = Law::link_sine;
+  PhiLaw phi_law = PhiLaw::positioning;
+  double mu = 0;                    //!< eq. 17's factor (phi_law eq17)
+  std::optional<double> T;          //!< duration [s]; nullopt: the least feasible one (auto)
+  double payload = 0;               //!< carried mass [kg]
+  double dt = 0.01;                 //!< sampling step of the checks [s]
+  //! Beyond eq. 4: choose the end tilt among those where the links hold the payload at rest within
+  //! their force limit (PositioningOptions::hold_payload).
+  bool hold_forces = false;
+  double hold_fraction = 1.0;       //!< ... within this fraction of force_max
+};
+
+struct Plan {
+  Law law = Law::link_sine;
+  Positioning positioning;          //!< the end configuration (for the nearest point if unreachable)
+  bool target_reachable = true;
+  Pose q0, qk;                      //!< start and end poses
+  Lengths l0{}, lk{};
+  double mu = 0;                    //!< eq. 17's factor in effect (line laws)
+  bool mu_defined = true;           //!< false when phi(T) = 0 (no mu gives it)
+  double T = 0;
+  bool T_auto = false;
+  std::optional<double> least_T;    //!< the least feasible duration, if any [s]
+  std::string least_T_note;         //!< why there is none, or how it was found
+  Trajectory trajectory;
+  Analysis analysis;
+  std::optional<LineAngles> angles; //!< line laws
+  std::optional<ToppResult> topp;   //!< fastest
+};
+
+//! Plans a move from lengths l0 to target p_OM. Errors: invalid_argument (non-finite input, l0 that
+//! cannot be assembled, T <= 0, dt <= 0, payload < 0), and the failures of the fastest law.
+Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& p_OM, const PlanOptions& opt);
+
+//! The point of the segment from -> to farthest along it (by a 200-step scan refined by bisection)
+//! that the machine reaches and holds at rest with `payload` (positioning with hold_payload);
+//! nullopt when none is. Used to carry on with the nearest feasible case of a target that is not.
+std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const Vec3& from, const Vec3& to, double payload,
+                                      double fraction = 1.0);
+
+//! The least T for which the law's trajectory between the same ends is feasible (bisection; the path
+//! does not depend on T, so limits of the service area make every T infeasible: nullopt then).
+std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, double dt, std::string* note);
+
+}  // namespace tripod

@@ -1,0 +1,102 @@
+#include "tripod/dynamics.hpp"
+
+#include <cmath>
+
+#include <Eigen/LU>
+#include <boost/numeric/odeint.hpp>
+
+namespace tripod {
+
+double gripper_mass(const Robot& r, double payload) { return r.spec.m + payload; }
+
+namespace {
+
+Vec4 mass_diag(const Robot& r, double payload) {
+  const double m = gripper_mass(r, payload);
+  return Vec4(m, m, m, r.spec.m_A * r.spec.OA * r.spec.OA);
+}
+
+Vec4 gravity_terms(const Robot& r, const Pose& q, double payload) {
+  const double g = r.spec.gravity;
+  return Vec4(0, 0, gripper_mass(r, payload) * g, -r.spec.m_A * g * r.spec.OA * std::sin(q.phi));
+}
+
+Pose pose_of(const Vec4& q) { return Pose{q.head<3>(), q[3]}; }
+
+}  // namespace
+
+Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, double payload) {
+  if (!q.p_OM.allFinite() || !std::isfinite(q.phi) || !qdd.allFinite() || !std::isfinite(payload) || payload < 0)
+    return Error{Error::Code::invalid_argument, "dynamics: pose, accelerations and payload must be finite (payload >= 0)"};
+  const Singularity s = singularity(r, q);
+  if (s.singular) return Error{Error::Code::singular, "dynamics: singular pose, the link forces are not determined"};
+  const Mat4 J = jacobian(r, q);
+  const Vec4 rhs = mass_diag(r, payload).cwiseProduct(qdd) + gravity_terms(r, q, payload);
+  // J^T is block lower-triangular: F4 from the tilt row after F1..F3 from the gripper's three rows
+  const Eigen::Matrix3d Et = J.block<3, 3>(0, 0).transpose();
+  Vec4 F;
+  F.head<3>() = Et.inverse() * rhs.head<3>();
+  F[3] = (rhs[3] - J(0, 3) * F[0]) / J(3, 3);
+  return F;
+}
+
+Vec4 forward_dynamics(const Robot& r, const Pose& q, const Vec4& F, double payload) {
+  const Mat4 J = jacobian(r, q);
+  return (J.transpose() * F - gravity_terms(r, q, payload)).cwiseQuotient(mass_diag(r, payload));
+}
+
+double potential_energy(const Robot& r, const Pose& q, double payload) {
+  const double g = r.spec.gravity;
+  return gripper_mass(r, payload) * g * q.p_OM.z() + r.spec.m_A * g * r.spec.OA * std::cos(q.phi);
+}
+
+double kinetic_energy(const Robot& r, const Vec4& qd, double payload) {
+  return 0.5 * mass_diag(r, payload).dot(qd.cwiseProduct(qd));
+}
+
+DynState rk4_step(const Robot& r, const DynState& s, double h, const Vec4& F, double payload) {
+  auto acc = [&](const Vec4& q) { return forward_dynamics(r, pose_of(q), F, payload); };
+  const Vec4 k1v = acc(s.q), k1q = s.qd;
+  const Vec4 k2v = acc(s.q + 0.5 * h * k1q), k2q = s.qd + 0.5 * h * k1v;
+  const Vec4 k3v = acc(s.q + 0.5 * h * k2q), k3q = s.qd + 0.5 * h * k2v;
+  const Vec4 k4v = acc(s.q + h * k3q), k4q = s.qd + h * k3v;
+  DynState o;
+  o.t = s.t + h;
+  o.q = s.q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q);
+  o.qd = s.qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+  return o;
+}
+
+std::vector<DynState> simulate(const Robot& r, const DynState& start, double t_end, double dt_out,
+                               const std::function<Vec4(double, const DynState&)>& forces, double payload,
+                               double abs_tol, double rel_tol) {
+  namespace ode = boost::numeric::odeint;
+  using State = std::array<double, 8>;
+  auto rhs = [&](const State& x, State& dx, double t) {
+    DynState s;
+    s.t = t;
+    for (int i = 0; i < 4; ++i) s.q[i] = x[i], s.qd[i] = x[4 + i];
+    const Vec4 a = forward_dynamics(r, pose_of(s.q), forces(t, s), payload);
+    for (int i = 0; i < 4; ++i) dx[i] = x[4 + i], dx[4 + i] = a[i];
+  };
+  State x{};
+  for (int i = 0; i < 4; ++i) x[i] = start.q[i], x[4 + i] = start.qd[i];
+  std::vector<DynState> out{start};
+  auto stepper = ode::make_dense_output(abs_tol, rel_tol, ode::runge_kutta_dopri5<State>());
+  const int n = static_cast<int>(std::ceil((t_end - start.t) / dt_out - 1e-9));
+  std::vector<double> times;
+  for (int k = 1; k <= n; ++k) times.push_back(std::min(start.t + k * dt_out, t_end));
+  auto observer = [&](const State& xs, double t) {
+    if (t <= start.t) return;
+    DynState s;
+    s.t = t;
+    for (int i = 0; i < 4; ++i) s.q[i] = xs[i], s.qd[i] = xs[4 + i];
+    out.push_back(s);
+  };
+  std::vector<double> all{start.t};
+  all.insert(all.end(), times.begin(), times.end());
+  ode::integrate_times(stepper, rhs, x, all.begin(), all.end(), dt_out / 10, observer);
+  return out;
+}
+
+}  // namespace tripod

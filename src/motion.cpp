@@ -1,0 +1,138 @@
+#include "tripod/motion.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace tripod {
+
+const char* law_name(Law law) {
+  switch (law) {
+    case Law::link_sine: return "link-sine";
+    case Law::line_cubic: return "line-cubic";
+    case Law::line_soft: return "line-soft";
+    case Law::fastest: return "fastest";
+  }
+  return "?";
+}
+
+bool parse_law(const std::string& s, Law& law) {
+  for (Law l : {Law::link_sine, Law::line_cubic, Law::line_soft, Law::fastest})
+    if (s == law_name(l)) return law = l, true;
+  return false;
+}
+
+Timing sine_timing(double tau) {
+  const double w = 2 * std::numbers::pi;
+  return {tau - std::sin(w * tau) / w, 1 - std::cos(w * tau), w * std::sin(w * tau)};
+}
+
+Timing cubic_timing(double tau) {
+  return {tau * tau * (3 - 2 * tau), 6 * tau * (1 - tau), 6 - 12 * tau};
+}
+
+Timing quintic_timing(double tau) {
+  const double t2 = tau * tau, t3 = t2 * tau;
+  return {t3 * (10 - 15 * tau + 6 * t2), 30 * t2 * (1 - 2 * tau + t2), 60 * tau * (1 - 3 * tau + 2 * t2)};
+}
+
+Timing TabulatedTiming::at(double time) const {
+  if (t.empty()) return {0, 0, 0};
+  if (time <= t.front()) return {s.front(), sd.front(), sdd.empty() ? 0 : sdd.front()};
+  if (time >= t.back()) return {s.back(), sd.back(), 0};
+  const size_t k = static_cast<size_t>(std::upper_bound(t.begin(), t.end(), time) - t.begin()) - 1;
+  const double h = time - t[k];
+  return {s[k] + sd[k] * h + 0.5 * sdd[k] * h * h, sd[k] + sdd[k] * h, sdd[k]};
+}
+
+Vec4 length_accelerations(const Robot& r, const Pose& q, const Vec4& qd, const Vec4& qdd) {
+  const double OA = r.spec.OA, s = std::sin(q.phi), c = std::cos(q.phi);
+  const Vec3 A(0, -OA * s, OA * c), dA(0, -OA * c, -OA * s);  // A, dA/dphi; d2A/dphi2 = -A
+  const Vec3 Md = qd.head<3>(), Mdd = qdd.head<3>();
+  const double ph = qd[3], phh = qdd[3];
+  const Vec3 Ad = dA * ph, Add = dA * phh - A * ph * ph;
+  // l = |r|: ldd = e . rdd + (|rd|^2 - (e . rd)^2) / l
+  auto second = [](const Vec3& rv, const Vec3& rd, const Vec3& rdd) {
+    const double l = rv.norm();
+    const Vec3 e = rv / l;
+    const double ed = e.dot(rd);
+    return e.dot(rdd) + (rd.squaredNorm() - ed * ed) / l;
+  };
+  return Vec4(second(q.p_OM - A, Md - Ad, Mdd - Add), second(q.p_OM - p_OB(r), Md, Mdd),
+              second(q.p_OM - p_OC(r), Md, Mdd), second(A - p_OD(r), Ad, Add));
+}
+
+Trajectory Trajectory::link_space(const Robot& r, const Lengths& l0, const Lengths& lk, double T) {
+  Trajectory tr;
+  tr.r_ = &r, tr.law_ = Law::link_sine, tr.T_ = T, tr.l0_ = l0, tr.lk_ = lk;
+  if (auto q = forward_kinematics(r, l0)) tr.q0_ = *q;
+  if (auto q = forward_kinematics(r, lk)) tr.qk_ = *q;
+  return tr;
+}
+
+Trajectory Trajectory::line(const Robot& r, Law law, const Pose& q0, const Pose& qk, double T) {
+  Trajectory tr;
+  tr.r_ = &r, tr.law_ = law, tr.T_ = T, tr.q0_ = q0, tr.qk_ = qk;
+  tr.l0_ = inverse_kinematics(r, q0);
+  tr.lk_ = inverse_kinematics(r, qk);
+  return tr;
+}
+
+Trajectory Trajectory::link_space_timed(const Robot& r, const Lengths& l0, const Lengths& lk, TabulatedTiming timing) {
+  Trajectory tr = link_space(r, l0, lk, timing.t.empty() ? 0 : timing.t.back());
+  tr.law_ = Law::fastest;
+  tr.tab_ = std::move(timing);
+  return tr;
+}
+
+MotionState Trajectory::at(double t) const {
+  MotionState m;
+  m.t = t;
+  const double tc = std::clamp(t, 0.0, T_);
+  if (law_ == Law::link_sine || law_ == Law::fastest) {
+    // link space: s(t) scales every link's change; the pose by forward kinematics
+    Timing tm;
+    if (law_ == Law::link_sine) {
+      const Timing n = sine_timing(T_ > 0 ? tc / T_ : 1);
+      tm = {n.s, n.ds / T_, n.dds / (T_ * T_)};
+    } else {
+      tm = tab_.at(tc);
+    }
+    if (t < 0 || t > T_) tm.ds = tm.dds = 0;
+    Vec4 ld, ldd;
+    for (int i = 0; i < 4; ++i) {
+      const double d = lk_[i] - l0_[i];
+      m.l[i] = l0_[i] + d * tm.s;
+      m.ld[i] = d * tm.ds;
+      m.ldd[i] = d * tm.dds;
+      ld[i] = m.ld[i];
+      ldd[i] = m.ldd[i];
+    }
+    auto q = forward_kinematics(*r_, m.l, branch_);
+    if (!q) return m.ok = false, m;
+    m.q = *q;
+    auto Ji = inverse_jacobian(*r_, m.q);
+    if (!Ji) return m.ok = false, m;
+    m.qd = *Ji * ld;
+    // J qdd = ldd - c(q, qd), c = ldd at qdd = 0
+    m.qdd = *Ji * (ldd - length_accelerations(*r_, m.q, m.qd, Vec4::Zero()));
+    return m;
+  }
+  // the straight line: the gripper and the tilt by one timing
+  const Timing n = law_ == Law::line_cubic ? cubic_timing(T_ > 0 ? tc / T_ : 1) : quintic_timing(T_ > 0 ? tc / T_ : 1);
+  const double s = n.s;
+  const double ds = (t < 0 || t > T_) ? 0 : n.ds / T_;
+  const double dds = (t < 0 || t > T_) ? 0 : n.dds / (T_ * T_);
+  Vec4 dq;
+  dq << qk_.p_OM - q0_.p_OM, qk_.phi - q0_.phi;
+  m.q = Pose{q0_.p_OM + s * dq.head<3>(), q0_.phi + s * dq[3]};
+  m.qd = ds * dq;
+  m.qdd = dds * dq;
+  m.l = inverse_kinematics(*r_, m.q);
+  const Vec4 ld = jacobian(*r_, m.q) * m.qd;
+  const Vec4 ldd = length_accelerations(*r_, m.q, m.qd, m.qdd);
+  for (int i = 0; i < 4; ++i) m.ld[i] = ld[i], m.ldd[i] = ldd[i];
+  return m;
+}
+
+}  // namespace tripod

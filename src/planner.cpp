@@ -1,0 +1,142 @@
+#include "tripod/planner.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+namespace tripod {
+
+namespace {
+
+Trajectory make_trajectory(const Robot& r, Law law, const Plan& p, double T) {
+  if (law == Law::link_sine) return Trajectory::link_space(r, p.l0, p.lk, T);
+  return Trajectory::line(r, law, p.q0, p.qk, T);
+}
+
+// the geometric limits (service area) do not depend on T
+bool geometric(const TrajectoryViolation& v) {
+  using K = TrajectoryViolation::Kind;
+  return v.kind == K::too_short || v.kind == K::too_long || v.kind == K::hinge || v.kind == K::pose;
+}
+
+std::string short_reason(const TrajectoryViolation& v) {
+  using K = TrajectoryViolation::Kind;
+  char buf[120];
+  switch (v.kind) {
+    case K::force: std::snprintf(buf, sizeof buf, "link %d force past its limit by %.0f N", v.link, v.amount); break;
+    case K::hinge: std::snprintf(buf, sizeof buf, "hinge %s past its limit by %.4f rad", hinge_name(v.hinge), v.amount); break;
+    case K::too_short: std::snprintf(buf, sizeof buf, "link %d too short by %.4f m", v.link, v.amount); break;
+    case K::too_long: std::snprintf(buf, sizeof buf, "link %d too long by %.4f m", v.link, v.amount); break;
+    case K::speed: std::snprintf(buf, sizeof buf, "rod %d too fast by %.4f m/s", v.link, v.amount); break;
+    case K::pose: std::snprintf(buf, sizeof buf, "no pose"); break;
+  }
+  return buf;
+}
+
+}  // namespace
+
+std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, double dt, std::string* note) {
+  if (p.law == Law::fastest) {
+    if (note) *note = "the fastest law is its own least duration";
+    return p.T;
+  }
+  // geometry first: a path outside the service area stays outside at every T
+  const Analysis slow = analyse(r, make_trajectory(r, p.law, p, 1e4), payload, 1e4 / 400);
+  for (const auto& v : slow.violations)
+    if (geometric(v)) {
+      if (note) *note = "no duration: the path leaves the service area (" + short_reason(v) + ")";
+      return std::nullopt;
+    }
+  if (!slow.feasible) {
+    if (note) *note = "no duration: even a very slow move breaks a limit (" + short_reason(slow.violations[0]) + ")";
+    return std::nullopt;
+  }
+  auto ok = [&](double T) { return feasible(r, make_trajectory(r, p.law, p, T), payload, dt); };
+  double hi = 1.0;
+  while (!ok(hi) && hi < 1e4) hi *= 2;
+  double lo = hi / 2;
+  while (ok(lo) && lo > 1e-3) hi = lo, lo /= 2;
+  for (int k = 0; k < 50 && hi - lo > 1e-6 * hi; ++k) {
+    const double m = 0.5 * (lo + hi);
+    (ok(m) ? hi : lo) = m;
+  }
+  if (note) *note = "bisection to 1e-6 relative, each trial checked on the plan's samples";
+  return hi;
+}
+
+std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const Vec3& from, const Vec3& to, double payload,
+                                      double fraction) {
+  PositioningOptions popt;
+  popt.hold_payload = payload;
+  popt.hold_fraction = fraction;
+  auto ok = [&](double s) {
+    auto p = position(r, l0, from + s * (to - from), popt);
+    return p.ok() && p->reachable;
+  };
+  const int n = 200;
+  int last = -1;
+  for (int k = n; k >= 0 && last < 0; --k)
+    if (ok(static_cast<double>(k) / n)) last = k;
+  if (last < 0) return std::nullopt;
+  double a = static_cast<double>(last) / n;
+  if (last < n) {
+    double b = static_cast<double>(last + 1) / n;
+    for (int k = 0; k < 50; ++k) {
+      const double m = 0.5 * (a + b);
+      (ok(m) ? a : b) = m;
+    }
+  }
+  return from + a * (to - from);
+}
+
+Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const PlanOptions& opt) {
+  if (opt.T && !(*opt.T > 0 && std::isfinite(*opt.T))) return Error{Error::Code::invalid_argument, "T must be positive"};
+  if (!(opt.dt > 0 && std::isfinite(opt.dt))) return Error{Error::Code::invalid_argument, "dt must be positive"};
+  if (!(opt.payload >= 0 && std::isfinite(opt.payload))) return Error{Error::Code::invalid_argument, "payload must be >= 0"};
+  if (!std::isfinite(opt.mu) || opt.mu <= -12) return Error{Error::Code::invalid_argument, "mu must be finite and > -12"};
+  auto q0 = forward_kinematics(r, l0);
+  if (!q0) return Error{Error::Code::invalid_argument, "start lengths: " + q0.error().message};
+  PositioningOptions popt;
+  if (opt.hold_forces) popt.hold_payload = opt.payload, popt.hold_fraction = opt.hold_fraction;
+  auto pos = position(r, l0, target, popt);
+  if (!pos) return pos.error();
+  Plan p;
+  p.law = opt.law;
+  p.positioning = *pos;
+  p.target_reachable = pos->reachable;
+  p.l0 = l0;
+  p.q0 = *q0;
+  p.qk = pos->pose;
+  p.lk = pos->l;
+  // the tilt law of the line laws
+  if (opt.law == Law::line_cubic || opt.law == Law::line_soft) {
+    if (opt.phi_law == PhiLaw::eq17) {
+      p.mu = opt.mu;
+      p.qk.phi = 12 * q0->phi / (12 + opt.mu);
+      p.lk = inverse_kinematics(r, p.qk);
+    } else {
+      p.mu_defined = std::abs(p.qk.phi) > 1e-12;
+      p.mu = p.mu_defined ? 12 * (q0->phi / p.qk.phi - 1) : 0;
+    }
+  }
+  if (opt.law == Law::fastest) {
+    auto tp = fastest_timing(r, p.l0, p.lk, opt.payload);
+    if (!tp) return tp.error();
+    p.topp = *tp;
+    p.T = tp->T;
+    p.trajectory = Trajectory::link_space_timed(r, p.l0, p.lk, tp->timing);
+    p.least_T = p.T;
+    p.least_T_note = "time-optimal along the link-space line";
+  } else {
+    p.least_T = least_feasible_T(r, p, opt.payload, opt.dt, &p.least_T_note);
+    p.T_auto = !opt.T;
+    if (opt.T) p.T = *opt.T;
+    else if (p.least_T) p.T = *p.least_T;
+    else p.T = 1e2;  // nothing feasible: analyse a slow move to show why
+    p.trajectory = make_trajectory(r, opt.law, p, p.T);
+  }
+  p.analysis = analyse(r, p.trajectory, opt.payload, opt.dt);
+  if (opt.law == Law::line_cubic || opt.law == Law::line_soft) p.angles = line_angles(r, p.q0, p.qk);
+  return p;
+}
+
+}  // namespace tripod

@@ -1,0 +1,170 @@
+#include "tripod/topp.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/LU>
+
+#include "tripod/analysis.hpp"
+#include "tripod/dynamics.hpp"
+
+namespace tripod {
+
+namespace {
+
+// a u + b x <= c
+struct Row {
+  double a, b, c;
+};
+
+// the constraints at one grid point: forces affine in (u, x), speeds as a bound on x
+struct Point {
+  std::array<Row, 8> force{};
+  double x_max = 0;
+  bool ok = true;
+  Vec4 fa, fb, fc;  // F = fa u + fb x + fc
+};
+
+// the interval of x for which some u satisfies the rows and lo <= x + 2 h u <= hi, x in [0, x_max]
+// (a two-variable linear programme, solved by enumerating the vertices of its polygon)
+bool x_range(const std::vector<Row>& rows, double& xlo, double& xhi) {
+  const double tol = 1e-9;
+  xlo = 1e300, xhi = -1e300;
+  const int n = static_cast<int>(rows.size());
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j) {
+      const double det = rows[i].a * rows[j].b - rows[j].a * rows[i].b;
+      if (std::abs(det) < 1e-14) continue;
+      const double u = (rows[i].c * rows[j].b - rows[j].c * rows[i].b) / det;
+      const double x = (rows[i].a * rows[j].c - rows[j].a * rows[i].c) / det;
+      bool feas = true;
+      for (const Row& r : rows)
+        if (r.a * u + r.b * x > r.c + tol * (1 + std::abs(r.c))) {
+          feas = false;
+          break;
+        }
+      if (!feas) continue;
+      xlo = std::min(xlo, x), xhi = std::max(xhi, x);
+    }
+  if (xlo > xhi) return false;
+  xlo = std::max(0.0, xlo);
+  return xlo <= xhi;
+}
+
+}  // namespace
+
+Outcome<ToppResult> fastest_timing(const Robot& r, const Lengths& l0, const Lengths& lk, double payload, int N,
+                                   double margin) {
+  Vec4 dl;
+  for (int i = 0; i < 4; ++i) dl[i] = lk[i] - l0[i];
+  if (dl.cwiseAbs().maxCoeff() < 1e-12) return Error{Error::Code::invalid_argument, "fastest: start and end are the same"};
+  const double h = 1.0 / N;
+  const double Fmax = r.spec.force_max * margin;
+  const double m = gripper_mass(r, payload);
+  const Vec4 Mdiag(m, m, m, r.spec.m_A * r.spec.OA * r.spec.OA);
+  // path geometry at each grid point: F = fa u + fb x + fc
+  std::vector<Point> pts(N + 1);
+  for (int k = 0; k <= N; ++k) {
+    Lengths l{};
+    for (int i = 0; i < 4; ++i) l[i] = l0[i] + dl[i] * k * h;
+    auto q = forward_kinematics(r, l);
+    Point& p = pts[k];
+    if (!q) return Error{Error::Code::not_reachable, "fastest: the link-space line leaves the assemblable lengths"};
+    auto Ji = inverse_jacobian(r, *q);
+    if (!Ji) return Error{Error::Code::singular, "fastest: the link-space line crosses a singular pose"};
+    const Vec4 qs = *Ji * dl;                                                       // dq/ds
+    const Vec4 qss = *Ji * (-length_accelerations(r, *q, qs, Vec4::Zero()));       // d2q/ds2 (l'' = 0)
+    const Mat4 JiT = Ji->transpose();
+    const Vec4 G(0, 0, m * r.spec.gravity, -r.spec.m_A * r.spec.gravity * r.spec.OA * std::sin(q->phi));
+    p.fa = JiT * Mdiag.cwiseProduct(qs);
+    p.fb = JiT * Mdiag.cwiseProduct(qss);
+    p.fc = JiT * G;
+    for (int i = 0; i < 4; ++i) {
+      p.force[2 * i] = {p.fa[i], p.fb[i], Fmax - p.fc[i]};
+      p.force[2 * i + 1] = {-p.fa[i], -p.fb[i], Fmax + p.fc[i]};
+    }
+    if (p.fc.cwiseAbs().maxCoeff() > Fmax)
+      return Error{Error::Code::not_reachable, "fastest: the static forces exceed the actuators' limit along the path"};
+  }
+  ToppResult res;
+  res.grid = N;
+  res.T_lower_any = 0;
+  for (int i = 0; i < 4; ++i) res.T_lower_any = std::max(res.T_lower_any, std::abs(dl[i]) / r.spec.speed_unloaded);
+  // speed limits: start unloaded, then from the forces of the last pass
+  std::vector<Vec4> F(N + 1, Vec4::Zero());
+  std::vector<double> x(N + 1, 0.0), u(N, 0.0);
+  double T_prev = -1;
+  for (int pass = 1; pass <= 8; ++pass) {
+    for (int k = 0; k <= N; ++k) {
+      double xm = 1e300;
+      for (int i = 0; i < 4; ++i) {
+        if (std::abs(dl[i]) < 1e-15) continue;
+        const double v = margin * speed_limit(r, pass == 1 ? 0.0 : F[k][i], dl[i]);
+        xm = std::min(xm, (v / dl[i]) * (v / dl[i]));
+      }
+      pts[k].x_max = xm;
+    }
+    // backward: controllable sets [klo, khi]
+    std::vector<double> klo(N + 1), khi(N + 1);
+    klo[N] = khi[N] = 0;
+    for (int k = N - 1; k >= 0; --k) {
+      std::vector<Row> rows(pts[k].force.begin(), pts[k].force.end());
+      rows.push_back({0, 1, pts[k].x_max});
+      rows.push_back({0, -1, 0});
+      rows.push_back({2 * h, 1, khi[k + 1]});
+      rows.push_back({-2 * h, -1, -klo[k + 1]});
+      if (!x_range(rows, klo[k], khi[k]))
+        return Error{Error::Code::not_reachable, "fastest: no timing keeps the forces within their limits"};
+    }
+    if (klo[0] > 1e-12) return Error{Error::Code::not_reachable, "fastest: the move cannot start from rest"};
+    // forward: the greatest acceleration that stays controllable
+    x[0] = 0;
+    for (int k = 0; k < N; ++k) {
+      double ulo = (klo[k + 1] - x[k]) / (2 * h), uhi = (khi[k + 1] - x[k]) / (2 * h);
+      for (const Row& row : pts[k].force) {
+        if (std::abs(row.a) < 1e-15) continue;
+        const double bound = (row.c - row.b * x[k]) / row.a;
+        if (row.a > 0) uhi = std::min(uhi, bound);
+        else ulo = std::max(ulo, bound);
+      }
+      u[k] = uhi >= ulo ? uhi : 0.5 * (ulo + uhi);  // rounding: the nearest to feasible
+      x[k + 1] = std::clamp(x[k] + 2 * h * u[k], klo[k + 1], khi[k + 1]);
+      u[k] = (x[k + 1] - x[k]) / (2 * h);
+    }
+    // forces along this profile, for the next pass's speed limits
+    for (int k = 0; k <= N; ++k) F[k] = pts[k].fa * (k < N ? u[k] : u[N - 1]) + pts[k].fb * x[k] + pts[k].fc;
+    double T = 0;
+    for (int k = 0; k < N; ++k) T += 2 * h / (std::sqrt(x[k]) + std::sqrt(x[k + 1]));
+    res.passes = pass;
+    if (std::abs(T - T_prev) < 1e-9 * T) break;
+    T_prev = T;
+  }
+  // the timing table and the bounds
+  TabulatedTiming& tab = res.timing;
+  double t = 0;
+  for (int k = 0; k <= N; ++k) {
+    tab.t.push_back(t);
+    tab.s.push_back(k * h);
+    tab.sd.push_back(std::sqrt(x[k]));
+    if (k < N) {
+      tab.sdd.push_back(u[k]);
+      t += 2 * h / (std::sqrt(x[k]) + std::sqrt(x[k + 1]));
+    }
+  }
+  res.T = t;
+  // speed limits alone (unmargined), trapezoidal in 1/sdot_max
+  double lb = 0;
+  for (int k = 0; k < N; ++k) {
+    auto vmax = [&](int j) {
+      double sm = 1e300;
+      for (int i = 0; i < 4; ++i)
+        if (std::abs(dl[i]) > 1e-15) sm = std::min(sm, speed_limit(r, F[j][i], dl[i]) / std::abs(dl[i]));
+      return sm;
+    };
+    lb += 0.5 * h * (1 / vmax(k) + 1 / vmax(k + 1));
+  }
+  res.T_lower_path = lb;
+  return res;
+}
+
+}  // namespace tripod
