@@ -7,6 +7,9 @@ set(TRIPOD_TESTS
   positioning_test
   identify_test
   robot_file_test
+  motion_test
+  dynamics_test
+  planner_test
 )
 foreach(t ${TRIPOD_TESTS})
   add_executable(${t} ${t}.cpp)

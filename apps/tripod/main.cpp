@@ -16,6 +16,7 @@
 #include "tripod/identify.hpp"
 #include "tripod/io/files.hpp"
 #include "tripod/io/robot_file.hpp"
+#include "tripod/planner.hpp"
 #include "tripod/positioning.hpp"
 #include "tripod/workspace.hpp"
 
@@ -118,7 +119,167 @@ std::string robot_text(const Robot& r, const VolumeResult& vr) {
   return t;
 }
 
+// ---- plan ------------------------------------------------------------------------------------------
+json violations_json(const std::vector<TrajectoryViolation>& vs) {
+  json a = json::array();
+  for (const auto& v : vs) {
+    json j{{"kind", kind_name(v.kind)}, {"link", v.link}, {"t_first", v.t_first}, {"t_worst", v.t_worst},
+           {"amount", v.amount}, {"message", describe(v)}};
+    if (v.kind == TrajectoryViolation::Kind::hinge) j["hinge"] = hinge_name(v.hinge);
+    a.push_back(j);
+  }
+  return a;
+}
+
+json plan_json(const Plan& p) {
+  const Analysis& a = p.analysis;
+  json times = json::array();
+  for (const auto& t : a.change_times) times.push_back(t);
+  std::string reason;
+  for (const auto& v : p.positioning.reasons) reason += (reason.empty() ? "" : "; ") + describe(v);
+  json j{{"law", law_name(p.law)},
+         {"feasible", a.feasible},
+         {"violations", violations_json(a.violations)},
+         {"T", p.T},
+         {"T_auto", p.T_auto},
+         {"least_T", p.least_T ? json(*p.least_T) : json(nullptr)},
+         {"least_T_note", p.least_T_note},
+         {"rod_travel", a.rod_travel},
+         {"total_travel", a.total_travel},
+         {"sign_changes", a.sign_changes},
+         {"sign_change_times", times},
+         {"peak_speed", a.peak_speed},
+         {"peak_force", a.peak_force},
+         {"path_length", a.path_length},
+         {"samples", a.samples},
+         {"target_reachable", p.target_reachable},
+         {"target_reason", reason},
+         {"end", {{"p_OM", to_json(p.qk.p_OM)}, {"phi", p.qk.phi}, {"l", p.lk}}},
+         {"final", {{"l", a.final.l}, {"p_OM", to_json(a.final.q.p_OM)}, {"phi", a.final.q.phi}, {"F", a.final_force}}}};
+  if (p.law == Law::line_cubic || p.law == Law::line_soft) {
+    j["mu"] = p.mu_defined ? json(p.mu) : json(nullptr);
+    if (p.angles)
+      j["angles"] = {{"beta", p.angles->beta}, {"gamma", p.angles->gamma}, {"alpha", p.angles->alpha}, {"delta", p.angles->delta},
+                     {"predicted_sign_changes_links_2_3", {p.angles->predicted_changes[1], p.angles->predicted_changes[2]}},
+                     {"predicted_path_length_links_2_3", p.angles->predicted_path_length},
+                     {"eq10_max_mismatch", a.max_eq10_mismatch}};
+  }
+  if (p.topp)
+    j["fastest"] = {{"T", p.topp->T}, {"lower_bound_path", p.topp->T_lower_path}, {"lower_bound_any", p.topp->T_lower_any},
+                    {"gap_to_lower_bound", p.topp->T / p.topp->T_lower_path - 1}, {"grid", p.topp->grid}};
+  return j;
+}
+
+std::string plan_text(const Plan& p) {
+  const Analysis& a = p.analysis;
+  std::string t = fmt("%s: T = %.3f s%s, %s\n", law_name(p.law), p.T, p.T_auto ? " (least feasible)" : "",
+                      a.feasible ? "feasible" : "NOT feasible");
+  if (!p.target_reachable) t += "  target not reachable; planned to the nearest point " + vec(p.qk.p_OM) + " m\n";
+  t += fmt("  rod travel   %.4f %.4f %.4f %.4f m (total %.4f m)\n", a.rod_travel[0], a.rod_travel[1], a.rod_travel[2],
+           a.rod_travel[3], a.total_travel);
+  t += fmt("  sign changes %d %d %d %d\n", a.sign_changes[0], a.sign_changes[1], a.sign_changes[2], a.sign_changes[3]);
+  t += fmt("  peak speed   %.4f %.4f %.4f %.4f m/s\n", a.peak_speed[0], a.peak_speed[1], a.peak_speed[2], a.peak_speed[3]);
+  t += fmt("  peak force   %.0f %.0f %.0f %.0f N\n", a.peak_force[0], a.peak_force[1], a.peak_force[2], a.peak_force[3]);
+  t += p.least_T ? fmt("  least feasible T %.3f s\n", *p.least_T) : "  least feasible T: " + p.least_T_note + "\n";
+  for (const auto& v : a.violations) t += "  " + describe(v) + "\n";
+  return t;
+}
+
 // ---- demo (the main job) ---------------------------------------------------------------------------
+// the laws side by side
+std::string side_by_side(const std::vector<Plan>& plans) {
+  std::string t = fmt("  %-26s", "");
+  for (const auto& p : plans) t += fmt("%14s", law_name(p.law));
+  t += "\n";
+  auto row = [&](const char* name, auto f) {
+    t += fmt("  %-26s", name);
+    for (const auto& p : plans) t += fmt("%14s", f(p).c_str());
+    t += "\n";
+  };
+  row("T [s]", [](const Plan& p) { return fmt("%.3f", p.T); });
+  for (int i = 0; i < 4; ++i)
+    row(fmt("rod %d travel [m]", i + 1).c_str(), [i](const Plan& p) { return fmt("%.4f", p.analysis.rod_travel[i]); });
+  row("total travel [m]", [](const Plan& p) { return fmt("%.4f", p.analysis.total_travel); });
+  row("sign changes (1 2 3 4)", [](const Plan& p) {
+    const auto& s = p.analysis.sign_changes;
+    return fmt("%d %d %d %d", s[0], s[1], s[2], s[3]);
+  });
+  for (int i = 0; i < 4; ++i)
+    row(fmt("rod %d peak speed [m/s]", i + 1).c_str(), [i](const Plan& p) { return fmt("%.4f", p.analysis.peak_speed[i]); });
+  for (int i = 0; i < 4; ++i)
+    row(fmt("link %d peak force [N]", i + 1).c_str(), [i](const Plan& p) { return fmt("%.0f", p.analysis.peak_force[i]); });
+  row("gripper path [m]", [](const Plan& p) { return fmt("%.4f", p.analysis.path_length); });
+  row("feasible", [](const Plan& p) { return std::string(p.analysis.feasible ? "yes" : "no"); });
+  row("least feasible T [s]", [](const Plan& p) { return p.least_T ? fmt("%.3f", *p.least_T) : std::string("none"); });
+  for (const auto& p : plans)
+    for (const auto& v : p.analysis.violations) t += fmt("    %-11s ", law_name(p.law)) + describe(v) + "\n";
+  for (const auto& p : plans)
+    if (!p.least_T) t += fmt("    %-11s ", law_name(p.law)) + p.least_T_note + "\n";
+  return t;
+}
+
+int run_experiment(const Robot& r, const std::string& out_dir) {
+  const Lengths l0{1.400, 1.500, 1.352, 0.903};
+  const Vec3 Mk(0.300, 1.500, -0.700);
+  const double T = 7.1, payload = r.spec.m_G, dt = 0.01;
+  std::string t = "\n== The paper's experiment (section 8): l0 = " + lens(l0) + " m, Mk = " + vec(Mk) +
+                  fmt(" m, T = %.1f s, m = %.0f kg, m_A = %.0f kg, payload %.0f kg\n", T, r.spec.m, r.spec.m_A, payload);
+  // 1. as written
+  std::vector<Plan> written;
+  for (Law law : {Law::link_sine, Law::line_cubic, Law::line_soft}) {
+    PlanOptions o;
+    o.law = law, o.T = T, o.payload = payload, o.dt = dt;
+    auto p = plan(r, l0, Mk, o);
+    if (!p) throw RunError(std::string("demo: ") + law_name(law) + ": " + p.error().message);
+    written.push_back(*p);
+  }
+  t += "-- as written (eq. 4's end tilt, T = 7.1 s):\n" + side_by_side(written);
+  t += "  The paper's numbers disagree with its own limits:\n";
+  t += "    * Mk is outside the service area (link 3 would be 1.7803 m > 1.750 m); planned to the nearest point " +
+       vec(written[0].qk.p_OM) + " m;\n";
+  t += fmt("    * there eq. 4 picks phi = %.4f rad, where link 4 must hold %.0f N at rest (limit %.0f N);\n",
+           written[0].qk.phi, std::abs(written[0].analysis.final_force[3]),
+           r.spec.force_max);
+  t += fmt("    * at T = 7.1 s the rods would need up to %.3f m/s (limit %.3f m/s unloaded).\n",
+           std::max({written[0].analysis.peak_speed[2], written[1].analysis.peak_speed[2], written[2].analysis.peak_speed[2]}),
+           r.spec.speed_unloaded);
+  // 2. the nearest feasible case
+  const double fraction = 0.9;
+  auto q0 = forward_kinematics(r, l0);
+  auto Mf = farthest_holdable(r, l0, q0->p_OM, Mk, payload, fraction);
+  if (!Mf) throw RunError("demo: no point of M0 -> Mk can be reached and held");
+  t += "-- the nearest feasible case: Mk pulled back along M0 -> Mk to the farthest point the links reach and hold\n";
+  t += fmt("   at rest within %.0f %% of their force limit, Mk' = ", fraction * 100) + vec(*Mf) +
+       fmt(" m (%.1f %% of the way); end tilt by eq. 4 among the tilts that hold; T = least feasible:\n",
+           100 * (*Mf - q0->p_OM).norm() / (Mk - q0->p_OM).norm());
+  std::vector<Plan> feasible_case;
+  for (Law law : {Law::link_sine, Law::line_cubic, Law::line_soft, Law::fastest}) {
+    PlanOptions o;
+    o.law = law, o.payload = payload, o.dt = dt, o.hold_forces = true, o.hold_fraction = fraction;
+    auto p = plan(r, l0, *Mf, o);
+    if (!p) throw RunError(std::string("demo: ") + law_name(law) + ": " + p.error().message);
+    feasible_case.push_back(*p);
+    const std::string file = out_dir + "/" + law_name(law) + ".csv";
+    auto w = io::write_trajectory_csv(r, p->trajectory, payload, dt, file);
+    if (!w) throw RunError(w.error().message);
+  }
+  t += side_by_side(feasible_case);
+  for (const auto& p : feasible_case)
+    if (p.topp)
+      t += fmt("  fastest: %.3f s; no timing of this path is faster than %.3f s (speed limits alone), no monotonic move\n"
+               "  of any path faster than %.3f s (travel / unloaded speed): within %.1f %% of the true minimum\n",
+               p.topp->T, p.topp->T_lower_path, p.topp->T_lower_any, 100 * (p.topp->T / p.topp->T_lower_path - 1));
+  for (const auto& p : feasible_case)
+    if (p.angles && p.law == Law::line_cubic)
+      t += fmt("  line laws, eqs. 6-12: beta %.3f, gamma %.3f, alpha %.3f, delta %.3f rad; links 2, 3 predicted to change sign:"
+               " %s, %s; found %d, %d\n",
+               p.angles->beta, p.angles->gamma, p.angles->alpha, p.angles->delta, p.angles->predicted_changes[1] ? "yes" : "no",
+               p.angles->predicted_changes[2] ? "yes" : "no", p.analysis.sign_changes[1], p.analysis.sign_changes[2]);
+  t += "  trajectories -> " + out_dir + "/{link-sine,line-cubic,line-soft,fastest}.csv\n";
+  std::cout << t;
+  return 0;
+}
+
 int run_demo(const Globals& g, const std::string& out_dir) {
   const Robot r = load(g);
   std::error_code ec;
@@ -181,7 +342,7 @@ int run_demo(const Globals& g, const std::string& out_dir) {
     t += fmt("  positioned there: phi = %.4f rad, l = %s m\n", pos->pose.phi, lens(pos->l).c_str());
   }
   std::cout << t;
-  return 0;
+  return run_experiment(r, out_dir);
 }
 
 }  // namespace
@@ -235,8 +396,32 @@ int main(int argc, char** argv) {
   CLI::App* c_id = sub("identify", "identify OB, OA (one reading) or all four parameters (several)");
   c_id->add_option("--readings", id_readings, "CSV with columns l1,l2,l3,l4,x,y,z,phi")->required();
 
+  std::string pl_from, pl_to, pl_law = "link-sine", pl_philaw = "positioning", pl_mu, pl_T = "auto", pl_payload, pl_dt = "0.01", pl_csv;
+  bool pl_hold = false;
+  CLI::App* c_plan = sub("plan", "plan one move: positioning, a law, the checks over the whole duration");
+  c_plan->add_option("--from", pl_from, "current L1,L2,L3,L4 [m]")->required();
+  c_plan->add_option("--to", pl_to, "target X,Y,Z [m]")->required();
+  c_plan->add_option("--law", pl_law, "link-sine|line-cubic|line-soft|fastest")
+      ->check(CLI::IsMember({"link-sine", "line-cubic", "line-soft", "fastest"}))->capture_default_str();
+  c_plan->add_option("--phi-law", pl_philaw, "line laws' end tilt: eq17 (with --mu) or positioning (eq. 4)")
+      ->check(CLI::IsMember({"eq17", "positioning"}))->capture_default_str();
+  c_plan->add_option("--mu", pl_mu, "eq. 17's factor (default 0 with --phi-law eq17)");
+  c_plan->add_option("--T", pl_T, "duration [s] or auto (the least feasible)")->capture_default_str();
+  c_plan->add_option("--payload", pl_payload, "carried mass [kg] (default none)");
+  c_plan->add_option("--dt", pl_dt, "sampling step of the checks and the CSV [s]")->capture_default_str();
+  c_plan->add_option("--csv", pl_csv, "write the trajectory as CSV");
+  c_plan->add_flag("--hold-forces", pl_hold, "end tilt only where the links hold the payload at rest within their force limit");
+
+  std::string dy_q, dy_qdd, dy_F, dy_payload;
+  CLI::App* c_dyn = sub("dynamics", "eq. 3: link forces from accelerations (--qdd) or accelerations from forces (--F)");
+  c_dyn->add_option("--q", dy_q, "pose X,Y,Z,PHI")->required();
+  auto* o_qdd = c_dyn->add_option("--qdd", dy_qdd, "accelerations XDD,YDD,ZDD,PHIDD");
+  auto* o_F = c_dyn->add_option("--F", dy_F, "link forces F1,F2,F3,F4 [N]");
+  o_qdd->excludes(o_F);
+  c_dyn->add_option("--payload", dy_payload, "carried mass [kg] (default none)");
+
   std::string demo_out = "out";
-  CLI::App* c_demo = sub("demo", "the main job: the paper's robot, its initial reading, its service area");
+  CLI::App* c_demo = sub("demo", "the main job: the paper's robot, its service area, and its section 8 experiment");
   c_demo->add_option("--out", demo_out, "output folder")->capture_default_str();
 
   try {
@@ -370,6 +555,64 @@ int main(int argc, char** argv) {
         t += fmt("section %c = %.4f: %zu curve(s), %zu points -> %s\n", axis, value, s.curves.size(), pts, ws_out.c_str());
       }
       emit(g, j, t);
+      return 0;
+    }
+
+    if (c_plan->parsed()) {
+      const Lengths l0 = to_lengths(parse_list("--from", pl_from, 4));
+      const auto to = parse_list("--to", pl_to, 3);
+      PlanOptions o;
+      parse_law(pl_law, o.law);
+      o.phi_law = pl_philaw == "eq17" ? PhiLaw::eq17 : PhiLaw::positioning;
+      if (!pl_mu.empty()) {
+        if (o.phi_law != PhiLaw::eq17) throw UsageError("--mu needs --phi-law eq17");
+        o.mu = parse_number("--mu", pl_mu);
+        if (o.mu <= -12) throw UsageError("--mu: expected a value > -12 (phi(T) = 12 phi0 / (12 + mu))");
+      }
+      if (pl_T != "auto") {
+        o.T = parse_number("--T", pl_T);
+        if (*o.T <= 0) throw UsageError("--T: expected a positive duration or auto");
+      }
+      if (!pl_payload.empty()) {
+        o.payload = parse_number("--payload", pl_payload);
+        if (o.payload < 0) throw UsageError("--payload: expected a mass >= 0");
+      }
+      o.dt = parse_number("--dt", pl_dt);
+      if (o.dt <= 0) throw UsageError("--dt: expected a positive step");
+      o.hold_forces = pl_hold;
+      auto p = plan(r, l0, Vec3(to[0], to[1], to[2]), o);
+      if (!p) throw RunError("plan: " + p.error().message);
+      json j = plan_json(*p);
+      if (!pl_csv.empty()) {
+        auto w = io::write_trajectory_csv(r, p->trajectory, o.payload, o.dt, pl_csv);
+        if (!w) throw RunError(w.error().message);
+        j["csv"] = pl_csv;
+      }
+      emit(g, j, plan_text(*p));
+      return 0;
+    }
+
+    if (c_dyn->parsed()) {
+      const auto qv = parse_list("--q", dy_q, 4);
+      const Pose q{Vec3(qv[0], qv[1], qv[2]), qv[3]};
+      double payload = 0;
+      if (!dy_payload.empty()) {
+        payload = parse_number("--payload", dy_payload);
+        if (payload < 0) throw UsageError("--payload: expected a mass >= 0");
+      }
+      if (dy_qdd.empty() == dy_F.empty()) throw UsageError("dynamics: give exactly one of --qdd and --F");
+      if (!dy_qdd.empty()) {
+        const auto a = parse_list("--qdd", dy_qdd, 4);
+        auto F = inverse_dynamics(r, q, Vec4(a[0], a[1], a[2], a[3]), payload);
+        if (!F) throw RunError("dynamics: " + F.error().message);
+        emit(g, json{{"F", {(*F)[0], (*F)[1], (*F)[2], (*F)[3]}}},
+             fmt("F = (%.3f, %.3f, %.3f, %.3f) N\n", (*F)[0], (*F)[1], (*F)[2], (*F)[3]));
+      } else {
+        const auto f = parse_list("--F", dy_F, 4);
+        const Vec4 a = forward_dynamics(r, q, Vec4(f[0], f[1], f[2], f[3]), payload);
+        emit(g, json{{"qdd", {a[0], a[1], a[2], a[3]}}},
+             fmt("qdd = (%.6f, %.6f, %.6f) m/s^2, %.6f rad/s^2\n", a[0], a[1], a[2], a[3]));
+      }
       return 0;
     }
 

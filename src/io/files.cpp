@@ -1,5 +1,6 @@
 #include "tripod/io/files.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -116,6 +117,28 @@ Outcome<bool> write_section_csv(const Section& s, const std::string& path) {
       std::snprintf(buf, sizeof buf, "%zu,%.9g,%.9g,%.9g\n", c, p.x(), p.y(), p.z());
       out << buf;
     }
+  if (!out) return Error{Error::Code::invalid_argument, path + ": write failed"};
+  return true;
+}
+
+Outcome<bool> write_trajectory_csv(const Robot& r, const Trajectory& tr, double payload, double dt, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) return Error{Error::Code::invalid_argument, path + ": cannot write"};
+  out << kTrajectoryHeader << "\n";
+  const double T = tr.duration();
+  const int n = std::max(1, static_cast<int>(std::ceil(T / dt - 1e-9)));
+  char buf[512];
+  for (int k = 0; k <= n; ++k) {
+    const double t = std::min(T, k * dt);
+    const MotionState m = tr.at(t);
+    Vec4 F = Vec4::Constant(NAN);
+    if (m.ok)
+      if (auto f = inverse_dynamics(r, m.q, m.qdd, payload)) F = *f;
+    std::snprintf(buf, sizeof buf, "%.6f,%.9f,%.9f,%.9f,%.9f,%.9g,%.9g,%.9g,%.9g,%.9f,%.9f,%.9f,%.9f,%.6f,%.6f,%.6f,%.6f\n", t,
+                  m.l[0], m.l[1], m.l[2], m.l[3], m.ld[0], m.ld[1], m.ld[2], m.ld[3], m.q.p_OM.x(), m.q.p_OM.y(),
+                  m.q.p_OM.z(), m.q.phi, F[0], F[1], F[2], F[3]);
+    out << buf;
+  }
   if (!out) return Error{Error::Code::invalid_argument, path + ": write failed"};
   return true;
 }

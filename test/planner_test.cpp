@@ -1,0 +1,190 @@
+#include "tripod/planner.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "test_util.hpp"
+
+using namespace tripod;
+using tripod::test::paper_robot;
+
+namespace {
+const Lengths kL0{1.400, 1.500, 1.352, 0.903};
+const Vec3 kTarget(0.1, 1.4, 0.2);
+}  // namespace
+
+TEST(Analysis, SpeedLimitByHand) {
+  const Robot& r = paper_robot();
+  EXPECT_DOUBLE_EQ(speed_limit(r, 0, 0.01), 0.065);
+  EXPECT_DOUBLE_EQ(speed_limit(r, 2300, 0.01), 0.045);    // pushing while extending: against the load
+  EXPECT_DOUBLE_EQ(speed_limit(r, -2300, -0.01), 0.045);  // pulling while retracting
+  EXPECT_DOUBLE_EQ(speed_limit(r, 1150, 0.01), 0.055);
+  EXPECT_DOUBLE_EQ(speed_limit(r, -2300, 0.01), 0.065);   // the load helps
+}
+
+TEST(Analysis, LinkSineRodsAreMonotonic) {
+  const Robot& r = paper_robot();
+  PlanOptions o;
+  o.law = Law::link_sine, o.T = 12.0;
+  auto p = plan(r, kL0, kTarget, o);
+  ASSERT_TRUE(p.ok()) << p.error().message;
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(p->analysis.sign_changes[i], 0);
+    EXPECT_NEAR(p->analysis.rod_travel[i], std::abs(p->lk[i] - kL0[i]), 1e-12);
+  }
+}
+
+TEST(Analysis, LineSignChangesWhereTheFootOfThePerpendicularFalls) {
+  // the paper's analysis: link 2 (3) changes sign iff the foot of the perpendicular from B (C) lies on
+  // the path, at path length l(0) cos(beta); the found time matches the timing's inverse there
+  const Robot& r = paper_robot();
+  int checked = 0;
+  for (const Pose& q : test::sample_poses(r, 60, 12)) {
+    for (Law law : {Law::line_cubic, Law::line_soft}) {
+      PlanOptions o;
+      o.law = law, o.T = 20.0, o.dt = 0.02;
+      auto p = plan(r, kL0, q.p_OM, o);
+      ASSERT_TRUE(p.ok());
+      ASSERT_TRUE(p->angles.has_value());
+      const double L = (p->qk.p_OM - p->q0.p_OM).norm();
+      for (int link : {2, 3}) {
+        const int pred = p->angles->predicted_changes[link - 1];
+        const int found = p->analysis.sign_changes[link - 1];
+        EXPECT_EQ(pred, found) << "link " << link;
+        if (pred && found) {
+          const double u = p->angles->predicted_path_length[link - 2] / L;
+          double a = 0, b = 1;
+          for (int k = 0; k < 80; ++k) {
+            const double m = 0.5 * (a + b);
+            ((law == Law::line_cubic ? cubic_timing(m) : quintic_timing(m)).s < u ? a : b) = m;
+          }
+          EXPECT_NEAR(p->analysis.change_times[link - 1][0], 0.5 * (a + b) * p->T, 1e-6);
+          ++checked;
+        }
+      }
+      EXPECT_LT(p->analysis.max_eq10_mismatch, 1e-12);  // eq. 10's split of link 1's rate
+    }
+  }
+  EXPECT_GT(checked, 10);
+}
+
+TEST(Analysis, RodTravelAgainstDenseSampling) {
+  const Robot& r = paper_robot();
+  PlanOptions o;
+  o.law = Law::line_cubic, o.T = 20.0;
+  auto p = plan(r, kL0, Vec3(0.2, 1.45, -0.3), o);
+  ASSERT_TRUE(p.ok());
+  std::array<double, 4> travel{};
+  Lengths prev = p->trajectory.at(0).l;
+  for (int k = 1; k <= 200000; ++k) {
+    const Lengths l = p->trajectory.at(20.0 * k / 200000).l;
+    for (int i = 0; i < 4; ++i) travel[i] += std::abs(l[i] - prev[i]);
+    prev = l;
+  }
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(p->analysis.rod_travel[i], travel[i], 1e-9);
+}
+
+TEST(Analysis, LeastFeasibleDuration) {
+  const Robot& r = paper_robot();
+  for (Law law : {Law::link_sine, Law::line_cubic, Law::line_soft}) {
+    PlanOptions o;
+    o.law = law, o.payload = 15;
+    auto p = plan(r, kL0, kTarget, o);
+    ASSERT_TRUE(p.ok());
+    ASSERT_TRUE(p->least_T.has_value()) << p->least_T_note;
+    EXPECT_TRUE(p->T_auto);
+    EXPECT_TRUE(p->analysis.feasible);
+    o.T = 0.99 * *p->least_T;
+    auto q = plan(r, kL0, kTarget, o);
+    ASSERT_TRUE(q.ok());
+    EXPECT_FALSE(q->analysis.feasible);
+    bool speed = false;
+    for (const auto& v : q->analysis.violations) speed |= v.kind == TrajectoryViolation::Kind::speed;
+    EXPECT_TRUE(speed);
+  }
+}
+
+TEST(Analysis, FastestAgainstBoundsAndRefinement) {
+  const Robot& r = paper_robot();
+  PlanOptions o;
+  o.law = Law::fastest, o.payload = 15;
+  auto p = plan(r, kL0, kTarget, o);
+  ASSERT_TRUE(p.ok()) << p.error().message;
+  EXPECT_TRUE(p->analysis.feasible);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(p->analysis.sign_changes[i], 0);
+  ASSERT_TRUE(p->topp.has_value());
+  EXPECT_GE(p->T, p->topp->T_lower_any);
+  EXPECT_GE(p->T, p->topp->T_lower_path);
+  // at the limit: the same timing run 1 % faster breaks a limit
+  TabulatedTiming faster = p->topp->timing;
+  for (double& t : faster.t) t *= 0.99;
+  for (double& v : faster.sd) v /= 0.99;
+  for (double& a : faster.sdd) a /= 0.99 * 0.99;
+  const Trajectory quick = Trajectory::link_space_timed(r, p->l0, p->lk, faster);
+  EXPECT_FALSE(feasible(r, quick, 15, 0.005));
+  o.law = Law::link_sine;
+  auto s = plan(r, kL0, kTarget, o);
+  ASSERT_TRUE(s.ok());
+  EXPECT_LT(p->T, *s->least_T);  // faster than the sine law's least duration
+  // the grid: twice as fine changes the duration by little
+  auto a = fastest_timing(r, p->l0, p->lk, 15, 400), b = fastest_timing(r, p->l0, p->lk, 15, 800);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_NEAR(a->T, b->T, 2e-3 * b->T);
+}
+
+TEST(Analysis, Eq17EndTilt) {
+  const Robot& r = paper_robot();
+  const double phi0 = forward_kinematics(r, kL0)->phi;
+  PlanOptions o;
+  o.law = Law::line_soft, o.phi_law = PhiLaw::eq17, o.mu = 6, o.T = 30.0;
+  auto p = plan(r, kL0, kTarget, o);
+  ASSERT_TRUE(p.ok());
+  EXPECT_NEAR(p->qk.phi, 12 * phi0 / 18, 1e-15);
+  EXPECT_NEAR(p->trajectory.at(30.0).q.phi, 12 * phi0 / 18, 1e-12);
+  // ending on eq. 4's tilt reports the mu that does so
+  o.phi_law = PhiLaw::positioning;
+  auto q = plan(r, kL0, kTarget, o);
+  ASSERT_TRUE(q.ok());
+  EXPECT_NEAR(12 * phi0 / (12 + q->mu), q->qk.phi, 1e-12);
+}
+
+TEST(Analysis, ThePapersExperimentAsWrittenIsInfeasible) {
+  const Robot& r = paper_robot();
+  PlanOptions o;
+  o.law = Law::line_cubic, o.T = 7.1, o.payload = 15;
+  auto p = plan(r, kL0, Vec3(0.3, 1.5, -0.7), o);
+  ASSERT_TRUE(p.ok());
+  EXPECT_FALSE(p->target_reachable);
+  EXPECT_FALSE(p->analysis.feasible);
+  EXPECT_FALSE(p->least_T.has_value());
+  // the straight line makes links 1, 2 and 3 reverse, as the paper reports
+  EXPECT_EQ(p->analysis.sign_changes[0], 1);
+  EXPECT_EQ(p->analysis.sign_changes[1], 1);
+  EXPECT_EQ(p->analysis.sign_changes[2], 1);
+  // pulled back to what the links hold, every law has a feasible duration
+  const Vec3 M0 = forward_kinematics(r, kL0)->p_OM;
+  auto Mf = farthest_holdable(r, kL0, M0, Vec3(0.3, 1.5, -0.7), 15, 0.9);
+  ASSERT_TRUE(Mf.has_value());
+  for (Law law : {Law::link_sine, Law::line_cubic, Law::line_soft, Law::fastest}) {
+    PlanOptions f;
+    f.law = law, f.payload = 15, f.hold_forces = true, f.hold_fraction = 0.9;
+    auto q = plan(r, kL0, *Mf, f);
+    ASSERT_TRUE(q.ok()) << q.error().message;
+    EXPECT_TRUE(q->analysis.feasible) << law_name(law);
+  }
+}
+
+TEST(Analysis, BadInput) {
+  const Robot& r = paper_robot();
+  PlanOptions o;
+  o.T = -1.0;
+  EXPECT_FALSE(plan(r, kL0, kTarget, o).ok());
+  o.T = 5.0, o.dt = 0;
+  EXPECT_FALSE(plan(r, kL0, kTarget, o).ok());
+  o.dt = 0.01, o.payload = NAN;
+  EXPECT_FALSE(plan(r, kL0, kTarget, o).ok());
+  o.payload = 0;
+  EXPECT_FALSE(plan(r, Lengths{1.4, 1.5, 1.352, 3.0}, kTarget, o).ok());
+  EXPECT_FALSE(plan(r, kL0, Vec3(INFINITY, 0, 0), o).ok());
+}
