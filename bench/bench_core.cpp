@@ -4,6 +4,7 @@
 #include <random>
 #include <vector>
 
+#include "tripod/planner.hpp"
 #include "tripod/positioning.hpp"
 #include "tripod/workspace.hpp"
 
@@ -84,6 +85,56 @@ void BM_Volume(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(volume(robot(), std::nullopt, static_cast<int>(st.range(0))));
 }
 BENCHMARK(BM_Volume)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
+
+// planning one move at a given T: positioning, the law, the checks over the whole duration (dt 0.05 s)
+void BM_PlanMove(benchmark::State& st) {
+  const Lengths l0{1.400, 1.500, 1.352, 0.903};
+  PlanOptions o;
+  o.law = static_cast<Law>(st.range(0));
+  o.T = 12.0, o.payload = 15, o.dt = 0.05;
+  for (auto _ : st) benchmark::DoNotOptimize(plan(robot(), l0, Vec3(0.1, 1.4, 0.2), o));
+  st.SetLabel(law_name(o.law));
+}
+BENCHMARK(BM_PlanMove)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
+
+// the whole of `tripod plan --T auto`: with the least feasible duration by bisection (dt 0.01 s)
+void BM_PlanMoveAutoT(benchmark::State& st) {
+  const Lengths l0{1.400, 1.500, 1.352, 0.903};
+  PlanOptions o;
+  o.law = static_cast<Law>(st.range(0));
+  o.payload = 15;
+  for (auto _ : st) benchmark::DoNotOptimize(plan(robot(), l0, Vec3(0.1, 1.4, 0.2), o));
+  st.SetLabel(law_name(o.law));
+}
+BENCHMARK(BM_PlanMoveAutoT)->Arg(0)->Arg(3)->Unit(benchmark::kMillisecond);
+
+void BM_InverseDynamics(benchmark::State& st) {
+  const auto& ps = poses();
+  const Vec4 qdd(0.1, -0.2, 0.3, 0.05);
+  size_t i = 0;
+  for (auto _ : st) benchmark::DoNotOptimize(inverse_dynamics(robot(), ps[i++ & 1023], qdd, 15));
+}
+BENCHMARK(BM_InverseDynamics);
+
+// the paper's 7.1 s move at a 1 ms fixed step (RK4, forces held over each step)
+void BM_ForwardSimulation(benchmark::State& st) {
+  const Lengths l0{1.400, 1.500, 1.352, 0.903}, lk{1.55, 1.42, 1.48, 1.05};
+  const Trajectory tr = Trajectory::link_space(robot(), l0, lk, 7.1);
+  std::vector<Vec4> F;
+  for (int k = 0; k < 7100; ++k) {
+    const MotionState m = tr.at((k + 0.5) * 1e-3);
+    F.push_back(*inverse_dynamics(robot(), m.q, m.qdd, 15));
+  }
+  DynState s0;
+  const MotionState m0 = tr.at(0);
+  s0.q << m0.q.p_OM, m0.q.phi;
+  for (auto _ : st) {
+    DynState s = s0;
+    for (int k = 0; k < 7100; ++k) s = rk4_step(robot(), s, 1e-3, F[k], 15);
+    benchmark::DoNotOptimize(s);
+  }
+}
+BENCHMARK(BM_ForwardSimulation)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -20,6 +20,7 @@ struct Row {
 // the constraints at one grid point: forces affine in (u, x), speeds as a bound on x
 struct Point {
   std::array<Row, 8> force{};
+  std::vector<Row> speed;  // the load-dependent speed limits, linearised conservatively
   double x_max = 0;
   bool ok = true;
   Vec4 fa, fb, fc;  // F = fa u + fb x + fc
@@ -88,27 +89,56 @@ Outcome<ToppResult> fastest_timing(const Robot& r, const Lengths& l0, const Leng
   }
   ToppResult res;
   res.grid = N;
+  (void)0;
   res.T_lower_any = 0;
   for (int i = 0; i < 4; ++i) res.T_lower_any = std::max(res.T_lower_any, std::abs(dl[i]) / r.spec.speed_unloaded);
-  // speed limits: start unloaded, then from the forces of the last pass
+  // Speed limits. Rod i may run at v0 - k max(0, sigma_i F_i) (sigma_i its direction, k the fall per
+  // newton), i.e. |dl_i| sqrt(x) <= v0 and |dl_i| sqrt(x) + k sigma_i F_i <= v0, F affine in (u, x).
+  // sqrt(x) lies below its tangent at any xbar > 0, so replacing it by the tangent gives linear
+  // constraints that are conservative everywhere and exact at x = xbar; each pass takes xbar from the
+  // last, so every pass is feasible and the passes tighten towards the exact limit.
+  const double v0 = margin * r.spec.speed_unloaded, vF = margin * r.spec.speed_full_load;
+  const double kf = (v0 - vF) / r.spec.force_max;
+  std::vector<double> xbar(N + 1, 0.0);
+  for (int k = 0; k <= N; ++k) {
+    double xm = 1e300;
+    for (int i = 0; i < 4; ++i)
+      if (std::abs(dl[i]) > 1e-15) xm = std::min(xm, (v0 / dl[i]) * (v0 / dl[i]));
+    pts[k].x_max = xm;
+    xbar[k] = xm;
+  }
   std::vector<Vec4> F(N + 1, Vec4::Zero());
   std::vector<double> x(N + 1, 0.0), u(N, 0.0);
-  double T_prev = -1;
-  for (int pass = 1; pass <= 8; ++pass) {
+  std::vector<double> best_x, best_u;
+  double best_T = 1e300;
+  for (int pass = 1; pass <= 10; ++pass) {
     for (int k = 0; k <= N; ++k) {
-      double xm = 1e300;
+      Point& p = pts[k];
+      p.speed.clear();
+      const double xb = std::max(xbar[k], 1e-6 * p.x_max), sq = std::sqrt(xb);
       for (int i = 0; i < 4; ++i) {
         if (std::abs(dl[i]) < 1e-15) continue;
-        const double v = margin * speed_limit(r, pass == 1 ? 0.0 : F[k][i], dl[i]);
-        xm = std::min(xm, (v / dl[i]) * (v / dl[i]));
+        const double sg = dl[i] > 0 ? 1.0 : -1.0, g = std::abs(dl[i]);
+        // g (x + xb) / (2 sq) + kf sg (fa u + fb x + fc) <= v0
+        p.speed.push_back({kf * sg * p.fa[i], g / (2 * sq) + kf * sg * p.fb[i], v0 - g * sq / 2 - kf * sg * p.fc[i]});
       }
-      pts[k].x_max = xm;
+    }
+    // the limits on segment k's (u, x_k): at its start, and at its end with x_{k+1} = x_k + 2 h u
+    std::vector<std::vector<Row>> seg(N);
+    for (int k = 0; k < N; ++k) {
+      auto& rows = seg[k];
+      for (int e = 0; e < 2; ++e) {
+        const Point& p = pts[k + e];
+        auto put = [&](const Row& row) { rows.push_back({row.a + e * 2 * h * row.b, row.b, row.c}); };
+        for (const Row& row : p.force) put(row);
+        for (const Row& row : p.speed) put(row);
+      }
     }
     // backward: controllable sets [klo, khi]
     std::vector<double> klo(N + 1), khi(N + 1);
     klo[N] = khi[N] = 0;
     for (int k = N - 1; k >= 0; --k) {
-      std::vector<Row> rows(pts[k].force.begin(), pts[k].force.end());
+      std::vector<Row> rows = seg[k];
       rows.push_back({0, 1, pts[k].x_max});
       rows.push_back({0, -1, 0});
       rows.push_back({2 * h, 1, khi[k + 1]});
@@ -117,27 +147,34 @@ Outcome<ToppResult> fastest_timing(const Robot& r, const Lengths& l0, const Leng
         return Error{Error::Code::not_reachable, "fastest: no timing keeps the forces within their limits"};
     }
     if (klo[0] > 1e-12) return Error{Error::Code::not_reachable, "fastest: the move cannot start from rest"};
-    // forward: the greatest acceleration that stays controllable
+    // forward: the greatest acceleration that stays controllable and within the limits at k
     x[0] = 0;
     for (int k = 0; k < N; ++k) {
       double ulo = (klo[k + 1] - x[k]) / (2 * h), uhi = (khi[k + 1] - x[k]) / (2 * h);
-      for (const Row& row : pts[k].force) {
-        if (std::abs(row.a) < 1e-15) continue;
-        const double bound = (row.c - row.b * x[k]) / row.a;
-        if (row.a > 0) uhi = std::min(uhi, bound);
-        else ulo = std::max(ulo, bound);
-      }
+      auto bound = [&](const Row& row) {
+        if (std::abs(row.a) < 1e-15) return;
+        const double b = (row.c - row.b * x[k]) / row.a;
+        if (row.a > 0) uhi = std::min(uhi, b);
+        else ulo = std::max(ulo, b);
+      };
+      for (const Row& row : seg[k]) bound(row);
       u[k] = uhi >= ulo ? uhi : 0.5 * (ulo + uhi);  // rounding: the nearest to feasible
       x[k + 1] = std::clamp(x[k] + 2 * h * u[k], klo[k + 1], khi[k + 1]);
       u[k] = (x[k + 1] - x[k]) / (2 * h);
     }
-    // forces along this profile, for the next pass's speed limits
-    for (int k = 0; k <= N; ++k) F[k] = pts[k].fa * (k < N ? u[k] : u[N - 1]) + pts[k].fb * x[k] + pts[k].fc;
     double T = 0;
     for (int k = 0; k < N; ++k) T += 2 * h / (std::sqrt(x[k]) + std::sqrt(x[k + 1]));
     res.passes = pass;
-    if (std::abs(T - T_prev) < 1e-9 * T) break;
-    T_prev = T;
+    const bool settled = std::abs(T - best_T) < 1e-9 * T;
+    if (T < best_T) best_T = T, best_x = x, best_u = u;
+    if (settled) break;
+    xbar = x;
+  }
+  x = best_x, u = best_u;
+  std::vector<Vec4> Fl(N + 1), Fr(N + 1);
+  for (int k = 0; k <= N; ++k) {
+    Fl[k] = pts[k].fa * u[k > 0 ? k - 1 : 0] + pts[k].fb * x[k] + pts[k].fc;  // at the end of segment k-1
+    Fr[k] = pts[k].fa * u[k < N ? k : N - 1] + pts[k].fb * x[k] + pts[k].fc;  // at the start of segment k
   }
   // the timing table and the bounds
   TabulatedTiming& tab = res.timing;
@@ -158,7 +195,8 @@ Outcome<ToppResult> fastest_timing(const Robot& r, const Lengths& l0, const Leng
     auto vmax = [&](int j) {
       double sm = 1e300;
       for (int i = 0; i < 4; ++i)
-        if (std::abs(dl[i]) > 1e-15) sm = std::min(sm, speed_limit(r, F[j][i], dl[i]) / std::abs(dl[i]));
+        if (std::abs(dl[i]) > 1e-15)
+          sm = std::min(sm, std::max(speed_limit(r, Fl[j][i], dl[i]), speed_limit(r, Fr[j][i], dl[i])) / std::abs(dl[i]));
       return sm;
     };
     lb += 0.5 * h * (1 / vmax(k) + 1 / vmax(k + 1));

@@ -195,6 +195,57 @@ TEST(Cli, BadInput) {
   expect_bad("--config " + broken + " robot", "geometry.DK");
 }
 
+TEST(Cli, Plan) {
+  const std::string csv = tmpdir() + "/plan.csv";
+  const json j = run_json("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law line-cubic --T 30 --payload 15 --csv " + csv);
+  for (const char* k : {"feasible", "violations", "T", "rod_travel", "sign_changes", "peak_speed", "peak_force", "final"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_TRUE(j["feasible"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["T"].get<double>(), 30.0);
+  EXPECT_EQ(j["rod_travel"].size(), 4u);
+  EXPECT_EQ(j["final"]["l"].size(), 4u);
+  EXPECT_TRUE(j["mu"].is_number());
+  const std::string text = slurp(csv);
+  EXPECT_EQ(text.rfind("t,l1,l2,l3,l4,dl1,dl2,dl3,dl4,x,y,z,phi,F1,F2,F3,F4\n", 0), 0u);
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 3002);  // header + 3001 samples at 0.01 s
+  // auto duration: the least feasible
+  const json a = run_json("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law link-sine");
+  EXPECT_TRUE(a["T_auto"].get<bool>());
+  EXPECT_NEAR(a["T"].get<double>(), a["least_T"].get<double>(), 1e-12);
+  const json f = run_json("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law fastest");
+  EXPECT_TRUE(f["feasible"].get<bool>());
+  EXPECT_LT(f["T"].get<double>(), a["T"].get<double>());
+  // eq. 17's factor
+  const json e = run_json("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law line-soft --phi-law eq17 --mu 6 --T 40");
+  EXPECT_NEAR(e["end"]["phi"].get<double>(), 12 * 0.3230109 / 18, 1e-6);
+  // the paper's target at the paper's T: answered, infeasible, with reasons
+  const json p = run_json("plan --from 1.4,1.5,1.352,0.903 --to 0.3,1.5,-0.7 --law line-cubic --T 7.1 --payload 15");
+  EXPECT_FALSE(p["feasible"].get<bool>());
+  EXPECT_FALSE(p["target_reachable"].get<bool>());
+  EXPECT_FALSE(p["violations"].empty());
+  expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law wobble");
+  expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T -3", "--T");
+  expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T soon", "--T");
+  expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --mu 3", "--phi-law eq17");
+  expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --dt 0", "--dt");
+  expect_bad("plan --from 1.4,1.5,1.352,9 --to 0.1,1.4,0.2", "cannot");
+}
+
+TEST(Cli, Dynamics) {
+  const json j = run_json("dynamics --q -0.297,1.117,0.7595,0.323 --qdd 0,0,0,0 --payload 15");
+  ASSERT_EQ(j["F"].size(), 4u);
+  const json back = run_json("dynamics --q -0.297,1.117,0.7595,0.323 --payload 15 --F " +
+                             std::to_string(j["F"][0].get<double>()) + "," + std::to_string(j["F"][1].get<double>()) + "," +
+                             std::to_string(j["F"][2].get<double>()) + "," + std::to_string(j["F"][3].get<double>()));
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(back["qdd"][i].get<double>(), 0.0, 1e-4);
+  // without --payload the gripper carries none: less force in the gripper links
+  const json none = run_json("dynamics --q -0.297,1.117,0.7595,0.323 --qdd 0,0,0,0");
+  EXPECT_NE(none["F"][1].get<double>(), j["F"][1].get<double>());
+  expect_bad("dynamics --q -0.297,1.117,0.7595,0.323", "exactly one");
+  expect_bad("dynamics --q -0.297,1.117,0.7595 --qdd 0,0,0,0", "expected 4");
+  expect_bad("dynamics --q -0.297,1.117,0.7595,0.323 --qdd 0,0,0,0 --payload -1", "--payload");
+}
+
 TEST(Cli, Demo) {
   const std::string out = tmpdir() + "/demo";
   const RunResult r = run("demo --out " + out);
@@ -203,4 +254,10 @@ TEST(Cli, Demo) {
   EXPECT_NE(r.out.find("NOT reachable"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(out + "/service_area.ply"));
   EXPECT_TRUE(std::filesystem::exists(out + "/section_z0.csv"));
+  EXPECT_NE(r.out.find("disagree with its own limits"), std::string::npos);
+  EXPECT_NE(r.out.find("nearest feasible case"), std::string::npos);
+  for (const char* law : {"link-sine", "line-cubic", "line-soft", "fastest"}) {
+    const std::string text = slurp(out + "/" + law + ".csv");
+    EXPECT_EQ(text.rfind("t,l1,l2,l3,l4,dl1,dl2,dl3,dl4,x,y,z,phi,F1,F2,F3,F4\n", 0), 0u) << law;
+  }
 }

@@ -127,9 +127,14 @@ TEST(Analysis, FastestAgainstBoundsAndRefinement) {
   auto s = plan(r, kL0, kTarget, o);
   ASSERT_TRUE(s.ok());
   EXPECT_LT(p->T, *s->least_T);  // faster than the sine law's least duration
-  // the grid: twice as fine changes the duration by little
-  auto a = fastest_timing(r, p->l0, p->lk, 15, 400), b = fastest_timing(r, p->l0, p->lk, 15, 800);
-  ASSERT_TRUE(a.ok() && b.ok());
+  // the grid: every grid's timing keeps the limits on whole segments, so the duration falls towards
+  // the optimum as the grid refines, about halving its excess each time (docs/model.md has the study);
+  // from the default 800 intervals to 1600 it moves by 0.07 % here
+  auto a = fastest_timing(r, p->l0, p->lk, 15, 800), b = fastest_timing(r, p->l0, p->lk, 15, 1600);
+  auto c = fastest_timing(r, p->l0, p->lk, 15, 400);
+  ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+  EXPECT_GE(a->T, b->T - 1e-9);
+  EXPECT_GE(c->T, a->T - 1e-9);
   EXPECT_NEAR(a->T, b->T, 2e-3 * b->T);
 }
 

@@ -166,7 +166,7 @@ json plan_json(const Plan& p) {
   }
   if (p.topp)
     j["fastest"] = {{"T", p.topp->T}, {"lower_bound_path", p.topp->T_lower_path}, {"lower_bound_any", p.topp->T_lower_any},
-                    {"gap_to_lower_bound", p.topp->T / p.topp->T_lower_path - 1}, {"grid", p.topp->grid}};
+                    {"gap_to_lower_bound_any", p.topp->T / p.topp->T_lower_any - 1}, {"grid", p.topp->grid}};
   return j;
 }
 
@@ -266,9 +266,10 @@ int run_experiment(const Robot& r, const std::string& out_dir) {
   t += side_by_side(feasible_case);
   for (const auto& p : feasible_case)
     if (p.topp)
-      t += fmt("  fastest: %.3f s; no timing of this path is faster than %.3f s (speed limits alone), no monotonic move\n"
-               "  of any path faster than %.3f s (travel / unloaded speed): within %.1f %% of the true minimum\n",
-               p.topp->T, p.topp->T_lower_path, p.topp->T_lower_any, 100 * (p.topp->T / p.topp->T_lower_path - 1));
+      t += fmt("  fastest: %.3f s. No monotonic move of any path is faster than %.3f s (the longest rod travel at the\n"
+               "  unloaded speed), so this is within %.1f %% of the true minimum; along this path the speed limits alone,\n"
+               "  at the plan's forces, would allow %.3f s.\n",
+               p.topp->T, p.topp->T_lower_any, 100 * (p.topp->T / p.topp->T_lower_any - 1), p.topp->T_lower_path);
   for (const auto& p : feasible_case)
     if (p.angles && p.law == Law::line_cubic)
       t += fmt("  line laws, eqs. 6-12: beta %.3f, gamma %.3f, alpha %.3f, delta %.3f rad; links 2, 3 predicted to change sign:"

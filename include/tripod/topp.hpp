@@ -24,6 +24,6 @@ struct ToppResult {
 //! Fails (invalid_argument) when l0 == lk, or not_reachable when the forces cannot be held at rest.
 //! `margin` scales the speed and force limits (below 1 keeps the result inside them between samples).
 Outcome<ToppResult> fastest_timing(const Robot& r, const Lengths& l0, const Lengths& lk, double payload,
-                                   int grid = 400, double margin = 0.995);
+                                   int grid = 800, double margin = 0.995);
 
 }  // namespace tripod
