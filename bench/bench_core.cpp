@@ -86,16 +86,17 @@ void BM_Volume(benchmark::State& st) {
 }
 BENCHMARK(BM_Volume)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 
-// planning one move at a given T: positioning, the law, the checks over the whole duration (dt 0.05 s)
+// planning one move at a given T: positioning, the law, the checks over the whole duration
+// (arguments: law, sampling step in ms)
 void BM_PlanMove(benchmark::State& st) {
   const Lengths l0{1.400, 1.500, 1.352, 0.903};
   PlanOptions o;
   o.law = static_cast<Law>(st.range(0));
-  o.T = 12.0, o.payload = 15, o.dt = 0.05;
+  o.T = 12.0, o.payload = 15, o.dt = static_cast<double>(st.range(1)) / 1000, o.find_least_T = false;
   for (auto _ : st) benchmark::DoNotOptimize(plan(robot(), l0, Vec3(0.1, 1.4, 0.2), o));
   st.SetLabel(law_name(o.law));
 }
-BENCHMARK(BM_PlanMove)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PlanMove)->Args({0, 50})->Args({1, 50})->Args({2, 50})->Args({0, 10})->Unit(benchmark::kMicrosecond);
 
 // the whole of `tripod plan --T auto`: with the least feasible duration by bisection (dt 0.01 s)
 void BM_PlanMoveAutoT(benchmark::State& st) {

@@ -127,7 +127,8 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
     p.least_T = p.T;
     p.least_T_note = "time-optimal along the link-space line";
   } else {
-    p.least_T = least_feasible_T(r, p, opt.payload, opt.dt, &p.least_T_note);
+    if (opt.find_least_T || !opt.T) p.least_T = least_feasible_T(r, p, opt.payload, opt.dt, &p.least_T_note);
+    else p.least_T_note = "not searched";
     p.T_auto = !opt.T;
     if (opt.T) p.T = *opt.T;
     else if (p.least_T) p.T = *p.least_T;

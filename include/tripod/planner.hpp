@@ -26,6 +26,7 @@ struct PlanOptions {
   //! their force limit (PositioningOptions::hold_payload).
   bool hold_forces = false;
   double hold_fraction = 1.0;       //!< ... within this fraction of force_max
+  bool find_least_T = true;         //!< also search the least feasible duration (always when T is auto)
 };
 
 struct Plan {
