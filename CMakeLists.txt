@@ -40,13 +40,23 @@ target_include_directories(tripod_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
 target_compile_options(tripod_core PRIVATE -fno-math-errno)
 target_link_libraries(tripod_core PUBLIC Eigen3::Eigen Boost::headers)
 
+# the drive control unit's core: freestanding (no exceptions, no RTTI, no heap, no I/O)
+add_library(tripod_dcu dcu/src/core.cpp)
+target_include_directories(tripod_dcu PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/dcu/include)
+target_compile_options(tripod_dcu PRIVATE -fno-exceptions -fno-rtti -fno-math-errno -ffreestanding)
+
+# plant models and the closed-loop runner
+add_library(tripod_sim sim/src/plant.cpp sim/src/closed_loop.cpp)
+target_include_directories(tripod_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sim/include)
+target_link_libraries(tripod_sim PUBLIC tripod_core tripod_dcu)
+
 # the edge: robot files and data files
 add_library(tripod_io src/io/robot_file.cpp src/io/files.cpp)
 target_link_libraries(tripod_io PUBLIC tripod_core PRIVATE yaml-cpp)
 
 # the command-line tool
 add_executable(tripod apps/tripod/main.cpp apps/tripod/cli_util.cpp)
-target_link_libraries(tripod PRIVATE tripod_io CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(tripod PRIVATE tripod_io tripod_sim CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(tripod PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 foreach(ex 01_kinematics 02_volume_study)
