@@ -10,10 +10,12 @@ set(TRIPOD_TESTS
   motion_test
   dynamics_test
   planner_test
+  dcu_test
+  sim_test
 )
 foreach(t ${TRIPOD_TESTS})
   add_executable(${t} ${t}.cpp)
-  target_link_libraries(${t} PRIVATE tripod_io GTest::gtest_main)
+  target_link_libraries(${t} PRIVATE tripod_io tripod_sim GTest::gtest_main)
   target_compile_definitions(${t} PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(${t} DISCOVERY_TIMEOUT 60)
 endforeach()

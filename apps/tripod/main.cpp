@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <numbers>
 #include <optional>
@@ -19,6 +20,7 @@
 #include "tripod/planner.hpp"
 #include "tripod/positioning.hpp"
 #include "tripod/workspace.hpp"
+#include "sim/closed_loop.hpp"
 
 using nlohmann::json;
 using namespace tripod;
@@ -421,6 +423,25 @@ int main(int argc, char** argv) {
   o_qdd->excludes(o_F);
   c_dyn->add_option("--payload", dy_payload, "carried mass [kg] (default none)");
 
+  std::string si_from, si_to, si_law = "link-sine", si_T = "auto", si_payload, si_seed = "1", si_csv, si_compare, si_yaw = "0";
+  std::vector<std::string> si_faults, si_slow;
+  bool si_independent = false, si_double = false;
+  CLI::App* c_sim = sub("simulate", "run a planned move through host, DCU core, drives, mechanism and sensors");
+  c_sim->add_option("--from", si_from, "current L1,L2,L3,L4 [m]")->required();
+  c_sim->add_option("--to", si_to, "target X,Y,Z [m]")->required();
+  c_sim->add_option("--law", si_law, "link-sine|line-cubic|line-soft|fastest")
+      ->check(CLI::IsMember({"link-sine", "line-cubic", "line-soft", "fastest"}))->capture_default_str();
+  c_sim->add_option("--T", si_T, "duration [s] or auto")->capture_default_str();
+  c_sim->add_option("--payload", si_payload, "carried mass [kg] (default none)");
+  c_sim->add_option("--seed", si_seed, "noise seed")->capture_default_str();
+  c_sim->add_option("--fault", si_faults, "KIND[:LINK]@T: sensor-open, sensor-short, stall, overload, lost-commands");
+  c_sim->add_option("--slow", si_slow, "LINK:NEWTONS: a constant extra load against that rod's motion");
+  c_sim->add_option("--yaw", si_yaw, "turntable angle to reach during the move [rad]")->capture_default_str();
+  c_sim->add_flag("--independent", si_independent, "plain independent loops instead of contour control");
+  c_sim->add_flag("--double", si_double, "run the DCU core in double instead of the target's float");
+  c_sim->add_option("--csv", si_csv, "the measured trajectory (the project's trajectory CSV)");
+  c_sim->add_option("--compare", si_compare, "program against measured, Fig. 9: t,program_l1..4,measured_l1..4,...");
+
   std::string demo_out = "out";
   CLI::App* c_demo = sub("demo", "the main job: the paper's robot, its service area, and its section 8 experiment");
   c_demo->add_option("--out", demo_out, "output folder")->capture_default_str();
@@ -614,6 +635,110 @@ int main(int argc, char** argv) {
         emit(g, json{{"qdd", {a[0], a[1], a[2], a[3]}}},
              fmt("qdd = (%.6f, %.6f, %.6f) m/s^2, %.6f rad/s^2\n", a[0], a[1], a[2], a[3]));
       }
+      return 0;
+    }
+
+    if (c_sim->parsed()) {
+      const Lengths l0 = to_lengths(parse_list("--from", si_from, 4));
+      const auto to = parse_list("--to", si_to, 3);
+      PlanOptions o;
+      parse_law(si_law, o.law);
+      if (si_T != "auto") {
+        o.T = parse_number("--T", si_T);
+        if (*o.T <= 0) throw UsageError("--T: expected a positive duration or auto");
+      }
+      sim::SimOptions so;
+      if (!si_payload.empty()) {
+        o.payload = so.payload = parse_number("--payload", si_payload);
+        if (o.payload < 0) throw UsageError("--payload: expected a mass >= 0");
+      }
+      const double seed = parse_number("--seed", si_seed);
+      if (seed < 0 || seed != std::floor(seed) || seed > 4e9) throw UsageError("--seed: expected a whole number >= 0");
+      so.seed = static_cast<unsigned>(seed);
+      so.contour = !si_independent;
+      so.single_precision = !si_double;
+      so.platform_target = parse_number("--yaw", si_yaw);
+      if (std::abs(so.platform_target) > 3.1) throw UsageError("--yaw: expected an angle within +-3.1 rad");
+      for (const auto& f : si_faults) {
+        sim::Fault fl;
+        if (!sim::parse_fault(f, fl)) throw UsageError("--fault: expected KIND:LINK@T (KIND sensor-open, sensor-short, stall, overload) or lost-commands@T, got '" + f + "'");
+        so.faults.push_back(fl);
+      }
+      for (const auto& sl : si_slow) {
+        const auto v = parse_list("--slow", sl.size() > 2 && sl[1] == ':' ? std::string(1, sl[0]) + "," + sl.substr(2) : sl, 2);
+        if (v[0] < 1 || v[0] > 4 || v[0] != std::floor(v[0]) || v[1] < 0) throw UsageError("--slow: expected LINK:NEWTONS, LINK 1..4, NEWTONS >= 0");
+        so.extra_load[static_cast<int>(v[0]) - 1] = v[1];
+      }
+      o.find_least_T = false;
+      auto p = plan(r, l0, Vec3(to[0], to[1], to[2]), o);
+      if (!p) throw RunError("simulate: " + p.error().message);
+      auto res = sim::simulate_closed_loop(r, p->trajectory, so);
+      if (!res) throw RunError("simulate: " + res.error().message);
+      json faults = json::array();
+      std::string ft;
+      for (const auto& f : res->faults) {
+        faults.push_back({{"kind", sim::fault_name(f.fault.kind)}, {"link", f.fault.link}, {"t", f.fault.t},
+                          {"t_safe", f.t_safe >= 0 ? json(f.t_safe) : json(nullptr)},
+                          {"time_to_safe_state", f.t_safe >= 0 ? json(f.t_safe - f.fault.t) : json(nullptr)},
+                          {"t_stopped", f.t_stopped >= 0 ? json(f.t_stopped) : json(nullptr)}, {"status", f.status}});
+        ft += fmt("  fault %s", sim::fault_name(f.fault.kind)) +
+              (f.fault.kind == sim::Fault::Kind::lost_commands ? std::string() : fmt(" on link %d", f.fault.link)) +
+              fmt(" at %.3f s: ", f.fault.t) +
+              (f.t_safe >= 0 ? fmt("safe state %.3f s later, rods at rest %.3f s later\n", f.t_safe - f.fault.t, f.t_stopped - f.fault.t)
+                             : std::string("no safe state\n"));
+      }
+      json j{{"law", law_name(p->law)}, {"T", p->T}, {"plan_feasible", p->analysis.feasible},
+             {"refused", res->refused},
+             {"contour_error_max", res->contour_max}, {"contour_error_rms", res->contour_rms},
+             {"final_error", res->final_error},
+             {"link_error_max", {res->link_error_max[0], res->link_error_max[1], res->link_error_max[2], res->link_error_max[3]}},
+             {"link_error_rms", {res->link_error_rms[0], res->link_error_rms[1], res->link_error_rms[2], res->link_error_rms[3]}},
+             {"t_done", res->t_done >= 0 ? json(res->t_done) : json(nullptr)}, {"faults", faults},
+             {"commands_outside_limits", res->commands_outside_limits}, {"final_status", res->final_status},
+             {"contour_control", so.contour}, {"dcu_precision", so.single_precision ? "float" : "double"},
+             {"yaw", res->yaw}, {"world_final", to_json(res->world_final)}};
+      std::string t;
+      if (!res->refused.empty()) {
+        t = res->refused + "\n";
+      } else {
+        t = fmt("%s, T = %.3f s, %s, DCU in %s\n", law_name(p->law), p->T, so.contour ? "contour control" : "independent loops",
+                so.single_precision ? "float" : "double");
+        t += fmt("  contour error  max %.3f mm, RMS %.3f mm\n", res->contour_max * 1e3, res->contour_rms * 1e3);
+        t += fmt("  final error    %.3f mm%s\n", res->final_error * 1e3, res->t_done >= 0 ? fmt(" (done at %.3f s)", res->t_done).c_str() : " (not done)");
+        t += fmt("  link error     max %.3f %.3f %.3f %.3f mm (program at the same time)\n", res->link_error_max[0] * 1e3,
+                 res->link_error_max[1] * 1e3, res->link_error_max[2] * 1e3, res->link_error_max[3] * 1e3);
+        t += ft;
+        t += fmt("  commands outside the limits: %d\n", res->commands_outside_limits);
+      }
+      if (!si_csv.empty() || !si_compare.empty()) {
+        if (!si_csv.empty()) {
+          std::ofstream f(si_csv);
+          if (!f) throw RunError(si_csv + ": cannot write");
+          f << io::kTrajectoryHeader << "\n";
+          for (const auto& rec : res->records) {
+            f << fmt("%.4f", rec.t);
+            for (double v : rec.measured) f << fmt(",%.9f", v);
+            for (double v : rec.rates) f << fmt(",%.9g", v);
+            f << fmt(",%.9f,%.9f,%.9f,%.9f", rec.actual.x(), rec.actual.y(), rec.actual.z(), rec.phi);
+            for (double v : rec.force) f << fmt(",%.6f", v);
+            f << "\n";
+          }
+          j["csv"] = si_csv;
+        }
+        if (!si_compare.empty()) {
+          std::ofstream f(si_compare);
+          if (!f) throw RunError(si_compare + ": cannot write");
+          f << "t,program_l1,program_l2,program_l3,program_l4,measured_l1,measured_l2,measured_l3,measured_l4,contour_error,progress,yaw,status\n";
+          for (const auto& rec : res->records) {
+            f << fmt("%.4f", rec.t);
+            for (double v : rec.program) f << fmt(",%.9f", v);
+            for (double v : rec.measured) f << fmt(",%.9f", v);
+            f << fmt(",%.9g,%.6f,%.6f,%u\n", rec.contour_error, rec.progress, rec.yaw, rec.status);
+          }
+          j["compare"] = si_compare;
+        }
+      }
+      emit(g, j, t);
       return 0;
     }
 

@@ -40,7 +40,9 @@ bool Core<S>::load_program(const S* knots, int count, S dt) {
     for (int i = 0; i < kLinks; ++i) {
       const S l = knots[k * kLinks + i];
       if (!(l >= c_.l_min[i] + c_.soft_margin && l <= c_.l_max[i] - c_.soft_margin)) ok = false;
-      if (k > 0 && abs_(l - knots[(k - 1) * kLinks + i]) > c_.v_limit * dt) ok = false;
+      // a sanity check on the program (commands are clamped to v_limit anyway): 1 % of slack for a
+      // program planned right at the limit and rounded to this scalar
+      if (k > 0 && abs_(l - knots[(k - 1) * kLinks + i]) > S(1.01) * c_.v_limit * dt) ok = false;
     }
   if (!ok) {
     status_ |= kFaultProgram;

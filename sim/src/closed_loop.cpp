@@ -190,7 +190,8 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
       SimRecord rec;
       rec.t = t, rec.progress = double(out.progress), rec.status = out.status, rec.yaw = platform.angle;
       const auto pm = prog.at(std::min(t, T));
-      rec.program = pm.l, rec.measured = l, rec.planned = pm.q.p_OM, rec.actual = q->p_OM;
+      rec.program = pm.l, rec.measured = l, rec.planned = pm.q.p_OM, rec.actual = q->p_OM, rec.phi = q->phi;
+      for (int i = 0; i < 4; ++i) rec.rates[i] = act[i].v, rec.force[i] = F[i];
       rec.contour_error = distance_to_path(path, q->p_OM);
       res.contour_max = std::max(res.contour_max, rec.contour_error);
       sum_c2 += rec.contour_error * rec.contour_error;

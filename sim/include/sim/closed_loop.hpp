@@ -39,6 +39,9 @@ struct SimRecord {
   double t = 0, progress = 0;
   tripod::Lengths program{}, measured{};  // program at wall time t; the rods' true lengths
   tripod::Vec3 planned = tripod::Vec3::Zero(), actual = tripod::Vec3::Zero();  // gripper, tripod frame
+  double phi = 0;                    // actual tilt [rad]
+  tripod::Lengths rates{};           // the rods' true rates [m/s]
+  tripod::Lengths force{};           // link loads from the mechanism [N]
   double contour_error = 0;          // the actual gripper's distance from the planned path [m]
   double yaw = 0;                    // turntable angle [rad]
   uint32_t status = 0;

@@ -1,0 +1,111 @@
+// Closed-loop simulation: tracking, determinism, float against double, contour control, faults.
+#include "sim/closed_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include "dcu/core.hpp"
+#include "test_util.hpp"
+#include "tripod/planner.hpp"
+
+using namespace tripod;
+using tripod::test::paper_robot;
+
+namespace {
+
+const Lengths kL0{1.400, 1.500, 1.352, 0.903};
+
+const Plan& nominal_plan() {
+  static const Plan p = [] {
+    PlanOptions o;
+    o.law = Law::link_sine, o.payload = 15, o.find_least_T = false;
+    return *plan(paper_robot(), kL0, Vec3(0.1, 1.4, 0.2), o);  // T: the least feasible
+  }();
+  return p;
+}
+
+sim::SimResult run(sim::SimOptions o, const Plan& p = nominal_plan()) {
+  o.payload = 15;
+  auto r = sim::simulate_closed_loop(paper_robot(), p.trajectory, o);
+  EXPECT_TRUE(r.ok());
+  EXPECT_TRUE(r->refused.empty()) << r->refused;
+  return *r;
+}
+
+}  // namespace
+
+TEST(ClosedLoop, TracksThePlan) {
+  const sim::SimResult r = run({});
+  EXPECT_LT(r.contour_max, 2e-3);
+  EXPECT_LT(r.final_error, 0.5e-3);
+  EXPECT_GE(r.t_done, 0);
+  EXPECT_EQ(r.commands_outside_limits, 0);
+  for (int i = 0; i < 4; ++i) EXPECT_LT(r.link_error_max[i], 2e-3);
+  // Fig. 9: the measured lengths follow the program
+  ASSERT_GT(r.records.size(), 100u);
+}
+
+TEST(ClosedLoop, TheSameSeedGivesTheSameResult) {
+  sim::SimOptions o;
+  o.seed = 7;
+  const sim::SimResult a = run(o), b = run(o);
+  ASSERT_EQ(a.records.size(), b.records.size());
+  for (size_t k = 0; k < a.records.size(); ++k)
+    for (int i = 0; i < 4; ++i) ASSERT_EQ(a.records[k].measured[i], b.records[k].measured[i]);
+  o.seed = 8;
+  const sim::SimResult c = run(o);
+  bool differs = false;
+  for (size_t k = 0; k < a.records.size() && k < c.records.size(); ++k) differs |= a.records[k].measured[0] != c.records[k].measured[0];
+  EXPECT_TRUE(differs);
+}
+
+TEST(ClosedLoop, SinglePrecisionCostsNoAccuracyThatMatters) {
+  // the target's float against a double reference on the same noise: within a tenth of an ADC count's
+  // worth of error (one count is 0.15 mm of rod)
+  sim::SimOptions f, d;
+  d.single_precision = false;
+  const sim::SimResult a = run(f), b = run(d);
+  EXPECT_NEAR(a.final_error, b.final_error, 0.05e-3);
+  EXPECT_NEAR(a.contour_max, b.contour_max, 0.05e-3);
+  EXPECT_NEAR(a.contour_rms, b.contour_rms, 0.02e-3);
+}
+
+TEST(ClosedLoop, ContourControlKeepsALaggingLinkOnThePath) {
+  // link 3 slowed by an extra 2000 N against its motion
+  sim::SimOptions c, ind;
+  c.extra_load[2] = ind.extra_load[2] = 2000;
+  ind.contour = false;
+  const sim::SimResult a = run(c), b = run(ind);
+  EXPECT_LT(a.contour_max, 0.5 * b.contour_max);
+  EXPECT_LT(a.contour_rms, 0.6 * b.contour_rms);
+  EXPECT_LT(a.final_error, 1e-3);
+  EXPECT_EQ(a.commands_outside_limits, 0);
+  EXPECT_EQ(b.commands_outside_limits, 0);
+}
+
+TEST(ClosedLoop, EveryFaultEndsInTheSafeState) {
+  struct Case {
+    sim::Fault f;
+    double within;  // the stated time to the safe state [s]
+  };
+  const Case cases[] = {
+      {{sim::Fault::Kind::sensor_open, 2, 2.0}, 0.0011},    // the next step
+      {{sim::Fault::Kind::sensor_short, 4, 2.0}, 0.0011},
+      {{sim::Fault::Kind::lost_commands, 1, 2.0}, 0.1011},  // the watchdog: 100 steps
+      {{sim::Fault::Kind::stall, 1, 1.0}, 1.5},             // the lag builds, then the clock is held 0.5 s
+      {{sim::Fault::Kind::overload, 3, 1.0, 3000}, 1.5},    // the clutch slips: a stall
+  };
+  for (const Case& c : cases) {
+    sim::SimOptions o;
+    o.faults = {c.f};
+    const sim::SimResult r = run(o);
+    ASSERT_EQ(r.faults.size(), 1u);
+    const auto& rep = r.faults[0];
+    ASSERT_GE(rep.t_safe, 0) << sim::fault_name(c.f.kind);
+    EXPECT_LE(rep.t_safe - c.f.t, c.within) << sim::fault_name(c.f.kind);
+    EXPECT_TRUE(rep.status & dcu::kFaultLatched);
+    EXPECT_GE(rep.t_stopped, rep.t_safe);
+    EXPECT_LE(rep.t_stopped - rep.t_safe, 0.2) << sim::fault_name(c.f.kind);
+    EXPECT_EQ(r.commands_outside_limits, 0) << sim::fault_name(c.f.kind);
+    EXPECT_TRUE(r.final_status & dcu::kFaultLatched);  // latched to the end
+  }
+}
