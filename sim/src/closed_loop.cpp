@@ -53,10 +53,11 @@ bool parse_fault(const std::string& s, Fault& f) {
 
 namespace {
 
-// distance from p to the polyline path[lo..hi]
-double distance_to_path(const std::vector<Vec3>& path, const Vec3& p) {
+// distance from p to the polyline path, searched over segments [lo, hi)
+double distance_to_path(const std::vector<Vec3>& path, const Vec3& p, size_t lo = 0, size_t hi = SIZE_MAX) {
   double best = 1e300;
-  for (size_t k = 0; k + 1 < path.size(); ++k) {
+  hi = std::min(hi, path.size() - 1);
+  for (size_t k = lo; k < hi; ++k) {
     const Vec3 a = path[k], d = path[k + 1] - a;
     const double L2 = d.squaredNorm();
     const double s = L2 > 0 ? std::clamp((p - a).dot(d) / L2, 0.0, 1.0) : 0.0;
@@ -192,7 +193,12 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
       const auto pm = prog.at(std::min(t, T));
       rec.program = pm.l, rec.measured = l, rec.planned = pm.q.p_OM, rec.actual = q->p_OM, rec.phi = q->phi;
       for (int i = 0; i < 4; ++i) rec.rates[i] = act[i].v, rec.force[i] = F[i];
-      rec.contour_error = distance_to_path(path, q->p_OM);
+      // near the program's clock first (the gripper is near its plan there); the whole path when the
+      // window's answer is not clearly interior
+      const size_t at = static_cast<size_t>(std::clamp(double(out.progress) / T, 0.0, 1.0) * 2000);
+      const size_t lo = at > 60 ? at - 60 : 0, hi = at + 60;
+      rec.contour_error = distance_to_path(path, q->p_OM, lo, hi);
+      if (rec.contour_error > 0.01) rec.contour_error = std::min(rec.contour_error, distance_to_path(path, q->p_OM));
       res.contour_max = std::max(res.contour_max, rec.contour_error);
       sum_c2 += rec.contour_error * rec.contour_error;
       for (int i = 0; i < 4; ++i) {

@@ -1,0 +1,61 @@
+// Speed of the drive control unit's step() and of the closed-loop simulation.
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "dcu/core.hpp"
+#include "sim/closed_loop.hpp"
+#include "tripod/planner.hpp"
+
+namespace {
+
+template <class S>
+void BM_DcuStep(benchmark::State& st) {
+  static dcu::Core<S> core;
+  dcu::Config<S> c;
+  const S mins[4] = {S(1.160), S(1.140), S(1.140), S(0.843)}, maxs[4] = {S(1.770), S(1.750), S(1.750), S(1.300)};
+  for (int i = 0; i < 4; ++i) {
+    c.l_min[i] = mins[i], c.l_max[i] = maxs[i];
+    c.adc_scale[i] = (maxs[i] - mins[i]) / S(3995);
+    c.adc_l0[i] = mins[i] - 50 * c.adc_scale[i];
+  }
+  core.init(c);
+  std::vector<S> p(2048 * 4);
+  for (int k = 0; k < 2048; ++k)
+    for (int i = 0; i < 4; ++i) p[k * 4 + i] = mins[i] + S(0.2) + S(0.1) * S(k) / S(2047);
+  core.load_program(p.data(), 2048, S(0.01));
+  dcu::Inputs<S> in;
+  in.start = true;
+  uint32_t k = 0;
+  for (auto _ : st) {
+    for (int i = 0; i < 4; ++i) in.adc[i] = static_cast<uint16_t>(1300 + (k & 7));
+    in.host_counter = ++k;
+    benchmark::DoNotOptimize(core.step(in));
+    in.start = false;
+  }
+}
+BENCHMARK(BM_DcuStep<float>);
+BENCHMARK(BM_DcuStep<double>);
+
+// the least-T link-sine move to (0.1, 1.4, 0.2) m with 15 kg, 1 kHz control, 10 kHz plant, 3 s extra
+void BM_ClosedLoop(benchmark::State& st) {
+  using namespace tripod;
+  static const Robot r = *make_robot(paper_spec());
+  PlanOptions o;
+  o.payload = 15;
+  static const Plan p = *plan(r, Lengths{1.4, 1.5, 1.352, 0.903}, Vec3(0.1, 1.4, 0.2), o);
+  sim::SimOptions so;
+  so.payload = 15;
+  double simulated = 0;
+  for (auto _ : st) {
+    auto res = sim::simulate_closed_loop(r, p.trajectory, so);
+    benchmark::DoNotOptimize(res);
+    simulated += p.T + so.extra_time;
+  }
+  st.counters["realtime_factor"] = benchmark::Counter(simulated, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_ClosedLoop)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
