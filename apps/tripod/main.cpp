@@ -245,24 +245,29 @@ int run_experiment(const Robot& r, const std::string& out_dir) {
   t += fmt("    * at T = 7.1 s the rods would need up to %.3f m/s (limit %.3f m/s unloaded).\n",
            std::max({written[0].analysis.peak_speed[2], written[1].analysis.peak_speed[2], written[2].analysis.peak_speed[2]}),
            r.spec.speed_unloaded);
-  // 2. the nearest feasible case
+  // 2. the nearest feasible case, planned 2.5 mm inside the ranges (where the DCU's soft limits begin)
+  // so that it can also be executed
   const double fraction = 0.9;
+  auto rxo = sim::executable_robot(r);
+  if (!rxo) throw RunError("demo: " + rxo.error().message);
+  const Robot& rx = *rxo;
   auto q0 = forward_kinematics(r, l0);
-  auto Mf = farthest_holdable(r, l0, q0->p_OM, Mk, payload, fraction);
+  auto Mf = farthest_holdable(rx, l0, q0->p_OM, Mk, payload, fraction);
   if (!Mf) throw RunError("demo: no point of M0 -> Mk can be reached and held");
   t += "-- the nearest feasible case: Mk pulled back along M0 -> Mk to the farthest point the links reach and hold\n";
   t += fmt("   at rest within %.0f %% of their force limit, Mk' = ", fraction * 100) + vec(*Mf) +
-       fmt(" m (%.1f %% of the way); end tilt by eq. 4 among the tilts that hold; T = least feasible:\n",
+       fmt(" m (%.1f %% of the way); end tilt by eq. 4 among the tilts that hold; planned 2.5 mm inside the\n"
+           "   length ranges (the DCU's soft limits); T = least feasible:\n",
            100 * (*Mf - q0->p_OM).norm() / (Mk - q0->p_OM).norm());
   std::vector<Plan> feasible_case;
   for (Law law : {Law::link_sine, Law::line_cubic, Law::line_soft, Law::fastest}) {
     PlanOptions o;
     o.law = law, o.payload = payload, o.dt = dt, o.hold_forces = true, o.hold_fraction = fraction;
-    auto p = plan(r, l0, *Mf, o);
+    auto p = plan(rx, l0, *Mf, o);
     if (!p) throw RunError(std::string("demo: ") + law_name(law) + ": " + p.error().message);
     feasible_case.push_back(*p);
     const std::string file = out_dir + "/" + law_name(law) + ".csv";
-    auto w = io::write_trajectory_csv(r, p->trajectory, payload, dt, file);
+    auto w = io::write_trajectory_csv(rx, p->trajectory, payload, dt, file);
     if (!w) throw RunError(w.error().message);
   }
   t += side_by_side(feasible_case);
@@ -279,6 +284,53 @@ int run_experiment(const Robot& r, const std::string& out_dir) {
                p.angles->beta, p.angles->gamma, p.angles->alpha, p.angles->delta, p.angles->predicted_changes[1] ? "yes" : "no",
                p.angles->predicted_changes[2] ? "yes" : "no", p.analysis.sign_changes[1], p.analysis.sign_changes[2]);
   t += "  trajectories -> " + out_dir + "/{link-sine,line-cubic,line-soft,fastest}.csv\n";
+
+  // 3. the "experimental" half of Fig. 9: the straight line through the DCU core and the drives
+  const Plan& line = feasible_case[1];
+  t += "\n== Closed loop (Fig. 9): " + std::string(law_name(line.law)) +
+       fmt(" of the feasible case, T = %.3f s, DCU core in float at 1 kHz, plant at 5 kHz, seed 1\n", line.T);
+  auto simulate_case = [&](sim::SimOptions so) {
+    so.payload = payload;
+    auto res = sim::simulate_closed_loop(r, line.trajectory, so);  // the plant and the DCU: the true ranges
+    if (!res) throw RunError("demo: simulate: " + res.error().message);
+    if (!res->refused.empty()) throw RunError("demo: simulate: " + res->refused);
+    return *res;
+  };
+  const sim::SimResult nominal = simulate_case({});
+  t += fmt("  contour error max %.3f mm, RMS %.3f mm; final error %.3f mm; link error max %.3f %.3f %.3f %.3f mm\n",
+           nominal.contour_max * 1e3, nominal.contour_rms * 1e3, nominal.final_error * 1e3, nominal.link_error_max[0] * 1e3,
+           nominal.link_error_max[1] * 1e3, nominal.link_error_max[2] * 1e3, nominal.link_error_max[3] * 1e3);
+  {
+    const std::string file = out_dir + "/fig9_line-cubic.csv";
+    std::ofstream f(file);
+    if (!f) throw RunError(file + ": cannot write");
+    f << "t,program_l1,program_l2,program_l3,program_l4,measured_l1,measured_l2,measured_l3,measured_l4,contour_error\n";
+    for (const auto& rec : nominal.records) {
+      f << fmt("%.4f", rec.t);
+      for (double v : rec.program) f << fmt(",%.9f", v);
+      for (double v : rec.measured) f << fmt(",%.9f", v);
+      f << fmt(",%.9g\n", rec.contour_error);
+    }
+    t += "  program against measured -> " + file + "\n";
+  }
+  sim::SimOptions slow, slow_ind;
+  slow.extra_load[2] = slow_ind.extra_load[2] = 2000;
+  slow_ind.contour = false;
+  const sim::SimResult a = simulate_case(slow), b = simulate_case(slow_ind);
+  t += fmt("  link 3 slowed by 2000 N: contour control %.3f mm max / %.3f mm RMS, independent loops %.3f / %.3f mm\n",
+           a.contour_max * 1e3, a.contour_rms * 1e3, b.contour_max * 1e3, b.contour_rms * 1e3);
+  const sim::Fault faults[] = {{sim::Fault::Kind::sensor_open, 2, 3.0},
+                               {sim::Fault::Kind::stall, 1, 3.0},
+                               {sim::Fault::Kind::overload, 3, 3.0, 3000},
+                               {sim::Fault::Kind::lost_commands, 1, 3.0}};
+  for (const auto& f : faults) {
+    sim::SimOptions so;
+    so.faults = {f};
+    const sim::SimResult res = simulate_case(so);
+    const auto& rep = res.faults[0];
+    t += fmt("  fault %-13s at 3.000 s: safe state after %.3f s, rods at rest after %.3f s, commands outside limits %d\n",
+             sim::fault_name(f.kind), rep.t_safe - f.t, rep.t_stopped - f.t, res.commands_outside_limits);
+  }
   std::cout << t;
   return 0;
 }
@@ -670,7 +722,10 @@ int main(int argc, char** argv) {
         so.extra_load[static_cast<int>(v[0]) - 1] = v[1];
       }
       o.find_least_T = false;
-      auto p = plan(r, l0, Vec3(to[0], to[1], to[2]), o);
+      // planned 2.5 mm inside the ranges, where the DCU's soft limits begin
+      auto rx = sim::executable_robot(r);
+      if (!rx) throw RunError("simulate: " + rx.error().message);
+      auto p = plan(*rx, l0, Vec3(to[0], to[1], to[2]), o);
       if (!p) throw RunError("simulate: " + p.error().message);
       auto res = sim::simulate_closed_loop(r, p->trajectory, so);
       if (!res) throw RunError("simulate: " + res.error().message);

@@ -245,6 +245,12 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
 
 }  // namespace
 
+tripod::Outcome<Robot> executable_robot(const Robot& r, double margin) {
+  tripod::RobotSpec s = r.spec;
+  for (auto& rg : s.length) rg.min += margin, rg.max -= margin;
+  return tripod::make_robot(s);
+}
+
 tripod::Outcome<SimResult> simulate_closed_loop(const Robot& r, const tripod::Trajectory& program, const SimOptions& opt) {
   return opt.single_precision ? run<float>(r, program, opt) : run<double>(r, program, opt);
 }
