@@ -246,6 +246,28 @@ TEST(Cli, Dynamics) {
   expect_bad("dynamics --q -0.297,1.117,0.7595,0.323 --qdd 0,0,0,0 --payload -1", "--payload");
 }
 
+TEST(Cli, Simulate) {
+  const std::string cmp = tmpdir() + "/cmp.csv", csv = tmpdir() + "/sim.csv";
+  const json j = run_json("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --payload 15 --fault sensor-open:2@2.5 --compare " +
+                          cmp + " --csv " + csv);
+  for (const char* k : {"contour_error_max", "contour_error_rms", "final_error", "link_error_max", "faults", "commands_outside_limits"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["commands_outside_limits"], 0);
+  ASSERT_EQ(j["faults"].size(), 1u);
+  EXPECT_LE(j["faults"][0]["time_to_safe_state"].get<double>(), 0.0011);
+  EXPECT_EQ(slurp(csv).rfind("t,l1,l2,l3,l4,dl1,dl2,dl3,dl4,x,y,z,phi,F1,F2,F3,F4\n", 0), 0u);
+  EXPECT_EQ(slurp(cmp).rfind("t,program_l1,", 0), 0u);
+  // the same seed, the same answer
+  const json a = run_json("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --seed 5");
+  const json b = run_json("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --seed 5");
+  EXPECT_EQ(a["contour_error_max"], b["contour_error_max"]);
+  expect_bad("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --fault melt:2@1", "--fault");
+  expect_bad("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --fault sensor-open:7@1", "--fault");
+  expect_bad("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --fault lost-commands:2@1", "--fault");
+  expect_bad("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --slow 9:100", "--slow");
+  expect_bad("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --seed -1", "--seed");
+}
+
 TEST(Cli, Demo) {
   const std::string out = tmpdir() + "/demo";
   const RunResult r = run("demo --out " + out);
@@ -256,6 +278,8 @@ TEST(Cli, Demo) {
   EXPECT_TRUE(std::filesystem::exists(out + "/section_z0.csv"));
   EXPECT_NE(r.out.find("disagree with its own limits"), std::string::npos);
   EXPECT_NE(r.out.find("nearest feasible case"), std::string::npos);
+  EXPECT_NE(r.out.find("Closed loop"), std::string::npos);
+  EXPECT_EQ(slurp(out + "/fig9_line-cubic.csv").rfind("t,program_l1,", 0), 0u);
   for (const char* law : {"link-sine", "line-cubic", "line-soft", "fastest"}) {
     const std::string text = slurp(out + "/" + law + ".csv");
     EXPECT_EQ(text.rfind("t,l1,l2,l3,l4,dl1,dl2,dl3,dl4,x,y,z,phi,F1,F2,F3,F4\n", 0), 0u) << law;

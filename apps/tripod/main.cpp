@@ -72,6 +72,22 @@ std::string list_violations(const std::vector<Violation>& vs, const char* indent
 
 Lengths to_lengths(const std::vector<double>& v) { return Lengths{v[0], v[1], v[2], v[3]}; }
 
+// --T SECONDS|auto: nullopt for auto
+std::optional<double> parse_duration(const std::string& text) {
+  if (text == "auto") return std::nullopt;
+  const double T = parse_number("--T", text);
+  if (T <= 0) throw UsageError("--T: expected a positive duration or auto");
+  return T;
+}
+
+// --payload KG, none when not given
+double parse_payload(const std::string& text) {
+  if (text.empty()) return 0;
+  const double m = parse_number("--payload", text);
+  if (m < 0) throw UsageError("--payload: expected a mass >= 0");
+  return m;
+}
+
 // ---- robot ----------------------------------------------------------------------------------------
 json robot_json(const Robot& r, const VolumeResult& vr) {
   const RobotSpec& s = r.spec;
@@ -643,14 +659,8 @@ int main(int argc, char** argv) {
         o.mu = parse_number("--mu", pl_mu);
         if (o.mu <= -12) throw UsageError("--mu: expected a value > -12 (phi(T) = 12 phi0 / (12 + mu))");
       }
-      if (pl_T != "auto") {
-        o.T = parse_number("--T", pl_T);
-        if (*o.T <= 0) throw UsageError("--T: expected a positive duration or auto");
-      }
-      if (!pl_payload.empty()) {
-        o.payload = parse_number("--payload", pl_payload);
-        if (o.payload < 0) throw UsageError("--payload: expected a mass >= 0");
-      }
+      o.T = parse_duration(pl_T);
+      o.payload = parse_payload(pl_payload);
       o.dt = parse_number("--dt", pl_dt);
       if (o.dt <= 0) throw UsageError("--dt: expected a positive step");
       o.hold_forces = pl_hold;
@@ -669,11 +679,7 @@ int main(int argc, char** argv) {
     if (c_dyn->parsed()) {
       const auto qv = parse_list("--q", dy_q, 4);
       const Pose q{Vec3(qv[0], qv[1], qv[2]), qv[3]};
-      double payload = 0;
-      if (!dy_payload.empty()) {
-        payload = parse_number("--payload", dy_payload);
-        if (payload < 0) throw UsageError("--payload: expected a mass >= 0");
-      }
+      const double payload = parse_payload(dy_payload);
       if (dy_qdd.empty() == dy_F.empty()) throw UsageError("dynamics: give exactly one of --qdd and --F");
       if (!dy_qdd.empty()) {
         const auto a = parse_list("--qdd", dy_qdd, 4);
@@ -695,15 +701,9 @@ int main(int argc, char** argv) {
       const auto to = parse_list("--to", si_to, 3);
       PlanOptions o;
       parse_law(si_law, o.law);
-      if (si_T != "auto") {
-        o.T = parse_number("--T", si_T);
-        if (*o.T <= 0) throw UsageError("--T: expected a positive duration or auto");
-      }
+      o.T = parse_duration(si_T);
       sim::SimOptions so;
-      if (!si_payload.empty()) {
-        o.payload = so.payload = parse_number("--payload", si_payload);
-        if (o.payload < 0) throw UsageError("--payload: expected a mass >= 0");
-      }
+      o.payload = so.payload = parse_payload(si_payload);
       const double seed = parse_number("--seed", si_seed);
       if (seed < 0 || seed != std::floor(seed) || seed > 4e9) throw UsageError("--seed: expected a whole number >= 0");
       so.seed = static_cast<unsigned>(seed);
