@@ -28,9 +28,9 @@ Pose pose_of(const Vec4& q) { return Pose{q.head<3>(), q[3]}; }
 Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, double payload) {
   if (!q.p_OM.allFinite() || !std::isfinite(q.phi) || !qdd.allFinite() || !std::isfinite(payload) || payload < 0)
     return Error{Error::Code::invalid_argument, "dynamics: pose, accelerations and payload must be finite (payload >= 0)"};
-  const Singularity s = singularity(r, q);
+  Singularity s;
+  const Mat4 J = jacobian(r, q, &s);
   if (s.singular) return Error{Error::Code::singular, "dynamics: singular pose, the link forces are not determined"};
-  const Mat4 J = jacobian(r, q);
   const Vec4 rhs = mass_diag(r, payload).cwiseProduct(qdd) + gravity_terms(r, q, payload);
   // J^T is block lower-triangular: F4 from the tilt row after F1..F3 from the gripper's three rows
   const Eigen::Matrix3d Et = J.block<3, 3>(0, 0).transpose();

@@ -98,8 +98,13 @@ Error singular_error(const Singularity& s) {
 
 }  // namespace
 
-Mat4 jacobian(const Robot& r, const Pose& q) {
+Mat4 jacobian(const Robot& r, const Pose& q) { return jacobian(r, q, nullptr); }
+
+Singularity singularity(const Robot& r, const Pose& q) { return measure(r, parts(r, q)); }
+
+Mat4 jacobian(const Robot& r, const Pose& q, Singularity* s) {
   const Parts p = parts(r, q);
+  if (s) *s = measure(r, p);
   Mat4 J = Mat4::Zero();
   J.block<1, 3>(0, 0) = p.e1.transpose();
   J.block<1, 3>(1, 0) = p.e2.transpose();
@@ -108,8 +113,6 @@ Mat4 jacobian(const Robot& r, const Pose& q) {
   J(3, 3) = p.J44;
   return J;
 }
-
-Singularity singularity(const Robot& r, const Pose& q) { return measure(r, parts(r, q)); }
 
 Outcome<Mat4> inverse_jacobian(const Robot& r, const Pose& q) {
   const Parts p = parts(r, q);

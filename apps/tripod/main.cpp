@@ -304,7 +304,7 @@ int run_experiment(const Robot& r, const std::string& out_dir) {
   // 3. the "experimental" half of Fig. 9: the straight line through the DCU core and the drives
   const Plan& line = feasible_case[1];
   t += "\n== Closed loop (Fig. 9): " + std::string(law_name(line.law)) +
-       fmt(" of the feasible case, T = %.3f s, DCU core in float at 1 kHz, plant at 5 kHz, seed 1\n", line.T);
+       fmt(" of the feasible case, T = %.3f s, DCU core in float at 1 kHz, plant at 2 kHz, seed 1\n", line.T);
   auto simulate_case = [&](sim::SimOptions so) {
     so.payload = payload;
     auto res = sim::simulate_closed_loop(r, line.trajectory, so);  // the plant and the DCU: the true ranges

@@ -54,6 +54,8 @@ struct Singularity {
   bool singular = false;  //!< measure below the robot's singularity_threshold
 };
 Singularity singularity(const Robot& r, const Pose& q);
+//! The Jacobian and the distance to singularity together (one evaluation of the geometry).
+Mat4 jacobian(const Robot& r, const Pose& q, Singularity* s);
 
 //! Inverse Jacobian: qdot from ldot. Fails (singular) instead of dividing through a singular pose.
 Outcome<Vec4> pose_rates(const Robot& r, const Pose& q, const Vec4& ldot);

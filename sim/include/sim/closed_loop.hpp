@@ -25,7 +25,7 @@ struct SimOptions {
   bool single_precision = true;      // the DCU core in float (the target's), else double
   unsigned seed = 1;
   double control_rate = 1000;        // DCU step rate [Hz]
-  int plant_substeps = 5;            // plant steps per control step (5 kHz: a tenth of the actuator lag)
+  int plant_substeps = 2;            // plant steps per control step (2 kHz: a fortieth of the actuator lag)
   double payload = 0;                // [kg]
   double extra_time = 3.0;           // run this long past the program's end [s]
   double record_dt = 0.01;           // [s]
