@@ -155,7 +155,11 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
       const Vec4 qd = *Ji * ld;
       qdd += 0.1 * ((qd - qd_prev) / hc - qdd);  // a light filter on the differenced rates
       qd_prev = qd;
-      if (auto f = tripod::inverse_dynamics(r, *q, qdd, opt.payload)) F = *f;
+      // eq. 3: F = J^-T (Mq qdd + G), with the inverse already at hand
+      const double m = tripod::gripper_mass(r, opt.payload), g = r.spec.gravity;
+      const Vec4 Mq(m, m, m, r.spec.m_A * r.spec.OA * r.spec.OA);
+      const Vec4 G(0, 0, m * g, -r.spec.m_A * g * r.spec.OA * std::sin(q->phi));
+      F = Ji->transpose() * (Mq.cwiseProduct(qdd) + G);
     }
     // the host: one command frame per step (unless lost), start at t = 0
     if (!lost) ++counter;
@@ -196,7 +200,7 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
       // near the program's clock first (the gripper is near its plan there); the whole path when the
       // window's answer is not clearly interior
       const size_t at = static_cast<size_t>(std::clamp(double(out.progress) / T, 0.0, 1.0) * 2000);
-      const size_t lo = at > 60 ? at - 60 : 0, hi = at + 60;
+      const size_t lo = at > 30 ? at - 30 : 0, hi = at + 30;
       rec.contour_error = distance_to_path(path, q->p_OM, lo, hi);
       if (rec.contour_error > 0.01) rec.contour_error = std::min(rec.contour_error, distance_to_path(path, q->p_OM));
       res.contour_max = std::max(res.contour_max, rec.contour_error);
