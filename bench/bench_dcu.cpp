@@ -46,6 +46,7 @@ void BM_ClosedLoop(benchmark::State& st) {
   static const Plan p = *plan(r, Lengths{1.4, 1.5, 1.352, 0.903}, Vec3(0.1, 1.4, 0.2), o);
   sim::SimOptions so;
   so.payload = 15;
+  so.record_dt = static_cast<double>(st.range(0)) / 1000;
   double simulated = 0;
   for (auto _ : st) {
     auto res = sim::simulate_closed_loop(r, p.trajectory, so);
@@ -54,7 +55,8 @@ void BM_ClosedLoop(benchmark::State& st) {
   }
   st.counters["realtime_factor"] = benchmark::Counter(simulated, benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_ClosedLoop)->Unit(benchmark::kMillisecond);
+// argument: the recording step [ms] (each record samples the plan and measures the contour error)
+BENCHMARK(BM_ClosedLoop)->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -85,6 +85,22 @@ Trajectory Trajectory::link_space_timed(const Robot& r, const Lengths& l0, const
   return tr;
 }
 
+bool Trajectory::place(double t, Lengths& l, Pose& q) const {
+  const double tc = std::clamp(t, 0.0, T_);
+  if (law_ == Law::link_sine || law_ == Law::fastest) {
+    const double s = law_ == Law::link_sine ? sine_timing(T_ > 0 ? tc / T_ : 1).s : tab_.at(tc).s;
+    for (int i = 0; i < 4; ++i) l[i] = l0_[i] + (lk_[i] - l0_[i]) * s;
+    auto p = forward_kinematics(*r_, l, branch_);
+    if (!p) return false;
+    q = *p;
+    return true;
+  }
+  const double s = law_ == Law::line_cubic ? cubic_timing(T_ > 0 ? tc / T_ : 1).s : quintic_timing(T_ > 0 ? tc / T_ : 1).s;
+  q = Pose{q0_.p_OM + s * (qk_.p_OM - q0_.p_OM), q0_.phi + s * (qk_.phi - q0_.phi)};
+  l = inverse_kinematics(*r_, q);
+  return true;
+}
+
 MotionState Trajectory::at(double t) const {
   MotionState m;
   m.t = t;

@@ -114,6 +114,20 @@ TEST(Motion, LineLawsAreStraightWithTheirEndConditions) {
   }
 }
 
+TEST(Motion, PlaceAgreesWithTheFullState) {
+  for (const Trajectory& tr : {link_sine(7.1), line(Law::line_cubic, 9.0), line(Law::line_soft, 9.0)})
+    for (int k = 0; k <= 20; ++k) {
+      const double t = tr.duration() * k / 20;
+      Lengths l{};
+      Pose q;
+      ASSERT_TRUE(tr.place(t, l, q));
+      const MotionState m = tr.at(t);
+      for (int i = 0; i < 4; ++i) EXPECT_EQ(l[i], m.l[i]);
+      EXPECT_EQ((q.p_OM - m.q.p_OM).norm(), 0.0);
+      EXPECT_EQ(q.phi, m.q.phi);
+    }
+}
+
 TEST(Motion, LengthAccelerationsAgainstDifferences) {
   const Robot& r = paper_robot();
   for (const Pose& q : test::sample_poses(r, 100, 5)) {

@@ -56,6 +56,8 @@ class Trajectory {
   Law law() const { return law_; }
   double duration() const { return T_; }
   MotionState at(double t) const;
+  //! Only the lengths and the pose at t (no rates): false where the pose cannot be found.
+  bool place(double t, Lengths& l, Pose& q) const;
   const Lengths& l0() const { return l0_; }
   const Lengths& lk() const { return lk_; }
   const Pose& q0() const { return q0_; }

@@ -101,8 +101,10 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
   const int knots = std::clamp(static_cast<int>(std::ceil(T / 0.005)) + 1, 2, dcu::kProgramCapacity);
   std::vector<S> table(knots * 4);
   for (int k = 0; k < knots; ++k) {
-    const auto m = prog.at(T * k / (knots - 1));
-    for (int i = 0; i < 4; ++i) table[k * 4 + i] = S(m.l[i]);
+    Lengths lk{};
+    tripod::Pose qk;
+    prog.place(T * k / (knots - 1), lk, qk);
+    for (int i = 0; i < 4; ++i) table[k * 4 + i] = S(lk[i]);
   }
   SimResult res;
   if (!core.load_program(table.data(), knots, S(T / (knots - 1)))) {
@@ -113,8 +115,13 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
   }
   // the planned path, for the contour error
   std::vector<Vec3> path;
-  for (int k = 0; k <= 2000; ++k) path.push_back(prog.at(T * k / 2000).q.p_OM);
-  const Vec3 planned_end = prog.at(T).q.p_OM;
+  for (int k = 0; k <= 2000; ++k) {
+    Lengths lp{};
+    tripod::Pose qp;
+    prog.place(T * k / 2000, lp, qp);
+    path.push_back(qp.p_OM);
+  }
+  const Vec3 planned_end = path.back();
   const auto m0 = prog.at(0);
   for (int i = 0; i < 4; ++i) act[i].l = m0.l[i];
 
@@ -129,6 +136,7 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
   double next_record = 0, sum_c2 = 0, sum_e2[4] = {};
   int n_c = 0;
   const int steps = static_cast<int>(std::ceil((T + opt.extra_time) * opt.control_rate));
+  res.records.reserve(static_cast<size_t>((T + opt.extra_time) / opt.record_dt) + 2);
   for (int k = 0; k <= steps; ++k) {
     const double t = k * hc;
     // faults due now
@@ -194,8 +202,9 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
       next_record += opt.record_dt;
       SimRecord rec;
       rec.t = t, rec.progress = double(out.progress), rec.status = out.status, rec.yaw = platform.angle;
-      const auto pm = prog.at(std::min(t, T));
-      rec.program = pm.l, rec.measured = l, rec.planned = pm.q.p_OM, rec.actual = q->p_OM, rec.phi = q->phi;
+      tripod::Pose pq;
+      prog.place(std::min(t, T), rec.program, pq);
+      rec.measured = l, rec.planned = pq.p_OM, rec.actual = q->p_OM, rec.phi = q->phi;
       for (int i = 0; i < 4; ++i) rec.rates[i] = act[i].v, rec.force[i] = F[i];
       // near the program's clock first (the gripper is near its plan there); the whole path when the
       // window's answer is not clearly interior
@@ -206,7 +215,7 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
       res.contour_max = std::max(res.contour_max, rec.contour_error);
       sum_c2 += rec.contour_error * rec.contour_error;
       for (int i = 0; i < 4; ++i) {
-        const double e = std::abs(l[i] - pm.l[i]);
+        const double e = std::abs(l[i] - rec.program[i]);
         res.link_error_max[i] = std::max(res.link_error_max[i], e);
         sum_e2[i] += e * e;
       }

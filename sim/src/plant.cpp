@@ -42,13 +42,25 @@ void HBridge::update(bool in_a, bool in_b, double current, double h) {
   if (over_for >= trip_time) fault = true;
 }
 
+namespace {
+
+// a unit-variance, near-Gaussian deviate from one 64-bit draw: the sum of four 16-bit uniforms
+// (Irwin-Hall), centred and scaled; cheap enough for four sensors at every control step
+double near_gaussian(std::mt19937_64& rng) {
+  const uint64_t u = rng();
+  const double sum = double(u & 0xFFFF) + double((u >> 16) & 0xFFFF) + double((u >> 32) & 0xFFFF) + double(u >> 48);
+  return (sum / 65536.0 - 2.0) * 1.7320508075688772;  // var of each uniform 1/12: sqrt(12 / 4)
+}
+
+}  // namespace
+
 uint16_t Sensor::read(double l, std::mt19937_64& rng) const {
-  std::normal_distribution<double> n(0, noise_counts);
+  const double n = noise_counts * near_gaussian(rng);
   double c;
   switch (wire) {
-    case Wire::open: c = std::abs(n(rng)); break;           // wiper open, pulled down
-    case Wire::short_to_supply: c = 4095 - std::abs(n(rng)); break;
-    default: c = (l - l0) / scale + n(rng); break;
+    case Wire::open: c = std::abs(n); break;           // wiper open, pulled down
+    case Wire::short_to_supply: c = 4095 - std::abs(n); break;
+    default: c = (l - l0) / scale + n; break;
   }
   return static_cast<uint16_t>(std::clamp(std::lround(c), 0L, 4095L));
 }

@@ -46,7 +46,7 @@ struct HBridge {
 // quantisation; a wire fault pins the reading to a rail.
 struct Sensor {
   double l0 = 0, scale = 1;        // l = l0 + counts * scale
-  double noise_counts = 0.7;       // standard deviation [counts]
+  double noise_counts = 0.7;       // standard deviation [counts] (near-Gaussian: a sum of four uniforms)
   enum class Wire { ok, open, short_to_supply } wire = Wire::ok;
   uint16_t read(double l, std::mt19937_64& rng) const;
 };
