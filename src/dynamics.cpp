@@ -42,8 +42,9 @@ Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, d
 
 namespace {
 
-// qdd = Mq^-1 (J^T F - G) written out, given sin and cos of the tilt (the simulation's inner loop)
-Vec4 forward_sc(const Robot& r, const Vec4& q, double s, double c, const Vec4& F, double m) {
+// qdd = Mq^-1 (J^T F - G) written out, given sin and cos of the tilt (the simulation's inner loop);
+// inv_m = 1 / (m + payload), inv_I = 1 / (m_A OA^2)
+Vec4 forward_sc(const Robot& r, const Vec4& q, double s, double c, const Vec4& F, double inv_m, double inv_I) {
   const double OA = r.spec.OA, OB = r.spec.OB, OK = r.spec.OK, DK = r.spec.DK, g = r.spec.gravity;
   const double x = q[0], y = q[1], z = q[2];
   const double a1y = y + OA * s, a1z = z - OA * c;        // M - A
@@ -52,11 +53,10 @@ Vec4 forward_sc(const Robot& r, const Vec4& q, double s, double c, const Vec4& F
   const double l1 = std::sqrt(x * x + a1y * a1y + a1z * a1z);
   const double l2 = std::sqrt(d2 * d2 + yz2), l3 = std::sqrt(d3 * d3 + yz2);
   const double l4 = std::sqrt(dy4 * dy4 + dz4 * dz4);
-  const double f1 = F[0] / l1, f2 = F[1] / l2, f3 = F[2] / l3, f23 = f2 + f3;
-  const double inv_m = 1 / m, mA = r.spec.m_A;
+  const double f1 = F[0] / l1, f2 = F[1] / l2, f3 = F[2] / l3, f4 = F[3] / l4, f23 = f2 + f3;
   // dl1/dphi = OA (y c + z s) / l1, dl4/dphi = -OA (OK c + DK s) / l4
   return Vec4((f1 * x + f2 * d2 + f3 * d3) * inv_m, (f1 * a1y + f23 * y) * inv_m, (f1 * a1z + f23 * z) * inv_m - g,
-              (f1 * OA * (y * c + z * s) - F[3] * OA * (OK * c + DK * s) / l4 + mA * g * OA * s) / (mA * OA * OA));
+              OA * (f1 * (y * c + z * s) - f4 * (OK * c + DK * s) + r.spec.m_A * g * s) * inv_I);
 }
 
 }  // namespace
@@ -64,7 +64,8 @@ Vec4 forward_sc(const Robot& r, const Vec4& q, double s, double c, const Vec4& F
 Vec4 forward_dynamics(const Robot& r, const Pose& q, const Vec4& F, double payload) {
   Vec4 qv;
   qv << q.p_OM, q.phi;
-  return forward_sc(r, qv, std::sin(q.phi), std::cos(q.phi), F, gripper_mass(r, payload));
+  return forward_sc(r, qv, std::sin(q.phi), std::cos(q.phi), F, 1 / gripper_mass(r, payload),
+                    1 / (r.spec.m_A * r.spec.OA * r.spec.OA));
 }
 
 double potential_energy(const Robot& r, const Pose& q, double payload) {
@@ -79,7 +80,8 @@ double kinetic_energy(const Robot& r, const Vec4& qd, double payload) {
 DynState rk4_step(const Robot& r, const DynState& s, double h, const Vec4& F, double payload) {
   // one sincos per step: the stages' tilts differ from the step's by a small d, and
   // sin(phi + d), cos(phi + d) follow by the angle sums with short series for sin d, cos d
-  const double s0 = std::sin(s.q[3]), c0 = std::cos(s.q[3]), m = gripper_mass(r, payload);
+  const double s0 = std::sin(s.q[3]), c0 = std::cos(s.q[3]);
+  const double inv_m = 1 / gripper_mass(r, payload), inv_I = 1 / (r.spec.m_A * r.spec.OA * r.spec.OA);
   auto acc = [&](const Vec4& q) {
     const double d = q[3] - s.q[3];
     double sn, cs;
@@ -90,7 +92,7 @@ DynState rk4_step(const Robot& r, const DynState& s, double h, const Vec4& F, do
     } else {
       sn = std::sin(q[3]), cs = std::cos(q[3]);
     }
-    return forward_sc(r, q, sn, cs, F, m);
+    return forward_sc(r, q, sn, cs, F, inv_m, inv_I);
   };
   const Vec4 k1v = acc(s.q), k1q = s.qd;
   const Vec4 k2v = acc(s.q + 0.5 * h * k1q), k2q = s.qd + 0.5 * h * k1v;
