@@ -24,3 +24,4 @@ target_link_libraries(cli_test PRIVATE tripod_io GTest::gtest_main nlohmann_json
 target_compile_definitions(cli_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>")
 add_dependencies(cli_test tripod)
 gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60)
+add_test(NAME dcu_cortex_m4f_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dcu_cortex_m4f.sh ${CMAKE_SOURCE_DIR})

@@ -192,6 +192,8 @@ Outputs<S> Core<S>::step(const Inputs<S>& in) {
 }
 
 template class Core<float>;
+#ifndef DCU_FLOAT_ONLY  // the target's build: float alone, so no double arithmetic is linked in
 template class Core<double>;
+#endif
 
 }  // namespace dcu
