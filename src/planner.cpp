@@ -50,7 +50,7 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
     if (note) *note = "no duration: even a very slow move breaks a limit (" + short_reason(slow.violations[0]) + ")";
     return std::nullopt;
   }
-  auto ok = [&](double T) { return feasible(r, make_trajectory(r, p.law, p, T), payload, dt); };
+  auto ok = [&](double T) { return feasible(r, make_trajectory(r, p.law, p, T), payload, std::max(dt, T / 1e5)); };
   double hi = 1.0;
   while (!ok(hi) && hi < 1e4) hi *= 2;
   double lo = hi / 2;
@@ -89,8 +89,11 @@ std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const V
 }
 
 Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const PlanOptions& opt) {
-  if (opt.T && !(*opt.T > 0 && std::isfinite(*opt.T))) return Error{Error::Code::invalid_argument, "T must be positive"};
-  if (!(opt.dt > 0 && std::isfinite(opt.dt))) return Error{Error::Code::invalid_argument, "dt must be positive"};
+  if (opt.T && !(*opt.T > 0 && *opt.T <= kMaxDuration))
+    return Error{Error::Code::invalid_argument, "T must be positive and at most 1e4 s"};
+  if (!(opt.dt >= 1e-4 && opt.dt <= 10)) return Error{Error::Code::invalid_argument, "dt must be within [1e-4, 10] s"};
+  if (opt.T && *opt.T / opt.dt > 1e6)
+    return Error{Error::Code::invalid_argument, "T / dt must be at most 1e6 samples"};
   if (!(opt.payload >= 0 && std::isfinite(opt.payload))) return Error{Error::Code::invalid_argument, "payload must be >= 0"};
   if (!std::isfinite(opt.mu) || opt.mu <= -12) return Error{Error::Code::invalid_argument, "mu must be finite and > -12"};
   auto q0 = forward_kinematics(r, l0);

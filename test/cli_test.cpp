@@ -228,6 +228,8 @@ TEST(Cli, Plan) {
   expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T soon", "--T");
   expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --mu 3", "--phi-law eq17");
   expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --dt 0", "--dt");
+  expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --dt 1e-9 --T 5", "--dt");
+  expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T 1e300", "--T");
   expect_bad("plan --from 1.4,1.5,1.352,9 --to 0.1,1.4,0.2", "cannot");
 }
 
@@ -266,6 +268,7 @@ TEST(Cli, Simulate) {
   expect_bad("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --fault lost-commands:2@1", "--fault");
   expect_bad("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --slow 9:100", "--slow");
   expect_bad("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --seed -1", "--seed");
+  expect_bad("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T 9000", "3600 s");
 }
 
 TEST(Cli, Demo) {

@@ -76,7 +76,7 @@ Lengths to_lengths(const std::vector<double>& v) { return Lengths{v[0], v[1], v[
 std::optional<double> parse_duration(const std::string& text) {
   if (text == "auto") return std::nullopt;
   const double T = parse_number("--T", text);
-  if (T <= 0) throw UsageError("--T: expected a positive duration or auto");
+  if (T <= 0 || T > kMaxDuration) throw UsageError("--T: expected a duration in (0, 1e4] s or auto");
   return T;
 }
 
@@ -662,7 +662,8 @@ int main(int argc, char** argv) {
       o.T = parse_duration(pl_T);
       o.payload = parse_payload(pl_payload);
       o.dt = parse_number("--dt", pl_dt);
-      if (o.dt <= 0) throw UsageError("--dt: expected a positive step");
+      if (o.dt < 1e-4 || o.dt > 10) throw UsageError("--dt: expected a step in [1e-4, 10] s");
+      if (o.T && *o.T / o.dt > 1e6) throw UsageError("--dt: T / dt must be at most 1e6 samples");
       o.hold_forces = pl_hold;
       auto p = plan(r, l0, Vec3(to[0], to[1], to[2]), o);
       if (!p) throw RunError("plan: " + p.error().message);

@@ -15,6 +15,9 @@ namespace tripod {
 //! the optimal tilt of eq. 4 (the mu that does so is reported).
 enum class PhiLaw { eq17, positioning };
 
+//! The longest duration a plan may have [s].
+constexpr double kMaxDuration = 1e4;
+
 struct PlanOptions {
   Law law = Law::link_sine;
   PhiLaw phi_law = PhiLaw::positioning;
@@ -48,7 +51,8 @@ struct Plan {
 };
 
 //! Plans a move from lengths l0 to target p_OM. Errors: invalid_argument (non-finite input, l0 that
-//! cannot be assembled, T <= 0, dt <= 0, payload < 0), and the failures of the fastest law.
+//! cannot be assembled, T not in (0, 1e4] s, dt not in [1e-4, 10] s, more than 1e6 samples, payload < 0),
+//! and the failures of the fastest law.
 Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& p_OM, const PlanOptions& opt);
 
 //! The point of the segment from -> to farthest along it (by a 200-step scan refined by bisection)

@@ -70,8 +70,12 @@ template <class S>
 tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, const SimOptions& opt) {
   using tripod::Error;
   if (!(opt.control_rate > 0) || opt.plant_substeps < 1 || !(opt.payload >= 0) || !(opt.record_dt > 0))
-    return Error{Error::Code::invalid_argument, "simulate: rates, steps and payload must be positive"};
+    return Error{Error::Code::invalid_argument, "rates, steps and payload must be positive"};
   const double T = prog.duration();
+  if (!(T > 0 && T + opt.extra_time <= 3600) || !(opt.extra_time >= 0))
+    return Error{Error::Code::invalid_argument, "the move and its extra time must last at most 3600 s"};
+  if (opt.control_rate > 1e5 || opt.plant_substeps > 100 || opt.record_dt < 1e-4)
+    return Error{Error::Code::invalid_argument, "at most 100 kHz control, 100 plant steps each, records >= 0.1 ms apart"};
   const double hc = 1 / opt.control_rate, hp = hc / opt.plant_substeps;
   // the DCU, configured from the robot
   static dcu::Core<S> core;  // 32 KB of program: static, as on the unit
