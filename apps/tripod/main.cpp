@@ -457,11 +457,11 @@ int main(int argc, char** argv) {
   CLI::App* c_ws = sub("workspace", "the service area (Fig. 3): volume, bounds, membership, mesh, sections");
   c_ws->add_option("--phi", ws_phi, "one tilt [rad]; default: every tilt link 4 allows");
   c_ws->add_option("--mesh", ws_mesh, "write the boundary mesh (.ply or .obj)");
-  c_ws->add_option("--mesh-n", ws_mesh_n, "mesh grid cells per axis")->check(CLI::Range(8, 400));
+  c_ws->add_option("--mesh-n", ws_mesh_n, "mesh grid cells per axis")->check(CLI::Range(8, 200));
   c_ws->add_option("--section", ws_section, "a planar section: z=Z, x=X or y=Y [m]");
   c_ws->add_option("--out", ws_out, "CSV file for --section");
   c_ws->add_option("--contains", ws_contains, "X,Y,Z: is this point inside, and if not, why");
-  c_ws->add_option("--n", ws_n, "volume grid cells per axis")->check(CLI::Range(8, 4096));
+  c_ws->add_option("--n", ws_n, "volume grid cells per axis")->check(CLI::Range(8, 2048));
 
   std::string id_readings;
   CLI::App* c_id = sub("identify", "identify OB, OA (one reading) or all four parameters (several)");
