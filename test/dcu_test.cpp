@@ -141,6 +141,31 @@ TEST(Dcu, FollowsAProgramAndLatchesFaults) {
   EXPECT_TRUE(out.status & kFaultLatched);
 }
 
+TEST(Dcu, InitialisingAgainStartsAfresh) {
+  // a stalled run, then init: the next run starts with no stall history
+  static Core<float> core;
+  const Config<float> c = config();
+  const float a[4] = {1.4f, 1.5f, 1.352f, 0.903f}, b[4] = {1.5f, 1.45f, 1.45f, 1.0f};
+  auto p = program(a, b, 400);
+  for (int run = 0; run < 2; ++run) {
+    ASSERT_TRUE(core.init(c));
+    ASSERT_TRUE(core.load_program(p.data(), 400, 0.05f));
+    Inputs<float> in;
+    for (int i = 0; i < 4; ++i) in.adc[i] = counts(c, i, a[i]);  // the rods never move: a stall
+    Outputs<float> out{};
+    int k = 0;
+    for (; k < 5000 && !(out.status & kFaultLatched); ++k) {
+      in.host_counter = static_cast<uint32_t>(k + 1);
+      in.start = k == 0;
+      out = core.step(in);
+    }
+    EXPECT_TRUE(out.status & kFaultStall);
+    static int first = 0;
+    if (run == 0) first = k;
+    else EXPECT_EQ(k, first);  // the same number of steps to the trip both times
+  }
+}
+
 TEST(Dcu, WatchdogTripsWhenTheHostFallsSilent) {
   static Core<float> core;
   const Config<float> c = config();

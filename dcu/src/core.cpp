@@ -21,11 +21,15 @@ bool Core<S>::init(const Config<S>& c) {
   if (c.adc_valid_min >= c.adc_valid_max || !(c.platform_max > c.platform_min)) return false;
   if (c.speed_window < 1 || c.speed_window >= kWindow) return false;
   c_ = c;
+  // every piece of working state afresh: a core may be initialised again for a new run
   count_ = 0;
+  prog_dt_ = 0;
   ready_ = true;
   status_ = 0;
   t_ = 0;
+  for (int i = 0; i < kLinks; ++i) l_prev_[i] = speed_[i] = stall_for_[i] = 0;
   have_prev_ = false;
+  last_counter_ = counter_age_ = 0;
   seen_counter_ = false;
   hist_n_ = hist_at_ = 0;
   held_for_ = 0;
