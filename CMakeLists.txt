@@ -55,7 +55,7 @@ add_library(tripod_io src/io/robot_file.cpp src/io/files.cpp)
 target_link_libraries(tripod_io PUBLIC tripod_core PRIVATE yaml-cpp)
 
 # the command-line tool
-add_executable(tripod apps/tripod/main.cpp apps/tripod/cli_util.cpp)
+add_executable(tripod apps/tripod/main.cpp apps/tripod/app.cpp apps/tripod/demo.cpp apps/tripod/cli_util.cpp)
 target_link_libraries(tripod PRIVATE tripod_io tripod_sim CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(tripod PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 

@@ -1,0 +1,48 @@
+#pragma once
+// The tool's shared pieces: global options, loading, printing, and the readable and JSON forms of
+// results. Commands are in main.cpp, the main job in demo.cpp.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_util.hpp"
+#include "tripod/planner.hpp"
+#include "tripod/workspace.hpp"
+
+namespace tripod::cli {
+
+struct Globals {
+  std::string config = std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml";
+  bool json = false;
+  bool no_hinge_limits = false;
+};
+
+// the robot file, validated, with --no-hinge-limits applied
+Robot load(const Globals& g);
+// the JSON object with --json, else the text
+void emit(const Globals& g, const nlohmann::json& j, const std::string& text);
+// progress on a terminal only
+Progress terminal_progress(const char* what);
+
+std::string vec(const Vec3& v);
+std::string lens(const Lengths& l);
+std::string list_violations(const std::vector<Violation>& vs, const char* indent);
+Lengths to_lengths(const std::vector<double>& v);
+// --T SECONDS|auto: nullopt for auto
+std::optional<double> parse_duration(const std::string& text);
+// --payload KG, none when not given
+double parse_payload(const std::string& text);
+
+nlohmann::json robot_json(const Robot& r, const VolumeResult& vr);
+std::string robot_text(const Robot& r, const VolumeResult& vr);
+nlohmann::json violations_json(const std::vector<TrajectoryViolation>& vs);
+nlohmann::json plan_json(const Plan& p);
+std::string plan_text(const Plan& p);
+
+// tripod demo: the robot, its service area, the section 8 experiment and its closed loop
+int run_demo(const Globals& g, const std::string& out_dir);
+
+}  // namespace tripod::cli
