@@ -28,15 +28,29 @@ Pose pose_of(const Vec4& q) { return Pose{q.head<3>(), q[3]}; }
 Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, double payload) {
   if (!q.p_OM.allFinite() || !std::isfinite(q.phi) || !qdd.allFinite() || !std::isfinite(payload) || payload < 0)
     return Error{Error::Code::invalid_argument, "dynamics: pose, accelerations and payload must be finite (payload >= 0)"};
-  Singularity s;
-  const Mat4 J = jacobian(r, q, &s);
-  if (s.singular) return Error{Error::Code::singular, "dynamics: singular pose, the link forces are not determined"};
-  const Vec4 rhs = mass_diag(r, payload).cwiseProduct(qdd) + gravity_terms(r, q, payload);
-  // J^T is block lower-triangular: F4 from the tilt row after F1..F3 from the gripper's three rows
-  const Eigen::Matrix3d Et = J.block<3, 3>(0, 0).transpose();
+  // J^T F = Mq qdd + G, solved by its block structure: the gripper's three rows give F1..F3 through the
+  // unit link vectors e1, e2, e3 (Cramer's rule with their triple product), the tilt row then gives F4
+  const double OA = r.spec.OA, s = std::sin(q.phi), c = std::cos(q.phi), g = r.spec.gravity;
+  const Vec3& M = q.p_OM;
+  const Vec3 e1 = (M - Vec3(0, -OA * s, OA * c)).normalized();
+  const Vec3 e2 = (M - Vec3(r.spec.OB, 0, 0)).normalized(), e3 = (M - Vec3(-r.spec.OB, 0, 0)).normalized();
+  const double dy4 = r.spec.OK - OA * s, dz4 = OA * c + r.spec.DK;  // A - D
+  const double l4 = std::sqrt(dy4 * dy4 + dz4 * dz4);
+  const double J44 = -OA * (dy4 * c + dz4 * s) / l4;               // dl4/dphi
+  const double J14 = OA * (e1.y() * c + e1.z() * s);               // dl1/dphi
+  const Vec3 c23 = e2.cross(e3), c31 = e3.cross(e1), c12 = e1.cross(e2);
+  const double det = e1.dot(c23);
+  // the distance to singularity, as singularity() measures it
+  if (!(std::min(std::abs(det), std::abs(J44) / OA) >= r.spec.singularity_threshold))
+    return Error{Error::Code::singular, "dynamics: singular pose, the link forces are not determined"};
+  const double m = gripper_mass(r, payload);
+  const Vec3 b = m * qdd.head<3>() + Vec3(0, 0, m * g);
+  // E^T F = b with E's rows e_i: F = (b . (e2 x e3), b . (e3 x e1), b . (e1 x e2)) / det
   Vec4 F;
-  F.head<3>() = Et.inverse() * rhs.head<3>();
-  F[3] = (rhs[3] - J(0, 3) * F[0]) / J(3, 3);
+  F[0] = b.dot(c23) / det;
+  F[1] = b.dot(c31) / det;
+  F[2] = b.dot(c12) / det;
+  F[3] = (r.spec.m_A * OA * OA * qdd[3] - r.spec.m_A * g * OA * s - J14 * F[0]) / J44;
   return F;
 }
 

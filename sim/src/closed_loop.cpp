@@ -162,16 +162,13 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
     for (int i = 0; i < 4; ++i) l[i] = act[i].l, ld[i] = act[i].v;
     auto q = tripod::forward_kinematics(r, l);
     if (!q) return Error{Error::Code::internal, "simulate: the rods reached lengths that cannot be assembled"};
+    // rates from the rods' rates (the inverse Jacobian), then the loads by eq. 3
     Vec4 F = Vec4::Zero();
     if (auto Ji = tripod::inverse_jacobian(r, *q)) {
       const Vec4 qd = *Ji * ld;
       qdd += 0.1 * ((qd - qd_prev) / hc - qdd);  // a light filter on the differenced rates
       qd_prev = qd;
-      // eq. 3: F = J^-T (Mq qdd + G), with the inverse already at hand
-      const double m = tripod::gripper_mass(r, opt.payload), g = r.spec.gravity;
-      const Vec4 Mq(m, m, m, r.spec.m_A * r.spec.OA * r.spec.OA);
-      const Vec4 G(0, 0, m * g, -r.spec.m_A * g * r.spec.OA * std::sin(q->phi));
-      F = Ji->transpose() * (Mq.cwiseProduct(qdd) + G);
+      if (auto f = tripod::inverse_dynamics(r, *q, qdd, opt.payload)) F = *f;
     }
     // the host: one command frame per step (unless lost), start at t = 0
     if (!lost) ++counter;
