@@ -16,11 +16,6 @@ Vec4 mass_diag(const Robot& r, double payload) {
   return Vec4(m, m, m, r.spec.m_A * r.spec.OA * r.spec.OA);
 }
 
-Vec4 gravity_terms(const Robot& r, const Pose& q, double payload) {
-  const double g = r.spec.gravity;
-  return Vec4(0, 0, gripper_mass(r, payload) * g, -r.spec.m_A * g * r.spec.OA * std::sin(q.phi));
-}
-
 Pose pose_of(const Vec4& q) { return Pose{q.head<3>(), q[3]}; }
 
 }  // namespace

@@ -89,7 +89,6 @@ Outcome<ToppResult> fastest_timing(const Robot& r, const Lengths& l0, const Leng
   }
   ToppResult res;
   res.grid = N;
-  (void)0;
   res.T_lower_any = 0;
   for (int i = 0; i < 4; ++i) res.T_lower_any = std::max(res.T_lower_any, std::abs(dl[i]) / r.spec.speed_unloaded);
   // Speed limits. Rod i may run at v0 - k max(0, sigma_i F_i) (sigma_i its direction, k the fall per
@@ -107,7 +106,6 @@ Outcome<ToppResult> fastest_timing(const Robot& r, const Lengths& l0, const Leng
     pts[k].x_max = xm;
     xbar[k] = xm;
   }
-  std::vector<Vec4> F(N + 1, Vec4::Zero());
   std::vector<double> x(N + 1, 0.0), u(N, 0.0);
   std::vector<double> best_x, best_u;
   double best_T = 1e300;
