@@ -5,8 +5,10 @@
 //! Method: time-optimal path parameterisation by reachability analysis (TOPP-RA): on a grid of s,
 //! with x = sdot^2 and u = sddot, the link forces are affine in (u, x) (dynamics.hpp: no velocity
 //! terms, so F = a u + b x + c); a backward pass finds the controllable sets of x, a forward pass
-//! takes the greatest acceleration that stays controllable. The speed limit depends on the force; it
-//! is evaluated from the forces of the previous pass until the duration settles.
+//! takes the greatest acceleration that stays controllable. The speed limit depends on the force; with
+//! sqrt(x) replaced by its tangent at the last pass's x it becomes a linear, conservative constraint,
+//! imposed with the force limits at both ends of every segment; passes repeat until the duration
+//! settles, and every pass's timing keeps the limits.
 
 #include "tripod/motion.hpp"
 
@@ -18,7 +20,7 @@ struct ToppResult {
   double T_lower_path = 0;      //!< a lower bound for this path: the speed limits alone [s]
   double T_lower_any = 0;       //!< a lower bound for any monotonic move: max |dl_i| / unloaded speed [s]
   int grid = 0;                 //!< grid intervals
-  int passes = 0;               //!< speed-limit passes until the duration settled
+  int passes = 0;               //!< passes until the duration settled
 };
 
 //! Fails (invalid_argument) when l0 == lk, or not_reachable when the forces cannot be held at rest.
