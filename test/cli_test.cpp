@@ -223,6 +223,10 @@ TEST(Cli, Plan) {
   EXPECT_FALSE(p["feasible"].get<bool>());
   EXPECT_FALSE(p["target_reachable"].get<bool>());
   EXPECT_FALSE(p["violations"].empty());
+  // --hold-forces where every reachable tilt overloads link 4 at rest: flagged, not hidden
+  const json h = run_json("plan --from 1.4,1.5,1.352,0.903 --to 0.2889,1.4745,-0.6881 --payload 15 --hold-forces --T 50");
+  EXPECT_TRUE(h["force_limited"].get<bool>());
+  EXPECT_FALSE(h["feasible"].get<bool>());
   expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law wobble");
   expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T -3", "--T");
   expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T soon", "--T");

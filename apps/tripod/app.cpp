@@ -163,7 +163,9 @@ json plan_json(const Plan& p) {
          {"path_length", a.path_length},
          {"samples", a.samples},
          {"target_reachable", p.target_reachable},
-         {"target_reason", reason},
+         {"target_reason", p.positioning.force_limited && reason.empty()
+                               ? "every reachable tilt there overloads a link at rest (--hold-forces)" : reason},
+         {"force_limited", p.positioning.force_limited},
          {"end", {{"p_OM", to_json(p.qk.p_OM)}, {"phi", p.qk.phi}, {"l", p.lk}}},
          {"final", {{"l", a.final.l}, {"p_OM", to_json(a.final.q.p_OM)}, {"phi", a.final.q.phi}, {"F", a.final_force}}}};
   if (p.law == Law::line_cubic || p.law == Law::line_soft) {
@@ -184,7 +186,10 @@ std::string plan_text(const Plan& p) {
   const Analysis& a = p.analysis;
   std::string t = fmt("%s: T = %.3f s%s, %s\n", law_name(p.law), p.T, p.T_auto ? " (least feasible)" : "",
                       a.feasible ? "feasible" : "NOT feasible");
-  if (!p.target_reachable) t += "  target not reachable; planned to the nearest point " + vec(p.qk.p_OM) + " m\n";
+  if (p.positioning.force_limited)
+    t += "  every reachable tilt at the end overloads a link at rest: eq. 4's tilt kept, the forces will show it\n";
+  else if (!p.target_reachable)
+    t += "  target not reachable; planned to the nearest point " + vec(p.qk.p_OM) + " m\n";
   t += fmt("  rod travel   %.4f %.4f %.4f %.4f m (total %.4f m)\n", a.rod_travel[0], a.rod_travel[1], a.rod_travel[2],
            a.rod_travel[3], a.total_travel);
   t += fmt("  sign changes %d %d %d %d\n", a.sign_changes[0], a.sign_changes[1], a.sign_changes[2], a.sign_changes[3]);
