@@ -22,7 +22,7 @@ Pose pose_of(const Vec4& q) { return Pose{q.head<3>(), q[3]}; }
 
 Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, double payload) {
   if (!q.p_OM.allFinite() || !std::isfinite(q.phi) || !qdd.allFinite() || !std::isfinite(payload) || payload < 0)
-    return Error{Error::Code::invalid_argument, "dynamics: pose, accelerations and payload must be finite (payload >= 0)"};
+    return Error{Error::Code::invalid_argument, "pose, accelerations and payload must be finite (payload >= 0)"};
   // J^T F = Mq qdd + G, solved by its block structure: the gripper's three rows give F1..F3 through the
   // unit link vectors e1, e2, e3 (Cramer's rule with their triple product), the tilt row then gives F4
   const double OA = r.spec.OA, s = std::sin(q.phi), c = std::cos(q.phi), g = r.spec.gravity;
@@ -37,7 +37,7 @@ Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, d
   const double det = e1.dot(c23);
   // the distance to singularity, as singularity() measures it
   if (!(std::min(std::abs(det), std::abs(J44) / OA) >= r.spec.singularity_threshold))
-    return Error{Error::Code::singular, "dynamics: singular pose, the link forces are not determined"};
+    return Error{Error::Code::singular, "singular pose, the link forces are not determined"};
   const double m = gripper_mass(r, payload);
   const Vec3 b = m * qdd.head<3>() + Vec3(0, 0, m * g);
   // E^T F = b with E's rows e_i: F = (b . (e2 x e3), b . (e3 x e1), b . (e1 x e2)) / det

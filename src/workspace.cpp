@@ -510,7 +510,8 @@ Outcome<Robot> shrunk(const Robot& r, double d) {
 }  // namespace
 
 Outcome<Vec3> nearest_point(const Robot& robot, const Vec3& P, const PhiChoice& phi) {
-  if (!P.allFinite()) return Error{Error::Code::invalid_argument, "the point must be finite"};
+  if (!P.allFinite() || P.cwiseAbs().maxCoeff() > 1e6)
+    return Error{Error::Code::invalid_argument, "the point must be finite and within 1e6 m"};
   if (verified_tilt(robot, P, phi)) return P;
   if (phi && !robot.phi_range.contains(*phi))
     return Error{Error::Code::not_reachable, "the tilt is outside the range link 4 allows"};

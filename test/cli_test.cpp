@@ -182,6 +182,8 @@ TEST(Cli, BadInput) {
   expect_bad("ik --x abc --y 1 --z 0 --phi 0", "--x");
   expect_bad("ik --x nan --y 1 --z 0 --phi 0", "finite");
   expect_bad("ik --x inf --y 1 --z 0 --phi 0", "finite");
+  expect_bad("ik --x 1e308 --y 1 --z 0 --phi 0", "at most 1000");
+  expect_bad("position --from 1.4,1.5,1.352,0.903 --to 1e308,0,0", "at most 1000");
   expect_bad("ik --x 1 --y 1 --z 0", "phi");
   expect_bad("ik --x 1 --y 1 --z 0 --phi 0 --bogus");
   expect_bad("fk --l 1.4,1.5,1.352", "expected 4");

@@ -141,6 +141,9 @@ TEST(Positioning, BadInput) {
   auto a = position(r, kL0, Vec3(NAN, 1, 0));
   ASSERT_FALSE(a.ok());
   EXPECT_EQ(a.error().code, Error::Code::invalid_argument);
+  auto far = position(r, kL0, Vec3(1e200, 0, 0));  // not "the service area is empty"
+  ASSERT_FALSE(far.ok());
+  EXPECT_EQ(far.error().code, Error::Code::invalid_argument);
   auto b = position(r, Lengths{1.4, INFINITY, 1.3, 0.9}, Vec3(0, 1, 0));
   ASSERT_FALSE(b.ok());
   EXPECT_EQ(b.error().code, Error::Code::invalid_argument);

@@ -32,6 +32,19 @@ std::vector<double> parse_list(const std::string& option, const std::string& tex
   return out;
 }
 
+double parse_number(const std::string& option, const std::string& text, double limit) {
+  const double v = parse_number(option, text);
+  if (std::abs(v) > limit) throw UsageError(option + ": expected a magnitude of at most " + fmt("%g", limit) + ", got '" + text + "'");
+  return v;
+}
+
+std::vector<double> parse_list(const std::string& option, const std::string& text, size_t count, double limit) {
+  auto v = parse_list(option, text, count);
+  for (double x : v)
+    if (std::abs(x) > limit) throw UsageError(option + ": expected magnitudes of at most " + fmt("%g", limit) + ", got '" + text + "'");
+  return v;
+}
+
 nlohmann::json to_json(const Violation& v) {
   const char* kind = v.kind == Violation::Kind::too_short ? "too_short" : v.kind == Violation::Kind::too_long ? "too_long" : "hinge";
   nlohmann::json j{{"kind", kind}, {"link", v.link}, {"value", v.value}, {"limit", v.limit}, {"amount", v.amount},

@@ -25,6 +25,12 @@ struct RunError : std::runtime_error {
 double parse_number(const std::string& option, const std::string& text);
 // exactly `count` comma-separated finite numbers
 std::vector<double> parse_list(const std::string& option, const std::string& text, size_t count);
+// the same, each of magnitude at most `limit` (positions, lengths [m]; angles [rad])
+std::vector<double> parse_list(const std::string& option, const std::string& text, size_t count, double limit);
+// a finite number of magnitude at most `limit`
+double parse_number(const std::string& option, const std::string& text, double limit);
+// magnitudes the tool accepts: positions and lengths within 1e3 m, angles within 1e2 rad
+inline constexpr double kMaxMetres = 1e3, kMaxRadians = 1e2;
 
 nlohmann::json to_json(const Violation& v);
 nlohmann::json to_json(const std::vector<Violation>& vs);

@@ -144,8 +144,8 @@ int main(int argc, char** argv) {
     }
 
     if (c_ik->parsed()) {
-      const Pose q{Vec3(parse_number("--x", ik_x), parse_number("--y", ik_y), parse_number("--z", ik_z)),
-                   parse_number("--phi", ik_phi)};
+      const Pose q{Vec3(parse_number("--x", ik_x, kMaxMetres), parse_number("--y", ik_y, kMaxMetres), parse_number("--z", ik_z, kMaxMetres)),
+                   parse_number("--phi", ik_phi, kMaxRadians)};
       const Lengths l = inverse_kinematics(r, q);
       const auto vs = check_limits(r, q, l);
       const Singularity s = singularity(r, q);
@@ -159,7 +159,7 @@ int main(int argc, char** argv) {
     }
 
     if (c_fk->parsed()) {
-      const Lengths l = to_lengths(parse_list("--l", fk_l, 4));
+      const Lengths l = to_lengths(parse_list("--l", fk_l, 4, kMaxMetres));
       const Branch b = fk_branch == "mirror" ? Branch::mirror : Branch::working;
       auto q = forward_kinematics(r, l, b);
       if (!q) throw RunError("fk: " + q.error().message);
@@ -175,8 +175,8 @@ int main(int argc, char** argv) {
     }
 
     if (c_pos->parsed()) {
-      const Lengths l0 = to_lengths(parse_list("--from", pos_from, 4));
-      const auto to = parse_list("--to", pos_to, 3);
+      const Lengths l0 = to_lengths(parse_list("--from", pos_from, 4, kMaxMetres));
+      const auto to = parse_list("--to", pos_to, 3, kMaxMetres);
       const Vec3 target(to[0], to[1], to[2]);
       auto q0 = forward_kinematics(r, l0);
       if (!q0) throw RunError("position: --from: " + q0.error().message);
@@ -202,7 +202,7 @@ int main(int argc, char** argv) {
 
     if (c_ws->parsed()) {
       PhiChoice phi;
-      if (!ws_phi.empty()) phi = parse_number("--phi", ws_phi);
+      if (!ws_phi.empty()) phi = parse_number("--phi", ws_phi, kMaxRadians);
       if (!ws_section.empty() && ws_out.empty()) throw UsageError("--section needs --out FILE");
       if (ws_section.empty() && !ws_out.empty()) throw UsageError("--out needs --section");
       char axis = 0;
@@ -211,11 +211,11 @@ int main(int argc, char** argv) {
         if (ws_section.size() < 3 || ws_section[1] != '=' || std::string("xyz").find(ws_section[0]) == std::string::npos)
           throw UsageError("--section: expected z=Z, x=X or y=Y, got '" + ws_section + "'");
         axis = ws_section[0];
-        value = parse_number("--section", ws_section.substr(2));
+        value = parse_number("--section", ws_section.substr(2), kMaxMetres);
       }
       std::optional<Vec3> point;
       if (!ws_contains.empty()) {
-        const auto p = parse_list("--contains", ws_contains, 3);
+        const auto p = parse_list("--contains", ws_contains, 3, kMaxMetres);
         point = Vec3(p[0], p[1], p[2]);
       }
       const VolumeResult vr = volume(r, phi, ws_n);
@@ -257,8 +257,8 @@ int main(int argc, char** argv) {
     }
 
     if (c_plan->parsed()) {
-      const Lengths l0 = to_lengths(parse_list("--from", pl_from, 4));
-      const auto to = parse_list("--to", pl_to, 3);
+      const Lengths l0 = to_lengths(parse_list("--from", pl_from, 4, kMaxMetres));
+      const auto to = parse_list("--to", pl_to, 3, kMaxMetres);
       PlanOptions o;
       parse_law(pl_law, o.law);
       o.phi_law = pl_philaw == "eq17" ? PhiLaw::eq17 : PhiLaw::positioning;
@@ -286,7 +286,7 @@ int main(int argc, char** argv) {
     }
 
     if (c_dyn->parsed()) {
-      const auto qv = parse_list("--q", dy_q, 4);
+      const auto qv = parse_list("--q", dy_q, 4, kMaxMetres);
       const Pose q{Vec3(qv[0], qv[1], qv[2]), qv[3]};
       const double payload = parse_payload(dy_payload);
       if (dy_qdd.empty() == dy_F.empty()) throw UsageError("dynamics: give exactly one of --qdd and --F");
@@ -306,8 +306,8 @@ int main(int argc, char** argv) {
     }
 
     if (c_sim->parsed()) {
-      const Lengths l0 = to_lengths(parse_list("--from", si_from, 4));
-      const auto to = parse_list("--to", si_to, 3);
+      const Lengths l0 = to_lengths(parse_list("--from", si_from, 4, kMaxMetres));
+      const auto to = parse_list("--to", si_to, 3, kMaxMetres);
       PlanOptions o;
       parse_law(si_law, o.law);
       o.T = parse_duration(si_T);
