@@ -1,6 +1,7 @@
 #include "tripod/identify.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 #include <Eigen/Dense>
 #include <unsupported/Eigen/NonLinearOptimization>
@@ -113,6 +114,13 @@ Outcome<Fit> fit_geometry(const std::vector<Reading>& readings, const Geometry& 
   lm.minimize(p);
   Fit out;
   out.g = Residuals::geo(p);
+  if (!p.allFinite() || !(out.g.OB > 0) || !(out.g.OA > 0) || !(out.g.OK > 0) || !(out.g.DK >= 0)) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "the fit gives no machine (OB %.4g, OA %.4g, OK %.4g, DK %.4g m): the readings do not fit this geometry",
+                  out.g.OB, out.g.OA, out.g.OK, out.g.DK);
+    return Error{Error::Code::invalid_argument, buf};
+  }
   out.iterations = static_cast<int>(lm.iter);
   Eigen::VectorXd f(fn.values());
   fn(p, f);

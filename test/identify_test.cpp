@@ -95,6 +95,16 @@ TEST(Identify, FitWithNoiseIsWithinItsStandardErrors) {
   EXPECT_LT(fit->rms, 5 * noise);
 }
 
+TEST(Identify, ReadingsOfNoMachineAreRefused) {
+  // lengths and poses that no positive geometry explains
+  const std::vector<Reading> rd{{Lengths{1, 2, 3, 4}, Pose{Vec3(5, 6, 7), 8}},
+                                {Lengths{9, 1, 2, 3}, Pose{Vec3(4, 5, 6), 7}},
+                                {Lengths{0.5, 0.7, 0.2, 3}, Pose{Vec3(-1, 2, 0.1), 5}}};
+  auto fit = fit_geometry(rd, Geometry{0.3553, 0.7911, 0.5554, 0.100});
+  ASSERT_FALSE(fit.ok());
+  EXPECT_NE(fit.error().message.find("no machine"), std::string::npos);
+}
+
 TEST(Identify, ReadingsAtOneTiltCannotFixOKAndDK) {
   const Robot& r = test::paper_robot();
   std::vector<Reading> rd;
