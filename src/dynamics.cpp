@@ -27,25 +27,26 @@ Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, d
   // unit link vectors e1, e2, e3 (Cramer's rule with their triple product), the tilt row then gives F4
   const double OA = r.spec.OA, s = std::sin(q.phi), c = std::cos(q.phi), g = r.spec.gravity;
   const Vec3& M = q.p_OM;
-  const Vec3 e1 = (M - Vec3(0, -OA * s, OA * c)).normalized();
-  const Vec3 e2 = (M - Vec3(r.spec.OB, 0, 0)).normalized(), e3 = (M - Vec3(-r.spec.OB, 0, 0)).normalized();
+  const Vec3 r1 = M - Vec3(0, -OA * s, OA * c), r2 = M - Vec3(r.spec.OB, 0, 0), r3 = M - Vec3(-r.spec.OB, 0, 0);
+  const Vec3 e1 = r1 / std::sqrt(r1.squaredNorm()), e2 = r2 / std::sqrt(r2.squaredNorm()), e3 = r3 / std::sqrt(r3.squaredNorm());
   const double dy4 = r.spec.OK - OA * s, dz4 = OA * c + r.spec.DK;  // A - D
   const double l4 = std::sqrt(dy4 * dy4 + dz4 * dz4);
-  const double J44 = -OA * (dy4 * c + dz4 * s) / l4;               // dl4/dphi
+  const double k4 = r.spec.OK * c + r.spec.DK * s;                  // dl4/dphi = -OA k4 / l4
   const double J14 = OA * (e1.y() * c + e1.z() * s);               // dl1/dphi
   const Vec3 c23 = e2.cross(e3), c31 = e3.cross(e1), c12 = e1.cross(e2);
   const double det = e1.dot(c23);
   // the distance to singularity, as singularity() measures it
-  if (!(std::min(std::abs(det), std::abs(J44) / OA) >= r.spec.singularity_threshold))
+  if (!(std::min(std::abs(det), std::abs(k4) / l4) >= r.spec.singularity_threshold))
     return Error{Error::Code::singular, "singular pose, the link forces are not determined"};
   const double m = gripper_mass(r, payload);
-  const Vec3 b = m * qdd.head<3>() + Vec3(0, 0, m * g);
   // E^T F = b with E's rows e_i: F = (b . (e2 x e3), b . (e3 x e1), b . (e1 x e2)) / det
+  const Vec3 b = (m / det) * (qdd.head<3>() + Vec3(0, 0, g));
   Vec4 F;
-  F[0] = b.dot(c23) / det;
-  F[1] = b.dot(c31) / det;
-  F[2] = b.dot(c12) / det;
-  F[3] = (r.spec.m_A * OA * OA * qdd[3] - r.spec.m_A * g * OA * s - J14 * F[0]) / J44;
+  F[0] = b.dot(c23);
+  F[1] = b.dot(c31);
+  F[2] = b.dot(c12);
+  // the tilt row: m_A OA^2 phidd - m_A g OA sin(phi) = dl1/dphi F1 + dl4/dphi F4
+  F[3] = (J14 * F[0] - r.spec.m_A * OA * (OA * qdd[3] - g * s)) * l4 / (OA * k4);
   return F;
 }
 
