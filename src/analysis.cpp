@@ -184,14 +184,14 @@ Analysis analyse(const Robot& r, const Trajectory& tr, double payload, double dt
         prev_ld[i] = ld;
       }
     }
-    // eq. 10 as the paper splits it: ld1 = V_M' - V_A'
+    // eq. 10 as the paper splits it: ld1 = V_M' - V_A', V_M' = |v_M| cos(alpha), V_A' = phidot OA cos(delta),
+    // alpha and delta the angles of v_M and v_A from link 1's axis
     if (s.m.ok) {
-      const Vec3 A = p_OA(r, s.m.q.phi);
-      const Vec3 e1 = (s.m.q.p_OM - A).normalized();
-      const Vec3 dA(0, -r.spec.OA * std::cos(s.m.q.phi), -r.spec.OA * std::sin(s.m.q.phi));
-      const Vec3 vM = s.m.qd.head<3>(), vA = dA * s.m.qd[3];
-      const double VM = vM.norm() > 0 ? vM.norm() * std::cos(angle(e1, vM)) : 0;
-      const double VA = vA.norm() > 0 ? vA.norm() * std::cos(angle(e1, vA)) : 0;
+      const double sn = std::sin(s.m.q.phi), cs = std::cos(s.m.q.phi), OA = r.spec.OA;
+      const Vec3 e1 = (s.m.q.p_OM - Vec3(0, -OA * sn, OA * cs)).normalized();
+      const Vec3 vM = s.m.qd.head<3>(), vA = Vec3(0, -OA * cs, -OA * sn) * s.m.qd[3];
+      const double VM = e1.dot(vM);  // |v_M| cos(alpha)
+      const double VA = e1.dot(vA);  // |v_A| cos(delta)
       an.max_eq10_mismatch = std::max(an.max_eq10_mismatch, std::abs(s.m.ld[0] - (VM - VA)));
     }
     prev = s;

@@ -17,7 +17,7 @@ Vec3 to_base(const Vec3& w, double s, double c) {
 
 std::array<double, kHingeCount> hinge_cosines(const Robot& r, const Pose& q) {
   const double s = std::sin(q.phi), c = std::cos(q.phi);
-  const Vec3 A = p_OA(r, q.phi);
+  const Vec3 A(0, -r.spec.OA * s, r.spec.OA * c);  // p_OA, from the same sine and cosine
   const Vec3 M = q.p_OM;
   const Vec3 dAD = (A - p_OD(r)).normalized();
   std::array<double, kHingeCount> cs{};
