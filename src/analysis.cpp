@@ -59,6 +59,13 @@ double angle(const Vec3& a, const Vec3& b) {
   return std::acos(std::clamp(c, -1.0, 1.0));
 }
 
+// a sampled state with its link forces
+struct Sample {
+  MotionState m;
+  Vec4 F = Vec4::Zero();
+  bool F_ok = true;
+};
+
 // gathers violations by kind and link
 struct Gather {
   std::vector<TrajectoryViolation> v;
@@ -102,13 +109,6 @@ Sample sample_at(const Robot& r, const Trajectory& tr, double t, double payload)
 }
 
 }  // namespace
-
-std::vector<Sample> sample(const Robot& r, const Trajectory& tr, int n, double payload) {
-  std::vector<Sample> out;
-  out.reserve(n + 1);
-  for (int k = 0; k <= n; ++k) out.push_back(sample_at(r, tr, tr.duration() * k / n, payload));
-  return out;
-}
 
 static int sample_count(double T, double dt) { return std::max(2, static_cast<int>(std::ceil(T / dt - 1e-9))); }
 

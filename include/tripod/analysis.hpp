@@ -61,15 +61,6 @@ struct Analysis {
   std::array<double, 4> final_force{};
 };
 
-//! A sampled state with its link forces.
-struct Sample {
-  MotionState m;
-  Vec4 F = Vec4::Zero();
-  bool F_ok = true;
-};
-//! The trajectory at n + 1 equally spaced times over [0, T], with forces.
-std::vector<Sample> sample(const Robot& r, const Trajectory& tr, int n, double payload);
-
 //! Samples every `dt` [s] (and at T), checks, finds sign changes by bisection on the analytic rates.
 Analysis analyse(const Robot& r, const Trajectory& tr, double payload, double dt);
 

@@ -259,7 +259,8 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
 
 }  // namespace
 
-tripod::Outcome<Robot> executable_robot(const Robot& r, double margin) {
+tripod::Outcome<Robot> executable_robot(const Robot& r) {
+  const double margin = double(dcu::Config<double>{}.soft_margin) + 0.0005;
   tripod::RobotSpec s = r.spec;
   for (auto& rg : s.length) rg.min += margin, rg.max -= margin;
   return tripod::make_robot(s);

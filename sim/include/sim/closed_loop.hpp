@@ -68,10 +68,11 @@ struct SimResult {
   std::string refused;               // the DCU refused the program: why
 };
 
-//! The DCU refuses programs within its soft margin (2 mm) of a range's end: plans meant for execution are
-//! made for this robot, its ranges pulled in by `margin` [m].
-tripod::Outcome<tripod::Robot> executable_robot(const tripod::Robot& r, double margin = 0.0025);
+//! The DCU refuses programs within its soft margin of a range's end: plans meant for execution are made
+//! for this robot, its ranges pulled in by that margin and half a millimetre more (2.5 mm by default).
+tripod::Outcome<tripod::Robot> executable_robot(const tripod::Robot& r);
 
+//! Not reentrant: the DCU core (32 KB of program) lives in static storage, as on the unit.
 tripod::Outcome<SimResult> simulate_closed_loop(const tripod::Robot& r, const tripod::Trajectory& program,
                                                 const SimOptions& opt);
 
