@@ -137,6 +137,26 @@ void BM_ForwardSimulation(benchmark::State& st) {
 }
 BENCHMARK(BM_ForwardSimulation)->Unit(benchmark::kMillisecond);
 
+// the same move and holds by Stormer-Verlet: one evaluation of the geometry per step
+void BM_ForwardSimulationVerlet(benchmark::State& st) {
+  const Lengths l0{1.400, 1.500, 1.352, 0.903}, lk{1.55, 1.42, 1.48, 1.05};
+  const Trajectory tr = Trajectory::link_space(robot(), l0, lk, 7.1);
+  std::vector<Vec4> F;
+  for (int k = 0; k < 7100; ++k) {
+    const MotionState m = tr.at((k + 0.5) * 1e-3);
+    F.push_back(*inverse_dynamics(robot(), m.q, m.qdd, 15));
+  }
+  DynState s0;
+  const MotionState m0 = tr.at(0);
+  s0.q << m0.q.p_OM, m0.q.phi;
+  for (auto _ : st) {
+    VerletIntegrator v(robot(), s0, 15);
+    for (int k = 0; k < 7100; ++k) v.step(1e-3, F[k]);
+    benchmark::DoNotOptimize(v.state());
+  }
+}
+BENCHMARK(BM_ForwardSimulationVerlet)->Unit(benchmark::kMicrosecond);
+
 }  // namespace
 
 BENCHMARK_MAIN();

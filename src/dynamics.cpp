@@ -115,6 +115,57 @@ DynState rk4_step(const Robot& r, const DynState& s, double h, const Vec4& F, do
   return o;
 }
 
+VerletIntegrator::VerletIntegrator(const Robot& r, const DynState& start, double payload)
+    : r_(&r), inv_m_(1 / gripper_mass(r, payload)), inv_I_(1 / (r.spec.m_A * r.spec.OA * r.spec.OA)), s_(start) {
+  update_map();
+}
+
+void VerletIntegrator::update_map() {
+  const RobotSpec& sp = r_->spec;
+  const double phi = s_.q[3], d = phi - phi_sc_;
+  // the tilt moves little in a step: sin, cos by the angle sums with short series, a fresh sincos
+  // now and then (and on a large change) so that rounding does not accumulate
+  if (since_sincos_ == 0 || since_sincos_ >= 1024 || !(std::abs(d) < 1e-3)) {
+    sn_ = std::sin(phi), cs_ = std::cos(phi), since_sincos_ = 1;
+  } else {
+    const double d2 = d * d;
+    const double sd = d * (1 - d2 / 6 * (1 - d2 / 20)), cd = 1 - d2 / 2 * (1 - d2 / 12 * (1 - d2 / 30));
+    const double sn = sn_ * cd + cs_ * sd, cs = cs_ * cd - sn_ * sd;
+    sn_ = sn, cs_ = cs, ++since_sincos_;
+  }
+  phi_sc_ = phi;
+  const double OA = sp.OA, x = s_.q[0], y = s_.q[1], z = s_.q[2];
+  const double a1y = y + OA * sn_, a1z = z - OA * cs_;    // M - A
+  const double d2 = x - sp.OB, d3 = x + sp.OB, yz2 = y * y + z * z;
+  const double dy4 = sp.OK - OA * sn_, dz4 = OA * cs_ + sp.DK;  // A - D
+  const double r1 = 1 / std::sqrt(x * x + a1y * a1y + a1z * a1z), i1 = inv_m_ * r1;
+  const double i2 = inv_m_ / std::sqrt(d2 * d2 + yz2), i3 = inv_m_ / std::sqrt(d3 * d3 + yz2);
+  const double i4 = 1 / std::sqrt(dy4 * dy4 + dz4 * dz4);
+  map_.w[0][0] = x * i1, map_.w[0][1] = a1y * i1, map_.w[0][2] = a1z * i1;
+  map_.w[1][0] = d2 * i2, map_.w[1][1] = y * i2, map_.w[1][2] = z * i2;
+  map_.w[2][0] = d3 * i3, map_.w[2][1] = y * i3, map_.w[2][2] = z * i3;
+  // dl1/dphi = OA (y c + z s) / l1, dl4/dphi = -OA (OK c + DK s) / l4
+  map_.j1 = OA * (y * cs_ + z * sn_) * r1 * inv_I_;
+  map_.j4 = -OA * (sp.OK * cs_ + sp.DK * sn_) * i4 * inv_I_;
+  map_.b3 = sp.m_A * sp.gravity * OA * sn_ * inv_I_;
+}
+
+Vec4 VerletIntegrator::acc(const Vec4& F) const {
+  const auto& w = map_.w;
+  return Vec4(F[0] * w[0][0] + F[1] * w[1][0] + F[2] * w[2][0], F[0] * w[0][1] + F[1] * w[1][1] + F[2] * w[2][1],
+              F[0] * w[0][2] + F[1] * w[1][2] + F[2] * w[2][2] - r_->spec.gravity,
+              F[0] * map_.j1 + F[3] * map_.j4 + map_.b3);
+}
+
+const DynState& VerletIntegrator::step(double h, const Vec4& F) {
+  s_.qd += 0.5 * h * acc(F);  // the half kick at the start, on the map of this pose
+  s_.q += h * s_.qd;          // the drift
+  update_map();               // the one evaluation of the step
+  s_.qd += 0.5 * h * acc(F);  // the half kick at the end
+  s_.t += h;
+  return s_;
+}
+
 std::vector<DynState> simulate(const Robot& r, const DynState& start, double t_end, double dt_out,
                                const std::function<Vec4(double, const DynState&)>& forces, double payload,
                                double abs_tol, double rel_tol) {

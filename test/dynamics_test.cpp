@@ -148,3 +148,45 @@ TEST(Dynamics, SimulatedForcesReproduceTheTrajectoryAndConserveEnergy) {
   for (int k = 0; k < 2000; ++k) s = rk4_step(r, s, h, forces(s.t + 0.5 * h, s), 15);
   EXPECT_LT((s.q - states.back().q).cwiseAbs().maxCoeff(), 5e-6);
 }
+
+TEST(Dynamics, VerletIsSecondOrderAgainstFineRungeKutta) {
+  // the same held-force schedule (1 ms holds, forces at each hold's middle) integrated by RK4 at
+  // 0.05 ms (a reference whose own error is ~1e-14 m) and by Stormer-Verlet at 1 ms and 0.5 ms: the
+  // error must fall by about 4 when the step halves, and stay within what was measured at 1 ms
+  // (measured: 2.6e-8 at 1 ms, 6.5e-9 at 0.5 ms, ratio 4.000; rates 8.2e-8)
+  const Robot& r = paper_robot();
+  const Lengths l0{1.400, 1.500, 1.352, 0.903}, lk{1.55, 1.42, 1.48, 1.05};
+  const Trajectory tr = Trajectory::link_space(r, l0, lk, 7.1);
+  const int holds = 1000;  // 1 s
+  std::vector<Vec4> F;
+  for (int k = 0; k < holds; ++k) {
+    const MotionState m = tr.at((k + 0.5) * 1e-3);
+    F.push_back(*inverse_dynamics(r, m.q, m.qdd, 15));
+  }
+  DynState s0;
+  const MotionState m0 = tr.at(0);
+  s0.q << m0.q.p_OM, m0.q.phi;
+  auto run = [&](int sub, bool verlet) {
+    DynState s = s0;
+    VerletIntegrator v(r, s0, 15);
+    const double h = 1e-3 / sub;
+    for (int k = 0; k < holds; ++k)
+      for (int j = 0; j < sub; ++j) verlet ? (void)v.step(h, F[k]) : (void)(s = rk4_step(r, s, h, F[k], 15));
+    return verlet ? v.state() : s;
+  };
+  const DynState ref = run(20, false);
+  const DynState a = run(1, true), b = run(2, true);
+  const double ea = (a.q - ref.q).cwiseAbs().maxCoeff(), eb = (b.q - ref.q).cwiseAbs().maxCoeff();
+  const double va = (a.qd - ref.qd).cwiseAbs().maxCoeff();
+  EXPECT_NEAR(a.t, 1.0, 1e-12);
+  EXPECT_GT(ea / eb, 3.5);
+  EXPECT_LT(ea / eb, 4.5);
+  EXPECT_LT(ea, 2e-7);  // [m, rad]
+  EXPECT_LT(va, 1e-6);  // [m/s, rad/s]
+  // and the scheme follows the plan as closely as RK4 does at the same step (both are dominated by the hold)
+  const DynState rk = run(1, false);
+  Vec4 q1;
+  const MotionState m1 = tr.at(1.0);
+  q1 << m1.q.p_OM, m1.q.phi;
+  EXPECT_LT((a.q - q1).cwiseAbs().maxCoeff(), 2 * (rk.q - q1).cwiseAbs().maxCoeff() + 1e-9);
+}

@@ -42,4 +42,31 @@ std::vector<DynState> simulate(const Robot& r, const DynState& start, double t_e
 //! One fixed step of the classical Runge-Kutta scheme (4th order), for fast fixed-rate simulation.
 DynState rk4_step(const Robot& r, const DynState& s, double h, const Vec4& F, double payload = 0);
 
+//! Fixed-step simulation with the forces held over each step (as a 1 kHz controller holds them), by the
+//! Stormer-Verlet scheme in velocity form (second order, symplectic). Eq. 3 has no velocity terms and
+//! qdd is affine in F, qdd = W(q) F + b(q), so one evaluation of the geometry W, b per step serves
+//! the end of one step and the start of the next: a quarter of RK4's work per step.
+class VerletIntegrator {
+ public:
+  VerletIntegrator(const Robot& r, const DynState& start, double payload = 0);
+  //! Advances by h [s] under forces F [N] held over the step.
+  const DynState& step(double h, const Vec4& F);
+  const DynState& state() const { return s_; }
+
+ private:
+  struct Map {                 // qdd = W F + b at the current pose
+    double w[3][3];            // w[i] = e_{i+1} / (m + payload): links 1-3 on the gripper
+    double j1, j4, b3;         // tilt row: (dl1/dphi, dl4/dphi) / I and m_A g OA sin(phi) / I
+  };
+  void update_map();
+  Vec4 acc(const Vec4& F) const;
+
+  const Robot* r_;
+  double inv_m_, inv_I_;
+  DynState s_;
+  double sn_ = 0, cs_ = 1, phi_sc_ = 0;  // sin, cos of the tilt phi_sc_, carried from step to step
+  int since_sincos_ = 0;
+  Map map_{};
+};
+
 }  // namespace tripod
