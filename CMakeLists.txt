@@ -11,6 +11,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(TRIPOD_BUILD_TESTS "Build the tests" ON)
 option(TRIPOD_BUILD_BENCH "Build the benchmarks" OFF)
+option(TRIPOD_BUILD_REPORT "Bundle the visual report's page (Node.js and web/node_modules, from scripts/install-deps.sh)" ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
@@ -55,9 +56,32 @@ add_library(tripod_io src/io/robot_file.cpp src/io/files.cpp)
 target_link_libraries(tripod_io PUBLIC tripod_core PRIVATE yaml-cpp)
 
 # the command-line tool
-add_executable(tripod apps/tripod/main.cpp apps/tripod/app.cpp apps/tripod/demo.cpp apps/tripod/cli_util.cpp)
+add_executable(tripod apps/tripod/main.cpp apps/tripod/app.cpp apps/tripod/demo.cpp apps/tripod/report.cpp
+               apps/tripod/cli_util.cpp)
 target_link_libraries(tripod PRIVATE tripod_io tripod_sim CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(tripod PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# the visual report's page: web/src bundled with three.js and Plotly.js (from web/node_modules) into
+# share/tripod/report, which `tripod report` inlines into every page
+if(TRIPOD_BUILD_REPORT)
+  find_program(NODE_EXECUTABLE node)
+  set(TRIPOD_WEB ${CMAKE_CURRENT_SOURCE_DIR}/web)
+  if(NOT NODE_EXECUTABLE OR NOT EXISTS ${TRIPOD_WEB}/node_modules/esbuild/package.json
+     OR NOT EXISTS ${TRIPOD_WEB}/node_modules/three/package.json)
+    message(FATAL_ERROR "The report needs Node.js and web/node_modules: run scripts/install-deps.sh "
+                        "(or configure with -DTRIPOD_BUILD_REPORT=OFF to build without the report)")
+  endif()
+  set(TRIPOD_REPORT_DIR ${CMAKE_BINARY_DIR}/share/tripod/report)
+  file(GLOB TRIPOD_WEB_SOURCES CONFIGURE_DEPENDS ${TRIPOD_WEB}/src/*)
+  add_custom_command(
+    OUTPUT ${TRIPOD_REPORT_DIR}/report.js ${TRIPOD_REPORT_DIR}/report.css ${TRIPOD_REPORT_DIR}/template.html
+    COMMAND ${NODE_EXECUTABLE} ${TRIPOD_WEB}/build.mjs ${TRIPOD_REPORT_DIR}
+    DEPENDS ${TRIPOD_WEB_SOURCES} ${TRIPOD_WEB}/build.mjs ${TRIPOD_WEB}/package-lock.json
+    WORKING_DIRECTORY ${TRIPOD_WEB}
+    COMMENT "Bundling the report's page (three.js, Plotly.js)")
+  add_custom_target(report_assets ALL DEPENDS ${TRIPOD_REPORT_DIR}/report.js)
+  add_dependencies(tripod report_assets)
+endif()
 
 foreach(ex 01_kinematics 02_volume_study)
   add_executable(example_${ex} examples/${ex}.cpp)

@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_util.hpp"
+#include "report.hpp"
 #include "sim/closed_loop.hpp"
 #include "tripod/identify.hpp"
 #include "tripod/io/files.hpp"
@@ -60,7 +61,7 @@ std::string side_by_side(const std::vector<Plan>& plans) {
   return t;
 }
 
-int run_experiment(const Robot& r, const std::string& out_dir) {
+std::string run_experiment(const Robot& r, const std::string& out_dir, json& plans_out) {
   const Lengths l0{1.400, 1.500, 1.352, 0.903};
   const Vec3 Mk(0.300, 1.500, -0.700);
   const double T = 7.1, payload = r.spec.m_G, dt = 0.01;
@@ -106,6 +107,7 @@ int run_experiment(const Robot& r, const std::string& out_dir) {
     auto p = plan(rx, l0, *Mf, o);
     if (!p) throw RunError(std::string("demo: ") + law_name(law) + ": " + p.error().message);
     feasible_case.push_back(*p);
+    plans_out.push_back(plan_json(*p));
     const std::string file = out_dir + "/" + law_name(law) + ".csv";
     auto w = io::write_trajectory_csv(rx, p->trajectory, payload, dt, file);
     if (!w) throw RunError(w.error().message);
@@ -171,8 +173,7 @@ int run_experiment(const Robot& r, const std::string& out_dir) {
     t += fmt("  fault %-13s at 3.000 s: safe state after %.3f s, rods at rest after %.3f s, commands outside limits %d\n",
              sim::fault_name(f.kind), rep.t_safe - f.t, rep.t_stopped - f.t, res.commands_outside_limits);
   }
-  std::cout << t;
-  return 0;
+  return t;
 }
 
 }  // namespace
@@ -238,8 +239,29 @@ int run_demo(const Globals& g, const std::string& out_dir) {
          fmt(" m (%.1f mm away)\n", (pos->nearest - Mk).norm() * 1e3);
     t += fmt("  positioned there: phi = %.4f rad, l = %s m\n", pos->pose.phi, lens(pos->l).c_str());
   }
-  std::cout << t;
-  return run_experiment(r, out_dir);
+  std::cout << t << std::flush;
+  json plans = json::array();
+  const std::string te = run_experiment(r, out_dir, plans);
+  std::cout << te;
+
+  // what the report reads besides the CSVs: the run, its text, and the robot it ran with
+  const std::string command = "tripod demo --out " + out_dir;
+  const json run{{"title", "tripod demo: the paper's robot and its section 8 experiment"}, {"command", command}, {"plans", plans}};
+  auto write_text = [&](const std::string& name, const std::string& text) {
+    std::ofstream f(out_dir + "/" + name);
+    f << text;
+    if (!f) throw RunError(out_dir + "/" + name + ": cannot write");
+  };
+  write_text("run.json", run.dump(1) + "\n");
+  write_text("summary.txt", t + te);
+  std::filesystem::copy_file(g.config, out_dir + "/robot.yaml", std::filesystem::copy_options::overwrite_existing, ec);
+  if (ec) throw RunError(out_dir + "/robot.yaml: cannot copy the robot file: " + ec.message());
+  ReportParts rp = report_parts_from_dir(out_dir);
+  rp.source = "`" + command + "` (robot " + g.config + ")";
+  complete_from_robot(r, rp);
+  write_report(r, rp, out_dir + "/report.html");
+  std::cout << "\n== The visual report -> " << out_dir << "/report.html\n";
+  return 0;
 }
 
 }  // namespace tripod::cli

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app.hpp"
+#include "report.hpp"
 #include "sim/closed_loop.hpp"
 #include "tripod/identify.hpp"
 #include "tripod/io/files.hpp"
@@ -89,6 +90,8 @@ int main(int argc, char** argv) {
   c_plan->add_option("--payload", pl_payload, "carried mass [kg] (default none)");
   c_plan->add_option("--dt", pl_dt, "sampling step of the checks and the CSV [s]")->capture_default_str();
   c_plan->add_option("--csv", pl_csv, "write the trajectory as CSV");
+  std::string pl_report;
+  c_plan->add_option("--report", pl_report, "write the visual report (HTML) of the move");
   c_plan->add_flag("--hold-forces", pl_hold, "end tilt only where the links hold the payload at rest within their force limit");
 
   std::string dy_q, dy_qdd, dy_F, dy_payload;
@@ -117,6 +120,13 @@ int main(int argc, char** argv) {
   c_sim->add_flag("--double", si_double, "run the DCU core in double instead of the target's float");
   c_sim->add_option("--csv", si_csv, "the measured trajectory (the project's trajectory CSV)");
   c_sim->add_option("--compare", si_compare, "program against measured, Fig. 9: t,program_l1..4,measured_l1..4,...");
+  std::string si_report;
+  c_sim->add_option("--report", si_report, "write the visual report (HTML): the program, what the drives did, Fig. 9");
+
+  std::string rp_from, rp_out;
+  CLI::App* c_report = sub("report", "the visual report (one HTML page) of a run's output folder");
+  c_report->add_option("--from", rp_from, "the run's folder: trajectory CSVs, closed-loop CSV, sections, mesh")->required();
+  c_report->add_option("--out", rp_out, "the page to write (default FROM/report.html)");
 
   std::string demo_out = "out";
   CLI::App* c_demo = sub("demo", "the main job: the paper's robot, its service area, and its section 8 experiment");
@@ -134,6 +144,7 @@ int main(int argc, char** argv) {
     }
 
     if (c_demo->parsed()) return run_demo(g, demo_out);
+    if (c_report->parsed()) return run_report(g, app.get_option("--config")->count() > 0, rp_from, rp_out);
 
     const Robot r = load(g);
 
@@ -281,6 +292,17 @@ int main(int argc, char** argv) {
         if (!w) throw RunError(w.error().message);
         j["csv"] = pl_csv;
       }
+      if (!pl_report.empty()) {
+        ReportParts rp;
+        rp.title = fmt("tripod plan: %s to %s m", law_name(p->law), vec(Vec3(to[0], to[1], to[2])).c_str());
+        rp.source = "tripod plan --from " + pl_from + " --to " + pl_to + " --law " + pl_law;
+        rp.laws.emplace_back(law_name(p->law), io::trajectory_table(r, p->trajectory, o.payload, o.dt));
+        rp.plans = json::array({plan_json(*p)});
+        rp.text = plan_text(*p);
+        complete_from_robot(r, rp);
+        write_report(r, rp, pl_report);
+        j["report"] = pl_report;
+      }
       emit(g, j, plan_text(*p));
       return 0;
     }
@@ -401,6 +423,23 @@ int main(int argc, char** argv) {
           }
           j["compare"] = si_compare;
         }
+      }
+      if (!si_report.empty()) {
+        ReportParts rp;
+        rp.title = fmt("tripod simulate: %s, %s", law_name(p->law), so.contour ? "contour control" : "independent loops");
+        rp.source = "tripod simulate --from " + si_from + " --to " + si_to + " --law " + si_law;
+        rp.laws.emplace_back(std::string(law_name(p->law)) + " (program)", io::trajectory_table(*rx, p->trajectory, so.payload, 0.01));
+        if (!res->records.empty()) {
+          rp.laws.emplace_back("measured", measured_table(res->records));
+          rp.closed_loop = closed_loop_table(res->records);
+          rp.closed_loop_label = law_name(p->law);
+        }
+        rp.plans = json::array({plan_json(*p)});
+        rp.plans[0]["law"] = rp.laws.front().first;
+        rp.text = t;
+        complete_from_robot(r, rp);
+        write_report(r, rp, si_report);
+        j["report"] = si_report;
       }
       emit(g, j, t);
       return 0;

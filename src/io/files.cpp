@@ -121,26 +121,155 @@ Outcome<bool> write_section_csv(const Section& s, const std::string& path) {
   return true;
 }
 
+int Table::index(const std::string& name) const {
+  for (size_t i = 0; i < names.size(); ++i)
+    if (names[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+Outcome<std::string> first_line(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Error{Error::Code::invalid_argument, path + ": cannot read"};
+  std::string line;
+  std::getline(in, line);
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  return line;
+}
+
+Outcome<Table> read_table_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Error{Error::Code::invalid_argument, path + ": cannot read"};
+  Table t;
+  std::string line;
+  int ln = 0;
+  bool have_header = false;
+  while (std::getline(in, line)) {
+    ++ln;
+    line = trim(line);
+    if (line.empty()) continue;
+    const auto f = split(line, ',');
+    const std::string at = path + ":" + std::to_string(ln) + ": ";
+    if (!have_header) {
+      for (size_t i = 0; i < f.size(); ++i) {
+        if (f[i].empty()) return Error{Error::Code::invalid_argument, at + "header: column " + std::to_string(i + 1) + " has no name"};
+        for (size_t k = 0; k < i; ++k)
+          if (f[k] == f[i]) return Error{Error::Code::invalid_argument, at + "header: column '" + f[i] + "' appears twice"};
+      }
+      t.names = f;
+      t.cols.assign(f.size(), {});
+      have_header = true;
+      continue;
+    }
+    if (f.size() != t.names.size())
+      return Error{Error::Code::invalid_argument,
+                   at + "expected " + std::to_string(t.names.size()) + " fields, got " + std::to_string(f.size())};
+    for (size_t i = 0; i < f.size(); ++i) {
+      char* end = nullptr;
+      const double v = std::strtod(f[i].c_str(), &end);
+      if (f[i].empty() || end != f[i].c_str() + f[i].size() || std::isinf(v))
+        return Error{Error::Code::invalid_argument, at + t.names[i] + ": expected a number, got '" + f[i] + "'"};
+      t.cols[i].push_back(v);
+    }
+  }
+  if (!have_header) return Error{Error::Code::invalid_argument, path + ": empty (expected a header line)"};
+  if (t.rows() == 0) return Error{Error::Code::invalid_argument, path + ": a header but no rows"};
+  return t;
+}
+
+Table trajectory_table(const Robot& r, const Trajectory& tr, double payload, double dt) {
+  Table t;
+  t.names = split(kTrajectoryHeader, ',');
+  t.cols.assign(t.names.size(), {});
+  const double T = tr.duration();
+  const int n = std::max(1, static_cast<int>(std::ceil(T / dt - 1e-9)));
+  for (auto& c : t.cols) c.reserve(n + 1);
+  for (int k = 0; k <= n; ++k) {
+    const double time = std::min(T, k * dt);
+    const MotionState m = tr.at(time);
+    Vec4 F = Vec4::Constant(NAN);
+    if (m.ok)
+      if (auto f = inverse_dynamics(r, m.q, m.qdd, payload)) F = *f;
+    const double row[17] = {time,         m.l[0],       m.l[1],       m.l[2], m.l[3], m.ld[0], m.ld[1], m.ld[2], m.ld[3],
+                            m.q.p_OM.x(), m.q.p_OM.y(), m.q.p_OM.z(), m.q.phi, F[0],  F[1],    F[2],    F[3]};
+    for (int j = 0; j < 17; ++j) t.cols[j].push_back(row[j]);
+  }
+  return t;
+}
+
 Outcome<bool> write_trajectory_csv(const Robot& r, const Trajectory& tr, double payload, double dt, const std::string& path) {
   std::ofstream out(path);
   if (!out) return Error{Error::Code::invalid_argument, path + ": cannot write"};
   out << kTrajectoryHeader << "\n";
-  const double T = tr.duration();
-  const int n = std::max(1, static_cast<int>(std::ceil(T / dt - 1e-9)));
+  const Table t = trajectory_table(r, tr, payload, dt);
   char buf[512];
-  for (int k = 0; k <= n; ++k) {
-    const double t = std::min(T, k * dt);
-    const MotionState m = tr.at(t);
-    Vec4 F = Vec4::Constant(NAN);
-    if (m.ok)
-      if (auto f = inverse_dynamics(r, m.q, m.qdd, payload)) F = *f;
-    std::snprintf(buf, sizeof buf, "%.6f,%.9f,%.9f,%.9f,%.9f,%.9g,%.9g,%.9g,%.9g,%.9f,%.9f,%.9f,%.9f,%.6f,%.6f,%.6f,%.6f\n", t,
-                  m.l[0], m.l[1], m.l[2], m.l[3], m.ld[0], m.ld[1], m.ld[2], m.ld[3], m.q.p_OM.x(), m.q.p_OM.y(),
-                  m.q.p_OM.z(), m.q.phi, F[0], F[1], F[2], F[3]);
+  for (size_t k = 0; k < t.rows(); ++k) {
+    auto c = [&](int j) { return t.cols[j][k]; };
+    std::snprintf(buf, sizeof buf, "%.6f,%.9f,%.9f,%.9f,%.9f,%.9g,%.9g,%.9g,%.9g,%.9f,%.9f,%.9f,%.9f,%.6f,%.6f,%.6f,%.6f\n", c(0),
+                  c(1), c(2), c(3), c(4), c(5), c(6), c(7), c(8), c(9), c(10), c(11), c(12), c(13), c(14), c(15), c(16));
     out << buf;
   }
   if (!out) return Error{Error::Code::invalid_argument, path + ": write failed"};
   return true;
+}
+
+Outcome<Mesh> read_mesh_ply(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Error{Error::Code::invalid_argument, path + ": cannot read"};
+  auto bad = [&](int ln, const std::string& what) {
+    return Error{Error::Code::invalid_argument, path + ":" + std::to_string(ln) + ": " + what};
+  };
+  std::string line;
+  int ln = 0;
+  long nv = -1, nf = -1;
+  if (!std::getline(in, line) || trim(line) != "ply") return bad(1, "not a PLY file (expected 'ply')");
+  ++ln;
+  bool ascii = false, ended = false;
+  while (std::getline(in, line)) {
+    ++ln;
+    std::istringstream ls(line);
+    std::string w;
+    ls >> w;
+    if (w == "format") {
+      std::string f;
+      ls >> f;
+      ascii = f == "ascii";
+    } else if (w == "element") {
+      std::string what;
+      long n = -1;
+      ls >> what >> n;
+      if (n < 0 || n > 50'000'000) return bad(ln, "element count: expected 0 .. 5e7");
+      (what == "vertex" ? nv : what == "face" ? nf : n) = n;
+    } else if (w == "end_header") {
+      ended = true;
+      break;
+    }
+  }
+  if (!ended) return bad(ln, "no end_header");
+  if (!ascii) return bad(ln, "only ASCII PLY is read");
+  if (nv < 0 || nf < 0) return bad(ln, "header lacks the vertex or face element");
+  Mesh m;
+  m.vertices.reserve(nv);
+  m.triangles.reserve(nf);
+  for (long i = 0; i < nv; ++i) {
+    ++ln;
+    double x, y, z;
+    if (!std::getline(in, line) || !(std::istringstream(line) >> x >> y >> z) || !std::isfinite(x + y + z))
+      return bad(ln, "expected a vertex 'x y z'");
+    m.vertices.emplace_back(x, y, z);
+  }
+  for (long i = 0; i < nf; ++i) {
+    ++ln;
+    int k = 0;
+    std::array<int, 3> t{};
+    std::istringstream ls;
+    if (!std::getline(in, line)) return bad(ln, "expected a face '3 a b c'");
+    ls.str(line);
+    if (!(ls >> k >> t[0] >> t[1] >> t[2]) || k != 3) return bad(ln, "expected a face '3 a b c'");
+    for (int v : t)
+      if (v < 0 || v >= nv) return bad(ln, "face index out of range");
+    m.triangles.push_back(t);
+  }
+  return m;
 }
 
 }  // namespace tripod::io

@@ -23,7 +23,30 @@ Outcome<bool> write_section_csv(const Section& s, const std::string& path);
 //! The header every trajectory CSV of the project has (SI units; dl are rod rates).
 inline constexpr const char* kTrajectoryHeader = "t,l1,l2,l3,l4,dl1,dl2,dl3,dl4,x,y,z,phi,F1,F2,F3,F4";
 
+//! A numeric table: named columns of equal length.
+struct Table {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> cols;  //!< cols[j][row]
+  size_t rows() const { return cols.empty() ? 0 : cols.front().size(); }
+  int index(const std::string& name) const;  //!< the column's index, -1 if absent
+};
+
+//! Reads a CSV with a header line and numbers below it ("nan" allowed: a force where there is no pose).
+//! Errors name the file and line: no header, a repeated column, a wrong field count, a field that is not
+//! a number, no rows.
+Outcome<Table> read_table_csv(const std::string& path);
+
+//! The first line of a file (without its line end); an error if it cannot be read.
+Outcome<std::string> first_line(const std::string& path);
+
+//! A trajectory sampled every dt [s] (and at T) with its link forces, as kTrajectoryHeader's columns
+//! (forces NaN where the pose is singular).
+Table trajectory_table(const Robot& r, const Trajectory& tr, double payload, double dt);
+
 //! Writes a trajectory sampled every dt [s] (and at T) with its link forces as CSV.
 Outcome<bool> write_trajectory_csv(const Robot& r, const Trajectory& tr, double payload, double dt, const std::string& path);
+
+//! Reads a triangle mesh from ASCII PLY as write_mesh() writes it (vertex x y z, faces of 3).
+Outcome<Mesh> read_mesh_ply(const std::string& path);
 
 }  // namespace tripod::io

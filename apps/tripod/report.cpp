@@ -1,0 +1,350 @@
+// The visual report (report.hpp).
+#include "report.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "app.hpp"
+#include "cli_util.hpp"
+
+namespace tripod::cli {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+// seven significant digits: the page draws, it does not compute; NaN (a force with no pose) as null
+json num(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.7g", v);
+  return std::strtod(buf, nullptr);
+}
+
+json column(const io::Table& t, const std::string& name) {
+  const int i = t.index(name);
+  json a = json::array();
+  if (i < 0) return a;
+  for (double v : t.cols[i]) a.push_back(num(v));
+  return a;
+}
+
+json columns(const io::Table& t, const char* prefix, int n) {
+  json a = json::array();
+  for (int i = 1; i <= n; ++i) a.push_back(column(t, prefix + std::to_string(i)));
+  return a;
+}
+
+json law_json(const std::string& name, const io::Table& t) {
+  return {{"name", name},
+          {"t", column(t, "t")},
+          {"l", columns(t, "l", 4)},
+          {"dl", columns(t, "dl", 4)},
+          {"p", json::array({column(t, "x"), column(t, "y"), column(t, "z")})},
+          {"phi", column(t, "phi")},
+          {"F", columns(t, "F", 4)}};
+}
+
+std::string read_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw RunError(p.string() + ": cannot read");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// replaces the one occurrence of marker in page by text (the text is not scanned again)
+void fill(std::string& page, const std::string& marker, const std::string& text) {
+  const auto at = page.find(marker);
+  if (at == std::string::npos || page.find(marker, at + marker.size()) != std::string::npos)
+    throw RunError("report template: expected exactly one " + marker);
+  page.replace(at, marker.size(), text);
+}
+
+// JSON inside <script>: '<' only occurs within its strings, where \u003c means the same
+std::string json_safe(const std::string& s) {
+  std::string o;
+  o.reserve(s.size());
+  for (char c : s) c == '<' ? o += "\\u003c" : o += c;
+  return o;
+}
+
+// script text inside <script>: the HTML parser ends it at "</script" and changes state at "<!--" and
+// "<script". In the bundle these occur only inside strings and regular expressions, where "\x3C" is "<".
+std::string script_safe(const std::string& s) {
+  auto at_word = [&](size_t i, const char* w) {
+    for (size_t k = 0; w[k]; ++k)
+      if (i + k >= s.size() || std::tolower(static_cast<unsigned char>(s[i + k])) != w[k]) return false;
+    return true;
+  };
+  std::string o;
+  o.reserve(s.size() + 64);
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '<' && (at_word(i + 1, "!--") || at_word(i + 1, "script") || at_word(i + 1, "/script"))) o += "\\x3C";
+    else o += s[i];
+  }
+  return o;
+}
+
+std::string html_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    switch (c) {
+      case '&': o += "&amp;"; break;
+      case '<': o += "&lt;"; break;
+      case '>': o += "&gt;"; break;
+      case '"': o += "&quot;"; break;
+      default: o += c;
+    }
+  }
+  return o;
+}
+
+bool starts_with(const std::string& s, const std::string& p) { return s.compare(0, p.size(), p) == 0; }
+
+const char* kClosedLoopColumns[] = {"t",          "program_l1", "program_l2", "program_l3", "program_l4",
+                                    "measured_l1", "measured_l2", "measured_l3", "measured_l4"};
+
+}  // namespace
+
+std::string report_assets_dir() {
+  if (const char* e = std::getenv("TRIPOD_REPORT_ASSETS"); e && *e) return e;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) return (exe.parent_path().parent_path() / "share" / "tripod" / "report").string();
+  return "share/tripod/report";
+}
+
+ReportParts report_parts_from_dir(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw RunError(dir + ": not a folder (expected a run's output folder, such as demo's out/)");
+  ReportParts p;
+  p.source = dir;
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.is_regular_file()) files.push_back(e.path());
+  if (ec) throw RunError(dir + ": cannot list: " + ec.message());
+  std::sort(files.begin(), files.end());
+  // the laws in the demo's order first, then the others by name
+  const std::vector<std::string> order = {"link-sine", "line-cubic", "line-soft", "fastest"};
+  std::stable_sort(files.begin(), files.end(), [&](const fs::path& a, const fs::path& b) {
+    auto rank = [&](const fs::path& f) {
+      const auto it = std::find(order.begin(), order.end(), f.stem().string());
+      return static_cast<int>(it - order.begin());
+    };
+    return rank(a) < rank(b);
+  });
+  std::vector<std::string> skipped;
+  for (const fs::path& f : files) {
+    const std::string name = f.filename().string(), path = f.string();
+    if (f.extension() == ".csv") {
+      auto head = io::first_line(path);
+      if (!head) throw RunError(head.error().message);
+      const bool traj = *head == io::kTrajectoryHeader, loop = starts_with(*head, "t,program_l1,");
+      const bool sect = *head == "curve,x,y,z";
+      if (!traj && !loop && !sect) {
+        skipped.push_back(name);
+        continue;
+      }
+      auto t = io::read_table_csv(path);
+      if (!t) throw RunError(t.error().message);
+      if (traj) {
+        p.laws.emplace_back(f.stem().string(), std::move(*t));
+      } else if (loop) {
+        for (const char* c : kClosedLoopColumns)
+          if (t->index(c) < 0) throw RunError(path + ": header lacks column '" + c + "'");
+        if (p.closed_loop) throw RunError(path + ": a second closed-loop table (the first: " + p.closed_loop_label + ")");
+        p.closed_loop = std::move(*t);
+        p.closed_loop_label = f.stem().string();
+      } else {
+        Section s;
+        // the plane: from the name section_<axis><value>.csv, else the coordinate that does not vary
+        const std::string stem = f.stem().string();
+        const int cx = t->index("x");
+        int fixed = -1;
+        for (int k = 0; k < 3; ++k) {
+          const auto& c = t->cols[cx + k];
+          const auto [lo, hi] = std::minmax_element(c.begin(), c.end());
+          if (*hi - *lo < 1e-9) fixed = k;
+        }
+        if (fixed < 0) throw RunError(path + ": no coordinate is constant: not a planar section");
+        s.axis = "xyz"[fixed];
+        s.value = t->cols[cx + fixed].front();
+        const auto& curve = t->cols[t->index("curve")];
+        for (size_t k = 0; k < t->rows(); ++k) {
+          const size_t c = static_cast<size_t>(curve[k]);
+          if (curve[k] < 0 || curve[k] != std::floor(curve[k]) || c > 100000)
+            throw RunError(path + ":" + std::to_string(k + 2) + ": curve: expected a curve number 0, 1, ...");
+          if (c >= s.curves.size()) s.curves.resize(c + 1);
+          s.curves[c].emplace_back(t->cols[cx][k], t->cols[cx + 1][k], t->cols[cx + 2][k]);
+        }
+        (void)stem;
+        p.sections.push_back(std::move(s));
+      }
+    } else if (name == "service_area.ply") {
+      auto m = io::read_mesh_ply(path);
+      if (!m) throw RunError(m.error().message);
+      p.mesh = std::move(*m);
+    } else if (name == "run.json") {
+      json run;
+      try {
+        run = json::parse(read_file(f));
+      } catch (const json::parse_error& e) {
+        throw RunError(path + ": not valid JSON: " + e.what());
+      }
+      if (!run.is_object()) throw RunError(path + ": expected a JSON object {title, command, plans}");
+      if (run.contains("title") && run["title"].is_string()) p.title = run["title"];
+      if (run.contains("command") && run["command"].is_string()) p.command = run["command"];
+      if (run.contains("plans")) {
+        if (!run["plans"].is_array()) throw RunError(path + ": plans: expected an array of plans");
+        p.plans = run["plans"];
+      }
+    } else if (name == "summary.txt") {
+      p.text = read_file(f);
+    } else if (name != "report.html" && name != "robot.yaml") {
+      skipped.push_back(name);
+    }
+  }
+  if (p.laws.empty() && !p.closed_loop)
+    throw RunError(dir + ": no trajectory CSV (header " + std::string(io::kTrajectoryHeader) +
+                   ") and no closed-loop CSV (t,program_l1,...): nothing to plot");
+  if (!skipped.empty()) {
+    std::string s = "not shown (not a trajectory, closed-loop or section CSV):";
+    for (const auto& k : skipped) s += " " + k;
+    p.notes.push_back(s);
+  }
+  return p;
+}
+
+void complete_from_robot(const Robot& r, ReportParts& p) {
+  if (p.sections.empty()) {
+    p.sections.push_back(section(r, std::nullopt, 'z', 0.0));
+    p.sections.push_back(section(r, std::nullopt, 'x', 0.0));
+    p.notes.push_back("the sections z = 0 and x = 0 were computed from the robot file (the data had none)");
+  }
+  if (p.mesh.triangles.empty()) {
+    p.mesh = boundary_mesh(r, std::nullopt, 40);
+    p.notes.push_back("the service area's boundary was computed from the robot file (40-cell grid)");
+  }
+}
+
+io::Table closed_loop_table(const std::vector<sim::SimRecord>& records) {
+  io::Table tb;
+  for (const char* c : kClosedLoopColumns) tb.names.push_back(c);
+  tb.names.push_back("contour_error");
+  tb.cols.assign(tb.names.size(), {});
+  for (const auto& r : records) {
+    tb.cols[0].push_back(r.t);
+    for (int i = 0; i < 4; ++i) tb.cols[1 + i].push_back(r.program[i]), tb.cols[5 + i].push_back(r.measured[i]);
+    tb.cols[9].push_back(r.contour_error);
+  }
+  return tb;
+}
+
+io::Table measured_table(const std::vector<sim::SimRecord>& records) {
+  io::Table tb;
+  std::string h = io::kTrajectoryHeader;
+  for (size_t a = 0, b; a <= h.size(); a = b + 1) {
+    b = h.find(',', a);
+    if (b == std::string::npos) b = h.size();
+    tb.names.push_back(h.substr(a, b - a));
+  }
+  tb.cols.assign(tb.names.size(), {});
+  for (const auto& r : records) {
+    const double row[17] = {r.t,        r.measured[0], r.measured[1], r.measured[2], r.measured[3], r.rates[0],
+                            r.rates[1], r.rates[2],    r.rates[3],    r.actual.x(),  r.actual.y(),  r.actual.z(),
+                            r.phi,      r.force[0],    r.force[1],    r.force[2],    r.force[3]};
+    for (int j = 0; j < 17; ++j) tb.cols[j].push_back(row[j]);
+  }
+  return tb;
+}
+
+int run_report(const Globals& g, bool config_given, const std::string& dir, std::string out) {
+  ReportParts p = report_parts_from_dir(dir);
+  Globals gr = g;
+  const fs::path own = fs::path(dir) / "robot.yaml";
+  if (!config_given && fs::exists(own)) gr.config = own.string();
+  const Robot r = load(gr);
+  if (out.empty()) out = (fs::path(dir) / "report.html").string();
+  if (p.title.empty()) p.title = "tripod report: " + dir;
+  p.source = (p.command.empty() ? "" : "`" + p.command + "`, ") + "tripod report --from " + dir + " (robot " + gr.config + ")";
+  complete_from_robot(r, p);
+  write_report(r, p, out);
+  json laws = json::array();
+  for (const auto& l : p.laws) laws.push_back(l.first);
+  emit(g, json{{"report", out}, {"laws", laws}, {"closed_loop", p.closed_loop ? json(p.closed_loop_label) : json(nullptr)},
+               {"notes", p.notes}},
+       "report -> " + out + "\n");
+  return 0;
+}
+
+void write_report(const Robot& r, const ReportParts& p, const std::string& file) {
+  const fs::path assets = report_assets_dir();
+  for (const char* f : {"template.html", "report.js", "report.css"})
+    if (!fs::exists(assets / f))
+      throw RunError("report: " + (assets / f).string() +
+                     " is missing: build the project (scripts/build.sh) after scripts/install-deps.sh, which installs the web packages");
+  const VolumeResult vr = volume(r);
+  json sections = json::array();
+  for (const auto& s : p.sections) {
+    json curves = json::array();
+    for (const auto& c : s.curves) {
+      json x = json::array(), y = json::array(), z = json::array();
+      for (const auto& q : c) x.push_back(num(q.x())), y.push_back(num(q.y())), z.push_back(num(q.z()));
+      curves.push_back({x, y, z});
+    }
+    sections.push_back({{"axis", std::string(1, s.axis)}, {"value", s.value}, {"curves", curves}});
+  }
+  json v = json::array(), f = json::array();
+  for (const auto& q : p.mesh.vertices) v.push_back(num(q.x())), v.push_back(num(q.y())), v.push_back(num(q.z()));
+  for (const auto& t : p.mesh.triangles) f.push_back(t[0]), f.push_back(t[1]), f.push_back(t[2]);
+  json laws = json::array();
+  for (const auto& [name, t] : p.laws) laws.push_back(law_json(name, t));
+  json loop = nullptr;
+  if (p.closed_loop)
+    loop = {{"label", p.closed_loop_label},
+            {"t", column(*p.closed_loop, "t")},
+            {"program", columns(*p.closed_loop, "program_l", 4)},
+            {"measured", columns(*p.closed_loop, "measured_l", 4)},
+            {"contour_error", column(*p.closed_loop, "contour_error")}};
+  char when[64];
+  const std::time_t now = std::time(nullptr);
+  std::strftime(when, sizeof when, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+  const json data{{"title", p.title},   {"source", p.source},        {"generated", when},
+                  {"robot", robot_json(r, vr)}, {"sections", sections}, {"mesh", {{"v", v}, {"f", f}}},
+                  {"laws", laws},       {"closed_loop", loop},        {"plans", p.plans},
+                  {"text", p.text},     {"notes", p.notes}};
+  std::string page = read_file(assets / "template.html");
+  fill(page, "{{TITLE}}", html_escape(p.title));
+  fill(page, "/*{{STYLE}}*/", read_file(assets / "report.css"));
+  fill(page, "{{DATA}}", json_safe(data.dump()));
+  fill(page, "/*{{SCRIPT}}*/", script_safe(read_file(assets / "report.js")));
+  const std::string tmp = file + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw RunError(file + ": cannot write");
+    out << page;
+    out.close();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw RunError(file + ": write failed");
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw RunError(file + ": cannot write: " + ec.message());
+  }
+}
+
+}  // namespace tripod::cli

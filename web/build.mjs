@@ -1,0 +1,26 @@
+// Bundles the report's script (src/report.js with three.js and Plotly.js) into one file that
+// `tripod report` inlines into every page, and copies the page's template and style beside it.
+// Usage: node build.mjs OUTDIR
+import { build } from 'esbuild';
+import { copyFileSync, mkdirSync } from 'node:fs';
+import { dirname, join } from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const out = process.argv[2];
+if (!out) {
+  console.error('usage: node build.mjs OUTDIR');
+  process.exit(2);
+}
+mkdirSync(out, { recursive: true });
+await build({
+  entryPoints: [join(here, 'src/report.js')],
+  bundle: true,
+  minify: true,
+  format: 'iife',
+  target: 'es2020',
+  legalComments: 'eof',   // the libraries' licence notices travel with them
+  logLevel: 'warning',
+  outfile: join(out, 'report.js'),
+});
+for (const f of ['template.html', 'report.css']) copyFileSync(join(here, 'src', f), join(out, f));
