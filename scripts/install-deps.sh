@@ -1,9 +1,15 @@
 #!/usr/bin/env bash
-# Installs the Debian packages the project builds and tests with. Idempotent; run as root.
+# Installs what the project builds and tests with: Debian packages, then the report's web packages
+# (three.js, Plotly.js, esbuild, playwright-core) from the npm registry into web/node_modules, as
+# web/package-lock.json pins them. Idempotent; run as root.
 set -euo pipefail
+cd "$(dirname "$0")/.."
 pkgs=(g++ cmake make libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
       libgtest-dev libgmock-dev libbenchmark-dev libboost-dev valgrind
-      gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib)
+      gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib
+      chromium fonts-liberation fonts-dejavu-core)
+# Node.js and npm: the machine's own if it has them, else Debian's
+command -v node > /dev/null && command -v npm > /dev/null || pkgs+=(nodejs npm)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -13,4 +19,9 @@ if [ ${#missing[@]} -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+# the web packages, again only when the lock file changed since the last install
+if [ ! -f web/node_modules/.package-lock.json ] || [ web/package-lock.json -nt web/node_modules/.package-lock.json ]; then
+  echo "installing the report's web packages (web/package-lock.json)"
+  (cd web && npm ci --no-audit --no-fund --loglevel=error)
 fi

@@ -25,3 +25,13 @@ target_compile_definitions(cli_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DI
 add_dependencies(cli_test tripod)
 gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60)
 add_test(NAME dcu_cortex_m4f_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dcu_cortex_m4f.sh ${CMAKE_SOURCE_DIR})
+
+# the visual report in Debian's headless Chromium (playwright-core): demo, report --from, plan and
+# simulate pages, every figure drawn with data, the 3D view's slider, selector and play button
+if(TRIPOD_BUILD_REPORT)
+  add_test(NAME report_browser
+           COMMAND ${NODE_EXECUTABLE} ${TRIPOD_WEB}/test/report_test.mjs --tripod $<TARGET_FILE:tripod>
+                   --work ${CMAKE_BINARY_DIR}/report_test
+           WORKING_DIRECTORY ${TRIPOD_WEB})
+  set_tests_properties(report_browser PROPERTIES TIMEOUT 900)
+endif()

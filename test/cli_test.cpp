@@ -62,7 +62,9 @@ void expect_bad(const std::string& args, const std::string& fragment = "") {
   ASSERT_FALSE(r.err.empty()) << args;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": not one line: " << r.err;
   EXPECT_EQ(r.err.rfind("tripod: error: ", 0), 0u) << r.err;
-  if (!fragment.empty()) EXPECT_NE(r.err.find(fragment), std::string::npos) << args << ": " << r.err;
+  if (!fragment.empty()) {
+    EXPECT_NE(r.err.find(fragment), std::string::npos) << args << ": " << r.err;
+  }
 }
 
 }  // namespace
@@ -293,4 +295,118 @@ TEST(Cli, Demo) {
     const std::string text = slurp(out + "/" + law + ".csv");
     EXPECT_EQ(text.rfind("t,l1,l2,l3,l4,dl1,dl2,dl3,dl4,x,y,z,phi,F1,F2,F3,F4\n", 0), 0u) << law;
   }
+}
+
+namespace {
+
+// the data a report page carries (the JSON of its #tripod-data script)
+json report_data(const std::string& file) {
+  const std::string html = slurp(file);
+  const std::string open = "<script id=\"tripod-data\" type=\"application/json\">";
+  const auto a = html.find(open);
+  if (a == std::string::npos) return json();
+  const auto b = html.find("</script>", a);
+  return json::parse(html.substr(a + open.size(), b - a - open.size()));
+}
+
+size_t csv_rows(const std::string& file) {
+  const std::string t = slurp(file);
+  return static_cast<size_t>(std::count(t.begin(), t.end(), '\n')) - 1;
+}
+
+}  // namespace
+
+TEST(Cli, DemoReport) {
+  const std::string out = tmpdir() + "/demo_report";
+  const RunResult r = run("demo --out " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("report -> " + out + "/report.html"), std::string::npos);
+  const json run_file = json::parse(slurp(out + "/run.json"));
+  ASSERT_EQ(run_file["plans"].size(), 4u);
+  EXPECT_TRUE(std::filesystem::exists(out + "/robot.yaml"));
+  EXPECT_NE(slurp(out + "/summary.txt").find("nearest feasible case"), std::string::npos);
+  const json d = report_data(out + "/report.html");
+  ASSERT_TRUE(d.is_object());
+  ASSERT_EQ(d["laws"].size(), 4u);
+  EXPECT_EQ(d["laws"][0]["name"], "link-sine");
+  EXPECT_EQ(d["laws"][1]["t"].size(), csv_rows(out + "/line-cubic.csv"));
+  EXPECT_EQ(d["closed_loop"]["t"].size(), csv_rows(out + "/fig9_line-cubic.csv"));
+  EXPECT_EQ(d["sections"].size(), 2u);
+  EXPECT_GT(d["mesh"]["f"].size(), 1000u);
+  EXPECT_EQ(d["plans"].size(), 4u);
+  EXPECT_NEAR(d["robot"]["geometry"]["OA"].get<double>(), 0.7911, 1e-9);
+  // self-contained: no script or style is loaded from anywhere
+  const std::string html = slurp(out + "/report.html");
+  EXPECT_EQ(html.find("<script src"), std::string::npos);
+  EXPECT_EQ(html.find("<link"), std::string::npos);
+}
+
+TEST(Cli, ReportFromAFolder) {
+  const std::string dir = tmpdir() + "/rep";
+  std::filesystem::create_directories(dir);
+  const json p = run_json("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law line-soft --T 14 --payload 15 --csv " + dir +
+                          "/move.csv");
+  ASSERT_TRUE(p.contains("csv"));
+  std::ofstream(dir + "/notes.csv") << "a,b\n1,2\n";  // not a trajectory: left alone and named
+  const json j = run_json("report --from " + dir);
+  EXPECT_EQ(j["report"], dir + "/report.html");
+  EXPECT_EQ(j["laws"], json::array({"move"}));
+  EXPECT_TRUE(j["closed_loop"].is_null());
+  const std::string notes = j["notes"].dump();
+  EXPECT_NE(notes.find("notes.csv"), std::string::npos) << notes;
+  EXPECT_NE(notes.find("computed from the robot file"), std::string::npos) << notes;
+  const json d = report_data(dir + "/report.html");
+  ASSERT_EQ(d["laws"].size(), 1u);
+  EXPECT_EQ(d["laws"][0]["t"].size(), csv_rows(dir + "/move.csv"));
+  EXPECT_NEAR(d["laws"][0]["t"].back().get<double>(), 14.0, 1e-9);
+  EXPECT_NEAR(d["laws"][0]["p"][0].back().get<double>(), 0.1, 1e-6);  // ends at the target
+  EXPECT_EQ(d["sections"].size(), 2u);
+  // --out elsewhere
+  const json j2 = run_json("report --from " + dir + " --out " + tmpdir() + "/elsewhere.html");
+  EXPECT_TRUE(std::filesystem::exists(tmpdir() + "/elsewhere.html"));
+
+  // plan --report writes the same kind of page in one step
+  const json pr = run_json("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law link-sine --report " + tmpdir() + "/plan.html");
+  EXPECT_EQ(pr["report"], tmpdir() + "/plan.html");
+  const json dp = report_data(tmpdir() + "/plan.html");
+  ASSERT_EQ(dp["laws"].size(), 1u);
+  EXPECT_EQ(dp["plans"][0]["law"], "link-sine");
+  EXPECT_EQ(dp["plans"][0]["feasible"], pr["feasible"]);
+}
+
+TEST(Cli, ReportBadInput) {
+  const std::string dir = tmpdir() + "/rep_bad";
+  std::filesystem::create_directories(dir);
+  expect_bad("report --from " + tmpdir() + "/no_such_folder", "not a folder");
+  expect_bad("report --from " + dir, "nothing to plot");
+  expect_bad("report", "--from");
+  // a good folder and its page, then damage: the old page stays whole, no temporary file is left
+  ASSERT_EQ(run("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T 14 --csv " + dir + "/move.csv").code, 0);
+  ASSERT_EQ(run("report --from " + dir).code, 0);
+  const std::string page = slurp(dir + "/report.html");
+  {
+    std::string csv = slurp(dir + "/move.csv");
+    const auto second = csv.find('\n', csv.find('\n') + 1);
+    csv.insert(second + 1, "0.02,1.4,oops,1.35,0.9,0,0,0,0,0,1,0,0.3,0,0,0,0\n");
+    std::ofstream(dir + "/move.csv") << csv;
+  }
+  expect_bad("report --from " + dir, "move.csv:3: l2: expected a number");
+  EXPECT_EQ(slurp(dir + "/report.html"), page);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/report.html.tmp"));
+  ASSERT_EQ(run("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T 14 --csv " + dir + "/move.csv").code, 0);
+  std::ofstream(dir + "/short.csv") << "t,l1,l2,l3,l4,dl1,dl2,dl3,dl4,x,y,z,phi,F1,F2,F3,F4\n0,1,2\n";
+  expect_bad("report --from " + dir, "short.csv:2: expected 17 fields, got 3");
+  std::filesystem::remove(dir + "/short.csv");
+  std::ofstream(dir + "/service_area.ply") << "ply\nformat ascii 1.0\nelement vertex 3\nelement face 1\nend_header\n0 0 0\n1 0 0\n";
+  expect_bad("report --from " + dir, "service_area.ply:8: expected a vertex");
+  std::filesystem::remove(dir + "/service_area.ply");
+  std::ofstream(dir + "/run.json") << "{\"title\": ";
+  expect_bad("report --from " + dir, "run.json: not valid JSON");
+  std::filesystem::remove(dir + "/run.json");
+  expect_bad("report --from " + dir + " --out " + tmpdir() + "/no_such_folder/r.html", "cannot write");
+  // without the built web bundle the page cannot be made, and says why
+  setenv("TRIPOD_REPORT_ASSETS", (tmpdir() + "/no_assets").c_str(), 1);
+  expect_bad("report --from " + dir, "is missing: build the project");
+  unsetenv("TRIPOD_REPORT_ASSETS");
+  ASSERT_EQ(run("report --from " + dir).code, 0);
 }
