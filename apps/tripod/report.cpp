@@ -21,11 +21,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// seven significant digits: the page draws, it does not compute; NaN (a force with no pose) as null
-json num(double v) {
+// seven significant digits: the page draws, it does not compute (times keep the CSV's nine, so that a
+// duration reads the same as the planner's); NaN (a force with no pose) as null
+json num(double v, int digits = 7) {
   if (!std::isfinite(v)) return nullptr;
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.7g", v);
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   return std::strtod(buf, nullptr);
 }
 
@@ -33,7 +34,8 @@ json column(const io::Table& t, const std::string& name) {
   const int i = t.index(name);
   json a = json::array();
   if (i < 0) return a;
-  for (double v : t.cols[i]) a.push_back(num(v));
+  const int digits = name == "t" ? 9 : 7;
+  for (double v : t.cols[i]) a.push_back(num(v, digits));
   return a;
 }
 
