@@ -75,7 +75,7 @@ async function figSections(root, D) {
       });
     });
     await plot(div, traces, {
-      title: { text: `section ${s.axis} = ${s.value} m` },
+      title: { text: `Fig. 3 — service area, section ${s.axis} = ${s.value} m` },
       xaxis: axis(`${a} [m]`), yaxis: axis(`${b} [m]`, { scaleanchor: 'x', scaleratio: 1 }),
       legend: { orientation: 'h', y: -0.18 },
     });
@@ -89,7 +89,7 @@ function linkGrid(titles, yTitle) {
     const s = i === 0 ? '' : String(i + 1);
     layout[`xaxis${s}`] = axis('t [s]');
     layout[`yaxis${s}`] = axis(yTitle);
-    layout.annotations.push({ text: titles[i], showarrow: false, xref: `x${s} domain`, yref: `y${s} domain`, x: 0.5, y: 1.14, font: { size: 13 } });
+    layout.annotations.push({ text: titles[i], showarrow: false, xref: `x${s} domain`, yref: `y${s} domain`, x: 0.5, y: 1.0, yanchor: 'bottom', font: { size: 13 } });
   }
   return layout;
 }
@@ -112,7 +112,7 @@ async function figForces(root, D) {
     for (const s of [1, -1])
       traces.push({ x: [0, T], y: [s * fmax, s * fmax], type: 'scatter', mode: 'lines', name: 'force limit', legendgroup: 'limit',
         showlegend: i === 0 && s === 1, line: { color: '#888', dash: 'dash', width: 1 }, xaxis: `x${sub(i)}`, yaxis: `y${sub(i)}` });
-  await plot(div, traces, { margin: { l: 70, r: 20, t: 40, b: 55 }, ...linkGrid([1, 2, 3, 4].map((i) => `link ${i}: F${i}`), 'F [N]') });
+  await plot(div, traces, { title: { text: 'Fig. 6 — link forces against time', y: 0.985 }, margin: { l: 70, r: 20, t: 85, b: 55 }, ...linkGrid([1, 2, 3, 4].map((i) => `link ${i}: F${i}`), 'F [N]') });
 }
 
 // rod rates against time: the sign analysis of eqs. 6-12
@@ -131,7 +131,7 @@ async function figRates(root, D) {
     for (const s of [1, -1])
       traces.push({ x: [0, T], y: [s * v, s * v], type: 'scatter', mode: 'lines', name: 'unloaded speed', legendgroup: 'limit',
         showlegend: i === 0 && s === 1, line: { color: '#888', dash: 'dash', width: 1 }, xaxis: `x${sub(i)}`, yaxis: `y${sub(i)}` });
-  await plot(div, traces, { margin: { l: 70, r: 20, t: 40, b: 55 }, ...linkGrid([1, 2, 3, 4].map((i) => `rod ${i}: dl${i}/dt`), 'dl/dt [m/s]') });
+  await plot(div, traces, { title: { text: 'Rod rates against time (eqs. 6–12)', y: 0.985 }, margin: { l: 70, r: 20, t: 85, b: 55 }, ...linkGrid([1, 2, 3, 4].map((i) => `rod ${i}: dl${i}/dt`), 'dl/dt [m/s]') });
 }
 
 // Fig. 8: the gripper's paths in 3D inside the service area
@@ -153,7 +153,7 @@ async function figPaths(root, D) {
       name: `${law.name} M0, Mk`, showlegend: false, marker: { size: 4, color: LAW_COLOURS[n % 8] } });
   });
   await plot(div, traces, {
-    title: { text: 'gripper paths' },
+    title: { text: 'Fig. 8 — gripper paths of the laws' },
     scene: { xaxis: { title: { text: 'x [m]' } }, yaxis: { title: { text: 'y [m]' } }, zaxis: { title: { text: 'z [m]' } }, aspectmode: 'data',
       camera: { eye: { x: 1.6, y: -1.4, z: 0.9 } } },
     margin: { l: 0, r: 0, t: 40, b: 0 }, legend: { x: 0, y: 1 },
@@ -182,7 +182,7 @@ async function figClosedLoop(root, D) {
   if (c.contour_error.length)
     traces.push({ x: c.t, y: c.contour_error.map((e) => (e === null ? null : e * 1e3)), type: 'scatter', mode: 'lines', name: 'contour error', line: { color: '#444', width: 1.5 }, xaxis: 'x3', yaxis: 'y3' });
   await plot(div, traces, {
-    title: { text: 'program and measured link lengths' },
+    title: { text: `Fig. 9 — program against simulated link lengths (${c.label})` },
     xaxis: axis('', { anchor: 'y', domain: [0, 1] }), yaxis: axis('l [m]', { domain: [0.56, 1] }),
     xaxis2: axis('', { anchor: 'y2', matches: 'x' }), yaxis2: axis('Δl [mm]', { domain: [0.3, 0.5] }),
     xaxis3: axis('t [s]', { anchor: 'y3', matches: 'x' }), yaxis3: axis('contour [mm]', { domain: [0, 0.22] }),

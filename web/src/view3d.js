@@ -58,7 +58,8 @@ function forceColour(ratio) {
 export function createView3d(box, D, moves) {
   const g = D.robot.geometry, fmax = D.robot.actuator.force_max;
   const lmin = D.robot.links.map((l) => l.min);
-  const canvasHolder = el('div');
+  const canvasHolder = el('div', { class: 'canvas-holder' });
+  canvasHolder.append(el('div', { class: 'view-title' }, 'The tripod in 3D: turntable, tilting base, links 1–4, gripper M, service area [m]'));
   box.append(canvasHolder);
   const controls = el('div', { class: 'controls' });
   const lawSel = el('select', { id: 'law-select', 'aria-label': 'move' });
@@ -72,7 +73,7 @@ export function createView3d(box, D, moves) {
   controls.append(el('label', {}, 'move '), lawSel, playBtn, slider, timeLabel, speedSel);
   box.append(controls);
   const legend = el('div', { class: 'legend3d' });
-  for (const [name, c] of [['link housing: force 0', '#5b8c5a'], ['half the limit', '#e0a030'], ['at the limit', '#d62728'], ['rod', '#9aa3ad'], ['service area', 'rgba(74,144,217,0.5)']]) {
+  for (const [name, c] of [['link housing: force 0', '#5b8c5a'], ['half the limit', '#e0a030'], ['at the limit', '#d62728'], ['rod', '#9aa3ad'], ['service area', 'rgba(74,144,217,0.5)'], ['frame O: x', '#ff0000'], ['y', '#00ff00'], ['z', '#0000ff']]) {
     const s = el('span', { style: `--c: ${c}` }, name);
     legend.append(s);
   }
@@ -154,6 +155,11 @@ export function createView3d(box, D, moves) {
     gripper.add(f);
   }
   table.add(gripper);
+
+  // the frame O: x red, y green, z blue
+  const axes = new THREE.AxesHelper(0.4);
+  axes.renderOrder = 3;
+  table.add(axes);
 
   // the service area
   let bounds = new THREE.Box3(V(-1, 0, -1), V(1, 1.5, 1.5));
