@@ -62,6 +62,7 @@ double angle(const Vec3& a, const Vec3& b) {
 // a sampled state with its link forces
 struct Sample {
   MotionState m;
+  LinkFrame f;  // the pose's geometry, shared by the rates, the forces and the hinge check
   Vec4 F = Vec4::Zero();
   bool F_ok = true;
 };
@@ -86,7 +87,8 @@ void check_sample(const Robot& r, const Sample& s, Gather& g, double* min_margin
     g.add(K::pose, 0, HingeId::A, t, 0);
     return;
   }
-  for (const Violation& v : check_limits(r, s.m.q, s.m.l))
+  const std::array<double, kHingeCount> cosines = r.spec.hinge_limits ? hinge_cosines(r, s.f) : std::array<double, kHingeCount>{};
+  for (const Violation& v : check_limits(r, s.m.l, cosines))
     g.add(v.kind == Violation::Kind::too_short ? K::too_short : v.kind == Violation::Kind::too_long ? K::too_long : K::hinge,
           v.link, v.hinge, t, v.amount);
   for (int i = 0; i < 4; ++i) {
@@ -100,9 +102,9 @@ void check_sample(const Robot& r, const Sample& s, Gather& g, double* min_margin
 
 Sample sample_at(const Robot& r, const Trajectory& tr, double t, double payload) {
   Sample s;
-  s.m = tr.at(t);
+  s.m = tr.at(t, &s.f);
   if (!s.m.ok) return s.F_ok = false, s;
-  auto F = inverse_dynamics(r, s.m.q, s.m.qdd, payload);
+  auto F = inverse_dynamics(r, s.f, s.m.qdd, payload);
   if (!F) return s.F_ok = false, s;
   s.F = *F;
   return s;
@@ -187,9 +189,8 @@ Analysis analyse(const Robot& r, const Trajectory& tr, double payload, double dt
     // eq. 10 as the paper splits it: ld1 = V_M' - V_A', V_M' = |v_M| cos(alpha), V_A' = phidot OA cos(delta),
     // alpha and delta the angles of v_M and v_A from link 1's axis
     if (s.m.ok) {
-      const double sn = std::sin(s.m.q.phi), cs = std::cos(s.m.q.phi), OA = r.spec.OA;
-      const Vec3 e1 = (s.m.q.p_OM - Vec3(0, -OA * sn, OA * cs)).normalized();
-      const Vec3 vM = s.m.qd.head<3>(), vA = Vec3(0, -OA * cs, -OA * sn) * s.m.qd[3];
+      const Vec3& e1 = s.f.e[0];
+      const Vec3 vM = s.m.qd.head<3>(), vA = s.f.dA * s.m.qd[3];
       const double VM = e1.dot(vM);  // |v_M| cos(alpha)
       const double VA = e1.dot(vA);  // |v_A| cos(delta)
       an.max_eq10_mismatch = std::max(an.max_eq10_mismatch, std::abs(s.m.ld[0] - (VM - VA)));

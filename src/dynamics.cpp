@@ -50,6 +50,21 @@ Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, d
   return F;
 }
 
+Outcome<Vec4> inverse_dynamics(const Robot& r, const LinkFrame& f, const Vec4& qdd, double payload) {
+  if (!qdd.allFinite() || !std::isfinite(payload) || payload < 0)
+    return Error{Error::Code::invalid_argument, "accelerations and payload must be finite (payload >= 0)"};
+  if (f.sing.singular) return Error{Error::Code::singular, "singular pose, the link forces are not determined"};
+  const double OA = r.spec.OA, g = r.spec.gravity, m = gripper_mass(r, payload);
+  const Vec3 b = (m / f.det) * (qdd.head<3>() + Vec3(0, 0, g));
+  Vec4 F;
+  F[0] = b.dot(f.c23);
+  F[1] = b.dot(f.c31);
+  F[2] = b.dot(f.c12);
+  // the tilt row: m_A OA^2 phidd - m_A g OA sin(phi) = J14 F1 + J44 F4
+  F[3] = (r.spec.m_A * OA * (OA * qdd[3] - g * f.s) - f.J14 * F[0]) / f.J44;
+  return F;
+}
+
 namespace {
 
 // qdd = Mq^-1 (J^T F - G) written out, given sin and cos of the tilt (the simulation's inner loop);

@@ -129,6 +129,57 @@ Outcome<Mat4> inverse_jacobian(const Robot& r, const Pose& q) {
   return Ji;
 }
 
+LinkFrame link_frame(const Robot& r, const Pose& q) {
+  LinkFrame f;
+  const double OA = r.spec.OA;
+  f.s = std::sin(q.phi), f.c = std::cos(q.phi);
+  f.A = Vec3(0, -OA * f.s, OA * f.c);
+  f.dA = Vec3(0, -OA * f.c, -OA * f.s);
+  const Vec3 rv[4] = {q.p_OM - f.A, q.p_OM - p_OB(r), q.p_OM - p_OC(r), f.A - p_OD(r)};
+  for (int i = 0; i < 4; ++i) {
+    f.l[i] = std::sqrt(rv[i].squaredNorm());
+    f.e[i] = rv[i] / f.l[i];
+  }
+  f.c23 = f.e[1].cross(f.e[2]), f.c31 = f.e[2].cross(f.e[0]), f.c12 = f.e[0].cross(f.e[1]);
+  f.det = f.e[0].dot(f.c23);
+  f.J14 = -f.e[0].dot(f.dA);
+  f.J44 = f.e[3].dot(f.dA);
+  f.sing.gripper = std::abs(f.det);
+  f.sing.base = std::abs(f.J44) / OA;
+  f.sing.measure = std::min(f.sing.gripper, f.sing.base);
+  f.sing.singular = !(f.sing.measure >= r.spec.singularity_threshold);
+  return f;
+}
+
+bool pose_rates(const LinkFrame& f, const Vec4& ld, Vec4& qd) {
+  if (f.sing.singular) return false;
+  // the tilt from link 4 alone; then E Mdot = (ld1 - J14 phidot, ld2, ld3) by the triple products
+  const double phid = ld[3] / f.J44;
+  const Vec3 b(ld[0] - f.J14 * phid, ld[1], ld[2]);
+  const Vec3 Md = (b[0] * f.c23 + b[1] * f.c31 + b[2] * f.c12) / f.det;
+  qd << Md, phid;
+  return true;
+}
+
+Vec4 length_rates(const LinkFrame& f, const Vec4& qd) {
+  const Vec3 Md = qd.head<3>();
+  return Vec4(f.e[0].dot(Md) + f.J14 * qd[3], f.e[1].dot(Md), f.e[2].dot(Md), f.J44 * qd[3]);
+}
+
+Vec4 velocity_terms(const LinkFrame& f, const Vec4& qd) {
+  // l = |r|: ldd = e . rdd + (|rd|^2 - (e . rd)^2) / l; the terms of rdd without qdd: +A phid^2 for
+  // link 1 (r = M - A, d2A/dphi2 = -A), -A phid^2 for link 4 (r = A - D)
+  const Vec3 Md = qd.head<3>();
+  const double ph = qd[3], ph2 = ph * ph;
+  const Vec3 Ad = f.dA * ph;
+  auto bend = [](const Vec3& e, const Vec3& rd, double l) {
+    const double ed = e.dot(rd);
+    return (rd.squaredNorm() - ed * ed) / l;
+  };
+  return Vec4(f.e[0].dot(f.A) * ph2 + bend(f.e[0], Md - Ad, f.l[0]), bend(f.e[1], Md, f.l[1]), bend(f.e[2], Md, f.l[2]),
+              -f.e[3].dot(f.A) * ph2 + bend(f.e[3], Ad, f.l[3]));
+}
+
 Outcome<Vec4> pose_rates(const Robot& r, const Pose& q, const Vec4& ldot) {
   auto Ji = inverse_jacobian(r, q);
   if (!Ji) return Ji.error();

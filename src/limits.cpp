@@ -32,6 +32,17 @@ std::array<double, kHingeCount> hinge_cosines(const Robot& r, const Pose& q) {
   return cs;
 }
 
+std::array<double, kHingeCount> hinge_cosines(const Robot& r, const LinkFrame& f) {
+  std::array<double, kHingeCount> cs{};
+  auto cosine = [&](HingeId h, const Vec3& dir) { cs[static_cast<int>(h)] = r.hinge(h).axis.dot(dir); };
+  cosine(HingeId::A, to_base(f.e[0], f.s, f.c));
+  cosine(HingeId::B, to_base(f.e[1], f.s, f.c));
+  cosine(HingeId::C, to_base(f.e[2], f.s, f.c));
+  cosine(HingeId::D, f.e[3]);
+  cosine(HingeId::A4, to_base(-f.e[3], f.s, f.c));
+  return cs;
+}
+
 std::array<double, kHingeCount> hinge_angles(const Robot& r, const Pose& q) {
   auto cs = hinge_cosines(r, q);
   std::array<double, kHingeCount> a{};
@@ -44,6 +55,11 @@ std::vector<Violation> check_limits(const Robot& r, const Pose& q) {
 }
 
 std::vector<Violation> check_limits(const Robot& r, const Pose& q, const Lengths& l) {
+  if (!r.spec.hinge_limits) return check_limits(r, l, {});
+  return check_limits(r, l, hinge_cosines(r, q));
+}
+
+std::vector<Violation> check_limits(const Robot& r, const Lengths& l, const std::array<double, kHingeCount>& cs) {
   std::vector<Violation> out;
   for (int i = 0; i < 4; ++i) {
     const Range& rg = r.spec.length[i];
@@ -51,7 +67,6 @@ std::vector<Violation> check_limits(const Robot& r, const Pose& q, const Lengths
     if (l[i] > rg.max) out.push_back({Violation::Kind::too_long, i + 1, HingeId::A, l[i], rg.max, l[i] - rg.max});
   }
   if (!r.spec.hinge_limits) return out;
-  const auto cs = hinge_cosines(r, q);
   for (int i = 0; i < kHingeCount; ++i) {
     const auto h = static_cast<HingeId>(i);
     if (!r.hinge_active(h)) continue;

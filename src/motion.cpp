@@ -101,7 +101,7 @@ bool Trajectory::place(double t, Lengths& l, Pose& q) const {
   return true;
 }
 
-MotionState Trajectory::at(double t) const {
+MotionState Trajectory::at(double t, LinkFrame* frame) const {
   MotionState m;
   m.t = t;
   const double tc = std::clamp(t, 0.0, T_);
@@ -127,11 +127,11 @@ MotionState Trajectory::at(double t) const {
     auto q = forward_kinematics(*r_, m.l, branch_);
     if (!q) return m.ok = false, m;
     m.q = *q;
-    auto Ji = inverse_jacobian(*r_, m.q);
-    if (!Ji) return m.ok = false, m;
-    m.qd = *Ji * ld;
-    // J qdd = ldd - c(q, qd), c = ldd at qdd = 0
-    m.qdd = *Ji * (ldd - length_accelerations(*r_, m.q, m.qd, Vec4::Zero()));
+    const LinkFrame f = link_frame(*r_, m.q);
+    if (!pose_rates(f, ld, m.qd)) return m.ok = false, m;
+    // J qdd = ldd - c(q, qd)
+    if (!pose_rates(f, ldd - velocity_terms(f, m.qd), m.qdd)) return m.ok = false, m;
+    if (frame) *frame = f;
     return m;
   }
   // the straight line: the gripper and the tilt by one timing
@@ -144,10 +144,12 @@ MotionState Trajectory::at(double t) const {
   m.q = Pose{q0_.p_OM + s * dq.head<3>(), q0_.phi + s * dq[3]};
   m.qd = ds * dq;
   m.qdd = dds * dq;
-  m.l = inverse_kinematics(*r_, m.q);
-  const Vec4 ld = jacobian(*r_, m.q) * m.qd;
-  const Vec4 ldd = length_accelerations(*r_, m.q, m.qd, m.qdd);
+  const LinkFrame f = link_frame(*r_, m.q);
+  m.l = inverse_kinematics(*r_, m.q);  // as place() gives them, to the last bit
+  const Vec4 ld = length_rates(f, m.qd);
+  const Vec4 ldd = length_rates(f, m.qdd) + velocity_terms(f, m.qd);
   for (int i = 0; i < 4; ++i) m.ld[i] = ld[i], m.ldd[i] = ldd[i];
+  if (frame) *frame = f;
   return m;
 }
 

@@ -190,3 +190,15 @@ TEST(Dynamics, VerletIsSecondOrderAgainstFineRungeKutta) {
   q1 << m1.q.p_OM, m1.q.phi;
   EXPECT_LT((a.q - q1).cwiseAbs().maxCoeff(), 2 * (rk.q - q1).cwiseAbs().maxCoeff() + 1e-9);
 }
+
+TEST(Dynamics, InverseDynamicsThroughALinkFrame) {
+  const Robot& r = paper_robot();
+  const Vec4 qdd(0.1, -0.2, 0.3, 0.05);
+  for (const Pose& q : test::sample_poses(r, 300, 9)) {
+    auto a = inverse_dynamics(r, q, qdd, 15), b = inverse_dynamics(r, link_frame(r, q), qdd, 15);
+    ASSERT_TRUE(a.ok() && b.ok());
+    EXPECT_LT((*a - *b).cwiseAbs().maxCoeff(), 1e-9);
+  }
+  EXPECT_FALSE(inverse_dynamics(r, link_frame(r, Pose{Vec3(0.1, 0, 0.5), 0.0}), qdd).ok());  // singular
+  EXPECT_FALSE(inverse_dynamics(r, link_frame(r, test::sample_poses(r, 1, 1)[0]), qdd, -1).ok());
+}

@@ -241,3 +241,41 @@ TEST(Limits, ViolationsByHand) {
   const Robot nh = test::without_hinges(r);
   for (const auto& v : check_limits(nh, up)) EXPECT_NE(v.kind, Violation::Kind::hinge);
 }
+
+TEST(Kinematics, LinkFrameAgreesWithTheOneAtATimeFunctions) {
+  // the shared geometry against jacobian(), singularity(), inverse_jacobian(), inverse_kinematics()
+  // and hinge_cosines() (each evaluated on its own), and its velocity terms against finite differences
+  const Robot& r = paper_robot();
+  for (const Pose& q : test::sample_poses(r, 400, 21)) {
+    const LinkFrame f = link_frame(r, q);
+    const Lengths l = inverse_kinematics(r, q);
+    Singularity sg;
+    const Mat4 J = jacobian(r, q, &sg);
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR(f.l[i], l[i], 1e-14);
+    EXPECT_NEAR(f.sing.measure, sg.measure, 1e-14);
+    EXPECT_EQ(f.sing.singular, sg.singular);
+    const Vec4 qd(0.03, -0.02, 0.05, 0.04);
+    EXPECT_LT((length_rates(f, qd) - J * qd).cwiseAbs().maxCoeff(), 1e-14);
+    auto Ji = inverse_jacobian(r, q);
+    ASSERT_TRUE(Ji.ok());
+    const Vec4 ld(0.01, -0.02, 0.015, 0.005);
+    Vec4 qd2;
+    ASSERT_TRUE(pose_rates(f, ld, qd2));
+    EXPECT_LT((qd2 - *Ji * ld).cwiseAbs().maxCoeff(), 1e-12);
+    // c(q, qd) = d2l/dt2 along q + qd t (no acceleration), by central differences
+    const double h = 1e-4;
+    auto along = [&](double t) { return inverse_kinematics(r, Pose{q.p_OM + qd.head<3>() * t, q.phi + qd[3] * t}); };
+    const Lengths a = along(-h), b = along(h);
+    const Vec4 c = velocity_terms(f, qd);
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR((a[i] - 2 * l[i] + b[i]) / (h * h), c[i], 1e-6) << i;
+    const auto hc = hinge_cosines(r, q), hf = hinge_cosines(r, f);
+    for (int i = 0; i < kHingeCount; ++i) EXPECT_NEAR(hc[i], hf[i], 1e-14);
+  }
+  // at a singular pose the frame refuses to give rates, as inverse_jacobian() does
+  const Pose flat{Vec3(0.1, 0, 0.5), 0.0};  // M in the plane x-z through A, B, C at phi = 0
+  const LinkFrame fs = link_frame(r, flat);
+  Vec4 qd;
+  EXPECT_TRUE(fs.sing.singular);
+  EXPECT_FALSE(pose_rates(fs, Vec4(0.01, 0, 0, 0), qd));
+  EXPECT_FALSE(inverse_jacobian(r, flat).ok());
+}

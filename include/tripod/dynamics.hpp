@@ -18,6 +18,9 @@ double gripper_mass(const Robot& r, double payload);
 //! Link forces that realise acceleration qdd at pose q. Fails (singular) where J^T cannot be inverted.
 Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, double payload = 0);
 
+//! The same through a LinkFrame of the pose (no geometry evaluated again).
+Outcome<Vec4> inverse_dynamics(const Robot& r, const LinkFrame& f, const Vec4& qdd, double payload = 0);
+
 //! Acceleration qdd from link forces F at pose q (defined everywhere: J^T F needs no inverse).
 Vec4 forward_dynamics(const Robot& r, const Pose& q, const Vec4& F, double payload = 0);
 

@@ -57,6 +57,28 @@ Singularity singularity(const Robot& r, const Pose& q);
 //! The Jacobian and the distance to singularity together (one evaluation of the geometry).
 Mat4 jacobian(const Robot& r, const Pose& q, Singularity* s);
 
+//! The geometry that every derivative at one pose shares, evaluated once (one sine and cosine of the
+//! tilt, four square roots): for checks that need rates, accelerations, forces and hinge angles at
+//! the same pose. The functions above compute the same quantities one at a time.
+struct LinkFrame {
+  double s = 0, c = 1;                  //!< sin, cos of phi
+  Vec3 A = Vec3::Zero();                //!< p_OA
+  Vec3 dA = Vec3::Zero();               //!< dA/dphi (and d2A/dphi2 = -A)
+  std::array<Vec3, 4> e{};              //!< unit vectors: from hinges A, B, C to M; from D to A
+  Lengths l{};                          //!< |M - A|, |M - B|, |M - C|, |A - D|
+  Vec3 c23 = Vec3::Zero(), c31 = Vec3::Zero(), c12 = Vec3::Zero();  //!< e2 x e3, e3 x e1, e1 x e2
+  double det = 0;                       //!< e1 . (e2 x e3): the rows e1..e3 invert to [c23 c31 c12] / det
+  double J14 = 0, J44 = 0;              //!< dl1/dphi, dl4/dphi
+  Singularity sing;                     //!< as singularity() reports it
+};
+LinkFrame link_frame(const Robot& r, const Pose& q);
+//! qdot from ldot at the frame's pose; false (qd untouched) where it is singular.
+bool pose_rates(const LinkFrame& f, const Vec4& ldot, Vec4& qd);
+//! ldot = J qdot at the frame's pose.
+Vec4 length_rates(const LinkFrame& f, const Vec4& qd);
+//! The velocity-product terms c of ldd = J qdd + c(q, qd) at the frame's pose.
+Vec4 velocity_terms(const LinkFrame& f, const Vec4& qd);
+
 //! Inverse Jacobian: qdot from ldot. Fails (singular) instead of dividing through a singular pose.
 Outcome<Vec4> pose_rates(const Robot& r, const Pose& q, const Vec4& ldot);
 //! The inverse Jacobian itself, dq/dl, or singular.

@@ -26,6 +26,9 @@ std::string describe(const Violation& v);
 //! a hinge is within its limit when this is >= cos(half_angle).
 std::array<double, kHingeCount> hinge_cosines(const Robot& r, const Pose& q);
 
+//! The same through a LinkFrame of the pose.
+std::array<double, kHingeCount> hinge_cosines(const Robot& r, const LinkFrame& f);
+
 //! The angle [rad] of each hinge's link from its mounting axis at pose q (indexed by HingeId).
 std::array<double, kHingeCount> hinge_angles(const Robot& r, const Pose& q);
 
@@ -34,5 +37,7 @@ std::array<double, kHingeCount> hinge_angles(const Robot& r, const Pose& q);
 std::vector<Violation> check_limits(const Robot& r, const Pose& q);
 //! The same, given the lengths already computed.
 std::vector<Violation> check_limits(const Robot& r, const Pose& q, const Lengths& l);
+//! The same, given the lengths and the hinge cosines (hinge_cosines()).
+std::vector<Violation> check_limits(const Robot& r, const Lengths& l, const std::array<double, kHingeCount>& cosines);
 
 }  // namespace tripod

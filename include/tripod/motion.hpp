@@ -55,7 +55,9 @@ class Trajectory {
 
   Law law() const { return law_; }
   double duration() const { return T_; }
-  MotionState at(double t) const;
+  MotionState at(double t) const { return at(t, nullptr); }
+  //! The same, leaving the pose's LinkFrame in *frame (when not null, and the pose was found).
+  MotionState at(double t, LinkFrame* frame) const;
   //! Only the lengths and the pose at t (no rates): false where the pose cannot be found.
   bool place(double t, Lengths& l, Pose& q) const;
   const Lengths& l0() const { return l0_; }
