@@ -88,9 +88,15 @@ void check_sample(const Robot& r, const Sample& s, Gather& g, double* min_margin
     return;
   }
   const std::array<double, kHingeCount> cosines = r.spec.hinge_limits ? hinge_cosines(r, s.f) : std::array<double, kHingeCount>{};
-  for (const Violation& v : check_limits(r, s.m.l, cosines))
-    g.add(v.kind == Violation::Kind::too_short ? K::too_short : v.kind == Violation::Kind::too_long ? K::too_long : K::hinge,
-          v.link, v.hinge, t, v.amount);
+  // the usual case first, without building a list: every length in range and every hinge in its cone
+  bool within = true;
+  for (int i = 0; i < 4; ++i) within &= s.m.l[i] >= r.spec.length[i].min && s.m.l[i] <= r.spec.length[i].max;
+  for (int i = 0; i < kHingeCount && r.spec.hinge_limits; ++i)
+    within &= !r.hinge_active(static_cast<HingeId>(i)) || cosines[i] >= r.spec.hinge[i].cos_half_angle;
+  if (!within)
+    for (const Violation& v : check_limits(r, s.m.l, cosines))
+      g.add(v.kind == Violation::Kind::too_short ? K::too_short : v.kind == Violation::Kind::too_long ? K::too_long : K::hinge,
+            v.link, v.hinge, t, v.amount);
   for (int i = 0; i < 4; ++i) {
     const double lim = speed_limit(r, s.F[i], s.m.ld[i]);
     const double margin = lim - std::abs(s.m.ld[i]);
@@ -152,7 +158,8 @@ Analysis analyse(const Robot& r, const Trajectory& tr, double payload, double dt
   an.min_speed_margin = 1e300;
   std::array<double, 4> prev_ld{};
   std::array<double, 4> last_root{};  // where the current monotone piece began: its length
-  Sample prev;
+  MotionState prev;                   // the previous sample's state and forces
+  Vec4 prev_F = Vec4::Zero();
   const double eps = 1e-9;  // [m/s]: rates this small count as zero (the ends of the move)
   for (int k = 0; k <= n; ++k) {
     const double t = std::min(T, k * dt);
@@ -165,13 +172,13 @@ Analysis analyse(const Robot& r, const Trajectory& tr, double payload, double dt
     if (k == 0) {
       for (int i = 0; i < 4; ++i) last_root[i] = s.m.l[i], prev_ld[i] = 0;
     } else {
-      an.path_length += (s.m.q.p_OM - prev.m.q.p_OM).norm();
+      an.path_length += (s.m.q.p_OM - prev.q.p_OM).norm();
       for (int i = 0; i < 4; ++i) {
         const double ld = s.m.ld[i];
         if (std::abs(ld) <= eps) continue;
         if (prev_ld[i] != 0 && (ld > 0) != (prev_ld[i] > 0)) {
           // a sign change between the last nonzero rate and this one: bisect on the analytic rate
-          double a = prev.m.t, b = t;
+          double a = prev.t, b = t;
           const bool pos_a = prev_ld[i] > 0;
           for (int it = 0; it < 60; ++it) {
             const double m = 0.5 * (a + b);
@@ -195,18 +202,19 @@ Analysis analyse(const Robot& r, const Trajectory& tr, double payload, double dt
       const double VA = e1.dot(vA);  // |v_A| cos(delta)
       an.max_eq10_mismatch = std::max(an.max_eq10_mismatch, std::abs(s.m.ld[0] - (VM - VA)));
     }
-    prev = s;
+    prev = s.m;
+    prev_F = s.F;
   }
   for (int i = 0; i < 4; ++i) {
-    an.rod_travel[i] += std::abs(prev.m.l[i] - last_root[i]);
+    an.rod_travel[i] += std::abs(prev.l[i] - last_root[i]);
     an.sign_changes[i] = static_cast<int>(an.change_times[i].size());
     an.total_travel += an.rod_travel[i];
   }
   an.samples = n + 1;
   an.violations = g.v;
   an.feasible = g.v.empty();
-  an.final = prev.m;
-  for (int i = 0; i < 4; ++i) an.final_force[i] = prev.F[i];
+  an.final = prev;
+  for (int i = 0; i < 4; ++i) an.final_force[i] = prev_F[i];
   return an;
 }
 

@@ -25,6 +25,11 @@ Lengths inverse_kinematics(const Robot& r, const Pose& q) {
 }
 
 Outcome<Pose> forward_kinematics(const Robot& r, const Lengths& l, Branch b) {
+  double s, c;
+  return forward_kinematics(r, l, b, s, c);
+}
+
+Outcome<Pose> forward_kinematics(const Robot& r, const Lengths& l, Branch b, double& sin_phi, double& cos_phi) {
   for (double li : l)
     if (!(li > 0) || !std::isfinite(li))
       return Error{Error::Code::invalid_argument, "link lengths must be positive and finite"};
@@ -45,6 +50,7 @@ Outcome<Pose> forward_kinematics(const Robot& r, const Lengths& l, Branch b) {
   if (u2 < 0)
     return Error{Error::Code::not_assemblable, "links 1, 2 and 3 cannot meet in one point at these lengths"};
   const double u = b == Branch::working ? std::sqrt(u2) : -std::sqrt(u2);
+  sin_phi = sphi, cos_phi = cphi;
   return Pose{Vec3(x, u * cphi - v * sphi, u * sphi + v * cphi), r.psi + std::asin(sa)};
 }
 
@@ -129,10 +135,12 @@ Outcome<Mat4> inverse_jacobian(const Robot& r, const Pose& q) {
   return Ji;
 }
 
-LinkFrame link_frame(const Robot& r, const Pose& q) {
+LinkFrame link_frame(const Robot& r, const Pose& q) { return link_frame(r, q, std::sin(q.phi), std::cos(q.phi)); }
+
+LinkFrame link_frame(const Robot& r, const Pose& q, double sin_phi, double cos_phi) {
   LinkFrame f;
   const double OA = r.spec.OA;
-  f.s = std::sin(q.phi), f.c = std::cos(q.phi);
+  f.s = sin_phi, f.c = cos_phi;
   f.A = Vec3(0, -OA * f.s, OA * f.c);
   f.dA = Vec3(0, -OA * f.c, -OA * f.s);
   const Vec3 rv[4] = {q.p_OM - f.A, q.p_OM - p_OB(r), q.p_OM - p_OC(r), f.A - p_OD(r)};

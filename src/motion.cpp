@@ -124,10 +124,11 @@ MotionState Trajectory::at(double t, LinkFrame* frame) const {
       ld[i] = m.ld[i];
       ldd[i] = m.ldd[i];
     }
-    auto q = forward_kinematics(*r_, m.l, branch_);
+    double sn, cs;
+    auto q = forward_kinematics(*r_, m.l, branch_, sn, cs);
     if (!q) return m.ok = false, m;
     m.q = *q;
-    const LinkFrame f = link_frame(*r_, m.q);
+    const LinkFrame f = link_frame(*r_, m.q, sn, cs);
     if (!pose_rates(f, ld, m.qd)) return m.ok = false, m;
     // J qdd = ldd - c(q, qd)
     if (!pose_rates(f, ldd - velocity_terms(f, m.qd), m.qdd)) return m.ok = false, m;

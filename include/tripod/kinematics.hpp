@@ -37,6 +37,8 @@ Lengths inverse_kinematics(const Robot& r, const Pose& q);
 //! the lengths: link 4 out of reach of the base's circle, or links 1..3 not meeting in a point.
 //! phi is the root on the working side of the tilt axis (|phi - psi| <= pi/2, docs/model.md).
 Outcome<Pose> forward_kinematics(const Robot& r, const Lengths& l, Branch b = Branch::working);
+//! The same, also giving sin(phi) and cos(phi) (which it finds without trigonometry).
+Outcome<Pose> forward_kinematics(const Robot& r, const Lengths& l, Branch b, double& sin_phi, double& cos_phi);
 
 //! The branch a pose is on.
 Branch branch_of(const Robot& r, const Pose& q);
@@ -72,6 +74,8 @@ struct LinkFrame {
   Singularity sing;                     //!< as singularity() reports it
 };
 LinkFrame link_frame(const Robot& r, const Pose& q);
+//! The same, given sin(phi) and cos(phi) already.
+LinkFrame link_frame(const Robot& r, const Pose& q, double sin_phi, double cos_phi);
 //! qdot from ldot at the frame's pose; false (qd untouched) where it is singular.
 bool pose_rates(const LinkFrame& f, const Vec4& ldot, Vec4& qd);
 //! ldot = J qdot at the frame's pose.
