@@ -26,30 +26,44 @@ struct Point {
   Vec4 fa, fb, fc;  // F = fa u + fb x + fc
 };
 
-// the interval of x for which some u satisfies the rows and lo <= x + 2 h u <= hi, x in [0, x_max]
-// (a two-variable linear programme, solved by enumerating the vertices of its polygon)
+// the interval of x >= 0 for which some u satisfies every row a u + b x <= c (a two-variable linear
+// programme). u is eliminated (Fourier-Motzkin): a row with a > 0 bounds u from above, one with a < 0
+// from below, and each such pair holds for some u exactly when (a_i b_j - a_j b_i) x <= a_i c_j - a_j c_i;
+// rows with a = 0 bound x directly. Exact, and O(n^2) in the rows.
 bool x_range(const std::vector<Row>& rows, double& xlo, double& xhi) {
   const double tol = 1e-9;
-  xlo = 1e300, xhi = -1e300;
-  const int n = static_cast<int>(rows.size());
-  for (int i = 0; i < n; ++i)
-    for (int j = i + 1; j < n; ++j) {
-      const double det = rows[i].a * rows[j].b - rows[j].a * rows[i].b;
-      if (std::abs(det) < 1e-14) continue;
-      const double u = (rows[i].c * rows[j].b - rows[j].c * rows[i].b) / det;
-      const double x = (rows[i].a * rows[j].c - rows[j].a * rows[i].c) / det;
-      bool feas = true;
-      for (const Row& r : rows)
-        if (r.a * u + r.b * x > r.c + tol * (1 + std::abs(r.c))) {
-          feas = false;
-          break;
-        }
-      if (!feas) continue;
-      xlo = std::min(xlo, x), xhi = std::max(xhi, x);
+  double lo = -1e300, hi = 1e300;
+  auto limit = [&](double K, double R, double scale) {  // K x <= R
+    if (std::abs(K) <= 1e-15 * scale) {
+      if (R < -tol * (1 + scale)) lo = 1, hi = 0;       // no x at all
+    } else if (K > 0) {
+      hi = std::min(hi, R / K);
+    } else {
+      lo = std::max(lo, R / K);
     }
-  if (xlo > xhi) return false;
-  xlo = std::max(0.0, xlo);
-  return xlo <= xhi;
+  };
+  const int n = static_cast<int>(rows.size());
+  for (int i = 0; i < n; ++i) {
+    const Row& p = rows[i];
+    if (std::abs(p.a) < 1e-15) {
+      limit(p.b, p.c, std::abs(p.b) + std::abs(p.c));
+      continue;
+    }
+    if (p.a < 0) continue;
+    for (int j = 0; j < n; ++j) {
+      const Row& q = rows[j];
+      if (!(q.a <= -1e-15)) continue;
+      const double K = p.a * q.b - q.a * p.b, R = p.a * q.c - q.a * p.c;
+      limit(K, R, std::abs(p.a * q.b) + std::abs(q.a * p.b) + std::abs(p.a * q.c) + std::abs(q.a * p.c));
+    }
+  }
+  if (!(hi < 1e299)) return false;  // unbounded: the rows always hold x <= x_max, so never here
+  xlo = std::max(0.0, lo), xhi = hi;
+  if (xlo > xhi) {
+    if (xlo > xhi + tol * (1 + std::abs(xhi))) return false;
+    xhi = xlo;  // a single point, up to rounding
+  }
+  return true;
 }
 
 }  // namespace
