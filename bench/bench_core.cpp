@@ -117,21 +117,33 @@ void BM_InverseDynamics(benchmark::State& st) {
 }
 BENCHMARK(BM_InverseDynamics);
 
+// the 7.1 s move's forces held over 1 ms steps (taken at each step's middle), and its start
+struct ForwardCase {
+  std::vector<Vec4> F;
+  DynState s0;
+};
+const ForwardCase& forward_case() {
+  static const ForwardCase c = [] {
+    ForwardCase c;
+    const Lengths l0{1.400, 1.500, 1.352, 0.903}, lk{1.55, 1.42, 1.48, 1.05};
+    const Trajectory tr = Trajectory::link_space(robot(), l0, lk, 7.1);
+    for (int k = 0; k < 7100; ++k) {
+      const MotionState m = tr.at((k + 0.5) * 1e-3);
+      c.F.push_back(*inverse_dynamics(robot(), m.q, m.qdd, 15));
+    }
+    const MotionState m0 = tr.at(0);
+    c.s0.q << m0.q.p_OM, m0.q.phi;
+    return c;
+  }();
+  return c;
+}
+
 // the paper's 7.1 s move at a 1 ms fixed step (RK4, forces held over each step)
 void BM_ForwardSimulation(benchmark::State& st) {
-  const Lengths l0{1.400, 1.500, 1.352, 0.903}, lk{1.55, 1.42, 1.48, 1.05};
-  const Trajectory tr = Trajectory::link_space(robot(), l0, lk, 7.1);
-  std::vector<Vec4> F;
-  for (int k = 0; k < 7100; ++k) {
-    const MotionState m = tr.at((k + 0.5) * 1e-3);
-    F.push_back(*inverse_dynamics(robot(), m.q, m.qdd, 15));
-  }
-  DynState s0;
-  const MotionState m0 = tr.at(0);
-  s0.q << m0.q.p_OM, m0.q.phi;
+  const ForwardCase& c = forward_case();
   for (auto _ : st) {
-    DynState s = s0;
-    for (int k = 0; k < 7100; ++k) s = rk4_step(robot(), s, 1e-3, F[k], 15);
+    DynState s = c.s0;
+    for (int k = 0; k < 7100; ++k) s = rk4_step(robot(), s, 1e-3, c.F[k], 15);
     benchmark::DoNotOptimize(s);
   }
 }
@@ -139,19 +151,10 @@ BENCHMARK(BM_ForwardSimulation)->Unit(benchmark::kMillisecond);
 
 // the same move and holds by Stormer-Verlet: one evaluation of the geometry per step
 void BM_ForwardSimulationVerlet(benchmark::State& st) {
-  const Lengths l0{1.400, 1.500, 1.352, 0.903}, lk{1.55, 1.42, 1.48, 1.05};
-  const Trajectory tr = Trajectory::link_space(robot(), l0, lk, 7.1);
-  std::vector<Vec4> F;
-  for (int k = 0; k < 7100; ++k) {
-    const MotionState m = tr.at((k + 0.5) * 1e-3);
-    F.push_back(*inverse_dynamics(robot(), m.q, m.qdd, 15));
-  }
-  DynState s0;
-  const MotionState m0 = tr.at(0);
-  s0.q << m0.q.p_OM, m0.q.phi;
+  const ForwardCase& c = forward_case();
   for (auto _ : st) {
-    VerletIntegrator v(robot(), s0, 15);
-    for (int k = 0; k < 7100; ++k) v.step(1e-3, F[k]);
+    VerletIntegrator v(robot(), c.s0, 15);
+    for (int k = 0; k < 7100; ++k) v.step(1e-3, c.F[k]);
     benchmark::DoNotOptimize(v.state());
   }
 }

@@ -95,43 +95,37 @@ function linkGrid(titles, yTitle) {
 }
 const sub = (i) => (i === 0 ? '' : String(i + 1));
 
-// Fig. 6: link forces against time, every law
-async function figForces(root, D) {
-  const div = figure(root, 'fig6', 'Fig. 6 — link forces against time',
-    'Forces F1..F4 [N] that realise each law (inverse dynamics of eq. 3, with the payload); F > 0 extends the link. ' +
-    `Dashed: the actuators' limit ±${D.robot.actuator.force_max} N.`, 'plot tall');
+// one quantity per link against time, every law, with a limit at +-limit: a 2 x 2 grid
+async function perLinkFigure(div, D, key, limit, limitName, title, panel, yTitle) {
   const traces = [];
-  const fmax = D.robot.actuator.force_max;
   D.laws.forEach((law, k) => {
     for (let i = 0; i < 4; ++i)
-      traces.push({ x: law.t, y: law.F[i], type: 'scatter', mode: 'lines', name: law.name, legendgroup: law.name,
+      traces.push({ x: law.t, y: law[key][i], type: 'scatter', mode: 'lines', name: law.name, legendgroup: law.name,
         showlegend: i === 0, line: { color: LAW_COLOURS[k % 8], width: 2 }, xaxis: `x${sub(i)}`, yaxis: `y${sub(i)}` });
   });
   const T = Math.max(...D.laws.map((l) => l.t[l.t.length - 1]));
   for (let i = 0; i < 4; ++i)
     for (const s of [1, -1])
-      traces.push({ x: [0, T], y: [s * fmax, s * fmax], type: 'scatter', mode: 'lines', name: 'force limit', legendgroup: 'limit',
+      traces.push({ x: [0, T], y: [s * limit, s * limit], type: 'scatter', mode: 'lines', name: limitName, legendgroup: 'limit',
         showlegend: i === 0 && s === 1, line: { color: '#888', dash: 'dash', width: 1 }, xaxis: `x${sub(i)}`, yaxis: `y${sub(i)}` });
-  await plot(div, traces, { title: { text: 'Fig. 6 — link forces against time', y: 0.985 }, margin: { l: 70, r: 20, t: 85, b: 55 }, ...linkGrid([1, 2, 3, 4].map((i) => `link ${i}: F${i}`), 'F [N]') });
+  await plot(div, traces, { title: { text: title, y: 0.985 }, margin: { l: 70, r: 20, t: 85, b: 55 }, ...linkGrid([1, 2, 3, 4].map(panel), yTitle) });
+}
+
+// Fig. 6: link forces against time, every law
+async function figForces(root, D) {
+  const title = 'Fig. 6 — link forces against time', fmax = D.robot.actuator.force_max;
+  const div = figure(root, 'fig6', title,
+    'Forces F1..F4 [N] that realise each law (inverse dynamics of eq. 3, with the payload); F > 0 extends the link. ' +
+    `Dashed: the actuators' limit ±${fmax} N.`, 'plot tall');
+  await perLinkFigure(div, D, 'F', fmax, 'force limit', title, (i) => `link ${i}: F${i}`, 'F [N]');
 }
 
 // rod rates against time: the sign analysis of eqs. 6-12
 async function figRates(root, D) {
-  const div = figure(root, 'fig-rates', 'Rod rates against time (eqs. 6–12)',
+  const title = 'Rod rates against time (eqs. 6–12)';
+  const div = figure(root, 'fig-rates', title,
     "Rates dl1..dl4 [m/s] of every law; where a curve crosses zero the rod reverses. Dashed: the rods' unloaded speed.", 'plot tall');
-  const traces = [];
-  const v = D.robot.actuator.speed_unloaded;
-  D.laws.forEach((law, k) => {
-    for (let i = 0; i < 4; ++i)
-      traces.push({ x: law.t, y: law.dl[i], type: 'scatter', mode: 'lines', name: law.name, legendgroup: law.name,
-        showlegend: i === 0, line: { color: LAW_COLOURS[k % 8], width: 2 }, xaxis: `x${sub(i)}`, yaxis: `y${sub(i)}` });
-  });
-  const T = Math.max(...D.laws.map((l) => l.t[l.t.length - 1]));
-  for (let i = 0; i < 4; ++i)
-    for (const s of [1, -1])
-      traces.push({ x: [0, T], y: [s * v, s * v], type: 'scatter', mode: 'lines', name: 'unloaded speed', legendgroup: 'limit',
-        showlegend: i === 0 && s === 1, line: { color: '#888', dash: 'dash', width: 1 }, xaxis: `x${sub(i)}`, yaxis: `y${sub(i)}` });
-  await plot(div, traces, { title: { text: 'Rod rates against time (eqs. 6–12)', y: 0.985 }, margin: { l: 70, r: 20, t: 85, b: 55 }, ...linkGrid([1, 2, 3, 4].map((i) => `rod ${i}: dl${i}/dt`), 'dl/dt [m/s]') });
+  await perLinkFigure(div, D, 'dl', D.robot.actuator.speed_unloaded, 'unloaded speed', title, (i) => `rod ${i}: dl${i}/dt`, 'dl/dt [m/s]');
 }
 
 // Fig. 8: the gripper's paths in 3D inside the service area
