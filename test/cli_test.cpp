@@ -407,6 +407,11 @@ TEST(Cli, ReportBadInput) {
   // without the built web bundle the page cannot be made, and says why
   setenv("TRIPOD_REPORT_ASSETS", (tmpdir() + "/no_assets").c_str(), 1);
   expect_bad("report --from " + dir, "is missing: build the project");
+  // ... and a command asked for a page as well as a CSV writes neither
+  expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --csv " + dir + "/none.csv --report " + dir + "/none.html",
+             "is missing: build the project");
+  EXPECT_FALSE(std::filesystem::exists(dir + "/none.csv"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/none.html"));
   unsetenv("TRIPOD_REPORT_ASSETS");
   ASSERT_EQ(run("report --from " + dir).code, 0);
 }

@@ -254,8 +254,10 @@ int run_demo(const Globals& g, const std::string& out_dir) {
   };
   write_text("run.json", run.dump(1) + "\n");
   write_text("summary.txt", t + te);
-  std::filesystem::copy_file(g.config, out_dir + "/robot.yaml", std::filesystem::copy_options::overwrite_existing, ec);
-  if (ec) throw RunError(out_dir + "/robot.yaml: cannot copy the robot file: " + ec.message());
+  const std::string own = out_dir + "/robot.yaml";
+  if (!std::filesystem::exists(own) || !std::filesystem::equivalent(g.config, own, ec))
+    std::filesystem::copy_file(g.config, own, std::filesystem::copy_options::overwrite_existing, ec);
+  if (ec) throw RunError(own + ": cannot copy the robot file: " + ec.message());
   ReportParts rp = report_parts_from_dir(out_dir);
   rp.source = "`" + command + "` (robot " + g.config + ")";
   complete_from_robot(r, rp);

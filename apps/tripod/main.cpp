@@ -143,6 +143,8 @@ int main(int argc, char** argv) {
       throw UsageError(e.what());
     }
 
+    if ((c_plan->parsed() && !pl_report.empty()) || (c_sim->parsed() && !si_report.empty()) || c_demo->parsed())
+      require_report_assets();
     if (c_demo->parsed()) return run_demo(g, demo_out);
     if (c_report->parsed()) return run_report(g, app.get_option("--config")->count() > 0, rp_from, rp_out);
 

@@ -270,6 +270,7 @@ io::Table measured_table(const std::vector<sim::SimRecord>& records) {
 }
 
 int run_report(const Globals& g, bool config_given, const std::string& dir, std::string out) {
+  require_report_assets();
   ReportParts p = report_parts_from_dir(dir);
   Globals gr = g;
   const fs::path own = fs::path(dir) / "robot.yaml";
@@ -288,12 +289,17 @@ int run_report(const Globals& g, bool config_given, const std::string& dir, std:
   return 0;
 }
 
-void write_report(const Robot& r, const ReportParts& p, const std::string& file) {
+void require_report_assets() {
   const fs::path assets = report_assets_dir();
   for (const char* f : {"template.html", "report.js", "report.css"})
     if (!fs::exists(assets / f))
       throw RunError("report: " + (assets / f).string() +
                      " is missing: build the project (scripts/build.sh) after scripts/install-deps.sh, which installs the web packages");
+}
+
+void write_report(const Robot& r, const ReportParts& p, const std::string& file) {
+  require_report_assets();
+  const fs::path assets = report_assets_dir();
   const VolumeResult vr = volume(r);
   json sections = json::array();
   for (const auto& s : p.sections) {

@@ -55,5 +55,8 @@ void write_report(const Robot& r, const ReportParts& p, const std::string& file)
 
 // Where the web bundle is: $TRIPOD_REPORT_ASSETS, else share/tripod/report beside the tool's bin/.
 std::string report_assets_dir();
+// Throws RunError (build the project) unless the bundle is there: called before a command writes
+// anything, so that a missing bundle does not leave half of a command's files behind.
+void require_report_assets();
 
 }  // namespace tripod::cli
