@@ -397,6 +397,15 @@ TEST(Cli, ReportBadInput) {
   std::ofstream(dir + "/short.csv") << "t,l1,l2,l3,l4,dl1,dl2,dl3,dl4,x,y,z,phi,F1,F2,F3,F4\n0,1,2\n";
   expect_bad("report --from " + dir, "short.csv:2: expected 17 fields, got 3");
   std::filesystem::remove(dir + "/short.csv");
+  std::ofstream(dir + "/back.csv") << "t,l1,l2,l3,l4,dl1,dl2,dl3,dl4,x,y,z,phi,F1,F2,F3,F4\n"
+                                   << "0,1,1,1,1,0,0,0,0,0,1,0,0,0,0,0,0\n0,1,1,1,1,0,0,0,0,0,1,0,0,0,0,0,0\n";
+  expect_bad("report --from " + dir, "back.csv:3: t: expected times that increase");
+  std::filesystem::remove(dir + "/back.csv");
+  std::ofstream(dir + "/section_z0.csv") << "curve,x,y,z\n0,0.1,1.0,0\n0,nan,1.1,0\n";
+  expect_bad("report --from " + dir, "section_z0.csv:3: x: expected a finite number");
+  std::ofstream(dir + "/section_z0.csv") << "curve,x,y,z\n0,0.1,1.0,0\n-1,0.2,1.1,0\n";
+  expect_bad("report --from " + dir, "section_z0.csv:3: curve: expected a curve number");
+  std::filesystem::remove(dir + "/section_z0.csv");
   std::ofstream(dir + "/service_area.ply") << "ply\nformat ascii 1.0\nelement vertex 3\nelement face 1\nend_header\n0 0 0\n1 0 0\n";
   expect_bad("report --from " + dir, "service_area.ply:8: expected a vertex");
   std::filesystem::remove(dir + "/service_area.ply");

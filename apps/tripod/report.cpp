@@ -158,6 +158,14 @@ ReportParts report_parts_from_dir(const std::string& dir) {
       }
       auto t = io::read_table_csv(path);
       if (!t) throw RunError(t.error().message);
+      if (traj || loop) {
+        // times: finite and increasing, at least two of them
+        const auto& ts = t->cols[0];
+        if (ts.size() < 2) throw RunError(path + ": expected at least two rows (a start and an end)");
+        for (size_t k = 0; k < ts.size(); ++k)
+          if (!std::isfinite(ts[k]) || (k > 0 && !(ts[k] > ts[k - 1])))
+            throw RunError(path + ":" + std::to_string(k + 2) + ": t: expected times that increase");
+      }
       if (traj) {
         p.laws.emplace_back(f.stem().string(), std::move(*t));
       } else if (loop) {
@@ -168,9 +176,12 @@ ReportParts report_parts_from_dir(const std::string& dir) {
         p.closed_loop_label = f.stem().string();
       } else {
         Section s;
-        // the plane: from the name section_<axis><value>.csv, else the coordinate that does not vary
-        const std::string stem = f.stem().string();
         const int cx = t->index("x");
+        for (int k = 0; k < 3; ++k)
+          for (size_t row = 0; row < t->rows(); ++row)
+            if (!std::isfinite(t->cols[cx + k][row]))
+              throw RunError(path + ":" + std::to_string(row + 2) + ": " + "xyz"[k] + ": expected a finite number");
+        // the plane: the coordinate that does not vary
         int fixed = -1;
         for (int k = 0; k < 3; ++k) {
           const auto& c = t->cols[cx + k];
@@ -182,13 +193,12 @@ ReportParts report_parts_from_dir(const std::string& dir) {
         s.value = t->cols[cx + fixed].front();
         const auto& curve = t->cols[t->index("curve")];
         for (size_t k = 0; k < t->rows(); ++k) {
-          const size_t c = static_cast<size_t>(curve[k]);
-          if (curve[k] < 0 || curve[k] != std::floor(curve[k]) || c > 100000)
+          if (!(curve[k] >= 0 && curve[k] <= 100000 && curve[k] == std::floor(curve[k])))
             throw RunError(path + ":" + std::to_string(k + 2) + ": curve: expected a curve number 0, 1, ...");
+          const size_t c = static_cast<size_t>(curve[k]);
           if (c >= s.curves.size()) s.curves.resize(c + 1);
           s.curves[c].emplace_back(t->cols[cx][k], t->cols[cx + 1][k], t->cols[cx + 2][k]);
         }
-        (void)stem;
         p.sections.push_back(std::move(s));
       }
     } else if (name == "service_area.ply") {
