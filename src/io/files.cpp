@@ -248,8 +248,9 @@ Outcome<Mesh> read_mesh_ply(const std::string& path) {
   if (!ascii) return bad(ln, "only ASCII PLY is read");
   if (nv < 0 || nf < 0) return bad(ln, "header lacks the vertex or face element");
   Mesh m;
-  m.vertices.reserve(nv);
-  m.triangles.reserve(nf);
+  // no more room up front than a large mesh needs: a header may promise more than the file holds
+  m.vertices.reserve(std::min(nv, 1L << 20));
+  m.triangles.reserve(std::min(nf, 1L << 21));
   for (long i = 0; i < nv; ++i) {
     ++ln;
     double x, y, z;
