@@ -46,13 +46,15 @@ json columns(const io::Table& t, const char* prefix, int n) {
 }
 
 json law_json(const std::string& name, const io::Table& t) {
-  return {{"name", name},
+  json j{{"name", name},
           {"t", column(t, "t")},
           {"l", columns(t, "l", 4)},
           {"dl", columns(t, "dl", 4)},
           {"p", json::array({column(t, "x"), column(t, "y"), column(t, "z")})},
           {"phi", column(t, "phi")},
           {"F", columns(t, "F", 4)}};
+  if (t.index("yaw") >= 0) j["yaw"] = column(t, "yaw");  // the turntable's angle, where the run has it
+  return j;
 }
 
 std::string read_file(const fs::path& p) {
@@ -269,8 +271,10 @@ io::Table measured_table(const std::vector<sim::SimRecord>& records) {
     if (b == std::string::npos) b = h.size();
     tb.names.push_back(h.substr(a, b - a));
   }
+  tb.names.push_back("yaw");  // beyond the trajectory columns: the turntable's angle
   tb.cols.assign(tb.names.size(), {});
   for (const auto& r : records) {
+    tb.cols[17].push_back(r.yaw);
     const double row[17] = {r.t,        r.measured[0], r.measured[1], r.measured[2], r.measured[3], r.rates[0],
                             r.rates[1], r.rates[2],    r.rates[3],    r.actual.x(),  r.actual.y(),  r.actual.z(),
                             r.phi,      r.force[0],    r.force[1],    r.force[2],    r.force[3]};

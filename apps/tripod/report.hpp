@@ -41,7 +41,7 @@ ReportParts report_parts_from_dir(const std::string& dir);
 void complete_from_robot(const Robot& r, ReportParts& p);
 
 // A closed-loop run's records as the Fig. 9 table (program and measured lengths, contour error) and as
-// a trajectory table of what the mechanism did (the trajectory CSV's columns).
+// a trajectory table of what the mechanism did (the trajectory CSV's columns, and the turntable's yaw).
 io::Table closed_loop_table(const std::vector<sim::SimRecord>& records);
 io::Table measured_table(const std::vector<sim::SimRecord>& records);
 

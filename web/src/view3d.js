@@ -24,6 +24,7 @@ function pick(law, a, b, w) {
   const lerp = (arr) => (arr[a] === null || arr[b] === null ? null : arr[a] + (arr[b] - arr[a]) * w);
   return {
     l: law.l.map(lerp), p: law.p.map(lerp), phi: lerp(law.phi), F: law.F.map(lerp), dl: law.dl.map(lerp),
+    yaw: law.yaw ? lerp(law.yaw) : 0,  // the turntable, where the run recorded it
   };
 }
 
@@ -219,6 +220,7 @@ export function createView3d(box, D, moves) {
     const phi = s.phi, M = V(s.p[0], s.p[1], s.p[2]);
     const A = V(0, -g.OA * Math.sin(phi), g.OA * Math.cos(phi));
     base.rotation.x = phi;
+    table.rotation.z = s.yaw || 0;
     hA.position.copy(A);
     hM.position.copy(M);
     gripper.position.copy(M);
@@ -241,7 +243,8 @@ export function createView3d(box, D, moves) {
       `lengths  l = (${s.l.map((v) => f(v, 4)).join(', ')}) m\n` +
       `rates   dl = (${s.dl.map((v) => f(v, 4)).join(', ')}) m/s\n` +
       `gripper  M = (${s.p.map((v) => f(v, 4)).join(', ')}) m   tilt phi = ${f(s.phi, 4)} rad\n` +
-      `forces   F = (${s.F.map((v) => f(v, 0)).join(', ')}) N   (limit ${fmax} N)`;
+      `forces   F = (${s.F.map((v) => f(v, 0)).join(', ')}) N   (limit ${fmax} N)` +
+      (m.yaw ? `\nturntable yaw = ${f(s.yaw, 4)} rad` : '');
   }
 
   function setTime(t) {
@@ -316,6 +319,11 @@ export function createView3d(box, D, moves) {
       law: moves.length ? moves[st.law].name : null, t: st.t, T: moves.length ? T() : 0, playing: st.playing, frames: st.frames,
       M: st.sample ? st.sample.p : null, phi: st.sample ? st.sample.phi : null, l: st.sample ? st.sample.l : null,
       A: [hA.position.x, hA.position.y, hA.position.z], gripper: [gripper.position.x, gripper.position.y, gripper.position.z],
+      yaw: table.rotation.z, gripperWorld: (() => {
+        table.updateMatrixWorld(true);
+        const w = gripper.getWorldPosition(new THREE.Vector3());
+        return [w.x, w.y, w.z];
+      })(),
     }),
     canvas: renderer.domElement,
   };

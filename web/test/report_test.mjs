@@ -195,13 +195,21 @@ try {
     check(/no closed-loop/.test(empty), 'plan: Fig. 9 says there is no closed loop');
     await page.close();
   }
-  tripod('simulate', '--from', '1.4,1.5,1.352,0.903', '--to', '0.1,1.4,0.2', '--law', 'line-cubic', '--payload', '15', '--report', join(work, 'simulate.html'));
+  const sim = JSON.parse(tripod('simulate', '--from', '1.4,1.5,1.352,0.903', '--to', '0.1,1.4,0.2', '--law', 'line-cubic', '--payload', '15',
+    '--yaw', '0.5', '--report', join(work, 'simulate.html'), '--json'));
   {
     const { page, log } = await openReport(browser, join(work, 'simulate.html'));
     checkClean(log, await page.evaluate(() => window.tripodReport.errors), 'simulate');
     await checkFigures(page, ['view3d', 'fig3', 'fig6', 'fig8', 'fig9', 'fig-rates'], 'simulate');
     const laws = await page.evaluate(() => window.tripodReport.data.laws.map((l) => l.name));
     check(laws.length === 2 && laws[1] === 'measured', `simulate: program and measured moves (${laws.join(', ')})`);
+    // the measured move turns the turntable: at its end the gripper is where the simulation put it in the world
+    await page.selectOption('#law-select', { label: 'measured' });
+    await page.evaluate(() => window.tripodReport.view.setTime(1e9));
+    const e = await page.evaluate(() => window.tripodReport.view.state());
+    const dw = Math.max(...e.gripperWorld.map((v, i) => Math.abs(v - sim.world_final[i])));
+    check(Math.abs(e.yaw - sim.yaw) < 1e-6 && dw < 1e-5,
+      `simulate: turntable at ${e.yaw.toFixed(4)} rad (run ${sim.yaw.toFixed(4)}), gripper in the world off by ${dw.toExponential(1)} m`);
     await page.close();
   }
 } catch (e) {
