@@ -322,18 +322,22 @@ TEST(Cli, DemoReport) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("report -> " + out + "/report.html"), std::string::npos);
   const json run_file = json::parse(slurp(out + "/run.json"));
-  ASSERT_EQ(run_file["plans"].size(), 4u);
+  ASSERT_EQ(run_file["plans"].size(), 7u);  // the nearest feasible case's four laws, the three as written
   EXPECT_TRUE(std::filesystem::exists(out + "/robot.yaml"));
   EXPECT_NE(slurp(out + "/summary.txt").find("nearest feasible case"), std::string::npos);
   const json d = report_data(out + "/report.html");
   ASSERT_TRUE(d.is_object());
-  ASSERT_EQ(d["laws"].size(), 4u);
+  ASSERT_EQ(d["laws"].size(), 7u);
   EXPECT_EQ(d["laws"][0]["name"], "link-sine");
+  EXPECT_EQ(d["laws"][4]["name"], "as-written_link-sine");
+  EXPECT_EQ(d["plans"][4]["law"], "as-written_link-sine");
+  EXPECT_EQ(d["plans"][4]["feasible"], false);  // the paper's case breaks its limits
+  EXPECT_NEAR(d["laws"][4]["t"].back().get<double>(), 7.1, 1e-9);
   EXPECT_EQ(d["laws"][1]["t"].size(), csv_rows(out + "/line-cubic.csv"));
   EXPECT_EQ(d["closed_loop"]["t"].size(), csv_rows(out + "/fig9_line-cubic.csv"));
   EXPECT_EQ(d["sections"].size(), 2u);
   EXPECT_GT(d["mesh"]["f"].size(), 1000u);
-  EXPECT_EQ(d["plans"].size(), 4u);
+  EXPECT_EQ(d["plans"].size(), 7u);
   EXPECT_NEAR(d["robot"]["geometry"]["OA"].get<double>(), 0.7911, 1e-9);
   // self-contained: no script or style is loaded from anywhere
   const std::string html = slurp(out + "/report.html");

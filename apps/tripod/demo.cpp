@@ -69,14 +69,23 @@ std::string run_experiment(const Robot& r, const std::string& out_dir, json& pla
                   fmt(" m, T = %.1f s, m = %.0f kg, m_A = %.0f kg, payload %.0f kg\n", T, r.spec.m, r.spec.m_A, payload);
   // 1. as written
   std::vector<Plan> written;
+  json plans_written = json::array();
   for (Law law : {Law::link_sine, Law::line_cubic, Law::line_soft}) {
     PlanOptions o;
     o.law = law, o.T = T, o.payload = payload, o.dt = dt;
     auto p = plan(r, l0, Mk, o);
     if (!p) throw RunError(std::string("demo: ") + law_name(law) + ": " + p.error().message);
     written.push_back(*p);
+    // its trajectory too, so that the report shows where it breaks the limits
+    const std::string name = std::string("as-written_") + law_name(law);
+    auto w = io::write_trajectory_csv(r, p->trajectory, payload, dt, out_dir + "/" + name + ".csv");
+    if (!w) throw RunError(w.error().message);
+    json pj = plan_json(*p);
+    pj["law"] = name;
+    plans_written.push_back(pj);
   }
   t += "-- as written (eq. 4's end tilt, T = 7.1 s):\n" + side_by_side(written);
+  t += "  trajectories -> " + out_dir + "/as-written_{link-sine,line-cubic,line-soft}.csv\n";
   t += "  The paper's numbers disagree with its own limits:\n";
   t += "    * Mk is outside the service area (link 3 would be 1.7803 m > 1.750 m); planned to the nearest point " +
        vec(written[0].qk.p_OM) + " m;\n";
@@ -173,6 +182,7 @@ std::string run_experiment(const Robot& r, const std::string& out_dir, json& pla
     t += fmt("  fault %-13s at 3.000 s: safe state after %.3f s, rods at rest after %.3f s, commands outside limits %d\n",
              sim::fault_name(f.kind), rep.t_safe - f.t, rep.t_stopped - f.t, res.commands_outside_limits);
   }
+  for (const auto& pj : plans_written) plans_out.push_back(pj);  // after the feasible case's
   return t;
 }
 

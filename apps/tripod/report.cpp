@@ -137,8 +137,9 @@ ReportParts report_parts_from_dir(const std::string& dir) {
     if (e.is_regular_file()) files.push_back(e.path());
   if (ec) throw RunError(dir + ": cannot list: " + ec.message());
   std::sort(files.begin(), files.end());
-  // the laws in the demo's order first, then the others by name
-  const std::vector<std::string> order = {"link-sine", "line-cubic", "line-soft", "fastest"};
+  // the laws in the demo's order first (its feasible case, then the paper's as written), then the others by name
+  const std::vector<std::string> order = {"link-sine",           "line-cubic",           "line-soft", "fastest",
+                                          "as-written_link-sine", "as-written_line-cubic", "as-written_line-soft"};
   std::stable_sort(files.begin(), files.end(), [&](const fs::path& a, const fs::path& b) {
     auto rank = [&](const fs::path& f) {
       const auto it = std::find(order.begin(), order.end(), f.stem().string());

@@ -3,8 +3,8 @@
 import Plotly from 'plotly.js-dist-min';
 import { buildTable, lawStats } from './summary.js';
 import { createView3d } from './view3d.js';
+import { lawLine } from './style.js';
 
-const LAW_COLOURS = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#8c564b', '#e377c2', '#17becf'];
 const LINK_COLOURS = ['#e6550d', '#3182bd', '#31a354', '#756bb1'];
 const PLOT_CONFIG = { responsive: true, displaylogo: false };
 
@@ -71,7 +71,7 @@ async function figSections(root, D) {
       traces.push({
         x: [law.p[idx[a]][0], law.p[idx[a]][n]], y: [law.p[idx[b]][0], law.p[idx[b]][n]], type: 'scatter', mode: 'markers+text',
         text: ['M0', 'Mk'], textposition: 'top right', name: seen.size === 1 ? 'start M0, end Mk (projected)' : `${law.name}: M0, Mk`,
-        marker: { size: 9, symbol: ['circle', 'x'], color: LAW_COLOURS[i % 8] },
+        marker: { size: 9, symbol: ['circle', 'x'], color: lawLine(law.name, i).color },
       });
     });
     await plot(div, traces, {
@@ -101,7 +101,7 @@ async function perLinkFigure(div, D, key, limit, limitName, title, panel, yTitle
   D.laws.forEach((law, k) => {
     for (let i = 0; i < 4; ++i)
       traces.push({ x: law.t, y: law[key][i], type: 'scatter', mode: 'lines', name: law.name, legendgroup: law.name,
-        showlegend: i === 0, line: { color: LAW_COLOURS[k % 8], width: 2 }, xaxis: `x${sub(i)}`, yaxis: `y${sub(i)}` });
+        showlegend: i === 0, line: lawLine(law.name, k), xaxis: `x${sub(i)}`, yaxis: `y${sub(i)}` });
   });
   const T = Math.max(...D.laws.map((l) => l.t[l.t.length - 1]));
   for (let i = 0; i < 4; ++i)
@@ -116,7 +116,7 @@ async function figForces(root, D) {
   const title = 'Fig. 6 — link forces against time', fmax = D.robot.actuator.force_max;
   const div = figure(root, 'fig6', title,
     'Forces F1..F4 [N] that realise each law (inverse dynamics of eq. 3, with the payload); F > 0 extends the link. ' +
-    `Dashed: the actuators' limit ±${fmax} N.`, 'plot tall');
+    `Dashed: the actuators' limit ±${fmax} N. Dotted, where the run has it: the paper's case as written.`, 'plot tall');
   await perLinkFigure(div, D, 'F', fmax, 'force limit', title, (i) => `link ${i}: F${i}`, 'F [N]');
 }
 
@@ -141,10 +141,11 @@ async function figPaths(root, D) {
     traces.push({ type: 'mesh3d', x, y, z, i, j, k, opacity: 0.12, color: '#4a90d9', name: 'service area', showlegend: true, hoverinfo: 'skip', flatshading: false });
   }
   D.laws.forEach((law, n) => {
-    traces.push({ type: 'scatter3d', mode: 'lines', x: law.p[0], y: law.p[1], z: law.p[2], name: law.name, line: { color: LAW_COLOURS[n % 8], width: 6 } });
+    const ln = lawLine(law.name, n, 6);
+    traces.push({ type: 'scatter3d', mode: 'lines', x: law.p[0], y: law.p[1], z: law.p[2], name: law.name, line: { color: ln.color, width: 6, dash: ln.dash === 'dot' ? 'dot' : 'solid' } });
     const e = law.t.length - 1;
     traces.push({ type: 'scatter3d', mode: 'markers', x: [law.p[0][0], law.p[0][e]], y: [law.p[1][0], law.p[1][e]], z: [law.p[2][0], law.p[2][e]],
-      name: `${law.name} M0, Mk`, showlegend: false, marker: { size: 4, color: LAW_COLOURS[n % 8] } });
+      name: `${law.name} M0, Mk`, showlegend: false, marker: { size: 4, color: ln.color } });
   });
   await plot(div, traces, {
     title: { text: 'Fig. 8 — gripper paths of the laws' },

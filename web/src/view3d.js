@@ -3,8 +3,8 @@
 // Frame O of the model: x along the tilt axis, y forward, z up; the base turns by phi about x.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { lawLine } from './style.js';
 
-const LAW_COLOURS = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#8c564b', '#e377c2', '#17becf'];
 const ROD = 0x9aa3ad, HINGE = 0x30343b, BASE = 0x6b7785, TABLE = 0xb9c0c8;
 
 // the sample at time t of a move, linearly between its samples
@@ -208,7 +208,7 @@ export function createView3d(box, D, moves) {
     for (let k = 0; k < m.t.length; ++k) pts.push(m.p[0][k], m.p[1][k], m.p[2][k]);
     const geo = new THREE.BufferGeometry();
     geo.setAttribute('position', new THREE.Float32BufferAttribute(pts, 3));
-    pathLine = new THREE.Line(geo, new THREE.LineBasicMaterial({ color: LAW_COLOURS[st.law % 8] }));
+    pathLine = new THREE.Line(geo, new THREE.LineBasicMaterial({ color: lawLine(m.name, st.law).color }));
     table.add(pathLine);
     const e = m.t.length - 1;
     endMarks[0].position.set(m.p[0][0], m.p[1][0], m.p[2][0]);
