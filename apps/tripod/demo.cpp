@@ -271,7 +271,7 @@ int run_demo(const Globals& g, const std::string& out_dir) {
   ReportParts rp = report_parts_from_dir(out_dir);
   rp.source = "`" + command + "` (robot " + g.config + ")";
   complete_from_robot(r, rp);
-  write_report(r, rp, out_dir + "/report.html");
+  write_report(r, rp, out_dir + "/report.html", &vr);
   std::cout << "\n== The visual report -> " << out_dir << "/report.html\n";
   return 0;
 }

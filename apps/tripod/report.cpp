@@ -312,10 +312,10 @@ void require_report_assets() {
                      " is missing: build the project (scripts/build.sh) after scripts/install-deps.sh, which installs the web packages");
 }
 
-void write_report(const Robot& r, const ReportParts& p, const std::string& file) {
+void write_report(const Robot& r, const ReportParts& p, const std::string& file, const VolumeResult* vr_given) {
   require_report_assets();
   const fs::path assets = report_assets_dir();
-  const VolumeResult vr = volume(r);
+  const VolumeResult vr = vr_given ? *vr_given : volume(r);
   json sections = json::array();
   for (const auto& s : p.sections) {
     json curves = json::array();

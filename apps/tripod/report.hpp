@@ -51,7 +51,8 @@ int run_report(const Globals& g, bool config_given, const std::string& dir, std:
 
 // Writes the page (to FILE.tmp, then renamed: never a partial page). Throws RunError when the web
 // bundle is missing (build the project after scripts/install-deps.sh) or the file cannot be written.
-void write_report(const Robot& r, const ReportParts& p, const std::string& file);
+// `vr`: the robot's service-area volume when the caller has it already (else computed here).
+void write_report(const Robot& r, const ReportParts& p, const std::string& file, const VolumeResult* vr = nullptr);
 
 // Where the web bundle is: $TRIPOD_REPORT_ASSETS, else share/tripod/report beside the tool's bin/.
 std::string report_assets_dir();
