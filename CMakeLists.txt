@@ -18,10 +18,17 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Boost REQUIRED)
+find_package(xsimd 8 REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
-# the core: pure computation, no I/O
+# the core: pure computation, no I/O. On x86-64 the checks' sample kernel (src/sample_batch*.cpp) is
+# also built for AVX2 and AVX-512 and chosen at run time by what the processor has.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(TRIPOD_X86_64 ON)
+else()
+  set(TRIPOD_X86_64 OFF)
+endif()
 add_library(tripod_core
   src/robot.cpp
   src/kinematics.cpp
@@ -33,6 +40,8 @@ add_library(tripod_core
   src/dynamics.cpp
   src/motion.cpp
   src/analysis.cpp
+  src/sample_batch.cpp
+  $<$<BOOL:${TRIPOD_X86_64}>:src/sample_batch_avx2.cpp src/sample_batch_avx512.cpp>
   src/topp.cpp
   src/planner.cpp
 )
@@ -40,6 +49,16 @@ target_include_directories(tripod_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
 # the core never reads errno: let sqrt be one instruction instead of a call guarded by a check
 target_compile_options(tripod_core PRIVATE -fno-math-errno)
 target_link_libraries(tripod_core PUBLIC Eigen3::Eigen Boost::headers)
+# xsimd is header-only; Debian's package config also names an `xtl` library that the headers do not
+# need (and the package does not ship), so only its include directory is used
+target_include_directories(tripod_core PRIVATE ${xsimd_INCLUDE_DIRS})
+if(TRIPOD_X86_64)
+  target_compile_definitions(tripod_core PRIVATE TRIPOD_X86_64_KERNELS)
+  set_source_files_properties(src/sample_batch_avx2.cpp PROPERTIES COMPILE_OPTIONS "-march=x86-64-v3")
+  # GCC 12's own AVX-512 headers trip its uninitialised-value warnings (false positives)
+  set_source_files_properties(src/sample_batch_avx512.cpp PROPERTIES
+    COMPILE_OPTIONS "-march=x86-64-v4;-Wno-uninitialized;-Wno-maybe-uninitialized")
+endif()
 
 # the drive control unit's core: freestanding (no exceptions, no RTTI, no heap, no I/O)
 add_library(tripod_dcu dcu/src/core.cpp)

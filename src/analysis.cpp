@@ -1,5 +1,8 @@
 #include "tripod/analysis.hpp"
 
+#include "roots.hpp"
+#include "sample_batch.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -59,14 +62,6 @@ double angle(const Vec3& a, const Vec3& b) {
   return std::acos(std::clamp(c, -1.0, 1.0));
 }
 
-// a sampled state with its link forces
-struct Sample {
-  MotionState m;
-  LinkFrame f;  // the pose's geometry, shared by the rates, the forces and the hinge check
-  Vec4 F = Vec4::Zero();
-  bool F_ok = true;
-};
-
 // gathers violations by kind and link
 struct Gather {
   std::vector<TrajectoryViolation> v;
@@ -80,53 +75,58 @@ struct Gather {
   }
 };
 
-void check_sample(const Robot& r, const Sample& s, Gather& g, double* min_margin) {
+// the violations of sample j of a block (one that is not clean)
+void gather(const Robot& r, const detail::SampleBlock& b, int j, Gather& g) {
   using K = TrajectoryViolation::Kind;
-  const double t = s.m.t;
-  if (!s.m.ok || !s.F_ok) {
+  const double t = b.t[j];
+  if (b.ok[j] == 0) {
     g.add(K::pose, 0, HingeId::A, t, 0);
     return;
   }
-  const std::array<double, kHingeCount> cosines = r.spec.hinge_limits ? hinge_cosines(r, s.f) : std::array<double, kHingeCount>{};
-  // the usual case first, without building a list: every length in range and every hinge in its cone
-  bool within = true;
-  for (int i = 0; i < 4; ++i) within &= s.m.l[i] >= r.spec.length[i].min && s.m.l[i] <= r.spec.length[i].max;
-  for (int i = 0; i < kHingeCount && r.spec.hinge_limits; ++i)
-    within &= !r.hinge_active(static_cast<HingeId>(i)) || cosines[i] >= r.spec.hinge[i].cos_half_angle;
-  if (!within)
-    for (const Violation& v : check_limits(r, s.m.l, cosines))
-      g.add(v.kind == Violation::Kind::too_short ? K::too_short : v.kind == Violation::Kind::too_long ? K::too_long : K::hinge,
-            v.link, v.hinge, t, v.amount);
+  Lengths l;
+  std::array<double, kHingeCount> cosines{};
+  for (int i = 0; i < 4; ++i) l[i] = b.l[i][j];
+  for (int h = 0; h < kHingeCount; ++h) cosines[h] = b.cosine[h][j];
+  for (const Violation& v : check_limits(r, l, cosines))
+    g.add(v.kind == Violation::Kind::too_short ? K::too_short : v.kind == Violation::Kind::too_long ? K::too_long : K::hinge,
+          v.link, v.hinge, t, v.amount);
   for (int i = 0; i < 4; ++i) {
-    const double lim = speed_limit(r, s.F[i], s.m.ld[i]);
-    const double margin = lim - std::abs(s.m.ld[i]);
-    if (min_margin) *min_margin = std::min(*min_margin, margin);
+    const double F = b.F[i][j], ld = b.ld[i][j];
+    const double margin = speed_limit(r, F, ld) - std::abs(ld);
     if (margin < 0) g.add(K::speed, i + 1, HingeId::A, t, -margin);
-    if (std::abs(s.F[i]) > r.spec.force_max) g.add(K::force, i + 1, HingeId::A, t, std::abs(s.F[i]) - r.spec.force_max);
+    if (std::abs(F) > r.spec.force_max) g.add(K::force, i + 1, HingeId::A, t, std::abs(F) - r.spec.force_max);
   }
 }
 
-Sample sample_at(const Robot& r, const Trajectory& tr, double t, double payload) {
-  Sample s;
-  s.m = tr.at(t, &s.f);
-  if (!s.m.ok) return s.F_ok = false, s;
-  auto F = inverse_dynamics(r, s.f, s.m.qdd, payload);
-  if (!F) return s.F_ok = false, s;
-  s.F = *F;
-  return s;
+// where rod i's rate, positive at a when pos_a, changes sign in [a, b], by bisection
+double bisect_rate(const Trajectory& tr, int i, double a, double b, bool pos_a) {
+  for (int it = 0; it < 60; ++it) {
+    const double m = 0.5 * (a + b);
+    ((tr.at(m).ld[i] > 0) == pos_a ? a : b) = m;
+  }
+  return 0.5 * (a + b);
+}
+
+int sample_count(double T, double dt) { return std::max(2, static_cast<int>(std::ceil(T / dt - 1e-9))); }
+
+// puts samples k0, k0 + 1, ... (up to the last, n) of the grid t_k = min(T, k dt) into the block and
+// evaluates it; lanes past the last repeat it
+void evaluate_samples(const Robot& r, const Trajectory& tr, double payload, double dt, int k0, int n, detail::SampleBlock& b) {
+  const double T = tr.duration();
+  b.n = std::min(detail::kBlock, n + 1 - k0);
+  for (int j = 0; j < detail::kBlock; ++j) b.t[j] = std::min(T, (k0 + std::min(j, b.n - 1)) * dt);
+  detail::evaluate(r, tr, payload, b);
 }
 
 }  // namespace
 
-static int sample_count(double T, double dt) { return std::max(2, static_cast<int>(std::ceil(T / dt - 1e-9))); }
-
 bool feasible(const Robot& r, const Trajectory& tr, double payload, double dt) {
-  Gather g;
-  const double T = tr.duration();
-  const int n = sample_count(T, dt);
-  for (int k = 0; k <= n; ++k) {
-    check_sample(r, sample_at(r, tr, std::min(T, k * dt), payload), g, nullptr);
-    if (!g.v.empty()) return false;
+  const int n = sample_count(tr.duration(), dt);
+  detail::SampleBlock b;
+  for (int k0 = 0; k0 <= n; k0 += detail::kBlock) {
+    evaluate_samples(r, tr, payload, dt, k0, n, b);
+    for (int j = 0; j < b.n; ++j)
+      if (b.clean[j] == 0) return false;
   }
   return true;
 }
@@ -156,65 +156,73 @@ Analysis analyse(const Robot& r, const Trajectory& tr, double payload, double dt
   const int n = sample_count(T, dt);
   Gather g;
   an.min_speed_margin = 1e300;
-  std::array<double, 4> prev_ld{};
+  std::array<double, 4> prev_ld{};    // the last nonzero rate (only its sign counts), 0 before any
   std::array<double, 4> last_root{};  // where the current monotone piece began: its length
-  MotionState prev;                   // the previous sample's state and forces
-  Vec4 prev_F = Vec4::Zero();
-  const double eps = 1e-9;  // [m/s]: rates this small count as zero (the ends of the move)
-  for (int k = 0; k <= n; ++k) {
-    const double t = std::min(T, k * dt);
-    const Sample s = sample_at(r, tr, t, payload);
-    check_sample(r, s, g, &an.min_speed_margin);
+  std::array<double, 4> last_l{};     // the previous sample's lengths
+  std::array<double, 4> prev_rate{};  // the previous sample's rates
+  double prev_t = 0;
+  const double eps = detail::kRateZero;
+  detail::SampleBlock b;
+  for (int k0 = 0; k0 <= n; k0 += detail::kBlock) {
+    evaluate_samples(r, tr, payload, dt, k0, n, b);
+    if (!b.all_clean)
+      for (int j = 0; j < b.n; ++j)
+        if (b.clean[j] == 0) gather(r, b, j, g);
+    an.min_speed_margin = std::min(an.min_speed_margin, b.min_speed_margin);
+    an.max_eq10_mismatch = std::max(an.max_eq10_mismatch, b.max_eq10);
+    an.path_length += b.path;
     for (int i = 0; i < 4; ++i) {
-      an.peak_speed[i] = std::max(an.peak_speed[i], std::abs(s.m.ld[i]));
-      an.peak_force[i] = std::max(an.peak_force[i], std::abs(s.F[i]));
+      an.peak_speed[i] = std::max(an.peak_speed[i], b.peak_speed[i]);
+      an.peak_force[i] = std::max(an.peak_force[i], b.peak_force[i]);
     }
-    if (k == 0) {
-      for (int i = 0; i < 4; ++i) last_root[i] = s.m.l[i], prev_ld[i] = 0;
-    } else {
-      an.path_length += (s.m.q.p_OM - prev.q.p_OM).norm();
-      for (int i = 0; i < 4; ++i) {
-        const double ld = s.m.ld[i];
-        if (std::abs(ld) <= eps) continue;
-        if (prev_ld[i] != 0 && (ld > 0) != (prev_ld[i] > 0)) {
-          // a sign change between the last nonzero rate and this one: bisect on the analytic rate
-          double a = prev.t, b = t;
-          const bool pos_a = prev_ld[i] > 0;
-          for (int it = 0; it < 60; ++it) {
-            const double m = 0.5 * (a + b);
-            ((tr.at(m).ld[i] > 0) == pos_a ? a : b) = m;
-          }
-          const double tc = 0.5 * (a + b);
-          an.change_times[i].push_back(tc);
-          const double lc = tr.at(tc).l[i];
-          an.rod_travel[i] += std::abs(lc - last_root[i]);
-          last_root[i] = lc;
+    // the rods' rate signs: a block whose nonzero rates all keep the last sign changes none
+    for (int i = 0; i < 4; ++i) {
+      if (k0 > 0 && !(b.rising[i] && b.falling[i])) {
+        if (!b.rising[i] && !b.falling[i]) continue;
+        const bool up = b.rising[i];
+        if (prev_ld[i] == 0 || (prev_ld[i] > 0) == up) {
+          prev_ld[i] = up ? 1 : -1;
+          continue;
         }
-        prev_ld[i] = ld;
+      }
+      const double* rate = b.ld[i];
+      for (int j = 0; j < b.n; ++j) {
+        const double ld = rate[j];
+        if (k0 + j == 0) {
+          last_root[i] = b.l[i][j], prev_ld[i] = 0;
+        } else if (std::abs(ld) > eps) {
+          if (prev_ld[i] != 0 && (ld > 0) != (prev_ld[i] > 0)) {
+            // a sign change between the previous sample and this one: the root of the analytic rate
+            // (the previous rate may be a zero one; the last nonzero one has the other sign)
+            const double t = b.t[j], t_prev = j > 0 ? b.t[j - 1] : prev_t;
+            const double ld_prev = j > 0 ? rate[j - 1] : prev_rate[i];
+            const double tc = ld_prev == 0 || (ld_prev > 0) == (ld > 0)
+                                  ? bisect_rate(tr, i, t_prev, t, prev_ld[i] > 0)
+                                  : detail::illinois([&](double tm) { return tr.at(tm).ld[i]; }, t_prev, t, ld_prev, ld);
+            an.change_times[i].push_back(tc);
+            const double lc = tr.at(tc).l[i];
+            an.rod_travel[i] += std::abs(lc - last_root[i]);
+            last_root[i] = lc;
+          }
+          prev_ld[i] = ld;
+        }
       }
     }
-    // eq. 10 as the paper splits it: ld1 = V_M' - V_A', V_M' = |v_M| cos(alpha), V_A' = phidot OA cos(delta),
-    // alpha and delta the angles of v_M and v_A from link 1's axis
-    if (s.m.ok) {
-      const Vec3& e1 = s.f.e[0];
-      const Vec3 vM = s.m.qd.head<3>(), vA = s.f.dA * s.m.qd[3];
-      const double VM = e1.dot(vM);  // |v_M| cos(alpha)
-      const double VA = e1.dot(vA);  // |v_A| cos(delta)
-      an.max_eq10_mismatch = std::max(an.max_eq10_mismatch, std::abs(s.m.ld[0] - (VM - VA)));
-    }
-    prev = s.m;
-    prev_F = s.F;
+    const int last = b.n - 1;
+    for (int i = 0; i < 4; ++i) last_l[i] = b.l[i][last], prev_rate[i] = b.ld[i][last], an.final_force[i] = b.F[i][last];
+    for (int c = 0; c < 3; ++c) b.prev_M[c] = b.M[c][last];
+    b.has_prev = true;
+    prev_t = b.t[last];
   }
   for (int i = 0; i < 4; ++i) {
-    an.rod_travel[i] += std::abs(prev.l[i] - last_root[i]);
+    an.rod_travel[i] += std::abs(last_l[i] - last_root[i]);
     an.sign_changes[i] = static_cast<int>(an.change_times[i].size());
     an.total_travel += an.rod_travel[i];
   }
   an.samples = n + 1;
   an.violations = g.v;
   an.feasible = g.v.empty();
-  an.final = prev;
-  for (int i = 0; i < 4; ++i) an.final_force[i] = prev_F[i];
+  an.final = tr.at(prev_t);
   return an;
 }
 

@@ -6,6 +6,8 @@
 
 #include <Eigen/Geometry>
 
+#include "roots.hpp"
+
 namespace tripod {
 
 namespace {
@@ -43,28 +45,6 @@ IntervalSet trig_arc(double a, double b, double c) {
   return IntervalSet::arc(th0 - w, th0 + w);
 }
 
-// root of f in [a, b] with f(a), f(b) of opposite signs: the Illinois variant of regula falsi
-template <class F>
-double illinois(const F& f, double a, double b, double fa, double fb) {
-  int side = 0;
-  double c = a;
-  for (int k = 0; k < 60; ++k) {
-    c = (a * fb - b * fa) / (fb - fa);
-    const double fc = f(c);
-    if (fc == 0 || std::abs(b - a) < 1e-14) break;
-    if ((fc > 0) == (fb > 0)) {
-      b = c, fb = fc;
-      if (side == -1) fa *= 0.5;
-      side = -1;
-    } else {
-      a = c, fa = fc;
-      if (side == +1) fb *= 0.5;
-      side = +1;
-    }
-  }
-  return c;
-}
-
 // the arcs where link 1's direction stays within hinge A's cone
 IntervalSet cone_A_arcs(const Robot& r, double x, double rho) {
   const HingeLimit& h = r.hinge(HingeId::A);
@@ -94,9 +74,9 @@ IntervalSet cone_A_arcs(const Robot& r, double x, double rho) {
     const double ta = t.theta[i], tb = t.theta[i] + kTwoPi / kConeSamples;
     if (fv[i] < 0 && fv[j] >= 0) {
       if (first_start_index < 0) first_start_index = ne;
-      start[ns++] = illinois(f, ta, tb, fv[i], fv[j]);
+      start[ns++] = detail::illinois(f, ta, tb, fv[i], fv[j]);
     } else if (fv[i] >= 0 && fv[j] < 0) {
-      stop[ne++] = illinois(f, ta, tb, fv[i], fv[j]);
+      stop[ne++] = detail::illinois(f, ta, tb, fv[i], fv[j]);
     }
   }
   // pair each start with the first stop after it, going round the circle

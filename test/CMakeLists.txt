@@ -12,6 +12,7 @@ set(TRIPOD_TESTS
   planner_test
   dcu_test
   sim_test
+  sample_batch_test
 )
 foreach(t ${TRIPOD_TESTS})
   add_executable(${t} ${t}.cpp)

@@ -64,6 +64,7 @@ class Trajectory {
   const Lengths& lk() const { return lk_; }
   const Pose& q0() const { return q0_; }
   const Pose& qk() const { return qk_; }
+  const TabulatedTiming& timing() const { return tab_; }  //!< the fastest law's table (empty otherwise)
 
  private:
   const Robot* r_ = nullptr;

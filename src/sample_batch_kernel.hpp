@@ -1,0 +1,240 @@
+#pragma once
+// The block evaluator of sample_batch.hpp, written once for any xsimd architecture A. Each
+// translation unit that includes this instantiates it for the instruction set it is compiled with.
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include <xsimd/xsimd.hpp>
+
+#include "sample_batch.hpp"
+#include "tripod/limits.hpp"
+
+namespace tripod::detail {
+
+template <class A>
+struct BlockKernel {
+  using V = xsimd::batch<double, A>;
+  using Mask = xsimd::batch_bool<double, A>;
+  static constexpr int W = static_cast<int>(V::size);
+  static_assert(kBlock % W == 0);
+
+  struct V3 {
+    V x, y, z;
+  };
+  static V dot(const V3& a, const V3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+  static V3 cross(const V3& a, const V3& b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
+  static V3 scale(const V3& a, const V& k) { return {a.x * k, a.y * k, a.z * k}; }
+  static V3 sub(const V3& a, const V3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+  static double lanes_max(const V& x) {
+    alignas(64) double a[W];
+    x.store_aligned(a);
+    double m = a[0];
+    for (int k = 1; k < W; ++k) m = std::max(m, a[k]);
+    return m;
+  }
+  static double lanes_min(const V& x) { return -lanes_max(-x); }
+  static V finite(const V& x) { return x - x; }  // 0 where x is finite, NaN elsewhere
+  // a tripod-frame direction in base coordinates (x, u, v), dotted with a base-frame axis
+  static V base_cosine(const Vec3& axis, const V3& w, const V& s, const V& c) {
+    return axis.x() * w.x + axis.y() * (w.y * c + w.z * s) + axis.z() * (w.z * c - w.y * s);
+  }
+
+  static void run(const Robot& r, const Trajectory& tr, double payload, SampleBlock& b) {
+    const RobotSpec& sp = r.spec;
+    const double T = tr.duration();
+    const Law law = tr.law();
+    const bool link_space = law == Law::link_sine || law == Law::fastest;
+    const double OA = sp.OA, OB = sp.OB, g = sp.gravity, m = sp.m + payload;
+    const double w = 2 * std::numbers::pi;
+    // T > 0: every trajectory has a positive duration; divisions are by reciprocals throughout
+    const double inv_T = 1 / T, inv_T2 = inv_T * inv_T, inv_w = 1 / w, inv_Fmax = 1 / sp.force_max;
+    const double inf = std::numeric_limits<double>::infinity();
+    // a hinge without a limit passes any cosine
+    double cos_min[kHingeCount];
+    for (int h = 0; h < kHingeCount; ++h)
+      cos_min[h] = r.hinge_active(static_cast<HingeId>(h)) ? sp.hinge[h].cos_half_angle : -inf;
+    const V3 D{V(0.0), V(-sp.OK), V(-sp.DK)};
+    // the fastest law's timing is a table: looked up one sample at a time
+    alignas(64) double tab_s[kBlock], tab_ds[kBlock], tab_dds[kBlock];
+    if (law == Law::fastest)
+      for (int k = 0; k < kBlock; ++k) {
+        const Timing tm = tr.timing().at(std::clamp(b.t[k], 0.0, T));
+        tab_s[k] = tm.s, tab_ds[k] = tm.ds, tab_dds[k] = tm.dds;
+      }
+    V peak_speed[4], peak_force[4], max_eq10(0.0), min_margin(inf);
+    for (int i = 0; i < 4; ++i) peak_speed[i] = peak_force[i] = V(0.0);
+    Mask all_clean(true), rising[4], falling[4];
+    for (int i = 0; i < 4; ++i) rising[i] = falling[i] = Mask(false);
+    for (int j = 0; j < kBlock; j += W) {
+      const V t = V::load_aligned(b.t + j);
+      const V tau = xsimd::min(xsimd::max(t, V(0.0)), V(T)) / T;  // divided: 1 exactly at T, where the rates vanish
+      // the timing s(t) and its time derivatives
+      V s, ds, dds;
+      switch (law) {
+        case Law::link_sine: {
+          const auto sc = xsimd::sincos(w * tau);
+          s = tau - sc.first * inv_w, ds = (1 - sc.second) * inv_T, dds = w * sc.first * inv_T2;
+          break;
+        }
+        case Law::fastest:
+          s = V::load_aligned(tab_s + j), ds = V::load_aligned(tab_ds + j), dds = V::load_aligned(tab_dds + j);
+          break;
+        case Law::line_cubic:
+          s = tau * tau * (3 - 2 * tau), ds = 6 * tau * (1 - tau) * inv_T, dds = (6 - 12 * tau) * inv_T2;
+          break;
+        case Law::line_soft: {
+          const V t2 = tau * tau, t3 = t2 * tau;
+          s = t3 * (10 - 15 * tau + 6 * t2), ds = 30 * t2 * (1 - 2 * tau + t2) * inv_T;
+          dds = 60 * tau * (1 - 3 * tau + 2 * t2) * inv_T2;
+          break;
+        }
+      }
+      V l[4], ld[4], ldd[4];
+      V3 M, Md, Mdd;
+      V sn, cs, phid, phidd;
+      Mask ok(true), pose_found(true);
+      if (link_space) {
+        for (int i = 0; i < 4; ++i) {
+          const double d = tr.lk()[i] - tr.l0()[i];
+          l[i] = tr.l0()[i] + d * s, ld[i] = d * ds, ldd[i] = d * dds;
+        }
+        // forward kinematics in closed form (as forward_kinematics, working branch)
+        const V l1s = l[0] * l[0], l2s = l[1] * l[1], l3s = l[2] * l[2], l4s = l[3] * l[3];
+        const V sa = (r.c_l4 - l4s) * r.inv_2OA_R;
+        const V ca = xsimd::sqrt(1 - sa * sa);
+        sn = r.sin_psi * ca + r.cos_psi * sa;
+        cs = r.cos_psi * ca - r.sin_psi * sa;
+        const V x = (l3s - l2s) * r.inv_4OB;
+        const V m2 = 0.5 * (l2s + l3s) - OB * OB;
+        const V v = (m2 + OA * OA - l1s) * r.inv_2OA;
+        const V u2 = m2 - x * x - v * v;
+        pose_found = (sa >= -1.0) & (sa <= 1.0) & (u2 >= 0.0);
+        const V u = xsimd::sqrt(u2);
+        M = {x, u * cs - v * sn, u * sn + v * cs};
+      } else {
+        const Pose& q0 = tr.q0();
+        const Pose& qk = tr.qk();
+        const double dx = qk.p_OM.x() - q0.p_OM.x(), dy = qk.p_OM.y() - q0.p_OM.y(), dz = qk.p_OM.z() - q0.p_OM.z();
+        const double dphi = qk.phi - q0.phi;
+        M = {q0.p_OM.x() + s * dx, q0.p_OM.y() + s * dy, q0.p_OM.z() + s * dz};
+        Md = {ds * dx, ds * dy, ds * dz};
+        Mdd = {dds * dx, dds * dy, dds * dz};
+        phid = ds * dphi, phidd = dds * dphi;
+        const auto sc = xsimd::sincos(q0.phi + s * dphi);
+        sn = sc.first, cs = sc.second;
+      }
+      // the link frame (as link_frame)
+      const V3 Ap{V(0.0), -OA * sn, OA * cs};
+      const V3 dA{V(0.0), -OA * cs, -OA * sn};
+      const V3 rv[4] = {sub(M, Ap), {M.x - OB, M.y, M.z}, {M.x + OB, M.y, M.z}, sub(Ap, D)};
+      V3 e[4];
+      V len[4], inv_len[4];
+      for (int i = 0; i < 4; ++i) {
+        len[i] = xsimd::sqrt(dot(rv[i], rv[i]));
+        inv_len[i] = 1 / len[i];
+        e[i] = scale(rv[i], inv_len[i]);
+      }
+      const V3 c23 = cross(e[1], e[2]), c31 = cross(e[2], e[0]), c12 = cross(e[0], e[1]);
+      const V det = dot(e[0], c23);
+      const V J14 = -dot(e[0], dA), J44 = dot(e[3], dA);
+      const V inv_det = 1 / det, inv_J44 = 1 / J44;
+      const V measure = xsimd::min(xsimd::abs(det), xsimd::abs(J44) / OA);
+      const Mask regular = measure >= sp.singularity_threshold;
+      if (link_space) {
+        // pose rates from the rod rates, then the accelerations from J qdd = ldd - c(q, qd)
+        phid = ld[3] * inv_J44;
+        const V b0 = ld[0] - J14 * phid;
+        Md = scale({b0 * c23.x + ld[1] * c31.x + ld[2] * c12.x, b0 * c23.y + ld[1] * c31.y + ld[2] * c12.y,
+                    b0 * c23.z + ld[1] * c31.z + ld[2] * c12.z},
+                   inv_det);
+        const V ph2 = phid * phid;
+        const V3 Ad = scale(dA, phid);
+        auto bend = [](const V3& ev, const V3& rd, const V& inv_l) {
+          const V ed = dot(ev, rd);
+          return (dot(rd, rd) - ed * ed) * inv_l;
+        };
+        const V c0 = dot(e[0], Ap) * ph2 + bend(e[0], sub(Md, Ad), inv_len[0]);
+        const V c1 = bend(e[1], Md, inv_len[1]), c2 = bend(e[2], Md, inv_len[2]);
+        const V c3 = -dot(e[3], Ap) * ph2 + bend(e[3], Ad, inv_len[3]);
+        phidd = (ldd[3] - c3) * inv_J44;
+        const V a0 = ldd[0] - c0 - J14 * phidd, a1 = ldd[1] - c1, a2 = ldd[2] - c2;
+        Mdd = scale({a0 * c23.x + a1 * c31.x + a2 * c12.x, a0 * c23.y + a1 * c31.y + a2 * c12.y,
+                     a0 * c23.z + a1 * c31.z + a2 * c12.z},
+                    inv_det);
+        ok = pose_found & regular;
+      } else {
+        for (int i = 0; i < 4; ++i) l[i] = len[i];
+        ld[0] = dot(e[0], Md) + J14 * phid, ld[1] = dot(e[1], Md), ld[2] = dot(e[2], Md), ld[3] = J44 * phid;
+        ok = regular;
+      }
+      // inverse dynamics (as inverse_dynamics on the frame)
+      const V kb = m * inv_det;
+      const V3 bv{kb * Mdd.x, kb * Mdd.y, kb * (Mdd.z + g)};
+      V F[4];
+      F[0] = dot(bv, c23), F[1] = dot(bv, c31), F[2] = dot(bv, c12);
+      F[3] = (sp.m_A * OA * (OA * phidd - g * sn) - J14 * F[0]) * inv_J44;
+      ok = ok & ((finite(F[0]) + finite(F[1]) + finite(F[2]) + finite(F[3])) == 0.0);
+      // the limits
+      const V cosv[kHingeCount] = {base_cosine(sp.hinge[0].axis, e[0], sn, cs), base_cosine(sp.hinge[1].axis, e[1], sn, cs),
+                                   base_cosine(sp.hinge[2].axis, e[2], sn, cs), dot({V(sp.hinge[3].axis.x()), V(sp.hinge[3].axis.y()), V(sp.hinge[3].axis.z())}, e[3]),
+                                   base_cosine(sp.hinge[4].axis, {-e[3].x, -e[3].y, -e[3].z}, sn, cs)};
+      Mask keeps = ok;
+      for (int i = 0; i < 4; ++i) keeps = keeps & (l[i] >= sp.length[i].min) & (l[i] <= sp.length[i].max);
+      if (sp.hinge_limits)
+        for (int h = 0; h < kHingeCount; ++h) keeps = keeps & (cosv[h] >= cos_min[h]);
+      V margin(inf);
+      for (int i = 0; i < 4; ++i) {
+        F[i] = xsimd::select(ok, F[i], V(0.0));
+        // the load-dependent speed (speed_limit)
+        const V against = xsimd::select(ld[i] > 0.0, F[i], xsimd::select(ld[i] < 0.0, -F[i], xsimd::abs(F[i])));
+        const V load = xsimd::min(xsimd::max(against * inv_Fmax, V(0.0)), V(1.0));
+        const V lim = sp.speed_unloaded - (sp.speed_unloaded - sp.speed_full_load) * load;
+        const V mi = lim - xsimd::abs(ld[i]);
+        margin = xsimd::min(margin, mi);
+        keeps = keeps & (mi >= 0.0) & (xsimd::abs(F[i]) <= sp.force_max);
+      }
+      // eq. 10 as the paper splits it: ld1 = e1 . v_M - e1 . v_A
+      const V eq10 = xsimd::abs(ld[0] - (dot(e[0], Md) - dot(e[0], dA) * phid));
+      const Mask has_pose = link_space ? ok : Mask(true);
+      for (int i = 0; i < 4; ++i) {
+        l[i].store_aligned(b.l[i] + j);
+        ld[i].store_aligned(b.ld[i] + j);
+        F[i].store_aligned(b.F[i] + j);
+      }
+      xsimd::select(pose_found, M.x, V(0.0)).store_aligned(b.M[0] + j);
+      xsimd::select(pose_found, M.y, V(0.0)).store_aligned(b.M[1] + j);
+      xsimd::select(pose_found, M.z, V(0.0)).store_aligned(b.M[2] + j);
+      for (int h = 0; h < kHingeCount; ++h) cosv[h].store_aligned(b.cosine[h] + j);
+      xsimd::select(ok, margin, V(inf)).store_aligned(b.speed_margin + j);
+      xsimd::select(has_pose, eq10, V(0.0)).store_aligned(b.eq10 + j);
+      xsimd::select(ok, V(1.0), V(0.0)).store_aligned(b.ok + j);
+      xsimd::select(keeps, V(1.0), V(0.0)).store_aligned(b.clean + j);
+      for (int i = 0; i < 4; ++i) peak_speed[i] = xsimd::max(peak_speed[i], xsimd::abs(ld[i])), peak_force[i] = xsimd::max(peak_force[i], xsimd::abs(F[i]));
+      max_eq10 = xsimd::max(max_eq10, xsimd::select(has_pose, eq10, V(0.0)));
+      min_margin = xsimd::min(min_margin, xsimd::select(ok, margin, V(inf)));
+      all_clean = all_clean & keeps;
+      for (int i = 0; i < 4; ++i) rising[i] = rising[i] | (ld[i] > kRateZero), falling[i] = falling[i] | (ld[i] < -kRateZero);
+    }
+    for (int i = 0; i < 4; ++i) b.peak_speed[i] = lanes_max(peak_speed[i]), b.peak_force[i] = lanes_max(peak_force[i]);
+    b.max_eq10 = lanes_max(max_eq10);
+    b.min_speed_margin = lanes_min(min_margin);
+    b.all_clean = xsimd::all(all_clean);
+    for (int i = 0; i < 4; ++i) b.rising[i] = xsimd::any(rising[i]), b.falling[i] = xsimd::any(falling[i]);
+    // the gripper's path over the block
+    double path = 0;
+    if (b.has_prev) {
+      const double dx = b.M[0][0] - b.prev_M[0], dy = b.M[1][0] - b.prev_M[1], dz = b.M[2][0] - b.prev_M[2];
+      path = std::sqrt(dx * dx + dy * dy + dz * dz);
+    }
+    for (int k = 1; k < kBlock; ++k) {
+      const double dx = b.M[0][k] - b.M[0][k - 1], dy = b.M[1][k] - b.M[1][k - 1], dz = b.M[2][k] - b.M[2][k - 1];
+      path += std::sqrt(dx * dx + dy * dy + dz * dz);
+    }
+    b.path = path;
+  }
+};
+
+}  // namespace tripod::detail
