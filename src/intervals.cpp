@@ -55,32 +55,22 @@ bool IntervalSet::contains_angle(double v) const { return contains(wrap_angle(v)
 
 bool IntervalSet::add(double lo, double hi) {
   if (lo > hi) return true;
-  // merge with every interval it touches
-  std::array<Interval, kMax> out{};
-  int m = 0;
-  bool placed = false;
-  for (const auto& i : *this) {
-    if (i.hi < lo) {
-      out[m++] = i;
-    } else if (i.lo > hi) {
-      if (!placed) {
-        if (m == kMax) return false;
-        out[m++] = {lo, hi};
-        placed = true;
-      }
-      if (m == kMax) return false;
-      out[m++] = i;
-    } else {
-      lo = std::min(lo, i.lo);
-      hi = std::max(hi, i.hi);
-    }
+  // the intervals [i, j) that [lo, hi] touches merge with it into one
+  int i = 0;
+  while (i < n_ && iv_[i].hi < lo) ++i;
+  int j = i;
+  while (j < n_ && iv_[j].lo <= hi) ++j;
+  if (i == j) {  // touches none: inserted before i
+    if (n_ == kMax) return false;
+    for (int k = n_; k > i; --k) iv_[k] = iv_[k - 1];
+    iv_[i] = {lo, hi};
+    ++n_;
+    return true;
   }
-  if (!placed) {
-    if (m == kMax) return false;
-    out[m++] = {lo, hi};
-  }
-  iv_ = out;
-  n_ = m;
+  iv_[i] = {std::min(lo, iv_[i].lo), std::max(hi, iv_[j - 1].hi)};
+  const int gone = j - i - 1;
+  for (int k = i + 1; k + gone < n_; ++k) iv_[k] = iv_[k + gone];
+  n_ -= gone;
   return true;
 }
 

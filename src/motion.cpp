@@ -101,6 +101,32 @@ bool Trajectory::place(double t, Lengths& l, Pose& q) const {
   return true;
 }
 
+double Trajectory::rate(double t, int i) const {
+  const double tc = std::clamp(t, 0.0, T_);
+  if (law_ == Law::link_sine || law_ == Law::fastest) {
+    if (t < 0 || t > T_) return 0;
+    const double ds = law_ == Law::link_sine ? sine_timing(tc / T_).ds / T_ : tab_.at(tc).ds;
+    return (lk_[i] - l0_[i]) * ds;
+  }
+  const Timing n = law_ == Law::line_cubic ? cubic_timing(tc / T_) : quintic_timing(tc / T_);
+  const double ds = (t < 0 || t > T_) ? 0 : n.ds / T_;
+  const Vec3 M = q0_.p_OM + n.s * (qk_.p_OM - q0_.p_OM), Md = ds * (qk_.p_OM - q0_.p_OM);
+  const double phid = ds * (qk_.phi - q0_.phi);
+  if (i == 1 || i == 2) {  // l = |M - B| or |M - C|
+    const Vec3 rv = M - (i == 1 ? p_OB(*r_) : p_OC(*r_));
+    return rv.dot(Md) / rv.norm();
+  }
+  const double phi = q0_.phi + n.s * (qk_.phi - q0_.phi), OA = r_->spec.OA;
+  const double s = std::sin(phi), c = std::cos(phi);
+  const Vec3 A(0, -OA * s, OA * c), Ad(0, -OA * c * phid, -OA * s * phid);
+  if (i == 0) {  // l = |M - A|
+    const Vec3 rv = M - A;
+    return rv.dot(Md - Ad) / rv.norm();
+  }
+  const Vec3 rv = A - p_OD(*r_);  // l = |A - D|
+  return rv.dot(Ad) / rv.norm();
+}
+
 MotionState Trajectory::at(double t, LinkFrame* frame) const {
   MotionState m;
   m.t = t;

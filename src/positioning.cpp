@@ -66,9 +66,17 @@ std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3&
     const int n = std::max(4, static_cast<int>(std::ceil((hi - lo) / 0.02)));
     int ib = 0;
     double cb = 1e300;
+    // the scan's sines and cosines by turning through the step h (it only brackets the minimum)
+    const double h = (hi - lo) / n, sh = std::sin(h), ch = std::cos(h);
+    double sn = std::sin(lo), cs = std::cos(lo);
+    const double OA = r.spec.OA, x2 = p.x() * p.x();
     for (int i = 0; i <= n; ++i) {
-      const double c = positioning_cost(r, l0, p, lo + (hi - lo) * i / n);
+      const double ay = p.y() + OA * sn, az = p.z() - OA * cs, dy4 = r.spec.OK - OA * sn, dz4 = OA * cs + r.spec.DK;
+      const double e1 = std::sqrt(x2 + ay * ay + az * az) - l0[0], e4 = std::sqrt(dy4 * dy4 + dz4 * dz4) - l0[3];
+      const double c = e1 * e1 + e4 * e4;  // positioning_cost
       if (c < cb) cb = c, ib = i;
+      const double s_next = sn * ch + cs * sh;
+      cs = cs * ch - sn * sh, sn = s_next;
     }
     const double a = lo + (hi - lo) * std::max(ib - 1, 0) / n;
     const double b = lo + (hi - lo) * std::min(ib + 1, n) / n;

@@ -6,6 +6,7 @@
 
 #include "test_util.hpp"
 #include "tripod/planner.hpp"
+#include "tripod/topp.hpp"
 
 using namespace tripod;
 using tripod::test::paper_robot;
@@ -126,6 +127,24 @@ TEST(Motion, PlaceAgreesWithTheFullState) {
       EXPECT_EQ((q.p_OM - m.q.p_OM).norm(), 0.0);
       EXPECT_EQ(q.phi, m.q.phi);
     }
+}
+
+TEST(Motion, OneRateAgreesWithTheFullState) {
+  const Robot& r = paper_robot();
+  auto tp = fastest_timing(r, kL0, {1.55, 1.42, 1.48, 1.05}, 0);
+  ASSERT_TRUE(tp.ok());
+  const Trajectory fastest = Trajectory::link_space_timed(r, kL0, {1.55, 1.42, 1.48, 1.05}, tp->timing);
+  double worst = 0;
+  for (const Trajectory& tr : {link_sine(7.1), line(Law::line_cubic, 9.0), line(Law::line_soft, 9.0), fastest})
+    for (int k = -2; k <= 82; ++k) {  // before, through and after the move
+      const double t = tr.duration() * k / 80;
+      const MotionState m = tr.at(t);
+      for (int i = 0; i < 4; ++i) {
+        EXPECT_NEAR(tr.rate(t, i), m.ld[i], 1e-15) << law_name(tr.law()) << " t " << t << " link " << i + 1;
+        worst = std::max(worst, std::abs(m.ld[i]));
+      }
+    }
+  EXPECT_GT(worst, 0.01);  // the rates compared are not all zero
 }
 
 TEST(Motion, LengthAccelerationsAgainstDifferences) {

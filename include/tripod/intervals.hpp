@@ -8,7 +8,7 @@
 namespace tripod {
 
 struct Interval {
-  double lo = 0, hi = 0;
+  double lo, hi;  // no initialisers: a set's unused storage is never written
   double length() const { return hi - lo; }
 };
 
@@ -43,7 +43,7 @@ class IntervalSet {
   bool add(double lo, double hi);
 
  private:
-  std::array<Interval, kMax> iv_{};
+  std::array<Interval, kMax> iv_;  // [0, n_) in use
   int n_ = 0;
 };
 

@@ -60,6 +60,8 @@ class Trajectory {
   MotionState at(double t, LinkFrame* frame) const;
   //! Only the lengths and the pose at t (no rates): false where the pose cannot be found.
   bool place(double t, Lengths& l, Pose& q) const;
+  //! Only link i's rate (i = 0..3) at t [m/s], as at(t).ld[i] gives it, for less work.
+  double rate(double t, int i) const;
   const Lengths& l0() const { return l0_; }
   const Lengths& lk() const { return lk_; }
   const Pose& q0() const { return q0_; }
