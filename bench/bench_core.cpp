@@ -4,6 +4,7 @@
 #include <random>
 #include <vector>
 
+#include "../src/sample_batch.hpp"
 #include "tripod/planner.hpp"
 #include "tripod/positioning.hpp"
 #include "tripod/workspace.hpp"
@@ -97,6 +98,31 @@ void BM_PlanMove(benchmark::State& st) {
   st.SetLabel(law_name(o.law));
 }
 BENCHMARK(BM_PlanMove)->Args({0, 50})->Args({1, 50})->Args({2, 50})->Args({0, 10})->Unit(benchmark::kMicrosecond);
+
+// the checks' block kernel alone: 32 samples of the benchmark move's link-sine law per call, by each
+// instruction set this processor runs (argument: the kernel's index, widest first)
+void BM_SampleBlock(benchmark::State& st) {
+  const int k = static_cast<int>(st.range(0));
+  if (k >= detail::kernel_count()) {
+    st.SkipWithError("no such kernel on this processor");
+    return;
+  }
+  const Lengths l0{1.400, 1.500, 1.352, 0.903};
+  PlanOptions o;
+  o.T = 12.0, o.payload = 15, o.find_least_T = false;
+  const Plan p = *plan(robot(), l0, Vec3(0.1, 1.4, 0.2), o);
+  detail::SampleBlock b;
+  b.n = detail::kBlock;
+  for (int j = 0; j < detail::kBlock; ++j) b.t[j] = 0.05 * (j + 100);
+  const detail::Kernel kern = detail::kernel(k);
+  for (auto _ : st) {
+    kern.evaluate(robot(), p.trajectory, 15, b);
+    benchmark::DoNotOptimize(b.clean[0]);
+  }
+  st.SetLabel(kern.name);
+  st.SetItemsProcessed(st.iterations() * detail::kBlock);
+}
+BENCHMARK(BM_SampleBlock)->Arg(0)->Arg(1)->Arg(2);
 
 // the whole of `tripod plan --T auto`: with the least feasible duration by bisection (dt 0.01 s)
 void BM_PlanMoveAutoT(benchmark::State& st) {

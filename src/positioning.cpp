@@ -8,9 +8,20 @@
 
 namespace tripod {
 
+namespace {
+
+// eq. 4's cost given sin(phi) and cos(phi): links 1 and 4 as inverse_kinematics finds them
+double cost_sc(const Robot& r, const Lengths& l0, const Vec3& p, double s, double c) {
+  const double OA = r.spec.OA;
+  const double ay = p.y() + OA * s, az = p.z() - OA * c, dy4 = r.spec.OK - OA * s, dz4 = OA * c + r.spec.DK;
+  const double e1 = std::sqrt(p.x() * p.x() + ay * ay + az * az) - l0[0], e4 = std::sqrt(dy4 * dy4 + dz4 * dz4) - l0[3];
+  return e1 * e1 + e4 * e4;
+}
+
+}  // namespace
+
 double positioning_cost(const Robot& r, const Lengths& l0, const Vec3& p, double phi) {
-  const Lengths l = inverse_kinematics(r, Pose{p, phi});
-  return (l[0] - l0[0]) * (l[0] - l0[0]) + (l[3] - l0[3]) * (l[3] - l0[3]);
+  return cost_sc(r, l0, p, std::sin(phi), std::cos(phi));
 }
 
 IntervalSet static_force_windows(const Robot& r, const Vec3& p, const IntervalSet& windows, double payload,
@@ -69,11 +80,8 @@ std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3&
     // the scan's sines and cosines by turning through the step h (it only brackets the minimum)
     const double h = (hi - lo) / n, sh = std::sin(h), ch = std::cos(h);
     double sn = std::sin(lo), cs = std::cos(lo);
-    const double OA = r.spec.OA, x2 = p.x() * p.x();
     for (int i = 0; i <= n; ++i) {
-      const double ay = p.y() + OA * sn, az = p.z() - OA * cs, dy4 = r.spec.OK - OA * sn, dz4 = OA * cs + r.spec.DK;
-      const double e1 = std::sqrt(x2 + ay * ay + az * az) - l0[0], e4 = std::sqrt(dy4 * dy4 + dz4 * dz4) - l0[3];
-      const double c = e1 * e1 + e4 * e4;  // positioning_cost
+      const double c = cost_sc(r, l0, p, sn, cs);
       if (c < cb) cb = c, ib = i;
       const double s_next = sn * ch + cs * sh;
       cs = cs * ch - sn * sh, sn = s_next;

@@ -177,17 +177,37 @@ struct BlockKernel {
       F[0] = dot(bv, c23), F[1] = dot(bv, c31), F[2] = dot(bv, c12);
       F[3] = (sp.m_A * OA * (OA * phidd - g * sn) - J14 * F[0]) * inv_J44;
       ok = ok & ((finite(F[0]) + finite(F[1]) + finite(F[2]) + finite(F[3])) == 0.0);
-      // the limits
       const V cosv[kHingeCount] = {base_cosine(sp.hinge[0].axis, e[0], sn, cs), base_cosine(sp.hinge[1].axis, e[1], sn, cs),
                                    base_cosine(sp.hinge[2].axis, e[2], sn, cs), dot({V(sp.hinge[3].axis.x()), V(sp.hinge[3].axis.y()), V(sp.hinge[3].axis.z())}, e[3]),
                                    base_cosine(sp.hinge[4].axis, {-e[3].x, -e[3].y, -e[3].z}, sn, cs)};
+      // eq. 10 as the paper splits it: ld1 = e1 . v_M - e1 . v_A
+      const V eq10 = xsimd::abs(ld[0] - (dot(e[0], Md) - dot(e[0], dA) * phid));
+      const Mask has_pose = link_space ? ok : Mask(true);
+      for (int i = 0; i < 4; ++i) {
+        l[i].store_aligned(b.l[i] + j);
+        ld[i].store_aligned(b.ld[i] + j);
+        xsimd::select(ok, F[i], V(0.0)).store_aligned(b.F[i] + j);
+      }
+      xsimd::select(pose_found, M.x, V(0.0)).store_aligned(b.M[0] + j);
+      xsimd::select(pose_found, M.y, V(0.0)).store_aligned(b.M[1] + j);
+      xsimd::select(pose_found, M.z, V(0.0)).store_aligned(b.M[2] + j);
+      for (int h = 0; h < kHingeCount; ++h) cosv[h].store_aligned(b.cosine[h] + j);
+      xsimd::select(has_pose, eq10, V(0.0)).store_aligned(b.eq10 + j);
+      xsimd::select(ok, V(1.0), V(0.0)).store_aligned(b.ok + j);
+    }
+    // the limits, from what the first pass stored (two passes keep fewer values live at once)
+    for (int j = 0; j < kBlock; j += W) {
+      const Mask ok = V::load_aligned(b.ok + j) != 0.0;
       Mask keeps = ok;
-      for (int i = 0; i < 4; ++i) keeps = keeps & (l[i] >= sp.length[i].min) & (l[i] <= sp.length[i].max);
+      V l[4], ld[4], F[4];
+      for (int i = 0; i < 4; ++i) {
+        l[i] = V::load_aligned(b.l[i] + j), ld[i] = V::load_aligned(b.ld[i] + j), F[i] = V::load_aligned(b.F[i] + j);
+        keeps = keeps & (l[i] >= sp.length[i].min) & (l[i] <= sp.length[i].max);
+      }
       if (sp.hinge_limits)
-        for (int h = 0; h < kHingeCount; ++h) keeps = keeps & (cosv[h] >= cos_min[h]);
+        for (int h = 0; h < kHingeCount; ++h) keeps = keeps & (V::load_aligned(b.cosine[h] + j) >= cos_min[h]);
       V margin(inf);
       for (int i = 0; i < 4; ++i) {
-        F[i] = xsimd::select(ok, F[i], V(0.0));
         // the load-dependent speed (speed_limit)
         const V against = xsimd::select(ld[i] > 0.0, F[i], xsimd::select(ld[i] < 0.0, -F[i], xsimd::abs(F[i])));
         const V load = xsimd::min(xsimd::max(against * inv_Fmax, V(0.0)), V(1.0));
@@ -196,27 +216,16 @@ struct BlockKernel {
         margin = xsimd::min(margin, mi);
         keeps = keeps & (mi >= 0.0) & (xsimd::abs(F[i]) <= sp.force_max);
       }
-      // eq. 10 as the paper splits it: ld1 = e1 . v_M - e1 . v_A
-      const V eq10 = xsimd::abs(ld[0] - (dot(e[0], Md) - dot(e[0], dA) * phid));
-      const Mask has_pose = link_space ? ok : Mask(true);
-      for (int i = 0; i < 4; ++i) {
-        l[i].store_aligned(b.l[i] + j);
-        ld[i].store_aligned(b.ld[i] + j);
-        F[i].store_aligned(b.F[i] + j);
-      }
-      xsimd::select(pose_found, M.x, V(0.0)).store_aligned(b.M[0] + j);
-      xsimd::select(pose_found, M.y, V(0.0)).store_aligned(b.M[1] + j);
-      xsimd::select(pose_found, M.z, V(0.0)).store_aligned(b.M[2] + j);
-      for (int h = 0; h < kHingeCount; ++h) cosv[h].store_aligned(b.cosine[h] + j);
-      xsimd::select(ok, margin, V(inf)).store_aligned(b.speed_margin + j);
-      xsimd::select(has_pose, eq10, V(0.0)).store_aligned(b.eq10 + j);
-      xsimd::select(ok, V(1.0), V(0.0)).store_aligned(b.ok + j);
+      margin = xsimd::select(ok, margin, V(inf));
+      margin.store_aligned(b.speed_margin + j);
       xsimd::select(keeps, V(1.0), V(0.0)).store_aligned(b.clean + j);
-      for (int i = 0; i < 4; ++i) peak_speed[i] = xsimd::max(peak_speed[i], xsimd::abs(ld[i])), peak_force[i] = xsimd::max(peak_force[i], xsimd::abs(F[i]));
-      max_eq10 = xsimd::max(max_eq10, xsimd::select(has_pose, eq10, V(0.0)));
-      min_margin = xsimd::min(min_margin, xsimd::select(ok, margin, V(inf)));
+      for (int i = 0; i < 4; ++i) {
+        peak_speed[i] = xsimd::max(peak_speed[i], xsimd::abs(ld[i])), peak_force[i] = xsimd::max(peak_force[i], xsimd::abs(F[i]));
+        rising[i] = rising[i] | (ld[i] > kRateZero), falling[i] = falling[i] | (ld[i] < -kRateZero);
+      }
+      max_eq10 = xsimd::max(max_eq10, V::load_aligned(b.eq10 + j));
+      min_margin = xsimd::min(min_margin, margin);
       all_clean = all_clean & keeps;
-      for (int i = 0; i < 4; ++i) rising[i] = rising[i] | (ld[i] > kRateZero), falling[i] = falling[i] | (ld[i] < -kRateZero);
     }
     for (int i = 0; i < 4; ++i) b.peak_speed[i] = lanes_max(peak_speed[i]), b.peak_force[i] = lanes_max(peak_force[i]);
     b.max_eq10 = lanes_max(max_eq10);
