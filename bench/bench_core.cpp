@@ -122,7 +122,7 @@ void BM_SampleBlock(benchmark::State& st) {
   st.SetLabel(kern.name);
   st.SetItemsProcessed(st.iterations() * detail::kBlock);
 }
-BENCHMARK(BM_SampleBlock)->Arg(0)->Arg(1)->Arg(2);
+BENCHMARK(BM_SampleBlock)->Arg(0)->Arg(1)->Arg(2)->Arg(3);
 
 // the whole of `tripod plan --T auto`: with the least feasible duration by bisection (dt 0.01 s)
 void BM_PlanMoveAutoT(benchmark::State& st) {

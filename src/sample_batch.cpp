@@ -1,5 +1,7 @@
 #include "sample_batch_kernel.hpp"
 
+#include <type_traits>
+
 namespace tripod::detail {
 
 #ifdef TRIPOD_X86_64_KERNELS
@@ -11,14 +13,35 @@ const char* arch_name_avx512();
 
 namespace {
 
-// the kernel for the instruction set this file is compiled with (the build's baseline)
-void evaluate_baseline(const Robot& r, const Trajectory& tr, double payload, SampleBlock& b) {
-  BlockKernel<xsimd::default_arch>::run(r, tr, payload, b);
+// the kernel for the instruction set this file is compiled with (the build's baseline), or one sample
+// at a time where xsimd has no double-precision SIMD for it
+#ifdef XSIMD_NO_SUPPORTED_ARCHITECTURE
+constexpr bool kHasSimd = false;
+using BaselineLanes = ScalarLanes;
+#else
+// 32-bit NEON declares a double register it does not have (of no lanes)
+template <class A>
+constexpr bool has_double_lanes() {
+  if constexpr (xsimd::types::has_simd_register<double, A>::value)
+    return sizeof(xsimd::types::simd_register<double, A>) >= 2 * sizeof(double);
+  else
+    return false;
 }
-const char* arch_name_baseline() { return xsimd::default_arch::name(); }
+constexpr bool kHasSimd = has_double_lanes<xsimd::default_arch>();
+using BaselineLanes = std::conditional_t<kHasSimd, SimdLanes<xsimd::default_arch>, ScalarLanes>;
+#endif
+
+void evaluate_baseline(const Robot& r, const Trajectory& tr, double payload, SampleBlock& b) {
+  BlockKernel<BaselineLanes>::run(r, tr, payload, b);
+}
+const char* arch_name_baseline() { return BaselineLanes::name(); }
+
+void evaluate_scalar(const Robot& r, const Trajectory& tr, double payload, SampleBlock& b) {
+  BlockKernel<ScalarLanes>::run(r, tr, payload, b);
+}
 
 struct Kernels {
-  Kernel k[3];
+  Kernel k[4];
   int n = 0;
 };
 
@@ -31,6 +54,7 @@ Kernels find_kernels() {
   if (__builtin_cpu_supports("x86-64-v3")) ks.k[ks.n++] = {arch_name_avx2(), evaluate_avx2};
 #endif
   ks.k[ks.n++] = {arch_name_baseline(), evaluate_baseline};
+  if (kHasSimd) ks.k[ks.n++] = {ScalarLanes::name(), evaluate_scalar};
   return ks;
 }
 

@@ -43,7 +43,8 @@ void evaluate(const Robot& r, const Trajectory& tr, double payload, SampleBlock&
 // The SIMD instruction set evaluate() runs with here ("avx512bw", "avx2", "sse2", ...).
 const char* evaluate_arch();
 
-// Every kernel this processor can run, widest first (evaluate() uses the first); for tests.
+// Every kernel this processor can run, widest first (evaluate() uses the first), the last one sample
+// at a time; for tests and benchmarks.
 struct Kernel {
   const char* name;
   void (*evaluate)(const Robot& r, const Trajectory& tr, double payload, SampleBlock& b);

@@ -11,7 +11,7 @@
 namespace tripod::detail {
 
 void evaluate_avx2(const Robot& r, const Trajectory& tr, double payload, SampleBlock& b) {
-  BlockKernel<xsimd::default_arch>::run(r, tr, payload, b);
+  BlockKernel<SimdLanes<xsimd::default_arch>>::run(r, tr, payload, b);
 }
 
 const char* arch_name_avx2() { return xsimd::default_arch::name(); }

@@ -1,11 +1,14 @@
 #pragma once
-// The block evaluator of sample_batch.hpp, written once for any xsimd architecture A. Each
-// translation unit that includes this instantiates it for the instruction set it is compiled with.
+// The block evaluator of sample_batch.hpp, written once over a lane policy L: SimdLanes<A> for an
+// xsimd instruction set A (each translation unit that includes this instantiates it for the one it is
+// compiled with), or ScalarLanes, one sample at a time, where xsimd has no double-precision SIMD
+// (and as one more kernel for the tests to compare).
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <utility>
 
 #include <xsimd/xsimd.hpp>
 
@@ -14,11 +17,48 @@
 
 namespace tripod::detail {
 
+#ifndef XSIMD_NO_SUPPORTED_ARCHITECTURE
 template <class A>
-struct BlockKernel {
+struct SimdLanes {
   using V = xsimd::batch<double, A>;
   using Mask = xsimd::batch_bool<double, A>;
   static constexpr int W = static_cast<int>(V::size);
+  static const char* name() { return A::name(); }
+  static V load(const double* p) { return V::load_aligned(p); }
+  static void store(const V& v, double* p) { v.store_aligned(p); }
+  static V sqrt(const V& x) { return xsimd::sqrt(x); }
+  static V abs(const V& x) { return xsimd::abs(x); }
+  static V min(const V& a, const V& b) { return xsimd::min(a, b); }
+  static V max(const V& a, const V& b) { return xsimd::max(a, b); }
+  static V select(const Mask& m, const V& a, const V& b) { return xsimd::select(m, a, b); }
+  static std::pair<V, V> sincos(const V& x) { return xsimd::sincos(x); }
+  static bool all(const Mask& m) { return xsimd::all(m); }
+  static bool any(const Mask& m) { return xsimd::any(m); }
+};
+#endif
+
+struct ScalarLanes {
+  using V = double;
+  using Mask = bool;
+  static constexpr int W = 1;
+  static const char* name() { return "scalar"; }
+  static V load(const double* p) { return *p; }
+  static void store(V v, double* p) { *p = v; }
+  static V sqrt(V x) { return std::sqrt(x); }
+  static V abs(V x) { return std::abs(x); }
+  static V min(V a, V b) { return std::min(a, b); }
+  static V max(V a, V b) { return std::max(a, b); }
+  static V select(Mask m, V a, V b) { return m ? a : b; }
+  static std::pair<V, V> sincos(V x) { return {std::sin(x), std::cos(x)}; }
+  static bool all(Mask m) { return m; }
+  static bool any(Mask m) { return m; }
+};
+
+template <class L>
+struct BlockKernel {
+  using V = typename L::V;
+  using Mask = typename L::Mask;
+  static constexpr int W = L::W;
   static_assert(kBlock % W == 0);
 
   struct V3 {
@@ -30,7 +70,7 @@ struct BlockKernel {
   static V3 sub(const V3& a, const V3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
   static double lanes_max(const V& x) {
     alignas(64) double a[W];
-    x.store_aligned(a);
+    L::store(x, a);
     double m = a[0];
     for (int k = 1; k < W; ++k) m = std::max(m, a[k]);
     return m;
@@ -69,18 +109,18 @@ struct BlockKernel {
     Mask all_clean(true), rising[4], falling[4];
     for (int i = 0; i < 4; ++i) rising[i] = falling[i] = Mask(false);
     for (int j = 0; j < kBlock; j += W) {
-      const V t = V::load_aligned(b.t + j);
-      const V tau = xsimd::min(xsimd::max(t, V(0.0)), V(T)) / T;  // divided: 1 exactly at T, where the rates vanish
+      const V t = L::load(b.t + j);
+      const V tau = L::min(L::max(t, V(0.0)), V(T)) / T;  // divided: 1 exactly at T, where the rates vanish
       // the timing s(t) and its time derivatives
-      V s, ds, dds;
+      V s(0.0), ds(0.0), dds(0.0);
       switch (law) {
         case Law::link_sine: {
-          const auto sc = xsimd::sincos(w * tau);
+          const auto sc = L::sincos(w * tau);
           s = tau - sc.first * inv_w, ds = (1 - sc.second) * inv_T, dds = w * sc.first * inv_T2;
           break;
         }
         case Law::fastest:
-          s = V::load_aligned(tab_s + j), ds = V::load_aligned(tab_ds + j), dds = V::load_aligned(tab_dds + j);
+          s = L::load(tab_s + j), ds = L::load(tab_ds + j), dds = L::load(tab_dds + j);
           break;
         case Law::line_cubic:
           s = tau * tau * (3 - 2 * tau), ds = 6 * tau * (1 - tau) * inv_T, dds = (6 - 12 * tau) * inv_T2;
@@ -94,7 +134,7 @@ struct BlockKernel {
       }
       V l[4], ld[4], ldd[4];
       V3 M, Md, Mdd;
-      V sn, cs, phid, phidd;
+      V sn(0.0), cs(0.0), phid(0.0), phidd(0.0);
       Mask ok(true), pose_found(true);
       if (link_space) {
         for (int i = 0; i < 4; ++i) {
@@ -104,7 +144,7 @@ struct BlockKernel {
         // forward kinematics in closed form (as forward_kinematics, working branch)
         const V l1s = l[0] * l[0], l2s = l[1] * l[1], l3s = l[2] * l[2], l4s = l[3] * l[3];
         const V sa = (r.c_l4 - l4s) * r.inv_2OA_R;
-        const V ca = xsimd::sqrt(1 - sa * sa);
+        const V ca = L::sqrt(1 - sa * sa);
         sn = r.sin_psi * ca + r.cos_psi * sa;
         cs = r.cos_psi * ca - r.sin_psi * sa;
         const V x = (l3s - l2s) * r.inv_4OB;
@@ -112,7 +152,7 @@ struct BlockKernel {
         const V v = (m2 + OA * OA - l1s) * r.inv_2OA;
         const V u2 = m2 - x * x - v * v;
         pose_found = (sa >= -1.0) & (sa <= 1.0) & (u2 >= 0.0);
-        const V u = xsimd::sqrt(u2);
+        const V u = L::sqrt(u2);
         M = {x, u * cs - v * sn, u * sn + v * cs};
       } else {
         const Pose& q0 = tr.q0();
@@ -123,7 +163,7 @@ struct BlockKernel {
         Md = {ds * dx, ds * dy, ds * dz};
         Mdd = {dds * dx, dds * dy, dds * dz};
         phid = ds * dphi, phidd = dds * dphi;
-        const auto sc = xsimd::sincos(q0.phi + s * dphi);
+        const auto sc = L::sincos(q0.phi + s * dphi);
         sn = sc.first, cs = sc.second;
       }
       // the link frame (as link_frame)
@@ -133,7 +173,7 @@ struct BlockKernel {
       V3 e[4];
       V len[4], inv_len[4];
       for (int i = 0; i < 4; ++i) {
-        len[i] = xsimd::sqrt(dot(rv[i], rv[i]));
+        len[i] = L::sqrt(dot(rv[i], rv[i]));
         inv_len[i] = 1 / len[i];
         e[i] = scale(rv[i], inv_len[i]);
       }
@@ -141,7 +181,7 @@ struct BlockKernel {
       const V det = dot(e[0], c23);
       const V J14 = -dot(e[0], dA), J44 = dot(e[3], dA);
       const V inv_det = 1 / det, inv_J44 = 1 / J44;
-      const V measure = xsimd::min(xsimd::abs(det), xsimd::abs(J44) / OA);
+      const V measure = L::min(L::abs(det), L::abs(J44) / OA);
       const Mask regular = measure >= sp.singularity_threshold;
       if (link_space) {
         // pose rates from the rod rates, then the accelerations from J qdd = ldd - c(q, qd)
@@ -181,57 +221,57 @@ struct BlockKernel {
                                    base_cosine(sp.hinge[2].axis, e[2], sn, cs), dot({V(sp.hinge[3].axis.x()), V(sp.hinge[3].axis.y()), V(sp.hinge[3].axis.z())}, e[3]),
                                    base_cosine(sp.hinge[4].axis, {-e[3].x, -e[3].y, -e[3].z}, sn, cs)};
       // eq. 10 as the paper splits it: ld1 = e1 . v_M - e1 . v_A
-      const V eq10 = xsimd::abs(ld[0] - (dot(e[0], Md) - dot(e[0], dA) * phid));
+      const V eq10 = L::abs(ld[0] - (dot(e[0], Md) - dot(e[0], dA) * phid));
       const Mask has_pose = link_space ? ok : Mask(true);
       for (int i = 0; i < 4; ++i) {
-        l[i].store_aligned(b.l[i] + j);
-        ld[i].store_aligned(b.ld[i] + j);
-        xsimd::select(ok, F[i], V(0.0)).store_aligned(b.F[i] + j);
+        L::store(l[i], b.l[i] + j);
+        L::store(ld[i], b.ld[i] + j);
+        L::store(L::select(ok, F[i], V(0.0)), b.F[i] + j);
       }
-      xsimd::select(pose_found, M.x, V(0.0)).store_aligned(b.M[0] + j);
-      xsimd::select(pose_found, M.y, V(0.0)).store_aligned(b.M[1] + j);
-      xsimd::select(pose_found, M.z, V(0.0)).store_aligned(b.M[2] + j);
-      for (int h = 0; h < kHingeCount; ++h) cosv[h].store_aligned(b.cosine[h] + j);
-      xsimd::select(has_pose, eq10, V(0.0)).store_aligned(b.eq10 + j);
-      xsimd::select(ok, V(1.0), V(0.0)).store_aligned(b.ok + j);
+      L::store(L::select(pose_found, M.x, V(0.0)), b.M[0] + j);
+      L::store(L::select(pose_found, M.y, V(0.0)), b.M[1] + j);
+      L::store(L::select(pose_found, M.z, V(0.0)), b.M[2] + j);
+      for (int h = 0; h < kHingeCount; ++h) L::store(cosv[h], b.cosine[h] + j);
+      L::store(L::select(has_pose, eq10, V(0.0)), b.eq10 + j);
+      L::store(L::select(ok, V(1.0), V(0.0)), b.ok + j);
     }
     // the limits, from what the first pass stored (two passes keep fewer values live at once)
     for (int j = 0; j < kBlock; j += W) {
-      const Mask ok = V::load_aligned(b.ok + j) != 0.0;
+      const Mask ok = L::load(b.ok + j) != 0.0;
       Mask keeps = ok;
       V l[4], ld[4], F[4];
       for (int i = 0; i < 4; ++i) {
-        l[i] = V::load_aligned(b.l[i] + j), ld[i] = V::load_aligned(b.ld[i] + j), F[i] = V::load_aligned(b.F[i] + j);
+        l[i] = L::load(b.l[i] + j), ld[i] = L::load(b.ld[i] + j), F[i] = L::load(b.F[i] + j);
         keeps = keeps & (l[i] >= sp.length[i].min) & (l[i] <= sp.length[i].max);
       }
       if (sp.hinge_limits)
-        for (int h = 0; h < kHingeCount; ++h) keeps = keeps & (V::load_aligned(b.cosine[h] + j) >= cos_min[h]);
+        for (int h = 0; h < kHingeCount; ++h) keeps = keeps & (L::load(b.cosine[h] + j) >= cos_min[h]);
       V margin(inf);
       for (int i = 0; i < 4; ++i) {
         // the load-dependent speed (speed_limit)
-        const V against = xsimd::select(ld[i] > 0.0, F[i], xsimd::select(ld[i] < 0.0, -F[i], xsimd::abs(F[i])));
-        const V load = xsimd::min(xsimd::max(against * inv_Fmax, V(0.0)), V(1.0));
+        const V against = L::select(ld[i] > 0.0, F[i], L::select(ld[i] < 0.0, -F[i], L::abs(F[i])));
+        const V load = L::min(L::max(against * inv_Fmax, V(0.0)), V(1.0));
         const V lim = sp.speed_unloaded - (sp.speed_unloaded - sp.speed_full_load) * load;
-        const V mi = lim - xsimd::abs(ld[i]);
-        margin = xsimd::min(margin, mi);
-        keeps = keeps & (mi >= 0.0) & (xsimd::abs(F[i]) <= sp.force_max);
+        const V mi = lim - L::abs(ld[i]);
+        margin = L::min(margin, mi);
+        keeps = keeps & (mi >= 0.0) & (L::abs(F[i]) <= sp.force_max);
       }
-      margin = xsimd::select(ok, margin, V(inf));
-      margin.store_aligned(b.speed_margin + j);
-      xsimd::select(keeps, V(1.0), V(0.0)).store_aligned(b.clean + j);
+      margin = L::select(ok, margin, V(inf));
+      L::store(margin, b.speed_margin + j);
+      L::store(L::select(keeps, V(1.0), V(0.0)), b.clean + j);
       for (int i = 0; i < 4; ++i) {
-        peak_speed[i] = xsimd::max(peak_speed[i], xsimd::abs(ld[i])), peak_force[i] = xsimd::max(peak_force[i], xsimd::abs(F[i]));
+        peak_speed[i] = L::max(peak_speed[i], L::abs(ld[i])), peak_force[i] = L::max(peak_force[i], L::abs(F[i]));
         rising[i] = rising[i] | (ld[i] > kRateZero), falling[i] = falling[i] | (ld[i] < -kRateZero);
       }
-      max_eq10 = xsimd::max(max_eq10, V::load_aligned(b.eq10 + j));
-      min_margin = xsimd::min(min_margin, margin);
+      max_eq10 = L::max(max_eq10, L::load(b.eq10 + j));
+      min_margin = L::min(min_margin, margin);
       all_clean = all_clean & keeps;
     }
     for (int i = 0; i < 4; ++i) b.peak_speed[i] = lanes_max(peak_speed[i]), b.peak_force[i] = lanes_max(peak_force[i]);
     b.max_eq10 = lanes_max(max_eq10);
     b.min_speed_margin = lanes_min(min_margin);
-    b.all_clean = xsimd::all(all_clean);
-    for (int i = 0; i < 4; ++i) b.rising[i] = xsimd::any(rising[i]), b.falling[i] = xsimd::any(falling[i]);
+    b.all_clean = L::all(all_clean);
+    for (int i = 0; i < 4; ++i) b.rising[i] = L::any(rising[i]), b.falling[i] = L::any(falling[i]);
     // the gripper's path over the block
     double path = 0;
     if (b.has_prev) {

@@ -26,6 +26,10 @@ target_compile_definitions(cli_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DI
 add_dependencies(cli_test tripod)
 gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60)
 add_test(NAME dcu_cortex_m4f_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dcu_cortex_m4f.sh ${CMAKE_SOURCE_DIR})
+if(TRIPOD_X86_64)
+  add_test(NAME sample_kernels COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sample_kernels.sh ${CMAKE_SOURCE_DIR}
+                                       "$<TARGET_OBJECTS:tripod_core>")
+endif()
 
 # the visual report in Debian's headless Chromium (playwright-core): demo, report --from, plan and
 # simulate pages, every figure drawn with data, the 3D view's slider, selector and play button
