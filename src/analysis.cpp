@@ -125,8 +125,7 @@ bool feasible(const Robot& r, const Trajectory& tr, double payload, double dt) {
   detail::SampleBlock b;
   for (int k0 = 0; k0 <= n; k0 += detail::kBlock) {
     evaluate_samples(r, tr, payload, dt, k0, n, b);
-    for (int j = 0; j < b.n; ++j)
-      if (b.clean[j] == 0) return false;
+    if (!b.all_clean) return false;
   }
   return true;
 }
