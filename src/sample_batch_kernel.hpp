@@ -89,7 +89,7 @@ struct BlockKernel {
     const bool link_space = law == Law::link_sine || law == Law::fastest;
     const double OA = sp.OA, OB = sp.OB, g = sp.gravity, m = sp.m + payload;
     const double w = 2 * std::numbers::pi;
-    // T > 0: every trajectory has a positive duration; divisions are by reciprocals throughout
+    // T > 0: every trajectory has a positive duration; divisions other than tau's are by reciprocals
     const double inv_T = 1 / T, inv_T2 = inv_T * inv_T, inv_w = 1 / w, inv_Fmax = 1 / sp.force_max;
     const double inf = std::numeric_limits<double>::infinity();
     // a hinge without a limit passes any cosine
