@@ -61,7 +61,7 @@ struct Analysis {
   std::array<double, 4> final_force{};
 };
 
-//! Samples every `dt` [s] (and at T), checks, finds sign changes by bisection on the analytic rates.
+//! Samples every `dt` [s] (and at T), checks, finds sign changes on the analytic rates (Illinois).
 Analysis analyse(const Robot& r, const Trajectory& tr, double payload, double dt);
 
 //! Only the feasibility verdict, on the same samples as analyse() (cheaper: no sign analysis).
