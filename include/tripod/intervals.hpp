@@ -2,13 +2,14 @@
 //! Sets of closed intervals with fixed storage (no allocation): on the real line and on the circle of
 //! angles [-pi, pi]. The service area is built from them.
 
+#include <algorithm>
 #include <array>
 #include <numbers>
 
 namespace tripod {
 
 struct Interval {
-  double lo, hi;  // no initialisers: a set's unused storage is never written
+  double lo, hi;  // no initialisers: a set leaves its unused storage unwritten (and never reads it)
   double length() const { return hi - lo; }
 };
 
@@ -16,6 +17,14 @@ struct Interval {
 class IntervalSet {
  public:
   static constexpr int kMax = 24;
+  IntervalSet() = default;
+  // copies only the intervals in use
+  IntervalSet(const IntervalSet& o) : n_(o.n_) { std::copy(o.iv_.begin(), o.iv_.begin() + o.n_, iv_.begin()); }
+  IntervalSet& operator=(const IntervalSet& o) {
+    n_ = o.n_;
+    std::copy(o.iv_.begin(), o.iv_.begin() + o.n_, iv_.begin());
+    return *this;
+  }
   static IntervalSet empty() { return {}; }
   static IntervalSet of(double lo, double hi);   //!< [lo, hi], empty when lo > hi
   //! The whole circle [-pi, pi].
@@ -43,7 +52,7 @@ class IntervalSet {
   bool add(double lo, double hi);
 
  private:
-  std::array<Interval, kMax> iv_;  // [0, n_) in use
+  std::array<Interval, kMax> iv_;  // [0, n_) in use, the rest never read
   int n_ = 0;
 };
 
