@@ -32,7 +32,9 @@ TEST(Identify, OneReadingRecoversExactGeometry) {
     // the true OA is one of the roots; when the other is not positive it is the only answer
     const bool oa = std::abs(id->OA - r.spec.OA) < 1e-12;
     EXPECT_TRUE(oa || (id->OA_alternative && std::abs(*id->OA_alternative - r.spec.OA) < 1e-12));
-    if (!id->OA_alternative) EXPECT_TRUE(oa);
+    if (!id->OA_alternative) {
+      EXPECT_TRUE(oa);
+    }
     if (oa) {
       ASSERT_TRUE(id->OK.has_value());
       const bool ok = std::abs(*id->OK - r.spec.OK) < 1e-12;

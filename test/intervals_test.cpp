@@ -55,7 +55,9 @@ TEST(Intervals, OperationsAgainstSampledMembership) {
       // dilation: th is in a + [d1, d2] when th - d lies in a for some d
       bool id = false;
       for (int m = 0; m <= 400 && !id; ++m) id = a.contains_angle(th - (d1 + (d2 - d1) * m / 400));
-      if (id) EXPECT_TRUE(dil.contains_angle(th));
+      if (id) {
+        EXPECT_TRUE(dil.contains_angle(th));
+      }
     }
     EXPECT_NEAR(i.measure(), 2 * kPi * ci / n, 2 * 2 * kPi * 6 / n);
     EXPECT_NEAR(un.measure(), 2 * kPi * cu / n, 2 * 2 * kPi * 6 / n);

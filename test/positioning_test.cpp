@@ -111,7 +111,9 @@ TEST(Positioning, TargetsOnJustInsideAndJustOutsideTheBoundary) {
     EXPECT_TRUE(pin->reachable);
     expect_within_limits(r, *pin);
     const Brute b = brute_force(r, kL0, in, 20000);
-    if (b.any) EXPECT_LE(pin->cost, b.cost + 1e-10);
+    if (b.any) {
+      EXPECT_LE(pin->cost, b.cost + 1e-10);
+    }
     // just outside: unreachable with reasons, positioned at a nearest point at most 1e-6 m away
     const Vec3 out = edge + 1e-6 * d;
     if (contains(r, out)) continue;  // the ray grazed the boundary
@@ -157,6 +159,8 @@ TEST(Positioning, WithoutHingeLimits) {
     ASSERT_TRUE(p->reachable);
     expect_within_limits(nh, *p);
     const Brute b = brute_force(nh, kL0, target.p_OM, 50000);
-    if (b.any) EXPECT_LE(p->cost, b.cost + 1e-10);
+    if (b.any) {
+      EXPECT_LE(p->cost, b.cost + 1e-10);
+    }
   }
 }
