@@ -17,10 +17,14 @@ struct Row {
   double a, b, c;
 };
 
+// the most rows of one segment: 8 force and 4 speed limits at each end, and the backward pass's 4
+constexpr int kSegRows = 2 * (8 + 4) + 4;
+
 // the constraints at one grid point: forces affine in (u, x), speeds as a bound on x
 struct Point {
   std::array<Row, 8> force{};
-  std::vector<Row> speed;  // the load-dependent speed limits, linearised conservatively
+  std::array<Row, 4> speed{};  // the load-dependent speed limits, linearised conservatively
+  int n_speed = 0;
   double x_max = 0;
   bool ok = true;
   Vec4 fa, fb, fc;  // F = fa u + fb x + fc
@@ -30,7 +34,7 @@ struct Point {
 // programme). u is eliminated (Fourier-Motzkin): a row with a > 0 bounds u from above, one with a < 0
 // from below, and each such pair holds for some u exactly when (a_i b_j - a_j b_i) x <= a_i c_j - a_j c_i;
 // rows with a = 0 bound x directly. Exact, and O(n^2) in the rows.
-bool x_range(const std::vector<Row>& rows, double& xlo, double& xhi) {
+bool x_range(const Row* rows, int n, double& xlo, double& xhi) {
   const double tol = 1e-9;
   double lo = -1e300, hi = 1e300;
   auto limit = [&](double K, double R, double scale) {  // K x <= R
@@ -42,19 +46,28 @@ bool x_range(const std::vector<Row>& rows, double& xlo, double& xhi) {
       lo = std::max(lo, R / K);
     }
   };
-  const int n = static_cast<int>(rows.size());
+  // rows bounding u from above (a > 0) and from below (a < 0), with their magnitudes for the scale
+  struct Side {
+    double a, b, c, ma, mb, mc;
+  };
+  Side up[kSegRows], down[kSegRows];  // n <= kSegRows
+  int nu = 0, nd = 0;
   for (int i = 0; i < n; ++i) {
     const Row& p = rows[i];
     if (std::abs(p.a) < 1e-15) {
       limit(p.b, p.c, std::abs(p.b) + std::abs(p.c));
       continue;
     }
-    if (p.a < 0) continue;
-    for (int j = 0; j < n; ++j) {
-      const Row& q = rows[j];
-      if (!(q.a <= -1e-15)) continue;
+    const Side sd{p.a, p.b, p.c, std::abs(p.a), std::abs(p.b), std::abs(p.c)};
+    if (p.a > 0) up[nu++] = sd;
+    else down[nd++] = sd;  // a <= -1e-15
+  }
+  for (int i = 0; i < nu; ++i) {
+    const Side& p = up[i];
+    for (int j = 0; j < nd; ++j) {
+      const Side& q = down[j];
       const double K = p.a * q.b - q.a * p.b, R = p.a * q.c - q.a * p.c;
-      limit(K, R, std::abs(p.a * q.b) + std::abs(q.a * p.b) + std::abs(p.a * q.c) + std::abs(q.a * p.c));
+      limit(K, R, p.ma * q.mb + q.ma * p.mb + p.ma * q.mc + q.ma * p.mc);  // |p.a q.b| + ..., exactly
     }
   }
   if (!(hi < 1e299)) return false;  // unbounded: the rows always hold x <= x_max, so never here
@@ -121,41 +134,47 @@ Outcome<ToppResult> fastest_timing(const Robot& r, const Lengths& l0, const Leng
     xbar[k] = xm;
   }
   std::vector<double> x(N + 1, 0.0), u(N, 0.0);
+  // every segment's rows, kept from pass to pass
+  std::vector<Row> seg(static_cast<size_t>(N) * kSegRows);
+  std::vector<int> seg_n(N);
+  std::vector<double> klo(N + 1), khi(N + 1);
   std::vector<double> best_x, best_u;
   double best_T = 1e300;
   for (int pass = 1; pass <= 10; ++pass) {
     for (int k = 0; k <= N; ++k) {
       Point& p = pts[k];
-      p.speed.clear();
+      p.n_speed = 0;
       const double xb = std::max(xbar[k], 1e-6 * p.x_max), sq = std::sqrt(xb);
       for (int i = 0; i < 4; ++i) {
         if (std::abs(dl[i]) < 1e-15) continue;
         const double sg = dl[i] > 0 ? 1.0 : -1.0, g = std::abs(dl[i]);
         // g (x + xb) / (2 sq) + kf sg (fa u + fb x + fc) <= v0
-        p.speed.push_back({kf * sg * p.fa[i], g / (2 * sq) + kf * sg * p.fb[i], v0 - g * sq / 2 - kf * sg * p.fc[i]});
+        p.speed[p.n_speed++] = {kf * sg * p.fa[i], g / (2 * sq) + kf * sg * p.fb[i], v0 - g * sq / 2 - kf * sg * p.fc[i]};
       }
     }
     // the limits on segment k's (u, x_k): at its start, and at its end with x_{k+1} = x_k + 2 h u
-    std::vector<std::vector<Row>> seg(N);
+    // (rows kSegRows k .. of seg, seg_n[k] of them; room left for the backward pass's four)
     for (int k = 0; k < N; ++k) {
-      auto& rows = seg[k];
+      Row* rows = &seg[static_cast<size_t>(k) * kSegRows];
+      int nr = 0;
       for (int e = 0; e < 2; ++e) {
         const Point& p = pts[k + e];
-        auto put = [&](const Row& row) { rows.push_back({row.a + e * 2 * h * row.b, row.b, row.c}); };
+        auto put = [&](const Row& row) { rows[nr++] = {row.a + e * 2 * h * row.b, row.b, row.c}; };
         for (const Row& row : p.force) put(row);
-        for (const Row& row : p.speed) put(row);
+        for (int j = 0; j < p.n_speed; ++j) put(p.speed[j]);
       }
+      seg_n[k] = nr;
     }
     // backward: controllable sets [klo, khi]
-    std::vector<double> klo(N + 1), khi(N + 1);
     klo[N] = khi[N] = 0;
     for (int k = N - 1; k >= 0; --k) {
-      std::vector<Row> rows = seg[k];
-      rows.push_back({0, 1, pts[k].x_max});
-      rows.push_back({0, -1, 0});
-      rows.push_back({2 * h, 1, khi[k + 1]});
-      rows.push_back({-2 * h, -1, -klo[k + 1]});
-      if (!x_range(rows, klo[k], khi[k]))
+      Row* rows = &seg[static_cast<size_t>(k) * kSegRows];
+      int nr = seg_n[k];
+      rows[nr] = {0, 1, pts[k].x_max};
+      rows[nr + 1] = {0, -1, 0};
+      rows[nr + 2] = {2 * h, 1, khi[k + 1]};
+      rows[nr + 3] = {-2 * h, -1, -klo[k + 1]};
+      if (!x_range(rows, nr + 4, klo[k], khi[k]))
         return Error{Error::Code::not_reachable, "fastest: no timing keeps the forces within their limits"};
     }
     if (klo[0] > 1e-12) return Error{Error::Code::not_reachable, "fastest: the move cannot start from rest"};
@@ -169,7 +188,8 @@ Outcome<ToppResult> fastest_timing(const Robot& r, const Lengths& l0, const Leng
         if (row.a > 0) uhi = std::min(uhi, b);
         else ulo = std::max(ulo, b);
       };
-      for (const Row& row : seg[k]) bound(row);
+      const Row* rows = &seg[static_cast<size_t>(k) * kSegRows];
+      for (int j = 0; j < seg_n[k]; ++j) bound(rows[j]);
       u[k] = uhi >= ulo ? uhi : 0.5 * (ulo + uhi);  // rounding: the nearest to feasible
       x[k + 1] = std::clamp(x[k] + 2 * h * u[k], klo[k + 1], khi[k + 1]);
       u[k] = (x[k + 1] - x[k]) / (2 * h);
