@@ -3,7 +3,7 @@
 // Every inline function this file emits must be its own: the linker keeps one copy of each, and a copy
 // built for AVX512 standing in for the baseline's would stop a processor without it. xsimd's
 // kernels are templates on the instruction set, so theirs are; its scalar argument reduction is not, and
-// is renamed here. The test kernel_symbols (tests/CMakeLists.txt) lists this object's weak symbols.
+// is renamed here. The test sample_kernels (test/CMakeLists.txt) lists this object's weak symbols.
 #define __kernel_rem_pio2 tripod_avx512_kernel_rem_pio2
 #define __ieee754_rem_pio2 tripod_avx512_ieee754_rem_pio2
 #include "sample_batch_kernel.hpp"
