@@ -44,11 +44,15 @@ add_library(tripod_core
   $<$<BOOL:${TRIPOD_X86_64}>:src/sample_batch_avx2.cpp src/sample_batch_avx512.cpp>
   src/topp.cpp
   src/planner.cpp
+  src/certify.cpp
 )
 target_include_directories(tripod_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # the core never reads errno: let sqrt be one instruction instead of a call guarded by a check
 target_compile_options(tripod_core PRIVATE -fno-math-errno)
 target_link_libraries(tripod_core PUBLIC Eigen3::Eigen Boost::headers)
+# the certified checks round each operation where it is written (src/enclosure.hpp): no fused
+# multiply-adds in their place
+set_source_files_properties(src/certify.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 # xsimd is header-only; Debian's package config also names an `xtl` library that the headers do not
 # need (and the package does not ship), so only its include directory is used
 target_include_directories(tripod_core PRIVATE ${xsimd_INCLUDE_DIRS})

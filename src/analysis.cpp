@@ -24,6 +24,7 @@ const char* kind_name(TrajectoryViolation::Kind k) {
     case TrajectoryViolation::Kind::speed: return "speed";
     case TrajectoryViolation::Kind::force: return "force";
     case TrajectoryViolation::Kind::pose: return "pose";
+    case TrajectoryViolation::Kind::assembly: return "assembly";
   }
   return "?";
 }
@@ -50,6 +51,10 @@ std::string describe(const TrajectoryViolation& v) {
       break;
     case TrajectoryViolation::Kind::pose:
       std::snprintf(buf, sizeof buf, "no pose (lengths not assemblable or singular) from t = %.3f s", v.t_first);
+      break;
+    case TrajectoryViolation::Kind::assembly:
+      std::snprintf(buf, sizeof buf, "the gripper behind the base's plane by up to %.4f m, on the other assembly branch (from t = %.3f s, worst at %.3f s)",
+                    v.amount, v.t_first, v.t_worst);
       break;
   }
   return buf;

@@ -15,7 +15,7 @@ Trajectory make_trajectory(const Robot& r, Law law, const Plan& p, double T) {
 // the geometric limits (service area) do not depend on T
 bool geometric(const TrajectoryViolation& v) {
   using K = TrajectoryViolation::Kind;
-  return v.kind == K::too_short || v.kind == K::too_long || v.kind == K::hinge || v.kind == K::pose;
+  return v.kind == K::too_short || v.kind == K::too_long || v.kind == K::hinge || v.kind == K::pose || v.kind == K::assembly;
 }
 
 std::string short_reason(const TrajectoryViolation& v) {
@@ -28,6 +28,7 @@ std::string short_reason(const TrajectoryViolation& v) {
     case K::too_long: std::snprintf(buf, sizeof buf, "link %d too long by %.4f m", v.link, v.amount); break;
     case K::speed: std::snprintf(buf, sizeof buf, "rod %d too fast by %.4f m/s", v.link, v.amount); break;
     case K::pose: std::snprintf(buf, sizeof buf, "no pose"); break;
+    case K::assembly: std::snprintf(buf, sizeof buf, "the gripper behind the base's plane by %.4f m", v.amount); break;
   }
   return buf;
 }

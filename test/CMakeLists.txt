@@ -13,6 +13,7 @@ set(TRIPOD_TESTS
   dcu_test
   sim_test
   sample_batch_test
+  certify_test
   link_test
   epos_test
 )

@@ -19,7 +19,7 @@ double speed_limit(const Robot& r, double F, double ld);
 
 //! One kind of broken limit along a trajectory, gathered over all samples.
 struct TrajectoryViolation {
-  enum class Kind { too_short, too_long, hinge, speed, force, pose };
+  enum class Kind { too_short, too_long, hinge, speed, force, pose, assembly };
   Kind kind;
   int link = 0;                 //!< 1..4 (0 for pose)
   HingeId hinge = HingeId::A;   //!< for Kind::hinge

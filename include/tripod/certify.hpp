@@ -1,0 +1,59 @@
+#pragma once
+//! The certified check of a whole move: every limit at every instant of [0, T], not only at samples.
+//!
+//! Method: interval arithmetic with outward rounding (src/enclosure.hpp) over sub-intervals of the
+//! normalised time tau = t / T. On each sub-interval it bounds the path's geometry (the path does not
+//! depend on T): the link lengths, their rates per unit path parameter, the hinge cosines, the
+//! assembly distance, the distance to singularity, and the coefficients of the link forces, which are
+//! affine in the path's acceleration and its rate squared (F = a s'' + b s'^2 + c, eq. 3). With the
+//! timing's bounds on that sub-interval this bounds every rod rate, force and load-dependent speed
+//! limit. A sub-interval whose bounds keep every limit is certified; one whose bounds break a limit
+//! everywhere, or whose midpoint breaks one for certain, gives a witness; any other is split in two.
+//! Splitting stops at a width of `min_width` (in tau) or after `max_intervals` sub-intervals: what is
+//! left then is undecided, and counts as infeasible.
+
+#include <array>
+#include <string>
+
+#include "tripod/analysis.hpp"
+
+namespace tripod {
+
+struct CertifyOptions {
+  int initial = 8;              //!< equal sub-intervals to start from
+  double min_width = 1e-9;      //!< the narrowest sub-interval split further, in tau
+  int max_intervals = 200000;   //!< sub-intervals evaluated before the answer is undecided
+};
+
+struct Certificate {
+  enum class Verdict { feasible, infeasible, undecided };
+  Verdict verdict = Verdict::undecided;
+  //! infeasible: a limit broken for certain at instant t [s], by at least `amount` ([m], [rad], [m/s]
+  //! or [N]: a lower bound, with rounding); undecided: the sub-interval [t, t_end] left open
+  TrajectoryViolation::Kind kind = TrajectoryViolation::Kind::pose;
+  int link = 0;
+  HingeId hinge = HingeId::A;
+  double t = 0, t_end = 0;
+  double amount = 0;
+  int intervals = 0;            //!< sub-intervals evaluated
+  bool feasible() const { return verdict == Verdict::feasible; }
+};
+const char* verdict_name(Certificate::Verdict v);
+//! One line: "certified feasible over 37 sub-intervals", "infeasible: rod 2 ... at t = 4.2 s", ...
+std::string describe(const Certificate& c);
+
+//! Bounds [lo, hi] over the times [t0, t1] of tr (within [0, T]), as the check computes them: every
+//! value the move takes there lies within them.
+struct MoveBounds {
+  using B = std::array<double, 2>;
+  std::array<B, 4> l, ld, F;          //!< lengths [m], rod rates [m/s], link forces [N]
+  std::array<B, kHingeCount> cosine;  //!< hinge cosines (limits.hpp)
+  B u;                                //!< the assembly distance (> 0 on the robot's branch) [m]
+  B det, tilt;                        //!< the distances to singularity (kinematics.hpp)
+};
+MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t0, double t1);
+
+//! Certifies trajectory tr (every law) with payload [kg].
+Certificate certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt = {});
+
+}  // namespace tripod

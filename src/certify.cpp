@@ -1,0 +1,517 @@
+#include "tripod/certify.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "enclosure.hpp"
+
+namespace tripod {
+
+namespace {
+
+using detail::Enc;
+using K = TrajectoryViolation::Kind;
+
+Enc intersect(const Enc& a, const Enc& b) { return {std::max(a.lo, b.lo), std::min(a.hi, b.hi)}; }
+
+// A first-order Taylor model of a function f of the variable v over a sub-interval [va, vb] with
+// midpoint m: f(m) in c, f'(v) in d for every v there, and f(v) in r (the smaller of the natural
+// enclosure and c + d (v - m), both valid, so the bounds tighten quadratically as the sub-interval
+// shrinks). h = [va - m, vb - m].
+struct TM {
+  Enc c, d, r, h;
+};
+TM tighten(Enc c, Enc d, Enc r, const Enc& h) { return {c, d, intersect(r, c + d * h), h}; }
+TM constant(const Enc& k, const Enc& h) { return {k, Enc(0.0), k, h}; }
+TM operator+(const TM& a, const TM& b) { return tighten(a.c + b.c, a.d + b.d, a.r + b.r, a.h); }
+TM operator-(const TM& a, const TM& b) { return tighten(a.c - b.c, a.d - b.d, a.r - b.r, a.h); }
+TM operator-(const TM& a) { return {-a.c, -a.d, -a.r, a.h}; }
+TM operator+(const TM& a, const Enc& k) { return {a.c + k, a.d, a.r + k, a.h}; }
+TM operator+(const TM& a, double k) { return a + Enc(k); }
+TM operator+(double k, const TM& a) { return a + Enc(k); }
+TM operator+(const Enc& k, const TM& a) { return a + k; }
+TM operator-(const TM& a, const Enc& k) { return a + (-k); }
+TM operator-(const Enc& k, const TM& a) { return -a + k; }
+TM operator-(const TM& a, double k) { return a + Enc(-k); }
+TM operator-(double k, const TM& a) { return -a + Enc(k); }
+TM operator*(const TM& a, const Enc& k) { return {a.c * k, a.d * k, a.r * k, a.h}; }
+TM operator*(const TM& a, double k) { return a * Enc(k); }
+TM operator*(double k, const TM& a) { return a * Enc(k); }
+TM operator*(const TM& a, const TM& b) { return tighten(a.c * b.c, a.d * b.r + a.r * b.d, a.r * b.r, a.h); }
+TM inv(const TM& a) { return tighten(Enc(1.0) / a.c, -a.d / sqr(a.r), Enc(1.0) / a.r, a.h); }
+TM sqr(const TM& a) { return tighten(sqr(a.c), 2.0 * a.r * a.d, sqr(a.r), a.h); }
+TM sqrt(const TM& a) { return tighten(sqrt(a.c), a.d / (2.0 * sqrt(a.r)), sqrt(a.r), a.h); }
+TM sin(const TM& a) { return tighten(sin(a.c), cos(a.r) * a.d, sin(a.r), a.h); }
+TM cos(const TM& a) { return tighten(cos(a.c), -(sin(a.r) * a.d), cos(a.r), a.h); }
+
+struct TV {
+  TM x, y, z;
+};
+TM dot(const Vec3& a, const TV& b) { return b.x * a.x() + b.y * a.y() + b.z * a.z(); }
+
+// the robot's constants, from its spec's numbers
+struct Consts {
+  Enc R, sin_psi, cos_psi, c_l4, inv_2OA_R, two_OA_R, I, mAgOA, m, g, kF;
+  double OA, OB, OK, DK;
+  Enc inv_OA, inv_2OBOA, OA2, OB2, OAOB, two_OBOA;
+};
+Consts consts(const Robot& r, double payload) {
+  const RobotSpec& sp = r.spec;
+  Consts k;
+  k.OA = sp.OA, k.OB = sp.OB, k.OK = sp.OK, k.DK = sp.DK;
+  const Enc OA(sp.OA), OB(sp.OB), OK(sp.OK), DK(sp.DK);
+  k.R = sqrt(sqr(OK) + sqr(DK));
+  k.sin_psi = DK / k.R, k.cos_psi = OK / k.R;
+  k.c_l4 = sqr(OK) + sqr(DK) + sqr(OA);
+  k.two_OA_R = 2.0 * OA * k.R;
+  k.inv_2OA_R = Enc(1.0) / k.two_OA_R;
+  k.I = Enc(sp.m_A) * sqr(OA);
+  k.g = Enc(sp.gravity);
+  k.mAgOA = Enc(sp.m_A) * k.g * OA;
+  k.m = Enc(sp.m) + Enc(payload);
+  k.kF = (Enc(sp.speed_unloaded) - Enc(sp.speed_full_load)) / Enc(sp.force_max);
+  k.inv_OA = Enc(1.0) / OA;
+  k.OA2 = sqr(OA), k.OB2 = sqr(OB), k.OAOB = OA * OB, k.two_OBOA = 2.0 * k.OAOB;
+  k.inv_2OBOA = Enc(1.0) / (2.0 * OB * OA);
+  return k;
+}
+
+// The geometry of the path over one sub-interval, as models in the variable v: what does not depend
+// on the duration.
+struct Geo {
+  TM l[4], dl[4];          // lengths [m] and dl/ds
+  TM a[4], b[4], c[4];     // F = a s'' + b s'^2 + c [N]
+  TM cosine[kHingeCount];
+  TM u;                    // the assembly distance (M in front of the base's plane: > 0) [m]
+  TM det, tilt;            // the two distances to singularity: |det| and |dl4/dphi| / OA
+  TM s1, s2;               // the timing: ds/dv, d2s/dv2
+  Enc exists{1.0};         // > 0 where a pose exists (link-space: u^2 and cos^2(phi - psi))
+  Enc exists2{1.0};
+  bool line = false;
+};
+
+// what the timing gives over a sub-interval: s and its two derivatives in v
+struct TimingTM {
+  TM s, s1, s2;
+};
+
+TimingTM timing_model(Law law, const TM& tau) {
+  switch (law) {
+    case Law::link_sine: {
+      const Enc w = 2.0 * detail::pi_enc();
+      const TM x = tau * w;
+      const TM sn = sin(x), cs = cos(x);
+      return {tau - sn * (Enc(1.0) / w), 1.0 - cs, sn * w};
+    }
+    case Law::line_cubic: return {sqr(tau) * (3.0 - 2.0 * tau), 6.0 * tau * (1.0 - tau), 6.0 - 12.0 * tau};
+    case Law::line_soft: {
+      const TM t2 = sqr(tau);
+      return {t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2), 30.0 * t2 * (1.0 - 2.0 * tau + t2), 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2)};
+    }
+    case Law::fastest: break;
+  }
+  return {};
+}
+
+// the fastest law's tabulated timing over [va, vb] (time) within one of its segments k
+TimingTM table_model(const TabulatedTiming& tb, size_t k, const TM& t) {
+  if (k + 1 >= tb.t.size()) {  // past the last knot: at rest at the end
+    const Enc z(0.0);
+    return {constant(Enc(tb.s.back()), t.h), constant(Enc(tb.sd.back()), t.h), constant(z, t.h)};
+  }
+  const TM h = t - tb.t[k];
+  const double sdd = tb.sdd[k];
+  return {tb.s[k] + h * tb.sd[k] + sqr(h) * (0.5 * sdd), tb.sd[k] + h * sdd, constant(Enc(sdd), t.h)};
+}
+
+// the path: its ends and the law's kind
+struct Path {
+  const Robot* r;
+  Law law;
+  bool link_space;
+  double T;
+  Lengths l0{}, d{};
+  Pose q0;
+  double dx = 0, dy = 0, dz = 0, dphi = 0;
+  Consts k;
+  double sign = 1;  // +1: the working assembly
+};
+
+// The geometry from the pose's base coordinates (X, U, V), tilt sines, lengths and the path's
+// derivatives: forces, hinges, singularity (shared by both kinds of law).
+void forces_and_hinges(const Path& p, const TM& X, const TM& U, const TM& V, const TM& sphi, const TM& cphi,
+                       const TM& sa, const TM& ca, const TV& alpha, const TV& beta, const TM& phi1, const TM& phi2,
+                       Geo& g) {
+  const Consts& k = p.k;
+  const Robot& r = *p.r;
+  const double OA = k.OA, OB = k.OB;
+  const TM* L = g.l;
+  const TM inv_U = inv(U);
+  // links 1-3 by Cramer's rule with the triple product det = 2 OB OA U / (l1 l2 l3), in base coordinates
+  auto f1 = [&](const TV& w) { return (w.y * V - w.z * U) * L[0] * inv_U * (k.m * k.inv_OA); };
+  const TM c2u = OA * X - OB * V + k.OAOB, c3u = k.OAOB - OB * V - OA * X;
+  auto f2 = [&](const TV& w) { return (-OA * U * w.x + c2u * w.y + OB * U * w.z) * L[1] * inv_U * (k.m * k.inv_2OBOA); };
+  auto f3 = [&](const TV& w) { return (OA * U * w.x + c3u * w.y + OB * U * w.z) * L[2] * inv_U * (k.m * k.inv_2OBOA); };
+  const TV gamma{constant(Enc(0.0), X.h), sphi * k.g, cphi * k.g};
+  g.a[0] = f1(alpha), g.b[0] = f1(beta), g.c[0] = f1(gamma);
+  g.a[1] = f2(alpha), g.b[1] = f2(beta), g.c[1] = f2(gamma);
+  g.a[2] = f3(alpha), g.b[2] = f3(beta), g.c[2] = f3(gamma);
+  // the tilt row: I phi'' - m_A g OA sin(phi) = J14 F1 + J44 F4, J14 = OA U / l1, J44 = -OA R ca / l4
+  const TM J14 = OA * U * inv(L[0]);
+  const TM inv_J44 = -(L[3] * inv(ca) * (Enc(1.0) / (Enc(OA) * k.R)));
+  g.a[3] = (phi1 * k.I - J14 * g.a[0]) * inv_J44;
+  g.b[3] = (phi2 * k.I - J14 * g.b[0]) * inv_J44;
+  g.c[3] = (-(sphi * k.mAgOA) - J14 * g.c[0]) * inv_J44;
+  // distances to singularity
+  g.det = U * k.two_OBOA * inv(L[0] * L[1] * L[2]);
+  g.tilt = ca * k.R * inv(L[3]);
+  // hinge cosines: the link directions, A B C and A4 in base coordinates, D in the tripod frame
+  const TV e1{X * inv(L[0]), U * inv(L[0]), (V - OA) * inv(L[0])};
+  const TV e2{(X - OB) * inv(L[1]), U * inv(L[1]), V * inv(L[1])};
+  const TV e3{(X + OB) * inv(L[2]), U * inv(L[2]), V * inv(L[2])};
+  const TM inv4 = inv(L[3]);
+  const TV e4_tripod{constant(Enc(0.0), X.h), (k.OK - OA * sphi) * inv4, (OA * cphi + k.DK) * inv4};
+  const TV m4_base{constant(Enc(0.0), X.h), -(ca * k.R * inv4), -((OA - sa * k.R) * inv4)};
+  g.cosine[0] = dot(r.hinge(HingeId::A).axis, e1);
+  g.cosine[1] = dot(r.hinge(HingeId::B).axis, e2);
+  g.cosine[2] = dot(r.hinge(HingeId::C).axis, e3);
+  g.cosine[3] = dot(r.hinge(HingeId::D).axis, e4_tripod);
+  g.cosine[4] = dot(r.hinge(HingeId::A4).axis, m4_base);
+  g.u = U * p.sign;
+  if (g.line) {
+    // the rates per unit s: dl = J dq
+    const TV dp{alpha.x, alpha.y, alpha.z};
+    g.dl[0] = e1.x * dp.x + e1.y * dp.y + e1.z * dp.z + J14 * p.dphi;
+    g.dl[1] = e2.x * dp.x + e2.y * dp.y + e2.z * dp.z;
+    g.dl[2] = e3.x * dp.x + e3.y * dp.y + e3.z * dp.z;
+    g.dl[3] = -(ca * (Enc(OA) * k.R * p.dphi)) * inv4;
+  }
+}
+
+// the geometry over the sub-interval whose timing models are tm
+void geometry(const Path& p, const TimingTM& tm, Geo& g) {
+  const Consts& k = p.k;
+  const double OA = k.OA, OB = k.OB;
+  const TM& S = tm.s;
+  const Enc& h = S.h;
+  g.s1 = tm.s1, g.s2 = tm.s2;
+  g.line = !p.link_space;
+  if (p.link_space) {
+    TM d[4];
+    for (int i = 0; i < 4; ++i) {
+      g.l[i] = S * p.d[i] + p.l0[i];
+      g.dl[i] = constant(Enc(p.d[i]), h);
+      d[i] = g.dl[i];
+    }
+    const TM* L = g.l;
+    // forward kinematics (kinematics.cpp), and its derivatives in s (l'' = 0)
+    const Enc inv_4OB = Enc(1.0) / Enc(4 * OB), inv_2OB = Enc(1.0) / Enc(2 * OB), inv_2OA = Enc(1.0) / Enc(2 * OA);
+    const TM x = (sqr(L[2]) - sqr(L[1])) * inv_4OB;
+    const TM m2 = (sqr(L[1]) + sqr(L[2])) * 0.5 - k.OB2;
+    const TM v = (m2 + k.OA2 - sqr(L[0])) * inv_2OA;
+    const TM u2 = m2 - sqr(x) - sqr(v);
+    const TM sa = (k.c_l4 - sqr(L[3])) * k.inv_2OA_R;
+    const TM ca2 = 1.0 - sqr(sa);
+    g.exists = u2.r, g.exists2 = ca2.r;
+    const TM U = sqrt(u2) * p.sign, ca = sqrt(ca2);
+    const TM sphi = ca * k.sin_psi + sa * k.cos_psi, cphi = ca * k.cos_psi - sa * k.sin_psi;
+    const TM x1 = (L[2] * p.d[2] - L[1] * p.d[1]) * inv_2OB;
+    const TM m21 = L[1] * p.d[1] + L[2] * p.d[2];
+    const TM v1 = (m21 - 2.0 * L[0] * p.d[0]) * inv_2OA;
+    const TM u21 = m21 - 2.0 * x * x1 - 2.0 * v * v1;
+    const TM inv_U = inv(U);
+    const TM U1 = u21 * inv_U * 0.5;
+    const Enc x2 = (sqr(Enc(p.d[2])) - sqr(Enc(p.d[1]))) * inv_2OB;
+    const Enc m22 = sqr(Enc(p.d[1])) + sqr(Enc(p.d[2]));
+    const Enc v2 = (m22 - 2.0 * sqr(Enc(p.d[0]))) * inv_2OA;
+    const TM u22 = m22 - 2.0 * sqr(x1) - 2.0 * x * x2 - 2.0 * sqr(v1) - 2.0 * v * v2;
+    const TM U2 = (u22 * 0.5 - sqr(U1)) * inv_U;
+    const TM sa1 = L[3] * (-2.0 * p.d[3]) * k.inv_2OA_R;
+    const Enc sa2 = Enc(-2.0) * sqr(Enc(p.d[3])) * k.inv_2OA_R;
+    const TM inv_ca = inv(ca);
+    const TM phi1 = sa1 * inv_ca;
+    const TM phi2 = (sa * sqr(phi1) + sa2) * inv_ca;
+    // the gripper's acceleration in base coordinates: a = alpha s'' + beta s'^2 (the base turns about x)
+    const TV alpha{x1, U1 - phi1 * v, v1 + phi1 * U};
+    const TV beta{constant(x2, h), U2 - 2.0 * phi1 * v1 - phi2 * v - sqr(phi1) * U,
+                  v2 + 2.0 * phi1 * U1 + phi2 * U - sqr(phi1) * v};
+    forces_and_hinges(p, x, U, v, sphi, cphi, sa, ca, alpha, beta, phi1, phi2, g);
+  } else {
+    const Pose& q0 = p.q0;
+    const TM x = S * p.dx + q0.p_OM.x(), y = S * p.dy + q0.p_OM.y(), z = S * p.dz + q0.p_OM.z();
+    const TM phi = S * p.dphi + q0.phi;
+    const TM sphi = sin(phi), cphi = cos(phi);
+    const TM U = y * cphi + z * sphi, V = z * cphi - y * sphi;
+    const TM sa = sphi * k.cos_psi - cphi * k.sin_psi, ca = cphi * k.cos_psi + sphi * k.sin_psi;
+    const TM yz2 = sqr(y) + sqr(z);
+    g.l[0] = sqrt(sqr(x) + yz2 + k.OA2 - 2.0 * OA * V);
+    g.l[1] = sqrt(sqr(x - OB) + yz2);
+    g.l[2] = sqrt(sqr(x + OB) + yz2);
+    g.l[3] = sqrt(k.c_l4 - sa * k.two_OA_R);
+    const TM zero = constant(Enc(0.0), h);
+    const TV alpha{constant(Enc(p.dx), h), cphi * p.dy + sphi * p.dz, cphi * p.dz - sphi * p.dy};
+    const TV beta{zero, zero, zero};
+    forces_and_hinges(p, x, U, V, sphi, cphi, sa, ca, alpha, beta, constant(Enc(p.dphi), h), zero, g);
+  }
+}
+
+// one limit's state on a sub-interval
+struct Finding {
+  int state = 0;  // 0 kept for certain, 1 open, 2 broken for certain
+  K kind = K::pose;
+  int link = 0;
+  HingeId hinge = HingeId::A;
+  double amount = 0;  // broken: the least excess
+};
+
+// merges a limit: broken wins over open, open over kept
+void note(Finding& f, int state, K kind, int link, HingeId h, double amount) {
+  if (state > f.state) f = {state, kind, link, h, amount};
+}
+
+// value within [lo, hi]: kept when its bounds are, broken when they are wholly outside
+void range_limit(Finding& f, const Enc& v, double lo, double hi, K below, K above, int link) {
+  if (v.lo >= lo && v.hi <= hi) return;
+  if (v.hi < lo) return note(f, 2, below, link, HingeId::A, lo - v.hi);
+  if (v.lo > hi) return note(f, 2, above, link, HingeId::A, v.lo - hi);
+  note(f, 1, below, link, HingeId::A, 0);
+}
+
+// every limit on a sub-interval with geometry g, at the timing scale k1 = ds/dt per ds/dv, k2 its square
+Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2) {
+  const Robot& r = *p.r;
+  const RobotSpec& sp = r.spec;
+  Finding f;
+  // a pose: assemblable (link-space) and not singular
+  if (g.exists.hi <= 0 || g.exists2.hi <= 0) return note(f, 2, K::pose, 0, HingeId::A, 0), f;
+  if (!(g.exists.lo > 0 && g.exists2.lo > 0)) note(f, 1, K::pose, 0, HingeId::A, 0);
+  const double thr = sp.singularity_threshold;
+  const Enc det = abs(g.det.r), tilt = abs(g.tilt.r);
+  if (det.hi < thr || tilt.hi < thr) return note(f, 2, K::pose, 0, HingeId::A, 0), f;
+  if (!(det.lo >= thr && tilt.lo >= thr)) note(f, 1, K::pose, 0, HingeId::A, 0);
+  if (g.line) {
+    if (g.u.r.hi < 0) return note(f, 2, K::assembly, 0, HingeId::A, -g.u.r.hi), f;
+    if (!(g.u.r.lo >= 0)) note(f, 1, K::assembly, 0, HingeId::A, 0);
+  }
+  for (int i = 0; i < 4; ++i) range_limit(f, g.l[i].r, sp.length[i].min, sp.length[i].max, K::too_short, K::too_long, i + 1);
+  if (sp.hinge_limits)
+    for (int h = 0; h < kHingeCount; ++h) {
+      const auto id = static_cast<HingeId>(h);
+      if (!r.hinge_active(id)) continue;
+      const double cmin = r.hinge(id).cos_half_angle;
+      const Enc& cs = g.cosine[h].r;
+      if (cs.hi < cmin) note(f, 2, K::hinge, hinge_link(id), id, std::acos(std::clamp(cs.hi, -1.0, 1.0)) - r.hinge(id).half_angle);
+      else if (!(cs.lo >= cmin)) note(f, 1, K::hinge, hinge_link(id), id, 0);
+    }
+  if (f.state == 2) return f;
+  // rates and forces
+  const TM sd = g.s1 * k1, sdd = g.s2 * k2, sd2 = sqr(sd);
+  const double Fmax = sp.force_max, vu = sp.speed_unloaded, vf = sp.speed_full_load;
+  for (int i = 0; i < 4; ++i) {
+    const TM ld = g.dl[i] * sd;
+    const TM F = g.a[i] * sdd + g.b[i] * sd2 + g.c[i];
+    const Enc& Fr = F.r;
+    if (Fr.lo > Fmax) note(f, 2, K::force, i + 1, HingeId::A, Fr.lo - Fmax);
+    else if (Fr.hi < -Fmax) note(f, 2, K::force, i + 1, HingeId::A, -Fmax - Fr.hi);
+    else if (!(Fr.lo >= -Fmax && Fr.hi <= Fmax)) note(f, 1, K::force, i + 1, HingeId::A, 0);
+    // the load-dependent speed limit (speed_limit): against = F sign(ld)
+    Enc margin;
+    const Enc& ldr = ld.r;
+    if (ldr.lo > 0 || ldr.hi < 0) {
+      const double sg = ldr.lo > 0 ? 1 : -1;
+      const TM against = F * sg, speed = ld * sg;
+      if (against.r.hi <= 0) {
+        margin = Enc(vu) - speed.r;  // the load helps: the unloaded speed
+      } else if (against.r.lo >= 0 && against.r.hi <= Fmax) {
+        margin = (vu - against * p.k.kF - speed).r;  // smooth: the linear fall with the load
+      } else {
+        const Enc load = clamp(against.r / Enc(Fmax), 0.0, 1.0);
+        margin = Enc(vu) - (Enc(vu) - Enc(vf)) * load - speed.r;
+      }
+    } else {
+      // the rate may vanish here: the worst load is |F|, the speed at most |ld|
+      const Enc load = clamp(abs(Fr) / Enc(Fmax), 0.0, 1.0);
+      margin = Enc(vu) - (Enc(vu) - Enc(vf)) * load - abs(ldr);
+      margin.hi = Enc::up(vu);
+    }
+    if (margin.hi < 0) note(f, 2, K::speed, i + 1, HingeId::A, -margin.hi);
+    else if (!(margin.lo >= 0)) note(f, 1, K::speed, i + 1, HingeId::A, 0);
+  }
+  return f;
+}
+
+struct Checker {
+  Path p;
+  const Trajectory* tr;
+  Enc k1, k2;
+
+  // the timing models over [va, vb]; for the fastest law v is time and the sub-interval lies in one
+  // of the table's segments (seg)
+  TimingTM timing(double va, double vb, size_t seg) const {
+    const double m = va == vb ? va : 0.5 * va + 0.5 * vb;
+    const Enc h{Enc::down(va - m), Enc::up(vb - m)};
+    const TM v{Enc(m), Enc(1.0), Enc(va, vb), h};
+    if (p.law == Law::fastest) return table_model(tr->timing(), seg, v);
+    TimingTM tm = timing_model(p.law, v);
+    // s rises on [0, 1]: its bounds are its values at the ends
+    if (va != vb) {
+      const TimingTM a = timing_model(p.law, {Enc(va), Enc(1.0), Enc(va), Enc(0.0)});
+      const TimingTM b = timing_model(p.law, {Enc(vb), Enc(1.0), Enc(vb), Enc(0.0)});
+      tm.s.r = intersect(tm.s.r, Enc(a.s.r.lo, b.s.r.hi));
+    }
+    return tm;
+  }
+  Finding at(double va, double vb, size_t seg) const {
+    Geo g;
+    geometry(p, timing(va, vb, seg), g);
+    return check(p, g, k1, k2);
+  }
+};
+
+}  // namespace
+
+const char* verdict_name(Certificate::Verdict v) {
+  switch (v) {
+    case Certificate::Verdict::feasible: return "feasible";
+    case Certificate::Verdict::infeasible: return "infeasible";
+    case Certificate::Verdict::undecided: return "undecided";
+  }
+  return "?";
+}
+
+std::string describe(const Certificate& c) {
+  char buf[240];
+  switch (c.verdict) {
+    case Certificate::Verdict::feasible:
+      std::snprintf(buf, sizeof buf, "certified feasible at every instant (%d sub-intervals)", c.intervals);
+      break;
+    case Certificate::Verdict::undecided:
+      std::snprintf(buf, sizeof buf, "undecided between t = %.9g and %.9g s (%s of link %d), counted infeasible",
+                    c.t, c.t_end, kind_name(c.kind), c.link);
+      break;
+    case Certificate::Verdict::infeasible: {
+      TrajectoryViolation v{c.kind, c.link, c.hinge, c.t, c.t, c.amount};
+      std::snprintf(buf, sizeof buf, "certified infeasible: %s", describe(v).c_str());
+      break;
+    }
+  }
+  return buf;
+}
+
+namespace {
+
+void set_up(Checker& ck, const Robot& r, const Trajectory& tr, double payload) {
+  Path& p = ck.p;
+  p.r = &r;
+  p.law = tr.law();
+  p.link_space = p.law == Law::link_sine || p.law == Law::fastest;
+  p.T = tr.duration();
+  p.k = consts(r, payload);
+  p.sign = r.spec.assembly == Branch::working ? 1 : -1;
+  p.l0 = tr.l0();
+  for (int i = 0; i < 4; ++i) p.d[i] = tr.lk()[i] - tr.l0()[i];
+  p.q0 = tr.q0();
+  p.dx = tr.qk().p_OM.x() - tr.q0().p_OM.x(), p.dy = tr.qk().p_OM.y() - tr.q0().p_OM.y();
+  p.dz = tr.qk().p_OM.z() - tr.q0().p_OM.z(), p.dphi = tr.qk().phi - tr.q0().phi;
+  ck.tr = &tr;
+  // the variable: tau = t / T, or the time itself for the fastest law's table
+  if (p.law == Law::fastest) {
+    ck.k1 = ck.k2 = Enc(1.0);
+  } else {
+    ck.k1 = Enc(1.0) / Enc(p.T);
+    ck.k2 = sqr(ck.k1);
+  }
+}
+
+MoveBounds::B pair(const Enc& e) { return {e.lo, e.hi}; }
+
+}  // namespace
+
+MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t0, double t1) {
+  Checker ck;
+  set_up(ck, r, tr, payload);
+  const Path& p = ck.p;
+  MoveBounds out{};
+  bool first = true;
+  auto add = [&](double va, double vb, size_t seg) {
+    Geo g;
+    geometry(p, ck.timing(va, vb, seg), g);
+    const TM sd = g.s1 * ck.k1, sdd = g.s2 * ck.k2, sd2 = sqr(sd);
+    auto put = [&](MoveBounds::B& b, const Enc& e) {
+      b = first ? pair(e) : MoveBounds::B{std::min(b[0], e.lo), std::max(b[1], e.hi)};
+    };
+    for (int i = 0; i < 4; ++i) {
+      put(out.l[i], g.l[i].r);
+      put(out.ld[i], (g.dl[i] * sd).r);
+      put(out.F[i], (g.a[i] * sdd + g.b[i] * sd2 + g.c[i]).r);
+    }
+    for (int h = 0; h < kHingeCount; ++h) put(out.cosine[h], g.cosine[h].r);
+    put(out.u, g.u.r);
+    put(out.det, g.det.r);
+    put(out.tilt, g.tilt.r);
+    first = false;
+  };
+  if (p.law == Law::fastest) {
+    const auto& t = tr.timing().t;
+    for (size_t k = 0; k + 1 < t.size(); ++k)
+      if (t[k + 1] >= t0 && t[k] <= t1 && t[k + 1] > t[k]) add(std::max(t0, t[k]), std::min(t1, t[k + 1]), k);
+  } else {
+    add(std::max(0.0, Enc::down(t0 / p.T)), std::min(1.0, Enc::up(t1 / p.T)), 0);
+  }
+  return out;
+}
+
+Certificate certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt) {
+  Checker ck;
+  set_up(ck, r, tr, payload);
+  const Path& p = ck.p;
+  Certificate cert;
+  if (!(p.T > 0) || !std::isfinite(p.T) || !(payload >= 0)) {
+    cert.verdict = Certificate::Verdict::undecided;
+    return cert;
+  }
+  const bool table = p.law == Law::fastest;
+  const double to_time = table ? 1.0 : p.T;
+  struct Item {
+    double a, b;
+    size_t seg;
+  };
+  std::vector<Item> stack;
+  if (table) {
+    const auto& t = tr.timing().t;
+    for (size_t k = t.size() - 1; k-- > 0;)
+      if (t[k + 1] > t[k]) stack.push_back({t[k], t[k + 1], k});
+  } else {
+    const int n = std::max(1, opt.initial);
+    for (int k = n; k-- > 0;) stack.push_back({static_cast<double>(k) / n, static_cast<double>(k + 1) / n, 0});
+  }
+  bool open = false;
+  while (!stack.empty()) {
+    const Item it = stack.back();
+    stack.pop_back();
+    ++cert.intervals;
+    const Finding f = ck.at(it.a, it.b, it.seg);
+    if (f.state == 0) continue;
+    const double m = 0.5 * it.a + 0.5 * it.b;
+    const Finding fm = f.state == 2 ? f : ck.at(m, m, it.seg);
+    if (fm.state == 2) {
+      cert.verdict = Certificate::Verdict::infeasible;
+      cert.kind = fm.kind, cert.link = fm.link, cert.hinge = fm.hinge, cert.amount = fm.amount;
+      cert.t = cert.t_end = m * to_time;
+      return cert;
+    }
+    if (it.b - it.a <= opt.min_width * (table ? p.T : 1.0) || cert.intervals >= opt.max_intervals) {
+      if (!open) cert.kind = f.kind, cert.link = f.link, cert.hinge = f.hinge, cert.t = it.a * to_time, cert.t_end = it.b * to_time;
+      open = true;
+      if (cert.intervals >= opt.max_intervals) break;
+      continue;
+    }
+    stack.push_back({m, it.b, it.seg});
+    stack.push_back({it.a, m, it.seg});
+  }
+  cert.verdict = open ? Certificate::Verdict::undecided : Certificate::Verdict::feasible;
+  return cert;
+}
+
+}  // namespace tripod

@@ -1,0 +1,253 @@
+// The certified whole-move check (certify.hpp) against what it certifies: the rounding of its interval
+// arithmetic against long double, its bounds against the move's own samples (Trajectory::at, dynamics,
+// limits: the per-sample reference code), and its verdicts against dense sampling around every peak.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "../src/enclosure.hpp"
+#include "test_util.hpp"
+#include "tripod/certify.hpp"
+#include "tripod/planner.hpp"
+
+using namespace tripod;
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// the reference: one instant of a move, by the per-sample code
+
+struct Margins {
+  bool ok = false;                       // a pose, not singular, finite forces
+  std::array<double, 4> l{}, ld{}, F{};
+  std::array<double, kHingeCount> cosine{};
+  double u = 0, measure = 0;
+  // every limit's margin (>= 0 kept), and which kind it is
+  struct M {
+    TrajectoryViolation::Kind kind;
+    int link;
+    double value;
+  };
+  std::vector<M> margins;
+};
+
+Margins at(const Robot& r, const Trajectory& tr, double payload, double t) {
+  using K = TrajectoryViolation::Kind;
+  Margins m;
+  LinkFrame f;
+  const MotionState s = tr.at(t, &f);
+  if (!s.ok) return m;
+  auto F = inverse_dynamics(r, f, s.qdd, payload);
+  if (!F) return m;
+  m.ok = true;
+  const auto cs = hinge_cosines(r, f);
+  m.u = s.q.p_OM.y() * std::cos(s.q.phi) + s.q.p_OM.z() * std::sin(s.q.phi);
+  m.measure = f.sing.measure;
+  for (int h = 0; h < kHingeCount; ++h) m.cosine[h] = cs[h];
+  for (int i = 0; i < 4; ++i) {
+    m.l[i] = s.l[i], m.ld[i] = s.ld[i], m.F[i] = (*F)[i];
+    m.margins.push_back({K::too_short, i + 1, s.l[i] - r.spec.length[i].min});
+    m.margins.push_back({K::too_long, i + 1, r.spec.length[i].max - s.l[i]});
+    m.margins.push_back({K::speed, i + 1, speed_limit(r, (*F)[i], s.ld[i]) - std::abs(s.ld[i])});
+    m.margins.push_back({K::force, i + 1, r.spec.force_max - std::abs((*F)[i])});
+  }
+  if (r.spec.hinge_limits)
+    for (int h = 0; h < kHingeCount; ++h)
+      if (r.hinge_active(static_cast<HingeId>(h)))
+        m.margins.push_back({K::hinge, hinge_link(static_cast<HingeId>(h)), cs[h] - r.spec.hinge[h].cos_half_angle});
+  m.margins.push_back({K::assembly, 0, m.u});
+  m.margins.push_back({K::pose, 0, m.measure - r.spec.singularity_threshold});
+  return m;
+}
+
+// The least margin of every limit over the move: on a grid of `coarse` [s], then at 1e-5 s over two
+// grid steps either side of every local minimum of every margin (and of the rates' peaks). Reports
+// the worst (value < 0: broken), its instant and its kind.
+struct Dense {
+  double worst = 1e300, t = 0;
+  TrajectoryViolation::Kind kind = TrajectoryViolation::Kind::pose;
+  int link = 0;
+  int samples = 0;
+};
+Dense dense(const Robot& r, const Trajectory& tr, double payload, double coarse = 1e-3) {
+  Dense d;
+  const double T = tr.duration();
+  const int n = std::max(2, static_cast<int>(std::ceil(T / coarse)));
+  std::vector<Margins> grid(n + 1);
+  auto take = [&](const Margins& m, double t) {
+    ++d.samples;
+    if (!m.ok) {
+      if (d.worst > -1) d.worst = -1, d.t = t, d.kind = TrajectoryViolation::Kind::pose, d.link = 0;
+      return;
+    }
+    for (const auto& x : m.margins)
+      if (x.value < d.worst) d.worst = x.value, d.t = t, d.kind = x.kind, d.link = x.link;
+  };
+  for (int k = 0; k <= n; ++k) {
+    const double t = std::min(T, k * T / n);
+    grid[k] = at(r, tr, payload, t);
+    take(grid[k], t);
+  }
+  // the local minima of each margin on the grid
+  const size_t count = grid[0].margins.size();
+  std::vector<int> around;
+  for (int k = 0; k <= n; ++k) {
+    if (!grid[k].ok || grid[k].margins.size() != count) {
+      around.push_back(k);
+      continue;
+    }
+    for (size_t j = 0; j < count; ++j) {
+      const double v = grid[k].margins[j].value;
+      const bool left = k == 0 || !grid[k - 1].ok || grid[k - 1].margins[j].value >= v;
+      const bool right = k == n || !grid[k + 1].ok || grid[k + 1].margins[j].value >= v;
+      if (left && right) {
+        around.push_back(k);
+        break;
+      }
+    }
+  }
+  std::sort(around.begin(), around.end());
+  around.erase(std::unique(around.begin(), around.end()), around.end());
+  const double step = 1e-5;
+  for (int k : around) {
+    const double a = std::max(0.0, (k - 2) * T / n), b = std::min(T, (k + 2) * T / n);
+    for (double t = a; t <= b; t += step) take(at(r, tr, payload, t), t);
+  }
+  return d;
+}
+
+// ---------------------------------------------------------------------------------------------
+// seeded moves: a start inside the service area and a target a short way off
+
+struct Move {
+  Lengths l0;
+  Vec3 target;
+  double payload;
+};
+std::vector<Move> moves(const Robot& r, int count, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  const auto poses = test::sample_poses(r, 4 * count, seed);
+  std::uniform_real_distribution<double> u(-1, 1), load(0, 15);
+  std::vector<Move> out;
+  for (size_t k = 0; k < poses.size() && static_cast<int>(out.size()) < count; ++k) {
+    const Vec3 step(u(rng), u(rng), u(rng));
+    const Vec3 target = poses[k].p_OM + 0.35 * step;
+    const double payload = load(rng);
+    // keep the moves whose target the machine reaches and holds with the payload
+    PositioningOptions po;
+    po.hold_payload = payload;
+    auto pos = position(r, inverse_kinematics(r, poses[k]), target, po);
+    if (!pos || !pos->reachable) continue;
+    out.push_back({inverse_kinematics(r, poses[k]), target, payload});
+  }
+  return out;
+}
+
+Trajectory make(const Robot& r, const Plan& p, double T) {
+  if (p.law == Law::link_sine) return Trajectory::link_space(r, p.l0, p.lk, T);
+  return Trajectory::line(r, p.law, p.q0, p.qk, T);
+}
+
+const Law kLaws[] = {Law::link_sine, Law::line_cubic, Law::line_soft};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+TEST(Enclosure, ContainsTheExactResults) {
+  using detail::Enc;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-3, 3), e(-20, 20);
+  auto draw = [&] { return u(rng) * std::pow(10.0, std::round(e(rng)) / 4); };
+  auto holds = [](const Enc& x, long double v) { return x.lo <= v && v <= x.hi; };
+  int missed_plain = 0;
+  for (int k = 0; k < 20000; ++k) {
+    const double a = draw(), b = draw(), c = std::abs(draw());
+    const long double A = a, B = b, C = c;
+    ASSERT_TRUE(holds(Enc(a) + Enc(b), A + B)) << a << " + " << b;
+    ASSERT_TRUE(holds(Enc(a) - Enc(b), A - B)) << a << " - " << b;
+    ASSERT_TRUE(holds(Enc(a) * Enc(b), A * B)) << a << " * " << b;
+    ASSERT_TRUE(holds(Enc(a) / Enc(b), A / B)) << a << " / " << b;
+    ASSERT_TRUE(holds(sqrt(Enc(c)), std::sqrt(C))) << "sqrt " << c;
+    ASSERT_TRUE(holds(sqr(Enc(a)), A * A)) << a;
+    const double x = u(rng) * 4;
+    ASSERT_TRUE(holds(sin(Enc(x)), std::sin(static_cast<long double>(x)))) << "sin " << x;
+    ASSERT_TRUE(holds(cos(Enc(x)), std::cos(static_cast<long double>(x)))) << "cos " << x;
+    // over an interval: the interval's values at random points inside
+    const Enc I{std::min(a, b), std::max(a, b)};
+    const Enc J{-std::abs(c) - 1, std::abs(c) + 1};
+    for (int j = 0; j < 4; ++j) {
+      // points of the intervals (long double sums of far-apart doubles round: kept inside)
+      const long double p = std::clamp<long double>(I.lo + (static_cast<long double>(I.hi) - I.lo) * (j / 3.0L), I.lo, I.hi);
+      const long double q = std::clamp<long double>(J.lo + (static_cast<long double>(J.hi) - J.lo) * (j / 3.0L), J.lo, J.hi);
+      ASSERT_TRUE(holds(I * J, p * q));
+      ASSERT_TRUE(holds(sqr(I), p * p));
+      ASSERT_TRUE(holds(abs(I), std::fabs(p)));
+      const double x1 = x + 2.1;
+      const long double w = std::min<long double>(x + j * 0.7L, x1);
+      ASSERT_TRUE(holds(sin(Enc(x, x1)), std::sin(w))) << x << " " << j;
+      ASSERT_TRUE(holds(cos(Enc(x, x1)), std::cos(w))) << x << " " << j;
+    }
+    // what the outward rounding is for: the nearest double misses the exact result
+    missed_plain += static_cast<long double>(a * b) != A * B;
+  }
+  EXPECT_GT(missed_plain, 1000);
+  // an interval holding 0 divides into everything; a NaN stays unknown
+  EXPECT_EQ((Enc(1.0) / Enc(-1.0, 1.0)).lo, -INFINITY);
+  EXPECT_FALSE(sqrt(Enc(NAN, NAN)).lo >= 0);
+}
+
+// every sample of the move within the bounds of any sub-interval that holds it; narrow sub-intervals
+// give narrow bounds
+TEST(Certify, BoundsHoldEverySampleOfTheirSubInterval) {
+  const Robot& r = test::paper_robot();
+  const auto ms = moves(r, 12, 3);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u01(0, 1);
+  int checked = 0;
+  double worst_ratio = 0;
+  for (const Move& mv : ms)
+    for (Law law : kLaws) {
+      PlanOptions o;
+      o.law = law, o.payload = mv.payload, o.T = 4 + 12 * u01(rng), o.find_least_T = false;
+      auto p = plan(r, mv.l0, mv.target, o);
+      ASSERT_TRUE(p.ok());
+      const Trajectory& tr = p->trajectory;
+      const double T = tr.duration();
+      for (int k = 0; k < 6; ++k) {
+        const double w = T * std::pow(10.0, -4 * u01(rng));  // widths from T down to 1e-4 T
+        const double t0 = (T - w) * u01(rng), t1 = t0 + w;
+        const MoveBounds b = bounds(r, tr, mv.payload, t0, t1);
+        double spread_F = 0, lo_F = 1e300, hi_F = -1e300;
+        for (int j = 0; j <= 20; ++j) {
+          const double t = t0 + (t1 - t0) * j / 20;
+          const Margins m = at(r, tr, mv.payload, t);
+          ASSERT_TRUE(m.ok);
+          for (int i = 0; i < 4; ++i) {
+            ASSERT_LE(b.l[i][0], m.l[i]) << law_name(law) << " t " << t;
+            ASSERT_GE(b.l[i][1], m.l[i]);
+            ASSERT_LE(b.ld[i][0], m.ld[i]) << law_name(law) << " link " << i + 1 << " t " << t;
+            ASSERT_GE(b.ld[i][1], m.ld[i]) << law_name(law) << " link " << i + 1 << " t " << t;
+            ASSERT_LE(b.F[i][0], m.F[i]) << law_name(law) << " link " << i + 1 << " t " << t;
+            ASSERT_GE(b.F[i][1], m.F[i]) << law_name(law) << " link " << i + 1 << " t " << t;
+          }
+          for (int h = 0; h < kHingeCount; ++h) {
+            ASSERT_LE(b.cosine[h][0], m.cosine[h]) << law_name(law) << " hinge " << h;
+            ASSERT_GE(b.cosine[h][1], m.cosine[h]) << law_name(law) << " hinge " << h;
+          }
+          ASSERT_LE(b.u[0], m.u);
+          ASSERT_GE(b.u[1], m.u);
+          lo_F = std::min(lo_F, m.F[3]), hi_F = std::max(hi_F, m.F[3]);
+          ++checked;
+        }
+        spread_F = hi_F - lo_F;
+        // tightness: over the narrowest sub-intervals the bounds come within a few newtons of the
+        // samples' own spread
+        if (w < 1e-3 * T) worst_ratio = std::max(worst_ratio, (b.F[3][1] - b.F[3][0]) - spread_F);
+      }
+    }
+  EXPECT_GT(checked, 2000);
+  EXPECT_LT(worst_ratio, 1.0) << "N of excess width over a sub-interval of 1e-3 T";
+}
