@@ -270,16 +270,16 @@ void note(Finding& f, int state, K kind, int link, HingeId h, double amount) {
   if (state > f.state) f = {state, kind, link, h, amount};
 }
 
-// value within [lo, hi]: kept when its bounds are, broken when they are wholly outside
-void range_limit(Finding& f, const Enc& v, double lo, double hi, K below, K above, int link) {
-  if (v.lo >= lo && v.hi <= hi) return;
+// value within [lo, hi]: kept when its bounds are (within tol), broken when they are wholly outside
+void range_limit(Finding& f, const Enc& v, double lo, double hi, K below, K above, int link, double tol) {
+  if (v.lo >= lo - tol && v.hi <= hi + tol) return;
   if (v.hi < lo) return note(f, 2, below, link, HingeId::A, lo - v.hi);
   if (v.lo > hi) return note(f, 2, above, link, HingeId::A, v.lo - hi);
   note(f, 1, below, link, HingeId::A, 0);
 }
 
 // every limit on a sub-interval with geometry g, at the timing scale k1 = ds/dt per ds/dv, k2 its square
-Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2) {
+Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2, double tol) {
   const Robot& r = *p.r;
   const RobotSpec& sp = r.spec;
   Finding f;
@@ -292,9 +292,9 @@ Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2) {
   if (!(det.lo >= thr && tilt.lo >= thr)) note(f, 1, K::pose, 0, HingeId::A, 0);
   if (g.line) {
     if (g.u.r.hi < 0) return note(f, 2, K::assembly, 0, HingeId::A, -g.u.r.hi), f;
-    if (!(g.u.r.lo >= 0)) note(f, 1, K::assembly, 0, HingeId::A, 0);
+    if (!(g.u.r.lo >= -tol)) note(f, 1, K::assembly, 0, HingeId::A, 0);
   }
-  for (int i = 0; i < 4; ++i) range_limit(f, g.l[i].r, sp.length[i].min, sp.length[i].max, K::too_short, K::too_long, i + 1);
+  for (int i = 0; i < 4; ++i) range_limit(f, g.l[i].r, sp.length[i].min, sp.length[i].max, K::too_short, K::too_long, i + 1, tol);
   if (sp.hinge_limits)
     for (int h = 0; h < kHingeCount; ++h) {
       const auto id = static_cast<HingeId>(h);
@@ -302,7 +302,7 @@ Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2) {
       const double cmin = r.hinge(id).cos_half_angle;
       const Enc& cs = g.cosine[h].r;
       if (cs.hi < cmin) note(f, 2, K::hinge, hinge_link(id), id, std::acos(std::clamp(cs.hi, -1.0, 1.0)) - r.hinge(id).half_angle);
-      else if (!(cs.lo >= cmin)) note(f, 1, K::hinge, hinge_link(id), id, 0);
+      else if (!(cs.lo >= cmin - tol)) note(f, 1, K::hinge, hinge_link(id), id, 0);
     }
   if (f.state == 2) return f;
   // rates and forces
@@ -314,7 +314,7 @@ Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2) {
     const Enc& Fr = F.r;
     if (Fr.lo > Fmax) note(f, 2, K::force, i + 1, HingeId::A, Fr.lo - Fmax);
     else if (Fr.hi < -Fmax) note(f, 2, K::force, i + 1, HingeId::A, -Fmax - Fr.hi);
-    else if (!(Fr.lo >= -Fmax && Fr.hi <= Fmax)) note(f, 1, K::force, i + 1, HingeId::A, 0);
+    else if (!(Fr.lo >= -Fmax - tol * Fmax && Fr.hi <= Fmax + tol * Fmax)) note(f, 1, K::force, i + 1, HingeId::A, 0);
     // the load-dependent speed limit (speed_limit): against = F sign(ld)
     Enc margin;
     const Enc& ldr = ld.r;
@@ -336,7 +336,7 @@ Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2) {
       margin.hi = Enc::up(vu);
     }
     if (margin.hi < 0) note(f, 2, K::speed, i + 1, HingeId::A, -margin.hi);
-    else if (!(margin.lo >= 0)) note(f, 1, K::speed, i + 1, HingeId::A, 0);
+    else if (!(margin.lo >= -tol)) note(f, 1, K::speed, i + 1, HingeId::A, 0);
   }
   return f;
 }
@@ -345,6 +345,7 @@ struct Checker {
   Path p;
   const Trajectory* tr;
   Enc k1, k2;
+  double tol = 0;
 
   // the timing models over [va, vb]; for the fastest law v is time and the sub-interval lies in one
   // of the table's segments (seg)
@@ -365,7 +366,7 @@ struct Checker {
   Finding at(double va, double vb, size_t seg) const {
     Geo g;
     geometry(p, timing(va, vb, seg), g);
-    return check(p, g, k1, k2);
+    return check(p, g, k1, k2, tol);
   }
 };
 
@@ -465,6 +466,7 @@ MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t
 Certificate certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt) {
   Checker ck;
   set_up(ck, r, tr, payload);
+  ck.tol = opt.tolerance;
   const Path& p = ck.p;
   Certificate cert;
   if (!(p.T > 0) || !std::isfinite(p.T) || !(payload >= 0)) {

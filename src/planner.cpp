@@ -35,32 +35,47 @@ std::string short_reason(const TrajectoryViolation& v) {
 
 }  // namespace
 
-std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, double dt, std::string* note) {
+std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note) {
   if (p.law == Law::fastest) {
     if (note) *note = "the fastest law is its own least duration";
     return p.T;
   }
+  auto certified = [&](double T) { return certify(r, make_trajectory(r, p.law, p, T), payload); };
   // geometry first: a path outside the service area stays outside at every T
-  const Analysis slow = analyse(r, make_trajectory(r, p.law, p, 1e4), payload, 1e4 / 400);
-  for (const auto& v : slow.violations)
-    if (geometric(v)) {
-      if (note) *note = "no duration: the path leaves the service area (" + short_reason(v) + ")";
-      return std::nullopt;
-    }
-  if (!slow.feasible) {
-    if (note) *note = "no duration: even a very slow move breaks a limit (" + short_reason(slow.violations[0]) + ")";
+  const Certificate slow = certified(kMaxDuration);
+  if (!slow.feasible()) {
+    if (!note) return std::nullopt;
+    const TrajectoryViolation v{slow.kind, slow.link, slow.hinge, slow.t, slow.t, slow.amount};
+    if (slow.verdict == Certificate::Verdict::undecided)
+      *note = "no duration certified: even a very slow move is " + describe(slow);
+    else if (geometric(v))
+      *note = "no duration: the path leaves the service area (" + short_reason(v) + ")";
+    else
+      *note = "no duration: even a very slow move breaks a limit (" + short_reason(v) + ")";
     return std::nullopt;
   }
-  auto ok = [&](double T) { return feasible(r, make_trajectory(r, p.law, p, T), payload, std::max(dt, T / 1e5)); };
+  // a bracket: lo infeasible on samples (so for certain: a sample that breaks a limit is a witness),
+  // hi certified. The samples' own least duration starts it: the certified one lies at or above.
+  auto sampled = [&](double T) { return feasible(r, make_trajectory(r, p.law, p, T), payload, T / 400); };
   double hi = 1.0;
-  while (!ok(hi) && hi < 1e4) hi *= 2;
+  while (!sampled(hi) && hi < kMaxDuration) hi = std::min(kMaxDuration, hi * 2);
   double lo = hi / 2;
-  while (ok(lo) && lo > 1e-3) hi = lo, lo /= 2;
-  for (int k = 0; k < 50 && hi - lo > 1e-6 * hi; ++k) {
+  while (sampled(lo) && lo > 1e-3) hi = lo, lo /= 2;
+  for (int k = 0; k < 60 && hi - lo > 1e-4 * hi; ++k) {
     const double m = 0.5 * (lo + hi);
-    (ok(m) ? hi : lo) = m;
+    (sampled(m) ? hi : lo) = m;
   }
-  if (note) *note = "bisection to 1e-6 relative, each trial checked on the plan's samples";
+  // hi up until certified (the samples may pass where the move does not)
+  for (double step = 1e-4; !certified(hi).feasible(); step *= 2) {
+    lo = hi;
+    hi = std::min(kMaxDuration, hi * (1 + step));
+    if (lo >= kMaxDuration) return std::nullopt;  // (not reached: the slowest move is certified)
+  }
+  for (int k = 0; k < 60 && hi - lo > 1e-6 * hi; ++k) {
+    const double m = 0.5 * (lo + hi);
+    (certified(m).feasible() ? hi : lo) = m;
+  }
+  if (note) *note = "certified (every instant) at T; bisection to 1e-6 relative";
   return hi;
 }
 
@@ -140,7 +155,7 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
       p.trajectory = make_trajectory(r, Law::link_sine, p, p.T);
     }
   } else {
-    if (opt.find_least_T || !opt.T) p.least_T = least_feasible_T(r, p, opt.payload, opt.dt, &p.least_T_note);
+    if (opt.find_least_T || !opt.T) p.least_T = least_feasible_T(r, p, opt.payload, &p.least_T_note);
     else p.least_T_note = "not searched";
     p.T_auto = !opt.T;
     if (opt.T) p.T = *opt.T;
@@ -149,7 +164,13 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
     p.trajectory = make_trajectory(r, opt.law, p, p.T);
   }
   p.analysis = analyse(r, p.trajectory, opt.payload, opt.dt);
-  if (!p.T_found) p.analysis.feasible = false;
+  p.certificate = certify(r, p.trajectory, opt.payload);
+  // the verdict is the certificate's; a violation between the samples is shown by its witness
+  if (p.certificate.verdict == Certificate::Verdict::infeasible && p.analysis.violations.empty()) {
+    const Certificate& c = p.certificate;
+    p.analysis.violations.push_back({c.kind, c.link, c.hinge, c.t, c.t, c.amount});
+  }
+  p.analysis.feasible = p.analysis.violations.empty() && p.certificate.feasible() && p.T_found;
   if (opt.law == Law::line_cubic || opt.law == Law::line_soft) p.angles = line_angles(r, p.q0, p.qk);
   return p;
 }

@@ -11,6 +11,12 @@
 //! everywhere, or whose midpoint breaks one for certain, gives a witness; any other is split in two.
 //! Splitting stops at a width of `min_width` (in tau) or after `max_intervals` sub-intervals: what is
 //! left then is undecided, and counts as infeasible.
+//!
+//! Tolerance: a limit counts as kept where its bound lies within `tolerance` of it (in the limit's unit:
+//! m for lengths and the assembly, m/s for speeds, the cosine for hinges; force_max times it for
+//! forces). Without one no move that touches a limit could be certified: the planned ends often lie on
+//! one (positioning's optimum, a rod at its stroke's end), where rounding cannot tell inside from out.
+//! A limit is broken (infeasible) only where it is broken for certain, by any amount.
 
 #include <array>
 #include <string>
@@ -23,6 +29,7 @@ struct CertifyOptions {
   int initial = 8;              //!< equal sub-intervals to start from
   double min_width = 1e-9;      //!< the narrowest sub-interval split further, in tau
   int max_intervals = 200000;   //!< sub-intervals evaluated before the answer is undecided
+  double tolerance = 1e-12;     //!< how far past a limit its bound may reach and count as kept
 };
 
 struct Certificate {

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "tripod/analysis.hpp"
+#include "tripod/certify.hpp"
 #include "tripod/positioning.hpp"
 #include "tripod/topp.hpp"
 
@@ -24,7 +25,7 @@ struct PlanOptions {
   double mu = 0;                    //!< eq. 17's factor (phi_law eq17)
   std::optional<double> T;          //!< duration [s]; nullopt: the least feasible one (auto)
   double payload = 0;               //!< carried mass [kg]
-  double dt = 0.01;                 //!< sampling step of the checks [s]
+  double dt = 0.01;                 //!< sampling step of the figures (analysis) [s]; the checks are certified
   //! Beyond eq. 4: choose the end tilt among those where the links hold the payload at rest within
   //! their force limit (PositioningOptions::hold_payload).
   bool hold_forces = false;
@@ -48,7 +49,10 @@ struct Plan {
   std::optional<double> least_T;    //!< the least feasible duration, if any [s]
   std::string least_T_note;         //!< why there is none, or how it was found
   Trajectory trajectory;
+  //! the figures on samples every dt; analysis.feasible is the certificate's verdict (a violation the
+  //! samples miss is added to analysis.violations from its witness)
   Analysis analysis;
+  Certificate certificate;          //!< the whole move, every instant (certify.hpp)
   std::optional<LineAngles> angles; //!< line laws
   std::optional<ToppResult> topp;   //!< fastest
 };
@@ -64,8 +68,9 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& p_OM, const Pl
 std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const Vec3& from, const Vec3& to, double payload,
                                       double fraction = 1.0);
 
-//! The least T for which the law's trajectory between the same ends is feasible (bisection; the path
-//! does not depend on T, so limits of the service area make every T infeasible: nullopt then).
-std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, double dt, std::string* note);
+//! The least T for which the law's trajectory between the same ends is certified feasible (certify.hpp),
+//! to 1e-6 relative: bisection between a duration that samples show infeasible and one certified. The
+//! path does not depend on T, so limits of the service area make every T infeasible: nullopt then.
+std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note);
 
 }  // namespace tripod
