@@ -284,25 +284,25 @@ Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2, double 
   const RobotSpec& sp = r.spec;
   Finding f;
   // a pose: assemblable (link-space) and not singular
-  if (g.exists.hi <= 0 || g.exists2.hi <= 0) return note(f, 2, K::pose, 0, HingeId::A, 0), f;
-  if (!(g.exists.lo > 0 && g.exists2.lo > 0)) note(f, 1, K::pose, 0, HingeId::A, 0);
+  if (g.exists.hi <= 0 || g.exists2.hi <= 0) return note(f, 2, K::pose, 0, HingeId::A, 0), f;  // RULE(pose)
+  if (!(g.exists.lo > 0 && g.exists2.lo > 0)) note(f, 1, K::pose, 0, HingeId::A, 0);  // RULE(pose)
   const double thr = sp.singularity_threshold;
   const Enc det = abs(g.det.r), tilt = abs(g.tilt.r);
-  if (det.hi < thr || tilt.hi < thr) return note(f, 2, K::pose, 0, HingeId::A, 0), f;
-  if (!(det.lo >= thr && tilt.lo >= thr)) note(f, 1, K::pose, 0, HingeId::A, 0);
+  if (det.hi < thr || tilt.hi < thr) return note(f, 2, K::pose, 0, HingeId::A, 0), f;  // RULE(pose)
+  if (!(det.lo >= thr && tilt.lo >= thr)) note(f, 1, K::pose, 0, HingeId::A, 0);  // RULE(pose)
   if (g.line) {
-    if (g.u.r.hi < 0) return note(f, 2, K::assembly, 0, HingeId::A, -g.u.r.hi), f;
-    if (!(g.u.r.lo >= -tol)) note(f, 1, K::assembly, 0, HingeId::A, 0);
+    if (g.u.r.hi < 0) return note(f, 2, K::assembly, 0, HingeId::A, -g.u.r.hi), f;  // RULE(assembly)
+    if (!(g.u.r.lo >= -tol)) note(f, 1, K::assembly, 0, HingeId::A, 0);  // RULE(assembly)
   }
-  for (int i = 0; i < 4; ++i) range_limit(f, g.l[i].r, sp.length[i].min, sp.length[i].max, K::too_short, K::too_long, i + 1, tol);
+  for (int i = 0; i < 4; ++i) range_limit(f, g.l[i].r, sp.length[i].min, sp.length[i].max, K::too_short, K::too_long, i + 1, tol);  // RULE(length)
   if (sp.hinge_limits)
     for (int h = 0; h < kHingeCount; ++h) {
       const auto id = static_cast<HingeId>(h);
       if (!r.hinge_active(id)) continue;
       const double cmin = r.hinge(id).cos_half_angle;
       const Enc& cs = g.cosine[h].r;
-      if (cs.hi < cmin) note(f, 2, K::hinge, hinge_link(id), id, std::acos(std::clamp(cs.hi, -1.0, 1.0)) - r.hinge(id).half_angle);
-      else if (!(cs.lo >= cmin - tol)) note(f, 1, K::hinge, hinge_link(id), id, 0);
+      if (cs.hi < cmin) note(f, 2, K::hinge, hinge_link(id), id, std::acos(std::clamp(cs.hi, -1.0, 1.0)) - r.hinge(id).half_angle);  // RULE(hinge)
+      if (!(cs.lo >= cmin - tol)) note(f, 1, K::hinge, hinge_link(id), id, 0);  // RULE(hinge)
     }
   if (f.state == 2) return f;
   // rates and forces
@@ -312,9 +312,9 @@ Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2, double 
     const TM ld = g.dl[i] * sd;
     const TM F = g.a[i] * sdd + g.b[i] * sd2 + g.c[i];
     const Enc& Fr = F.r;
-    if (Fr.lo > Fmax) note(f, 2, K::force, i + 1, HingeId::A, Fr.lo - Fmax);
-    else if (Fr.hi < -Fmax) note(f, 2, K::force, i + 1, HingeId::A, -Fmax - Fr.hi);
-    else if (!(Fr.lo >= -Fmax - tol * Fmax && Fr.hi <= Fmax + tol * Fmax)) note(f, 1, K::force, i + 1, HingeId::A, 0);
+    if (Fr.lo > Fmax) note(f, 2, K::force, i + 1, HingeId::A, Fr.lo - Fmax);  // RULE(force)
+    if (Fr.hi < -Fmax) note(f, 2, K::force, i + 1, HingeId::A, -Fmax - Fr.hi);  // RULE(force)
+    if (!(Fr.lo >= -Fmax - tol * Fmax && Fr.hi <= Fmax + tol * Fmax)) note(f, 1, K::force, i + 1, HingeId::A, 0);  // RULE(force)
     // the load-dependent speed limit (speed_limit): against = F sign(ld)
     Enc margin;
     const Enc& ldr = ld.r;
@@ -335,8 +335,8 @@ Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2, double 
       margin = Enc(vu) - (Enc(vu) - Enc(vf)) * load - abs(ldr);
       margin.hi = Enc::up(vu);
     }
-    if (margin.hi < 0) note(f, 2, K::speed, i + 1, HingeId::A, -margin.hi);
-    else if (!(margin.lo >= -tol)) note(f, 1, K::speed, i + 1, HingeId::A, 0);
+    if (margin.hi < 0) note(f, 2, K::speed, i + 1, HingeId::A, -margin.hi);  // RULE(speed)
+    if (!(margin.lo >= -tol)) note(f, 1, K::speed, i + 1, HingeId::A, 0);  // RULE(speed)
   }
   return f;
 }

@@ -64,9 +64,9 @@ Vec4 length_accelerations(const Robot& r, const Pose& q, const Vec4& qd, const V
 
 Trajectory Trajectory::link_space(const Robot& r, const Lengths& l0, const Lengths& lk, double T) {
   Trajectory tr;
-  tr.r_ = &r, tr.law_ = Law::link_sine, tr.T_ = T, tr.l0_ = l0, tr.lk_ = lk;
-  if (auto q = forward_kinematics(r, l0)) tr.q0_ = *q;
-  if (auto q = forward_kinematics(r, lk)) tr.qk_ = *q;
+  tr.r_ = &r, tr.law_ = Law::link_sine, tr.T_ = T, tr.l0_ = l0, tr.lk_ = lk, tr.branch_ = r.spec.assembly;
+  if (auto q = forward_kinematics(r, l0, tr.branch_)) tr.q0_ = *q;
+  if (auto q = forward_kinematics(r, lk, tr.branch_)) tr.qk_ = *q;
   return tr;
 }
 

@@ -51,6 +51,10 @@ target_compile_options(dcu_hostile_test PRIVATE -O1 -g -fno-omit-frame-pointer -
 target_link_options(dcu_hostile_test PRIVATE -fsanitize=address,undefined -fno-sanitize-recover=all)
 target_link_libraries(dcu_hostile_test PRIVATE GTest::gtest_main)
 gtest_discover_tests(dcu_hostile_test DISCOVERY_TIMEOUT 60)
+# each rule of the certified check deleted in turn: some test of certify_test must fail
+add_test(NAME certify_mutations COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/certify_mutations.sh ${CMAKE_SOURCE_DIR}
+         $<TARGET_FILE:tripod_core>)
+set_tests_properties(certify_mutations PROPERTIES TIMEOUT 600)
 # each safety rule deleted in turn: some test of dcu_test must fail
 add_test(NAME safety_mutations COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/safety_mutations.sh ${CMAKE_SOURCE_DIR})
 set_tests_properties(safety_mutations PROPERTIES TIMEOUT 300 ENVIRONMENT SAFETY_MUTATIONS_FILES=core.cpp)

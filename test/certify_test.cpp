@@ -5,7 +5,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <random>
+#include <set>
 
 #include "../src/enclosure.hpp"
 #include "test_util.hpp"
@@ -57,7 +59,7 @@ Margins at(const Robot& r, const Trajectory& tr, double payload, double t) {
     for (int h = 0; h < kHingeCount; ++h)
       if (r.hinge_active(static_cast<HingeId>(h)))
         m.margins.push_back({K::hinge, hinge_link(static_cast<HingeId>(h)), cs[h] - r.spec.hinge[h].cos_half_angle});
-  m.margins.push_back({K::assembly, 0, m.u});
+  m.margins.push_back({K::assembly, 0, r.spec.assembly == Branch::working ? m.u : -m.u});
   m.margins.push_back({K::pose, 0, m.measure - r.spec.singularity_threshold});
   return m;
 }
@@ -128,7 +130,7 @@ struct Move {
 };
 std::vector<Move> moves(const Robot& r, int count, unsigned seed) {
   std::mt19937_64 rng(seed);
-  const auto poses = test::sample_poses(r, 4 * count, seed);
+  const auto poses = test::sample_poses(r, 10 * count, seed);
   std::uniform_real_distribution<double> u(-1, 1), load(0, 15);
   std::vector<Move> out;
   for (size_t k = 0; k < poses.size() && static_cast<int>(out.size()) < count; ++k) {
@@ -140,6 +142,9 @@ std::vector<Move> moves(const Robot& r, int count, unsigned seed) {
     po.hold_payload = payload;
     auto pos = position(r, inverse_kinematics(r, poses[k]), target, po);
     if (!pos || !pos->reachable) continue;
+    // ... from a start that holds it too (a machine at rest there)
+    auto F0 = inverse_dynamics(r, poses[k], Vec4::Zero(), payload);
+    if (!F0 || F0->cwiseAbs().maxCoeff() > 0.9 * r.spec.force_max) continue;
     out.push_back({inverse_kinematics(r, poses[k]), target, payload});
   }
   return out;
@@ -250,4 +255,166 @@ TEST(Certify, BoundsHoldEverySampleOfTheirSubInterval) {
     }
   EXPECT_GT(checked, 2000);
   EXPECT_LT(worst_ratio, 1.0) << "N of excess width over a sub-interval of 1e-3 T";
+}
+
+namespace {
+
+// the limits the move breaks anywhere on the dense samples
+std::set<TrajectoryViolation::Kind> broken(const Robot& r, const Trajectory& tr, double payload, double coarse) {
+  std::set<TrajectoryViolation::Kind> out;
+  const double T = tr.duration();
+  const int n = std::max(2, static_cast<int>(std::ceil(T / coarse)));
+  for (int k = 0; k <= n; ++k) {
+    const Margins m = at(r, tr, payload, std::min(T, k * T / n));
+    if (!m.ok) out.insert(TrajectoryViolation::Kind::pose);
+    for (const auto& x : m.margins)
+      if (x.value < 0) out.insert(x.kind);
+  }
+  return out;
+}
+
+double dense_least_T(const Robot& r, const Plan& p, double payload, double lo, double hi) {
+  // lo: dense samples break a limit; hi: they keep every one
+  for (int k = 0; k < 40 && hi - lo > 1e-7 * hi; ++k) {
+    const double m = 0.5 * (lo + hi);
+    (dense(r, make(r, p, m), payload).worst >= 0 ? hi : lo) = m;
+  }
+  return hi;
+}
+
+}  // namespace
+
+// The study: seeded random moves, each with the three laws at --T auto. Every plan certified
+// feasible keeps every limit on dense samples (1e-5 s around every peak of every margin); the
+// certified least T is never below the dense samples' own and within 0.1 % of it.
+TEST(Certify, TheStudyOfRandomMovesHasNoFalseFeasible) {
+  const Robot& r = test::paper_robot();
+  const auto ms = moves(r, 40, 21);
+  ASSERT_EQ(ms.size(), 40u);
+  int certified = 0, compared = 0, samples = 0;
+  double worst = 1e300, worst_gap = 0;
+  for (size_t k = 0; k < ms.size(); ++k)
+    for (Law law : kLaws) {
+      PlanOptions o;
+      o.law = law, o.payload = ms[k].payload;
+      auto p = plan(r, ms[k].l0, ms[k].target, o);
+      ASSERT_TRUE(p.ok()) << p.error().message;
+      if (!p->certificate.feasible()) {
+        EXPECT_FALSE(p->analysis.feasible);
+        if (getenv("STUDY_WHY")) std::printf("%zu %s: %s / %s\n", k, law_name(law), p->least_T_note.c_str(), describe(p->certificate).c_str());
+        continue;
+      }
+      ++certified;
+      const Dense d = dense(r, p->trajectory, ms[k].payload);
+      samples += d.samples;
+      worst = std::min(worst, d.worst);
+      EXPECT_GE(d.worst, -CertifyOptions{}.tolerance)
+          << "move " << k << " " << law_name(law) << " T " << p->T << ": " << kind_name(d.kind) << " of link " << d.link
+          << " broken by " << -d.worst << " at t = " << d.t;
+      // every fourth: the certified least T against a bisection on the dense samples
+      if (k % 4 == 0) {
+        const double T = *p->least_T;
+        const double Td = dense_least_T(r, *p, ms[k].payload, 0.9 * T, T);
+        EXPECT_GE(T, Td * (1 - 1e-7)) << "move " << k << " " << law_name(law);
+        EXPECT_LE(T, Td * 1.001) << "move " << k << " " << law_name(law);
+        worst_gap = std::max(worst_gap, T / Td - 1);
+        ++compared;
+      }
+    }
+  std::printf("[ study    ] %d of 120 plans certified feasible, %d dense samples, least margin %.3g; least T within %.2g of "
+              "the dense bisection's (%d compared)\n", certified, samples, worst, worst_gap, compared);
+  EXPECT_GE(certified, 100);
+  EXPECT_GE(compared, 25);
+}
+
+// A move built so that its only violation lies strictly between the samples of the old check
+// (dt = 0.01 s): just under the dense samples' least T, the rod-speed peak breaks its limit by a hair
+// where no sample falls. The certificate finds it, with a witness inside that gap.
+TEST(Certify, AViolationBetweenTheSamplesIsFoundWithItsWitness) {
+  const Robot& r = test::paper_robot();
+  const auto ms = moves(r, 40, 21);
+  int found = 0;
+  for (size_t k = 0; k < ms.size() && found < 3; ++k)
+    for (Law law : kLaws) {
+      PlanOptions o;
+      o.law = law, o.payload = ms[k].payload;
+      auto p = plan(r, ms[k].l0, ms[k].target, o);
+      if (!p || !p->certificate.feasible()) continue;
+      const double T = *p->least_T;
+      const double Td = dense_least_T(r, *p, ms[k].payload, 0.9 * T, T);
+      for (double eps : {1e-6, 1e-7, 1e-8}) {
+        const Trajectory tr = make(r, *p, Td * (1 - eps));
+        const Dense d = dense(r, tr, ms[k].payload);
+        if (d.worst >= 0 || !feasible(r, tr, ms[k].payload, 0.01)) continue;
+        // the old check passes, the move breaks a limit: the certificate says so
+        const Certificate c = certify(r, tr, ms[k].payload);
+        ASSERT_EQ(c.verdict, Certificate::Verdict::infeasible) << describe(c);
+        EXPECT_EQ(c.kind, d.kind);
+        // the witness lies strictly between two of the old samples, and the move breaks the limit there
+        const double gap = std::fmod(c.t, 0.01);
+        EXPECT_GT(gap, 1e-9);
+        EXPECT_LT(gap, 0.01 - 1e-9);
+        const Margins m = at(r, tr, ms[k].payload, c.t);
+        double least = 1e300;
+        for (const auto& x : m.margins)
+          if (x.kind == c.kind && x.link == c.link) least = std::min(least, x.value);
+        EXPECT_LT(least, 0) << "at the witness t = " << c.t;
+        EXPECT_GT(c.amount, 0);
+        EXPECT_LE(c.amount, -least * (1 + 1e-6) + 1e-15);
+        ++found;
+        break;
+      }
+      if (found >= 3) break;
+    }
+  EXPECT_EQ(found, 3);
+}
+
+// Each limit on its own: for every kind, a move that dense samples show breaking that limit and no
+// other is certified infeasible for that limit (so no rule of the check can go without a test failing).
+TEST(Certify, EveryLimitIsCheckedOnItsOwn) {
+  using K = TrajectoryViolation::Kind;
+  const Robot& paper = test::paper_robot();
+  RobotSpec near_singular = paper.spec;
+  near_singular.singularity_threshold = 0.35;
+  RobotSpec mirror = paper.spec;
+  mirror.assembly = Branch::mirror;
+  mirror.hinge_limits = false;
+  RobotSpec tight = paper.spec;  // narrower hinge cones
+  for (auto& h : tight.hinge) h.half_angle *= 0.75;
+  const Robot robots[] = {paper, test::without_hinges(paper), *make_robot(tight), *make_robot(near_singular),
+                          *make_robot(mirror)};
+  const auto poses = test::sample_poses(paper, 40, 8);
+  std::map<K, int> found;
+  auto done = [&] {
+    for (K kind : {K::too_short, K::too_long, K::hinge, K::speed, K::force, K::pose, K::assembly})
+      if (found[kind] < 2) return false;
+    return true;
+  };
+  for (const Robot& r : robots)
+    for (size_t k = 0; k + 1 < poses.size() && !done(); ++k)
+      for (double reach : {1.0, 1.8})
+        for (Law law : kLaws)
+        for (double T : {1.5, 6.0, 40.0})
+          for (double payload : {0.0, 60.0}) {
+            // to another pose of the service area, or past it
+            const Pose& a = poses[k];
+            const Pose& e = poses[(k * 7 + 3) % poses.size()];
+            const Pose b{a.p_OM + reach * (e.p_OM - a.p_OM), a.phi + reach * (e.phi - a.phi)};
+            const Trajectory tr = law == Law::link_sine
+                                      ? Trajectory::link_space(r, inverse_kinematics(r, a), inverse_kinematics(r, b), T)
+                                      : Trajectory::line(r, law, a, b, T);
+            const auto kinds = broken(r, tr, payload, 0.02);
+            if (kinds.size() != 1 || found[*kinds.begin()] >= 2) continue;
+            const K kind = *kinds.begin();
+            const Certificate c = certify(r, tr, payload);
+            ASSERT_EQ(c.verdict, Certificate::Verdict::infeasible) << kind_name(kind) << ": " << describe(c);
+            EXPECT_EQ(c.kind, kind) << describe(c);
+            const Margins m = at(r, tr, payload, c.t);
+            bool confirmed = !m.ok;
+            for (const auto& x : m.margins) confirmed |= x.kind == c.kind && x.link == c.link && x.value < 0;
+            EXPECT_TRUE(confirmed) << "the witness " << describe(c);
+            ++found[kind];
+          }
+  for (K kind : {K::too_short, K::too_long, K::hinge, K::speed, K::force, K::pose, K::assembly})
+    EXPECT_GE(found[kind], 1) << "no move breaks only " << kind_name(kind);
 }

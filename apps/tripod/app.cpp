@@ -156,8 +156,15 @@ json plan_json(const Plan& p) {
   for (const auto& t : a.change_times) times.push_back(t);
   std::string reason;
   for (const auto& v : p.positioning.reasons) reason += (reason.empty() ? "" : "; ") + describe(v);
+  const Certificate& c = p.certificate;
+  json cert{{"verdict", verdict_name(c.verdict)}, {"sub_intervals", c.intervals}, {"message", describe(c)}};
+  if (c.verdict == Certificate::Verdict::infeasible)
+    cert.update({{"kind", kind_name(c.kind)}, {"link", c.link}, {"t", c.t}, {"amount", c.amount}});
+  if (c.verdict == Certificate::Verdict::undecided)
+    cert.update({{"kind", kind_name(c.kind)}, {"link", c.link}, {"t", c.t}, {"t_end", c.t_end}});
   json j{{"law", law_name(p.law)},
          {"feasible", a.feasible},
+         {"certificate", cert},
          {"violations", violations_json(a.violations)},
          {"T", p.T_found ? json(p.T) : json(nullptr)},
          {"T_auto", p.T_auto},
@@ -214,6 +221,7 @@ std::string plan_text(const Plan& p) {
   t += fmt("  peak speed   %.4f %.4f %.4f %.4f m/s\n", a.peak_speed[0], a.peak_speed[1], a.peak_speed[2], a.peak_speed[3]);
   t += fmt("  peak force   %.0f %.0f %.0f %.0f N\n", a.peak_force[0], a.peak_force[1], a.peak_force[2], a.peak_force[3]);
   if (p.T_found) t += p.least_T ? fmt("  least feasible T %.3f s\n", *p.least_T) : "  least feasible T: " + p.least_T_note + "\n";
+  if (p.T_found) t += "  " + describe(p.certificate) + "\n";
   for (const auto& v : a.violations) t += "  " + describe(v) + "\n";
   return t;
 }

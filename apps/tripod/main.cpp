@@ -115,7 +115,7 @@ int main(int argc, char** argv) {
   c_plan->add_option("--mu", pl_mu, "eq. 17's factor (default 0 with --phi-law eq17)");
   c_plan->add_option("--T", pl_T, "duration [s] or auto (the least feasible)")->capture_default_str();
   c_plan->add_option("--payload", pl_payload, "carried mass [kg] (default none)");
-  c_plan->add_option("--dt", pl_dt, "sampling step of the checks and the CSV [s]")->capture_default_str();
+  c_plan->add_option("--dt", pl_dt, "sampling step of the CSV and the figures [s] (the checks hold at every instant)")->capture_default_str();
   c_plan->add_option("--csv", pl_csv, "write the trajectory as CSV");
   std::string pl_report;
   c_plan->add_option("--report", pl_report, "write the visual report (HTML) of the move");
@@ -202,7 +202,7 @@ int main(int argc, char** argv) {
   c_run->add_option("--mu", ra.mu, "eq. 17's factor (default 0 with --phi-law eq17)");
   c_run->add_option("--T", ra.T, "duration [s] or auto (the least feasible)")->capture_default_str();
   c_run->add_option("--payload", ra.payload, "carried mass [kg] (default none)");
-  c_run->add_option("--dt", ra.dt, "sampling step of the plan's checks [s]")->capture_default_str();
+  c_run->add_option("--dt", ra.dt, "sampling step of the plan's figures [s] (its checks hold at every instant)")->capture_default_str();
   c_run->add_flag("--hold-forces", ra.hold_forces, "end tilt only where the links hold the payload at rest within their force limit");
   c_run->add_option("--hold-fraction", ra.hold_fraction, "with --hold-forces: within this fraction of the force limit, (0, 1] (default 1)");
   c_run->add_option("--telemetry", ra.telemetry, "the move's telemetry as CSV (docs/protocol.md)");
