@@ -87,8 +87,8 @@ void BM_Volume(benchmark::State& st) {
 }
 BENCHMARK(BM_Volume)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 
-// planning one move at a given T: positioning, the law, the checks over the whole duration
-// (arguments: law, sampling step in ms)
+// planning one move at a given T: positioning, the law, the certified check over the whole duration and
+// the figures on samples (arguments: law, sampling step of the figures in ms)
 void BM_PlanMove(benchmark::State& st) {
   const Lengths l0{1.400, 1.500, 1.352, 0.903};
   PlanOptions o;
@@ -98,6 +98,22 @@ void BM_PlanMove(benchmark::State& st) {
   st.SetLabel(law_name(o.law));
 }
 BENCHMARK(BM_PlanMove)->Args({0, 50})->Args({1, 50})->Args({2, 50})->Args({0, 10})->Unit(benchmark::kMicrosecond);
+
+// the certified check alone (certify.hpp) of the benchmark move at T = 12 s, and at its least feasible
+// T, where the rod speed touches its limit (arguments: law, 0 or 1 for the least T)
+void BM_Certify(benchmark::State& st) {
+  const Lengths l0{1.400, 1.500, 1.352, 0.903};
+  PlanOptions o;
+  o.law = static_cast<Law>(st.range(0));
+  o.payload = 15;
+  if (st.range(1) == 0) o.T = 12.0, o.find_least_T = false;
+  const Plan p = *plan(robot(), l0, Vec3(0.1, 1.4, 0.2), o);
+  Certificate c;
+  for (auto _ : st) benchmark::DoNotOptimize(c = certify(robot(), p.trajectory, 15));
+  st.SetLabel(std::string(law_name(o.law)) + (st.range(1) ? " at the least T, " : " at 12 s, ") +
+              std::to_string(c.intervals) + " sub-intervals");
+}
+BENCHMARK(BM_Certify)->Args({0, 0})->Args({1, 0})->Args({2, 0})->Args({0, 1})->Args({1, 1})->Args({2, 1})->Unit(benchmark::kMicrosecond);
 
 // the checks' block kernel alone: 32 samples of the benchmark move's link-sine law per call, by each
 // instruction set this processor runs (argument: the kernel's index, widest first)
@@ -124,7 +140,7 @@ void BM_SampleBlock(benchmark::State& st) {
 }
 BENCHMARK(BM_SampleBlock)->Arg(0)->Arg(1)->Arg(2)->Arg(3);
 
-// the whole of `tripod plan --T auto`: with the least feasible duration by bisection (dt 0.01 s)
+// the whole of `tripod plan --T auto`: with the certified least feasible duration
 void BM_PlanMoveAutoT(benchmark::State& st) {
   const Lengths l0{1.400, 1.500, 1.352, 0.903};
   PlanOptions o;
@@ -133,7 +149,7 @@ void BM_PlanMoveAutoT(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(plan(robot(), l0, Vec3(0.1, 1.4, 0.2), o));
   st.SetLabel(law_name(o.law));
 }
-BENCHMARK(BM_PlanMoveAutoT)->Arg(0)->Arg(3)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PlanMoveAutoT)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond);
 
 void BM_InverseDynamics(benchmark::State& st) {
   const auto& ps = poses();

@@ -430,6 +430,7 @@ MoveBounds::B pair(const Enc& e) { return {e.lo, e.hi}; }
 }  // namespace
 
 MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t0, double t1) {
+  const detail::FlushTiny flush;
   Checker ck;
   set_up(ck, r, tr, payload);
   const Path& p = ck.p;
@@ -464,6 +465,7 @@ MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t
 }
 
 Certificate certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt) {
+  const detail::FlushTiny flush;
   Checker ck;
   set_up(ck, r, tr, payload);
   ck.tol = opt.tolerance;

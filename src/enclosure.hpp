@@ -4,23 +4,48 @@
 // any reals in its operands.
 //
 // Rounding. IEEE 754 round-to-nearest makes +, -, *, / and sqrt exact to half an ulp. Each bound is
-// moved outward by |x| 2^-51 + 2^-1065 (four half-ulps of a normal number, and far more than the
+// moved outward by |x| 2^-51 + 2^-1022 (four half-ulps of a normal number, and far more than the
 // rounding of a subnormal), so the rounded bound lies beyond the exact one. sin and cos come from the
 // C library, whose error glibc documents as at most 1 ulp (its libm-test-ulps); their bounds move out by
-// |x| 2^-49 + 2^-1065 (eight ulps). The file is compiled without contraction (-ffp-contract=off) and
+// |x| 2^-49 + 2^-1022 (eight ulps). The file is compiled without contraction (-ffp-contract=off) and
 // never under -ffast-math, so the compiler keeps each rounding where it is written.
+//
+// Tiny numbers. Widening an exact zero gives +-2^-1022, and products of such bounds fall below the
+// normal range, where x86 processors take a slow path for every operation. Callers run the arithmetic
+// under FlushTiny (on x86: the SSE unit's flush-to-zero and denormals-are-zero, and round-to-nearest,
+// restored after): a result below 2^-1022 in size then becomes 0, an error under 2^-1022 that the
+// absolute widening covers.
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
 
+#if defined(__SSE2__)
+#include <xmmintrin.h>
+#endif
+
 namespace tripod::detail {
+
+#if defined(__SSE2__)
+class FlushTiny {
+ public:
+  FlushTiny() : saved_(_mm_getcsr()) { _mm_setcsr((saved_ & ~0x6000u) | 0x8040u); }  // RC nearest, FTZ, DAZ
+  ~FlushTiny() { _mm_setcsr(saved_); }
+  FlushTiny(const FlushTiny&) = delete;
+  FlushTiny& operator=(const FlushTiny&) = delete;
+
+ private:
+  unsigned saved_;
+};
+#else
+struct FlushTiny {};  // elsewhere: the same bounds, by the slower path
+#endif
 
 struct Enc {
   double lo = 0, hi = 0;
 
-  static constexpr double kRel = 0x1p-51, kAbs = 0x1p-1065;
+  static constexpr double kRel = 0x1p-51, kAbs = 0x1p-1022;  // kAbs: the least normal number (no slow subnormal arithmetic)
   static double down(double x) { return x - (std::abs(x) * kRel + kAbs); }
   static double up(double x) { return x + (std::abs(x) * kRel + kAbs); }
 

@@ -14,8 +14,8 @@ trap 'rm -rf "$work"' EXIT
 cxx=clang++
 command -v "$cxx" > /dev/null || cxx=clang++-14
 flags=(-std=c++20 -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-math-errno
-       -I"$src/include" -I/usr/include/eigen3)
-core=(robot kinematics limits intervals workspace positioning identify dynamics motion analysis sample_batch topp planner)
+       -ffp-contract=off -I"$src/include" -I/usr/include/eigen3)
+core=(robot kinematics limits intervals workspace positioning identify dynamics motion analysis sample_batch topp planner certify)
 objs=()
 pids=()
 for f in "${core[@]}"; do
