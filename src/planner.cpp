@@ -65,6 +65,9 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
     const double m = 0.5 * (lo + hi);
     (sampled(m) ? hi : lo) = m;
   }
+  // lo down until it is not certified (samples are strict, the certificate keeps a limit within its
+  // tolerance: a move that touches a limit may fail every sample and still be certified)
+  while (lo > 1e-3 && certified(lo).feasible()) hi = lo, lo /= 2;
   // hi up until certified (the samples may pass where the move does not)
   for (double step = 1e-4; !certified(hi).feasible(); step *= 2) {
     lo = hi;
@@ -164,13 +167,19 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
     p.trajectory = make_trajectory(r, opt.law, p, p.T);
   }
   p.analysis = analyse(r, p.trajectory, opt.payload, opt.dt);
-  p.certificate = certify(r, p.trajectory, opt.payload);
-  // the verdict is the certificate's; a violation between the samples is shown by its witness
-  if (p.certificate.verdict == Certificate::Verdict::infeasible && p.analysis.violations.empty()) {
-    const Certificate& c = p.certificate;
+  const CertifyOptions copt;
+  p.certificate = certify(r, p.trajectory, opt.payload, copt);
+  // the verdict is the certificate's: a violation between the samples is shown by its witness, and one
+  // on a sample within the certificate's tolerance (a move that touches a limit) is none
+  const Certificate& c = p.certificate;
+  if (c.verdict == Certificate::Verdict::infeasible && p.analysis.violations.empty())
     p.analysis.violations.push_back({c.kind, c.link, c.hinge, c.t, c.t, c.amount});
-  }
-  p.analysis.feasible = p.analysis.violations.empty() && p.certificate.feasible() && p.T_found;
+  if (c.feasible())
+    std::erase_if(p.analysis.violations, [&](const TrajectoryViolation& v) {
+      const double tol = copt.tolerance * (v.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0);
+      return v.kind != TrajectoryViolation::Kind::pose && v.amount <= tol;
+    });
+  p.analysis.feasible = p.analysis.violations.empty() && c.feasible() && p.T_found;
   if (opt.law == Law::line_cubic || opt.law == Law::line_soft) p.angles = line_angles(r, p.q0, p.qk);
   return p;
 }
