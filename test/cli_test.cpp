@@ -566,6 +566,43 @@ TEST(Cli, EmptyOptionValuesAreRefused) {
   EXPECT_EQ(run("--no-hinge-limits robot").code, 0);
 }
 
+// every flag a command does not use with the chosen law (or mode) is refused, not ignored: the audit
+// of every command's options, one case per rule
+TEST(Cli, FlagsACommandDoesNotUseAreRefused) {
+  const std::string mv = "--from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2";
+  const std::string key = tmpdir() + "/flags.key";
+  ASSERT_EQ(run("keygen --out " + key).code, 0);
+  for (const std::string cmd : {"plan", "simulate"}) {
+    expect_bad(cmd + " " + mv + " --law fastest --T 5", "the fastest law finds its own duration");
+    expect_bad(cmd + " " + mv + " --hold-fraction 0.5", "--hold-fraction needs --hold-forces");
+  }
+  expect_bad("plan " + mv + " --law link-sine --phi-law eq17", "only the line laws");
+  expect_bad("plan " + mv + " --law fastest --phi-law positioning", "only the line laws");
+  expect_bad("plan " + mv + " --law line-cubic --mu 2", "--mu needs --phi-law eq17");
+  const std::string to = " --dcu udp://127.0.0.1:9 --key " + key + " --to 0.1,1.4,0.2";
+  expect_bad("run" + to + " --law fastest --T 5", "the fastest law finds its own duration");
+  expect_bad("run" + to + " --hold-fraction 0.5", "--hold-fraction needs --hold-forces");
+  expect_bad("run" + to + " --law link-sine --phi-law eq17", "only the line laws");
+  expect_bad("run" + to + " --mu 2", "--mu needs --phi-law eq17");
+  expect_bad("pil --to 0.1,1.4,0.2 --key " + key, "go with --pty");
+  expect_bad("pil --to 0.1,1.4,0.2 --law fastest --T 4", "the fastest law finds its own duration");
+  expect_bad("pil --pty " + tmpdir() + "/flags.pty --key " + key + " --law fastest", "go with a move");
+  expect_bad("dcu-sim --key " + key + " --listen udp://127.0.0.1:0 --pty " + tmpdir() + "/flags.pty2", "exactly one of");
+  expect_bad("dynamics --q 0.1,1.4,0.2,0.3 --qdd 0,0,0,0 --F 1,1,1,1", "--qdd excludes --F");
+  expect_bad("workspace --out " + tmpdir() + "/flags.csv", "--out needs --section");
+  expect_bad("workspace --section z=0.2", "--section needs --out");
+  expect_bad("workspace --mesh-n 20", "--mesh-n needs --mesh");
+  expect_bad("--json demo --out " + tmpdir() + "/flags_demo", "demo: --json");
+  expect_bad("--no-hinge-limits keygen --out " + tmpdir() + "/flags2.key", "a key does not depend on the robot");
+  expect_bad("--config " + std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml key-record --key " + key + " --out " +
+                 tmpdir() + "/flags.rec",
+             "a key does not depend on the robot");
+  // nothing was written by the refused commands
+  EXPECT_FALSE(std::filesystem::exists(tmpdir() + "/flags2.key"));
+  EXPECT_FALSE(std::filesystem::exists(tmpdir() + "/flags.rec"));
+  EXPECT_FALSE(std::filesystem::exists(tmpdir() + "/flags_demo"));
+}
+
 TEST(Cli, ReportBadInput) {
   const std::string dir = tmpdir() + "/rep_bad";
   std::filesystem::create_directories(dir);

@@ -263,6 +263,14 @@ int main(int argc, char** argv) {
               if (v.empty()) throw UsageError(o->get_name() + ": an empty value (leave the option out for its default)");
     }
 
+    // a flag that the command does not use is refused, not ignored
+    if (c_demo->parsed() && g.json)
+      throw UsageError("demo: --json: the demo writes its report as text and files (plan, workspace and the others print JSON)");
+    if ((c_keygen->parsed() || c_keyrec->parsed()) && (app.get_option("--config")->count() > 0 || g.no_hinge_limits))
+      throw UsageError(std::string(c_keygen->parsed() ? "keygen" : "key-record") +
+                       ": --config and --no-hinge-limits: a key does not depend on the robot");
+    if (c_ws->parsed() && c_ws->get_option("--mesh-n")->count() > 0 && ws_mesh.empty())
+      throw UsageError("--mesh-n needs --mesh FILE");
     if ((c_plan->parsed() && !pl_report.empty()) || (c_sim->parsed() && !si_report.empty()) || c_demo->parsed())
       require_report_assets();
     if (c_demo->parsed()) return run_demo(g, demo_out);
