@@ -108,8 +108,8 @@ std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const V
 }
 
 Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const PlanOptions& opt) {
-  if (opt.T && !(*opt.T > 0 && *opt.T <= kMaxDuration))
-    return Error{Error::Code::invalid_argument, "T must be positive and at most 1e4 s"};
+  if (opt.T && !(*opt.T >= kMinDuration && *opt.T <= kMaxDuration))
+    return Error{Error::Code::invalid_argument, "T must be within [1e-3, 1e4] s"};
   if (!(opt.dt >= 1e-4 && opt.dt <= 10)) return Error{Error::Code::invalid_argument, "dt must be within [1e-4, 10] s"};
   if (opt.T && *opt.T / opt.dt > 1e6)
     return Error{Error::Code::invalid_argument, "T / dt must be at most 1e6 samples"};

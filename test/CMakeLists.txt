@@ -33,6 +33,12 @@ target_link_libraries(cli_test PRIVATE tripod_io GTest::gtest_main nlohmann_json
 target_compile_definitions(cli_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>")
 add_dependencies(cli_test tripod)
 gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60)
+# the command line under hostile input: every command, mutated robot files, readings and report folders
+add_executable(hostile_cli_test hostile_cli_test.cpp)
+target_link_libraries(hostile_cli_test PRIVATE tripod_io GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(hostile_cli_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>")
+add_dependencies(hostile_cli_test tripod)
+gtest_discover_tests(hostile_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 # the control system as processes: dcu-sim and run over UDP and a pty, through a lossy proxy (udp_proxy)
 add_executable(udp_proxy udp_proxy.cpp)
 add_executable(control_test control_test.cpp)

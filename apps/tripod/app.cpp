@@ -71,7 +71,7 @@ std::optional<double> parse_duration(const std::string& text, Law law) {
   if (text == "auto") return std::nullopt;
   if (law == Law::fastest) throw UsageError("--T: the fastest law finds its own duration (the time-optimal one): leave --T out");
   const double T = parse_number("--T", text);
-  if (T <= 0 || T > kMaxDuration) throw UsageError("--T: expected a duration in (0, 1e4] s or auto");
+  if (!(T >= kMinDuration && T <= kMaxDuration)) throw UsageError("--T: expected a duration in [1e-3, 1e4] s or auto");
   return T;
 }
 

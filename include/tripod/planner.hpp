@@ -16,8 +16,10 @@ namespace tripod {
 //! the optimal tilt of eq. 4 (the mu that does so is reported).
 enum class PhiLaw { eq17, positioning };
 
-//! The longest duration a plan may have [s].
+//! The longest and the shortest duration a plan may have [s] (below a millisecond the rates' 1/T^2
+//! leave any machine's range long before they leave the numbers').
 constexpr double kMaxDuration = 1e4;
+constexpr double kMinDuration = 1e-3;
 
 struct PlanOptions {
   Law law = Law::link_sine;
@@ -58,7 +60,7 @@ struct Plan {
 };
 
 //! Plans a move from lengths l0 to target p_OM. Errors: invalid_argument (non-finite input, l0 that
-//! cannot be assembled, T not in (0, 1e4] s, dt not in [1e-4, 10] s, more than 1e6 samples, payload < 0),
+//! cannot be assembled, T not in [1e-3, 1e4] s, dt not in [1e-4, 10] s, more than 1e6 samples, payload < 0),
 //! and the failures of the fastest law.
 Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& p_OM, const PlanOptions& opt);
 

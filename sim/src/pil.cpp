@@ -34,9 +34,13 @@ Error fail(const std::string& m) { return Error{Error::Code::internal, "pil: " +
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
-int connect_unix(const std::string& path, double timeout) {
+// connects to the socket QEMU serves at path, for up to `timeout` seconds while process `pid` lives
+// (an emulator that cannot start, or exits at once, is not waited for: it is reaped, and pid set to -1)
+int connect_unix(const std::string& path, double timeout, pid_t& pid) {
   const double end = now() + timeout;
   while (now() < end) {
+    if (pid <= 0) return -1;
+    if (waitpid(pid, nullptr, WNOHANG) == pid) return pid = -1, -1;
     const int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
     sockaddr_un a{};
     a.sun_family = AF_UNIX;
@@ -155,10 +159,10 @@ tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const P
     _exit(127);
   }
   if (p->pid_ < 0) return fail("cannot start " + o.qemu);
-  p->plant_ = connect_unix(sock[0], 10);
-  p->host_ = connect_unix(sock[1], 10);
-  p->epos_ = connect_unix(sock[2], 10);
-  p->monitor_ = connect_unix(monitor, 10);
+  p->plant_ = connect_unix(sock[0], 10, p->pid_);
+  if (p->plant_ >= 0) p->host_ = connect_unix(sock[1], 10, p->pid_);
+  if (p->host_ >= 0) p->epos_ = connect_unix(sock[2], 10, p->pid_);
+  if (p->epos_ >= 0) p->monitor_ = connect_unix(monitor, 10, p->pid_);
   if (p->plant_ < 0 || p->host_ < 0 || p->epos_ < 0 || p->monitor_ < 0) {
     std::ifstream l(log);
     std::string first;
