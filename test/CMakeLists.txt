@@ -28,10 +28,13 @@ add_executable(mac_test mac_test.cpp)
 target_link_libraries(mac_test PRIVATE tripod_dcu PkgConfig::SODIUM GTest::gtest_main)
 gtest_discover_tests(mac_test DISCOVERY_TIMEOUT 60)
 
+# fsync that fails, preloaded into the tool by cli_test
+add_library(fail_fsync SHARED fail_fsync.cpp)
 add_executable(cli_test cli_test.cpp)
 target_link_libraries(cli_test PRIVATE tripod_io GTest::gtest_main nlohmann_json::nlohmann_json)
-target_compile_definitions(cli_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>")
-add_dependencies(cli_test tripod)
+target_compile_definitions(cli_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>"
+                                            TRIPOD_FAIL_FSYNC="$<TARGET_FILE:fail_fsync>")
+add_dependencies(cli_test tripod fail_fsync)
 gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60)
 # the command line under hostile input: every command, mutated robot files, readings and report folders
 add_executable(hostile_cli_test hostile_cli_test.cpp)

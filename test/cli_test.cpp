@@ -509,6 +509,14 @@ TEST(Cli, WritesAreCheckedToTheEnd) {
   int files = 0;
   for (const auto& e : std::filesystem::directory_iterator(d)) files += e.path().filename().string().rfind("old.csv", 0) == 0;
   EXPECT_EQ(files, 1);  // no old.csv.XXXXXX left
+  // a write that cannot be made durable (fsync fails) is an error too, and changes nothing
+  const RunResult unsynced = run_prefixed("LD_PRELOAD=" TRIPOD_FAIL_FSYNC " ", "plan " + mv + " --csv " + d + "/old.csv");
+  EXPECT_NE(unsynced.code, 0);
+  EXPECT_NE(unsynced.err.find("cannot write (Input/output error)"), std::string::npos) << unsynced.err;
+  EXPECT_EQ(slurp(d + "/old.csv"), "old\n");
+  files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(d)) files += e.path().filename().string().rfind("old.csv", 0) == 0;
+  EXPECT_EQ(files, 1);
   // a replaced file keeps its mode
   std::filesystem::permissions(d + "/old.csv", std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
   EXPECT_EQ(run("plan " + mv + " --csv " + d + "/old.csv").code, 0);

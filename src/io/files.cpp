@@ -17,7 +17,11 @@
 
 namespace tripod::io {
 
-Outcome<std::string> read_input(const std::string& path, size_t max_bytes) {
+namespace {
+
+// read_input's work; with `line`, only until the first newline (at most kMaxLineBytes of it)
+constexpr size_t kMaxLineBytes = 1 << 20;
+Outcome<std::string> read_checked(const std::string& path, size_t max_bytes, bool line) {
   auto fail = [&](const std::string& why) { return Error{Error::Code::invalid_argument, path + ": " + why}; };
   // O_NONBLOCK: a FIFO's open returns at once (and is refused below instead of waiting for a writer)
   const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
@@ -33,9 +37,10 @@ Outcome<std::string> read_input(const std::string& path, size_t max_bytes) {
     return fail("larger than the " + std::to_string(max_bytes >> 20) + " MiB read limit");
   }
   std::string out;
-  out.resize(size_t(st.st_size));
+  out.resize(line ? std::min(size_t(st.st_size), size_t(65536)) : size_t(st.st_size));
   size_t n = 0;
   for (;;) {
+    if (line && (out.find('\n', 0) < n || n >= kMaxLineBytes)) break;
     if (n == out.size()) {
       if (out.size() > max_bytes) break;
       out.resize(std::min(out.size() + 65536, max_bytes + 1));  // (a file that grows as it is read)
@@ -56,6 +61,10 @@ Outcome<std::string> read_input(const std::string& path, size_t max_bytes) {
   out.resize(n);
   return out;
 }
+
+}  // namespace
+
+Outcome<std::string> read_input(const std::string& path, size_t max_bytes) { return read_checked(path, max_bytes, false); }
 
 namespace {
 bool write_all_fd(int fd, const char* p, size_t n) {
@@ -254,11 +263,10 @@ int Table::index(const std::string& name) const {
 }
 
 Outcome<std::string> first_line(const std::string& path) {
-  auto text = read_input(path, kMaxTableBytes);
+  // the same checks as read_input; only the first line is read
+  auto text = read_checked(path, kMaxTableBytes, true);
   if (!text) return text.error();
-  std::istringstream in(std::move(*text));
-  std::string line;
-  std::getline(in, line);
+  std::string line = text->substr(0, text->find('\n'));
   if (!line.empty() && line.back() == '\r') line.pop_back();
   return line;
 }

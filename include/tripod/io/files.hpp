@@ -62,7 +62,8 @@ struct Table {
 Outcome<Table> read_table_csv(const std::string& path);
 Outcome<Table> parse_table_csv(const std::string& text, const std::string& path);
 
-//! The first line of a file (without its line end); an error if it cannot be read.
+//! The first line of a file (without its line end; at most 1 MiB of it is read), with read_input's
+//! checks; an error if it cannot be read.
 Outcome<std::string> first_line(const std::string& path);
 
 //! A trajectory sampled every dt [s] (and at T) with its link forces, as kTrajectoryHeader's columns
