@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <deque>
+#include <memory>
 #include <numbers>
 
 #include "enclosure.hpp"
@@ -464,58 +466,132 @@ MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t
   return out;
 }
 
-Certificate certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt) {
-  const detail::FlushTiny flush;
-  Checker ck;
-  set_up(ck, r, tr, payload);
-  ck.tol = opt.tolerance;
-  const Path& p = ck.p;
-  Certificate cert;
-  if (!(p.T > 0) || !std::isfinite(p.T) || !(payload >= 0)) {
-    cert.verdict = Certificate::Verdict::undecided;
-    return cert;
-  }
-  const bool table = p.law == Law::fastest;
-  const double to_time = table ? 1.0 : p.T;
-  struct Item {
-    double a, b;
-    size_t seg;
-  };
-  std::vector<Item> stack;
-  if (table) {
+namespace {
+
+// The search's sub-intervals as a tree: a node's geometry does not depend on T, so a path certified at
+// one T after another (the least-T search) keeps the first `cap` nodes' geometry for the next.
+struct Node {
+  double a, b;   // the sub-interval of the variable
+  size_t seg;    // the fastest law's table segment
+  int child = -1;                  // the first of its two halves, once split
+  std::unique_ptr<Geo> g, mid;     // kept geometry: the sub-interval's, its midpoint's
+};
+
+struct Tree {
+  std::deque<Node> nodes;
+  int roots = 0;
+  size_t kept = 0, cap = 0;
+};
+
+void plant(Tree& tree, const Checker& ck, const Trajectory& tr, const CertifyOptions& opt) {
+  if (ck.p.law == Law::fastest) {
     const auto& t = tr.timing().t;
-    for (size_t k = t.size() - 1; k-- > 0;)
-      if (t[k + 1] > t[k]) stack.push_back({t[k], t[k + 1], k});
+    for (size_t k = 0; k + 1 < t.size(); ++k)
+      if (t[k + 1] > t[k]) tree.nodes.push_back({t[k], t[k + 1], k});
   } else {
     const int n = std::max(1, opt.initial);
-    for (int k = n; k-- > 0;) stack.push_back({static_cast<double>(k) / n, static_cast<double>(k + 1) / n, 0});
+    for (int k = 0; k < n; ++k) tree.nodes.push_back({static_cast<double>(k) / n, static_cast<double>(k + 1) / n, 0});
   }
+  tree.roots = static_cast<int>(tree.nodes.size());
+}
+
+// the limits over one node's sub-interval (mid: at its midpoint), its geometry kept while the tree has room
+Finding judge(const Checker& ck, Tree& tree, Node& nd, bool mid) {
+  std::unique_ptr<Geo>& slot = mid ? nd.mid : nd.g;
+  if (slot) return check(ck.p, *slot, ck.k1, ck.k2, ck.tol);
+  const double m = 0.5 * nd.a + 0.5 * nd.b;
+  Geo g;
+  geometry(ck.p, mid ? ck.timing(m, m, nd.seg) : ck.timing(nd.a, nd.b, nd.seg), g);
+  if (tree.kept < tree.cap) slot = std::make_unique<Geo>(g), ++tree.kept;
+  return check(ck.p, g, ck.k1, ck.k2, ck.tol);
+}
+
+// the search at the timing scale ck.k1, ck.k2 (time = variable * to_time)
+Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, double to_time) {
+  Certificate cert;
+  const bool table = ck.p.law == Law::fastest;
+  std::vector<int> stack;
+  for (int k = tree.roots; k-- > 0;) stack.push_back(k);
   bool open = false;
   while (!stack.empty()) {
-    const Item it = stack.back();
+    Node& nd = tree.nodes[static_cast<size_t>(stack.back())];
     stack.pop_back();
     ++cert.intervals;
-    const Finding f = ck.at(it.a, it.b, it.seg);
+    const Finding f = judge(ck, tree, nd, false);
     if (f.state == 0) continue;
-    const double m = 0.5 * it.a + 0.5 * it.b;
-    const Finding fm = f.state == 2 ? f : ck.at(m, m, it.seg);
+    const double m = 0.5 * nd.a + 0.5 * nd.b;
+    const Finding fm = f.state == 2 ? f : judge(ck, tree, nd, true);
     if (fm.state == 2) {
       cert.verdict = Certificate::Verdict::infeasible;
       cert.kind = fm.kind, cert.link = fm.link, cert.hinge = fm.hinge, cert.amount = fm.amount;
       cert.t = cert.t_end = m * to_time;
       return cert;
     }
-    if (it.b - it.a <= opt.min_width * (table ? p.T : 1.0) || cert.intervals >= opt.max_intervals) {
-      if (!open) cert.kind = f.kind, cert.link = f.link, cert.hinge = f.hinge, cert.t = it.a * to_time, cert.t_end = it.b * to_time;
+    if (nd.b - nd.a <= opt.min_width * (table ? ck.p.T : 1.0) || cert.intervals >= opt.max_intervals) {
+      if (!open) cert.kind = f.kind, cert.link = f.link, cert.hinge = f.hinge, cert.t = nd.a * to_time, cert.t_end = nd.b * to_time;
       open = true;
       if (cert.intervals >= opt.max_intervals) break;
       continue;
     }
-    stack.push_back({m, it.b, it.seg});
-    stack.push_back({it.a, m, it.seg});
+    if (nd.child < 0) {
+      nd.child = static_cast<int>(tree.nodes.size());
+      const double a = nd.a, b = nd.b;
+      const size_t seg = nd.seg;
+      tree.nodes.push_back({a, m, seg});  // (a deque: nd stays valid)
+      tree.nodes.push_back({m, b, seg});
+    }
+    stack.push_back(nd.child + 1);
+    stack.push_back(nd.child);
   }
   cert.verdict = open ? Certificate::Verdict::undecided : Certificate::Verdict::feasible;
   return cert;
+}
+
+bool valid(const Trajectory& tr, double payload) {
+  return tr.duration() > 0 && std::isfinite(tr.duration()) && payload >= 0 && std::isfinite(payload);
+}
+
+}  // namespace
+
+Certificate certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt) {
+  const detail::FlushTiny flush;
+  if (!valid(tr, payload)) return Certificate{};
+  Checker ck;
+  set_up(ck, r, tr, payload);
+  ck.tol = opt.tolerance;
+  Tree tree;  // (nothing kept: one T)
+  plant(tree, ck, tr, opt);
+  return search(ck, tree, opt, ck.p.law == Law::fastest ? 1.0 : ck.p.T);
+}
+
+struct CertifiedPath::Impl {
+  Checker ck;
+  Tree tree;
+  CertifyOptions opt;
+  Trajectory tr;
+};
+
+CertifiedPath::CertifiedPath(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.opt = opt, m.tr = tr;
+  set_up(m.ck, r, m.tr, payload);
+  m.ck.tol = opt.tolerance;
+  m.tree.cap = kKeptGeometry;
+  ok_ = tr.law() != Law::fastest && valid(tr, payload);
+  if (ok_) plant(m.tree, m.ck, m.tr, opt);
+}
+
+CertifiedPath::~CertifiedPath() = default;
+
+Certificate CertifiedPath::at(double T) {
+  const detail::FlushTiny flush;
+  if (!ok_ || !(T > 0) || !std::isfinite(T)) return Certificate{};
+  Checker& ck = impl_->ck;
+  ck.p.T = T;
+  ck.k1 = Enc(1.0) / Enc(T);
+  ck.k2 = sqr(ck.k1);
+  return search(ck, impl_->tree, impl_->opt, T);
 }
 
 }  // namespace tripod

@@ -40,7 +40,9 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
     if (note) *note = "the fastest law is its own least duration";
     return p.T;
   }
-  auto certified = [&](double T) { return certify(r, make_trajectory(r, p.law, p, T), payload); };
+  // the path's geometry is kept from one trial to the next
+  CertifiedPath path(r, make_trajectory(r, p.law, p, kMaxDuration), payload);
+  auto certified = [&](double T) { return path.at(T); };
   // geometry first: a path outside the service area stays outside at every T
   const Certificate slow = certified(kMaxDuration);
   if (!slow.feasible()) {
@@ -54,26 +56,13 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
       *note = "no duration: even a very slow move breaks a limit (" + short_reason(v) + ")";
     return std::nullopt;
   }
-  // a bracket: lo infeasible on samples (so for certain: a sample that breaks a limit is a witness),
-  // hi certified. The samples' own least duration starts it: the certified one lies at or above.
-  auto sampled = [&](double T) { return feasible(r, make_trajectory(r, p.law, p, T), payload, T / 400); };
+  // a bracket, by doubling from 1 s: lo not certified, hi certified; then bisection on certified trials.
+  // The path's geometry is kept from one trial to the next, so a trial after the first costs little
+  // more than the limits' test on the sub-intervals already there.
   double hi = 1.0;
-  while (!sampled(hi) && hi < kMaxDuration) hi = std::min(kMaxDuration, hi * 2);
+  while (!certified(hi).feasible() && hi < kMaxDuration) hi = std::min(kMaxDuration, hi * 2);
   double lo = hi / 2;
-  while (sampled(lo) && lo > 1e-3) hi = lo, lo /= 2;
-  for (int k = 0; k < 60 && hi - lo > 1e-4 * hi; ++k) {
-    const double m = 0.5 * (lo + hi);
-    (sampled(m) ? hi : lo) = m;
-  }
-  // lo down until it is not certified (samples are strict, the certificate keeps a limit within its
-  // tolerance: a move that touches a limit may fail every sample and still be certified)
   while (lo > 1e-3 && certified(lo).feasible()) hi = lo, lo /= 2;
-  // hi up until certified (the samples may pass where the move does not)
-  for (double step = 1e-4; !certified(hi).feasible(); step *= 2) {
-    lo = hi;
-    hi = std::min(kMaxDuration, hi * (1 + step));
-    if (lo >= kMaxDuration) return std::nullopt;  // (not reached: the slowest move is certified)
-  }
   for (int k = 0; k < 60 && hi - lo > 1e-6 * hi; ++k) {
     const double m = 0.5 * (lo + hi);
     (certified(m).feasible() ? hi : lo) = m;

@@ -19,6 +19,7 @@
 //! A limit is broken (infeasible) only where it is broken for certain, by any amount.
 
 #include <array>
+#include <memory>
 #include <string>
 
 #include "tripod/analysis.hpp"
@@ -62,5 +63,24 @@ MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t
 
 //! Certifies trajectory tr (every law) with payload [kg].
 Certificate certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt = {});
+
+//! One law's path (link_sine, line_cubic, line_soft: the path of a trajectory, whose T does not matter)
+//! certified at one duration after another: what does not depend on T (the geometry of up to
+//! kKeptGeometry sub-intervals) is computed once and kept. at(T) answers as certify() does for the
+//! trajectory of duration T; a fastest-law trajectory gets undecided.
+class CertifiedPath {
+ public:
+  static constexpr size_t kKeptGeometry = 4096;  //!< about 9 MiB
+  CertifiedPath(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt = {});
+  ~CertifiedPath();
+  CertifiedPath(const CertifiedPath&) = delete;
+  CertifiedPath& operator=(const CertifiedPath&) = delete;
+  Certificate at(double T);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  bool ok_ = false;
+};
 
 }  // namespace tripod
