@@ -15,7 +15,11 @@ namespace {
 using detail::Enc;
 using K = TrajectoryViolation::Kind;
 
-Enc intersect(const Enc& a, const Enc& b) { return {std::max(a.lo, b.lo), std::min(a.hi, b.hi)}; }
+// (an unknown bound on either side leaves the other's: both hold the value)
+Enc intersect(const Enc& a, const Enc& b) {
+  return {std::isnan(a.lo) ? b.lo : std::isnan(b.lo) ? a.lo : std::max(a.lo, b.lo),
+          std::isnan(a.hi) ? b.hi : std::isnan(b.hi) ? a.hi : std::min(a.hi, b.hi)};
+}
 
 // A first-order Taylor model of a function f of the variable v over a sub-interval [va, vb] with
 // midpoint m: f(m) in c, f'(v) in d for every v there, and f(v) in r (the smaller of the natural
@@ -24,7 +28,13 @@ Enc intersect(const Enc& a, const Enc& b) { return {std::max(a.lo, b.lo), std::m
 struct TM {
   Enc c, d, r, h;
 };
-TM tighten(Enc c, Enc d, Enc r, const Enc& h) { return {c, d, intersect(r, c + d * h), h}; }
+// d (v - m) for v - m in h, with h within [-w, w] (w = h's larger end): one product, not four
+Enc spread(const Enc& d, const Enc& h) {
+  if (d.unknown() || h.unknown()) return Enc::nan();
+  const double w = Enc::up(std::max(-h.lo, h.hi) * std::max(-d.lo, d.hi));
+  return {-w, w};
+}
+TM tighten(Enc c, Enc d, Enc r, const Enc& h) { return {c, d, intersect(r, c + spread(d, h)), h}; }
 TM constant(const Enc& k, const Enc& h) { return {k, Enc(0.0), k, h}; }
 TM operator+(const TM& a, const TM& b) { return tighten(a.c + b.c, a.d + b.d, a.r + b.r, a.h); }
 TM operator-(const TM& a, const TM& b) { return tighten(a.c - b.c, a.d - b.d, a.r - b.r, a.h); }

@@ -63,6 +63,10 @@ struct Enc {
   bool contains(double x) const { return lo <= x && x <= hi; }
   // true when both bounds are numbers (a NaN bound makes every test below false, which is safe)
   bool finite() const { return std::isfinite(lo) && std::isfinite(hi); }
+  // a bound that is NaN: nothing is known. Every operation on such an interval gives one (min and max
+  // would otherwise drop the NaN and return a bound that holds nothing)
+  bool unknown() const { return !(lo <= hi); }
+  static Enc nan() { return {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()}; }
 };
 
 inline Enc operator+(const Enc& a, const Enc& b) { return {Enc::down(a.lo + b.lo), Enc::up(a.hi + b.hi)}; }
@@ -74,17 +78,20 @@ inline Enc operator-(const Enc& a, double b) { return {Enc::down(a.lo - b), Enc:
 inline Enc operator-(double b, const Enc& a) { return {Enc::down(b - a.hi), Enc::up(b - a.lo)}; }
 
 inline Enc operator*(const Enc& a, double k) {
+  if (a.unknown() || std::isnan(k)) return Enc::nan();
   const double p = a.lo * k, q = a.hi * k;
   return {Enc::down(std::min(p, q)), Enc::up(std::max(p, q))};
 }
 inline Enc operator*(double k, const Enc& a) { return a * k; }
 inline Enc operator*(const Enc& a, const Enc& b) {
+  if (a.unknown() || b.unknown()) return Enc::nan();
   const double p1 = a.lo * b.lo, p2 = a.lo * b.hi, p3 = a.hi * b.lo, p4 = a.hi * b.hi;
   const double lo = std::min(std::min(p1, p2), std::min(p3, p4)), hi = std::max(std::max(p1, p2), std::max(p3, p4));
   return {Enc::down(lo), Enc::up(hi)};
 }
 // an interval that holds 0 divides into everything
 inline Enc operator/(const Enc& a, const Enc& b) {
+  if (a.unknown() || b.unknown()) return Enc::nan();
   if (!(b.lo > 0 || b.hi < 0)) return Enc::entire();
   const double p1 = a.lo / b.lo, p2 = a.lo / b.hi, p3 = a.hi / b.lo, p4 = a.hi / b.hi;
   const double lo = std::min(std::min(p1, p2), std::min(p3, p4)), hi = std::max(std::max(p1, p2), std::max(p3, p4));
@@ -93,6 +100,7 @@ inline Enc operator/(const Enc& a, const Enc& b) {
 inline Enc operator/(const Enc& a, double k) { return a / Enc(k); }
 
 inline Enc sqr(const Enc& a) {
+  if (a.unknown()) return Enc::nan();
   const double l = a.lo * a.lo, h = a.hi * a.hi;
   if (a.lo >= 0) return {Enc::down(l), Enc::up(h)};
   if (a.hi <= 0) return {Enc::down(h), Enc::up(l)};
@@ -107,13 +115,11 @@ inline Enc sqrt(const Enc& a) {
   return {lo, hi};
 }
 inline Enc abs(const Enc& a) {
+  if (a.unknown()) return Enc::nan();
   if (a.lo >= 0) return a;
   if (a.hi <= 0) return -a;
   return {0.0, std::max(-a.lo, a.hi)};
 }
-inline Enc hull(const Enc& a, const Enc& b) { return {std::min(a.lo, b.lo), std::max(a.hi, b.hi)}; }
-inline Enc min(const Enc& a, const Enc& b) { return {std::min(a.lo, b.lo), std::min(a.hi, b.hi)}; }
-inline Enc max(const Enc& a, const Enc& b) { return {std::max(a.lo, b.lo), std::max(a.hi, b.hi)}; }
 inline Enc clamp(const Enc& a, double lo, double hi) { return {std::clamp(a.lo, lo, hi), std::clamp(a.hi, lo, hi)}; }
 
 // pi, from the doubles on either side of it

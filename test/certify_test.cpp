@@ -202,6 +202,11 @@ TEST(Enclosure, ContainsTheExactResults) {
   // an interval holding 0 divides into everything; a NaN stays unknown
   EXPECT_EQ((Enc(1.0) / Enc(-1.0, 1.0)).lo, -INFINITY);
   EXPECT_FALSE(sqrt(Enc(NAN, NAN)).lo >= 0);
+  // an unknown bound makes the result unknown, never a finite bound that holds nothing
+  // ([1, ?] times -1 is [?, -1]: min and max alone would answer [-1, -1])
+  for (const Enc& r : {Enc(1.0, NAN) * Enc(-1.0), Enc(1.0, NAN) * -1.0, Enc(1.0) / Enc(-2.0, NAN), sqr(Enc(-1.0, NAN)),
+                       abs(Enc(-2.0, NAN)), Enc(NAN, 1.0) * Enc(2.0, 3.0)})
+    EXPECT_TRUE(r.unknown()) << r.lo << " " << r.hi;
 }
 
 // every sample of the move within the bounds of any sub-interval that holds it; narrow sub-intervals
