@@ -160,29 +160,33 @@ void forces_and_hinges(const Path& p, const TM& X, const TM& U, const TM& V, con
   const double OA = k.OA, OB = k.OB;
   const TM* L = g.l;
   const TM inv_U = inv(U);
+  const TM inv_l[4] = {inv(L[0]), inv(L[1]), inv(L[2]), inv(L[3])};
   // links 1-3 by Cramer's rule with the triple product det = 2 OB OA U / (l1 l2 l3), in base coordinates
-  auto f1 = [&](const TV& w) { return (w.y * V - w.z * U) * L[0] * inv_U * (k.m * k.inv_OA); };
+  const TM fac1 = L[0] * inv_U * (k.m * k.inv_OA), fac2 = L[1] * inv_U * (k.m * k.inv_2OBOA),
+           fac3 = L[2] * inv_U * (k.m * k.inv_2OBOA);
+  const TM OAU = OA * U, OBU = OB * U;
   const TM c2u = OA * X - OB * V + k.OAOB, c3u = k.OAOB - OB * V - OA * X;
-  auto f2 = [&](const TV& w) { return (-OA * U * w.x + c2u * w.y + OB * U * w.z) * L[1] * inv_U * (k.m * k.inv_2OBOA); };
-  auto f3 = [&](const TV& w) { return (OA * U * w.x + c3u * w.y + OB * U * w.z) * L[2] * inv_U * (k.m * k.inv_2OBOA); };
+  auto f1 = [&](const TV& w) { return (w.y * V - w.z * U) * fac1; };
+  auto f2 = [&](const TV& w) { return (c2u * w.y + OBU * w.z - OAU * w.x) * fac2; };
+  auto f3 = [&](const TV& w) { return (OAU * w.x + c3u * w.y + OBU * w.z) * fac3; };
   const TV gamma{constant(Enc(0.0), X.h), sphi * k.g, cphi * k.g};
   g.a[0] = f1(alpha), g.b[0] = f1(beta), g.c[0] = f1(gamma);
   g.a[1] = f2(alpha), g.b[1] = f2(beta), g.c[1] = f2(gamma);
   g.a[2] = f3(alpha), g.b[2] = f3(beta), g.c[2] = f3(gamma);
   // the tilt row: I phi'' - m_A g OA sin(phi) = J14 F1 + J44 F4, J14 = OA U / l1, J44 = -OA R ca / l4
-  const TM J14 = OA * U * inv(L[0]);
+  const TM J14 = OAU * inv_l[0];
   const TM inv_J44 = -(L[3] * inv(ca) * (Enc(1.0) / (Enc(OA) * k.R)));
   g.a[3] = (phi1 * k.I - J14 * g.a[0]) * inv_J44;
   g.b[3] = (phi2 * k.I - J14 * g.b[0]) * inv_J44;
   g.c[3] = (-(sphi * k.mAgOA) - J14 * g.c[0]) * inv_J44;
   // distances to singularity
-  g.det = U * k.two_OBOA * inv(L[0] * L[1] * L[2]);
-  g.tilt = ca * k.R * inv(L[3]);
+  g.det = U * k.two_OBOA * (inv_l[0] * inv_l[1] * inv_l[2]);
+  g.tilt = ca * k.R * inv_l[3];
   // hinge cosines: the link directions, A B C and A4 in base coordinates, D in the tripod frame
-  const TV e1{X * inv(L[0]), U * inv(L[0]), (V - OA) * inv(L[0])};
-  const TV e2{(X - OB) * inv(L[1]), U * inv(L[1]), V * inv(L[1])};
-  const TV e3{(X + OB) * inv(L[2]), U * inv(L[2]), V * inv(L[2])};
-  const TM inv4 = inv(L[3]);
+  const TV e1{X * inv_l[0], U * inv_l[0], (V - OA) * inv_l[0]};
+  const TV e2{(X - OB) * inv_l[1], U * inv_l[1], V * inv_l[1]};
+  const TV e3{(X + OB) * inv_l[2], U * inv_l[2], V * inv_l[2]};
+  const TM& inv4 = inv_l[3];
   const TV e4_tripod{constant(Enc(0.0), X.h), (k.OK - OA * sphi) * inv4, (OA * cphi + k.DK) * inv4};
   const TV m4_base{constant(Enc(0.0), X.h), -(ca * k.R * inv4), -((OA - sa * k.R) * inv4)};
   g.cosine[0] = dot(r.hinge(HingeId::A).axis, e1);
