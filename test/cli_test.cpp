@@ -463,7 +463,9 @@ TEST(Cli, NoNonFiniteAnswers) {
   // an input that makes a result non-finite is refused with the reason, never answered with null or inf
   const std::string q = "--q -0.297,1.117,0.7595,0.323";
   expect_bad("dynamics " + q + " --qdd 1e308,0,0,0", "not finite");
-  expect_bad("dynamics " + q + " --qdd 0,0,0,0 --payload 1e308", "not finite");
+  expect_bad("dynamics " + q + " --qdd 0,0,0,0 --payload 1e308", "--payload: expected a mass in [0, 1e6] kg");
+  expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --payload 1e308", "--payload: expected a mass in [0, 1e6] kg");
+  expect_bad("dynamics " + q + " --qdd 1e305,0,0,0 --payload 1e6", "not finite");
   // a singular pose (M at hinge B: link 2 has no direction), refused alike by --qdd and --F
   expect_bad("dynamics --q 0.3553,0,0,0 --qdd 0,0,0,0", "singular");
   expect_bad("dynamics --q 0.3553,0,0,0 --F 1,1,1,1", "singular");

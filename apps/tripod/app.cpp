@@ -86,7 +86,8 @@ double parse_hold_fraction(const std::string& text, bool hold_forces) {
 double parse_payload(const std::string& text) {
   if (text.empty()) return 0;
   const double m = parse_number("--payload", text);
-  if (m < 0) throw UsageError("--payload: expected a mass >= 0");
+  // (a thousand tonnes: far past any actuator, and the forces of any motion stay finite numbers)
+  if (!(m >= 0 && m <= 1e6)) throw UsageError("--payload: expected a mass in [0, 1e6] kg");
   return m;
 }
 
