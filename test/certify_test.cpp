@@ -306,7 +306,6 @@ TEST(Certify, TheStudyOfRandomMovesHasNoFalseFeasible) {
       ASSERT_TRUE(p.ok()) << p.error().message;
       if (!p->certificate.feasible()) {
         EXPECT_FALSE(p->analysis.feasible);
-        if (getenv("STUDY_WHY")) std::printf("%zu %s: %s / %s\n", k, law_name(law), p->least_T_note.c_str(), describe(p->certificate).c_str());
         continue;
       }
       ++certified;
