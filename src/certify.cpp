@@ -447,6 +447,17 @@ MoveBounds::B pair(const Enc& e) { return {e.lo, e.hi}; }
 
 MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t0, double t1) {
   const detail::FlushTiny flush;
+  if (std::isnan(t0) || std::isnan(t1)) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    MoveBounds none;
+    for (auto* group : {&none.l, &none.ld, &none.F})
+      for (auto& b : *group) b = {nan, nan};
+    for (auto& b : none.cosine) b = {nan, nan};
+    none.u = none.det = none.tilt = {nan, nan};
+    return none;
+  }
+  if (t1 < t0) std::swap(t0, t1);
+  t0 = std::clamp(t0, 0.0, tr.duration()), t1 = std::clamp(t1, 0.0, tr.duration());
   Checker ck;
   set_up(ck, r, tr, payload);
   const Path& p = ck.p;

@@ -50,8 +50,8 @@ const char* verdict_name(Certificate::Verdict v);
 //! One line: "certified feasible over 37 sub-intervals", "infeasible: rod 2 ... at t = 4.2 s", ...
 std::string describe(const Certificate& c);
 
-//! Bounds [lo, hi] over the times [t0, t1] of tr (within [0, T]), as the check computes them: every
-//! value the move takes there lies within them.
+//! Bounds [lo, hi] over the times [t0, t1] of tr (clamped to [0, T]), as the check computes them: every
+//! value the move takes there lies within them. (A NaN time gives bounds that are NaN.)
 struct MoveBounds {
   using B = std::array<double, 2>;
   std::array<B, 4> l, ld, F;          //!< lengths [m], rod rates [m/s], link forces [N]
