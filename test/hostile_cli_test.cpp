@@ -2,7 +2,7 @@
 // replaced by hostile ones (empty, NaN, infinities, huge and subnormal numbers, wrong counts, bytes,
 // paths to devices and folders), options dropped, doubled and invented; mutated robot files, readings
 // and report folders. Each run is a process of its own, under a 2 GiB address-space limit and a time
-// limit. What must hold: no crash, no hang, and either exit 0 (with --json: one JSON object whose only
+// limit, in a folder of the test's own. What must hold: no crash, no hang, and either exit 0 (with --json: one JSON object whose only
 // nulls are answers the tool documents as null) or one line on stderr, "tripod: error: ...", with
 // nothing on stdout and no control bytes.
 #include <gtest/gtest.h>
@@ -40,6 +40,16 @@ const std::string& dir() {
   return d;
 }
 
+// the folder and all the tool wrote there go when the tests end
+class RemoveFolder : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir(), ec);
+  }
+};
+const ::testing::Environment* const kRemoveFolder = ::testing::AddGlobalTestEnvironment(new RemoveFolder);
+
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::stringstream ss;
@@ -65,6 +75,9 @@ Outcome spawn(const std::vector<std::string>& args, double limit_s) {
               fe = open(e.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
     if (in < 0 || fo < 0 || fe < 0) _exit(126);
     dup2(in, 0), dup2(fo, 1), dup2(fe, 2);
+    // in the test's own folder: a hostile value taken as a relative output path (a key file named
+    // "abc", a demo folder "-1e308") is written there, never into the working tree
+    if (chdir(dir().c_str()) != 0) _exit(126);
     const rlimit as{2ull << 30, 2ull << 30};
     setrlimit(RLIMIT_AS, &as);
     std::vector<char*> argv;
@@ -214,7 +227,8 @@ std::string mutate(const std::string& text, std::mt19937_64& rng) {
     case 0: {  // a number replaced by a hostile value
       std::vector<size_t> at;
       for (size_t k = 0; k < s.size(); ++k)
-        if (std::isdigit(static_cast<unsigned char>(s[k])) && (k == 0 || !std::isdigit(static_cast<unsigned char>(s[k - 1])) && s[k - 1] != '.'))
+        if (std::isdigit(static_cast<unsigned char>(s[k])) &&
+            (k == 0 || (!std::isdigit(static_cast<unsigned char>(s[k - 1])) && s[k - 1] != '.')))
           at.push_back(k);
       if (at.empty()) break;
       const size_t b = at[pick(at.size())];
@@ -364,7 +378,9 @@ TEST(Hostile, MutatedReportFolders) {
     const Outcome r = spawn(a, 60);
     check("report folder (" + victim + ")", a, r, false, false);
     // a refused folder leaves no page behind
-    if (r.code != 0) EXPECT_FALSE(fs::exists(d + "/page.html")) << victim;
+    if (r.code != 0) {
+      EXPECT_FALSE(fs::exists(d + "/page.html")) << victim;
+    }
   }
   print_tally();
 }
