@@ -141,7 +141,7 @@ struct BlockKernel {
           const double d = tr.lk()[i] - tr.l0()[i];
           l[i] = tr.l0()[i] + d * s, ld[i] = d * ds, ldd[i] = d * dds;
         }
-        // forward kinematics in closed form (as forward_kinematics, working branch)
+        // forward kinematics in closed form (as forward_kinematics, on the robot's assembly branch)
         const V l1s = l[0] * l[0], l2s = l[1] * l[1], l3s = l[2] * l[2], l4s = l[3] * l[3];
         const V sa = (r.c_l4 - l4s) * r.inv_2OA_R;
         const V ca = L::sqrt(1 - sa * sa);
@@ -152,7 +152,7 @@ struct BlockKernel {
         const V v = (m2 + OA * OA - l1s) * r.inv_2OA;
         const V u2 = m2 - x * x - v * v;
         pose_found = (sa >= -1.0) & (sa <= 1.0) & (u2 >= 0.0);
-        const V u = L::sqrt(u2);
+        const V u = L::sqrt(u2) * (sp.assembly == Branch::working ? 1.0 : -1.0);  // the robot's branch
         M = {x, u * cs - v * sn, u * sn + v * cs};
       } else {
         const Pose& q0 = tr.q0();

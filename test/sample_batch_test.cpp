@@ -118,7 +118,10 @@ TEST(SampleBatch, EveryKernelMatchesThePerSampleFunctions) {
   for (int k = 0; k < detail::kernel_count(); ++k) std::printf(" %s", detail::kernel(k).name);
   std::printf(" (in use: %s)\n", detail::evaluate_arch());
   EXPECT_STREQ(detail::evaluate_arch(), detail::kernel(0).name);
-  for (const Robot& r : {paper_robot(), test::without_hinges(paper_robot())}) {
+  // (and a robot assembled on the mirror branch, behind its base: the kernel's pose on that branch)
+  RobotSpec mirror = test::without_hinges(paper_robot()).spec;
+  mirror.assembly = Branch::mirror;
+  for (const Robot& r : {paper_robot(), test::without_hinges(paper_robot()), *make_robot(mirror)}) {
     int compared = 0, not_ok = 0, dirty = 0, edge = 0;
     for (const Move& mv : moves(r, 7, 12)) {
       const std::vector<double> ts = grid(mv.tr.duration(), 0.037);
