@@ -379,11 +379,6 @@ struct Checker {
     }
     return tm;
   }
-  Finding at(double va, double vb, size_t seg) const {
-    Geo g;
-    geometry(p, timing(va, vb, seg), g);
-    return check(p, g, k1, k2, tol);
-  }
 };
 
 }  // namespace
@@ -496,6 +491,7 @@ namespace {
 // The search's sub-intervals as a tree: a node's geometry does not depend on T, so a path certified at
 // one T after another (the least-T search) keeps the first `cap` nodes' geometry for the next.
 struct Node {
+  Node(double a_, double b_, size_t seg_) : a(a_), b(b_), seg(seg_) {}
   double a, b;   // the sub-interval of the variable
   size_t seg;    // the fastest law's table segment
   int child = -1;                  // the first of its two halves, once split
@@ -512,10 +508,10 @@ void plant(Tree& tree, const Checker& ck, const Trajectory& tr, const CertifyOpt
   if (ck.p.law == Law::fastest) {
     const auto& t = tr.timing().t;
     for (size_t k = 0; k + 1 < t.size(); ++k)
-      if (t[k + 1] > t[k]) tree.nodes.push_back({t[k], t[k + 1], k});
+      if (t[k + 1] > t[k]) tree.nodes.emplace_back(t[k], t[k + 1], k);
   } else {
     const int n = std::max(1, opt.initial);
-    for (int k = 0; k < n; ++k) tree.nodes.push_back({static_cast<double>(k) / n, static_cast<double>(k + 1) / n, 0});
+    for (int k = 0; k < n; ++k) tree.nodes.emplace_back(static_cast<double>(k) / n, static_cast<double>(k + 1) / n, 0);
   }
   tree.roots = static_cast<int>(tree.nodes.size());
 }
@@ -562,8 +558,8 @@ Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, dou
       nd.child = static_cast<int>(tree.nodes.size());
       const double a = nd.a, b = nd.b;
       const size_t seg = nd.seg;
-      tree.nodes.push_back({a, m, seg});  // (a deque: nd stays valid)
-      tree.nodes.push_back({m, b, seg});
+      tree.nodes.emplace_back(a, m, seg);  // (a deque: nd stays valid)
+      tree.nodes.emplace_back(m, b, seg);
     }
     stack.push_back(nd.child + 1);
     stack.push_back(nd.child);

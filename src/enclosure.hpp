@@ -54,15 +54,8 @@ struct Enc {
   explicit Enc(double x) : lo(x), hi(x) {}
   Enc(double a, double b) : lo(a), hi(b) {}
   static Enc entire() { return {-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()}; }
-  // a real number given by its nearest double x (within half an ulp of it)
-  static Enc near(double x) { return {down(x), up(x)}; }
 
   double width() const { return hi - lo; }
-  double mid() const { return 0.5 * lo + 0.5 * hi; }
-  double mag() const { return std::max(std::abs(lo), std::abs(hi)); }
-  bool contains(double x) const { return lo <= x && x <= hi; }
-  // true when both bounds are numbers (a NaN bound makes every test below false, which is safe)
-  bool finite() const { return std::isfinite(lo) && std::isfinite(hi); }
   // a bound that is NaN: nothing is known. Every operation on such an interval gives one (min and max
   // would otherwise drop the NaN and return a bound that holds nothing)
   bool unknown() const { return !(lo <= hi); }

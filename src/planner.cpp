@@ -35,7 +35,8 @@ std::string short_reason(const TrajectoryViolation& v) {
 
 }  // namespace
 
-std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note) {
+std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note,
+                                       Certificate* at_least) {
   if (p.law == Law::fastest) {
     if (note) *note = "the fastest law is its own least duration";
     return p.T;
@@ -68,6 +69,7 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
     (certified(m).feasible() ? hi : lo) = m;
   }
   if (note) *note = "certified (every instant) at T; bisection to 1e-6 relative";
+  if (at_least) *at_least = certified(hi);
   return hi;
 }
 
@@ -111,6 +113,7 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
   auto pos = position(r, l0, target, popt);
   if (!pos) return pos.error();
   Plan p;
+  Certificate at_least;  // the certificate at the least T, when it is searched
   p.law = opt.law;
   p.positioning = *pos;
   p.target_reachable = pos->reachable;
@@ -147,7 +150,7 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
       p.trajectory = make_trajectory(r, Law::link_sine, p, p.T);
     }
   } else {
-    if (opt.find_least_T || !opt.T) p.least_T = least_feasible_T(r, p, opt.payload, &p.least_T_note);
+    if (opt.find_least_T || !opt.T) p.least_T = least_feasible_T(r, p, opt.payload, &p.least_T_note, &at_least);
     else p.least_T_note = "not searched";
     p.T_auto = !opt.T;
     if (opt.T) p.T = *opt.T;
@@ -157,7 +160,9 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
   }
   p.analysis = analyse(r, p.trajectory, opt.payload, opt.dt);
   const CertifyOptions copt;
-  p.certificate = certify(r, p.trajectory, opt.payload, copt);
+  // at the least T the search has just certified it
+  const bool searched = p.T_auto && p.least_T && p.T == *p.least_T && p.law != Law::fastest;
+  p.certificate = searched ? at_least : certify(r, p.trajectory, opt.payload, copt);
   // the verdict is the certificate's: a violation between the samples is shown by its witness, and one
   // on a sample within the certificate's tolerance (a move that touches a limit) is none
   const Certificate& c = p.certificate;

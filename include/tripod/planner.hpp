@@ -73,6 +73,8 @@ std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const V
 //! The least T for which the law's trajectory between the same ends is certified feasible (certify.hpp),
 //! to 1e-6 relative: bisection between a duration that samples show infeasible and one certified. The
 //! path does not depend on T, so limits of the service area make every T infeasible: nullopt then.
-std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note);
+//! With `at_least`, also the certificate at the duration found (from the same kept geometry).
+std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note,
+                                       Certificate* at_least = nullptr);
 
 }  // namespace tripod
