@@ -57,10 +57,20 @@ TM sqrt(const TM& a) { return tighten(sqrt(a.c), a.d / (2.0 * sqrt(a.r)), sqrt(a
 TM sin(const TM& a) { return tighten(sin(a.c), cos(a.r) * a.d, sin(a.r), a.h); }
 TM cos(const TM& a) { return tighten(cos(a.c), -(sin(a.r) * a.d), cos(a.r), a.h); }
 
+// The same computations at one point, in plain enclosures (N = Enc), or over a sub-interval in models
+// (N = TM): a constant like x, and the range of x.
+Enc inv(const Enc& a) { return Enc(1.0) / a; }
+TM lift(const Enc& k, const TM& like) { return constant(k, like.h); }
+Enc lift(const Enc& k, const Enc&) { return k; }
+const Enc& range(const TM& a) { return a.r; }
+const Enc& range(const Enc& a) { return a; }
+
+template <class N>
 struct TV {
-  TM x, y, z;
+  N x, y, z;
 };
-TM dot(const Vec3& a, const TV& b) { return b.x * a.x() + b.y * a.y() + b.z * a.z(); }
+template <class N>
+N dot(const Vec3& a, const TV<N>& b) { return b.x * a.x() + b.y * a.y() + b.z * a.z(); }
 
 // the robot's constants, from its spec's numbers
 struct Consts {
@@ -91,34 +101,39 @@ Consts consts(const Robot& r, double payload) {
 
 // The geometry of the path over one sub-interval, as models in the variable v: what does not depend
 // on the duration.
+template <class N>
 struct Geo {
-  TM l[4], dl[4];          // lengths [m] and dl/ds
-  TM a[4], b[4], c[4];     // F = a s'' + b s'^2 + c [N]
-  TM cosine[kHingeCount];
-  TM u;                    // the assembly distance (M in front of the base's plane: > 0) [m]
-  TM det, tilt;            // the two distances to singularity: |det| and |dl4/dphi| / OA
-  TM s1, s2;               // the timing: ds/dv, d2s/dv2
+  N l[4], dl[4];          // lengths [m] and dl/ds
+  N a[4], b[4], c[4];     // F = a s'' + b s'^2 + c [N]
+  N cosine[kHingeCount];
+  N u;                    // the assembly distance (M in front of the base's plane: > 0) [m]
+  N det, tilt;            // the two distances to singularity: |det| and |dl4/dphi| / OA
+  N s1, s2;               // the timing: ds/dv, d2s/dv2
+  N P[4], Q[4];           // what the duration scales: F = P k2 + c, dl/dt = Q k1 (k1 = dv/dt, k2 = k1^2)
   Enc exists{1.0};         // > 0 where a pose exists (link-space: u^2 and cos^2(phi - psi))
   Enc exists2{1.0};
   bool line = false;
 };
 
 // what the timing gives over a sub-interval: s and its two derivatives in v
-struct TimingTM {
-  TM s, s1, s2;
+template <class N>
+struct TimingM {
+  N s, s1, s2;
 };
+using TimingTM = TimingM<TM>;
 
-TimingTM timing_model(Law law, const TM& tau) {
+template <class N>
+TimingM<N> timing_model(Law law, const N& tau) {
   switch (law) {
     case Law::link_sine: {
       const Enc w = 2.0 * detail::pi_enc();
-      const TM x = tau * w;
-      const TM sn = sin(x), cs = cos(x);
+      const N x = tau * w;
+      const N sn = sin(x), cs = cos(x);
       return {tau - sn * (Enc(1.0) / w), 1.0 - cs, sn * w};
     }
     case Law::line_cubic: return {sqr(tau) * (3.0 - 2.0 * tau), 6.0 * tau * (1.0 - tau), 6.0 - 12.0 * tau};
     case Law::line_soft: {
-      const TM t2 = sqr(tau);
+      const N t2 = sqr(tau);
       return {t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2), 30.0 * t2 * (1.0 - 2.0 * tau + t2), 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2)};
     }
     case Law::fastest: break;
@@ -127,14 +142,15 @@ TimingTM timing_model(Law law, const TM& tau) {
 }
 
 // the fastest law's tabulated timing over [va, vb] (time) within one of its segments k
-TimingTM table_model(const TabulatedTiming& tb, size_t k, const TM& t) {
+template <class N>
+TimingM<N> table_model(const TabulatedTiming& tb, size_t k, const N& t) {
   if (k + 1 >= tb.t.size()) {  // past the last knot: at rest at the end
     const Enc z(0.0);
-    return {constant(Enc(tb.s.back()), t.h), constant(Enc(tb.sd.back()), t.h), constant(z, t.h)};
+    return {lift(Enc(tb.s.back()), t), lift(Enc(tb.sd.back()), t), lift(z, t)};
   }
-  const TM h = t - tb.t[k];
+  const N h = t - tb.t[k];
   const double sdd = tb.sdd[k];
-  return {tb.s[k] + h * tb.sd[k] + sqr(h) * (0.5 * sdd), tb.sd[k] + h * sdd, constant(Enc(sdd), t.h)};
+  return {tb.s[k] + h * tb.sd[k] + sqr(h) * (0.5 * sdd), tb.sd[k] + h * sdd, lift(Enc(sdd), t)};
 }
 
 // the path: its ends and the law's kind
@@ -152,30 +168,31 @@ struct Path {
 
 // The geometry from the pose's base coordinates (X, U, V), tilt sines, lengths and the path's
 // derivatives: forces, hinges, singularity (shared by both kinds of law).
-void forces_and_hinges(const Path& p, const TM& X, const TM& U, const TM& V, const TM& sphi, const TM& cphi,
-                       const TM& sa, const TM& ca, const TV& alpha, const TV& beta, const TM& phi1, const TM& phi2,
-                       Geo& g) {
+template <class N>
+void forces_and_hinges(const Path& p, const N& X, const N& U, const N& V, const N& sphi, const N& cphi,
+                       const N& sa, const N& ca, const TV<N>& alpha, const TV<N>& beta, const N& phi1, const N& phi2,
+                       Geo<N>& g) {
   const Consts& k = p.k;
   const Robot& r = *p.r;
   const double OA = k.OA, OB = k.OB;
-  const TM* L = g.l;
-  const TM inv_U = inv(U);
-  const TM inv_l[4] = {inv(L[0]), inv(L[1]), inv(L[2]), inv(L[3])};
+  const N* L = g.l;
+  const N inv_U = inv(U);
+  const N inv_l[4] = {inv(L[0]), inv(L[1]), inv(L[2]), inv(L[3])};
   // links 1-3 by Cramer's rule with the triple product det = 2 OB OA U / (l1 l2 l3), in base coordinates
-  const TM fac1 = L[0] * inv_U * (k.m * k.inv_OA), fac2 = L[1] * inv_U * (k.m * k.inv_2OBOA),
+  const N fac1 = L[0] * inv_U * (k.m * k.inv_OA), fac2 = L[1] * inv_U * (k.m * k.inv_2OBOA),
            fac3 = L[2] * inv_U * (k.m * k.inv_2OBOA);
-  const TM OAU = OA * U, OBU = OB * U;
-  const TM c2u = OA * X - OB * V + k.OAOB, c3u = k.OAOB - OB * V - OA * X;
-  auto f1 = [&](const TV& w) { return (w.y * V - w.z * U) * fac1; };
-  auto f2 = [&](const TV& w) { return (c2u * w.y + OBU * w.z - OAU * w.x) * fac2; };
-  auto f3 = [&](const TV& w) { return (OAU * w.x + c3u * w.y + OBU * w.z) * fac3; };
-  const TV gamma{constant(Enc(0.0), X.h), sphi * k.g, cphi * k.g};
+  const N OAU = OA * U, OBU = OB * U;
+  const N c2u = OA * X - OB * V + k.OAOB, c3u = k.OAOB - OB * V - OA * X;
+  auto f1 = [&](const TV<N>& w) { return (w.y * V - w.z * U) * fac1; };
+  auto f2 = [&](const TV<N>& w) { return (c2u * w.y + OBU * w.z - OAU * w.x) * fac2; };
+  auto f3 = [&](const TV<N>& w) { return (OAU * w.x + c3u * w.y + OBU * w.z) * fac3; };
+  const TV<N> gamma{lift(Enc(0.0), X), sphi * k.g, cphi * k.g};
   g.a[0] = f1(alpha), g.b[0] = f1(beta), g.c[0] = f1(gamma);
   g.a[1] = f2(alpha), g.b[1] = f2(beta), g.c[1] = f2(gamma);
   g.a[2] = f3(alpha), g.b[2] = f3(beta), g.c[2] = f3(gamma);
   // the tilt row: I phi'' - m_A g OA sin(phi) = J14 F1 + J44 F4, J14 = OA U / l1, J44 = -OA R ca / l4
-  const TM J14 = OAU * inv_l[0];
-  const TM inv_J44 = -(L[3] * inv(ca) * (Enc(1.0) / (Enc(OA) * k.R)));
+  const N J14 = OAU * inv_l[0];
+  const N inv_J44 = -(L[3] * inv(ca) * (Enc(1.0) / (Enc(OA) * k.R)));
   g.a[3] = (phi1 * k.I - J14 * g.a[0]) * inv_J44;
   g.b[3] = (phi2 * k.I - J14 * g.b[0]) * inv_J44;
   g.c[3] = (-(sphi * k.mAgOA) - J14 * g.c[0]) * inv_J44;
@@ -183,12 +200,12 @@ void forces_and_hinges(const Path& p, const TM& X, const TM& U, const TM& V, con
   g.det = U * k.two_OBOA * (inv_l[0] * inv_l[1] * inv_l[2]);
   g.tilt = ca * k.R * inv_l[3];
   // hinge cosines: the link directions, A B C and A4 in base coordinates, D in the tripod frame
-  const TV e1{X * inv_l[0], U * inv_l[0], (V - OA) * inv_l[0]};
-  const TV e2{(X - OB) * inv_l[1], U * inv_l[1], V * inv_l[1]};
-  const TV e3{(X + OB) * inv_l[2], U * inv_l[2], V * inv_l[2]};
-  const TM& inv4 = inv_l[3];
-  const TV e4_tripod{constant(Enc(0.0), X.h), (k.OK - OA * sphi) * inv4, (OA * cphi + k.DK) * inv4};
-  const TV m4_base{constant(Enc(0.0), X.h), -(ca * k.R * inv4), -((OA - sa * k.R) * inv4)};
+  const TV<N> e1{X * inv_l[0], U * inv_l[0], (V - OA) * inv_l[0]};
+  const TV<N> e2{(X - OB) * inv_l[1], U * inv_l[1], V * inv_l[1]};
+  const TV<N> e3{(X + OB) * inv_l[2], U * inv_l[2], V * inv_l[2]};
+  const N& inv4 = inv_l[3];
+  const TV<N> e4_tripod{lift(Enc(0.0), X), (k.OK - OA * sphi) * inv4, (OA * cphi + k.DK) * inv4};
+  const TV<N> m4_base{lift(Enc(0.0), X), -(ca * k.R * inv4), -((OA - sa * k.R) * inv4)};
   g.cosine[0] = dot(r.hinge(HingeId::A).axis, e1);
   g.cosine[1] = dot(r.hinge(HingeId::B).axis, e2);
   g.cosine[2] = dot(r.hinge(HingeId::C).axis, e3);
@@ -197,7 +214,7 @@ void forces_and_hinges(const Path& p, const TM& X, const TM& U, const TM& V, con
   g.u = U * p.sign;
   if (g.line) {
     // the rates per unit s: dl = J dq
-    const TV dp{alpha.x, alpha.y, alpha.z};
+    const TV<N> dp{alpha.x, alpha.y, alpha.z};
     g.dl[0] = e1.x * dp.x + e1.y * dp.y + e1.z * dp.z + J14 * p.dphi;
     g.dl[1] = e2.x * dp.x + e2.y * dp.y + e2.z * dp.z;
     g.dl[2] = e3.x * dp.x + e3.y * dp.y + e3.z * dp.z;
@@ -206,70 +223,72 @@ void forces_and_hinges(const Path& p, const TM& X, const TM& U, const TM& V, con
 }
 
 // the geometry over the sub-interval whose timing models are tm
-void geometry(const Path& p, const TimingTM& tm, Geo& g) {
+template <class N>
+void geometry(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
   const Consts& k = p.k;
   const double OA = k.OA, OB = k.OB;
-  const TM& S = tm.s;
-  const Enc& h = S.h;
+  const N& S = tm.s;
   g.s1 = tm.s1, g.s2 = tm.s2;
   g.line = !p.link_space;
   if (p.link_space) {
-    TM d[4];
+    N d[4];
     for (int i = 0; i < 4; ++i) {
       g.l[i] = S * p.d[i] + p.l0[i];
-      g.dl[i] = constant(Enc(p.d[i]), h);
+      g.dl[i] = lift(Enc(p.d[i]), S);
       d[i] = g.dl[i];
     }
-    const TM* L = g.l;
+    const N* L = g.l;
     // forward kinematics (kinematics.cpp), and its derivatives in s (l'' = 0)
     const Enc inv_4OB = Enc(1.0) / Enc(4 * OB), inv_2OB = Enc(1.0) / Enc(2 * OB), inv_2OA = Enc(1.0) / Enc(2 * OA);
-    const TM x = (sqr(L[2]) - sqr(L[1])) * inv_4OB;
-    const TM m2 = (sqr(L[1]) + sqr(L[2])) * 0.5 - k.OB2;
-    const TM v = (m2 + k.OA2 - sqr(L[0])) * inv_2OA;
-    const TM u2 = m2 - sqr(x) - sqr(v);
-    const TM sa = (k.c_l4 - sqr(L[3])) * k.inv_2OA_R;
-    const TM ca2 = 1.0 - sqr(sa);
-    g.exists = u2.r, g.exists2 = ca2.r;
-    const TM U = sqrt(u2) * p.sign, ca = sqrt(ca2);
-    const TM sphi = ca * k.sin_psi + sa * k.cos_psi, cphi = ca * k.cos_psi - sa * k.sin_psi;
-    const TM x1 = (L[2] * p.d[2] - L[1] * p.d[1]) * inv_2OB;
-    const TM m21 = L[1] * p.d[1] + L[2] * p.d[2];
-    const TM v1 = (m21 - 2.0 * L[0] * p.d[0]) * inv_2OA;
-    const TM u21 = m21 - 2.0 * x * x1 - 2.0 * v * v1;
-    const TM inv_U = inv(U);
-    const TM U1 = u21 * inv_U * 0.5;
+    const N x = (sqr(L[2]) - sqr(L[1])) * inv_4OB;
+    const N m2 = (sqr(L[1]) + sqr(L[2])) * 0.5 - k.OB2;
+    const N v = (m2 + k.OA2 - sqr(L[0])) * inv_2OA;
+    const N u2 = m2 - sqr(x) - sqr(v);
+    const N sa = (k.c_l4 - sqr(L[3])) * k.inv_2OA_R;
+    const N ca2 = 1.0 - sqr(sa);
+    g.exists = range(u2), g.exists2 = range(ca2);
+    const N U = sqrt(u2) * p.sign, ca = sqrt(ca2);
+    const N sphi = ca * k.sin_psi + sa * k.cos_psi, cphi = ca * k.cos_psi - sa * k.sin_psi;
+    const N x1 = (L[2] * p.d[2] - L[1] * p.d[1]) * inv_2OB;
+    const N m21 = L[1] * p.d[1] + L[2] * p.d[2];
+    const N v1 = (m21 - 2.0 * L[0] * p.d[0]) * inv_2OA;
+    const N u21 = m21 - 2.0 * x * x1 - 2.0 * v * v1;
+    const N inv_U = inv(U);
+    const N U1 = u21 * inv_U * 0.5;
     const Enc x2 = (sqr(Enc(p.d[2])) - sqr(Enc(p.d[1]))) * inv_2OB;
     const Enc m22 = sqr(Enc(p.d[1])) + sqr(Enc(p.d[2]));
     const Enc v2 = (m22 - 2.0 * sqr(Enc(p.d[0]))) * inv_2OA;
-    const TM u22 = m22 - 2.0 * sqr(x1) - 2.0 * x * x2 - 2.0 * sqr(v1) - 2.0 * v * v2;
-    const TM U2 = (u22 * 0.5 - sqr(U1)) * inv_U;
-    const TM sa1 = L[3] * (-2.0 * p.d[3]) * k.inv_2OA_R;
+    const N u22 = m22 - 2.0 * sqr(x1) - 2.0 * x * x2 - 2.0 * sqr(v1) - 2.0 * v * v2;
+    const N U2 = (u22 * 0.5 - sqr(U1)) * inv_U;
+    const N sa1 = L[3] * (-2.0 * p.d[3]) * k.inv_2OA_R;
     const Enc sa2 = Enc(-2.0) * sqr(Enc(p.d[3])) * k.inv_2OA_R;
-    const TM inv_ca = inv(ca);
-    const TM phi1 = sa1 * inv_ca;
-    const TM phi2 = (sa * sqr(phi1) + sa2) * inv_ca;
+    const N inv_ca = inv(ca);
+    const N phi1 = sa1 * inv_ca;
+    const N phi2 = (sa * sqr(phi1) + sa2) * inv_ca;
     // the gripper's acceleration in base coordinates: a = alpha s'' + beta s'^2 (the base turns about x)
-    const TV alpha{x1, U1 - phi1 * v, v1 + phi1 * U};
-    const TV beta{constant(x2, h), U2 - 2.0 * phi1 * v1 - phi2 * v - sqr(phi1) * U,
+    const TV<N> alpha{x1, U1 - phi1 * v, v1 + phi1 * U};
+    const TV<N> beta{lift(x2, S), U2 - 2.0 * phi1 * v1 - phi2 * v - sqr(phi1) * U,
                   v2 + 2.0 * phi1 * U1 + phi2 * U - sqr(phi1) * v};
     forces_and_hinges(p, x, U, v, sphi, cphi, sa, ca, alpha, beta, phi1, phi2, g);
   } else {
     const Pose& q0 = p.q0;
-    const TM x = S * p.dx + q0.p_OM.x(), y = S * p.dy + q0.p_OM.y(), z = S * p.dz + q0.p_OM.z();
-    const TM phi = S * p.dphi + q0.phi;
-    const TM sphi = sin(phi), cphi = cos(phi);
-    const TM U = y * cphi + z * sphi, V = z * cphi - y * sphi;
-    const TM sa = sphi * k.cos_psi - cphi * k.sin_psi, ca = cphi * k.cos_psi + sphi * k.sin_psi;
-    const TM yz2 = sqr(y) + sqr(z);
+    const N x = S * p.dx + q0.p_OM.x(), y = S * p.dy + q0.p_OM.y(), z = S * p.dz + q0.p_OM.z();
+    const N phi = S * p.dphi + q0.phi;
+    const N sphi = sin(phi), cphi = cos(phi);
+    const N U = y * cphi + z * sphi, V = z * cphi - y * sphi;
+    const N sa = sphi * k.cos_psi - cphi * k.sin_psi, ca = cphi * k.cos_psi + sphi * k.sin_psi;
+    const N yz2 = sqr(y) + sqr(z);
     g.l[0] = sqrt(sqr(x) + yz2 + k.OA2 - 2.0 * OA * V);
     g.l[1] = sqrt(sqr(x - OB) + yz2);
     g.l[2] = sqrt(sqr(x + OB) + yz2);
     g.l[3] = sqrt(k.c_l4 - sa * k.two_OA_R);
-    const TM zero = constant(Enc(0.0), h);
-    const TV alpha{constant(Enc(p.dx), h), cphi * p.dy + sphi * p.dz, cphi * p.dz - sphi * p.dy};
-    const TV beta{zero, zero, zero};
-    forces_and_hinges(p, x, U, V, sphi, cphi, sa, ca, alpha, beta, constant(Enc(p.dphi), h), zero, g);
+    const N zero = lift(Enc(0.0), S);
+    const TV<N> alpha{lift(Enc(p.dx), S), cphi * p.dy + sphi * p.dz, cphi * p.dz - sphi * p.dy};
+    const TV<N> beta{zero, zero, zero};
+    forces_and_hinges(p, x, U, V, sphi, cphi, sa, ca, alpha, beta, lift(Enc(p.dphi), S), zero, g);
   }
+  const N s1_2 = sqr(g.s1);
+  for (int i = 0; i < 4; ++i) g.P[i] = g.a[i] * g.s2 + g.b[i] * s1_2, g.Q[i] = g.dl[i] * g.s1;
 }
 
 // one limit's state on a sub-interval
@@ -295,7 +314,8 @@ void range_limit(Finding& f, const Enc& v, double lo, double hi, K below, K abov
 }
 
 // every limit on a sub-interval with geometry g, at the timing scale k1 = ds/dt per ds/dv, k2 its square
-Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2, double tol) {
+template <class N>
+Finding check(const Path& p, const Geo<N>& g, const Enc& k1, const Enc& k2, double tol) {
   const Robot& r = *p.r;
   const RobotSpec& sp = r.spec;
   Finding f;
@@ -303,47 +323,46 @@ Finding check(const Path& p, const Geo& g, const Enc& k1, const Enc& k2, double 
   if (g.exists.hi <= 0 || g.exists2.hi <= 0) return note(f, 2, K::pose, 0, HingeId::A, 0), f;  // RULE(pose)
   if (!(g.exists.lo > 0 && g.exists2.lo > 0)) note(f, 1, K::pose, 0, HingeId::A, 0);  // RULE(pose)
   const double thr = sp.singularity_threshold;
-  const Enc det = abs(g.det.r), tilt = abs(g.tilt.r);
+  const Enc det = abs(range(g.det)), tilt = abs(range(g.tilt));
   if (det.hi < thr || tilt.hi < thr) return note(f, 2, K::pose, 0, HingeId::A, 0), f;  // RULE(pose)
   if (!(det.lo >= thr && tilt.lo >= thr)) note(f, 1, K::pose, 0, HingeId::A, 0);  // RULE(pose)
   if (g.line) {
-    if (g.u.r.hi < 0) return note(f, 2, K::assembly, 0, HingeId::A, -g.u.r.hi), f;  // RULE(assembly)
-    if (!(g.u.r.lo >= -tol)) note(f, 1, K::assembly, 0, HingeId::A, 0);  // RULE(assembly)
+    if (range(g.u).hi < 0) return note(f, 2, K::assembly, 0, HingeId::A, -range(g.u).hi), f;  // RULE(assembly)
+    if (!(range(g.u).lo >= -tol)) note(f, 1, K::assembly, 0, HingeId::A, 0);  // RULE(assembly)
   }
-  for (int i = 0; i < 4; ++i) range_limit(f, g.l[i].r, sp.length[i].min, sp.length[i].max, K::too_short, K::too_long, i + 1, tol);  // RULE(length)
+  for (int i = 0; i < 4; ++i) range_limit(f, range(g.l[i]), sp.length[i].min, sp.length[i].max, K::too_short, K::too_long, i + 1, tol);  // RULE(length)
   if (sp.hinge_limits)
     for (int h = 0; h < kHingeCount; ++h) {
       const auto id = static_cast<HingeId>(h);
       if (!r.hinge_active(id)) continue;
       const double cmin = r.hinge(id).cos_half_angle;
-      const Enc& cs = g.cosine[h].r;
+      const Enc& cs = range(g.cosine[h]);
       if (cs.hi < cmin) note(f, 2, K::hinge, hinge_link(id), id, std::acos(std::clamp(cs.hi, -1.0, 1.0)) - r.hinge(id).half_angle);  // RULE(hinge)
       if (!(cs.lo >= cmin - tol)) note(f, 1, K::hinge, hinge_link(id), id, 0);  // RULE(hinge)
     }
   if (f.state == 2) return f;
   // rates and forces
-  const TM sd = g.s1 * k1, sdd = g.s2 * k2, sd2 = sqr(sd);
   const double Fmax = sp.force_max, vu = sp.speed_unloaded, vf = sp.speed_full_load;
   for (int i = 0; i < 4; ++i) {
-    const TM ld = g.dl[i] * sd;
-    const TM F = g.a[i] * sdd + g.b[i] * sd2 + g.c[i];
-    const Enc& Fr = F.r;
+    const N ld = g.Q[i] * k1;
+    const N F = g.P[i] * k2 + g.c[i];
+    const Enc& Fr = range(F);
     if (Fr.lo > Fmax) note(f, 2, K::force, i + 1, HingeId::A, Fr.lo - Fmax);  // RULE(force)
     if (Fr.hi < -Fmax) note(f, 2, K::force, i + 1, HingeId::A, -Fmax - Fr.hi);  // RULE(force)
     if (!(Fr.lo >= -Fmax - tol * Fmax && Fr.hi <= Fmax + tol * Fmax)) note(f, 1, K::force, i + 1, HingeId::A, 0);  // RULE(force)
     // the load-dependent speed limit (speed_limit): against = F sign(ld)
     Enc margin;
-    const Enc& ldr = ld.r;
+    const Enc& ldr = range(ld);
     if (ldr.lo > 0 || ldr.hi < 0) {
       const double sg = ldr.lo > 0 ? 1 : -1;
-      const TM against = F * sg, speed = ld * sg;
-      if (against.r.hi <= 0) {
-        margin = Enc(vu) - speed.r;  // the load helps: the unloaded speed
-      } else if (against.r.lo >= 0 && against.r.hi <= Fmax) {
-        margin = (vu - against * p.k.kF - speed).r;  // smooth: the linear fall with the load
+      const N against = F * sg, speed = ld * sg;
+      if (range(against).hi <= 0) {
+        margin = Enc(vu) - range(speed);  // the load helps: the unloaded speed
+      } else if (range(against).lo >= 0 && range(against).hi <= Fmax) {
+        margin = range(vu - against * p.k.kF - speed);  // smooth: the linear fall with the load
       } else {
-        const Enc load = clamp(against.r / Enc(Fmax), 0.0, 1.0);
-        margin = Enc(vu) - (Enc(vu) - Enc(vf)) * load - speed.r;
+        const Enc load = clamp(range(against) / Enc(Fmax), 0.0, 1.0);
+        margin = Enc(vu) - (Enc(vu) - Enc(vf)) * load - range(speed);
       }
     } else {
       // the rate may vanish here: the worst load is |F|, the speed at most |ld|
@@ -372,12 +391,13 @@ struct Checker {
     if (p.law == Law::fastest) return table_model(tr->timing(), seg, v);
     TimingTM tm = timing_model(p.law, v);
     // s rises on [0, 1]: its bounds are its values at the ends
-    if (va != vb) {
-      const TimingTM a = timing_model(p.law, {Enc(va), Enc(1.0), Enc(va), Enc(0.0)});
-      const TimingTM b = timing_model(p.law, {Enc(vb), Enc(1.0), Enc(vb), Enc(0.0)});
-      tm.s.r = intersect(tm.s.r, Enc(a.s.r.lo, b.s.r.hi));
-    }
+    if (va != vb) tm.s.r = intersect(tm.s.r, Enc(timing_model(p.law, Enc(va)).s.lo, timing_model(p.law, Enc(vb)).s.hi));
     return tm;
+  }
+  // the timing at the point v
+  TimingM<Enc> timing(double v, size_t seg) const {
+    if (p.law == Law::fastest) return table_model(tr->timing(), seg, Enc(v));
+    return timing_model(p.law, Enc(v));
   }
 };
 
@@ -459,16 +479,15 @@ MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t
   MoveBounds out{};
   bool first = true;
   auto add = [&](double va, double vb, size_t seg) {
-    Geo g;
+    Geo<TM> g;
     geometry(p, ck.timing(va, vb, seg), g);
-    const TM sd = g.s1 * ck.k1, sdd = g.s2 * ck.k2, sd2 = sqr(sd);
     auto put = [&](MoveBounds::B& b, const Enc& e) {
       b = first ? pair(e) : MoveBounds::B{std::min(b[0], e.lo), std::max(b[1], e.hi)};
     };
     for (int i = 0; i < 4; ++i) {
       put(out.l[i], g.l[i].r);
-      put(out.ld[i], (g.dl[i] * sd).r);
-      put(out.F[i], (g.a[i] * sdd + g.b[i] * sd2 + g.c[i]).r);
+      put(out.ld[i], (g.Q[i] * ck.k1).r);
+      put(out.F[i], (g.P[i] * ck.k2 + g.c[i]).r);
     }
     for (int h = 0; h < kHingeCount; ++h) put(out.cosine[h], g.cosine[h].r);
     put(out.u, g.u.r);
@@ -495,7 +514,8 @@ struct Node {
   double a, b;   // the sub-interval of the variable
   size_t seg;    // the fastest law's table segment
   int child = -1;                  // the first of its two halves, once split
-  std::unique_ptr<Geo> g, mid;     // kept geometry: the sub-interval's, its midpoint's
+  std::unique_ptr<Geo<TM>> g;      // kept geometry: the sub-interval's,
+  std::unique_ptr<Geo<Enc>> mid;   // its midpoint's
 };
 
 struct Tree {
@@ -517,14 +537,18 @@ void plant(Tree& tree, const Checker& ck, const Trajectory& tr, const CertifyOpt
 }
 
 // the limits over one node's sub-interval (mid: at its midpoint), its geometry kept while the tree has room
-Finding judge(const Checker& ck, Tree& tree, Node& nd, bool mid) {
-  std::unique_ptr<Geo>& slot = mid ? nd.mid : nd.g;
+template <class N>
+Finding judge(const Checker& ck, Tree& tree, std::unique_ptr<Geo<N>>& slot, const auto& timing) {
   if (slot) return check(ck.p, *slot, ck.k1, ck.k2, ck.tol);
-  const double m = 0.5 * nd.a + 0.5 * nd.b;
-  Geo g;
-  geometry(ck.p, mid ? ck.timing(m, m, nd.seg) : ck.timing(nd.a, nd.b, nd.seg), g);
-  if (tree.kept < tree.cap) slot = std::make_unique<Geo>(g), ++tree.kept;
+  Geo<N> g;
+  geometry(ck.p, timing, g);
+  if (tree.kept < tree.cap) slot = std::make_unique<Geo<N>>(g), ++tree.kept;
   return check(ck.p, g, ck.k1, ck.k2, ck.tol);
+}
+// over the node's sub-interval, or at its midpoint
+Finding judge(const Checker& ck, Tree& tree, Node& nd, bool mid) {
+  if (mid) return judge(ck, tree, nd.mid, ck.timing(0.5 * nd.a + 0.5 * nd.b, nd.seg));
+  return judge(ck, tree, nd.g, ck.timing(nd.a, nd.b, nd.seg));
 }
 
 // the search at the timing scale ck.k1, ck.k2 (time = variable * to_time)
