@@ -15,6 +15,12 @@ namespace {
 using detail::Enc;
 using K = TrajectoryViolation::Kind;
 
+// the smallest interval holding both (unknown if either is)
+Enc hull(const Enc& a, const Enc& b) {
+  if (a.unknown() || b.unknown()) return Enc::nan();
+  return {std::min(a.lo, b.lo), std::max(a.hi, b.hi)};
+}
+
 // (an unknown bound on either side leaves the other's: both hold the value)
 Enc intersect(const Enc& a, const Enc& b) {
   return {std::isnan(a.lo) ? b.lo : std::isnan(b.lo) ? a.lo : std::max(a.lo, b.lo),
@@ -399,6 +405,25 @@ struct Checker {
     if (p.law == Law::fastest) return table_model(tr->timing(), seg, Enc(v));
     return timing_model(p.law, Enc(v));
   }
+  // The fastest law over its segments [k0, k0 + n), in the path parameter s: v = s over the range of s
+  // the segments cover, and the rates ds/dt, d2s/dt2 (k1 = k2 = 1) as their bounds there, constant
+  // models. Those enter the forces and rates only linearly (F = P + c with P = a s'' + b s'^2, and
+  // dl/dt = dl/ds s'), so the bounds hold at every instant of the segments even though s'' jumps.
+  TimingTM group(size_t k0, size_t n) const {
+    const TabulatedTiming& tb = tr->timing();
+    Enc s = Enc::nan(), sd = Enc::nan(), sdd = Enc::nan();
+    for (size_t k = k0; k < k0 + n; ++k) {
+      const Enc h = Enc(tb.t[k + 1]) - Enc(tb.t[k]);
+      // ds/dt is linear in time on a segment; s lies within s_k + [0, h] ds/dt
+      const Enc sd_k = hull(Enc(tb.sd[k]), tb.sd[k] + Enc(0.0, h.hi) * tb.sdd[k]);
+      const Enc s_k = tb.s[k] + Enc(0.0, h.hi) * sd_k;
+      const bool first = k == k0;
+      s = first ? s_k : hull(s, s_k), sd = first ? sd_k : hull(sd, sd_k), sdd = first ? Enc(tb.sdd[k]) : hull(sdd, Enc(tb.sdd[k]));
+    }
+    const double m = 0.5 * s.lo + 0.5 * s.hi;
+    const TM v{Enc(m), Enc(1.0), s, Enc(Enc::down(s.lo - m), Enc::up(s.hi - m))};
+    return {v, lift(sd, v), lift(sdd, v)};
+  }
 };
 
 }  // namespace
@@ -478,27 +503,47 @@ MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t
   const Path& p = ck.p;
   MoveBounds out{};
   bool first = true;
-  auto add = [&](double va, double vb, size_t seg) {
-    Geo<TM> g;
-    geometry(p, ck.timing(va, vb, seg), g);
+  auto add_timing = [&](const auto& timing) {
+    Geo<std::decay_t<decltype(timing.s)>> g;
+    geometry(p, timing, g);
     auto put = [&](MoveBounds::B& b, const Enc& e) {
       b = first ? pair(e) : MoveBounds::B{std::min(b[0], e.lo), std::max(b[1], e.hi)};
     };
     for (int i = 0; i < 4; ++i) {
-      put(out.l[i], g.l[i].r);
-      put(out.ld[i], (g.Q[i] * ck.k1).r);
-      put(out.F[i], (g.P[i] * ck.k2 + g.c[i]).r);
+      put(out.l[i], range(g.l[i]));
+      put(out.ld[i], range(g.Q[i] * ck.k1));
+      put(out.F[i], range(g.P[i] * ck.k2 + g.c[i]));
     }
-    for (int h = 0; h < kHingeCount; ++h) put(out.cosine[h], g.cosine[h].r);
-    put(out.u, g.u.r);
-    put(out.det, g.det.r);
-    put(out.tilt, g.tilt.r);
+    for (int h = 0; h < kHingeCount; ++h) put(out.cosine[h], range(g.cosine[h]));
+    put(out.u, range(g.u));
+    put(out.det, range(g.det));
+    put(out.tilt, range(g.tilt));
     first = false;
   };
+  auto add = [&](double va, double vb, size_t seg) { add_timing(ck.timing(va, vb, seg)); };
   if (p.law == Law::fastest) {
+    // a segment cut by t0 or t1 over its part in time; the whole segments between, as one group
+    // (as the search first takes them)
     const auto& t = tr.timing().t;
-    for (size_t k = 0; k + 1 < t.size(); ++k)
-      if (t[k + 1] >= t0 && t[k] <= t1 && t[k + 1] > t[k]) add(std::max(t0, t[k]), std::min(t1, t[k + 1]), k);
+    size_t run = 0, from = 0;
+    auto flush = [&] {
+      if (run > 1) add_timing(ck.group(from, run));
+      else if (run == 1 && t[from + 1] > t[from]) add(t[from], t[from + 1], from);
+      run = 0;
+    };
+    for (size_t k = 0; k + 1 < t.size(); ++k) {
+      if (t[k + 1] < t0 || t[k] > t1) continue;
+      if (t[k] >= t0 && t[k + 1] <= t1) {
+        if (run == 0) from = k;
+        ++run;
+        continue;
+      }
+      flush();
+      if (t[k + 1] > t[k]) add(std::max(t0, t[k]), std::min(t1, t[k + 1]), k);
+    }
+    flush();
+    // the end: at rest (TabulatedTiming::at), which the last segment's formula meets only to rounding
+    if (!t.empty() && t1 >= t.back()) add_timing(ck.timing(t.back(), t.size() - 1));
   } else {
     add(std::max(0.0, Enc::down(t0 / p.T)), std::min(1.0, Enc::up(t1 / p.T)), 0);
   }
@@ -510,9 +555,10 @@ namespace {
 // The search's sub-intervals as a tree: a node's geometry does not depend on T, so a path certified at
 // one T after another (the least-T search) keeps the first `cap` nodes' geometry for the next.
 struct Node {
-  Node(double a_, double b_, size_t seg_) : a(a_), b(b_), seg(seg_) {}
-  double a, b;   // the sub-interval of the variable
+  Node(double a_, double b_, size_t seg_, size_t segs_ = 1) : a(a_), b(b_), seg(seg_), segs(segs_) {}
+  double a, b;   // the sub-interval of the variable (a group: its times)
   size_t seg;    // the fastest law's table segment
+  size_t segs;   // more than 1: a group of the segments [seg, seg + segs) (Checker::group)
   int child = -1;                  // the first of its two halves, once split
   std::unique_ptr<Geo<TM>> g;      // kept geometry: the sub-interval's,
   std::unique_ptr<Geo<Enc>> mid;   // its midpoint's
@@ -524,11 +570,18 @@ struct Tree {
   size_t kept = 0, cap = 0;
 };
 
+// the fastest law's table segments a root holds
+constexpr size_t kGroup = 64;
+
 void plant(Tree& tree, const Checker& ck, const Trajectory& tr, const CertifyOptions& opt) {
   if (ck.p.law == Law::fastest) {
     const auto& t = tr.timing().t;
-    for (size_t k = 0; k + 1 < t.size(); ++k)
-      if (t[k + 1] > t[k]) tree.nodes.emplace_back(t[k], t[k + 1], k);
+    const size_t n = t.size() < 2 ? 0 : t.size() - 1;
+    for (size_t k = 0; k < n; k += kGroup) {
+      const size_t m = std::min(kGroup, n - k);
+      if (m > 1) tree.nodes.emplace_back(t[k], t[k + m], k, m);
+      else if (t[k + 1] > t[k]) tree.nodes.emplace_back(t[k], t[k + 1], k);
+    }
   } else {
     const int n = std::max(1, opt.initial);
     for (int k = 0; k < n; ++k) tree.nodes.emplace_back(static_cast<double>(k) / n, static_cast<double>(k + 1) / n, 0);
@@ -545,11 +598,20 @@ Finding judge(const Checker& ck, Tree& tree, std::unique_ptr<Geo<N>>& slot, cons
   if (tree.kept < tree.cap) slot = std::make_unique<Geo<N>>(g), ++tree.kept;
   return check(ck.p, g, ck.k1, ck.k2, ck.tol);
 }
+// the point a node's midpoint check looks at (a group's: the middle of its middle segment), in time
+double middle(const Checker& ck, const Node& nd) {
+  if (nd.segs == 1) return 0.5 * nd.a + 0.5 * nd.b;
+  const auto& t = ck.tr->timing().t;
+  const size_t k = nd.seg + nd.segs / 2;
+  return 0.5 * t[k] + 0.5 * t[k + 1];
+}
+
 // over the node's sub-interval, or at its midpoint
 Finding judge(const Checker& ck, Tree& tree, Node& nd, bool mid) {
-  if (mid) return judge(ck, tree, nd.mid, ck.timing(0.5 * nd.a + 0.5 * nd.b, nd.seg));
-  return judge(ck, tree, nd.g, ck.timing(nd.a, nd.b, nd.seg));
+  if (mid) return judge(ck, tree, nd.mid, ck.timing(middle(ck, nd), nd.seg + nd.segs / 2));
+  return judge(ck, tree, nd.g, nd.segs > 1 ? ck.group(nd.seg, nd.segs) : ck.timing(nd.a, nd.b, nd.seg));
 }
+
 
 // the search at the timing scale ck.k1, ck.k2 (time = variable * to_time)
 Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, double to_time) {
@@ -558,13 +620,28 @@ Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, dou
   std::vector<int> stack;
   for (int k = tree.roots; k-- > 0;) stack.push_back(k);
   bool open = false;
+  if (table && !ck.tr->timing().t.empty()) {
+    // the end: at rest (TabulatedTiming::at), which the last segment's formula meets only to rounding
+    const auto& t = ck.tr->timing().t;
+    Geo<Enc> g;
+    geometry(ck.p, ck.timing(t.back(), t.size() - 1), g);
+    const Finding f = check(ck.p, g, ck.k1, ck.k2, ck.tol);
+    ++cert.intervals;
+    if (f.state == 2) {
+      cert.verdict = Certificate::Verdict::infeasible;
+      cert.kind = f.kind, cert.link = f.link, cert.hinge = f.hinge, cert.amount = f.amount;
+      cert.t = cert.t_end = t.back();
+      return cert;
+    }
+    if (f.state == 1) open = true, cert.kind = f.kind, cert.link = f.link, cert.hinge = f.hinge, cert.t = cert.t_end = t.back();
+  }
   while (!stack.empty()) {
     Node& nd = tree.nodes[static_cast<size_t>(stack.back())];
     stack.pop_back();
     ++cert.intervals;
     const Finding f = judge(ck, tree, nd, false);
     if (f.state == 0) continue;
-    const double m = 0.5 * nd.a + 0.5 * nd.b;
+    const double m = middle(ck, nd);
     const Finding fm = f.state == 2 ? f : judge(ck, tree, nd, true);
     if (fm.state == 2) {
       cert.verdict = Certificate::Verdict::infeasible;
@@ -572,7 +649,7 @@ Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, dou
       cert.t = cert.t_end = m * to_time;
       return cert;
     }
-    if (nd.b - nd.a <= opt.min_width * (table ? ck.p.T : 1.0) || cert.intervals >= opt.max_intervals) {
+    if ((nd.segs == 1 && nd.b - nd.a <= opt.min_width * (table ? ck.p.T : 1.0)) || cert.intervals >= opt.max_intervals) {
       if (!open) cert.kind = f.kind, cert.link = f.link, cert.hinge = f.hinge, cert.t = nd.a * to_time, cert.t_end = nd.b * to_time;
       open = true;
       if (cert.intervals >= opt.max_intervals) break;
@@ -581,12 +658,22 @@ Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, dou
     if (nd.child < 0) {
       nd.child = static_cast<int>(tree.nodes.size());
       const double a = nd.a, b = nd.b;
-      const size_t seg = nd.seg;
-      tree.nodes.emplace_back(a, m, seg);  // (a deque: nd stays valid)
-      tree.nodes.emplace_back(m, b, seg);
+      const size_t seg = nd.seg, segs = nd.segs;
+      if (segs == 1) {
+        tree.nodes.emplace_back(a, m, seg);  // (a deque: nd stays valid)
+        tree.nodes.emplace_back(m, b, seg);
+      } else {  // a group splits into its two halves' segments
+        const auto& t = ck.tr->timing().t;
+        const size_t half = segs / 2;
+        tree.nodes.emplace_back(t[seg], t[seg + half], seg, half);
+        tree.nodes.emplace_back(t[seg + half], t[seg + segs], seg + half, segs - half);
+      }
     }
-    stack.push_back(nd.child + 1);
-    stack.push_back(nd.child);
+    // (a segment of no duration holds no instant)
+    for (int c : {nd.child + 1, nd.child}) {
+      const Node& h = tree.nodes[static_cast<size_t>(c)];
+      if (h.segs > 1 || h.b > h.a) stack.push_back(c);
+    }
   }
   cert.verdict = open ? Certificate::Verdict::undecided : Certificate::Verdict::feasible;
   return cert;

@@ -13,6 +13,7 @@
 #include "test_util.hpp"
 #include "tripod/certify.hpp"
 #include "tripod/planner.hpp"
+#include "tripod/topp.hpp"
 
 using namespace tripod;
 
@@ -262,6 +263,73 @@ TEST(Certify, BoundsHoldEverySampleOfTheirSubInterval) {
   EXPECT_LT(worst_ratio, 1.0) << "N of excess width over a sub-interval of 1e-3 T";
 }
 
+// The same for the fastest law's tables, whose whole segments within [t0, t1] are bounded as one group
+// (over the path parameter, with the group's bounds of ds/dt and d2s/dt2), as the search takes them.
+TEST(Certify, BoundsOverTheFastestLawsSegmentsHoldEverySample) {
+  const Robot& r = test::paper_robot();
+  const auto ms = moves(r, 12, 4);
+  std::mt19937_64 rng(6);
+  std::uniform_real_distribution<double> u01(0, 1);
+  int checked = 0, grouped = 0, tables = 0;
+  for (const Move& mv : ms) {
+    PlanOptions o;
+    o.law = Law::fastest, o.payload = mv.payload;
+    auto p = plan(r, mv.l0, mv.target, o);
+    ASSERT_TRUE(p.ok());
+    const Trajectory& tr = p->trajectory;
+    if (tr.law() != Law::fastest) continue;  // no timing holds the load: a link-sine move shows why
+    ++tables;
+    const double T = tr.duration();
+    const auto& knots = tr.timing().t;
+    auto check = [&](double t0, double t1) {
+      const MoveBounds b = bounds(r, tr, mv.payload, t0, t1);
+      grouped += std::count_if(knots.begin(), knots.end(), [&](double t) { return t > t0 && t < t1; }) > 2;
+      // the samples: evenly spread, the instants next to the ends, and every knot inside with the
+      // instants just either side of it
+      std::vector<double> ts;
+      for (int j = 0; j <= 40; ++j) ts.push_back(t0 + (t1 - t0) * j / 40);
+      ts.push_back(std::min(t1, t0 + 1e-9)), ts.push_back(std::max(t0, t1 - 1e-9));
+      for (double t : knots)
+        if (t > t0 && t < t1)
+          for (double e : {-1e-9, 0.0, 1e-9}) ts.push_back(std::clamp(t + e, t0, t1));
+      for (double t : ts) {
+        const Margins m = at(r, tr, mv.payload, t);
+        ASSERT_TRUE(m.ok);
+        for (int i = 0; i < 4; ++i) {
+          ASSERT_LE(b.l[i][0], m.l[i]) << "t " << t;
+          ASSERT_GE(b.l[i][1], m.l[i]) << "t " << t;
+          ASSERT_LE(b.ld[i][0], m.ld[i]) << "link " << i + 1 << " t " << t;
+          ASSERT_GE(b.ld[i][1], m.ld[i]) << "link " << i + 1 << " t " << t;
+          ASSERT_LE(b.F[i][0], m.F[i]) << "link " << i + 1 << " t " << t;
+          ASSERT_GE(b.F[i][1], m.F[i]) << "link " << i + 1 << " t " << t;
+        }
+        for (int h = 0; h < kHingeCount; ++h) {
+          ASSERT_LE(b.cosine[h][0], m.cosine[h]) << "hinge " << h;
+          ASSERT_GE(b.cosine[h][1], m.cosine[h]) << "hinge " << h;
+        }
+        ++checked;
+      }
+    };
+    auto knot = [&](double t) {
+      const auto it = std::lower_bound(knots.begin(), knots.end(), t);
+      return it == knots.end() ? knots.back() : *it;
+    };
+    for (int k = 0; k < 8; ++k) {
+      const double w = T * std::pow(10.0, -3 * u01(rng));  // from T down to 1e-3 T: many segments or a few
+      const double t0 = (T - w) * u01(rng), t1 = t0 + w;
+      check(t0, t1);
+      check(knot(t0), k == 7 ? T : knot(std::min(t1, T)));  // from knot to knot: whole segments only
+    }
+    // whole segments ending where the rate still changes (speeding up or slowing down)
+    const auto& sdd = tr.timing().sdd;
+    for (size_t k = 3, n = 0; k + 2 < knots.size() && n < 4; ++k)
+      if (sdd[k] != 0 && sdd[k + 1] != 0) check(knots[k - 3], knots[k + 1]), ++n, k += 40;
+  }
+  EXPECT_GE(tables, 10);
+  EXPECT_GT(checked, 5000);
+  EXPECT_GE(grouped, 60);
+}
+
 namespace {
 
 // the limits the move breaks anywhere on the dense samples
@@ -421,4 +489,53 @@ TEST(Certify, EveryLimitIsCheckedOnItsOwn) {
           }
   for (K kind : {K::too_short, K::too_long, K::hinge, K::speed, K::force, K::pose, K::assembly})
     EXPECT_GE(found[kind], 1) << "no move breaks only " << kind_name(kind);
+}
+
+// The fastest law rides its limits (TOPP keeps them at the table's knots, 0.5 % inside). Its table's
+// segments are certified in groups (over the path parameter, with the group's bounds of ds/dt and
+// d2s/dt2), split down to single segments and below where a bound is open. Against dense samples:
+// timings inside the limits, on them (margin 1) and past them (margin 1.02) on random moves. No
+// certified table breaks a limit; a table the dense samples show broken is never certified, and its
+// witness is confirmed by the per-sample code; the groups leave far fewer sub-intervals than segments.
+TEST(Certify, TheFastestLawsTableIsCertifiedSegmentsAndAll) {
+  const Robot& r = test::paper_robot();
+  const auto ms = moves(r, 10, 33);
+  int feasible = 0, infeasible = 0, dense_broken = 0;
+  double most_intervals = 0;
+  for (const Move& mv : ms) {
+    PlanOptions o;
+    o.law = Law::fastest, o.payload = mv.payload;
+    auto p = plan(r, mv.l0, mv.target, o);
+    ASSERT_TRUE(p.ok()) << p.error().message;
+    for (double margin : {0.995, 1.0, 1.02}) {
+      auto tp = fastest_timing(r, p->l0, p->lk, mv.payload, 800, margin);
+      if (!tp) continue;
+      const Trajectory tr = Trajectory::link_space_timed(r, p->l0, p->lk, tp->timing);
+      const Certificate c = certify(r, tr, mv.payload);
+      const Dense d = dense(r, tr, mv.payload);
+      const double segments = static_cast<double>(tp->timing.t.size() - 1);
+      if (d.worst < 0) ++dense_broken;
+      if (c.feasible()) {
+        ++feasible;
+        const double tol = CertifyOptions{}.tolerance * (d.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0);
+        EXPECT_GE(d.worst, -tol)
+            << "margin " << margin << ": " << kind_name(d.kind) << " of link " << d.link << " broken by " << -d.worst
+            << " at t = " << d.t;
+        if (margin < 1) most_intervals = std::max(most_intervals, c.intervals / segments);
+      } else if (c.verdict == Certificate::Verdict::infeasible) {
+        ++infeasible;
+        const Margins m = at(r, tr, mv.payload, c.t);
+        bool confirmed = !m.ok;
+        for (const auto& x : m.margins) confirmed |= x.kind == c.kind && x.link == c.link && x.value < 0;
+        EXPECT_TRUE(confirmed) << "the witness " << describe(c);
+      }
+      if (d.worst < -1e-9 * (d.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0))
+        EXPECT_FALSE(c.feasible()) << "margin " << margin;
+    }
+  }
+  std::printf("[ fastest  ] %d tables certified feasible, %d infeasible, %d broken on dense samples; at most %.3g "
+              "sub-intervals per segment\n", feasible, infeasible, dense_broken, most_intervals);
+  EXPECT_GE(feasible, 10);
+  EXPECT_GE(infeasible, 5);
+  EXPECT_LT(most_intervals, 0.5);
 }
