@@ -320,8 +320,9 @@ void range_limit(Finding& f, const Enc& v, double lo, double hi, K below, K abov
 }
 
 // every limit on a sub-interval with geometry g, at the timing scale k1 = ds/dt per ds/dv, k2 its square
+// (in two parts: the path's own limits, which do not depend on the duration, and the rates and forces)
 template <class N>
-Finding check(const Path& p, const Geo<N>& g, const Enc& k1, const Enc& k2, double tol) {
+Finding check_path(const Path& p, const Geo<N>& g, double tol) {
   const Robot& r = *p.r;
   const RobotSpec& sp = r.spec;
   Finding f;
@@ -346,8 +347,11 @@ Finding check(const Path& p, const Geo<N>& g, const Enc& k1, const Enc& k2, doub
       if (cs.hi < cmin) note(f, 2, K::hinge, hinge_link(id), id, std::acos(std::clamp(cs.hi, -1.0, 1.0)) - r.hinge(id).half_angle);  // RULE(hinge)
       if (!(cs.lo >= cmin - tol)) note(f, 1, K::hinge, hinge_link(id), id, 0);  // RULE(hinge)
     }
-  if (f.state == 2) return f;
-  // rates and forces
+  return f;
+}
+template <class N>
+void check_timing(const Path& p, const Geo<N>& g, const Enc& k1, const Enc& k2, double tol, Finding& f) {
+  const RobotSpec& sp = p.r->spec;
   const double Fmax = sp.force_max, vu = sp.speed_unloaded, vf = sp.speed_full_load;
   for (int i = 0; i < 4; ++i) {
     const N ld = g.Q[i] * k1;
@@ -379,6 +383,11 @@ Finding check(const Path& p, const Geo<N>& g, const Enc& k1, const Enc& k2, doub
     if (margin.hi < 0) note(f, 2, K::speed, i + 1, HingeId::A, -margin.hi);  // RULE(speed)
     if (!(margin.lo >= -tol)) note(f, 1, K::speed, i + 1, HingeId::A, 0);  // RULE(speed)
   }
+}
+template <class N>
+Finding check(const Path& p, const Geo<N>& g, const Enc& k1, const Enc& k2, double tol) {
+  Finding f = check_path(p, g, tol);
+  if (f.state != 2) check_timing(p, g, k1, k2, tol, f);
   return f;
 }
 
@@ -561,7 +570,8 @@ struct Node {
   size_t segs;   // more than 1: a group of the segments [seg, seg + segs) (Checker::group)
   int child = -1;                  // the first of its two halves, once split
   std::unique_ptr<Geo<TM>> g;      // kept geometry: the sub-interval's,
-  std::unique_ptr<Geo<Enc>> mid;   // its midpoint's
+  std::unique_ptr<Geo<Enc>> mid;   // its midpoint's,
+  Finding path_g, path_mid;        // and their check_path (while kept)
 };
 
 struct Tree {
@@ -591,12 +601,17 @@ void plant(Tree& tree, const Checker& ck, const Trajectory& tr, const CertifyOpt
 
 // the limits over one node's sub-interval (mid: at its midpoint), its geometry kept while the tree has room
 template <class N>
-Finding judge(const Checker& ck, Tree& tree, std::unique_ptr<Geo<N>>& slot, const auto& timing) {
-  if (slot) return check(ck.p, *slot, ck.k1, ck.k2, ck.tol);
-  Geo<N> g;
-  geometry(ck.p, timing, g);
-  if (tree.kept < tree.cap) slot = std::make_unique<Geo<N>>(g), ++tree.kept;
-  return check(ck.p, g, ck.k1, ck.k2, ck.tol);
+Finding judge(const Checker& ck, Tree& tree, std::unique_ptr<Geo<N>>& slot, Finding& path, const auto& timing) {
+  if (!slot) {
+    Geo<N> g;
+    geometry(ck.p, timing, g);
+    if (tree.kept >= tree.cap) return check(ck.p, g, ck.k1, ck.k2, ck.tol);
+    slot = std::make_unique<Geo<N>>(g), ++tree.kept;
+    path = check_path(ck.p, *slot, ck.tol);
+  }
+  Finding f = path;
+  if (f.state != 2) check_timing(ck.p, *slot, ck.k1, ck.k2, ck.tol, f);
+  return f;
 }
 // the point a node's midpoint check looks at (a group's: the middle of its middle segment), in time
 double middle(const Checker& ck, const Node& nd) {
@@ -608,8 +623,8 @@ double middle(const Checker& ck, const Node& nd) {
 
 // over the node's sub-interval, or at its midpoint
 Finding judge(const Checker& ck, Tree& tree, Node& nd, bool mid) {
-  if (mid) return judge(ck, tree, nd.mid, ck.timing(middle(ck, nd), nd.seg + nd.segs / 2));
-  return judge(ck, tree, nd.g, nd.segs > 1 ? ck.group(nd.seg, nd.segs) : ck.timing(nd.a, nd.b, nd.seg));
+  if (mid) return judge(ck, tree, nd.mid, nd.path_mid, ck.timing(middle(ck, nd), nd.seg + nd.segs / 2));
+  return judge(ck, tree, nd.g, nd.path_g, nd.segs > 1 ? ck.group(nd.seg, nd.segs) : ck.timing(nd.a, nd.b, nd.seg));
 }
 
 

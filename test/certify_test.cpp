@@ -529,8 +529,9 @@ TEST(Certify, TheFastestLawsTableIsCertifiedSegmentsAndAll) {
         for (const auto& x : m.margins) confirmed |= x.kind == c.kind && x.link == c.link && x.value < 0;
         EXPECT_TRUE(confirmed) << "the witness " << describe(c);
       }
-      if (d.worst < -1e-9 * (d.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0))
+      if (d.worst < -1e-9 * (d.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0)) {
         EXPECT_FALSE(c.feasible()) << "margin " << margin;
+      }
     }
   }
   std::printf("[ fastest  ] %d tables certified feasible, %d infeasible, %d broken on dense samples; at most %.3g "
