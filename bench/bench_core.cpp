@@ -100,7 +100,8 @@ void BM_PlanMove(benchmark::State& st) {
 BENCHMARK(BM_PlanMove)->Args({0, 50})->Args({1, 50})->Args({2, 50})->Args({0, 10})->Unit(benchmark::kMicrosecond);
 
 // the certified check alone (certify.hpp) of the benchmark move at T = 12 s, and at its least feasible
-// T, where the rod speed touches its limit (arguments: law, 0 or 1 for the least T)
+// T, where the rod speed touches its limit (arguments: law, 0 or 1 for the least T; the fastest law's
+// own timing is its least T)
 void BM_Certify(benchmark::State& st) {
   const Lengths l0{1.400, 1.500, 1.352, 0.903};
   PlanOptions o;
@@ -113,7 +114,7 @@ void BM_Certify(benchmark::State& st) {
   st.SetLabel(std::string(law_name(o.law)) + (st.range(1) ? " at the least T, " : " at 12 s, ") +
               std::to_string(c.intervals) + " sub-intervals");
 }
-BENCHMARK(BM_Certify)->Args({0, 0})->Args({1, 0})->Args({2, 0})->Args({0, 1})->Args({1, 1})->Args({2, 1})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Certify)->Args({0, 0})->Args({1, 0})->Args({2, 0})->Args({0, 1})->Args({1, 1})->Args({2, 1})->Args({3, 1})->Unit(benchmark::kMicrosecond);
 
 // the checks' block kernel alone: 32 samples of the benchmark move's link-sine law per call, by each
 // instruction set this processor runs (argument: the kernel's index, widest first)
