@@ -7,18 +7,15 @@
 
 #include "tripod/analysis.hpp"
 #include "tripod/dynamics.hpp"
+#include "topp_lp.hpp"
 
 namespace tripod {
 
+using detail::kSegRows;
+using detail::Row;
+using detail::x_range;
+
 namespace {
-
-// a u + b x <= c
-struct Row {
-  double a, b, c;
-};
-
-// the most rows of one segment: 8 force and 4 speed limits at each end, and the backward pass's 4
-constexpr int kSegRows = 2 * (8 + 4) + 4;
 
 // the constraints at one grid point: forces affine in (u, x), speeds as a bound on x
 struct Point {
@@ -29,55 +26,6 @@ struct Point {
   bool ok = true;
   Vec4 fa, fb, fc;  // F = fa u + fb x + fc
 };
-
-// the interval of x >= 0 for which some u satisfies every row a u + b x <= c (a two-variable linear
-// programme). u is eliminated (Fourier-Motzkin): a row with a > 0 bounds u from above, one with a < 0
-// from below, and each such pair holds for some u exactly when (a_i b_j - a_j b_i) x <= a_i c_j - a_j c_i;
-// rows with a = 0 bound x directly. Exact, and O(n^2) in the rows.
-bool x_range(const Row* rows, int n, double& xlo, double& xhi) {
-  const double tol = 1e-9;
-  double lo = -1e300, hi = 1e300;
-  auto limit = [&](double K, double R, double scale) {  // K x <= R
-    if (std::abs(K) <= 1e-15 * scale) {
-      if (R < -tol * (1 + scale)) lo = 1, hi = 0;       // no x at all
-    } else if (K > 0) {
-      hi = std::min(hi, R / K);
-    } else {
-      lo = std::max(lo, R / K);
-    }
-  };
-  // rows bounding u from above (a > 0) and from below (a < 0), with their magnitudes for the scale
-  struct Side {
-    double a, b, c, ma, mb, mc;
-  };
-  Side up[kSegRows], down[kSegRows];  // n <= kSegRows
-  int nu = 0, nd = 0;
-  for (int i = 0; i < n; ++i) {
-    const Row& p = rows[i];
-    if (std::abs(p.a) < 1e-15) {
-      limit(p.b, p.c, std::abs(p.b) + std::abs(p.c));
-      continue;
-    }
-    const Side sd{p.a, p.b, p.c, std::abs(p.a), std::abs(p.b), std::abs(p.c)};
-    if (p.a > 0) up[nu++] = sd;
-    else down[nd++] = sd;  // a <= -1e-15
-  }
-  for (int i = 0; i < nu; ++i) {
-    const Side& p = up[i];
-    for (int j = 0; j < nd; ++j) {
-      const Side& q = down[j];
-      const double K = p.a * q.b - q.a * p.b, R = p.a * q.c - q.a * p.c;
-      limit(K, R, p.ma * q.mb + q.ma * p.mb + p.ma * q.mc + q.ma * p.mc);  // |p.a q.b| + ..., exactly
-    }
-  }
-  if (!(hi < 1e299)) return false;  // unbounded: the rows always hold x <= x_max, so never here
-  xlo = std::max(0.0, lo), xhi = hi;
-  if (xlo > xhi) {
-    if (xlo > xhi + tol * (1 + std::abs(xhi))) return false;
-    xhi = xlo;  // a single point, up to rounding
-  }
-  return true;
-}
 
 }  // namespace
 

@@ -14,6 +14,7 @@ set(TRIPOD_TESTS
   sim_test
   sample_batch_test
   certify_test
+  topp_test
   link_test
   epos_test
 )
