@@ -731,6 +731,79 @@ CertifiedPath::CertifiedPath(const Robot& r, const Trajectory& tr, double payloa
 
 CertifiedPath::~CertifiedPath() = default;
 
+namespace {
+
+// the least T at which the point geometry g keeps its rates and forces (from the enclosures' midpoints:
+// an estimate), +inf where no T does, 0 where every T does
+double point_least_T(const Path& p, const Geo<Enc>& g) {
+  const RobotSpec& sp = p.r->spec;
+  const double Fmax = sp.force_max, vu = sp.speed_unloaded, vf = sp.speed_full_load;
+  const double kF = (vu - vf) / Fmax;
+  auto mid = [](const Enc& e) { return 0.5 * e.lo + 0.5 * e.hi; };
+  double k_max = std::numeric_limits<double>::infinity();  // the largest k = 1/T (k2 = k^2) that keeps them
+  for (int i = 0; i < 4; ++i) {
+    const double P = mid(g.P[i]), c = mid(g.c[i]), Q = mid(g.Q[i]);
+    if (!std::isfinite(P) || !std::isfinite(c) || !std::isfinite(Q)) return std::numeric_limits<double>::infinity();
+    if (std::abs(c) > Fmax) return std::numeric_limits<double>::infinity();
+    // |P k^2 + c| <= Fmax
+    if (P != 0) k_max = std::min(k_max, std::sqrt(std::max(0.0, (Fmax - (P > 0 ? c : -c)) / std::abs(P))));
+    // |Q| k <= vu - kF max(0, sg (P k^2 + c)), sg the rate's sign: where the load opposes the motion,
+    // alpha k^2 + beta k - gamma <= 0
+    if (Q == 0) continue;
+    const double sg = Q > 0 ? 1 : -1, alpha = kF * sg * P, beta = std::abs(Q), gamma = vu - kF * sg * c;
+    double k = vu / beta;  // the load helps
+    if (sg * (P * k * k + c) > 0) {
+      const double disc = beta * beta + 4 * alpha * gamma;
+      k = gamma <= 0 ? 0 : disc <= 0 ? k : 2 * gamma / (beta + std::sqrt(disc));
+    }
+    k_max = std::min(k_max, k);
+  }
+  return 1 / k_max;
+}
+
+}  // namespace
+
+CertifiedPath::Estimate CertifiedPath::estimate(int grid) {
+  const detail::FlushTiny flush;
+  Estimate e;
+  if (!ok_ || grid < 2) return e;
+  const Checker& ck = impl_->ck;
+  auto at = [&](double tau) {
+    Geo<Enc> g;
+    geometry(ck.p, ck.timing(tau, 0), g);
+    return point_least_T(ck.p, g);
+  };
+  int best = 0;
+  double best_T = -1;
+  for (int k = 0; k <= grid; ++k) {
+    const double T = at(static_cast<double>(k) / grid);
+    if (T > best_T) best_T = T, best = k;
+  }
+  if (!std::isfinite(best_T) || best_T <= 0) return e;
+  // golden section over the grid steps either side of the best instant
+  double a = std::max(0.0, (best - 1.0) / grid), b = std::min(1.0, (best + 1.0) / grid);
+  const double g = 0.5 * (std::sqrt(5.0) - 1);
+  double x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = at(x1), f2 = at(x2);
+  while (b - a > 1e-7) {
+    if (f1 >= f2) b = x2, x2 = x1, f2 = f1, x1 = b - g * (b - a), f1 = at(x1);
+    else a = x1, x1 = x2, f1 = f2, x2 = a + g * (b - a), f2 = at(x2);
+  }
+  e.tau = f1 >= f2 ? x1 : x2;
+  e.T = std::max({best_T, f1, f2});
+  if (best_T >= e.T) e.tau = static_cast<double>(best) / grid;
+  return e;
+}
+
+bool CertifiedPath::broken(double T, double tau) {
+  const detail::FlushTiny flush;
+  if (!ok_ || !(T > 0) || !std::isfinite(T) || !(tau >= 0 && tau <= 1)) return false;
+  const Checker& ck = impl_->ck;
+  Geo<Enc> g;
+  geometry(ck.p, ck.timing(tau, 0), g);
+  const Enc k1 = Enc(1.0) / Enc(T);
+  return check(ck.p, g, k1, sqr(k1), ck.tol).state == 2;
+}
+
 Certificate CertifiedPath::at(double T) {
   const detail::FlushTiny flush;
   if (!ok_ || !(T > 0) || !std::isfinite(T)) return Certificate{};

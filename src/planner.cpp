@@ -36,7 +36,7 @@ std::string short_reason(const TrajectoryViolation& v) {
 }  // namespace
 
 std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note,
-                                       Certificate* at_least) {
+                                       Certificate* at_least, bool from_estimate) {
   if (p.law == Law::fastest) {
     if (note) *note = "the fastest law is its own least duration";
     return p.T;
@@ -57,7 +57,23 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
       *note = "no duration: even a very slow move breaks a limit (" + short_reason(v) + ")";
     return std::nullopt;
   }
-  // a bracket, by doubling from 1 s: lo not certified, hi certified; then bisection on certified trials.
+  // From the instants' own least T (CertifiedPath::estimate): certified a hair above it, and the instant
+  // that needs it broken for certain 1e-6 below that (so the least feasible T itself lies within 1e-6).
+  const CertifiedPath::Estimate e = from_estimate ? path.estimate() : CertifiedPath::Estimate{};
+  if (e.T >= kMinDuration && e.T < kMaxDuration) {
+    for (double above : {2e-7, 6e-7}) {  // (below 1e-6: the instant needs e.T itself)
+      const double hi = e.T * (1 + above);
+      const Certificate c = certified(hi);
+      if (!c.feasible()) continue;
+      if (path.broken(hi / (1 + 1e-6), e.tau)) {
+        if (note) *note = "certified (every instant) at T; 1e-6 below it an instant breaks a limit";
+        if (at_least) *at_least = c;
+        return hi;
+      }
+      break;
+    }
+  }
+  // Otherwise a bracket, by doubling from 1 s: lo not certified, hi certified; then bisection on certified trials.
   // The path's geometry is kept from one trial to the next, so a trial after the first costs little
   // more than the limits' test on the sub-intervals already there.
   double hi = 1.0;

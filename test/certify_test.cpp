@@ -364,7 +364,7 @@ TEST(Certify, TheStudyOfRandomMovesHasNoFalseFeasible) {
   const Robot& r = test::paper_robot();
   const auto ms = moves(r, 40, 21);
   ASSERT_EQ(ms.size(), 40u);
-  int certified = 0, compared = 0, samples = 0;
+  int certified = 0, compared = 0, samples = 0, estimated = 0;
   double worst = 1e300, worst_gap = 0;
   for (size_t k = 0; k < ms.size(); ++k)
     for (Law law : kLaws) {
@@ -377,6 +377,7 @@ TEST(Certify, TheStudyOfRandomMovesHasNoFalseFeasible) {
         continue;
       }
       ++certified;
+      estimated += p->least_T_note.find("an instant breaks") != std::string::npos;
       const Dense d = dense(r, p->trajectory, ms[k].payload);
       samples += d.samples;
       worst = std::min(worst, d.worst);
@@ -393,8 +394,9 @@ TEST(Certify, TheStudyOfRandomMovesHasNoFalseFeasible) {
         ++compared;
       }
     }
-  std::printf("[ study    ] %d of 120 plans certified feasible, %d dense samples, least margin %.3g; least T within %.2g of "
-              "the dense bisection's (%d compared)\n", certified, samples, worst, worst_gap, compared);
+  std::printf("[ study    ] %d of 120 plans certified feasible (%d least T from the instants' estimate), %d dense samples, "
+              "least margin %.3g; least T within %.2g of the dense bisection's (%d compared)\n", certified, estimated, samples,
+              worst, worst_gap, compared);
   EXPECT_GE(certified, 100);
   EXPECT_GE(compared, 25);
 }
@@ -539,4 +541,47 @@ TEST(Certify, TheFastestLawsTableIsCertifiedSegmentsAndAll) {
   EXPECT_GE(feasible, 10);
   EXPECT_GE(infeasible, 5);
   EXPECT_LT(most_intervals, 0.5);
+}
+
+// The least-T search's two ways against each other: from the instants' estimate (certified just above
+// it, an instant broken for certain 1e-6 below) and by doubling and bisection alone (every trial
+// certified). On the study's moves both answers are certified and lie within 1e-6 of each other.
+TEST(Certify, TheLeastTFromTheEstimateAgreesWithTheBisection) {
+  const Robot& r = test::paper_robot();
+  const auto ms = moves(r, 40, 21);
+  int compared = 0;
+  double worst = 0;
+  for (size_t k = 0; k < ms.size(); k += 2)
+    for (Law law : kLaws) {
+      PlanOptions o;
+      o.law = law, o.payload = ms[k].payload, o.T = 10.0, o.find_least_T = false;
+      auto p = plan(r, ms[k].l0, ms[k].target, o);
+      ASSERT_TRUE(p.ok());
+      std::string note_e, note_b;
+      Certificate ce, cb;
+      const auto te = least_feasible_T(r, *p, ms[k].payload, &note_e, &ce, true);
+      const auto tb = least_feasible_T(r, *p, ms[k].payload, &note_b, &cb, false);
+      ASSERT_EQ(te.has_value(), tb.has_value()) << note_e << " / " << note_b;
+      if (!te) continue;
+      EXPECT_TRUE(ce.feasible()) << describe(ce);
+      EXPECT_TRUE(cb.feasible()) << describe(cb);
+      EXPECT_NE(note_e, note_b);  // each took its own way
+      EXPECT_NEAR(*te, *tb, 1e-6 * *tb) << "move " << k << " " << law_name(law);
+      // the estimate's instant: broken for certain just below its least T, kept just above (by the
+      // one-sample code there too)
+      CertifiedPath path(r, p->trajectory, ms[k].payload);
+      const CertifiedPath::Estimate e = path.estimate();
+      ASSERT_TRUE(std::isfinite(e.T));
+      EXPECT_LE(e.T, *tb * (1 + 1e-9));
+      EXPECT_TRUE(path.broken(e.T * (1 - 1e-6), e.tau));
+      EXPECT_FALSE(path.broken(e.T * (1 + 1e-6), e.tau));
+      const Trajectory below = make(r, *p, e.T * (1 - 1e-6));
+      double least = 1e300;
+      for (const auto& x : at(r, below, ms[k].payload, e.tau * below.duration()).margins) least = std::min(least, x.value);
+      EXPECT_LT(least, 0) << "move " << k << " " << law_name(law);
+      worst = std::max(worst, std::abs(*te / *tb - 1));
+      ++compared;
+    }
+  std::printf("[ least T  ] from the estimate and by bisection: %d compared, within %.2g\n", compared, worst);
+  EXPECT_GE(compared, 50);
 }

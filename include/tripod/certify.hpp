@@ -19,6 +19,7 @@
 //! A limit is broken (infeasible) only where it is broken for certain, by any amount.
 
 #include <array>
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -76,6 +77,20 @@ class CertifiedPath {
   CertifiedPath(const CertifiedPath&) = delete;
   CertifiedPath& operator=(const CertifiedPath&) = delete;
   Certificate at(double T);
+
+  //! The least duration at which sampled instants keep the rod speeds and forces: at an instant the
+  //! least T has a closed form (F = P/T^2 + c, dl/dt = Q/T, the load-dependent speed a quadratic in 1/T),
+  //! and its largest over tau is found on a grid of `grid` instants, then refined by golden section
+  //! around the grid's best to 1e-7 in tau. An estimate from below of the least feasible T (instants
+  //! only), for the search to start from; NaN where none is found.
+  struct Estimate {
+    double T = std::numeric_limits<double>::quiet_NaN();
+    double tau = std::numeric_limits<double>::quiet_NaN();  //!< the instant that needs it, t / T
+  };
+  Estimate estimate(int grid = 32);
+  //! Whether the instant tau of the move of duration T breaks a limit for certain (with rounding): a
+  //! witness that the move at T is infeasible.
+  bool broken(double T, double tau);
 
  private:
   struct Impl;

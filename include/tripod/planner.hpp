@@ -71,10 +71,14 @@ std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const V
                                       double fraction = 1.0);
 
 //! The least T for which the law's trajectory between the same ends is certified feasible (certify.hpp),
-//! to 1e-6 relative: bisection between a duration that samples show infeasible and one certified. The
-//! path does not depend on T, so limits of the service area make every T infeasible: nullopt then.
-//! With `at_least`, also the certificate at the duration found (from the same kept geometry).
+//! to 1e-6 relative. First from the instants' own least T (CertifiedPath::estimate): certified a hair
+//! above it, with the instant that needs it broken for certain 1e-6 below, so the least feasible T
+//! itself lies within 1e-6. Where that does not close, a bracket by doubling and a bisection, every
+//! trial certified (within 1e-6 of the least certified T); `from_estimate` = false takes that way
+//! alone. The path does not depend on T, so limits of the service area make every T infeasible:
+//! nullopt then. With `at_least`, also the certificate at the duration found (from the same kept
+//! geometry).
 std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note,
-                                       Certificate* at_least = nullptr);
+                                       Certificate* at_least = nullptr, bool from_estimate = true);
 
 }  // namespace tripod
