@@ -60,7 +60,7 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
   // From the instants' own least T (CertifiedPath::estimate): certified a hair above it, and the instant
   // that needs it broken for certain 1e-6 below that (so the least feasible T itself lies within 1e-6).
   const CertifiedPath::Estimate e = from_estimate ? path.estimate() : CertifiedPath::Estimate{};
-  if (e.T >= kMinDuration && e.T < kMaxDuration) {
+  if (e.T >= kMinDuration && e.T * (1 + 6e-7) <= kMaxDuration) {
     for (double above : {2e-7, 6e-7}) {  // (below 1e-6: the instant needs e.T itself)
       const double hi = e.T * (1 + above);
       const Certificate c = certified(hi);
