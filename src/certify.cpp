@@ -766,7 +766,7 @@ double point_least_T(const Path& p, const Geo<Enc>& g) {
 CertifiedPath::Estimate CertifiedPath::estimate(int grid) {
   const detail::FlushTiny flush;
   Estimate e;
-  if (!ok_ || grid < 2) return e;
+  if (!ok_ || grid < 2 || grid > 65536) return e;
   const Checker& ck = impl_->ck;
   auto at = [&](double tau) {
     Geo<Enc> g;

@@ -81,6 +81,7 @@ inline bool x_range(const Row* rows, int n, double& xlo, double& xhi) {
   int nu = 0, nd = 0;
   for (int i = 0; i < n; ++i) {
     const Row& p = rows[i];
+    if (!std::isfinite(p.a) || !std::isfinite(p.b) || !std::isfinite(p.c)) return false;  // holds nothing
     if (std::abs(p.a) < 1e-15) {  // K x <= R, as x_range_pairs takes it
       const double K = p.b, R = p.c, scale = std::abs(p.b) + std::abs(p.c);
       if (std::abs(K) <= 1e-15 * scale) {
@@ -141,6 +142,7 @@ inline bool x_range(const Row* rows, int n, double& xlo, double& xhi) {
     }
   }
   xlo = lo, xhi = hi;
+  if (std::isnan(xlo) || std::isnan(xhi)) return false;
   if (xlo > xhi) {
     if (xlo > xhi + tol * (1 + std::abs(xhi))) return false;
     xhi = xlo;  // a single point, up to rounding

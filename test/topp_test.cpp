@@ -2,6 +2,7 @@
 // Fourier-Motzkin elimination over every pair, on random programmes shaped like the timing's own.
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 
 #include "../src/topp_lp.hpp"
@@ -84,4 +85,11 @@ TEST(ToppProgramme, SmallProgrammesByHand) {
   ASSERT_TRUE(x_range(reach, 4, lo, hi));
   EXPECT_DOUBLE_EQ(lo, 0.5);
   EXPECT_DOUBLE_EQ(hi, 1);
+  // a row that is not a finite number: no interval (not one with NaN ends)
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int k = 0; k < 3; ++k) {
+    Row bad[] = {{1, 1, 1}, {-1, 0, 0}, {0, 1, 10}};
+    (k == 0 ? bad[0].a : k == 1 ? bad[1].b : bad[2].c) = k == 2 ? std::numeric_limits<double>::infinity() : nan;
+    EXPECT_FALSE(x_range(bad, 3, lo, hi)) << k;
+  }
 }

@@ -82,7 +82,7 @@ class CertifiedPath {
   //! least T has a closed form (F = P/T^2 + c, dl/dt = Q/T, the load-dependent speed a quadratic in 1/T),
   //! and its largest over tau is found on a grid of `grid` instants, then refined by golden section
   //! around the grid's best to 1e-7 in tau. An estimate from below of the least feasible T (instants
-  //! only), for the search to start from; NaN where none is found.
+  //! only), for the search to start from; NaN where none is found (and for a grid outside 2..65536).
   struct Estimate {
     double T = std::numeric_limits<double>::quiet_NaN();
     double tau = std::numeric_limits<double>::quiet_NaN();  //!< the instant that needs it, t / T
