@@ -536,6 +536,24 @@ TEST(Certify, TheFastestLawsTableIsCertifiedSegmentsAndAll) {
       }
     }
   }
+  // the end instant is the table's own (TabulatedTiming::at: at rest, s = s_N, sd_N): a table whose end
+  // runs on where its last segment stops is refused at t = T, though no segment's formula breaks a limit
+  {
+    const Move& mv = ms[0];
+    PlanOptions o;
+    o.law = Law::fastest, o.payload = mv.payload;
+    auto p = plan(r, mv.l0, mv.target, o);
+    ASSERT_TRUE(p.ok() && p->trajectory.law() == Law::fastest);
+    TabulatedTiming tb = p->trajectory.timing();
+    ASSERT_TRUE(certify(r, p->trajectory, mv.payload).feasible());
+    tb.sd.back() = 10;
+    const Trajectory tr = Trajectory::link_space_timed(r, p->l0, p->lk, tb);
+    const Certificate c = certify(r, tr, mv.payload);
+    ASSERT_EQ(c.verdict, Certificate::Verdict::infeasible) << describe(c);
+    EXPECT_EQ(c.kind, TrajectoryViolation::Kind::speed);
+    EXPECT_EQ(c.t, tr.duration());
+    EXPECT_GT(std::abs(tr.at(tr.duration()).ld[c.link - 1]), r.spec.speed_unloaded);
+  }
   std::printf("[ fastest  ] %d tables certified feasible, %d infeasible, %d broken on dense samples; at most %.3g "
               "sub-intervals per segment\n", feasible, infeasible, dense_broken, most_intervals);
   EXPECT_GE(feasible, 10);

@@ -353,37 +353,51 @@ TEST(Control, ALossyLinkStillCompletesAndTheLogIsExact) {
   RecordProperty("lost", int(lost.size()));
 }
 
+// The kill must find the move running. On a shared machine a host kept off the processor for longer than
+// the watchdog's 100 ms (50 ms of wall time at --speed 2) has the DCU stop the move before that, by the
+// watchdog; then, and only then, the scenario begins again with a new DCU, at most three times, since
+// what is tested here is the kill.
 TEST(Control, AHostKilledMidMoveLeavesTheDcuSafeAndANewOneFinishes) {
-  Dir d;
-  const std::string k = key(d);
-  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --payload 15 --speed " + kSpeed);
-  std::vector<std::string> a = {kTripod, "run", "--dcu", sim.url, "--key", k};
-  for (auto& w : split(kDemoMove)) a.push_back(w);
-  const pid_t host = spawn(a, d / "run.out", d / "run.err");
-  std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // a few seconds into the move
-  const Result mid = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");  // looks, without taking over
-  ASSERT_EQ(mid.code, 0) << mid.err;
-  ASSERT_NE(mid.j()["status_names"].dump().find("running"), std::string::npos) << mid.out;
-  kill(host, SIGKILL);
-  EXPECT_EQ(wait_for(host, 5), -SIGKILL);
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const Result st = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
-  ASSERT_EQ(st.code, 0) << st.err;
-  const auto names = st.j()["status_names"].dump();
-  EXPECT_NE(names.find("watchdog"), std::string::npos) << names;
-  EXPECT_EQ(names.find("running"), std::string::npos) << names;
-  // nothing moves for a new host until it has cleared and commanded; then it finishes from where it stands
-  Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kDemoMove);
-  EXPECT_EQ(r.code, 4);
-  EXPECT_NE(r.err.find("safe state"), std::string::npos) << r.err;
-  r = tripod(d, "dcu clear --dcu " + sim.url + " --key " + k);
-  ASSERT_EQ(r.code, 0) << r.err;
-  r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kDemoMove + " --json", 120);
-  ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_TRUE(r.j()["completed"].get<bool>());
-  const json dj = sim.stop();
-  EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
-  EXPECT_NE(dj["faults"].dump().find("watchdog"), std::string::npos);
+  for (int attempt = 1;; ++attempt) {
+    Dir d;
+    const std::string k = key(d);
+    DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --payload 15 --speed " + kSpeed);
+    std::vector<std::string> a = {kTripod, "run", "--dcu", sim.url, "--key", k};
+    for (auto& w : split(kDemoMove)) a.push_back(w);
+    const pid_t host = spawn(a, d / "run.out", d / "run.err");
+    std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // a few seconds into the move
+    const Result mid = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");  // looks, without taking over
+    ASSERT_EQ(mid.code, 0) << mid.err;
+    if (mid.j()["status_names"].dump().find("running") == std::string::npos) {
+      ASSERT_NE(mid.j()["status_names"].dump().find("watchdog"), std::string::npos) << mid.out;
+      kill(host, SIGKILL);
+      wait_for(host, 5);
+      ASSERT_LT(attempt, 3) << "the watchdog stopped the move before the kill three times running: " << mid.out;
+      continue;
+    }
+    RecordProperty("attempts", attempt);
+    kill(host, SIGKILL);
+    EXPECT_EQ(wait_for(host, 5), -SIGKILL);
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    const Result st = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
+    ASSERT_EQ(st.code, 0) << st.err;
+    const auto names = st.j()["status_names"].dump();
+    EXPECT_NE(names.find("watchdog"), std::string::npos) << names;
+    EXPECT_EQ(names.find("running"), std::string::npos) << names;
+    // nothing moves for a new host until it has cleared and commanded; then it finishes from where it stands
+    Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kDemoMove);
+    EXPECT_EQ(r.code, 4);
+    EXPECT_NE(r.err.find("safe state"), std::string::npos) << r.err;
+    r = tripod(d, "dcu clear --dcu " + sim.url + " --key " + k);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kDemoMove + " --json", 120);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(r.j()["completed"].get<bool>());
+    const json dj = sim.stop();
+    EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
+    EXPECT_NE(dj["faults"].dump().find("watchdog"), std::string::npos);
+    return;
+  }
 }
 
 TEST(Control, TheWatchdogTimeIsMeasuredFromTheLastFrame) {
