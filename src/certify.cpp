@@ -109,16 +109,21 @@ Consts consts(const Robot& r, double payload) {
 // on the duration.
 template <class N>
 struct Geo {
-  N l[4], dl[4];          // lengths [m] and dl/ds
-  N a[4], b[4], c[4];     // F = a s'' + b s'^2 + c [N]
+  N l[4];                 // lengths [m]
+  N c[4];                 // the forces' static part [N]
   N cosine[kHingeCount];
   N u;                    // the assembly distance (M in front of the base's plane: > 0) [m]
   N det, tilt;            // the two distances to singularity: |det| and |dl4/dphi| / OA
-  N s1, s2;               // the timing: ds/dv, d2s/dv2
   N P[4], Q[4];           // what the duration scales: F = P k2 + c, dl/dt = Q k1 (k1 = dv/dt, k2 = k1^2)
   Enc exists{1.0};         // > 0 where a pose exists (link-space: u^2 and cos^2(phi - psi))
   Enc exists2{1.0};
   bool line = false;
+};
+
+// what only P and Q are made of: F = a s'' + b s'^2 + c, and dl/ds (P = a s'' + b s'^2, Q = dl/ds s')
+template <class N>
+struct Parts {
+  N a[4], b[4], dl[4];
 };
 
 // what the timing gives over a sub-interval: s and its two derivatives in v
@@ -177,7 +182,7 @@ struct Path {
 template <class N>
 void forces_and_hinges(const Path& p, const N& X, const N& U, const N& V, const N& sphi, const N& cphi,
                        const N& sa, const N& ca, const TV<N>& alpha, const TV<N>& beta, const N& phi1, const N& phi2,
-                       Geo<N>& g) {
+                       Parts<N>& w, Geo<N>& g) {
   const Consts& k = p.k;
   const Robot& r = *p.r;
   const double OA = k.OA, OB = k.OB;
@@ -189,18 +194,18 @@ void forces_and_hinges(const Path& p, const N& X, const N& U, const N& V, const 
            fac3 = L[2] * inv_U * (k.m * k.inv_2OBOA);
   const N OAU = OA * U, OBU = OB * U;
   const N c2u = OA * X - OB * V + k.OAOB, c3u = k.OAOB - OB * V - OA * X;
-  auto f1 = [&](const TV<N>& w) { return (w.y * V - w.z * U) * fac1; };
-  auto f2 = [&](const TV<N>& w) { return (c2u * w.y + OBU * w.z - OAU * w.x) * fac2; };
-  auto f3 = [&](const TV<N>& w) { return (OAU * w.x + c3u * w.y + OBU * w.z) * fac3; };
+  auto f1 = [&](const TV<N>& q) { return (q.y * V - q.z * U) * fac1; };
+  auto f2 = [&](const TV<N>& q) { return (c2u * q.y + OBU * q.z - OAU * q.x) * fac2; };
+  auto f3 = [&](const TV<N>& q) { return (OAU * q.x + c3u * q.y + OBU * q.z) * fac3; };
   const TV<N> gamma{lift(Enc(0.0), X), sphi * k.g, cphi * k.g};
-  g.a[0] = f1(alpha), g.b[0] = f1(beta), g.c[0] = f1(gamma);
-  g.a[1] = f2(alpha), g.b[1] = f2(beta), g.c[1] = f2(gamma);
-  g.a[2] = f3(alpha), g.b[2] = f3(beta), g.c[2] = f3(gamma);
+  w.a[0] = f1(alpha), w.b[0] = f1(beta), g.c[0] = f1(gamma);
+  w.a[1] = f2(alpha), w.b[1] = f2(beta), g.c[1] = f2(gamma);
+  w.a[2] = f3(alpha), w.b[2] = f3(beta), g.c[2] = f3(gamma);
   // the tilt row: I phi'' - m_A g OA sin(phi) = J14 F1 + J44 F4, J14 = OA U / l1, J44 = -OA R ca / l4
   const N J14 = OAU * inv_l[0];
   const N inv_J44 = -(L[3] * inv(ca) * (Enc(1.0) / (Enc(OA) * k.R)));
-  g.a[3] = (phi1 * k.I - J14 * g.a[0]) * inv_J44;
-  g.b[3] = (phi2 * k.I - J14 * g.b[0]) * inv_J44;
+  w.a[3] = (phi1 * k.I - J14 * w.a[0]) * inv_J44;
+  w.b[3] = (phi2 * k.I - J14 * w.b[0]) * inv_J44;
   g.c[3] = (-(sphi * k.mAgOA) - J14 * g.c[0]) * inv_J44;
   // distances to singularity
   g.det = U * k.two_OBOA * (inv_l[0] * inv_l[1] * inv_l[2]);
@@ -221,10 +226,10 @@ void forces_and_hinges(const Path& p, const N& X, const N& U, const N& V, const 
   if (g.line) {
     // the rates per unit s: dl = J dq
     const TV<N> dp{alpha.x, alpha.y, alpha.z};
-    g.dl[0] = e1.x * dp.x + e1.y * dp.y + e1.z * dp.z + J14 * p.dphi;
-    g.dl[1] = e2.x * dp.x + e2.y * dp.y + e2.z * dp.z;
-    g.dl[2] = e3.x * dp.x + e3.y * dp.y + e3.z * dp.z;
-    g.dl[3] = -(ca * (Enc(OA) * k.R * p.dphi)) * inv4;
+    w.dl[0] = e1.x * dp.x + e1.y * dp.y + e1.z * dp.z + J14 * p.dphi;
+    w.dl[1] = e2.x * dp.x + e2.y * dp.y + e2.z * dp.z;
+    w.dl[2] = e3.x * dp.x + e3.y * dp.y + e3.z * dp.z;
+    w.dl[3] = -(ca * (Enc(OA) * k.R * p.dphi)) * inv4;
   }
 }
 
@@ -234,14 +239,12 @@ void geometry(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
   const Consts& k = p.k;
   const double OA = k.OA, OB = k.OB;
   const N& S = tm.s;
-  g.s1 = tm.s1, g.s2 = tm.s2;
+  Parts<N> w;
   g.line = !p.link_space;
   if (p.link_space) {
-    N d[4];
     for (int i = 0; i < 4; ++i) {
       g.l[i] = S * p.d[i] + p.l0[i];
-      g.dl[i] = lift(Enc(p.d[i]), S);
-      d[i] = g.dl[i];
+      w.dl[i] = lift(Enc(p.d[i]), S);
     }
     const N* L = g.l;
     // forward kinematics (kinematics.cpp), and its derivatives in s (l'' = 0)
@@ -275,7 +278,7 @@ void geometry(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
     const TV<N> alpha{x1, U1 - phi1 * v, v1 + phi1 * U};
     const TV<N> beta{lift(x2, S), U2 - 2.0 * phi1 * v1 - phi2 * v - sqr(phi1) * U,
                   v2 + 2.0 * phi1 * U1 + phi2 * U - sqr(phi1) * v};
-    forces_and_hinges(p, x, U, v, sphi, cphi, sa, ca, alpha, beta, phi1, phi2, g);
+    forces_and_hinges(p, x, U, v, sphi, cphi, sa, ca, alpha, beta, phi1, phi2, w, g);
   } else {
     const Pose& q0 = p.q0;
     const N x = S * p.dx + q0.p_OM.x(), y = S * p.dy + q0.p_OM.y(), z = S * p.dz + q0.p_OM.z();
@@ -291,10 +294,10 @@ void geometry(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
     const N zero = lift(Enc(0.0), S);
     const TV<N> alpha{lift(Enc(p.dx), S), cphi * p.dy + sphi * p.dz, cphi * p.dz - sphi * p.dy};
     const TV<N> beta{zero, zero, zero};
-    forces_and_hinges(p, x, U, V, sphi, cphi, sa, ca, alpha, beta, lift(Enc(p.dphi), S), zero, g);
+    forces_and_hinges(p, x, U, V, sphi, cphi, sa, ca, alpha, beta, lift(Enc(p.dphi), S), zero, w, g);
   }
-  const N s1_2 = sqr(g.s1);
-  for (int i = 0; i < 4; ++i) g.P[i] = g.a[i] * g.s2 + g.b[i] * s1_2, g.Q[i] = g.dl[i] * g.s1;
+  const N s1_2 = sqr(tm.s1);
+  for (int i = 0; i < 4; ++i) g.P[i] = w.a[i] * tm.s2 + w.b[i] * s1_2, g.Q[i] = w.dl[i] * tm.s1;
 }
 
 // one limit's state on a sub-interval

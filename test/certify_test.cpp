@@ -151,6 +151,14 @@ std::vector<Move> moves(const Robot& r, int count, unsigned seed) {
   return out;
 }
 
+// whether the one-sample code confirms certificate c's witness: no pose there, or c's limit broken
+bool witnessed(const Robot& r, const Trajectory& tr, double payload, const Certificate& c) {
+  const Margins m = at(r, tr, payload, c.t);
+  bool confirmed = !m.ok;
+  for (const auto& x : m.margins) confirmed |= x.kind == c.kind && x.link == c.link && x.value < 0;
+  return confirmed;
+}
+
 Trajectory make(const Robot& r, const Plan& p, double T) {
   if (p.law == Law::link_sine) return Trajectory::link_space(r, p.l0, p.lk, T);
   return Trajectory::line(r, p.law, p.q0, p.qk, T);
@@ -483,10 +491,7 @@ TEST(Certify, EveryLimitIsCheckedOnItsOwn) {
             const Certificate c = certify(r, tr, payload);
             ASSERT_EQ(c.verdict, Certificate::Verdict::infeasible) << kind_name(kind) << ": " << describe(c);
             EXPECT_EQ(c.kind, kind) << describe(c);
-            const Margins m = at(r, tr, payload, c.t);
-            bool confirmed = !m.ok;
-            for (const auto& x : m.margins) confirmed |= x.kind == c.kind && x.link == c.link && x.value < 0;
-            EXPECT_TRUE(confirmed) << "the witness " << describe(c);
+            EXPECT_TRUE(witnessed(r, tr, payload, c)) << "the witness " << describe(c);
             ++found[kind];
           }
   for (K kind : {K::too_short, K::too_long, K::hinge, K::speed, K::force, K::pose, K::assembly})
@@ -526,10 +531,7 @@ TEST(Certify, TheFastestLawsTableIsCertifiedSegmentsAndAll) {
         if (margin < 1) most_intervals = std::max(most_intervals, c.intervals / segments);
       } else if (c.verdict == Certificate::Verdict::infeasible) {
         ++infeasible;
-        const Margins m = at(r, tr, mv.payload, c.t);
-        bool confirmed = !m.ok;
-        for (const auto& x : m.margins) confirmed |= x.kind == c.kind && x.link == c.link && x.value < 0;
-        EXPECT_TRUE(confirmed) << "the witness " << describe(c);
+        EXPECT_TRUE(witnessed(r, tr, mv.payload, c)) << "the witness " << describe(c);
       }
       if (d.worst < -1e-9 * (d.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0)) {
         EXPECT_FALSE(c.feasible()) << "margin " << margin;

@@ -71,7 +71,7 @@ Certificate certify(const Robot& r, const Trajectory& tr, double payload, const 
 //! trajectory of duration T; a fastest-law trajectory gets undecided.
 class CertifiedPath {
  public:
-  static constexpr size_t kKeptGeometry = 4096;  //!< about 9 MiB
+  static constexpr size_t kKeptGeometry = 4096;  //!< at most about 6.5 MB
   CertifiedPath(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt = {});
   ~CertifiedPath();
   CertifiedPath(const CertifiedPath&) = delete;
