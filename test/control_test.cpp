@@ -171,8 +171,8 @@ struct DcuSim {
       return json();
     }
   }
-  ~DcuSim() {
-    if (pid > 0) kill(pid, SIGKILL), waitpid(pid, nullptr, 0);
+  ~DcuSim() {  // (a test that failed half-way: its unit ends as SIGINT would end it, else killed)
+    if (pid > 0) kill(pid, SIGTERM), wait_for(pid, 5);
   }
 };
 
@@ -196,6 +196,17 @@ std::map<uint32_t, std::vector<std::string>> telemetry_csv(const std::string& pa
     if (f.size() > 2) rows[uint32_t(std::stoul(f[1]))] = f;
   }
   return rows;
+}
+
+// A run that failed because this shared machine kept the host off its processor longer than the DCU's
+// watchdog allows (the host says so: host_starved, tested below) is the machine's doing, not what the
+// tests with whole moves test: their scenario begins again, with a new DCU, at most three times.
+bool starved_again(const Result& r, int attempt) {
+  if (attempt >= 3 || r.code != 4) return false;
+  const json j = json::parse(r.out, nullptr, false);
+  if (!j.is_object() || !j.value("host_starved", false)) return false;
+  std::fprintf(stderr, "attempt %d: %s\n", attempt, j.value("why", std::string()).c_str());
+  return true;
 }
 
 }  // namespace
@@ -244,64 +255,72 @@ TEST(Control, KeysAndBadInputAreRefusedWithOneLine) {
 }
 
 TEST(Control, TheDemosMoveOverUdpIsTheSimulatorsOfTheSameSeed) {
-  Dir d;
-  const std::string k = key(d);
-  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --payload 15 --seed 3 --speed " + kSpeed);
-  const Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kDemoMove + " --telemetry " + d / "run.csv" + " --json", 120);
-  ASSERT_EQ(r.code, 0) << r.err;
-  const json j = r.j();
-  EXPECT_TRUE(j["completed"].get<bool>());
-  EXPECT_LT(j["final_error"].get<double>(), 0.5e-3);
-  EXPECT_LT(j["contour_max"].get<double>(), 3e-3);
-  EXPECT_EQ(j["telemetry"]["lost"].get<int>(), 0);
-  EXPECT_EQ(j["telemetry"]["expected"].get<int>(), j["telemetry"]["received"].get<int>() + j["telemetry"]["recovered"].get<int>());
-  const double T = j["plan"]["T"].get<double>();
-  EXPECT_GE(j["telemetry"]["expected"].get<int>(), int(T * 100));
-  const json dj = sim.stop();
-  EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
-  EXPECT_EQ(dj["frames"]["refused"]["mac"].get<int>() + dj["frames"]["refused"]["crc"].get<int>(), 0);
-  EXPECT_FALSE(dj["safe_state"].get<bool>());  // released at the end: no watchdog trip
-  // the same move and seed in the simulator, from the lengths the run planned from, the rods where they were
-  std::string from;
-  for (const auto& v : j["start"]) from += (from.empty() ? "" : ",") + [&] { char b[40]; std::snprintf(b, 40, "%.17g", v.get<double>()); return std::string(b); }();
-  const Result s = tripod(d, "simulate --from " + from + " --start 1.4,1.5,1.352,0.903 --seed 3 " + kDemoMove + " --telemetry " + d / "sim.csv" + " --json");
-  ASSERT_EQ(s.code, 0) << s.err;
-  EXPECT_DOUBLE_EQ(s.j()["T"].get<double>(), T);  // the same plan
-  const auto a = telemetry_csv(d / "run.csv"), b = telemetry_csv(d / "sim.csv");
-  std::map<std::string, std::vector<std::string>> by_t;
-  for (const auto& [q, f] : b) by_t[f[0]] = f;
-  double worst = 0;
-  size_t n = 0;
-  for (const auto& [q, f] : a) {
-    auto it = by_t.find(f[0]);
-    ASSERT_NE(it, by_t.end()) << "no simulated sample at t = " << f[0];
-    for (int c = 7; c <= 14; ++c) worst = std::max(worst, std::abs(std::stod(f[c]) - std::stod(it->second[c])));
-    ++n;
+  for (int attempt = 1;; ++attempt) {
+    Dir d;
+    const std::string k = key(d);
+    DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --payload 15 --seed 3 --speed " + kSpeed);
+    const Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kDemoMove + " --telemetry " + d / "run.csv" + " --json", 120);
+    if (starved_again(r, attempt)) continue;
+    ASSERT_EQ(r.code, 0) << r.err << r.out;
+    const json j = r.j();
+    EXPECT_TRUE(j["completed"].get<bool>());
+    EXPECT_LT(j["final_error"].get<double>(), 0.5e-3);
+    EXPECT_LT(j["contour_max"].get<double>(), 3e-3);
+    EXPECT_EQ(j["telemetry"]["lost"].get<int>(), 0);
+    EXPECT_EQ(j["telemetry"]["expected"].get<int>(), j["telemetry"]["received"].get<int>() + j["telemetry"]["recovered"].get<int>());
+    const double T = j["plan"]["T"].get<double>();
+    EXPECT_GE(j["telemetry"]["expected"].get<int>(), int(T * 100));
+    const json dj = sim.stop();
+    EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
+    EXPECT_EQ(dj["frames"]["refused"]["mac"].get<int>() + dj["frames"]["refused"]["crc"].get<int>(), 0);
+    EXPECT_FALSE(dj["safe_state"].get<bool>());  // released at the end: no watchdog trip
+    // the same move and seed in the simulator, from the lengths the run planned from, the rods where they were
+    std::string from;
+    for (const auto& v : j["start"]) from += (from.empty() ? "" : ",") + [&] { char b[40]; std::snprintf(b, 40, "%.17g", v.get<double>()); return std::string(b); }();
+    const Result s = tripod(d, "simulate --from " + from + " --start 1.4,1.5,1.352,0.903 --seed 3 " + kDemoMove + " --telemetry " + d / "sim.csv" + " --json");
+    ASSERT_EQ(s.code, 0) << s.err;
+    EXPECT_DOUBLE_EQ(s.j()["T"].get<double>(), T);  // the same plan
+    const auto a = telemetry_csv(d / "run.csv"), b = telemetry_csv(d / "sim.csv");
+    std::map<std::string, std::vector<std::string>> by_t;
+    for (const auto& [q, f] : b) by_t[f[0]] = f;
+    double worst = 0;
+    size_t n = 0;
+    for (const auto& [q, f] : a) {
+      auto it = by_t.find(f[0]);
+      ASSERT_NE(it, by_t.end()) << "no simulated sample at t = " << f[0];
+      for (int c = 7; c <= 14; ++c) worst = std::max(worst, std::abs(std::stod(f[c]) - std::stod(it->second[c])));
+      ++n;
+    }
+    EXPECT_EQ(n, a.size());
+    EXPECT_GT(n, 1000u);
+    EXPECT_LE(worst, 0.1e-3);
+    RecordProperty("samples", int(n));
+    RecordProperty("worst_difference_m", std::to_string(worst));
+    return;
   }
-  EXPECT_EQ(n, a.size());
-  EXPECT_GT(n, 1000u);
-  EXPECT_LE(worst, 0.1e-3);
-  RecordProperty("samples", int(n));
-  RecordProperty("worst_difference_m", std::to_string(worst));
 }
 
 TEST(Control, TheDemosMoveOverAPseudoTerminal) {
-  Dir d;
-  const std::string k = key(d);
-  DcuSim sim(d, "dcu-sim --key " + k + " --pty " + d / "dcu.pty" + " --payload 15 --speed " + kSpeed);
-  EXPECT_EQ(sim.url, "serial://" + d / "dcu.pty");
-  const Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kDemoMove + " --json", 120);
-  ASSERT_EQ(r.code, 0) << r.err;
-  const json j = r.j();
-  EXPECT_TRUE(j["completed"].get<bool>());
-  EXPECT_EQ(j["telemetry"]["lost"].get<int>(), 0);
-  EXPECT_LT(j["final_error"].get<double>(), 0.5e-3);
-  const Result st = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
-  ASSERT_EQ(st.code, 0) << st.err;
-  EXPECT_EQ(st.j()["moves"].get<int>(), 1);
-  const json dj = sim.stop();
-  EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
-  EXPECT_FALSE(fs::exists(d / "dcu.pty"));  // its link removed on exit
+  for (int attempt = 1;; ++attempt) {
+    Dir d;
+    const std::string k = key(d);
+    DcuSim sim(d, "dcu-sim --key " + k + " --pty " + d / "dcu.pty" + " --payload 15 --speed " + kSpeed);
+    EXPECT_EQ(sim.url, "serial://" + d / "dcu.pty");
+    const Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kDemoMove + " --json", 120);
+    if (starved_again(r, attempt)) continue;
+    ASSERT_EQ(r.code, 0) << r.err << r.out;
+    const json j = r.j();
+    EXPECT_TRUE(j["completed"].get<bool>());
+    EXPECT_EQ(j["telemetry"]["lost"].get<int>(), 0);
+    EXPECT_LT(j["final_error"].get<double>(), 0.5e-3);
+    const Result st = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
+    ASSERT_EQ(st.code, 0) << st.err;
+    EXPECT_EQ(st.j()["moves"].get<int>(), 1);
+    const json dj = sim.stop();
+    EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
+    EXPECT_FALSE(fs::exists(d / "dcu.pty"));  // its link removed on exit
+    return;
+  }
 }
 
 TEST(Control, ALossyLinkStillCompletesAndTheLogIsExact) {
@@ -318,7 +337,7 @@ TEST(Control, ALossyLinkStillCompletesAndTheLogIsExact) {
                                  d / "run.csv" + " --json", 120);
   kill(proxy, SIGTERM);
   wait_for(proxy, 10);
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
   const json j = r.j();
   EXPECT_TRUE(j["completed"].get<bool>());
   const json dj = sim.stop();
@@ -389,9 +408,10 @@ TEST(Control, AHostKilledMidMoveLeavesTheDcuSafeAndANewOneFinishes) {
     EXPECT_EQ(r.code, 4);
     EXPECT_NE(r.err.find("safe state"), std::string::npos) << r.err;
     r = tripod(d, "dcu clear --dcu " + sim.url + " --key " + k);
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.code, 0) << r.err << r.out;
     r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kDemoMove + " --json", 120);
-    ASSERT_EQ(r.code, 0) << r.err;
+    if (starved_again(r, attempt)) continue;
+    ASSERT_EQ(r.code, 0) << r.err << r.out;
     EXPECT_TRUE(r.j()["completed"].get<bool>());
     const json dj = sim.stop();
     EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
@@ -421,6 +441,46 @@ TEST(Control, TheWatchdogTimeIsMeasuredFromTheLastFrame) {
   RecordProperty("safe_state_after_last_frame_s", std::to_string(dj["safe_state_after_last_frame_s"].get<double>()));
 }
 
+TEST(Control, AHostKeptOffTheProcessorIsToldFromTheUnitLosingItsFrames) {
+  // the host stopped (SIGSTOP) for 300 ms of wall time, six times what the watchdog allows at --speed 2:
+  // the DCU trips, and the host, once run again, says that it was the host
+  {
+    Dir d;
+    const std::string k = key(d);
+    DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+    std::vector<std::string> a = {kTripod, "run", "--dcu", sim.url, "--key", k, "--json"};
+    for (auto& w : split(kShortMove)) a.push_back(w);
+    const pid_t host = spawn(a, d / "run.json", d / "run.err");
+    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    kill(host, SIGSTOP);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    kill(host, SIGCONT);
+    EXPECT_EQ(wait_for(host, 20), 4) << slurp(d / "run.err");
+    const json j = json::parse(slurp(d / "run.json"));
+    EXPECT_EQ(j["fault"], "watchdog");
+    EXPECT_TRUE(j["host_starved"].get<bool>());
+    EXPECT_GE(j["host_max_gap_s"].get<double>(), 0.3);
+    EXPECT_NE(j["why"].get<std::string>().find("this host did not run for"), std::string::npos) << j["why"];
+    EXPECT_EQ(sim.stop()["commands_outside_limits"].get<int>(), 0);
+  }
+  // the unit losing every frame from 1 s of its time on, the host running: the same trip, not the host's
+  for (int attempt = 1;; ++attempt) {
+    Dir d;
+    const std::string k = key(d);
+    DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --fault lost-commands@1 --speed " + kSpeed);
+    const Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kShortMove + " --json", 60);
+    EXPECT_EQ(r.code, 4) << r.err << r.out;
+    const json j = r.j();
+    // (this machine's own 40 ms off the processor, at that instant, would make it the host's too)
+    if (j["host_max_gap_s"].get<double>() > 0.02 && attempt < 3) continue;
+    EXPECT_EQ(j["fault"], "watchdog");
+    EXPECT_FALSE(j["host_starved"].get<bool>());
+    EXPECT_LT(j["host_max_gap_s"].get<double>(), 0.02);
+    EXPECT_EQ(j["why"], "the DCU faulted");
+    return;
+  }
+}
+
 TEST(Control, WrongKeysReplaysAndForgeriesAreRefusedAndNothingMoves) {
   Dir d;
   const std::string k = key(d), other = key(d, "other.key");
@@ -439,7 +499,7 @@ TEST(Control, WrongKeysReplaysAndForgeriesAreRefusedAndNothingMoves) {
   r = tripod(d, "run --dcu udp://127.0.0.1:" + std::to_string(port) + " --key " + k + " " + kShortMove + " --json", 60);
   kill(proxy, SIGTERM);
   wait_for(proxy, 5);
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
   const Result before = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
   ASSERT_EQ(before.code, 0);
   // the whole recorded session played again, later: HELLO, heartbeats, knots, START and all
@@ -510,7 +570,7 @@ TEST(Control, ACaptureOfASessionDecodesInWireshark) {
   const std::string k = key(d);
   DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 3");
   const Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kShortMove + " --pcap " + d / "s.pcap" + " --json", 60);
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
   sim.stop();
   // count the records; corrupt one COMMAND's payload in a copy
   std::string pcap = slurp(d / "s.pcap");
@@ -557,7 +617,7 @@ TEST(Control, CtrlCIsAControlledStopAndTheReportShowsTheTelemetry) {
   EXPECT_EQ(st.j()["moves"].get<int>(), 0);
   // a whole move with its page: Fig. 9 from the telemetry
   const Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kShortMove + " --report " + d / "run.html" + " --json", 60);
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
   EXPECT_EQ(r.j()["report"].get<std::string>(), d / "run.html");
   const std::string page = slurp(d / "run.html");
   EXPECT_GT(page.size(), 100000u);
@@ -640,4 +700,48 @@ TEST(Control, TheFirmwareInQemuServesTripodRunOverAPseudoTerminal) {
   bad = tripod(d, "pil");
   EXPECT_EQ(bad.code, 2);
   EXPECT_FALSE(fs::exists(d / "x.pty"));
+}
+
+// a process's children, from /proc (its state letter too: 'Z', dead and not yet reaped)
+static std::vector<std::pair<pid_t, char>> children_of(pid_t parent) {
+  std::vector<std::pair<pid_t, char>> out;
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string n = e.path().filename();
+    if (n.empty() || !std::all_of(n.begin(), n.end(), ::isdigit)) continue;
+    const std::string st = slurp(e.path() / "stat");
+    const size_t close = st.rfind(')');  // "pid (comm) S ppid ..."
+    if (close == std::string::npos) continue;
+    char state = 0;
+    int ppid = 0;
+    if (std::sscanf(st.c_str() + close + 1, " %c %d", &state, &ppid) == 2 && ppid == parent) out.emplace_back(std::stoi(n), state);
+  }
+  return out;
+}
+
+static bool running(pid_t pid) {
+  const std::string st = slurp("/proc/" + std::to_string(pid) + "/stat");
+  const size_t close = st.rfind(')');
+  return close != std::string::npos && close + 2 < st.size() && st[close + 2] != 'Z' && st[close + 2] != 'X';
+}
+
+TEST(Control, AKilledPilTakesItsQemuWithIt) {
+  // killed, tripod pil runs no destructor: its QEMU must still end, not spin on a core for ever
+  Dir d;
+  const std::string k = key(d);
+  DcuSim fw(d, "pil --pty " + d / "fw.pty" + " --key " + k + " --speed 0.25", "fw");
+  const auto kids = children_of(fw.pid);
+  ASSERT_EQ(kids.size(), 1u);
+  const pid_t qemu = kids[0].first;
+  EXPECT_NE(slurp("/proc/" + std::to_string(qemu) + "/cmdline").find("qemu-system-arm"), std::string::npos);
+  ASSERT_TRUE(running(qemu));
+  kill(fw.pid, SIGKILL);
+  EXPECT_EQ(wait_for(fw.pid, 5), -SIGKILL);
+  fw.pid = -1;
+  bool gone = false;
+  for (int n = 0; n < 400 && !gone; ++n) {
+    gone = !running(qemu);
+    if (!gone) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_TRUE(gone) << "QEMU " << qemu << " outlived its tripod pil";
+  if (!gone) kill(qemu, SIGKILL);
 }

@@ -408,6 +408,9 @@ int run_run(const Globals& g, const RunArgs& a) {
   // the measured state, and the robot's ranges pulled in by the DCU's soft margin
   const host::Reply* st = call(c, dcu::Op::state);
   if (!st) return fail(3, "run: " + c.s->why());
+  // the DCU's watchdog runs from here: the longest this host went without a pass of its loop (planning
+  // included), to tell a host kept off the processor from a fault of the unit's own
+  double last_pass = steady(), max_gap = 0;
   const auto& state = st->state;
   if (state.status & dcu::kFaultLatched)
     return fail(4, "run: the DCU is in its safe state (" + fault_name(state.status) + "): tripod dcu clear, once the cause is gone");
@@ -436,6 +439,9 @@ int run_run(const Globals& g, const RunArgs& a) {
   bool interrupted = false;
   double last_bar = 0;
   for (;;) {
+    const double pass = steady();
+    max_gap = std::max(max_gap, pass - last_pass);
+    last_pass = pass;
     c.pump(2);
     const auto ph = run.step(steady());
     if (ph == host::MoveRun::Phase::done || ph == host::MoveRun::Phase::failed || ph == host::MoveRun::Phase::stopped) break;
@@ -457,6 +463,7 @@ int run_run(const Globals& g, const RunArgs& a) {
                    std::string(30 - filled, ' ').c_str(), frac * 100, tc, prog.duration(), contour * 1e3);
     }
   }
+  max_gap = std::max(max_gap, steady() - last_pass);  // (the pass that saw the end may have been the long one)
   if (bar) std::fprintf(stderr, "\n");
   const double wall = steady() - t0, cpu = cpu_seconds() - cpu0;
   // done with the unit: release it, so that its watchdog waits for the next host (a faulted unit stays
@@ -493,6 +500,17 @@ int run_run(const Globals& g, const RunArgs& a) {
   json lost_j = json::array();
   for (uint32_t q : lost) lost_j.push_back(q);
   const auto& hc = c.s->counters();
+  // a watchdog trip with a gap of the host's own close to the watchdog's time: the host was not run
+  const auto& wl = c.s->welcome();
+  const double dcu_speed = wl.speed > 0 ? double(wl.speed) : 1.0;
+  const double watchdog_wall = wl.rate_hz ? double(wl.watchdog_ticks) / wl.rate_hz / dcu_speed : 0.0;
+  const double heartbeat_wall = host::SessionOptions{}.heartbeat / dcu_speed;
+  const bool starved = (fs & dcu::kFaultWatchdog) && watchdog_wall > 0 && max_gap >= watchdog_wall - 2 * heartbeat_wall;
+  std::string why = run.why();
+  if (starved)
+    why = fmt("the DCU's watchdog tripped: this host did not run for %.0f ms of wall time, and the watchdog allows %.0f ms "
+              "(%u ticks at %u Hz, speed %g); the host needs a processor of its own",
+              max_gap * 1e3, watchdog_wall * 1e3, unsigned(wl.watchdog_ticks), unsigned(wl.rate_hz), dcu_speed);
   json j{{"completed", completed},
          {"final_error", final_error >= 0 ? json(final_error) : json(nullptr)},
          {"contour_max", cmax},
@@ -508,8 +526,10 @@ int run_run(const Globals& g, const RunArgs& a) {
                      {"knots_rewound", hc.knots_rewound},
                      {"resend_requests", hc.resend_requests}, {"refused", {{"crc", hc.crc}, {"mac", hc.mac}, {"replay", hc.replay}, {"malformed", hc.malformed}}}}},
          {"wall_s", wall},
-         {"cpu_s", cpu}};
-  if (!completed && !run.why().empty()) j["why"] = run.why();
+         {"cpu_s", cpu},
+         {"host_max_gap_s", max_gap},
+         {"host_starved", starved}};
+  if (!completed && !why.empty()) j["why"] = why;
   if (!a.telemetry.empty()) {
     std::vector<std::string> lines;
     for (const auto& row : rows) lines.push_back(host::telemetry_line(row));
@@ -523,7 +543,7 @@ int run_run(const Globals& g, const RunArgs& a) {
   }
   std::string t = fmt("%s: %s, T = %.3f s, %zu knots\n", completed ? "completed" : interrupted ? "interrupted" : "not completed",
                       law_name(p->law), p->T, prog.knots.size());
-  if (!completed && !run.why().empty()) t += "  " + run.why() + (fs ? " (" + fault_name(fs) + ")" : "") + "\n";
+  if (!completed && !why.empty()) t += "  " + why + (fs && !starved ? " (" + fault_name(fs) + ")" : "") + "\n";
   t += fmt("  contour error max %.3f mm, RMS %.3f mm; final error %.3f mm\n", cmax * 1e3, crms * 1e3, final_error * 1e3);
   t += fmt("  telemetry: %u expected, %u received, %u recovered, %zu lost\n", run.expected(), run.received(), run.recovered(), lost.size());
   if (!a.report.empty() && !records.empty()) {

@@ -7,6 +7,7 @@
 #include <signal.h>
 #include <linux/sockios.h>
 #include <sys/ioctl.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <sys/wait.h>
@@ -148,8 +149,12 @@ tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const P
     args.push_back(std::string("chardev:") + names[i]);
   }
   const std::string log = p->dir_ + "/qemu.log";
+  const pid_t parent = getpid();
   p->pid_ = fork();
   if (p->pid_ == 0) {
+    // QEMU goes with this process, however it ends (killed, it runs no destructor): left alone, QEMU
+    // would keep spinning its -icount clock on a core, and its sockets' folder would stay
+    if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0 || getppid() != parent) _exit(127);
     const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600), in = open("/dev/null", O_RDONLY);
     dup2(fd, 1), dup2(fd, 2), dup2(in, 0);
     std::vector<char*> argv;
