@@ -732,8 +732,12 @@ TEST(Control, AKilledPilTakesItsQemuWithIt) {
   const auto kids = children_of(fw.pid);
   ASSERT_EQ(kids.size(), 1u);
   const pid_t qemu = kids[0].first;
-  EXPECT_NE(slurp("/proc/" + std::to_string(qemu) + "/cmdline").find("qemu-system-arm"), std::string::npos);
+  const std::string cmdline = slurp("/proc/" + std::to_string(qemu) + "/cmdline");
+  EXPECT_NE(cmdline.find("qemu-system-arm"), std::string::npos);
   ASSERT_TRUE(running(qemu));
+  // its sockets' folder, which a killed tripod pil cannot remove: the test does
+  const size_t at = cmdline.find("/tmp/tripod_pil_");
+  const std::string folder = at == std::string::npos ? std::string() : cmdline.substr(at, cmdline.find('/', at + 5) - at);
   kill(fw.pid, SIGKILL);
   EXPECT_EQ(wait_for(fw.pid, 5), -SIGKILL);
   fw.pid = -1;
@@ -744,4 +748,6 @@ TEST(Control, AKilledPilTakesItsQemuWithIt) {
   }
   EXPECT_TRUE(gone) << "QEMU " << qemu << " outlived its tripod pil";
   if (!gone) kill(qemu, SIGKILL);
+  ASSERT_EQ(folder.size(), std::string("/tmp/tripod_pil_XXXXXX").size()) << cmdline;
+  fs::remove_all(folder);
 }
