@@ -572,6 +572,7 @@ struct Node {
   size_t seg;    // the fastest law's table segment
   size_t segs;   // more than 1: a group of the segments [seg, seg + segs) (Checker::group)
   int child = -1;                  // the first of its two halves, once split
+  bool root = false;
   std::unique_ptr<Geo<TM>> g;      // kept geometry: the sub-interval's,
   std::unique_ptr<Geo<Enc>> mid;   // its midpoint's,
   Finding path_g, path_mid;        // and their check_path (while kept)
@@ -600,6 +601,7 @@ void plant(Tree& tree, const Checker& ck, const Trajectory& tr, const CertifyOpt
     for (int k = 0; k < n; ++k) tree.nodes.emplace_back(static_cast<double>(k) / n, static_cast<double>(k + 1) / n, 0);
   }
   tree.roots = static_cast<int>(tree.nodes.size());
+  for (Node& n : tree.nodes) n.root = true;
 }
 
 // the limits over one node's sub-interval (mid: at its midpoint), its geometry kept while the tree has room
@@ -630,6 +632,18 @@ Finding judge(const Checker& ck, Tree& tree, Node& nd, bool mid) {
   return judge(ck, tree, nd.g, nd.path_g, nd.segs > 1 ? ck.group(nd.seg, nd.segs) : ck.timing(nd.a, nd.b, nd.seg));
 }
 
+// The limits over a node's sub-interval in the interval extension: the variable enters as the interval
+// itself, no model, no derivative. A Taylor model's range is this same extension intersected with its
+// mean-value form (and interval arithmetic is inclusion-monotone), so where this keeps every limit the
+// models keep them too: a cheaper look that changes no verdict, only how soon a sub-interval is done.
+Finding natural(const Checker& ck, const Node& nd) {
+  TimingM<Enc> tm = timing_model(ck.p.law, Enc(nd.a, nd.b));
+  // s rises on [0, 1]: its bounds are its values at the ends (as Checker::timing has it)
+  tm.s = intersect(tm.s, Enc(timing_model(ck.p.law, Enc(nd.a)).s.lo, timing_model(ck.p.law, Enc(nd.b)).s.hi));
+  Geo<Enc> g;
+  geometry(ck.p, tm, g);
+  return check(ck.p, g, ck.k1, ck.k2, ck.tol);
+}
 
 // the search at the timing scale ck.k1, ck.k2 (time = variable * to_time)
 Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, double to_time) {
@@ -653,10 +667,21 @@ Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, dou
     }
     if (f.state == 1) open = true, cert.kind = f.kind, cert.link = f.link, cert.hinge = f.hinge, cert.t = cert.t_end = t.back();
   }
+  // the first look (natural_first) where nothing is kept for another T, on the roots and then while it
+  // decides at least one sub-interval in four: near a limit it seldom does, and the models follow anyway
+  const bool look = opt.natural_first && tree.cap == 0 && !table;
+  int looked = 0, decided = 0;
   while (!stack.empty()) {
     Node& nd = tree.nodes[static_cast<size_t>(stack.back())];
     stack.pop_back();
     ++cert.intervals;
+    if (look && (nd.root || 4 * decided >= looked)) {
+      ++looked;
+      if (natural(ck, nd).state == 0) {
+        ++decided, ++cert.natural;
+        continue;
+      }
+    }
     const Finding f = judge(ck, tree, nd, false);
     if (f.state == 0) continue;
     const double m = middle(ck, nd);

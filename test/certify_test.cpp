@@ -605,3 +605,47 @@ TEST(Certify, TheLeastTFromTheEstimateAgreesWithTheBisection) {
   std::printf("[ least T  ] from the estimate and by bisection: %d compared, within %.2g\n", compared, worst);
   EXPECT_GE(compared, 50);
 }
+
+// The first look (CertifyOptions::natural_first): plain interval arithmetic over a sub-interval before
+// its Taylor models. A model's range lies within that extension, so the look may only finish a
+// sub-interval the models would have kept too: with it and without it, the same verdicts, the same
+// sub-intervals, the same witnesses, on random moves of every law from just past their least T (the
+// limits touched) to far from it, and moves past their limits. And it does finish most of the
+// sub-intervals far from the limits, which is what it is for.
+TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
+  const Robot& r = test::paper_robot();
+  const auto ms = moves(r, 40, 34);
+  int compared = 0, feasible = 0, infeasible = 0, far_intervals = 0, far_natural = 0;
+  CertifyOptions with, without;
+  without.natural_first = false;
+  for (size_t k = 0; k < ms.size(); k += 2)
+    for (Law law : kLaws) {
+      PlanOptions o;
+      o.law = law, o.payload = ms[k].payload;
+      auto p = plan(r, ms[k].l0, ms[k].target, o);
+      ASSERT_TRUE(p.ok());
+      if (!p->least_T) continue;
+      for (double f : {0.97, 1.0 + 1e-6, 1.05, 1.5, 4.0}) {
+        const Trajectory tr = make(r, *p, *p->least_T * f);
+        const Certificate a = certify(r, tr, ms[k].payload, with), b = certify(r, tr, ms[k].payload, without);
+        ASSERT_EQ(a.verdict, b.verdict) << "move " << k << " " << law_name(law) << " x" << f << ": " << describe(a) << " / " << describe(b);
+        EXPECT_EQ(a.intervals, b.intervals) << "move " << k << " " << law_name(law) << " x" << f;
+        EXPECT_EQ(a.kind, b.kind);
+        EXPECT_EQ(a.link, b.link);
+        EXPECT_EQ(a.t, b.t);
+        EXPECT_EQ(a.t_end, b.t_end);
+        EXPECT_EQ(a.amount, b.amount);
+        EXPECT_EQ(b.natural, 0);
+        EXPECT_LE(a.natural, a.intervals);
+        feasible += a.feasible(), infeasible += a.verdict == Certificate::Verdict::infeasible;
+        if (f == 4.0) far_intervals += a.intervals, far_natural += a.natural;
+        ++compared;
+      }
+    }
+  std::printf("[ look     ] %d certificates the same with and without it (%d feasible, %d infeasible); at 4x the least T it "
+              "kept %d of %d sub-intervals\n", compared, feasible, infeasible, far_natural, far_intervals);
+  EXPECT_GE(compared, 250);
+  EXPECT_GE(feasible, 150);
+  EXPECT_GE(infeasible, 50);
+  EXPECT_GE(far_natural, far_intervals / 2);
+}

@@ -158,7 +158,7 @@ json plan_json(const Plan& p) {
   std::string reason;
   for (const auto& v : p.positioning.reasons) reason += (reason.empty() ? "" : "; ") + describe(v);
   const Certificate& c = p.certificate;
-  json cert{{"verdict", verdict_name(c.verdict)}, {"sub_intervals", c.intervals}, {"message", describe(c)}};
+  json cert{{"verdict", verdict_name(c.verdict)}, {"sub_intervals", c.intervals}, {"first_look", c.natural}, {"message", describe(c)}};
   if (c.verdict == Certificate::Verdict::infeasible)
     cert.update({{"kind", kind_name(c.kind)}, {"link", c.link}, {"t", c.t}, {"amount", c.amount}});
   if (c.verdict == Certificate::Verdict::undecided)

@@ -32,6 +32,9 @@ struct CertifyOptions {
   double min_width = 1e-9;      //!< the narrowest sub-interval split further, in tau
   int max_intervals = 200000;   //!< sub-intervals evaluated before the answer is undecided
   double tolerance = 1e-12;     //!< how far past a limit its bound may reach and count as kept
+  //! a first look at each sub-interval in plain interval arithmetic, before its Taylor models: the
+  //! same verdicts (a model's range lies within that extension), found faster where the limits are far
+  bool natural_first = true;
 };
 
 struct Certificate {
@@ -45,6 +48,7 @@ struct Certificate {
   double t = 0, t_end = 0;
   double amount = 0;
   int intervals = 0;            //!< sub-intervals evaluated
+  int natural = 0;              //!< of them, kept by the first look in interval arithmetic (natural_first)
   bool feasible() const { return verdict == Verdict::feasible; }
 };
 const char* verdict_name(Certificate::Verdict v);
