@@ -99,6 +99,18 @@ void BM_PlanMove(benchmark::State& st) {
 }
 BENCHMARK(BM_PlanMove)->Args({0, 50})->Args({1, 50})->Args({2, 50})->Args({0, 10})->Unit(benchmark::kMicrosecond);
 
+// the measure: planning one move at a given T, no figures (positioning, the law, the certified
+// check)
+void BM_PlanMoveCertified(benchmark::State& st) {
+  const Lengths l0{1.400, 1.500, 1.352, 0.903};
+  PlanOptions o;
+  o.law = static_cast<Law>(st.range(0));
+  o.T = 12.0, o.payload = 15, o.find_least_T = false, o.figures = false;
+  for (auto _ : st) benchmark::DoNotOptimize(plan(robot(), l0, Vec3(0.1, 1.4, 0.2), o));
+  st.SetLabel(law_name(o.law));
+}
+BENCHMARK(BM_PlanMoveCertified)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
+
 // the certified check alone (certify.hpp) of the benchmark move at T = 12 s, and at its least feasible
 // T, where the rod speed touches its limit (arguments: law, 0 or 1 for the least T; the fastest law's
 // own timing is its least T)

@@ -174,7 +174,7 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
     else p.T = 1e2, p.T_found = false;  // nothing feasible: analyse a slow move to show why
     p.trajectory = make_trajectory(r, opt.law, p, p.T);
   }
-  p.analysis = analyse(r, p.trajectory, opt.payload, opt.dt);
+  if (opt.figures) p.analysis = analyse(r, p.trajectory, opt.payload, opt.dt);
   const CertifyOptions copt;
   // at the least T the search has just certified it
   const bool searched = p.T_auto && p.least_T && p.T == *p.least_T && p.law != Law::fastest;

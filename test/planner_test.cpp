@@ -105,6 +105,39 @@ TEST(Analysis, LeastFeasibleDuration) {
   }
 }
 
+// Without figures: the same plan, the same certificate and verdict (the witness as the only violation
+// of an infeasible one), and no samples taken
+TEST(Analysis, APlanWithoutFiguresHasTheSameVerdict) {
+  const Robot& r = paper_robot();
+  int feasible = 0, infeasible = 0;
+  for (Law law : {Law::link_sine, Law::line_cubic, Law::line_soft, Law::fastest})
+    for (double T : {0.0, 2.0, 12.0}) {
+      PlanOptions o;
+      o.law = law, o.payload = 15, o.find_least_T = false;
+      if (T > 0) o.T = T;
+      auto a = plan(r, kL0, kTarget, o);
+      o.figures = false;
+      auto b = plan(r, kL0, kTarget, o);
+      ASSERT_TRUE(a.ok() && b.ok());
+      EXPECT_EQ(a->T, b->T);
+      EXPECT_EQ(a->certificate.verdict, b->certificate.verdict);
+      EXPECT_EQ(a->certificate.intervals, b->certificate.intervals);
+      EXPECT_EQ(a->analysis.feasible, b->analysis.feasible) << law_name(law) << " T " << T;
+      EXPECT_GT(a->analysis.samples, 0);
+      EXPECT_EQ(b->analysis.samples, 0);
+      if (!b->analysis.feasible) {
+        ++infeasible;
+        ASSERT_EQ(b->analysis.violations.size(), 1u);
+        EXPECT_EQ(b->analysis.violations[0].kind, b->certificate.kind);
+      } else {
+        ++feasible;
+        EXPECT_TRUE(b->analysis.violations.empty());
+      }
+    }
+  EXPECT_GE(feasible, 6);
+  EXPECT_GE(infeasible, 2);
+}
+
 TEST(Analysis, NoDurationIsAnAnswerWithItsReason) {
   // 500 kg: the static forces alone exceed the limits along the path, whatever the timing
   const Robot& r = paper_robot();

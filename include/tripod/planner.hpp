@@ -33,6 +33,9 @@ struct PlanOptions {
   bool hold_forces = false;
   double hold_fraction = 1.0;       //!< ... within this fraction of force_max
   bool find_least_T = true;         //!< also search the least feasible duration (always when T is auto)
+  //! false: no figures (analysis holds only the verdict and the certificate's witness, samples = 0):
+  //! the planning alone, positioning, the law and the certified check
+  bool figures = true;
 };
 
 struct Plan {
