@@ -634,8 +634,9 @@ Finding judge(const Checker& ck, Tree& tree, Node& nd, bool mid) {
 
 // The limits over a node's sub-interval in the interval extension: the variable enters as the interval
 // itself, no model, no derivative. A Taylor model's range is this same extension intersected with its
-// mean-value form (and interval arithmetic is inclusion-monotone), so where this keeps every limit the
-// models keep them too: a cheaper look that changes no verdict, only how soon a sub-interval is done.
+// mean-value form (and interval arithmetic is inclusion-monotone, but for an ulp in the computed ends of
+// sin and cos, inside their widening), so where this keeps every limit the models keep them too: a
+// cheaper look that changes no verdict, only how soon a sub-interval is done. Both are enclosures.
 Finding natural(const Checker& ck, const Node& nd) {
   TimingM<Enc> tm = timing_model(ck.p.law, Enc(nd.a, nd.b));
   // s rises on [0, 1]: its bounds are its values at the ends (as Checker::timing has it)
