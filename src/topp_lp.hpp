@@ -66,7 +66,6 @@ inline bool x_range_pairs(const Row* rows, int n, double& xlo, double& xhi) {
   return true;
 }
 
-
 // The same interval by the envelopes: u's bounds U_i(x) = (c_i - b_i x) / a_i (rows with a > 0) and
 // L_j(x) (a < 0) are lines in x, and some u exists where g(x) = min U - max L >= 0, a concave function.
 // From each end of x's own bounds (the rows with a = 0), a Newton step on the pair that is active there
@@ -115,32 +114,20 @@ inline bool x_range(const Row* rows, int n, double& xlo, double& xhi) {
     K = p.a * q.b - q.a * p.b, R = p.a * q.c - q.a * p.c;
     scale = std::abs(p.a * q.b) + std::abs(q.a * p.b) + std::abs(p.a * q.c) + std::abs(q.a * p.c);
   };
-  if (nu > 0 && nd > 0) {
-    // from above: x moves down to the active pair's bound until that pair holds
+  // from one end inwards (dir +1: from above, -1: from below), to the active pair's bound on x until
+  // that pair holds; false where no x is left
+  auto walk = [&](double& x, double dir) {
     for (int k = 0; k <= nu * nd; ++k) {
       double K, R, scale;
-      active(hi, K, R, scale);
-      if (std::abs(K) <= 1e-15 * scale) {
-        if (R < -tol * (1 + scale)) return false;  // no x at all
-        break;
-      }
-      if (K * hi <= R) break;
-      if (K < 0) return false;  // it needs more x, and more is ruled out already
-      hi = R / K;
+      active(x, K, R, scale);
+      if (std::abs(K) <= 1e-15 * scale) return !(R < -tol * (1 + scale));  // (R < ...: no x at all)
+      if (K * x <= R) return true;
+      if (dir * K < 0) return false;  // it needs x beyond the other side, which is ruled out already
+      x = R / K;
     }
-    // from below, the same upwards
-    for (int k = 0; k <= nu * nd; ++k) {
-      double K, R, scale;
-      active(lo, K, R, scale);
-      if (std::abs(K) <= 1e-15 * scale) {
-        if (R < -tol * (1 + scale)) return false;
-        break;
-      }
-      if (K * lo <= R) break;
-      if (K > 0) return false;
-      lo = R / K;
-    }
-  }
+    return true;
+  };
+  if (nu > 0 && nd > 0 && !(walk(hi, 1) && walk(lo, -1))) return false;
   xlo = lo, xhi = hi;
   if (std::isnan(xlo) || std::isnan(xhi)) return false;
   if (xlo > xhi) {

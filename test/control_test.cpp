@@ -176,6 +176,15 @@ struct DcuSim {
   }
 };
 
+// tripod run of `move` against the unit at url, in the background: its stdout to d/out, stderr to d/err
+pid_t spawn_run(const Dir& d, const std::string& url, const std::string& k, const std::string& move, bool json,
+                const std::string& out, const std::string& err) {
+  std::vector<std::string> a = {kTripod, "run", "--dcu", url, "--key", k};
+  if (json) a.push_back("--json");
+  for (auto& w : split(move)) a.push_back(w);
+  return spawn(a, d / out, d / err);
+}
+
 std::string key(const Dir& d, const std::string& name = "k.key") {
   const Result r = tripod(d, "keygen --out " + d / name);
   EXPECT_EQ(r.code, 0) << r.err;
@@ -381,9 +390,7 @@ TEST(Control, AHostKilledMidMoveLeavesTheDcuSafeAndANewOneFinishes) {
     Dir d;
     const std::string k = key(d);
     DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --payload 15 --speed " + kSpeed);
-    std::vector<std::string> a = {kTripod, "run", "--dcu", sim.url, "--key", k};
-    for (auto& w : split(kDemoMove)) a.push_back(w);
-    const pid_t host = spawn(a, d / "run.out", d / "run.err");
+    const pid_t host = spawn_run(d, sim.url, k, kDemoMove, false, "run.out", "run.err");
     std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // a few seconds into the move
     const Result mid = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");  // looks, without taking over
     ASSERT_EQ(mid.code, 0) << mid.err;
@@ -425,9 +432,7 @@ TEST(Control, TheWatchdogTimeIsMeasuredFromTheLastFrame) {
   Dir d;
   const std::string k = key(d);
   DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 1");
-  std::vector<std::string> a = {kTripod, "run", "--dcu", sim.url, "--key", k};
-  for (auto& w : split(kShortMove)) a.push_back(w);
-  const pid_t host = spawn(a, d / "run.out", d / "run.err");
+  const pid_t host = spawn_run(d, sim.url, k, kShortMove, false, "run.out", "run.err");
   std::this_thread::sleep_for(std::chrono::milliseconds(2000));
   kill(host, SIGKILL);
   wait_for(host, 5);
@@ -448,9 +453,7 @@ TEST(Control, AHostKeptOffTheProcessorIsToldFromTheUnitLosingItsFrames) {
     Dir d;
     const std::string k = key(d);
     DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
-    std::vector<std::string> a = {kTripod, "run", "--dcu", sim.url, "--key", k, "--json"};
-    for (auto& w : split(kShortMove)) a.push_back(w);
-    const pid_t host = spawn(a, d / "run.json", d / "run.err");
+    const pid_t host = spawn_run(d, sim.url, k, kShortMove, true, "run.json", "run.err");
     std::this_thread::sleep_for(std::chrono::milliseconds(800));
     kill(host, SIGSTOP);
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -597,9 +600,7 @@ TEST(Control, CtrlCIsAControlledStopAndTheReportShowsTheTelemetry) {
   Dir d;
   const std::string k = key(d);
   DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
-  std::vector<std::string> a = {kTripod, "run", "--dcu", sim.url, "--key", k, "--json"};
-  for (auto& w : split(kShortMove)) a.push_back(w);
-  const pid_t host = spawn(a, d / "run.json", d / "run.err");
+  const pid_t host = spawn_run(d, sim.url, k, kShortMove, true, "run.json", "run.err");
   std::this_thread::sleep_for(std::chrono::milliseconds(1200));
   kill(host, SIGINT);
   EXPECT_EQ(wait_for(host, 20), 5) << slurp(d / "run.err");
