@@ -52,7 +52,9 @@ target_compile_options(tripod_core PRIVATE -fno-math-errno)
 target_link_libraries(tripod_core PUBLIC Eigen3::Eigen Boost::headers)
 # the certified checks round each operation where it is written (src/enclosure.hpp): no fused
 # multiply-adds in their place
-set_source_files_properties(src/certify.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+# (and its first look in SIMD lanes passes 64-byte vectors only between functions inlined into one:
+# GCC's note that their ABI differs with AVX-512 does not apply)
+set_source_files_properties(src/certify.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
 # xsimd is header-only; Debian's package config also names an `xtl` library that the headers do not
 # need (and the package does not ship), so only its include directory is used
 target_include_directories(tripod_core PRIVATE ${xsimd_INCLUDE_DIRS})

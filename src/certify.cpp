@@ -1,18 +1,24 @@
 #include "tripod/certify.hpp"
 
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <deque>
 #include <memory>
 #include <numbers>
+#include <type_traits>
+#include <utility>
 
 #include "enclosure.hpp"
+#include "enclosure_lanes.hpp"
 
 namespace tripod {
 
 namespace {
 
 using detail::Enc;
+using detail::EncL;
 using K = TrajectoryViolation::Kind;
 
 // the smallest interval holding both (unknown if either is)
@@ -70,6 +76,11 @@ TM lift(const Enc& k, const TM& like) { return constant(k, like.h); }
 Enc lift(const Enc& k, const Enc&) { return k; }
 const Enc& range(const TM& a) { return a.r; }
 const Enc& range(const Enc& a) { return a; }
+// (and eight points or sub-intervals at once, in lanes: the first look at the roots)
+EncL lift(const Enc& k, const EncL&) { return EncL(k); }
+const EncL& range(const EncL& a) { return a; }
+template <class N>
+using RangeOf = std::decay_t<decltype(range(std::declval<const N&>()))>;
 
 template <class N>
 struct TV {
@@ -115,8 +126,8 @@ struct Geo {
   N u;                    // the assembly distance (M in front of the base's plane: > 0) [m]
   N det, tilt;            // the two distances to singularity: |det| and |dl4/dphi| / OA
   N P[4], Q[4];           // what the duration scales: F = P k2 + c, dl/dt = Q k1 (k1 = dv/dt, k2 = k1^2)
-  Enc exists{1.0};         // > 0 where a pose exists (link-space: u^2 and cos^2(phi - psi))
-  Enc exists2{1.0};
+  RangeOf<N> exists{1.0};  // > 0 where a pose exists (link-space: u^2 and cos^2(phi - psi))
+  RangeOf<N> exists2{1.0};
   bool line = false;
 };
 
@@ -637,13 +648,163 @@ Finding judge(const Checker& ck, Tree& tree, Node& nd, bool mid) {
 // mean-value form (and interval arithmetic is inclusion-monotone, but for an ulp in the computed ends of
 // sin and cos, inside their widening), so where this keeps every limit the models keep them too: a
 // cheaper look that changes no verdict, only how soon a sub-interval is done. Both are enclosures.
+TimingM<Enc> natural_timing(Law law, double a, double b);
 Finding natural(const Checker& ck, const Node& nd) {
-  TimingM<Enc> tm = timing_model(ck.p.law, Enc(nd.a, nd.b));
-  // s rises on [0, 1]: its bounds are its values at the ends (as Checker::timing has it)
-  tm.s = intersect(tm.s, Enc(timing_model(ck.p.law, Enc(nd.a)).s.lo, timing_model(ck.p.law, Enc(nd.b)).s.hi));
+  const TimingM<Enc> tm = natural_timing(ck.p.law, nd.a, nd.b);
   Geo<Enc> g;
   geometry(ck.p, tm, g);
   return check(ck.p, g, ck.k1, ck.k2, ck.tol);
+}
+
+// The first look at eight sub-intervals at once, in lanes (enclosure_lanes.hpp): the lanes whose every
+// limit check() would find kept, from the same enclosures. Each condition below is one of check_path's
+// and check_timing's, the broken ones and the open ones alike, as they are written there (but the two
+// the comment below names): a lane is kept (its bit set) where none holds, as check() returns state 0
+// where it notes nothing. (A NaN bound fails every comparison, here as there.)
+using detail::Lane;
+unsigned lanes_kept(const Path& p, const Geo<EncL>& g, const Enc& k1, const Enc& k2, double tol) {
+  const Robot& r = *p.r;
+  const RobotSpec& sp = r.spec;
+  // bad: in each lane, how many conditions hold (each comparison goes straight into a selection of
+  // constants, as enclosure_lanes.hpp explains; GCC 12 would split a chain of masks into one per lane)
+  const Lane one = detail::lanes(1.0), no = detail::lanes(0.0);
+  Lane bad = no;
+  auto broken = [&](const Lane& x, double below) { bad += x < below ? one : no; };  // a condition x < below
+  auto needs = [&](const Lane& x, double least) { bad += x >= least ? no : one; };  // a condition !(x >= least)
+  // (check_path's tests of the pose's existence need no lane of their own: the distances to singularity
+  // are U and cos(phi - psi) times factors, U = sqrt(u^2) and cos = sqrt(cos^2), so where u^2 or cos^2
+  // may be 0 or less, or is NaN, a distance's lower bound is 0 or NaN, short of the threshold, which a
+  // robot holds in (0, 1); nor do its broken-for-certain tests, exists.hi <= 0 and a distance's
+  // hi < thr: every enclosure here has lo <= hi or a NaN bound, so each leaves an open test failing)
+  const double thr = sp.singularity_threshold;
+  const EncL det = abs(g.det), tilt = abs(g.tilt);
+  needs(det.lo, thr);   // RULE(lanes_singular)
+  needs(tilt.lo, thr);  // RULE(lanes_tilt)
+  // (and of the assembly's open test, u.lo < -tol: with u.hi < 0 this one holds, and where u may be 0
+  // or is NaN so may the gripper's distance, U times positive factors)
+  if (g.line) broken(g.u.hi, 0.0);  // RULE(lanes_assembly)
+  for (int i = 0; i < 4; ++i) {
+    needs(g.l[i].lo, sp.length[i].min - tol);               // RULE(lanes_short)
+    bad += g.l[i].hi <= sp.length[i].max + tol ? no : one;  // RULE(lanes_long)
+  }
+  if (sp.hinge_limits)
+    for (int h = 0; h < kHingeCount; ++h) {
+      const auto id = static_cast<HingeId>(h);
+      if (!r.hinge_active(id)) continue;
+      const double cmin = r.hinge(id).cos_half_angle;
+      broken(g.cosine[h].hi, cmin);        // RULE(lanes_hinge_broken)
+      needs(g.cosine[h].lo, cmin - tol);  // RULE(lanes_hinge_open)
+    }
+  const double Fmax = sp.force_max, vu = sp.speed_unloaded, vf = sp.speed_full_load;
+  const Enc dv = Enc(vu) - Enc(vf);
+  for (int i = 0; i < 4; ++i) {
+    const EncL ld = g.Q[i] * k1;
+    const EncL F = g.P[i] * k2 + g.c[i];
+    bad += F.lo > Fmax ? one : no;                        // RULE(lanes_force_above)
+    broken(F.hi, -Fmax);                                  // RULE(lanes_force_below)
+    needs(F.lo, -Fmax - tol * Fmax);                      // RULE(lanes_force_open)
+    bad += F.hi <= Fmax + tol * Fmax ? no : one;          // RULE(lanes_force_open)
+    // the load-dependent speed limit: every case of check_timing's, then each lane's own
+    // (the rate's sign: ld.lo > 0 or ld.hi < 0 is max(ld.lo, -ld.hi) > 0, and where a bound of ld is NaN
+    // either case gives a NaN margin)
+    const Lane side = detail::lane_max(ld.lo, -ld.hi);
+    const EncL against_up = F * 1.0, against_down = F * -1.0, speed_up = ld * 1.0, speed_down = ld * -1.0;
+    const EncL against{ld.lo > 0.0 ? against_up.lo : against_down.lo, ld.lo > 0.0 ? against_up.hi : against_down.hi};
+    const EncL speed{ld.lo > 0.0 ? speed_up.lo : speed_down.lo, ld.lo > 0.0 ? speed_up.hi : speed_down.hi};
+    const EncL helps = Enc(vu) - speed;
+    const EncL smooth = vu - against * p.k.kF - speed;
+    const EncL steep = Enc(vu) - dv * clamp(against / EncL(Enc(Fmax)), 0.0, 1.0) - speed;
+    EncL still = Enc(vu) - dv * clamp(abs(F) / EncL(Enc(Fmax)), 0.0, 1.0) - abs(ld);
+    still.hi = detail::lanes(Enc::up(vu));
+    auto pick = [&](const Lane& a, const Lane& b, const Lane& c, const Lane& d) {
+      const Lane within = against.hi <= Fmax ? b : c;
+      const Lane loaded = against.lo >= 0.0 ? within : c;
+      const Lane signed_case = against.hi <= 0.0 ? a : loaded;
+      return side > 0.0 ? signed_case : d;
+    };
+    broken(pick(helps.hi, smooth.hi, steep.hi, still.hi), 0.0);  // RULE(lanes_speed_broken)
+    needs(pick(helps.lo, smooth.lo, steep.lo, still.lo), -tol);  // RULE(lanes_speed_open)
+  }
+  unsigned bits = 0;
+  for (int i = 0; i < detail::kLanes; ++i) bits |= bad[i] == 0.0 ? 1u << i : 0u;
+  return bits;
+}
+
+// The first look at n <= 8 sub-intervals whose timings are tm[0..n): bit i set where sub-interval i is
+// kept. Its geometry over the eight is the scalar one's (geometry<EncL>), all inlined here (flatten). On
+// x86-64 it is compiled for AVX-512 (x86-64-v4: one instruction per operation on eight lanes) and called
+// only where the processor has it (have_lanes); elsewhere the look goes one sub-interval at a time, to
+// the same answers. (A baseline build of the lanes, SSE2 in four pieces, was slower to compile than the
+// rest of the check together and no faster than the scalar look.)
+#if defined(__x86_64__)
+#define TRIPOD_LANES_TARGET __attribute__((flatten, target("arch=x86-64-v4")))
+#else
+#define TRIPOD_LANES_TARGET __attribute__((flatten))
+#endif
+TRIPOD_LANES_TARGET unsigned look_lanes(const Checker& ck, const TimingM<Enc>* tm, int n) {
+  TimingM<EncL> t;
+  for (int i = 0; i < detail::kLanes; ++i) {
+    const TimingM<Enc>& x = tm[i < n ? i : 0];  // (spare lanes repeat the first)
+    t.s.set(i, x.s), t.s1.set(i, x.s1), t.s2.set(i, x.s2);
+  }
+  Geo<EncL> g;
+  geometry(ck.p, t, g);
+  return lanes_kept(ck.p, g, ck.k1, ck.k2, ck.tol) & ((1u << n) - 1);
+}
+#if defined(__x86_64__)
+bool have_lanes() {
+  static const bool v4 = __builtin_cpu_supports("x86-64-v4");
+  return v4;
+}
+#else
+bool have_lanes() { return true; }
+#endif
+
+// natural()'s timing over [a, b]: s rises on [0, 1], so its bounds are its values at the ends (as
+// Checker::timing has it)
+TimingM<Enc> natural_timing(Law law, double a, double b) {
+  TimingM<Enc> tm = timing_model(law, Enc(a, b));
+  tm.s = intersect(tm.s, Enc(timing_model(law, Enc(a)).s.lo, timing_model(law, Enc(b)).s.hi));
+  return tm;
+}
+// The timings over the default roots [k/8, (k+1)/8], which depend only on the law: computed once
+// (under FlushTiny, as every call is)
+const TimingM<Enc>* root_timings(Law law) {
+  using Table = std::array<TimingM<Enc>, 8>;
+  auto make = [](Law l) {
+    Table t;
+    for (int k = 0; k < 8; ++k) t[k] = natural_timing(l, k / 8.0, (k + 1) / 8.0);
+    return t;
+  };
+  static const Table sine = make(Law::link_sine), cubic = make(Law::line_cubic), soft = make(Law::line_soft);
+  switch (law) {
+    case Law::link_sine: return sine.data();
+    case Law::line_cubic: return cubic.data();
+    case Law::line_soft: return soft.data();
+    case Law::fastest: break;
+  }
+  return nullptr;
+}
+
+// the first look at the roots, eight at a time: bit k set where root k is kept (roots past 64: not looked at)
+std::uint64_t look_at_roots(const Checker& ck, const Tree& tree) {
+  const int n = std::min(tree.roots, 64);
+  const TimingM<Enc>* fixed = n == 8 && tree.nodes[0].a == 0.0 && tree.nodes[7].b == 1.0 ? root_timings(ck.p.law) : nullptr;
+  std::uint64_t bits = 0;
+  for (int k0 = 0; k0 < n; k0 += detail::kLanes) {
+    const int m = std::min(detail::kLanes, n - k0);
+    std::array<TimingM<Enc>, detail::kLanes> tm;
+    const TimingM<Enc>* use = fixed;
+    if (!use) {
+      for (int i = 0; i < m; ++i) {
+        const Node& nd = tree.nodes[static_cast<size_t>(k0 + i)];
+        tm[static_cast<size_t>(i)] = natural_timing(ck.p.law, nd.a, nd.b);
+      }
+      use = tm.data();
+    }
+    bits |= static_cast<std::uint64_t>(look_lanes(ck, use, m)) << k0;
+  }
+  return bits;
 }
 
 // the search at the timing scale ck.k1, ck.k2 (time = variable * to_time)
@@ -671,14 +832,19 @@ Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, dou
   // the first look (natural_first) where nothing is kept for another T, on the roots and then while it
   // decides at least one sub-interval in four: near a limit it seldom does, and the models follow anyway
   const bool look = opt.natural_first && tree.cap == 0 && !table;
+  // (the roots' looks in lanes, eight at once: the same answers, lanes_kept's)
+  const bool lanes = look && opt.lanes && have_lanes();
+  const std::uint64_t roots_kept = lanes ? look_at_roots(ck, tree) : 0;
   int looked = 0, decided = 0;
   while (!stack.empty()) {
-    Node& nd = tree.nodes[static_cast<size_t>(stack.back())];
+    const int index = stack.back();
+    Node& nd = tree.nodes[static_cast<size_t>(index)];
     stack.pop_back();
     ++cert.intervals;
     if (look && (nd.root || 4 * decided >= looked)) {
       ++looked;
-      if (natural(ck, nd).state == 0) {
+      const bool in_lanes = lanes && nd.root && index < 64;
+      if (in_lanes ? (roots_kept >> index & 1u) != 0 : natural(ck, nd).state == 0) {
         ++decided, ++cert.natural;
         continue;
       }
@@ -739,6 +905,25 @@ Certificate certify(const Robot& r, const Trajectory& tr, double payload, const 
   plant(tree, ck, tr, opt);
   return search(ck, tree, opt, ck.p.law == Law::fastest ? 1.0 : ck.p.T);
 }
+
+namespace detail {
+
+std::uint64_t first_look_at_roots(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt, bool in_lanes) {
+  const FlushTiny flush;
+  if (!valid(tr, payload) || tr.law() == Law::fastest) return 0;
+  Checker ck;
+  set_up(ck, r, tr, payload);
+  ck.tol = opt.tolerance;
+  Tree tree;
+  plant(tree, ck, tr, opt);
+  if (in_lanes && have_lanes()) return look_at_roots(ck, tree);
+  std::uint64_t bits = 0;
+  for (int k = 0; k < std::min(tree.roots, 64); ++k)
+    if (natural(ck, tree.nodes[static_cast<size_t>(k)]).state == 0) bits |= std::uint64_t{1} << k;
+  return bits;
+}
+
+}  // namespace detail
 
 struct CertifiedPath::Impl {
   Checker ck;

@@ -3,13 +3,16 @@
 // limits: the per-sample reference code), and its verdicts against dense sampling around every peak.
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <random>
 #include <set>
 
 #include "../src/enclosure.hpp"
+#include "../src/enclosure_lanes.hpp"
 #include "test_util.hpp"
 #include "tripod/certify.hpp"
 #include "tripod/planner.hpp"
@@ -216,6 +219,102 @@ TEST(Enclosure, ContainsTheExactResults) {
   for (const Enc& r : {Enc(1.0, NAN) * Enc(-1.0), Enc(1.0, NAN) * -1.0, Enc(1.0) / Enc(-2.0, NAN), sqr(Enc(-1.0, NAN)),
                        abs(Enc(-2.0, NAN)), Enc(NAN, 1.0) * Enc(2.0, 3.0)})
     EXPECT_TRUE(r.unknown()) << r.lo << " " << r.hi;
+}
+
+// The enclosures in SIMD lanes (enclosure_lanes.hpp) against the scalar ones, operation by operation:
+// bit for bit (a NaN bound for a NaN bound), on intervals of every kind the check can meet and some it
+// should not: ordinary, holding 0, touching it with either zero, tiny, huge, infinite, with a NaN
+// bound, inverted. Compiled for AVX-512, as the check's look is, and run where the processor has it;
+// and for the baseline.
+constexpr int kLaneOps = 19;
+void lane_ops_body(const detail::EncL& a, const detail::EncL& b, const detail::Enc& e, double k, detail::EncL* out) {
+  using detail::Enc;
+  out[0] = a + b, out[1] = a - b, out[2] = -a, out[3] = a + k, out[4] = k - a, out[5] = a - k;
+  out[6] = a * k, out[7] = a * b, out[8] = a / b, out[9] = inv(a), out[10] = sqr(a), out[11] = sqrt(a);
+  out[12] = abs(a), out[13] = clamp(a, 0.0, 1.0), out[14] = a * e, out[15] = e - a, out[16] = a + e;
+  out[17] = sin(a), out[18] = cos(a);
+}
+detail::Enc lane_op_scalar(int op, const detail::Enc& a, const detail::Enc& b, const detail::Enc& e, double k) {
+  using detail::Enc;
+  switch (op) {
+    case 0: return a + b;
+    case 1: return a - b;
+    case 2: return -a;
+    case 3: return a + k;
+    case 4: return k - a;
+    case 5: return a - k;
+    case 6: return a * k;
+    case 7: return a * b;
+    case 8: return a / b;
+    case 9: return Enc(1.0) / a;
+    case 10: return sqr(a);
+    case 11: return sqrt(a);
+    case 12: return abs(a);
+    case 13: return clamp(a, 0.0, 1.0);
+    case 14: return a * e;
+    case 15: return e - a;
+    case 16: return a + e;
+    case 17: return sin(a);
+    default: return cos(a);
+  }
+}
+__attribute__((flatten)) void lane_ops_base(const detail::EncL& a, const detail::EncL& b, const detail::Enc& e, double k,
+                                            detail::EncL* out) {
+  lane_ops_body(a, b, e, k, out);
+}
+#if defined(__x86_64__)
+__attribute__((flatten, target("arch=x86-64-v4"))) void lane_ops_v4(const detail::EncL& a, const detail::EncL& b,
+                                                                    const detail::Enc& e, double k, detail::EncL* out) {
+  lane_ops_body(a, b, e, k, out);
+}
+#endif
+
+TEST(Enclosure, InLanesTheyAreTheScalarOnesBitForBit) {
+  using detail::Enc;
+  using detail::EncL;
+  std::mt19937_64 rng(17);
+  const double inf = INFINITY, nan = NAN;
+  const double special[] = {0.0, -0.0, 1e-300, -1e-300, 0x1p-1022, -0x1p-1022, 1.0, -1.0, 0.5, -2.5, 1e300, -1e300, inf, -inf, nan};
+  std::uniform_real_distribution<double> u(-3, 3), e10(-6, 6);
+  std::uniform_int_distribution<int> pick(0, 30);
+  auto value = [&] {
+    const int i = pick(rng);
+    return i < 15 ? special[i] : u(rng) * std::pow(10.0, std::round(e10(rng)));
+  };
+  auto interval = [&] {
+    double a = value(), b = value();
+    if (pick(rng) < 26 && a > b) std::swap(a, b);  // (mostly ordered; some inverted)
+    if (pick(rng) < 3) b = a;                      // a point
+    return Enc(a, b);
+  };
+  auto same = [](double x, double y) { return (std::isnan(x) && std::isnan(y)) || std::memcmp(&x, &y, sizeof x) == 0; };
+  const detail::FlushTiny flush;
+  int compared = 0;
+  using Ops = void (*)(const EncL&, const EncL&, const Enc&, double, EncL*);
+  std::vector<std::pair<const char*, Ops>> builds{{"baseline", lane_ops_base}};
+#if defined(__x86_64__)
+  if (__builtin_cpu_supports("x86-64-v4")) builds.emplace_back("x86-64-v4", lane_ops_v4);
+#endif
+  for (const auto& [name, ops] : builds)
+    for (int round = 0; round < 3000; ++round) {
+      EncL a, b;
+      Enc as[detail::kLanes], bs[detail::kLanes];
+      for (int i = 0; i < detail::kLanes; ++i) as[i] = interval(), bs[i] = interval(), a.set(i, as[i]), b.set(i, bs[i]);
+      const Enc e = interval();
+      const double k = value();
+      EncL out[kLaneOps];
+      ops(a, b, e, k, out);
+      for (int op = 0; op < kLaneOps; ++op)
+        for (int i = 0; i < detail::kLanes; ++i) {
+          const Enc want = lane_op_scalar(op, as[i], bs[i], e, k), got = out[op].lane(i);
+          ASSERT_TRUE(same(got.lo, want.lo) && same(got.hi, want.hi))
+              << name << ", operation " << op << " on [" << as[i].lo << ", " << as[i].hi << "] and [" << bs[i].lo << ", "
+              << bs[i].hi << "], e [" << e.lo << ", " << e.hi << "], k " << k << ": [" << got.lo << ", " << got.hi
+              << "], the scalar [" << want.lo << ", " << want.hi << "]";
+          ++compared;
+        }
+    }
+  std::printf("[ lanes    ] %d operations the same in lanes as one at a time (%zu builds)\n", compared, builds.size());
 }
 
 // every sample of the move within the bounds of any sub-interval that holds it; narrow sub-intervals
@@ -611,13 +710,15 @@ TEST(Certify, TheLeastTFromTheEstimateAgreesWithTheBisection) {
 // sub-interval the models would have kept too: with it and without it, the same verdicts, the same
 // sub-intervals, the same witnesses, on random moves of every law from just past their least T (the
 // limits touched) to far from it, and moves past their limits. And it does finish most of the
-// sub-intervals far from the limits, which is what it is for.
+// sub-intervals far from the limits, which is what it is for. The roots' looks in SIMD lanes
+// (CertifyOptions::lanes) keep exactly the sub-intervals the one-at-a-time look keeps: the same counts.
 TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
   const Robot& r = test::paper_robot();
   const auto ms = moves(r, 40, 34);
-  int compared = 0, feasible = 0, infeasible = 0, far_intervals = 0, far_natural = 0;
-  CertifyOptions with, without;
+  int compared = 0, feasible = 0, infeasible = 0, far_intervals = 0, far_natural = 0, some_kept = 0, some_open = 0;
+  CertifyOptions with, without, one_at_a_time;
   without.natural_first = false;
+  one_at_a_time.lanes = false;
   for (size_t k = 0; k < ms.size(); k += 2)
     for (Law law : kLaws) {
       PlanOptions o;
@@ -628,6 +729,7 @@ TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
       for (double f : {0.97, 1.0 + 1e-6, 1.05, 1.5, 4.0}) {
         const Trajectory tr = make(r, *p, *p->least_T * f);
         const Certificate a = certify(r, tr, ms[k].payload, with), b = certify(r, tr, ms[k].payload, without);
+        const Certificate c = certify(r, tr, ms[k].payload, one_at_a_time);
         ASSERT_EQ(a.verdict, b.verdict) << "move " << k << " " << law_name(law) << " x" << f << ": " << describe(a) << " / " << describe(b);
         EXPECT_EQ(a.intervals, b.intervals) << "move " << k << " " << law_name(law) << " x" << f;
         EXPECT_EQ(a.kind, b.kind);
@@ -637,6 +739,11 @@ TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
         EXPECT_EQ(a.amount, b.amount);
         EXPECT_EQ(b.natural, 0);
         EXPECT_LE(a.natural, a.intervals);
+        // in lanes and one at a time: the same sub-intervals kept by the look
+        EXPECT_EQ(a.natural, c.natural) << "move " << k << " " << law_name(law) << " x" << f;
+        EXPECT_EQ(a.intervals, c.intervals);
+        EXPECT_EQ(a.verdict, c.verdict);
+        some_kept += a.natural > 0, some_open += a.natural < 8;
         feasible += a.feasible(), infeasible += a.verdict == Certificate::Verdict::infeasible;
         if (f == 4.0) far_intervals += a.intervals, far_natural += a.natural;
         ++compared;
@@ -647,5 +754,96 @@ TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
   EXPECT_GE(compared, 250);
   EXPECT_GE(feasible, 150);
   EXPECT_GE(infeasible, 50);
+  // (both answers of the lanes were compared: roots kept, and roots left to the models)
+  EXPECT_GE(some_kept, 100);
+  EXPECT_GE(some_open, 100);
   EXPECT_GE(far_natural, far_intervals / 2);
+}
+
+// The first look at the roots in SIMD lanes (certify.cpp's look_lanes) against the same look one
+// sub-interval at a time (natural()): root by root, the same ones kept. Over robots that bring every
+// limit near (narrow hinge cones, near-singular thresholds, the mirror assembly, and the working robot
+// on the mirror assembly's poses), short moves, moves within the service area and past it, the three laws at short and long durations, with and without a payload,
+// at the default tolerance and at wide ones (a wide tolerance lets a bound lie past its limit and
+// within the tolerance, where a broken-for-certain rule decides), and root counts that fill the eight
+// lanes, leave some spare, and take two passes.
+TEST(Certify, TheLookInLanesKeepsTheRootsTheLookOneAtATimeKeeps) {
+  const Robot& paper = test::paper_robot();
+  RobotSpec near_singular = paper.spec;
+  near_singular.singularity_threshold = 0.35;
+  RobotSpec mirror = paper.spec;
+  mirror.assembly = Branch::mirror;
+  mirror.hinge_limits = false;
+  RobotSpec tight = paper.spec;
+  for (auto& h : tight.hinge) h.half_angle *= 0.75;
+  // thresholds of singularity between the distances the service area's poses keep from the gripper's
+  // singularity (0.14 to 0.37) and from the base's (0.24 to 0.65): some sub-intervals near one only
+  RobotSpec near_tilt = paper.spec, nearer_tilt = paper.spec;
+  near_tilt.singularity_threshold = 0.22, nearer_tilt.singularity_threshold = 0.26;
+  const Robot free = test::without_hinges(paper), mirrored = *make_robot(mirror);
+  // the robot and the poses its moves join: the working robot's own, and (for the assembly) the mirror
+  // assembly's, whose lengths the working robot also has
+  struct Case {
+    Robot r;
+    std::vector<Pose> poses;
+  };
+  const auto poses = test::sample_poses(paper, 24, 5);
+  const Case cases[] = {{paper, poses}, {free, poses}, {*make_robot(tight), poses}, {*make_robot(near_singular), poses},
+                        {mirrored, poses}, {*make_robot(near_tilt), poses}, {*make_robot(nearer_tilt), poses},
+                        {free, test::sample_poses(mirrored, 24, 6)}};
+  long roots = 0, kept = 0, compared = 0;
+  for (const Case& cs : cases)
+    for (size_t k = 0; k + 1 < cs.poses.size(); ++k)
+      for (double reach : {0.25, 1.0, 1.8})
+        for (Law law : kLaws)
+          for (double T : {1.5, 6.0, 40.0})
+            for (double payload : {0.0, 60.0}) {
+              const Robot& r = cs.r;
+              const Pose& a = cs.poses[k];
+              const Pose& e = cs.poses[(k * 7 + 3) % cs.poses.size()];
+              const Pose b{a.p_OM + reach * (e.p_OM - a.p_OM), a.phi + reach * (e.phi - a.phi)};
+              const Trajectory tr = law == Law::link_sine
+                                        ? Trajectory::link_space(r, inverse_kinematics(r, a), inverse_kinematics(r, b), T)
+                                        : Trajectory::line(r, law, a, b, T);
+              for (double tol : {1e-12, 1e-3, 0.03, 0.3, 1.0})
+                for (int initial : {8, 5, 13}) {
+                  CertifyOptions o;
+                  o.tolerance = tol, o.initial = initial;
+                  const std::uint64_t lanes = detail::first_look_at_roots(r, tr, payload, o, true);
+                  const std::uint64_t one = detail::first_look_at_roots(r, tr, payload, o, false);
+                  ASSERT_EQ(lanes, one) << law_name(law) << " move " << k << " x" << reach << " T " << T << " payload "
+                                        << payload << " tolerance " << tol << ", " << initial << " roots";
+                  roots += initial, kept += std::popcount(one), ++compared;
+                }
+            }
+  // and where only the base's distance to singularity is short: short moves from the poses that lie
+  // nearer the base's singularity than the gripper's, on a robot whose threshold lies between the two
+  // and whose links are stronger
+  int near_base = 0;
+  const auto many = test::sample_poses(paper, 1500, 5);
+  for (size_t k = 0; k + 1 < many.size() && near_base < 8; ++k) {
+    const Singularity sg = singularity(paper, many[k]);
+    if (!(sg.gripper > sg.base + 0.005)) continue;
+    RobotSpec between = paper.spec;
+    between.singularity_threshold = 0.5 * (sg.gripper + sg.base);
+    between.force_max *= 4;  // (near the base's singularity link 4 holds the base at a long lever)
+    const Robot r = *make_robot(between);
+    const Pose& a = many[k];
+    const Pose b{a.p_OM + 0.02 * (many[k + 1].p_OM - a.p_OM), a.phi + 0.02 * (many[k + 1].phi - a.phi)};
+    for (Law law : kLaws) {
+      const Trajectory tr = law == Law::link_sine
+                                ? Trajectory::link_space(r, inverse_kinematics(r, a), inverse_kinematics(r, b), 40)
+                                : Trajectory::line(r, law, a, b, 40);
+      const std::uint64_t lanes = detail::first_look_at_roots(r, tr, 0, {}, true);
+      const std::uint64_t one = detail::first_look_at_roots(r, tr, 0, {}, false);
+      ASSERT_EQ(lanes, one) << law_name(law) << " near the base's singularity, pose " << k;
+      roots += 8, kept += std::popcount(one), ++compared;
+    }
+    ++near_base;
+  }
+  EXPECT_GE(near_base, 3);
+  std::printf("[ lanes    ] %ld looks compared: %ld of %ld roots kept by both, the rest by neither\n", compared, kept, roots);
+  // (both answers, many times: most of these moves are fast or leave the service area)
+  EXPECT_GE(kept, roots / 20);
+  EXPECT_LE(kept, roots - roots / 20);
 }

@@ -19,6 +19,7 @@
 //! A limit is broken (infeasible) only where it is broken for certain, by any amount.
 
 #include <array>
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <string>
@@ -35,6 +36,9 @@ struct CertifyOptions {
   //! a first look at each sub-interval in plain interval arithmetic, before its Taylor models: the
   //! same verdicts (a model's range lies within that extension), found faster where the limits are far
   bool natural_first = true;
+  //! that look at the first sub-intervals (the roots) eight at once, in SIMD lanes: the same answers as
+  //! one at a time, bit for bit (src/enclosure_lanes.hpp)
+  bool lanes = true;
 };
 
 struct Certificate {
@@ -101,5 +105,11 @@ class CertifiedPath {
   std::unique_ptr<Impl> impl_;
   bool ok_ = false;
 };
+
+namespace detail {
+//! For the tests: which of the first sub-intervals (the roots, up to 64) the first look keeps (bit k for
+//! root k), in SIMD lanes (in_lanes) or one at a time. The two must agree bit for bit.
+std::uint64_t first_look_at_roots(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt, bool in_lanes);
+}  // namespace detail
 
 }  // namespace tripod
