@@ -244,15 +244,16 @@ void forces_and_hinges(const Path& p, const N& X, const N& U, const N& V, const 
   }
 }
 
-// the geometry over the sub-interval whose timing models are tm
-template <class N>
-void geometry(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
+// the geometry over the sub-interval whose timing models are tm, of a law in link space (link_space) or
+// on a line (the two kinds compiled apart, for the look in lanes, which takes one)
+template <bool link_space, class N>
+void geometry_of(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
   const Consts& k = p.k;
   const double OA = k.OA, OB = k.OB;
   const N& S = tm.s;
   Parts<N> w;
-  g.line = !p.link_space;
-  if (p.link_space) {
+  g.line = !link_space;
+  if constexpr (link_space) {
     for (int i = 0; i < 4; ++i) {
       g.l[i] = S * p.d[i] + p.l0[i];
       w.dl[i] = lift(Enc(p.d[i]), S);
@@ -309,6 +310,11 @@ void geometry(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
   }
   const N s1_2 = sqr(tm.s1);
   for (int i = 0; i < 4; ++i) g.P[i] = w.a[i] * tm.s2 + w.b[i] * s1_2, g.Q[i] = w.dl[i] * tm.s1;
+}
+template <class N>
+void geometry(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
+  if (p.link_space) geometry_of<true>(p, tm, g);
+  else geometry_of<false>(p, tm, g);
 }
 
 // one limit's state on a sub-interval
@@ -741,6 +747,7 @@ unsigned lanes_kept(const Path& p, const Geo<EncL>& g, const Enc& k1, const Enc&
 #else
 #define TRIPOD_LANES_TARGET __attribute__((flatten))
 #endif
+template <bool link_space>
 TRIPOD_LANES_TARGET unsigned look_lanes(const Checker& ck, const TimingM<Enc>* tm, int n) {
   TimingM<EncL> t;
   for (int i = 0; i < detail::kLanes; ++i) {
@@ -748,12 +755,19 @@ TRIPOD_LANES_TARGET unsigned look_lanes(const Checker& ck, const TimingM<Enc>* t
     t.s.set(i, x.s), t.s1.set(i, x.s1), t.s2.set(i, x.s2);
   }
   Geo<EncL> g;
-  geometry(ck.p, t, g);
+  geometry_of<link_space>(ck.p, t, g);
   return lanes_kept(ck.p, g, ck.k1, ck.k2, ck.tol) & ((1u << n) - 1);
 }
 #if defined(__x86_64__)
 bool have_lanes() {
+#if defined(__clang__)  // (clang 14 knows the features, not the level)
+  static const bool v4 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi2") &&
+                         __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                         __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512dq") &&
+                         __builtin_cpu_supports("avx512vl");
+#else
   static const bool v4 = __builtin_cpu_supports("x86-64-v4");
+#endif
   return v4;
 }
 #else
@@ -802,7 +816,8 @@ std::uint64_t look_at_roots(const Checker& ck, const Tree& tree) {
       }
       use = tm.data();
     }
-    bits |= static_cast<std::uint64_t>(look_lanes(ck, use, m)) << k0;
+    const unsigned b = ck.p.link_space ? look_lanes<true>(ck, use, m) : look_lanes<false>(ck, use, m);
+    bits |= static_cast<std::uint64_t>(b) << k0;
   }
   return bits;
 }

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include <boost/math/tools/minima.hpp>
+#include <limits>
 
 #include "tripod/dynamics.hpp"
 
@@ -16,6 +16,44 @@ double cost_sc(const Robot& r, const Lengths& l0, const Vec3& p, double s, doubl
   const double ay = p.y() + OA * s, az = p.z() - OA * c, dy4 = r.spec.OK - OA * s, dz4 = OA * c + r.spec.DK;
   const double e1 = std::sqrt(p.x() * p.x() + ay * ay + az * az) - l0[0], e4 = std::sqrt(dy4 * dy4 + dz4 * dz4) - l0[3];
   return e1 * e1 + e4 * e4;
+}
+
+// eq. 4's cost and its first two derivatives in phi (links 1 and 4 as cost_sc has them): with
+// n1 = |(x, y + OA s, z - OA c)|, n4 = |(OK - OA s, OA c + DK)| and e = n - l0, f = e1^2 + e4^2
+struct CostD {
+  double f, d1, d2;
+};
+CostD cost_d(const Robot& r, const Lengths& l0, const Vec3& p, double phi) {
+  const double OA = r.spec.OA, s = std::sin(phi), c = std::cos(phi);
+  const double ay = p.y() + OA * s, az = p.z() - OA * c, dy4 = r.spec.OK - OA * s, dz4 = OA * c + r.spec.DK;
+  const double n1 = std::sqrt(p.x() * p.x() + ay * ay + az * az), n4 = std::sqrt(dy4 * dy4 + dz4 * dz4);
+  const double e1 = n1 - l0[0], e4 = n4 - l0[3];
+  // n' = g / n, n'' = (g' - n'^2) / n
+  const double g1 = OA * (ay * c + az * s), g1d = OA * (OA - ay * s + az * c);
+  const double g4 = -OA * (dy4 * c + dz4 * s), g4d = OA * (OA + dy4 * s - dz4 * c);
+  const double n1d = g1 / n1, n4d = g4 / n4, n1dd = (g1d - n1d * n1d) / n1, n4dd = (g4d - n4d * n4d) / n4;
+  return {e1 * e1 + e4 * e4, 2 * (e1 * n1d + e4 * n4d), 2 * (n1d * n1d + e1 * n1dd + n4d * n4d + e4 * n4dd)};
+}
+
+// The least cost on [a, b] near x0 (the scan's best): Newton's method on the derivative, kept within
+// the bracket, halving towards the lower side where a step would leave it or the curvature is not
+// positive. The derivative's root to rounding (Brent's method on values alone stops at about
+// sqrt(eps) in phi). NaN when it does not settle in 60 steps.
+double newton_min(const Robot& r, const Lengths& l0, const Vec3& p, double a, double b, double x0) {
+  double x = x0;
+  for (int k = 0; k < 60; ++k) {
+    const CostD d = cost_d(r, l0, p, x);
+    if (!std::isfinite(d.d1) || !std::isfinite(d.d2)) return std::numeric_limits<double>::quiet_NaN();
+    // the side the minimum lies on shrinks the bracket
+    if (d.d1 > 0) b = x;
+    else if (d.d1 < 0) a = x;
+    else return x;
+    double next = d.d2 > 0 ? x - d.d1 / d.d2 : 0.5 * (a + b);
+    if (!(next > a && next < b)) next = 0.5 * (a + b);
+    if (std::abs(next - x) <= 4 * std::numeric_limits<double>::epsilon() * (1 + std::abs(x)) || b - a <= 1e-15) return next;
+    x = next;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
 }
 
 }  // namespace
@@ -73,7 +111,7 @@ std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3&
       continue;
     }
     const double lo = iv.lo + kInset, hi = iv.hi - kInset;
-    // a scan against several local minima, then Brent's method in the best bracket
+    // a scan against several local minima, then Newton's method in the best bracket
     const int n = std::max(4, static_cast<int>(std::ceil((hi - lo) / 0.02)));
     int ib = 0;
     double cb = 1e300;
@@ -88,9 +126,8 @@ std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3&
     }
     const double a = lo + (hi - lo) * std::max(ib - 1, 0) / n;
     const double b = lo + (hi - lo) * std::min(ib + 1, n) / n;
-    const auto m = boost::math::tools::brent_find_minima(
-        [&](double ph) { return positioning_cost(r, l0, p, ph); }, a, b, 52);
-    consider(m.first);
+    const double m = newton_min(r, l0, p, a, b, lo + (hi - lo) * ib / n);
+    if (std::isfinite(m)) consider(m);
     consider(lo + (hi - lo) * ib / n);
     consider(0.5 * (lo + hi));  // a verified fallback should rounding spoil both
   }

@@ -28,4 +28,26 @@ double illinois(const F& f, double a, double b, double fa, double fb) {
   return c;
 }
 
+// A root of f in [a, b], f(a) = fa and f(b) = fb of opposite signs, where fd(x) gives f(x) and f'(x) as a
+// pair: Newton's method kept within the bracket (each value's sign shrinks it; a step that would leave
+// it, or a derivative that is 0 or not finite, bisects instead). Quadratic near a simple root; stops
+// when f is 0, the step is under 4 ulps or the bracket under 1e-14 (at most 60 evaluations).
+template <class FD>
+double newton_bracketed(const FD& fd, double a, double b, double fa, double fb) {
+  double x = std::abs(fa) < std::abs(fb) ? a : b;
+  for (int k = 0; k < 60; ++k) {
+    const auto [f, d] = fd(x);
+    if (f == 0) return x;
+    if ((f > 0) == (fa > 0)) a = x, fa = f;
+    else b = x;
+    double next = x - f / d;
+    // (settled: a step under 4 ulps, whichever way rounding points it)
+    if (std::isfinite(next) && std::abs(next - x) <= 4 * 2.220446049250313e-16 * (1 + std::abs(x))) return next;
+    if (!std::isfinite(next) || !((next - a) * (next - b) < 0)) next = 0.5 * (a + b);
+    if (std::abs(b - a) < 1e-14) return next;
+    x = next;
+  }
+  return x;
+}
+
 }  // namespace tripod::detail

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <unordered_map>
+#include <utility>
 
 #include <Eigen/Geometry>
 
@@ -51,9 +52,12 @@ IntervalSet cone_A_arcs(const Robot& r, double x, double rho) {
   const double OA = r.spec.OA;
   const double ax = h.axis.x(), au = h.axis.y(), av = h.axis.z(), cth = h.cos_half_angle;
   const double k0 = x * x + rho * rho + OA * OA;
-  auto f = [&](double th) {
+  // the cone's margin at theta, and its derivative in theta (with q = l1^2 > 0 on the circle of M:
+  // q = 0 only where link 1 has no length)
+  auto fd = [&](double th) {
     const double c = std::cos(th), s = std::sin(th);
-    return x * ax + rho * au * c + (rho * s - OA) * av - cth * std::sqrt(std::max(0.0, k0 - 2 * OA * rho * s));
+    const double q = std::sqrt(std::max(0.0, k0 - 2 * OA * rho * s));
+    return std::pair{x * ax + rho * au * c + (rho * s - OA) * av - cth * q, -rho * au * s + rho * av * c + cth * OA * rho * c / q};
   };
   const CircleTable& t = circle_table();
   std::array<double, kConeSamples> fv{};
@@ -74,9 +78,9 @@ IntervalSet cone_A_arcs(const Robot& r, double x, double rho) {
     const double ta = t.theta[i], tb = t.theta[i] + kTwoPi / kConeSamples;
     if (fv[i] < 0 && fv[j] >= 0) {
       if (first_start_index < 0) first_start_index = ne;
-      start[ns++] = detail::illinois(f, ta, tb, fv[i], fv[j]);
+      start[ns++] = detail::newton_bracketed(fd, ta, tb, fv[i], fv[j]);
     } else if (fv[i] >= 0 && fv[j] < 0) {
-      stop[ne++] = detail::illinois(f, ta, tb, fv[i], fv[j]);
+      stop[ne++] = detail::newton_bracketed(fd, ta, tb, fv[i], fv[j]);
     }
   }
   // pair each start with the first stop after it, going round the circle

@@ -6,6 +6,7 @@
 #include <map>
 #include <random>
 
+#include "../src/roots.hpp"
 #include "test_util.hpp"
 
 using namespace tripod;
@@ -115,6 +116,31 @@ TEST(Workspace, ContainsAgreesWithTheLimitsAtOneTilt) {
     ASSERT_EQ(a, b) << p.transpose() << " phi " << phi;
   }
   EXPECT_GT(inside, 5000);
+}
+
+// The bracketed Newton root finder (src/roots.hpp, the ends of hinge A's arcs): roots known in closed
+// form to rounding; a root where the derivative vanishes (a triple root, which it approaches by halving
+// and Newton's linear steps); a step that would leave the bracket (atan from afar); and a derivative of
+// the wrong sign, from which the bracket alone still brings it to the root.
+TEST(Workspace, TheBracketedNewtonMethodFindsItsRoots) {
+  using detail::newton_bracketed;
+  auto with = [](auto f, auto d) { return [=](double x) { return std::pair{f(x), d(x)}; }; };
+  // cos x = x (the Dottie number), from either end
+  const auto dottie = with([](double x) { return std::cos(x) - x; }, [](double x) { return -std::sin(x) - 1; });
+  EXPECT_NEAR(newton_bracketed(dottie, 0, 1, 1, std::cos(1.0) - 1), 0.7390851332151607, 2e-16);
+  EXPECT_NEAR(newton_bracketed(dottie, 0.7, 1.4, std::cos(0.7) - 0.7, std::cos(1.4) - 1.4), 0.7390851332151607, 2e-16);
+  // x^2 = 2
+  const auto root2 = with([](double x) { return x * x - 2; }, [](double x) { return 2 * x; });
+  EXPECT_NEAR(newton_bracketed(root2, 1, 2, -1, 2), std::sqrt(2.0), 3e-16);
+  // (x - 1)^3: f' = 0 at the root
+  const auto triple = with([](double x) { return (x - 1) * (x - 1) * (x - 1); }, [](double x) { return 3 * (x - 1) * (x - 1); });
+  EXPECT_NEAR(newton_bracketed(triple, 0, 3, -1, 8), 1.0, 1e-5);
+  // atan: Newton from x = 10 lands far outside [-1, 10]
+  const auto at = with([](double x) { return std::atan(x); }, [](double x) { return 1 / (1 + x * x); });
+  EXPECT_NEAR(newton_bracketed(at, -1, 10, std::atan(-1.0), std::atan(10.0)), 0.0, 1e-14);
+  // a derivative of the wrong sign: every step leaves the bracket
+  const auto wrong = with([](double x) { return x * x - 2; }, [](double x) { return -2 * x; });
+  EXPECT_NEAR(newton_bracketed(wrong, 1, 2, -1, 2), std::sqrt(2.0), 1e-13);
 }
 
 TEST(Workspace, FeasibleTiltsAgainstScan) {
