@@ -740,8 +740,8 @@ unsigned lanes_kept(const Path& p, const Geo<EncL>& g, const Enc& k1, const Enc&
 // kept. Its geometry over the eight is the scalar one's (geometry<EncL>), all inlined here (flatten). On
 // x86-64 it is compiled for AVX-512 (x86-64-v4: one instruction per operation on eight lanes) and called
 // only where the processor has it (have_lanes); elsewhere the look goes one sub-interval at a time, to
-// the same answers. (A baseline build of the lanes, SSE2 in four pieces, was slower to compile than the
-// rest of the check together and no faster than the scalar look.)
+// the same answers. (A baseline build of the lanes besides, SSE2 in four pieces, was 0.8 MB of code and
+// took three quarters of this file's compile time.)
 #if defined(__x86_64__)
 #define TRIPOD_LANES_TARGET __attribute__((flatten, target("arch=x86-64-v4")))
 #else

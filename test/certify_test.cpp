@@ -842,7 +842,13 @@ TEST(Certify, TheLookInLanesKeepsTheRootsTheLookOneAtATimeKeeps) {
     ++near_base;
   }
   EXPECT_GE(near_base, 3);
-  std::printf("[ lanes    ] %ld looks compared: %ld of %ld roots kept by both, the rest by neither\n", compared, kept, roots);
+#if defined(__x86_64__)
+  const char* how = __builtin_cpu_supports("x86-64-v4") ? "in AVX-512 lanes" : "no AVX-512 here: both one at a time";
+#else
+  const char* how = "in lanes";
+#endif
+  std::printf("[ lanes    ] %ld looks compared (%s): %ld of %ld roots kept by both, the rest by neither\n", compared, how, kept,
+              roots);
   // (both answers, many times: most of these moves are fast or leave the service area)
   EXPECT_GE(kept, roots / 20);
   EXPECT_LE(kept, roots - roots / 20);
