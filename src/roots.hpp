@@ -34,7 +34,8 @@ double illinois(const F& f, double a, double b, double fa, double fb) {
 // when f is 0, the step is under 4 ulps or the bracket under 1e-14 (at most 60 evaluations).
 template <class FD>
 double newton_bracketed(const FD& fd, double a, double b, double fa, double fb) {
-  double x = std::abs(fa) < std::abs(fb) ? a : b;
+  double x = (a * fb - b * fa) / (fb - fa);  // (from the chord's root)
+  if (!((x - a) * (x - b) < 0)) x = 0.5 * (a + b);
   for (int k = 0; k < 60; ++k) {
     const auto [f, d] = fd(x);
     if (f == 0) return x;
