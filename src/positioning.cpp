@@ -36,9 +36,9 @@ CostD cost_d(const Robot& r, const Lengths& l0, const Vec3& p, double phi) {
 }
 
 // The least cost on [a, b] near x0 (the scan's best): Newton's method on the derivative, kept within
-// the bracket, halving towards the lower side where a step would leave it or the curvature is not
-// positive. The derivative's root to rounding (Brent's method on values alone stops at about
-// sqrt(eps) in phi). NaN when it does not settle in 60 steps.
+// the bracket (the derivative's sign at each step shrinks it), halving it where a step would leave it
+// or the curvature is not positive. The derivative's root to rounding (Brent's method on values alone
+// stops at about sqrt(eps) in phi). NaN when it does not settle in 60 steps.
 double newton_min(const Robot& r, const Lengths& l0, const Vec3& p, double a, double b, double x0) {
   double x = x0;
   for (int k = 0; k < 60; ++k) {
@@ -48,9 +48,12 @@ double newton_min(const Robot& r, const Lengths& l0, const Vec3& p, double a, do
     if (d.d1 > 0) b = x;
     else if (d.d1 < 0) a = x;
     else return x;
+    const double eps4 = 4 * std::numeric_limits<double>::epsilon() * (1 + std::abs(x));
     double next = d.d2 > 0 ? x - d.d1 / d.d2 : 0.5 * (a + b);
+    // (settled: a step under 4 ulps, whichever way rounding points it; x is now an end of the bracket)
+    if (d.d2 > 0 && std::abs(next - x) <= eps4) return next;
     if (!(next > a && next < b)) next = 0.5 * (a + b);
-    if (std::abs(next - x) <= 4 * std::numeric_limits<double>::epsilon() * (1 + std::abs(x)) || b - a <= 1e-15) return next;
+    if (b - a <= 1e-15) return next;
     x = next;
   }
   return std::numeric_limits<double>::quiet_NaN();

@@ -52,8 +52,8 @@ IntervalSet cone_A_arcs(const Robot& r, double x, double rho) {
   const double OA = r.spec.OA;
   const double ax = h.axis.x(), au = h.axis.y(), av = h.axis.z(), cth = h.cos_half_angle;
   const double k0 = x * x + rho * rho + OA * OA;
-  // the cone's margin at theta, and its derivative in theta (with q = l1^2 > 0 on the circle of M:
-  // q = 0 only where link 1 has no length)
+  // the cone's margin at theta, and its derivative in theta (q = l1, > 0 but where link 1 would have no
+  // length: there the step is not finite and the bracket is halved)
   auto fd = [&](double th) {
     const double c = std::cos(th), s = std::sin(th);
     const double q = std::sqrt(std::max(0.0, k0 - 2 * OA * rho * s));
