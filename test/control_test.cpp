@@ -661,6 +661,19 @@ TEST(Control, TheDemosMoveRunsOnTheFirmwareInQemu) {
   RecordProperty("instructions_max", std::to_string(j["instructions_per_step"]["max"].get<double>()));
 }
 
+// The firmware's pace behind a pseudo-terminal: the speed asked, where the machine can keep up with it
+// (a twentieth of real time: this machine's QEMU reaches about a fifth), neither ahead nor behind
+TEST(Control, TheFirmwaresPaceIsTheOneAsked) {
+  Dir d;
+  const std::string k = key(d);
+  const Result r = tripod(d, "pil --pty " + d / "pace.pty --key " + k + " --speed 0.05 --exit-after 4 --json", 60);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = r.j();
+  EXPECT_NEAR(j["speed_reached"].get<double>(), 0.05, 0.05 * 0.05) << r.out;
+  EXPECT_GT(j["ticks"].get<int>(), 150);
+  EXPECT_FALSE(fs::exists(d / "pace.pty"));
+}
+
 TEST(Control, TheFirmwareInQemuServesTripodRunOverAPseudoTerminal) {
   // the firmware's host link, as a board's serial line would be: tripod run drives it, the turntable too
   Dir d;
@@ -682,8 +695,9 @@ TEST(Control, TheFirmwareInQemuServesTripodRunOverAPseudoTerminal) {
   EXPECT_NEAR(fj["turntable_rad"].get<double>(), 0.2, 1e-3);
   EXPECT_LE(fj["instructions_per_step"]["max"].get<double>(), 2000);
   // the pace: never ahead of the speed asked (a tick runs only once the wall clock has reached it). How
-  // near QEMU comes to it is this shared machine's (0.196 of 0.25 in one CI run, while the move still
-  // completed): reported, not asserted
+  // near QEMU comes to it here is this shared machine's (0.196 of 0.25 in one CI run, while the move
+  // still completed): reported, not asserted (TheFirmwaresPaceIsTheOneAsked holds it at a pace the
+  // machine can keep)
   const double reached = fj["speed_reached"].get<double>();
   EXPECT_GT(reached, 0.0);
   EXPECT_LE(reached, 0.25 * 1.001);
