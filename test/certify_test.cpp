@@ -552,9 +552,10 @@ TEST(Certify, AViolationBetweenTheSamplesIsFoundWithItsWitness) {
 
 // Each limit on its own: for every kind, a move that dense samples show breaking that limit and no
 // other is certified infeasible for that limit (so no rule of the check can go without a test failing).
-TEST(Certify, EveryLimitIsCheckedOnItsOwn) {
-  using K = TrajectoryViolation::Kind;
-  const Robot& paper = test::paper_robot();
+namespace {
+// Robots that bring every limit near: the paper's, without hinge limits, with narrower hinge cones, with
+// a near-singular threshold, and on the mirror assembly (hinges off), in that order.
+std::vector<Robot> limit_robots(const Robot& paper) {
   RobotSpec near_singular = paper.spec;
   near_singular.singularity_threshold = 0.35;
   RobotSpec mirror = paper.spec;
@@ -562,8 +563,14 @@ TEST(Certify, EveryLimitIsCheckedOnItsOwn) {
   mirror.hinge_limits = false;
   RobotSpec tight = paper.spec;  // narrower hinge cones
   for (auto& h : tight.hinge) h.half_angle *= 0.75;
-  const Robot robots[] = {paper, test::without_hinges(paper), *make_robot(tight), *make_robot(near_singular),
-                          *make_robot(mirror)};
+  return {paper, test::without_hinges(paper), *make_robot(tight), *make_robot(near_singular), *make_robot(mirror)};
+}
+}  // namespace
+
+TEST(Certify, EveryLimitIsCheckedOnItsOwn) {
+  using K = TrajectoryViolation::Kind;
+  const Robot& paper = test::paper_robot();
+  const std::vector<Robot> robots = limit_robots(paper);
   const auto poses = test::sample_poses(paper, 40, 8);
   std::map<K, int> found;
   auto done = [&] {
@@ -762,25 +769,19 @@ TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
 
 // The first look at the roots in SIMD lanes (certify.cpp's look_lanes) against the same look one
 // sub-interval at a time (natural()): root by root, the same ones kept. Over robots that bring every
-// limit near (narrow hinge cones, near-singular thresholds, the mirror assembly, and the working robot
-// on the mirror assembly's poses), short moves, moves within the service area and past it, the three laws at short and long durations, with and without a payload,
-// at the default tolerance and at wide ones (a wide tolerance lets a bound lie past its limit and
-// within the tolerance, where a broken-for-certain rule decides), and root counts that fill the eight
-// lanes, leave some spare, and take two passes.
+// limit near (limit_robots, two more thresholds of singularity, and the working robot on the mirror
+// assembly's poses), short moves, moves within the service area and past it, the three laws at short
+// and long durations, with and without a payload, at the default tolerance and at wide ones (a wide
+// tolerance lets a bound lie past its limit and within the tolerance, where a broken-for-certain rule
+// decides), and root counts that fill the eight lanes, leave some spare, and take two passes.
 TEST(Certify, TheLookInLanesKeepsTheRootsTheLookOneAtATimeKeeps) {
   const Robot& paper = test::paper_robot();
-  RobotSpec near_singular = paper.spec;
-  near_singular.singularity_threshold = 0.35;
-  RobotSpec mirror = paper.spec;
-  mirror.assembly = Branch::mirror;
-  mirror.hinge_limits = false;
-  RobotSpec tight = paper.spec;
-  for (auto& h : tight.hinge) h.half_angle *= 0.75;
+  const std::vector<Robot> near = limit_robots(paper);
   // thresholds of singularity between the distances the service area's poses keep from the gripper's
   // singularity (0.14 to 0.37) and from the base's (0.24 to 0.65): some sub-intervals near one only
   RobotSpec near_tilt = paper.spec, nearer_tilt = paper.spec;
   near_tilt.singularity_threshold = 0.22, nearer_tilt.singularity_threshold = 0.26;
-  const Robot free = test::without_hinges(paper), mirrored = *make_robot(mirror);
+  const Robot &free = near[1], &mirrored = near[4];
   // the robot and the poses its moves join: the working robot's own, and (for the assembly) the mirror
   // assembly's, whose lengths the working robot also has
   struct Case {
@@ -788,7 +789,7 @@ TEST(Certify, TheLookInLanesKeepsTheRootsTheLookOneAtATimeKeeps) {
     std::vector<Pose> poses;
   };
   const auto poses = test::sample_poses(paper, 24, 5);
-  const Case cases[] = {{paper, poses}, {free, poses}, {*make_robot(tight), poses}, {*make_robot(near_singular), poses},
+  const Case cases[] = {{near[0], poses}, {free, poses}, {near[2], poses}, {near[3], poses},
                         {mirrored, poses}, {*make_robot(near_tilt), poses}, {*make_robot(nearer_tilt), poses},
                         {free, test::sample_poses(mirrored, 24, 6)}};
   long roots = 0, kept = 0, compared = 0;
