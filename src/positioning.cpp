@@ -96,16 +96,22 @@ IntervalSet static_force_windows(const Robot& r, const Vec3& p, const IntervalSe
   return out;
 }
 
-std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3& p, const IntervalSet* windows) {
+namespace {
+
+// The least-cost tilt over the windows f among the candidates of each window (a scan against several
+// local minima, then Newton's method in the best bracket; the scan's point; the middle), of those
+// `accept` takes
+template <class Accept>
+std::optional<double> least_cost(const Robot& r, const Lengths& l0, const Vec3& p, const IntervalSet& f,
+                                 const Accept& accept) {
   // keep clear of the window ends by a hair so the result passes the strict limit check
   constexpr double kInset = 1e-10;
-  const IntervalSet f = windows ? *windows : feasible_phi(r, p);
   std::optional<double> best;
   double best_cost = 0;
   auto consider = [&](double ph) {
     const double c = positioning_cost(r, l0, p, ph);
     if (best && c >= best_cost) return;
-    if (!check_limits(r, Pose{p, ph}).empty()) return;  // only verified tilts
+    if (!accept(ph)) return;
     best = ph, best_cost = c;
   };
   for (const auto& iv : f) {
@@ -114,7 +120,6 @@ std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3&
       continue;
     }
     const double lo = iv.lo + kInset, hi = iv.hi - kInset;
-    // a scan against several local minima, then Newton's method in the best bracket
     const int n = std::max(4, static_cast<int>(std::ceil((hi - lo) / 0.02)));
     int ib = 0;
     double cb = 1e300;
@@ -135,6 +140,27 @@ std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3&
     consider(0.5 * (lo + hi));  // a verified fallback should rounding spoil both
   }
   return best;
+}
+
+}  // namespace
+
+std::optional<double> optimal_phi(const Robot& r, const Lengths& l0, const Vec3& p, const IntervalSet* windows) {
+  // only verified tilts
+  auto verified = [&](double ph) { return check_limits(r, Pose{p, ph}).empty(); };
+  if (windows) return least_cost(r, l0, p, *windows, verified);
+  // First over the tilts that meet every limit but hinge A's cone, a superset of the feasible ones
+  // found without the cone's numerical arcs. A set's least cost is at most its subset's, so where the
+  // superset's minimiser passes every limit, it is the feasible tilts' minimiser too, and the search
+  // stops (the scan that brackets the minimum is the same approximation either way). Otherwise (the
+  // cone bounds the optimum, or rounding at a window's end) the feasible tilts are searched, their
+  // candidates verified one by one.
+  if (r.hinge_active(HingeId::A) && r.spec.hinge_limits) {
+    const auto any = [](double) { return true; };
+    const std::optional<double> outer = least_cost(r, l0, p, feasible_phi_but_cone_A(r, p), any);
+    if (!outer) return std::nullopt;  // no tilt meets even the other limits
+    if (verified(*outer)) return outer;
+  }
+  return least_cost(r, l0, p, feasible_phi(r, p), verified);
 }
 
 Outcome<Positioning> position(const Robot& r, const Lengths& l0, const Vec3& p, const PositioningOptions& opt) {

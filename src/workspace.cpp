@@ -127,7 +127,9 @@ Interval rho2_extent(const Robot& r, double x) {
   return {lo, hi};
 }
 
-IntervalSet base_arcs(const Robot& r, double x, double rho) {
+namespace {
+// base_arcs, with hinge A's cone (cone_A) or without it
+IntervalSet base_arcs_of(const Robot& r, double x, double rho, bool cone_A) {
   const double OA = r.spec.OA, OB = r.spec.OB;
   const double rho2 = rho * rho;
   const double l2s = (x - OB) * (x - OB) + rho2, l3s = (x + OB) * (x + OB) + rho2;
@@ -155,20 +157,15 @@ IntervalSet base_arcs(const Robot& r, double x, double rho) {
     s = s.intersect(trig_arc((x + OB) * h.axis.x() - std::sqrt(l3s) * h.cos_half_angle, rho * h.axis.y(),
                              rho * h.axis.z()));
   }
-  if (!s.is_empty() && r.hinge_active(HingeId::A)) s = s.intersect(cone_A_arcs(r, x, rho));
+  if (cone_A && !s.is_empty() && r.hinge_active(HingeId::A)) s = s.intersect(cone_A_arcs(r, x, rho));
   return s;
 }
 
-IntervalSet world_arcs(const Robot& r, double x, double rho, const PhiChoice& phi) {
-  const IntervalSet b = base_arcs(r, x, rho);
-  if (phi) return b.dilate_arcs(*phi, *phi);
-  return b.dilate_arcs(r.phi_range.min, r.phi_range.max);
-}
-
-IntervalSet feasible_phi(const Robot& r, const Vec3& p) {
+// feasible_phi from the base's arcs with or without hinge A's cone
+IntervalSet feasible_phi_of(const Robot& r, const Vec3& p, bool cone_A) {
   const double rho = std::hypot(p.y(), p.z());
   const double th = std::atan2(p.z(), p.y());
-  const IntervalSet b = base_arcs(r, p.x(), rho);
+  const IntervalSet b = base_arcs_of(r, p.x(), rho, cone_A);
   IntervalSet out;
   const IntervalSet range = IntervalSet::of(r.phi_range.min, r.phi_range.max);
   for (const auto& iv : b)
@@ -178,6 +175,19 @@ IntervalSet feasible_phi(const Robot& r, const Vec3& p) {
     }
   return out;
 }
+}  // namespace
+
+IntervalSet base_arcs(const Robot& r, double x, double rho) { return base_arcs_of(r, x, rho, true); }
+
+IntervalSet world_arcs(const Robot& r, double x, double rho, const PhiChoice& phi) {
+  const IntervalSet b = base_arcs(r, x, rho);
+  if (phi) return b.dilate_arcs(*phi, *phi);
+  return b.dilate_arcs(r.phi_range.min, r.phi_range.max);
+}
+
+IntervalSet feasible_phi(const Robot& r, const Vec3& p) { return feasible_phi_of(r, p, true); }
+
+IntervalSet feasible_phi_but_cone_A(const Robot& r, const Vec3& p) { return feasible_phi_of(r, p, false); }
 
 bool contains(const Robot& r, const Vec3& p, const PhiChoice& phi) {
   if (!p.allFinite()) return false;

@@ -164,3 +164,45 @@ TEST(Positioning, WithoutHingeLimits) {
     }
   }
 }
+
+TEST(Positioning, TheSearchOverTheTiltsButHingeAsConeFindsTheFeasibleOptimum) {
+  // optimal_phi first minimises over feasible_phi_but_cone_A, a superset of the feasible tilts, and
+  // stops where that minimiser passes every limit; given the feasible windows it searches them, each
+  // candidate verified. The two must agree, whether hinge A's cone bounds the optimum or not: on the
+  // paper's robot, where it seldom does, and on one with hinge A's cone narrowed, where it often does.
+  RobotSpec narrow = paper_robot().spec;
+  narrow.hinge[static_cast<int>(HingeId::A)].half_angle *= 0.6;
+  const Robot narrowed = *make_robot(narrow);
+  int on_cone = 0, inside_cone = 0;
+  for (const Robot* rp : {&paper_robot(), &narrowed}) {
+    const Robot& r = *rp;
+    const auto targets = test::sample_poses(r, 400, 80);
+    const auto starts = test::sample_poses(r, 400, 81);
+    for (size_t i = 0; i < targets.size(); ++i) {
+      const Vec3& p = targets[i].p_OM;
+      const Lengths l0 = inverse_kinematics(r, starts[i]);
+      const IntervalSet f = feasible_phi(r, p);
+      const IntervalSet outer = feasible_phi_but_cone_A(r, p);
+      // a superset: every feasible window lies within one of the outer ones
+      for (const auto& iv : f) {
+        bool within = false;
+        for (const auto& o : outer) within |= o.lo <= iv.lo && iv.hi <= o.hi;
+        EXPECT_TRUE(within) << "window [" << iv.lo << ", " << iv.hi << "]";
+      }
+      const auto fast = optimal_phi(r, l0, p);
+      const auto full = optimal_phi(r, l0, p, &f);
+      ASSERT_EQ(fast.has_value(), full.has_value());
+      if (!full) continue;
+      EXPECT_TRUE(check_limits(r, Pose{p, *fast}).empty()) << "phi " << *fast;
+      const double cf = positioning_cost(r, l0, p, *fast), cw = positioning_cost(r, l0, p, *full);
+      EXPECT_NEAR(cf, cw, 1e-12 * (1 + cw)) << "phi " << *fast << " against " << *full;
+      const double cA = hinge_cosines(r, Pose{p, *full})[static_cast<int>(HingeId::A)];
+      (std::abs(cA - r.hinge(HingeId::A).cos_half_angle) < 1e-7 ? on_cone : inside_cone) += 1;
+    }
+  }
+  // both ways through the search are taken
+  EXPECT_GT(on_cone, 20);
+  EXPECT_GT(inside_cone, 200);
+  RecordProperty("optimum_on_hinge_A_cone", on_cone);
+  RecordProperty("optimum_inside_it", inside_cone);
+}

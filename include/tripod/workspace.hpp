@@ -33,6 +33,10 @@ IntervalSet world_arcs(const Robot& r, double x, double rho, const PhiChoice& ph
 
 //! The tilts phi (within phi_range) at which point p_OM is reachable; empty when it is not.
 IntervalSet feasible_phi(const Robot& r, const Vec3& p_OM);
+//! The tilts (within phi_range) at which p_OM meets every limit but hinge A's cone: a superset of
+//! feasible_phi(), the same where hinge A has no limit, and without its costliest part (the cone's
+//! arcs are found numerically).
+IntervalSet feasible_phi_but_cone_A(const Robot& r, const Vec3& p_OM);
 
 //! Whether the service area contains p_OM.
 bool contains(const Robot& r, const Vec3& p_OM, const PhiChoice& phi = std::nullopt);
