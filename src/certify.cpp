@@ -827,6 +827,7 @@ Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, dou
   Certificate cert;
   const bool table = ck.p.law == Law::fastest;
   std::vector<int> stack;
+  stack.reserve(64);  // (one allocation: the depth-first stack seldom holds more)
   for (int k = tree.roots; k-- > 0;) stack.push_back(k);
   bool open = false;
   if (table && !ck.tr->timing().t.empty()) {

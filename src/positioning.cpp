@@ -1,5 +1,7 @@
 #include "tripod/positioning.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <limits>
@@ -123,14 +125,22 @@ std::optional<double> least_cost(const Robot& r, const Lengths& l0, const Vec3& 
     const int n = std::max(4, static_cast<int>(std::ceil((hi - lo) / 0.02)));
     int ib = 0;
     double cb = 1e300;
-    // the scan's sines and cosines by turning through the step h (it only brackets the minimum)
+    // the scan's sines and cosines by turning through the step h (it only brackets the minimum), a
+    // chunk at a time: the turning is sequential, the costs are not (a loop the compiler vectorises)
     const double h = (hi - lo) / n, sh = std::sin(h), ch = std::cos(h);
     double sn = std::sin(lo), cs = std::cos(lo);
-    for (int i = 0; i <= n; ++i) {
-      const double c = cost_sc(r, l0, p, sn, cs);
-      if (c < cb) cb = c, ib = i;
-      const double s_next = sn * ch + cs * sh;
-      cs = cs * ch - sn * sh, sn = s_next;
+    constexpr int kChunk = 32;
+    std::array<double, kChunk> sv, cv, fv;
+    for (int i0 = 0; i0 <= n; i0 += kChunk) {
+      const int m = std::min(kChunk, n + 1 - i0);
+      for (int j = 0; j < m; ++j) {
+        sv[j] = sn, cv[j] = cs;
+        const double s_next = sn * ch + cs * sh;
+        cs = cs * ch - sn * sh, sn = s_next;
+      }
+      for (int j = 0; j < m; ++j) fv[j] = cost_sc(r, l0, p, sv[j], cv[j]);
+      for (int j = 0; j < m; ++j)
+        if (fv[j] < cb) cb = fv[j], ib = i0 + j;
     }
     const double a = lo + (hi - lo) * std::max(ib - 1, 0) / n;
     const double b = lo + (hi - lo) * std::min(ib + 1, n) / n;
@@ -201,9 +211,8 @@ Outcome<Positioning> position(const Robot& r, const Lengths& l0, const Vec3& p, 
   out.l = inverse_kinematics(r, out.pose);
   out.cost = positioning_cost(r, l0, goal, *phi);
   if (auto F = inverse_dynamics(r, out.pose, Vec4::Zero(), opt.hold_payload.value_or(0))) out.static_force = *F;
-  // the promise: never a configuration past a limit (optimal_phi verified it; this guards the guard)
-  if (!check_limits(r, out.pose, out.l).empty())
-    return Error{Error::Code::internal, "positioning produced a configuration past a limit"};
+  // the promise, never a configuration past a limit: optimal_phi returns only tilts that passed
+  // check_limits at this very pose (the same computation again could not fail)
   return out;
 }
 

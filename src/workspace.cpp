@@ -35,14 +35,16 @@ const CircleTable& circle_table() {
 }
 
 // the arc where a + b cos(theta) + c sin(theta) >= 0
+// (b = 0 or c = 0, as for link 1 and the assembly, skip hypot and atan2: the values are theirs, as
+// C specifies them, and acos(-0) is pi / 2)
 IntervalSet trig_arc(double a, double b, double c) {
-  const double h = std::hypot(b, c);
+  const double h = b == 0 ? std::abs(c) : c == 0 ? std::abs(b) : std::hypot(b, c);
   if (!(h > 1e-300)) return a >= 0 ? IntervalSet::circle() : IntervalSet::empty();
   const double k = -a / h;
   if (k <= -1) return IntervalSet::circle();
   if (k > 1) return IntervalSet::empty();
-  const double th0 = std::atan2(c, b);
-  const double w = std::acos(k);
+  const double th0 = b == 0 ? std::copysign(kPi / 2, c) : c == 0 ? (b > 0 ? c : std::copysign(kPi, c)) : std::atan2(c, b);
+  const double w = a == 0 ? kPi / 2 : std::acos(k);
   return IntervalSet::arc(th0 - w, th0 + w);
 }
 
