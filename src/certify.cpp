@@ -823,7 +823,9 @@ std::uint64_t look_at_roots(const Checker& ck, const Tree& tree) {
 }
 
 // the search at the timing scale ck.k1, ck.k2 (time = variable * to_time)
-Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, double to_time) {
+// (roots_given: the roots' look in lanes, when the caller has taken it)
+Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, double to_time,
+                   const std::uint64_t* roots_given = nullptr) {
   Certificate cert;
   const bool table = ck.p.law == Law::fastest;
   std::vector<int> stack;
@@ -850,7 +852,7 @@ Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, dou
   const bool look = opt.natural_first && tree.cap == 0 && !table;
   // (the roots' looks in lanes, eight at once: the same answers, lanes_kept's)
   const bool lanes = look && opt.lanes && have_lanes();
-  const std::uint64_t roots_kept = lanes ? look_at_roots(ck, tree) : 0;
+  const std::uint64_t roots_kept = lanes ? (roots_given ? *roots_given : look_at_roots(ck, tree)) : 0;
   int looked = 0, decided = 0;
   while (!stack.empty()) {
     const int index = stack.back();
@@ -917,9 +919,23 @@ Certificate certify(const Robot& r, const Trajectory& tr, double payload, const 
   Checker ck;
   set_up(ck, r, tr, payload);
   ck.tol = opt.tolerance;
+  // The eight default roots' first look in lanes, before any tree: where it keeps all eight, the
+  // search would only count them (eight sub-intervals, all kept by the look), so that is the answer
+  std::uint64_t roots_kept = 0;
+  const bool roots_first = opt.initial == 8 && opt.natural_first && opt.lanes && ck.p.law != Law::fastest && have_lanes();
+  if (roots_first) {
+    const TimingM<Enc>* tm = root_timings(ck.p.law);
+    roots_kept = ck.p.link_space ? look_lanes<true>(ck, tm, 8) : look_lanes<false>(ck, tm, 8);
+    if (roots_kept == 0xffu) {
+      Certificate c;
+      c.verdict = Certificate::Verdict::feasible;
+      c.intervals = c.natural = 8;
+      return c;
+    }
+  }
   Tree tree;  // (nothing kept: one T)
   plant(tree, ck, tr, opt);
-  return search(ck, tree, opt, ck.p.law == Law::fastest ? 1.0 : ck.p.T);
+  return search(ck, tree, opt, ck.p.law == Law::fastest ? 1.0 : ck.p.T, roots_first ? &roots_kept : nullptr);
 }
 
 namespace detail {
