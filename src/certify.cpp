@@ -714,9 +714,8 @@ unsigned lanes_kept(const Path& p, const Geo<EncL>& g, const Enc& k1, const Enc&
     // (the rate's sign: ld.lo > 0 or ld.hi < 0 is max(ld.lo, -ld.hi) > 0, and where a bound of ld is NaN
     // either case gives a NaN margin)
     const Lane side = detail::lane_max(ld.lo, -ld.hi);
-    const EncL against_up = F * 1.0, against_down = F * -1.0, speed_up = ld * 1.0, speed_down = ld * -1.0;
-    const EncL against{ld.lo > 0.0 ? against_up.lo : against_down.lo, ld.lo > 0.0 ? against_up.hi : against_down.hi};
-    const EncL speed{ld.lo > 0.0 ? speed_up.lo : speed_down.lo, ld.lo > 0.0 ? speed_up.hi : speed_down.hi};
+    const Lane sg = ld.lo > 0.0 ? one : -one;  // (check_timing's sign, in the lanes where there is one)
+    const EncL against = F * sg, speed = ld * sg;
     const EncL helps = Enc(vu) - speed;
     const EncL smooth = vu - against * p.k.kF - speed;
     const EncL steep = Enc(vu) - dv * clamp(against / EncL(Enc(Fmax)), 0.0, 1.0) - speed;

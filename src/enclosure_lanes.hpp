@@ -53,7 +53,8 @@ struct EncL {
 // that selects between two constants once stays one vector instruction.)
 inline Lane unknown_nan(const EncL& a) { return a.lo <= a.hi ? lanes(0.0) : lane_nan(); }
 inline Lane if_known(const EncL& a, const Lane& x) { return x - unknown_nan(a); }
-inline Lane if_known(const EncL& a, const EncL& b, const Lane& x) { return x - unknown_nan(a) - unknown_nan(b); }
+// (both known: 0 + 0 = 0, and x - 0 is x; else NaN, as the scalar's Enc::nan())
+inline Lane unknown_nan(const EncL& a, const EncL& b) { return unknown_nan(a) + unknown_nan(b); }
 
 inline EncL operator+(const EncL& a, const EncL& b) { return {lane_down(a.lo + b.lo), lane_up(a.hi + b.hi)}; }
 inline EncL operator-(const EncL& a, const EncL& b) { return {lane_down(a.lo - b.hi), lane_up(a.hi - b.lo)}; }
@@ -73,10 +74,16 @@ inline EncL operator*(const EncL& a, double k) {
   return {if_known(a, lane_down(lane_min(p, q))), if_known(a, lane_up(lane_max(p, q)))};
 }
 inline EncL operator*(double k, const EncL& a) { return a * k; }
+// by a factor per lane, none NaN: in each lane the scalar a * k
+inline EncL operator*(const EncL& a, const Lane& k) {
+  const Lane p = a.lo * k, q = a.hi * k;
+  return {if_known(a, lane_down(lane_min(p, q))), if_known(a, lane_up(lane_max(p, q)))};
+}
 inline EncL operator*(const EncL& a, const EncL& b) {
   const Lane p1 = a.lo * b.lo, p2 = a.lo * b.hi, p3 = a.hi * b.lo, p4 = a.hi * b.hi;
   const Lane lo = lane_min(lane_min(p1, p2), lane_min(p3, p4)), hi = lane_max(lane_max(p1, p2), lane_max(p3, p4));
-  return {if_known(a, b, lane_down(lo)), if_known(a, b, lane_up(hi))};
+  const Lane u = unknown_nan(a, b);
+  return {lane_down(lo) - u, lane_up(hi) - u};
 }
 inline EncL operator*(const EncL& a, const Enc& b) { return a * EncL(b); }
 inline EncL operator*(const Enc& b, const EncL& a) { return EncL(b) * a; }
@@ -87,7 +94,8 @@ inline EncL operator/(const EncL& a, const EncL& b) {
   const Lane lo = lane_min(lane_min(p1, p2), lane_min(p3, p4)), hi = lane_max(lane_max(p1, p2), lane_max(p3, p4));
   const Lane inf = lanes(std::numeric_limits<double>::infinity());
   const Lane side = lane_max(b.lo, -b.hi);
-  return {if_known(a, b, side > 0.0 ? lane_down(lo) : -inf), if_known(a, b, side > 0.0 ? lane_up(hi) : inf)};
+  const Lane u = unknown_nan(a, b);
+  return {(side > 0.0 ? lane_down(lo) : -inf) - u, (side > 0.0 ? lane_up(hi) : inf) - u};
 }
 inline EncL inv(const EncL& a) { return EncL(1.0) / a; }
 

@@ -226,15 +226,16 @@ TEST(Enclosure, ContainsTheExactResults) {
 // should not: ordinary, holding 0, touching it with either zero, tiny, huge, infinite, with a NaN
 // bound, inverted. Compiled for AVX-512, as the check's look is, and run where the processor has it;
 // and for the baseline.
-constexpr int kLaneOps = 19;
-void lane_ops_body(const detail::EncL& a, const detail::EncL& b, const detail::Enc& e, double k, detail::EncL* out) {
+constexpr int kLaneOps = 20;
+void lane_ops_body(const detail::EncL& a, const detail::EncL& b, const detail::Enc& e, double k, const detail::Lane& kl,
+                   detail::EncL* out) {
   using detail::Enc;
   out[0] = a + b, out[1] = a - b, out[2] = -a, out[3] = a + k, out[4] = k - a, out[5] = a - k;
   out[6] = a * k, out[7] = a * b, out[8] = a / b, out[9] = inv(a), out[10] = sqr(a), out[11] = sqrt(a);
   out[12] = abs(a), out[13] = clamp(a, 0.0, 1.0), out[14] = a * e, out[15] = e - a, out[16] = a + e;
-  out[17] = sin(a), out[18] = cos(a);
+  out[17] = sin(a), out[18] = cos(a), out[19] = a * kl;
 }
-detail::Enc lane_op_scalar(int op, const detail::Enc& a, const detail::Enc& b, const detail::Enc& e, double k) {
+detail::Enc lane_op_scalar(int op, const detail::Enc& a, const detail::Enc& b, const detail::Enc& e, double k, double kl) {
   using detail::Enc;
   switch (op) {
     case 0: return a + b;
@@ -255,17 +256,19 @@ detail::Enc lane_op_scalar(int op, const detail::Enc& a, const detail::Enc& b, c
     case 15: return e - a;
     case 16: return a + e;
     case 17: return sin(a);
-    default: return cos(a);
+    case 18: return cos(a);
+    default: return a * kl;
   }
 }
 __attribute__((flatten)) void lane_ops_base(const detail::EncL& a, const detail::EncL& b, const detail::Enc& e, double k,
-                                            detail::EncL* out) {
-  lane_ops_body(a, b, e, k, out);
+                                            const detail::Lane& kl, detail::EncL* out) {
+  lane_ops_body(a, b, e, k, kl, out);
 }
 #if defined(__x86_64__)
 __attribute__((flatten, target("arch=x86-64-v4"))) void lane_ops_v4(const detail::EncL& a, const detail::EncL& b,
-                                                                    const detail::Enc& e, double k, detail::EncL* out) {
-  lane_ops_body(a, b, e, k, out);
+                                                                    const detail::Enc& e, double k, const detail::Lane& kl,
+                                                                    detail::EncL* out) {
+  lane_ops_body(a, b, e, k, kl, out);
 }
 #endif
 
@@ -290,7 +293,7 @@ TEST(Enclosure, InLanesTheyAreTheScalarOnesBitForBit) {
   auto same = [](double x, double y) { return (std::isnan(x) && std::isnan(y)) || std::memcmp(&x, &y, sizeof x) == 0; };
   const detail::FlushTiny flush;
   int compared = 0;
-  using Ops = void (*)(const EncL&, const EncL&, const Enc&, double, EncL*);
+  using Ops = void (*)(const EncL&, const EncL&, const Enc&, double, const detail::Lane&, EncL*);
   std::vector<std::pair<const char*, Ops>> builds{{"baseline", lane_ops_base}};
 #if defined(__x86_64__)
   if (__builtin_cpu_supports("x86-64-v4")) builds.emplace_back("x86-64-v4", lane_ops_v4);
@@ -302,11 +305,16 @@ TEST(Enclosure, InLanesTheyAreTheScalarOnesBitForBit) {
       for (int i = 0; i < detail::kLanes; ++i) as[i] = interval(), bs[i] = interval(), a.set(i, as[i]), b.set(i, bs[i]);
       const Enc e = interval();
       const double k = value();
+      detail::Lane kl;  // a factor per lane, none NaN (a sign most often)
+      for (int i = 0; i < detail::kLanes; ++i) {
+        const double v = pick(rng) < 20 ? (pick(rng) < 15 ? 1.0 : -1.0) : value();
+        kl[i] = std::isnan(v) ? 2.0 : v;
+      }
       EncL out[kLaneOps];
-      ops(a, b, e, k, out);
+      ops(a, b, e, k, kl, out);
       for (int op = 0; op < kLaneOps; ++op)
         for (int i = 0; i < detail::kLanes; ++i) {
-          const Enc want = lane_op_scalar(op, as[i], bs[i], e, k), got = out[op].lane(i);
+          const Enc want = lane_op_scalar(op, as[i], bs[i], e, k, kl[i]), got = out[op].lane(i);
           ASSERT_TRUE(same(got.lo, want.lo) && same(got.hi, want.hi))
               << name << ", operation " << op << " on [" << as[i].lo << ", " << as[i].hi << "] and [" << bs[i].lo << ", "
               << bs[i].hi << "], e [" << e.lo << ", " << e.hi << "], k " << k << ": [" << got.lo << ", " << got.hi
