@@ -710,10 +710,10 @@ unsigned lanes_kept(const Path& p, const Geo<EncL>& g, const Enc& k1, const Enc&
     broken(F.hi, -Fmax);                                  // RULE(lanes_force_below)
     needs(F.lo, -Fmax - tol * Fmax);                      // RULE(lanes_force_open)
     bad += F.hi <= Fmax + tol * Fmax ? no : one;          // RULE(lanes_force_open)
-    // the load-dependent speed limit: every case of check_timing's, then each lane's own
-    // (the rate's sign: ld.lo > 0 or ld.hi < 0 is max(ld.lo, -ld.hi) > 0, and where a bound of ld is NaN
-    // either case gives a NaN margin)
-    const Lane side = detail::lane_max(ld.lo, -ld.hi);
+    // the load-dependent speed limit: every case of check_timing's, then each lane's own (its two
+    // conditions joined by or and by and are counted in constants: GCC 12 splits joined masks into one
+    // comparison per lane)
+    const Lane side = (ld.lo > 0.0 ? one : no) + (ld.hi < 0.0 ? one : no);  // > 0: ld.lo > 0 || ld.hi < 0
     const Lane sg = ld.lo > 0.0 ? one : -one;  // (check_timing's sign, in the lanes where there is one)
     const EncL against = F * sg, speed = ld * sg;
     const EncL helps = Enc(vu) - speed;
@@ -721,11 +721,11 @@ unsigned lanes_kept(const Path& p, const Geo<EncL>& g, const Enc& k1, const Enc&
     const EncL steep = Enc(vu) - dv * clamp(against / EncL(Enc(Fmax)), 0.0, 1.0) - speed;
     EncL still = Enc(vu) - dv * clamp(abs(F) / EncL(Enc(Fmax)), 0.0, 1.0) - abs(ld);
     still.hi = detail::lanes(Enc::up(vu));
+    const Lane smooth_case = (against.lo >= 0.0 ? one : no) + (against.hi <= Fmax ? one : no);  // 2: both
     auto pick = [&](const Lane& a, const Lane& b, const Lane& c, const Lane& d) {
-      const Lane within = against.hi <= Fmax ? b : c;
-      const Lane loaded = against.lo >= 0.0 ? within : c;
+      const Lane loaded = smooth_case > 1.5 ? b : c;
       const Lane signed_case = against.hi <= 0.0 ? a : loaded;
-      return side > 0.0 ? signed_case : d;
+      return side > 0.5 ? signed_case : d;
     };
     broken(pick(helps.hi, smooth.hi, steep.hi, still.hi), 0.0);  // RULE(lanes_speed_broken)
     needs(pick(helps.lo, smooth.lo, steep.lo, still.lo), -tol);  // RULE(lanes_speed_open)

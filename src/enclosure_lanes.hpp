@@ -68,8 +68,8 @@ inline EncL operator+(const Enc& b, const EncL& a) { return EncL(b) + a; }
 inline EncL operator-(const EncL& a, const Enc& b) { return a - EncL(b); }
 inline EncL operator-(const Enc& b, const EncL& a) { return EncL(b) - a; }
 
+// (k NaN: p and q are NaN, and so both bounds, as the scalar's Enc::nan())
 inline EncL operator*(const EncL& a, double k) {
-  if (std::isnan(k)) return {lane_nan(), lane_nan()};
   const Lane p = a.lo * k, q = a.hi * k;
   return {if_known(a, lane_down(lane_min(p, q))), if_known(a, lane_up(lane_max(p, q)))};
 }
@@ -116,9 +116,11 @@ inline EncL sqrt(const EncL& a) {
   const Lane hi = a.hi > 0.0 ? lane_up(lane_sqrt(a.hi)) : a.hi <= 0.0 ? lanes(0.0) : nan;
   return {lo, hi};
 }
+// (the scalar's three cases, a.lo >= 0, a.hi <= 0 and the rest, as std::max's alone: where a is known,
+// max(max(lo, -hi), 0) and max(hi, -lo) are its bounds bit for bit, either zero included; selections
+// on the two shared comparisons would be split into one per lane)
 inline EncL abs(const EncL& a) {
-  const Lane lo = a.lo >= 0.0 ? a.lo : a.hi <= 0.0 ? -a.hi : lanes(0.0);
-  const Lane hi = a.lo >= 0.0 ? a.hi : a.hi <= 0.0 ? -a.lo : lane_max(-a.lo, a.hi);
+  const Lane lo = lane_max(lane_max(a.lo, -a.hi), lanes(0.0)), hi = lane_max(a.hi, -a.lo);
   return {if_known(a, lo), if_known(a, hi)};
 }
 inline EncL clamp(const EncL& a, double lo, double hi) { return {lane_clamp(a.lo, lo, hi), lane_clamp(a.hi, lo, hi)}; }
