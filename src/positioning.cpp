@@ -37,28 +37,32 @@ CostD cost_d(const Robot& r, const Lengths& l0, const Vec3& p, double phi) {
   return {e1 * e1 + e4 * e4, 2 * (e1 * n1d + e4 * n4d), 2 * (n1d * n1d + e1 * n1dd + n4d * n4d + e4 * n4dd)};
 }
 
-// The least cost on [a, b] near x0 (the scan's best): Newton's method on the derivative, kept within
-// the bracket (the derivative's sign at each step shrinks it), halving it where a step would leave it
-// or the curvature is not positive. The derivative's root to rounding (Brent's method on values alone
-// stops at about sqrt(eps) in phi). NaN when it does not settle in 60 steps.
-double newton_min(const Robot& r, const Lengths& l0, const Vec3& p, double a, double b, double x0) {
+// The least cost on [a, b] near x0: Newton's method on the derivative, kept within the bracket (the
+// derivative's sign at each step shrinks it), halving it where a step would leave it or the curvature
+// is not positive. The derivative's root to rounding (Brent's method on values alone stops at about
+// sqrt(eps) in phi): the last point evaluated, once the next step is under 4 ulps, and its cost
+// (positioning_cost's, the same expressions). NaN when it does not settle in 60 steps.
+struct Min {
+  double x, f;
+};
+Min newton_min(const Robot& r, const Lengths& l0, const Vec3& p, double a, double b, double x0) {
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
   double x = x0;
   for (int k = 0; k < 60; ++k) {
     const CostD d = cost_d(r, l0, p, x);
-    if (!std::isfinite(d.d1) || !std::isfinite(d.d2)) return std::numeric_limits<double>::quiet_NaN();
+    if (!std::isfinite(d.d1) || !std::isfinite(d.d2)) return {nan, nan};
     // the side the minimum lies on shrinks the bracket
     if (d.d1 > 0) b = x;
     else if (d.d1 < 0) a = x;
-    else return x;
+    else return {x, d.f};
     const double eps4 = 4 * std::numeric_limits<double>::epsilon() * (1 + std::abs(x));
     double next = d.d2 > 0 ? x - d.d1 / d.d2 : 0.5 * (a + b);
     // (settled: a step under 4 ulps, whichever way rounding points it; x is now an end of the bracket)
-    if (d.d2 > 0 && std::abs(next - x) <= eps4) return next;
+    if ((d.d2 > 0 && std::abs(next - x) <= eps4) || b - a <= 1e-15) return {x, d.f};
     if (!(next > a && next < b)) next = 0.5 * (a + b);
-    if (b - a <= 1e-15) return next;
     x = next;
   }
-  return std::numeric_limits<double>::quiet_NaN();
+  return {nan, nan};
 }
 
 }  // namespace
@@ -110,25 +114,27 @@ std::optional<double> least_cost(const Robot& r, const Lengths& l0, const Vec3& 
   constexpr double kInset = 1e-10;
   std::optional<double> best;
   double best_cost = 0;
-  auto consider = [&](double ph) {
-    const double c = positioning_cost(r, l0, p, ph);
-    if (best && c >= best_cost) return;
-    if (!accept(ph)) return;
+  // a candidate and its cost: false where it is the best so far but not accepted
+  auto consider = [&](double ph, double c) {
+    if (best && c >= best_cost) return true;
+    if (!accept(ph)) return false;
     best = ph, best_cost = c;
+    return true;
   };
   for (const auto& iv : f) {
     if (iv.length() <= 2 * kInset) {  // a sliver: on the boundary within rounding
-      consider(0.5 * (iv.lo + iv.hi));
+      const double mid = 0.5 * (iv.lo + iv.hi);
+      consider(mid, positioning_cost(r, l0, p, mid));
       continue;
     }
     const double lo = iv.lo + kInset, hi = iv.hi - kInset;
     const int n = std::max(4, static_cast<int>(std::ceil((hi - lo) / 0.02)));
     int ib = 0;
-    double cb = 1e300;
+    double cb = 1e300, c_before = 0, c_after = 0;  // the least cost scanned, and its neighbours'
     // the scan's sines and cosines by turning through the step h (it only brackets the minimum), a
     // chunk at a time: the turning is sequential, the costs are not (a loop the compiler vectorises)
     const double h = (hi - lo) / n, sh = std::sin(h), ch = std::cos(h);
-    double sn = std::sin(lo), cs = std::cos(lo);
+    double sn = std::sin(lo), cs = std::cos(lo), c_last = 0;
     constexpr int kChunk = 32;
     std::array<double, kChunk> sv, cv, fv;
     for (int i0 = 0; i0 <= n; i0 += kChunk) {
@@ -139,15 +145,30 @@ std::optional<double> least_cost(const Robot& r, const Lengths& l0, const Vec3& 
         cs = cs * ch - sn * sh, sn = s_next;
       }
       for (int j = 0; j < m; ++j) fv[j] = cost_sc(r, l0, p, sv[j], cv[j]);
-      for (int j = 0; j < m; ++j)
-        if (fv[j] < cb) cb = fv[j], ib = i0 + j;
+      for (int j = 0; j < m; ++j) {
+        if (i0 + j == ib + 1) c_after = fv[j];
+        if (fv[j] < cb) cb = fv[j], ib = i0 + j, c_before = c_last;
+        c_last = fv[j];
+      }
     }
+    const double x_b = lo + (hi - lo) * ib / n;
     const double a = lo + (hi - lo) * std::max(ib - 1, 0) / n;
     const double b = lo + (hi - lo) * std::min(ib + 1, n) / n;
-    const double m = newton_min(r, l0, p, a, b, lo + (hi - lo) * ib / n);
-    if (std::isfinite(m)) consider(m);
-    consider(lo + (hi - lo) * ib / n);
-    consider(0.5 * (lo + hi));  // a verified fallback should rounding spoil both
+    // Newton's method from the vertex of the parabola through the least cost and its neighbours (within
+    // the bracket), else from the scan's point
+    double x0 = x_b;
+    if (ib > 0 && ib < n) {
+      const double curv = c_before - 2 * cb + c_after, dx = 0.5 * h * (c_before - c_after) / curv;
+      if (curv > 0 && std::abs(dx) < h) x0 = x_b + dx;
+    }
+    const Min nm = newton_min(r, l0, p, a, b, x0);
+    // (the scan's point at the cost the scan found, from its turned sines: exact to rounding; the
+    // window's middle only where neither is accepted, a verified fallback should rounding spoil both)
+    const bool taken = std::isfinite(nm.x) && consider(nm.x, nm.f);
+    if (!consider(x_b, cb) && !taken) {
+      const double mid = 0.5 * (lo + hi);
+      consider(mid, positioning_cost(r, l0, p, mid));
+    }
   }
   return best;
 }
