@@ -206,3 +206,38 @@ TEST(Positioning, TheSearchOverTheTiltsButHingeAsConeFindsTheFeasibleOptimum) {
   RecordProperty("optimum_on_hinge_A_cone", on_cone);
   RecordProperty("optimum_inside_it", inside_cone);
 }
+
+TEST(Positioning, GivenWindowsPastTheLimitsTheMiddleIsTheVerifiedFallback) {
+  // Windows given to optimal_phi (as the held-payload search gives them) that reach past the feasible
+  // tilts: where the cost falls on past a feasible window's end, Newton's point and the scan's lie
+  // outside it and fail the limit check, and the window's middle, inside, is the answer.
+  const Robot& r = paper_robot();
+  const auto targets = test::sample_poses(r, 400, 82);
+  const auto starts = test::sample_poses(r, 400, 83);
+  int cases = 0;
+  for (size_t i = 0; i < targets.size(); ++i) {
+    const Vec3& p = targets[i].p_OM;
+    const Lengths l0 = inverse_kinematics(r, starts[i]);
+    const IntervalSet f = feasible_phi(r, p);
+    if (f.size() != 1) continue;
+    const double f1 = f[0].lo, f2 = f[0].hi, L = 0.5 * (f2 - f1);
+    for (const double dir : {-1.0, 1.0}) {  // past the lower end, past the upper one
+      const double end = dir < 0 ? f1 : f2, far = end + dir * L;
+      if (far < r.phi_range.min || far > r.phi_range.max) continue;
+      // the cost falling on past the end, over the whole extension
+      bool falls = true;
+      for (int k = 0; k < 50; ++k)
+        falls &= positioning_cost(r, l0, p, end + dir * L * (k + 1) / 50) < positioning_cost(r, l0, p, end + dir * L * k / 50);
+      if (!falls) continue;
+      ++cases;
+      const IntervalSet w = dir < 0 ? IntervalSet::of(far, f2) : IntervalSet::of(f1, far);
+      const auto phi = optimal_phi(r, l0, p, &w);
+      ASSERT_TRUE(phi.has_value());
+      EXPECT_TRUE(check_limits(r, Pose{p, *phi}).empty()) << "phi " << *phi;
+      EXPECT_GE(*phi, f1);
+      EXPECT_LE(*phi, f2);
+    }
+  }
+  EXPECT_GT(cases, 5);
+  RecordProperty("cases", cases);
+}
