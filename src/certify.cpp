@@ -86,8 +86,6 @@ template <class N>
 struct TV {
   N x, y, z;
 };
-template <class N>
-N dot(const Vec3& a, const TV<N>& b) { return b.x * a.x() + b.y * a.y() + b.z * a.z(); }
 
 // the robot's constants, from its spec's numbers
 struct Consts {
@@ -131,10 +129,10 @@ struct Geo {
   bool line = false;
 };
 
-// what only P and Q are made of: F = a s'' + b s'^2 + c, and dl/ds (P = a s'' + b s'^2, Q = dl/ds s')
+// what Q is made of: dl/ds (Q = dl/ds s')
 template <class N>
 struct Parts {
-  N a[4], b[4], dl[4];
+  N dl[4];
 };
 
 // what the timing gives over a sub-interval: s and its two derivatives in v
@@ -189,11 +187,13 @@ struct Path {
 };
 
 // The geometry from the pose's base coordinates (X, U, V), tilt sines, lengths and the path's
-// derivatives: forces, hinges, singularity (shared by both kinds of law).
+// derivatives: forces, hinges, singularity (shared by both kinds of law). The gripper's acceleration
+// over the sub-interval is acc (in base coordinates) and the tilt's phi_dd, from the timing; dp and
+// dphi, what the pose moves per unit s, give the line laws' rates.
 template <class N>
 void forces_and_hinges(const Path& p, const N& X, const N& U, const N& V, const N& sphi, const N& cphi,
-                       const N& sa, const N& ca, const TV<N>& alpha, const TV<N>& beta, const N& phi1, const N& phi2,
-                       Parts<N>& w, Geo<N>& g) {
+                       const N& sa, const N& ca, const TV<N>& acc, const N& phi_dd, const TV<N>& dp, Parts<N>& w,
+                       Geo<N>& g) {
   const Consts& k = p.k;
   const Robot& r = *p.r;
   const double OA = k.OA, OB = k.OB;
@@ -208,39 +208,40 @@ void forces_and_hinges(const Path& p, const N& X, const N& U, const N& V, const 
   auto f1 = [&](const TV<N>& q) { return (q.y * V - q.z * U) * fac1; };
   auto f2 = [&](const TV<N>& q) { return (c2u * q.y + OBU * q.z - OAU * q.x) * fac2; };
   auto f3 = [&](const TV<N>& q) { return (OAU * q.x + c3u * q.y + OBU * q.z) * fac3; };
-  const TV<N> gamma{lift(Enc(0.0), X), sphi * k.g, cphi * k.g};
-  w.a[0] = f1(alpha), w.b[0] = f1(beta), g.c[0] = f1(gamma);
-  w.a[1] = f2(alpha), w.b[1] = f2(beta), g.c[1] = f2(gamma);
-  w.a[2] = f3(alpha), w.b[2] = f3(beta), g.c[2] = f3(gamma);
+  // (gravity has no x: its terms in x are left out)
+  const N gy = sphi * k.g, gz = cphi * k.g;
+  g.P[0] = f1(acc), g.c[0] = (gy * V - gz * U) * fac1;
+  g.P[1] = f2(acc), g.c[1] = (c2u * gy + OBU * gz) * fac2;
+  g.P[2] = f3(acc), g.c[2] = (c3u * gy + OBU * gz) * fac3;
   // the tilt row: I phi'' - m_A g OA sin(phi) = J14 F1 + J44 F4, J14 = OA U / l1, J44 = -OA R ca / l4
   const N J14 = OAU * inv_l[0];
+  const N caR = ca * k.R;
   const N inv_J44 = -(L[3] * inv(ca) * (Enc(1.0) / (Enc(OA) * k.R)));
-  w.a[3] = (phi1 * k.I - J14 * w.a[0]) * inv_J44;
-  w.b[3] = (phi2 * k.I - J14 * w.b[0]) * inv_J44;
+  g.P[3] = (phi_dd * k.I - J14 * g.P[0]) * inv_J44;
   g.c[3] = (-(sphi * k.mAgOA) - J14 * g.c[0]) * inv_J44;
   // distances to singularity
   g.det = U * k.two_OBOA * (inv_l[0] * inv_l[1] * inv_l[2]);
-  g.tilt = ca * k.R * inv_l[3];
-  // hinge cosines: the link directions, A B C and A4 in base coordinates, D in the tripod frame
-  const TV<N> e1{X * inv_l[0], U * inv_l[0], (V - OA) * inv_l[0]};
-  const TV<N> e2{(X - OB) * inv_l[1], U * inv_l[1], V * inv_l[1]};
-  const TV<N> e3{(X + OB) * inv_l[2], U * inv_l[2], V * inv_l[2]};
-  const N& inv4 = inv_l[3];
-  const TV<N> e4_tripod{lift(Enc(0.0), X), (k.OK - OA * sphi) * inv4, (OA * cphi + k.DK) * inv4};
-  const TV<N> m4_base{lift(Enc(0.0), X), -(ca * k.R * inv4), -((OA - sa * k.R) * inv4)};
-  g.cosine[0] = dot(r.hinge(HingeId::A).axis, e1);
-  g.cosine[1] = dot(r.hinge(HingeId::B).axis, e2);
-  g.cosine[2] = dot(r.hinge(HingeId::C).axis, e3);
-  g.cosine[3] = dot(r.hinge(HingeId::D).axis, e4_tripod);
-  g.cosine[4] = dot(r.hinge(HingeId::A4).axis, m4_base);
+  g.tilt = caR * inv_l[3];
+  // hinge cosines: the axes' dot products with the link vectors, A B C and A4 in base coordinates, D in
+  // the tripod frame, over the links' lengths (the lengths factored out; link 4 has no x)
+  const Vec3 &aA = r.hinge(HingeId::A).axis, &aB = r.hinge(HingeId::B).axis, &aC = r.hinge(HingeId::C).axis;
+  const Vec3 &aD = r.hinge(HingeId::D).axis, &aA4 = r.hinge(HingeId::A4).axis;
+  const N Vm = V - OA, Xm = X - OB, Xp = X + OB;
+  g.cosine[0] = (X * aA.x() + U * aA.y() + Vm * aA.z()) * inv_l[0];
+  g.cosine[1] = (Xm * aB.x() + U * aB.y() + V * aB.z()) * inv_l[1];
+  g.cosine[2] = (Xp * aC.x() + U * aC.y() + V * aC.z()) * inv_l[2];
+  g.cosine[3] = ((k.OK - OA * sphi) * aD.y() + (OA * cphi + k.DK) * aD.z()) * inv_l[3];
+  g.cosine[4] = (-caR * aA4.y() - (OA - sa * k.R) * aA4.z()) * inv_l[3];
   g.u = U * p.sign;
   if (g.line) {
-    // the rates per unit s: dl = J dq
-    const TV<N> dp{alpha.x, alpha.y, alpha.z};
+    // the rates per unit s: dl = J dq, with the links' directions e = (M - joint) / l
+    const TV<N> e1{X * inv_l[0], U * inv_l[0], Vm * inv_l[0]};
+    const TV<N> e2{Xm * inv_l[1], U * inv_l[1], V * inv_l[1]};
+    const TV<N> e3{Xp * inv_l[2], U * inv_l[2], V * inv_l[2]};
     w.dl[0] = e1.x * dp.x + e1.y * dp.y + e1.z * dp.z + J14 * p.dphi;
     w.dl[1] = e2.x * dp.x + e2.y * dp.y + e2.z * dp.z;
     w.dl[2] = e3.x * dp.x + e3.y * dp.y + e3.z * dp.z;
-    w.dl[3] = -(ca * (Enc(OA) * k.R * p.dphi)) * inv4;
+    w.dl[3] = -(ca * (Enc(OA) * k.R * p.dphi)) * inv_l[3];
   }
 }
 
@@ -286,11 +287,14 @@ void geometry_of(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
     const N inv_ca = inv(ca);
     const N phi1 = sa1 * inv_ca;
     const N phi2 = (sa * sqr(phi1) + sa2) * inv_ca;
-    // the gripper's acceleration in base coordinates: a = alpha s'' + beta s'^2 (the base turns about x)
+    // the gripper's acceleration in base coordinates: a = alpha s'' + beta s'^2 (the base turns about x),
+    // and the tilt's, phi1 s'' + phi2 s'^2
     const TV<N> alpha{x1, U1 - phi1 * v, v1 + phi1 * U};
     const TV<N> beta{lift(x2, S), U2 - 2.0 * phi1 * v1 - phi2 * v - sqr(phi1) * U,
                   v2 + 2.0 * phi1 * U1 + phi2 * U - sqr(phi1) * v};
-    forces_and_hinges(p, x, U, v, sphi, cphi, sa, ca, alpha, beta, phi1, phi2, w, g);
+    const N s1_2 = sqr(tm.s1);
+    const TV<N> acc{alpha.x * tm.s2 + beta.x * s1_2, alpha.y * tm.s2 + beta.y * s1_2, alpha.z * tm.s2 + beta.z * s1_2};
+    forces_and_hinges(p, x, U, v, sphi, cphi, sa, ca, acc, phi1 * tm.s2 + phi2 * s1_2, alpha, w, g);
   } else {
     const Pose& q0 = p.q0;
     const N x = S * p.dx + q0.p_OM.x(), y = S * p.dy + q0.p_OM.y(), z = S * p.dz + q0.p_OM.z();
@@ -303,13 +307,12 @@ void geometry_of(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
     g.l[1] = sqrt(sqr(x - OB) + yz2);
     g.l[2] = sqrt(sqr(x + OB) + yz2);
     g.l[3] = sqrt(k.c_l4 - sa * k.two_OA_R);
-    const N zero = lift(Enc(0.0), S);
+    // the path is straight and the tilt's rate constant: the acceleration is alpha s'' alone
     const TV<N> alpha{lift(Enc(p.dx), S), cphi * p.dy + sphi * p.dz, cphi * p.dz - sphi * p.dy};
-    const TV<N> beta{zero, zero, zero};
-    forces_and_hinges(p, x, U, V, sphi, cphi, sa, ca, alpha, beta, lift(Enc(p.dphi), S), zero, w, g);
+    const TV<N> acc{alpha.x * tm.s2, alpha.y * tm.s2, alpha.z * tm.s2};
+    forces_and_hinges(p, x, U, V, sphi, cphi, sa, ca, acc, tm.s2 * p.dphi, alpha, w, g);
   }
-  const N s1_2 = sqr(tm.s1);
-  for (int i = 0; i < 4; ++i) g.P[i] = w.a[i] * tm.s2 + w.b[i] * s1_2, g.Q[i] = w.dl[i] * tm.s1;
+  for (int i = 0; i < 4; ++i) g.Q[i] = w.dl[i] * tm.s1;
 }
 template <class N>
 void geometry(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
