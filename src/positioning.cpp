@@ -230,7 +230,9 @@ Outcome<Positioning> position(const Robot& r, const Lengths& l0, const Vec3& p, 
   out.nearest = goal;
   out.pose = Pose{goal, *phi};
   out.l = inverse_kinematics(r, out.pose);
-  out.cost = positioning_cost(r, l0, goal, *phi);
+  // eq. 4's cost from links 1 and 4 as inverse_kinematics finds them (positioning_cost's expressions)
+  const double e1 = out.l[0] - l0[0], e4 = out.l[3] - l0[3];
+  out.cost = e1 * e1 + e4 * e4;
   if (auto F = inverse_dynamics(r, out.pose, Vec4::Zero(), opt.hold_payload.value_or(0))) out.static_force = *F;
   // the promise, never a configuration past a limit: optimal_phi returns only tilts that passed
   // check_limits at this very pose (the same computation again could not fail)
