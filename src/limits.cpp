@@ -16,19 +16,23 @@ Vec3 to_base(const Vec3& w, double s, double c) {
 }  // namespace
 
 std::array<double, kHingeCount> hinge_cosines(const Robot& r, const Pose& q) {
-  const double s = std::sin(q.phi), c = std::cos(q.phi);
-  const Vec3 A(0, -r.spec.OA * s, r.spec.OA * c);  // p_OA, from the same sine and cosine
-  const Vec3 M = q.p_OM;
-  const Vec3 dAD = (A - p_OD(r)).normalized();
+  const double s = std::sin(q.phi), c = std::cos(q.phi), OA = r.spec.OA, OB = r.spec.OB;
+  const Vec3& M = q.p_OM;
+  const Vec3 A(0, -OA * s, OA * c);  // p_OA, from the same sine and cosine
+  // the links' vectors (M - A, M - B, M - C, A - D); a direction's cosine with an axis is the vector's
+  // over its length (0 for a link of no length, as a zero vector's direction is taken to be)
+  const Vec3 vA = M - A, vB(M.x() - OB, M.y(), M.z()), vC(M.x() + OB, M.y(), M.z());
+  const Vec3 vD(0, A.y() + r.spec.OK, A.z() + r.spec.DK);
   std::array<double, kHingeCount> cs{};
-  auto cosine = [&](HingeId h, const Vec3& dir_base_or_tripod) {
-    cs[static_cast<int>(h)] = r.hinge(h).axis.dot(dir_base_or_tripod);
+  auto cosine = [&](HingeId h, const Vec3& v_base_or_tripod, double length) {
+    cs[static_cast<int>(h)] = length > 0 ? r.hinge(h).axis.dot(v_base_or_tripod) / length : 0.0;
   };
-  cosine(HingeId::A, to_base((M - A).normalized(), s, c));
-  cosine(HingeId::B, to_base((M - p_OB(r)).normalized(), s, c));
-  cosine(HingeId::C, to_base((M - p_OC(r)).normalized(), s, c));
-  cosine(HingeId::D, dAD);
-  cosine(HingeId::A4, to_base(-dAD, s, c));
+  const double lD = vD.norm();
+  cosine(HingeId::A, to_base(vA, s, c), vA.norm());
+  cosine(HingeId::B, to_base(vB, s, c), vB.norm());
+  cosine(HingeId::C, to_base(vC, s, c), vC.norm());
+  cosine(HingeId::D, vD, lD);
+  cosine(HingeId::A4, to_base(-vD, s, c), lD);
   return cs;
 }
 
