@@ -242,6 +242,23 @@ TEST(Limits, ViolationsByHand) {
   for (const auto& v : check_limits(nh, up)) EXPECT_NE(v.kind, Violation::Kind::hinge);
 }
 
+TEST(Limits, HingeCosinesByHandAndOfALinkOfNoLength) {
+  const Robot& r = paper_robot();
+  // link 2 pointing straight up from B at phi = 0: its direction (0, 0, 1), in base coordinates too
+  const Pose up{Vec3(0.3553, 0.0, 1.5), 0.0};
+  const auto cs = hinge_cosines(r, up);
+  EXPECT_NEAR(cs[static_cast<int>(HingeId::B)], r.hinge(HingeId::B).axis.z(), 1e-15);
+  // M at B: link 2 has no length and no direction, its cosine 0 (not NaN, which every comparison
+  // would let pass); the length check flags the link
+  const Pose at_B{Vec3(r.spec.OB, 0.0, 0.0), 0.0};
+  const auto c0 = hinge_cosines(r, at_B);
+  for (double c : c0) EXPECT_TRUE(std::isfinite(c));
+  EXPECT_EQ(c0[static_cast<int>(HingeId::B)], 0.0);
+  bool short2 = false;
+  for (const auto& v : check_limits(r, at_B)) short2 |= v.kind == Violation::Kind::too_short && v.link == 2;
+  EXPECT_TRUE(short2);
+}
+
 TEST(Kinematics, LinkFrameAgreesWithTheOneAtATimeFunctions) {
   // the shared geometry against jacobian(), singularity(), inverse_jacobian(), inverse_kinematics()
   // and hinge_cosines() (each evaluated on its own), and its velocity terms against finite differences
