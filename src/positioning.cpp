@@ -162,8 +162,9 @@ std::optional<double> least_cost(const Robot& r, const Lengths& l0, const Vec3& 
       if (curv > 0 && std::abs(dx) < h) x0 = x_b + dx;
     }
     const Min nm = newton_min(r, l0, p, a, b, x0);
-    // (the scan's point at the cost the scan found, from its turned sines: exact to rounding; the
-    // window's middle only where neither is accepted, a verified fallback should rounding spoil both)
+    // (the scan's point at the cost the scan found, from its turned sines, which drift by some ulps a
+    // step; the window's middle only where neither is accepted, a verified fallback should rounding
+    // spoil both)
     const bool taken = std::isfinite(nm.x) && consider(nm.x, nm.f);
     if (!consider(x_b, cb) && !taken) {
       const double mid = 0.5 * (lo + hi);
