@@ -161,6 +161,29 @@ TimingM<N> timing_model(Law law, const N& tau) {
   return {};
 }
 
+// The ranges of s' and s'' over [a, b] within [0, 1] where the plain extension overestimates them (tau
+// enters more than once): a continuous function's extremes on [a, b] lie at its ends or where its
+// derivative vanishes inside, so the hull of its enclosures there holds the range. line-cubic's
+// s' = 6 tau (1 - tau) turns at 1/2 (its s'' is linear: exact already); line-soft's s' = 30 tau^2 (1 - tau)^2
+// at 1/2, its s'' = 60 tau (1 - tau) (1 - 2 tau) at (3 -+ sqrt 3) / 6 (the points as enclosures);
+// link-sine's rates have tau once. Enclosures of s' and s'' in s1, s2 (nullptr: left as they are).
+void rate_ranges(Law law, double a, double b, Enc* s1, Enc* s2) {
+  if (!(law == Law::line_cubic || law == Law::line_soft) || !(a < b)) return;
+  auto at = [&](const Enc& t) { return timing_model(law, t); };
+  auto inside = [&](const Enc& c) { return c.hi >= a && c.lo <= b; };
+  const TimingM<Enc> ta = at(Enc(a)), tb = at(Enc(b));
+  Enc r1 = hull(ta.s1, tb.s1), r2 = hull(ta.s2, tb.s2);
+  const Enc half(0.5);
+  if (inside(half)) r1 = hull(r1, at(half).s1);
+  if (law == Law::line_soft) {
+    const Enc root3 = sqrt(Enc(3.0)), six(6.0);
+    for (const Enc& c : {(Enc(3.0) - root3) / six, (Enc(3.0) + root3) / six})
+      if (inside(c)) r2 = hull(r2, at(c).s2);
+    if (s2) *s2 = intersect(*s2, r2);
+  }
+  if (s1) *s1 = intersect(*s1, r1);
+}
+
 // the fastest law's tabulated timing over [va, vb] (time) within one of its segments k
 template <class N>
 TimingM<N> table_model(const TabulatedTiming& tb, size_t k, const N& t) {
@@ -428,8 +451,9 @@ struct Checker {
     const TM v{Enc(m), Enc(1.0), Enc(va, vb), h};
     if (p.law == Law::fastest) return table_model(tr->timing(), seg, v);
     TimingTM tm = timing_model(p.law, v);
-    // s rises on [0, 1]: its bounds are its values at the ends
+    // s rises on [0, 1]: its bounds are its values at the ends; its rates' ranges, rate_ranges'
     if (va != vb) tm.s.r = intersect(tm.s.r, Enc(timing_model(p.law, Enc(va)).s.lo, timing_model(p.law, Enc(vb)).s.hi));
+    rate_ranges(p.law, va, vb, &tm.s1.r, &tm.s2.r);
     return tm;
   }
   // the timing at the point v
@@ -781,6 +805,7 @@ bool have_lanes() { return true; }
 TimingM<Enc> natural_timing(Law law, double a, double b) {
   TimingM<Enc> tm = timing_model(law, Enc(a, b));
   tm.s = intersect(tm.s, Enc(timing_model(law, Enc(a)).s.lo, timing_model(law, Enc(b)).s.hi));
+  rate_ranges(law, a, b, &tm.s1, &tm.s2);  // (as the models' are)
   return tm;
 }
 // The timings over the default roots [k/8, (k+1)/8], which depend only on the law: computed once
@@ -941,6 +966,12 @@ Certificate certify(const Robot& r, const Trajectory& tr, double payload, const 
 }
 
 namespace detail {
+
+std::array<double, 4> timing_rates(Law law, double a, double b) {
+  const FlushTiny flush;
+  const TimingM<Enc> tm = natural_timing(law, a, b);
+  return {tm.s1.lo, tm.s1.hi, tm.s2.lo, tm.s2.hi};
+}
 
 std::uint64_t first_look_at_roots(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt, bool in_lanes) {
   const FlushTiny flush;

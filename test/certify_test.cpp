@@ -325,6 +325,58 @@ TEST(Enclosure, InLanesTheyAreTheScalarOnesBitForBit) {
   std::printf("[ lanes    ] %d operations the same in lanes as one at a time (%zu builds)\n", compared, builds.size());
 }
 
+// The timing's rates over a sub-interval of tau as the check encloses them, against each law's s' and
+// s'' written here from their formulas and sampled densely (and at their turning points): every sample
+// inside, and for the line laws the enclosure no wider than the samples' range by more than 1e-9 (the
+// plain extension of line-soft's s' over [3/8, 1/2] is [0.59, 3.75] about the true [1.65, 1.875]).
+TEST(Certify, TheTimingsRatesHoldEverySampleAndLittleMore) {
+  const double pi = std::numbers::pi;
+  auto rates = [&](Law l, double t) -> std::pair<double, double> {
+    switch (l) {
+      case Law::link_sine: return {1 - std::cos(2 * pi * t), 2 * pi * std::sin(2 * pi * t)};
+      case Law::line_cubic: return {6 * t * (1 - t), 6 - 12 * t};
+      default: return {30 * t * t * (1 - t) * (1 - t), 60 * t * (1 - t) * (1 - 2 * t)};
+    }
+  };
+  const double turning[] = {0.5, (3 - std::sqrt(3.0)) / 6, (3 + std::sqrt(3.0)) / 6, 0.25, 0.75};
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::vector<std::pair<double, double>> spans;
+  for (int k = 0; k < 300; ++k) {
+    const double w = std::pow(10.0, -3 * u01(rng)), a = (1 - w) * u01(rng);
+    spans.emplace_back(a, a + w);
+  }
+  for (double c : turning)
+    for (double w : {0.01, 0.05, 0.12, 0.3}) spans.emplace_back(std::max(0.0, c - w), std::min(1.0, c + w * 0.7));
+  for (int k = 0; k < 8; ++k) spans.emplace_back(k / 8.0, (k + 1) / 8.0);
+  int checked = 0;
+  for (Law l : {Law::link_sine, Law::line_cubic, Law::line_soft})
+    for (const auto& [a, b] : spans) {
+      const auto e = detail::timing_rates(l, a, b);
+      double lo1 = 1e300, hi1 = -1e300, lo2 = 1e300, hi2 = -1e300;
+      auto take = [&](double t) {
+        const auto [v1, v2] = rates(l, t);
+        lo1 = std::min(lo1, v1), hi1 = std::max(hi1, v1), lo2 = std::min(lo2, v2), hi2 = std::max(hi2, v2);
+      };
+      for (int j = 0; j <= 2000; ++j) take(a + (b - a) * j / 2000);
+      for (double c : turning)
+        if (c > a && c < b) take(c);
+      // (the samples in double, within 1e-13 of the true values)
+      EXPECT_LE(e[0], lo1 + 1e-13) << law_name(l) << " s' over [" << a << ", " << b << "]";
+      EXPECT_GE(e[1], hi1 - 1e-13) << law_name(l) << " s' over [" << a << ", " << b << "]";
+      EXPECT_LE(e[2], lo2 + 1e-13) << law_name(l) << " s'' over [" << a << ", " << b << "]";
+      EXPECT_GE(e[3], hi2 - 1e-13) << law_name(l) << " s'' over [" << a << ", " << b << "]";
+      // (link-sine's rates come from the sine's and cosine's enclosures, which near a whole period err
+      // towards holding an extreme: only held to their samples here)
+      if (l != Law::link_sine) {
+        EXPECT_LE(lo1 - e[0] + e[1] - hi1, 1e-9) << law_name(l) << " s' over [" << a << ", " << b << "]";
+        EXPECT_LE(lo2 - e[2] + e[3] - hi2, 1e-9) << law_name(l) << " s'' over [" << a << ", " << b << "]";
+      }
+      ++checked;
+    }
+  EXPECT_EQ(checked, 3 * static_cast<int>(spans.size()));
+}
+
 // every sample of the move within the bounds of any sub-interval that holds it; narrow sub-intervals
 // give narrow bounds
 TEST(Certify, BoundsHoldEverySampleOfTheirSubInterval) {
@@ -741,7 +793,7 @@ TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
       auto p = plan(r, ms[k].l0, ms[k].target, o);
       ASSERT_TRUE(p.ok());
       if (!p->least_T) continue;
-      for (double f : {0.97, 1.0 + 1e-6, 1.05, 1.5, 4.0}) {
+      for (double f : {0.97, 1.0 + 1e-6, 1.01, 1.05, 1.5, 4.0}) {
         const Trajectory tr = make(r, *p, *p->least_T * f);
         const Certificate a = certify(r, tr, ms[k].payload, with), b = certify(r, tr, ms[k].payload, without);
         const Certificate c = certify(r, tr, ms[k].payload, one_at_a_time);

@@ -110,6 +110,9 @@ namespace detail {
 //! For the tests: which of the first sub-intervals (the roots, up to 64) the first look keeps (bit k for
 //! root k), in SIMD lanes (in_lanes) or one at a time. The two must agree bit for bit.
 std::uint64_t first_look_at_roots(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt, bool in_lanes);
+//! For the tests: the enclosures of the law's s' and s'' (in tau) over [a, b] within [0, 1] that the
+//! first look takes: {s' lo, s' hi, s'' lo, s'' hi}.
+std::array<double, 4> timing_rates(Law law, double a, double b);
 }  // namespace detail
 
 }  // namespace tripod
