@@ -172,10 +172,11 @@ void rate_ranges(Law law, double a, double b, Enc* s1, Enc* s2) {
   auto at = [&](const Enc& t) { return timing_model(law, t); };
   auto inside = [&](const Enc& c) { return c.hi >= a && c.lo <= b; };
   const TimingM<Enc> ta = at(Enc(a)), tb = at(Enc(b));
-  Enc r1 = hull(ta.s1, tb.s1), r2 = hull(ta.s2, tb.s2);
+  Enc r1 = hull(ta.s1, tb.s1);
   const Enc half(0.5);
   if (inside(half)) r1 = hull(r1, at(half).s1);
   if (law == Law::line_soft) {
+    Enc r2 = hull(ta.s2, tb.s2);
     const Enc root3 = sqrt(Enc(3.0)), six(6.0);
     for (const Enc& c : {(Enc(3.0) - root3) / six, (Enc(3.0) + root3) / six})
       if (inside(c)) r2 = hull(r2, at(c).s2);
@@ -211,8 +212,8 @@ struct Path {
 
 // The geometry from the pose's base coordinates (X, U, V), tilt sines, lengths and the path's
 // derivatives: forces, hinges, singularity (shared by both kinds of law). The gripper's acceleration
-// over the sub-interval is acc (in base coordinates) and the tilt's phi_dd, from the timing; dp and
-// dphi, what the pose moves per unit s, give the line laws' rates.
+// over the sub-interval is acc (in base coordinates) and the tilt's phi_dd, from the timing; dp (and
+// the path's dphi), what the pose moves per unit s, give the line laws' rates.
 template <class N>
 void forces_and_hinges(const Path& p, const N& X, const N& U, const N& V, const N& sphi, const N& cphi,
                        const N& sa, const N& ca, const TV<N>& acc, const N& phi_dd, const TV<N>& dp, Parts<N>& w,
@@ -784,6 +785,10 @@ TRIPOD_LANES_TARGET unsigned look_lanes(const Checker& ck, const TimingM<Enc>* t
   geometry_of<link_space>(ck.p, t, g);
   return lanes_kept(ck.p, g, ck.k1, ck.k2, ck.tol) & ((1u << n) - 1);
 }
+// look_lanes for the path's kind of law
+unsigned look_lanes_for(const Checker& ck, const TimingM<Enc>* tm, int n) {
+  return ck.p.link_space ? look_lanes<true>(ck, tm, n) : look_lanes<false>(ck, tm, n);
+}
 #if defined(__x86_64__)
 bool have_lanes() {
 #if defined(__clang__)  // (clang 14 knows the features, not the level)
@@ -843,8 +848,7 @@ std::uint64_t look_at_roots(const Checker& ck, const Tree& tree) {
       }
       use = tm.data();
     }
-    const unsigned b = ck.p.link_space ? look_lanes<true>(ck, use, m) : look_lanes<false>(ck, use, m);
-    bits |= static_cast<std::uint64_t>(b) << k0;
+    bits |= static_cast<std::uint64_t>(look_lanes_for(ck, use, m)) << k0;
   }
   return bits;
 }
@@ -951,8 +955,7 @@ Certificate certify(const Robot& r, const Trajectory& tr, double payload, const 
   std::uint64_t roots_kept = 0;
   const bool roots_first = opt.initial == 8 && opt.natural_first && opt.lanes && ck.p.law != Law::fastest && have_lanes();
   if (roots_first) {
-    const TimingM<Enc>* tm = root_timings(ck.p.law);
-    roots_kept = ck.p.link_space ? look_lanes<true>(ck, tm, 8) : look_lanes<false>(ck, tm, 8);
+    roots_kept = look_lanes_for(ck, root_timings(ck.p.law), 8);
     if (roots_kept == 0xffu) {
       Certificate c;
       c.verdict = Certificate::Verdict::feasible;

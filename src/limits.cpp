@@ -16,13 +16,12 @@ Vec3 to_base(const Vec3& w, double s, double c) {
 }  // namespace
 
 std::array<double, kHingeCount> hinge_cosines(const Robot& r, const Pose& q) {
-  const double s = std::sin(q.phi), c = std::cos(q.phi), OA = r.spec.OA, OB = r.spec.OB;
+  const double s = std::sin(q.phi), c = std::cos(q.phi);
   const Vec3& M = q.p_OM;
-  const Vec3 A(0, -OA * s, OA * c);  // p_OA, from the same sine and cosine
-  // the links' vectors (M - A, M - B, M - C, A - D); a direction's cosine with an axis is the vector's
-  // over its length (0 for a link of no length, as a zero vector's direction is taken to be)
-  const Vec3 vA = M - A, vB(M.x() - OB, M.y(), M.z()), vC(M.x() + OB, M.y(), M.z());
-  const Vec3 vD(0, A.y() + r.spec.OK, A.z() + r.spec.DK);
+  const Vec3 A(0, -r.spec.OA * s, r.spec.OA * c);  // p_OA, from the same sine and cosine
+  // the links' vectors; a direction's cosine with an axis is the vector's over its length (0 for a link
+  // of no length, as a zero vector's direction is taken to be)
+  const Vec3 vA = M - A, vB = M - p_OB(r), vC = M - p_OC(r), vD = A - p_OD(r);
   std::array<double, kHingeCount> cs{};
   auto cosine = [&](HingeId h, const Vec3& v_base_or_tripod, double length) {
     cs[static_cast<int>(h)] = length > 0 ? r.hinge(h).axis.dot(v_base_or_tripod) / length : 0.0;

@@ -2,6 +2,7 @@
 // Internal to the core: bracketed root finding.
 
 #include <cmath>
+#include <limits>
 
 namespace tripod::detail {
 
@@ -43,7 +44,7 @@ double newton_bracketed(const FD& fd, double a, double b, double fa, double fb) 
     else b = x;
     double next = x - f / d;
     // (settled: a step under 4 ulps, whichever way rounding points it)
-    if (std::isfinite(next) && std::abs(next - x) <= 4 * 2.220446049250313e-16 * (1 + std::abs(x))) return next;
+    if (std::isfinite(next) && std::abs(next - x) <= 4 * std::numeric_limits<double>::epsilon() * (1 + std::abs(x))) return next;
     if (!std::isfinite(next) || !((next - a) * (next - b) < 0)) next = 0.5 * (a + b);
     if (std::abs(b - a) < 1e-14) return next;
     x = next;
