@@ -36,6 +36,14 @@ const std::string kTripod = TRIPOD_BIN, kProxy = TRIPOD_PROXY, kSource = TRIPOD_
 // a few hundredths of a millimetre off lies on the holding limit)
 const std::string kDemoMove = "--to 0.126173,1.38848,-0.275041 --law line-cubic --payload 15 --hold-forces --hold-fraction 0.95";
 const std::string kShortMove = "--to 0.1,1.4,0.2";
+// tripod run over the firmware's pseudo-terminal, at pil --pty's default pace: 0.1 of real time, which
+// this machine's QEMU keeps with room to spare while it serves a move. Faster (0.25 was the default),
+// QEMU falls behind the pace its WELCOME announces, and a moment off the processor becomes a silence the
+// host must take for a lost link (300 ms of the DCU's time: 1.2 s of wall time at 0.25, 3 s at 0.1; one
+// CI run failed so). A move of 0.37 m in 3.5 s keeps the test short at it (the virtual DCU ends it
+// 0.08 mm from the target).
+const double kPtyDefaultSpeed = 0.1;
+const std::string kPtyMove = "--to -0.1,1.3,0.5 --T 3.5";
 const char* kSpeed = "2";
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
@@ -678,12 +686,13 @@ TEST(Control, TheFirmwareInQemuServesTripodRunOverAPseudoTerminal) {
   // the firmware's host link, as a board's serial line would be: tripod run drives it, the turntable too
   Dir d;
   const std::string k = key(d);
-  DcuSim fw(d, "pil --pty " + d / "fw.pty" + " --key " + k + " --speed 0.25", "fw");
+  DcuSim fw(d, "pil --pty " + d / "fw.pty" + " --key " + k, "fw");
   EXPECT_EQ(fw.url, "serial://" + d / "fw.pty");
-  const Result r = tripod(d, "run --dcu " + fw.url + " --key " + k + " " + kShortMove + " --yaw 0.2 --json", 240);
+  const Result r = tripod(d, "run --dcu " + fw.url + " --key " + k + " " + kPtyMove + " --yaw 0.2 --json", 240);
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const json j = r.j();
   EXPECT_TRUE(j["completed"].get<bool>());
+  EXPECT_NEAR(j["dcu"]["speed"].get<double>(), kPtyDefaultSpeed, 1e-7);  // its WELCOME's pace (a float)
   EXPECT_EQ(j["telemetry"]["lost"].get<int>(), 0);
   EXPECT_LT(j["final_error"].get<double>(), 0.5e-3);
   const Result st = tripod(d, "dcu status --dcu " + fw.url + " --key " + k + " --json");
@@ -695,12 +704,10 @@ TEST(Control, TheFirmwareInQemuServesTripodRunOverAPseudoTerminal) {
   EXPECT_NEAR(fj["turntable_rad"].get<double>(), 0.2, 1e-3);
   EXPECT_LE(fj["instructions_per_step"]["max"].get<double>(), 2000);
   // the pace: never ahead of the speed asked (a tick runs only once the wall clock has reached it). How
-  // near QEMU comes to it here is this shared machine's (0.196 of 0.25 in one CI run, while the move
-  // still completed): reported, not asserted (TheFirmwaresPaceIsTheOneAsked holds it at a pace the
-  // machine can keep)
+  // near it comes is this shared machine's at the time: reported here, held by TheFirmwaresPaceIsTheOneAsked
   const double reached = fj["speed_reached"].get<double>();
   EXPECT_GT(reached, 0.0);
-  EXPECT_LE(reached, 0.25 * 1.001);
+  EXPECT_LE(reached, kPtyDefaultSpeed * 1.001);
   RecordProperty("speed_reached", std::to_string(reached));
   EXPECT_FALSE(fs::exists(d / "fw.pty"));
   // and its refusals

@@ -215,7 +215,7 @@ int main(int argc, char** argv) {
   c_pil->add_option("--to", pa.to, "target X,Y,Z [m] (a move on the firmware, then on the virtual DCU)");
   c_pil->add_option("--pty", pa.pty, "instead: serve the firmware's host link on a pseudo-terminal here, for tripod run --dcu serial://PATH");
   c_pil->add_option("--key", pa.key, "with --pty: the key file (tripod keygen), provisioned as scripts/flash.sh does");
-  c_pil->add_option("--speed", pa.speed, "with --pty: the firmware's time per wall-clock time (default 0.25; QEMU's pace allows about 0.3)");
+  c_pil->add_option("--speed", pa.speed, "with --pty: the firmware's time per wall-clock time (default 0.1, which this machine's QEMU keeps while it serves a move; it reaches about 0.4 idle)");
   c_pil->add_option("--exit-after", pa.exit_after, "with --pty: stop after this many seconds (default: at Ctrl-C)");
   c_pil->add_option("--ready", pa.ready, "with --pty: write the link's URL to this file once it is up");
   c_pil->add_option("--law", pa.law, "link-sine|line-cubic|line-soft|fastest")

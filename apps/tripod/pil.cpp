@@ -88,7 +88,7 @@ int serve_pil(const Globals& g, const PilArgs& a) {
     throw UsageError("pil --pty: --law, --T, --hold-forces, --hold-fraction, --yaw, --trace and --telemetry go with a move (--to), or to tripod run");
   auto key = host::read_key(a.key);
   if (!key) throw UsageError(key.error().message);
-  const double speed = a.speed.empty() ? 0.25 : parse_number("--speed", a.speed);
+  const double speed = a.speed.empty() ? 0.1 : parse_number("--speed", a.speed);
   if (!(speed >= 0.01 && speed <= 1)) throw UsageError("--speed: expected a factor in [0.01, 1]");
   double exit_after = 0;
   if (!a.exit_after.empty()) {
