@@ -693,6 +693,9 @@ TEST(Control, TheFirmwareInQemuServesTripodRunOverAPseudoTerminal) {
   const json j = r.j();
   EXPECT_TRUE(j["completed"].get<bool>());
   EXPECT_NEAR(j["dcu"]["speed"].get<double>(), kPtyDefaultSpeed, 1e-7);  // its WELCOME's pace (a float)
+  // and the pace the host measured from its ticks: never ahead (the arrivals' jitter aside)
+  EXPECT_LE(j["dcu"]["pace_measured"].get<double>(), kPtyDefaultSpeed * 1.01);
+  EXPECT_GT(j["dcu"]["pace_measured"].get<double>(), 0.0);
   EXPECT_EQ(j["telemetry"]["lost"].get<int>(), 0);
   EXPECT_LT(j["final_error"].get<double>(), 0.5e-3);
   const Result st = tripod(d, "dcu status --dcu " + fw.url + " --key " + k + " --json");

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -36,13 +37,16 @@ struct Net {
   host::Session* host;
   host::Session* host2 = nullptr;    // a second host on the same link (it hears what the DCU sends)
   double t = 0;                      // wall clock [s]
-  double speed = 1;
+  double speed = 1;                  // the DCU's ticks per wall-clock second over its rate
   double drop = 0, dup = 0, corrupt = 0, reorder = 0;
   // a serial line to the DCU (0: none): its bytes a second, each frame COBS-encoded and delimited,
   // in order, one after another
   double line_bytes_per_s = 0, line_free_at = 0;
   size_t line_bytes = 0;
   bool host_alive = true;
+  bool dcu_alive = true;             // false: the DCU stands for good (an emulator off the processor)
+  double mute_to_host_until = -1;    // every frame to the host lost until then
+  std::function<void()> after_host_frame;  // called after each frame the host takes in
   std::mt19937_64 rng{11};
   struct Pkt {
     double at;
@@ -59,6 +63,7 @@ struct Net {
   void send(bool to_dcu, const uint8_t* f, size_t n, uint32_t peer = 1) {
     std::vector<uint8_t> b(f, f + n);
     if (to_dcu) to_dcu_log.push_back(b);
+    if (!to_dcu && t < mute_to_host_until) return;
     if (u() < drop) return;
     const int copies = u() < dup ? 2 : 1;
     for (int c = 0; c < copies; ++c) {
@@ -82,7 +87,10 @@ struct Net {
         // the DCU answers each session's peer: frames reach only the host they are for
         if (to_dcu) dcu.receive(flight[k].b.data(), flight[k].b.size(), flight[k].peer);
         else if (flight[k].peer == 2 && host2) host2->on_frame(flight[k].b.data(), flight[k].b.size(), t);
-        else if (flight[k].peer != 2 && host) host->on_frame(flight[k].b.data(), flight[k].b.size(), t);
+        else if (flight[k].peer != 2 && host) {
+          host->on_frame(flight[k].b.data(), flight[k].b.size(), t);
+          if (after_host_frame) after_host_frame();
+        }
         flight.erase(flight.begin() + long(k));
       } else {
         ++k;
@@ -101,10 +109,12 @@ struct Net {
       host2->poll(t, wall_us());
       while ((n = host2->next_frame(buf))) send(true, buf, n, 2);
     }
-    deliver(true);
-    dcu.run_to(uint64_t(t * speed * dcu.rate()));
-    uint32_t peer = 0;
-    while ((n = dcu.next_frame(buf, &peer))) send(false, buf, n, peer);
+    if (dcu_alive) {
+      deliver(true);
+      dcu.run_to(uint64_t(t * speed * dcu.rate()));
+      uint32_t peer = 0;
+      while ((n = dcu.next_frame(buf, &peer))) send(false, buf, n, peer);
+    }
     deliver(false);
   }
   template <class F>
@@ -418,6 +428,10 @@ TEST(Link, ALossyLinkStillCompletesAndItsGapsAreExact) {
   EXPECT_GT(s.counters().crc, 0u);
   EXPECT_GT(s.counters().retransmitted + s.counters().knots_resent, 0u);
   EXPECT_GT(run.recovered(), 0u);  // RESEND brought some back
+  // the DCU's pace, from its fresh samples alone (a resent one's tick is old), the latest by tick (a
+  // sample overtaken on the way is older): 1, to the reordering's 4 ms over the move
+  ASSERT_TRUE(s.pace().has_value());
+  EXPECT_NEAR(*s.pace(), 1.0, 0.002);
   // the log is exact: every sample the DCU made in the move is in it, or named as lost
   const auto rows = run.rows();
   const auto lost = run.lost();
@@ -516,6 +530,47 @@ TEST(Link, ASilentHostPutsTheDcuInItsSafeStateAndANewSessionFinishes) {
   ASSERT_EQ(run2.phase(), host::MoveRun::Phase::done) << run2.why();
   const auto l = d->rig().lengths();
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(l[i], p2.knots.back()[i], 1e-3);
+}
+
+// The DCU's clock as the host measures it, against the pace it is run at; and a DCU that keeps less than
+// its WELCOME announced, then falls silent, is named so (an emulator short of processor, or a board's
+// clock set up wrong), where one at its pace is not
+TEST(Link, TheDcusPaceIsMeasuredAndASlowDcusSilenceSaysSo) {
+  const auto key = key_of(8);
+  for (const double pace : {1.0, 0.95, 0.5}) {
+    SCOPED_TRACE(pace);
+    auto d = make_dcu(key, 2);  // its WELCOME announces 1
+    Net net(*d, nullptr);
+    net.speed = pace;
+    host::Session s(key.data());
+    connect(net, s);
+    EXPECT_FALSE(s.pace().has_value());  // less than a second between its ticks yet
+    net.until([] { return false; }, 3.0);
+    ASSERT_EQ(s.state(), host::Session::State::ready) << s.why();
+    ASSERT_TRUE(s.pace().has_value());
+    // ticks a wall-clock second, to a tick over the three seconds and the 10 ms between samples
+    EXPECT_NEAR(*s.pace(), pace, 0.01);
+    // 50 ms of the DCU's frames lost, then asked for again: the resent samples' ticks are old when they
+    // come, and are not the pace's (which stays to the 10 ms between samples over the 3 s)
+    const uint32_t seen = s.latest()->seq;
+    net.mute_to_host_until = net.t + 0.05;
+    net.until([] { return false; }, 0.05);
+    s.want(seen + 1, seen + uint32_t(0.05 * pace * 100) + 1);
+    int frames = 0;
+    double worst = 0;
+    net.after_host_frame = [&] { ++frames, worst = std::max(worst, std::abs(*s.pace() - pace)); };
+    net.until([] { return false; }, 0.1);
+    net.after_host_frame = nullptr;
+    EXPECT_GE(s.recovered().size(), uint32_t(0.05 * pace * 100));  // the samples made in the 50 ms
+    EXPECT_GT(frames, 5);
+    EXPECT_LT(worst, 0.005);
+    net.dcu_alive = false;
+    EXPECT_TRUE(net.until([&] { return s.state() == host::Session::State::lost; }, 1.0));
+    EXPECT_EQ(s.why().rfind("no frame from the DCU for 300 ms of its time", 0), 0u) << s.why();
+    const bool named = s.why().find("its clock ran at 0.5 of the wall clock's, not the 1 its WELCOME announced") != std::string::npos;
+    EXPECT_EQ(named, pace == 0.5) << s.why();
+    EXPECT_EQ(s.why().find("its clock ran") != std::string::npos, pace < 0.9) << s.why();
+  }
 }
 
 TEST(Link, WrongKeysForgeriesAndReplaysAreRefusedAndNothingMoves) {

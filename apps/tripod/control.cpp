@@ -521,7 +521,8 @@ int run_run(const Globals& g, const RunArgs& a) {
          {"plan", plan_json(*p)},
          {"start", {l0[0], l0[1], l0[2], l0[3]}},
          {"start_tick", run.start_tick()},
-         {"dcu", {{"firmware", c.s->welcome().firmware}, {"speed", c.s->welcome().speed}, {"rate_hz", c.s->welcome().rate_hz}}},
+         {"dcu", {{"firmware", c.s->welcome().firmware}, {"speed", c.s->welcome().speed}, {"rate_hz", c.s->welcome().rate_hz},
+                  {"pace_measured", c.s->pace() ? json(*c.s->pace()) : json(nullptr)}}},
          {"frames", {{"sent", hc.sent}, {"accepted", hc.accepted}, {"retransmitted", hc.retransmitted}, {"knots_resent", hc.knots_resent},
                      {"knots_rewound", hc.knots_rewound},
                      {"resend_requests", hc.resend_requests}, {"refused", {{"crc", hc.crc}, {"mac", hc.mac}, {"replay", hc.replay}, {"malformed", hc.malformed}}}}},
@@ -546,6 +547,9 @@ int run_run(const Globals& g, const RunArgs& a) {
   if (!completed && !why.empty()) t += "  " + why + (fs && !starved ? " (" + fault_name(fs) + ")" : "") + "\n";
   t += fmt("  contour error max %.3f mm, RMS %.3f mm; final error %.3f mm\n", cmax * 1e3, crms * 1e3, final_error * 1e3);
   t += fmt("  telemetry: %u expected, %u received, %u recovered, %zu lost\n", run.expected(), run.received(), run.recovered(), lost.size());
+  if (const auto pace = c.s->pace(); pace && *pace < 0.9 * dcu_speed)
+    t += fmt("  the DCU's clock kept %.3g of the wall clock's, not the %g its WELCOME announced (an emulator short of processor, or a board's clock set up wrong)\n",
+             *pace, dcu_speed);
   if (!a.report.empty() && !records.empty()) {
     ReportParts rp;
     rp.title = fmt("tripod run: %s on the DCU", law_name(p->law));

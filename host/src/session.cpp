@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 
@@ -170,7 +171,15 @@ void Session::poll(double now, uint64_t wall_us) {
   if (state_ != State::ready) return;
   const double t = dcu_time(now);
   if (!o_.observe && t - dcu_time(last_rx_) > o_.link_lost) {
-    lose("no frame from the DCU for " + std::to_string(int(o_.link_lost * 1000)) + " ms of its time");
+    std::string why = "no frame from the DCU for " + std::to_string(int(o_.link_lost * 1000)) + " ms of its time";
+    // a DCU whose clock keeps less than the pace it announced: its silences are longer than they seem
+    // (an emulator short of processor, or a board's clock set up wrong)
+    if (const auto p = pace(); p && *p < 0.9 * speed_) {
+      char b[160];
+      std::snprintf(b, sizeof b, " (its clock ran at %.3g of the wall clock's, not the %.3g its WELCOME announced)", *p, speed_);
+      why += b;
+    }
+    lose(why);
     return;
   }
   // commands, one at a time
@@ -211,6 +220,19 @@ void Session::poll(double now, uint64_t wall_us) {
     send(w::kHeartbeat, nullptr, 0);
     last_tx_ = now;
   }
+}
+
+void Session::clocked(uint64_t tick, double now) {
+  if (!clock_first_) clock_first_ = Clocked{tick, now};
+  clock_last_ = Clocked{tick, now};
+}
+
+std::optional<double> Session::pace() const {
+  if (!clock_first_ || !clock_last_ || welcome_.rate_hz == 0) return std::nullopt;
+  const double wall = clock_last_->at - clock_first_->at;
+  if (!(wall >= 1.0)) return std::nullopt;
+  // (as doubles: a sample overtaken on the way may be older than the first; ticks stay below 2^53)
+  return (double(clock_last_->tick) - double(clock_first_->tick)) / welcome_.rate_hz / wall;
 }
 
 void Session::on_frame(const uint8_t* f, size_t n, double now) {
@@ -317,6 +339,7 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
         telemetry_[m.seq] = m;
         if (m.flags & 1) recovered_.insert(m.seq);
       }
+      if (!(m.flags & 1)) clocked(m.tick, now);
       if (!latest_ || m.seq > latest_->seq) latest_ = m;
       if (want_from_ && m.seq > want_to_) want_to_ = m.seq;
       // the clock's knot: the ring's room as the DCU runs, should its KNOTS_ACKs be lost

@@ -110,6 +110,12 @@ class Session {
   std::vector<uint32_t> missing() const;
   const std::optional<dcu::wire::TelemetryMsg>& latest() const { return latest_; }
 
+  //! The DCU's clock against the wall clock, measured: its seconds (ticks over rate_hz) per wall-clock
+  //! second, between the first and the latest fresh TELEMETRY (a resent sample's tick is older than its
+  //! arrival). 1 for a board whose clock is right; the WELCOME's speed for dcu-sim and pil, or
+  //! less where an emulator is short of processor. Empty until a second's worth of wall time lies between.
+  std::optional<double> pace() const;
+
   const HostCounters& counters() const { return n_; }
   //! Every frame sent and received, in order (for --pcap): true for the host's own.
   struct Logged {
@@ -125,6 +131,7 @@ class Session {
   void send_knots(double now);
   double dcu_time(double wall) const { return wall * speed_; }
   void lose(const std::string& why);
+  void clocked(uint64_t tick, double now);
 
   SodiumMac mac_;
   SessionOptions o_;
@@ -165,6 +172,12 @@ class Session {
   std::optional<dcu::wire::TelemetryMsg> latest_;
   uint32_t want_from_ = 0, want_to_ = 0;
   double resend_at_ = -1;
+  // the DCU's pace: its first and latest ticks as made, and when they came
+  struct Clocked {
+    uint64_t tick;
+    double at;
+  };
+  std::optional<Clocked> clock_first_, clock_last_;
   HostCounters n_;
 };
 
