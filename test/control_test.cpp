@@ -766,9 +766,12 @@ TEST(Control, AKilledPilTakesItsQemuWithIt) {
   const std::string cmdline = slurp("/proc/" + std::to_string(qemu) + "/cmdline");
   EXPECT_NE(cmdline.find("qemu-system-arm"), std::string::npos);
   ASSERT_TRUE(running(qemu));
-  // its sockets' folder, which a killed tripod pil cannot remove: the test does
+  // its sockets' folder (the key's record in it): gone once the firmware runs, so that a killed tripod
+  // pil, which runs no destructor, leaves nothing behind
   const size_t at = cmdline.find("/tmp/tripod_pil_");
   const std::string folder = at == std::string::npos ? std::string() : cmdline.substr(at, cmdline.find('/', at + 5) - at);
+  ASSERT_EQ(folder.size(), std::string("/tmp/tripod_pil_XXXXXX").size()) << cmdline;
+  EXPECT_FALSE(fs::exists(folder));
   kill(fw.pid, SIGKILL);
   EXPECT_EQ(wait_for(fw.pid, 5), -SIGKILL);
   fw.pid = -1;
@@ -779,6 +782,6 @@ TEST(Control, AKilledPilTakesItsQemuWithIt) {
   }
   EXPECT_TRUE(gone) << "QEMU " << qemu << " outlived its tripod pil";
   if (!gone) kill(qemu, SIGKILL);
-  ASSERT_EQ(folder.size(), std::string("/tmp/tripod_pil_XXXXXX").size()) << cmdline;
-  fs::remove_all(folder);
+  EXPECT_FALSE(fs::exists(folder));
+  if (fs::exists(folder)) fs::remove_all(folder);
 }

@@ -200,6 +200,13 @@ tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const P
   if (!ready) return fail(p->error_);
   if (type != plant::kReady || frame.size() < 2 || frame[1] != 1)
     return fail("the firmware did not start (no key, or it refused its configuration)");
+  // the firmware runs with its key: the key's record, the sockets' names (all four connected) and the
+  // log's name are needed no more. Gone now, nothing is left behind however this process ends (QEMU,
+  // killed with it, keeps the log's open file to itself)
+  std::error_code ec;
+  std::filesystem::remove_all(p->dir_, ec);
+  if (ec) return fail("cannot remove " + p->dir_ + ": " + ec.message());
+  p->dir_.clear();
   return p;
 }
 
