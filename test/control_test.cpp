@@ -3,6 +3,7 @@
 // forgeries, a DCU for another robot, and the session's capture decoded by Wireshark's tshark. Every wait
 // is bounded; every process is stopped at the end.
 #include <arpa/inet.h>
+#include <sched.h>
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/socket.h>
@@ -12,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -602,6 +605,86 @@ TEST(Control, ACaptureOfASessionDecodesInWireshark) {
   // and it can fail: the corrupted capture is not clean
   EXPECT_NE(std::system((cmd + d / "bad.pcap " + std::to_string(records) + " 0 > /dev/null 2>&1").c_str()), 0);
   RecordProperty("frames", int(records));
+}
+
+// the policy and priority the kernel shows for a process (fields 41 and 40 of /proc/PID/stat), and its
+// locked memory [kB] (VmLck in /proc/PID/status); -1 when it has gone
+std::array<long, 3> scheduling_of(pid_t pid) {
+  const std::string st = slurp("/proc/" + std::to_string(pid) + "/stat");
+  const size_t close = st.rfind(')');
+  if (close == std::string::npos) return {-1, -1, -1};
+  std::istringstream in(st.substr(close + 2));
+  std::vector<std::string> f;
+  for (std::string w; in >> w;) f.push_back(w);
+  if (f.size() < 39) return {-1, -1, -1};
+  const std::string status = slurp("/proc/" + std::to_string(pid) + "/status");
+  const size_t at = status.find("VmLck:");
+  const long locked = at == std::string::npos ? -1 : std::atol(status.c_str() + at + 6);
+  return {std::atol(f[38].c_str()), std::atol(f[37].c_str()), locked};  // (f[0] is field 3)
+}
+
+// whether this process may take SCHED_FIFO (root, or an rtprio limit): asked in a child
+bool may_take_fifo() {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    sched_param sp{};
+    sp.sched_priority = 1;
+    _exit(sched_setscheduler(0, SCHED_FIFO, &sp) == 0 ? 0 : 1);
+  }
+  int st = 0;
+  waitpid(pid, &st, 0);
+  return WIFEXITED(st) && WEXITSTATUS(st) == 0;
+}
+
+// --realtime: tripod run under SCHED_FIFO at the priority asked, its memory locked, as the kernel shows
+// it; refused (no rtprio, or no memlock), it exits 1 with the reason before its first frame
+TEST(Control, RealtimeRunsTheHostUnderSchedFifoOrSendsNothing) {
+  Dir d;
+  const std::string k = key(d);
+  for (const char* v : {"0", "100", "1.5", "-3", "nan", "x"}) {
+    const Result r = tripod(d, "run --dcu udp://127.0.0.1:9 --key " + k + " " + kShortMove + " --realtime " + v);
+    EXPECT_EQ(r.code, 2) << v;
+    EXPECT_NE(r.err.find("--realtime"), std::string::npos) << r.err;
+  }
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+  const bool privileged = may_take_fifo();
+  // refused: the limit at 0, and (for root) the capability that passes it dropped
+  const struct { const char* limit; const char* cap; const char* why; } refusals[] = {
+      {"--rtprio=0:0", "sys_nice", "SCHED_FIFO at priority 20 refused"}, {"--memlock=0:0", "ipc_lock", "cannot lock the memory"}};
+  for (const auto& x : refusals) {
+    std::vector<std::string> a = {"/usr/bin/prlimit", x.limit};
+    if (privileged) a.insert(a.end(), {"/usr/bin/setpriv", "--bounding-set=-" + std::string(x.cap), "--inh-caps=-" + std::string(x.cap)});
+    a.insert(a.end(), {kTripod, "run", "--dcu", sim.url, "--key", k, "--to", "0.1,1.4,0.2", "--realtime", "20"});
+    const int code = wait_for(spawn(a, d / "rt.out", d / "rt.err"), 30);
+    const std::string err = slurp(d / "rt.err");
+    if (!privileged && std::string(x.cap) == "ipc_lock" && code == 0) continue;  // (a user's memlock may allow it)
+    EXPECT_EQ(code, 1) << err;
+    EXPECT_NE(err.find(x.why), std::string::npos) << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  }
+  // nothing was sent: the only HELLO the DCU has heard is the status command's own
+  const Result st = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
+  ASSERT_EQ(st.code, 0) << st.err;
+  EXPECT_EQ(st.j()["frames"]["hellos"].get<int>(), 1);
+  if (!privileged) GTEST_SKIP() << "this process may not take SCHED_FIFO: the run under it is not tried";
+  // taken: the kernel shows it while the move runs, and the JSON says so
+  const pid_t host = spawn_run(d, sim.url, k, kShortMove + " --realtime 20", true, "run.json", "run.err");
+  std::array<long, 3> seen{-1, -1, -1};
+  for (int n = 0; n < 4000 && seen[0] != SCHED_FIFO; ++n) {
+    seen = scheduling_of(host);
+    if (seen[0] < 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  EXPECT_EQ(seen[0], SCHED_FIFO);
+  EXPECT_EQ(seen[1], 20);
+  EXPECT_GT(seen[2], 0);  // kB locked
+  ASSERT_EQ(wait_for(host, 60), 0) << slurp(d / "run.err");
+  const json j = json::parse(slurp(d / "run.json"));
+  EXPECT_TRUE(j["completed"].get<bool>());
+  EXPECT_EQ(j["realtime"]["policy"].get<std::string>(), "SCHED_FIFO");
+  EXPECT_EQ(j["realtime"]["priority"].get<int>(), 20);
+  EXPECT_TRUE(j["realtime"]["memory_locked"].get<bool>());
+  EXPECT_EQ(sim.stop()["commands_outside_limits"].get<int>(), 0);
 }
 
 TEST(Control, CtrlCIsAControlledStopAndTheReportShowsTheTelemetry) {

@@ -5,6 +5,8 @@
 #include <poll.h>
 #include <signal.h>
 #include <sodium.h>
+#include <sched.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -382,6 +384,23 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
 
 // --- run -----------------------------------------------------------------------------------------
 
+// --realtime: the host's loop ahead of every ordinary process on its processor (SCHED_FIFO) and its
+// memory locked (no page fault mid-move), so that the DCU's watchdog does not see a host kept off the
+// processor. Both or neither: a refusal undoes the lock. Empty: done; else why not.
+static std::string go_realtime(int priority) {
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+    return std::string("cannot lock the memory (") + std::strerror(errno) + "): run as root, or raise the user's memlock limit";
+  sched_param sp{};
+  sp.sched_priority = priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+    const int e = errno;
+    munlockall();
+    return std::string("SCHED_FIFO at priority ") + std::to_string(priority) + " refused (" + std::strerror(e) +
+           "): run as root, or give the user an rtprio limit (limits.conf)";
+  }
+  return {};
+}
+
 int run_run(const Globals& g, const RunArgs& a) {
   const Robot r = load(g);
   // every input checked before anything is sent
@@ -401,6 +420,15 @@ int run_run(const Globals& g, const RunArgs& a) {
   o.hold_forces = a.hold_forces;
   if (!a.hold_fraction.empty()) o.hold_fraction = parse_hold_fraction(a.hold_fraction, a.hold_forces);
   if (!a.report.empty()) require_report_assets();
+  int realtime = 0;
+  if (!a.realtime.empty()) {
+    const double v = parse_number("--realtime", a.realtime);
+    if (!(v >= 1 && v <= 99 && v == std::floor(v))) throw UsageError("--realtime: expected a SCHED_FIFO priority, an integer in 1..99");
+    realtime = int(v);
+  }
+  // (before the link opens: a refusal sends nothing)
+  if (realtime)
+    if (const std::string why = go_realtime(realtime); !why.empty()) return fail(1, "run: --realtime " + std::to_string(realtime) + ": " + why);
   Client c;
   std::string err;
   if (int code = open_client(g, a.link, r, false, c, err)) return fail(code, "run: " + err);
@@ -509,8 +537,9 @@ int run_run(const Globals& g, const RunArgs& a) {
   std::string why = run.why();
   if (starved)
     why = fmt("the DCU's watchdog tripped: this host did not run for %.0f ms of wall time, and the watchdog allows %.0f ms "
-              "(%u ticks at %u Hz, speed %g); the host needs a processor of its own",
-              max_gap * 1e3, watchdog_wall * 1e3, unsigned(wl.watchdog_ticks), unsigned(wl.rate_hz), dcu_speed);
+              "(%u ticks at %u Hz, speed %g); the host needs a processor of its own%s",
+              max_gap * 1e3, watchdog_wall * 1e3, unsigned(wl.watchdog_ticks), unsigned(wl.rate_hz), dcu_speed,
+              realtime ? "" : " (tripod run --realtime)");
   json j{{"completed", completed},
          {"final_error", final_error >= 0 ? json(final_error) : json(nullptr)},
          {"contour_max", cmax},
@@ -529,7 +558,8 @@ int run_run(const Globals& g, const RunArgs& a) {
          {"wall_s", wall},
          {"cpu_s", cpu},
          {"host_max_gap_s", max_gap},
-         {"host_starved", starved}};
+         {"host_starved", starved},
+         {"realtime", realtime ? json{{"policy", "SCHED_FIFO"}, {"priority", realtime}, {"memory_locked", true}} : json(nullptr)}};
   if (!completed && !why.empty()) j["why"] = why;
   if (!a.telemetry.empty()) {
     std::vector<std::string> lines;

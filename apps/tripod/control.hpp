@@ -27,6 +27,7 @@ struct RunArgs {
   std::string to, law = "link-sine", phi_law = "positioning", mu, T = "auto", payload, dt = "0.01";
   bool hold_forces = false;
   std::string hold_fraction, telemetry, report, yaw;
+  std::string realtime;  //!< SCHED_FIFO priority 1..99 with the memory locked (empty: as started)
 };
 int run_run(const Globals& g, const RunArgs& a);
 
@@ -39,7 +40,7 @@ int run_key_record(const Globals& g, const std::string& key, const std::string& 
 struct PilArgs {
   std::string to, law = "link-sine", T = "auto", payload, hold_fraction, seed = "1", start, firmware, qemu, telemetry, yaw, trace;
   // serving the firmware's host link on a pseudo-terminal, for tripod run (instead of a move)
-  std::string pty, key, speed, exit_after, ready;  // (speed: 0.25 when empty)
+  std::string pty, key, speed, exit_after, ready;  // (speed: 0.1 when empty)
   bool hold_forces = false;
 };
 //! SIGINT and SIGTERM end a wait at once and set interrupted(); the steady clock [s].
