@@ -7,6 +7,7 @@
 #include <deque>
 #include <memory>
 #include <numbers>
+#include <optional>
 #include <type_traits>
 #include <utility>
 
@@ -832,6 +833,67 @@ const TimingM<Enc>* root_timings(Law law) {
   return nullptr;
 }
 
+// The timings over the dyadic pieces of the default roots, [k/n, (k+1)/n] for n = 16, 32, 64 one after
+// another (the deeper look's), which depend only on the law: computed once
+constexpr int kDeepest = 3;
+constexpr int kPieces = 16 + 32 + 64;
+const TimingM<Enc>* piece_timings(Law law) {
+  using Table = std::array<TimingM<Enc>, kPieces>;
+  auto make = [](Law l) {
+    Table t;
+    for (int level = 1, at = 0; level <= kDeepest; at += 8 << level, ++level)
+      for (int k = 0; k < 8 << level; ++k) t[static_cast<size_t>(at + k)] = natural_timing(l, k / double(8 << level), (k + 1) / double(8 << level));
+    return t;
+  };
+  static const Table sine = make(Law::link_sine), cubic = make(Law::line_cubic), soft = make(Law::line_soft);
+  switch (law) {
+    case Law::link_sine: return sine.data();
+    case Law::line_cubic: return cubic.data();
+    case Law::line_soft: return soft.data();
+    case Law::fastest: break;
+  }
+  return nullptr;
+}
+
+// The deeper look (CertifyOptions::deeper): the halves of the roots the first look left open, in lanes,
+// then the halves of the halves it leaves open, to `levels` halvings. Where every piece is kept, the
+// certificate: the pieces kept cover [0, 1] (dyadic ends, exact in binary), each kept as lanes_kept
+// keeps a root. It gives up (empty) where a level would take more than 16 pieces, and where one leaves
+// more pieces open than the level before it (a limit within reach: the models' part), so that a move
+// near its limits pays for one level at most before the search.
+std::optional<Certificate> look_deeper(const Checker& ck, unsigned roots_kept, int levels) {
+  const TimingM<Enc>* table = piece_timings(ck.p.law);
+  if (!table) return std::nullopt;
+  std::array<int, 16> open{}, next{}, piece{};
+  int n_open = 0;
+  for (int k = 0; k < 8; ++k)
+    if (!(roots_kept >> k & 1u)) open[static_cast<size_t>(n_open++)] = k;
+  Certificate c;
+  c.intervals = 8, c.natural = 8 - n_open;
+  for (int level = 1, at = 0; level <= std::min(levels, kDeepest); at += 8 << level, ++level) {
+    if (2 * n_open > 16) return std::nullopt;
+    int n = 0;
+    for (int i = 0; i < n_open; ++i) piece[static_cast<size_t>(n++)] = 2 * open[static_cast<size_t>(i)], piece[static_cast<size_t>(n++)] = 2 * open[static_cast<size_t>(i)] + 1;
+    int n_next = 0;
+    for (int k0 = 0; k0 < n; k0 += detail::kLanes) {
+      const int m = std::min(detail::kLanes, n - k0);
+      std::array<TimingM<Enc>, detail::kLanes> tm;
+      for (int i = 0; i < m; ++i) tm[static_cast<size_t>(i)] = table[at + piece[static_cast<size_t>(k0 + i)]];
+      const unsigned bits = look_lanes_for(ck, tm.data(), m);
+      for (int i = 0; i < m; ++i)
+        if (!(bits >> i & 1u)) next[static_cast<size_t>(n_next++)] = piece[static_cast<size_t>(k0 + i)];
+    }
+    c.intervals += n, c.natural += n - n_next;
+    if (n_next == 0) {
+      c.verdict = Certificate::Verdict::feasible;
+      return c;
+    }
+    if (n_next > n_open) return std::nullopt;
+    open = next, n_open = n_next;
+  }
+  return std::nullopt;
+}
+
 // the first look at the roots, eight at a time: bit k set where root k is kept (roots past 64: not looked at)
 std::uint64_t look_at_roots(const Checker& ck, const Tree& tree) {
   const int n = std::min(tree.roots, 64);
@@ -962,6 +1024,8 @@ Certificate certify(const Robot& r, const Trajectory& tr, double payload, const 
       c.intervals = c.natural = 8;
       return c;
     }
+    if (opt.deeper > 0)
+      if (auto c = look_deeper(ck, static_cast<unsigned>(roots_kept), opt.deeper)) return *c;
   }
   Tree tree;  // (nothing kept: one T)
   plant(tree, ck, tr, opt);

@@ -779,11 +779,16 @@ TEST(Certify, TheLeastTFromTheEstimateAgreesWithTheBisection) {
 // limits touched) to far from it, and moves past their limits. And it does finish most of the
 // sub-intervals far from the limits, which is what it is for. The roots' looks in SIMD lanes
 // (CertifyOptions::lanes) keep exactly the sub-intervals the one-at-a-time look keeps: the same counts.
+// The deeper look (CertifyOptions::deeper, the default) may split where the models need not: the same
+// verdicts again (or feasible where the models end undecided); where it decides, its pieces a partition
+// kept by the look; where it does not, the certificate is the plain look's, exactly.
 TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
   const Robot& r = test::paper_robot();
   const auto ms = moves(r, 40, 34);
   int compared = 0, feasible = 0, infeasible = 0, far_intervals = 0, far_natural = 0, some_kept = 0, some_open = 0;
-  CertifyOptions with, without, one_at_a_time;
+  int deeper_decided = 0, deeper_feasible_near = 0;
+  CertifyOptions with, without, one_at_a_time, deeper;
+  with.deeper = without.deeper = one_at_a_time.deeper = 0;
   without.natural_first = false;
   one_at_a_time.lanes = false;
   for (size_t k = 0; k < ms.size(); k += 2)
@@ -810,6 +815,23 @@ TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
         EXPECT_EQ(a.natural, c.natural) << "move " << k << " " << law_name(law) << " x" << f;
         EXPECT_EQ(a.intervals, c.intervals);
         EXPECT_EQ(a.verdict, c.verdict);
+        // deeper
+        const Certificate e = certify(r, tr, ms[k].payload, deeper);
+        const bool decided = e.intervals != a.intervals || e.natural != a.natural;
+        if (decided) {
+          EXPECT_TRUE(e.feasible()) << "move " << k << " " << law_name(law) << " x" << f << ": " << describe(e);
+          // a binary tree on the eight roots whose leaves, all kept, are the look's: leaves = splits + 8
+          EXPECT_EQ(e.intervals, 2 * e.natural - 8);
+          EXPECT_GT(e.intervals, 8);
+          EXPECT_TRUE(a.feasible() || a.verdict == Certificate::Verdict::undecided) << describe(a);
+          ++deeper_decided, deeper_feasible_near += f < 1.02;
+        } else {
+          EXPECT_EQ(e.verdict, a.verdict);
+          EXPECT_EQ(e.kind, a.kind);
+          EXPECT_EQ(e.t, a.t);
+          EXPECT_EQ(e.t_end, a.t_end);
+          EXPECT_EQ(e.amount, a.amount);
+        }
         some_kept += a.natural > 0, some_open += a.natural < 8;
         feasible += a.feasible(), infeasible += a.verdict == Certificate::Verdict::infeasible;
         if (f == 4.0) far_intervals += a.intervals, far_natural += a.natural;
@@ -817,7 +839,9 @@ TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
       }
     }
   std::printf("[ look     ] %d certificates the same with and without it (%d feasible, %d infeasible); at 4x the least T it "
-              "kept %d of %d sub-intervals\n", compared, feasible, infeasible, far_natural, far_intervals);
+              "kept %d of %d sub-intervals; the deeper look decided %d (%d within 2 %% of the least T)\n", compared, feasible,
+              infeasible, far_natural, far_intervals, deeper_decided, deeper_feasible_near);
+  EXPECT_GE(deeper_decided, 30);
   EXPECT_GE(compared, 250);
   EXPECT_GE(feasible, 150);
   EXPECT_GE(infeasible, 50);

@@ -39,6 +39,12 @@ struct CertifyOptions {
   //! that look at the first sub-intervals (the roots) eight at once, in SIMD lanes: the same answers as
   //! one at a time, bit for bit (src/enclosure_lanes.hpp)
   bool lanes = true;
+  //! with lanes and the eight default roots: the look goes on into the roots it leaves open, halving
+  //! them at most this many times (their halves, then the halves of the halves it leaves open, eight
+  //! at once). Where it keeps every piece, that is the certificate; otherwise the search begins from the
+  //! roots as without it. It may split where the models would not need to (more sub-intervals, the
+  //! same verdict), and never keeps a piece the models would not (0: the roots only)
+  int deeper = 3;
 };
 
 struct Certificate {
