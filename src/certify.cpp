@@ -860,8 +860,9 @@ const TimingM<Enc>* piece_timings(Law law) {
 // certificate: the pieces kept cover [0, 1] (dyadic ends, exact in binary), each kept as lanes_kept
 // keeps a root. It gives up (empty) where a level would take more than 16 pieces, and where one leaves
 // more pieces open than the level before it (a limit within reach: the models' part), so that a move
-// near its limits pays for one level at most before the search.
-std::optional<Certificate> look_deeper(const Checker& ck, unsigned roots_kept, int levels) {
+// near its limits pays for one level at most before the search. (Not inlined: inlined into certify(),
+// GCC 12 made the eight roots' look, where it is not needed at all, 0.3-0.45 us slower.)
+[[gnu::noinline]] std::optional<Certificate> look_deeper(const Checker& ck, unsigned roots_kept, int levels) {
   const TimingM<Enc>* table = piece_timings(ck.p.law);
   if (!table) return std::nullopt;
   std::array<int, 16> open{}, next{}, piece{};
