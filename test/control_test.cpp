@@ -657,9 +657,10 @@ TEST(Control, RealtimeRunsTheHostUnderSchedFifoOrSendsNothing) {
     a.insert(a.end(), {kTripod, "run", "--dcu", sim.url, "--key", k, "--to", "0.1,1.4,0.2", "--realtime", "20"});
     const int code = wait_for(spawn(a, d / "rt.out", d / "rt.err"), 30);
     const std::string err = slurp(d / "rt.err");
-    if (!privileged && std::string(x.cap) == "ipc_lock" && code == 0) continue;  // (a user's memlock may allow it)
     EXPECT_EQ(code, 1) << err;
-    EXPECT_NE(err.find(x.why), std::string::npos) << err;
+    // (a user without the privilege may be refused the lock first, whichever limit is at 0)
+    const bool either = !privileged && (err.find(refusals[0].why) != std::string::npos || err.find(refusals[1].why) != std::string::npos);
+    EXPECT_TRUE(err.find(x.why) != std::string::npos || either) << err;
     EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   }
   // nothing was sent: the only HELLO the DCU has heard is the status command's own
