@@ -814,35 +814,19 @@ TimingM<Enc> natural_timing(Law law, double a, double b) {
   rate_ranges(law, a, b, &tm.s1, &tm.s2);  // (as the models' are)
   return tm;
 }
-// The timings over the default roots [k/8, (k+1)/8], which depend only on the law: computed once
-// (under FlushTiny, as every call is)
-const TimingM<Enc>* root_timings(Law law) {
-  using Table = std::array<TimingM<Enc>, 8>;
-  auto make = [](Law l) {
-    Table t;
-    for (int k = 0; k < 8; ++k) t[k] = natural_timing(l, k / 8.0, (k + 1) / 8.0);
-    return t;
-  };
-  static const Table sine = make(Law::link_sine), cubic = make(Law::line_cubic), soft = make(Law::line_soft);
-  switch (law) {
-    case Law::link_sine: return sine.data();
-    case Law::line_cubic: return cubic.data();
-    case Law::line_soft: return soft.data();
-    case Law::fastest: break;
-  }
-  return nullptr;
-}
-
-// The timings over the dyadic pieces of the default roots, [k/n, (k+1)/n] for n = 16, 32, 64 one after
-// another (the deeper look's), which depend only on the law: computed once
+// The timings over the default roots [k/8, (k+1)/8] and over their dyadic pieces [k/n, (k+1)/n] for
+// n = 16, 32, 64 (the deeper look's), level by level: level L (the roots: 0) from level_at(L). They
+// depend only on the law: computed once (under FlushTiny, as every call is)
 constexpr int kDeepest = 3;
-constexpr int kPieces = 16 + 32 + 64;
-const TimingM<Enc>* piece_timings(Law law) {
-  using Table = std::array<TimingM<Enc>, kPieces>;
+constexpr int level_at(int level) { return 8 * ((1 << level) - 1); }
+[[gnu::noinline]] const TimingM<Enc>* dyadic_timings(Law law) {
+  using Table = std::array<TimingM<Enc>, level_at(kDeepest + 1)>;
   auto make = [](Law l) {
     Table t;
-    for (int level = 1, at = 0; level <= kDeepest; at += 8 << level, ++level)
-      for (int k = 0; k < 8 << level; ++k) t[static_cast<size_t>(at + k)] = natural_timing(l, k / double(8 << level), (k + 1) / double(8 << level));
+    for (int level = 0; level <= kDeepest; ++level) {
+      const int n = 8 << level;
+      for (int k = 0; k < n; ++k) t[static_cast<size_t>(level_at(level) + k)] = natural_timing(l, k / double(n), (k + 1) / double(n));
+    }
     return t;
   };
   static const Table sine = make(Law::link_sine), cubic = make(Law::line_cubic), soft = make(Law::line_soft);
@@ -854,6 +838,8 @@ const TimingM<Enc>* piece_timings(Law law) {
   }
   return nullptr;
 }
+// the roots' (the table's first eight)
+const TimingM<Enc>* root_timings(Law law) { return dyadic_timings(law); }
 
 // The deeper look (CertifyOptions::deeper): the halves of the roots the first look left open, in lanes,
 // then the halves of the halves it leaves open, to `levels` halvings. Where every piece is kept, the
@@ -863,7 +849,7 @@ const TimingM<Enc>* piece_timings(Law law) {
 // near its limits pays for one level at most before the search. (Not inlined: inlined into certify(),
 // GCC 12 made the eight roots' look, where it is not needed at all, 0.3-0.45 us slower.)
 [[gnu::noinline]] std::optional<Certificate> look_deeper(const Checker& ck, unsigned roots_kept, int levels) {
-  const TimingM<Enc>* table = piece_timings(ck.p.law);
+  const TimingM<Enc>* table = dyadic_timings(ck.p.law);
   if (!table) return std::nullopt;
   std::array<int, 16> open{}, next{}, piece{};
   int n_open = 0;
@@ -871,7 +857,8 @@ const TimingM<Enc>* piece_timings(Law law) {
     if (!(roots_kept >> k & 1u)) open[static_cast<size_t>(n_open++)] = k;
   Certificate c;
   c.intervals = 8, c.natural = 8 - n_open;
-  for (int level = 1, at = 0; level <= std::min(levels, kDeepest); at += 8 << level, ++level) {
+  for (int level = 1; level <= std::min(levels, kDeepest); ++level) {
+    const TimingM<Enc>* at = table + level_at(level);
     if (2 * n_open > 16) return std::nullopt;
     int n = 0;
     for (int i = 0; i < n_open; ++i) piece[static_cast<size_t>(n++)] = 2 * open[static_cast<size_t>(i)], piece[static_cast<size_t>(n++)] = 2 * open[static_cast<size_t>(i)] + 1;
@@ -879,7 +866,7 @@ const TimingM<Enc>* piece_timings(Law law) {
     for (int k0 = 0; k0 < n; k0 += detail::kLanes) {
       const int m = std::min(detail::kLanes, n - k0);
       std::array<TimingM<Enc>, detail::kLanes> tm;
-      for (int i = 0; i < m; ++i) tm[static_cast<size_t>(i)] = table[at + piece[static_cast<size_t>(k0 + i)]];
+      for (int i = 0; i < m; ++i) tm[static_cast<size_t>(i)] = at[piece[static_cast<size_t>(k0 + i)]];
       const unsigned bits = look_lanes_for(ck, tm.data(), m);
       for (int i = 0; i < m; ++i)
         if (!(bits >> i & 1u)) next[static_cast<size_t>(n_next++)] = piece[static_cast<size_t>(k0 + i)];

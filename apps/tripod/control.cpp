@@ -577,9 +577,9 @@ int run_run(const Globals& g, const RunArgs& a) {
   if (!completed && !why.empty()) t += "  " + why + (fs && !starved ? " (" + fault_name(fs) + ")" : "") + "\n";
   t += fmt("  contour error max %.3f mm, RMS %.3f mm; final error %.3f mm\n", cmax * 1e3, crms * 1e3, final_error * 1e3);
   t += fmt("  telemetry: %u expected, %u received, %u recovered, %zu lost\n", run.expected(), run.received(), run.recovered(), lost.size());
-  if (const auto pace = c.s->pace(); pace && *pace < 0.9 * dcu_speed)
+  if (c.s->pace_short())
     t += fmt("  the DCU's clock kept %.3g of the wall clock's, not the %g its WELCOME announced (an emulator short of processor, or a board's clock set up wrong)\n",
-             *pace, dcu_speed);
+             *c.s->pace(), dcu_speed);
   if (!a.report.empty() && !records.empty()) {
     ReportParts rp;
     rp.title = fmt("tripod run: %s on the DCU", law_name(p->law));

@@ -172,11 +172,9 @@ void Session::poll(double now, uint64_t wall_us) {
   const double t = dcu_time(now);
   if (!o_.observe && t - dcu_time(last_rx_) > o_.link_lost) {
     std::string why = "no frame from the DCU for " + std::to_string(int(o_.link_lost * 1000)) + " ms of its time";
-    // a DCU whose clock keeps less than the pace it announced: its silences are longer than they seem
-    // (an emulator short of processor, or a board's clock set up wrong)
-    if (const auto p = pace(); p && *p < 0.9 * speed_) {
+    if (pace_short()) {
       char b[160];
-      std::snprintf(b, sizeof b, " (its clock ran at %.3g of the wall clock's, not the %.3g its WELCOME announced)", *p, speed_);
+      std::snprintf(b, sizeof b, " (its clock ran at %.3g of the wall clock's, not the %.3g its WELCOME announced)", *pace(), speed_);
       why += b;
     }
     lose(why);
@@ -228,7 +226,7 @@ void Session::clocked(uint64_t tick, double now) {
 }
 
 std::optional<double> Session::pace() const {
-  if (!clock_first_ || !clock_last_ || welcome_.rate_hz == 0) return std::nullopt;
+  if (!clock_first_ || welcome_.rate_hz == 0) return std::nullopt;  // (the latest is set with the first)
   const double wall = clock_last_->at - clock_first_->at;
   if (!(wall >= 1.0)) return std::nullopt;
   // (as doubles: a sample overtaken on the way may be older than the first; ticks stay below 2^53)

@@ -115,6 +115,9 @@ class Session {
   //! arrival). 1 for a board whose clock is right; the WELCOME's speed for dcu-sim and pil, or
   //! less where an emulator is short of processor. Empty until a second's worth of wall time lies between.
   std::optional<double> pace() const;
+  //! Whether that pace is known and under 0.9 of the speed the WELCOME announced: such a DCU's silences
+  //! are longer than the host's clock makes them (an emulator short of processor, a board's clock wrong)
+  bool pace_short() const { const auto p = pace(); return p && *p < 0.9 * speed_; }
 
   const HostCounters& counters() const { return n_; }
   //! Every frame sent and received, in order (for --pcap): true for the host's own.
