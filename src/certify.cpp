@@ -816,7 +816,8 @@ TimingM<Enc> natural_timing(Law law, double a, double b) {
 }
 // The timings over the default roots [k/8, (k+1)/8] and over their dyadic pieces [k/n, (k+1)/n] for
 // n = 16, 32, 64 (the deeper look's), level by level: level L (the roots: 0) from level_at(L). They
-// depend only on the law: computed once (under FlushTiny, as every call is)
+// depend only on the law: computed once (under FlushTiny, as every call is). (Not inlined: its tables'
+// making, inlined into certify(), made link-sine's check some 0.1 us slower in one build.)
 constexpr int kDeepest = 3;
 constexpr int level_at(int level) { return 8 * ((1 << level) - 1); }
 [[gnu::noinline]] const TimingM<Enc>* dyadic_timings(Law law) {
