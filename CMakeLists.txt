@@ -74,9 +74,11 @@ target_compile_options(tripod_dcu PRIVATE -fno-exceptions -fno-rtti -fno-math-er
 # the PC's side of the control system: trajectory -> DCU program, telemetry
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
-add_library(tripod_host host/src/program.cpp host/src/telemetry.cpp host/src/session.cpp host/src/move.cpp host/src/link.cpp)
+add_library(tripod_host host/src/program.cpp host/src/telemetry.cpp host/src/session.cpp host/src/move.cpp host/src/link.cpp
+            host/src/driver.cpp host/src/station_log.cpp)
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 target_include_directories(tripod_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/host/include)
-target_link_libraries(tripod_host PUBLIC tripod_core tripod_dcu PkgConfig::SODIUM)
+target_link_libraries(tripod_host PUBLIC tripod_core tripod_dcu PkgConfig::SODIUM PRIVATE PkgConfig::SQLITE3)
 
 # plant models, the simulated board and the closed-loop runner
 add_library(tripod_sim sim/src/plant.cpp sim/src/rig.cpp sim/src/closed_loop.cpp sim/src/virtual_dcu.cpp sim/src/pil.cpp sim/src/epos_sim.cpp)
@@ -89,9 +91,11 @@ target_link_libraries(tripod_io PUBLIC tripod_core PRIVATE yaml-cpp)
 
 # the command-line tool
 add_executable(tripod apps/tripod/main.cpp apps/tripod/app.cpp apps/tripod/demo.cpp apps/tripod/report.cpp
-               apps/tripod/cli_util.cpp apps/tripod/control.cpp apps/tripod/pil.cpp)
-target_link_libraries(tripod PRIVATE tripod_io tripod_sim CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(tripod PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" TRIPOD_BINARY_DIR="${CMAKE_BINARY_DIR}")
+               apps/tripod/cli_util.cpp apps/tripod/control.cpp apps/tripod/pil.cpp apps/tripod/station.cpp
+               apps/tripod/station_client.cpp)
+target_link_libraries(tripod PRIVATE tripod_io tripod_sim CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
+target_compile_definitions(tripod PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" TRIPOD_BINARY_DIR="${CMAKE_BINARY_DIR}"
+                           TRIPOD_VERSION="${PROJECT_VERSION}")
 
 # the visual report's page: web/src bundled with three.js and Plotly.js (from web/node_modules) into
 # share/tripod/report, which `tripod report` inlines into every page

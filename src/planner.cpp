@@ -126,7 +126,22 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
   if (!q0) return Error{Error::Code::invalid_argument, "start lengths: " + q0.error().message};
   PositioningOptions popt;
   if (opt.hold_forces) popt.hold_payload = opt.payload, popt.hold_fraction = opt.hold_fraction;
-  auto pos = position(r, l0, target, popt);
+  Outcome<Positioning> pos = Positioning{};
+  if (opt.end_lengths) {
+    // the end configuration given: its pose, and whether it is within every limit
+    auto qe = forward_kinematics(r, *opt.end_lengths);
+    if (!qe) return Error{Error::Code::invalid_argument, "end lengths: " + qe.error().message};
+    Positioning e;
+    e.pose = *qe;
+    e.l = *opt.end_lengths;
+    e.target = e.nearest = qe->p_OM;
+    e.reasons = check_limits(r, *qe, e.l);
+    e.reachable = e.reasons.empty();
+    e.reason_phi = qe->phi;
+    pos = e;
+  } else {
+    pos = position(r, l0, target, popt);
+  }
   if (!pos) return pos.error();
   Plan p;
   Certificate at_least;  // the certificate at the least T, when it is searched

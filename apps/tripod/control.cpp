@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "firmware/key_record.hpp"
+#include "host/driver.hpp"
 #include "host/link.hpp"
 #include "host/move.hpp"
 #include "host/program.hpp"
@@ -117,40 +118,14 @@ void write_lines(const std::string& path, const std::string& header, const std::
   if (!w) throw RunError(w.error().message);
 }
 
-// the link, the session and the loop that moves frames between them
+// the link, the session and the loop that moves frames between them (host::Driver), ended early by a signal
 struct Client {
-  std::unique_ptr<host::Transport> link;
-  std::unique_ptr<host::Session> s;
-  std::unique_ptr<host::Pcap> pcap;
-  std::vector<host::Session::Logged> log;
-
-  void pump(int timeout_ms) {
-    uint8_t buf[w::kMaxFrame + 64];
-    const long n = link->receive(buf, sizeof buf, timeout_ms);
-    const double now = steady();
-    if (n > 0) s->on_frame(buf, size_t(n), now);
-    // drain what else is there without waiting
-    for (int k = 0; k < 64; ++k) {
-      const long m = link->receive(buf, sizeof buf, 0);
-      if (m <= 0) break;
-      s->on_frame(buf, size_t(m), steady());
-    }
-    s->poll(steady(), wall_us());
-    size_t f;
-    while ((f = s->next_frame(buf))) link->send(buf, f);
-    if (pcap) {
-      for (const auto& f : log) pcap->write(f.from_host, f.bytes.data(), f.bytes.size(), wall_s());
-      log.clear();
-    }
-  }
+  host::Driver d;
+  host::Session* s = nullptr;
+  void pump(int timeout_ms) { d.pump(timeout_ms); }
   template <class F>
   bool until(F done, double timeout_s) {
-    const double end = steady() + timeout_s;
-    while (!done()) {
-      if (steady() > end || g_signal) return false;
-      pump(2);
-    }
-    return true;
+    return d.until(done, timeout_s, [] { return g_signal != 0; });
   }
 };
 
@@ -166,21 +141,18 @@ int open_client(const Globals& g, const LinkArgs& a, const Robot& r, bool observ
   if (!a.pcap.empty()) {
     auto p = host::Pcap::create(a.pcap);
     if (!p) throw RunError(p.error().message);
-    c.pcap = std::move(p.value());
+    c.d.pcap = std::move(p.value());
   }
-  auto l = host::open_link(a.dcu);
-  if (!l) {
-    err = l.error().message;
-    return 3;
-  }
-  c.link = std::move(l.value());
   host::SessionOptions o;
   o.observe = observe;
   o.robot_hash = host::robot_hash(r.spec);
-  c.s = std::make_unique<host::Session>(key.data(), o);
-  if (c.pcap) c.s->log = &c.log;
-  c.s->connect(steady(), wall_us());
-  c.until([&] { return c.s->state() != host::Session::State::connecting; }, 10);
+  const int code = c.d.open(a.dcu, key, o, 10, [] { return g_signal != 0; });
+  if (!c.d.has_session()) {  // the link itself did not open
+    err = c.d.error();
+    return 3;
+  }
+  (void)code;
+  c.s = &c.d.session();
   const auto h = host::robot_hash(r.spec);
   if (c.s->state() == host::Session::State::failed && c.s->welcome().rate_hz != 0 &&
       std::memcmp(h.data(), c.s->welcome().robot_hash, 32) != 0) {
@@ -567,9 +539,9 @@ int run_run(const Globals& g, const RunArgs& a) {
     write_lines(a.telemetry, host::kTelemetryHeader, lines);
     j["telemetry_csv"] = a.telemetry;
   }
-  if (c.pcap) {
+  if (c.d.pcap) {
     c.pump(0);
-    if (!c.pcap->close()) throw RunError(a.link.pcap + ": cannot write");
+    if (!c.d.pcap->close()) throw RunError(a.link.pcap + ": cannot write");
     j["pcap"] = a.link.pcap;
   }
   std::string t = fmt("%s: %s, T = %.3f s, %zu knots\n", completed ? "completed" : interrupted ? "interrupted" : "not completed",
@@ -646,9 +618,9 @@ int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a
     const host::Reply* rel = call(c, dcu::Op::release);
     j["released"] = rel && rel->result() == dcu::Result::ok;
   }
-  if (c.pcap) {
+  if (c.d.pcap) {
     c.pump(0);
-    if (!c.pcap->close()) throw RunError(a.pcap + ": cannot write");
+    if (!c.d.pcap->close()) throw RunError(a.pcap + ": cannot write");
   }
   emit(g, j, t);
   return rep->result() == dcu::Result::ok ? 0 : 4;

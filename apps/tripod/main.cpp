@@ -17,6 +17,7 @@
 #include "app.hpp"
 #include "control.hpp"
 #include "report.hpp"
+#include "station.hpp"
 #include "host/program.hpp"
 #include "host/telemetry.hpp"
 #include "sim/closed_loop.hpp"
@@ -242,6 +243,84 @@ int main(int argc, char** argv) {
   c_dcu->add_option("--key", da.key, "key file (tripod keygen)")->required();
   c_dcu->add_option("--pcap", da.pcap, "capture the session's frames");
 
+  // the station and its clients (station.hpp, docs/station.md)
+  StationArgs sa;
+  CLI::App* c_station = sub("station", "the operator's station: one host that owns the DCU and serves clients (HTTP, WebSocket)");
+  c_station->add_option("--dcu", sa.link.dcu, "udp://HOST:PORT or serial:///dev/ttyX[?baud=N]")->required();
+  c_station->add_option("--key", sa.link.key, "key file (tripod keygen)")->required();
+  c_station->add_option("--listen", sa.listen, "http://HOST:PORT to serve on (loopback unless --allow-remote)")->capture_default_str();
+  c_station->add_option("--log", sa.log_dir, "folder for this run's log (a new SQLite file)")->capture_default_str();
+  c_station->add_option("--token-file", sa.token_file, "where to write the clients' token (mode 0600; default in the runtime folder)");
+  c_station->add_option("--points", sa.points, "the taught points file (YAML)")->capture_default_str();
+  c_station->add_flag("--allow-remote", sa.allow_remote, "allow a listen address other than loopback (needs --token-file)");
+  c_station->add_option("--exit-after", sa.exit_after, "stop after this many seconds of wall time");
+  c_station->add_option("--ready", sa.ready, "write the station's URL to this file once it serves");
+
+  ClientArgs ca;
+  auto client = [&](CLI::App* s) {
+    s->add_option("--station", ca.station, "the station's URL (default: the one running on this machine)");
+    s->add_option("--token-file", ca.token_file, "the station's token file (default: the one it wrote on this machine)");
+    return s;
+  };
+  MoveArgs ma;
+  CLI::App* c_move = client(sub("move", "through the station: plan from the measured state, preview, and run once accepted"));
+  c_move->add_option("--to", ma.to, "target X,Y,Z [m]");
+  c_move->add_option("--lengths", ma.lengths, "target lengths L1,L2,L3,L4 [m]");
+  c_move->add_option("--point", ma.point, "a taught point's name (tripod teach)");
+  c_move->add_option("--yaw", ma.yaw, "turntable angle to reach during the move [rad]");
+  c_move->add_option("--law", ma.law, "link-sine|line-cubic|line-soft|fastest")
+      ->check(CLI::IsMember({"link-sine", "line-cubic", "line-soft", "fastest"}))->capture_default_str();
+  c_move->add_option("--phi-law", ma.phi_law, "line laws' end tilt: eq17 (with --mu) or positioning (eq. 4)")
+      ->check(CLI::IsMember({"eq17", "positioning"}))->capture_default_str();
+  c_move->add_option("--mu", ma.mu, "eq. 17's factor (with --phi-law eq17)");
+  c_move->add_option("--T", ma.T, "duration [s] or auto (the least feasible)")->capture_default_str();
+  c_move->add_option("--payload", ma.payload, "carried mass [kg] (default none)");
+  c_move->add_flag("--hold-forces", ma.hold_forces, "end tilt only where the links hold the payload at rest within their force limit");
+  c_move->add_option("--hold-fraction", ma.hold_fraction, "with --hold-forces: within this fraction of the force limit, (0, 1]");
+  c_move->add_flag("--nearest", ma.nearest, "a target outside the service area: go to the nearest reachable point instead of refusing");
+  c_move->add_flag("--yes", ma.yes, "run the move without asking (the preview is still printed)");
+  c_move->add_flag("--no-wait", ma.no_wait, "return once the move has started");
+  std::string go_preview;
+  bool go_no_wait = false;
+  CLI::App* c_go = client(sub("go", "run a preview that tripod move made"));
+  c_go->add_option("preview", go_preview, "the preview's id (p1, p2, ...)")->required();
+  c_go->add_flag("--no-wait", go_no_wait, "return once the move has started");
+  std::vector<std::pair<std::string, CLI::App*>> verbs;
+  for (const char* v : {"hold", "resume", "stop", "estop", "clear"}) {
+    const char* what = std::string(v) == "hold" ? "through the station: hold the move at rest on its path (any client; never refused)"
+                     : std::string(v) == "resume" ? "through the station: resume the held move"
+                     : std::string(v) == "stop" ? "through the station: a controlled stop to rest; the move discarded, the unit ready"
+                     : std::string(v) == "estop" ? "through the station: the emergency stop (latches; tripod clear once safe)"
+                                                 : "through the station: clear a latched fault";
+    verbs.emplace_back(v, client(sub(v, what)));
+  }
+  bool st_watch = false;
+  CLI::App* c_status = client(sub("status", "through the station: the state in words, lengths, pose, the move, the link, the clients"));
+  c_status->add_flag("--watch", st_watch, "keep showing it (Ctrl-C ends)");
+  std::string teach_name;
+  CLI::App* c_teach = client(sub("teach", "through the station: store the measured pose as a taught point"));
+  c_teach->add_option("name", teach_name, "the point's name (letters, digits, - _ .)")->required();
+  CLI::App* c_points = client(sub("points", "through the station: the taught points"));
+  JogArgs ja;
+  CLI::App* c_jog = client(sub("jog", "through the station: jog a rod, the gripper, the tilt or the turntable while confirmed"));
+  c_jog->add_option("--rod", ja.rod, "rod 1..4");
+  c_jog->add_option("--axis", ja.axis, "x|y|z: the gripper along the base frame's axis");
+  c_jog->add_flag("--tilt", ja.tilt, "the tilt");
+  c_jog->add_flag("--turntable", ja.turntable, "the turntable");
+  c_jog->add_option("--speed", ja.speed, "a fraction of the limit (rods), m/s (axes), rad/s (tilt, turntable); either sign");
+  c_jog->add_option("--for", ja.duration, "seconds to jog (default: until Ctrl-C)");
+  std::string prog_file;
+  bool prog_no_wait = false;
+  CLI::App* c_program = client(sub("program", "through the station: run a sequence of taught points"));
+  c_program->add_option("file", prog_file, "the program (YAML)")->required();
+  c_program->add_flag("--no-wait", prog_no_wait, "return once it has started");
+  std::string log_verb, log_path, log_move, log_csv;
+  CLI::App* c_log = sub("log", "the station's logs: list [DIR], show FILE, export FILE --csv OUT");
+  c_log->add_option("command", log_verb, "list|show|export")->required()->check(CLI::IsMember({"list", "show", "export"}));
+  c_log->add_option("path", log_path, "the log (show, export) or the folder (list)");
+  c_log->add_option("--move", log_move, "one move of the log");
+  c_log->add_option("--csv", log_csv, "export: the telemetry CSV to write");
+
   try {
     try {
       app.parse(argc, argv);
@@ -284,6 +363,17 @@ int main(int argc, char** argv) {
     if (c_run->parsed()) return run_run(g, ra);
     if (c_dcu->parsed()) return run_dcu_command(g, dcu_verb, da);
     if (c_pil->parsed()) return run_pil(g, pa);
+    if (c_station->parsed()) return run_station(g, sa);
+    if (c_move->parsed()) return run_move(g, ca, ma);
+    if (c_go->parsed()) return run_go(g, ca, go_preview, go_no_wait);
+    for (const auto& [v, c] : verbs)
+      if (c->parsed()) return run_station_verb(g, ca, v);
+    if (c_status->parsed()) return run_status(g, ca, st_watch);
+    if (c_teach->parsed()) return run_teach(g, ca, teach_name);
+    if (c_points->parsed()) return run_points(g, ca);
+    if (c_jog->parsed()) return run_jog(g, ca, ja);
+    if (c_program->parsed()) return run_program(g, ca, prog_file, prog_no_wait);
+    if (c_log->parsed()) return run_log(g, log_verb, log_path, log_move, log_csv);
 
     const Robot r = load(g);
 

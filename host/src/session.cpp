@@ -152,6 +152,13 @@ void Session::send_knots(double now) {
   }
 }
 
+void Session::forget(uint32_t before) {
+  telemetry_.erase(telemetry_.begin(), telemetry_.lower_bound(before));
+  recovered_.erase(recovered_.begin(), recovered_.lower_bound(before));
+  gone_.erase(gone_.begin(), gone_.lower_bound(before));
+  if (want_from_ && want_from_ < before) want_from_ = before;
+}
+
 std::vector<uint32_t> Session::missing() const {
   std::vector<uint32_t> m;
   for (uint32_t s = want_from_; want_from_ && s <= want_to_; ++s)
@@ -336,6 +343,7 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
       if (!telemetry_.count(m.seq)) {
         telemetry_[m.seq] = m;
         if (m.flags & 1) recovered_.insert(m.seq);
+        if (on_sample) on_sample(m, m.flags & 1);
       }
       if (!(m.flags & 1)) clocked(m.tick, now);
       if (!latest_ || m.seq > latest_->seq) latest_ = m;

@@ -36,6 +36,9 @@ struct PlanOptions {
   //! false: no figures (analysis holds only the verdict and the certificate's witness, samples = 0):
   //! the planning alone, positioning, the law and the certified check
   bool figures = true;
+  //! Go to exactly these lengths (a taught point): the end configuration is theirs, positioning is
+  //! skipped and the target is their gripper point; unreachable when a limit is past there.
+  std::optional<Lengths> end_lengths;
 };
 
 struct Plan {

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <optional>
 #include <set>
@@ -109,6 +110,11 @@ class Session {
   //! Samples in [want_from, want_to] neither received nor gone.
   std::vector<uint32_t> missing() const;
   const std::optional<dcu::wire::TelemetryMsg>& latest() const { return latest_; }
+  //! Forgets the samples numbered below `before` (received, recovered, gone) and asks for none of them
+  //! again: a long-lived host (tripod station) keeps what its current move and its log still need.
+  void forget(uint32_t before);
+  //! Called with each sample as it is first stored (resent: it came by RESEND), for a log.
+  std::function<void(const dcu::wire::TelemetryMsg&, bool resent)> on_sample;
 
   //! The DCU's clock against the wall clock, measured: its seconds (ticks over rate_hz) per wall-clock
   //! second, between the first and the latest fresh TELEMETRY (a resent sample's tick is older than its

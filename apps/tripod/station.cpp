@@ -1,0 +1,1351 @@
+// tripod station: one long-lived host that owns the DCU's session and serves clients (station.hpp,
+// docs/station.md). One thread: the loop moves the DCU's frames, steps the move, writes the log, and
+// runs whatever the HTTP and WebSocket connections (Boost.Beast on Asio) have ready.
+#include "station.hpp"
+
+#include <pwd.h>
+#include <signal.h>
+#include <sodium.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <utility>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "host/driver.hpp"
+#include "host/move.hpp"
+#include "host/program.hpp"
+#include "host/station_log.hpp"
+#include "host/telemetry.hpp"
+#include "tripod/io/files.hpp"
+#include "tripod/planner.hpp"
+
+namespace tripod::cli {
+
+using nlohmann::json;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+namespace w = dcu::wire;
+
+// --- the runtime folder --------------------------------------------------------------------------------
+
+std::string station_runtime_dir() {
+  const char* x = std::getenv("XDG_RUNTIME_DIR");
+  const std::string dir = x && *x ? std::string(x) + "/tripod" : "/tmp/tripod-" + std::to_string(getuid());
+  if (::mkdir(dir.c_str(), 0700) != 0 && errno != EEXIST) throw RunError(dir + ": " + std::strerror(errno));
+  struct stat st {};
+  if (::lstat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) throw RunError(dir + ": not a folder");
+  if (st.st_uid != getuid()) throw RunError(dir + ": owned by another user");
+  if (st.st_mode & 077) throw RunError(dir + ": others may enter it (chmod 700)");
+  return dir;
+}
+
+namespace {
+
+bool alive(long pid) { return pid > 0 && (::kill(pid_t(pid), 0) == 0 || errno == EPERM); }
+
+// the station's record in the runtime folder: {"url", "pid", "dcu", "token_file", "log"}
+std::optional<json> station_record() {
+  const char* x = std::getenv("XDG_RUNTIME_DIR");
+  const std::string dir = x && *x ? std::string(x) + "/tripod" : "/tmp/tripod-" + std::to_string(getuid());
+  std::ifstream in(dir + "/station.json");
+  if (!in) return std::nullopt;
+  std::stringstream ss;
+  ss << in.rdbuf();
+  json j = json::parse(ss.str(), nullptr, false);
+  if (!j.is_object() || !j.contains("pid") || !j["pid"].is_number_integer() || !alive(j["pid"].get<long>())) return std::nullopt;
+  return j;
+}
+
+}  // namespace
+
+std::optional<std::string> station_holding(const std::string& dcu_url) {
+  auto j = station_record();
+  if (!j || !(*j)["dcu"].is_string() || (*j)["dcu"].get<std::string>() != dcu_url || !(*j)["url"].is_string()) return std::nullopt;
+  return (*j)["url"].get<std::string>();
+}
+
+std::optional<json> running_station() { return station_record(); }
+
+namespace {
+
+volatile sig_atomic_t g_stop = 0;
+
+// control bytes from an input shown as \xNN
+std::string printable(const std::string& in) {
+  std::string out;
+  for (const unsigned char c : in.substr(0, 200)) {
+    if (c < 0x20 || c == 0x7f) out += fmt("\\x%02x", c);
+    else out += char(c);
+  }
+  return out;
+}
+
+int fail_line(int code, const std::string& msg) {
+  std::cerr << "tripod: error: " << printable(msg) << "\n";
+  return code;
+}
+void on_stop(int s) { g_stop = s; }
+
+double wall() { return double(host::wall_now_us()) * 1e-6; }
+
+std::string hex_token() {
+  uint8_t b[32];
+  randombytes_buf(b, sizeof b);
+  std::string t = host::hex(b, sizeof b);
+  sodium_memzero(b, sizeof b);
+  return t;
+}
+
+// a file written whole with mode 0600 (a temporary file beside it, renamed into place)
+void write_private(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp" + std::to_string(getpid());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
+  if (fd < 0) throw RunError(tmp + ": " + std::strerror(errno));
+  const bool ok = ::fchmod(fd, 0600) == 0 && ::write(fd, text.data(), text.size()) == ssize_t(text.size()) && ::fsync(fd) == 0;
+  if (::close(fd) != 0 || !ok || ::rename(tmp.c_str(), path.c_str()) != 0) {
+    ::unlink(tmp.c_str());
+    throw RunError(path + ": cannot write");
+  }
+}
+
+// --- a request's errors ----------------------------------------------------------------------------------
+
+struct Answer {
+  int code = 200;
+  json body;
+};
+
+Answer error(int code, const std::string& word, const std::string& msg, json extra = json::object()) {
+  extra["api"] = kStationApi;
+  extra["error"] = msg;
+  extra["code"] = word;
+  return {code, extra};
+}
+
+struct Refused : std::runtime_error {
+  int code;
+  std::string word;
+  json extra;
+  Refused(int c, std::string wd, const std::string& m, json e = json::object())
+      : std::runtime_error(m), code(c), word(std::move(wd)), extra(std::move(e)) {}
+};
+
+// --- the state in words ----------------------------------------------------------------------------------
+
+struct Words {
+  std::string state, meaning, way_out;
+};
+
+std::string fault_names(uint32_t s) {
+  std::string n;
+  const std::pair<uint32_t, const char*> kinds[] = {{dcu::kFaultSensor, "sensor"}, {dcu::kFaultStall, "stall"}, {dcu::kFaultDriver, "driver"},
+                                                    {dcu::kFaultWatchdog, "watchdog"}, {dcu::kFaultEstop, "estop"},
+                                                    {dcu::kFaultTurntable, "turntable"}};
+  for (const auto& [bit, name] : kinds)
+    if (s & bit) n += (n.empty() ? "" : "+") + std::string(name);
+  std::string links;
+  for (int i = 0; i < 4; ++i)
+    if (s & (1u << (dcu::kFaultLinkShift + i))) links += (links.empty() ? "" : ", ") + std::to_string(i + 1);
+  if (!links.empty()) n += " (link " + links + ")";
+  return n.empty() ? "fault" : n;
+}
+
+Words words_of(bool link_ready, const std::string& link_why, uint32_t s, bool moving, bool jogging) {
+  if (!link_ready)
+    return {"lost", "the station has no session with the DCU" + (link_why.empty() ? std::string() : " (" + link_why + ")"),
+            "check the DCU's power and its link; the station connects again by itself every second"};
+  if (s & dcu::kFaultLatched) {
+    if (s & dcu::kFaultEstop)
+      return {"estop", "an emergency stop latched the safe state: every rod braked, the turntable halted, the program discarded",
+              "once it is safe to move: tripod clear"};
+    return {"fault", "a fault (" + fault_names(s) + ") latched the safe state: every rod braked, the turntable halted, the program discarded",
+            "find and remove the cause (docs/drives.md names each fault's), then tripod clear; a cause that persists trips again"};
+  }
+  if (s & dcu::kStopping) return {"stopping", "a stop is bringing the move to rest along its path; the move is then discarded", "wait: the unit is ready once at rest"};
+  if (s & dcu::kHolding) return {"held", "the move is held at rest on its path (no fault)", "tripod resume continues it; tripod stop discards it"};
+  if (jogging) return {"jogging", "a jog runs while its client keeps confirming it", "release the jog (or let it lapse): it comes to rest within 200 ms"};
+  if (moving || (s & dcu::kRunning))
+    return {"moving", "a move is running", "tripod hold pauses it, tripod stop ends it at rest, tripod estop latches the safe state"};
+  return {"ready", "idle: the rods hold where they stand; the unit takes a move or a jog", "tripod move --to X,Y,Z (a preview first)"};
+}
+
+// --- the request's fields ---------------------------------------------------------------------------------
+
+size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<size_t> d(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) d[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t prev = d[0];
+    d[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t cur = d[j];
+      d[j] = std::min({d[j] + 1, d[j - 1] + 1, prev + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      prev = cur;
+    }
+  }
+  return d[b.size()];
+}
+
+void only_fields(const json& b, std::initializer_list<const char*> allowed) {
+  for (auto it = b.begin(); it != b.end(); ++it) {
+    bool ok = false;
+    std::string best;
+    size_t bd = 99;
+    for (const char* a : allowed) {
+      if (it.key() == a) ok = true;
+      const size_t d = edit_distance(it.key(), a);
+      if (d < bd) bd = d, best = a;
+    }
+    if (!ok)
+      throw Refused(400, "field", "unknown field '" + printable(it.key()) + "'" + (bd <= 2 ? " (did you mean '" + best + "'?)" : std::string()));
+  }
+}
+
+double number_field(const json& b, const char* k, double lo, double hi) {
+  const json& v = b.at(k);
+  if (!v.is_number()) throw Refused(400, "value", std::string(k) + ": expected a number");
+  const double x = v.get<double>();
+  if (!std::isfinite(x) || x < lo || x > hi) throw Refused(400, "value", fmt("%s: expected a number in [%g, %g]", k, lo, hi));
+  return x;
+}
+
+std::vector<double> list_field(const json& b, const char* k, size_t n, double limit) {
+  const json& v = b.at(k);
+  if (!v.is_array() || v.size() != n) throw Refused(400, "value", fmt("%s: expected %zu numbers", k, n));
+  std::vector<double> out;
+  for (const auto& e : v) {
+    if (!e.is_number()) throw Refused(400, "value", fmt("%s: expected %zu numbers", k, n));
+    const double x = e.get<double>();
+    if (!std::isfinite(x) || std::abs(x) > limit) throw Refused(400, "value", fmt("%s: each within %g", k, limit));
+    out.push_back(x);
+  }
+  return out;
+}
+
+bool bool_field(const json& b, const char* k) {
+  if (!b.contains(k)) return false;
+  if (!b[k].is_boolean()) throw Refused(400, "value", std::string(k) + ": expected true or false");
+  return b[k].get<bool>();
+}
+
+std::string string_field(const json& b, const char* k, size_t max = 64) {
+  const json& v = b.at(k);
+  if (!v.is_string()) throw Refused(400, "value", std::string(k) + ": expected a string");
+  const std::string s = v.get<std::string>();
+  if (s.empty() || s.size() > max) throw Refused(400, "value", fmt("%s: expected 1 to %zu characters", k, max));
+  return s;
+}
+
+// a taught point's name: letters, digits, '-', '_', '.'
+std::string point_name(const json& b, const char* k) {
+  const std::string n = string_field(b, k, 64);
+  for (unsigned char c : n)
+    if (!(std::isalnum(c) || c == '-' || c == '_' || c == '.')) throw Refused(400, "value", std::string(k) + ": a name of letters, digits, '-', '_' and '.'");
+  return n;
+}
+
+json lengths_json(const Lengths& l) { return {l[0], l[1], l[2], l[3]}; }
+json pose_json(const Pose& q) { return {{"x", q.p_OM.x()}, {"y", q.p_OM.y()}, {"z", q.p_OM.z()}, {"phi", q.phi}}; }
+
+// --- taught points -------------------------------------------------------------------------------------
+
+struct Point {
+  Lengths l{};
+  Pose pose;
+  double turntable = 0;
+  double taught = 0;  // wall clock
+};
+
+std::map<std::string, Point> load_points(const std::string& path) {
+  std::map<std::string, Point> pts;
+  if (!std::filesystem::exists(path)) return pts;
+  std::string text;
+  if (auto t = io::read_input(path, io::kMaxRobotFileBytes); !t) throw RunError(t.error().message);
+  else text = *t;
+  try {
+    const YAML::Node root = YAML::Load(text);
+    if (!root["points"]) return pts;
+    if (!root["points"].IsMap()) throw RunError(path + ": 'points' must be a map of names");
+    for (const auto& kv : root["points"]) {
+      Point p;
+      const auto l = kv.second["lengths"];
+      if (!l || !l.IsSequence() || l.size() != 4) throw RunError(path + ": point " + kv.first.as<std::string>() + ": 'lengths' must be 4 numbers");
+      for (int i = 0; i < 4; ++i) p.l[i] = l[i].as<double>();
+      for (double v : p.l)
+        if (!std::isfinite(v) || std::abs(v) > kMaxMetres) throw RunError(path + ": point " + kv.first.as<std::string>() + ": lengths out of range");
+      p.turntable = kv.second["turntable"] ? kv.second["turntable"].as<double>() : 0.0;
+      p.taught = kv.second["taught"] ? kv.second["taught"].as<double>() : 0.0;
+      pts[kv.first.as<std::string>()] = p;
+    }
+  } catch (const YAML::Exception& e) {
+    throw RunError(path + ": not a points file (line " + std::to_string(e.mark.line + 1) + ")");
+  }
+  return pts;
+}
+
+std::string points_yaml(const std::map<std::string, Point>& pts) {
+  std::string t = "# taught points (tripod teach): the measured lengths [m], the pose they give, the turntable [rad]\npoints:\n";
+  for (const auto& [name, p] : pts) {
+    t += "  " + name + ":\n";
+    t += fmt("    lengths: [%.6f, %.6f, %.6f, %.6f]\n", p.l[0], p.l[1], p.l[2], p.l[3]);
+    t += fmt("    pose: {x: %.6f, y: %.6f, z: %.6f, phi: %.6f}\n", p.pose.p_OM.x(), p.pose.p_OM.y(), p.pose.p_OM.z(), p.pose.phi);
+    t += fmt("    turntable: %.6f\n", p.turntable);
+    t += fmt("    taught: %.3f\n", p.taught);
+  }
+  return t;
+}
+
+// --- the station -------------------------------------------------------------------------------------
+
+struct Preview {
+  std::string id;
+  Plan plan;
+  std::optional<double> yaw;
+  Lengths l0{};
+  uint16_t moves_at = 0;
+  uint32_t program_at = 0;
+  json j;
+  bool feasible = false;
+  std::string kind;  // move, point, lengths
+};
+
+struct ActiveMove {
+  int number = 0;
+  int64_t log_id = 0;
+  std::string preview;
+  Plan plan;
+  host::Program prog;
+  std::unique_ptr<host::MoveRun> run;
+  std::unique_ptr<host::PathMeter> meter;
+  double t0 = 0;
+  bool stop_asked = false;
+  std::string stopped_by;
+};
+
+struct ClientSeen {
+  double last = 0;
+  uint64_t requests = 0;
+  std::string address;
+};
+
+class Station {
+ public:
+  Station(const Robot& r, const StationArgs& a, const host::Key& key, host::StationLog* log)
+      : r_(r), a_(a), key_(key), log_(log) {}
+
+  //! Opens the DCU's session; 0 or run()'s exit code.
+  int connect(std::string& err);
+  //! One pass of the loop (DCU side).
+  void pass();
+  //! A request: method, path (with its query), body, the client's name and address.
+  Answer handle(const std::string& method, const std::string& target, const std::string& body, const std::string& client,
+                const std::string& address);
+  //! A controlled end: a running move stopped at rest, the session released.
+  void shut_down();
+
+  // the WebSocket's clients: each takes a line of JSON
+  std::function<void(const std::string&)> broadcast;
+  int watchers = 0;
+  std::string url;
+
+ private:
+  Answer status();
+  Answer preview(const json& b);
+  Answer go(const json& b, const std::string& client);
+  Answer verb(const std::string& v, const std::string& client);
+  Answer teach(const json& b);
+  Answer points();
+  Answer move_info(int n);
+  void finish_move();
+  void event(const std::string& kind, const json& detail);
+  void wire_session();
+  const w::StateMsg* state_now(std::string& err);
+  bool stale(const Preview& p, std::string& why);
+
+  const Robot& r_;
+  const StationArgs& a_;
+  host::Key key_;
+  host::StationLog* log_;
+  std::unique_ptr<host::Driver> d_;
+  std::string link_why_;
+  double reconnect_at_ = 0, state_at_ = 0, commit_at_ = 0, forget_at_ = 0;
+  uint32_t state_cmd_ = 0;
+  double state_sent_ = 0, rtt_ = -1;
+  uint32_t last_status_ = 0xffffffffu;
+  bool have_status_ = false;
+  std::map<std::string, Preview> previews_;
+  std::deque<std::string> preview_order_;
+  int next_preview_ = 0, next_move_ = 0;
+  std::unique_ptr<ActiveMove> move_;
+  std::map<int, json> moves_;
+  std::map<std::string, ClientSeen> clients_;
+  // link quality: fresh samples, resent ones, the first seen and the latest
+  uint64_t fresh_ = 0, resent_ = 0;
+  uint32_t first_seq_ = 0;
+};
+
+void Station::event(const std::string& kind, const json& detail) {
+  const double t = wall();
+  if (log_) log_->event(t, kind, detail.is_string() ? detail.get<std::string>() : detail.dump());
+  if (broadcast) broadcast(json{{"type", "event"}, {"kind", kind}, {"t", t}, {"detail", detail}}.dump());
+}
+
+void Station::wire_session() {
+  auto& s = d_->session();
+  s.on_sample = [this](const w::TelemetryMsg& m, bool resent) {
+    resent ? ++resent_ : ++fresh_;
+    if (!first_seq_) first_seq_ = m.seq;
+    if (log_) log_->sample(wall(), m, resent);
+    if (broadcast && !resent && watchers > 0) {
+      Lengths lm{};
+      for (int i = 0; i < 4; ++i) lm[i] = m.measured[i];
+      json j{{"type", "telemetry"}, {"seq", m.seq}, {"tick", m.tick}, {"status", m.status}, {"words", host::status_words(m.status)},
+             {"program", m.program}, {"kappa", m.kappa}, {"measured", lengths_json(lm)},
+             {"reference", {m.reference[0], m.reference[1], m.reference[2], m.reference[3]}},
+             {"turntable", m.turntable}, {"moves", m.moves}};
+      if (auto q = forward_kinematics(r_, lm)) j["pose"] = pose_json(*q);
+      broadcast(j.dump());
+    }
+  };
+}
+
+int Station::connect(std::string& err) {
+  d_ = std::make_unique<host::Driver>();
+  host::SessionOptions o;
+  o.robot_hash = host::robot_hash(r_.spec);
+  const int code = d_->open(a_.link.dcu, key_, o, 5, [] { return g_stop != 0; });
+  if (code) {
+    err = d_->error();
+    if (d_->has_session() && d_->session().welcome().rate_hz && o.robot_hash &&
+        std::memcmp(o.robot_hash->data(), d_->session().welcome().robot_hash, 32) != 0)
+      err = "the DCU is configured for another robot";
+    return code;
+  }
+  wire_session();
+  auto& s = d_->session();
+  // every sample from here on, asked for again when missed
+  if (s.latest()) s.want(s.latest()->seq, 0);
+  event("link", json{{"state", "ready"}, {"firmware", s.welcome().firmware}, {"speed", s.welcome().speed}});
+  return 0;
+}
+
+const w::StateMsg* Station::state_now(std::string& err) {
+  if (!d_ || !d_->ready()) {
+    err = "no session with the DCU" + (link_why_.empty() ? std::string() : " (" + link_why_ + ")");
+    return nullptr;
+  }
+  const host::Reply* r = d_->call(dcu::Op::state, 0, 0, 0, 2);
+  if (!r || r->type != w::kState) {
+    err = "the DCU did not answer STATE";
+    return nullptr;
+  }
+  return &r->state;
+}
+
+void Station::pass() {
+  const double now = host::steady_now();
+  if (!d_ || !d_->has_session() || d_->session().state() == host::Session::State::lost ||
+      d_->session().state() == host::Session::State::failed) {
+    // the link is lost: the move with it; connect again every second
+    if (move_) {
+      move_->run->step(now);
+      finish_move();
+    }
+    if (d_ && d_->has_session() && link_why_.empty()) {
+      link_why_ = d_->session().why();
+      event("link", json{{"state", "lost"}, {"why", link_why_}});
+    }
+    if (now >= reconnect_at_) {
+      reconnect_at_ = now + 1.0;
+      std::string err;
+      if (connect(err) == 0) link_why_.clear();
+      else link_why_ = err;
+    }
+    return;
+  }
+  d_->pump(1);
+  auto& s = d_->session();
+  if (move_) {
+    const auto ph = move_->run->step(host::steady_now());
+    if (ph == host::MoveRun::Phase::done || ph == host::MoveRun::Phase::failed || ph == host::MoveRun::Phase::stopped) finish_move();
+  }
+  // state changes and faults, as the telemetry shows them
+  if (s.latest()) {
+    const uint32_t st = s.latest()->status;
+    const uint32_t mask = ~(dcu::kLimitActive | dcu::kContourSlowed | dcu::kStarved);
+    if (!have_status_ || (st & mask) != (last_status_ & mask)) {
+      const uint32_t rose = have_status_ ? st & ~last_status_ : st;
+      event("state", json{{"status", st}, {"words", host::status_words(st)}});
+      if ((rose & dcu::kFaultLatched)) event(st & dcu::kFaultEstop ? "estop" : "fault", json{{"fault", fault_names(st)}, {"status", st}});
+      last_status_ = st, have_status_ = true;
+    }
+  }
+  // a STATE a second: the round trip, and the measured mean for the status
+  if (state_cmd_ && s.reply(state_cmd_)) {
+    rtt_ = host::steady_now() - state_sent_;
+    state_cmd_ = 0;
+  }
+  if (!state_cmd_ && now >= state_at_) {
+    state_at_ = now + 1.0;
+    state_cmd_ = s.command(dcu::Op::state);
+    state_sent_ = now;
+  }
+  // the log: committed four times a second
+  if (log_ && now >= commit_at_) {
+    commit_at_ = now + 0.25;
+    log_->commit();
+  }
+  // what the current move and the log no longer need
+  if (now >= forget_at_ && s.latest()) {
+    forget_at_ = now + 1.0;
+    uint32_t keep = s.latest()->seq > 3000 ? s.latest()->seq - 3000 : 0;
+    if (move_ && move_->run->first_sample()) keep = std::min(keep, move_->run->first_sample());
+    else if (move_) keep = 0;
+    if (keep) s.forget(keep);
+  }
+}
+
+void Station::finish_move() {
+  auto& m = *move_;
+  auto& run = *m.run;
+  const auto rows = run.rows();
+  double cmax = 0, csum = 0;
+  std::optional<Pose> last_pose;
+  for (const auto& row : rows) {
+    Lengths lm{};
+    for (int i = 0; i < 4; ++i) lm[i] = row.measured[i];
+    auto q = forward_kinematics(r_, lm);
+    if (!q) continue;
+    const double e = m.meter->distance(q->p_OM, row.clock);
+    cmax = std::max(cmax, e), csum += e * e;
+    last_pose = *q;
+  }
+  const double crms = rows.empty() ? 0 : std::sqrt(csum / double(rows.size()));
+  const auto ph = run.phase();
+  std::string outcome = ph == host::MoveRun::Phase::done ? "completed" : ph == host::MoveRun::Phase::stopped ? "stopped" : "failed";
+  const uint32_t fs = run.fault_status();
+  if (outcome == "failed" && (fs & dcu::kFaultLatched)) outcome = fs & dcu::kFaultEstop ? "estop" : "fault";
+  else if (outcome == "failed" && d_ && d_->has_session() && d_->session().state() != host::Session::State::ready) outcome = "lost";
+  const Vec3 target = m.plan.qk.p_OM;
+  const auto lost = run.lost();
+  json j{{"api", kStationApi},
+         {"move", m.number},
+         {"preview", m.preview},
+         {"ended", true},
+         {"outcome", outcome},
+         {"law", law_name(m.plan.law)},
+         {"T", m.plan.T},
+         {"target", to_json(target)},
+         {"contour_max", cmax},
+         {"contour_rms", crms},
+         {"wall_s", host::steady_now() - m.t0},
+         {"telemetry", {{"expected", run.expected()}, {"received", run.received()}, {"recovered", run.recovered()}, {"lost", lost.size()}}},
+         {"fault", fs & dcu::kFaultLatched ? json(fault_names(fs)) : json(nullptr)}};
+  if (!run.why().empty() && outcome != "completed") j["why"] = run.why();
+  if (!m.stopped_by.empty()) j["stopped_by"] = m.stopped_by;
+  if (last_pose) {
+    const double dist = (last_pose->p_OM - target).norm();
+    if (outcome == "completed") {
+      j["final_error"] = dist;
+    } else {
+      // not a final error: where the rods stopped, and what was still to go
+      j["stopped_at"] = pose_json(*last_pose);
+      j["distance_to_go"] = dist;
+    }
+  }
+  if (log_) log_->move_end(m.log_id, wall(), outcome, run.first_sample(), run.last_sample() ? run.last_sample() : (rows.empty() ? 0 : rows.back().seq),
+                           run.start_tick(), j.dump());
+  event("move", json{{"move", m.number}, {"outcome", outcome}});
+  moves_[m.number] = j;
+  while (moves_.size() > 64) moves_.erase(moves_.begin());
+  move_.reset();
+}
+
+bool Station::stale(const Preview& p, std::string& why) {
+  const auto& s = d_->session();
+  if (!s.latest()) return false;
+  const auto& tl = *s.latest();
+  if (tl.moves != p.moves_at) {
+    why = "a move ended since the preview";
+    return true;
+  }
+  for (int i = 0; i < 4; ++i)
+    if (std::abs(double(tl.measured[i]) - p.l0[i]) > 0.001) {
+      why = fmt("link %d moved %.1f mm since the preview", i + 1, std::abs(double(tl.measured[i]) - p.l0[i]) * 1e3);
+      return true;
+    }
+  return false;
+}
+
+Answer Station::preview(const json& b) {
+  only_fields(b, {"to", "lengths", "point", "yaw", "law", "T", "payload", "hold_forces", "hold_fraction", "phi_law", "mu", "nearest", "go"});
+  const int given = int(b.contains("to")) + int(b.contains("lengths")) + int(b.contains("point"));
+  if (given != 1) throw Refused(400, "value", "give exactly one of to, lengths and point");
+  PlanOptions o;
+  if (b.contains("law")) {
+    const std::string law = string_field(b, "law");
+    if (!parse_law(law, o.law)) throw Refused(400, "value", "law: expected link-sine, line-cubic, line-soft or fastest, got '" + printable(law) + "'");
+  }
+  if (b.contains("phi_law")) {
+    const std::string pl = string_field(b, "phi_law");
+    if (pl != "eq17" && pl != "positioning") throw Refused(400, "value", "phi_law: expected eq17 or positioning");
+    if (o.law != Law::line_cubic && o.law != Law::line_soft) throw Refused(400, "value", "phi_law: only the line laws take it");
+    o.phi_law = pl == "eq17" ? PhiLaw::eq17 : PhiLaw::positioning;
+  }
+  if (b.contains("mu")) {
+    if (o.phi_law != PhiLaw::eq17) throw Refused(400, "value", "mu needs phi_law eq17");
+    o.mu = number_field(b, "mu", -12 + 1e-9, 1e6);
+  }
+  if (b.contains("T")) {
+    if (b["T"].is_string() && b["T"].get<std::string>() == "auto") o.T.reset();
+    else if (o.law == Law::fastest) throw Refused(400, "value", "T: the fastest law finds its own duration");
+    else o.T = number_field(b, "T", kMinDuration, kMaxDuration);
+  }
+  if (b.contains("payload")) o.payload = number_field(b, "payload", 0, 1e6);
+  o.hold_forces = bool_field(b, "hold_forces");
+  if (b.contains("hold_fraction")) {
+    if (!o.hold_forces) throw Refused(400, "value", "hold_fraction needs hold_forces");
+    o.hold_fraction = number_field(b, "hold_fraction", 1e-9, 1);
+  }
+  std::optional<double> yaw;
+  if (b.contains("yaw")) yaw = number_field(b, "yaw", -3.1, 3.1);
+  const bool nearest = bool_field(b, "nearest");
+  bool_field(b, "go");
+  if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + "): tripod stop it first, or hold it");
+  // the target
+  Vec3 target = Vec3::Zero();
+  std::string kind = "move";
+  if (b.contains("to")) {
+    const auto t = list_field(b, "to", 3, kMaxMetres);
+    target = Vec3(t[0], t[1], t[2]);
+  } else if (b.contains("lengths")) {
+    const auto l = list_field(b, "lengths", 4, kMaxMetres);
+    o.end_lengths = Lengths{l[0], l[1], l[2], l[3]};
+    kind = "lengths";
+  } else {
+    const std::string name = point_name(b, "point");
+    const auto pts = load_points(a_.points);
+    auto it = pts.find(name);
+    if (it == pts.end()) throw Refused(404, "point", "no taught point '" + name + "' in " + a_.points + " (tripod points lists them)");
+    o.end_lengths = it->second.l;
+    if (!yaw && std::abs(it->second.turntable) > 1e-9) yaw = it->second.turntable;
+    kind = "point";
+  }
+  // from the measured state
+  std::string err;
+  const w::StateMsg* st = state_now(err);
+  if (!st) throw Refused(503, "link", err);
+  if (st->status & dcu::kFaultLatched)
+    throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(st->status) + "): tripod clear, once the cause is gone");
+  if (st->status & dcu::kRunning) throw Refused(409, "state", "the DCU is running a program: tripod stop");
+  Lengths l0{};
+  for (int i = 0; i < 4; ++i) l0[i] = st->measured_mean[i];
+  const uint16_t moves_at = st->moves;
+  const uint32_t program_at = st->program;
+  const float margin = d_->session().welcome().soft_margin;
+  auto rx = host::executable_robot(r_, margin == float(host::kSoftMargin) ? host::kSoftMargin : double(margin));
+  if (!rx) throw Refused(500, "robot", rx.error().message);
+  auto p = plan(*rx, l0, target, o);
+  if (!p) throw Refused(422, "plan", p.error().message);
+  if (!p->target_reachable && !nearest) {
+    std::string reason;
+    for (const auto& v : p->positioning.reasons) reason += (reason.empty() ? "" : "; ") + describe(v);
+    if (reason.empty() && p->positioning.force_limited) reason = "every reachable tilt there overloads a link at rest";
+    const Vec3 n = p->positioning.nearest;
+    throw Refused(422, "unreachable",
+                  "the target is outside the service area (" + reason + fmt("); the nearest reachable point is (%.4f, %.4f, %.4f) m: ", n.x(), n.y(), n.z()) +
+                      "ask for it, or give nearest",
+                  json{{"nearest", to_json(n)}, {"reason", reason}});
+  }
+  Preview pv;
+  pv.id = "p" + std::to_string(++next_preview_);
+  pv.yaw = yaw;
+  pv.l0 = l0;
+  pv.moves_at = moves_at;
+  pv.program_at = program_at;
+  pv.kind = kind;
+  pv.feasible = p->T_found && p->analysis.feasible;
+  json reasons = json::array();
+  if (!p->T_found) reasons.push_back(p->least_T_note);
+  for (const auto& v : p->analysis.violations) reasons.push_back(describe(v));
+  const auto q0 = forward_kinematics(*rx, l0);
+  const Analysis& an = p->analysis;
+  json speed_limit = json::array(), force = json::array();
+  pv.j = {{"api", kStationApi},
+          {"preview", pv.id},
+          {"kind", kind},
+          {"feasible", pv.feasible},
+          {"reasons", reasons},
+          {"law", law_name(p->law)},
+          {"T", p->T_found ? json(p->T) : json(nullptr)},
+          {"least_T", p->least_T ? json(*p->least_T) : json(nullptr)},
+          {"target", kind == "move" ? to_json(target) : to_json(p->qk.p_OM)},
+          {"target_reachable", p->target_reachable},
+          {"planned_to", to_json(p->qk.p_OM)},
+          {"nearest_taken", !p->target_reachable},
+          {"start", {{"lengths", lengths_json(l0)}, {"pose", q0 ? pose_json(*q0) : json(nullptr)}}},
+          {"end", {{"lengths", lengths_json(p->lk)}, {"pose", pose_json(p->qk)}, {"tilt", p->qk.phi}}},
+          {"yaw", yaw ? json(*yaw) : json(nullptr)},
+          {"peak_speed", an.peak_speed},
+          {"speed_limit", {{"unloaded", r_.spec.speed_unloaded}, {"full_load", r_.spec.speed_full_load},
+                           {"note", "the limit a rod may use falls linearly with its force, from unloaded at 0 N to full_load at force_max"}}},
+          {"peak_force", an.peak_force},
+          {"force_limit", r_.spec.force_max},
+          {"payload", o.payload},
+          {"certificate", describe(p->certificate)},
+          {"plan", plan_json(*p)}};
+  pv.plan = std::move(*p);
+  if (log_) log_->plan(wall(), pv.id, pv.feasible, pv.j.dump());
+  Answer a{200, pv.j};
+  previews_[pv.id] = std::move(pv);
+  preview_order_.push_back(a.body["preview"]);
+  while (preview_order_.size() > 16) {
+    previews_.erase(preview_order_.front());
+    preview_order_.pop_front();
+  }
+  return a;
+}
+
+Answer Station::go(const json& b, const std::string& client) {
+  only_fields(b, {"preview"});
+  if (!b.contains("preview")) throw Refused(400, "value", "preview: which preview to run");
+  const std::string id = string_field(b, "preview", 32);
+  auto it = previews_.find(id);
+  if (it == previews_.end()) throw Refused(404, "preview", "no preview '" + printable(id) + "' (previews are kept for the last 16 asked)");
+  Preview& pv = it->second;
+  if (!pv.feasible) throw Refused(422, "infeasible", "the preview is not feasible: " + (pv.j["reasons"].empty() ? std::string("see its reasons") : pv.j["reasons"][0].get<std::string>()));
+  if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + ")");
+  if (!d_ || !d_->ready()) throw Refused(503, "link", "no session with the DCU");
+  auto& s = d_->session();
+  if (s.latest() && (s.latest()->status & dcu::kFaultLatched))
+    throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(s.latest()->status) + "): tripod clear, once the cause is gone");
+  std::string why;
+  if (stale(pv, why)) throw Refused(409, "stale", "the preview is of another state (" + why + "): preview again");
+  auto m = std::make_unique<ActiveMove>();
+  m->number = ++next_move_;
+  m->preview = id;
+  m->plan = pv.plan;
+  m->prog = host::make_program(m->plan.trajectory, 5, s.welcome().rate_hz);
+  m->meter = std::make_unique<host::PathMeter>(m->plan.trajectory);
+  uint32_t program_id = 0;
+  while (program_id == 0 || program_id == pv.program_at) program_id = randombytes_random();
+  m->run = std::make_unique<host::MoveRun>(s, m->prog, program_id, pv.yaw);
+  m->t0 = host::steady_now();
+  if (log_) m->log_id = log_->move_start(wall(), id, pv.kind, program_id);
+  json j{{"api", kStationApi}, {"move", m->number}, {"preview", id}, {"started", true}, {"T", m->plan.T}, {"law", law_name(m->plan.law)}};
+  moves_[m->number] = json{{"api", kStationApi}, {"move", m->number}, {"preview", id}, {"ended", false}};
+  event("move", json{{"move", m->number}, {"started", true}, {"client", client}});
+  move_ = std::move(m);
+  previews_.erase(it);
+  return {200, j};
+}
+
+Answer Station::verb(const std::string& v, const std::string& client) {
+  if (!d_ || !d_->ready()) throw Refused(503, "link", "no session with the DCU");
+  auto& s = d_->session();
+  const struct { const char* name; dcu::Op op; } ops[] = {{"hold", dcu::Op::hold}, {"resume", dcu::Op::resume}, {"stop", dcu::Op::stop},
+                                                        {"estop", dcu::Op::estop}, {"clear", dcu::Op::clear}};
+  dcu::Op op = dcu::Op::state;
+  for (const auto& o : ops)
+    if (v == o.name) op = o.op;
+  const uint32_t before = s.latest() ? s.latest()->status : 0;
+  if (op == dcu::Op::stop && move_) {
+    // the move's own stop: to rest, then the program discarded; the move ends "stopped"
+    move_->stopped_by = client;
+    move_->run->stop();
+    event("stop", json{{"client", client}, {"move", move_->number}});
+    return {200, json{{"api", kStationApi}, {"command", v}, {"result", "ok"}, {"move", move_->number},
+                      {"note", "the move comes to rest along its path, then is discarded; the unit is then ready"}}};
+  }
+  const host::Reply* r = d_->call(op, 0, 0, 0, 2);
+  if (!r) throw Refused(503, "link", "the DCU did not answer " + v);
+  const auto res = r->result();
+  json j{{"api", kStationApi}, {"command", v}, {"result", dcu::result_name(res)}, {"status", r->ack.status}, {"words", host::status_words(r->ack.status)}};
+  event(v, json{{"client", client}, {"result", dcu::result_name(res)}});
+  if (op == dcu::Op::hold && res == dcu::Result::state) {
+    // holding is never refused: with nothing running there is nothing to hold
+    j["result"] = "ok";
+    j["note"] = before & dcu::kHolding ? "already held" : "nothing is running: nothing to hold";
+    return {200, j};
+  }
+  if (op == dcu::Op::resume && res == dcu::Result::state)
+    throw Refused(409, "state", "nothing is held: nothing to resume", j);
+  if (res != dcu::Result::ok) throw Refused(409, "dcu", "the DCU refused " + v + ": " + dcu::result_name(res), j);
+  return {200, j};
+}
+
+Answer Station::teach(const json& b) {
+  only_fields(b, {"name"});
+  if (!b.contains("name")) throw Refused(400, "value", "name: the point's name");
+  const std::string name = point_name(b, "name");
+  std::string err;
+  const w::StateMsg* st = state_now(err);
+  if (!st) throw Refused(503, "link", err);
+  if (st->status & dcu::kRunning) throw Refused(409, "state", "a program is running: teach at rest");
+  Point p;
+  for (int i = 0; i < 4; ++i) p.l[i] = st->measured_mean[i];
+  auto q = forward_kinematics(r_, p.l);
+  if (!q) throw Refused(409, "pose", "the measured lengths cannot be assembled: " + q.error().message);
+  p.pose = *q;
+  p.turntable = st->turntable;
+  p.taught = wall();
+  auto pts = load_points(a_.points);
+  const bool replaced = pts.count(name) > 0;
+  pts[name] = p;
+  if (auto wr = io::write_output(a_.points, points_yaml(pts)); !wr) throw Refused(500, "file", wr.error().message);
+  event("teach", json{{"name", name}, {"lengths", lengths_json(p.l)}});
+  return {200, json{{"api", kStationApi}, {"point", name}, {"replaced", replaced}, {"lengths", lengths_json(p.l)}, {"pose", pose_json(p.pose)},
+                    {"turntable", p.turntable}, {"file", a_.points}}};
+}
+
+Answer Station::points() {
+  const auto pts = load_points(a_.points);
+  json l = json::array();
+  for (const auto& [name, p] : pts) {
+    json e{{"name", name}, {"lengths", lengths_json(p.l)}, {"turntable", p.turntable}, {"taught", p.taught}};
+    if (auto q = forward_kinematics(r_, p.l)) e["pose"] = pose_json(*q);
+    l.push_back(e);
+  }
+  return {200, json{{"api", kStationApi}, {"file", a_.points}, {"points", l}}};
+}
+
+Answer Station::move_info(int n) {
+  auto it = moves_.find(n);
+  if (it == moves_.end()) throw Refused(404, "move", "no move " + std::to_string(n) + " (the last 64 are kept; the log has them all)");
+  json j = it->second;
+  if (move_ && move_->number == n) {
+    auto& run = *move_->run;
+    const auto& s = d_->session();
+    j["phase"] = int(run.phase());
+    if (s.latest()) {
+      const double rate = s.welcome().rate_hz ? s.welcome().rate_hz : 1000;
+      const double tc = double(s.latest()->clock) / dcu::kClockUnit / rate;
+      j["progress"] = std::clamp(tc / std::max(1e-9, move_->prog.duration()), 0.0, 1.0);
+      j["clock"] = tc;
+    }
+  }
+  return {200, j};
+}
+
+Answer Station::status() {
+  json j{{"api", kStationApi}};
+  const bool ready = d_ && d_->ready();
+  const host::Session* s = d_ && d_->has_session() ? &d_->session() : nullptr;
+  const uint32_t st = s && s->latest() ? s->latest()->status : 0;
+  const Words wd = words_of(ready, link_why_, st, move_ != nullptr, false);
+  j["state"] = {{"word", wd.state}, {"meaning", wd.meaning}, {"way_out", wd.way_out}};
+  j["status"] = st;
+  j["status_words"] = host::status_words(st);
+  j["fault"] = st & dcu::kFaultLatched ? json(fault_names(st)) : json(nullptr);
+  json ranges = json::array();
+  for (int i = 0; i < 4; ++i) ranges.push_back(json::array({r_.spec.length[i].min, r_.spec.length[i].max}));
+  j["ranges"] = ranges;
+  if (s && s->latest()) {
+    const auto& tl = *s->latest();
+    Lengths lm{};
+    for (int i = 0; i < 4; ++i) lm[i] = tl.measured[i];
+    j["lengths"] = lengths_json(lm);
+    auto q = forward_kinematics(r_, lm);
+    j["pose"] = q ? pose_json(*q) : json(nullptr);
+    j["tilt"] = q ? json(q->phi) : json(nullptr);
+    j["turntable"] = tl.turntable;
+    j["moves_completed"] = tl.moves;
+    j["sample"] = tl.seq;
+  } else {
+    j["lengths"] = j["pose"] = j["tilt"] = j["turntable"] = nullptr;
+  }
+  if (move_) {
+    json mv = move_info(move_->number).body;
+    if (s && s->latest()) {
+      Lengths lm{};
+      for (int i = 0; i < 4; ++i) lm[i] = s->latest()->measured[i];
+      if (auto q = forward_kinematics(r_, lm)) mv["contour_error"] = move_->meter->distance(q->p_OM, mv.value("clock", 0.0));
+    }
+    j["move"] = mv;
+  } else {
+    j["move"] = nullptr;
+  }
+  j["last_move"] = moves_.empty() ? json(nullptr) : moves_.rbegin()->second;
+  json link{{"ready", ready}, {"why", link_why_.empty() ? json(nullptr) : json(link_why_)}, {"dcu", a_.link.dcu}};
+  if (s) {
+    const uint64_t expected = s->latest() && first_seq_ ? uint64_t(s->latest()->seq - first_seq_ + 1) : 0;
+    const uint64_t have = fresh_ + resent_;
+    link["samples"] = {{"expected", expected}, {"received", fresh_}, {"recovered", resent_},
+                       {"missing", expected > have ? expected - have : 0}};
+    link["loss"] = expected ? double(expected > fresh_ ? expected - fresh_ : 0) / double(expected) : 0.0;
+    link["round_trip_s"] = rtt_ >= 0 ? json(rtt_) : json(nullptr);
+    link["pace"] = s->pace() ? json(*s->pace()) : json(nullptr);
+    link["speed"] = s->welcome().speed;
+    link["firmware"] = s->welcome().firmware;
+    const auto& c = s->counters();
+    link["frames"] = {{"sent", c.sent}, {"accepted", c.accepted}, {"retransmitted", c.retransmitted},
+                      {"refused", {{"crc", c.crc}, {"mac", c.mac}, {"replay", c.replay}, {"malformed", c.malformed}}}};
+  }
+  j["link"] = link;
+  json cl = json::array();
+  const double now = wall();
+  for (const auto& [name, c] : clients_)
+    if (now - c.last < 30) cl.push_back({{"name", name}, {"address", c.address}, {"last_seen_s", now - c.last}, {"requests", c.requests}});
+  j["clients"] = cl;
+  j["watchers"] = watchers;
+  j["station"] = {{"url", url}, {"pid", getpid()}, {"log", log_ ? json(log_->path()) : json(nullptr)}, {"points", a_.points}};
+  return {200, j};
+}
+
+Answer Station::handle(const std::string& method, const std::string& target, const std::string& body, const std::string& client,
+                       const std::string& address) {
+  auto& c = clients_[client];
+  c.last = wall(), ++c.requests, c.address = address;
+  Answer a;
+  try {
+    const std::string path = target.substr(0, target.find('?'));
+    const std::string prefix = "/api/v1/";
+    if (path.rfind(prefix, 0) != 0) throw Refused(404, "path", "no such path (the API is under /api/v1/)");
+    const std::string p = path.substr(prefix.size());
+    json b = json::object();
+    if (method == "POST") {
+      if (!body.empty()) {
+        b = json::parse(body, nullptr, false);
+        if (b.is_discarded()) throw Refused(400, "json", "the body is not JSON");
+        if (!b.is_object()) throw Refused(400, "json", "the body must be a JSON object");
+      }
+    } else if (method != "GET") {
+      throw Refused(405, "method", "only GET and POST");
+    }
+    auto want = [&](const char* m) {
+      if (method != m) throw Refused(405, "method", std::string("use ") + m + " for " + p);
+    };
+    auto no_fields = [&] { only_fields(b, {}); };
+    if (p == "status") want("GET"), a = status();
+    else if (p == "version") want("GET"), a = {200, json{{"api", kStationApi}, {"tripod", TRIPOD_VERSION}}};
+    else if (p == "move") {
+      want("POST");
+      a = preview(b);
+      if (b.value("go", false) && a.body.value("feasible", false)) {
+        Answer g = go(json{{"preview", a.body["preview"]}}, client);
+        a.body["started"] = true;
+        a.body["move"] = g.body["move"];
+      }
+    } else if (p == "go") want("POST"), a = go(b, client);
+    else if (p == "hold" || p == "resume" || p == "stop" || p == "estop" || p == "clear") want("POST"), no_fields(), a = verb(p, client);
+    else if (p == "teach") want("POST"), a = teach(b);
+    else if (p == "points") want("GET"), a = points();
+    else if (p.rfind("moves/", 0) == 0) {
+      want("GET");
+      const std::string n = p.substr(6);
+      if (n.empty() || n.size() > 9 || n.find_first_not_of("0123456789") != std::string::npos) throw Refused(404, "move", "moves/N: N a move's number");
+      a = move_info(std::stoi(n));
+    } else throw Refused(404, "path", "no such path: " + printable(p));
+  } catch (const Refused& e) {
+    a = error(e.code, e.word, e.what(), e.extra);
+  } catch (const RunError& e) {
+    a = error(500, "file", e.what());
+  }
+  if (log_ && method == "POST")
+    log_->command(wall(), client, method + " " + target.substr(0, 256), body.substr(0, 4096), a.code, a.body.dump().substr(0, 4096));
+  return a;
+}
+
+void Station::shut_down() {
+  if (!d_ || !d_->ready()) return;
+  if (move_) {
+    move_->stopped_by = "station (signal)";
+    move_->run->stop();
+    const double end = host::steady_now() + 10;
+    while (move_ && host::steady_now() < end) pass();
+  }
+  if (d_->ready()) {
+    const auto& s = d_->session();
+    if (!(s.latest() && (s.latest()->status & (dcu::kFaultLatched | dcu::kRunning)))) d_->call(dcu::Op::release, 0, 0, 0, 2);
+  }
+  event("station", json{{"state", "stopped"}});
+  if (log_) log_->commit();
+}
+
+// --- the HTTP and WebSocket side -------------------------------------------------------------------------
+
+struct ServerConfig {
+  std::string token, origin;
+  std::set<std::string> hosts;  // the Host headers accepted
+  int max_connections = 512;
+};
+
+class WsConn;
+
+class Server {
+ public:
+  Server(net::io_context& ioc, tcp::endpoint ep, Station& st, ServerConfig cfg) : ioc_(ioc), acc_(ioc), st_(st), cfg_(std::move(cfg)) {
+    acc_.open(ep.protocol());
+    acc_.set_option(net::socket_base::reuse_address(true));
+    acc_.bind(ep);
+    acc_.listen(net::socket_base::max_listen_connections);
+    st_.broadcast = [this](const std::string& m) { send_all(m); };
+  }
+  uint16_t port() const { return acc_.local_endpoint().port(); }
+  void accept();
+  Station& station() { return st_; }
+  const ServerConfig& cfg() const { return cfg_; }
+  int connections = 0;
+  std::set<std::shared_ptr<WsConn>> ws;
+  void send_all(const std::string& m);
+
+ private:
+  net::io_context& ioc_;
+  tcp::acceptor acc_;
+  Station& st_;
+  ServerConfig cfg_;
+};
+
+std::string header(const http::request<http::string_body>& req, http::field f) {
+  auto it = req.find(f);
+  return it == req.end() ? std::string() : std::string(it->value());
+}
+
+// the query's value of key (no decoding: tokens are hex)
+std::string query(const std::string& target, const std::string& key) {
+  const auto q = target.find('?');
+  if (q == std::string::npos) return {};
+  std::istringstream in(target.substr(q + 1));
+  for (std::string kv; std::getline(in, kv, '&');)
+    if (kv.rfind(key + "=", 0) == 0) return kv.substr(key.size() + 1);
+  return {};
+}
+
+bool same_token(const std::string& a, const std::string& b) {
+  return a.size() == b.size() && !a.empty() && sodium_memcmp(a.data(), b.data(), a.size()) == 0;
+}
+
+// the checks every request passes before it is handled: the Host, the Origin, the token
+std::optional<Answer> gate(const Server& srv, const http::request<http::string_body>& req, bool websocket_upgrade) {
+  const auto& cfg = srv.cfg();
+  if (!cfg.hosts.count(header(req, http::field::host))) return error(421, "host", "the Host header names another server");
+  const std::string origin = header(req, http::field::origin);
+  if (!origin.empty() && origin != cfg.origin) return error(403, "origin", "requests from another origin are refused");
+  if (websocket_upgrade && origin.empty() && req.find(http::field::user_agent) != req.end() &&
+      std::string(req[http::field::user_agent]).find("Mozilla") != std::string::npos)
+    return error(403, "origin", "a browser's WebSocket must carry its Origin");
+  std::string auth = header(req, http::field::authorization), tok;
+  if (auth.rfind("Bearer ", 0) == 0) tok = auth.substr(7);
+  else if (websocket_upgrade) tok = query(std::string(req.target()), "token");
+  if (tok.empty()) return error(401, "token", "no token: every request carries the station's (Authorization: Bearer TOKEN)");
+  if (!same_token(tok, cfg.token)) return error(401, "token", "wrong token");
+  if (req.method() == http::verb::post && !req.body().empty()) {
+    const std::string ct = header(req, http::field::content_type);
+    if (ct.rfind("application/json", 0) != 0) return error(415, "type", "a body must be application/json");
+  }
+  return std::nullopt;
+}
+
+std::string client_name(const http::request<http::string_body>& req) {
+  std::string n = header(req, http::field::user_agent);
+  auto it = req.find("X-Tripod-Client");
+  if (it != req.end()) n = std::string(it->value());
+  std::string out;
+  for (unsigned char c : n.substr(0, 64))
+    if (c >= 0x20 && c < 0x7f) out += char(c);
+  return out.empty() ? "anonymous" : out;
+}
+
+http::response<http::string_body> make_response(const Answer& a, unsigned version, bool keep) {
+  http::response<http::string_body> res{static_cast<http::status>(a.code), version};
+  res.set(http::field::server, "tripod-station");
+  res.set(http::field::content_type, "application/json");
+  res.set(http::field::cache_control, "no-store");
+  res.set("X-Content-Type-Options", "nosniff");
+  res.set("Content-Security-Policy", "default-src 'none'");
+  res.keep_alive(keep);
+  res.body() = a.body.dump() + "\n";
+  res.prepare_payload();
+  return res;
+}
+
+class WsConn : public std::enable_shared_from_this<WsConn> {
+ public:
+  WsConn(tcp::socket&& s, Server& srv) : ws_(std::move(s)), srv_(srv) {}
+  void start(http::request<http::string_body> req) {
+    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    ws_.read_message_max(4096);
+    req_ = std::move(req);
+    ws_.async_accept(req_, [self = shared_from_this()](beast::error_code ec) {
+      if (ec) return;
+      self->srv_.ws.insert(self);
+      ++self->srv_.station().watchers;
+      self->send(json{{"type", "hello"}, {"api", kStationApi}}.dump());
+      self->read();
+    });
+  }
+  void send(const std::string& m) {
+    if (closed_) return;
+    if (q_.size() >= 512) {  // a watcher that does not read: dropped, not waited for
+      close();
+      return;
+    }
+    q_.push_back(m);
+    if (!writing_) write();
+  }
+
+ private:
+  void close() {
+    if (closed_) return;
+    closed_ = true;
+    if (srv_.ws.erase(shared_from_this())) --srv_.station().watchers;
+    beast::error_code ec;
+    beast::get_lowest_layer(ws_).close();
+  }
+  void read() {
+    ws_.async_read(rbuf_, [self = shared_from_this()](beast::error_code ec, size_t) {
+      if (ec) return self->close();
+      self->rbuf_.consume(self->rbuf_.size());  // (clients' messages are not commands: the HTTP side takes those)
+      self->read();
+    });
+  }
+  void write() {
+    writing_ = true;
+    ws_.text(true);
+    ws_.async_write(net::buffer(q_.front()), [self = shared_from_this()](beast::error_code ec, size_t) {
+      self->q_.pop_front();
+      if (ec) return self->close();
+      if (!self->q_.empty()) self->write();
+      else self->writing_ = false;
+    });
+  }
+  websocket::stream<beast::tcp_stream> ws_;
+  Server& srv_;
+  http::request<http::string_body> req_;
+  beast::flat_buffer rbuf_;
+  std::deque<std::string> q_;
+  bool writing_ = false, closed_ = false;
+};
+
+void Server::send_all(const std::string& m) {
+  auto copy = ws;
+  for (const auto& c : copy) c->send(m);
+}
+
+class HttpConn : public std::enable_shared_from_this<HttpConn> {
+ public:
+  HttpConn(tcp::socket&& s, Server& srv) : stream_(std::move(s)), srv_(srv) {
+    ++srv_.connections;
+    beast::error_code ec;
+    const auto ep = stream_.socket().remote_endpoint(ec);
+    address_ = ec ? "?" : ep.address().to_string();
+  }
+  ~HttpConn() { --srv_.connections; }
+  void read() {
+    parser_.emplace();
+    parser_->header_limit(8 * 1024);
+    parser_->body_limit(64 * 1024);
+    stream_.expires_after(std::chrono::seconds(10));
+    http::async_read(stream_, buf_, *parser_, [self = shared_from_this()](beast::error_code ec, size_t) { self->on_read(ec); });
+  }
+
+ private:
+  void on_read(beast::error_code ec) {
+    if (ec == http::error::end_of_stream || ec == beast::error::timeout || ec == net::error::eof || ec == net::error::connection_reset ||
+        ec == net::error::operation_aborted) {
+      beast::error_code e2;
+      stream_.socket().shutdown(tcp::socket::shutdown_both, e2);
+      return;
+    }
+    if (ec) {
+      const bool big = ec == http::error::body_limit || ec == http::error::buffer_overflow;
+      const bool head = ec == http::error::header_limit;
+      reply(big ? error(413, "size", "the request is larger than 64 KiB") : head ? error(431, "size", "the headers are larger than 8 KiB")
+                                                                             : error(400, "http", "not an HTTP request"),
+            11, false);
+      return;
+    }
+    auto req = parser_->release();
+    const bool upgrade = websocket::is_upgrade(req);
+    if (auto refused = gate(srv_, req, upgrade)) {
+      reply(*refused, req.version(), false);
+      return;
+    }
+    const std::string target(req.target());
+    if (upgrade) {
+      if (target.substr(0, target.find('?')) != "/api/v1/stream") {
+        reply(error(404, "path", "the WebSocket is /api/v1/stream"), req.version(), false);
+        return;
+      }
+      stream_.expires_never();
+      std::make_shared<WsConn>(stream_.release_socket(), srv_)->start(std::move(req));
+      return;
+    }
+    const Answer a = srv_.station().handle(std::string(req.method_string()), target, req.body(), client_name(req), address_);
+    reply(a, req.version(), req.keep_alive());
+  }
+  void reply(const Answer& a, unsigned version, bool keep) {
+    res_ = make_response(a, version, keep);
+    http::async_write(stream_, res_, [self = shared_from_this(), keep](beast::error_code ec, size_t) {
+      if (!ec && keep) return self->read();
+      beast::error_code e2;
+      self->stream_.socket().shutdown(tcp::socket::shutdown_send, e2);
+    });
+  }
+  beast::tcp_stream stream_;
+  Server& srv_;
+  beast::flat_buffer buf_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  http::response<http::string_body> res_;
+  std::string address_;
+};
+
+void Server::accept() {
+  acc_.async_accept([this](beast::error_code ec, tcp::socket s) {
+    if (!ec) {
+      if (connections >= cfg_.max_connections) {
+        // too many at once: a short answer, and closed
+        const std::string m = "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\nConnection: close\r\nContent-Length: 62\r\n\r\n"
+                              "{\"api\":1,\"code\":\"busy\",\"error\":\"too many connections at once\"}";
+        beast::error_code e2;
+        s.non_blocking(true, e2);
+        s.write_some(net::buffer(m), e2);
+        s.close(e2);
+      } else {
+        std::make_shared<HttpConn>(std::move(s), *this)->read();
+      }
+    }
+    if (ec != net::error::operation_aborted) accept();
+  });
+}
+
+// http://HOST:PORT
+bool parse_listen(const std::string& url, std::string& host, uint16_t& port) {
+  if (url.rfind("http://", 0) != 0) return false;
+  const std::string hp = url.substr(7);
+  const auto c = hp.rfind(':');
+  if (c == std::string::npos || c == 0 || c + 1 >= hp.size() || hp.size() - c - 1 > 5) return false;
+  for (size_t i = c + 1; i < hp.size(); ++i)
+    if (hp[i] < '0' || hp[i] > '9') return false;
+  const long p = std::stol(hp.substr(c + 1));
+  if (p < 0 || p > 65535) return false;
+  host = hp.substr(0, c);
+  port = uint16_t(p);
+  return true;
+}
+
+}  // namespace
+
+int run_station(const Globals& g, const StationArgs& a) {
+  const Robot r = load(g);
+  // every input checked before the DCU is touched
+  if (a.link.key.empty()) throw UsageError("--key FILE is required (tripod keygen --out FILE writes one)");
+  auto key = host::read_key(a.link.key);
+  if (!key) throw UsageError(key.error().message);
+  if (a.link.dcu.rfind("udp://", 0) != 0 && a.link.dcu.rfind("serial://", 0) != 0)
+    throw UsageError("--dcu: expected udp://HOST:PORT or serial:///dev/ttyX, got '" + a.link.dcu + "'");
+  std::string host;
+  uint16_t port = 0;
+  if (!parse_listen(a.listen, host, port)) throw UsageError("--listen: expected http://HOST:PORT, got '" + a.listen + "'");
+  boost::system::error_code aec;
+  const auto addr = net::ip::make_address(host == "localhost" ? "127.0.0.1" : host, aec);
+  if (aec) throw UsageError("--listen: '" + host + "' is not an IP address");
+  if (!addr.is_loopback()) {
+    if (!a.allow_remote) throw UsageError("--listen " + a.listen + ": not a loopback address; a station others can reach needs --allow-remote");
+    if (a.token_file.empty()) throw UsageError("--allow-remote needs --token-file FILE (where the clients' token is written)");
+  }
+  double exit_after = 0;
+  if (!a.exit_after.empty()) {
+    exit_after = parse_number("--exit-after", a.exit_after);
+    if (!(exit_after > 0 && exit_after <= 1e7)) throw UsageError("--exit-after: expected seconds in (0, 1e7]");
+  }
+  (void)load_points(a.points);  // a bad points file is refused now, not at the first teach
+  const std::string rt = station_runtime_dir();
+  if (auto other = running_station()) throw RunError("a station already runs on this machine (pid " + std::to_string((*other)["pid"].get<long>()) + ", " +
+                                                     (*other)["url"].get<std::string>() + ")");
+  if (!std::filesystem::is_directory(a.log_dir)) throw UsageError("--log: " + a.log_dir + " is not a folder");
+  // the log: a new file for this run
+  char stamp[32];
+  const std::time_t now_t = std::time(nullptr);
+  std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", std::gmtime(&now_t));
+  std::string log_path;
+  std::unique_ptr<host::StationLog> log;
+  for (int k = 0; k < 100 && !log; ++k) {
+    log_path = a.log_dir + "/station-" + stamp + (k ? "-" + std::to_string(k) : "") + ".sqlite";
+    if (std::filesystem::exists(log_path)) continue;
+    auto l = host::StationLog::create(log_path);
+    if (!l) throw RunError("--log: " + l.error().message);
+    log = std::move(l.value());
+  }
+  if (!log) throw RunError("--log: no free name in " + a.log_dir);
+  log->meta("dcu", a.link.dcu);
+  log->meta("robot", host::hex(host::robot_hash(r.spec).data(), 32));
+  log->meta("config", g.config);
+  log->meta("started", std::to_string(wall()));
+  log->meta("tripod", TRIPOD_VERSION);
+
+  struct sigaction sa {};
+  sa.sa_handler = on_stop;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  Station st(r, a, *key, log.get());
+  std::string err;
+  if (int code = st.connect(err)) {
+    log->event(wall(), "link", "refused: " + err);
+    return fail_line(code, "station: " + err);
+  }
+  net::io_context ioc;
+  ServerConfig cfg;
+  cfg.token = hex_token();
+  std::unique_ptr<Server> srv;
+  try {
+    srv = std::make_unique<Server>(ioc, tcp::endpoint(addr, port), st, cfg);
+  } catch (const boost::system::system_error& e) {
+    return fail_line(1, "station: --listen " + a.listen + ": " + e.code().message());
+  }
+  const uint16_t bound = srv->port();
+  const std::string url = "http://" + host + ":" + std::to_string(bound);
+  st.url = url;
+  ServerConfig& c = const_cast<ServerConfig&>(srv->cfg());
+  c.origin = url;
+  c.hosts = {host + ":" + std::to_string(bound), "127.0.0.1:" + std::to_string(bound), "localhost:" + std::to_string(bound)};
+  const std::string token_file = a.token_file.empty() ? rt + "/station.token" : a.token_file;
+  write_private(token_file, cfg.token + "\n");
+  c.token = cfg.token;
+  write_private(rt + "/station.json", json{{"url", url}, {"pid", getpid()}, {"dcu", a.link.dcu}, {"token_file", token_file}, {"log", log_path}}.dump() + "\n");
+  log->meta("url", url);
+  srv->accept();
+  if (!a.ready.empty()) write_private(a.ready, url + "\n");
+  if (!g.json) std::cout << "station: " << url << " (token in " << token_file << "), DCU " << a.link.dcu << ", log " << log_path << "\n" << std::flush;
+  const double t0 = host::steady_now();
+  while (!g_stop) {
+    if (exit_after > 0 && host::steady_now() - t0 >= exit_after) break;
+    st.pass();
+    ioc.poll();
+  }
+  g_stop = 0;
+  st.shut_down();
+  ::unlink((rt + "/station.json").c_str());
+  ::unlink(token_file.c_str());
+  const auto samples = log->samples();
+  log.reset();
+  emit(g, json{{"api", kStationApi}, {"url", url}, {"log", log_path}, {"samples", samples}}, "station: stopped; log " + log_path + "\n");
+  return 0;
+}
+
+}  // namespace tripod::cli
