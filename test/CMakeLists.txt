@@ -56,6 +56,13 @@ add_dependencies(control_test tripod udp_proxy)
 # in real time (or twice it): alone, so that another test's load does not starve the links' watchdogs
 gtest_discover_tests(control_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
+# tripod station and its clients as processes, against dcu-sim: alone, as control_test
+add_executable(station_test station_test.cpp)
+target_link_libraries(station_test PRIVATE tripod_dcu Boost::headers GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(station_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>")
+add_dependencies(station_test tripod)
+gtest_discover_tests(station_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
 # the DCU core under hostile values, with AddressSanitizer and UndefinedBehaviorSanitizer: core.cpp is
 # compiled into the test with the sanitizers (not taken from the tripod_dcu library)
 add_executable(dcu_hostile_test dcu_hostile_test.cpp ${CMAKE_SOURCE_DIR}/dcu/src/core.cpp)

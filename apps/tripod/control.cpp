@@ -29,6 +29,7 @@
 #include "host/session.hpp"
 #include "host/telemetry.hpp"
 #include "report.hpp"
+#include "station.hpp"
 #include "sim/virtual_dcu.hpp"
 #include "tripod/planner.hpp"
 
@@ -398,6 +399,9 @@ int run_run(const Globals& g, const RunArgs& a) {
     if (!(v >= 1 && v <= 99 && v == std::floor(v))) throw UsageError("--realtime: expected a SCHED_FIFO priority, an integer in 1..99");
     realtime = int(v);
   }
+  // a station holds this DCU: it is asked, not fought for the session
+  if (auto st = station_holding(a.link.dcu))
+    return fail(3, "run: tripod station at " + *st + " holds this DCU: ask it (tripod move --to ...), or stop the station first");
   // (before the link opens: a refusal sends nothing)
   if (realtime)
     if (const std::string why = go_realtime(realtime); !why.empty()) return fail(1, "run: --realtime " + std::to_string(realtime) + ": " + why);
@@ -422,12 +426,26 @@ int run_run(const Globals& g, const RunArgs& a) {
   auto rx = host::executable_robot(r, margin == float(host::kSoftMargin) ? host::kSoftMargin : double(margin));
   if (!rx) throw RunError("run: " + rx.error().message);
   auto p = plan(*rx, l0, Vec3(to[0], to[1], to[2]), o);
-  if (!p) throw UsageError("run: " + p.error().message);
-  if (!p->T_found) return fail(2, "run: the move is not feasible: " + p->least_T_note);
+  // a move refused here leaves the unit as it found it: released, not latched by its watchdog
+  auto refuse = [&](const std::string& why) {
+    call(c, dcu::Op::release);
+    return fail(2, "run: " + why);
+  };
+  if (!p) return refuse(p.error().message);
+  if (!p->target_reachable && !a.nearest) {
+    std::string why;
+    for (const auto& v : p->positioning.reasons) why += (why.empty() ? "" : "; ") + describe(v);
+    if (why.empty() && p->positioning.force_limited) why = "every reachable tilt there overloads a link at rest";
+    const Vec3 n = p->positioning.nearest;
+    const bool big = std::abs(to[0]) > 10 || std::abs(to[1]) > 10 || std::abs(to[2]) > 10;
+    return refuse(fmt("the target is outside the service area (%s); the nearest reachable point is (%.4f, %.4f, %.4f) m: --nearest goes there%s",
+                      why.c_str(), n.x(), n.y(), n.z(), big ? " (positions are in metres: millimetres given?)" : ""));
+  }
+  if (!p->T_found) return refuse("the move is not feasible: " + p->least_T_note);
   if (!p->analysis.feasible) {
     std::string why;
     for (const auto& v : p->analysis.violations) why += (why.empty() ? "" : "; ") + describe(v);
-    return fail(2, "run: the move is not feasible" + (why.empty() ? std::string() : ": " + why));
+    return refuse("the move is not feasible" + (why.empty() ? std::string() : ": " + why));
   }
   const host::Program prog = host::make_program(p->trajectory, 5, c.s->welcome().rate_hz);
   uint32_t program_id = 0;
@@ -546,6 +564,9 @@ int run_run(const Globals& g, const RunArgs& a) {
   }
   std::string t = fmt("%s: %s, T = %.3f s, %zu knots\n", completed ? "completed" : interrupted ? "interrupted" : "not completed",
                       law_name(p->law), p->T, prog.knots.size());
+  if (!p->target_reachable)
+    t += fmt("  the target is outside the service area: planned to the nearest reachable point (%.4f, %.4f, %.4f) m (--nearest)\n",
+             p->qk.p_OM.x(), p->qk.p_OM.y(), p->qk.p_OM.z());
   if (!completed && !why.empty()) t += "  " + why + (fs && !starved ? " (" + fault_name(fs) + ")" : "") + "\n";
   t += fmt("  contour error max %.3f mm, RMS %.3f mm; final error %.3f mm\n", cmax * 1e3, crms * 1e3, final_error * 1e3);
   t += fmt("  telemetry: %u expected, %u received, %u recovered, %zu lost\n", run.expected(), run.received(), run.recovered(), lost.size());
@@ -586,6 +607,9 @@ int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a
   for (const auto& v : verbs)
     if (verb == v.name) op = v.op, found = true;
   if (!found) throw UsageError("dcu: expected status, hold, resume, stop, estop or clear, got '" + verb + "'");
+  if (op != dcu::Op::state)
+    if (auto st = station_holding(a.dcu))
+      return fail(3, "dcu " + verb + ": tripod station at " + *st + " holds this DCU: ask it (tripod " + verb + "), or stop the station first");
   Client c;
   std::string err;
   if (int code = open_client(g, a, r, op == dcu::Op::state, c, err)) return fail(code, "dcu " + verb + ": " + err);

@@ -26,6 +26,7 @@ struct RunArgs {
   LinkArgs link;
   std::string to, law = "link-sine", phi_law = "positioning", mu, T = "auto", payload, dt = "0.01";
   bool hold_forces = false;
+  bool nearest = false;  //!< a target outside the service area: the nearest reachable point instead of a refusal
   std::string hold_fraction, telemetry, report, yaw;
   std::string realtime;  //!< SCHED_FIFO priority 1..99 with the memory locked (empty: as started)
 };

@@ -210,6 +210,7 @@ int main(int argc, char** argv) {
   c_run->add_option("--report", ra.report, "write the visual report (HTML) with Fig. 9 from the telemetry");
   c_run->add_option("--yaw", ra.yaw, "turntable angle to reach during the move [rad] (default: the turntable stays)");
   c_run->add_option("--realtime", ra.realtime, "run first on the processor: SCHED_FIFO at this priority (1..99), the memory locked (root, or an rtprio and memlock limit)");
+  c_run->add_flag("--nearest", ra.nearest, "a target outside the service area: go to the nearest reachable point instead of refusing");
   c_run->add_option("--pcap", ra.link.pcap, "capture the session's frames (Wireshark: tools/wireshark/tripod.lua)");
 
   PilArgs pa;

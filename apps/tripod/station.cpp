@@ -381,6 +381,13 @@ class Station {
   void finish_move();
   void event(const std::string& kind, const json& detail);
   void wire_session();
+  //! The status word: the latest telemetry's, or a command's answer that came after it.
+  uint32_t status_word() const {
+    const host::Session* s = d_ && d_->has_session() ? &d_->session() : nullptr;
+    if (!s) return 0;
+    if (s->latest() && s->latest()->tick >= ack_tick_) return s->latest()->status;
+    return ack_status_;
+  }
   const w::StateMsg* state_now(std::string& err);
   bool stale(const Preview& p, std::string& why);
 
@@ -393,6 +400,8 @@ class Station {
   double reconnect_at_ = 0, state_at_ = 0, commit_at_ = 0, forget_at_ = 0;
   uint32_t state_cmd_ = 0;
   double state_sent_ = 0, rtt_ = -1;
+  uint64_t ack_tick_ = 0;
+  uint32_t ack_status_ = 0;
   uint32_t last_status_ = 0xffffffffu;
   bool have_status_ = false;
   std::map<std::string, Preview> previews_;
@@ -674,9 +683,10 @@ Answer Station::preview(const json& b) {
     for (const auto& v : p->positioning.reasons) reason += (reason.empty() ? "" : "; ") + describe(v);
     if (reason.empty() && p->positioning.force_limited) reason = "every reachable tilt there overloads a link at rest";
     const Vec3 n = p->positioning.nearest;
+    const bool big = target.cwiseAbs().maxCoeff() > 10;
     throw Refused(422, "unreachable",
                   "the target is outside the service area (" + reason + fmt("); the nearest reachable point is (%.4f, %.4f, %.4f) m: ", n.x(), n.y(), n.z()) +
-                      "ask for it, or give nearest",
+                      "--nearest (the API's nearest: true) goes there" + (big ? " (positions are in metres: millimetres given?)" : ""),
                   json{{"nearest", to_json(n)}, {"reason", reason}});
   }
   Preview pv;
@@ -739,8 +749,8 @@ Answer Station::go(const json& b, const std::string& client) {
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + ")");
   if (!d_ || !d_->ready()) throw Refused(503, "link", "no session with the DCU");
   auto& s = d_->session();
-  if (s.latest() && (s.latest()->status & dcu::kFaultLatched))
-    throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(s.latest()->status) + "): tripod clear, once the cause is gone");
+  if (status_word() & dcu::kFaultLatched)
+    throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(status_word()) + "): tripod clear, once the cause is gone");
   std::string why;
   if (stale(pv, why)) throw Refused(409, "stale", "the preview is of another state (" + why + "): preview again");
   auto m = std::make_unique<ActiveMove>();
@@ -782,6 +792,7 @@ Answer Station::verb(const std::string& v, const std::string& client) {
   const host::Reply* r = d_->call(op, 0, 0, 0, 2);
   if (!r) throw Refused(503, "link", "the DCU did not answer " + v);
   const auto res = r->result();
+  if (r->type == w::kAck && r->ack.tick >= ack_tick_) ack_tick_ = r->ack.tick, ack_status_ = r->ack.status;
   json j{{"api", kStationApi}, {"command", v}, {"result", dcu::result_name(res)}, {"status", r->ack.status}, {"words", host::status_words(r->ack.status)}};
   event(v, json{{"client", client}, {"result", dcu::result_name(res)}});
   if (op == dcu::Op::hold && res == dcu::Result::state) {
@@ -853,7 +864,7 @@ Answer Station::status() {
   json j{{"api", kStationApi}};
   const bool ready = d_ && d_->ready();
   const host::Session* s = d_ && d_->has_session() ? &d_->session() : nullptr;
-  const uint32_t st = s && s->latest() ? s->latest()->status : 0;
+  const uint32_t st = status_word();
   const Words wd = words_of(ready, link_why_, st, move_ != nullptr, false);
   j["state"] = {{"word", wd.state}, {"meaning", wd.meaning}, {"way_out", wd.way_out}};
   j["status"] = st;
@@ -1014,6 +1025,7 @@ class Server {
  private:
   net::io_context& ioc_;
   tcp::acceptor acc_;
+  net::steady_timer retry_{ioc_};
   Station& st_;
   ServerConfig cfg_;
 };
@@ -1227,7 +1239,16 @@ void Server::accept() {
         std::make_shared<HttpConn>(std::move(s), *this)->read();
       }
     }
-    if (ec != net::error::operation_aborted) accept();
+    if (ec == net::error::operation_aborted) return;
+    if (ec) {
+      // out of descriptors (or another refusal of the system's): try again shortly, not at once
+      retry_.expires_after(std::chrono::milliseconds(50));
+      retry_.async_wait([this](beast::error_code e) {
+        if (!e) accept();
+      });
+      return;
+    }
+    accept();
   });
 }
 
@@ -1336,7 +1357,11 @@ int run_station(const Globals& g, const StationArgs& a) {
   while (!g_stop) {
     if (exit_after > 0 && host::steady_now() - t0 >= exit_after) break;
     st.pass();
-    ioc.poll();
+    // the clients' handlers, a couple of milliseconds' worth a pass: a flood of requests never keeps
+    // the DCU's link waiting (its watchdog allows 100 ms of its time)
+    const double budget = host::steady_now() + 0.002;
+    while (host::steady_now() < budget && ioc.poll_one()) {
+    }
   }
   g_stop = 0;
   st.shut_down();

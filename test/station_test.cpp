@@ -1,0 +1,601 @@
+// tripod station as processes, against tripod dcu-sim over UDP on 127.0.0.1: clients that hold, resume,
+// stop and move again; a second client holding another's move; refusals that leave the unit ready; the
+// one-shot commands refused while a station holds the DCU; a station killed mid-move (the DCU safe, the
+// log readable); the HTTP edge (no token, a wrong one, another Origin or Host, malformed, oversized,
+// 1000 connections at once); the WebSocket's watchers told of an E-stop. Every wait is bounded; every
+// process is stopped at the end.
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <map>
+
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include "dcu/core.hpp"
+#include "process_util.hpp"
+
+namespace {
+
+const char* kSpeed = "2";
+const std::string kMove = "--to 0.1,1.4,0.2";      // link-sine, about 5 s of the DCU's time
+const std::string kBack = "--to -0.2,1.2,0.6";
+
+// an HTTP exchange over a socket of its own: the status and the body (the station closes after it)
+struct Http {
+  int code = 0;
+  std::string head, body;
+  json j() const { return json::parse(body, nullptr, false); }
+};
+
+Http http_raw(uint16_t port, const std::string& bytes, double timeout = 5) {
+  Http h;
+  const int s = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(port);
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (connect(s, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    close(s);
+    return h;
+  }
+  size_t sent = 0;
+  while (sent < bytes.size()) {
+    const ssize_t n = send(s, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
+    if (n <= 0) break;
+    sent += size_t(n);
+  }
+  std::string in;
+  const double end = now() + timeout;
+  char buf[8192];
+  while (now() < end) {
+    pollfd pf{s, POLLIN, 0};
+    if (poll(&pf, 1, 50) <= 0) continue;
+    const ssize_t n = recv(s, buf, sizeof buf, 0);
+    if (n <= 0) break;
+    in.append(buf, size_t(n));
+  }
+  close(s);
+  const auto sp = in.find(' ');
+  if (in.rfind("HTTP/1.", 0) == 0 && sp != std::string::npos) h.code = std::atoi(in.c_str() + sp + 1);
+  const auto b = in.find("\r\n\r\n");
+  if (b != std::string::npos) h.head = in.substr(0, b), h.body = in.substr(b + 4);
+  return h;
+}
+
+std::string request(const std::string& method, const std::string& path, uint16_t port, const std::string& token, const std::string& body = "",
+                    const std::string& extra = "") {
+  std::string r = method + " " + path + " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) + "\r\nConnection: close\r\n";
+  if (!token.empty()) r += "Authorization: Bearer " + token + "\r\n";
+  if (!body.empty()) r += "Content-Type: application/json\r\n";
+  r += extra;
+  r += "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
+  return r;
+}
+
+// a station in the background, its runtime folder in d, on the unit at url
+struct StationProc {
+  const Dir& d;
+  pid_t pid = -1;
+  std::string url, token;
+  uint16_t port = 0;
+  StationProc(const Dir& dir, const std::string& dcu, const std::string& key, const std::string& extra = "") : d(dir) {
+    std::vector<std::string> a = {kTripod, "station", "--dcu", dcu, "--key", key, "--listen", "http://127.0.0.1:0", "--log", d.path,
+                                  "--points", d / "points.yaml", "--ready", d / "station.ready"};
+    for (auto& w : split(extra)) a.push_back(w);
+    pid = spawn(a, d / "station.out", d / "station.err");
+    EXPECT_TRUE(wait_file(d / "station.ready", 10)) << slurp(d / "station.err");
+    url = slurp(d / "station.ready");
+    while (!url.empty() && url.back() == '\n') url.pop_back();
+    port = uint16_t(std::atoi(url.substr(url.rfind(':') + 1).c_str()));
+    token = slurp(d / "run/tripod/station.token");
+    while (!token.empty() && token.back() == '\n') token.pop_back();
+  }
+  Http get(const std::string& path) { return http_raw(port, request("GET", "/api/v1/" + path, port, token)); }
+  Http post(const std::string& path, const std::string& body = "") { return http_raw(port, request("POST", "/api/v1/" + path, port, token, body)); }
+  int stop() {
+    if (pid < 0) return 0;
+    kill(pid, SIGTERM);
+    const int code = wait_for(pid, 20);
+    pid = -1;
+    return code;
+  }
+  ~StationProc() {
+    if (pid > 0) kill(pid, SIGKILL), wait_for(pid, 5);
+  }
+};
+
+// each test's own runtime folder (the station's token and address), as the clients find them
+void runtime_in(const Dir& d) {
+  fs::create_directories(d / "run");
+  chmod((d / "run").c_str(), 0700);
+  setenv("XDG_RUNTIME_DIR", (d / "run").c_str(), 1);
+}
+
+// the station's status until pred holds (or the time is up)
+json status_until(StationProc& st, const std::function<bool(const json&)>& pred, double timeout) {
+  const double end = now() + timeout;
+  json j;
+  while (now() < end) {
+    j = st.get("status").j();
+    if (j.is_object() && pred(j)) return j;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ADD_FAILURE() << "status never came: " << j.dump();
+  return j;
+}
+
+}  // namespace
+
+TEST(Station, HoldFromAnotherClientThenResumeCompletesAsAnUninterruptedMove) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+  StationProc st(d, sim.url, k);
+  // the status in words, and the measured pose as the DCU itself reports it
+  Result r = tripod(d, "--json status");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.j()["state"]["word"], "ready");
+  EXPECT_FALSE(r.j()["state"]["way_out"].get<std::string>().empty());
+  const Result ds = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");  // looks without taking over
+  ASSERT_EQ(ds.code, 0) << ds.err;
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(r.j()["lengths"][i].get<double>(), ds.j()["measured"][i].get<double>(), 1e-3);
+  EXPECT_NEAR(r.j()["pose"]["x"].get<double>(), -0.297, 2e-3);
+  // an uninterrupted move, then one held by another client mid-way and resumed
+  r = tripod(d, "--json move " + kMove + " --yes", 60);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const double plain = r.j()["move"]["final_error"].get<double>();
+  EXPECT_LT(plain, 1e-3);
+  r = tripod(d, "move " + kBack + " --yes", 60);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const pid_t mover = spawn({kTripod, "--json", "move", "--to", "0.1,1.4,0.2", "--yes"}, d / "mv.out", d / "mv.err");
+  status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.2; }, 20);
+  r = tripod(d, "hold");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json held = status_until(st, [](const json& j) { return j["state"]["word"] == "held"; }, 5);
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));  // the hold ramp is 0.25 s of the DCU's time
+  const double p1 = st.get("status").j()["move"]["progress"].get<double>();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const json still = st.get("status").j();
+  EXPECT_EQ(still["state"]["word"], "held") << still.dump();
+  EXPECT_NEAR(still["move"]["progress"].get<double>(), p1, 1e-6) << "the clock moved while held";
+  EXPECT_TRUE(still["fault"].is_null());
+  // holding is never refused: a hold of a held move is an answer, not an error
+  r = tripod(d, "hold");
+  EXPECT_EQ(r.code, 0) << r.err;
+  r = tripod(d, "resume");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(wait_for(mover, 60), 0) << slurp(d / "mv.err");
+  const json mv = json::parse(slurp(d / "mv.out"))["move"];
+  EXPECT_EQ(mv["outcome"], "completed");
+  const double after_hold = mv["final_error"].get<double>();
+  EXPECT_LT(after_hold, 1e-3);
+  EXPECT_NEAR(after_hold, plain, 0.5e-3);
+  EXPECT_EQ(mv["telemetry"]["lost"].get<int>(), 0);
+  RecordProperty("final_error_plain_mm", std::to_string(plain * 1e3));
+  RecordProperty("final_error_held_mm", std::to_string(after_hold * 1e3));
+  // a resume with nothing held is refused (exit 4), and changes nothing
+  r = tripod(d, "resume");
+  EXPECT_EQ(r.code, 4);
+  EXPECT_EQ(st.stop(), 0) << slurp(d / "station.err");
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+  EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
+}
+
+TEST(Station, StopEndsAtRestWithoutAFaultAndTheNextMoveIsTakenAtOnce) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+  StationProc st(d, sim.url, k);
+  const pid_t mover = spawn({kTripod, "--json", "move", "--to", "0.1,1.4,0.2", "--yes"}, d / "mv.out", d / "mv.err");
+  status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.3; }, 20);
+  Result r = tripod(d, "stop");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(wait_for(mover, 30), 5) << slurp(d / "mv.err");
+  const json mv = json::parse(slurp(d / "mv.out"))["move"];
+  EXPECT_EQ(mv["outcome"], "stopped");
+  // not a "final error": where the rods stopped and what was still to go
+  EXPECT_FALSE(mv.contains("final_error"));
+  ASSERT_TRUE(mv["stopped_at"].is_object());
+  EXPECT_GT(mv["distance_to_go"].get<double>(), 0.02);
+  const json s = st.get("status").j();
+  EXPECT_EQ(s["state"]["word"], "ready") << s.dump();
+  EXPECT_TRUE(s["fault"].is_null());
+  // the pose the move reported is where the rods stand
+  EXPECT_NEAR(s["pose"]["x"].get<double>(), mv["stopped_at"]["x"].get<double>(), 1e-3);
+  r = tripod(d, "--json move " + kMove + " --yes", 60);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_EQ(r.j()["move"]["outcome"], "completed");
+  EXPECT_LT(r.j()["move"]["final_error"].get<double>(), 1e-3);
+  EXPECT_EQ(st.stop(), 0);
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+}
+
+TEST(Station, RefusedMovesLeaveTheUnitReady) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+  StationProc st(d, sim.url, k);
+  // outside the service area: exit 2, the nearest point named, nothing run
+  Result r = tripod(d, "move --to 3,3,3 --yes");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("nearest reachable point"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--nearest"), std::string::npos) << r.err;
+  r = tripod(d, "move --to 126,900,-275 --yes");  // millimetres given as metres
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("millimetres"), std::string::npos) << r.err;
+  // infeasible: too short a duration; previewed, refused, not run
+  r = tripod(d, "--json move " + kMove + " --T 0.5 --yes");
+  EXPECT_EQ(r.code, 2) << r.out;
+  const json pv = json::parse(r.out.substr(0, r.out.find('\n')), nullptr, false);
+  ASSERT_TRUE(pv.is_object()) << r.out;
+  EXPECT_FALSE(pv["preview"]["feasible"].get<bool>());
+  EXPECT_FALSE(pv["preview"]["reasons"].empty());
+  EXPECT_TRUE(pv["move"].is_null());
+  // a preview not accepted runs nothing; a stale one is refused
+  r = tripod(d, "--json move " + kMove);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string id = r.j()["preview"]["preview"];
+  EXPECT_TRUE(r.j()["move"].is_null());
+  const json s0 = st.get("status").j();
+  EXPECT_EQ(s0["state"]["word"], "ready");
+  EXPECT_TRUE(s0["last_move"].is_null()) << "a move ran without being accepted";
+  // with --nearest: the nearest reachable point, and the answer says so
+  r = tripod(d, "--json move --to 3,3,3 --nearest --yes", 60);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_FALSE(r.j()["preview"]["target_reachable"].get<bool>());
+  EXPECT_TRUE(r.j()["preview"]["nearest_taken"].get<bool>());
+  EXPECT_EQ(r.j()["move"]["outcome"], "completed");
+  // the old preview is of another state now
+  r = tripod(d, "go " + id);
+  EXPECT_EQ(r.code, 4);
+  EXPECT_NE(r.err.find("preview again"), std::string::npos) << r.err;
+  const json s1 = st.get("status").j();
+  EXPECT_EQ(s1["state"]["word"], "ready") << s1.dump();
+  EXPECT_EQ(st.stop(), 0);
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+}
+
+TEST(Station, TaughtPointsAreGoneBackTo) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 4");
+  StationProc st(d, sim.url, k);
+  Result r = tripod(d, "--json teach home");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json home = r.j()["lengths"];
+  struct stat sb {};
+  ASSERT_EQ(stat((d / "points.yaml").c_str(), &sb), 0);
+  r = tripod(d, "move " + kMove + " --yes", 60);
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = tripod(d, "--json points");
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.j()["points"].size(), 1u);
+  EXPECT_EQ(r.j()["points"][0]["name"], "home");
+  r = tripod(d, "--json move --point home --yes", 60);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_EQ(r.j()["preview"]["kind"], "point");
+  const json s = st.get("status").j();
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(s["lengths"][i].get<double>(), home[i].get<double>(), 1e-3) << i;
+  r = tripod(d, "move --point nowhere --yes");
+  EXPECT_EQ(r.code, 2);
+  r = tripod(d, "teach bad/name");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(st.stop(), 0);
+}
+
+TEST(Station, TheOneShotCommandsAreRefusedWhileAStationHoldsTheDcu) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+  StationProc st(d, sim.url, k);
+  Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kMove);
+  EXPECT_EQ(r.code, 3);
+  EXPECT_NE(r.err.find(st.url), std::string::npos) << r.err;
+  r = tripod(d, "dcu hold --dcu " + sim.url + " --key " + k);
+  EXPECT_EQ(r.code, 3);
+  EXPECT_NE(r.err.find("station"), std::string::npos) << r.err;
+  // only looking is allowed: it does not take the unit over
+  r = tripod(d, "dcu status --dcu " + sim.url + " --key " + k);
+  EXPECT_EQ(r.code, 0) << r.err;
+  // a second station is refused
+  r = tripod(d, "station --dcu " + sim.url + " --key " + k + " --listen http://127.0.0.1:0 --log " + d.path);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("already runs"), std::string::npos) << r.err;
+  // three clients at once while a move runs: one state, no session fought for
+  const pid_t mover = spawn({kTripod, "--json", "move", "--to", "0.1,1.4,0.2", "--yes"}, d / "mv.out", d / "mv.err");
+  std::atomic<int> bad{0}, seen{0};
+  std::vector<std::thread> ts;
+  for (int c = 0; c < 3; ++c)
+    ts.emplace_back([&] {
+      for (int n = 0; n < 30; ++n) {
+        const Http h = st.get("status");
+        if (h.code != 200) ++bad;
+        else ++seen;
+        std::this_thread::sleep_for(std::chrono::milliseconds(30));
+      }
+    });
+  for (auto& t : ts) t.join();
+  EXPECT_EQ(bad.load(), 0);
+  EXPECT_EQ(wait_for(mover, 60), 0) << slurp(d / "mv.err");
+  EXPECT_EQ(st.stop(), 0);
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+  // the station's session and the observers' looks: no other session took the unit
+  EXPECT_LE(dj["hellos"].get<int>(), 3) << dj.dump();
+}
+
+TEST(Station, ASignalStopsTheMoveAtRestAndReleasesTheUnit) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+  StationProc st(d, sim.url, k);
+  const pid_t mover = spawn({kTripod, "--json", "move", "--to", "0.1,1.4,0.2", "--yes"}, d / "mv.out", d / "mv.err");
+  status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.2; }, 20);
+  EXPECT_EQ(st.stop(), 0) << slurp(d / "station.err");
+  wait_for(mover, 10);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // six watchdog periods at speed 2
+  const Result ds = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
+  ASSERT_EQ(ds.code, 0) << ds.err;
+  const std::string names = ds.j()["status_names"].dump();
+  EXPECT_EQ(names.find("watchdog"), std::string::npos) << names;
+  EXPECT_EQ(names.find("running"), std::string::npos) << names;
+  // the runtime folder has no station left
+  EXPECT_FALSE(fs::exists(d / "run/tripod/station.json"));
+  EXPECT_FALSE(fs::exists(d / "run/tripod/station.token"));
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+}
+
+TEST(Station, KilledMidMoveTheDcuIsSafeAndTheLogReadable) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 1");
+  StationProc st(d, sim.url, k);
+  const pid_t mover = spawn({kTripod, "--json", "move", "--to", "0.1,1.4,0.2", "--yes"}, d / "mv.out", d / "mv.err");
+  status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.3; }, 20);
+  kill(st.pid, SIGKILL);
+  EXPECT_EQ(wait_for(st.pid, 5), -SIGKILL);
+  st.pid = -1;
+  EXPECT_EQ(wait_for(mover, 10), 3) << slurp(d / "mv.err");  // the client: no station
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const json dj = sim.stop();
+  ASSERT_FALSE(dj["safe_state_after_last_frame_s"].is_null()) << dj.dump();
+  EXPECT_LE(dj["safe_state_after_last_frame_s"].get<double>(), 0.101);
+  EXPECT_GE(dj["safe_state_after_last_frame_s"].get<double>(), 0.099);
+  EXPECT_TRUE(dj["safe_state"].get<bool>());
+  EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
+  // the log: readable, the move not ended, its samples there to within a second of the end
+  std::string log;
+  for (const auto& e : fs::directory_iterator(d.path))
+    if (e.path().extension() == ".sqlite") log = e.path().string();
+  ASSERT_FALSE(log.empty());
+  Result r = tripod(d, "--json log show " + log);
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.j()["moves"].size(), 1u);
+  EXPECT_TRUE(r.j()["moves"][0]["outcome"].is_null());
+  r = tripod(d, "--json log export " + log + " --csv " + d / "all.csv");
+  ASSERT_EQ(r.code, 0) << r.err;
+  uint64_t last_tick = 0;
+  std::ifstream in(d / "all.csv");
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    last_tick = std::max<uint64_t>(last_tick, std::stoull(f[2]));
+  }
+  // the DCU drove the rods until its watchdog tripped, 100 ticks after the station's last frame
+  const uint64_t driven = dj["last_driven_tick"].get<uint64_t>();
+  EXPECT_GE(last_tick + 100 + 1000, driven) << "the log misses more than its last second";
+  RecordProperty("log_behind_last_frame_ms", std::to_string(double(driven) - 100 - double(last_tick)));
+  // the station's runtime record is stale: a client is told no station runs
+  r = tripod(d, "status");
+  EXPECT_EQ(r.code, 3);
+}
+
+TEST(Station, TheEdgeRefusesWhatItShouldAndMovesNothing) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+  StationProc st(d, sim.url, k);
+  struct stat sb {};
+  ASSERT_EQ(stat((d / "run/tripod/station.token").c_str(), &sb), 0);
+  EXPECT_EQ(sb.st_mode & 0777, 0600u);
+  const json before = st.get("status").j();
+  const uint16_t p = st.port;
+  const std::string move = R"({"to":[0.1,1.4,0.2],"go":true})";
+  // no token, a wrong one (of the same length too)
+  EXPECT_EQ(http_raw(p, request("POST", "/api/v1/move", p, "", move)).code, 401);
+  EXPECT_EQ(http_raw(p, request("POST", "/api/v1/move", p, "nottoken", move)).code, 401);
+  std::string wrong = st.token;
+  wrong[0] = wrong[0] == 'a' ? 'b' : 'a';
+  EXPECT_EQ(http_raw(p, request("POST", "/api/v1/move", p, wrong, move)).code, 401);
+  // another origin, another Host (DNS rebinding), not JSON
+  EXPECT_EQ(http_raw(p, request("POST", "/api/v1/move", p, st.token, move, "Origin: http://evil.example\r\n")).code, 403);
+  {
+    std::string req = request("POST", "/api/v1/move", p, st.token, move);
+    req.replace(req.find("Host: 127.0.0.1"), 15, "Host: evil.example");
+    EXPECT_EQ(http_raw(p, req).code, 421);
+  }
+  {
+    std::string req = request("POST", "/api/v1/move", p, st.token, move);
+    req.replace(req.find("application/json"), 16, "text/plain");
+    EXPECT_EQ(http_raw(p, req).code, 415);
+  }
+  // malformed: not JSON, not an object, an unknown field (with the near miss named), a bad value
+  EXPECT_EQ(http_raw(p, request("POST", "/api/v1/move", p, st.token, "{\"to\":[0.1,")).code, 400);
+  EXPECT_EQ(http_raw(p, request("POST", "/api/v1/move", p, st.token, "[1,2,3]")).code, 400);
+  Http h = http_raw(p, request("POST", "/api/v1/move", p, st.token, R"({"to":[0.1,1.4,0.2],"lw":"link-sine"})"));
+  EXPECT_EQ(h.code, 400);
+  EXPECT_NE(h.j()["error"].get<std::string>().find("did you mean 'law'"), std::string::npos) << h.body;
+  EXPECT_EQ(http_raw(p, request("POST", "/api/v1/move", p, st.token, R"({"to":[0.1,1e400,0.2]})")).code, 400);
+  EXPECT_EQ(http_raw(p, request("POST", "/api/v1/move", p, st.token, R"({"to":[0.1,1.4,0.2],"T":-1,"go":true})")).code, 400);
+  EXPECT_EQ(http_raw(p, "\x16\x03\x01 not http at all\r\n\r\n").code, 400);
+  EXPECT_EQ(http_raw(p, request("GET", "/api/v1/nosuch", p, st.token)).code, 404);
+  EXPECT_EQ(http_raw(p, request("DELETE", "/api/v1/status", p, st.token)).code, 405);
+  // oversized: a body past 64 KiB, headers past 8 KiB
+  EXPECT_EQ(http_raw(p, request("POST", "/api/v1/move", p, st.token, "{\"to\":\"" + std::string(100000, 'x') + "\"}")).code, 413);
+  EXPECT_EQ(http_raw(p, request("GET", "/api/v1/status", p, st.token, "", "X-Junk: " + std::string(10000, 'y') + "\r\n")).code, 431);
+  // 1000 connections at once: each served or refused, the station alive
+  rlimit rl{};
+  getrlimit(RLIMIT_NOFILE, &rl);
+  rl.rlim_cur = std::min<rlim_t>(rl.rlim_max, 4096);
+  setrlimit(RLIMIT_NOFILE, &rl);
+  std::vector<int> socks;
+  for (int n = 0; n < 1000; ++n) {
+    const int s = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(p);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (s >= 0 && connect(s, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) socks.push_back(s);
+    else if (s >= 0) close(s);
+  }
+  EXPECT_GE(socks.size(), 900u);
+  const std::string req = request("GET", "/api/v1/status", p, st.token);
+  for (int s : socks) send(s, req.data(), req.size(), MSG_NOSIGNAL);
+  int served = 0, refused = 0, silent = 0;
+  for (int s : socks) {
+    std::string in;
+    char buf[4096];
+    const double end = now() + 10;
+    while (now() < end) {
+      pollfd pf{s, POLLIN, 0};
+      if (poll(&pf, 1, 20) <= 0) continue;
+      const ssize_t n = recv(s, buf, sizeof buf, 0);
+      if (n <= 0) break;
+      in.append(buf, size_t(n));
+    }
+    close(s);
+    if (in.rfind("HTTP/1.1 200", 0) == 0) ++served;
+    else if (in.rfind("HTTP/1.1 503", 0) == 0 || in.empty()) ++refused;
+    else ++silent;
+  }
+  EXPECT_EQ(silent, 0);
+  EXPECT_GT(served, 0);
+  RecordProperty("connections_served", served);
+  RecordProperty("connections_refused", refused);
+  // alive, and nothing moved
+  const json after = st.get("status").j();
+  ASSERT_TRUE(after.is_object());
+  EXPECT_EQ(after["state"]["word"], "ready");
+  EXPECT_TRUE(after["last_move"].is_null());
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(after["lengths"][i].get<double>(), before["lengths"][i].get<double>(), 2e-4);
+  EXPECT_EQ(st.stop(), 0);
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+}
+
+TEST(Station, WatchersAreToldOfAnEstopAndAForeignOriginIsRefused) {
+  namespace net = boost::asio;
+  namespace beast = boost::beast;
+  namespace websocket = beast::websocket;
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+  StationProc st(d, sim.url, k);
+  // a handshake's outcome (the stream closed again)
+  auto try_ws = [&](const std::string& origin, const std::string& token) {
+    net::io_context io;
+    websocket::stream<net::ip::tcp::socket> w(io);
+    beast::error_code e;
+    w.next_layer().connect(net::ip::tcp::endpoint(net::ip::make_address("127.0.0.1"), st.port), e);
+    if (e) return e;
+    w.set_option(websocket::stream_base::decorator([&](websocket::request_type& r) {
+      if (!origin.empty()) r.set(beast::http::field::origin, origin);
+    }));
+    w.handshake("127.0.0.1:" + std::to_string(st.port), "/api/v1/stream?token=" + token, e);
+    return e;
+  };
+  EXPECT_TRUE(try_ws("http://evil.example", st.token)) << "a WebSocket from another origin was taken";
+  EXPECT_TRUE(try_ws(st.url, std::string(st.token.size(), '0'))) << "a WebSocket with a wrong token was taken";
+  EXPECT_FALSE(try_ws(st.url, st.token)) << "the station's own origin with its token was refused";
+  net::io_context ioc;
+  websocket::stream<net::ip::tcp::socket> ws(ioc);
+  ws.next_layer().connect(net::ip::tcp::endpoint(net::ip::make_address("127.0.0.1"), st.port));
+  ws.set_option(websocket::stream_base::decorator([&](websocket::request_type& r) { r.set(beast::http::field::origin, st.url); }));
+  ws.handshake("127.0.0.1:" + std::to_string(st.port), "/api/v1/stream?token=" + st.token);
+  // a move, an E-stop from another client: the watcher sees telemetry, then the E-stop
+  const pid_t mover = spawn({kTripod, "--json", "move", "--to", "0.1,1.4,0.2", "--yes"}, d / "mv.out", d / "mv.err");
+  status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.1; }, 20);
+  Result r = tripod(d, "estop");
+  ASSERT_EQ(r.code, 0) << r.err;
+  bool telemetry = false, estop = false, latched = false;
+  const timeval tv{0, 500000};
+  setsockopt(ws.next_layer().native_handle(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  const double end = now() + 10;
+  while (now() < end && !(estop && latched)) {
+    beast::flat_buffer b;
+    beast::error_code rec;
+    ws.read(b, rec);
+    if (rec) continue;
+    const json m = json::parse(beast::buffers_to_string(b.data()), nullptr, false);
+    if (m["type"] == "telemetry") {
+      telemetry = true;
+      if (m["status"].get<uint32_t>() & dcu::kFaultEstop) latched = true;
+    }
+    if (m["type"] == "event" && m["kind"] == "estop") estop = true;
+  }
+  EXPECT_TRUE(telemetry);
+  EXPECT_TRUE(estop);
+  EXPECT_TRUE(latched);
+  EXPECT_EQ(wait_for(mover, 10), 4) << slurp(d / "mv.err");
+  const json mv = json::parse(slurp(d / "mv.out"))["move"];
+  EXPECT_EQ(mv["outcome"], "estop");
+  // the E-stop latches until cleared, and a move is refused meanwhile
+  r = tripod(d, "move " + kMove + " --yes");
+  EXPECT_EQ(r.code, 4);
+  EXPECT_NE(r.err.find("tripod clear"), std::string::npos) << r.err;
+  r = tripod(d, "clear");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(st.get("status").j()["state"]["word"], "ready");
+  beast::error_code cec;
+  ws.close(websocket::close_code::normal, cec);
+  EXPECT_EQ(st.stop(), 0);
+  sim.stop();
+}
+
+TEST(Station, ItsOptionsAreChecked) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  Result r = tripod(d, "station --dcu udp://127.0.0.1:9 --key " + k + " --listen http://0.0.0.0:0 --log " + d.path);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--allow-remote"), std::string::npos) << r.err;
+  r = tripod(d, "station --dcu udp://127.0.0.1:9 --key " + k + " --listen http://0.0.0.0:0 --allow-remote --log " + d.path);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--token-file"), std::string::npos) << r.err;
+  r = tripod(d, "station --dcu udp://127.0.0.1:9 --key " + k + " --listen ftp://x --log " + d.path);
+  EXPECT_EQ(r.code, 2);
+  // no DCU there: exit 3 (its log records the refusal)
+  r = tripod(d, "station --dcu udp://127.0.0.1:9 --key " + k + " --listen http://127.0.0.1:0 --log " + d.path, 30);
+  EXPECT_EQ(r.code, 3);
+  // clients without a station
+  r = tripod(d, "status");
+  EXPECT_EQ(r.code, 3);
+  EXPECT_NE(r.err.find("no station"), std::string::npos) << r.err;
+  r = tripod(d, "move --to 0.1,1.4,0.2 --lengths 1,1,1,1");
+  EXPECT_EQ(r.code, 2);
+}
