@@ -75,7 +75,7 @@ target_compile_options(tripod_dcu PRIVATE -fno-exceptions -fno-rtti -fno-math-er
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 add_library(tripod_host host/src/program.cpp host/src/telemetry.cpp host/src/session.cpp host/src/move.cpp host/src/link.cpp
-            host/src/driver.cpp host/src/station_log.cpp)
+            host/src/driver.cpp host/src/station_log.cpp host/src/jog.cpp)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 target_include_directories(tripod_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/host/include)
 target_link_libraries(tripod_host PUBLIC tripod_core tripod_dcu PkgConfig::SODIUM PRIVATE PkgConfig::SQLITE3)

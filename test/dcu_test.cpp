@@ -299,6 +299,58 @@ TEST(Dcu, HoldResumeAndStopDecelerateAlongThePath) {
   EXPECT_EQ(b.feed(), Result::program);  // knots of the discarded program are refused
 }
 
+TEST(Dcu, ALeaseNotRenewedStopsTheProgramAtRestWithoutAFault) {  // SAFETY(lease)
+  static Core<float> core;
+  Bench b(core, config(), kA);
+  const Knot far{1.5f, 1.45f, 1.45f, 1.0f};
+  auto p = line(kA, far, 4000);  // a long way: only its lease ends it
+  b.end_of_move = false;
+  ASSERT_EQ(b.begin(p), Result::ok);
+  // the lease's own checks: the current program, a length of 1 .. lease_ticks_max ticks
+  EXPECT_EQ(b.cmd(Op::lease, b.program + 1, 100), Result::program);
+  EXPECT_EQ(b.cmd(Op::lease, b.program, 0), Result::range);
+  EXPECT_EQ(b.cmd(Op::lease, b.program, 1001), Result::range);
+  ASSERT_EQ(b.cmd(Op::lease, b.program, 120), Result::ok);
+  ASSERT_EQ(b.cmd(Op::start, b.program), Result::ok);
+  EXPECT_TRUE(b.core.status() & kLeased);
+  // renewed every 50 ticks for a second: it runs on at full rate
+  for (int k = 0; k < 1000; ++k) {
+    if (k % 50 == 0) ASSERT_EQ(b.cmd(Op::lease, b.program, 120), Result::ok);
+    b.step(), b.feed();
+  }
+  EXPECT_TRUE(b.out.status & kRunning);
+  EXPECT_FALSE(b.out.status & kLapsed);
+  EXPECT_FLOAT_EQ(b.out.kappa, 1.0f);
+  // then not: it lapses 120 ticks after the last renewal, and the clock comes to rest over 50 ms
+  // (the lease ramp), the program discarded; no fault
+  ASSERT_EQ(b.cmd(Op::lease, b.program, 120), Result::ok);
+  int lapsed_at = -1, rest_at = -1;
+  float ref_prev[4];
+  for (int i = 0; i < 4; ++i) ref_prev[i] = b.out.reference[i];
+  for (int k = 0; k < 1000 && rest_at < 0; ++k) {
+    b.step(), b.feed();
+    if (lapsed_at < 0 && (b.out.status & kLapsed)) lapsed_at = k;
+    bool moved = false;
+    for (int i = 0; i < 4; ++i) moved |= b.out.reference[i] != ref_prev[i], ref_prev[i] = b.out.reference[i];
+    if (lapsed_at >= 0 && !moved && !(b.out.status & kRunning)) rest_at = k;
+  }
+  EXPECT_NEAR(lapsed_at, 120, 1);
+  ASSERT_GE(rest_at, 0) << "never came to rest";
+  EXPECT_LE(rest_at, 120 + 52);
+  EXPECT_FALSE(b.out.status & kFaultLatched);
+  EXPECT_TRUE(b.out.status & kLapsed);
+  EXPECT_EQ(core.program(), 0u);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(b.out.duty[i], 0.0f);
+  // a lapsed program is not renewed; the next BEGIN starts afresh
+  EXPECT_EQ(b.cmd(Op::lease, b.program, 120), Result::program);
+  b.end_of_move = true;
+  ASSERT_EQ(b.begin(line(Knot{b.l[0], b.l[1], b.l[2], b.l[3]}, kB, 400)), Result::ok);
+  EXPECT_FALSE(core.status() & kLapsed);
+  ASSERT_EQ(b.cmd(Op::start, b.program), Result::ok);
+  b.run(10000);
+  EXPECT_TRUE(b.out.status & kDone);
+}
+
 TEST(Dcu, AMoveQueuedBehindAnotherRunsOn) {
   static Core<float> core;
   Bench b(core, config(), kA);
@@ -763,7 +815,7 @@ TEST(Dcu, NothingOutsideTheLimitsWhateverTheInputs) {
   std::mt19937_64 rng(3);
   std::uniform_int_distribution<int> adc(0, 4095), coin(0, 999);
   std::uniform_real_distribution<float> ang(-10, 10), len(0.5f, 2.0f);
-  int trips = 0, running = 0;
+  int trips = 0, running = 0, leased = 0;
   uint32_t prog = 0, next = 0;
   for (int k = 0; k < 200000; ++k) {
     Inputs<float> in;
@@ -775,9 +827,10 @@ TEST(Dcu, NothingOutsideTheLimitsWhateverTheInputs) {
     in.turntable_angle = ang(rng);
     const int x = coin(rng);
     Command<float> cmd;
-    cmd.op = static_cast<Op>(1 + x % 11);  // 11: an unknown op
+    cmd.op = static_cast<Op>(x == 39 ? 42 : 1 + x % 11);  // 11: LEASE; 42: an unknown op
     cmd.program = x % 3 ? prog : uint32_t(x);
-    cmd.knot_ticks = static_cast<uint16_t>(x % 7);
+    // (the longest lease: programs run under it, and it lapses)
+    cmd.knot_ticks = static_cast<uint16_t>(cmd.op == Op::lease ? 1000 : x % 7);
     cmd.value = ang(rng);
     if (x < 40) {
       if (core.command(cmd) == Result::ok && cmd.op == Op::begin) prog = cmd.program, next = 0;
@@ -790,6 +843,7 @@ TEST(Dcu, NothingOutsideTheLimitsWhateverTheInputs) {
     const Outputs<float> out = core.step(in);
     trips += (out.status & kFaultLatched) != 0;
     running += (out.status & kRunning) != 0;
+    leased += (out.status & kLeased) != 0;
     ASSERT_GE(out.turntable_target, c.turntable_min);
     ASSERT_LE(out.turntable_target, c.turntable_max);
     for (int i = 0; i < 4; ++i) {
@@ -810,6 +864,7 @@ TEST(Dcu, NothingOutsideTheLimitsWhateverTheInputs) {
   }
   EXPECT_GT(trips, 1000);  // the random inputs do trip it, often
   EXPECT_GT(running, 1000);  // and programs ran
+  EXPECT_GT(leased, 1000);   // some under a lease (its lapse: ALeaseNotRenewedStopsTheProgramAtRestWithoutAFault)
 }
 
 TEST(Dcu, AReleasedUnitWaitsForTheNextHostWithoutTripping) {

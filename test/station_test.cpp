@@ -422,7 +422,7 @@ TEST(Station, TheEdgeRefusesWhatItShouldAndMovesNothing) {
   struct stat sb {};
   ASSERT_EQ(stat((d / "run/tripod/station.token").c_str(), &sb), 0);
   EXPECT_EQ(sb.st_mode & 0777, 0600u);
-  const json before = st.get("status").j();
+  const json before = status_until(st, [](const json& j) { return j["lengths"].is_array(); }, 5);
   const uint16_t p = st.port;
   const std::string move = R"({"to":[0.1,1.4,0.2],"go":true})";
   // no token, a wrong one (of the same length too)
@@ -598,4 +598,92 @@ TEST(Station, ItsOptionsAreChecked) {
   EXPECT_NE(r.err.find("no station"), std::string::npos) << r.err;
   r = tripod(d, "move --to 0.1,1.4,0.2 --lengths 1,1,1,1");
   EXPECT_EQ(r.code, 2);
+}
+
+TEST(Station, AJogWhoseClientIsKilledComesToRestWithin200msOfItsLastConfirmation) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 1");
+  StationProc st(d, sim.url, k);
+  const json before = status_until(st, [](const json& j) { return j["lengths"].is_array(); }, 5);
+  const pid_t jogger = spawn({kTripod, "jog", "--rod", "1", "--speed", "0.8"}, d / "jog.out", d / "jog.err");
+  // (its knots run a fifth of a second ahead of the rod)
+  const json moving = status_until(st, [](const json& j) { return j["jog"].is_object() && j["jog"]["travelled"].get<double>() > 0.025; }, 10);
+  EXPECT_EQ(moving["state"]["word"], "jogging");
+  const int n = moving["jog"]["jog"].get<int>();
+  kill(jogger, SIGKILL);
+  EXPECT_EQ(wait_for(jogger, 5), -SIGKILL);
+  json out;
+  const double end = now() + 5;
+  while (now() < end) {
+    out = st.get("moves/" + std::to_string(n)).j();
+    if (out.value("ended", false)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(out.value("ended", false)) << out.dump();
+  EXPECT_EQ(out["outcome"], "lapsed");
+  ASSERT_TRUE(out["rest_after_last_renewal_s"].is_number()) << out.dump();
+  // the lease (120 ms), its ramp (50 ms) and a telemetry sample's 10 ms: within 200 ms of DCU time
+  EXPECT_LE(out["rest_after_last_renewal_s"].get<double>(), 0.200);
+  RecordProperty("rest_after_last_confirmation_s", std::to_string(out["rest_after_last_renewal_s"].get<double>()));
+  // the rod moved, the others did not; all at rest and braked, no fault. Lengths averaged over ten
+  // samples (a reading's noise is a count or two, 0.15 mm a count)
+  auto mean_lengths = [&] {
+    std::array<double, 4> m{};
+    for (int k = 0; k < 10; ++k) {
+      const Http h = st.get("status");
+      const json j = h.j();
+      if (!j.is_object() || !j["lengths"].is_array()) {
+        ADD_FAILURE() << "status: " << h.code << " " << h.head << " " << h.body;
+        return m;
+      }
+      for (int i = 0; i < 4; ++i) m[i] += j["lengths"][i].get<double>() / 10;
+      std::this_thread::sleep_for(std::chrono::milliseconds(15));
+    }
+    return m;
+  };
+  const auto rest = mean_lengths();
+  EXPECT_GT(rest[0] - before["lengths"][0].get<double>(), 0.01);
+  for (int i = 1; i < 4; ++i) EXPECT_NEAR(rest[i], before["lengths"][i].get<double>(), 1e-3);
+  EXPECT_TRUE(st.get("status").j()["fault"].is_null());
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto later = mean_lengths();
+  EXPECT_NEAR(later[0], rest[0], 1e-4) << "still moving";
+  EXPECT_EQ(st.stop(), 0);
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+  EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
+}
+
+TEST(Station, JogsStopAtTheEdgeOfTheirReachWithinEveryLimit) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 2");
+  StationProc st(d, sim.url, k);
+  // rod 4 retracted at its full speed, far longer than its 57 mm to the range's end take
+  Result r = tripod(d, "--json jog --rod 4 --speed -1 --for 2.5", 30);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.j()["at_edge"].get<bool>()) << r.out;
+  const double l4 = r.j()["lengths"][3].get<double>();
+  EXPECT_GE(l4, 0.843 + 0.002);  // never past the DCU's soft limit
+  EXPECT_LE(l4, 0.843 + 0.0025 + 1e-3);  // and right up to the plan's margin
+  // the gripper up along z until the service area's edge: the end within every limit
+  r = tripod(d, "--json jog --axis z --speed 0.08 --for 6", 30);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.j()["at_edge"].get<bool>()) << r.out;
+  const json l = r.j()["lengths"];
+  r = tripod(d, "--json fk --l " + std::to_string(l[0].get<double>()) + "," + std::to_string(l[1].get<double>()) + "," +
+                    std::to_string(l[2].get<double>()) + "," + std::to_string(l[3].get<double>()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.j()["within_limits"].get<bool>()) << r.out;
+  // a jog with nowhere to go is refused, and moves are refused while one runs
+  r = tripod(d, "jog --rod 4 --speed -1 --for 0.5");
+  EXPECT_EQ(r.code, 4);
+  EXPECT_NE(r.err.find("no room"), std::string::npos) << r.err;
+  EXPECT_EQ(st.stop(), 0);
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+  EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
 }

@@ -89,6 +89,8 @@ json status_names(uint32_t s) {
     if (s & (1u << b)) j.push_back(names[b]);
   for (int i = 0; i < 4; ++i)
     if (s & (1u << (dcu::kFaultLinkShift + i))) j.push_back("link" + std::to_string(i + 1));
+  if (s & dcu::kLeased) j.push_back("leased");
+  if (s & dcu::kLapsed) j.push_back("lapsed");
   return j;
 }
 

@@ -31,11 +31,13 @@
 #include <yaml-cpp/yaml.h>
 
 #include "host/driver.hpp"
+#include "host/jog.hpp"
 #include "host/move.hpp"
 #include "host/program.hpp"
 #include "host/station_log.hpp"
 #include "host/telemetry.hpp"
 #include "tripod/io/files.hpp"
+#include "tripod/dynamics.hpp"
 #include "tripod/planner.hpp"
 
 namespace tripod::cli {
@@ -344,6 +346,16 @@ struct ActiveMove {
   std::string stopped_by;
 };
 
+struct ActiveJog {
+  int number = 0;
+  int64_t log_id = 0;
+  std::string client, what;
+  std::unique_ptr<Robot> rx;
+  std::unique_ptr<host::JogRun> run;
+  double t0 = 0;
+  bool released = false;
+};
+
 struct ClientSeen {
   double last = 0;
   uint64_t requests = 0;
@@ -379,6 +391,9 @@ class Station {
   Answer points();
   Answer move_info(int n);
   void finish_move();
+  Answer jog(const json& b, const std::string& client);
+  Answer jog_alive(const json& b, bool end);
+  void finish_jog();
   void event(const std::string& kind, const json& detail);
   void wire_session();
   //! The status word: the latest telemetry's, or a command's answer that came after it.
@@ -408,6 +423,7 @@ class Station {
   std::deque<std::string> preview_order_;
   int next_preview_ = 0, next_move_ = 0;
   std::unique_ptr<ActiveMove> move_;
+  std::unique_ptr<ActiveJog> jog_;
   std::map<int, json> moves_;
   std::map<std::string, ClientSeen> clients_;
   // link quality: fresh samples, resent ones, the first seen and the latest
@@ -454,6 +470,8 @@ int Station::connect(std::string& err) {
   }
   wire_session();
   auto& s = d_->session();
+  // the first sample (the measured state) before anyone is served
+  d_->until([&] { return s.latest().has_value() || s.state() != host::Session::State::ready; }, 2, [] { return g_stop != 0; });
   // every sample from here on, asked for again when missed
   if (s.latest()) s.want(s.latest()->seq, 0);
   event("link", json{{"state", "ready"}, {"firmware", s.welcome().firmware}, {"speed", s.welcome().speed}});
@@ -482,6 +500,10 @@ void Station::pass() {
       move_->run->step(now);
       finish_move();
     }
+    if (jog_) {
+      jog_->run->step(now);
+      finish_jog();
+    }
     if (d_ && d_->has_session() && link_why_.empty()) {
       link_why_ = d_->session().why();
       event("link", json{{"state", "lost"}, {"why", link_why_}});
@@ -499,6 +521,10 @@ void Station::pass() {
   if (move_) {
     const auto ph = move_->run->step(host::steady_now());
     if (ph == host::MoveRun::Phase::done || ph == host::MoveRun::Phase::failed || ph == host::MoveRun::Phase::stopped) finish_move();
+  }
+  if (jog_) {
+    const auto ph = jog_->run->step(host::steady_now());
+    if (ph == host::JogRun::Phase::done || ph == host::JogRun::Phase::failed) finish_jog();
   }
   // state changes and faults, as the telemetry shows them
   if (s.latest()) {
@@ -532,6 +558,7 @@ void Station::pass() {
     uint32_t keep = s.latest()->seq > 3000 ? s.latest()->seq - 3000 : 0;
     if (move_ && move_->run->first_sample()) keep = std::min(keep, move_->run->first_sample());
     else if (move_) keep = 0;
+    if (jog_) keep = 0;
     if (keep) s.forget(keep);
   }
 }
@@ -643,6 +670,7 @@ Answer Station::preview(const json& b) {
   const bool nearest = bool_field(b, "nearest");
   bool_field(b, "go");
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + "): tripod stop it first, or hold it");
+  if (jog_) throw Refused(409, "state", "a jog is running: let it go first");
   // the target
   Vec3 target = Vec3::Zero();
   std::string kind = "move";
@@ -747,6 +775,7 @@ Answer Station::go(const json& b, const std::string& client) {
   Preview& pv = it->second;
   if (!pv.feasible) throw Refused(422, "infeasible", "the preview is not feasible: " + (pv.j["reasons"].empty() ? std::string("see its reasons") : pv.j["reasons"][0].get<std::string>()));
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + ")");
+  if (jog_) throw Refused(409, "state", "a jog is running: let it go first");
   if (!d_ || !d_->ready()) throw Refused(503, "link", "no session with the DCU");
   auto& s = d_->session();
   if (status_word() & dcu::kFaultLatched)
@@ -781,6 +810,13 @@ Answer Station::verb(const std::string& v, const std::string& client) {
   for (const auto& o : ops)
     if (v == o.name) op = o.op;
   const uint32_t before = s.latest() ? s.latest()->status : 0;
+  if ((op == dcu::Op::stop || op == dcu::Op::hold) && jog_) {
+    // a jog held or stopped: let go, to rest at once
+    jog_->released = true;
+    jog_->run->release();
+    event(v, json{{"client", client}, {"jog", jog_->number}});
+    return {200, json{{"api", kStationApi}, {"command", v}, {"result", "ok"}, {"jog", jog_->number}, {"note", "the jog comes to rest"}}};
+  }
   if (op == dcu::Op::stop && move_) {
     // the move's own stop: to rest, then the program discarded; the move ends "stopped"
     move_->stopped_by = client;
@@ -805,6 +841,132 @@ Answer Station::verb(const std::string& v, const std::string& client) {
     throw Refused(409, "state", "nothing is held: nothing to resume", j);
   if (res != dcu::Result::ok) throw Refused(409, "dcu", "the DCU refused " + v + ": " + dcu::result_name(res), j);
   return {200, j};
+}
+
+Answer Station::jog(const json& b, const std::string& client) {
+  only_fields(b, {"rod", "axis", "tilt", "speed", "payload"});
+  const int given = int(b.contains("rod")) + int(b.contains("axis")) + int(b.contains("tilt"));
+  if (given != 1) throw Refused(400, "value", "give exactly one of rod (1..4), axis (x, y, z) and tilt");
+  if (!b.contains("speed")) throw Refused(400, "value", "speed: a rod's fraction of its limit, m/s along an axis, rad/s of tilt");
+  const double payload = b.contains("payload") ? number_field(b, "payload", 0, 1e6) : 0.0;
+  if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + ")");
+  if (jog_) throw Refused(409, "state", "a jog is running (" + jog_->what + ", by " + jog_->client + ")");
+  std::string err;
+  const w::StateMsg* st = state_now(err);
+  if (!st) throw Refused(503, "link", err);
+  if (st->status & dcu::kFaultLatched)
+    throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(st->status) + "): tripod clear, once the cause is gone");
+  if (st->status & dcu::kRunning) throw Refused(409, "state", "the DCU is running a program: tripod stop");
+  Lengths l0{};
+  for (int i = 0; i < 4; ++i) l0[i] = st->measured_mean[i];
+  const auto& wl = d_->session().welcome();
+  auto rx = host::executable_robot(r_, wl.soft_margin == float(host::kSoftMargin) ? host::kSoftMargin : double(wl.soft_margin));
+  if (!rx) throw Refused(500, "robot", rx.error().message);
+  auto q = forward_kinematics(*rx, l0);
+  if (!q) throw Refused(409, "pose", "the measured lengths cannot be assembled: " + q.error().message);
+  // the rods' load-dependent limits where the machine stands (holding the payload at rest)
+  const auto F = inverse_dynamics(*rx, *q, Vec4::Zero(), payload);
+  double v_rod = std::min<double>(wl.v_limit > 0 ? wl.v_limit : r_.spec.speed_unloaded, r_.spec.speed_unloaded);
+  std::array<double, 4> v_lim{};
+  for (int i = 0; i < 4; ++i) {
+    const double f = F ? std::min(1.0, std::abs((*F)[i]) / r_.spec.force_max) : 1.0;
+    v_lim[i] = std::min(v_rod, r_.spec.speed_unloaded - (r_.spec.speed_unloaded - r_.spec.speed_full_load) * f);
+  }
+  host::JogSpec spec;
+  host::JogOptions jo;
+  std::string what;
+  jo.rod_speed_max = *std::min_element(v_lim.begin(), v_lim.end());
+  if (b.contains("rod")) {
+    const double n = number_field(b, "rod", 1, 4);
+    if (n != std::floor(n)) throw Refused(400, "value", "rod: 1, 2, 3 or 4");
+    spec.kind = host::JogSpec::Kind::rod, spec.index = int(n) - 1;
+    const double f = number_field(b, "speed", -1, 1);
+    spec.speed = f * v_lim[spec.index];
+    jo.rod_speed_max = v_lim[spec.index];
+    what = fmt("rod %d at %.2f of its limit (%.4f m/s)", spec.index + 1, f, spec.speed);
+  } else if (b.contains("axis")) {
+    const std::string ax = string_field(b, "axis", 1);
+    if (ax != "x" && ax != "y" && ax != "z") throw Refused(400, "value", "axis: x, y or z");
+    spec.kind = host::JogSpec::Kind::axis, spec.index = ax[0] - 'x';
+    spec.speed = number_field(b, "speed", -0.1, 0.1);
+    what = fmt("the gripper along %s at %.4f m/s", ax.c_str(), spec.speed);
+  } else {
+    if (!b["tilt"].is_boolean() || !b["tilt"].get<bool>()) throw Refused(400, "value", "tilt: true");
+    spec.kind = host::JogSpec::Kind::tilt;
+    spec.speed = number_field(b, "speed", -0.2, 0.2);
+    what = fmt("the tilt at %.4f rad/s", spec.speed);
+  }
+  if (spec.speed == 0) throw Refused(400, "value", "speed: not 0");
+  auto jg = std::make_unique<ActiveJog>();
+  jg->rx = std::make_unique<Robot>(std::move(*rx));
+  uint32_t program_id = 0;
+  while (program_id == 0 || program_id == st->program) program_id = randombytes_random();
+  jg->run = std::make_unique<host::JogRun>(d_->session(), *jg->rx, l0, spec, program_id, jo);
+  if (jg->run->phase() == host::JogRun::Phase::failed) throw Refused(409, "edge", "jog " + what + ": " + jg->run->why());
+  jg->number = ++next_move_;
+  jg->client = client;
+  jg->what = what;
+  jg->t0 = host::steady_now();
+  jg->run->confirm();
+  if (log_) jg->log_id = log_->move_start(wall(), "", "jog", program_id);
+  json j{{"api", kStationApi}, {"jog", jg->number}, {"what", what}, {"reach", jg->run->reach()}, {"speed", jg->run->speed()},
+         {"confirm_every_s", 0.1}, {"note", "confirm (jog/alive) at least every 100 ms; it comes to rest within 200 ms of the last"}};
+  moves_[jg->number] = json{{"api", kStationApi}, {"move", jg->number}, {"kind", "jog"}, {"ended", false}};
+  event("jog", json{{"jog", jg->number}, {"what", what}, {"client", client}});
+  jog_ = std::move(jg);
+  return {200, j};
+}
+
+Answer Station::jog_alive(const json& b, bool end) {
+  only_fields(b, {"jog"});
+  if (!b.contains("jog")) throw Refused(400, "value", "jog: the jog's number");
+  const double n = number_field(b, "jog", 1, 1e9);
+  if (!jog_ || jog_->number != int(n)) {
+    auto it = moves_.find(int(n));
+    if (it != moves_.end() && it->second.value("ended", false))
+      throw Refused(409, "ended", "the jog has ended (" + it->second.value("outcome", std::string("?")) + ")", it->second);
+    throw Refused(404, "jog", "no such jog");
+  }
+  if (end) {
+    jog_->released = true;
+    jog_->run->release();
+  } else {
+    jog_->run->confirm();
+  }
+  return {200, json{{"api", kStationApi}, {"jog", jog_->number}, {"travelled", jog_->run->travelled()}, {"at_edge", jog_->run->at_edge()}}};
+}
+
+void Station::finish_jog() {
+  auto& jg = *jog_;
+  auto& run = *jg.run;
+  const auto& s = d_->session();
+  const double rate = s.welcome().rate_hz ? s.welcome().rate_hz : 1000;
+  // when the rods stood braked: the first sample after the last renewal with the program gone
+  uint64_t rest = 0;
+  for (const auto& [seq, m] : s.telemetry())
+    if (m.tick > run.last_lease_tick() && !(m.status & dcu::kRunning) && run.last_lease_tick()) {
+      rest = m.tick;
+      break;
+    }
+  std::string outcome = run.phase() == host::JogRun::Phase::failed ? (run.fault_status() & dcu::kFaultLatched ? "fault" : "failed")
+                        : jg.released                               ? "released"
+                                                                    : "lapsed";
+  json j{{"api", kStationApi}, {"move", jg.number}, {"kind", "jog"}, {"ended", true}, {"outcome", outcome}, {"what", jg.what},
+         {"travelled", run.travelled()}, {"reach", run.reach()}, {"at_edge", run.at_edge()},
+         {"last_renewal_tick", run.last_lease_tick()}, {"rest_tick", rest ? json(rest) : json(nullptr)},
+         {"rest_after_last_renewal_s", rest ? json(double(rest - run.last_lease_tick()) / rate) : json(nullptr)},
+         {"wall_s", host::steady_now() - jg.t0}};
+  if (!run.why().empty()) j["why"] = run.why();
+  if (s.latest()) {
+    Lengths lm{};
+    for (int i = 0; i < 4; ++i) lm[i] = s.latest()->measured[i];
+    j["lengths"] = lengths_json(lm);
+    if (auto q = forward_kinematics(r_, lm)) j["pose"] = pose_json(*q);
+  }
+  if (log_) log_->move_end(jg.log_id, wall(), outcome, 0, 0, run.start_tick(), j.dump());
+  event("jog", json{{"jog", jg.number}, {"outcome", outcome}});
+  moves_[jg.number] = j;
+  jog_.reset();
 }
 
 Answer Station::teach(const json& b) {
@@ -865,7 +1027,7 @@ Answer Station::status() {
   const bool ready = d_ && d_->ready();
   const host::Session* s = d_ && d_->has_session() ? &d_->session() : nullptr;
   const uint32_t st = status_word();
-  const Words wd = words_of(ready, link_why_, st, move_ != nullptr, false);
+  const Words wd = words_of(ready, link_why_, st, move_ != nullptr, jog_ != nullptr);
   j["state"] = {{"word", wd.state}, {"meaning", wd.meaning}, {"way_out", wd.way_out}};
   j["status"] = st;
   j["status_words"] = host::status_words(st);
@@ -897,6 +1059,12 @@ Answer Station::status() {
     j["move"] = mv;
   } else {
     j["move"] = nullptr;
+  }
+  if (jog_) {
+    j["jog"] = {{"jog", jog_->number}, {"what", jog_->what}, {"client", jog_->client}, {"travelled", jog_->run->travelled()},
+                {"reach", jog_->run->reach()}, {"at_edge", jog_->run->at_edge()}, {"speed", jog_->run->speed()}};
+  } else {
+    j["jog"] = nullptr;
   }
   j["last_move"] = moves_.empty() ? json(nullptr) : moves_.rbegin()->second;
   json link{{"ready", ready}, {"why", link_why_.empty() ? json(nullptr) : json(link_why_)}, {"dcu", a_.link.dcu}};
@@ -962,6 +1130,9 @@ Answer Station::handle(const std::string& method, const std::string& target, con
     } else if (p == "go") want("POST"), a = go(b, client);
     else if (p == "hold" || p == "resume" || p == "stop" || p == "estop" || p == "clear") want("POST"), no_fields(), a = verb(p, client);
     else if (p == "teach") want("POST"), a = teach(b);
+    else if (p == "jog") want("POST"), a = jog(b, client);
+    else if (p == "jog/alive") want("POST"), a = jog_alive(b, false);
+    else if (p == "jog/end") want("POST"), a = jog_alive(b, true);
     else if (p == "points") want("GET"), a = points();
     else if (p.rfind("moves/", 0) == 0) {
       want("GET");
@@ -981,6 +1152,12 @@ Answer Station::handle(const std::string& method, const std::string& target, con
 
 void Station::shut_down() {
   if (!d_ || !d_->ready()) return;
+  if (jog_) {
+    jog_->released = true;
+    jog_->run->release();
+    const double end = host::steady_now() + 5;
+    while (jog_ && host::steady_now() < end) pass();
+  }
   if (move_) {
     move_->stopped_by = "station (signal)";
     move_->run->stop();

@@ -407,8 +407,66 @@ int run_points(const Globals& g, const ClientArgs& c) {
 }
 
 int run_jog(const Globals& g, const ClientArgs& c, const JogArgs& j) {
-  (void)c, (void)j;
-  return guarded(g, [&]() -> int { throw Exit(4, "jog: not built yet"); });
+  return guarded(g, [&] {
+    json b = json::object();
+    const int given = int(!j.rod.empty()) + int(!j.axis.empty()) + int(j.tilt) + int(j.turntable);
+    if (given != 1) throw UsageError("jog: give exactly one of --rod N, --axis x|y|z, --tilt and --turntable");
+    if (j.turntable) throw Exit(4, "jog --turntable: not built yet (the turntable is moved with tripod move --yaw)");
+    if (j.speed.empty()) throw UsageError("jog: --speed is required (a rod's fraction of its limit, m/s along an axis, rad/s of tilt)");
+    const double speed = parse_number("--speed", j.speed);
+    if (!j.rod.empty()) {
+      const double n = parse_number("--rod", j.rod);
+      if (!(n >= 1 && n <= 4 && n == std::floor(n))) throw UsageError("--rod: 1, 2, 3 or 4");
+      if (!(std::abs(speed) <= 1) || speed == 0) throw UsageError("--speed: a fraction of the rod's limit, in [-1, 1], not 0");
+      b["rod"] = int(n);
+    } else if (!j.axis.empty()) {
+      if (j.axis != "x" && j.axis != "y" && j.axis != "z") throw UsageError("--axis: x, y or z");
+      if (!(std::abs(speed) <= 0.1) || speed == 0) throw UsageError("--speed: m/s along the axis, within 0.1, not 0");
+      b["axis"] = j.axis;
+    } else {
+      if (!(std::abs(speed) <= 0.2) || speed == 0) throw UsageError("--speed: rad/s of tilt, within 0.2, not 0");
+      b["tilt"] = true;
+    }
+    b["speed"] = speed;
+    double duration = 0;
+    if (!j.duration.empty()) {
+      duration = parse_number("--for", j.duration);
+      if (!(duration > 0 && duration <= 600)) throw UsageError("--for: seconds in (0, 600]");
+    }
+    const Station st = find_station(c);
+    Reply r = request(st, http::verb::post, "jog", &b);
+    check(r);
+    const int n = r.body["jog"].get<int>();
+    if (!g.json) std::cout << "jog " << n << ": " << r.body["what"].get<std::string>() << fmt(", reach %.4f", r.body["reach"].get<double>()) << "\n" << std::flush;
+    // the dead man's handle: confirmed every 20 ms until the time is up or Ctrl-C
+    catch_int();
+    const json alive{{"jog", n}};
+    const auto t0 = std::chrono::steady_clock::now();
+    while (!g_int) {
+      if (duration > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >= duration) break;
+      Reply a = request(st, http::verb::post, "jog/alive", &alive);
+      if (a.code != 200) break;  // it ended (an edge reached and let go, a fault, a stop from elsewhere)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    request(st, http::verb::post, "jog/end", &alive);
+    json out;
+    for (int k = 0; k < 200; ++k) {
+      Reply m = request(st, http::verb::get, "moves/" + std::to_string(n));
+      check(m);
+      if (m.body.value("ended", false)) {
+        out = m.body;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (out.is_null()) throw Exit(4, "the jog did not end within 4 s");
+    std::string t = fmt("jog %d: %s, travelled %.4f of its reach %.4f%s\n", n, out["outcome"].get<std::string>().c_str(), out["travelled"].get<double>(),
+                        out["reach"].get<double>(), out["at_edge"].get<bool>() ? " (at its edge)" : "");
+    if (out.contains("lengths")) t += "  lengths " + f4(out["lengths"]) + " m, " + pose_text(out.value("pose", json())) + "\n";
+    emit(g, out, t);
+    const std::string o = out["outcome"].get<std::string>();
+    return o == "released" || o == "lapsed" ? 0 : 4;
+  });
 }
 
 int run_program(const Globals& g, const ClientArgs& c, const std::string& file, bool no_wait) {

@@ -51,6 +51,7 @@ const char* op_name(Op o) {
     case Op::begin: return "begin";
     case Op::start: return "start";
     case Op::release: return "release";
+    case Op::lease: return "lease";
   }
   return "?";
 }
@@ -67,11 +68,12 @@ bool Core<S>::init(const Config<S>& c) {
             in_(c.hold_time, S(1) / c.rate_hz, S(10)) && in_(c.settle_time, S(1) / c.rate_hz, S(10)) &&
             in_(c.turntable_min, S(-100), S(100)) &&
             in_(c.turntable_max, c.turntable_min + S(1e-6), S(100)) && in_(c.turntable_velocity, S(1e-6), S(100)) &&
-            in_(c.turntable_acceleration, S(1e-6), S(1000));
+            in_(c.turntable_acceleration, S(1e-6), S(1000)) && in_(c.lease_ramp_time, S(2) / c.rate_hz, S(100));
   // a stall check that cannot trip is none: its duty below what the speed limit lets the duty reach
   ok = ok && in_(c.stall_duty, S(0), S(0.9) * c.v_limit / c.v_nominal);
   ok = ok && c.knot_ticks_min >= 1 && c.knot_ticks_min <= c.knot_ticks_max && c.knot_ticks_max <= 60000;
   ok = ok && c.telemetry_ticks >= 1 && c.watchdog_steps >= 1 && c.watchdog_steps <= 100000;
+  ok = ok && c.lease_ticks_max >= 1 && c.lease_ticks_max <= 60000;
   ok = ok && c.adc_valid_min < c.adc_valid_max && c.adc_valid_max <= 4095 && c.speed_window >= 1 && c.speed_window < kWindow;
   ok = ok && c.slope_window >= 2 && c.slope_window < kWindow && in_(c.v_loaded, S(1e-5), c.v_nominal);
   for (int i = 0; ok && i < kLinks; ++i) {
@@ -92,6 +94,7 @@ bool Core<S>::init(const Config<S>& c) {
   inv_v_nominal_ = S(1) / c.v_nominal;
   stall_k_ = c.stall_fraction * c.v_loaded;
   ramp_ = dt_ / c.ramp_time;
+  lease_ramp_ = dt_ / c.lease_ramp_time;
   inv_contour_ = S(1) / (c.contour_e1 - c.contour_e0);
   starve_units_ = c.starve_time * c.rate_hz * S(kClockUnit);
   // every piece of working state afresh: a core may be initialised again for a new run
@@ -114,6 +117,7 @@ bool Core<S>::init(const Config<S>& c) {
   have_prev_ = false;
   held_for_ = settling_for_ = 0;
   last_counter_ = counter_age_ = 0;
+  lease_left_ = 0;
   armed_ = releasing_ = false;
   turntable_set_ = turntable_fault_ = false;
   turntable_target_ = turntable_angle_ = 0;
@@ -127,7 +131,8 @@ void Core<S>::discard() {
   chunk_.active = false;
   program_ = head_ = knot_ = within_ = 0;
   settling_ = starting_ = false;
-  status_ &= ~(kRunning | kHolding | kStopping | kStarved | kContourSlowed);
+  lease_left_ = 0;
+  status_ &= ~(kRunning | kHolding | kStopping | kStarved | kContourSlowed | kLeased);
 }
 
 template <class S>
@@ -161,7 +166,7 @@ Result Core<S>::command(const Command<S>& c) {
       return Result::ok;
     case Op::clear:
       if (running) return Result::state;
-      status_ &= ~(kFaultBits | kDone | (0xFu << kFaultLinkShift));
+      status_ &= ~(kFaultBits | kDone | kLapsed | (0xFu << kFaultLinkShift));
       discard();
       turntable_set_ = false;  // nothing moves until commanded again
       return Result::ok;
@@ -178,6 +183,7 @@ Result Core<S>::command(const Command<S>& c) {
       if (c.program == 0 || c.program == program_) return Result::program;
       if (c.knot_ticks < c_.knot_ticks_min || c.knot_ticks > c_.knot_ticks_max) return Result::range;
       discard();
+      status_ &= ~kLapsed;
       program_ = c.program;
       knot_ticks_ = c.knot_ticks;
       knot_units_ = uint32_t(c.knot_ticks) * kClockUnit;
@@ -190,6 +196,15 @@ Result Core<S>::command(const Command<S>& c) {
       discard();
       status_ &= ~kDone;
       releasing_ = true;
+      return Result::ok;
+    case Op::lease:
+      // the program runs only while its host renews this: knot_ticks more ticks from now
+      if (fault) return Result::fault;
+      if (program_ == 0 || c.program != program_) return Result::program;
+      if (status_ & kLapsed) return Result::state;  // (lapsed: stopping, then discarded; not renewed)
+      if (c.knot_ticks < 1 || c.knot_ticks > c_.lease_ticks_max) return Result::range;
+      lease_left_ = c.knot_ticks;
+      status_ |= kLeased;
       return Result::ok;
     case Op::start: {
       if (fault || turntable_fault_) return Result::fault;
@@ -364,7 +379,11 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
       if (e > worst) worst = e, laggard = i;
     }
     const S kc = c_.contour ? clamp_((c_.contour_e1 - worst) * inv_contour_, S(0), S(1)) : S(1);
-    kappa_hold_ = clamp_(kappa_hold_ + ((status_ & (kHolding | kStopping)) ? -ramp_ : ramp_), S(0), S(1));
+    // a lease not renewed in time: a stop, faster than a hold's (the host that renewed it is gone)
+    const bool lapse = (status_ & kLeased) && !(status_ & kLapsed) && lease_left_ > 0 && --lease_left_ == 0;
+    if (lapse) status_ |= kLapsed | kStopping;  // SAFETY(lease)
+    const S down = (status_ & kLapsed) ? lease_ramp_ : ramp_;
+    kappa_hold_ = clamp_(kappa_hold_ + ((status_ & (kHolding | kStopping)) ? -down : ramp_), S(0), S(1));
     S kr = 1;
     if (!end_[(head_ - 1) & (kRing - 1)]) {
       const S ahead = S(uint64_t(head_ - 1 - knot_) * knot_units_ - within_);

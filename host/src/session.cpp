@@ -116,10 +116,27 @@ void Session::stream(uint32_t program, const Program& pr) {
   knots_.clear();
   for (const auto& k : pr.knots) knots_.push_back({float(k[0]), float(k[1]), float(k[2]), float(k[3])});
   knot_ticks_ = pr.knot_ticks;
+  open_ = false;
   sent_ = acked_ = tail_ = 0;
   rewound_to_ = UINT32_MAX, rewound_at_ = -1;
   knots_refused_.reset();
   progress_at_ = last_tx_;
+}
+
+void Session::stream_open(uint32_t program, uint16_t knot_ticks) {
+  Program none;
+  none.knot_ticks = knot_ticks;
+  stream(program, none);
+  open_ = true;
+}
+
+void Session::append(const std::array<double, 4>& k) { knots_.push_back({float(k[0]), float(k[1]), float(k[2]), float(k[3])}); }
+
+void Session::close_stream() {
+  if (!open_) return;
+  open_ = false;
+  // the move's end rides on a knot not yet sent: the last one again, where it was sent already
+  if (!knots_.empty() && sent_ >= knots_.size()) knots_.push_back(knots_.back());
 }
 
 void Session::send_knots(double now) {
@@ -143,7 +160,7 @@ void Session::send_knots(double now) {
     k.program = program_;
     k.first = sent_;
     k.count = uint16_t(n);
-    k.flags = sent_ + n == knots_.size() ? 1 : 0;
+    k.flags = !open_ && sent_ + n == knots_.size() ? 1 : 0;
     uint8_t p[w::kMaxPayload];
     const size_t len = k.encode(p, knots_[sent_].data());
     if (sent_ == acked_) progress_at_ = now;  // (the timer runs from the first knots in flight)

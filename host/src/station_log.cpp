@@ -23,6 +23,8 @@ std::string status_words(uint32_t s) {
     if (s & (1u << b)) out += (out.empty() ? "" : " ") + std::string(names[b]);
   for (int i = 0; i < 4; ++i)
     if (s & (1u << (dcu::kFaultLinkShift + i))) out += (out.empty() ? "" : " ") + std::string("link") + char('1' + i);
+  if (s & dcu::kLeased) out += (out.empty() ? "" : " ") + std::string("leased");
+  if (s & dcu::kLapsed) out += (out.empty() ? "" : " ") + std::string("lapsed");
   return out.empty() ? "idle" : out;
 }
 

@@ -39,7 +39,7 @@ local type_names = {
 
 local op_names = {
     [1] = "STATE", [2] = "HOLD", [3] = "RESUME", [4] = "STOP", [5] = "ESTOP", [6] = "CLEAR",
-    [7] = "TURNTABLE", [8] = "BEGIN", [9] = "START", [10] = "RELEASE",
+    [7] = "TURNTABLE", [8] = "BEGIN", [9] = "START", [10] = "RELEASE", [11] = "LEASE",
 }
 
 local result_names = {
@@ -65,9 +65,11 @@ local status_bits = {
     { 13, "session", "a host session is current" },
     { 14, "turntable", "the turntable's controller faulted while commanded" },
     { 15, "turntable_now", "the turntable's controller reports a fault now" },
+    { 20, "leased", "the program runs under a lease" },
+    { 21, "lapsed", "its lease lapsed: stopped at rest, discarded" },
 }
 local STATUS_LINKS_MASK = 0x000F0000
-local STATUS_RESERVED_MASK = 0xFFF00000
+local STATUS_RESERVED_MASK = 0xFFC00000
 
 -- the payload's size for each type: a number, or a function of the size that says whether it is right
 local function knots_size_ok(n) return n >= 12 + 16 and n <= 12 + 16 * MAX_KNOTS and (n - 12) % 16 == 0 end

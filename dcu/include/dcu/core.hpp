@@ -47,10 +47,13 @@ enum Status : uint32_t {
   kFaultTurntable = 1u << 14,  // the turntable's controller reported a fault while it or a program was commanded
   kTurntableFault = 1u << 15,  // the turntable's controller reports a fault now (not latched by itself)
 };
+// bits 20, 21: a streamed program's lease (COMMAND op LEASE: a jog, a program its host must keep renewing)
+constexpr uint32_t kLeased = 1u << 20;   // the program runs under a lease
+constexpr uint32_t kLapsed = 1u << 21;   // its lease lapsed: stopped at rest (not a fault), the program discarded
 constexpr uint32_t kFaultBits = kFaultLatched | kFaultSensor | kFaultStall | kFaultDriver | kFaultWatchdog | kFaultEstop | kFaultTurntable;
 constexpr uint32_t kFaultLinkShift = 16;  // bits 16..19: the links whose fault is latched
 
-enum class Op : uint8_t { state = 1, hold, resume, stop, estop, clear, turntable, begin, start, release };
+enum class Op : uint8_t { state = 1, hold, resume, stop, estop, clear, turntable, begin, start, release, lease };
 enum class Result : uint8_t { ok = 0, state, value, range, fault, program, start, gap, limits, speed, full, op, stale };
 const char* result_name(Result r);
 const char* op_name(Op o);
@@ -89,6 +92,8 @@ struct Config {
   S settle_time = S(1.0);           // a move's end not reached within this of its last knot: the farthest
                                     // rod cannot get there (a stall) [s]
   uint32_t watchdog_steps = 100;    // no accepted frame (host counter unchanged) this many steps: fault
+  S lease_ramp_time = S(0.05);      // a lapsed lease: the clock's rate falls from 1 to 0 over this [s]
+  uint16_t lease_ticks_max = 1000;  // the longest lease one LEASE grants [ticks]
   S turntable_min = S(-3.1), turntable_max = S(3.1);  // turntable angle limits [rad]
   S turntable_velocity = S(0.5), turntable_acceleration = S(1.0);  // profile limits [rad/s, rad/s^2]
 };
@@ -105,7 +110,7 @@ struct Inputs {
 template <class S>
 struct Command {
   Op op = Op::state;
-  uint16_t knot_ticks = 0;          // BEGIN
+  uint16_t knot_ticks = 0;          // BEGIN; LEASE: the lease [ticks]
   uint32_t program = 0;             // BEGIN, START
   S value = 0;                      // TURNTABLE [rad]
 };
@@ -217,12 +222,14 @@ class Core {
   // constants of the configuration, worked out once
   S lo_[kLinks]{}, hi_[kLinks]{};   // the soft limits
   S speed_k_[kLinks]{};             // the slope's integer form to m/s
-  S inv_v_nominal_ = 0, stall_k_ = 0, ramp_ = 0, inv_contour_ = 0, starve_units_ = 0;
+  S inv_v_nominal_ = 0, stall_k_ = 0, ramp_ = 0, inv_contour_ = 0, starve_units_ = 0, lease_ramp_ = 0;
   int32_t slope_n_ = 0, slope_sj_ = 0;
   S held_for_ = 0, settling_for_ = 0;
   // the link watchdog
   uint32_t last_counter_ = 0, counter_age_ = 0;
   bool armed_ = false, releasing_ = false;
+  // the program's lease: ticks left, counted down while it runs
+  uint32_t lease_left_ = 0;
   // the turntable
   bool turntable_set_ = false, turntable_fault_ = false;
   S turntable_target_ = 0, turntable_angle_ = 0;

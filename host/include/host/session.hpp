@@ -95,6 +95,13 @@ class Session {
 
   //! Streams a program's knots (program id, knots from 0, the last ending the move).
   void stream(uint32_t program, const Program& p);
+  //! An open stream (a jog): knots come with append() as the program runs, and none ends a move until
+  //! close_stream(), after which the last one does.
+  void stream_open(uint32_t program, uint16_t knot_ticks);
+  void append(const std::array<double, 4>& knot);
+  void close_stream();
+  //! The knot the DCU's clock is in, as its answers and telemetry tell.
+  uint32_t knots_tail() const { return tail_; }
   //! The knots the DCU has taken so far (its `next`), and whether it refused some (with the result).
   uint32_t knots_taken() const { return acked_; }
   size_t knots_total() const { return knots_.size(); }
@@ -171,6 +178,7 @@ class Session {
   uint16_t knot_ticks_ = 0;
   std::vector<std::array<float, 4>> knots_;
   uint32_t sent_ = 0, acked_ = 0, tail_ = 0;
+  bool open_ = false;  // an open stream: no knot ends the move yet
   double progress_at_ = 0;
   uint32_t rewound_to_ = UINT32_MAX;  // the knot the last full or gap answer sent the stream back to
   double rewound_at_ = -1;

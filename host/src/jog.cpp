@@ -1,0 +1,204 @@
+#include "host/jog.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "tripod/limits.hpp"
+
+namespace host {
+
+using tripod::Lengths;
+using tripod::Pose;
+using tripod::Vec3;
+
+JogPath::JogPath(const tripod::Robot& r, const Lengths& l0, const JogSpec& spec) : r_(r), l0_(l0), spec_(spec) {
+  auto q = tripod::forward_kinematics(r, l0);
+  q0_ = q ? *q : Pose{};
+}
+
+std::optional<Lengths> JogPath::at(double s, double singular_margin) const {
+  const double d = spec_.speed >= 0 ? s : -s;
+  Lengths l = l0_;
+  Pose q = q0_;
+  switch (spec_.kind) {
+    case JogSpec::Kind::rod: {
+      l[spec_.index] += d;
+      auto fk = tripod::forward_kinematics(r_, l);
+      if (!fk) return std::nullopt;
+      q = *fk;
+      break;
+    }
+    case JogSpec::Kind::axis: {
+      Vec3 e = Vec3::Zero();
+      e[spec_.index] = 1;
+      q.p_OM += d * e;
+      l = tripod::inverse_kinematics(r_, q);
+      break;
+    }
+    case JogSpec::Kind::tilt:
+      q.phi += d;
+      l = tripod::inverse_kinematics(r_, q);
+      break;
+  }
+  for (double v : l)
+    if (!std::isfinite(v)) return std::nullopt;
+  if (!tripod::check_limits(r_, q, l).empty()) return std::nullopt;
+  if (tripod::singularity(r_, q).measure < singular_margin * r_.spec.singularity_threshold) return std::nullopt;
+  return l;
+}
+
+JogRun::JogRun(Session& s, const tripod::Robot& r, const Lengths& l0, const JogSpec& spec, uint32_t program, JogOptions o)
+    : s_(s), path_(r, l0, spec), o_(o), program_(program) {
+  const double rate = s.welcome().rate_hz ? s.welcome().rate_hz : 1000;
+  knot_dt_ = 5 / rate;
+  // the reach: the path marched in steps of half a millimetre (half a milliradian) until a limit
+  const double ds = 5e-4;
+  if (!path_.at(0, o_.singular_margin)) {
+    phase_ = Phase::failed;
+    why_ = "the machine is not within every limit where it stands: no jog from here";
+    return;
+  }
+  double sm = 0;
+  while (sm + ds <= o_.reach && path_.at(sm + ds, o_.singular_margin)) sm += ds;
+  s_max_ = sm;
+  // the rods' speeds along the path: the fastest rod's rate per unit of s, at the start
+  double g = 0;
+  if (auto a = path_.at(std::min(ds, sm), o_.singular_margin); a && sm > 0)
+    for (int i = 0; i < 4; ++i) g = std::max(g, std::abs((*a)[i] - l0[i]) / std::min(ds, sm));
+  if (g <= 0) g = 1;
+  v_target_ = std::min(std::abs(spec.speed), 0.95 * o_.rod_speed_max / g);
+  a_ = o_.rod_accel / g;
+  if (s_max_ <= 0) {
+    phase_ = Phase::failed;
+    why_ = "a limit right there: no room to jog that way";
+  }
+}
+
+uint16_t JogRun::lease_ticks(double seconds) const {
+  const double rate = s_.welcome().rate_hz ? s_.welcome().rate_hz : 1000;
+  return uint16_t(std::clamp(std::lround(seconds * rate), 1L, 1000L));
+}
+
+void JogRun::make_knots() {
+  // knots up to `lead` ahead of the DCU's clock; the speed ramps at the rods' acceleration, and falls to
+  // rest at the reach's end
+  const uint32_t lead = uint32_t(std::ceil(o_.lead / knot_dt_));
+  while (made_ < s_.knots_tail() + lead) {
+    double goal = std::min(v_target_, std::sqrt(2 * a_ * std::max(0.0, s_max_ - pos_)));
+    const double v = std::clamp(goal, v_ - a_ * knot_dt_, v_ + a_ * knot_dt_);
+    const double sn = std::min(s_max_, pos_ + std::max(0.0, v) * knot_dt_);
+    if (sn <= pos_ && made_ >= 2) {
+      v_ = 0;
+      break;  // at rest at the end of the reach: the DCU holds the last knot
+    }
+    auto l = path_.at(sn, o_.singular_margin);
+    if (!l) {
+      s_max_ = pos_, v_ = 0;  // (between the reach's samples: stop where the last knot is)
+      break;
+    }
+    s_.append(*l);
+    pos_ = sn, v_ = std::max(0.0, v);
+    ++made_;
+  }
+}
+
+void JogRun::confirm() { want_lease_ = true; }
+
+void JogRun::release() {
+  if (released_) return;
+  released_ = true;
+  if (phase_ == Phase::begin) {
+    phase_ = Phase::done;
+    return;
+  }
+  // a lease of one tick: the DCU's clock comes to rest over its lease ramp, and the program is discarded
+  cmd_ = s_.command(dcu::Op::lease, program_, lease_ticks(0));
+  phase_ = Phase::ending;
+}
+
+JogRun::Phase JogRun::step(double now) {
+  (void)now;
+  if (phase_ == Phase::done || phase_ == Phase::failed) return phase_;
+  if (s_.state() != Session::State::ready) {
+    phase_ = Phase::failed;
+    why_ = s_.why();
+    return phase_;
+  }
+  const auto& tl = s_.latest();
+  if (started_ && tl && (tl->status & dcu::kFaultLatched)) {
+    fault_status_ = tl->status;
+    phase_ = Phase::failed;
+    why_ = "the DCU faulted";
+    return phase_;
+  }
+  switch (phase_) {
+    case Phase::begin:
+      if (!begun_) {
+        cmd_ = s_.command(dcu::Op::begin, program_, 5);
+        begun_ = true;
+      } else if (const Reply* r = s_.reply(cmd_)) {
+        if (r->result() != dcu::Result::ok) {
+          phase_ = Phase::failed;
+          why_ = std::string("the DCU refused BEGIN: ") + dcu::result_name(r->result());
+          break;
+        }
+        s_.stream_open(program_, 5);
+        make_knots();
+        phase_ = Phase::starting;
+      }
+      break;
+    case Phase::starting:
+      if (auto bad = s_.knots_refused()) {
+        phase_ = Phase::failed;
+        why_ = std::string("the DCU refused the jog's knots: ") + dcu::result_name(*bad);
+        break;
+      }
+      if (!lease_cmd_ && s_.knots_taken() >= 2) {
+        lease_cmd_ = s_.command(dcu::Op::lease, program_, lease_ticks(o_.lease));
+        cmd_ = s_.command(dcu::Op::start, program_);
+      } else if (lease_cmd_ && s_.reply(cmd_)) {
+        const Reply* lr = s_.reply(lease_cmd_);
+        const Reply* sr = s_.reply(cmd_);
+        if (!lr || lr->result() != dcu::Result::ok || sr->result() != dcu::Result::ok) {
+          phase_ = Phase::failed;
+          why_ = std::string("the DCU refused the jog's ") + (lr && lr->result() != dcu::Result::ok ? "LEASE: " + std::string(dcu::result_name(lr->result()))
+                                                                                                : "START: " + std::string(dcu::result_name(sr->result())));
+          break;
+        }
+        started_ = true;
+        start_tick_ = sr->ack.tick, lease_tick_ = lr->ack.tick;
+        phase_ = Phase::running;
+      }
+      make_knots();
+      break;
+    case Phase::running:
+      if (auto bad = s_.knots_refused()) {
+        phase_ = Phase::failed;
+        why_ = std::string("the DCU refused the jog's knots: ") + dcu::result_name(*bad);
+        break;
+      }
+      // renewed on the client's word, one LEASE at a time
+      if (const Reply* lr = s_.reply(lease_cmd_); lr && lr->result() == dcu::Result::ok) lease_tick_ = std::max(lease_tick_, lr->ack.tick);
+      if (want_lease_ && s_.reply(lease_cmd_)) {
+        lease_cmd_ = s_.command(dcu::Op::lease, program_, lease_ticks(o_.lease));
+        want_lease_ = false;
+      }
+      if (const Reply* lr = s_.reply(lease_cmd_); lr && lr->result() != dcu::Result::ok) {
+        phase_ = Phase::ending;  // lapsed already: the program is stopping or gone
+        break;
+      }
+      if (tl && tl->seq > 0 && (tl->status & dcu::kLapsed)) {
+        phase_ = Phase::ending;
+        break;
+      }
+      make_knots();
+      break;
+    case Phase::ending:
+      if (tl && !(tl->status & dcu::kRunning) && (!released_ || s_.reply(cmd_))) phase_ = Phase::done;
+      break;
+    default: break;
+  }
+  return phase_;
+}
+
+}  // namespace host
