@@ -570,6 +570,12 @@ TEST(Control, CtrlCIsAControlledStopAndTheReportShowsTheTelemetry) {
   EXPECT_FALSE(j["completed"].get<bool>());
   EXPECT_TRUE(j["interrupted"].get<bool>());
   EXPECT_TRUE(j["fault"].is_null());
+  // not a final error: where the rods stopped and what was still to go
+  EXPECT_TRUE(j["final_error"].is_null());
+  ASSERT_TRUE(j["stopped_at"].is_object()) << j.dump();
+  EXPECT_GT(j["distance_to_go"].get<double>(), 0.01);
+  EXPECT_EQ(j["telemetry"]["expected"].get<int>(), j["telemetry"]["received"].get<int>() + j["telemetry"]["recovered"].get<int>() +
+                                                        j["telemetry"]["lost"].get<int>());
   // the unit decelerated along the path and stands: no program, no fault, released (no watchdog trip)
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const Result st = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
@@ -586,6 +592,7 @@ TEST(Control, CtrlCIsAControlledStopAndTheReportShowsTheTelemetry) {
   EXPECT_GT(page.size(), 100000u);
   EXPECT_NE(page.find("measured (telemetry)"), std::string::npos);
   EXPECT_NE(page.find("tripod run"), std::string::npos);
+  EXPECT_NE(page.find("--report"), std::string::npos) << "the page's command line is not the whole one";
   const json dj = sim.stop();
   EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
   EXPECT_FALSE(dj["safe_state"].get<bool>());

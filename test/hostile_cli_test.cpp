@@ -115,7 +115,8 @@ Outcome spawn(const std::vector<std::string>& args, double limit_s) {
 const std::set<std::string> kNullable = {"T", "least_T", "mu", "phi", "at_phi", "analysed_T", "OA_alternative", "OK",
                                          "OK_alternative", "safe_state_after_last_frame_s", "final_error", "fault",
                                          "t_safe", "time_to_safe_state", "t_stopped", "t_driven", "t_done",
-                                         "time_driven_to_safe_state", "stack_bytes", "sitl_max_difference_m", "closed_loop"};
+                                         "time_driven_to_safe_state", "stack_bytes", "sitl_max_difference_m", "closed_loop",
+                                         "distance_to_go", "stopped_at"};
 
 // the first null at a key not in kNullable, as its path; empty when there is none
 std::string bad_null(const json& j, const std::string& path = "") {
@@ -297,6 +298,14 @@ TEST(Hostile, EveryCommandsOptions) {
       {"pil", {{"--to", P}, {"--T", "8"}, {"--payload", "5"}, {"--qemu", "/nonexistent/qemu-system-arm"}}, true, 4, 1},
       {"report", {{"--from", demo}, {"--out", dir() + "/page.html"}}},
       {"demo", {{"--out", dir() + "/demo2"}}, false, 60},
+      // the station (no DCU there: it waits, then exit 3) and its clients (no station: exit 3)
+      {"station", {{"--dcu", "udp://127.0.0.1:9"}, {"--key", key}, {"--listen", "http://127.0.0.1:0"}, {"--log", dir()}, {"--exit-after", "1"}}, true, 4},
+      {"move", {{"--to", P}, {"--law", "line-cubic"}, {"--T", "8"}, {"--payload", "5"}, {"--yes", ""}}},
+      {"jog", {{"--rod", "1"}, {"--speed", "0.5"}, {"--for", "1"}}},
+      {"status", {}},
+      {"hold", {}},
+      {"teach", {{"--station", "http://127.0.0.1:9"}}},
+      {"log show", {{"--move", "1"}}},
   };
   std::mt19937_64 rng(20261215);
   for (const Command& c : commands) {

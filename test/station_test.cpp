@@ -687,3 +687,101 @@ TEST(Station, JogsStopAtTheEdgeOfTheirReachWithinEveryLimit) {
   EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
   EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
 }
+
+TEST(Station, AProgramRunsItsStepsInTurnAndIsHeldAndStoppedLikeAMove) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 4");
+  StationProc st(d, sim.url, k);
+  Result r = tripod(d, "--json teach start");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json home = r.j()["lengths"];
+  std::ofstream(d / "prog.yaml") << "steps:\n  - to: [0.1, 1.4, 0.2]\n    dwell: 0.5\n  - to: [-0.2, 1.2, 0.6]\n    law: line-cubic\n  - point: start\n";
+  r = tripod(d, "--json program " + d / "prog.yaml", 120);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_EQ(r.j()["outcome"], "completed");
+  EXPECT_EQ(r.j()["steps_done"].get<int>(), 3);
+  ASSERT_EQ(r.j()["moves"].size(), 3u);
+  const json s = st.get("status").j();
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(s["lengths"][i].get<double>(), home[i].get<double>(), 1e-3);
+  // the second move was the line law asked for, and each ran to completion
+  for (int m : {1, 2, 3}) EXPECT_EQ(st.get("moves/" + std::to_string(m)).j()["outcome"], "completed") << m;
+  EXPECT_EQ(st.get("moves/2").j()["law"], "line-cubic");
+  // a step that cannot be taken ends the program there, the steps before it done
+  std::ofstream(d / "bad.yaml") << "steps:\n  - to: [0.1, 1.4, 0.2]\n  - to: [3, 3, 3]\n  - point: start\n";
+  r = tripod(d, "--json program " + d / "bad.yaml", 120);
+  EXPECT_EQ(r.code, 2) << r.err << r.out;
+  EXPECT_EQ(r.j()["outcome"], "refused");
+  EXPECT_EQ(r.j()["steps_done"].get<int>(), 1);
+  EXPECT_NE(r.j()["why"].get<std::string>().find("step 2"), std::string::npos) << r.out;
+  // a step with a mistyped field is refused before anything moves
+  std::ofstream(d / "typo.yaml") << "steps:\n  - point: start\n  - to: [0.1, 1.4, 0.2]\n    dwel: 1\n";
+  r = tripod(d, "program " + d / "typo.yaml");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("did you mean 'dwell'"), std::string::npos) << r.err;
+  EXPECT_TRUE(st.get("status").j()["move"].is_null());
+  // held mid-move and resumed: it completes; stopped: it ends there (exit 5). From the start, so that
+  // its first step is a move of some length
+  ASSERT_EQ(tripod(d, "move --point start --yes", 60).code, 0);
+  const pid_t runner = spawn({kTripod, "--json", "program", d / "prog.yaml"}, d / "pg.out", d / "pg.err");
+  status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.3; }, 20);
+  ASSERT_EQ(tripod(d, "hold").code, 0);
+  status_until(st, [](const json& j) { return j["state"]["word"] == "held"; }, 5);
+  EXPECT_EQ(st.get("status").j()["program"]["phase"], "moving");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(tripod(d, "resume").code, 0);
+  status_until(st, [](const json& j) { return j["program"].is_object() && j["program"]["step"].get<int>() == 2 && j["move"].is_object(); }, 20);
+  ASSERT_EQ(tripod(d, "stop").code, 0);
+  EXPECT_EQ(wait_for(runner, 30), 5) << slurp(d / "pg.err");
+  // held between its moves: the dwell waits; a program that is held is said so
+  std::ofstream(d / "dwell.yaml") << "steps:\n  - point: start\n    dwell: 4\n  - to: [0.1, 1.4, 0.2]\n";
+  const pid_t dweller = spawn({kTripod, "--json", "program", d / "dwell.yaml"}, d / "dw.out", d / "dw.err");
+  status_until(st, [](const json& j) { return j["program"].is_object() && j["program"]["phase"] == "dwelling"; }, 20);
+  ASSERT_EQ(tripod(d, "hold").code, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // more than its 4 s of dwell at speed 4
+  const json held = st.get("status").j();
+  EXPECT_EQ(held["state"]["word"], "held") << held.dump();
+  EXPECT_EQ(held["program"]["step"].get<int>(), 2);
+  EXPECT_TRUE(held["move"].is_null()) << "the dwell ran on while held";
+  ASSERT_EQ(tripod(d, "resume").code, 0);
+  EXPECT_EQ(wait_for(dweller, 60), 0) << slurp(d / "dw.err");
+  EXPECT_EQ(json::parse(slurp(d / "dw.out"))["outcome"], "completed");
+  const json pg = json::parse(slurp(d / "pg.out"));
+  EXPECT_EQ(pg["outcome"], "stopped");
+  EXPECT_EQ(pg["steps_done"].get<int>(), 1);
+  EXPECT_EQ(st.get("status").j()["state"]["word"], "ready");
+  EXPECT_EQ(st.stop(), 0);
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+}
+
+TEST(Station, TheFirmwareInQemuIsHeldResumedAndJoggedThroughTheStation) {
+  // the main path on the DCU's own firmware, its host link a pseudo-terminal as a board's serial line
+  // would be, at pil --pty's default pace (0.1 of real time)
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim fw(d, "pil --pty " + d / "fw.pty" + " --key " + k, "fw");
+  StationProc st(d, fw.url, k);
+  const pid_t mover = spawn({kTripod, "--json", "move", "--to", "-0.1,1.3,0.5", "--T", "3.5", "--yes"}, d / "mv.out", d / "mv.err");
+  status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.3; }, 120);
+  ASSERT_EQ(tripod(d, "hold").code, 0);
+  status_until(st, [](const json& j) { return j["state"]["word"] == "held"; }, 30);
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // (0.3 s of the firmware's time)
+  EXPECT_EQ(st.get("status").j()["state"]["word"], "held");
+  ASSERT_EQ(tripod(d, "resume").code, 0);
+  EXPECT_EQ(wait_for(mover, 180), 0) << slurp(d / "mv.err");
+  const json mv = json::parse(slurp(d / "mv.out"))["move"];
+  EXPECT_EQ(mv["outcome"], "completed");
+  EXPECT_LT(mv["final_error"].get<double>(), 0.5e-3);
+  EXPECT_EQ(mv["telemetry"]["lost"].get<int>(), 0);
+  // a jog, under the firmware's lease
+  const Result r = tripod(d, "--json jog --rod 2 --speed 0.5 --for 4", 60);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_EQ(r.j()["outcome"], "released");
+  EXPECT_GT(r.j()["travelled"].get<double>(), 0.002);
+  EXPECT_EQ(st.stop(), 0) << slurp(d / "station.err");
+  const json fj = fw.stop();
+  EXPECT_EQ(fj["commands_outside_limits"].get<int>(), 0);
+}

@@ -18,6 +18,7 @@ struct Globals {
   std::string config = std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml";
   bool json = false;
   bool no_hinge_limits = false;
+  std::string command_line;  //!< the whole command line as given (for reports: it reproduces them)
 };
 
 // the robot file, validated, with --no-hinge-limits applied

@@ -533,7 +533,11 @@ int run_run(const Globals& g, const RunArgs& a) {
               max_gap * 1e3, watchdog_wall * 1e3, unsigned(wl.watchdog_ticks), unsigned(wl.rate_hz), dcu_speed,
               realtime ? "" : " (tripod run --realtime)");
   json j{{"completed", completed},
-         {"final_error", final_error >= 0 ? json(final_error) : json(nullptr)},
+         {"final_error", completed && final_error >= 0 ? json(final_error) : json(nullptr)},
+         {"distance_to_go", !completed && final_error >= 0 ? json(final_error) : json(nullptr)},
+         {"stopped_at", !completed && !records.empty() ? json{{"x", records.back().actual.x()}, {"y", records.back().actual.y()},
+                                                              {"z", records.back().actual.z()}, {"phi", records.back().phi}}
+                                                        : json(nullptr)},
          {"contour_max", cmax},
          {"contour_rms", crms},
          {"telemetry", {{"expected", run.expected()}, {"received", run.received()}, {"recovered", run.recovered()}, {"lost", lost.size()}, {"lost_samples", lost_j}}},
@@ -570,7 +574,15 @@ int run_run(const Globals& g, const RunArgs& a) {
     t += fmt("  the target is outside the service area: planned to the nearest reachable point (%.4f, %.4f, %.4f) m (--nearest)\n",
              p->qk.p_OM.x(), p->qk.p_OM.y(), p->qk.p_OM.z());
   if (!completed && !why.empty()) t += "  " + why + (fs && !starved ? " (" + fault_name(fs) + ")" : "") + "\n";
-  t += fmt("  contour error max %.3f mm, RMS %.3f mm; final error %.3f mm\n", cmax * 1e3, crms * 1e3, final_error * 1e3);
+  if (completed) {
+    t += fmt("  contour error max %.3f mm, RMS %.3f mm; final error %.3f mm\n", cmax * 1e3, crms * 1e3, final_error * 1e3);
+  } else {
+    // not a final error: where the rods stopped, and what was still to go
+    t += fmt("  contour error max %.3f mm, RMS %.3f mm\n", cmax * 1e3, crms * 1e3);
+    if (!records.empty())
+      t += fmt("  the rods stopped at (%.4f, %.4f, %.4f) m, tilt %.4f rad, %.1f mm from the target\n", records.back().actual.x(),
+               records.back().actual.y(), records.back().actual.z(), records.back().phi, final_error * 1e3);
+  }
   t += fmt("  telemetry: %u expected, %u received, %u recovered, %zu lost\n", run.expected(), run.received(), run.recovered(), lost.size());
   if (c.s->pace_short())
     t += fmt("  the DCU's clock kept %.3g of the wall clock's, not the %g its WELCOME announced (an emulator short of processor, or a board's clock set up wrong)\n",
@@ -578,7 +590,7 @@ int run_run(const Globals& g, const RunArgs& a) {
   if (!a.report.empty() && !records.empty()) {
     ReportParts rp;
     rp.title = fmt("tripod run: %s on the DCU", law_name(p->law));
-    rp.source = "tripod run --dcu " + a.link.dcu + " --to " + a.to + " --law " + a.law;
+    rp.source = g.command_line;
     rp.laws.emplace_back(std::string(law_name(p->law)) + " (program)", io::trajectory_table(*rx, p->trajectory, o.payload, 0.01));
     rp.laws.emplace_back("measured (telemetry)", measured_table(records));
     rp.closed_loop = closed_loop_table(records);

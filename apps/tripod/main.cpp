@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
   Globals g;
   CLI::App app{"tripod: plan, simulate and control a parallel manipulator-tripod"};
   app.set_help_all_flag("--help-all", "all commands' help");
+  app.set_version_flag("--version", std::string("tripod ") + TRIPOD_VERSION);
   app.require_subcommand(1);
   app.add_option("--config", g.config, "robot file (YAML)")->capture_default_str();
   app.add_flag("--json", g.json, "print exactly one JSON object on stdout");
@@ -322,12 +323,77 @@ int main(int argc, char** argv) {
   c_log->add_option("--move", log_move, "one move of the log");
   c_log->add_option("--csv", log_csv, "export: the telemetry CSV to write");
 
+  // the whole command line, quoted where a word needs it: what a report says reproduces it
+  g.command_line = "tripod";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_=.,:/+@%") == std::string::npos;
+    g.command_line += " " + (plain ? a : "'" + a + "'");
+  }
+
   try {
+    // an unknown command is an error, with --help or not; an unknown option is named with its near miss
+    {
+      auto nearest = [](const std::string& w, const std::vector<std::string>& names) {
+        std::string best;
+        size_t bd = 99;
+        for (const auto& n : names) {
+          std::vector<size_t> d(n.size() + 1);
+          for (size_t j = 0; j <= n.size(); ++j) d[j] = j;
+          for (size_t i = 1; i <= w.size(); ++i) {
+            size_t prev = d[0];
+            d[0] = i;
+            for (size_t j = 1; j <= n.size(); ++j) {
+              const size_t cur = d[j];
+              d[j] = std::min({d[j] + 1, d[j - 1] + 1, prev + (w[i - 1] == n[j - 1] ? 0 : 1)});
+              prev = cur;
+            }
+          }
+          if (d[n.size()] < bd) bd = d[n.size()], best = n;
+        }
+        return bd <= std::max<size_t>(2, w.size() / 3) ? best : std::string();
+      };
+      int i = 1;
+      while (i < argc && argv[i][0] == '-') i += std::string(argv[i]) == "--config" ? 2 : 1;
+      if (i < argc) {
+        const std::string cmd = argv[i];
+        CLI::App* sc = nullptr;
+        std::vector<std::string> names;
+        for (CLI::App* s : app.get_subcommands({})) {
+          names.push_back(s->get_name());
+          if (s->get_name() == cmd) sc = s;
+        }
+        if (!sc) {
+          const std::string n = nearest(cmd, names);
+          throw UsageError("unknown command '" + cmd + "'" + (n.empty() ? std::string() : " (did you mean '" + n + "'?)") + "; tripod --help lists them");
+        }
+        std::vector<std::string> opts;
+        for (const CLI::Option* o : sc->get_options())
+          for (const auto& l : o->get_lnames()) opts.push_back("--" + l);
+        for (const CLI::Option* o : app.get_options())
+          for (const auto& l : o->get_lnames()) opts.push_back("--" + l);
+        for (int k = i + 1; k < argc; ++k) {
+          std::string a = argv[k];
+          if (a.size() <= 2 || a.rfind("--", 0) != 0) continue;
+          a = a.substr(0, a.find('='));
+          if (std::find(opts.begin(), opts.end(), a) != opts.end()) continue;
+          // (a value of the option before it, such as a negative number, is not an option)
+          if (k > i + 1) {
+            const CLI::Option* before = sc->get_option_no_throw(std::string(argv[k - 1]).substr(0, std::string(argv[k - 1]).find('=')));
+            if (before && before->get_type_size_max() > 0 && std::string(argv[k - 1]).find('=') == std::string::npos) continue;
+          }
+          const std::string n = nearest(a, opts);
+          throw UsageError(cmd + ": unknown option " + a + (n.empty() ? std::string() : " (did you mean " + n + "?)"));
+        }
+      }
+    }
     try {
       app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
       return app.exit(e);
     } catch (const CLI::CallForAllHelp& e) {
+      return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
       return app.exit(e);
     } catch (const CLI::ParseError& e) {
       throw UsageError(e.what());
@@ -538,7 +604,7 @@ int main(int argc, char** argv) {
       if (!pl_report.empty()) {
         ReportParts rp;
         rp.title = fmt("tripod plan: %s to %s m", law_name(p->law), vec(Vec3(to[0], to[1], to[2])).c_str());
-        rp.source = "tripod plan --from " + pl_from + " --to " + pl_to + " --law " + pl_law;
+        rp.source = g.command_line;
         rp.laws.emplace_back(law_name(p->law), io::trajectory_table(r, p->trajectory, o.payload, o.dt));
         rp.plans = json::array({plan_json(*p)});
         rp.text = plan_text(*p);
@@ -691,7 +757,7 @@ int main(int argc, char** argv) {
       if (!si_report.empty()) {
         ReportParts rp;
         rp.title = fmt("tripod simulate: %s, %s", law_name(p->law), so.contour ? "contour control" : "independent loops");
-        rp.source = "tripod simulate --from " + si_from + " --to " + si_to + " --law " + si_law;
+        rp.source = g.command_line;
         rp.laws.emplace_back(std::string(law_name(p->law)) + " (program)", io::trajectory_table(*rx, p->trajectory, so.payload, 0.01));
         if (!res->records.empty()) {
           rp.laws.emplace_back("measured", measured_table(res->records));

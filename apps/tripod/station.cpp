@@ -174,7 +174,7 @@ std::string fault_names(uint32_t s) {
   return n.empty() ? "fault" : n;
 }
 
-Words words_of(bool link_ready, const std::string& link_why, uint32_t s, bool moving, bool jogging) {
+Words words_of(bool link_ready, const std::string& link_why, uint32_t s, bool moving, bool jogging, bool program_held = false) {
   if (!link_ready)
     return {"lost", "the station has no session with the DCU" + (link_why.empty() ? std::string() : " (" + link_why + ")"),
             "check the DCU's power and its link; the station connects again by itself every second"};
@@ -187,6 +187,7 @@ Words words_of(bool link_ready, const std::string& link_why, uint32_t s, bool mo
   }
   if (s & dcu::kStopping) return {"stopping", "a stop is bringing the move to rest along its path; the move is then discarded", "wait: the unit is ready once at rest"};
   if (s & dcu::kHolding) return {"held", "the move is held at rest on its path (no fault)", "tripod resume continues it; tripod stop discards it"};
+  if (program_held) return {"held", "the program is held between its moves (no fault)", "tripod resume continues it; tripod stop ends it"};
   if (jogging) return {"jogging", "a jog runs while its client keeps confirming it", "release the jog (or let it lapse): it comes to rest within 200 ms"};
   if (moving || (s & dcu::kRunning))
     return {"moving", "a move is running", "tripod hold pauses it, tripod stop ends it at rest, tripod estop latches the safe state"};
@@ -356,6 +357,20 @@ struct ActiveJog {
   bool released = false;
 };
 
+// a program: steps (a move's fields and a dwell) run one after another, each planned from the measured
+// state when its turn comes
+struct ActiveProgram {
+  int number = 0;
+  std::string client;
+  std::vector<json> steps;
+  size_t at = 0;                // the step running or dwelling
+  bool dwelling = false, held = false, stop_asked = false;
+  uint64_t dwell_until = 0;     // the DCU's tick the dwell ends at
+  uint64_t dwell_left = 0;      // while held: the dwell's ticks left
+  std::vector<int> moves;       // the moves it ran
+  int move_now = 0;
+};
+
 struct ClientSeen {
   double last = 0;
   uint64_t requests = 0;
@@ -391,6 +406,10 @@ class Station {
   Answer points();
   Answer move_info(int n);
   void finish_move();
+  Answer program(const json& b, const std::string& client);
+  Answer program_info();
+  void step_program();
+  void end_program(const std::string& outcome, const std::string& why);
   Answer jog(const json& b, const std::string& client);
   Answer jog_alive(const json& b, bool end);
   void finish_jog();
@@ -422,8 +441,12 @@ class Station {
   std::map<std::string, Preview> previews_;
   std::deque<std::string> preview_order_;
   int next_preview_ = 0, next_move_ = 0;
+  bool in_program_ = false;  // the program's own preview and go
   std::unique_ptr<ActiveMove> move_;
   std::unique_ptr<ActiveJog> jog_;
+  std::unique_ptr<ActiveProgram> program_;
+  json last_program_;
+  int next_program_ = 0;
   std::map<int, json> moves_;
   std::map<std::string, ClientSeen> clients_;
   // link quality: fresh samples, resent ones, the first seen and the latest
@@ -504,6 +527,7 @@ void Station::pass() {
       jog_->run->step(now);
       finish_jog();
     }
+    if (program_) end_program("lost", "the link to the DCU was lost");
     if (d_ && d_->has_session() && link_why_.empty()) {
       link_why_ = d_->session().why();
       event("link", json{{"state", "lost"}, {"why", link_why_}});
@@ -526,6 +550,7 @@ void Station::pass() {
     const auto ph = jog_->run->step(host::steady_now());
     if (ph == host::JogRun::Phase::done || ph == host::JogRun::Phase::failed) finish_jog();
   }
+  if (program_) step_program();
   // state changes and faults, as the telemetry shows them
   if (s.latest()) {
     const uint32_t st = s.latest()->status;
@@ -671,6 +696,7 @@ Answer Station::preview(const json& b) {
   bool_field(b, "go");
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + "): tripod stop it first, or hold it");
   if (jog_) throw Refused(409, "state", "a jog is running: let it go first");
+  if (program_ && !in_program_) throw Refused(409, "state", "program " + std::to_string(program_->number) + " is running: tripod stop ends it");
   // the target
   Vec3 target = Vec3::Zero();
   std::string kind = "move";
@@ -776,6 +802,7 @@ Answer Station::go(const json& b, const std::string& client) {
   if (!pv.feasible) throw Refused(422, "infeasible", "the preview is not feasible: " + (pv.j["reasons"].empty() ? std::string("see its reasons") : pv.j["reasons"][0].get<std::string>()));
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + ")");
   if (jog_) throw Refused(409, "state", "a jog is running: let it go first");
+  if (program_ && !in_program_) throw Refused(409, "state", "program " + std::to_string(program_->number) + " is running: tripod stop ends it");
   if (!d_ || !d_->ready()) throw Refused(503, "link", "no session with the DCU");
   auto& s = d_->session();
   if (status_word() & dcu::kFaultLatched)
@@ -817,6 +844,21 @@ Answer Station::verb(const std::string& v, const std::string& client) {
     event(v, json{{"client", client}, {"jog", jog_->number}});
     return {200, json{{"api", kStationApi}, {"command", v}, {"result", "ok"}, {"jog", jog_->number}, {"note", "the jog comes to rest"}}};
   }
+  if (program_ && op == dcu::Op::stop) program_->stop_asked = true;
+  if (program_ && !move_ && (op == dcu::Op::hold || op == dcu::Op::resume || op == dcu::Op::stop)) {
+    // between its moves (dwelling): the dwell is held, resumed, or the program ended
+    auto& pg = *program_;
+    const uint64_t now_tick = s.latest() ? s.latest()->tick : 0;
+    if (op == dcu::Op::hold && !pg.held) pg.held = true, pg.dwell_left = pg.dwell_until > now_tick ? pg.dwell_until - now_tick : 0;
+    else if (op == dcu::Op::resume) {
+      if (!pg.held) throw Refused(409, "state", "nothing is held: nothing to resume");
+      pg.held = false, pg.dwell_until = now_tick + pg.dwell_left;
+    } else if (op == dcu::Op::stop) {
+      end_program("stopped", "stopped by " + client);
+    }
+    event(v, json{{"client", client}, {"program", pg.number}});
+    return {200, json{{"api", kStationApi}, {"command", v}, {"result", "ok"}, {"program", pg.number}}};
+  }
   if (op == dcu::Op::stop && move_) {
     // the move's own stop: to rest, then the program discarded; the move ends "stopped"
     move_->stopped_by = client;
@@ -831,6 +873,8 @@ Answer Station::verb(const std::string& v, const std::string& client) {
   if (r->type == w::kAck && r->ack.tick >= ack_tick_) ack_tick_ = r->ack.tick, ack_status_ = r->ack.status;
   json j{{"api", kStationApi}, {"command", v}, {"result", dcu::result_name(res)}, {"status", r->ack.status}, {"words", host::status_words(r->ack.status)}};
   event(v, json{{"client", client}, {"result", dcu::result_name(res)}});
+  if (program_ && op == dcu::Op::hold && res == dcu::Result::ok) program_->held = true;
+  if (program_ && op == dcu::Op::resume && res == dcu::Result::ok) program_->held = false;
   if (op == dcu::Op::hold && res == dcu::Result::state) {
     // holding is never refused: with nothing running there is nothing to hold
     j["result"] = "ok";
@@ -843,6 +887,121 @@ Answer Station::verb(const std::string& v, const std::string& client) {
   return {200, j};
 }
 
+Answer Station::program(const json& b, const std::string& client) {
+  only_fields(b, {"steps"});
+  if (!b.contains("steps") || !b["steps"].is_array() || b["steps"].empty() || b["steps"].size() > 1000)
+    throw Refused(400, "value", "steps: a list of 1 to 1000 steps");
+  if (move_ || jog_ || program_) throw Refused(409, "state", "a move, a jog or a program is running");
+  if (status_word() & dcu::kFaultLatched) throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(status_word()) + "): tripod clear, once the cause is gone");
+  // every step checked before any runs: its fields, its values, its taught point
+  const auto pts = load_points(a_.points);
+  std::vector<json> steps;
+  for (size_t k = 0; k < b["steps"].size(); ++k) {
+    const json& st = b["steps"][k];
+    const std::string at = fmt("step %zu: ", k + 1);
+    try {
+      if (!st.is_object()) throw Refused(400, "value", "a step is an object");
+      only_fields(st, {"to", "lengths", "point", "yaw", "law", "T", "payload", "hold_forces", "hold_fraction", "phi_law", "mu", "nearest", "dwell"});
+      if (int(st.contains("to")) + int(st.contains("lengths")) + int(st.contains("point")) != 1)
+        throw Refused(400, "value", "give exactly one of to, lengths and point");
+      if (st.contains("to")) list_field(st, "to", 3, kMaxMetres);
+      if (st.contains("lengths")) list_field(st, "lengths", 4, kMaxMetres);
+      if (st.contains("point") && !pts.count(point_name(st, "point"))) throw Refused(404, "point", "no taught point '" + st["point"].get<std::string>() + "'");
+      if (st.contains("dwell")) number_field(st, "dwell", 0, 3600);
+      if (st.contains("law")) {
+        Law l;
+        if (!parse_law(string_field(st, "law"), l)) throw Refused(400, "value", "law: link-sine, line-cubic, line-soft or fastest");
+      }
+      if (st.contains("T") && !(st["T"].is_string() && st["T"] == "auto")) number_field(st, "T", kMinDuration, kMaxDuration);
+      if (st.contains("payload")) number_field(st, "payload", 0, 1e6);
+      if (st.contains("yaw")) number_field(st, "yaw", -3.1, 3.1);
+    } catch (const Refused& e) {
+      throw Refused(e.code, e.word, at + e.what());
+    }
+    steps.push_back(st);
+  }
+  auto pg = std::make_unique<ActiveProgram>();
+  pg->number = ++next_program_;
+  pg->client = client;
+  pg->steps = std::move(steps);
+  pg->dwelling = true;  // (a dwell of none before the first step)
+  pg->dwell_until = 0;
+  event("program", json{{"program", pg->number}, {"steps", pg->steps.size()}, {"client", client}});
+  program_ = std::move(pg);
+  return {200, json{{"api", kStationApi}, {"program", program_->number}, {"steps", program_->steps.size()}, {"started", true}}};
+}
+
+Answer Station::program_info() {
+  if (!program_) {
+    if (last_program_.is_null()) throw Refused(404, "program", "no program has run");
+    return {200, last_program_};
+  }
+  const auto& pg = *program_;
+  return {200, json{{"api", kStationApi}, {"program", pg.number}, {"ended", false}, {"step", pg.at + 1}, {"steps", pg.steps.size()},
+                    {"phase", move_ ? "moving" : pg.held ? "held" : "dwelling"}, {"held", pg.held}, {"moves", pg.moves}}};
+}
+
+void Station::end_program(const std::string& outcome, const std::string& why) {
+  auto& pg = *program_;
+  last_program_ = json{{"api", kStationApi}, {"program", pg.number}, {"ended", true}, {"outcome", outcome}, {"steps", pg.steps.size()},
+                       {"steps_done", outcome == "completed" ? pg.steps.size() : pg.at}, {"moves", pg.moves}};
+  if (!why.empty()) last_program_["why"] = why;
+  event("program", json{{"program", pg.number}, {"outcome", outcome}});
+  program_.reset();
+}
+
+void Station::step_program() {
+  auto& pg = *program_;
+  if (move_) return;  // its move runs
+  if (pg.move_now) {
+    // the step's move has ended: on, or the program ends with it
+    const json& m = moves_[pg.move_now];
+    pg.move_now = 0;
+    const std::string o = m.value("outcome", std::string("?"));
+    if (o != "completed") {
+      end_program(o == "stopped" || pg.stop_asked ? "stopped" : o, m.value("why", std::string("move ") + std::to_string(m.value("move", 0)) + " " + o));
+      return;
+    }
+    const double rate = d_->session().welcome().rate_hz ? d_->session().welcome().rate_hz : 1000;
+    const uint64_t now_tick = d_->session().latest() ? d_->session().latest()->tick : 0;
+    pg.dwelling = true;
+    pg.dwell_until = now_tick + uint64_t(pg.steps[pg.at].value("dwell", 0.0) * rate);
+    ++pg.at;
+    if (pg.at >= pg.steps.size() && pg.steps.back().value("dwell", 0.0) == 0) {
+      end_program("completed", "");
+      return;
+    }
+  }
+  if (pg.held) return;
+  const uint64_t now_tick = d_->session().latest() ? d_->session().latest()->tick : 0;
+  if (pg.dwelling && now_tick < pg.dwell_until) return;
+  pg.dwelling = false;
+  if (pg.at >= pg.steps.size()) {
+    end_program("completed", "");
+    return;
+  }
+  // the next step: planned from where the machine stands, and run if feasible
+  json body = pg.steps[pg.at];
+  body.erase("dwell");
+  body["go"] = true;
+  in_program_ = true;
+  try {
+    Answer a = preview(body);
+    if (!a.body.value("feasible", false)) {
+      in_program_ = false;
+      end_program("refused", fmt("step %zu is not feasible: ", pg.at + 1) + (a.body["reasons"].empty() ? std::string("?") : a.body["reasons"][0].get<std::string>()));
+      return;
+    }
+    Answer g = go(json{{"preview", a.body["preview"]}}, "program " + std::to_string(pg.number));
+    in_program_ = false;
+    pg.move_now = g.body["move"].get<int>();
+    pg.moves.push_back(pg.move_now);
+  } catch (const Refused& e) {
+    in_program_ = false;
+    end_program("refused", fmt("step %zu: ", pg.at + 1) + e.what());
+  }
+}
+
 Answer Station::jog(const json& b, const std::string& client) {
   only_fields(b, {"rod", "axis", "tilt", "speed", "payload"});
   const int given = int(b.contains("rod")) + int(b.contains("axis")) + int(b.contains("tilt"));
@@ -851,6 +1010,7 @@ Answer Station::jog(const json& b, const std::string& client) {
   const double payload = b.contains("payload") ? number_field(b, "payload", 0, 1e6) : 0.0;
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + ")");
   if (jog_) throw Refused(409, "state", "a jog is running (" + jog_->what + ", by " + jog_->client + ")");
+  if (program_) throw Refused(409, "state", "program " + std::to_string(program_->number) + " is running");
   std::string err;
   const w::StateMsg* st = state_now(err);
   if (!st) throw Refused(503, "link", err);
@@ -1027,7 +1187,7 @@ Answer Station::status() {
   const bool ready = d_ && d_->ready();
   const host::Session* s = d_ && d_->has_session() ? &d_->session() : nullptr;
   const uint32_t st = status_word();
-  const Words wd = words_of(ready, link_why_, st, move_ != nullptr, jog_ != nullptr);
+  const Words wd = words_of(ready, link_why_, st, move_ != nullptr, jog_ != nullptr, program_ && program_->held && !move_);
   j["state"] = {{"word", wd.state}, {"meaning", wd.meaning}, {"way_out", wd.way_out}};
   j["status"] = st;
   j["status_words"] = host::status_words(st);
@@ -1060,6 +1220,8 @@ Answer Station::status() {
   } else {
     j["move"] = nullptr;
   }
+  j["program"] = program_ ? program_info().body : json(nullptr);
+  j["last_program"] = last_program_.is_null() ? json(nullptr) : last_program_;
   if (jog_) {
     j["jog"] = {{"jog", jog_->number}, {"what", jog_->what}, {"client", jog_->client}, {"travelled", jog_->run->travelled()},
                 {"reach", jog_->run->reach()}, {"at_edge", jog_->run->at_edge()}, {"speed", jog_->run->speed()}};
@@ -1131,6 +1293,7 @@ Answer Station::handle(const std::string& method, const std::string& target, con
     else if (p == "hold" || p == "resume" || p == "stop" || p == "estop" || p == "clear") want("POST"), no_fields(), a = verb(p, client);
     else if (p == "teach") want("POST"), a = teach(b);
     else if (p == "jog") want("POST"), a = jog(b, client);
+    else if (p == "program") a = method == "POST" ? program(b, client) : program_info();
     else if (p == "jog/alive") want("POST"), a = jog_alive(b, false);
     else if (p == "jog/end") want("POST"), a = jog_alive(b, true);
     else if (p == "points") want("GET"), a = points();
@@ -1158,6 +1321,7 @@ void Station::shut_down() {
     const double end = host::steady_now() + 5;
     while (jog_ && host::steady_now() < end) pass();
   }
+  if (program_) program_->stop_asked = true;
   if (move_) {
     move_->stopped_by = "station (signal)";
     move_->run->stop();

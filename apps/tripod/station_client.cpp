@@ -21,6 +21,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "host/station_log.hpp"
 #include "host/telemetry.hpp"
@@ -469,9 +470,84 @@ int run_jog(const Globals& g, const ClientArgs& c, const JogArgs& j) {
   });
 }
 
+namespace {
+
+// a YAML node as JSON: maps, lists, and scalars as numbers, true and false where they read so
+json yaml_json(const YAML::Node& n, int depth = 0) {
+  if (depth > 16) throw UsageError("program: nested too deep");
+  if (n.IsMap()) {
+    json j = json::object();
+    for (const auto& kv : n) j[kv.first.as<std::string>()] = yaml_json(kv.second, depth + 1);
+    return j;
+  }
+  if (n.IsSequence()) {
+    json j = json::array();
+    for (const auto& e : n) j.push_back(yaml_json(e, depth + 1));
+    return j;
+  }
+  if (n.IsScalar()) {
+    const std::string v = n.as<std::string>();
+    if (v == "true") return true;
+    if (v == "false") return false;
+    char* end = nullptr;
+    const double x = std::strtod(v.c_str(), &end);
+    if (!v.empty() && end && *end == 0 && n.Tag() != "!") return x;
+    return v;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
 int run_program(const Globals& g, const ClientArgs& c, const std::string& file, bool no_wait) {
-  (void)c, (void)file, (void)no_wait;
-  return guarded(g, [&]() -> int { throw Exit(4, "program: not built yet"); });
+  return guarded(g, [&] {
+    auto text = io::read_input(file, io::kMaxRobotFileBytes);
+    if (!text) throw RunError(text.error().message);
+    json steps;
+    try {
+      const YAML::Node root = YAML::Load(*text);
+      if (!root.IsMap() || !root["steps"] || !root["steps"].IsSequence())
+        throw RunError(file + ": a program is a map with 'steps', a list of moves (to, lengths or point; law, T, payload, yaw, dwell)");
+      steps = yaml_json(root["steps"]);
+    } catch (const YAML::Exception& e) {
+      throw RunError(file + ": not YAML (line " + std::to_string(e.mark.line + 1) + ")");
+    }
+    const Station st = find_station(c);
+    const json b{{"steps", steps}};
+    Reply r = request(st, http::verb::post, "program", &b);
+    check(r);
+    const int n = r.body["program"].get<int>();
+    if (no_wait) {
+      emit(g, r.body, fmt("program %d started: %zu steps\n", n, steps.size()));
+      return 0;
+    }
+    catch_int();
+    bool stopped = false;
+    json out;
+    int shown = 0;
+    for (;;) {
+      if (g_int && !stopped) {
+        stopped = true;
+        const json none = json::object();
+        request(st, http::verb::post, "stop", &none);
+      }
+      Reply p = request(st, http::verb::get, "program");
+      check(p);
+      if (p.body.value("program", 0) == n && p.body.value("ended", false)) {
+        out = p.body;
+        break;
+      }
+      if (!g.json && isatty(STDERR_FILENO) && p.body.value("step", 0) != shown) {
+        shown = p.body.value("step", 0);
+        std::fprintf(stderr, "step %d of %d\n", shown, p.body.value("steps", 0));
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    const std::string o = out["outcome"].get<std::string>();
+    emit(g, out, fmt("program %d: %s, %d of %d steps", n, o.c_str(), out["steps_done"].get<int>(), out["steps"].get<int>()) +
+                     (out.contains("why") ? " (" + out["why"].get<std::string>() + ")" : std::string()) + "\n");
+    return o == "completed" ? 0 : o == "stopped" ? 5 : o == "refused" ? 2 : o == "lost" ? 3 : 4;
+  });
 }
 
 // --- tripod log ------------------------------------------------------------------------------------------

@@ -153,7 +153,7 @@ uint32_t MoveRun::recovered() const {
 
 std::vector<uint32_t> MoveRun::lost() const {
   std::vector<uint32_t> l;
-  for (uint32_t q = first_; first_ && q <= last_; ++q)
+  for (uint32_t q = first_; first_ && q <= end_seq(); ++q)
     if (!s_.telemetry().count(q)) l.push_back(q);
   return l;
 }

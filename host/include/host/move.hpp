@@ -39,10 +39,13 @@ class MoveRun {
   //! done (or the last one received).
   std::vector<TelemetryRow> rows() const;
   //! Samples expected, received at first, recovered by RESEND, and lost (with their numbers).
-  uint32_t expected() const { return last_ >= first_ && first_ ? last_ - first_ + 1 : 0; }
+  //! (a move that did not finish: up to the latest sample received)
+  uint32_t expected() const { return end_seq() >= first_ && first_ ? end_seq() - first_ + 1 : 0; }
   uint32_t received() const;
   uint32_t recovered() const;
   std::vector<uint32_t> lost() const;
+  //! The move's last sample: the one that showed it done, else the latest received.
+  uint32_t end_seq() const { return last_ ? last_ : (s_.latest() ? s_.latest()->seq : 0); }
 
  private:
   Session& s_;
