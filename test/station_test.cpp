@@ -785,3 +785,135 @@ TEST(Station, TheFirmwareInQemuIsHeldResumedAndJoggedThroughTheStation) {
   const json fj = fw.stop();
   EXPECT_EQ(fj["commands_outside_limits"].get<int>(), 0);
 }
+
+namespace {
+
+long rss_kib(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmRSS:", 0) == 0) return std::atol(line.c_str() + 6);
+  return -1;
+}
+
+double cpu_s(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::istringstream f(all.substr(all.rfind(')') + 2));
+  std::vector<std::string> v;
+  for (std::string w; f >> w;) v.push_back(w);
+  return v.size() > 13 ? double(std::stoll(v[11]) + std::stoll(v[12])) / double(sysconf(_SC_CLK_TCK)) : -1;
+}
+
+double env_number(const char* name, double dflt) {
+  const char* v = std::getenv(name);
+  return v && *v ? std::atof(v) : dflt;
+}
+
+}  // namespace
+
+// A soak (scripts/soak.sh runs it for an hour of the DCU's time): 60 cycles of moves, holds, stops,
+// jogs and taught points spread over TRIPOD_SOAK_DCU_S seconds of the DCU's time (default 300) at
+// dcu-sim --speed TRIPOD_SOAK_SPEED (default 10), the station idle between them. The station's memory
+// at the start and the end, its processor time, the log's size, and every sample accounted for.
+TEST(Station, Soak) {
+  const double dcu_s = env_number("TRIPOD_SOAK_DCU_S", 300), speed = env_number("TRIPOD_SOAK_SPEED", 10);
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + std::to_string(speed));
+  StationProc st(d, sim.url, k);
+  const json s0 = status_until(st, [](const json& j) { return j["lengths"].is_array(); }, 5);
+  const uint32_t seq0 = s0["sample"].get<uint32_t>();
+  auto dcu_time = [&] { return double(st.get("status").j()["sample"].get<uint32_t>() - seq0) * 0.01; };
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const long rss0 = rss_kib(st.pid);
+  const double cpu0 = cpu_s(st.pid), wall0 = now();
+  const std::vector<std::string> targets = {"0.1,1.4,0.2", "-0.2,1.2,0.6", "0,1.3,0.4", "-0.1,1.3,0.5"};
+  std::map<std::string, int> outcomes;
+  int bad = 0;
+  for (int i = 0; i < 60; ++i) {
+    const double cycle_end = dcu_s * double(i + 1) / 60;
+    // the target: the next in turn, or for a move to be held or stopped mid-way the farthest from here
+    std::string to = targets[size_t(i) % targets.size()];
+    if (i % 6 == 0 || i % 6 == 1) {
+      const json here = st.get("status").j()["pose"];
+      double far = -1;
+      for (const auto& t : targets) {
+        double x, y, z;
+        std::sscanf(t.c_str(), "%lf,%lf,%lf", &x, &y, &z);
+        const double dd = std::hypot(x - here["x"].get<double>(), y - here["y"].get<double>(), z - here["z"].get<double>());
+        if (dd > far) far = dd, to = t;
+      }
+    }
+    if (i % 6 == 2) {
+      const Result r = tripod(d, "--json jog --rod " + std::to_string(i % 4 + 1) + " --speed " + (i % 12 < 6 ? "0.5" : "-0.5") + " --for 0.1", 30);
+      outcomes[r.code == 0 ? "jog " + r.j()["outcome"].get<std::string>() : "jog refused"]++;
+    } else if (i % 6 == 0 || i % 6 == 1) {
+      // a move held (then resumed) or stopped mid-way by another client
+      const pid_t mover = spawn({kTripod, "--json", "move", "--to", to, "--yes"}, d / "mv.out", d / "mv.err");
+      status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.2; }, 30);
+      // (through the API itself: at ten times real time a client process takes a good part of the move
+      // to start)
+      if (i % 6 == 0) {
+        const Http h = st.post("hold");
+        EXPECT_EQ(h.code, 200);
+        EXPECT_FALSE(h.j().contains("note")) << "nothing was held: " << h.body;
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        EXPECT_EQ(st.post("resume").code, 200);
+      } else {
+        EXPECT_EQ(st.post("stop").code, 200);
+      }
+      const int code = wait_for(mover, 60);
+      const json mv = json::parse(slurp(d / "mv.out"), nullptr, false);
+      const std::string o = mv.is_object() ? mv["move"].value("outcome", std::string("?")) : "?";
+      outcomes["move " + o]++;
+      bad += !((i % 6 == 0 && o == "completed" && code == 0) || (i % 6 == 1 && o == "stopped" && code == 5));
+    } else if (i % 6 == 5 && i % 12 == 5) {
+      EXPECT_EQ(tripod(d, "teach p" + std::to_string(i)).code, 0);
+      outcomes["teach"]++;
+    } else {
+      const Result r = tripod(d, "--json move " + (i % 6 == 5 ? "--point p" + std::to_string(i - 6) : "--to " + to) + " --yes", 60);
+      const std::string o = r.code == 0 ? r.j()["move"]["outcome"].get<std::string>() : "refused";
+      outcomes["move " + o]++;
+      bad += o != "completed";
+    }
+    // idle until the cycle's share of the DCU's time has passed
+    while (dcu_time() < cycle_end) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    const json sn = st.get("status").j();
+    ASSERT_TRUE(sn["fault"].is_null()) << "cycle " << i << ": " << sn.dump();
+  }
+  const json s1 = st.get("status").j();
+  const long rss1 = rss_kib(st.pid);
+  const double cpu = cpu_s(st.pid) - cpu0, wall = now() - wall0;
+  const double dcu_hours = dcu_time() / 3600;
+  const auto& smp = s1["link"]["samples"];
+  EXPECT_EQ(smp["missing"].get<int>(), 0) << s1.dump();
+  EXPECT_EQ(smp["expected"].get<int>(), smp["received"].get<int>() + smp["recovered"].get<int>()) << s1.dump();
+  EXPECT_EQ(bad, 0);
+  EXPECT_TRUE(s1["fault"].is_null());
+  EXPECT_EQ(st.stop(), 0);
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+  EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
+  // the log: every sample there
+  uintmax_t log_bytes = 0;
+  std::string log;
+  for (const auto& e : fs::directory_iterator(d.path))
+    if (e.path().string().find(".sqlite") != std::string::npos) {
+      log_bytes += e.file_size();
+      if (e.path().extension() == ".sqlite") log = e.path().string();
+    }
+  const Result ls = tripod(d, "--json log show " + log, 60);
+  ASSERT_EQ(ls.code, 0) << ls.err;
+  EXPECT_GE(ls.j()["samples"].get<int64_t>(), smp["expected"].get<int64_t>());
+  std::string o;
+  for (const auto& [name, n] : outcomes) o += (o.empty() ? "" : ", ") + name + " " + std::to_string(n);
+  std::printf("[ soak     ] %.0f s of DCU time at speed %g (%.0f s of wall time): %s\n", dcu_hours * 3600, speed, wall, o.c_str());
+  std::printf("[ soak     ] station memory %ld -> %ld KiB, CPU %.1f %% of one core, log %.1f MiB (%.1f MiB per hour of DCU time), samples %d expected, %d received, %d recovered, %d missing\n",
+              rss0, rss1, 100 * cpu / wall, double(log_bytes) / 1048576, double(log_bytes) / 1048576 / dcu_hours, smp["expected"].get<int>(),
+              smp["received"].get<int>(), smp["recovered"].get<int>(), smp["missing"].get<int>());
+  RecordProperty("rss_start_kib", rss0);
+  RecordProperty("rss_end_kib", rss1);
+  RecordProperty("cpu_percent", std::to_string(100 * cpu / wall));
+  RecordProperty("log_mib_per_dcu_hour", std::to_string(double(log_bytes) / 1048576 / dcu_hours));
+}

@@ -336,6 +336,7 @@ struct Preview {
 
 struct ActiveMove {
   int number = 0;
+  uint32_t program = 0;  // its id on the DCU
   int64_t log_id = 0;
   std::string preview;
   Plan plan;
@@ -817,9 +818,11 @@ Answer Station::go(const json& b, const std::string& client) {
   m->meter = std::make_unique<host::PathMeter>(m->plan.trajectory);
   uint32_t program_id = 0;
   while (program_id == 0 || program_id == pv.program_at) program_id = randombytes_random();
+  m->program = program_id;
   m->run = std::make_unique<host::MoveRun>(s, m->prog, program_id, pv.yaw);
   m->t0 = host::steady_now();
-  if (log_) m->log_id = log_->move_start(wall(), id, pv.kind, program_id);
+  m->log_id = m->number;
+  if (log_) log_->move_start(m->log_id, wall(), id, pv.kind, program_id);
   json j{{"api", kStationApi}, {"move", m->number}, {"preview", id}, {"started", true}, {"T", m->plan.T}, {"law", law_name(m->plan.law)}};
   moves_[m->number] = json{{"api", kStationApi}, {"move", m->number}, {"preview", id}, {"ended", false}};
   event("move", json{{"move", m->number}, {"started", true}, {"client", client}});
@@ -1068,9 +1071,11 @@ Answer Station::jog(const json& b, const std::string& client) {
   jg->what = what;
   jg->t0 = host::steady_now();
   jg->run->confirm();
-  if (log_) jg->log_id = log_->move_start(wall(), "", "jog", program_id);
+  jg->log_id = jg->number;
+  if (log_) log_->move_start(jg->log_id, wall(), "", "jog", program_id);
   json j{{"api", kStationApi}, {"jog", jg->number}, {"what", what}, {"reach", jg->run->reach()}, {"speed", jg->run->speed()},
-         {"confirm_every_s", 0.1}, {"note", "confirm (jog/alive) at least every 100 ms; it comes to rest within 200 ms of the last"}};
+         {"confirm_every_s", 0.1 / (wl.speed > 0 ? double(wl.speed) : 1.0)},
+         {"note", "confirm (jog/alive) at least every 100 ms of the DCU's time (confirm_every_s of the wall clock's); it comes to rest within 200 ms of its time after the last"}};
   moves_[jg->number] = json{{"api", kStationApi}, {"move", jg->number}, {"kind", "jog"}, {"ended", false}};
   event("jog", json{{"jog", jg->number}, {"what", what}, {"client", client}});
   jog_ = std::move(jg);
@@ -1172,7 +1177,9 @@ Answer Station::move_info(int n) {
     auto& run = *move_->run;
     const auto& s = d_->session();
     j["phase"] = int(run.phase());
-    if (s.latest()) {
+    j["progress"] = 0.0;
+    // (the clock of this move's program: until it starts the DCU's clock is the last one's)
+    if (s.latest() && s.latest()->program == move_->program && run.first_sample() && s.latest()->seq >= run.first_sample()) {
       const double rate = s.welcome().rate_hz ? s.welcome().rate_hz : 1000;
       const double tc = double(s.latest()->clock) / dcu::kClockUnit / rate;
       j["progress"] = std::clamp(tc / std::max(1e-9, move_->prog.duration()), 0.0, 1.0);
@@ -1259,6 +1266,9 @@ Answer Station::handle(const std::string& method, const std::string& target, con
                        const std::string& address) {
   auto& c = clients_[client];
   c.last = wall(), ++c.requests, c.address = address;
+  // (clients not seen for ten minutes are forgotten: every tripod command is a client of its own)
+  if (clients_.size() > 64)
+    for (auto it = clients_.begin(); it != clients_.end();) it = c.last - it->second.last > 600 ? clients_.erase(it) : std::next(it);
   Answer a;
   try {
     const std::string path = target.substr(0, target.find('?'));

@@ -439,7 +439,9 @@ int run_jog(const Globals& g, const ClientArgs& c, const JogArgs& j) {
     check(r);
     const int n = r.body["jog"].get<int>();
     if (!g.json) std::cout << "jog " << n << ": " << r.body["what"].get<std::string>() << fmt(", reach %.4f", r.body["reach"].get<double>()) << "\n" << std::flush;
-    // the dead man's handle: confirmed every 20 ms until the time is up or Ctrl-C
+    // the dead man's handle: confirmed every 20 ms (four times within the DCU's 100 ms, where its clock
+    // runs faster than the wall's) until the time is up or Ctrl-C
+    const int every_us = int(std::clamp(r.body.value("confirm_every_s", 0.1) / 4, 1e-3, 0.02) * 1e6);
     catch_int();
     const json alive{{"jog", n}};
     const auto t0 = std::chrono::steady_clock::now();
@@ -447,7 +449,7 @@ int run_jog(const Globals& g, const ClientArgs& c, const JogArgs& j) {
       if (duration > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >= duration) break;
       Reply a = request(st, http::verb::post, "jog/alive", &alive);
       if (a.code != 200) break;  // it ended (an edge reached and let go, a fault, a stop from elsewhere)
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      std::this_thread::sleep_for(std::chrono::microseconds(every_us));
     }
     request(st, http::verb::post, "jog/end", &alive);
     json out;

@@ -51,8 +51,10 @@ JogRun::JogRun(Session& s, const tripod::Robot& r, const Lengths& l0, const JogS
     : s_(s), path_(r, l0, spec), o_(o), program_(program) {
   const double rate = s.welcome().rate_hz ? s.welcome().rate_hz : 1000;
   knot_dt_ = 5 / rate;
-  // the reach: the path marched in steps of half a millimetre (half a milliradian) until a limit
-  const double ds = 5e-4;
+  // the reach: the path marched in steps of 2 mm (2 mrad) until a limit, and the step that crossed it
+  // bisected to 0.1 mm (some 500 configurations at most: a millisecond or two, within the DCU's
+  // watchdog at any speed the simulator runs)
+  const double ds = 2e-3;
   if (!path_.at(0, o_.singular_margin)) {
     phase_ = Phase::failed;
     why_ = "the machine is not within every limit where it stands: no jog from here";
@@ -60,11 +62,19 @@ JogRun::JogRun(Session& s, const tripod::Robot& r, const Lengths& l0, const JogS
   }
   double sm = 0;
   while (sm + ds <= o_.reach && path_.at(sm + ds, o_.singular_margin)) sm += ds;
+  if (sm + ds <= o_.reach) {
+    double hi = sm + ds;
+    while (hi - sm > 1e-4) {
+      const double mid = 0.5 * (sm + hi);
+      (path_.at(mid, o_.singular_margin) ? sm : hi) = mid;
+    }
+  }
   s_max_ = sm;
   // the rods' speeds along the path: the fastest rod's rate per unit of s, at the start
   double g = 0;
-  if (auto a = path_.at(std::min(ds, sm), o_.singular_margin); a && sm > 0)
-    for (int i = 0; i < 4; ++i) g = std::max(g, std::abs((*a)[i] - l0[i]) / std::min(ds, sm));
+  const double dg = std::min(5e-4, sm);
+  if (auto a = path_.at(dg, o_.singular_margin); a && sm > 0)
+    for (int i = 0; i < 4; ++i) g = std::max(g, std::abs((*a)[i] - l0[i]) / dg);
   if (g <= 0) g = 1;
   v_target_ = std::min(std::abs(spec.speed), 0.95 * o_.rod_speed_max / g);
   a_ = o_.rod_accel / g;

@@ -82,19 +82,47 @@ tripod::Outcome<std::unique_ptr<StationLog>> StationLog::create(const std::strin
   if (!prep("INSERT INTO commands(t, client, request, body, code, answer) VALUES(?,?,?,?,?,?)", &l->cmd_) ||
       !prep("INSERT INTO events(t, kind, detail) VALUES(?,?,?)", &l->ev_) ||
       !prep("INSERT INTO plans(t, preview, feasible, json) VALUES(?,?,?,?)", &l->plan_) ||
-      !prep("INSERT INTO moves(preview, kind, program, t_start) VALUES(?,?,?,?)", &l->mv0_) ||
+      !prep("INSERT OR REPLACE INTO moves(id, preview, kind, program, t_start) VALUES(?,?,?,?,?)", &l->mv0_) ||
       !prep("UPDATE moves SET t_end=?, outcome=?, first_seq=?, last_seq=?, start_tick=?, json=? WHERE id=?", &l->mv1_) ||
       !prep("INSERT OR IGNORE INTO telemetry VALUES(?,?,?,?,?,?,?,?, ?,?,?,?, ?,?,?,?, ?,?,?,?, ?,?,?,?,?)", &l->tel_) ||
       !prep("INSERT OR REPLACE INTO meta(key, value) VALUES(?,?)", &l->meta_))
     return Error{Error::Code::internal, path + ": " + sqlite3_errmsg(l->db_)};
+  l->worker_ = std::thread([p = l.get()] { p->run(); });
   l->meta("schema", std::to_string(kLogSchema));
-  l->exec("BEGIN");
+  l->post([p = l.get()] { p->exec("BEGIN"); });
   return l;
+}
+
+void StationLog::post(std::function<void()> f) {
+  {
+    std::lock_guard<std::mutex> g(mu_);
+    q_.push_back(std::move(f));
+  }
+  cv_.notify_one();
+}
+
+void StationLog::run() {
+  for (;;) {
+    std::deque<std::function<void()>> batch;
+    {
+      std::unique_lock<std::mutex> g(mu_);
+      cv_.wait(g, [&] { return stop_ || !q_.empty(); });
+      if (q_.empty() && stop_) return;
+      batch.swap(q_);
+    }
+    for (auto& f : batch) f();
+  }
 }
 
 StationLog::~StationLog() {
   if (!db_) return;
-  exec("COMMIT");
+  post([this] { exec("COMMIT"); });
+  {
+    std::lock_guard<std::mutex> g(mu_);
+    stop_ = true;
+  }
+  cv_.notify_one();
+  if (worker_.joinable()) worker_.join();
   for (auto* st : {cmd_, ev_, plan_, mv0_, mv1_, tel_, meta_}) sqlite3_finalize(st);
   sqlite3_close(db_);
 }
@@ -102,90 +130,106 @@ StationLog::~StationLog() {
 void StationLog::exec(const char* sql) { sqlite3_exec(db_, sql, nullptr, nullptr, nullptr); }
 
 void StationLog::commit() {
-  exec("COMMIT");
-  exec("BEGIN");
+  post([this] {
+    exec("COMMIT");
+    exec("BEGIN");
+  });
 }
 
 void StationLog::meta(const std::string& key, const std::string& value) {
-  sqlite3_bind_text(meta_, 1, key.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(meta_, 2, value.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_step(meta_);
-  sqlite3_reset(meta_);
+  post([this, key, value] {
+    sqlite3_bind_text(meta_, 1, key.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(meta_, 2, value.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_step(meta_);
+    sqlite3_reset(meta_);
+  });
 }
 
 void StationLog::command(double t, const std::string& client, const std::string& request, const std::string& body, int code,
                          const std::string& answer) {
-  sqlite3_bind_double(cmd_, 1, t);
-  sqlite3_bind_text(cmd_, 2, client.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(cmd_, 3, request.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(cmd_, 4, body.c_str(), int(body.size()), SQLITE_TRANSIENT);
-  sqlite3_bind_int(cmd_, 5, code);
-  sqlite3_bind_text(cmd_, 6, answer.c_str(), int(answer.size()), SQLITE_TRANSIENT);
-  sqlite3_step(cmd_);
-  sqlite3_reset(cmd_);
+  post([this, t, client, request, body, code, answer] {
+    sqlite3_bind_double(cmd_, 1, t);
+    sqlite3_bind_text(cmd_, 2, client.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(cmd_, 3, request.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(cmd_, 4, body.c_str(), int(body.size()), SQLITE_TRANSIENT);
+    sqlite3_bind_int(cmd_, 5, code);
+    sqlite3_bind_text(cmd_, 6, answer.c_str(), int(answer.size()), SQLITE_TRANSIENT);
+    sqlite3_step(cmd_);
+    sqlite3_reset(cmd_);
+  });
 }
 
 void StationLog::event(double t, const std::string& kind, const std::string& detail) {
-  sqlite3_bind_double(ev_, 1, t);
-  sqlite3_bind_text(ev_, 2, kind.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(ev_, 3, detail.c_str(), int(detail.size()), SQLITE_TRANSIENT);
-  sqlite3_step(ev_);
-  sqlite3_reset(ev_);
+  post([this, t, kind, detail] {
+    sqlite3_bind_double(ev_, 1, t);
+    sqlite3_bind_text(ev_, 2, kind.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(ev_, 3, detail.c_str(), int(detail.size()), SQLITE_TRANSIENT);
+    sqlite3_step(ev_);
+    sqlite3_reset(ev_);
+  });
 }
 
 void StationLog::plan(double t, const std::string& preview, bool feasible, const std::string& json) {
-  sqlite3_bind_double(plan_, 1, t);
-  sqlite3_bind_text(plan_, 2, preview.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_int(plan_, 3, feasible);
-  sqlite3_bind_text(plan_, 4, json.c_str(), int(json.size()), SQLITE_TRANSIENT);
-  sqlite3_step(plan_);
-  sqlite3_reset(plan_);
+  post([this, t, preview, feasible, json] {
+    sqlite3_bind_double(plan_, 1, t);
+    sqlite3_bind_text(plan_, 2, preview.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int(plan_, 3, feasible);
+    sqlite3_bind_text(plan_, 4, json.c_str(), int(json.size()), SQLITE_TRANSIENT);
+    sqlite3_step(plan_);
+    sqlite3_reset(plan_);
+  });
 }
 
-int64_t StationLog::move_start(double t, const std::string& preview, const std::string& kind, uint32_t program) {
-  sqlite3_bind_text(mv0_, 1, preview.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(mv0_, 2, kind.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_int64(mv0_, 3, program);
-  sqlite3_bind_double(mv0_, 4, t);
-  sqlite3_step(mv0_);
-  sqlite3_reset(mv0_);
-  return sqlite3_last_insert_rowid(db_);
+void StationLog::move_start(int64_t move, double t, const std::string& preview, const std::string& kind, uint32_t program) {
+  post([this, move, t, preview, kind, program] {
+    sqlite3_bind_int64(mv0_, 1, move);
+    sqlite3_bind_text(mv0_, 2, preview.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(mv0_, 3, kind.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(mv0_, 4, program);
+    sqlite3_bind_double(mv0_, 5, t);
+    sqlite3_step(mv0_);
+    sqlite3_reset(mv0_);
+  });
 }
 
 void StationLog::move_end(int64_t move, double t, const std::string& outcome, uint32_t first_seq, uint32_t last_seq,
                           uint64_t start_tick, const std::string& json) {
-  sqlite3_bind_double(mv1_, 1, t);
-  sqlite3_bind_text(mv1_, 2, outcome.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_int64(mv1_, 3, first_seq);
-  sqlite3_bind_int64(mv1_, 4, last_seq);
-  sqlite3_bind_int64(mv1_, 5, int64_t(start_tick));
-  sqlite3_bind_text(mv1_, 6, json.c_str(), int(json.size()), SQLITE_TRANSIENT);
-  sqlite3_bind_int64(mv1_, 7, move);
-  sqlite3_step(mv1_);
-  sqlite3_reset(mv1_);
+  post([this, move, t, outcome, first_seq, last_seq, start_tick, json] {
+    sqlite3_bind_double(mv1_, 1, t);
+    sqlite3_bind_text(mv1_, 2, outcome.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(mv1_, 3, first_seq);
+    sqlite3_bind_int64(mv1_, 4, last_seq);
+    sqlite3_bind_int64(mv1_, 5, int64_t(start_tick));
+    sqlite3_bind_text(mv1_, 6, json.c_str(), int(json.size()), SQLITE_TRANSIENT);
+    sqlite3_bind_int64(mv1_, 7, move);
+    sqlite3_step(mv1_);
+    sqlite3_reset(mv1_);
+  });
 }
 
 void StationLog::sample(double t, const dcu::wire::TelemetryMsg& m, bool resent) {
-  int k = 1;
-  sqlite3_bind_int64(tel_, k++, m.seq);
-  sqlite3_bind_double(tel_, k++, t);
-  sqlite3_bind_int64(tel_, k++, int64_t(m.tick));
-  sqlite3_bind_int64(tel_, k++, m.status);
-  const std::string w = status_words(m.status);
-  sqlite3_bind_text(tel_, k++, w.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_int64(tel_, k++, m.program);
-  sqlite3_bind_int64(tel_, k++, int64_t(m.clock));
-  sqlite3_bind_double(tel_, k++, m.kappa);
-  for (float v : m.measured) sqlite3_bind_double(tel_, k++, v);
-  for (float v : m.reference) sqlite3_bind_double(tel_, k++, v);
-  for (float v : m.duty) sqlite3_bind_double(tel_, k++, v);
-  sqlite3_bind_double(tel_, k++, m.turntable);
-  sqlite3_bind_double(tel_, k++, m.turntable_target);
-  sqlite3_bind_int(tel_, k++, m.ring);
-  sqlite3_bind_int(tel_, k++, m.moves);
-  sqlite3_bind_int(tel_, k++, resent);
-  if (sqlite3_step(tel_) == SQLITE_DONE) ++samples_;
-  sqlite3_reset(tel_);
+  post([this, t, m, resent] {
+    int k = 1;
+    sqlite3_bind_int64(tel_, k++, m.seq);
+    sqlite3_bind_double(tel_, k++, t);
+    sqlite3_bind_int64(tel_, k++, int64_t(m.tick));
+    sqlite3_bind_int64(tel_, k++, m.status);
+    const std::string w = status_words(m.status);
+    sqlite3_bind_text(tel_, k++, w.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(tel_, k++, m.program);
+    sqlite3_bind_int64(tel_, k++, int64_t(m.clock));
+    sqlite3_bind_double(tel_, k++, m.kappa);
+    for (float v : m.measured) sqlite3_bind_double(tel_, k++, v);
+    for (float v : m.reference) sqlite3_bind_double(tel_, k++, v);
+    for (float v : m.duty) sqlite3_bind_double(tel_, k++, v);
+    sqlite3_bind_double(tel_, k++, m.turntable);
+    sqlite3_bind_double(tel_, k++, m.turntable_target);
+    sqlite3_bind_int(tel_, k++, m.ring);
+    sqlite3_bind_int(tel_, k++, m.moves);
+    sqlite3_bind_int(tel_, k++, resent);
+    if (sqlite3_step(tel_) == SQLITE_DONE) ++samples_;
+    sqlite3_reset(tel_);
+  });
 }
 
 // --- reading ---------------------------------------------------------------------------------------

@@ -31,7 +31,7 @@ struct JogOptions {
   double rod_accel = 0.25;        //!< no rod's speed changes faster than this [m/s^2]
   double lead = 0.2;              //!< knots made this far ahead of the DCU's clock [s]
   double lease = 0.12;            //!< each confirmation's lease [s of the DCU's time]
-  double reach = 2.0;             //!< the path searched at most this far [m or rad]
+  double reach = 1.0;             //!< the path searched at most this far [m or rad] (a rod's stroke is 0.61 m)
   double singular_margin = 100;   //!< stop where the singularity measure falls below this times the threshold
 };
 

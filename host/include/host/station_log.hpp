@@ -1,11 +1,18 @@
 #pragma once
 // The station's log: one SQLite file a run (WAL mode), always on. Commands with their client and time,
 // the previews and plans, the moves and how they ended, every state change and fault, and every
-// telemetry sample with its status in words. Written in transactions committed every quarter of a
-// second, so that a station killed mid-move leaves a readable file missing at most its last quarter
-// second. The schema is in docs/station.md.
+// telemetry sample with its status in words. Written by a thread of its own (the station's loop only
+// queues records: a disk's fsync at a checkpoint never keeps the DCU's link waiting), in transactions
+// committed every quarter of a second, so that a station killed mid-move leaves a readable file missing
+// at most its last quarter second. The schema is in docs/station.md.
 
+#include <condition_variable>
 #include <cstdint>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <string>
@@ -42,7 +49,7 @@ class StationLog {
   //! A preview: its id, whether feasible, and the plan as JSON.
   void plan(double t, const std::string& preview, bool feasible, const std::string& json);
   //! A move started (its number, from 1) and ended.
-  int64_t move_start(double t, const std::string& preview, const std::string& kind, uint32_t program);
+  void move_start(int64_t move, double t, const std::string& preview, const std::string& kind, uint32_t program);
   void move_end(int64_t move, double t, const std::string& outcome, uint32_t first_seq, uint32_t last_seq,
                 uint64_t start_tick, const std::string& json);
   //! A telemetry sample as it first arrived (resent: by RESEND); t: the wall clock when it arrived.
@@ -54,11 +61,18 @@ class StationLog {
 
  private:
   StationLog() = default;
+  void post(std::function<void()> f);
+  void run();
   void exec(const char* sql);
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::function<void()>> q_;
+  bool stop_ = false;
+  std::thread worker_;
   sqlite3* db_ = nullptr;
   sqlite3_stmt *cmd_ = nullptr, *ev_ = nullptr, *plan_ = nullptr, *mv0_ = nullptr, *mv1_ = nullptr, *tel_ = nullptr, *meta_ = nullptr;
   std::string path_;
-  uint64_t samples_ = 0;
+  std::atomic<uint64_t> samples_{0};
 };
 
 //! A log read back (tripod log, tripod report --from-log): read-only, whatever a writer is doing.
