@@ -8,3 +8,8 @@ add_executable(bench_dcu bench_dcu.cpp)
 target_link_libraries(bench_dcu PRIVATE tripod_sim benchmark::benchmark)
 add_executable(bench_link bench_link.cpp)
 target_link_libraries(bench_link PRIVATE tripod_host benchmark::benchmark)
+# the station's latency on loopback, against its own dcu-sim and station processes
+add_executable(bench_station bench_station.cpp)
+target_link_libraries(bench_station PRIVATE benchmark::benchmark)
+target_compile_definitions(bench_station PRIVATE TRIPOD_BIN="$<TARGET_FILE:tripod>")
+add_dependencies(bench_station tripod)

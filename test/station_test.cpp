@@ -813,10 +813,11 @@ double env_number(const char* name, double dflt) {
 
 // A soak (scripts/soak.sh runs it for an hour of the DCU's time): 60 cycles of moves, holds, stops,
 // jogs and taught points spread over TRIPOD_SOAK_DCU_S seconds of the DCU's time (default 300) at
-// dcu-sim --speed TRIPOD_SOAK_SPEED (default 10), the station idle between them. The station's memory
+// dcu-sim --speed TRIPOD_SOAK_SPEED (default 5: at 10 the DCU's watchdog allows 10 ms of wall time, which
+// a loaded 2-core machine does not always give the station), the station idle between them. The station's memory
 // at the start and the end, its processor time, the log's size, and every sample accounted for.
 TEST(Station, Soak) {
-  const double dcu_s = env_number("TRIPOD_SOAK_DCU_S", 300), speed = env_number("TRIPOD_SOAK_SPEED", 10);
+  const double dcu_s = env_number("TRIPOD_SOAK_DCU_S", 300), speed = env_number("TRIPOD_SOAK_SPEED", 5);
   Dir d;
   runtime_in(d);
   const std::string k = key(d);
@@ -880,7 +881,7 @@ TEST(Station, Soak) {
     // idle until the cycle's share of the DCU's time has passed
     while (dcu_time() < cycle_end) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     const json sn = st.get("status").j();
-    ASSERT_TRUE(sn["fault"].is_null()) << "cycle " << i << ": " << sn.dump();
+    ASSERT_TRUE(sn["fault"].is_null()) << "cycle " << i << ": the station's longest gap " << sn["station"]["loop_max_gap_s"] << " s: " << sn.dump();
   }
   const json s1 = st.get("status").j();
   const long rss1 = rss_kib(st.pid);
@@ -909,6 +910,7 @@ TEST(Station, Soak) {
   std::string o;
   for (const auto& [name, n] : outcomes) o += (o.empty() ? "" : ", ") + name + " " + std::to_string(n);
   std::printf("[ soak     ] %.0f s of DCU time at speed %g (%.0f s of wall time): %s\n", dcu_hours * 3600, speed, wall, o.c_str());
+  std::printf("[ soak     ] the station's loop: its longest gap %.1f ms\n", s1["station"]["loop_max_gap_s"].get<double>() * 1e3);
   std::printf("[ soak     ] station memory %ld -> %ld KiB, CPU %.1f %% of one core, log %.1f MiB (%.1f MiB per hour of DCU time), samples %d expected, %d received, %d recovered, %d missing\n",
               rss0, rss1, 100 * cpu / wall, double(log_bytes) / 1048576, double(log_bytes) / 1048576 / dcu_hours, smp["expected"].get<int>(),
               smp["received"].get<int>(), smp["recovered"].get<int>(), smp["missing"].get<int>());

@@ -36,6 +36,7 @@
 #include "host/program.hpp"
 #include "host/station_log.hpp"
 #include "host/telemetry.hpp"
+#include "station_api.hpp"
 #include "tripod/io/files.hpp"
 #include "tripod/dynamics.hpp"
 #include "tripod/planner.hpp"
@@ -94,15 +95,7 @@ namespace {
 
 volatile sig_atomic_t g_stop = 0;
 
-// control bytes from an input shown as \xNN
-std::string printable(const std::string& in) {
-  std::string out;
-  for (const unsigned char c : in.substr(0, 200)) {
-    if (c < 0x20 || c == 0x7f) out += fmt("\\x%02x", c);
-    else out += char(c);
-  }
-  return out;
-}
+using api::printable;
 
 int fail_line(int code, const std::string& msg) {
   std::cerr << "tripod: error: " << printable(msg) << "\n";
@@ -146,13 +139,7 @@ Answer error(int code, const std::string& word, const std::string& msg, json ext
   return {code, extra};
 }
 
-struct Refused : std::runtime_error {
-  int code;
-  std::string word;
-  json extra;
-  Refused(int c, std::string wd, const std::string& m, json e = json::object())
-      : std::runtime_error(m), code(c), word(std::move(wd)), extra(std::move(e)) {}
-};
+using api::Refused;
 
 // --- the state in words ----------------------------------------------------------------------------------
 
@@ -196,78 +183,12 @@ Words words_of(bool link_ready, const std::string& link_why, uint32_t s, bool mo
 
 // --- the request's fields ---------------------------------------------------------------------------------
 
-size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<size_t> d(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) d[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t prev = d[0];
-    d[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t cur = d[j];
-      d[j] = std::min({d[j] + 1, d[j - 1] + 1, prev + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      prev = cur;
-    }
-  }
-  return d[b.size()];
-}
-
-void only_fields(const json& b, std::initializer_list<const char*> allowed) {
-  for (auto it = b.begin(); it != b.end(); ++it) {
-    bool ok = false;
-    std::string best;
-    size_t bd = 99;
-    for (const char* a : allowed) {
-      if (it.key() == a) ok = true;
-      const size_t d = edit_distance(it.key(), a);
-      if (d < bd) bd = d, best = a;
-    }
-    if (!ok)
-      throw Refused(400, "field", "unknown field '" + printable(it.key()) + "'" + (bd <= 2 ? " (did you mean '" + best + "'?)" : std::string()));
-  }
-}
-
-double number_field(const json& b, const char* k, double lo, double hi) {
-  const json& v = b.at(k);
-  if (!v.is_number()) throw Refused(400, "value", std::string(k) + ": expected a number");
-  const double x = v.get<double>();
-  if (!std::isfinite(x) || x < lo || x > hi) throw Refused(400, "value", fmt("%s: expected a number in [%g, %g]", k, lo, hi));
-  return x;
-}
-
-std::vector<double> list_field(const json& b, const char* k, size_t n, double limit) {
-  const json& v = b.at(k);
-  if (!v.is_array() || v.size() != n) throw Refused(400, "value", fmt("%s: expected %zu numbers", k, n));
-  std::vector<double> out;
-  for (const auto& e : v) {
-    if (!e.is_number()) throw Refused(400, "value", fmt("%s: expected %zu numbers", k, n));
-    const double x = e.get<double>();
-    if (!std::isfinite(x) || std::abs(x) > limit) throw Refused(400, "value", fmt("%s: each within %g", k, limit));
-    out.push_back(x);
-  }
-  return out;
-}
-
-bool bool_field(const json& b, const char* k) {
-  if (!b.contains(k)) return false;
-  if (!b[k].is_boolean()) throw Refused(400, "value", std::string(k) + ": expected true or false");
-  return b[k].get<bool>();
-}
-
-std::string string_field(const json& b, const char* k, size_t max = 64) {
-  const json& v = b.at(k);
-  if (!v.is_string()) throw Refused(400, "value", std::string(k) + ": expected a string");
-  const std::string s = v.get<std::string>();
-  if (s.empty() || s.size() > max) throw Refused(400, "value", fmt("%s: expected 1 to %zu characters", k, max));
-  return s;
-}
-
-// a taught point's name: letters, digits, '-', '_', '.'
-std::string point_name(const json& b, const char* k) {
-  const std::string n = string_field(b, k, 64);
-  for (unsigned char c : n)
-    if (!(std::isalnum(c) || c == '-' || c == '_' || c == '.')) throw Refused(400, "value", std::string(k) + ": a name of letters, digits, '-', '_' and '.'");
-  return n;
-}
+using api::bool_field;
+using api::list_field;
+using api::number_field;
+using api::only_fields;
+using api::point_name;
+using api::string_field;
 
 json lengths_json(const Lengths& l) { return {l[0], l[1], l[2], l[3]}; }
 json pose_json(const Pose& q) { return {{"x", q.p_OM.x()}, {"y", q.p_OM.y()}, {"z", q.p_OM.z()}, {"phi", q.phi}}; }
@@ -435,6 +356,7 @@ class Station {
   double reconnect_at_ = 0, state_at_ = 0, commit_at_ = 0, forget_at_ = 0;
   uint32_t state_cmd_ = 0;
   double state_sent_ = 0, rtt_ = -1;
+  double last_pass_ = 0, max_gap_ = 0;
   uint64_t ack_tick_ = 0;
   uint32_t ack_status_ = 0;
   uint32_t last_status_ = 0xffffffffu;
@@ -541,6 +463,9 @@ void Station::pass() {
     }
     return;
   }
+  // the longest this loop went without a pass (a host kept off its processor shows here)
+  if (last_pass_ > 0) max_gap_ = std::max(max_gap_, now - last_pass_);
+  last_pass_ = now;
   d_->pump(1);
   auto& s = d_->session();
   if (move_) {
@@ -662,57 +587,25 @@ bool Station::stale(const Preview& p, std::string& why) {
 }
 
 Answer Station::preview(const json& b) {
-  only_fields(b, {"to", "lengths", "point", "yaw", "law", "T", "payload", "hold_forces", "hold_fraction", "phi_law", "mu", "nearest", "go"});
-  const int given = int(b.contains("to")) + int(b.contains("lengths")) + int(b.contains("point"));
-  if (given != 1) throw Refused(400, "value", "give exactly one of to, lengths and point");
-  PlanOptions o;
-  if (b.contains("law")) {
-    const std::string law = string_field(b, "law");
-    if (!parse_law(law, o.law)) throw Refused(400, "value", "law: expected link-sine, line-cubic, line-soft or fastest, got '" + printable(law) + "'");
-  }
-  if (b.contains("phi_law")) {
-    const std::string pl = string_field(b, "phi_law");
-    if (pl != "eq17" && pl != "positioning") throw Refused(400, "value", "phi_law: expected eq17 or positioning");
-    if (o.law != Law::line_cubic && o.law != Law::line_soft) throw Refused(400, "value", "phi_law: only the line laws take it");
-    o.phi_law = pl == "eq17" ? PhiLaw::eq17 : PhiLaw::positioning;
-  }
-  if (b.contains("mu")) {
-    if (o.phi_law != PhiLaw::eq17) throw Refused(400, "value", "mu needs phi_law eq17");
-    o.mu = number_field(b, "mu", -12 + 1e-9, 1e6);
-  }
-  if (b.contains("T")) {
-    if (b["T"].is_string() && b["T"].get<std::string>() == "auto") o.T.reset();
-    else if (o.law == Law::fastest) throw Refused(400, "value", "T: the fastest law finds its own duration");
-    else o.T = number_field(b, "T", kMinDuration, kMaxDuration);
-  }
-  if (b.contains("payload")) o.payload = number_field(b, "payload", 0, 1e6);
-  o.hold_forces = bool_field(b, "hold_forces");
-  if (b.contains("hold_fraction")) {
-    if (!o.hold_forces) throw Refused(400, "value", "hold_fraction needs hold_forces");
-    o.hold_fraction = number_field(b, "hold_fraction", 1e-9, 1);
-  }
-  std::optional<double> yaw;
-  if (b.contains("yaw")) yaw = number_field(b, "yaw", -3.1, 3.1);
-  const bool nearest = bool_field(b, "nearest");
-  bool_field(b, "go");
+  const api::MoveRequest req = api::parse_move(b);
+  PlanOptions o = req.options;
+  std::optional<double> yaw = req.yaw;
+  const bool nearest = req.nearest;
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + "): tripod stop it first, or hold it");
   if (jog_) throw Refused(409, "state", "a jog is running: let it go first");
   if (program_ && !in_program_) throw Refused(409, "state", "program " + std::to_string(program_->number) + " is running: tripod stop ends it");
   // the target
   Vec3 target = Vec3::Zero();
   std::string kind = "move";
-  if (b.contains("to")) {
-    const auto t = list_field(b, "to", 3, kMaxMetres);
-    target = Vec3(t[0], t[1], t[2]);
-  } else if (b.contains("lengths")) {
-    const auto l = list_field(b, "lengths", 4, kMaxMetres);
-    o.end_lengths = Lengths{l[0], l[1], l[2], l[3]};
+  if (req.to) {
+    target = *req.to;
+  } else if (req.lengths) {
+    o.end_lengths = *req.lengths;
     kind = "lengths";
   } else {
-    const std::string name = point_name(b, "point");
     const auto pts = load_points(a_.points);
-    auto it = pts.find(name);
-    if (it == pts.end()) throw Refused(404, "point", "no taught point '" + name + "' in " + a_.points + " (tripod points lists them)");
+    auto it = pts.find(*req.point);
+    if (it == pts.end()) throw Refused(404, "point", "no taught point '" + *req.point + "' in " + a_.points + " (tripod points lists them)");
     o.end_lengths = it->second.l;
     if (!yaw && std::abs(it->second.turntable) > 1e-9) yaw = it->second.turntable;
     kind = "point";
@@ -891,38 +784,14 @@ Answer Station::verb(const std::string& v, const std::string& client) {
 }
 
 Answer Station::program(const json& b, const std::string& client) {
-  only_fields(b, {"steps"});
-  if (!b.contains("steps") || !b["steps"].is_array() || b["steps"].empty() || b["steps"].size() > 1000)
-    throw Refused(400, "value", "steps: a list of 1 to 1000 steps");
+  std::vector<json> steps = api::parse_steps(b);
   if (move_ || jog_ || program_) throw Refused(409, "state", "a move, a jog or a program is running");
   if (status_word() & dcu::kFaultLatched) throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(status_word()) + "): tripod clear, once the cause is gone");
-  // every step checked before any runs: its fields, its values, its taught point
+  // every step's taught point there before any runs
   const auto pts = load_points(a_.points);
-  std::vector<json> steps;
-  for (size_t k = 0; k < b["steps"].size(); ++k) {
-    const json& st = b["steps"][k];
-    const std::string at = fmt("step %zu: ", k + 1);
-    try {
-      if (!st.is_object()) throw Refused(400, "value", "a step is an object");
-      only_fields(st, {"to", "lengths", "point", "yaw", "law", "T", "payload", "hold_forces", "hold_fraction", "phi_law", "mu", "nearest", "dwell"});
-      if (int(st.contains("to")) + int(st.contains("lengths")) + int(st.contains("point")) != 1)
-        throw Refused(400, "value", "give exactly one of to, lengths and point");
-      if (st.contains("to")) list_field(st, "to", 3, kMaxMetres);
-      if (st.contains("lengths")) list_field(st, "lengths", 4, kMaxMetres);
-      if (st.contains("point") && !pts.count(point_name(st, "point"))) throw Refused(404, "point", "no taught point '" + st["point"].get<std::string>() + "'");
-      if (st.contains("dwell")) number_field(st, "dwell", 0, 3600);
-      if (st.contains("law")) {
-        Law l;
-        if (!parse_law(string_field(st, "law"), l)) throw Refused(400, "value", "law: link-sine, line-cubic, line-soft or fastest");
-      }
-      if (st.contains("T") && !(st["T"].is_string() && st["T"] == "auto")) number_field(st, "T", kMinDuration, kMaxDuration);
-      if (st.contains("payload")) number_field(st, "payload", 0, 1e6);
-      if (st.contains("yaw")) number_field(st, "yaw", -3.1, 3.1);
-    } catch (const Refused& e) {
-      throw Refused(e.code, e.word, at + e.what());
-    }
-    steps.push_back(st);
-  }
+  for (size_t k = 0; k < steps.size(); ++k)
+    if (steps[k].contains("point") && !pts.count(steps[k]["point"].get<std::string>()))
+      throw Refused(404, "point", fmt("step %zu: no taught point '", k + 1) + steps[k]["point"].get<std::string>() + "'");
   auto pg = std::make_unique<ActiveProgram>();
   pg->number = ++next_program_;
   pg->client = client;
@@ -1006,11 +875,8 @@ void Station::step_program() {
 }
 
 Answer Station::jog(const json& b, const std::string& client) {
-  only_fields(b, {"rod", "axis", "tilt", "speed", "payload"});
-  const int given = int(b.contains("rod")) + int(b.contains("axis")) + int(b.contains("tilt"));
-  if (given != 1) throw Refused(400, "value", "give exactly one of rod (1..4), axis (x, y, z) and tilt");
-  if (!b.contains("speed")) throw Refused(400, "value", "speed: a rod's fraction of its limit, m/s along an axis, rad/s of tilt");
-  const double payload = b.contains("payload") ? number_field(b, "payload", 0, 1e6) : 0.0;
+  const api::JogRequest req = api::parse_jog(b);
+  const double payload = req.payload;
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + ")");
   if (jog_) throw Refused(409, "state", "a jog is running (" + jog_->what + ", by " + jog_->client + ")");
   if (program_) throw Refused(409, "state", "program " + std::to_string(program_->number) + " is running");
@@ -1039,27 +905,20 @@ Answer Station::jog(const json& b, const std::string& client) {
   host::JogOptions jo;
   std::string what;
   jo.rod_speed_max = *std::min_element(v_lim.begin(), v_lim.end());
-  if (b.contains("rod")) {
-    const double n = number_field(b, "rod", 1, 4);
-    if (n != std::floor(n)) throw Refused(400, "value", "rod: 1, 2, 3 or 4");
-    spec.kind = host::JogSpec::Kind::rod, spec.index = int(n) - 1;
-    const double f = number_field(b, "speed", -1, 1);
-    spec.speed = f * v_lim[spec.index];
+  if (req.rod) {
+    spec.kind = host::JogSpec::Kind::rod, spec.index = req.rod - 1;
+    spec.speed = req.speed * v_lim[spec.index];
     jo.rod_speed_max = v_lim[spec.index];
-    what = fmt("rod %d at %.2f of its limit (%.4f m/s)", spec.index + 1, f, spec.speed);
-  } else if (b.contains("axis")) {
-    const std::string ax = string_field(b, "axis", 1);
-    if (ax != "x" && ax != "y" && ax != "z") throw Refused(400, "value", "axis: x, y or z");
-    spec.kind = host::JogSpec::Kind::axis, spec.index = ax[0] - 'x';
-    spec.speed = number_field(b, "speed", -0.1, 0.1);
-    what = fmt("the gripper along %s at %.4f m/s", ax.c_str(), spec.speed);
+    what = fmt("rod %d at %.2f of its limit (%.4f m/s)", req.rod, req.speed, spec.speed);
+  } else if (req.axis >= 0) {
+    spec.kind = host::JogSpec::Kind::axis, spec.index = req.axis;
+    spec.speed = req.speed;
+    what = fmt("the gripper along %c at %.4f m/s", char('x' + req.axis), spec.speed);
   } else {
-    if (!b["tilt"].is_boolean() || !b["tilt"].get<bool>()) throw Refused(400, "value", "tilt: true");
     spec.kind = host::JogSpec::Kind::tilt;
-    spec.speed = number_field(b, "speed", -0.2, 0.2);
+    spec.speed = req.speed;
     what = fmt("the tilt at %.4f rad/s", spec.speed);
   }
-  if (spec.speed == 0) throw Refused(400, "value", "speed: not 0");
   auto jg = std::make_unique<ActiveJog>();
   jg->rx = std::make_unique<Robot>(std::move(*rx));
   uint32_t program_id = 0;
@@ -1258,7 +1117,8 @@ Answer Station::status() {
     if (now - c.last < 30) cl.push_back({{"name", name}, {"address", c.address}, {"last_seen_s", now - c.last}, {"requests", c.requests}});
   j["clients"] = cl;
   j["watchers"] = watchers;
-  j["station"] = {{"url", url}, {"pid", getpid()}, {"log", log_ ? json(log_->path()) : json(nullptr)}, {"points", a_.points}};
+  j["station"] = {{"url", url}, {"pid", getpid()}, {"log", log_ ? json(log_->path()) : json(nullptr)}, {"points", a_.points},
+                  {"loop_max_gap_s", max_gap_}};
   return {200, j};
 }
 
@@ -1271,20 +1131,9 @@ Answer Station::handle(const std::string& method, const std::string& target, con
     for (auto it = clients_.begin(); it != clients_.end();) it = c.last - it->second.last > 600 ? clients_.erase(it) : std::next(it);
   Answer a;
   try {
-    const std::string path = target.substr(0, target.find('?'));
-    const std::string prefix = "/api/v1/";
-    if (path.rfind(prefix, 0) != 0) throw Refused(404, "path", "no such path (the API is under /api/v1/)");
-    const std::string p = path.substr(prefix.size());
-    json b = json::object();
-    if (method == "POST") {
-      if (!body.empty()) {
-        b = json::parse(body, nullptr, false);
-        if (b.is_discarded()) throw Refused(400, "json", "the body is not JSON");
-        if (!b.is_object()) throw Refused(400, "json", "the body must be a JSON object");
-      }
-    } else if (method != "GET") {
-      throw Refused(405, "method", "only GET and POST");
-    }
+    const std::string p = api::api_path(target);
+    if (method != "GET" && method != "POST") throw Refused(405, "method", "only GET and POST");
+    const json b = api::parse_body(method, body);
     auto want = [&](const char* m) {
       if (method != m) throw Refused(405, "method", std::string("use ") + m + " for " + p);
     };
@@ -1349,8 +1198,7 @@ void Station::shut_down() {
 // --- the HTTP and WebSocket side -------------------------------------------------------------------------
 
 struct ServerConfig {
-  std::string token, origin;
-  std::set<std::string> hosts;  // the Host headers accepted
+  api::Gate gate;  // the token, the station's origin, the Host headers accepted
   int max_connections = 512;
 };
 
@@ -1386,49 +1234,26 @@ std::string header(const http::request<http::string_body>& req, http::field f) {
   return it == req.end() ? std::string() : std::string(it->value());
 }
 
-// the query's value of key (no decoding: tokens are hex)
-std::string query(const std::string& target, const std::string& key) {
-  const auto q = target.find('?');
-  if (q == std::string::npos) return {};
-  std::istringstream in(target.substr(q + 1));
-  for (std::string kv; std::getline(in, kv, '&');)
-    if (kv.rfind(key + "=", 0) == 0) return kv.substr(key.size() + 1);
-  return {};
-}
-
-bool same_token(const std::string& a, const std::string& b) {
-  return a.size() == b.size() && !a.empty() && sodium_memcmp(a.data(), b.data(), a.size()) == 0;
+api::Head head_of(const http::request<http::string_body>& req, bool upgrade) {
+  api::Head h;
+  h.method = std::string(req.method_string());
+  h.target = std::string(req.target());
+  h.host = header(req, http::field::host);
+  h.origin = header(req, http::field::origin);
+  h.authorization = header(req, http::field::authorization);
+  h.content_type = header(req, http::field::content_type);
+  h.user_agent = header(req, http::field::user_agent);
+  auto it = req.find("X-Tripod-Client");
+  h.client = api::client_name(it == req.end() ? std::string() : std::string(it->value()), h.user_agent);
+  h.upgrade = upgrade;
+  h.has_body = !req.body().empty();
+  return h;
 }
 
 // the checks every request passes before it is handled: the Host, the Origin, the token
-std::optional<Answer> gate(const Server& srv, const http::request<http::string_body>& req, bool websocket_upgrade) {
-  const auto& cfg = srv.cfg();
-  if (!cfg.hosts.count(header(req, http::field::host))) return error(421, "host", "the Host header names another server");
-  const std::string origin = header(req, http::field::origin);
-  if (!origin.empty() && origin != cfg.origin) return error(403, "origin", "requests from another origin are refused");
-  if (websocket_upgrade && origin.empty() && req.find(http::field::user_agent) != req.end() &&
-      std::string(req[http::field::user_agent]).find("Mozilla") != std::string::npos)
-    return error(403, "origin", "a browser's WebSocket must carry its Origin");
-  std::string auth = header(req, http::field::authorization), tok;
-  if (auth.rfind("Bearer ", 0) == 0) tok = auth.substr(7);
-  else if (websocket_upgrade) tok = query(std::string(req.target()), "token");
-  if (tok.empty()) return error(401, "token", "no token: every request carries the station's (Authorization: Bearer TOKEN)");
-  if (!same_token(tok, cfg.token)) return error(401, "token", "wrong token");
-  if (req.method() == http::verb::post && !req.body().empty()) {
-    const std::string ct = header(req, http::field::content_type);
-    if (ct.rfind("application/json", 0) != 0) return error(415, "type", "a body must be application/json");
-  }
+std::optional<Answer> gate(const Server& srv, const api::Head& h) {
+  if (auto r = api::check(srv.cfg().gate, h)) return Answer{r->code, api::error_body(*r)};
   return std::nullopt;
-}
-
-std::string client_name(const http::request<http::string_body>& req) {
-  std::string n = header(req, http::field::user_agent);
-  auto it = req.find("X-Tripod-Client");
-  if (it != req.end()) n = std::string(it->value());
-  std::string out;
-  for (unsigned char c : n.substr(0, 64))
-    if (c >= 0x20 && c < 0x7f) out += char(c);
-  return out.empty() ? "anonymous" : out;
 }
 
 http::response<http::string_body> make_response(const Answer& a, unsigned version, bool keep) {
@@ -1542,7 +1367,8 @@ class HttpConn : public std::enable_shared_from_this<HttpConn> {
     }
     auto req = parser_->release();
     const bool upgrade = websocket::is_upgrade(req);
-    if (auto refused = gate(srv_, req, upgrade)) {
+    const api::Head h = head_of(req, upgrade);
+    if (auto refused = gate(srv_, h)) {
       reply(*refused, req.version(), false);
       return;
     }
@@ -1556,7 +1382,7 @@ class HttpConn : public std::enable_shared_from_this<HttpConn> {
       std::make_shared<WsConn>(stream_.release_socket(), srv_)->start(std::move(req));
       return;
     }
-    const Answer a = srv_.station().handle(std::string(req.method_string()), target, req.body(), client_name(req), address_);
+    const Answer a = srv_.station().handle(h.method, target, req.body(), h.client, address_);
     reply(a, req.version(), req.keep_alive());
   }
   void reply(const Answer& a, unsigned version, bool keep) {
@@ -1683,7 +1509,7 @@ int run_station(const Globals& g, const StationArgs& a) {
   }
   net::io_context ioc;
   ServerConfig cfg;
-  cfg.token = hex_token();
+  cfg.gate.token = hex_token();
   std::unique_ptr<Server> srv;
   try {
     srv = std::make_unique<Server>(ioc, tcp::endpoint(addr, port), st, cfg);
@@ -1694,11 +1520,10 @@ int run_station(const Globals& g, const StationArgs& a) {
   const std::string url = "http://" + host + ":" + std::to_string(bound);
   st.url = url;
   ServerConfig& c = const_cast<ServerConfig&>(srv->cfg());
-  c.origin = url;
-  c.hosts = {host + ":" + std::to_string(bound), "127.0.0.1:" + std::to_string(bound), "localhost:" + std::to_string(bound)};
+  c.gate.origin = url;
+  c.gate.hosts = {host + ":" + std::to_string(bound), "127.0.0.1:" + std::to_string(bound), "localhost:" + std::to_string(bound)};
   const std::string token_file = a.token_file.empty() ? rt + "/station.token" : a.token_file;
-  write_private(token_file, cfg.token + "\n");
-  c.token = cfg.token;
+  write_private(token_file, cfg.gate.token + "\n");
   write_private(rt + "/station.json", json{{"url", url}, {"pid", getpid()}, {"dcu", a.link.dcu}, {"token_file", token_file}, {"log", log_path}}.dump() + "\n");
   log->meta("url", url);
   srv->accept();

@@ -90,37 +90,64 @@ struct Reply {
   json body;
 };
 
-Reply request(const Station& s, http::verb method, const std::string& path, const json* body = nullptr) {
-  try {
-    net::io_context ioc;
-    tcp::resolver res(ioc);
-    beast::tcp_stream stream(ioc);
-    stream.expires_after(std::chrono::seconds(15));
-    stream.connect(res.resolve(s.host, s.port));
-    http::request<http::string_body> req{method, "/api/v1/" + path, 11};
-    req.set(http::field::host, s.host + ":" + s.port);
-    req.set(http::field::authorization, "Bearer " + s.token);
-    req.set("X-Tripod-Client", "tripod-cli/" + std::to_string(getpid()));
-    if (body) {
-      req.set(http::field::content_type, "application/json");
-      req.body() = body->dump();
+// a connection to the station, kept alive from one request to the next (a jog's confirmations)
+class Conn {
+ public:
+  explicit Conn(const Station& s) : s_(s), stream_(ioc_) {}
+  Reply request(http::verb method, const std::string& path, const json* body = nullptr) {
+    try {
+      if (!open_) {
+        tcp::resolver res(ioc_);
+        stream_.expires_after(std::chrono::seconds(15));
+        stream_.connect(res.resolve(s_.host, s_.port));
+        open_ = true;
+      }
+      stream_.expires_after(std::chrono::seconds(15));
+      http::request<http::string_body> req{method, "/api/v1/" + path, 11};
+      req.set(http::field::host, s_.host + ":" + s_.port);
+      req.set(http::field::authorization, "Bearer " + s_.token);
+      req.set("X-Tripod-Client", "tripod-cli/" + std::to_string(getpid()));
+      req.keep_alive(true);
+      if (body) {
+        req.set(http::field::content_type, "application/json");
+        req.body() = body->dump();
+      }
+      req.prepare_payload();
+      http::write(stream_, req);
+      http::response_parser<http::string_body> p;
+      p.body_limit(64 << 20);
+      http::read(stream_, buf_, p);
+      if (!p.get().keep_alive()) close();
+      Reply r;
+      r.code = int(p.get().result_int());
+      r.body = json::parse(p.get().body(), nullptr, false);
+      if (r.body.is_discarded() || !r.body.is_object()) throw Exit(3, "the station's answer is not JSON");
+      return r;
+    } catch (const boost::system::system_error& e) {
+      close();
+      throw Exit(3, "no station at " + s_.url + " (" + e.code().message() + ")");
     }
-    req.prepare_payload();
-    http::write(stream, req);
-    beast::flat_buffer buf;
-    http::response_parser<http::string_body> p;
-    p.body_limit(64 << 20);
-    http::read(stream, buf, p);
-    beast::error_code ec;
-    stream.socket().shutdown(tcp::socket::shutdown_both, ec);
-    Reply r;
-    r.code = int(p.get().result_int());
-    r.body = json::parse(p.get().body(), nullptr, false);
-    if (r.body.is_discarded() || !r.body.is_object()) throw Exit(3, "the station's answer is not JSON");
-    return r;
-  } catch (const boost::system::system_error& e) {
-    throw Exit(3, "no station at " + s.url + " (" + e.code().message() + ")");
   }
+  ~Conn() { close(); }
+
+ private:
+  void close() {
+    if (!open_) return;
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
+    stream_.close();
+    open_ = false;
+  }
+  const Station& s_;
+  net::io_context ioc_;
+  beast::tcp_stream stream_;
+  beast::flat_buffer buf_;
+  bool open_ = false;
+};
+
+Reply request(const Station& s, http::verb method, const std::string& path, const json* body = nullptr) {
+  Conn c(s);
+  return c.request(method, path, body);
 }
 
 // an answer that is not 200: its error, as an exit code
@@ -441,13 +468,14 @@ int run_jog(const Globals& g, const ClientArgs& c, const JogArgs& j) {
     if (!g.json) std::cout << "jog " << n << ": " << r.body["what"].get<std::string>() << fmt(", reach %.4f", r.body["reach"].get<double>()) << "\n" << std::flush;
     // the dead man's handle: confirmed every 20 ms (four times within the DCU's 100 ms, where its clock
     // runs faster than the wall's) until the time is up or Ctrl-C
-    const int every_us = int(std::clamp(r.body.value("confirm_every_s", 0.1) / 4, 1e-3, 0.02) * 1e6);
+    const int every_us = int(std::clamp(r.body.value("confirm_every_s", 0.1) / 3, 1e-3, 0.02) * 1e6);
     catch_int();
     const json alive{{"jog", n}};
     const auto t0 = std::chrono::steady_clock::now();
+    Conn conn(st);  // one connection for all the confirmations
     while (!g_int) {
       if (duration > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >= duration) break;
-      Reply a = request(st, http::verb::post, "jog/alive", &alive);
+      Reply a = conn.request(http::verb::post, "jog/alive", &alive);
       if (a.code != 200) break;  // it ended (an edge reached and let go, a fault, a stop from elsewhere)
       std::this_thread::sleep_for(std::chrono::microseconds(every_us));
     }
