@@ -6,7 +6,14 @@
 # expected, received, recovered and missing. The suite runs the same test over five minutes of DCU time.
 #
 #   bash scripts/soak.sh [DCU_SECONDS] [SPEED]        (default 3600 10; needs build/, scripts/build.sh)
+#
+# At --speed 10 the DCU's watchdog allows 10 ms of wall time: as root the station runs under SCHED_FIFO
+# (station --realtime 20), as a station beside a robot should, so that the other processes of the soak
+# do not keep it off a 2-core machine's processors that long.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ -x build/bin/station_test ] || { echo "soak: build first (bash scripts/build.sh)" >&2; exit 2; }
-TRIPOD_SOAK_DCU_S="${1:-3600}" TRIPOD_SOAK_SPEED="${2:-10}" build/bin/station_test --gtest_filter=Station.Soak
+rt=""
+[ "$(id -u)" = 0 ] && rt=20
+TRIPOD_SOAK_DCU_S="${1:-3600}" TRIPOD_SOAK_SPEED="${2:-10}" TRIPOD_SOAK_REALTIME="${TRIPOD_SOAK_REALTIME:-$rt}" \
+  build/bin/station_test --gtest_filter=Station.Soak

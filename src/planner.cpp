@@ -1,5 +1,6 @@
 #include "tripod/planner.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -22,11 +23,11 @@ std::string short_reason(const TrajectoryViolation& v) {
   using K = TrajectoryViolation::Kind;
   char buf[120];
   switch (v.kind) {
-    case K::force: std::snprintf(buf, sizeof buf, "link %d force past its limit by %.0f N", v.link, v.amount); break;
+    case K::force: std::snprintf(buf, sizeof buf, "link %d force past its limit by %.3g N", v.link, v.amount); break;
     case K::hinge: std::snprintf(buf, sizeof buf, "hinge %s past its limit by %.4f rad", hinge_name(v.hinge), v.amount); break;
     case K::too_short: std::snprintf(buf, sizeof buf, "link %d too short by %.4f m", v.link, v.amount); break;
     case K::too_long: std::snprintf(buf, sizeof buf, "link %d too long by %.4f m", v.link, v.amount); break;
-    case K::speed: std::snprintf(buf, sizeof buf, "rod %d too fast by %.4f m/s", v.link, v.amount); break;
+    case K::speed: std::snprintf(buf, sizeof buf, "rod %d faster than its load-dependent limit by %.4f m/s", v.link, v.amount); break;
     case K::pose: std::snprintf(buf, sizeof buf, "no pose"); break;
     case K::assembly: std::snprintf(buf, sizeof buf, "the gripper behind the base's plane by %.4f m", v.amount); break;
   }
@@ -114,7 +115,9 @@ std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const V
   return from + a * (to - from);
 }
 
-Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const PlanOptions& opt) {
+namespace {
+
+Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, const PlanOptions& opt) {
   if (opt.T && !(*opt.T >= kMinDuration && *opt.T <= kMaxDuration))
     return Error{Error::Code::invalid_argument, "T must be within [1e-3, 1e4] s"};
   if (!(opt.dt >= 1e-4 && opt.dt <= 10)) return Error{Error::Code::invalid_argument, "dt must be within [1e-4, 10] s"};
@@ -206,6 +209,42 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
     });
   p.analysis.feasible = p.analysis.violations.empty() && c.feasible() && p.T_found;
   if (opt.law == Law::line_cubic || opt.law == Law::line_soft) p.angles = line_angles(r, p.q0, p.qk);
+  // no duration: the headline names the worst violation of the move the figures are of, with the same
+  // amount its line among the violations gives
+  if (!p.T_found && opt.law != Law::fastest && !p.analysis.violations.empty()) {
+    const auto worst = std::max_element(p.analysis.violations.begin(), p.analysis.violations.end(),
+                                        [](const TrajectoryViolation& a, const TrajectoryViolation& b) { return a.amount < b.amount; });
+    const bool geo = geometric(*worst);
+    char t[48];
+    std::snprintf(t, sizeof t, "%.0f s", p.T);
+    p.least_T_note = std::string(geo ? "no duration: the path leaves the service area (" : "no duration: even a very slow move breaks a limit (") +
+                     short_reason(*worst) + (geo ? ")" : std::string(" in the ") + t + " move analysed)");
+  }
+  return p;
+}
+
+}  // namespace
+
+Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const PlanOptions& opt) {
+  auto p = plan_once(r, l0, target, opt);
+  if (!p || !opt.hold_forces || p->T_found || opt.law == Law::fastest) return p;
+  // The end tilt held the payload at rest right at its limit, and the law's own acceleration at the end
+  // (line-cubic's is not zero) takes a link past it at every duration. A tilt with room to spare: the
+  // static forces within a little less of the limit, until one has a duration.
+  for (double spare : {1e-3, 1e-2, 5e-2}) {
+    PlanOptions o = opt;
+    o.hold_fraction = opt.hold_fraction * (1 - spare);
+    auto q = plan_once(r, l0, target, o);
+    if (!q) return q;
+    if (q->T_found && q->target_reachable) {
+      char n[160];
+      std::snprintf(n, sizeof n, "; the end tilt holds the payload within %.4g of the force limit (%.4g asked: its edge left no duration)",
+                    o.hold_fraction, opt.hold_fraction);
+      Plan out = q.value();
+      out.least_T_note += n;
+      return out;
+    }
+  }
   return p;
 }
 

@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "test_util.hpp"
+#include "tripod/dynamics.hpp"
 
 using namespace tripod;
 using tripod::test::paper_robot;
@@ -152,6 +155,15 @@ TEST(Analysis, NoDurationIsAnAnswerWithItsReason) {
     EXPECT_EQ(p->least_T_note.rfind("no duration", 0), 0u) << p->least_T_note;
     ASSERT_FALSE(p->analysis.violations.empty());
     EXPECT_EQ(p->analysis.violations[0].kind, TrajectoryViolation::Kind::force);
+    if (law != Law::fastest) {
+      // the headline's amount is its detail's: the worst violation of the move analysed, in the same form
+      const auto worst = *std::max_element(p->analysis.violations.begin(), p->analysis.violations.end(),
+                                           [](const auto& a, const auto& b) { return a.amount < b.amount; });
+      char amount[32];
+      std::snprintf(amount, sizeof amount, "by %.3g N", worst.amount);
+      EXPECT_NE(p->least_T_note.find(amount), std::string::npos) << p->least_T_note;
+      EXPECT_NE(describe(worst).find(std::string("up to ") + (amount + 3)), std::string::npos) << describe(worst);
+    }
   }
   // and 15 kg finds one
   PlanOptions o;
@@ -248,4 +260,30 @@ TEST(Analysis, BadInput) {
   o.payload = 0;
   EXPECT_FALSE(plan(r, Lengths{1.4, 1.5, 1.352, 3.0}, kTarget, o).ok());
   EXPECT_FALSE(plan(r, kL0, Vec3(INFINITY, 0, 0), o).ok());
+}
+
+TEST(Planner, HoldForcesNeverChoosesAnEndTiltWithNoDuration) {
+  // the demo's target with 15 kg: the end tilt that holds the payload right at link 4's limit leaves the
+  // line-cubic law, whose acceleration at the end is not zero, no duration at all; a tilt with room to
+  // spare is chosen instead, and the move is feasible
+  const Robot& r = paper_robot();
+  const Vec3 target(0.126173, 1.38848, -0.275041);
+  PlanOptions o;
+  o.law = Law::line_cubic, o.payload = 15, o.hold_forces = true;
+  auto p = plan(r, kL0, target, o);
+  ASSERT_TRUE(p.ok()) << p.error().message;
+  EXPECT_TRUE(p->T_found) << p->least_T_note;
+  EXPECT_TRUE(p->analysis.feasible) << p->least_T_note;
+  EXPECT_TRUE(p->target_reachable);
+  EXPECT_NE(p->least_T_note.find("within"), std::string::npos) << p->least_T_note;
+  // its end holds the payload at rest below the limit, by what the margin leaves
+  auto F = inverse_dynamics(r, p->qk, Vec4::Zero(), 15);
+  ASSERT_TRUE(F.ok());
+  EXPECT_LT(F->cwiseAbs().maxCoeff(), r.spec.force_max * (1 - 0.5e-3));
+  // where the limit's edge has a duration, nothing changes: link-sine ends at rest with no acceleration
+  o.law = Law::link_sine;
+  auto q = plan(r, kL0, target, o);
+  ASSERT_TRUE(q.ok());
+  EXPECT_TRUE(q->T_found);
+  EXPECT_EQ(q->least_T_note.find("its edge left no duration"), std::string::npos) << q->least_T_note;
 }

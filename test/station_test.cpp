@@ -822,7 +822,9 @@ TEST(Station, Soak) {
   runtime_in(d);
   const std::string k = key(d);
   DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + std::to_string(speed));
-  StationProc st(d, sim.url, k);
+  // TRIPOD_SOAK_REALTIME: the station under SCHED_FIFO at that priority (station --realtime)
+  const std::string rt = std::getenv("TRIPOD_SOAK_REALTIME") ? std::getenv("TRIPOD_SOAK_REALTIME") : "";
+  StationProc st(d, sim.url, k, rt.empty() ? "" : "--realtime " + rt);
   const json s0 = status_until(st, [](const json& j) { return j["lengths"].is_array(); }, 5);
   const uint32_t seq0 = s0["sample"].get<uint32_t>();
   auto dcu_time = [&] { return double(st.get("status").j()["sample"].get<uint32_t>() - seq0) * 0.01; };

@@ -362,7 +362,7 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
 // --realtime: the host's loop ahead of every ordinary process on its processor (SCHED_FIFO) and its
 // memory locked (no page fault mid-move), so that the DCU's watchdog does not see a host kept off the
 // processor. Both or neither: a refusal undoes the lock. Empty: done; else why not.
-static std::string go_realtime(int priority) {
+std::string go_realtime(int priority) {
   if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
     return std::string("cannot lock the memory (") + std::strerror(errno) + "): run as root, or raise the user's memlock limit";
   sched_param sp{};

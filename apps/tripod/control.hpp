@@ -34,6 +34,10 @@ int run_run(const Globals& g, const RunArgs& a);
 
 int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a);
 
+//! This process under SCHED_FIFO at `priority` with its memory locked (both or neither); empty when
+//! done, else why it was refused (run --realtime, station --realtime).
+std::string go_realtime(int priority);
+
 int run_keygen(const Globals& g, const std::string& out);
 //! tripod key-record: the key's record for the DCU's flash sector (firmware/key_record.hpp).
 int run_key_record(const Globals& g, const std::string& key, const std::string& out);

@@ -257,6 +257,7 @@ int main(int argc, char** argv) {
   c_station->add_flag("--allow-remote", sa.allow_remote, "allow a listen address other than loopback (needs --token-file)");
   c_station->add_option("--exit-after", sa.exit_after, "stop after this many seconds of wall time");
   c_station->add_option("--ready", sa.ready, "write the station's URL to this file once it serves");
+  c_station->add_option("--realtime", sa.realtime, "run first on the processor: SCHED_FIFO at this priority (1..99), the memory locked");
 
   ClientArgs ca;
   auto client = [&](CLI::App* s) {

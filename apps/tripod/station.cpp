@@ -1469,6 +1469,12 @@ int run_station(const Globals& g, const StationArgs& a) {
     exit_after = parse_number("--exit-after", a.exit_after);
     if (!(exit_after > 0 && exit_after <= 1e7)) throw UsageError("--exit-after: expected seconds in (0, 1e7]");
   }
+  int realtime = 0;
+  if (!a.realtime.empty()) {
+    const double v = parse_number("--realtime", a.realtime);
+    if (!(v >= 1 && v <= 99 && v == std::floor(v))) throw UsageError("--realtime: expected a SCHED_FIFO priority, an integer in 1..99");
+    realtime = int(v);
+  }
   (void)load_points(a.points);  // a bad points file is refused now, not at the first teach
   const std::string rt = station_runtime_dir();
   if (auto other = running_station()) throw RunError("a station already runs on this machine (pid " + std::to_string((*other)["pid"].get<long>()) + ", " +
@@ -1501,6 +1507,9 @@ int run_station(const Globals& g, const StationArgs& a) {
   sigaction(SIGTERM, &sa, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
+  // (before the link opens: a refusal sends nothing)
+  if (realtime)
+    if (const std::string why = go_realtime(realtime); !why.empty()) return fail_line(1, "station: --realtime " + std::to_string(realtime) + ": " + why);
   Station st(r, a, *key, log.get());
   std::string err;
   if (int code = st.connect(err)) {

@@ -23,6 +23,7 @@ struct StationArgs {
   std::string points = "points.yaml";
   std::string exit_after;         //!< seconds of wall time (tests)
   std::string ready;              //!< write the URL there once listening
+  std::string realtime;           //!< SCHED_FIFO priority 1..99, the memory locked (empty: as started)
   bool allow_remote = false;
 };
 int run_station(const Globals& g, const StationArgs& a);
