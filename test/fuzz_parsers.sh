@@ -30,7 +30,7 @@ done
 "$cxx" "${flags[@]}" -I"$src/apps/tripod" -c "$src/apps/tripod/station_api.cpp" -o "$work/station_api.o" & pids+=($!)
 for p in "${pids[@]}"; do wait "$p" || { echo "FAIL: the parsers do not build with clang"; exit 1; }; done
 "$cxx" "${flags[@]}" -fsanitize=fuzzer -I"$src/apps/tripod" "$src/test/fuzz/fuzz_station.cpp" "$work/station_api.o" "${objs[@]}" \
-  -lsodium -o "$work/fuzz_station" || { echo "FAIL: fuzz_station does not build"; exit 1; }
+  -lyaml-cpp -lsodium -o "$work/fuzz_station" || { echo "FAIL: fuzz_station does not build"; exit 1; }
 targets=(robot readings table ply json)
 for t in "${targets[@]}"; do
   def="FUZZ_$(echo "$t" | tr a-z A-Z)"

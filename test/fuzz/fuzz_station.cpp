@@ -84,9 +84,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   parser.body_limit(64 * 1024);
   parser.eager(true);
   boost::beast::error_code ec;
+  if (size == 0) return 0;
   size_t used = parser.put(boost::asio::buffer(data, size), ec);
   (void)used;
-  if (ec == http::error::need_more) parser.put_eof(ec);
+  // (the end of the stream, as a closed connection gives it: Beast takes it only once something came)
+  if (ec == http::error::need_more && parser.got_some()) parser.put_eof(ec);
   if (ec || !parser.is_done()) return 0;
   const auto& req = parser.get();
   api::Head h;
