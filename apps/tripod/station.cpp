@@ -17,6 +17,7 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -306,8 +307,11 @@ class Station {
 
   //! Opens the DCU's session; 0 or run()'s exit code.
   int connect(std::string& err);
-  //! One pass of the loop (DCU side).
-  void pass();
+  //! One pass of the loop (DCU side), waiting up to wait_ms for a frame from the DCU.
+  void pass(int wait_ms = 1);
+  //! The DCU link's descriptor (-1: none), and a hook called before the link is replaced.
+  int link_fd() const { return d_ ? d_->fd() : -1; }
+  std::function<void()> on_relink;
   //! A request: method, path (with its query), body, the client's name and address.
   Answer handle(const std::string& method, const std::string& target, const std::string& body, const std::string& client,
                 const std::string& address);
@@ -437,7 +441,7 @@ const w::StateMsg* Station::state_now(std::string& err) {
   return &r->state;
 }
 
-void Station::pass() {
+void Station::pass(int wait_ms) {
   const double now = host::steady_now();
   if (!d_ || !d_->has_session() || d_->session().state() == host::Session::State::lost ||
       d_->session().state() == host::Session::State::failed) {
@@ -457,6 +461,7 @@ void Station::pass() {
     }
     if (now >= reconnect_at_) {
       reconnect_at_ = now + 1.0;
+      if (on_relink) on_relink();  // (the loop lets go of the old link's descriptor first)
       std::string err;
       if (connect(err) == 0) link_why_.clear();
       else link_why_ = err;
@@ -466,7 +471,7 @@ void Station::pass() {
   // the longest this loop went without a pass (a host kept off its processor shows here)
   if (last_pass_ > 0) max_gap_ = std::max(max_gap_, now - last_pass_);
   last_pass_ = now;
-  d_->pump(1);
+  d_->pump(wait_ms);
   auto& s = d_->session();
   if (move_) {
     const auto ph = move_->run->step(host::steady_now());
@@ -1011,7 +1016,11 @@ Answer Station::teach(const json& b) {
   auto pts = load_points(a_.points);
   const bool replaced = pts.count(name) > 0;
   pts[name] = p;
-  if (auto wr = io::write_output(a_.points, points_yaml(pts)); !wr) throw Refused(500, "file", wr.error().message);
+  // written whole (a temporary file, synced, renamed) by a thread of its own while the link is kept
+  // alive: a disk's fsync can take longer than the DCU's watchdog allows the loop
+  auto done = std::async(std::launch::async, [path = a_.points, text = points_yaml(pts)] { return io::write_output(path, text); });
+  d_->until([&] { return done.wait_for(std::chrono::seconds(0)) == std::future_status::ready; }, 60);
+  if (auto wr = done.get(); !wr) throw Refused(500, "file", wr.error().message);
   event("teach", json{{"name", name}, {"lengths", lengths_json(p.l)}});
   return {200, json{{"api", kStationApi}, {"point", name}, {"replaced", replaced}, {"lengths", lengths_json(p.l)}, {"pose", pose_json(p.pose)},
                     {"turntable", p.turntable}, {"file", a_.points}}};
@@ -1538,17 +1547,45 @@ int run_station(const Globals& g, const StationArgs& a) {
   srv->accept();
   if (!a.ready.empty()) write_private(a.ready, url + "\n");
   if (!g.json) std::cout << "station: " << url << " (token in " << token_file << "), DCU " << a.link.dcu << ", log " << log_path << "\n" << std::flush;
+  // the loop waits on whatever comes first, a frame from the DCU or a client (at most a millisecond),
+  // so that neither waits for the other
+  net::posix::stream_descriptor dcu_fd(ioc);
+  bool armed = false;
+  uint64_t generation = 0;
+  auto unwatch = [&] {
+    if (dcu_fd.is_open()) {
+      boost::system::error_code e;
+      dcu_fd.cancel(e);
+      dcu_fd.release();
+    }
+    armed = false;
+    ++generation;
+  };
+  st.on_relink = unwatch;
   const double t0 = host::steady_now();
   while (!g_stop) {
     if (exit_after > 0 && host::steady_now() - t0 >= exit_after) break;
-    st.pass();
+    if (!dcu_fd.is_open() && st.link_fd() >= 0) {
+      boost::system::error_code e;
+      dcu_fd.assign(st.link_fd(), e);
+    }
+    if (dcu_fd.is_open() && !armed) {
+      armed = true;
+      dcu_fd.async_wait(net::posix::descriptor_base::wait_read, [&, g = generation](const boost::system::error_code&) {
+        if (g == generation) armed = false;
+      });
+    }
+    ioc.run_one_for(std::chrono::milliseconds(1));
     // the clients' handlers, a couple of milliseconds' worth a pass: a flood of requests never keeps
     // the DCU's link waiting (its watchdog allows 100 ms of its time)
     const double budget = host::steady_now() + 0.002;
     while (host::steady_now() < budget && ioc.poll_one()) {
     }
+    st.pass(0);
   }
   g_stop = 0;
+  unwatch();
+  st.on_relink = nullptr;
   st.shut_down();
   ::unlink((rt + "/station.json").c_str());
   ::unlink(token_file.c_str());

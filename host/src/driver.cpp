@@ -34,16 +34,8 @@ int Driver::open(const std::string& url, const Key& key, const SessionOptions& o
   return 3;
 }
 
-void Driver::pump(int timeout_ms) {
+void Driver::flush() {
   uint8_t buf[w::kMaxFrame + 64];
-  const long n = link_->receive(buf, sizeof buf, timeout_ms);
-  if (n > 0) s_->on_frame(buf, size_t(n), steady_now());
-  // drain what else is there without waiting
-  for (int k = 0; k < 64; ++k) {
-    const long m = link_->receive(buf, sizeof buf, 0);
-    if (m <= 0) break;
-    s_->on_frame(buf, size_t(m), steady_now());
-  }
   s_->poll(steady_now(), wall_now_us());
   size_t f;
   while ((f = s_->next_frame(buf))) link_->send(buf, f);
@@ -52,6 +44,21 @@ void Driver::pump(int timeout_ms) {
     for (const auto& e : log_) pcap->write(e.from_host, e.bytes.data(), e.bytes.size(), wall);
     log_.clear();
   }
+}
+
+void Driver::pump(int timeout_ms) {
+  uint8_t buf[w::kMaxFrame + 64];
+  // what the session has to send now goes before the wait (a command just queued is not held back)
+  if (timeout_ms > 0) flush();
+  const long n = link_->receive(buf, sizeof buf, timeout_ms);
+  if (n > 0) s_->on_frame(buf, size_t(n), steady_now());
+  // drain what else is there without waiting
+  for (int k = 0; k < 64; ++k) {
+    const long m = link_->receive(buf, sizeof buf, 0);
+    if (m <= 0) break;
+    s_->on_frame(buf, size_t(m), steady_now());
+  }
+  flush();
 }
 
 bool Driver::until(const std::function<bool()>& done, double timeout_s, const std::function<bool()>& stop) {

@@ -85,6 +85,7 @@ class UdpLink : public Transport {
     error = sys("udp send");
     return false;
   }
+  int fd() const override { return fd_; }
   long receive(uint8_t* out, size_t cap, int timeout_ms) override {
     pollfd p{fd_, POLLIN, 0};
     const int r = ::poll(&p, 1, timeout_ms);
@@ -111,6 +112,7 @@ class SerialLink : public Transport {
     error = sys("serial write");
     return false;
   }
+  int fd() const override { return fd_; }
   long receive(uint8_t* out, size_t cap, int timeout_ms) override {
     // bytes already read first, then wait for more
     for (int round = 0; round < 2; ++round) {

@@ -36,6 +36,8 @@ class Driver {
   Session& session() { return *s_; }
   const Session& session() const { return *s_; }
   bool has_session() const { return s_ != nullptr; }
+  //! The link's descriptor to wait on for the next frame (-1: none).
+  int fd() const { return link_ ? link_->fd() : -1; }
   bool ready() const { return s_ && s_->state() == Session::State::ready; }
   const std::string& error() const { return error_; }
 
@@ -43,6 +45,7 @@ class Driver {
   std::unique_ptr<Pcap> pcap;
 
  private:
+  void flush();
   std::unique_ptr<Transport> link_;
   std::unique_ptr<Session> s_;
   std::vector<Session::Logged> log_;

@@ -38,6 +38,8 @@ class Transport {
   virtual bool send(const uint8_t* f, size_t n) = 0;
   //! One frame within timeout_ms: its size; 0 when none came; -1 when the link broke.
   virtual long receive(uint8_t* out, size_t cap, int timeout_ms) = 0;
+  //! The descriptor to wait on for the next frame (-1: none), for a host with a loop of its own.
+  virtual int fd() const { return -1; }
   std::string error;
 };
 
