@@ -317,7 +317,7 @@ TEST(Hostile, EveryCommandsOptions) {
       check(c.name, a, r, c.network, json_out);
       fs::remove(dir() + "/new.key"), fs::remove(dir() + "/new.rec");
     }
-    const int per_option = c.name == "demo" ? 4 : 10;
+    const int per_option = c.name == "demo" || c.name == "station" ? 4 : 10;  // (a station waits for its DCU)
     for (size_t k = 0; k + c.fixed < c.opts.size(); ++k)
       for (int m = 0; m < per_option; ++m) {
         Command h = c;

@@ -517,7 +517,7 @@ TEST(Station, WatchersAreToldOfAnEstopAndAForeignOriginIsRefused) {
   DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
   StationProc st(d, sim.url, k);
   // a handshake's outcome (the stream closed again)
-  auto try_ws = [&](const std::string& origin, const std::string& token) {
+  auto try_ws = [&](const std::string& origin, const std::string& token, const std::string& agent = "") {
     net::io_context io;
     websocket::stream<net::ip::tcp::socket> w(io);
     beast::error_code e;
@@ -525,6 +525,7 @@ TEST(Station, WatchersAreToldOfAnEstopAndAForeignOriginIsRefused) {
     if (e) return e;
     w.set_option(websocket::stream_base::decorator([&](websocket::request_type& r) {
       if (!origin.empty()) r.set(beast::http::field::origin, origin);
+      if (!agent.empty()) r.set(beast::http::field::user_agent, agent);
     }));
     w.handshake("127.0.0.1:" + std::to_string(st.port), "/api/v1/stream?token=" + token, e);
     return e;
@@ -532,6 +533,9 @@ TEST(Station, WatchersAreToldOfAnEstopAndAForeignOriginIsRefused) {
   EXPECT_TRUE(try_ws("http://evil.example", st.token)) << "a WebSocket from another origin was taken";
   EXPECT_TRUE(try_ws(st.url, std::string(st.token.size(), '0'))) << "a WebSocket with a wrong token was taken";
   EXPECT_FALSE(try_ws(st.url, st.token)) << "the station's own origin with its token was refused";
+  // a browser's WebSocket without its Origin (a page of another site could leave it out): refused
+  EXPECT_TRUE(try_ws("", st.token, "Mozilla/5.0 (X11; Linux x86_64)")) << "a browser's WebSocket without an Origin was taken";
+  EXPECT_FALSE(try_ws("", st.token)) << "a client's WebSocket (no Origin, not a browser) with the token was refused";
   net::io_context ioc;
   websocket::stream<net::ip::tcp::socket> ws(ioc);
   ws.next_layer().connect(net::ip::tcp::endpoint(net::ip::make_address("127.0.0.1"), st.port));

@@ -345,10 +345,20 @@ class Station {
   uint32_t status_word() const {
     const host::Session* s = d_ && d_->has_session() ? &d_->session() : nullptr;
     if (!s) return 0;
-    if (s->latest() && s->latest()->tick >= ack_tick_) return s->latest()->status;
+    // (a sample of the tick a command took effect at was made before it: the answer is newer)
+    if (s->latest() && s->latest()->tick > ack_tick_) return s->latest()->status;
     return ack_status_;
   }
   const w::StateMsg* state_now(std::string& err);
+  //! Where a move or a jog starts: the measured lengths (a STATE's mean), the DCU's counters, and the
+  //! robot with its ranges pulled in by the DCU's soft margin; refused when the unit cannot start one.
+  struct Start {
+    Lengths l0{};
+    uint16_t moves = 0;
+    uint32_t program = 0;
+    std::optional<Robot> rx;
+  };
+  Start start();
   bool stale(const Preview& p, std::string& why);
 
   const Robot& r_;
@@ -439,6 +449,23 @@ const w::StateMsg* Station::state_now(std::string& err) {
     return nullptr;
   }
   return &r->state;
+}
+
+Station::Start Station::start() {
+  std::string err;
+  const w::StateMsg* st = state_now(err);
+  if (!st) throw Refused(503, "link", err);
+  if (st->status & dcu::kFaultLatched)
+    throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(st->status) + "): tripod clear, once the cause is gone");
+  if (st->status & dcu::kRunning) throw Refused(409, "state", "the DCU is running a program: tripod stop");
+  Start at;
+  for (int i = 0; i < 4; ++i) at.l0[i] = st->measured_mean[i];
+  at.moves = st->moves, at.program = st->program;
+  const float margin = d_->session().welcome().soft_margin;
+  auto rx = host::executable_robot(r_, margin == float(host::kSoftMargin) ? host::kSoftMargin : double(margin));
+  if (!rx) throw Refused(500, "robot", rx.error().message);
+  at.rx = rx.value();
+  return at;
 }
 
 void Station::pass(int wait_ms) {
@@ -616,19 +643,11 @@ Answer Station::preview(const json& b) {
     kind = "point";
   }
   // from the measured state
-  std::string err;
-  const w::StateMsg* st = state_now(err);
-  if (!st) throw Refused(503, "link", err);
-  if (st->status & dcu::kFaultLatched)
-    throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(st->status) + "): tripod clear, once the cause is gone");
-  if (st->status & dcu::kRunning) throw Refused(409, "state", "the DCU is running a program: tripod stop");
-  Lengths l0{};
-  for (int i = 0; i < 4; ++i) l0[i] = st->measured_mean[i];
-  const uint16_t moves_at = st->moves;
-  const uint32_t program_at = st->program;
-  const float margin = d_->session().welcome().soft_margin;
-  auto rx = host::executable_robot(r_, margin == float(host::kSoftMargin) ? host::kSoftMargin : double(margin));
-  if (!rx) throw Refused(500, "robot", rx.error().message);
+  const Start at = start();
+  const Lengths l0 = at.l0;
+  const uint16_t moves_at = at.moves;
+  const uint32_t program_at = at.program;
+  const auto& rx = at.rx;
   auto p = plan(*rx, l0, target, o);
   if (!p) throw Refused(422, "plan", p.error().message);
   if (!p->target_reachable && !nearest) {
@@ -885,17 +904,10 @@ Answer Station::jog(const json& b, const std::string& client) {
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + ")");
   if (jog_) throw Refused(409, "state", "a jog is running (" + jog_->what + ", by " + jog_->client + ")");
   if (program_) throw Refused(409, "state", "program " + std::to_string(program_->number) + " is running");
-  std::string err;
-  const w::StateMsg* st = state_now(err);
-  if (!st) throw Refused(503, "link", err);
-  if (st->status & dcu::kFaultLatched)
-    throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(st->status) + "): tripod clear, once the cause is gone");
-  if (st->status & dcu::kRunning) throw Refused(409, "state", "the DCU is running a program: tripod stop");
-  Lengths l0{};
-  for (int i = 0; i < 4; ++i) l0[i] = st->measured_mean[i];
+  Start at = start();
+  const Lengths l0 = at.l0;
   const auto& wl = d_->session().welcome();
-  auto rx = host::executable_robot(r_, wl.soft_margin == float(host::kSoftMargin) ? host::kSoftMargin : double(wl.soft_margin));
-  if (!rx) throw Refused(500, "robot", rx.error().message);
+  auto& rx = at.rx;
   auto q = forward_kinematics(*rx, l0);
   if (!q) throw Refused(409, "pose", "the measured lengths cannot be assembled: " + q.error().message);
   // the rods' load-dependent limits where the machine stands (holding the payload at rest)
@@ -927,7 +939,7 @@ Answer Station::jog(const json& b, const std::string& client) {
   auto jg = std::make_unique<ActiveJog>();
   jg->rx = std::make_unique<Robot>(std::move(*rx));
   uint32_t program_id = 0;
-  while (program_id == 0 || program_id == st->program) program_id = randombytes_random();
+  while (program_id == 0 || program_id == at.program) program_id = randombytes_random();
   jg->run = std::make_unique<host::JogRun>(d_->session(), *jg->rx, l0, spec, program_id, jo);
   if (jg->run->phase() == host::JogRun::Phase::failed) throw Refused(409, "edge", "jog " + what + ": " + jg->run->why());
   jg->number = ++next_move_;

@@ -63,15 +63,13 @@ std::string fmt(const char* f, double a, double b) {
 std::optional<Refused> check(const Gate& g, const Head& h) {
   if (!g.hosts.count(h.host)) return Refused(421, "host", "the Host header names another server");  // EDGE(host)
   if (!h.origin.empty() && h.origin != g.origin) return Refused(403, "origin", "requests from another origin are refused");  // EDGE(origin)
-  if (h.upgrade && h.origin.empty() && h.user_agent.find("Mozilla") != std::string::npos)
-    return Refused(403, "origin", "a browser's WebSocket must carry its Origin");  // EDGE(ws-origin)
+  if (h.upgrade && h.origin.empty() && h.user_agent.find("Mozilla") != std::string::npos) return Refused(403, "origin", "a browser's WebSocket must carry its Origin");  // EDGE(ws-origin)
   std::string tok;
   if (h.authorization.rfind("Bearer ", 0) == 0) tok = h.authorization.substr(7);
   else if (h.upgrade) tok = query(h.target, "token");
   if (tok.empty()) return Refused(401, "token", "no token: every request carries the station's (Authorization: Bearer TOKEN)");  // EDGE(token)
   if (!same_token(tok, g.token)) return Refused(401, "token", "wrong token");  // EDGE(token)
-  if (h.method == "POST" && h.has_body && h.content_type.rfind("application/json", 0) != 0)
-    return Refused(415, "type", "a body must be application/json");  // EDGE(content-type)
+  if (h.method == "POST" && h.has_body && h.content_type.rfind("application/json", 0) != 0) return Refused(415, "type", "a body must be application/json");  // EDGE(content-type)
   return std::nullopt;
 }
 
