@@ -18,6 +18,7 @@
 #include "control.hpp"
 #include "report.hpp"
 #include "station.hpp"
+#include "station_api.hpp"
 #include "host/program.hpp"
 #include "host/telemetry.hpp"
 #include "sim/closed_loop.hpp"
@@ -338,20 +339,8 @@ int main(int argc, char** argv) {
       auto nearest = [](const std::string& w, const std::vector<std::string>& names) {
         std::string best;
         size_t bd = 99;
-        for (const auto& n : names) {
-          std::vector<size_t> d(n.size() + 1);
-          for (size_t j = 0; j <= n.size(); ++j) d[j] = j;
-          for (size_t i = 1; i <= w.size(); ++i) {
-            size_t prev = d[0];
-            d[0] = i;
-            for (size_t j = 1; j <= n.size(); ++j) {
-              const size_t cur = d[j];
-              d[j] = std::min({d[j] + 1, d[j - 1] + 1, prev + (w[i - 1] == n[j - 1] ? 0 : 1)});
-              prev = cur;
-            }
-          }
-          if (d[n.size()] < bd) bd = d[n.size()], best = n;
-        }
+        for (const auto& n : names)
+          if (const size_t d = api::edit_distance(w, n); d < bd) bd = d, best = n;
         return bd <= std::max<size_t>(2, w.size() / 3) ? best : std::string();
       };
       int i = 1;

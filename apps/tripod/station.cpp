@@ -266,7 +266,6 @@ struct ActiveMove {
   std::unique_ptr<host::MoveRun> run;
   std::unique_ptr<host::PathMeter> meter;
   double t0 = 0;
-  bool stop_asked = false;
   std::string stopped_by;
 };
 

@@ -37,6 +37,14 @@ bool same_token(const std::string& a, const std::string& b) {
   return a.size() == b.size() && !a.empty() && sodium_memcmp(a.data(), b.data(), a.size()) == 0;
 }
 
+std::string fmt(const char* f, double a, double b) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, f, a, b);
+  return buf;
+}
+
+}  // namespace
+
 size_t edit_distance(const std::string& a, const std::string& b) {
   std::vector<size_t> d(b.size() + 1);
   for (size_t j = 0; j <= b.size(); ++j) d[j] = j;
@@ -51,14 +59,6 @@ size_t edit_distance(const std::string& a, const std::string& b) {
   }
   return d[b.size()];
 }
-
-std::string fmt(const char* f, double a, double b) {
-  char buf[160];
-  std::snprintf(buf, sizeof buf, f, a, b);
-  return buf;
-}
-
-}  // namespace
 
 std::optional<Refused> check(const Gate& g, const Head& h) {
   if (!g.hosts.count(h.host)) return Refused(421, "host", "the Host header names another server");  // EDGE(host)

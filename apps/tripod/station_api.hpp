@@ -34,6 +34,9 @@ struct Refused : std::runtime_error {
 //! The answer's object for a refusal.
 json error_body(const Refused& r);
 
+//! The edit distance (insertions, deletions, substitutions) between two words: the near miss of a name.
+size_t edit_distance(const std::string& a, const std::string& b);
+
 //! At most 200 bytes of an input, control bytes as \xNN: fit for a one-line message.
 std::string printable(const std::string& in);
 
