@@ -7,9 +7,9 @@
 #
 #   bash scripts/soak.sh [DCU_SECONDS] [SPEED]        (default 3600 10; needs build/, scripts/build.sh)
 #
-# At --speed 10 the DCU's watchdog allows 10 ms of wall time: as root the station runs under SCHED_FIFO
-# (station --realtime 20), as a station beside a robot should, so that the other processes of the soak
-# do not keep it off a 2-core machine's processors that long.
+# The DCU's watchdog is given the wall-clock time it has on a real machine (dcu-sim --watchdog 0.1 x
+# SPEED: 100 ms), and as root the station runs under SCHED_FIFO (station --realtime 20), as a station
+# beside a robot should.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ -x build/bin/station_test ] || { echo "soak: build first (bash scripts/build.sh)" >&2; exit 2; }

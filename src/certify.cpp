@@ -157,6 +157,7 @@ TimingM<N> timing_model(Law law, const N& tau) {
       const N t2 = sqr(tau);
       return {t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2), 30.0 * t2 * (1.0 - 2.0 * tau + t2), 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2)};
     }
+    case Law::blend: return {tau, lift(Enc(1.0), tau), lift(Enc(0.0), tau)};  // s = tau
     case Law::fastest: break;
   }
   return {};
@@ -205,6 +206,8 @@ struct Path {
   bool link_space;
   double T;
   Lengths l0{}, d{};
+  bool poly = false;      // blend: link i is l0[i] + sum_k c[k][i] s^k (s = tau), not l0 + s d
+  double c[6][4]{};
   Pose q0;
   double dx = 0, dy = 0, dz = 0, dphi = 0;
   Consts k;
@@ -270,6 +273,66 @@ void forces_and_hinges(const Path& p, const N& X, const N& U, const N& V, const 
   }
 }
 
+// The geometry of a blend (a re-target's move): link i on its own quintic in s, l = l0 + sum c_k s^k,
+// so that dl/ds = D and d2l/ds2 = E vary along the path (the straight line's have D = d, E = 0). The
+// forward kinematics and its two derivatives in s as geometry_of's, with D and E for d and 0.
+template <class N>
+void geometry_poly(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
+  const Consts& k = p.k;
+  const double OB = k.OB;
+  const N& S = tm.s;
+  Parts<N> w;
+  g.line = false;
+  N D[4], E[4];
+  for (int i = 0; i < 4; ++i) {
+    const double* c = nullptr;
+    double ci[6];
+    for (int j = 0; j < 6; ++j) ci[j] = p.c[j][i];
+    c = ci;
+    // the derivatives' coefficients as enclosures (3 c3, 5 c5, ... may round)
+    const Enc d2 = Enc(2.0) * Enc(c[2]), d3 = Enc(3.0) * Enc(c[3]), d4 = Enc(4.0) * Enc(c[4]), d5 = Enc(5.0) * Enc(c[5]);
+    const Enc e3 = Enc(6.0) * Enc(c[3]), e4 = Enc(12.0) * Enc(c[4]), e5 = Enc(20.0) * Enc(c[5]);
+    g.l[i] = S * (S * (S * (S * (S * c[5] + c[4]) + c[3]) + c[2]) + c[1]) + p.l0[i];
+    D[i] = S * (S * (S * (S * d5 + d4) + d3) + d2) + c[1];
+    E[i] = S * (S * (S * e5 + e4) + e3) + d2;
+    w.dl[i] = D[i];
+  }
+  const N* L = g.l;
+  const Enc inv_4OB = Enc(1.0) / Enc(4 * OB), inv_2OB = Enc(1.0) / Enc(2 * OB), inv_2OA = Enc(1.0) / Enc(2 * k.OA);
+  const N x = (sqr(L[2]) - sqr(L[1])) * inv_4OB;
+  const N m2 = (sqr(L[1]) + sqr(L[2])) * 0.5 - k.OB2;
+  const N v = (m2 + k.OA2 - sqr(L[0])) * inv_2OA;
+  const N u2 = m2 - sqr(x) - sqr(v);
+  const N sa = (k.c_l4 - sqr(L[3])) * k.inv_2OA_R;
+  const N ca2 = 1.0 - sqr(sa);
+  g.exists = range(u2), g.exists2 = range(ca2);
+  const N U = sqrt(u2) * p.sign, ca = sqrt(ca2);
+  const N sphi = ca * k.sin_psi + sa * k.cos_psi, cphi = ca * k.cos_psi - sa * k.sin_psi;
+  const N x1 = (L[2] * D[2] - L[1] * D[1]) * inv_2OB;
+  const N m21 = L[1] * D[1] + L[2] * D[2];
+  const N v1 = (m21 - 2.0 * (L[0] * D[0])) * inv_2OA;
+  const N u21 = m21 - 2.0 * x * x1 - 2.0 * v * v1;
+  const N inv_U = inv(U);
+  const N U1 = u21 * inv_U * 0.5;
+  const N x2 = (sqr(D[2]) - sqr(D[1]) + L[2] * E[2] - L[1] * E[1]) * inv_2OB;
+  const N m22 = sqr(D[1]) + sqr(D[2]) + L[1] * E[1] + L[2] * E[2];
+  const N v2 = (m22 - 2.0 * (sqr(D[0]) + L[0] * E[0])) * inv_2OA;
+  const N u22 = m22 - 2.0 * sqr(x1) - 2.0 * x * x2 - 2.0 * sqr(v1) - 2.0 * v * v2;
+  const N U2 = (u22 * 0.5 - sqr(U1)) * inv_U;
+  const Enc m2k = Enc(-2.0) * k.inv_2OA_R;
+  const N sa1 = L[3] * D[3] * m2k;
+  const N sa2 = (sqr(D[3]) + L[3] * E[3]) * m2k;
+  const N inv_ca = inv(ca);
+  const N phi1 = sa1 * inv_ca;
+  const N phi2 = (sa * sqr(phi1) + sa2) * inv_ca;
+  const TV<N> alpha{x1, U1 - phi1 * v, v1 + phi1 * U};
+  const TV<N> beta{x2, U2 - 2.0 * phi1 * v1 - phi2 * v - sqr(phi1) * U, v2 + 2.0 * phi1 * U1 + phi2 * U - sqr(phi1) * v};
+  const N s1_2 = sqr(tm.s1);
+  const TV<N> acc{alpha.x * tm.s2 + beta.x * s1_2, alpha.y * tm.s2 + beta.y * s1_2, alpha.z * tm.s2 + beta.z * s1_2};
+  forces_and_hinges(p, x, U, v, sphi, cphi, sa, ca, acc, phi1 * tm.s2 + phi2 * s1_2, alpha, w, g);
+  for (int i = 0; i < 4; ++i) g.Q[i] = w.dl[i] * tm.s1;
+}
+
 // the geometry over the sub-interval whose timing models are tm, of a law in link space (link_space) or
 // on a line (the two kinds compiled apart, for the look in lanes, which takes one)
 template <bool link_space, class N>
@@ -280,6 +343,7 @@ void geometry_of(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
   Parts<N> w;
   g.line = !link_space;
   if constexpr (link_space) {
+    if (p.poly) return geometry_poly(p, tm, g);
     for (int i = 0; i < 4; ++i) {
       g.l[i] = S * p.d[i] + p.l0[i];
       w.dl[i] = lift(Enc(p.d[i]), S);
@@ -520,7 +584,10 @@ void set_up(Checker& ck, const Robot& r, const Trajectory& tr, double payload) {
   Path& p = ck.p;
   p.r = &r;
   p.law = tr.law();
-  p.link_space = p.law == Law::link_sine || p.law == Law::fastest;
+  p.link_space = p.law == Law::link_sine || p.law == Law::fastest || p.law == Law::blend;
+  p.poly = p.law == Law::blend;
+  for (int j = 0; j < 6; ++j)
+    for (int i = 0; i < 4; ++i) p.c[j][i] = tr.poly()[size_t(j)][i];
   p.T = tr.duration();
   p.k = consts(r, payload);
   p.sign = r.spec.assembly == Branch::working ? 1 : -1;
@@ -835,7 +902,8 @@ constexpr int level_at(int level) { return 8 * ((1 << level) - 1); }
     case Law::link_sine: return sine.data();
     case Law::line_cubic: return cubic.data();
     case Law::line_soft: return soft.data();
-    case Law::fastest: break;
+    case Law::fastest:
+    case Law::blend: break;
   }
   return nullptr;
 }
@@ -933,7 +1001,7 @@ Certificate search(const Checker& ck, Tree& tree, const CertifyOptions& opt, dou
   // decides at least one sub-interval in four: near a limit it seldom does, and the models follow anyway
   const bool look = opt.natural_first && tree.cap == 0 && !table;
   // (the roots' looks in lanes, eight at once: the same answers, lanes_kept's)
-  const bool lanes = look && opt.lanes && have_lanes();
+  const bool lanes = look && opt.lanes && have_lanes() && ck.p.law != Law::blend;
   const std::uint64_t roots_kept = lanes ? (roots_given ? *roots_given : look_at_roots(ck, tree)) : 0;
   int looked = 0, decided = 0;
   while (!stack.empty()) {
@@ -1004,7 +1072,8 @@ Certificate certify(const Robot& r, const Trajectory& tr, double payload, const 
   // The eight default roots' first look in lanes, before any tree: where it keeps all eight, the
   // search would only count them (eight sub-intervals, all kept by the look), so that is the answer
   std::uint64_t roots_kept = 0;
-  const bool roots_first = opt.initial == 8 && opt.natural_first && opt.lanes && ck.p.law != Law::fastest && have_lanes();
+  // (not for a blend: its lanes' geometry is the straight line's)
+  const bool roots_first = opt.initial == 8 && opt.natural_first && opt.lanes && ck.p.law != Law::fastest && ck.p.law != Law::blend && have_lanes();
   if (roots_first) {
     roots_kept = look_lanes_for(ck, root_timings(ck.p.law), 8);
     if (roots_kept == 0xffu) {
@@ -1060,7 +1129,7 @@ CertifiedPath::CertifiedPath(const Robot& r, const Trajectory& tr, double payloa
   set_up(m.ck, r, m.tr, payload);
   m.ck.tol = opt.tolerance;
   m.tree.cap = kKeptGeometry;
-  ok_ = tr.law() != Law::fastest && valid(tr, payload);
+  ok_ = tr.law() != Law::fastest && tr.law() != Law::blend && valid(tr, payload);  // (a blend's path depends on T)
   if (ok_) plant(m.tree, m.ck, m.tr, opt);
 }
 

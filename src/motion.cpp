@@ -12,6 +12,7 @@ const char* law_name(Law law) {
     case Law::line_cubic: return "line-cubic";
     case Law::line_soft: return "line-soft";
     case Law::fastest: return "fastest";
+    case Law::blend: return "blend";
   }
   return "?";
 }
@@ -78,6 +79,31 @@ Trajectory Trajectory::line(const Robot& r, Law law, const Pose& q0, const Pose&
   return tr;
 }
 
+Trajectory Trajectory::blend(const Robot& r, const Lengths& l0, const Vec4& ld0, const Vec4& ldd0, const Lengths& lk, double T) {
+  Trajectory tr = link_space(r, l0, lk, T);
+  tr.law_ = Law::blend;
+  for (int i = 0; i < 4; ++i) {
+    const double V = ld0[i] * T, A = ldd0[i] * T * T, D = lk[i] - l0[i];
+    // the end: P(1) = D, P'(1) = 0, P''(1) = 0, less what c1 and c2 give there
+    const double e0 = D - V - 0.5 * A, e1 = -V - A, e2 = -A;
+    tr.poly_[1][i] = V;
+    tr.poly_[2][i] = 0.5 * A;
+    tr.poly_[3][i] = 10 * e0 - 4 * e1 + 0.5 * e2;
+    tr.poly_[4][i] = -15 * e0 + 7 * e1 - e2;
+    tr.poly_[5][i] = 6 * e0 - 3 * e1 + 0.5 * e2;
+  }
+  return tr;
+}
+
+void Trajectory::poly_at(double tau, Vec4& p, Vec4& dp, Vec4& ddp) const {
+  const auto& c = poly_;
+  for (int i = 0; i < 4; ++i) {
+    p[i] = l0_[i] + tau * (c[1][i] + tau * (c[2][i] + tau * (c[3][i] + tau * (c[4][i] + tau * c[5][i]))));
+    dp[i] = c[1][i] + tau * (2 * c[2][i] + tau * (3 * c[3][i] + tau * (4 * c[4][i] + tau * 5 * c[5][i])));
+    ddp[i] = 2 * c[2][i] + tau * (6 * c[3][i] + tau * (12 * c[4][i] + tau * 20 * c[5][i]));
+  }
+}
+
 Trajectory Trajectory::link_space_timed(const Robot& r, const Lengths& l0, const Lengths& lk, TabulatedTiming timing) {
   Trajectory tr = link_space(r, l0, lk, timing.t.empty() ? 0 : timing.t.back());
   tr.law_ = Law::fastest;
@@ -87,6 +113,15 @@ Trajectory Trajectory::link_space_timed(const Robot& r, const Lengths& l0, const
 
 bool Trajectory::place(double t, Lengths& l, Pose& q) const {
   const double tc = std::clamp(t, 0.0, T_);
+  if (law_ == Law::blend) {
+    Vec4 p, dp, ddp;
+    poly_at(T_ > 0 ? tc / T_ : 1, p, dp, ddp);
+    for (int i = 0; i < 4; ++i) l[i] = p[i];
+    auto pq = forward_kinematics(*r_, l, branch_);
+    if (!pq) return false;
+    q = *pq;
+    return true;
+  }
   if (law_ == Law::link_sine || law_ == Law::fastest) {
     const double s = law_ == Law::link_sine ? sine_timing(T_ > 0 ? tc / T_ : 1).s : tab_.at(tc).s;
     for (int i = 0; i < 4; ++i) l[i] = l0_[i] + (lk_[i] - l0_[i]) * s;
@@ -103,6 +138,12 @@ bool Trajectory::place(double t, Lengths& l, Pose& q) const {
 
 double Trajectory::rate(double t, int i) const {
   const double tc = std::clamp(t, 0.0, T_);
+  if (law_ == Law::blend) {
+    if (t > T_) return 0;
+    Vec4 p, dp, ddp;
+    poly_at(tc / T_, p, dp, ddp);
+    return dp[i] / T_;
+  }
   if (law_ == Law::link_sine || law_ == Law::fastest) {
     if (t < 0 || t > T_) return 0;
     const double ds = law_ == Law::link_sine ? sine_timing(tc / T_).ds / T_ : tab_.at(tc).ds;
@@ -131,10 +172,14 @@ MotionState Trajectory::at(double t, LinkFrame* frame) const {
   MotionState m;
   m.t = t;
   const double tc = std::clamp(t, 0.0, T_);
-  if (law_ == Law::link_sine || law_ == Law::fastest) {
-    // link space: s(t) scales every link's change; the pose by forward kinematics
+  if (law_ == Law::link_sine || law_ == Law::fastest || law_ == Law::blend) {
+    // link space: s(t) scales every link's change (blend: each link its own quintic); the pose by
+    // forward kinematics
     Timing tm;
-    if (law_ == Law::link_sine) {
+    Vec4 p, dp, ddp;
+    if (law_ == Law::blend) {
+      poly_at(T_ > 0 ? tc / T_ : 1, p, dp, ddp);
+    } else if (law_ == Law::link_sine) {
       const Timing n = sine_timing(T_ > 0 ? tc / T_ : 1);
       tm = {n.s, n.ds / T_, n.dds / (T_ * T_)};
     } else {
@@ -143,10 +188,17 @@ MotionState Trajectory::at(double t, LinkFrame* frame) const {
     if (t < 0 || t > T_) tm.ds = tm.dds = 0;
     Vec4 ld, ldd;
     for (int i = 0; i < 4; ++i) {
-      const double d = lk_[i] - l0_[i];
-      m.l[i] = l0_[i] + d * tm.s;
-      m.ld[i] = d * tm.ds;
-      m.ldd[i] = d * tm.dds;
+      if (law_ == Law::blend) {
+        const bool moving = t <= T_;  // (before the start: its state there)
+        m.l[i] = p[i];
+        m.ld[i] = moving ? dp[i] / T_ : 0;
+        m.ldd[i] = moving ? ddp[i] / (T_ * T_) : 0;
+      } else {
+        const double d = lk_[i] - l0_[i];
+        m.l[i] = l0_[i] + d * tm.s;
+        m.ld[i] = d * tm.ds;
+        m.ldd[i] = d * tm.dds;
+      }
       ld[i] = m.ld[i];
       ldd[i] = m.ldd[i];
     }

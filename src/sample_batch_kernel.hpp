@@ -86,7 +86,7 @@ struct BlockKernel {
     const RobotSpec& sp = r.spec;
     const double T = tr.duration();
     const Law law = tr.law();
-    const bool link_space = law == Law::link_sine || law == Law::fastest;
+    const bool link_space = law == Law::link_sine || law == Law::fastest || law == Law::blend;
     const double OA = sp.OA, OB = sp.OB, g = sp.gravity, m = sp.m + payload;
     const double w = 2 * std::numbers::pi;
     // T > 0: every trajectory has a positive duration; divisions other than tau's are by reciprocals
@@ -122,6 +122,7 @@ struct BlockKernel {
         case Law::fastest:
           s = L::load(tab_s + j), ds = L::load(tab_ds + j), dds = L::load(tab_dds + j);
           break;
+        case Law::blend: break;  // (each link its own quintic, below)
         case Law::line_cubic:
           s = tau * tau * (3 - 2 * tau), ds = 6 * tau * (1 - tau) * inv_T, dds = (6 - 12 * tau) * inv_T2;
           break;
@@ -137,9 +138,20 @@ struct BlockKernel {
       V sn(0.0), cs(0.0), phid(0.0), phidd(0.0);
       Mask ok(true), pose_found(true);
       if (link_space) {
-        for (int i = 0; i < 4; ++i) {
-          const double d = tr.lk()[i] - tr.l0()[i];
-          l[i] = tr.l0()[i] + d * s, ld[i] = d * ds, ldd[i] = d * dds;
+        if (law == Law::blend) {
+          const auto& c = tr.poly();
+          const Mask moving = t <= V(T);
+          for (int i = 0; i < 4; ++i) {
+            l[i] = tr.l0()[i] + tau * (c[1][i] + tau * (c[2][i] + tau * (c[3][i] + tau * (c[4][i] + tau * c[5][i]))));
+            const V d1 = c[1][i] + tau * (2 * c[2][i] + tau * (3 * c[3][i] + tau * (4 * c[4][i] + tau * (5 * c[5][i]))));
+            const V d2 = 2 * c[2][i] + tau * (6 * c[3][i] + tau * (12 * c[4][i] + tau * (20 * c[5][i])));
+            ld[i] = L::select(moving, d1 * inv_T, V(0.0)), ldd[i] = L::select(moving, d2 * inv_T2, V(0.0));
+          }
+        } else {
+          for (int i = 0; i < 4; ++i) {
+            const double d = tr.lk()[i] - tr.l0()[i];
+            l[i] = tr.l0()[i] + d * s, ld[i] = d * ds, ldd[i] = d * dds;
+          }
         }
         // forward kinematics in closed form (as forward_kinematics, on the robot's assembly branch)
         const V l1s = l[0] * l[0], l2s = l[1] * l[1], l3s = l[2] * l[2], l4s = l[3] * l[3];

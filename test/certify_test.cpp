@@ -938,3 +938,122 @@ TEST(Certify, TheLookInLanesKeepsTheRootsTheLookOneAtATimeKeeps) {
   EXPECT_GE(kept, roots / 20);
   EXPECT_LE(kept, roots - roots / 20);
 }
+
+namespace {
+
+// Re-targets: a move planned, then at a random instant of it a blend from its state there to another
+// seeded target's end lengths, over a random duration
+std::vector<std::pair<Trajectory, double>> blends(const Robot& r, int count, unsigned seed) {
+  const auto ms = moves(r, 2 * count, seed);
+  std::mt19937_64 rng(seed + 1);
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::vector<std::pair<Trajectory, double>> out;
+  for (size_t k = 0; k + 1 < ms.size() && int(out.size()) < count; k += 2) {
+    PlanOptions o;
+    o.payload = ms[k].payload, o.T = 3 + 5 * u01(rng), o.find_least_T = false, o.figures = false;
+    auto p = plan(r, ms[k].l0, ms[k].target, o);
+    if (!p.ok()) continue;
+    const MotionState s = p->trajectory.at(p->T * (0.15 + 0.7 * u01(rng)));
+    PlanOptions o2 = o;
+    auto p2 = plan(r, s.l, ms[k + 1].target, o2);
+    if (!p2.ok() || !p2->target_reachable) continue;
+    const Vec4 ld(s.ld[0], s.ld[1], s.ld[2], s.ld[3]), ldd(s.ldd[0], s.ldd[1], s.ldd[2], s.ldd[3]);
+    out.emplace_back(Trajectory::blend(r, s.l, ld, ldd, p2->lk, 1.5 + 8 * u01(rng)), ms[k].payload);
+  }
+  return out;
+}
+
+}  // namespace
+
+// The bounds of a blend (each link its own quintic: the path's rates per unit s vary along it) hold
+// every sample of the per-sample code over random sub-intervals, as the laws' do.
+TEST(Certify, ABlendsBoundsHoldEverySample) {
+  const Robot& r = test::paper_robot();
+  const auto bs = blends(r, 20, 11);
+  ASSERT_GE(bs.size(), 15u);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u01(0, 1);
+  int checked = 0, nans = 0;
+  for (const auto& [tr, payload] : bs) {
+    const double T = tr.duration();
+    for (int k = 0; k < 6; ++k) {
+      const double w = T * std::pow(10.0, -4 * u01(rng));
+      const double t0 = (T - w) * u01(rng), t1 = t0 + w;
+      const MoveBounds b = bounds(r, tr, payload, t0, t1);
+      // (a NaN bound says nothing, and the search splits such a sub-interval: a wide one may reach
+      // where a rounding of the square root's argument is below zero)
+      bool nan = false;
+      for (int i = 0; i < 4; ++i) nan |= std::isnan(b.F[i][0] + b.F[i][1] + b.l[i][0] + b.ld[i][0] + b.ld[i][1]);
+      if (nan) {
+        ++nans;
+        EXPECT_GT(w, 1e-2 * T) << "a narrow sub-interval without bounds";
+        continue;
+      }
+      for (int j = 0; j <= 20; ++j) {
+        const double t = t0 + (t1 - t0) * j / 20;
+        const Margins m = at(r, tr, payload, t);
+        if (!m.ok) continue;
+        for (int i = 0; i < 4; ++i) {
+          ASSERT_LE(b.l[i][0], m.l[i]) << "t " << t;
+          ASSERT_GE(b.l[i][1], m.l[i]) << "t " << t;
+          ASSERT_LE(b.ld[i][0], m.ld[i]) << "link " << i + 1 << " t " << t;
+          ASSERT_GE(b.ld[i][1], m.ld[i]) << "link " << i + 1 << " t " << t;
+          ASSERT_LE(b.F[i][0], m.F[i]) << "link " << i + 1 << " t " << t;
+          ASSERT_GE(b.F[i][1], m.F[i]) << "link " << i + 1 << " t " << t;
+        }
+        for (int h = 0; h < kHingeCount; ++h) {
+          ASSERT_LE(b.cosine[h][0], m.cosine[h]) << "hinge " << h;
+          ASSERT_GE(b.cosine[h][1], m.cosine[h]) << "hinge " << h;
+        }
+        ++checked;
+      }
+      // and not loose: over the narrowest, within a few newtons of the samples' own spread
+      if (w < 1e-3 * T) {
+        double lo = 1e300, hi = -1e300;
+        for (int j = 0; j <= 20; ++j) {
+          const Margins m = at(r, tr, payload, t0 + (t1 - t0) * j / 20);
+          if (m.ok) lo = std::min(lo, m.F[0]), hi = std::max(hi, m.F[0]);
+        }
+        if (hi >= lo) {
+          EXPECT_LT((b.F[0][1] - b.F[0][0]) - (hi - lo), 1.0);
+        }
+      }
+    }
+  }
+  std::printf("[ blends   ] %d samples within their sub-interval's bounds; %d of %zu sub-intervals without bounds\n", checked, nans, 6 * bs.size());
+  EXPECT_GT(checked, 1500);
+  EXPECT_LT(nans, 12);
+}
+
+// A blend certified feasible breaks no limit at any dense sample; one certified infeasible has its
+// witness confirmed by the per-sample code; both verdicts occur.
+TEST(Certify, BlendsHaveNoFalseFeasibleAndTheirWitnessesHold) {
+  const Robot& r = test::paper_robot();
+  const auto bs = blends(r, 30, 23);
+  ASSERT_GE(bs.size(), 20u);
+  int feasible = 0, infeasible = 0;
+  for (const auto& [tr, payload] : bs) {
+    const Certificate c = certify(r, tr, payload);
+    if (c.feasible()) {
+      ++feasible;
+      const Dense d = dense(r, tr, payload, 2e-3);
+      EXPECT_GE(d.worst, -CertifyOptions{}.tolerance) << kind_name(d.kind) << " of link " << d.link << " at t = " << d.t << " of " << tr.duration();
+    } else if (c.verdict == Certificate::Verdict::infeasible) {
+      ++infeasible;
+      EXPECT_TRUE(witnessed(r, tr, payload, c)) << describe(c);
+    }
+    // the same blend much faster breaks something (the rods' speed): infeasible, with a witness
+    const MotionState s0 = tr.at(0);
+    const Trajectory fast = Trajectory::blend(r, tr.l0(), Vec4(s0.ld[0], s0.ld[1], s0.ld[2], s0.ld[3]),
+                                              Vec4(s0.ldd[0], s0.ldd[1], s0.ldd[2], s0.ldd[3]), tr.lk(), 0.2);
+    const Certificate cf = certify(r, fast, payload);
+    if (cf.verdict == Certificate::Verdict::infeasible) {
+      ++infeasible;
+      EXPECT_TRUE(witnessed(r, fast, payload, cf)) << describe(cf);
+    }
+    EXPECT_FALSE(cf.feasible());
+  }
+  std::printf("[ blends   ] %d certified feasible, %d infeasible with their witnesses\n", feasible, infeasible);
+  EXPECT_GE(feasible, 5);
+  EXPECT_GE(infeasible, 20);
+}

@@ -327,6 +327,26 @@ TEST(Control, TheWatchdogTimeIsMeasuredFromTheLastFrame) {
   RecordProperty("safe_state_after_last_frame_s", std::to_string(dj["safe_state_after_last_frame_s"].get<double>()));
 }
 
+TEST(Control, DcuSimsWatchdogIsSetInTheDcusTime) {
+  // dcu-sim --watchdog 0.25 at --speed 2: safe 0.25 s of the DCU's time after the last frame (a test
+  // sped up gives its host the wall-clock budget of a real machine this way)
+  Dir d;
+  const std::string k = key(d);
+  EXPECT_EQ(tripod(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --watchdog 0").code, 2);
+  EXPECT_EQ(tripod(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --watchdog 61").code, 2);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 2 --watchdog 0.25");
+  const pid_t host = spawn_run(d, sim.url, k, kShortMove, false, "run.out", "run.err");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  kill(host, SIGKILL);
+  wait_for(host, 5);
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  const json dj = sim.stop();
+  ASSERT_FALSE(dj["safe_state_after_last_frame_s"].is_null()) << dj.dump();
+  EXPECT_LE(dj["safe_state_after_last_frame_s"].get<double>(), 0.251);
+  EXPECT_GE(dj["safe_state_after_last_frame_s"].get<double>(), 0.249);
+  EXPECT_TRUE(dj["safe_state"].get<bool>());
+}
+
 TEST(Control, AHostKeptOffTheProcessorIsToldFromTheUnitLosingItsFrames) {
   // the host stopped (SIGSTOP) for 300 ms of wall time, six times what the watchdog allows at --speed 2:
   // the DCU trips, and the host, once run again, says that it was the host

@@ -889,3 +889,103 @@ TEST(Dcu, AReleasedUnitWaitsForTheNextHostWithoutTripping) {
   for (int k = 0; k < 200; ++k) b.step();
   EXPECT_TRUE(b.out.status & kFaultWatchdog);
 }
+
+// A re-target's splice: knots from `first` on replaced ahead of the clock, the reference continuous
+// across it, the move ending at the splice's end; the DCU's epoch counts it, and knots sent before it
+// (of the old epoch) are stale.
+TEST(Dcu, ASpliceReplacesTheKnotsAheadOfTheClockAndTheMoveEndsAtItsEnd) {  // SAFETY(knot-epoch)
+  static Core<float> core;
+  Bench b(core, config(), kA);
+  ASSERT_EQ(b.begin(line(kA, kB, 400)), Result::ok);
+  ASSERT_EQ(b.cmd(Op::start, b.program), Result::ok);
+  for (int k = 0; k < 300; ++k) b.step(), b.feed();
+  const uint32_t tail = core.tail_knot(), head = core.next_knot();
+  ASSERT_GT(tail, 40u);
+  ASSERT_GT(head, tail + 40);
+  // from knot first on: on to kC, a few millimetres off, from the old knot there
+  const uint32_t first = tail + 20;
+  const Knot kC{b.prog[first][0] + 0.004f, b.prog[first][1] - 0.004f, b.prog[first][2] + 0.003f, b.prog[first][3] + 0.002f};
+  const auto q = line(b.prog[first], kC, 32);
+  EXPECT_EQ(core.epoch(), 0);
+  EXPECT_EQ(core.append_knots(b.program, first, q[0].data(), 32, true, 1, true), Result::ok);
+  EXPECT_EQ(core.epoch(), 1);
+  EXPECT_EQ(core.next_knot(), first + 32);
+  // again (its answer lost): taken already, nothing changed
+  EXPECT_EQ(core.append_knots(b.program, first, q[0].data(), 32, true, 1, true), Result::ok);
+  EXPECT_EQ(core.next_knot(), first + 32);
+  // knots of the old epoch, sent before it: stale, nothing taken
+  EXPECT_EQ(core.append_knots(b.program, first + 32, b.prog[first + 32].data(), 8, false, 0), Result::stale);
+  EXPECT_EQ(core.next_knot(), first + 32);
+  // a splice that skips an epoch: stale
+  EXPECT_EQ(core.append_knots(b.program, first + 10, q[10].data(), 4, true, 3, true), Result::stale);
+  // the reference: no jump anywhere (a knot's step at most), and the move ends at kC
+  float prev[4];
+  for (int i = 0; i < 4; ++i) prev[i] = b.out.reference[i];
+  float jump = 0;
+  for (int k = 0; k < 20000; ++k) {
+    b.step();
+    for (int i = 0; i < 4; ++i) jump = std::max(jump, std::abs(b.out.reference[i] - prev[i])), prev[i] = b.out.reference[i];
+    if ((b.out.status & kDone) && !(b.out.status & kRunning)) break;
+  }
+  EXPECT_TRUE(b.out.status & kDone);
+  EXPECT_FALSE(b.out.status & kFaultLatched);
+  EXPECT_LT(jump, 0.05f * 5e-3f * 1.01f);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(b.l[i], kC[i], 1e-3) << i;
+}
+
+// A splice is taken only ahead of the clock: where the clock has reached the knot before its first, or
+// reaches it while the chunk is being checked, it is late, and nothing of it is taken: the move runs
+// on to its old end.
+TEST(Dcu, ASpliceTheClockHasReachedIsLateAndChangesNothing) {  // SAFETY(splice-late)
+  static Core<float> core;
+  Bench b(core, config(), kA);
+  ASSERT_EQ(b.begin(line(kA, kB, 400)), Result::ok);
+  ASSERT_EQ(b.cmd(Op::start, b.program), Result::ok);
+  for (int k = 0; k < 300; ++k) b.step(), b.feed();
+  uint32_t tail = core.tail_knot();
+  const uint32_t head = core.next_knot();
+  const Knot kC{b.prog[tail][0] + 0.004f, b.prog[tail][1] - 0.004f, b.prog[tail][2] + 0.003f, b.prog[tail][3] + 0.002f};
+  auto q = line(b.prog[tail + 1], kC, 32);
+  EXPECT_EQ(core.append_knots(b.program, tail + 1, q[0].data(), 32, true, 1, true), Result::late);
+  EXPECT_EQ(core.epoch(), 0);
+  EXPECT_EQ(core.next_knot(), head);
+  // taken at a knot ahead, checked a few knots a step while the clock comes on to it
+  tail = core.tail_knot();
+  const uint32_t first = tail + 3;
+  q = line(b.prog[first], kC, 32);
+  bool done = false;
+  ASSERT_EQ(core.take_knots(b.program, first, q[0].data(), 32, true, &done, 1, true), Result::ok);
+  Result r = Result::ok;
+  while (r == Result::ok && !done) {
+    for (int k = 0; k < 6; ++k) b.step();
+    r = core.feed_knots(2, &done);
+  }
+  EXPECT_EQ(r, Result::late);
+  EXPECT_EQ(core.epoch(), 0);
+  EXPECT_EQ(core.next_knot(), head);
+  b.run(20000);
+  EXPECT_TRUE(b.out.status & kDone);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(b.l[i], kB[i], 1e-3) << i;
+}
+
+// A splice is checked as any knots are (the knot before its first counts as the previous one), and is
+// refused while the move stops or has ended.
+TEST(Dcu, ASpliceIsCheckedLikeAnyKnotsAndNotTakenWhileStopping) {
+  static Core<float> core;
+  Bench b(core, config(), kA);
+  ASSERT_EQ(b.begin(line(kA, kB, 400)), Result::ok);
+  ASSERT_EQ(b.cmd(Op::start, b.program), Result::ok);
+  for (int k = 0; k < 300; ++k) b.step(), b.feed();
+  const uint32_t first = core.tail_knot() + 20, head = core.next_knot();
+  Knot far = b.prog[first];
+  far[1] += 0.01f;  // a step no rod makes in one knot
+  std::vector<Knot> q(4, far);
+  EXPECT_EQ(core.append_knots(b.program, first, q[0].data(), 4, true, 1, true), Result::speed);
+  EXPECT_EQ(core.next_knot(), head);
+  EXPECT_EQ(core.epoch(), 0);
+  ASSERT_EQ(b.cmd(Op::stop), Result::ok);
+  q = line(b.prog[first], b.prog[first + 8], 8);
+  EXPECT_EQ(core.append_knots(b.program, first, q[0].data(), 8, true, 1, true), Result::state);
+  b.run(20000);
+  EXPECT_EQ(core.append_knots(b.program, 1, q[0].data(), 8, true, 1, true), Result::program);  // (discarded)
+}

@@ -292,7 +292,7 @@ TEST(Hostile, EveryCommandsOptions) {
       {"simulate", {{"--from", L}, {"--to", P}, {"--T", "6"}, {"--payload", "5"}, {"--seed", "3"}, {"--yaw", "0.1"}}},
       {"keygen", {{"--out", dir() + "/new.key"}}},
       {"key-record", {{"--key", key}, {"--out", dir() + "/new.rec"}}},
-      {"dcu-sim", {{"--key", key}, {"--listen", "udp://127.0.0.1:0"}, {"--exit-after", "0.2"}, {"--speed", "4"}}, true, 8},
+      {"dcu-sim", {{"--key", key}, {"--listen", "udp://127.0.0.1:0"}, {"--exit-after", "0.2"}, {"--speed", "4"}, {"--watchdog", "0.5"}}, true, 8},
       {"run", {{"--dcu", "udp://127.0.0.1:9"}, {"--key", key}, {"--to", P}, {"--T", "8"}, {"--realtime", "10"}}, true, 4},
       {"dcu status", {{"--dcu", "udp://127.0.0.1:9"}, {"--key", key}}, true, 4},
       {"pil", {{"--to", P}, {"--T", "8"}, {"--payload", "5"}, {"--qemu", "/nonexistent/qemu-system-arm"}}, true, 4, 1},

@@ -184,3 +184,53 @@ TEST(Motion, FastestTimingIsContinuousAndMonotonic) {
   EXPECT_GE(tp->T, tp->T_lower_any - 1e-12);
   EXPECT_GE(tp->T, tp->T_lower_path - 1e-12);
 }
+
+// A re-target's move (blend) from a running move's state: its start is that state (lengths, rates and
+// accelerations), its end the target at rest; its derivatives agree with differences of its lengths,
+// and place() and rate() with at().
+TEST(Motion, ABlendStartsFromAMovingStateAndEndsAtRest) {
+  const Robot& r = paper_robot();
+  const Trajectory old = link_sine(6.0);
+  const MotionState s = old.at(2.2);  // mid-way: moving and accelerating
+  ASSERT_GT(Vec4(s.ld[0], s.ld[1], s.ld[2], s.ld[3]).norm(), 0.01);
+  const Lengths lk{1.45, 1.60, 1.40, 1.0};
+  const double T = 3.7;
+  const Trajectory b = Trajectory::blend(r, s.l, Vec4(s.ld[0], s.ld[1], s.ld[2], s.ld[3]), Vec4(s.ldd[0], s.ldd[1], s.ldd[2], s.ldd[3]), lk, T);
+  EXPECT_EQ(b.law(), Law::blend);
+  const MotionState a = b.at(0), e = b.at(T);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(a.l[i], s.l[i], 1e-15);
+    EXPECT_NEAR(a.ld[i], s.ld[i], 1e-14);
+    EXPECT_NEAR(a.ldd[i], s.ldd[i], 1e-13);
+    EXPECT_NEAR(e.l[i], lk[i], 1e-14);
+    EXPECT_NEAR(e.ld[i], 0, 1e-14);
+    EXPECT_NEAR(e.ldd[i], 0, 1e-13);
+  }
+  // after its end: at rest there
+  const MotionState after = b.at(T + 1);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(after.ld[i], 0.0);
+    EXPECT_NEAR(after.l[i], lk[i], 1e-14);
+  }
+  // the gripper's pose where the old move had it, and its rates
+  EXPECT_LT((a.q.p_OM - s.q.p_OM).norm(), 1e-12);
+  EXPECT_LT((a.qd - s.qd).norm(), 1e-11);
+  expect_consistent_derivatives(b);
+  for (int k = 0; k <= 20; ++k) {
+    const double t = T * k / 20;
+    Lengths l{};
+    Pose q;
+    ASSERT_TRUE(b.place(t, l, q));
+    const MotionState m = b.at(t);
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_EQ(l[i], m.l[i]);
+      EXPECT_NEAR(b.rate(t, i), m.ld[i], 1e-15);
+    }
+  }
+  // from rest it is the quintic timing on the straight link-space line (line-soft's timing)
+  const Trajectory rest = Trajectory::blend(r, kL0, Vec4::Zero(), Vec4::Zero(), lk, T);
+  for (int k = 0; k <= 10; ++k) {
+    const double t = T * k / 10, sq = quintic_timing(t / T).s;
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR(rest.at(t).l[i], kL0[i] + sq * (lk[i] - kL0[i]), 1e-14);
+  }
+}

@@ -150,6 +150,8 @@ struct DcuSim {
   }
   ~DcuSim() {  // (a test that failed half-way: its unit ends as SIGINT would end it, else killed)
     if (pid > 0) kill(pid, SIGTERM), wait_for(pid, 5);
+    if (pid > 0 && testing::Test::HasFailure())
+      ADD_FAILURE() << "the " << name << " printed: " << slurp(d / (name + ".json")) << slurp(d / (name + ".err"));
   }
 };
 

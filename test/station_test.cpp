@@ -274,7 +274,7 @@ TEST(Station, TaughtPointsAreGoneBackTo) {
   Dir d;
   runtime_in(d);
   const std::string k = key(d);
-  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 4");
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 4 --watchdog 0.2");  // (50 ms of wall time)
   StationProc st(d, sim.url, k);
   Result r = tripod(d, "--json teach home");
   ASSERT_EQ(r.code, 0) << r.err;
@@ -696,7 +696,7 @@ TEST(Station, AProgramRunsItsStepsInTurnAndIsHeldAndStoppedLikeAMove) {
   Dir d;
   runtime_in(d);
   const std::string k = key(d);
-  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 4");
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 4 --watchdog 0.2");  // (50 ms of wall time)
   StationProc st(d, sim.url, k);
   Result r = tripod(d, "--json teach start");
   ASSERT_EQ(r.code, 0) << r.err;
@@ -817,15 +817,17 @@ double env_number(const char* name, double dflt) {
 
 // A soak (scripts/soak.sh runs it for an hour of the DCU's time): 60 cycles of moves, holds, stops,
 // jogs and taught points spread over TRIPOD_SOAK_DCU_S seconds of the DCU's time (default 300) at
-// dcu-sim --speed TRIPOD_SOAK_SPEED (default 5: at 10 the DCU's watchdog allows 10 ms of wall time, which
-// a loaded 2-core machine does not always give the station), the station idle between them. The station's memory
+// dcu-sim --speed TRIPOD_SOAK_SPEED (default 5), the station idle between them. The station's memory
 // at the start and the end, its processor time, the log's size, and every sample accounted for.
 TEST(Station, Soak) {
   const double dcu_s = env_number("TRIPOD_SOAK_DCU_S", 300), speed = env_number("TRIPOD_SOAK_SPEED", 5);
   Dir d;
   runtime_in(d);
   const std::string k = key(d);
-  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + std::to_string(speed));
+  // the DCU's watchdog given the wall-clock time it has on a real machine (0.1 s at speed 1): sped up,
+  // its own 0.1 s of DCU time is 20 ms of wall time at speed 5, which one hiccup of a loaded 2-core
+  // machine takes; the watchdog itself is tested at speed 1 (Control.TheWatchdogTimeIsMeasuredFromTheLastFrame)
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + std::to_string(speed) + " --watchdog " + std::to_string(0.1 * speed));
   // TRIPOD_SOAK_REALTIME: the station under SCHED_FIFO at that priority (station --realtime)
   const std::string rt = std::getenv("TRIPOD_SOAK_REALTIME") ? std::getenv("TRIPOD_SOAK_REALTIME") : "";
   StationProc st(d, sim.url, k, rt.empty() ? "" : "--realtime " + rt);

@@ -237,6 +237,11 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
     if (!(exit_after > 0 && exit_after <= 1e6)) throw UsageError("--exit-after: expected seconds in (0, 1e6]");
   }
   o.rig.payload = parse_payload(a.payload);
+  if (!a.watchdog.empty()) {
+    const double w = parse_number("--watchdog", a.watchdog), steps = std::round(w * o.rig.control_rate);
+    if (!(w > 0) || steps < 1 || steps > 60000) throw UsageError("--watchdog: expected seconds of the DCU's time, one tick to 60 000 ticks");
+    o.watchdog_steps = uint32_t(steps);
+  }
   for (const auto& f : a.faults) {
     sim::Fault fl;
     if (!sim::parse_fault(f, fl)) throw UsageError("--fault: expected KIND:LINK@T (KIND sensor-open, sensor-short, stall, overload) or KIND@T (lost-commands, turntable, epos-line), got '" + f + "'");

@@ -13,7 +13,7 @@
 namespace tripod::cli {
 
 struct DcuSimArgs {
-  std::string key, listen, pty, start, seed = "1", speed = "1", exit_after, ready, telemetry, payload;
+  std::string key, listen, pty, start, seed = "1", speed = "1", exit_after, ready, telemetry, payload, watchdog;
   std::vector<std::string> faults, slow;
 };
 int run_dcu_sim(const Globals& g, const DcuSimArgs& a);

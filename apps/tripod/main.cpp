@@ -186,6 +186,7 @@ int main(int argc, char** argv) {
   c_dcusim->add_option("--start", ds.start, "the rods' lengths at start-up L1,L2,L3,L4 [m] (default the paper's initial reading)");
   c_dcusim->add_option("--seed", ds.seed, "noise seed")->capture_default_str();
   c_dcusim->add_option("--speed", ds.speed, "the DCU's clock this many times the wall clock's (its watchdog and telemetry too)")->capture_default_str();
+  c_dcusim->add_option("--watchdog", ds.watchdog, "the link watchdog [s of the DCU's time] (default the machine's, 0.1 s); a test at --speed S may give S x 0.1 for the wall-clock budget of a real machine");
   c_dcusim->add_option("--exit-after", ds.exit_after, "stop after this many seconds of wall-clock time");
   c_dcusim->add_option("--ready", ds.ready, "write the link's address to FILE once listening");
   c_dcusim->add_option("--telemetry", ds.telemetry, "at exit, every telemetry sample the unit made, as CSV");

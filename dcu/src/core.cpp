@@ -35,6 +35,7 @@ const char* result_name(Result r) {
     case Result::full: return "full";
     case Result::op: return "op";
     case Result::stale: return "stale";
+    case Result::late: return "late";
   }
   return "?";
 }
@@ -130,6 +131,7 @@ template <class S>
 void Core<S>::discard() {
   chunk_.active = false;
   program_ = head_ = knot_ = within_ = 0;
+  epoch_ = 0;
   settling_ = starting_ = false;
   lease_left_ = 0;
   status_ &= ~(kRunning | kHolding | kStopping | kStarved | kContourSlowed | kLeased);
@@ -224,20 +226,38 @@ Result Core<S>::command(const Command<S>& c) {
 }
 
 template <class S>
-Result Core<S>::append_knots(uint32_t program, uint32_t first, const S* k, int count, bool end_of_move) {
+Result Core<S>::append_knots(uint32_t program, uint32_t first, const S* k, int count, bool end_of_move, uint8_t epoch,
+                             bool splice) {
   bool done = false;
-  Result r = take_knots(program, first, k, count, end_of_move, &done);
+  Result r = take_knots(program, first, k, count, end_of_move, &done, epoch, splice);
   if (r == Result::ok && !done) r = feed_knots(kMaxChunk, &done);
   return r;
 }
 
 template <class S>
-Result Core<S>::take_knots(uint32_t program, uint32_t first, const S* k, int count, bool end_of_move, bool* done) {
+Result Core<S>::take_knots(uint32_t program, uint32_t first, const S* k, int count, bool end_of_move, bool* done,
+                           uint8_t epoch, bool splice) {
   *done = false;
   chunk_.active = false;
   if (!ready_) return Result::state;
   if (program_ == 0 || program != program_) return Result::program;
   if (k == nullptr || count < 1 || count > kMaxChunk || first > 0x7FFFFFFFu) return Result::range;
+  if (splice) {
+    const uint8_t next = epoch_ == 255 ? 1 : uint8_t(epoch_ + 1);
+    if (epoch == epoch_ && epoch != 0) {  // taken already (a retransmission)
+      *done = true;
+      return Result::ok;
+    }
+    if (epoch != next) return Result::stale;
+    if (status_ & (kStopping | kLapsed)) return Result::state;  // (a stop discards the program)
+    if (settling_ || (status_ & kDone)) return Result::state;  // (at its end: a new move, not a splice)
+    if (first > head_) return Result::gap;
+    if (first < knot_ + 2) return Result::late;  // (and again once the chunk is checked: feed_knots)
+    if (first + uint32_t(count) - knot_ > kRing) return Result::full;
+    chunk_ = Chunk{true, end_of_move, true, program, head_, uint32_t(count), 0, first, k};
+    return Result::ok;
+  }
+  if (epoch != epoch_) return Result::stale;  // SAFETY(knot-epoch) (sent before a splice)
   if (first > head_) return Result::gap;
   const uint32_t skip = head_ - first;
   if (skip >= uint32_t(count)) {  // every one held already (a retransmission)
@@ -246,7 +266,7 @@ Result Core<S>::take_knots(uint32_t program, uint32_t first, const S* k, int cou
   }
   const uint32_t n = uint32_t(count) - skip;
   if (head_ - knot_ + n > kRing) return Result::full;
-  chunk_ = Chunk{true, end_of_move, program, head_, n, 0, k + skip * kLinks};
+  chunk_ = Chunk{true, end_of_move, false, program, head_, n, 0, head_, k + skip * kLinks};
   return Result::ok;
 }
 
@@ -262,31 +282,48 @@ Result Core<S>::feed_knots(int max, bool* done) {
   }
   // the new knots: finite, within the soft limits, no segment faster than the rods may run (1 % of slack
   // for a program planned right at the limit and rounded to this scalar); written beyond the head, where
-  // the clock does not read, and taken only when the whole chunk has passed
+  // the clock does not read, and taken only when the whole chunk has passed. A splice's are checked
+  // against the knot before its first, and written only once all have passed (they replace knots the
+  // clock may yet read)
   const S step_max = S(1.01) * c_.v_limit * S(knot_ticks_) * dt_;
   const uint32_t end = chunk_.j + uint32_t(max) < chunk_.n ? chunk_.j + uint32_t(max) : chunk_.n;
+  const uint32_t at = chunk_.at;
   for (uint32_t j = chunk_.j; j < end; ++j) {
     const S* kj = chunk_.src + j * kLinks;
-    const bool has_prev = j > 0 || head_ > 0;
-    const uint32_t slot = (head_ + j) & (kRing - 1);
+    const bool has_prev = j > 0 || at > 0;
+    const uint32_t slot = (at + j) & (kRing - 1);
     for (int i = 0; i < kLinks; ++i) {
       const S v = kj[i];
       Result bad = Result::ok;
       if (!finite_(v)) bad = Result::value;
       else if (!(v >= lo_[i] && v <= hi_[i])) bad = Result::limits;  // SAFETY(knot-limits)
-      else if (has_prev && !(abs_(v - (j > 0 ? kj[i - kLinks] : knot(head_ - 1, i))) <= step_max)) bad = Result::speed;  // SAFETY(knot-speed)
+      else if (has_prev && !(abs_(v - (j > 0 ? kj[i - kLinks] : knot(at - 1, i))) <= step_max)) bad = Result::speed;  // SAFETY(knot-speed)
       if (bad != Result::ok) {
         chunk_.active = false;
         return bad;
       }
-      knots_[slot][i] = v;
+      if (!chunk_.splice) knots_[slot][i] = v;
     }
-    end_[slot] = chunk_.end && j == chunk_.n - 1;  // (beyond the head: the clock reads it once taken)
+    if (!chunk_.splice) end_[slot] = chunk_.end && j == chunk_.n - 1;  // (beyond the head: the clock reads it once taken)
   }
   chunk_.j = end;
   if (chunk_.j < chunk_.n) return Result::ok;
-  head_ += chunk_.n;
   chunk_.active = false;
+  if (chunk_.splice) {
+    // the clock may have come on while the chunk was checked: still short of the knot before the
+    // splice's first, and the move not ending, or nothing is taken
+    if (at < knot_ + 2) return Result::late;  // SAFETY(splice-late)
+    if ((status_ & (kStopping | kLapsed | kDone)) || settling_) return Result::state;
+    for (uint32_t j = 0; j < chunk_.n; ++j) {
+      const uint32_t slot = (at + j) & (kRing - 1);
+      for (int i = 0; i < kLinks; ++i) knots_[slot][i] = chunk_.src[j * kLinks + i];
+      end_[slot] = chunk_.end && j == chunk_.n - 1;
+    }
+    head_ = at + chunk_.n;
+    epoch_ = epoch_ == 255 ? 1 : uint8_t(epoch_ + 1);
+  } else {
+    head_ += chunk_.n;
+  }
   *done = true;
   return Result::ok;
 }

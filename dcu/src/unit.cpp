@@ -307,7 +307,9 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
       r->program = k.program;
       r->first = k.first;
       r->count = k.count;
-      r->end = k.flags & 1;
+      r->end = k.flags & wire::kKnotsEnd;
+      r->splice = k.flags & wire::kKnotsSplice;
+      r->epoch = uint8_t(k.flags >> 8);
       for (int j = 0; j < k.count; ++j)
         for (int i = 0; i < kLinks; ++i) r->knots[j * kLinks + i] = S(k.knot(j, i));
       req_.commit();
@@ -334,6 +336,7 @@ bool Unit<S>::respond(const Response& r) {
     wire::KnotsAck a;
     a.program = r.program, a.next = r.next, a.tail = r.tail, a.result = r.result;
     a.free = static_cast<uint16_t>(r.free);
+    a.epoch = r.epoch;
     return send(wire::kKnotsAck, buf, a.encode(buf));
   }
   if (r.kind == Response::state && r.result == uint8_t(Result::ok)) {
@@ -467,7 +470,7 @@ void Unit<S>::tick(Inputs<S> in, Outputs<S>& out) {
       res = core_.command(hold);
     } else if (r->kind == Request::knot_chunk) {
       bool done = false;
-      if (!chunk_open_) res = core_.take_knots(r->program, r->first, r->knots, r->count, r->end, &done);
+      if (!chunk_open_) res = core_.take_knots(r->program, r->first, r->knots, r->count, r->end, &done, r->epoch, r->splice);
       if (res == Result::ok && !done) res = core_.feed_knots(kKnotsPerTick, &done);
       chunk_open_ = res == Result::ok && !done;
       finished = !chunk_open_;
@@ -495,6 +498,7 @@ void Unit<S>::tick(Inputs<S> in, Outputs<S>& out) {
       a->free = core_.ring_free();
       a->ring = static_cast<uint16_t>(core_.ring_fill());
       a->moves = core_.moves();
+      a->epoch = core_.epoch();
       a->sample_seq = core_.sample_seq();
       if (state) core_.measured_mean(a->mean);
       for (int i = 0; i < kLinks; ++i) a->measured[i] = core_.measured()[i], a->reference[i] = core_.reference()[i];

@@ -326,7 +326,7 @@ size_t KnotsAck::encode(uint8_t* p) const {
   put32(p + 4, next);
   put32(p + 8, tail);
   p[12] = result;
-  p[13] = 0;
+  p[13] = epoch;
   put16(p + 14, free);
   return 16;
 }
@@ -336,6 +336,7 @@ bool KnotsAck::decode(const uint8_t* p, size_t n) {
   next = get32(p + 4);
   tail = get32(p + 8);
   result = p[12];
+  epoch = p[13];
   free = get16(p + 14);
   return true;
 }

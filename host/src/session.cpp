@@ -121,6 +121,28 @@ void Session::stream(uint32_t program, const Program& pr) {
   rewound_to_ = UINT32_MAX, rewound_at_ = -1;
   knots_refused_.reset();
   progress_at_ = last_tx_;
+  epoch_ = splice_epoch_ = 0;
+  splice_state_ = Splice::none;
+  splice_refusal_.reset();
+  replaced_.clear();
+}
+
+bool Session::splice(uint32_t first, const std::vector<std::array<double, 4>>& knots) {
+  if (!program_ || knots_refused_ || knots.empty() || first == 0 || first > knots_.size() || splice_state_ == Splice::pending) return false;
+  replaced_.assign(knots_.begin() + first, knots_.end());
+  replaced_open_ = open_;
+  knots_.resize(first);
+  for (const auto& k : knots) knots_.push_back({float(k[0]), float(k[1]), float(k[2]), float(k[3])});
+  open_ = false;
+  splice_first_ = first;
+  splice_epoch_ = epoch_ == 255 ? 1 : uint8_t(epoch_ + 1);
+  splice_state_ = Splice::pending;
+  splice_refusal_.reset();
+  sent_ = first;
+  acked_ = std::min(acked_, first);
+  tail_ = std::min(tail_, first);
+  progress_at_ = -1e300;  // (sent at once)
+  return true;
 }
 
 void Session::stream_open(uint32_t program, uint16_t knot_ticks) {
@@ -153,6 +175,22 @@ void Session::send_knots(double now) {
     ++n_.knots_resent;
   }
   const uint32_t ring = welcome_.ring ? welcome_.ring : dcu::kRing;
+  if (splice_state_ == Splice::pending) {
+    // the splice alone, again until it is answered
+    if (sent_ > splice_first_) return;
+    const uint32_t n = std::min<uint32_t>(w::kMaxKnots, uint32_t(knots_.size()) - splice_first_);
+    w::KnotsMsg k;
+    k.program = program_;
+    k.first = splice_first_;
+    k.count = uint16_t(n);
+    k.flags = uint16_t((splice_first_ + n == knots_.size() ? w::kKnotsEnd : 0) | w::kKnotsSplice | (splice_epoch_ << 8));
+    uint8_t p[w::kMaxPayload];
+    const size_t len = k.encode(p, knots_[splice_first_].data());
+    progress_at_ = now;
+    send(w::kKnots, p, len);
+    sent_ = splice_first_ + n;
+    return;
+  }
   while (sent_ < knots_.size()) {
     const uint32_t n = std::min<uint32_t>(w::kMaxKnots, uint32_t(knots_.size()) - sent_);
     if (sent_ + n > tail_ + ring || sent_ >= acked_ + 4 * w::kMaxKnots) break;
@@ -160,7 +198,7 @@ void Session::send_knots(double now) {
     k.program = program_;
     k.first = sent_;
     k.count = uint16_t(n);
-    k.flags = !open_ && sent_ + n == knots_.size() ? 1 : 0;
+    k.flags = uint16_t((!open_ && sent_ + n == knots_.size() ? w::kKnotsEnd : 0) | (epoch_ << 8));
     uint8_t p[w::kMaxPayload];
     const size_t len = k.encode(p, knots_[sent_].data());
     if (sent_ == acked_) progress_at_ = now;  // (the timer runs from the first knots in flight)
@@ -336,6 +374,32 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
       w::KnotsAck a;
       ok = a.decode(p, h.length);
       if (!ok || a.program != program_) break;
+      if (splice_state_ == Splice::pending) {
+        const auto res = dcu::Result(a.result);
+        if (a.epoch == splice_epoch_ && res == dcu::Result::ok) {
+          // taken: the stream goes on from the DCU's next in the new epoch
+          epoch_ = splice_epoch_;
+          splice_state_ = Splice::taken;
+          replaced_.clear();
+          acked_ = std::min<uint32_t>(a.next, uint32_t(knots_.size())), progress_at_ = now;
+          sent_ = acked_;
+          tail_ = std::min(a.tail, acked_);
+        } else if (a.epoch == epoch_ && res != dcu::Result::ok && res != dcu::Result::gap && res != dcu::Result::full &&
+                   res != dcu::Result::stale) {
+          // refused (late: the clock was there): the knots as they were, streamed on from the DCU's next
+          splice_state_ = Splice::refused;
+          splice_refusal_ = res;
+          knots_.resize(splice_first_);
+          knots_.insert(knots_.end(), replaced_.begin(), replaced_.end());
+          replaced_.clear();
+          open_ = replaced_open_;
+          acked_ = std::min<uint32_t>(a.next, uint32_t(knots_.size())), progress_at_ = now;
+          sent_ = acked_;
+          tail_ = std::max(tail_, std::min(a.tail, acked_));
+        }
+        break;  // (an answer to knots sent before the splice: nothing to take from it)
+      }
+      if (a.epoch != epoch_) break;  // (an answer from before the last splice)
       if (a.next > acked_) acked_ = std::min<uint32_t>(a.next, uint32_t(knots_.size())), progress_at_ = now;
       sent_ = std::max(sent_, acked_);  // a late answer to knots sent before a rewind: taken, not to send again
       tail_ = std::max(tail_, std::min(a.tail, acked_));

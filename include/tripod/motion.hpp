@@ -2,6 +2,7 @@
 //! Motion laws (section 5 and 6): trajectories that give, at any time, the link lengths and the
 //! gripper pose with their first and second derivatives, analytically.
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -12,8 +13,9 @@ namespace tripod {
 //! The laws. link_sine: eq. 5 in link space. line_cubic: the straight line M0 -> Mk with eq. 14's
 //! cubic timing (phi by eq. 17, the same cubic). line_soft: the straight line with a quintic timing,
 //! zero velocity and acceleration at both ends (phi with the same quintic). fastest: the link-space
-//! straight line of link_sine with the time-optimal timing (topp.hpp).
-enum class Law { link_sine, line_cubic, line_soft, fastest };
+//! straight line of link_sine with the time-optimal timing (topp.hpp). blend: a re-target's move, from
+//! a moving state to rest (Trajectory::blend); not a law a user asks for (parse_law does not take it).
+enum class Law { link_sine, line_cubic, line_soft, fastest, blend };
 const char* law_name(Law law);
 bool parse_law(const std::string& s, Law& law);
 
@@ -52,6 +54,11 @@ class Trajectory {
   static Trajectory line(const Robot& r, Law law, const Pose& q0, const Pose& qk, double T);
   //! Link-space line with a tabulated timing (fastest).
   static Trajectory link_space_timed(const Robot& r, const Lengths& l0, const Lengths& lk, TabulatedTiming timing);
+  //! A re-target's move (blend): every link by a quintic in tau = t / T from l0 with rate ld0 and
+  //! acceleration ldd0 (a running move's state) to lk at rest (rate and acceleration 0), in time T.
+  //! l(t) = l0 + sum_k c_k tau^k (k = 1..5): c1 = ld0 T, c2 = ldd0 T^2 / 2, and c3..c5 from the end's
+  //! three conditions. The path depends on T (its start's rates scale with it).
+  static Trajectory blend(const Robot& r, const Lengths& l0, const Vec4& ld0, const Vec4& ldd0, const Lengths& lk, double T);
 
   Law law() const { return law_; }
   double duration() const { return T_; }
@@ -67,6 +74,10 @@ class Trajectory {
   const Pose& q0() const { return q0_; }
   const Pose& qk() const { return qk_; }
   const TabulatedTiming& timing() const { return tab_; }  //!< the fastest law's table (empty otherwise)
+  //! blend: the quintic's coefficients c_k[i] (k = 0..5, c_0 = 0) of link i in tau; zero otherwise
+  const std::array<Vec4, 6>& poly() const { return poly_; }
+  //! blend: the lengths and their first two derivatives in tau (d/dtau, d2/dtau2) at tau in [0, 1]
+  void poly_at(double tau, Vec4& p, Vec4& dp, Vec4& ddp) const;
 
  private:
   const Robot* r_ = nullptr;
@@ -76,6 +87,7 @@ class Trajectory {
   Pose q0_, qk_;
   Branch branch_ = Branch::working;
   TabulatedTiming tab_;
+  std::array<Vec4, 6> poly_{Vec4::Zero(), Vec4::Zero(), Vec4::Zero(), Vec4::Zero(), Vec4::Zero(), Vec4::Zero()};
 };
 
 }  // namespace tripod

@@ -271,6 +271,29 @@ void Pil::kick() {
   }
 }
 
+std::string Pil::where() {
+  if (monitor_ < 0) return "no monitor";
+  char b[4096];
+  while (::read(monitor_, b, sizeof b) > 0) {
+  }
+  const char cmd[] = "info registers\n";
+  (void)::write(monitor_, cmd, sizeof cmd - 1);
+  std::string got;
+  const double end = now() + 1.0;
+  while (now() < end && got.find("PSR=") == std::string::npos) {
+    pollfd pf{monitor_, POLLIN, 0};
+    poll(&pf, 1, 20);
+    ssize_t n;
+    while ((n = ::read(monitor_, b, sizeof b)) > 0) got.append(b, size_t(n));
+  }
+  std::string out;
+  for (const char* reg : {"R15=", "R14=", "R13=", "PSR="}) {
+    const size_t at = got.find(reg);
+    if (at != std::string::npos) out += (out.empty() ? "" : " ") + got.substr(at, std::strlen(reg) + 8);
+  }
+  return out.empty() ? "the monitor did not say where the processor is" : "the processor at " + out;
+}
+
 bool Pil::step() {
   const double t = double(ticks_) / cfg_.rate_hz;
   // the host link's bytes for this tick, and the firmware done reading them before the tick
@@ -333,10 +356,17 @@ bool Pil::step() {
     double v;
     ~Restore() { t = v; }
   } restore{o_.timeout, timeout};
+  double said_at = now() + 1.0;
   for (;;) {
     if (!read_frame(&type, frame)) {
+      if (now() > said_at) {
+        // a stall: where the processor is, for whoever reads the log (twice: is it moving?)
+        std::fprintf(stderr, "pil: tick %llu: no answer for %.1f s; %s; %s\n", (unsigned long long)ticks_, now() - (end - timeout),
+                     where().c_str(), where().c_str());
+        said_at = now() + 2.0;
+      }
       if (now() > end) {
-        error_ = "the firmware stopped answering (no frame for " + std::to_string(int(timeout)) + " s)";
+        error_ = "the firmware stopped answering (no frame for " + std::to_string(int(timeout)) + " s; " + where() + ")";
         return false;
       }
       if (error_.find("closed") != std::string::npos) return false;

@@ -3,7 +3,9 @@
 namespace sim {
 
 VirtualDcu::VirtualDcu(const tripod::Robot& r, const VirtualDcuOptions& o)
-    : r_(&r), o_(o), cfg_(dcu_config<float>(r, o.rig.control_rate)), rig_(r, o.rig, o.start) {}
+    : r_(&r), o_(o), cfg_(dcu_config<float>(r, o.rig.control_rate)), rig_(r, o.rig, o.start) {
+  if (o.watchdog_steps) cfg_.watchdog_steps = o.watchdog_steps;
+}
 
 tripod::Outcome<std::unique_ptr<VirtualDcu>> VirtualDcu::make(const tripod::Robot& r, const VirtualDcuOptions& o,
                                                               const uint8_t key[dcu::wire::kKeySize], const dcu::Identity& id,

@@ -54,7 +54,7 @@ constexpr uint32_t kFaultBits = kFaultLatched | kFaultSensor | kFaultStall | kFa
 constexpr uint32_t kFaultLinkShift = 16;  // bits 16..19: the links whose fault is latched
 
 enum class Op : uint8_t { state = 1, hold, resume, stop, estop, clear, turntable, begin, start, release, lease };
-enum class Result : uint8_t { ok = 0, state, value, range, fault, program, start, gap, limits, speed, full, op, stale };
+enum class Result : uint8_t { ok = 0, state, value, range, fault, program, start, gap, limits, speed, full, op, stale, late };
 const char* result_name(Result r);
 const char* op_name(Op o);
 
@@ -156,13 +156,19 @@ class Core {
   Result command(const Command<S>& c);
   //! Knots first .. first + count - 1 of `program` (count <= kMaxChunk, 4 lengths each); `end_of_move`
   //! marks the last as a move's end. Applied whole or not at all.
-  Result append_knots(uint32_t program, uint32_t first, const S* knots, int count, bool end_of_move);
+  Result append_knots(uint32_t program, uint32_t first, const S* knots, int count, bool end_of_move, uint8_t epoch = 0,
+                      bool splice = false);
   //! The same in parts, for the control interrupt's budget (dcu::Unit takes a few knots a tick):
   //! take_knots() checks the chunk's header and starts it (*done when there is nothing new in it);
   //! feed_knots() checks up to `max` more knots and writes them beyond the ring's head, and commits the
   //! chunk (the head moves, *done) once all are in. Any refusal takes nothing. `knots` must stay valid
   //! until the chunk is done or refused.
-  Result take_knots(uint32_t program, uint32_t first, const S* knots, int count, bool end_of_move, bool* done);
+  //! `epoch`: the splices of the program the chunk was sent after (a chunk of another is stale);
+  //! `splice`: the chunk replaces the program's knots from `first` on (docs/protocol.md, KNOTS' splice),
+  //! its epoch the program's next. A splice is checked whole, then taken in one step, if the clock has
+  //! still not reached knot first - 1 (else late, nothing changed).
+  Result take_knots(uint32_t program, uint32_t first, const S* knots, int count, bool end_of_move, bool* done,
+                    uint8_t epoch = 0, bool splice = false);
   Result feed_knots(int max, bool* done);
   //! One control period: every field of `out` is written (`sample` only when sample_ready).
   void step(const Inputs<S>& in, Outputs<S>& out);
@@ -180,6 +186,7 @@ class Core {
   uint32_t tail_knot() const { return knot_; }   // the knot the clock is in
   uint32_t ring_fill() const { return program_ ? head_ - knot_ : 0; }
   uint32_t ring_free() const { return kRing - ring_fill(); }
+  uint8_t epoch() const { return epoch_; }        // the running program's splices (mod 255, from 1)
   uint16_t moves() const { return moves_; }
   uint32_t sample_seq() const { return sample_seq_; }
   //! The next step makes a telemetry sample (or may: a program's start begins a fresh interval).
@@ -235,10 +242,12 @@ class Core {
   S turntable_target_ = 0, turntable_angle_ = 0;
   // a chunk of knots being taken: its new knots src[0..n), j of them checked and written
   struct Chunk {
-    bool active = false, end = false;
+    bool active = false, end = false, splice = false;
     uint32_t program = 0, head = 0, n = 0, j = 0;
+    uint32_t at = 0;  // where its knots go: the head, or a splice's first
     const S* src = nullptr;
   } chunk_;
+  uint8_t epoch_ = 0;  // the program's splices
   // telemetry
   S sum_[kLinks]{};
   int sum_n_ = 0;

@@ -128,7 +128,8 @@ class Unit {
     Command<S> cmd;
     uint32_t program = 0, first = 0;
     uint16_t count = 0;
-    bool end = false;
+    bool end = false, splice = false;
+    uint8_t epoch = 0;
     S knots[kMaxChunk * kLinks]{};
   };
   struct Response {
@@ -140,6 +141,7 @@ class Unit {
     uint64_t tick = 0, clock = 0;
     uint32_t program = 0, next = 0, tail = 0, free = 0, sample_seq = 0;
     uint16_t ring = 0, moves = 0;
+    uint8_t epoch = 0;
     S measured[kLinks]{}, mean[kLinks]{}, reference[kLinks]{};
     S turntable = 0, turntable_target = 0;
   };

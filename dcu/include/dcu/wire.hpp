@@ -138,9 +138,13 @@ struct CommandMsg {  // 16
   bool decode(const uint8_t* p, size_t n);
 };
 
+// KNOTS flags: the last knot ends a move; the chunk replaces the program's knots from its first on
+// (a splice, whose epoch is the program's next); bits 8..15 the epoch
+inline constexpr uint16_t kKnotsEnd = 1, kKnotsSplice = 2;
+
 struct KnotsMsg {  // 12 + 16 count
   uint32_t program = 0, first = 0;
-  uint16_t count = 0, flags = 0;  // flags bit 0: the last knot ends a move
+  uint16_t count = 0, flags = 0;  // kKnotsEnd, kKnotsSplice; bits 8..15: the chunk's epoch
   const uint8_t* knots = nullptr; // decode: count * 4 little-endian floats, in place
   float knot(int k, int i) const { return getf(knots + 16 * k + 4 * i); }
   //! Encodes with the knots given as count * 4 floats.
@@ -199,6 +203,7 @@ struct TelemetryMsg {  // 96
 struct KnotsAck {  // 16
   uint32_t program = 0, next = 0, tail = 0;
   uint8_t result = 0;
+  uint8_t epoch = 0;  // the program's splices when answered
   uint16_t free = 0;
   size_t encode(uint8_t* p) const;
   bool decode(const uint8_t* p, size_t n);

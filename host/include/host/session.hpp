@@ -106,6 +106,17 @@ class Session {
   uint32_t knots_taken() const { return acked_; }
   size_t knots_total() const { return knots_.size(); }
   std::optional<dcu::Result> knots_refused() const { return knots_refused_; }
+  //! A re-target: the knots from `first` on replaced by `knots` (the last ending the move), sent as a
+  //! splice (docs/protocol.md, KNOTS), nothing else streamed until the DCU has answered it. False (and
+  //! nothing changed) without a streamed program, past the knots held, or while a splice is pending.
+  bool splice(uint32_t first, const std::vector<std::array<double, 4>>& knots);
+  //! The last splice: pending (no answer yet), taken, or refused (with the DCU's result: late when its
+  //! clock had reached it; the knots as they were before it are streamed on).
+  enum class Splice { none, pending, taken, refused };
+  Splice splice_state() const { return splice_state_; }
+  std::optional<dcu::Result> splice_refusal() const { return splice_refusal_; }
+  uint32_t splice_first() const { return splice_first_; }
+  uint8_t epoch() const { return epoch_; }
 
   //! Telemetry received, by sample number (first copies and recovered ones).
   const std::map<uint32_t, dcu::wire::TelemetryMsg>& telemetry() const { return telemetry_; }
@@ -183,6 +194,13 @@ class Session {
   uint32_t rewound_to_ = UINT32_MAX;  // the knot the last full or gap answer sent the stream back to
   double rewound_at_ = -1;
   std::optional<dcu::Result> knots_refused_;
+  // a splice: its first knot, its epoch, and the knots it replaced (streamed again if it is refused)
+  uint8_t epoch_ = 0, splice_epoch_ = 0;
+  Splice splice_state_ = Splice::none;
+  std::optional<dcu::Result> splice_refusal_;
+  uint32_t splice_first_ = 0;
+  std::vector<std::array<float, 4>> replaced_;
+  bool replaced_open_ = false;
   // telemetry
   std::map<uint32_t, dcu::wire::TelemetryMsg> telemetry_;
   std::set<uint32_t> recovered_, gone_;

@@ -83,6 +83,8 @@ class Pil {
   Pil(const tripod::Robot& r, const PilOptions& o);
   bool read_frame(uint8_t* type, std::vector<uint8_t>& frame);
   void kick();
+  //! Where the processor is, from QEMU's monitor ("PC 0x08001234, xPSR ..."): for a firmware that stopped answering.
+  std::string where();
   const tripod::Robot* r_;
   PilOptions o_;
   dcu::Config<float> cfg_;

@@ -18,6 +18,7 @@ struct VirtualDcuOptions {
                                      //!< on its serial line (on by default: the unit talks to it in frames)
   tripod::Lengths start{1.400, 1.500, 1.352, 0.903};  //!< the rods' lengths at start-up [m]
   bool keep_telemetry = false;       //!< keep every sample the unit made (for the tests)
+  uint32_t watchdog_steps = 0;       //!< the link watchdog [ticks]; 0: the machine's own (dcu_config)
 };
 
 class VirtualDcu {
