@@ -225,6 +225,94 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
 
 }  // namespace
 
+Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& end, const PlanOptions& opt) {
+  if (opt.T && !(*opt.T >= kMinDuration && *opt.T <= kMaxDuration))
+    return Error{Error::Code::invalid_argument, "T must be within [1e-3, 1e4] s"};
+  if (!(opt.payload >= 0 && std::isfinite(opt.payload))) return Error{Error::Code::invalid_argument, "payload must be >= 0"};
+  for (int i = 0; i < 4; ++i)
+    if (!std::isfinite(from.l[i]) || !std::isfinite(from.ld[i]) || !std::isfinite(from.ldd[i]) || !std::isfinite(end.lk[i]))
+      return Error{Error::Code::invalid_argument, "blend: a state or an end that is not finite"};
+  auto q0 = forward_kinematics(r, from.l);
+  if (!q0) return Error{Error::Code::invalid_argument, "blend's start: " + q0.error().message};
+  const Vec4 ld(from.ld[0], from.ld[1], from.ld[2], from.ld[3]), ldd(from.ldd[0], from.ldd[1], from.ldd[2], from.ldd[3]);
+  Plan p;
+  p.law = Law::blend;
+  p.positioning = end.positioning;
+  p.target_reachable = end.target_reachable;
+  p.l0 = from.l;
+  p.q0 = *q0;
+  p.qk = end.qk;
+  p.lk = end.lk;
+  auto blend = [&](double T) { return Trajectory::blend(r, p.l0, ld, ldd, p.lk, T); };
+  Certificate cert;
+  if (opt.T) {
+    p.T = *opt.T;
+    p.least_T_note = "not searched";
+    cert = certify(r, blend(p.T), opt.payload);
+  } else {
+    p.T_auto = true;
+    double travel = 0;
+    for (int i = 0; i < 4; ++i) travel = std::max(travel, std::abs(p.lk[i] - p.l0[i]));
+    // from the first guess up by factors of 1.1 until one is certified, or down while they are; then
+    // bisected between the last not certified and the first certified
+    double T = std::max(0.05, 1.875 * travel / r.spec.speed_unloaded), lo = 0, hi = 0;
+    Certificate at_hi;
+    cert = certify(r, blend(T), opt.payload);
+    if (cert.feasible()) {
+      hi = T, at_hi = cert;
+      for (int k = 0; k < 40 && lo == 0; ++k) {
+        const double down = hi / 1.1;
+        if (down < 0.05) break;
+        const Certificate c = certify(r, blend(down), opt.payload);
+        if (c.feasible()) hi = down, at_hi = c;
+        else lo = down;
+      }
+    } else {
+      lo = T;
+      while (hi == 0 && lo * 1.1 <= kMaxBlend) {
+        const double up = lo * 1.1;
+        const Certificate c = certify(r, blend(up), opt.payload);
+        if (c.feasible()) hi = up, at_hi = c;
+        else lo = up;
+      }
+    }
+    const bool found = hi > 0;
+    if (found && lo > 0)
+      while (hi - lo > 2e-3 * hi) {
+        const double m = 0.5 * (lo + hi);
+        const Certificate c = certify(r, blend(m), opt.payload);
+        if (c.feasible()) hi = m, at_hi = c;
+        else lo = m;
+      }
+    if (found) T = hi, cert = at_hi;
+    if (found) {
+      p.T = T;
+      p.least_T = T;
+      p.least_T_note = "the least certified duration of a scan by factors of 1.1, bisected to 0.2 %";
+    } else {
+      p.T = kMaxBlend;
+      p.T_found = false;
+      p.least_T_note = "no duration up to " + std::to_string(int(kMaxBlend)) + " s is certified from this state";
+      cert = certify(r, blend(p.T), opt.payload);
+    }
+  }
+  p.trajectory = blend(p.T);
+  p.certificate = cert;
+  if (opt.figures) p.analysis = analyse(r, p.trajectory, opt.payload, opt.dt);
+  const Certificate& c = p.certificate;
+  if (c.verdict == Certificate::Verdict::infeasible && p.analysis.violations.empty())
+    p.analysis.violations.push_back({c.kind, c.link, c.hinge, c.t, c.t, c.amount});
+  if (c.feasible()) {
+    const CertifyOptions copt;
+    std::erase_if(p.analysis.violations, [&](const TrajectoryViolation& v) {
+      const double tol = copt.tolerance * (v.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0);
+      return v.kind != TrajectoryViolation::Kind::pose && v.amount <= tol;
+    });
+  }
+  p.analysis.feasible = p.analysis.violations.empty() && c.feasible() && p.T_found;
+  return p;
+}
+
 Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const PlanOptions& opt) {
   auto p = plan_once(r, l0, target, opt);
   if (!p || !opt.hold_forces || p->T_found || opt.law == Law::fastest) return p;

@@ -59,6 +59,7 @@ gtest_discover_tests(control_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RU
 # tripod station and its clients as processes, against dcu-sim: alone, as control_test
 add_executable(station_test station_test.cpp)
 target_link_libraries(station_test PRIVATE tripod_dcu Boost::headers GTest::gtest_main nlohmann_json::nlohmann_json)
+target_include_directories(station_test PRIVATE ${CMAKE_SOURCE_DIR}/sim/include)  # (sim/plant.hpp: the drives' parameters)
 target_compile_definitions(station_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>")
 add_dependencies(station_test tripod)
 gtest_discover_tests(station_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 
@@ -286,4 +287,74 @@ TEST(Planner, HoldForcesNeverChoosesAnEndTiltWithNoDuration) {
   ASSERT_TRUE(q.ok());
   EXPECT_TRUE(q->T_found);
   EXPECT_EQ(q->least_T_note.find("its edge left no duration"), std::string::npos) << q->least_T_note;
+}
+
+// A re-target's plan: a running move taken over at its state mid-way, to another target at rest, by the
+// blend law. Its start is that state; it is certified at its T and not a little below it (the scan's
+// bisection), and dense samples of it keep every limit; a given T is taken as given; a state that is not
+// finite is refused.
+TEST(Analysis, ARetargetIsPlannedFromTheRunningMovesState) {
+  const Robot& r = paper_robot();
+  const Lengths l0{1.400, 1.500, 1.352, 0.903};
+  PlanOptions o;
+  o.payload = 5;
+  auto first = plan(r, l0, Vec3(0.1, 1.4, 0.2), o);
+  ASSERT_TRUE(first.ok() && first->analysis.feasible);
+  int planned = 0;
+  for (double at : {0.25, 0.5, 0.7}) {
+    const MotionState s = first->trajectory.at(at * first->T);
+    PlanOptions eo = o;
+    eo.T = 10, eo.find_least_T = false, eo.figures = false;
+    auto end = plan(r, s.l, Vec3(-0.2, 1.2, 0.6), eo);
+    ASSERT_TRUE(end.ok() && end->target_reachable);
+    const auto t0 = std::chrono::steady_clock::now();
+    auto b = plan_blend(r, s, *end, o);
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_TRUE(b.ok()) << b.error().message;
+    ASSERT_TRUE(b->T_found) << b->least_T_note;
+    EXPECT_TRUE(b->analysis.feasible);
+    EXPECT_EQ(b->law, Law::blend);
+    const MotionState b0 = b->trajectory.at(0);
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_NEAR(b0.l[i], s.l[i], 1e-15);
+      EXPECT_NEAR(b0.ld[i], s.ld[i], 1e-14);
+      EXPECT_NEAR(b->trajectory.at(b->T).l[i], end->lk[i], 1e-14);
+    }
+    EXPECT_TRUE(certify(r, b->trajectory, o.payload).feasible());
+    EXPECT_FALSE(certify(r, Trajectory::blend(r, s.l, Vec4(s.ld[0], s.ld[1], s.ld[2], s.ld[3]), Vec4(s.ldd[0], s.ldd[1], s.ldd[2], s.ldd[3]),
+                                              end->lk, b->T * (1 - 2.5e-3)), o.payload).feasible())
+        << "certified a little below the least T found";
+    // dense samples (every 2 ms) of the plan keep every rod speed and force limit
+    for (double t = 0; t <= b->T; t += 2e-3) {
+      LinkFrame f;
+      const MotionState m = b->trajectory.at(t, &f);
+      ASSERT_TRUE(m.ok);
+      auto F = inverse_dynamics(r, f, m.qdd, o.payload);
+      ASSERT_TRUE(F.ok());
+      for (int i = 0; i < 4; ++i) {
+        EXPECT_LE(std::abs(m.ld[i]), speed_limit(r, (*F)[i], m.ld[i]) + 1e-9) << "t " << t;
+        EXPECT_LE(std::abs((*F)[i]), r.spec.force_max + 1e-6) << "t " << t;
+      }
+    }
+    auto rest = plan(r, s.l, Vec3(-0.2, 1.2, 0.6), o);  // (the same move from rest there, for the figure)
+    ASSERT_TRUE(rest.ok());
+    std::printf("[ retarget ] at %.0f %% of the move: T = %.3f s (from rest there: %.3f s), planned in %.1f ms\n", 100 * at, b->T, rest->T, took * 1e3);
+    // a given T: that one, its verdict the certificate's
+    PlanOptions go = o;
+    go.T = 0.3;
+    auto fast = plan_blend(r, s, *end, go);
+    ASSERT_TRUE(fast.ok());
+    EXPECT_EQ(fast->T, 0.3);
+    EXPECT_FALSE(fast->analysis.feasible);
+    EXPECT_FALSE(fast->analysis.violations.empty());
+    ++planned;
+  }
+  EXPECT_EQ(planned, 3);
+  MotionState bad = first->trajectory.at(1.0);
+  bad.ld[2] = std::nan("");
+  PlanOptions eo = o;
+  eo.T = 10, eo.find_least_T = false, eo.figures = false;
+  auto end = plan(r, l0, Vec3(-0.2, 1.2, 0.6), eo);
+  ASSERT_TRUE(end.ok());
+  EXPECT_FALSE(plan_blend(r, bad, *end, o).ok());
 }

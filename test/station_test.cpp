@@ -15,6 +15,7 @@
 #include <atomic>
 #include <cmath>
 #include <map>
+#include <random>
 
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
@@ -22,6 +23,7 @@
 
 #include "dcu/core.hpp"
 #include "process_util.hpp"
+#include "sim/plant.hpp"
 
 namespace {
 
@@ -758,6 +760,97 @@ TEST(Station, AProgramRunsItsStepsInTurnAndIsHeldAndStoppedLikeAMove) {
   EXPECT_EQ(st.stop(), 0);
   const json dj = sim.stop();
   EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+}
+
+// Re-targeting: a move taken over ten times in a row, each time to a random new target while it runs
+// (through the API, and once through the CLI). Every re-target certified; the DCU's own account of its
+// program speed (fed forward, tick to tick) has no step larger than a rod's drive can follow in one
+// control step (its unloaded speed over its 20 ms lag, docs/drives.md: 3.25 mm/s in 1 ms); the move
+// completes at the last target as an uninterrupted move would.
+TEST(Station, ReTargetingTakesOverARunningMoveTenTimesWithTheRodSpeedsContinuous) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+  StationProc st(d, sim.url, k);
+  const pid_t mover = spawn({kTripod, "--json", "move", "--to", "0.1,1.4,0.2", "--T", "12", "--yes"}, d / "mv.out", d / "mv.err");
+  status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.05; }, 20);
+  std::mt19937_64 rng(20);
+  std::uniform_real_distribution<double> ux(-0.2, 0.1), uy(1.2, 1.4), uz(0.2, 0.6), u01(0, 1);
+  double step_max = 0;
+  std::array<double, 3> last{};
+  int taken = 0;
+  for (int i = 0; i < 10; ++i) {
+    last = {ux(rng), uy(rng), uz(rng)};
+    json b{{"to", {last[0], last[1], last[2]}}, {"go", true}};
+    if (i == 4) {
+      // a duration asked for: that one if it is certified; else refused with its reason, and the move
+      // runs on as it was (from a move riding a rod's speed limit few durations are)
+      json bt = b;
+      bt["T"] = 7.5;
+      const Http ht = st.post("move", bt.dump());
+      const json at = ht.j();
+      if (at.value("feasible", false)) {
+        EXPECT_DOUBLE_EQ(at["taken"]["T"].get<double>(), 7.5);
+        ++taken;
+      } else {
+        EXPECT_FALSE(at["reasons"].empty()) << ht.body;
+        EXPECT_FALSE(at.contains("taken"));
+        const json sn = st.get("status").j();
+        EXPECT_EQ(sn["move"]["move"].get<int>(), 1) << sn.dump();
+      }
+    }
+    Http h;
+    if (i == 7) {
+      // through the CLI, as an operator would
+      char to[96];
+      std::snprintf(to, sizeof to, "%.6f,%.6f,%.6f", last[0], last[1], last[2]);
+      const Result r = tripod(d, std::string("--json move --to ") + to + " --yes --no-wait", 30);
+      ASSERT_EQ(r.code, 0) << r.err << r.out;
+      h.code = 200, h.body = r.j()["preview"].dump();
+    } else {
+      h = st.post("move", b.dump());
+    }
+    ASSERT_EQ(h.code, 200) << "re-target " << i + 1 << ": " << h.body;
+    const json a = h.j();
+    ASSERT_EQ(a["retarget"].get<int>(), 1) << a.dump();  // (the running move's number)
+    ASSERT_TRUE(a["taken"].is_object()) << a.dump();
+    const json& t = a["taken"];
+    EXPECT_EQ(t["retarget"].get<int>(), taken + 1);
+    EXPECT_NE(t["certificate"].get<std::string>().find("certified feasible"), std::string::npos) << t.dump();
+    ++taken;
+    // the next one some way into this one's blend, while it still runs
+    const double T = t["T"].get<double>(), wait_dcu = std::max(0.0, std::min(T * (0.15 + 0.35 * u01(rng)), T - 1.2));
+    std::this_thread::sleep_for(std::chrono::milliseconds(int(1000 * wait_dcu / std::atof(kSpeed))));
+  }
+  EXPECT_EQ(wait_for(mover, 120), 0) << slurp(d / "mv.err");
+  const json mv = json::parse(slurp(d / "mv.out"))["move"];
+  EXPECT_EQ(mv["outcome"], "completed") << mv.dump();
+  // completed where the DCU finds every rod within its 1 mm of the end; then held there
+  EXPECT_LT(mv["final_error"].get<double>(), 2e-3) << mv.dump();
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(mv["target"][c].get<double>(), last[c], 1e-9);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const json pose = st.get("status").j()["pose"];
+  const double settled = std::hypot(pose["x"].get<double>() - last[0], pose["y"].get<double>() - last[1], pose["z"].get<double>() - last[2]);
+  EXPECT_LT(settled, 0.5e-3) << pose.dump();
+  ASSERT_EQ(int(mv["retargets"].size()), taken);
+  EXPECT_GE(taken, 10);
+  for (const auto& rt : mv["retargets"]) step_max = std::max(step_max, rt["speed_step_at_splice"].get<double>());
+  EXPECT_EQ(mv["telemetry"]["lost"].get<int>(), 0);
+  EXPECT_EQ(st.stop(), 0);
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+  EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
+  const sim::ActuatorParams drive;
+  const double per_step = drive.speed_unloaded / drive.tau * 1e-3;  // [m/s] in one 1 ms control step
+  const double dcu_step = dj["feed_speed_step_max"]["m_s"].get<double>();
+  EXPECT_LT(dcu_step, per_step) << dj["feed_speed_step_max"].dump();
+  EXPECT_LT(step_max, per_step);
+  std::printf("[ retarget ] %d re-targets, all certified; the program speed's largest step at a splice %.3f mm/s (knot to knot), the DCU's largest "
+              "tick to tick over the whole move %.3f mm/s, against %.2f mm/s a drive follows in one control step; final error %.3f mm when done, %.3f mm settled\n",
+              taken, step_max * 1e3, dcu_step * 1e3, per_step * 1e3, mv["final_error"].get<double>() * 1e3, settled * 1e3);
+  RecordProperty("speed_step_at_splice_mm_s", std::to_string(step_max * 1e3));
+  RecordProperty("dcu_feed_step_max_mm_s", std::to_string(dcu_step * 1e3));
 }
 
 TEST(Station, TheFirmwareInQemuIsHeldResumedAndJoggedThroughTheStation) {

@@ -341,6 +341,7 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
          {"status", out_now.status},
          {"status_names", status_names(out_now.status)},
          {"commands_outside_limits", v.commands_outside_limits()},
+         {"feed_speed_step_max", {{"m_s", v.reference_speed_step().step}, {"tick", v.reference_speed_step().tick}, {"link", v.reference_speed_step().link}}},
          {"ticks", v.ticks()},
          {"last_driven_tick", v.last_driven_tick()},
          {"dcu_time_s", v.time()},

@@ -247,6 +247,11 @@ std::string points_yaml(const std::map<std::string, Point>& pts) {
 struct Preview {
   std::string id;
   Plan plan;
+  // a re-target's: the running move it takes over, and the plan of its end (planned afresh from the
+  // move's state when it is run)
+  int retarget_of = 0;
+  Plan end;
+  PlanOptions options;
   std::optional<double> yaw;
   Lengths l0{};
   uint16_t moves_at = 0;
@@ -267,6 +272,25 @@ struct ActiveMove {
   std::unique_ptr<host::PathMeter> meter;
   double t0 = 0;
   std::string stopped_by;
+  // its pieces: the planned move, then each re-target's blend from program time t0 (knot k0 on), n knots
+  struct Piece {
+    double t0 = 0;
+    uint32_t k0 = 0, n = 0;
+    Trajectory tr;
+  };
+  std::vector<Piece> pieces;
+  json retargets = json::array();
+  double total() const { return pieces.back().t0 + pieces.back().tr.duration(); }
+  const Piece& piece_at(double t) const {
+    const Piece* p = &pieces.front();
+    for (const auto& x : pieces)
+      if (x.t0 <= t) p = &x;
+    return *p;
+  }
+  MotionState state_at(double t) const {
+    const Piece& p = piece_at(t);
+    return p.tr.at(t - p.t0);
+  }
 };
 
 struct ActiveJog {
@@ -326,6 +350,19 @@ class Station {
   Answer status();
   Answer preview(const json& b);
   Answer go(const json& b, const std::string& client);
+  // a new move while one runs: a re-target (docs/station.md)
+  Answer retarget_preview(const api::MoveRequest& req, const json& b);
+  Answer retarget_go(Preview& pv, const std::string& client);
+  struct Splice {
+    uint32_t knot = 0;
+    double t = 0;
+    MotionState from;
+    Plan plan;
+    host::Program prog;
+  };
+  std::optional<Splice> plan_splice(const Plan& end, const PlanOptions& o, double lead, std::string& why);
+  const Robot& executable();
+  std::map<float, std::unique_ptr<Robot>> executable_;
   Answer verb(const std::string& v, const std::string& client);
   Answer teach(const json& b);
   Answer points();
@@ -355,7 +392,7 @@ class Station {
     Lengths l0{};
     uint16_t moves = 0;
     uint32_t program = 0;
-    std::optional<Robot> rx;
+    const Robot* rx = nullptr;  // (the station's: plans keep a pointer to it)
   };
   Start start();
   bool stale(const Preview& p, std::string& why);
@@ -460,10 +497,7 @@ Station::Start Station::start() {
   Start at;
   for (int i = 0; i < 4; ++i) at.l0[i] = st->measured_mean[i];
   at.moves = st->moves, at.program = st->program;
-  const float margin = d_->session().welcome().soft_margin;
-  auto rx = host::executable_robot(r_, margin == float(host::kSoftMargin) ? host::kSoftMargin : double(margin));
-  if (!rx) throw Refused(500, "robot", rx.error().message);
-  at.rx = rx.value();
+  at.rx = &executable();
   return at;
 }
 
@@ -573,9 +607,10 @@ void Station::finish_move() {
          {"preview", m.preview},
          {"ended", true},
          {"outcome", outcome},
-         {"law", law_name(m.plan.law)},
-         {"T", m.plan.T},
+         {"law", law_name(m.pieces.front().tr.law())},
+         {"T", m.total()},
          {"target", to_json(target)},
+         {"retargets", m.retargets},
          {"contour_max", cmax},
          {"contour_rms", crms},
          {"wall_s", host::steady_now() - m.t0},
@@ -622,9 +657,10 @@ Answer Station::preview(const json& b) {
   PlanOptions o = req.options;
   std::optional<double> yaw = req.yaw;
   const bool nearest = req.nearest;
+  if (program_ && !in_program_) throw Refused(409, "state", "program " + std::to_string(program_->number) + " is running: tripod stop ends it");
+  if (move_ && !program_) return retarget_preview(req, b);
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + "): tripod stop it first, or hold it");
   if (jog_) throw Refused(409, "state", "a jog is running: let it go first");
-  if (program_ && !in_program_) throw Refused(409, "state", "program " + std::to_string(program_->number) + " is running: tripod stop ends it");
   // the target
   Vec3 target = Vec3::Zero();
   std::string kind = "move";
@@ -716,6 +752,11 @@ Answer Station::go(const json& b, const std::string& client) {
   auto it = previews_.find(id);
   if (it == previews_.end()) throw Refused(404, "preview", "no preview '" + printable(id) + "' (previews are kept for the last 16 asked)");
   Preview& pv = it->second;
+  if (pv.retarget_of) {
+    Answer a = retarget_go(pv, client);
+    previews_.erase(id);
+    return a;
+  }
   if (!pv.feasible) throw Refused(422, "infeasible", "the preview is not feasible: " + (pv.j["reasons"].empty() ? std::string("see its reasons") : pv.j["reasons"][0].get<std::string>()));
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + ")");
   if (jog_) throw Refused(409, "state", "a jog is running: let it go first");
@@ -732,6 +773,7 @@ Answer Station::go(const json& b, const std::string& client) {
   m->plan = pv.plan;
   m->prog = host::make_program(m->plan.trajectory, 5, s.welcome().rate_hz);
   m->meter = std::make_unique<host::PathMeter>(m->plan.trajectory);
+  m->pieces.push_back({0, 0, uint32_t(m->prog.knots.size()), m->plan.trajectory});
   uint32_t program_id = 0;
   while (program_id == 0 || program_id == pv.program_at) program_id = randombytes_random();
   m->program = program_id;
@@ -745,6 +787,238 @@ Answer Station::go(const json& b, const std::string& client) {
   move_ = std::move(m);
   previews_.erase(it);
   return {200, j};
+}
+
+// --- re-targeting -----------------------------------------------------------------------------------
+//
+// A move asked for while one runs takes the running one over without a stop: at a knot K a little ahead
+// of the DCU's clock (the lead: time to plan, to send, and for the DCU to take it), the path's state
+// there (lengths, rates, accelerations) starts a blend to the new target at rest, certified at every
+// instant; its knots replace the program's from K on in one splice (docs/protocol.md). The rods' program
+// speeds are continuous through K (the blend starts with the old path's rates and accelerations), and
+// the move goes on as one program, its record listing each re-target.
+
+const Robot& Station::executable() {
+  // one per DCU soft margin, kept while the station runs: a plan's trajectory points to its robot
+  const float margin = d_->session().welcome().soft_margin;
+  auto& slot = executable_[margin];
+  if (!slot) {
+    auto rx = host::executable_robot(r_, margin == float(host::kSoftMargin) ? host::kSoftMargin : double(margin));
+    if (!rx) throw Refused(500, "robot", rx.error().message);
+    slot = std::make_unique<Robot>(std::move(rx.value()));
+  }
+  return *slot;
+}
+
+std::optional<Station::Splice> Station::plan_splice(const Plan& end, const PlanOptions& o, double lead, std::string& why) {
+  auto& m = *move_;
+  auto& s = d_->session();
+  const double h = m.prog.knot_dt;
+  // the knot the DCU's clock is in: its latest word on it (an answer to knots, or a sample)
+  uint32_t now_k = s.knots_tail();
+  if (s.latest() && s.latest()->program == m.program)
+    now_k = std::max<uint32_t>(now_k, uint32_t(s.latest()->clock / (uint64_t(dcu::kClockUnit) * m.prog.knot_ticks)));
+  const uint32_t K0 = now_k + 2 + uint32_t(std::ceil(lead / h));
+  const auto& last = m.pieces.back();
+  const Robot& rx = executable();
+  // From the first knot the lead allows, and where no blend from there is certified (a rod riding its
+  // speed limit there, say), from later ones: up to a second further on. With its duration free, the
+  // blend is given 5 % more than its least certified one where that is certified too, so that it does
+  // not ride a limit itself (the next re-target starts from it).
+  std::optional<Splice> best;
+  for (double delay : {0.0, 0.1, 0.2, 0.4, 0.7, 1.0}) {
+    const uint32_t K = K0 + uint32_t(std::lround(delay / h));
+    if (K + 2 >= last.k0 + last.n) break;
+    Splice sp;
+    sp.knot = K;
+    sp.t = double(K) * h;
+    sp.from = m.state_at(sp.t);
+    if (!sp.from.ok) continue;
+    auto p = plan_blend(rx, sp.from, end, o);
+    if (!p) throw Refused(422, "plan", p.error().message);
+    Plan chosen = *p;
+    if (chosen.T_found && chosen.analysis.feasible && !o.T) {
+      PlanOptions o2 = o;
+      o2.T = 1.05 * chosen.T;
+      auto q = plan_blend(rx, sp.from, end, o2);
+      if (q && q->analysis.feasible) {
+        Plan slower = *q;
+        slower.least_T = chosen.T;
+        slower.least_T_note = "5 % above the least certified duration (" + chosen.least_T_note + ")";
+        chosen = std::move(slower);
+      }
+    }
+    sp.plan = std::move(chosen);
+    const bool ok = sp.plan.T_found && sp.plan.analysis.feasible;
+    if (ok || !best) {
+      sp.prog = host::make_program(sp.plan.trajectory, m.prog.knot_ticks, s.welcome().rate_hz ? s.welcome().rate_hz : 1000);
+      best = std::move(sp);
+    }
+    if (ok) break;
+  }
+  if (!best) why = fmt("the move ends within %.2f s of the DCU's time, too soon to take it over: let it end, then move", lead + 4 * h);
+  return best;
+}
+
+Answer Station::retarget_preview(const api::MoveRequest& req, const json& b) {
+  auto& m = *move_;
+  if (b.contains("law") && b["law"] != "link-sine")
+    throw Refused(400, "value", "law: a re-target's move is a blend from the running move's state (its own law); give none");
+  if (req.yaw) throw Refused(400, "value", "yaw: the turntable is not re-targeted with a running move; give none");
+  if (!m.run || m.run->phase() != host::MoveRun::Phase::running)
+    throw Refused(409, "state", "move " + std::to_string(m.number) + " is not running yet (or is ending): a re-target takes over a running move");
+  if (m.run && !m.stopped_by.empty()) throw Refused(409, "state", "move " + std::to_string(m.number) + " is stopping");
+  if (d_->session().splice_state() == host::Session::Splice::pending) throw Refused(409, "state", "a re-target is being taken: ask again");
+  PlanOptions o = req.options;
+  Vec3 target = Vec3::Zero();
+  std::string kind = "move";
+  if (req.to) {
+    target = *req.to;
+  } else if (req.lengths) {
+    o.end_lengths = *req.lengths;
+    kind = "lengths";
+  } else {
+    const auto pts = load_points(a_.points);
+    auto it = pts.find(*req.point);
+    if (it == pts.end()) throw Refused(404, "point", "no taught point '" + *req.point + "' in " + a_.points + " (tripod points lists them)");
+    o.end_lengths = it->second.l;
+    kind = "point";
+  }
+  // the end configuration, from where the move will be taken over (its reachability, its end lengths)
+  const double speed = d_->session().welcome().speed > 0 ? d_->session().welcome().speed : 1;
+  const double lead = 0.15 + 0.1 * speed;
+  std::string why;
+  const Robot& rx = executable();
+  PlanOptions eo = o;
+  eo.T = 10, eo.find_least_T = false, eo.figures = false;
+  // (the state at the knot the splice would take now: its lengths decide the positioning's start)
+  uint32_t now_k = d_->session().knots_tail();
+  const double t_now = std::min(m.total(), double(now_k + 2 + uint32_t(std::ceil(lead / m.prog.knot_dt))) * m.prog.knot_dt);
+  const MotionState at = m.state_at(t_now);
+  auto end = plan(rx, at.l, target, eo);
+  if (!end) throw Refused(422, "plan", end.error().message);
+  if (!end->target_reachable && !req.nearest) {
+    std::string reason;
+    for (const auto& v : end->positioning.reasons) reason += (reason.empty() ? "" : "; ") + describe(v);
+    if (reason.empty() && end->positioning.force_limited) reason = "every reachable tilt there overloads a link at rest";
+    const Vec3 n = end->positioning.nearest;
+    throw Refused(422, "unreachable",
+                  "the target is outside the service area (" + reason + fmt("); the nearest reachable point is (%.4f, %.4f, %.4f) m: ", n.x(), n.y(), n.z()) +
+                      "--nearest (the API's nearest: true) goes there",
+                  json{{"nearest", to_json(n)}, {"reason", reason}});
+  }
+  auto sp = plan_splice(*end, o, lead, why);
+  if (!sp) throw Refused(409, "state", why);
+  const Plan& p = sp->plan;
+  Preview pv;
+  pv.id = "p" + std::to_string(++next_preview_);
+  pv.retarget_of = m.number;
+  pv.end = *end;
+  pv.options = o;
+  pv.kind = kind;
+  pv.feasible = p.T_found && p.analysis.feasible;
+  pv.l0 = sp->from.l;
+  json reasons = json::array();
+  if (!p.T_found) reasons.push_back(p.least_T_note);
+  for (const auto& v : p.analysis.violations) reasons.push_back(describe(v));
+  const Analysis& an = p.analysis;
+  pv.j = {{"api", kStationApi},
+          {"preview", pv.id},
+          {"kind", kind},
+          {"retarget", m.number},
+          {"feasible", pv.feasible},
+          {"reasons", reasons},
+          {"law", law_name(p.law)},
+          {"T", p.T_found ? json(p.T) : json(nullptr)},
+          {"least_T", p.least_T ? json(*p.least_T) : json(nullptr)},
+          {"target", kind == "move" ? to_json(target) : to_json(p.qk.p_OM)},
+          {"target_reachable", p.target_reachable},
+          {"planned_to", to_json(p.qk.p_OM)},
+          {"nearest_taken", !p.target_reachable},
+          {"start", {{"lengths", lengths_json(sp->from.l)}, {"pose", pose_json(sp->from.q)}, {"at_s", sp->t},
+                     {"note", "the running move's state where the re-target would take it over now (it is planned again from a little later when run)"}}},
+          {"end", {{"lengths", lengths_json(p.lk)}, {"pose", pose_json(p.qk)}, {"tilt", p.qk.phi}}},
+          {"yaw", nullptr},
+          {"peak_speed", an.peak_speed},
+          {"speed_limit", {{"unloaded", r_.spec.speed_unloaded}, {"full_load", r_.spec.speed_full_load},
+                           {"note", "the limit a rod may use falls linearly with its force, from unloaded at 0 N to full_load at force_max"}}},
+          {"peak_force", an.peak_force},
+          {"force_limit", r_.spec.force_max},
+          {"payload", o.payload},
+          {"certificate", describe(p.certificate)}};
+  pv.plan = p;
+  if (log_) log_->plan(wall(), pv.id, pv.feasible, pv.j.dump());
+  Answer a{200, pv.j};
+  previews_[pv.id] = std::move(pv);
+  preview_order_.push_back(a.body["preview"]);
+  while (preview_order_.size() > 16) {
+    previews_.erase(preview_order_.front());
+    preview_order_.pop_front();
+  }
+  return a;
+}
+
+Answer Station::retarget_go(Preview& pv, const std::string& client) {
+  if (!move_ || move_->number != pv.retarget_of)
+    throw Refused(409, "stale", "move " + std::to_string(pv.retarget_of) + " has ended since the preview: preview again");
+  if (!pv.feasible) throw Refused(422, "infeasible", "the preview is not feasible: " + (pv.j["reasons"].empty() ? std::string("see its reasons") : pv.j["reasons"][0].get<std::string>()));
+  auto& m = *move_;
+  if (!m.run || m.run->phase() != host::MoveRun::Phase::running || !m.stopped_by.empty())
+    throw Refused(409, "state", "move " + std::to_string(m.number) + " is no longer running");
+  auto& s = d_->session();
+  const double speed = s.welcome().speed > 0 ? s.welcome().speed : 1;
+  double lead = 0.15 + 0.1 * speed;
+  // planned afresh from a little ahead of the clock now; late (the clock got there first): further ahead
+  for (int attempt = 0; attempt < 3; ++attempt, lead *= 2) {
+    std::string why;
+    auto sp = plan_splice(pv.end, pv.options, lead, why);
+    if (!sp) throw Refused(409, "state", why);
+    if (!sp->plan.T_found || !sp->plan.analysis.feasible) {
+      std::string reason = sp->plan.T_found ? "" : sp->plan.least_T_note;
+      for (const auto& v : sp->plan.analysis.violations) reason += (reason.empty() ? "" : "; ") + describe(v);
+      throw Refused(422, "infeasible", "the re-target from the move's state now is not feasible: " + reason);
+    }
+    if (!s.splice(sp->knot, sp->prog.knots)) throw Refused(409, "state", "the move's stream cannot be spliced now (a splice pending, or its knots refused)");
+    d_->until([&] { return s.splice_state() != host::Session::Splice::pending; }, std::max(0.5, 2 * lead / speed));
+    if (s.splice_state() == host::Session::Splice::pending) throw Refused(503, "link", "the DCU did not answer the re-target's splice");
+    if (s.splice_state() == host::Session::Splice::refused) {
+      if (s.splice_refusal() == dcu::Result::late) continue;
+      throw Refused(409, "refused", std::string("the DCU refused the re-target's splice: ") + dcu::result_name(*s.splice_refusal()));
+    }
+    // taken: the move goes on along the blend
+    const double h = m.prog.knot_dt;
+    const MotionState before = m.state_at(sp->t - h);
+    double step = 0;
+    {
+      // the program's speed step at the splice, knot to knot: (L(K) - L(K-1)) / h against (L(K+1) - L(K)) / h
+      const auto& k = sp->prog.knots;
+      for (int i = 0; i < 4; ++i) {
+        const double v_before = (sp->from.l[i] - before.l[i]) / h, v_after = k.size() > 1 ? (k[1][i] - k[0][i]) / h : 0.0;
+        step = std::max(step, std::abs(v_after - v_before));
+      }
+    }
+    m.pieces.push_back({sp->t, sp->knot, uint32_t(sp->prog.knots.size()), sp->plan.trajectory});
+    m.plan = sp->plan;
+    auto* mp = &m;
+    m.meter = std::make_unique<host::PathMeter>([mp](double t) { return mp->state_at(t).q.p_OM; }, m.total());
+    const json rt{{"retarget", int(m.retargets.size()) + 1},
+                  {"client", client},
+                  {"preview", pv.id},
+                  {"at_s", sp->t},
+                  {"knot", sp->knot},
+                  {"T", sp->plan.T},
+                  {"target", to_json(sp->plan.qk.p_OM)},
+                  {"certificate", describe(sp->plan.certificate)},
+                  {"speed_step_at_splice", step},
+                  {"attempts", attempt + 1}};
+    m.retargets.push_back(rt);
+    moves_[m.number]["retargets"] = m.retargets;
+    event("retarget", json{{"move", m.number}, {"client", client}, {"at_s", sp->t}, {"target", to_json(sp->plan.qk.p_OM)}});
+    json j{{"api", kStationApi}, {"move", m.number}, {"preview", pv.id}, {"started", true}, {"retarget", rt["retarget"]},
+           {"T", sp->plan.T}, {"law", law_name(sp->plan.law)}, {"at_s", sp->t}, {"certificate", rt["certificate"]}};
+    return {200, j};
+  }
+  throw Refused(409, "late", "the DCU's clock reached each splice point before it was taken (three tries): the link is too slow for a re-target now");
 }
 
 Answer Station::verb(const std::string& v, const std::string& client) {
@@ -936,7 +1210,7 @@ Answer Station::jog(const json& b, const std::string& client) {
     what = fmt("the tilt at %.4f rad/s", spec.speed);
   }
   auto jg = std::make_unique<ActiveJog>();
-  jg->rx = std::make_unique<Robot>(std::move(*rx));
+  jg->rx = std::make_unique<Robot>(*rx);
   uint32_t program_id = 0;
   while (program_id == 0 || program_id == at.program) program_id = randombytes_random();
   jg->run = std::make_unique<host::JogRun>(d_->session(), *jg->rx, l0, spec, program_id, jo);
@@ -1061,7 +1335,7 @@ Answer Station::move_info(int n) {
     if (s.latest() && s.latest()->program == move_->program && run.first_sample() && s.latest()->seq >= run.first_sample()) {
       const double rate = s.welcome().rate_hz ? s.welcome().rate_hz : 1000;
       const double tc = double(s.latest()->clock) / dcu::kClockUnit / rate;
-      j["progress"] = std::clamp(tc / std::max(1e-9, move_->prog.duration()), 0.0, 1.0);
+      j["progress"] = std::clamp(tc / std::max(1e-9, move_->total()), 0.0, 1.0);
       j["clock"] = tc;
     }
   }
@@ -1167,6 +1441,7 @@ Answer Station::handle(const std::string& method, const std::string& target, con
         Answer g = go(json{{"preview", a.body["preview"]}}, client);
         a.body["started"] = true;
         a.body["move"] = g.body["move"];
+        if (g.body.contains("retarget")) a.body["taken"] = g.body;  // (planned again from a little later: its T and start)
       }
     } else if (p == "go") want("POST"), a = go(b, client);
     else if (p == "hold" || p == "resume" || p == "stop" || p == "estop" || p == "clear") want("POST"), no_fields(), a = verb(p, client);

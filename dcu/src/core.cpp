@@ -472,6 +472,7 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   bool limited = false;
   for (int i = 0; i < kLinks; ++i) {
     const S e = ref[i] - l[i];
+    out.feed[i] = servo ? ff * rate[i] : S(0);
     S v = servo ? ff * rate[i] + c_.kp * e : S(0);
     // the speed limit and the soft limits, whatever the program says
     if (v > c_.v_limit) v = c_.v_limit, limited = true;  // SAFETY(speed-limit)

@@ -36,6 +36,10 @@ PathMeter::PathMeter(const tripod::Trajectory& tr, int n) : T_(tr.duration()) {
   }
 }
 
+PathMeter::PathMeter(const std::function<tripod::Vec3(double)>& at, double T, int n) : T_(T) {
+  for (int k = 0; k <= n; ++k) path_.push_back(at(T_ * k / n));
+}
+
 double PathMeter::near(const tripod::Vec3& p, size_t lo, size_t hi) const {
   double best = 1e300;
   hi = std::min(hi, path_.size() - 1);

@@ -70,6 +70,18 @@ struct Plan {
 //! and the failures of the fastest law.
 Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& p_OM, const PlanOptions& opt);
 
+//! A re-target: a move already running is taken over at its state `from` (lengths, rates and
+//! accelerations at the instant the new move begins) and brought to `end`'s end configuration at rest by
+//! the blend law (Trajectory::blend), certified at every instant. `end` is a plan of the new target from
+//! from.l (its positioning, reachability and end lengths are taken; its law and duration are not). With
+//! opt.T, that duration; otherwise the least certified one found: the durations 1.1^k times a first
+//! guess (the rods' travel at their unloaded speed, a quintic's peak 1.875 times its mean) tried in
+//! turn up to kMaxBlend, then bisected to 0.2 % against the last one not certified. (A blend's path
+//! changes with T, so feasibility need not be monotone in it: the least found is the least of that scan.)
+//! Figures as opt asks. T_found false when none is certified (the plan then infeasible, at the longest tried).
+constexpr double kMaxBlend = 120;
+Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& end, const PlanOptions& opt);
+
 //! The point of the segment from -> to farthest along it (by a 200-step scan refined by bisection)
 //! that the machine reaches and holds at rest with `payload` (positioning with hold_payload);
 //! nullopt when none is. Used to carry on with the nearest feasible case of a target that is not.

@@ -51,6 +51,17 @@ void VirtualDcu::run_to(uint64_t k) {
     // depend on when the host started it
     if ((out_.status & dcu::kRunning) && !(before & dcu::kRunning)) rig_.reseed();
     outside_ += outside_limits(cfg_, out_);
+    {
+      const bool running = out_.status & dcu::kRunning;
+      const uint32_t prog = unit_.core().program();
+      ref_run_ = running && prog == ref_program_ ? ref_run_ + 1 : running ? 1 : 0;
+      ref_program_ = prog;
+      for (int i = 0; i < 4; ++i) {
+        const double d = std::abs(double(out_.feed[i]) - double(rate_prev_[i]));
+        if (ref_run_ >= 2 && d > step_.step) step_ = {d, ticks_, i + 1};
+        rate_prev_[i] = out_.feed[i];
+      }
+    }
     for (int i = 0; i < 4; ++i)
       if (out_.duty[i] > 0 && out_.in_a[i] != out_.in_b[i]) driven_tick_ = ticks_;
     if ((out_.status & dcu::kFaultLatched) && !(before & dcu::kFaultLatched)) safe_tick_ = ticks_;

@@ -142,6 +142,7 @@ struct Outputs {
   S kappa = 0;
   S length[kLinks]{};               // measured lengths [m]
   S reference[kLinks]{};            // the program's lengths at the clock [m]
+  S feed[kLinks]{};                 // the program's speed fed forward (its rate at the clock times kappa) [m/s]
   bool sample_ready = false;        // a telemetry sample completed at this step
   Sample<S> sample;
 };

@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <functional>
 #include <vector>
 
 #include "dcu/core.hpp"
@@ -57,6 +58,8 @@ std::string telemetry_line(const TelemetryRow& r);
 class PathMeter {
  public:
   explicit PathMeter(const tripod::Trajectory& tr, int n = 2000);
+  //! A path of pieces (a move re-targeted): the gripper's point at program time t in [0, T].
+  PathMeter(const std::function<tripod::Vec3(double)>& at, double T, int n = 2000);
   //! The distance from p to the path, searched near the path's point at time t first (where the gripper
   //! should be), and over the whole path when that answer is not clearly interior [m].
   double distance(const tripod::Vec3& p, double t) const;

@@ -44,6 +44,14 @@ class VirtualDcu {
   const dcu::Outputs<float>& outputs() const { return out_; }
   const dcu::Config<float>& config() const { return cfg_; }
   int commands_outside_limits() const { return outside_; }
+  //! The largest change between one tick and the next of any rod's program speed (the speed the unit
+  //! feeds forward, Outputs::feed), over ticks where one program runs [m/s]; its tick and link (1..4).
+  struct SpeedStep {
+    double step = 0;
+    uint64_t tick = 0;
+    int link = 0;
+  };
+  const SpeedStep& reference_speed_step() const { return step_; }
   //! The tick of the last accepted frame, and the first tick in the safe state after it (0: none).
   uint64_t last_frame_tick() const { return last_frame_; }
   uint64_t safe_tick() const { return safe_tick_; }
@@ -63,6 +71,10 @@ class VirtualDcu {
   uint64_t ticks_ = 0, last_frame_ = 0, safe_tick_ = 0, driven_tick_ = 0;
   uint32_t accepted_seen_ = 0;
   int outside_ = 0;
+  SpeedStep step_;
+  float rate_prev_[4]{};
+  int ref_run_ = 0;  // ticks of one program running, in a row (a step needs two)
+  uint32_t ref_program_ = 0;
   bool rig_ok_ = true;
   std::vector<dcu::Sample<float>> samples_;
 };
