@@ -945,7 +945,8 @@ Answer Station::retarget_preview(const api::MoveRequest& req, const json& b) {
           {"peak_force", an.peak_force},
           {"force_limit", r_.spec.force_max},
           {"payload", o.payload},
-          {"certificate", describe(p.certificate)}};
+          {"certificate", describe(p.certificate)},
+          {"plan", plan_json(p)}};
   pv.plan = p;
   if (log_) log_->plan(wall(), pv.id, pv.feasible, pv.j.dump());
   Answer a{200, pv.j};

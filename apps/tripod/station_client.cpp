@@ -178,6 +178,11 @@ std::string preview_text(const json& p) {
     t += fmt("  the target is outside the service area: planned to the nearest reachable point (%.4f, %.4f, %.4f) m\n", a[0].get<double>(),
              a[1].get<double>(), a[2].get<double>());
   }
+  if (p.contains("retarget"))
+    t += fmt("  a re-target: takes move %d over while it runs (from its state %.2f s into it, a blend to the new end at rest)\n",
+             p["retarget"].get<int>(), p["start"]["at_s"].get<double>());
+  if (p.contains("taken"))
+    t += fmt("  taken at %.2f s of the move, T = %.3f s (planned again from there)\n", p["taken"]["at_s"].get<double>(), p["taken"]["T"].get<double>());
   t += "  from " + pose_text(p["start"]["pose"]) + ", lengths " + f4(p["start"]["lengths"]) + " m\n";
   t += "  to   " + pose_text(p["end"]["pose"]) + ", lengths " + f4(p["end"]["lengths"]) + " m\n";
   if (p["yaw"].is_number()) t += fmt("  turntable to %.4f rad\n", p["yaw"].get<double>());
@@ -284,6 +289,14 @@ std::string outcome_text(const json& m) {
   if (m.contains("stopped_at"))
     t += "  the rods stopped at " + pose_text(m["stopped_at"]) + fmt(", %.1f mm from the target\n", m["distance_to_go"].get<double>() * 1e3);
   if (m.contains("why")) t += "  " + m["why"].get<std::string>() + (m["fault"].is_string() ? " (" + m["fault"].get<std::string>() + ")" : "") + "\n";
+  if (m.contains("retargets") && !m["retargets"].empty()) {
+    // taken over while it ran: where it went in the end, and by whom
+    const auto& last = m["retargets"].back();
+    const auto& p = last["target"];
+    t += fmt("  re-targeted %d time%s, the last by %s at %.2f s of the move, to (%.4f, %.4f, %.4f) m\n", int(m["retargets"].size()),
+             m["retargets"].size() == 1 ? "" : "s", last["client"].get<std::string>().c_str(), last["at_s"].get<double>(), p[0].get<double>(),
+             p[1].get<double>(), p[2].get<double>());
+  }
   const auto& tl = m["telemetry"];
   t += fmt("  telemetry: %d expected, %d received, %d recovered, %d lost\n", tl["expected"].get<int>(), tl["received"].get<int>(),
            tl["recovered"].get<int>(), tl["lost"].get<int>());

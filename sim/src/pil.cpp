@@ -291,7 +291,23 @@ std::string Pil::where() {
     const size_t at = got.find(reg);
     if (at != std::string::npos) out += (out.empty() ? "" : " ") + got.substr(at, std::strlen(reg) + 8);
   }
-  return out.empty() ? "the monitor did not say where the processor is" : "the processor at " + out;
+  if (!out.empty()) return "the processor at " + out;
+  // the monitor is QEMU's main loop's: silent, that loop is stuck. What its threads are doing
+  std::string threads;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/" + std::to_string(pid_) + "/task", ec)) {
+    auto line = [&](const std::string& f) {
+      std::ifstream in(e.path() / f);
+      std::string v;
+      std::getline(in, v);
+      return v;
+    };
+    const std::string st = line("stat"), comm = line("comm"), wchan = line("wchan");
+    const size_t rp = st.rfind(')');
+    const char state = rp != std::string::npos && rp + 2 < st.size() ? st[rp + 2] : '?';
+    threads += (threads.empty() ? "" : ", ") + comm + " " + state + (wchan.empty() || wchan == "0" ? "" : " in " + wchan);
+  }
+  return "the monitor did not answer (QEMU's main loop is stuck; its threads: " + (threads.empty() ? std::string("none seen") : threads) + ")";
 }
 
 bool Pil::step() {

@@ -44,7 +44,7 @@ local op_names = {
 
 local result_names = {
     [0] = "ok", [1] = "state", [2] = "value", [3] = "range", [4] = "fault", [5] = "program",
-    [6] = "start", [7] = "gap", [8] = "limits", [9] = "speed", [10] = "full", [11] = "op", [12] = "stale",
+    [6] = "start", [7] = "gap", [8] = "limits", [9] = "speed", [10] = "full", [11] = "op", [12] = "stale", [13] = "late",
 }
 
 -- the status word's bits (section 3), in bit order
@@ -148,7 +148,9 @@ local layouts = {
         { 4, "u32", "first", "First knot" },
         { 8, "u16", "count", "Count" },
         { 10, "flags16", "flags", "Flags",
-            { { "end_of_move", "end of move", 0x0001, { "the frame's last knot ends a move", "no" } } } },
+            { { "end_of_move", "end of move", 0x0001, { "the frame's last knot ends a move", "no" } },
+              { "splice", "splice", 0x0002, { "replaces the program's knots from first on", "no" } },
+              { "epoch", "epoch (bits 8..15: the program's splices when sent)", 0xFF00, { "not 0", "0" } } } },
         -- then the knots, decoded apart
     },
     [0x05] = { prefix = "resend",
@@ -215,7 +217,7 @@ local layouts = {
         { 4, "u32", "next", "Next knot expected" },
         { 8, "u32", "tail", "Tail (the clock's knot)" },
         { 12, "result", "result", "Result" },
-        { 13, "reserved", "reserved", "Reserved", 1 },
+        { 13, "u8", "epoch", "Epoch (the program's splices)" },
         { 14, "u16", "free", "Free (knots)" },
     },
     [0x85] = { prefix = "state",
@@ -589,6 +591,8 @@ local function summary(t, v, n)
         if v.flags == nil then return "" end
         s = string.format("program=%d first=%d count=%d", v.program, v.first, v.count)
         if band(v.flags, 1) ~= 0 then s = s .. " end-of-move" end
+        if band(v.flags, 2) ~= 0 then s = s .. " splice" end
+        if band(v.flags, 0xFF00) ~= 0 then s = s .. string.format(" epoch=%d", math.floor(v.flags / 256)) end
     elseif t == 0x05 then
         if v.count == nil then return "" end
         s = string.format("first=%d count=%d", v.first, v.count)
