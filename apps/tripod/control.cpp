@@ -515,7 +515,7 @@ int run_run(const Globals& g, const RunArgs& a) {
     tripod::Pose pq;
     p->trajectory.place(std::clamp(row.t, 0.0, p->T), rec.program, pq);
     rec.planned = pq.p_OM;
-    for (int i = 0; i < 4; ++i) rec.rates[i] = 0, rec.force[i] = std::nan("");
+    for (int i = 0; i < 4; ++i) rec.rates[i] = std::nan(""), rec.force[i] = std::nan("");  // (not measured: the telemetry has lengths)
     rec.yaw = row.turntable, rec.status = row.status;
     records.push_back(rec);
   }

@@ -1,7 +1,7 @@
 // The report page: reads the run's data from the page itself (#tripod-data, written by `tripod report`)
 // and draws the paper's figures with Plotly.js and the tripod in 3D with three.js. Nothing is fetched.
 import Plotly from 'plotly.js-dist-min';
-import { buildTable, lawStats } from './summary.js';
+import { buildTable, lawStats, loadLimit } from './summary.js';
 import { createView3d } from './view3d.js';
 import { lawLine } from './style.js';
 
@@ -96,8 +96,8 @@ function linkGrid(titles, yTitle) {
 const sub = (i) => (i === 0 ? '' : String(i + 1));
 
 // one quantity per link against time, every law, with a limit at +-limit: a 2 x 2 grid
-async function perLinkFigure(div, D, key, limit, limitName, title, panel, yTitle) {
-  const traces = [];
+async function perLinkFigure(div, D, key, limit, limitName, title, panel, yTitle, extra = []) {
+  const traces = [...extra];
   D.laws.forEach((law, k) => {
     for (let i = 0; i < 4; ++i)
       traces.push({ x: law.t, y: law[key][i], type: 'scatter', mode: 'lines', name: law.name, legendgroup: law.name,
@@ -123,9 +123,22 @@ async function figForces(root, D) {
 // rod rates against time: the sign analysis of eqs. 6-12
 async function figRates(root, D) {
   const title = 'Rod rates against time (eqs. 6–12)';
+  const a = D.robot.actuator;
   const div = figure(root, 'fig-rates', title,
-    "Rates dl1..dl4 [m/s] of every law; where a curve crosses zero the rod reverses. Dashed: the rods' unloaded speed.", 'plot tall');
-  await perLinkFigure(div, D, 'dl', D.robot.actuator.speed_unloaded, 'unloaded speed', title, (i) => `rod ${i}: dl${i}/dt`, 'dl/dt [m/s]');
+    "Rates dl1..dl4 [m/s] of every law; where a curve crosses zero the rod reverses. Dashed: the rods' unloaded speed. " +
+    'Dotted, in each law\'s colour: the load-dependent limit the planner holds it to, on the side the rod moves ' +
+    `(${a.speed_unloaded} m/s unloaded, falling linearly with the force against the motion to ${a.speed_full_load} m/s at ${a.force_max} N).`, 'plot tall');
+  const extra = [];
+  D.laws.forEach((law, k) => {
+    for (let i = 0; i < 4; ++i) {
+      const y = loadLimit(law.dl[i], law.F[i], a);
+      if (!y.some((v) => v !== null)) continue;
+      const line = { ...lawLine(law.name, k), dash: 'dot', width: 1 };
+      extra.push({ x: law.t, y, type: 'scatter', mode: 'lines', name: `${law.name}: load-dependent limit`, legendgroup: `${law.name}-limit`,
+        showlegend: i === 0, line, xaxis: `x${sub(i)}`, yaxis: `y${sub(i)}` });
+    }
+  });
+  await perLinkFigure(div, D, 'dl', a.speed_unloaded, 'unloaded speed', title, (i) => `rod ${i}: dl${i}/dt`, 'dl/dt [m/s]', extra);
 }
 
 // Fig. 8: the gripper's paths in 3D inside the service area

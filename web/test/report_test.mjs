@@ -75,6 +75,27 @@ function checkClean(log, errors, label) {
   check(errors.length === 0, `${label}: the page reports no errors${errors.length ? ': ' + errors[0] : ''}`);
 }
 
+// the summary's figures, on data made here: a measured move's noise about rest is not a reversal, what
+// the telemetry does not carry is not measured, and the rod-rate plot's load-dependent limit by hand
+{
+  const { lawStats, loadLimit } = await import('../src/summary.js');
+  const n = 400, t = [...Array(n).keys()].map((k) => k * 0.01);
+  // one true reversal at the middle, and +-0.3 mm/s of alternating noise on every sample
+  const rate = t.map((x, k) => 0.02 * Math.sin((Math.PI * x) / (t[n - 1] / 2)) * (x > 0.5 && x < 3.5 ? 1 : 0) + (k % 2 ? 3e-4 : -3e-4));
+  const law = (name, dl, F) => ({ name, t, l: [0, 1, 2, 3].map(() => t.map(() => 1.4)), dl: [0, 1, 2, 3].map(() => dl), F: [0, 1, 2, 3].map(() => F) });
+  const measured = lawStats(law('measured', rate, t.map(() => 100)));
+  const planned = lawStats(law('link-sine', rate, t.map(() => 100)));
+  check(measured.changes[0] === 1, `summary: a measured rate's noise about rest is not counted (${measured.changes[0]} reversal)`);
+  check(planned.changes[0] > 100, `summary: the same rates as a planned law's, every crossing counted (${planned.changes[0]})`);
+  const none = lawStats(law('measured (telemetry)', t.map(() => null), t.map(() => null)));
+  check(none.peakSpeed.every((v) => v === null) && none.changes.every((v) => v === null) && none.peakForce.every((v) => v === null),
+    'summary: rates and forces the telemetry does not carry are not measured (not 0)');
+  const a = { force_max: 2300, speed_unloaded: 0.065, speed_full_load: 0.045 };
+  const lim = loadLimit([0.03, -0.02, 0, 0.01, 0.01], [1150, 1150, 500, -400, 5000], a);
+  check(Math.abs(lim[0] - 0.055) < 1e-12 && lim[1] === -0.065 && lim[2] === null && lim[3] === 0.065 && Math.abs(lim[4] - 0.045) < 1e-12,
+    `summary: the load-dependent limit by hand (${lim.join(', ')})`);
+}
+
 const browser = await launch();
 try {
   // 1. the main job's report
@@ -203,6 +224,14 @@ try {
     await checkFigures(page, ['view3d', 'fig3', 'fig6', 'fig8', 'fig9', 'fig-rates'], 'simulate');
     const laws = await page.evaluate(() => window.tripodReport.data.laws.map((l) => l.name));
     check(laws.length === 2 && laws[1] === 'measured', `simulate: program and measured moves (${laws.join(', ')})`);
+    // the summary: the measured move's reversals as the program's (not its noise), and the rod-rate plot
+    // with each law's load-dependent limit
+    const changes = await page.evaluate(() => [...document.querySelectorAll('#summary tr')].find((r) => /sign changes/.test(r.cells[0].textContent))
+      .cells[2].textContent + ' | ' + [...document.querySelectorAll('#summary tr')].find((r) => /sign changes/.test(r.cells[0].textContent)).cells[1].textContent);
+    const [mc, pc] = changes.split(' | ').map((x) => x.split(' ').map(Number));
+    check(mc.every((c, i) => Math.abs(c - pc[i]) <= 1), `simulate: the measured move's sign changes ${mc.join(' ')} against the program's ${pc.join(' ')}`);
+    const limits = await page.evaluate(() => document.getElementById('fig-rates').data.filter((d) => /load-dependent limit/.test(d.name)).length);
+    check(limits >= 4, `simulate: the rod-rate plot draws the load-dependent limit (${limits} traces)`);
     // the measured move turns the turntable: at its end the gripper is where the simulation put it in the world
     await page.selectOption('#law-select', { label: 'measured' });
     await page.evaluate(() => window.tripodReport.view.setTime(1e9));
