@@ -94,7 +94,7 @@ struct StationProc {
                                   "--points", d / "points.yaml", "--ready", d / "station.ready"};
     for (auto& w : split(extra)) a.push_back(w);
     pid = spawn(a, d / "station.out", d / "station.err");
-    EXPECT_TRUE(wait_file(d / "station.ready", 10)) << slurp(d / "station.err");
+    EXPECT_TRUE(wait_file(d / "station.ready", 20)) << slurp(d / "station.err");
     url = slurp(d / "station.ready");
     while (!url.empty() && url.back() == '\n') url.pop_back();
     port = uint16_t(std::atoi(url.substr(url.rfind(':') + 1).c_str()));
@@ -851,6 +851,17 @@ TEST(Station, ReTargetingTakesOverARunningMoveTenTimesWithTheRodSpeedsContinuous
               taken, step_max * 1e3, dcu_step * 1e3, per_step * 1e3, mv["final_error"].get<double>() * 1e3, settled * 1e3);
   RecordProperty("speed_step_at_splice_mm_s", std::to_string(step_max * 1e3));
   RecordProperty("dcu_feed_step_max_mm_s", std::to_string(dcu_step * 1e3));
+  // the page of the move from the station's log alone: its program and measured lengths, every sample
+  std::string log;
+  for (const auto& e : fs::directory_iterator(d.path))
+    if (e.path().extension() == ".sqlite") log = e.path().string();
+  ASSERT_FALSE(log.empty());
+  const Result rp = tripod(d, "--json report --from-log " + log + " --move 1 --out " + d / "m1.html", 120);
+  ASSERT_EQ(rp.code, 0) << rp.err;
+  EXPECT_EQ(rp.j()["samples"].get<int>(), mv["telemetry"]["expected"].get<int>());
+  EXPECT_NEAR(rp.j()["contour_max"].get<double>(), mv["contour_max"].get<double>(), 1e-3);
+  EXPECT_GT(fs::file_size(d / "m1.html"), 100000u);
+  EXPECT_EQ(tripod(d, "report --from-log " + log + " --move 9").code, 2);
 }
 
 TEST(Station, TheFirmwareInQemuIsHeldResumedAndJoggedThroughTheStation) {

@@ -160,10 +160,12 @@ int main(int argc, char** argv) {
   c_sim->add_flag("--hold-forces", si_hold, "end tilt only where the links hold the payload at rest within their force limit");
   c_sim->add_option("--hold-fraction", si_hold_fraction, "with --hold-forces: within this fraction of the force limit, (0, 1] (default 1)");
 
-  std::string rp_from, rp_out;
-  CLI::App* c_report = sub("report", "the visual report (one HTML page) of a run's output folder");
-  c_report->add_option("--from", rp_from, "the run's folder: trajectory CSVs, closed-loop CSV, sections, mesh")->required();
-  c_report->add_option("--out", rp_out, "the page to write (default FROM/report.html)");
+  std::string rp_from, rp_out, rp_log, rp_move;
+  CLI::App* c_report = sub("report", "the visual report (one HTML page) of a run's output folder, or of a move in a station's log");
+  c_report->add_option("--from", rp_from, "the run's folder: trajectory CSVs, closed-loop CSV, sections, mesh");
+  c_report->add_option("--from-log", rp_log, "instead: a station's log (SQLite), the move's telemetry: its program and its measured lengths");
+  c_report->add_option("--move", rp_move, "with --from-log: the move's number (default the log's last move with telemetry)");
+  c_report->add_option("--out", rp_out, "the page to write (default FROM/report.html; with --from-log, LOG's name with -moveN.html)");
 
   std::string demo_out = "out";
   CLI::App* c_demo = sub("demo", "the main job: the paper's robot, its service area, and its section 8 experiment");
@@ -412,7 +414,12 @@ int main(int argc, char** argv) {
     if ((c_plan->parsed() && !pl_report.empty()) || (c_sim->parsed() && !si_report.empty()) || c_demo->parsed())
       require_report_assets();
     if (c_demo->parsed()) return run_demo(g, demo_out);
-    if (c_report->parsed()) return run_report(g, app.get_option("--config")->count() > 0, rp_from, rp_out);
+    if (c_report->parsed()) {
+      if (rp_from.empty() == rp_log.empty()) throw UsageError("report: give one of --from FOLDER and --from-log FILE");
+      if (!rp_move.empty() && rp_log.empty()) throw UsageError("report: --move goes with --from-log");
+      if (!rp_log.empty()) return run_report_from_log(g, rp_log, rp_move, rp_out);
+      return run_report(g, app.get_option("--config")->count() > 0, rp_from, rp_out);
+    }
     if (c_keygen->parsed()) return run_keygen(g, kg_out);
     if (c_keyrec->parsed()) return run_key_record(g, kr_key, kr_out);
     if (c_dcusim->parsed()) return run_dcu_sim(g, ds);

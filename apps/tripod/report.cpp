@@ -13,6 +13,8 @@
 
 #include "app.hpp"
 #include "cli_util.hpp"
+#include "host/station_log.hpp"
+#include "host/telemetry.hpp"
 
 namespace tripod::cli {
 
@@ -287,6 +289,109 @@ io::Table measured_table(const std::vector<sim::SimRecord>& records) {
     for (int j = 0; j < 17; ++j) tb.cols[j].push_back(row[j]);
   }
   return tb;
+}
+
+// A move of a station's log: its program as the DCU ran it (the telemetry's reference lengths, and
+// their rates by differences of the 10 ms samples) and its measured lengths (means over 10 ms; rates and
+// forces not measured), the contour error against the path the references trace, and its plan's verdict
+// where the log has its preview.
+int run_report_from_log(const Globals& g, const std::string& file, const std::string& move, std::string out) {
+  require_report_assets();
+  const Robot r = load(g);
+  auto s = host::read_log(file);
+  if (!s) throw RunError("report --from-log: " + s.error().message);
+  const host::LogMove* m = nullptr;
+  if (!move.empty()) {
+    const double n = parse_number("--move", move);
+    for (const auto& x : s->moves)
+      if (double(x.id) == n) m = &x;
+    if (!m) throw UsageError("--move: no move " + move + " in " + file + fmt(" (it has %zu)", s->moves.size()));
+  } else {
+    for (const auto& x : s->moves)
+      if (x.kind != "jog" && x.first_seq) m = &x;
+    if (!m) throw RunError("report --from-log: " + file + " has no move with telemetry");
+  }
+  auto rows = host::read_log_samples(file, m->first_seq, m->last_seq ? m->last_seq : UINT32_MAX);
+  if (!rows) throw RunError("report --from-log: " + rows.error().message);
+  if (rows->size() < 2) throw RunError(fmt("report --from-log: move %lld has %zu telemetry samples in %s: nothing to plot", (long long)m->id, rows->size(), file.c_str()));
+  const double rate = 1000;  // the DCU's ticks [Hz] (its WELCOME's; the log's samples carry ticks)
+  const uint64_t t0 = m->start_tick ? m->start_tick : rows->front().m.tick;
+  std::vector<sim::SimRecord> meas, prog;
+  std::vector<Vec3> ref_points;
+  std::vector<double> ref_t;
+  for (const auto& row : *rows) {
+    sim::SimRecord a, b;
+    a.t = b.t = (double(row.m.tick) - double(t0)) / rate;
+    for (int i = 0; i < 4; ++i) a.measured[i] = row.m.measured[i], a.program[i] = b.program[i] = b.measured[i] = row.m.reference[i];
+    auto qa = forward_kinematics(r, a.measured);
+    auto qb = forward_kinematics(r, b.measured);
+    if (!qa || !qb) continue;
+    a.actual = qa->p_OM, a.phi = qa->phi, a.planned = qb->p_OM;
+    b.actual = b.planned = qb->p_OM, b.phi = qb->phi;
+    a.yaw = b.yaw = row.m.turntable, a.status = b.status = row.m.status;
+    for (int i = 0; i < 4; ++i) a.rates[i] = a.force[i] = b.force[i] = std::nan("");
+    meas.push_back(a), prog.push_back(b);
+    ref_points.push_back(qb->p_OM), ref_t.push_back(b.t);
+  }
+  if (meas.size() < 2) throw RunError("report --from-log: the move's samples have no pose (lengths that cannot be assembled)");
+  // the program's rates: differences of its reference lengths (centred inside, one-sided at the ends)
+  for (size_t k = 0; k < prog.size(); ++k) {
+    const size_t a = k ? k - 1 : k, b = k + 1 < prog.size() ? k + 1 : k;
+    for (int i = 0; i < 4; ++i)
+      prog[k].rates[i] = prog[b].t > prog[a].t ? (prog[b].program[i] - prog[a].program[i]) / (prog[b].t - prog[a].t) : 0.0;
+  }
+  // the contour error: the measured point's distance from the path the references trace
+  const double T = ref_t.back() - ref_t.front();
+  const host::PathMeter path(
+      [&](double t) {
+        const double tt = ref_t.front() + t;
+        const size_t k = size_t(std::upper_bound(ref_t.begin(), ref_t.end(), tt) - ref_t.begin());
+        if (k == 0) return ref_points.front();
+        if (k >= ref_t.size()) return ref_points.back();
+        const double w = (tt - ref_t[k - 1]) / std::max(1e-12, ref_t[k] - ref_t[k - 1]);
+        return Vec3(ref_points[k - 1] + w * (ref_points[k] - ref_points[k - 1]));
+      },
+      T, int(std::min<size_t>(20000, ref_points.size() * 4)));
+  double cmax = 0, csum = 0;
+  for (auto& a : meas) {
+    a.contour_error = path.distance(a.actual, a.t - ref_t.front());
+    cmax = std::max(cmax, a.contour_error), csum += a.contour_error * a.contour_error;
+  }
+  ReportParts rp;
+  rp.title = fmt("tripod report --from-log: move %lld of %s", (long long)m->id, std::filesystem::path(file).filename().c_str());
+  rp.source = g.command_line;
+  const std::string pname = "program (from the log)";
+  rp.laws.emplace_back(pname, measured_table(prog));
+  rp.laws.emplace_back("measured (telemetry)", measured_table(meas));
+  rp.closed_loop = closed_loop_table(meas);
+  rp.closed_loop_label = "move " + std::to_string(m->id);
+  rp.plans = json::array();
+  if (auto it = s->previews.find(m->preview); it != s->previews.end()) {
+    const json pv = json::parse(it->second, nullptr, false);
+    if (pv.is_object() && pv.contains("plan")) {
+      json pl = pv["plan"];
+      pl["law"] = pname;
+      rp.plans.push_back(pl);
+    }
+  }
+  const json mj = m->json.empty() ? json::object() : json::parse(m->json, nullptr, false);
+  std::string t = fmt("move %lld (%s): %s, %zu telemetry samples\n", (long long)m->id, m->kind.c_str(), m->ended ? m->outcome.c_str() : "not ended (the log stops mid-move)",
+                      rows->size());
+  if (mj.is_object() && mj.contains("final_error")) t += fmt("  final error %.3f mm\n", mj["final_error"].get<double>() * 1e3);
+  if (mj.is_object() && mj.contains("retargets") && !mj["retargets"].empty()) t += fmt("  re-targeted %zu times\n", mj["retargets"].size());
+  t += fmt("  contour error against the path the references trace: max %.3f mm, RMS %.3f mm\n", cmax * 1e3,
+           std::sqrt(csum / double(meas.size())) * 1e3);
+  rp.text = t;
+  rp.notes.push_back("from a station's log: the program is the DCU's reference lengths in its telemetry (rates by differences of its 10 ms samples); "
+                     "the measured lengths are means over 10 ms; rod rates and forces are not measured");
+  complete_from_robot(r, rp);
+  if (out.empty()) {
+    std::filesystem::path p(file);
+    out = (p.parent_path() / (p.stem().string() + "-move" + std::to_string(m->id) + ".html")).string();
+  }
+  write_report(r, rp, out);
+  emit(g, json{{"report", out}, {"log", file}, {"move", m->id}, {"samples", rows->size()}, {"contour_max", cmax}}, "report -> " + out + "\n" + t);
+  return 0;
 }
 
 int run_report(const Globals& g, bool config_given, const std::string& dir, std::string out) {

@@ -48,6 +48,8 @@ io::Table measured_table(const std::vector<sim::SimRecord>& records);
 struct Globals;
 // tripod report --from DIR [--out FILE]: the robot from DIR/robot.yaml unless --config is given
 int run_report(const Globals& g, bool config_given, const std::string& dir, std::string out);
+//! tripod report --from-log FILE [--move N]: a move of a station's log, from its telemetry alone.
+int run_report_from_log(const Globals& g, const std::string& file, const std::string& move, std::string out);
 
 // Writes the page (to FILE.tmp, then renamed: never a partial page). Throws RunError when the web
 // bundle is missing (build the project after scripts/install-deps.sh) or the file cannot be written.

@@ -456,7 +456,9 @@ int Station::connect(std::string& err) {
   d_ = std::make_unique<host::Driver>();
   host::SessionOptions o;
   o.robot_hash = host::robot_hash(r_.spec);
-  const int code = d_->open(a_.link.dcu, key_, o, 5, [] { return g_stop != 0; });
+  // (a serial line's DCU may be an emulator short of processor: its WELCOME is given longer)
+  const double wait = a_.link.dcu.rfind("serial://", 0) == 0 ? 15 : 5;
+  const int code = d_->open(a_.link.dcu, key_, o, wait, [] { return g_stop != 0; });
   if (code) {
     err = d_->error();
     if (d_->has_session() && d_->session().welcome().rate_hz && o.robot_hash &&

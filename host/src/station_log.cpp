@@ -287,7 +287,8 @@ tripod::Outcome<LogSummary> read_log(const std::string& path) {
                    s.moves.push_back(m);
                  }) &&
             each("SELECT t, kind, detail FROM events ORDER BY id",
-                 [&](sqlite3_stmt* st) { s.event_list.emplace_back(sqlite3_column_double(st, 0), text_col(st, 1) + ": " + text_col(st, 2)); });
+                 [&](sqlite3_stmt* st) { s.event_list.emplace_back(sqlite3_column_double(st, 0), text_col(st, 1) + ": " + text_col(st, 2)); }) &&
+            each("SELECT preview, json FROM plans ORDER BY rowid", [&](sqlite3_stmt* st) { s.previews[text_col(st, 0)] = text_col(st, 1); });
   if (!ok) return Error{Error::Code::invalid_argument, path + ": " + sqlite3_errmsg(d.db)};
   return s;
 }

@@ -236,10 +236,13 @@ bool Pil::read_frame(uint8_t* type, std::vector<uint8_t>& frame) {
       *type = frame[0];
       return true;
     }
-    // 2 ms, then QEMU's main loop woken (kick()), and again
+    // 2 ms, then QEMU's main loop woken (kick()), and again; the host's and the EPOS's lines read
+    // meanwhile (drain())
     pollfd pf{plant_, POLLIN, 0};
     const int wait_ms = int(std::max(0.0, (end - now()) * 1000));
+    drain();
     if (poll(&pf, 1, std::min(wait_ms, 2)) < 0 && errno != EINTR) break;
+    drain();
     if (!(pf.revents & POLLIN)) kick();
     if (pf.revents & POLLIN) {
       uint8_t b[512];
@@ -256,6 +259,15 @@ bool Pil::read_frame(uint8_t* type, std::vector<uint8_t>& frame) {
   }
   error_ = "the plant link failed";
   return false;
+}
+
+void Pil::drain() {
+  uint8_t b[4096];
+  ssize_t n;
+  if (host_ >= 0)
+    while ((n = ::read(host_, b, sizeof b)) > 0) host_rx_.insert(host_rx_.end(), b, b + n);
+  if (epos_ >= 0)
+    while ((n = ::read(epos_, b, sizeof b)) > 0) epos_rx_.insert(epos_rx_.end(), b, b + n);
 }
 
 void Pil::kick() {
@@ -333,16 +345,13 @@ bool Pil::step() {
       }
       if (unread != last) last = unread, since = t_now;
       else if (t_now - since > 200e-6) kick(), since = t_now;
+      drain();  // (the firmware may be writing while it reads)
       std::this_thread::sleep_for(std::chrono::microseconds(20));
     }
   }
   // the EPOS's line: what the firmware sent it since the last tick
-  for (;;) {
-    uint8_t b[256];
-    const ssize_t k = ::read(epos_, b, sizeof b);
-    if (k <= 0) break;
-    rig_.epos_in(b, size_t(k));
-  }
+  drain();
+  if (!epos_rx_.empty()) rig_.epos_in(epos_rx_.data(), epos_rx_.size()), epos_rx_.clear();
   dcu::Inputs<float> in;
   if (!rig_.read(t, in)) {
     error_ = "the rods reached lengths that cannot be assembled";
@@ -457,8 +466,11 @@ tripod::Outcome<plant::Stats> Pil::stats() {
 }
 
 long Pil::host_read(uint8_t* out, size_t cap) {
-  const ssize_t n = ::read(host_, out, cap);
-  return n < 0 ? 0 : n;
+  drain();
+  const size_t n = std::min(cap, host_rx_.size());
+  std::memcpy(out, host_rx_.data(), n);
+  host_rx_.erase(host_rx_.begin(), host_rx_.begin() + long(n));
+  return long(n);
 }
 
 void Pil::host_write(const uint8_t* p, size_t n) { host_tx_.insert(host_tx_.end(), p, p + n); }

@@ -15,6 +15,7 @@
 #include <atomic>
 #include <memory>
 #include <optional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -90,6 +91,7 @@ struct LogSummary {
   double t_first = 0, t_last = 0;  //!< the first and last telemetry sample's arrival (0: none)
   std::vector<LogMove> moves;
   std::vector<std::pair<double, std::string>> event_list;  //!< (t, "kind: detail"), in order
+  std::map<std::string, std::string> previews;              //!< each preview's JSON, by its id (the last of an id)
 };
 tripod::Outcome<LogSummary> read_log(const std::string& path);
 //! The telemetry of a move (0: every sample) as rows of the columns of kTelemetryHeader, t from the

@@ -83,6 +83,10 @@ class Pil {
   Pil(const tripod::Robot& r, const PilOptions& o);
   bool read_frame(uint8_t* type, std::vector<uint8_t>& frame);
   void kick();
+  //! What the firmware sent on its host and EPOS lines, read now into host_rx_ and epos_rx_: QEMU's
+  //! serial line writes a byte at a time, and once its socket holds a few hundred unread bytes its writer
+  //! waits, holding QEMU's lock, while this waits for the plant's answer: neither would go on.
+  void drain();
   //! Where the processor is, from QEMU's monitor ("PC 0x08001234, xPSR ..."): for a firmware that stopped answering.
   std::string where();
   const tripod::Robot* r_;
@@ -92,6 +96,7 @@ class Pil {
   std::string dir_;
   int pid_ = -1, plant_ = -1, host_ = -1, epos_ = -1, monitor_ = -1;
   std::vector<uint8_t> plant_buf_, host_tx_;
+  std::vector<uint8_t> host_rx_, epos_rx_;  // read from QEMU while this waits on the plant (drain())
   fw::plant::Outputs out_{};
   uint64_t ticks_ = 0;
   uint32_t status_ = 0;
