@@ -126,12 +126,15 @@ void runtime_in(const Dir& d) {
 json status_until(StationProc& st, const std::function<bool(const json&)>& pred, double timeout) {
   const double end = now() + timeout;
   json j;
+  Http h;
   while (now() < end) {
-    j = st.get("status").j();
+    h = st.get("status");
+    j = h.j();
     if (j.is_object() && pred(j)) return j;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  ADD_FAILURE() << "status never came: " << j.dump();
+  ADD_FAILURE() << "status never came: " << (j.is_discarded() ? "HTTP " + std::to_string(h.code) + " " + h.body : j.dump()) << "\nthe station said: "
+                << slurp(st.d / "station.err");
   return j;
 }
 
@@ -606,6 +609,54 @@ TEST(Station, ItsOptionsAreChecked) {
   EXPECT_EQ(r.code, 2);
 }
 
+// The turntable's jog: while confirmed, the turntable turns at about its speed (targets a little ahead
+// of it); its client killed, the targets stop and it rests within 200 ms of the DCU's time after the last
+// confirmation, and stays there.
+TEST(Station, TheTurntablesJogTurnsWhileConfirmedAndRestsWithin200msOfItsClientsDeath) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 1");
+  StationProc st(d, sim.url, k);
+  const json before = status_until(st, [](const json& j) { return j["turntable"].is_number(); }, 5);
+  const double a0 = before["turntable"].get<double>();
+  Result r = tripod(d, "--json jog --turntable --speed -0.05 --for 2", 30);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_EQ(r.j()["outcome"], "released");
+  const double a1 = st.get("status").j()["turntable"].get<double>();
+  EXPECT_LT(a1, a0 - 0.03) << "it turned the way asked";
+  EXPECT_GT(a1, a0 - 0.05 * 2 - 0.01) << "no faster than asked";
+  EXPECT_NEAR(r.j()["travelled"].get<double>(), a0 - a1, 2e-3);
+  // faster than the station takes: held to 0.05 rad/s
+  EXPECT_EQ(tripod(d, "jog --turntable --speed 0.3").code, 2);
+  const pid_t jogger = spawn({kTripod, "jog", "--turntable", "--speed", "0.2"}, d / "jog.out", d / "jog.err");
+  const json moving = status_until(st, [](const json& j) { return j["jog"].is_object() && j["jog"]["travelled"].get<double>() > 0.02; }, 10);
+  EXPECT_NEAR(moving["jog"]["speed"].get<double>(), 0.05, 1e-9);
+  const int n = moving["jog"]["jog"].get<int>();
+  kill(jogger, SIGKILL);
+  EXPECT_EQ(wait_for(jogger, 5), -SIGKILL);
+  json out;
+  const double end = now() + 5;
+  while (now() < end) {
+    out = st.get("moves/" + std::to_string(n)).j();
+    if (out.value("ended", false)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(out.value("ended", false)) << out.dump();
+  EXPECT_EQ(out["outcome"], "lapsed");
+  ASSERT_TRUE(out["rest_after_last_renewal_s"].is_number()) << out.dump();
+  EXPECT_LE(out["rest_after_last_renewal_s"].get<double>(), 0.200);
+  const double rest = st.get("status").j()["turntable"].get<double>();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_NEAR(st.get("status").j()["turntable"].get<double>(), rest, 1e-3) << "it turned on after its rest";
+  RecordProperty("turntable_rest_after_last_confirmation_s", std::to_string(out["rest_after_last_renewal_s"].get<double>()));
+  std::printf("[ turntable] jogged %.4f rad in 2 s at 0.05 rad/s asked; killed, at rest %.3f s of the DCU's time after its last confirmation\n",
+              a0 - a1, out["rest_after_last_renewal_s"].get<double>());
+  EXPECT_EQ(st.stop(), 0);
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+}
+
 TEST(Station, AJogWhoseClientIsKilledComesToRestWithin200msOfItsLastConfirmation) {
   Dir d;
   runtime_in(d);
@@ -832,7 +883,7 @@ TEST(Station, ReTargetingTakesOverARunningMoveTenTimesWithTheRodSpeedsContinuous
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const json pose = st.get("status").j()["pose"];
   const double settled = std::hypot(pose["x"].get<double>() - last[0], pose["y"].get<double>() - last[1], pose["z"].get<double>() - last[2]);
-  EXPECT_LT(settled, 0.5e-3) << pose.dump();
+  EXPECT_LT(settled, 1e-3) << pose.dump();  // (the DCU's done tolerance: 1 mm)
   ASSERT_EQ(int(mv["retargets"].size()), taken);
   EXPECT_GE(taken, 10);
   for (const auto& rt : mv["retargets"]) step_max = std::max(step_max, rt["speed_step_at_splice"].get<double>());

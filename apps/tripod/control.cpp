@@ -429,32 +429,17 @@ int run_run(const Globals& g, const RunArgs& a) {
   if (state.status & dcu::kRunning) return fail(4, "run: the DCU is running a program (tripod dcu stop)");
   Lengths l0{};
   for (int i = 0; i < 4; ++i) l0[i] = state.measured_mean[i];
-  // (the DCU reports its margin in float: the default's own value when it is the default)
-  const float margin = c.s->welcome().soft_margin;
-  auto rx = host::executable_robot(r, margin == float(host::kSoftMargin) ? host::kSoftMargin : double(margin));
+  auto rx = host::executable_robot_for(r, c.s->welcome().soft_margin);
   if (!rx) throw RunError("run: " + rx.error().message);
-  auto p = plan(*rx, l0, Vec3(to[0], to[1], to[2]), o);
+  // planned from the measured state as the station plans (host::plan_from_state)
+  auto p = host::plan_from_state(*rx, l0, Vec3(to[0], to[1], to[2]), o, a.nearest);
   // a move refused here leaves the unit as it found it: released, not latched by its watchdog
   auto refuse = [&](const std::string& why) {
     call(c, dcu::Op::release);
     return fail(2, "run: " + why);
   };
-  if (!p) return refuse(p.error().message);
-  if (!p->target_reachable && !a.nearest) {
-    std::string why;
-    for (const auto& v : p->positioning.reasons) why += (why.empty() ? "" : "; ") + describe(v);
-    if (why.empty() && p->positioning.force_limited) why = "every reachable tilt there overloads a link at rest";
-    const Vec3 n = p->positioning.nearest;
-    const bool big = std::abs(to[0]) > 10 || std::abs(to[1]) > 10 || std::abs(to[2]) > 10;
-    return refuse(fmt("the target is outside the service area (%s); the nearest reachable point is (%.4f, %.4f, %.4f) m: --nearest goes there%s",
-                      why.c_str(), n.x(), n.y(), n.z(), big ? " (positions are in metres: millimetres given?)" : ""));
-  }
-  if (!p->T_found) return refuse("the move is not feasible: " + p->least_T_note);
-  if (!p->analysis.feasible) {
-    std::string why;
-    for (const auto& v : p->analysis.violations) why += (why.empty() ? "" : "; ") + describe(v);
-    return refuse("the move is not feasible" + (why.empty() ? std::string() : ": " + why));
-  }
+  if (!p) return refuse(p.error().message + (p.error().code == tripod::Error::Code::not_reachable ? "; --nearest goes there" : ""));
+  if (const std::string why = host::infeasible_reason(*p); !why.empty()) return refuse("the move is not feasible: " + why);
   const host::Program prog = host::make_program(p->trajectory, 5, c.s->welcome().rate_hz);
   uint32_t program_id = 0;
   while (program_id == 0 || program_id == state.program) program_id = randombytes_random();

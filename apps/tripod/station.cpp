@@ -300,7 +300,7 @@ struct ActiveJog {
   std::unique_ptr<Robot> rx;
   std::unique_ptr<host::JogRun> run;
   double t0 = 0;
-  bool released = false;
+  bool released = false, turntable = false;
 };
 
 // a program: steps (a move's fields and a dwell) run one after another, each planned from the measured
@@ -654,6 +654,20 @@ bool Station::stale(const Preview& p, std::string& why) {
   return false;
 }
 
+// the refusal of a target outside the service area: its words, and the nearest point and the reason as
+// fields (the positioning's, planned again without the figures)
+[[noreturn]] void unreachable(const Robot& rx, const Lengths& l0, const Vec3& target, const PlanOptions& o, const std::string& why) {
+  PlanOptions q = o;
+  q.T = 10, q.find_least_T = false, q.figures = false;
+  json extra = json::object();
+  if (auto p = plan(rx, l0, target, q)) {
+    std::string reason;
+    for (const auto& v : p->positioning.reasons) reason += (reason.empty() ? "" : "; ") + describe(v);
+    extra = json{{"nearest", to_json(p->positioning.nearest)}, {"reason", reason}};
+  }
+  throw Refused(422, "unreachable", why + "; --nearest (the API's nearest: true) goes there", extra);
+}
+
 Answer Station::preview(const json& b) {
   const api::MoveRequest req = api::parse_move(b);
   PlanOptions o = req.options;
@@ -685,19 +699,9 @@ Answer Station::preview(const json& b) {
   const uint16_t moves_at = at.moves;
   const uint32_t program_at = at.program;
   const auto& rx = at.rx;
-  auto p = plan(*rx, l0, target, o);
+  auto p = host::plan_from_state(*rx, l0, target, o, nearest);
+  if (!p && p.error().code == Error::Code::not_reachable) unreachable(*rx, l0, target, o, p.error().message);
   if (!p) throw Refused(422, "plan", p.error().message);
-  if (!p->target_reachable && !nearest) {
-    std::string reason;
-    for (const auto& v : p->positioning.reasons) reason += (reason.empty() ? "" : "; ") + describe(v);
-    if (reason.empty() && p->positioning.force_limited) reason = "every reachable tilt there overloads a link at rest";
-    const Vec3 n = p->positioning.nearest;
-    const bool big = target.cwiseAbs().maxCoeff() > 10;
-    throw Refused(422, "unreachable",
-                  "the target is outside the service area (" + reason + fmt("); the nearest reachable point is (%.4f, %.4f, %.4f) m: ", n.x(), n.y(), n.z()) +
-                      "--nearest (the API's nearest: true) goes there" + (big ? " (positions are in metres: millimetres given?)" : ""),
-                  json{{"nearest", to_json(n)}, {"reason", reason}});
-  }
   Preview pv;
   pv.id = "p" + std::to_string(++next_preview_);
   pv.yaw = yaw;
@@ -805,7 +809,7 @@ const Robot& Station::executable() {
   const float margin = d_->session().welcome().soft_margin;
   auto& slot = executable_[margin];
   if (!slot) {
-    auto rx = host::executable_robot(r_, margin == float(host::kSoftMargin) ? host::kSoftMargin : double(margin));
+    auto rx = host::executable_robot_for(r_, margin);
     if (!rx) throw Refused(500, "robot", rx.error().message);
     slot = std::make_unique<Robot>(std::move(rx.value()));
   }
@@ -897,18 +901,9 @@ Answer Station::retarget_preview(const api::MoveRequest& req, const json& b) {
   uint32_t now_k = d_->session().knots_tail();
   const double t_now = std::min(m.total(), double(now_k + 2 + uint32_t(std::ceil(lead / m.prog.knot_dt))) * m.prog.knot_dt);
   const MotionState at = m.state_at(t_now);
-  auto end = plan(rx, at.l, target, eo);
+  auto end = host::plan_from_state(rx, at.l, target, eo, req.nearest);
+  if (!end && end.error().code == Error::Code::not_reachable) unreachable(rx, at.l, target, eo, end.error().message);
   if (!end) throw Refused(422, "plan", end.error().message);
-  if (!end->target_reachable && !req.nearest) {
-    std::string reason;
-    for (const auto& v : end->positioning.reasons) reason += (reason.empty() ? "" : "; ") + describe(v);
-    if (reason.empty() && end->positioning.force_limited) reason = "every reachable tilt there overloads a link at rest";
-    const Vec3 n = end->positioning.nearest;
-    throw Refused(422, "unreachable",
-                  "the target is outside the service area (" + reason + fmt("); the nearest reachable point is (%.4f, %.4f, %.4f) m: ", n.x(), n.y(), n.z()) +
-                      "--nearest (the API's nearest: true) goes there",
-                  json{{"nearest", to_json(n)}, {"reason", reason}});
-  }
   auto sp = plan_splice(*end, o, lead, why);
   if (!sp) throw Refused(409, "state", why);
   const Plan& p = sp->plan;
@@ -1207,6 +1202,10 @@ Answer Station::jog(const json& b, const std::string& client) {
     spec.kind = host::JogSpec::Kind::axis, spec.index = req.axis;
     spec.speed = req.speed;
     what = fmt("the gripper along %c at %.4f m/s", char('x' + req.axis), spec.speed);
+  } else if (req.turntable) {
+    spec.kind = host::JogSpec::Kind::turntable;
+    spec.speed = req.speed;
+    what = fmt("the turntable at %.4f rad/s", std::copysign(std::min(std::abs(spec.speed), jo.turntable_speed_max), spec.speed));
   } else {
     spec.kind = host::JogSpec::Kind::tilt;
     spec.speed = req.speed;
@@ -1217,6 +1216,7 @@ Answer Station::jog(const json& b, const std::string& client) {
   uint32_t program_id = 0;
   while (program_id == 0 || program_id == at.program) program_id = randombytes_random();
   jg->run = std::make_unique<host::JogRun>(d_->session(), *jg->rx, l0, spec, program_id, jo);
+  jg->turntable = spec.kind == host::JogSpec::Kind::turntable;
   if (jg->run->phase() == host::JogRun::Phase::failed) throw Refused(409, "edge", "jog " + what + ": " + jg->run->why());
   jg->number = ++next_move_;
   jg->client = client;
@@ -1259,12 +1259,14 @@ void Station::finish_jog() {
   const auto& s = d_->session();
   const double rate = s.welcome().rate_hz ? s.welcome().rate_hz : 1000;
   // when the rods stood braked: the first sample after the last renewal with the program gone
-  uint64_t rest = 0;
-  for (const auto& [seq, m] : s.telemetry())
-    if (m.tick > run.last_lease_tick() && !(m.status & dcu::kRunning) && run.last_lease_tick()) {
-      rest = m.tick;
-      break;
-    }
+  // (the turntable's: the first sample after the last confirmation with it at rest)
+  uint64_t rest = run.rest_tick();
+  if (!jg.turntable)
+    for (const auto& [seq, m] : s.telemetry())
+      if (m.tick > run.last_lease_tick() && !(m.status & dcu::kRunning) && run.last_lease_tick()) {
+        rest = m.tick;
+        break;
+      }
   std::string outcome = run.phase() == host::JogRun::Phase::failed ? (run.fault_status() & dcu::kFaultLatched ? "fault" : "failed")
                         : jg.released                               ? "released"
                                                                     : "lapsed";

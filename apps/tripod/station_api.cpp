@@ -214,9 +214,9 @@ MoveRequest parse_move(const json& b) {
 }
 
 JogRequest parse_jog(const json& b) {
-  only_fields(b, {"rod", "axis", "tilt", "speed", "payload"});
-  const int given = int(b.contains("rod")) + int(b.contains("axis")) + int(b.contains("tilt"));
-  if (given != 1) throw Refused(400, "value", "give exactly one of rod (1..4), axis (x, y, z) and tilt");
+  only_fields(b, {"rod", "axis", "tilt", "turntable", "speed", "payload"});
+  const int given = int(b.contains("rod")) + int(b.contains("axis")) + int(b.contains("tilt")) + int(b.contains("turntable"));
+  if (given != 1) throw Refused(400, "value", "give exactly one of rod (1..4), axis (x, y, z), tilt and turntable");
   if (!b.contains("speed")) throw Refused(400, "value", "speed: a rod's fraction of its limit, m/s along an axis, rad/s of tilt");
   JogRequest j;
   if (b.contains("payload")) j.payload = number_field(b, "payload", 0, 1e6);
@@ -230,6 +230,10 @@ JogRequest parse_jog(const json& b) {
     if (ax != "x" && ax != "y" && ax != "z") throw Refused(400, "value", "axis: x, y or z");
     j.axis = ax[0] - 'x';
     j.speed = number_field(b, "speed", -0.1, 0.1);
+  } else if (b.contains("turntable")) {
+    if (!b["turntable"].is_boolean() || !b["turntable"].get<bool>()) throw Refused(400, "value", "turntable: true");
+    j.turntable = true;
+    j.speed = number_field(b, "speed", -0.2, 0.2);  // (the station takes at most 0.06 rad/s)
   } else {
     if (!b["tilt"].is_boolean() || !b["tilt"].get<bool>()) throw Refused(400, "value", "tilt: true");
     j.tilt = true;

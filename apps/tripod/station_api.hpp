@@ -86,7 +86,7 @@ MoveRequest parse_move(const json& b);
 struct JogRequest {
   int rod = 0;      //!< 1..4, 0 for none
   int axis = -1;    //!< 0..2, -1 for none
-  bool tilt = false;
+  bool tilt = false, turntable = false;
   double speed = 0;     //!< a rod's fraction of its limit in [-1, 1]; m/s within 0.1; rad/s within 0.2; never 0
   double payload = 0;   //!< [kg]
 };

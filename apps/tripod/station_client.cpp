@@ -452,7 +452,6 @@ int run_jog(const Globals& g, const ClientArgs& c, const JogArgs& j) {
     json b = json::object();
     const int given = int(!j.rod.empty()) + int(!j.axis.empty()) + int(j.tilt) + int(j.turntable);
     if (given != 1) throw UsageError("jog: give exactly one of --rod N, --axis x|y|z, --tilt and --turntable");
-    if (j.turntable) throw Exit(4, "jog --turntable: not built yet (the turntable is moved with tripod move --yaw)");
     if (j.speed.empty()) throw UsageError("jog: --speed is required (a rod's fraction of its limit, m/s along an axis, rad/s of tilt)");
     const double speed = parse_number("--speed", j.speed);
     if (!j.rod.empty()) {
@@ -464,6 +463,9 @@ int run_jog(const Globals& g, const ClientArgs& c, const JogArgs& j) {
       if (j.axis != "x" && j.axis != "y" && j.axis != "z") throw UsageError("--axis: x, y or z");
       if (!(std::abs(speed) <= 0.1) || speed == 0) throw UsageError("--speed: m/s along the axis, within 0.1, not 0");
       b["axis"] = j.axis;
+    } else if (j.turntable) {
+      if (!(std::abs(speed) <= 0.2) || speed == 0) throw UsageError("--speed: rad/s of the turntable, within 0.2 (the station takes at most 0.06), not 0");
+      b["turntable"] = true;
     } else {
       if (!(std::abs(speed) <= 0.2) || speed == 0) throw UsageError("--speed: rad/s of tilt, within 0.2, not 0");
       b["tilt"] = true;

@@ -39,6 +39,7 @@ std::optional<Lengths> JogPath::at(double s, double singular_margin) const {
       q.phi += d;
       l = tripod::inverse_kinematics(r_, q);
       break;
+    case JogSpec::Kind::turntable: break;  // (the rods stand: JogRun's own)
   }
   for (double v : l)
     if (!std::isfinite(v)) return std::nullopt;
@@ -51,6 +52,19 @@ JogRun::JogRun(Session& s, const tripod::Robot& r, const Lengths& l0, const JogS
     : s_(s), path_(r, l0, spec), o_(o), program_(program) {
   const double rate = s.welcome().rate_hz ? s.welcome().rate_hz : 1000;
   knot_dt_ = 5 / rate;
+  if (spec.kind == JogSpec::Kind::turntable) {
+    // from where it stands to its limit (less a margin) on the side it turns
+    turntable_ = true;
+    sign_ = spec.speed >= 0 ? 1 : -1;
+    theta0_ = last_theta_ = target_ = s.latest() ? double(s.latest()->turntable) : 0.0;
+    const auto& w = s.welcome();
+    const double lo = double(w.turntable_min) + o_.turntable_margin, hi = double(w.turntable_max) - o_.turntable_margin;
+    s_max_ = std::max(0.0, sign_ > 0 ? hi - theta0_ : theta0_ - lo);
+    v_target_ = std::min(std::abs(spec.speed), o_.turntable_speed_max);
+    if (!s.latest()) phase_ = Phase::failed, why_ = "no telemetry yet: the turntable's angle is not known";
+    else if (s_max_ <= 1e-3) phase_ = Phase::failed, why_ = "the turntable is at its limit that way: no room to jog";
+    return;
+  }
   // the reach: the path marched in steps of 2 mm (2 mrad) until a limit, and the step that crossed it
   // bisected to 0.1 mm (some 500 configurations at most: a millisecond or two, within the DCU's
   // watchdog at any speed the simulator runs)
@@ -117,6 +131,19 @@ void JogRun::confirm() { want_lease_ = true; }
 void JogRun::release() {
   if (released_) return;
   released_ = true;
+  if (turntable_) {
+    // let go: no more targets, and the target where it stops from here
+    if (phase_ == Phase::begin) phase_ = Phase::done;
+    else if (phase_ == Phase::running) {
+      phase_ = Phase::ending;
+      if (const auto& tl = s_.latest()) {
+        const double theta = double(tl->turntable), lead = v_target_ * v_target_ / (2 * o_.turntable_accel) + v_target_ * o_.turntable_latency;
+        target_ = theta0_ + sign_ * std::min(s_max_, std::max(0.0, sign_ * (theta - theta0_)) + lead);
+        tt_cmd_ = s_.command(dcu::Op::turntable, 0, 0, float(target_));
+      }
+    }
+    return;
+  }
   if (phase_ == Phase::begin) {
     phase_ = Phase::done;
     return;
@@ -124,6 +151,50 @@ void JogRun::release() {
   // a lease of one tick: the DCU's clock comes to rest over its lease ramp, and the program is discarded
   cmd_ = s_.command(dcu::Op::lease, program_, lease_ticks(0));
   phase_ = Phase::ending;
+}
+
+JogRun::Phase JogRun::step_turntable() {
+  const auto& tl = s_.latest();
+  if (!tl) return phase_;
+  if (tl->status & dcu::kFaultLatched) {
+    fault_status_ = tl->status;
+    phase_ = Phase::failed;
+    why_ = "the DCU faulted";
+    return phase_;
+  }
+  const double theta = double(tl->turntable), rate = s_.welcome().rate_hz ? s_.welcome().rate_hz : 1000;
+  const bool fresh = tl->tick != last_tick_;
+  if (phase_ == Phase::begin) {
+    started_ = true;
+    start_tick_ = lease_tick_ = confirmed_at_ = tl->tick;
+    phase_ = Phase::running;
+  }
+  if (want_lease_) lease_tick_ = confirmed_at_ = tl->tick, want_lease_ = false;  // (a confirmation: the DCU's time of its word)
+  pos_ = std::min(s_max_, std::max(0.0, sign_ * (theta - theta0_)));
+  if (phase_ == Phase::running) {
+    if (const Reply* r = tt_cmd_ ? s_.reply(tt_cmd_) : nullptr; r && r->result() != dcu::Result::ok) {
+      phase_ = Phase::failed;
+      why_ = std::string("the DCU refused TURNTABLE: ") + dcu::result_name(r->result());
+      return phase_;
+    }
+    // the confirmations stopped for a lease's time: no more targets; the turntable stops at the last
+    if (double(tl->tick - confirmed_at_) / rate > o_.lease) phase_ = Phase::ending;
+  }
+  if (phase_ == Phase::running && (!tt_cmd_ || s_.reply(tt_cmd_))) {
+    const double lead = v_target_ * v_target_ / (2 * o_.turntable_accel) + v_target_ * o_.turntable_latency;
+    const double goal = theta0_ + sign_ * std::min(s_max_, std::max(0.0, sign_ * (theta - theta0_)) + lead);
+    if (std::abs(goal - target_) > 1e-4) target_ = goal, tt_cmd_ = s_.command(dcu::Op::turntable, 0, 0, float(target_));
+  }
+  if (phase_ == Phase::ending && fresh) {
+    // at rest: at its last target (within 0.5 mrad), under 1 mrad/s from one sample to the next
+    const double dt = double(tl->tick - last_tick_) / rate;
+    if (last_tick_ && dt > 0 && std::abs(theta - last_theta_) / dt < 1e-3 && std::abs(theta - target_) < 5e-4) {
+      rest_tick_ = tl->tick;
+      phase_ = Phase::done;
+    }
+  }
+  if (fresh) last_tick_ = tl->tick, last_theta_ = theta;
+  return phase_;
 }
 
 JogRun::Phase JogRun::step(double now) {
@@ -134,6 +205,7 @@ JogRun::Phase JogRun::step(double now) {
     why_ = s_.why();
     return phase_;
   }
+  if (turntable_) return step_turntable();
   const auto& tl = s_.latest();
   if (started_ && tl && (tl->status & dcu::kFaultLatched)) {
     fault_status_ = tl->status;

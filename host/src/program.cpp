@@ -1,6 +1,7 @@
 #include "host/program.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 namespace host {
 
@@ -26,6 +27,36 @@ Program make_program(const tripod::Trajectory& tr, uint16_t knot_ticks, double r
     for (int i = 0; i < 4; ++i) p.knots[k][i] = l[i];
   }
   return p;
+}
+
+tripod::Outcome<tripod::Robot> executable_robot_for(const tripod::Robot& r, float welcome_soft_margin) {
+  return executable_robot(r, welcome_soft_margin == float(kSoftMargin) ? kSoftMargin : double(welcome_soft_margin));
+}
+
+tripod::Outcome<tripod::Plan> plan_from_state(const tripod::Robot& rx, const tripod::Lengths& measured, const tripod::Vec3& target,
+                                              const tripod::PlanOptions& o, bool nearest) {
+  auto p = tripod::plan(rx, measured, target, o);
+  if (!p) return p.error();
+  if (!p->target_reachable && !nearest) {
+    std::string why;
+    for (const auto& v : p->positioning.reasons) why += (why.empty() ? "" : "; ") + tripod::describe(v);
+    if (why.empty() && p->positioning.force_limited) why = "every reachable tilt there overloads a link at rest";
+    const tripod::Vec3 n = p->positioning.nearest;
+    const bool big = target.cwiseAbs().maxCoeff() > 10;
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "; the nearest reachable point is (%.4f, %.4f, %.4f) m", n.x(), n.y(), n.z());
+    return tripod::Error{tripod::Error::Code::not_reachable, "the target is outside the service area (" + why + ")" + buf +
+                                                                 (big ? " (positions are in metres: millimetres given?)" : "")};
+  }
+  return p;
+}
+
+std::string infeasible_reason(const tripod::Plan& p) {
+  if (!p.T_found) return p.least_T_note;
+  std::string why;
+  for (const auto& v : p.analysis.violations) why += (why.empty() ? "" : "; ") + tripod::describe(v);
+  if (p.analysis.feasible) return "";
+  return why.empty() ? "not certified" : why;
 }
 
 }  // namespace host

@@ -19,8 +19,15 @@
 
 namespace host {
 
+// The turntable's jog is not a program: the turntable's controller is sent a target a little ahead of
+// where it stands, again as it turns, while the client confirms. The target is as far ahead as the
+// controller's deceleration stops it from the jog's speed (v^2 / 2a), so that it turns at about that
+// speed, and as much again as it turns while a new target is on its way (30 ms); once the targets stop
+// it comes to rest within that and v / a. The targets stop a lease's time (120 ms of the DCU's) after the
+// last confirmation, or at once with the host gone: at the 0.05 rad/s a turntable jog takes at most
+// (a = 1 rad/s^2, the controller's profile; docs/drives.md) it rests within 0.2 s of the last one.
 struct JogSpec {
-  enum class Kind { rod, axis, tilt };
+  enum class Kind { rod, axis, tilt, turntable };
   Kind kind = Kind::rod;
   int index = 0;        //!< the rod 0..3, or the axis 0..2 (x, y, z of the base frame)
   double speed = 0;     //!< signed: [m/s] for a rod or an axis, [rad/s] for the tilt
@@ -33,6 +40,10 @@ struct JogOptions {
   double lease = 0.12;            //!< each confirmation's lease [s of the DCU's time]
   double reach = 1.0;             //!< the path searched at most this far [m or rad] (a rod's stroke is 0.61 m)
   double singular_margin = 100;   //!< stop where the singularity measure falls below this times the threshold
+  double turntable_accel = 1.0;   //!< the turntable controller's profile deceleration [rad/s^2] (the DCU's)
+  double turntable_speed_max = 0.05;  //!< a turntable jog's speed at most [rad/s]: lease + latency + v / a within 0.2 s
+  double turntable_latency = 0.03;   //!< a new target's way to the controller (the DCU, then the EPOS's set-point handshake) [s]
+  double turntable_margin = 0.01;    //!< kept from the turntable's limits [rad]
 };
 
 //! The lengths along a jog's path at coordinate s >= 0 (its reach checked against every limit).
@@ -70,10 +81,14 @@ class JogRun {
   //! The DCU's tick when the last renewal took effect (its ACK's), and when the jog started.
   uint64_t last_lease_tick() const { return lease_tick_; }
   uint64_t start_tick() const { return start_tick_; }
+  //! The turntable's jog: the DCU's tick of the first sample after the last confirmation with the
+  //! turntable at rest at its last target (within 0.5 mrad, under 1 mrad/s), 0 until then.
+  uint64_t rest_tick() const { return rest_tick_; }
 
  private:
   void make_knots();
   uint16_t lease_ticks(double seconds) const;
+  Phase step_turntable();
   Session& s_;
   JogPath path_;
   JogOptions o_;
@@ -86,6 +101,11 @@ class JogRun {
   bool begun_ = false, want_lease_ = false, released_ = false, started_ = false;
   uint32_t fault_status_ = 0;
   uint64_t lease_tick_ = 0, start_tick_ = 0;
+  // the turntable's jog
+  bool turntable_ = false;
+  double theta0_ = 0, sign_ = 1, target_ = 0, last_theta_ = 0;
+  uint64_t last_tick_ = 0, rest_tick_ = 0, confirmed_at_ = 0;
+  uint32_t tt_cmd_ = 0;
 };
 
 }  // namespace host

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "tripod/motion.hpp"
+#include "tripod/planner.hpp"
 
 namespace host {
 
@@ -29,5 +30,19 @@ struct Program {
 //! end (the final segment shorter when the duration is not a whole number of knots, so that it ends
 //! exactly there and at rest).
 Program make_program(const tripod::Trajectory& tr, uint16_t knot_ticks = 5, double rate_hz = 1000);
+
+//! The robot a DCU's plans are made for, from the soft margin its WELCOME gives (in float: the
+//! default's own value when it is the default).
+tripod::Outcome<tripod::Robot> executable_robot_for(const tripod::Robot& r, float welcome_soft_margin);
+
+//! A move planned from a DCU's measured state (its STATE's measured_mean) to `target`, for the robot
+//! `rx` (executable_robot_for): the certified planner's plan. A target outside the service area is an
+//! error (not_reachable) naming why and the nearest reachable point, unless `nearest` (the plan then
+//! goes there); the plan may still be infeasible (infeasible_reason says why). `tripod run` and
+//! `tripod station` plan through this.
+tripod::Outcome<tripod::Plan> plan_from_state(const tripod::Robot& rx, const tripod::Lengths& measured, const tripod::Vec3& target,
+                                              const tripod::PlanOptions& o, bool nearest);
+//! Why a plan is not to be run: no duration, or its violations, in words; empty when it is feasible.
+std::string infeasible_reason(const tripod::Plan& p);
 
 }  // namespace host
