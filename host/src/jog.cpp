@@ -177,7 +177,8 @@ JogRun::Phase JogRun::step_turntable() {
       why_ = std::string("the DCU refused TURNTABLE: ") + dcu::result_name(r->result());
       return phase_;
     }
-    // the confirmations stopped for a lease's time: no more targets; the turntable stops at the last
+    // the confirmations stopped for a lease's time: no more targets; the turntable stops at the last (a
+    // rule: deleted, Station.TheTurntablesJogTurnsWhileConfirmedAndRestsWithin200msOfItsClientsDeath fails)
     if (double(tl->tick - confirmed_at_) / rate > o_.lease) phase_ = Phase::ending;
   }
   if (phase_ == Phase::running && (!tt_cmd_ || s_.reply(tt_cmd_))) {
