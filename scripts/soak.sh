@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The station's soak: an hour of the DCU's time at dcu-sim --speed 10 (six minutes of wall time), 60
-# cycles of moves held and resumed, moves stopped mid-way, jogs, taught points and moves to them, the
+# cycles of moves held and resumed, moves stopped mid-way, moves re-targeted mid-way, jogs, taught points and moves to them, the
 # station idle between them. Prints the figures: the cycles' outcomes, the station's memory at the start
 # and the end, its processor time, the log's size per hour of DCU time, and the telemetry samples
 # expected, received, recovered and missing. The suite runs the same test over five minutes of DCU time.

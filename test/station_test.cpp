@@ -971,7 +971,7 @@ double env_number(const char* name, double dflt) {
 }  // namespace
 
 // A soak (scripts/soak.sh runs it for an hour of the DCU's time): 60 cycles of moves, holds, stops,
-// jogs and taught points spread over TRIPOD_SOAK_DCU_S seconds of the DCU's time (default 300) at
+// re-targets, jogs and taught points spread over TRIPOD_SOAK_DCU_S seconds of the DCU's time (default 300) at
 // dcu-sim --speed TRIPOD_SOAK_SPEED (default 5), the station idle between them. The station's memory
 // at the start and the end, its processor time, the log's size, and every sample accounted for.
 TEST(Station, Soak) {
@@ -997,9 +997,10 @@ TEST(Station, Soak) {
   int bad = 0;
   for (int i = 0; i < 60; ++i) {
     const double cycle_end = dcu_s * double(i + 1) / 60;
-    // the target: the next in turn, or for a move to be held or stopped mid-way the farthest from here
+    // the target: the next in turn, or for a move to be held, stopped or re-targeted mid-way the farthest
+    // from here
     std::string to = targets[size_t(i) % targets.size()];
-    if (i % 6 == 0 || i % 6 == 1) {
+    if (i % 6 == 0 || i % 6 == 1 || i % 6 == 3) {
       const json here = st.get("status").j()["pose"];
       double far = -1;
       for (const auto& t : targets) {
@@ -1035,6 +1036,22 @@ TEST(Station, Soak) {
     } else if (i % 6 == 5 && i % 12 == 5) {
       EXPECT_EQ(tripod(d, "teach p" + std::to_string(i)).code, 0);
       outcomes["teach"]++;
+    } else if (i % 6 == 3) {
+      // a move re-targeted mid-way by another client, to the next target in turn
+      const pid_t mover = spawn({kTripod, "--json", "move", "--to", to, "--yes"}, d / "mv.out", d / "mv.err");
+      status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.2; }, 30);
+      const size_t at = size_t(std::find(targets.begin(), targets.end(), to) - targets.begin());
+      const std::string next = targets[(at + 2) % targets.size()];
+      double x, y, z;
+      std::sscanf(next.c_str(), "%lf,%lf,%lf", &x, &y, &z);
+      const Http h = st.post("move", json{{"to", {x, y, z}}, {"go", true}}.dump());
+      const bool taken = h.code == 200 && h.j().contains("taken");
+      EXPECT_TRUE(taken) << "cycle " << i << ": the re-target: " << h.code << " " << h.body;
+      const int code = wait_for(mover, 60);
+      const json mv = json::parse(slurp(d / "mv.out"), nullptr, false);
+      const std::string o = mv.is_object() ? mv["move"].value("outcome", std::string("?")) : "?";
+      outcomes[taken ? "move re-targeted, " + o : "re-target refused (" + std::to_string(h.code) + "), " + o]++;
+      bad += !(taken && o == "completed" && code == 0);
     } else {
       const Result r = tripod(d, "--json move " + (i % 6 == 5 ? "--point p" + std::to_string(i - 6) : "--to " + to) + " --yes", 60);
       const std::string o = r.code == 0 ? r.j()["move"]["outcome"].get<std::string>() : "refused";

@@ -826,15 +826,25 @@ std::optional<Station::Splice> Station::plan_splice(const Plan& end, const PlanO
     now_k = std::max<uint32_t>(now_k, uint32_t(s.latest()->clock / (uint64_t(dcu::kClockUnit) * m.prog.knot_ticks)));
   const uint32_t K0 = now_k + 2 + uint32_t(std::ceil(lead / h));
   const auto& last = m.pieces.back();
+  // (just after a splice the ring may not yet hold knots that far: they come at some knots a tick)
+  if (K0 > s.knots_taken() && K0 + 2 < last.k0 + last.n) d_->until([&] { return s.knots_taken() >= K0 + 20; }, 0.1);
   const Robot& rx = executable();
   // From the first knot the lead allows, and where no blend from there is certified (a rod riding its
   // speed limit there, say), from later ones: up to a second further on. With its duration free, the
   // blend is given 5 % more than its least certified one where that is certified too, so that it does
   // not ride a limit itself (the next re-target starts from it).
   std::optional<Splice> best;
+  // (within a budget of the loop's time: the DCU's link is not pumped while this plans)
+  const double t_start = host::steady_now();
   for (double delay : {0.0, 0.1, 0.2, 0.4, 0.7, 1.0}) {
+    if (best && host::steady_now() - t_start > 0.02) break;
     const uint32_t K = K0 + uint32_t(std::lround(delay / h));
     if (K + 2 >= last.k0 + last.n) break;
+    if (K > s.knots_taken()) {  // (beyond the knots the DCU holds: later, once they are there)
+      if (!best) why = fmt("the DCU's ring is not yet that far ahead of its clock (knot %u wanted, %u held, the clock at %u): ask again in a moment", K,
+                           s.knots_taken(), now_k);
+      break;
+    }
     Splice sp;
     sp.knot = K;
     sp.t = double(K) * h;
@@ -862,7 +872,7 @@ std::optional<Station::Splice> Station::plan_splice(const Plan& end, const PlanO
     }
     if (ok) break;
   }
-  if (!best) why = fmt("the move ends within %.2f s of the DCU's time, too soon to take it over: let it end, then move", lead + 4 * h);
+  if (!best && why.empty()) why = fmt("the move ends within %.2f s of the DCU's time, too soon to take it over: let it end, then move", lead + 4 * h);
   return best;
 }
 

@@ -92,7 +92,7 @@ JogRun::JogRun(Session& s, const tripod::Robot& r, const Lengths& l0, const JogS
   if (g <= 0) g = 1;
   v_target_ = std::min(std::abs(spec.speed), 0.95 * o_.rod_speed_max / g);
   a_ = o_.rod_accel / g;
-  if (s_max_ <= 0) {
+  if (s_max_ < 1e-3) {  // (less than a millimetre, or a milliradian: within the readings' noise of the limit)
     phase_ = Phase::failed;
     why_ = "a limit right there: no room to jog that way";
   }
@@ -181,7 +181,11 @@ JogRun::Phase JogRun::step_turntable() {
     // rule: deleted, Station.TheTurntablesJogTurnsWhileConfirmedAndRestsWithin200msOfItsClientsDeath fails)
     if (double(tl->tick - confirmed_at_) / rate > o_.lease) phase_ = Phase::ending;
   }
-  if (phase_ == Phase::running && (!tt_cmd_ || s_.reply(tt_cmd_))) {
+  // targets go on only while the turntable can still stop at the last one before the lease's time
+  // has passed since the last confirmation (its deceleration and a set-point's way)
+  const double stop_time = v_target_ / o_.turntable_accel + o_.turntable_latency;
+  const bool extend = double(tl->tick - confirmed_at_) / rate <= std::max(0.02, o_.lease - stop_time);
+  if (phase_ == Phase::running && extend && (!tt_cmd_ || s_.reply(tt_cmd_))) {
     const double lead = v_target_ * v_target_ / (2 * o_.turntable_accel) + v_target_ * o_.turntable_latency;
     const double goal = theta0_ + sign_ * std::min(s_max_, std::max(0.0, sign_ * (theta - theta0_)) + lead);
     if (std::abs(goal - target_) > 1e-4) target_ = goal, tt_cmd_ = s_.command(dcu::Op::turntable, 0, 0, float(target_));

@@ -128,7 +128,10 @@ void Session::stream(uint32_t program, const Program& pr) {
 }
 
 bool Session::splice(uint32_t first, const std::vector<std::array<double, 4>>& knots) {
-  if (!program_ || knots_refused_ || knots.empty() || first == 0 || first > knots_.size() || splice_state_ == Splice::pending) return false;
+  // (within the knots the DCU has confirmed taking: a splice beyond its head would wait for knots that
+  // are no longer sent)
+  if (!program_ || knots_refused_ || knots.empty() || first == 0 || first > acked_ || first > knots_.size() || splice_state_ == Splice::pending)
+    return false;
   replaced_.assign(knots_.begin() + first, knots_.end());
   replaced_open_ = open_;
   knots_.resize(first);

@@ -79,7 +79,7 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& p_OM, const Pl
 //! turn up to kMaxBlend, then bisected to 0.2 % against the last one not certified. (A blend's path
 //! changes with T, so feasibility need not be monotone in it: the least found is the least of that scan.)
 //! Figures as opt asks. T_found false when none is certified (the plan then infeasible, at the longest tried).
-constexpr double kMaxBlend = 120;
+constexpr double kMaxBlend = 30;
 Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& end, const PlanOptions& opt);
 
 //! The point of the segment from -> to farthest along it (by a 200-step scan refined by bisection)

@@ -23,9 +23,10 @@ namespace host {
 // where it stands, again as it turns, while the client confirms. The target is as far ahead as the
 // controller's deceleration stops it from the jog's speed (v^2 / 2a), so that it turns at about that
 // speed, and as much again as it turns while a new target is on its way (30 ms); once the targets stop
-// it comes to rest within that and v / a. The targets stop a lease's time (120 ms of the DCU's) after the
-// last confirmation, or at once with the host gone: at the 0.05 rad/s a turntable jog takes at most
-// (a = 1 rad/s^2, the controller's profile; docs/drives.md) it rests within 0.2 s of the last one.
+// it comes to rest within that and v / a. The targets stop early enough after the last confirmation for
+// it to stand by a lease's time (120 ms of the DCU's), or at once with the host gone: at the 0.05 rad/s a
+// turntable jog takes at most (a = 1 rad/s^2, the controller's profile; docs/drives.md) it rests within
+// 0.2 s of the last confirmation with room for the station's and the link's hiccups.
 struct JogSpec {
   enum class Kind { rod, axis, tilt, turntable };
   Kind kind = Kind::rod;

@@ -108,7 +108,8 @@ class Session {
   std::optional<dcu::Result> knots_refused() const { return knots_refused_; }
   //! A re-target: the knots from `first` on replaced by `knots` (the last ending the move), sent as a
   //! splice (docs/protocol.md, KNOTS), nothing else streamed until the DCU has answered it. False (and
-  //! nothing changed) without a streamed program, past the knots held, or while a splice is pending.
+  //! nothing changed) without a streamed program, past the knots the DCU has confirmed taking, or while a
+  //! splice is pending.
   bool splice(uint32_t first, const std::vector<std::array<double, 4>>& knots);
   //! The last splice: pending (no answer yet), taken, or refused (with the DCU's result: late when its
   //! clock had reached it; the knots as they were before it are streamed on).
