@@ -916,7 +916,7 @@ TEST(Station, ReTargetingTakesOverARunningMoveTenTimesWithTheRodSpeedsContinuous
 }
 
 TEST(Station, TheFirmwareInQemuIsHeldResumedAndJoggedThroughTheStation) {
-  // the main path on the DCU's own firmware, its host link a pseudo-terminal as a board's serial line
+  // the main path on the DCU's own firmware (held and resumed, re-targeted, jogged), its host link a pseudo-terminal as a board's serial line
   // would be, at pil --pty's default pace (0.1 of real time)
   Dir d;
   runtime_in(d);
@@ -935,6 +935,19 @@ TEST(Station, TheFirmwareInQemuIsHeldResumedAndJoggedThroughTheStation) {
   EXPECT_EQ(mv["outcome"], "completed");
   EXPECT_LT(mv["final_error"].get<double>(), 0.5e-3);
   EXPECT_EQ(mv["telemetry"]["lost"].get<int>(), 0);
+  // a move re-targeted mid-way: the firmware takes the splice, and the move ends at the new target
+  const pid_t mover2 = spawn({kTripod, "--json", "move", "--to", "0.1,1.4,0.2", "--T", "3.5", "--yes"}, d / "mv2.out", d / "mv2.err");
+  status_until(st, [](const json& j) { return j["move"].is_object() && j["move"].value("progress", 0.0) > 0.25; }, 120);
+  const Http h = st.post("move", json{{"to", {-0.1, 1.3, 0.5}}, {"go", true}}.dump());
+  ASSERT_EQ(h.code, 200) << h.body;
+  ASSERT_TRUE(h.j().contains("taken")) << h.body;
+  EXPECT_NE(h.j()["taken"]["certificate"].get<std::string>().find("certified feasible"), std::string::npos) << h.body;
+  EXPECT_EQ(wait_for(mover2, 180), 0) << slurp(d / "mv2.err");
+  const json mv2 = json::parse(slurp(d / "mv2.out"))["move"];
+  EXPECT_EQ(mv2["outcome"], "completed");
+  EXPECT_EQ(mv2["retargets"].size(), 1u);
+  EXPECT_NEAR(mv2["target"][0].get<double>(), -0.1, 1e-9);
+  EXPECT_LT(mv2["final_error"].get<double>(), 2e-3);
   // a jog, under the firmware's lease
   const Result r = tripod(d, "--json jog --rod 2 --speed 0.5 --for 4", 60);
   ASSERT_EQ(r.code, 0) << r.err << r.out;
