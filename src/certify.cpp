@@ -285,10 +285,8 @@ void geometry_poly(const Path& p, const TimingM<N>& tm, Geo<N>& g) {
   g.line = false;
   N D[4], E[4];
   for (int i = 0; i < 4; ++i) {
-    const double* c = nullptr;
-    double ci[6];
-    for (int j = 0; j < 6; ++j) ci[j] = p.c[j][i];
-    c = ci;
+    double c[6];
+    for (int j = 0; j < 6; ++j) c[j] = p.c[j][i];
     // the derivatives' coefficients as enclosures (3 c3, 5 c5, ... may round)
     const Enc d2 = Enc(2.0) * Enc(c[2]), d3 = Enc(3.0) * Enc(c[3]), d4 = Enc(4.0) * Enc(c[4]), d5 = Enc(5.0) * Enc(c[5]);
     const Enc e3 = Enc(6.0) * Enc(c[3]), e4 = Enc(12.0) * Enc(c[4]), e5 = Enc(20.0) * Enc(c[5]);

@@ -983,9 +983,39 @@ TEST(Dcu, ASpliceIsCheckedLikeAnyKnotsAndNotTakenWhileStopping) {
   EXPECT_EQ(core.append_knots(b.program, first, q[0].data(), 4, true, 1, true), Result::speed);
   EXPECT_EQ(core.next_knot(), head);
   EXPECT_EQ(core.epoch(), 0);
+  // not finite, or far out: refused, nothing taken
+  for (const float bad : {std::nanf(""), std::numeric_limits<float>::infinity(), 1e30f}) {
+    std::vector<Knot> z = line(b.prog[first], b.prog[first + 4], 4);
+    z[2][3] = bad;
+    EXPECT_NE(core.append_knots(b.program, first, z[0].data(), 4, true, 1, true), Result::ok) << bad;
+    EXPECT_EQ(core.next_knot(), head);
+    EXPECT_EQ(core.epoch(), 0);
+  }
   ASSERT_EQ(b.cmd(Op::stop), Result::ok);
   q = line(b.prog[first], b.prog[first + 8], 8);
   EXPECT_EQ(core.append_knots(b.program, first, q[0].data(), 8, true, 1, true), Result::state);
   b.run(20000);
   EXPECT_EQ(core.append_knots(b.program, 1, q[0].data(), 8, true, 1, true), Result::program);  // (discarded)
+}
+
+// The splice's bound, knot by knot: with the clock in knot first - 2 it is taken; in knot first - 1 (the
+// segment it interpolates ends at first) it is late. (A bound one knot looser fails the second.)
+TEST(Dcu, ASpliceIsTakenUpToTheKnotBeforeItsFirstAndNoFurther) {  // SAFETY(splice-late)
+  for (const uint32_t behind : {2u, 1u}) {
+    static Core<float> core;
+    Bench b(core, config(), kA);
+    ASSERT_EQ(b.begin(line(kA, kB, 400)), Result::ok);
+    ASSERT_EQ(b.cmd(Op::start, b.program), Result::ok);
+    for (int k = 0; k < 300; ++k) b.step(), b.feed();
+    const uint32_t first = core.tail_knot() + 4;
+    const Knot kC{b.prog[first][0] + 0.004f, b.prog[first][1] - 0.004f, b.prog[first][2] + 0.003f, b.prog[first][3] + 0.002f};
+    const auto q = line(b.prog[first], kC, 32);
+    bool done = false;
+    ASSERT_EQ(core.take_knots(b.program, first, q[0].data(), 32, true, &done, 1, true), Result::ok);
+    for (int k = 0; k < 100 && core.tail_knot() < first - behind; ++k) b.step();
+    ASSERT_EQ(core.tail_knot(), first - behind);
+    const Result r = core.feed_knots(kMaxChunk, &done);
+    EXPECT_EQ(r, behind == 2 ? Result::ok : Result::late) << "the clock in knot first - " << behind;
+    EXPECT_EQ(core.epoch(), behind == 2 ? 1 : 0);
+  }
 }

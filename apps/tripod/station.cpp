@@ -350,6 +350,10 @@ class Station {
   Answer status();
   Answer preview(const json& b);
   Answer go(const json& b, const std::string& client);
+  Vec3 resolve_target(const api::MoveRequest& req, PlanOptions& o, std::string& kind, std::optional<double>* yaw);
+  json preview_body(const std::string& id, const std::string& kind, const Plan& p, const Vec3& target, json start, std::optional<double> yaw,
+                    double payload) const;
+  Answer keep(Preview pv);
   // a new move while one runs: a re-target (docs/station.md)
   Answer retarget_preview(const api::MoveRequest& req, const json& b);
   Answer retarget_go(Preview& pv, const std::string& client);
@@ -668,6 +672,71 @@ bool Station::stale(const Preview& p, std::string& why) {
   throw Refused(422, "unreachable", why + "; --nearest (the API's nearest: true) goes there", extra);
 }
 
+// a move's target from its request: a point, given lengths (o.end_lengths), or a taught point's (with its
+// turntable angle into *yaw, when yaw is asked for and not given)
+Vec3 Station::resolve_target(const api::MoveRequest& req, PlanOptions& o, std::string& kind, std::optional<double>* yaw) {
+  kind = "move";
+  if (req.to) return *req.to;
+  if (req.lengths) {
+    o.end_lengths = *req.lengths;
+    kind = "lengths";
+    return Vec3::Zero();
+  }
+  const auto pts = load_points(a_.points);
+  auto it = pts.find(*req.point);
+  if (it == pts.end()) throw Refused(404, "point", "no taught point '" + *req.point + "' in " + a_.points + " (tripod points lists them)");
+  o.end_lengths = it->second.l;
+  if (yaw && !*yaw && std::abs(it->second.turntable) > 1e-9) *yaw = it->second.turntable;
+  kind = "point";
+  return Vec3::Zero();
+}
+
+// a preview's answer (docs/station.md, POST move): the plan's figures against the limits
+json Station::preview_body(const std::string& id, const std::string& kind, const Plan& p, const Vec3& target, json start,
+                           std::optional<double> yaw, double payload) const {
+  json reasons = json::array();
+  if (!p.T_found) reasons.push_back(p.least_T_note);
+  for (const auto& v : p.analysis.violations) reasons.push_back(describe(v));
+  const Analysis& an = p.analysis;
+  return {{"api", kStationApi},
+          {"preview", id},
+          {"kind", kind},
+          {"feasible", p.T_found && p.analysis.feasible},
+          {"reasons", reasons},
+          {"law", law_name(p.law)},
+          {"T", p.T_found ? json(p.T) : json(nullptr)},
+          {"least_T", p.least_T ? json(*p.least_T) : json(nullptr)},
+          {"target", kind == "move" ? to_json(target) : to_json(p.qk.p_OM)},
+          {"target_reachable", p.target_reachable},
+          {"planned_to", to_json(p.qk.p_OM)},
+          {"nearest_taken", !p.target_reachable},
+          {"start", std::move(start)},
+          {"end", {{"lengths", lengths_json(p.lk)}, {"pose", pose_json(p.qk)}, {"tilt", p.qk.phi}}},
+          {"yaw", yaw ? json(*yaw) : json(nullptr)},
+          {"peak_speed", an.peak_speed},
+          {"speed_limit", {{"unloaded", r_.spec.speed_unloaded}, {"full_load", r_.spec.speed_full_load},
+                           {"note", "the limit a rod may use falls linearly with its force, from unloaded at 0 N to full_load at force_max"}}},
+          {"peak_force", an.peak_force},
+          {"force_limit", r_.spec.force_max},
+          {"payload", payload},
+          {"certificate", describe(p.certificate)},
+          {"plan", plan_json(p)}};
+}
+
+// a preview kept for go (the last 16), and logged
+Answer Station::keep(Preview pv) {
+  if (log_) log_->plan(wall(), pv.id, pv.feasible, pv.j.dump());
+  Answer a{200, pv.j};
+  const std::string id = pv.id;
+  previews_[id] = std::move(pv);
+  preview_order_.push_back(id);
+  while (preview_order_.size() > 16) {
+    previews_.erase(preview_order_.front());
+    preview_order_.pop_front();
+  }
+  return a;
+}
+
 Answer Station::preview(const json& b) {
   const api::MoveRequest req = api::parse_move(b);
   PlanOptions o = req.options;
@@ -677,22 +746,8 @@ Answer Station::preview(const json& b) {
   if (move_ && !program_) return retarget_preview(req, b);
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + "): tripod stop it first, or hold it");
   if (jog_) throw Refused(409, "state", "a jog is running: let it go first");
-  // the target
-  Vec3 target = Vec3::Zero();
-  std::string kind = "move";
-  if (req.to) {
-    target = *req.to;
-  } else if (req.lengths) {
-    o.end_lengths = *req.lengths;
-    kind = "lengths";
-  } else {
-    const auto pts = load_points(a_.points);
-    auto it = pts.find(*req.point);
-    if (it == pts.end()) throw Refused(404, "point", "no taught point '" + *req.point + "' in " + a_.points + " (tripod points lists them)");
-    o.end_lengths = it->second.l;
-    if (!yaw && std::abs(it->second.turntable) > 1e-9) yaw = it->second.turntable;
-    kind = "point";
-  }
+  std::string kind;
+  const Vec3 target = resolve_target(req, o, kind, &yaw);
   // from the measured state
   const Start at = start();
   const Lengths l0 = at.l0;
@@ -710,45 +765,10 @@ Answer Station::preview(const json& b) {
   pv.program_at = program_at;
   pv.kind = kind;
   pv.feasible = p->T_found && p->analysis.feasible;
-  json reasons = json::array();
-  if (!p->T_found) reasons.push_back(p->least_T_note);
-  for (const auto& v : p->analysis.violations) reasons.push_back(describe(v));
   const auto q0 = forward_kinematics(*rx, l0);
-  const Analysis& an = p->analysis;
-  json speed_limit = json::array(), force = json::array();
-  pv.j = {{"api", kStationApi},
-          {"preview", pv.id},
-          {"kind", kind},
-          {"feasible", pv.feasible},
-          {"reasons", reasons},
-          {"law", law_name(p->law)},
-          {"T", p->T_found ? json(p->T) : json(nullptr)},
-          {"least_T", p->least_T ? json(*p->least_T) : json(nullptr)},
-          {"target", kind == "move" ? to_json(target) : to_json(p->qk.p_OM)},
-          {"target_reachable", p->target_reachable},
-          {"planned_to", to_json(p->qk.p_OM)},
-          {"nearest_taken", !p->target_reachable},
-          {"start", {{"lengths", lengths_json(l0)}, {"pose", q0 ? pose_json(*q0) : json(nullptr)}}},
-          {"end", {{"lengths", lengths_json(p->lk)}, {"pose", pose_json(p->qk)}, {"tilt", p->qk.phi}}},
-          {"yaw", yaw ? json(*yaw) : json(nullptr)},
-          {"peak_speed", an.peak_speed},
-          {"speed_limit", {{"unloaded", r_.spec.speed_unloaded}, {"full_load", r_.spec.speed_full_load},
-                           {"note", "the limit a rod may use falls linearly with its force, from unloaded at 0 N to full_load at force_max"}}},
-          {"peak_force", an.peak_force},
-          {"force_limit", r_.spec.force_max},
-          {"payload", o.payload},
-          {"certificate", describe(p->certificate)},
-          {"plan", plan_json(*p)}};
+  pv.j = preview_body(pv.id, kind, *p, target, {{"lengths", lengths_json(l0)}, {"pose", q0 ? pose_json(*q0) : json(nullptr)}}, yaw, o.payload);
   pv.plan = std::move(*p);
-  if (log_) log_->plan(wall(), pv.id, pv.feasible, pv.j.dump());
-  Answer a{200, pv.j};
-  previews_[pv.id] = std::move(pv);
-  preview_order_.push_back(a.body["preview"]);
-  while (preview_order_.size() > 16) {
-    previews_.erase(preview_order_.front());
-    preview_order_.pop_front();
-  }
-  return a;
+  return keep(std::move(pv));
 }
 
 Answer Station::go(const json& b, const std::string& client) {
@@ -883,23 +903,11 @@ Answer Station::retarget_preview(const api::MoveRequest& req, const json& b) {
   if (req.yaw) throw Refused(400, "value", "yaw: the turntable is not re-targeted with a running move; give none");
   if (!m.run || m.run->phase() != host::MoveRun::Phase::running)
     throw Refused(409, "state", "move " + std::to_string(m.number) + " is not running yet (or is ending): a re-target takes over a running move");
-  if (m.run && !m.stopped_by.empty()) throw Refused(409, "state", "move " + std::to_string(m.number) + " is stopping");
+  if (!m.stopped_by.empty()) throw Refused(409, "state", "move " + std::to_string(m.number) + " is stopping");
   if (d_->session().splice_state() == host::Session::Splice::pending) throw Refused(409, "state", "a re-target is being taken: ask again");
   PlanOptions o = req.options;
-  Vec3 target = Vec3::Zero();
-  std::string kind = "move";
-  if (req.to) {
-    target = *req.to;
-  } else if (req.lengths) {
-    o.end_lengths = *req.lengths;
-    kind = "lengths";
-  } else {
-    const auto pts = load_points(a_.points);
-    auto it = pts.find(*req.point);
-    if (it == pts.end()) throw Refused(404, "point", "no taught point '" + *req.point + "' in " + a_.points + " (tripod points lists them)");
-    o.end_lengths = it->second.l;
-    kind = "point";
-  }
+  std::string kind;
+  const Vec3 target = resolve_target(req, o, kind, nullptr);
   // the end configuration, from where the move will be taken over (its reachability, its end lengths)
   const double speed = d_->session().welcome().speed > 0 ? d_->session().welcome().speed : 1;
   const double lead = 0.15 + 0.1 * speed;
@@ -925,45 +933,13 @@ Answer Station::retarget_preview(const api::MoveRequest& req, const json& b) {
   pv.kind = kind;
   pv.feasible = p.T_found && p.analysis.feasible;
   pv.l0 = sp->from.l;
-  json reasons = json::array();
-  if (!p.T_found) reasons.push_back(p.least_T_note);
-  for (const auto& v : p.analysis.violations) reasons.push_back(describe(v));
-  const Analysis& an = p.analysis;
-  pv.j = {{"api", kStationApi},
-          {"preview", pv.id},
-          {"kind", kind},
-          {"retarget", m.number},
-          {"feasible", pv.feasible},
-          {"reasons", reasons},
-          {"law", law_name(p.law)},
-          {"T", p.T_found ? json(p.T) : json(nullptr)},
-          {"least_T", p.least_T ? json(*p.least_T) : json(nullptr)},
-          {"target", kind == "move" ? to_json(target) : to_json(p.qk.p_OM)},
-          {"target_reachable", p.target_reachable},
-          {"planned_to", to_json(p.qk.p_OM)},
-          {"nearest_taken", !p.target_reachable},
-          {"start", {{"lengths", lengths_json(sp->from.l)}, {"pose", pose_json(sp->from.q)}, {"at_s", sp->t},
-                     {"note", "the running move's state where the re-target would take it over now (it is planned again from a little later when run)"}}},
-          {"end", {{"lengths", lengths_json(p.lk)}, {"pose", pose_json(p.qk)}, {"tilt", p.qk.phi}}},
-          {"yaw", nullptr},
-          {"peak_speed", an.peak_speed},
-          {"speed_limit", {{"unloaded", r_.spec.speed_unloaded}, {"full_load", r_.spec.speed_full_load},
-                           {"note", "the limit a rod may use falls linearly with its force, from unloaded at 0 N to full_load at force_max"}}},
-          {"peak_force", an.peak_force},
-          {"force_limit", r_.spec.force_max},
-          {"payload", o.payload},
-          {"certificate", describe(p.certificate)},
-          {"plan", plan_json(p)}};
+  pv.j = preview_body(pv.id, kind, p, target,
+                      {{"lengths", lengths_json(sp->from.l)}, {"pose", pose_json(sp->from.q)}, {"at_s", sp->t},
+                       {"note", "the running move's state where the re-target would take it over now (it is planned again from a little later when run)"}},
+                      std::nullopt, o.payload);
+  pv.j["retarget"] = m.number;
   pv.plan = p;
-  if (log_) log_->plan(wall(), pv.id, pv.feasible, pv.j.dump());
-  Answer a{200, pv.j};
-  previews_[pv.id] = std::move(pv);
-  preview_order_.push_back(a.body["preview"]);
-  while (preview_order_.size() > 16) {
-    previews_.erase(preview_order_.front());
-    preview_order_.pop_front();
-  }
-  return a;
+  return keep(std::move(pv));
 }
 
 Answer Station::retarget_go(Preview& pv, const std::string& client) {

@@ -116,8 +116,6 @@ class Session {
   enum class Splice { none, pending, taken, refused };
   Splice splice_state() const { return splice_state_; }
   std::optional<dcu::Result> splice_refusal() const { return splice_refusal_; }
-  uint32_t splice_first() const { return splice_first_; }
-  uint8_t epoch() const { return epoch_; }
 
   //! Telemetry received, by sample number (first copies and recovered ones).
   const std::map<uint32_t, dcu::wire::TelemetryMsg>& telemetry() const { return telemetry_; }
