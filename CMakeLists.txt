@@ -108,13 +108,15 @@ if(TRIPOD_BUILD_REPORT)
                         "(or configure with -DTRIPOD_BUILD_REPORT=OFF to build without the report)")
   endif()
   set(TRIPOD_REPORT_DIR ${CMAKE_BINARY_DIR}/share/tripod/report)
-  file(GLOB TRIPOD_WEB_SOURCES CONFIGURE_DEPENDS ${TRIPOD_WEB}/src/*)
+  set(TRIPOD_CONSOLE_DIR ${CMAKE_BINARY_DIR}/share/tripod/console)
+  file(GLOB_RECURSE TRIPOD_WEB_SOURCES CONFIGURE_DEPENDS ${TRIPOD_WEB}/src/*)
   add_custom_command(
     OUTPUT ${TRIPOD_REPORT_DIR}/report.js ${TRIPOD_REPORT_DIR}/report.css ${TRIPOD_REPORT_DIR}/template.html
-    COMMAND ${NODE_EXECUTABLE} ${TRIPOD_WEB}/build.mjs ${TRIPOD_REPORT_DIR}
+           ${TRIPOD_CONSOLE_DIR}/console.js ${TRIPOD_CONSOLE_DIR}/console.css ${TRIPOD_CONSOLE_DIR}/index.html
+    COMMAND ${NODE_EXECUTABLE} ${TRIPOD_WEB}/build.mjs ${TRIPOD_REPORT_DIR} ${TRIPOD_CONSOLE_DIR}
     DEPENDS ${TRIPOD_WEB_SOURCES} ${TRIPOD_WEB}/build.mjs ${TRIPOD_WEB}/package-lock.json
     WORKING_DIRECTORY ${TRIPOD_WEB}
-    COMMENT "Bundling the report's page (three.js, Plotly.js)")
+    COMMENT "Bundling the report's page (three.js, Plotly.js) and the station's console (three.js, uPlot)")
   add_custom_target(report_assets ALL DEPENDS ${TRIPOD_REPORT_DIR}/report.js)
   add_dependencies(tripod report_assets)
 endif()

@@ -1,6 +1,8 @@
 // Bundles the report's script (src/report.js with three.js and Plotly.js) into one file that
-// `tripod report` inlines into every page, and copies the page's template and style beside it.
-// Usage: node build.mjs OUTDIR
+// `tripod report` inlines into every page, and copies the page's template and style beside it; and
+// bundles the console (src/console/main.js with three.js and uPlot, and its style) that `tripod station`
+// serves, with its page, into CONSOLEDIR.
+// Usage: node build.mjs OUTDIR [CONSOLEDIR]
 import { build } from 'esbuild';
 import { copyFileSync, mkdirSync } from 'node:fs';
 import { dirname, join } from 'node:path';
@@ -24,3 +26,18 @@ await build({
   outfile: join(out, 'report.js'),
 });
 for (const f of ['template.html', 'report.css']) copyFileSync(join(here, 'src', f), join(out, f));
+const consoleOut = process.argv[3];
+if (consoleOut) {
+  mkdirSync(consoleOut, { recursive: true });
+  await build({
+    entryPoints: [join(here, 'src/console/main.js')],
+    bundle: true,
+    minify: true,
+    format: 'iife',
+    target: 'es2020',
+    legalComments: 'eof',
+    logLevel: 'warning',
+    outfile: join(consoleOut, 'console.js'),  // (and its style, console.css, beside it)
+  });
+  copyFileSync(join(here, 'src/console/index.html'), join(consoleOut, 'index.html'));
+}

@@ -18,6 +18,11 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <functional>
+#include <mutex>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <thread>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -41,6 +46,7 @@
 #include "tripod/io/files.hpp"
 #include "tripod/dynamics.hpp"
 #include "tripod/planner.hpp"
+#include "tripod/workspace.hpp"
 
 namespace tripod::cli {
 
@@ -129,8 +135,15 @@ void write_private(const std::string& path, const std::string& text) {
 // --- a request's errors ----------------------------------------------------------------------------------
 
 struct Answer {
+  Answer() = default;
+  Answer(int c, json b) : code(c), body(std::move(b)) {}
   int code = 200;
   json body;
+  // instead of JSON: a file's bytes (the console's, a report) with its type, and a file name to save it as
+  std::string raw, type, attachment;
+  // work too long for the station's loop (a section of the service area, a report): run on a thread of
+  // its own, and its answer sent when it is done. It reads only what it captured, never the station.
+  std::function<Answer()> later;
 };
 
 Answer error(int code, const std::string& word, const std::string& msg, json extra = json::object()) {
@@ -296,7 +309,7 @@ struct ActiveMove {
 struct ActiveJog {
   int number = 0;
   int64_t log_id = 0;
-  std::string client, what;
+  std::string client, what, session;
   std::unique_ptr<Robot> rx;
   std::unique_ptr<host::JogRun> run;
   double t0 = 0;
@@ -323,6 +336,19 @@ struct ClientSeen {
   std::string address;
 };
 
+// the console that holds control: its session (X-Tripod-Session), name and address
+struct Control {
+  std::string session, client, address;
+  double since = 0;
+};
+
+// what the service area's requests compute on a thread of their own, kept once computed
+struct AreaCache {
+  std::mutex m;
+  std::map<std::string, json> sections;
+  std::string robot_text;  // GET robot's answer, empty until computed
+};
+
 class Station {
  public:
   Station(const Robot& r, const StationArgs& a, const host::Key& key, host::StationLog* log)
@@ -337,7 +363,12 @@ class Station {
   std::function<void()> on_relink;
   //! A request: method, path (with its query), body, the client's name and address.
   Answer handle(const std::string& method, const std::string& target, const std::string& body, const std::string& client,
-                const std::string& address);
+                const std::string& address, const std::string& session = {});
+  //! A console's last stream closed: the control it held is let go, and so is its jog.
+  void session_gone(const std::string& session);
+  void stream_opened(const std::string& session);
+  //! The tripod binary and the robot file a report's child process runs with.
+  std::string self_exe, config;
   //! A controlled end: a running move stopped at rest, the session released.
   void shut_down();
 
@@ -347,7 +378,12 @@ class Station {
   std::string url;
 
  private:
-  Answer status();
+  Answer status(const std::string& session = {});
+  json control_json(const std::string& session) const;
+  Answer control(const json& b, const std::string& session, const std::string& client, const std::string& address);
+  void check_control(const std::string& session, const std::string& what) const;
+  Answer area(const std::string& path, const std::string& target);
+  Answer report(int n);
   Answer preview(const json& b);
   Answer go(const json& b, const std::string& client);
   Vec3 resolve_target(const api::MoveRequest& req, PlanOptions& o, std::string& kind, std::optional<double>* yaw);
@@ -376,7 +412,7 @@ class Station {
   Answer program_info();
   void step_program();
   void end_program(const std::string& outcome, const std::string& why);
-  Answer jog(const json& b, const std::string& client);
+  Answer jog(const json& b, const std::string& client, const std::string& session = {});
   Answer jog_alive(const json& b, bool end);
   void finish_jog();
   void event(const std::string& kind, const json& detail);
@@ -426,6 +462,9 @@ class Station {
   int next_program_ = 0;
   std::map<int, json> moves_;
   std::map<std::string, ClientSeen> clients_;
+  std::optional<Control> control_;
+  std::map<std::string, int> streams_;  // a console's open streams, by session
+  std::shared_ptr<AreaCache> area_ = std::make_shared<AreaCache>();
   // link quality: fresh samples, resent ones, the first seen and the latest
   uint64_t fresh_ = 0, resent_ = 0;
   uint32_t first_seq_ = 0;
@@ -449,8 +488,18 @@ void Station::wire_session() {
       json j{{"type", "telemetry"}, {"seq", m.seq}, {"tick", m.tick}, {"status", m.status}, {"words", host::status_words(m.status)},
              {"program", m.program}, {"kappa", m.kappa}, {"measured", lengths_json(lm)},
              {"reference", {m.reference[0], m.reference[1], m.reference[2], m.reference[3]}},
-             {"turntable", m.turntable}, {"moves", m.moves}};
-      if (auto q = forward_kinematics(r_, lm)) j["pose"] = pose_json(*q);
+             {"turntable", m.turntable}, {"moves", m.moves}, {"sent", wall()}};
+      j["pose"] = j["forces"] = j["contour_error"] = nullptr;
+      if (auto q = forward_kinematics(r_, lm)) {
+        j["pose"] = pose_json(*q);
+        // the links' forces as the station estimates them: the static ones that hold the measured pose
+        // (no payload, no acceleration)
+        if (auto F = inverse_dynamics(r_, *q, Vec4::Zero(), 0)) j["forces"] = {(*F)[0], (*F)[1], (*F)[2], (*F)[3]};
+        if (move_ && m.program == move_->program) {
+          const double rate = d_->session().welcome().rate_hz ? d_->session().welcome().rate_hz : 1000;
+          j["contour_error"] = move_->meter->distance(q->p_OM, double(m.clock) / dcu::kClockUnit / rate);
+        }
+      }
       broadcast(j.dump());
     }
   };
@@ -691,6 +740,17 @@ Vec3 Station::resolve_target(const api::MoveRequest& req, PlanOptions& o, std::s
   return Vec3::Zero();
 }
 
+// the gripper's path of a trajectory, at 81 instants: for a console to draw
+json path_json(const Trajectory& tr) {
+  json out = json::array();
+  const double T = tr.duration();
+  for (int k = 0; k <= 80; ++k) {
+    const MotionState m = tr.at(T * k / 80.0);
+    if (m.ok) out.push_back({m.q.p_OM.x(), m.q.p_OM.y(), m.q.p_OM.z()});
+  }
+  return out;
+}
+
 // a preview's answer (docs/station.md, POST move): the plan's figures against the limits
 json Station::preview_body(const std::string& id, const std::string& kind, const Plan& p, const Vec3& target, json start,
                            std::optional<double> yaw, double payload) const {
@@ -720,6 +780,7 @@ json Station::preview_body(const std::string& id, const std::string& kind, const
           {"force_limit", r_.spec.force_max},
           {"payload", payload},
           {"certificate", describe(p.certificate)},
+          {"path", path_json(p.trajectory)},
           {"plan", plan_json(p)}};
 }
 
@@ -1155,7 +1216,7 @@ void Station::step_program() {
   }
 }
 
-Answer Station::jog(const json& b, const std::string& client) {
+Answer Station::jog(const json& b, const std::string& client, const std::string& session) {
   const api::JogRequest req = api::parse_jog(b);
   const double payload = req.payload;
   if (move_) throw Refused(409, "state", "a move is running (move " + std::to_string(move_->number) + ")");
@@ -1207,6 +1268,7 @@ Answer Station::jog(const json& b, const std::string& client) {
   jg->number = ++next_move_;
   jg->client = client;
   jg->what = what;
+  jg->session = session;
   jg->t0 = host::steady_now();
   jg->run->confirm();
   jg->log_id = jg->number;
@@ -1302,6 +1364,180 @@ Answer Station::teach(const json& b) {
                     {"turntable", p.turntable}, {"file", a_.points}}};
 }
 
+// --- control: one console commands, every console watches ------------------------------------------------
+//
+// A console (a browser's page) names itself with a session (X-Tripod-Session, and session= on its
+// stream). It commands only while it holds control, which it takes explicitly (POST control) while its
+// stream is open, and which it loses when another takes it or when its last stream closes. Hold and
+// E-stop work from everyone, always. A client with no session (the command line's) commands while no
+// console holds control.
+
+json Station::control_json(const std::string& session) const {
+  if (!control_) return nullptr;
+  return {{"client", control_->client}, {"address", control_->address}, {"since_s", wall() - control_->since},
+          {"yours", !session.empty() && session == control_->session}};
+}
+
+void Station::check_control(const std::string& session, const std::string& what) const {
+  if (control_ ? session == control_->session : session.empty()) return;  // EDGE(control)
+  if (control_)
+    throw Refused(409, "control", "'" + control_->client + "' (" + control_->address + ") holds control: take control to " + what);
+  throw Refused(409, "control", "this console does not hold control: take control to " + what);
+}
+
+Answer Station::control(const json& b, const std::string& session, const std::string& client, const std::string& address) {
+  only_fields(b, {"take", "release"});
+  const bool take = bool_field(b, "take"), release = bool_field(b, "release");
+  if (take == release) throw Refused(400, "value", "give take: true or release: true");
+  if (session.empty()) throw Refused(400, "value", "control is a console's: send its X-Tripod-Session");
+  if (take) {
+    auto it = streams_.find(session);
+    if (it == streams_.end() || it->second <= 0)
+      throw Refused(409, "control", "a console takes control while its stream is open (GET stream?session=...): control ends when it closes");
+    json from = nullptr;
+    if (control_ && control_->session != session) from = {{"client", control_->client}, {"address", control_->address}};
+    if (jog_ && jog_->session != session) {  // (the jog was another's: let go)
+      jog_->released = true;
+      jog_->run->release();
+    }
+    control_ = Control{session, client, address, wall()};
+    event("control", json{{"client", client}, {"address", address}, {"taken_from", from}});
+  } else {
+    if (!control_ || control_->session != session) throw Refused(409, "control", "this console does not hold control");
+    control_.reset();
+    event("control", json{{"client", nullptr}, {"released_by", client}});
+  }
+  return {200, json{{"api", kStationApi}, {"control", control_json(session)}}};
+}
+
+void Station::stream_opened(const std::string& session) {
+  if (!session.empty()) ++streams_[session];
+}
+
+void Station::session_gone(const std::string& session) {
+  if (session.empty()) return;
+  auto it = streams_.find(session);
+  if (it == streams_.end() || --it->second > 0) return;
+  streams_.erase(it);
+  if (jog_ && jog_->session == session) {  // a closed tab or a lost connection lets its jog go at once
+    jog_->released = true;
+    jog_->run->release();
+  }
+  if (control_ && control_->session == session) {
+    event("control", json{{"client", nullptr}, {"released_by", control_->client}, {"why", "its console's stream closed"}});
+    control_.reset();
+  }
+}
+
+// --- the service area and the reports: computed on a thread of their own ------------------------------------
+
+Answer Station::area(const std::string& path, const std::string& target) {
+  auto cache = area_;
+  const Robot& r = r_;
+  if (path == "robot") {
+    {
+      std::lock_guard<std::mutex> lk(cache->m);
+      if (!cache->robot_text.empty()) {
+        Answer done;
+        done.raw = cache->robot_text, done.type = "application/json";
+        return done;
+      }
+    }
+    Answer a;
+    a.later = [cache, &r] {
+      const VolumeResult vr = volume(r);
+      const Mesh mesh = boundary_mesh(r, std::nullopt, 40);
+      json v = json::array(), f = json::array();
+      // (to a tenth of a millimetre: a drawing's precision, and a third of the bytes)
+      auto tenth = [](double x) { return std::round(x * 1e4) / 1e4; };
+      for (const auto& q : mesh.vertices) v.push_back(tenth(q.x())), v.push_back(tenth(q.y())), v.push_back(tenth(q.z()));
+      for (const auto& t : mesh.triangles) f.push_back(t[0]), f.push_back(t[1]), f.push_back(t[2]);
+      const json j{{"api", kStationApi}, {"robot", robot_json(r, vr)}, {"mesh", {{"v", v}, {"f", f}}}};
+      Answer done;
+      done.raw = j.dump() + "\n", done.type = "application/json";  // (written here, not on the station's loop)
+      std::lock_guard<std::mutex> lk(cache->m);
+      cache->robot_text = done.raw;
+      return done;
+    };
+    return a;
+  }
+  // section?axis=z&value=0.2: the service area's section by that plane, over every tilt; values on a
+  // 1 cm grid
+  const std::string ax = api::query(target, "axis"), vs = api::query(target, "value");
+  if (ax != "x" && ax != "y" && ax != "z") throw Refused(400, "value", "axis: x, y or z");
+  char* end = nullptr;
+  const double v = vs.empty() ? NAN : std::strtod(vs.c_str(), &end);
+  if (vs.empty() || *end || !std::isfinite(v) || std::abs(v) > 10) throw Refused(400, "value", "value: the plane's coordinate [m], within 10");
+  const double snapped = std::round(v * 100) / 100;
+  const std::string key = ax + fmt(":%.2f", snapped);
+  {
+    std::lock_guard<std::mutex> lk(cache->m);
+    if (auto it = cache->sections.find(key); it != cache->sections.end()) return {200, it->second};
+  }
+  Answer a;
+  a.later = [cache, &r, key, axis = ax[0], snapped] {
+    const Section sec = section(r, std::nullopt, axis, snapped, 160);
+    json curves = json::array();
+    for (const auto& c : sec.curves) {
+      json x = json::array(), y = json::array(), z = json::array();
+      for (const auto& q : c) x.push_back(q.x()), y.push_back(q.y()), z.push_back(q.z());
+      curves.push_back({x, y, z});
+    }
+    json j{{"api", kStationApi}, {"axis", std::string(1, axis)}, {"value", snapped}, {"curves", curves}};
+    std::lock_guard<std::mutex> lk(cache->m);
+    cache->sections[key] = j;
+    return Answer{200, j};
+  };
+  return a;
+}
+
+// a finished move's visual report, made from the log by `tripod report --from-log` in a process of its own
+Answer Station::report(int n) {
+  auto it = moves_.find(n);
+  if (it == moves_.end()) throw Refused(404, "move", "no move " + std::to_string(n) + " (the last 64 are kept)");
+  if (!it->second.value("ended", false)) throw Refused(409, "state", "move " + std::to_string(n) + " has not ended");
+  if (it->second.value("kind", std::string()) == "jog") throw Refused(404, "move", "a jog has no report");
+  if (!log_) throw Refused(404, "move", "the station keeps no log");
+  log_->commit();
+  Answer a;
+  a.later = [exe = self_exe, config = config, log = log_->path(), n] {
+    char dir[] = "/tmp/tripod-report-XXXXXX";
+    if (!::mkdtemp(dir)) return error(500, "file", "report: no temporary folder");
+    const std::string out = std::string(dir) + "/report.html", err = std::string(dir) + "/err.txt";
+    std::string why;
+    for (int attempt = 0; attempt < 4; ++attempt) {  // (the log's writer commits four times a second)
+      if (attempt) std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      std::vector<std::string> args{exe, "--config", config, "report", "--from-log", log, "--move", std::to_string(n), "--out", out};
+      std::vector<char*> argv;
+      for (auto& x : args) argv.push_back(x.data());
+      argv.push_back(nullptr);
+      posix_spawn_file_actions_t fa;
+      posix_spawn_file_actions_init(&fa);
+      posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+      posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+      pid_t pid = 0;
+      const int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
+      posix_spawn_file_actions_destroy(&fa);
+      int status = 0;
+      if (rc == 0) ::waitpid(pid, &status, 0);
+      if (rc == 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+        std::ifstream in(out, std::ios::binary);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        std::filesystem::remove_all(dir);
+        Answer page;
+        page.raw = ss.str(), page.type = "text/html; charset=utf-8", page.attachment = "tripod-move-" + std::to_string(n) + ".html";
+        return page;
+      }
+      std::ifstream e(err);
+      std::getline(e, why);
+    }
+    std::filesystem::remove_all(dir);
+    return error(500, "file", "report: " + (why.empty() ? std::string("tripod report failed") : printable(why)));
+  };
+  return a;
+}
+
 Answer Station::points() {
   const auto pts = load_points(a_.points);
   json l = json::array();
@@ -1333,8 +1569,9 @@ Answer Station::move_info(int n) {
   return {200, j};
 }
 
-Answer Station::status() {
+Answer Station::status(const std::string& session) {
   json j{{"api", kStationApi}};
+  j["control"] = control_json(session);
   const bool ready = d_ && d_->ready();
   const host::Session* s = d_ && d_->has_session() ? &d_->session() : nullptr;
   const uint32_t st = status_word();
@@ -1408,7 +1645,7 @@ Answer Station::status() {
 }
 
 Answer Station::handle(const std::string& method, const std::string& target, const std::string& body, const std::string& client,
-                       const std::string& address) {
+                       const std::string& address, const std::string& session) {
   auto& c = clients_[client];
   c.last = wall(), ++c.requests, c.address = address;
   // (clients not seen for ten minutes are forgotten: every tripod command is a client of its own)
@@ -1423,10 +1660,13 @@ Answer Station::handle(const std::string& method, const std::string& target, con
       if (method != m) throw Refused(405, "method", std::string("use ") + m + " for " + p);
     };
     auto no_fields = [&] { only_fields(b, {}); };
-    if (p == "status") want("GET"), a = status();
+    // (a console commands only while it holds control; hold and estop are everyone's)
+    auto commands = [&](const char* what) { check_control(session, what); };
+    if (p == "status") want("GET"), a = status(session);
     else if (p == "version") want("GET"), a = {200, json{{"api", kStationApi}, {"tripod", TRIPOD_VERSION}}};
     else if (p == "move") {
       want("POST");
+      if (b.is_object() && b.contains("go") && b["go"] == true) commands("run a move");
       a = preview(b);
       if (b.value("go", false) && a.body.value("feasible", false)) {
         Answer g = go(json{{"preview", a.body["preview"]}}, client);
@@ -1434,19 +1674,30 @@ Answer Station::handle(const std::string& method, const std::string& target, con
         a.body["move"] = g.body["move"];
         if (g.body.contains("retarget")) a.body["taken"] = g.body;  // (planned again from a little later: its T and start)
       }
-    } else if (p == "go") want("POST"), a = go(b, client);
-    else if (p == "hold" || p == "resume" || p == "stop" || p == "estop" || p == "clear") want("POST"), no_fields(), a = verb(p, client);
-    else if (p == "teach") want("POST"), a = teach(b);
-    else if (p == "jog") want("POST"), a = jog(b, client);
-    else if (p == "program") a = method == "POST" ? program(b, client) : program_info();
+    } else if (p == "go") want("POST"), commands("run a move"), a = go(b, client);
+    else if (p == "hold" || p == "estop") want("POST"), no_fields(), a = verb(p, client);
+    else if (p == "resume" || p == "stop" || p == "clear") want("POST"), no_fields(), commands(p.c_str()), a = verb(p, client);
+    else if (p == "teach") want("POST"), commands("teach"), a = teach(b);
+    else if (p == "jog") want("POST"), commands("jog"), a = jog(b, client, session);
+    else if (p == "program") {
+      if (method == "POST") commands("run a program");
+      a = method == "POST" ? program(b, client) : program_info();
+    } else if (p == "control") want("POST"), a = control(b, session, client, address);
+    else if (p == "robot" || p == "section") want("GET"), a = area(p, target);
     else if (p == "jog/alive") want("POST"), a = jog_alive(b, false);
     else if (p == "jog/end") want("POST"), a = jog_alive(b, true);
     else if (p == "points") want("GET"), a = points();
     else if (p.rfind("moves/", 0) == 0) {
       want("GET");
       const std::string n = p.substr(6);
-      if (n.empty() || n.size() > 9 || n.find_first_not_of("0123456789") != std::string::npos) throw Refused(404, "move", "moves/N: N a move's number");
-      a = move_info(std::stoi(n));
+      if (n.size() > 7 && n.compare(n.size() - 7, 7, "/report") == 0) {
+        const std::string k = n.substr(0, n.size() - 7);
+        if (k.empty() || k.size() > 9 || k.find_first_not_of("0123456789") != std::string::npos) throw Refused(404, "move", "moves/N/report: N a move's number");
+        a = report(std::stoi(k));
+      } else {
+        if (n.empty() || n.size() > 9 || n.find_first_not_of("0123456789") != std::string::npos) throw Refused(404, "move", "moves/N: N a move's number");
+        a = move_info(std::stoi(n));
+      }
     } else throw Refused(404, "path", "no such path: " + printable(p));
   } catch (const Refused& e) {
     a = error(e.code, e.word, e.what(), e.extra);
@@ -1506,6 +1757,10 @@ class Server {
   int connections = 0;
   std::set<std::shared_ptr<WsConn>> ws;
   void send_all(const std::string& m);
+  net::io_context& ioc() { return ioc_; }
+  int jobs = 0;  // answers being computed on threads of their own (at most 2 at once)
+  //! The console's files (share/tripod/console), read once.
+  const std::string* console_file(const std::string& name, std::string& why);
 
  private:
   net::io_context& ioc_;
@@ -1513,7 +1768,29 @@ class Server {
   net::steady_timer retry_{ioc_};
   Station& st_;
   ServerConfig cfg_;
+  std::map<std::string, std::string> files_;
 };
+
+std::string console_dir() {
+  if (const char* e = std::getenv("TRIPOD_CONSOLE_ASSETS"); e && *e) return e;
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) return (exe.parent_path().parent_path() / "share" / "tripod" / "console").string();
+  return "share/tripod/console";
+}
+
+const std::string* Server::console_file(const std::string& name, std::string& why) {
+  if (auto it = files_.find(name); it != files_.end()) return &it->second;
+  const std::string path = console_dir() + "/" + name;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    why = "the console is not built (" + path + " is missing): scripts/build.sh";
+    return nullptr;
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return &(files_[name] = ss.str());
+}
 
 std::string header(const http::request<http::string_body>& req, http::field f) {
   auto it = req.find(f);
@@ -1531,6 +1808,8 @@ api::Head head_of(const http::request<http::string_body>& req, bool upgrade) {
   h.user_agent = header(req, http::field::user_agent);
   auto it = req.find("X-Tripod-Client");
   h.client = api::client_name(it == req.end() ? std::string() : std::string(it->value()), h.user_agent);
+  auto se = req.find("X-Tripod-Session");
+  h.session = upgrade ? api::query(h.target, "session") : se == req.end() ? std::string() : std::string(se->value());
   h.upgrade = upgrade;
   h.has_body = !req.body().empty();
   return h;
@@ -1545,19 +1824,40 @@ std::optional<Answer> gate(const Server& srv, const api::Head& h) {
 http::response<http::string_body> make_response(const Answer& a, unsigned version, bool keep) {
   http::response<http::string_body> res{static_cast<http::status>(a.code), version};
   res.set(http::field::server, "tripod-station");
-  res.set(http::field::content_type, "application/json");
+  res.set(http::field::content_type, a.type.empty() ? "application/json" : a.type);
   res.set(http::field::cache_control, "no-store");
   res.set("X-Content-Type-Options", "nosniff");
-  res.set("Content-Security-Policy", "default-src 'none'");
+  // (a report is a page of its own, with its script inline: saved, never shown from the station's origin)
+  res.set("Content-Security-Policy", a.attachment.empty() ? "default-src 'none'" : "default-src 'none'; sandbox");
+  if (!a.attachment.empty()) res.set(http::field::content_disposition, "attachment; filename=\"" + a.attachment + "\"");
   res.keep_alive(keep);
-  res.body() = a.body.dump() + "\n";
+  res.body() = a.type.empty() ? a.body.dump() + "\n" : a.raw;
+  res.prepare_payload();
+  return res;
+}
+
+// the console's own files: the page, its script and its style. Its policy lets in only scripts and
+// styles from the station itself and a connection back to it (no inline or remote script)
+http::response<http::string_body> console_response(const std::string& file, const std::string& type, const std::string& host,
+                                                   unsigned version, bool keep) {
+  http::response<http::string_body> res{http::status::ok, version};
+  res.set(http::field::server, "tripod-station");
+  res.set(http::field::content_type, type);
+  res.set(http::field::cache_control, "no-store");
+  res.set("X-Content-Type-Options", "nosniff");
+  res.set("X-Frame-Options", "DENY");
+  res.set("Referrer-Policy", "no-referrer");
+  res.set("Content-Security-Policy", "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; connect-src 'self' ws://" +
+                                         host + "; base-uri 'none'; form-action 'none'; frame-ancestors 'none'");
+  res.keep_alive(keep);
+  res.body() = file;
   res.prepare_payload();
   return res;
 }
 
 class WsConn : public std::enable_shared_from_this<WsConn> {
  public:
-  WsConn(tcp::socket&& s, Server& srv) : ws_(std::move(s)), srv_(srv) {}
+  WsConn(tcp::socket&& s, Server& srv, std::string session) : ws_(std::move(s)), srv_(srv), session_(std::move(session)) {}
   void start(http::request<http::string_body> req) {
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.read_message_max(4096);
@@ -1566,6 +1866,8 @@ class WsConn : public std::enable_shared_from_this<WsConn> {
       if (ec) return;
       self->srv_.ws.insert(self);
       ++self->srv_.station().watchers;
+      self->srv_.station().stream_opened(self->session_);
+      self->opened_ = true;
       self->send(json{{"type", "hello"}, {"api", kStationApi}}.dump());
       self->read();
     });
@@ -1585,6 +1887,7 @@ class WsConn : public std::enable_shared_from_this<WsConn> {
     if (closed_) return;
     closed_ = true;
     if (srv_.ws.erase(shared_from_this())) --srv_.station().watchers;
+    if (opened_) srv_.station().session_gone(session_);
     beast::error_code ec;
     beast::get_lowest_layer(ws_).close();
   }
@@ -1610,7 +1913,8 @@ class WsConn : public std::enable_shared_from_this<WsConn> {
   http::request<http::string_body> req_;
   beast::flat_buffer rbuf_;
   std::deque<std::string> q_;
-  bool writing_ = false, closed_ = false;
+  bool writing_ = false, closed_ = false, opened_ = false;
+  std::string session_;
 };
 
 void Server::send_all(const std::string& m) {
@@ -1653,26 +1957,80 @@ class HttpConn : public std::enable_shared_from_this<HttpConn> {
     }
     auto req = parser_->release();
     const bool upgrade = websocket::is_upgrade(req);
-    const api::Head h = head_of(req, upgrade);
+    api::Head h = head_of(req, upgrade);
+    const std::string target(req.target());
+    const std::string path = target.substr(0, target.find('?'));
+    if (!upgrade && (path == "/" || path == "/console" || path.rfind("/console/", 0) == 0)) return console(req, h, path);
     if (auto refused = gate(srv_, h)) {
       reply(*refused, req.version(), false);
       return;
     }
-    const std::string target(req.target());
+    try {
+      h.session = api::session_id(h.session);
+    } catch (const Refused& e) {
+      reply(Answer{e.code, api::error_body(e)}, req.version(), false);
+      return;
+    }
     if (upgrade) {
-      if (target.substr(0, target.find('?')) != "/api/v1/stream") {
+      if (path != "/api/v1/stream") {
         reply(error(404, "path", "the WebSocket is /api/v1/stream"), req.version(), false);
         return;
       }
       stream_.expires_never();
-      std::make_shared<WsConn>(stream_.release_socket(), srv_)->start(std::move(req));
+      std::make_shared<WsConn>(stream_.release_socket(), srv_, h.session)->start(std::move(req));
       return;
     }
-    const Answer a = srv_.station().handle(h.method, target, req.body(), h.client, address_);
+    Answer a = srv_.station().handle(h.method, target, req.body(), h.client, address_, h.session);
+    if (a.later) return later(std::move(a.later), req.version(), req.keep_alive());
     reply(a, req.version(), req.keep_alive());
+  }
+  // the console's files: the Host and Origin rules, no token (docs/station.md, "The console")
+  void console(const http::request<http::string_body>& req, const api::Head& h, const std::string& path) {
+    if (auto r = api::check(srv_.cfg().gate, h, false)) return reply(Answer{r->code, api::error_body(*r)}, req.version(), false);
+    if (h.method != "GET") return reply(error(405, "method", "the console's files: GET"), req.version(), false);
+    if (path == "/" || path == "/console") {
+      res_ = {http::status::found, req.version()};
+      res_.set(http::field::location, "/console/");
+      res_.set(http::field::cache_control, "no-store");
+      res_.keep_alive(req.keep_alive());
+      res_.prepare_payload();
+      return write(req.keep_alive());
+    }
+    static const std::map<std::string, std::pair<std::string, std::string>> files{
+        {"/console/", {"index.html", "text/html; charset=utf-8"}},
+        {"/console/index.html", {"index.html", "text/html; charset=utf-8"}},
+        {"/console/console.js", {"console.js", "text/javascript; charset=utf-8"}},
+        {"/console/console.css", {"console.css", "text/css; charset=utf-8"}}};
+    auto it = files.find(path);
+    if (it == files.end()) return reply(error(404, "path", "no such file of the console"), req.version(), false);
+    std::string why;
+    const std::string* f = srv_.console_file(it->second.first, why);
+    if (!f) return reply(error(500, "file", why), req.version(), false);
+    res_ = console_response(*f, it->second.second, h.host, req.version(), req.keep_alive());
+    write(req.keep_alive());
+  }
+  // an answer computed on a thread of its own, sent from the loop's thread when it is done
+  void later(std::function<Answer()> work, unsigned version, bool keep) {
+    if (srv_.jobs >= 2) return reply(error(503, "busy", "two answers are being computed: ask again in a moment"), version, false);
+    ++srv_.jobs;
+    std::thread([work = std::move(work), self = shared_from_this(), version, keep] {
+      Answer a;
+      try {
+        a = work();
+      } catch (const std::exception& e) {
+        a = error(500, "file", e.what());
+      }
+      net::post(self->srv_.ioc(), [self, a = std::move(a), version, keep] {
+        --self->srv_.jobs;
+        self->reply(a, version, keep);
+      });
+    }).detach();
   }
   void reply(const Answer& a, unsigned version, bool keep) {
     res_ = make_response(a, version, keep);
+    write(keep);
+  }
+  void write(bool keep) {
     http::async_write(stream_, res_, [self = shared_from_this(), keep](beast::error_code ec, size_t) {
       if (!ec && keep) return self->read();
       beast::error_code e2;
@@ -1797,6 +2155,11 @@ int run_station(const Globals& g, const StationArgs& a) {
   if (realtime)
     if (const std::string why = go_realtime(realtime); !why.empty()) return fail_line(1, "station: --realtime " + std::to_string(realtime) + ": " + why);
   Station st(r, a, *key, log.get());
+  {
+    std::error_code ec;
+    st.self_exe = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+    st.config = g.config;
+  }
   std::string err;
   if (int code = st.connect(err)) {
     log->event(wall(), "link", "refused: " + err);
@@ -1815,15 +2178,18 @@ int run_station(const Globals& g, const StationArgs& a) {
   const std::string url = "http://" + host + ":" + std::to_string(bound);
   st.url = url;
   ServerConfig& c = const_cast<ServerConfig&>(srv->cfg());
-  c.gate.origin = url;
   c.gate.hosts = {host + ":" + std::to_string(bound), "127.0.0.1:" + std::to_string(bound), "localhost:" + std::to_string(bound)};
+  for (const auto& h : c.gate.hosts) c.gate.origins.insert("http://" + h);
   const std::string token_file = a.token_file.empty() ? rt + "/station.token" : a.token_file;
   write_private(token_file, cfg.gate.token + "\n");
   write_private(rt + "/station.json", json{{"url", url}, {"pid", getpid()}, {"dcu", a.link.dcu}, {"token_file", token_file}, {"log", log_path}}.dump() + "\n");
   log->meta("url", url);
   srv->accept();
   if (!a.ready.empty()) write_private(a.ready, url + "\n");
-  if (!g.json) std::cout << "station: " << url << " (token in " << token_file << "), DCU " << a.link.dcu << ", log " << log_path << "\n" << std::flush;
+  if (!g.json)
+    std::cout << "station: " << url << " (token in " << token_file << "), DCU " << a.link.dcu << ", log " << log_path << "\n"
+              << "console: " << url << "/console/#token=" << cfg.gate.token << "\n"
+              << std::flush;
   // the loop waits on whatever comes first, a frame from the DCU or a client (at most a millisecond),
   // so that neither waits for the other
   net::posix::stream_descriptor dcu_fd(ioc);
@@ -1864,6 +2230,8 @@ int run_station(const Globals& g, const StationArgs& a) {
   unwatch();
   st.on_relink = nullptr;
   st.shut_down();
+  // the answers still being computed on their threads read the robot: they end first
+  for (const double until = host::steady_now() + 20; srv->jobs > 0 && host::steady_now() < until;) ioc.run_one_for(std::chrono::milliseconds(10));
   ::unlink((rt + "/station.json").c_str());
   ::unlink(token_file.c_str());
   const auto samples = log->samples();

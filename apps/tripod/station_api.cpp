@@ -60,10 +60,11 @@ size_t edit_distance(const std::string& a, const std::string& b) {
   return d[b.size()];
 }
 
-std::optional<Refused> check(const Gate& g, const Head& h) {
+std::optional<Refused> check(const Gate& g, const Head& h, bool need_token) {
   if (!g.hosts.count(h.host)) return Refused(421, "host", "the Host header names another server");  // EDGE(host)
-  if (!h.origin.empty() && h.origin != g.origin) return Refused(403, "origin", "requests from another origin are refused");  // EDGE(origin)
+  if (!h.origin.empty() && !g.origins.count(h.origin)) return Refused(403, "origin", "requests from another origin are refused");  // EDGE(origin)
   if (h.upgrade && h.origin.empty() && h.user_agent.find("Mozilla") != std::string::npos) return Refused(403, "origin", "a browser's WebSocket must carry its Origin");  // EDGE(ws-origin)
+  if (!need_token) return std::nullopt;
   std::string tok;
   if (h.authorization.rfind("Bearer ", 0) == 0) tok = h.authorization.substr(7);
   else if (h.upgrade) tok = query(h.target, "token");
@@ -71,6 +72,13 @@ std::optional<Refused> check(const Gate& g, const Head& h) {
   if (!same_token(tok, g.token)) return Refused(401, "token", "wrong token");  // EDGE(token)
   if (h.method == "POST" && h.has_body && h.content_type.rfind("application/json", 0) != 0) return Refused(415, "type", "a body must be application/json");  // EDGE(content-type)
   return std::nullopt;
+}
+
+std::string session_id(const std::string& s) {
+  if (s.size() > 64) throw Refused(400, "value", "X-Tripod-Session: at most 64 characters");
+  for (unsigned char c : s)
+    if (!(std::isalnum(c) || c == '-' || c == '_')) throw Refused(400, "value", "X-Tripod-Session: letters, digits, '-' and '_'");
+  return s;
 }
 
 std::string query(const std::string& target, const std::string& key) {

@@ -43,16 +43,22 @@ std::string printable(const std::string& in);
 //! The parts of a request the gate looks at.
 struct Head {
   std::string method, target, host, origin, authorization, content_type, user_agent, client;
+  std::string session;   //!< X-Tripod-Session (a console's), or the WebSocket's session= (checked by session_id)
   bool upgrade = false;  //!< a WebSocket's
   bool has_body = false;
 };
 //! What the gate lets in: the token, the station's own origin, the Host headers that name it.
 struct Gate {
-  std::string token, origin;
+  std::string token;
+  std::set<std::string> origins;  //!< http:// and each of the hosts
   std::set<std::string> hosts;
 };
 //! The refusal of a request that may not pass (a wrong Host, Origin or token, a body not JSON), if any.
-std::optional<Refused> check(const Gate& g, const Head& h);
+//! need_token false: the console's own files (the same bytes for everyone, nothing of the machine in
+//! them), which pass the Host and Origin rules only.
+std::optional<Refused> check(const Gate& g, const Head& h, bool need_token = true);
+//! A console's session: 1 to 64 letters, digits, '-' and '_' (empty: none); refused (400) otherwise.
+std::string session_id(const std::string& s);
 //! The query's value of key (no decoding: tokens are hex), empty when none.
 std::string query(const std::string& target, const std::string& key);
 //! The client's name: X-Tripod-Client, else the User-Agent, printable ASCII, at most 64 bytes.

@@ -110,7 +110,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (c < 0x20 || c >= 0x7f) broken("a client's name with a byte that is not printable ASCII");
   api::Gate g;
   g.token = "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff";
-  g.origin = "http://127.0.0.1:8765";
+  g.origins = {"http://127.0.0.1:8765"};
   g.hosts = {"127.0.0.1:8765", "localhost:8765"};
   try {
     if (auto r = api::check(g, h)) {

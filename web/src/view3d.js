@@ -4,8 +4,8 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { lawLine } from './style.js';
+import { addLights, addMachine, addServiceArea, FORCE_LEGEND, V } from './machine3d.js';
 
-const ROD = 0x9aa3ad, HINGE = 0x30343b, BASE = 0x6b7785, TABLE = 0xb9c0c8;
 
 // the sample at time t of a move, linearly between its samples
 export function sampleAt(law, t) {
@@ -35,30 +35,8 @@ function el(tag, attrs = {}, text) {
   return e;
 }
 
-// a cylinder of unit height along y, placed between two points
-function segment(radius, colour) {
-  const m = new THREE.Mesh(new THREE.CylinderGeometry(radius, radius, 1, 20), new THREE.MeshStandardMaterial({ color: colour, roughness: 0.55, metalness: 0.2 }));
-  return m;
-}
-const Y = new THREE.Vector3(0, 1, 0);
-function place(mesh, a, b) {
-  const d = new THREE.Vector3().subVectors(b, a);
-  const len = d.length();
-  mesh.position.copy(a).addScaledVector(d, 0.5);
-  mesh.scale.set(1, Math.max(len, 1e-6), 1);
-  if (len > 0) mesh.quaternion.setFromUnitVectors(Y, d.multiplyScalar(1 / len));
-}
-
-// force ratio 0..1 to a colour: grey-green at rest, through amber, to red at the limit
-function forceColour(ratio) {
-  const r = Math.min(1, Math.max(0, ratio));
-  const c0 = new THREE.Color(0x5b8c5a), c1 = new THREE.Color(0xe0a030), c2 = new THREE.Color(0xd62728);
-  return r < 0.5 ? c0.lerp(c1, r / 0.5) : c1.lerp(c2, (r - 0.5) / 0.5);
-}
-
 export function createView3d(box, D, moves) {
-  const g = D.robot.geometry, fmax = D.robot.actuator.force_max;
-  const lmin = D.robot.links.map((l) => l.min);
+  const fmax = D.robot.actuator.force_max;
   const canvasHolder = el('div', { class: 'canvas-holder' });
   canvasHolder.append(el('div', { class: 'view-title' }, 'The tripod in 3D: turntable, tilting base, links 1–4, gripper M, service area [m]'));
   box.append(canvasHolder);
@@ -74,7 +52,7 @@ export function createView3d(box, D, moves) {
   controls.append(el('label', {}, 'move '), lawSel, playBtn, slider, timeLabel, speedSel);
   box.append(controls);
   const legend = el('div', { class: 'legend3d' });
-  for (const [name, c] of [['link housing: force 0', '#5b8c5a'], ['half the limit', '#e0a030'], ['at the limit', '#d62728'], ['rod', '#9aa3ad'], ['service area', 'rgba(74,144,217,0.5)'], ['frame O: x', '#ff0000'], ['y', '#00ff00'], ['z', '#0000ff']]) {
+  for (const [name, c] of [...FORCE_LEGEND, ['service area', 'rgba(74,144,217,0.5)'], ['frame O: x', '#ff0000'], ['y', '#00ff00'], ['z', '#0000ff']]) {
     const s = el('span', { style: `--c: ${c}` }, name);
     legend.append(s);
   }
@@ -93,88 +71,12 @@ export function createView3d(box, D, moves) {
   const scene = new THREE.Scene();
   const camera = new THREE.PerspectiveCamera(38, 2, 0.01, 100);
   camera.up.set(0, 0, 1);
-  scene.add(new THREE.HemisphereLight(0xffffff, 0x8090a0, 1.6));
-  const sun = new THREE.DirectionalLight(0xffffff, 1.6);
-  sun.position.set(3, -2, 5);
-  scene.add(sun);
+  addLights(scene);
 
-  // the turntable carries everything: frame O is fixed to it
-  const R = Math.max(g.OB, g.OK) + 0.25, zt = -g.DK - 0.14;
-  const table = new THREE.Group();
-  scene.add(table);
-  const disk = new THREE.Mesh(new THREE.CylinderGeometry(R, R, 0.06, 64), new THREE.MeshStandardMaterial({ color: TABLE, roughness: 0.8 }));
-  disk.rotation.x = Math.PI / 2;
-  disk.position.z = zt - 0.03;
-  table.add(disk);
-  const grid = new THREE.GridHelper(6, 30, 0xc5ccd5, 0xdde2e8);
-  grid.rotation.x = Math.PI / 2;
-  grid.position.z = zt - 0.061;
-  scene.add(grid);
-  const V = (x, y, z) => new THREE.Vector3(x, y, z);
-  const B = V(g.OB, 0, 0), C = V(-g.OB, 0, 0), Dp = V(0, -g.OK, -g.DK);
-  // posts that hold the tilt axis, and the bracket of link 4's fixed hinge D
-  for (const x of [g.OB + 0.07, -g.OB - 0.07]) {
-    const post = segment(0.03, BASE);
-    place(post, V(x, 0, zt), V(x, 0, 0));
-    table.add(post);
-  }
-  const bracket = segment(0.025, BASE);
-  place(bracket, V(0, -g.OK, zt), Dp);
-  table.add(bracket);
-  const axle = segment(0.022, HINGE);
-  place(axle, V(-g.OB - 0.07, 0, 0), V(g.OB + 0.07, 0, 0));
-  table.add(axle);
-  // the tilting base: the lever O -> A and a plate along the axis, turned by phi about x
-  const base = new THREE.Group();
-  table.add(base);
-  const lever = new THREE.Mesh(new THREE.BoxGeometry(0.09, 0.05, g.OA), new THREE.MeshStandardMaterial({ color: BASE, roughness: 0.6 }));
-  lever.position.z = g.OA / 2;
-  base.add(lever);
-  const plate = new THREE.Mesh(new THREE.BoxGeometry(2 * g.OB + 0.1, 0.16, 0.035), new THREE.MeshStandardMaterial({ color: BASE, roughness: 0.6 }));
-  base.add(plate);
-  // hinges
-  const hingeMat = new THREE.MeshStandardMaterial({ color: HINGE, roughness: 0.4, metalness: 0.4 });
-  const ball = (r) => new THREE.Mesh(new THREE.SphereGeometry(r, 24, 16), hingeMat);
-  const hA = ball(0.04), hB = ball(0.04), hC = ball(0.04), hD = ball(0.04), hM = ball(0.035);
-  hB.position.copy(B), hC.position.copy(C), hD.position.copy(Dp);
-  table.add(hA, hB, hC, hD, hM);
-  // the links: a housing from the fixed end and the rod out of it
-  const links = [0, 1, 2, 3].map(() => {
-    const housing = segment(0.032, 0x5b8c5a), rod = segment(0.016, ROD);
-    table.add(housing, rod);
-    return { housing, rod };
-  });
-  // the gripper at M: a wrist and two fingers
-  const gripper = new THREE.Group();
-  const gm = new THREE.MeshStandardMaterial({ color: 0x222831, roughness: 0.5 });
-  const wrist = new THREE.Mesh(new THREE.BoxGeometry(0.1, 0.06, 0.05), gm);
-  wrist.position.z = -0.05;
-  gripper.add(wrist);
-  for (const x of [-0.035, 0.035]) {
-    const f = new THREE.Mesh(new THREE.BoxGeometry(0.015, 0.03, 0.1), gm);
-    f.position.set(x, 0, -0.12);
-    gripper.add(f);
-  }
-  table.add(gripper);
-
-  // the frame O: x red, y green, z blue
-  const axes = new THREE.AxesHelper(0.4);
-  axes.renderOrder = 3;
-  table.add(axes);
-
+  const mach = addMachine(scene, D.robot);
+  const { table, gripper, hA, ball, Dp, zt, pose } = mach;
   // the service area
-  let bounds = new THREE.Box3(V(-1, 0, -1), V(1, 1.5, 1.5));
-  if (D.mesh.f.length) {
-    const geo = new THREE.BufferGeometry();
-    geo.setAttribute('position', new THREE.Float32BufferAttribute(D.mesh.v, 3));
-    geo.setIndex(D.mesh.f);
-    geo.computeVertexNormals();
-    const area = new THREE.Mesh(geo, new THREE.MeshLambertMaterial({ color: 0x4a90d9, transparent: true, opacity: 0.13, depthWrite: false, side: THREE.DoubleSide }));
-    area.renderOrder = 2;
-    table.add(area);
-    geo.computeBoundingBox();
-    bounds = geo.boundingBox.clone();
-  }
+  const bounds = addServiceArea(table, D.mesh);
   bounds.expandByPoint(Dp).expandByPoint(V(0, 0, zt));
   const centre = bounds.getCenter(new THREE.Vector3());
   const size = bounds.getSize(new THREE.Vector3()).length();
@@ -214,26 +116,6 @@ export function createView3d(box, D, moves) {
     endMarks[0].position.set(m.p[0][0], m.p[1][0], m.p[2][0]);
     endMarks[1].position.set(m.p[0][e], m.p[1][e], m.p[2][e]);
     setTime(Math.min(st.t, T()));
-  }
-
-  function pose(s) {
-    const phi = s.phi, M = V(s.p[0], s.p[1], s.p[2]);
-    const A = V(0, -g.OA * Math.sin(phi), g.OA * Math.cos(phi));
-    base.rotation.x = phi;
-    table.rotation.z = s.yaw || 0;
-    hA.position.copy(A);
-    hM.position.copy(M);
-    gripper.position.copy(M);
-    const ends = [[A, M], [B, M], [C, M], [Dp, A]];
-    ends.forEach(([a, b], i) => {
-      const d = new THREE.Vector3().subVectors(b, a).normalize();
-      const h = 0.55 * lmin[i];
-      const hEnd = a.clone().addScaledVector(d, h);
-      place(links[i].housing, a, hEnd);
-      place(links[i].rod, a.clone().addScaledVector(d, 0.9 * h), b);
-      const F = s.F[i];
-      links[i].housing.material.color.copy(F === null ? new THREE.Color(0x999999) : forceColour(Math.abs(F) / fmax));
-    });
   }
 
   function describe(s) {
@@ -319,11 +201,7 @@ export function createView3d(box, D, moves) {
       law: moves.length ? moves[st.law].name : null, t: st.t, T: moves.length ? T() : 0, playing: st.playing, frames: st.frames,
       M: st.sample ? st.sample.p : null, phi: st.sample ? st.sample.phi : null, l: st.sample ? st.sample.l : null,
       A: [hA.position.x, hA.position.y, hA.position.z], gripper: [gripper.position.x, gripper.position.y, gripper.position.z],
-      yaw: table.rotation.z, gripperWorld: (() => {
-        table.updateMatrixWorld(true);
-        const w = gripper.getWorldPosition(new THREE.Vector3());
-        return [w.x, w.y, w.z];
-      })(),
+      yaw: table.rotation.z, gripperWorld: mach.gripperWorld(),
     }),
     canvas: renderer.domElement,
   };
