@@ -113,6 +113,7 @@ if(TRIPOD_BUILD_REPORT)
   add_custom_command(
     OUTPUT ${TRIPOD_REPORT_DIR}/report.js ${TRIPOD_REPORT_DIR}/report.css ${TRIPOD_REPORT_DIR}/template.html
            ${TRIPOD_CONSOLE_DIR}/console.js ${TRIPOD_CONSOLE_DIR}/console.css ${TRIPOD_CONSOLE_DIR}/index.html
+           ${TRIPOD_CONSOLE_DIR}/jog-worker.js
     COMMAND ${NODE_EXECUTABLE} ${TRIPOD_WEB}/build.mjs ${TRIPOD_REPORT_DIR} ${TRIPOD_CONSOLE_DIR}
     DEPENDS ${TRIPOD_WEB_SOURCES} ${TRIPOD_WEB}/build.mjs ${TRIPOD_WEB}/package-lock.json
     WORKING_DIRECTORY ${TRIPOD_WEB}

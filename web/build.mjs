@@ -39,5 +39,10 @@ if (consoleOut) {
     logLevel: 'warning',
     outfile: join(consoleOut, 'console.js'),  // (and its style, console.css, beside it)
   });
+  await build({
+    entryPoints: [join(here, 'src/console/jog_worker.js')],
+    bundle: true, minify: true, format: 'iife', target: 'es2020', logLevel: 'warning',
+    outfile: join(consoleOut, 'jog-worker.js'),
+  });
   copyFileSync(join(here, 'src/console/index.html'), join(consoleOut, 'index.html'));
 }

@@ -6,7 +6,11 @@
 #include <pwd.h>
 #include <signal.h>
 #include <sodium.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
+#include <pthread.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -585,6 +589,7 @@ void Station::pass(int wait_ms) {
   }
   // the longest this loop went without a pass (a host kept off its processor shows here)
   if (last_pass_ > 0) max_gap_ = std::max(max_gap_, now - last_pass_);
+  if (last_pass_ > 0 && now - last_pass_ > 0.05) event("station", json{{"stalled_s", now - last_pass_}});  // (the DCU's watchdog allows 0.1 s)
   last_pass_ = now;
   d_->pump(wait_ms);
   auto& s = d_->session();
@@ -1848,7 +1853,7 @@ http::response<http::string_body> console_response(const std::string& file, cons
   res.set("X-Frame-Options", "DENY");
   res.set("Referrer-Policy", "no-referrer");
   res.set("Content-Security-Policy", "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; connect-src 'self' ws://" +
-                                         host + "; base-uri 'none'; form-action 'none'; frame-ancestors 'none'");
+                                         host + "; worker-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'");
   res.keep_alive(keep);
   res.body() = file;
   res.prepare_payload();
@@ -2000,7 +2005,8 @@ class HttpConn : public std::enable_shared_from_this<HttpConn> {
         {"/console/", {"index.html", "text/html; charset=utf-8"}},
         {"/console/index.html", {"index.html", "text/html; charset=utf-8"}},
         {"/console/console.js", {"console.js", "text/javascript; charset=utf-8"}},
-        {"/console/console.css", {"console.css", "text/css; charset=utf-8"}}};
+        {"/console/console.css", {"console.css", "text/css; charset=utf-8"}},
+        {"/console/jog-worker.js", {"jog-worker.js", "text/javascript; charset=utf-8"}}};
     auto it = files.find(path);
     if (it == files.end()) return reply(error(404, "path", "no such file of the console"), req.version(), false);
     std::string why;
@@ -2014,6 +2020,12 @@ class HttpConn : public std::enable_shared_from_this<HttpConn> {
     if (srv_.jobs >= 2) return reply(error(503, "busy", "two answers are being computed: ask again in a moment"), version, false);
     ++srv_.jobs;
     std::thread([work = std::move(work), self = shared_from_this(), version, keep] {
+      // below the station's loop: never SCHED_FIFO (a station under --realtime would otherwise share its
+      // priority with this work, and two of them hold both processors), and nice 10; so are the
+      // processes it starts
+      sched_param none{};
+      pthread_setschedparam(pthread_self(), SCHED_OTHER, &none);
+      setpriority(PRIO_PROCESS, pid_t(syscall(SYS_gettid)), 10);
       Answer a;
       try {
         a = work();
@@ -2057,6 +2069,9 @@ void Server::accept() {
         s.write_some(net::buffer(m), e2);
         s.close(e2);
       } else {
+        // (no Nagle: a telemetry message of a few hundred bytes goes at once, not 40 ms later with the next ACK)
+        beast::error_code e2;
+        s.set_option(tcp::no_delay(true), e2);
         std::make_shared<HttpConn>(std::move(s), *this)->read();
       }
     }

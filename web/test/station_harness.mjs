@@ -17,7 +17,14 @@ export async function waitFor(what, fn, timeoutMs = 20000, everyMs = 50) {
   }
 }
 
-export async function startStation(tripod, dir, { speed = 1, simArgs = [] } = {}) {
+// realtime: the station under SCHED_FIFO (tripod station --realtime), as beside a robot: with both
+// processors busy a station of ordinary priority misses 100 ms at times (measured: 0.10 to 0.18 s with
+// six busy processes), which trips the DCU's watchdog.
+// watchdog: the DCU's, in its time. The browser test gives it 0.5 s: on this project's 2-core VM, while
+// Chromium draws the console with its software renderer, the whole machine stands still for about
+// 100 ms now and then (a probe under SCHED_FIFO 50 saw the same 100 ms gaps as the station's loop), and
+// the real 0.1 s would trip. The watchdog itself is tested in station_test and control_test.
+export async function startStation(tripod, dir, { speed = 1, simArgs = [], realtime = process.getuid && process.getuid() === 0 ? 20 : 0, watchdog = 0.5 } = {}) {
   rmSync(dir, { recursive: true, force: true });
   mkdirSync(join(dir, 'run'), { recursive: true });
   const env = { ...process.env, XDG_RUNTIME_DIR: join(dir, 'run') };
@@ -27,14 +34,16 @@ export async function startStation(tripod, dir, { speed = 1, simArgs = [] } = {}
   const procs = [];
   const simReady = join(dir, 'sim.ready');
   const sim = spawn(tripod, ['dcu-sim', '--key', key, '--listen', 'udp://127.0.0.1:0', '--speed', String(speed), '--ready', simReady,
-    '--exit-after', '3000', ...simArgs], { env, stdio: ['ignore', 'ignore', 'pipe'] });
+    '--exit-after', '1800', ...(watchdog ? ['--watchdog', String(watchdog)] : []), ...simArgs], { env, stdio: ['ignore', 'ignore', 'pipe'] });
   procs.push(sim);
+  // (whatever becomes of this script, its processes end with it)
+  process.on('exit', () => { for (const p of procs) if (p.exitCode === null) p.kill('SIGKILL'); });
   let simErr = '';
   sim.stderr.on('data', (d) => (simErr += d));
   const dcu = (await waitFor('dcu-sim', () => existsSync(simReady) && readFileSync(simReady, 'utf8').trim())).trim();
   const stReady = join(dir, 'station.ready');
   const st = spawn(tripod, ['station', '--dcu', dcu, '--key', key, '--listen', 'http://127.0.0.1:0', '--log', dir, '--points', join(dir, 'points.yaml'),
-    '--ready', stReady, '--exit-after', '3000'], { env, stdio: ['ignore', 'pipe', 'pipe'] });
+    '--ready', stReady, '--exit-after', '1800', ...(realtime ? ['--realtime', String(realtime)] : [])], { env, stdio: ['ignore', 'pipe', 'pipe'] });
   procs.push(st);
   let out = '', err = '';
   st.stdout.on('data', (d) => (out += d));

@@ -11,7 +11,10 @@ export function createLive3d(holder, robot) {
   // (no antialiasing, one pixel a pixel, Lambert's shading, a one-sided service area: 30 frames/s and more
   // on a software renderer, measured)
   const renderer = new THREE.WebGLRenderer({ antialias: false });
-  renderer.setPixelRatio(1);
+  // the resolution falls (to half at most) while the view draws fewer than 40 frames/s: on a slow
+  // renderer a sample's time to the screen is mostly the frame's
+  let resolution = Math.min(1, window.devicePixelRatio || 1);
+  renderer.setPixelRatio(resolution);
   renderer.setClearColor(0xf3f5f8);
   holder.append(renderer.domElement);
   const fpsLabel = document.createElement('div');
@@ -137,7 +140,19 @@ export function createLive3d(holder, robot) {
     if (now - lastLabel > 1000) {
       lastLabel = now;
       const r = rate();
-      fpsLabel.textContent = `${r.fps.toFixed(0)} frames/s · sample to frame ${r.p50.toFixed(1)} ms (p50)`;
+      // (decided in the first seconds, before anyone works with the page: a change of resolution
+      // costs the page a few hundred milliseconds on a software renderer)
+      if (!st.settled && st.samples > 60 && st.frames > 40) {
+        if (r.fps < 40 && resolution > 0.5) {
+          resolution = Math.max(0.5, resolution * 0.75);
+          renderer.setPixelRatio(resolution);
+          resize();
+          st.checks = (st.checks || 0) + 1;
+          if (st.checks >= 2) st.settled = true;
+        } else st.settled = true;
+      }
+      fpsLabel.textContent = `${r.fps.toFixed(0)} frames/s · a sample ${r.station.p50.toFixed(0)} ms from the station to the screen (p50)` +
+        (resolution < 1 ? ` · drawn at ${Math.round(resolution * 100)} % resolution` : '');
       performance.clearMarks('tripod-sample');
       performance.clearMeasures('tripod-sample-to-frame');
     }
@@ -152,13 +167,13 @@ export function createLive3d(holder, robot) {
   }
   function rate() {
     const now = performance.now(), f = st.frameTimes.filter((t) => now - t <= 1000);
-    return { fps: f.length, ...quantiles(st.latencies), station: quantiles(st.fromStation) };
+    return { fps: f.length, ...quantiles(st.latencies), station: quantiles(st.fromStation), resolution };
   }
   return {
     setArea, setPlanned, setTarget, clearTrail, push, rate, canvas: renderer.domElement,
     gripper: () => mach.gripperWorld(),
     gripperOnTable: () => [mach.gripper.position.x, mach.gripper.position.y, mach.gripper.position.z],
-    stats: () => ({ frames: st.frames, samples: st.samples, ...rate() }),
+    stats: () => ({ frames: st.frames, samples: st.samples, settled: !!st.settled, ...rate() }),
     resetStats: () => { st.latencies = []; st.fromStation = []; st.frameTimes = []; st.frames = 0; st.samples = 0; },
   };
 }

@@ -5,7 +5,7 @@
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
 import './console.css';
-import { call, forgetToken, openStream, setToken, takeToken } from './api.js';
+import { call, forgetToken, openStream, session, setToken, takeToken } from './api.js';
 import { createLive3d } from './live3d.js';
 import { createSection } from './sections.js';
 import { FORCE_LEGEND } from '../machine3d.js';
@@ -49,7 +49,9 @@ function wireCommands() {
   $('stop').addEventListener('click', () => command('stop'));
   $('clear').addEventListener('click', () => command('clear'));
   $('estop').addEventListener('click', () => {
-    C.estopClick = { t: performance.now(), tick: C.latest ? C.latest.tick : null };
+    // the DCU's tick at the click: the latest sample's, carried on by the time since the station had it
+    const L = C.latest, wall = (performance.timeOrigin + performance.now()) / 1000, speed = (C.status && C.status.link && C.status.link.speed) || 1;
+    C.estopClick = { t: performance.now(), tick: L && L.sent ? L.tick + Math.max(0, wall - L.sent) * 1000 * speed : null };
     command('estop');
   });
   $('go').addEventListener('click', async () => {
@@ -101,6 +103,9 @@ function hint() {
     : `${at}: outside the service area. Preview offers the nearest point.`;
 }
 async function preview(body) {
+  // (while a preview is planned, none is there to run)
+  C.preview = null;
+  updateGo();
   $('unreachable').hidden = true;
   C.section.setNearest(null);
   const r = await call('POST', 'move', body);
@@ -171,13 +176,20 @@ function previewCurrent() {
 }
 function updateGo() { $('go').disabled = !previewCurrent(); }
 
+// a move's fields from the panel: the law, T (auto or seconds), the payload
+function moveBody(to) {
+  const b = { to, law: $('law').value, payload: Number($('payload').value) || 0 };
+  const T = $('duration').value.trim();
+  if (T && T !== 'auto' && b.law !== 'fastest') b.T = Number(T);
+  return b;
+}
 function wireTarget() {
-  $('preview').addEventListener('click', () => preview({ to: targetXYZ(), law: $('law').value, payload: Number($('payload').value) || 0 }));
+  $('preview').addEventListener('click', () => preview(moveBody(targetXYZ())));
   $('use-nearest').addEventListener('click', () => {
     const n = C.unreachable && C.unreachable.nearest;
     if (!n) return;
     setTargetXYZ(n);
-    preview({ to: n, law: $('law').value, payload: Number($('payload').value) || 0 });
+    preview(moveBody(n));
   });
   for (const id of ['tx', 'ty', 'tz']) {
     $(id).addEventListener('change', () => {
@@ -237,34 +249,41 @@ function jogBody(spec, sign) {
   if (spec.tilt) return { tilt: true, speed: sign * f * 0.2 };
   return { turntable: true, speed: sign * f * 0.05 };
 }
-async function startJog(button, spec, sign) {
+// the confirmations come from a worker (jog_worker.js): the page tells it the button is still held
+// every 50 ms, and when it is let go
+let jogWorker = null;
+function startJog(button, spec, sign) {
   if (C.jog) endJog();
-  const j = { button, id: null, ended: false, timer: 0 };
+  if (!jogWorker) {
+    jogWorker = new Worker('jog-worker.js');
+    jogWorker.onmessage = (e) => {
+      const m = e.data, j = C.jog;
+      if (m.type === 'refused') {
+        if (j) say(`jog ${j.button.textContent}`, m.answer);
+        if (j) j.button.classList.remove('active');
+        C.jog = null;
+      } else if (m.type === 'started' && j) {
+        j.id = m.jog;
+      } else if (m.type === 'ended' && j) {
+        j.button.classList.remove('active');
+        clearInterval(j.ping);
+        C.jog = null;
+      }
+    };
+  }
+  const j = { button, id: null, ping: 0 };
   C.jog = j;
   button.classList.add('active');
-  const r = await call('POST', 'jog', jogBody(spec, sign));
-  if (r.status !== 200) {
-    say(`jog ${button.textContent}`, r);
-    button.classList.remove('active');
-    if (C.jog === j) C.jog = null;
-    return;
-  }
-  j.id = r.body.jog;
-  if (j.ended) return void call('POST', 'jog/end', { jog: j.id }, { keepalive: true });
-  // the dead man's handle: confirmed every 30 ms while held (the station wants one each 100 ms)
-  j.timer = setInterval(async () => {
-    const a = await call('POST', 'jog/alive', { jog: j.id });
-    if (a.status !== 200 && C.jog === j) endJog();
-  }, 30);
+  jogWorker.postMessage({ type: 'start', body: jogBody(spec, sign), token: sessionStorage.getItem('tripod.token'), session: session() });
+  j.ping = setInterval(() => jogWorker.postMessage({ type: 'held' }), 50);
 }
 function endJog() {
   const j = C.jog;
   if (!j) return;
   C.jog = null;
-  j.ended = true;
-  clearInterval(j.timer);
+  clearInterval(j.ping);
   j.button.classList.remove('active');
-  if (j.id !== null) call('POST', 'jog/end', { jog: j.id }, { keepalive: true });
+  if (jogWorker) jogWorker.postMessage({ type: 'end' });
 }
 function wireJog() {
   const pad = $('jog-pad');
@@ -501,6 +520,13 @@ async function start() {
   openStream((m, at) => {
     if (m.type === 'telemetry') {
       C.latest = m;
+      // the E-stop's reach: the DCU's first sample in its E-stop after the click, in the DCU's time
+      const e = C.estopClick;
+      if (e && e.seen === undefined && (m.status & 0x80) && e.tick !== null) {
+        e.seen = m.tick;
+        e.dcu_s = (m.tick - e.tick) / 1000;
+        e.note = `the DCU reported its E-stop ${(e.dcu_s * 1e3).toFixed(0)} ms of its time after the click`;
+      }
       C.live.push(m, at);
       if (m.pose) C.section.setGripper([m.pose.x, m.pose.y, m.pose.z]);
       const t = m.tick / 1000;
