@@ -106,6 +106,13 @@ if(TRIPOD_BUILD_REPORT)
                    --work ${CMAKE_BINARY_DIR}/report_test
            WORKING_DIRECTORY ${TRIPOD_WEB})
   set_tests_properties(report_browser PROPERTIES TIMEOUT 900)
+  # the operator's console in Chromium against tripod station on tripod dcu-sim: targets clicked, previews,
+  # Go, Hold and Resume, E-stop, a watcher and control, jogs held and the tab closed, touch, taught points
+  add_test(NAME console_browser
+           COMMAND ${NODE_EXECUTABLE} ${TRIPOD_WEB}/test/console_test.mjs --tripod $<TARGET_FILE:tripod>
+                   --work ${CMAKE_BINARY_DIR}/console_test
+           WORKING_DIRECTORY ${TRIPOD_WEB})
+  set_tests_properties(console_browser PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 endif()
 
 # the firmware's register set-up against a fake STM32F407, field by field from RM0090 (no ARM compiler needed)

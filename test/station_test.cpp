@@ -1112,3 +1112,80 @@ TEST(Station, Soak) {
   RecordProperty("cpu_percent", std::to_string(100 * cpu / wall));
   RecordProperty("log_mib_per_dcu_hour", std::to_string(double(log_bytes) / 1048576 / dcu_hours));
 }
+
+// Control (docs/station.md): a console commands only while it holds control, which it takes while its
+// stream is open and loses when that closes; the command line's clients command while none holds it;
+// Hold and E-stop are everyone's. And the console's own files: no token, but the Host and Origin rules.
+TEST(Station, TheEdgeGivesControlToOneConsoleAtATime) {
+  namespace net = boost::asio;
+  namespace beast = boost::beast;
+  namespace websocket = beast::websocket;
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed " + kSpeed);
+  StationProc st(d, sim.url, k);
+  const uint16_t p = st.port;
+  auto as = [&](const std::string& session, const std::string& method, const std::string& path, const std::string& body = "") {
+    return http_raw(p, request(method, "/api/v1/" + path, p, st.token, body, session.empty() ? "" : "X-Tripod-Session: " + session + "\r\n"));
+  };
+  const std::string go = "{\"to\":[0.1,1.4,0.2],\"go\":true}";
+  // a console without control: its commands refused, its preview and its hold not
+  EXPECT_EQ(as("c1", "POST", "move", go).code, 409);
+  EXPECT_EQ(as("c1", "POST", "move", go).j()["code"], "control");
+  EXPECT_EQ(as("c1", "POST", "move", "{\"to\":[0.1,1.4,0.2]}").code, 200);
+  EXPECT_EQ(as("c1", "POST", "hold").code, 200);
+  EXPECT_EQ(as("c1", "POST", "control", "{\"take\":true}").code, 409) << "control taken with no stream open";
+  EXPECT_EQ(as("bad session!", "GET", "status").code, 400);
+  // its stream open: it takes control
+  net::io_context ioc;
+  auto ws = std::make_unique<websocket::stream<net::ip::tcp::socket>>(ioc);
+  ws->next_layer().connect(net::ip::tcp::endpoint(net::ip::make_address("127.0.0.1"), p));
+  ws->handshake("127.0.0.1:" + std::to_string(p), "/api/v1/stream?token=" + st.token + "&session=c1");
+  Http h = as("c1", "POST", "control", "{\"take\":true}");
+  ASSERT_EQ(h.code, 200) << h.body;
+  EXPECT_TRUE(h.j()["control"]["yours"].get<bool>());
+  EXPECT_FALSE(as("", "GET", "status").j()["control"]["yours"].get<bool>());
+  // the command line's client and another console: refused their commands, not their hold or E-stop
+  EXPECT_EQ(as("", "POST", "move", go).code, 409);
+  EXPECT_EQ(as("", "POST", "stop").code, 409);
+  EXPECT_EQ(as("c2", "POST", "resume").code, 409);
+  EXPECT_EQ(as("c2", "POST", "teach", "{\"name\":\"x\"}").code, 409);
+  EXPECT_EQ(as("c2", "POST", "jog", "{\"rod\":1,\"speed\":0.2}").code, 409);
+  EXPECT_EQ(as("c2", "POST", "program", "{\"steps\":[{\"to\":[0.1,1.4,0.2]}]}").code, 409);
+  EXPECT_EQ(as("", "POST", "hold").code, 200);
+  EXPECT_EQ(as("c2", "POST", "estop").code, 200);
+  EXPECT_EQ(as("c2", "POST", "clear").code, 409);
+  // the holder commands
+  EXPECT_EQ(as("c1", "POST", "clear").code, 200);
+  h = as("c1", "POST", "move", go);
+  ASSERT_EQ(h.code, 200) << h.body;
+  EXPECT_TRUE(h.j()["started"].get<bool>());
+  status_until(st, [](const json& j) { return j["move"].is_null() && j["last_move"].is_object(); }, 30);
+  // its stream closed: control is let go, and the command line's client commands again
+  beast::error_code e;
+  ws->close(websocket::close_code::normal, e);
+  ws.reset();
+  status_until(st, [](const json& j) { return j["control"].is_null(); }, 5);
+  EXPECT_EQ(as("", "POST", "stop").code, 200);
+  // the console's files: no token needed, the page's policy set, Host and Origin checked
+  h = http_raw(p, request("GET", "/console/", p, ""));
+  EXPECT_EQ(h.code, 200);
+  EXPECT_NE(h.head.find("script-src 'self'"), std::string::npos) << h.head;
+  EXPECT_EQ(h.head.find("unsafe-inline"), std::string::npos) << h.head;
+  EXPECT_NE(h.body.find("<script src=\"console.js\""), std::string::npos);
+  EXPECT_EQ(http_raw(p, request("GET", "/console/", p, "", "", "Origin: http://evil.example\r\n")).code, 403);
+  std::string other = request("GET", "/console/", p, "");
+  other.replace(other.find("Host: 127.0.0.1"), 15, "Host: evil.example");
+  EXPECT_EQ(http_raw(p, other).code, 421);
+  EXPECT_EQ(http_raw(p, request("GET", "/console/secret.txt", p, "")).code, 404);
+  EXPECT_EQ(http_raw(p, request("POST", "/console/", p, "")).code, 405);
+  EXPECT_EQ(http_raw(p, request("GET", "/api/v1/robot", p, "")).code, 401);
+  // the service area for the page: its section by a plane, computed aside
+  EXPECT_EQ(st.get("section?axis=q&value=0.2").code, 400);
+  h = st.get("section?axis=z&value=0.2");
+  ASSERT_EQ(h.code, 200) << h.body;
+  EXPECT_GT(h.j()["curves"].size(), 0u);
+  EXPECT_EQ(st.stop(), 0);
+  sim.stop();
+}

@@ -1384,10 +1384,9 @@ json Station::control_json(const std::string& session) const {
 }
 
 void Station::check_control(const std::string& session, const std::string& what) const {
-  if (control_ ? session == control_->session : session.empty()) return;  // EDGE(control)
-  if (control_)
-    throw Refused(409, "control", "'" + control_->client + "' (" + control_->address + ") holds control: take control to " + what);
-  throw Refused(409, "control", "this console does not hold control: take control to " + what);
+  std::optional<std::pair<std::string, std::string>> holder;
+  if (control_) holder = {control_->session, "'" + control_->client + "' (" + control_->address + ")"};
+  if (auto r = api::check_control(holder, session, what)) throw *r;
 }
 
 Answer Station::control(const json& b, const std::string& session, const std::string& client, const std::string& address) {

@@ -74,6 +74,13 @@ std::optional<Refused> check(const Gate& g, const Head& h, bool need_token) {
   return std::nullopt;
 }
 
+std::optional<Refused> check_control(const std::optional<std::pair<std::string, std::string>>& holder, const std::string& session,
+                                     const std::string& what) {
+  if (holder ? session == holder->first : session.empty()) return std::nullopt;  // EDGE(control)
+  if (holder) return Refused(409, "control", holder->second + " holds control: take control to " + what);
+  return Refused(409, "control", "this console does not hold control: take control to " + what);
+}
+
 std::string session_id(const std::string& s) {
   if (s.size() > 64) throw Refused(400, "value", "X-Tripod-Session: at most 64 characters");
   for (unsigned char c : s)

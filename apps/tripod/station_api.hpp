@@ -57,6 +57,11 @@ struct Gate {
 //! need_token false: the console's own files (the same bytes for everyone, nothing of the machine in
 //! them), which pass the Host and Origin rules only.
 std::optional<Refused> check(const Gate& g, const Head& h, bool need_token = true);
+//! Who may command (docs/station.md, "Control"): the console that holds control (its session), or,
+//! while none holds it, a client with no session (the command line's). holder: the holding console's
+//! session and its name and address for the refusal, or none. The refusal (409 control), if any.
+std::optional<Refused> check_control(const std::optional<std::pair<std::string, std::string>>& holder, const std::string& session,
+                                     const std::string& what);
 //! A console's session: 1 to 64 letters, digits, '-' and '_' (empty: none); refused (400) otherwise.
 std::string session_id(const std::string& s);
 //! The query's value of key (no decoding: tokens are hex), empty when none.
