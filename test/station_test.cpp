@@ -1161,7 +1161,17 @@ TEST(Station, TheEdgeGivesControlToOneConsoleAtATime) {
   h = as("c1", "POST", "move", go);
   ASSERT_EQ(h.code, 200) << h.body;
   EXPECT_TRUE(h.j()["started"].get<bool>());
-  status_until(st, [](const json& j) { return j["move"].is_null() && j["last_move"].is_object(); }, 30);
+  // a hold at once, before the DCU has started the program it is streamed: held as it starts
+  h = as("", "POST", "hold");
+  EXPECT_EQ(h.code, 200) << h.body;
+  EXPECT_EQ(h.j().value("note", std::string()), "the move is held as it starts") << h.body;
+  json held = status_until(st, [](const json& j) { return j["state"]["word"] == "held"; }, 10);
+  const double p0 = held["move"].value("progress", 1.0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  EXPECT_NEAR(st.get("status").j()["move"].value("progress", 1.0), p0, 0.02) << "a held move went on";
+  EXPECT_EQ(as("c1", "POST", "resume").code, 200);
+  json done = status_until(st, [](const json& j) { return j["move"].is_null() && j["last_move"].is_object(); }, 30);
+  EXPECT_EQ(done["last_move"]["outcome"], "completed") << done.dump();
   // its stream closed: control is let go, and the command line's client commands again
   beast::error_code e;
   ws->close(websocket::close_code::normal, e);

@@ -289,6 +289,7 @@ struct ActiveMove {
   std::unique_ptr<host::PathMeter> meter;
   double t0 = 0;
   std::string stopped_by;
+  bool hold_pending = false;  // a hold asked before the DCU ran it: held as it starts
   // its pieces: the planned move, then each re-target's blend from program time t0 (knot k0 on), n knots
   struct Piece {
     double t0 = 0;
@@ -593,6 +594,10 @@ void Station::pass(int wait_ms) {
   last_pass_ = now;
   d_->pump(wait_ms);
   auto& s = d_->session();
+  if (move_ && move_->hold_pending && s.latest() && s.latest()->program == move_->program && (s.latest()->status & dcu::kRunning)) {
+    move_->hold_pending = false;
+    s.command(dcu::Op::hold);
+  }
   if (move_) {
     const auto ph = move_->run->step(host::steady_now());
     if (ph == host::MoveRun::Phase::done || ph == host::MoveRun::Phase::failed || ph == host::MoveRun::Phase::stopped) finish_move();
@@ -1118,6 +1123,21 @@ Answer Station::verb(const std::string& v, const std::string& client) {
   event(v, json{{"client", client}, {"result", dcu::result_name(res)}});
   if (program_ && op == dcu::Op::hold && res == dcu::Result::ok) program_->held = true;
   if (program_ && op == dcu::Op::resume && res == dcu::Result::ok) program_->held = false;
+  if (op == dcu::Op::hold && res == dcu::Result::state && move_ && !(before & dcu::kHolding)) {
+    // a move streamed but not yet started on the DCU: held as soon as it runs
+    move_->hold_pending = true;
+    if (program_) program_->held = true;
+    j["result"] = "ok";
+    j["note"] = "the move is held as it starts";
+    return {200, j};
+  }
+  if (op == dcu::Op::resume && res == dcu::Result::state && move_ && move_->hold_pending) {
+    move_->hold_pending = false;
+    if (program_) program_->held = false;
+    j["result"] = "ok";
+    j["note"] = "the hold asked before the move started is withdrawn";
+    return {200, j};
+  }
   if (op == dcu::Op::hold && res == dcu::Result::state) {
     // holding is never refused: with nothing running there is nothing to hold
     j["result"] = "ok";
@@ -1489,6 +1509,7 @@ Answer Station::area(const std::string& path, const std::string& target) {
     }
     json j{{"api", kStationApi}, {"axis", std::string(1, axis)}, {"value", snapped}, {"curves", curves}};
     std::lock_guard<std::mutex> lk(cache->m);
+    if (cache->sections.size() >= 512) cache->sections.erase(cache->sections.begin());  // (bounded, whatever is asked)
     cache->sections[key] = j;
     return Answer{200, j};
   };

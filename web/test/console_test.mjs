@@ -334,6 +334,25 @@ try {
     check(l.every((v, i) => Math.abs(v - here.lengths[i]) < 1.5e-3), 'and the rods are back at the taught lengths');
   });
 
+  await step('Esc is the E-stop; a page without the token asks for it', async () => {
+    await A.locator('#view').click();
+    await A.keyboard.press('Escape');
+    await A.waitForFunction(() => document.getElementById('state-word').textContent === 'estop', null, { timeout: 5000 });
+    check(((await status()).status_words || '').includes('estop'), 'Esc put the DCU in its E-stop');
+    await button(A, 'Clear').click();
+    await A.waitForFunction(() => document.getElementById('state-word').textContent === 'ready', null, { timeout: 5000 });
+    const ctx = await browser.newContext();
+    const P = await ctx.newPage();
+    await P.goto(h.consoleUrl.replace(/#.*/, ''));
+    await P.getByRole('button', { name: 'Connect', exact: true }).waitFor({ timeout: 10000 });
+    check(await P.evaluate(() => window.tripodConsole.robot === null), 'without the token the page asks for it, and has nothing of the machine');
+    await P.getByLabel('token', { exact: true }).fill(h.token);
+    await P.getByRole('button', { name: 'Connect', exact: true }).click();
+    await P.waitForFunction(() => window.tripodConsole && window.tripodConsole.ready, null, { timeout: 60000 });
+    check(true, 'with it typed in, the page connects');
+    await ctx.close();
+  });
+
   await step('the screenshots are drawn', async () => {
     for (const f of ['console-idle.png', 'console-preview.png', 'console-moving.png', 'console-fault.png']) {
       const s = pixelStats(decodePng(readFileSync(join(shots, f))));
