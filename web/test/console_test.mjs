@@ -170,10 +170,13 @@ try {
     await A.dispatchEvent('#tx', 'change');
     const n2 = await previewAndGo(A);
     await waitFor('progress', async () => (((await status()).move || {}).progress || 0) > 0.2, 20000);
-    await A.locator('#view').click();  // (focus on the page, not a field)
+    await button(A, 'Preview').focus();  // (Space on a focused button holds, and does not press it)
+    const shown = await A.evaluate(() => (window.tripodConsole.preview || {}).preview || null);
     await A.keyboard.press('Space');
     await A.waitForFunction(() => document.getElementById('state-word').textContent === 'held', null, { timeout: 5000 });
     check(true, 'Space holds the move');
+    await sleep(300);
+    check(await A.evaluate((k) => ((window.tripodConsole.preview || {}).preview || null) === k, shown), 'and does not press the focused button (no new preview)');
     await button(A, 'Resume').click();
     check((await waitMoveEnd(n2)).outcome === 'completed', 'and it completes after Resume');
   });

@@ -70,13 +70,13 @@ function wireCommands() {
     say(mine ? 'release control' : 'take control', r);
     refresh();
   });
+  const typing = (e) => e.target && ((e.target.tagName === 'INPUT' && e.target.type !== 'range' && e.target.type !== 'radio' && e.target.type !== 'checkbox') || e.target.tagName === 'SELECT');
   document.addEventListener('keydown', (e) => {
-    const typing = e.target && (e.target.tagName === 'INPUT' && e.target.type !== 'range' && e.target.type !== 'radio' || e.target.tagName === 'SELECT');
     if (e.key === 'Escape') {
       e.preventDefault();
       $('estop').click();
-    } else if (e.code === 'Space' && !typing) {
-      e.preventDefault();
+    } else if (e.code === 'Space' && !typing(e)) {
+      e.preventDefault();  // (and so the focused button is not pressed as well: Space on a focused Go holds)
       command('hold');
     }
   });
