@@ -118,6 +118,13 @@ TEST(Control, KeysAndBadInputAreRefusedWithOneLine) {
   r = tripod(d, "run --dcu udp://127.0.0.1:9 --key " + open_key + " " + kShortMove);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("chmod 600"), std::string::npos) << r.err;
+  // any bit for the group or the others: 0640 and 0604 too, and 0620 (written by the group)
+  for (const mode_t m : {0640, 0604, 0620, 0601}) {
+    chmod(open_key.c_str(), m);
+    r = tripod(d, "run --dcu udp://127.0.0.1:9 --key " + open_key + " " + kShortMove);
+    EXPECT_EQ(r.code, 2) << std::oct << m;
+    EXPECT_NE(r.err.find("chmod 600"), std::string::npos) << std::oct << m << ": " << r.err;
+  }
   std::ofstream(d / "bad.key") << "not a key\n";
   chmod((d / "bad.key").c_str(), 0600);
   r = tripod(d, "dcu status --dcu udp://127.0.0.1:9 --key " + d / "bad.key");

@@ -280,6 +280,14 @@ TEST(Wire, EveryCorruptionIsRefusedForItsReason) {
   g[20] ^= 1;
   w::put32(g + n - 4, w::crc32(g, n - 4));
   EXPECT_EQ(w::open(mac, g, n, true, o), w::Refusal::mac);
+  // every byte of the tag counts: each one flipped, the CRC fixed, is refused (a check of fewer bytes
+  // would let some through)
+  for (size_t i = n - 20; i < n - 4; ++i) {
+    std::memcpy(g, f, n);
+    g[i] ^= 0x01;
+    w::put32(g + n - 4, w::crc32(g, n - 4));
+    EXPECT_EQ(w::open(mac, g, n, true, o), w::Refusal::mac) << "tag byte " << i - (n - 20);
+  }
   // version 2, with a valid tag and CRC: malformed
   std::memcpy(g, f, n);
   g[0] = 2;
@@ -633,6 +641,38 @@ TEST(Link, WrongKeysForgeriesAndReplaysAreRefusedAndNothingMoves) {
   const auto now = d->rig().lengths();
   for (int i = 0; i < 4; ++i) EXPECT_EQ(now[i], moved[i]);
   (void)rest;
+}
+
+// HELLO's time must be later than the last accepted one: equal is a replay, one microsecond later is not
+TEST(Link, AHelloNoLaterThanTheLastAcceptedIsARefusedReplay) {
+  const auto key = key_of(21);
+  auto d = make_dcu(key, 3);
+  dcu::FrameMac mac;
+  mac.set_key(key.data());
+  auto hello = [&](uint64_t t, uint8_t nonce) {
+    w::Hello m;
+    m.time_us = t;
+    std::memset(m.nonce, nonce, sizeof m.nonce);
+    uint8_t pl[64], f[w::kMaxFrame];
+    const size_t pn = m.encode(pl);
+    w::Header h;
+    h.type = w::kHello, h.session = 0, h.seq = 0;
+    const size_t n = w::seal(mac, h, pl, pn, f);
+    d->receive(f, n);
+  };
+  const uint64_t t0 = 1700000000000000ull;
+  hello(t0, 1);
+  const auto c1 = d->unit().counters();
+  EXPECT_EQ(c1.hellos, 1u);
+  hello(t0, 2);  // the same time, another nonce: a replay
+  const auto c2 = d->unit().counters();
+  EXPECT_EQ(c2.hellos, 1u);
+  EXPECT_EQ(c2.replay, c1.replay + 1);
+  hello(t0 - 1, 3);  // earlier: a replay
+  EXPECT_EQ(d->unit().counters().replay, c1.replay + 2);
+  hello(t0 + 1, 4);  // one microsecond later: taken
+  EXPECT_EQ(d->unit().counters().hellos, 2u);
+  EXPECT_EQ(d->unit().counters().replay, c1.replay + 2);
 }
 
 TEST(Link, ANewSessionHoldsARunningMoveAndTheOldOneIsRefused) {
