@@ -92,6 +92,9 @@ set_tests_properties(link_fuzz PROPERTIES TIMEOUT 900)
 add_test(NAME parser_fuzz COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_parsers.sh ${CMAKE_SOURCE_DIR} $<TARGET_FILE:tripod> 30000)
 set_tests_properties(parser_fuzz PROPERTIES TIMEOUT 900)
 
+# the replay window against a model of its rule, under UBSan with every finding fatal (an off-by-one at
+# its edge shifts by 64: undefined, and 0 on the Cortex-M4)
+add_test(NAME replay_window_ubsan COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/replay_window_ubsan.sh ${CMAKE_SOURCE_DIR})
 add_test(NAME dcu_cortex_m4f_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dcu_cortex_m4f.sh ${CMAKE_SOURCE_DIR})
 if(TRIPOD_X86_64)
   add_test(NAME sample_kernels COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sample_kernels.sh ${CMAKE_SOURCE_DIR}
