@@ -675,6 +675,45 @@ TEST(Link, AHelloNoLaterThanTheLastAcceptedIsARefusedReplay) {
   EXPECT_EQ(d->unit().counters().replay, c1.replay + 2);
 }
 
+// The host takes a DCU's frame only with its own session's id, however well it is sealed; and it gives
+// a command up after exactly its retries
+TEST(Link, TheHostRefusesAnotherSessionsFrameAndGivesUpAfterItsRetries) {
+  const auto key = key_of(22);
+  auto d = make_dcu(key, 6);
+  Net net(*d, nullptr);
+  host::SessionOptions o;
+  o.link_lost = 5;  // (so that the retries, 25 of 40 ms, run out before the link is lost for its silence)
+  host::Session s(key.data(), o);
+  connect(net, s);
+  dcu::FrameMac mac;
+  mac.set_key(key.data());
+  const uint32_t id = s.command(dcu::Op::hold);  // queued, not yet sent (the net not polled)
+  auto ack = [&](uint64_t session, uint32_t seq) {
+    w::AckMsg m;
+    m.id = id, m.op = uint8_t(dcu::Op::hold), m.result = uint8_t(dcu::Result::ok);
+    uint8_t pl[64], f[w::kMaxFrame];
+    const size_t pn = m.encode(pl);
+    w::Header h;
+    h.type = w::kAck, h.session = session, h.seq = seq;
+    const size_t n = w::seal(mac, h, pl, pn, f);
+    s.on_frame(f, n, net.t);
+  };
+  const auto before = s.counters();
+  ack(s.session() ^ 1, 1000000);
+  EXPECT_EQ(s.reply(id), nullptr) << "an answer of another session was taken";
+  EXPECT_EQ(s.counters().replay, before.replay + 1);
+  ack(s.session(), 1000001);  // the same answer in the session: taken
+  EXPECT_NE(s.reply(id), nullptr);
+  // a DCU gone silent: the command is sent once and retransmitted max_retries times, then the link is lost
+  net.dcu_alive = false;
+  const auto r0 = s.counters().retransmitted;
+  s.command(dcu::Op::state);
+  net.until([&] { return s.state() == host::Session::State::lost; }, 30);
+  EXPECT_EQ(s.state(), host::Session::State::lost);
+  EXPECT_EQ(s.counters().retransmitted - r0, uint32_t(o.max_retries)) << s.why();
+  EXPECT_NE(s.why().find("did not answer"), std::string::npos) << s.why();
+}
+
 TEST(Link, ANewSessionHoldsARunningMoveAndTheOldOneIsRefused) {
   const auto key = key_of(9);
   auto d = make_dcu(key, 5);
