@@ -641,6 +641,23 @@ TEST(Dcu, AClockHeldByALaggingRodIsAStall) {  // SAFETY(stall-clock)
   EXPECT_TRUE(b.out.status & kFaultStall);
   EXPECT_TRUE(b.out.status & (1u << (kFaultLinkShift + 2)));
   EXPECT_LT(duty_max, c.stall_duty);
+  // and when: the trip comes hold_time after the clock stood, so half the hold_time trips it that much
+  // sooner (within a few ticks)
+  auto trip_tick = [&](float hold) {
+    static Core<float> core2;
+    Config<float> c2 = c;
+    c2.hold_time = hold;
+    Bench b2(core2, c2, kA);
+    b2.factor[2] = 0;
+    b2.step();
+    EXPECT_EQ(b2.begin(line(kA, far, 2000)), Result::ok);
+    EXPECT_EQ(b2.cmd(Op::start, b2.program), Result::ok);
+    int k = 0;
+    for (; k < 8000 && !(b2.out.status & kFaultLatched); ++k) b2.step(), b2.feed();
+    return k;
+  };
+  const int full = trip_tick(0.5f), half = trip_tick(0.25f);
+  EXPECT_NEAR((full - half) / c.rate_hz, 0.25, 0.005) << full << " and " << half << " ticks";
 }
 
 TEST(Dcu, ATripInTheMiddleOfAStepGivesSafeOutputsAtOnce) {  // SAFETY(safe-state)
@@ -805,6 +822,17 @@ TEST(Dcu, AProgramPastTheLimitsIsRefusedKnotByKnot) {  // SAFETY(knot-limits) SA
   auto p = line(kA, fast, 101);
   EXPECT_EQ(core2.append_knots(1, 0, p[0].data(), 32, false), Result::speed);
   EXPECT_EQ(core2.next_knot(), 0u);
+  // the slack is 1 %: 5 % over the limit is refused, the limit itself taken
+  for (const float over : {1.05f, 0.999f}) {
+    static Core<float> core3;
+    Bench e3(core3, c, kA);
+    e3.step();
+    ASSERT_EQ(e3.cmd(Op::begin, 1, 5), Result::ok);
+    Knot end = kA;
+    end[1] += over * c.v_limit * 0.005f * 100;  // 100 segments of 5 ticks
+    auto q = line(kA, end, 101);
+    EXPECT_EQ(core3.append_knots(1, 0, q[0].data(), 32, false), over > 1 ? Result::speed : Result::ok) << over << " x the limit";
+  }
 }
 
 TEST(Dcu, NothingOutsideTheLimitsWhateverTheInputs) {
