@@ -1041,3 +1041,28 @@ TEST(Board, CallsAsThisTestReplaysThem) {
 }
 
 }  // namespace
+
+// The independent watchdog's feed against a fake board: a main loop that runs while the control
+// interrupt ticks feeds it once a tick; a main loop that runs on with the interrupt stopped feeds it no
+// more, and the watchdog (50 ms, setup.hpp) then resets the board
+#include "watchdog_feed.hpp"
+
+TEST(Firmware, TheWatchdogIsFedOnlyWhileTheControlInterruptTicks) {
+  fw::WatchdogFeed feed;
+  uint32_t ticks = 0, feeds = 0;
+  // the main loop passes several times a tick (it sleeps between interrupts), the interrupt ticks
+  for (int pass = 0; pass < 1000; ++pass) {
+    if (pass % 4 == 3) ++ticks;
+    if (feed.due(ticks)) ++feeds;
+  }
+  EXPECT_EQ(feeds, ticks);  // once a tick, never more
+  // the interrupt stops (hung, or its timer dead): the main loop goes on, the watchdog is not fed
+  const uint32_t before = feeds;
+  for (int pass = 0; pass < 1000; ++pass)
+    if (feed.due(ticks)) ++feeds;
+  EXPECT_EQ(feeds, before);
+  // it ticks again: fed again
+  ++ticks;
+  EXPECT_TRUE(feed.due(ticks));
+  EXPECT_FALSE(feed.due(ticks));
+}

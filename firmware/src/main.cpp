@@ -8,6 +8,7 @@
 #include "dcu/unit.hpp"
 #include "dcu/wire.hpp"
 #include "robot_config.hpp"
+#include "watchdog_feed.hpp"
 
 namespace fw {
 
@@ -83,7 +84,7 @@ int main() {
   }
   board::start();
   uint8_t rx[128], tx[dcu::Unit<float>::kTxFrame + 16];
-  uint32_t fed_at = 0;
+  fw::WatchdogFeed feed;
   for (;;) {
     // the host's bytes: a pass that completes one frame is that frame's cost (COBS, tag, replay, handling)
     const size_t n = board::host_read(rx, sizeof rx);
@@ -109,12 +110,8 @@ int main() {
     const size_t room = board::epos_room();
     if ((m = g_unit.epos_transmit(e, room < sizeof e ? room : sizeof e))) board::epos_write(e, m);
     // the watchdog is fed only while the control interrupt runs too: either context hung resets
-    const uint32_t t = g_ticks.load(std::memory_order_acquire);
-    if (t != fed_at) {
-      fed_at = t;
-      board::feed_watchdog();
-    }
+    if (feed.due(g_ticks.load(std::memory_order_acquire))) board::feed_watchdog();
     // nothing to do: sleep until the next interrupt (the control tick, a byte on a link)
-    board::idle([&] { return board::rx_pending() || !g_unit.main_idle() || g_ticks.load(std::memory_order_relaxed) != fed_at; });
+    board::idle([&] { return board::rx_pending() || !g_unit.main_idle() || g_ticks.load(std::memory_order_relaxed) != feed.fed_at(); });
   }
 }
