@@ -649,14 +649,14 @@ TEST(Link, AHelloNoLaterThanTheLastAcceptedIsARefusedReplay) {
   auto d = make_dcu(key, 3);
   dcu::FrameMac mac;
   mac.set_key(key.data());
-  auto hello = [&](uint64_t t, uint8_t nonce) {
+  auto hello = [&](uint64_t t, uint8_t nonce, uint32_t seq = 0) {
     w::Hello m;
     m.time_us = t;
     std::memset(m.nonce, nonce, sizeof m.nonce);
     uint8_t pl[64], f[w::kMaxFrame];
     const size_t pn = m.encode(pl);
     w::Header h;
-    h.type = w::kHello, h.session = 0, h.seq = 0;
+    h.type = w::kHello, h.session = 0, h.seq = seq;
     const size_t n = w::seal(mac, h, pl, pn, f);
     d->receive(f, n);
   };
@@ -673,6 +673,13 @@ TEST(Link, AHelloNoLaterThanTheLastAcceptedIsARefusedReplay) {
   hello(t0 + 1, 4);  // one microsecond later: taken
   EXPECT_EQ(d->unit().counters().hellos, 2u);
   EXPECT_EQ(d->unit().counters().replay, c1.replay + 2);
+  // a HELLO's seq is 0: one with seq 7, later and well sealed, is malformed, and its time not taken
+  const auto c3 = d->unit().counters();
+  hello(t0 + 10, 5, 7);
+  EXPECT_EQ(d->unit().counters().hellos, 2u);
+  EXPECT_EQ(d->unit().counters().malformed, c3.malformed + 1);
+  hello(t0 + 5, 6);  // (so a later HELLO of a real host is still taken)
+  EXPECT_EQ(d->unit().counters().hellos, 3u);
 }
 
 // The host takes a DCU's frame only with its own session's id, however well it is sealed; and it gives

@@ -157,7 +157,7 @@ bool Unit<S>::receive(const uint8_t* f, size_t n, uint32_t peer) {
   const uint8_t* p = f + wire::kHeader;
   if (h.type == wire::kHello) {
     wire::Hello m;
-    if (!m.decode(p, h.length) || m.protocol != wire::kVersion || h.session != 0) {
+    if (!m.decode(p, h.length) || m.protocol != wire::kVersion || h.session != 0 || h.seq != 0) {  // (HELLO's session and seq are 0)
       ++n_.malformed;
       return false;
     }
