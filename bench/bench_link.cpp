@@ -113,11 +113,16 @@ void BM_UnitReceiveHeartbeat(benchmark::State& st) {
   dcu::Identity id;
   unit.init(c, key(), id, entropy, 1);
   w::Hello hello;
-  hello.time_us = 1;
   uint8_t hp[32], f[w::kMaxFrame];
-  hello.encode(hp);
   w::Header h;
   h.type = w::kHello;
+  // HELLO, its CHALLENGE, HELLO with the challenge, WELCOME
+  hello.encode(hp);
+  unit.receive(f, w::seal(own(), h, hp, 32, f));
+  w::Challenge ch;
+  ch.decode(f + w::kHeader, unit.next_frame(f) - w::kOverhead);
+  hello.challenge = ch.challenge;
+  hello.encode(hp);
   unit.receive(f, w::seal(own(), h, hp, 32, f));
   const size_t n = unit.next_frame(f);
   w::Welcome wm;

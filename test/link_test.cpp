@@ -6,6 +6,7 @@
 #include <cstring>
 #include <functional>
 #include <random>
+#include <set>
 #include <vector>
 
 #include "dcu/unit.hpp"
@@ -58,7 +59,6 @@ struct Net {
   std::vector<std::vector<uint8_t>> to_dcu_log;  // every frame the host sent (a recording)
   int corrupted = 0;
 
-  uint64_t wall_us() const { return 1700000000000000ull + uint64_t(t * 1e6); }
   double u() { return std::uniform_real_distribution<double>(0, 1)(rng); }
   void send(bool to_dcu, const uint8_t* f, size_t n, uint32_t peer = 1) {
     std::vector<uint8_t> b(f, f + n);
@@ -102,11 +102,11 @@ struct Net {
     uint8_t buf[w::kMaxFrame];
     size_t n;
     if (host && host_alive) {
-      host->poll(t, wall_us());
+      host->poll(t);
       while ((n = host->next_frame(buf))) send(true, buf, n);
     }
     if (host2) {
-      host2->poll(t, wall_us());
+      host2->poll(t);
       while ((n = host2->next_frame(buf))) send(true, buf, n, 2);
     }
     if (dcu_alive) {
@@ -144,7 +144,7 @@ std::unique_ptr<sim::VirtualDcu> make_dcu(const std::array<uint8_t, 32>& key, un
 // connects and reads the state; the measured (mean) lengths
 tripod::Lengths connect(Net& net, host::Session& s) {
   net.host = &s;
-  s.connect(net.t, net.wall_us());
+  s.connect(net.t);
   EXPECT_TRUE(net.until([&] { return s.state() == host::Session::State::ready; }, 1.0));
   const uint32_t id = s.command(dcu::Op::state);
   EXPECT_TRUE(net.until([&] { return s.reply(id) != nullptr; }, 1.0));
@@ -328,9 +328,12 @@ TEST(Wire, MessagesRoundTrip) {
   EXPECT_FALSE(u.decode(b, 95));
   w::StateMsg s;
   s.id = 1, s.tick = 99, s.clock = 1ull << 35, s.measured_mean[3] = 0.903f, s.hellos = 12, s.refused_mac = 4;
+  s.challenges = 5, s.busy = 6;
   ASSERT_EQ(s.encode(b), w::payload_size(w::kState));
+  EXPECT_EQ(w::get32(b + 124), 5u);  // (docs/protocol.md: challenges at 124, busy at 128)
+  EXPECT_EQ(w::get32(b + 128), 6u);
   w::StateMsg s2;
-  ASSERT_TRUE(s2.decode(b, 124));
+  ASSERT_TRUE(s2.decode(b, 132));
   EXPECT_EQ(std::memcmp(&s, &s2, sizeof s), 0);
   w::Welcome we;
   we.rate_hz = 1000, we.l_max[3] = 1.3f, we.speed = 4, we.telemetry_seq = 77, we.knot_ticks_max = 1000;
@@ -339,6 +342,28 @@ TEST(Wire, MessagesRoundTrip) {
   w::Welcome we2;
   ASSERT_TRUE(we2.decode(b, 168));
   EXPECT_EQ(std::memcmp(&we, &we2, sizeof we), 0);
+  w::Hello he;
+  he.challenge = 0x0102030405060708ull, he.minor = 3;
+  std::memset(he.nonce, 0xAB, 16);
+  ASSERT_EQ(he.encode(b), 32u);
+  EXPECT_EQ(b[16], 0x08);  // challenge u64 at 16, little-endian; major at 24, minor at 25
+  EXPECT_EQ(b[24], w::kVersion);
+  EXPECT_EQ(b[25], 3);
+  w::Hello he2;
+  ASSERT_TRUE(he2.decode(b, 32));
+  EXPECT_EQ(std::memcmp(he.nonce, he2.nonce, 16), 0);
+  EXPECT_EQ(he2.challenge, he.challenge);
+  EXPECT_EQ(he2.major, he.major);
+  EXPECT_EQ(he2.minor, he.minor);
+  w::Challenge ch;
+  ch.challenge = 42, ch.reason = w::kOtherVersion;
+  ASSERT_EQ(ch.encode(b), w::payload_size(w::kChallenge));
+  EXPECT_EQ(b[24], w::kOtherVersion);
+  w::Challenge ch2;
+  ASSERT_TRUE(ch2.decode(b, 28));
+  EXPECT_EQ(ch2.challenge, 42u);
+  EXPECT_EQ(ch2.reason, w::kOtherVersion);
+  EXPECT_EQ(ch2.major, w::kVersion);
   w::KnotsMsg k;
   float v[8] = {1, 2, 3, 4, 5, 6, 7, 8};
   k.program = 3, k.first = 64, k.count = 2, k.flags = 1;
@@ -589,7 +614,7 @@ TEST(Link, WrongKeysForgeriesAndReplaysAreRefusedAndNothingMoves) {
   // a host with another key gets no WELCOME
   host::Session bad(other.data());
   net.host = &bad;
-  bad.connect(net.t, net.wall_us());
+  bad.connect(net.t);
   net.until([&] { return bad.state() != host::Session::State::connecting; }, 3);
   EXPECT_EQ(bad.state(), host::Session::State::failed);
   EXPECT_GT(d->unit().counters().mac, 5u);
@@ -635,7 +660,12 @@ TEST(Link, WrongKeysForgeriesAndReplaysAreRefusedAndNothingMoves) {
   }
   net.until([] { return false; }, 0.5);
   const auto after = d->unit().counters();
-  EXPECT_EQ(after.replay - before.replay, recording.size());  // every recorded frame, HELLO included
+  size_t hellos = 0;
+  for (const auto& f : recording) hellos += f[1] == w::kHello;
+  EXPECT_GT(hellos, 0u);
+  EXPECT_EQ(after.challenges - before.challenges, hellos);  // a recorded HELLO: challenged, nothing welcomed
+  EXPECT_EQ(after.hellos, before.hellos);
+  EXPECT_EQ(after.replay - before.replay, recording.size() - hellos);  // every other recorded frame
   EXPECT_EQ(after.mac - before.mac, 400u);
   EXPECT_FALSE(d->outputs().status & dcu::kFaultLatched);  // no forged ESTOP was taken
   const auto now = d->rig().lengths();
@@ -643,43 +673,99 @@ TEST(Link, WrongKeysForgeriesAndReplaysAreRefusedAndNothingMoves) {
   (void)rest;
 }
 
-// HELLO's time must be later than the last accepted one: equal is a replay, one microsecond later is not
-TEST(Link, AHelloNoLaterThanTheLastAcceptedIsARefusedReplay) {
+// HELLO's freshness is the DCU's challenge, not a clock: a HELLO is welcomed only with the current
+// challenge, once; every other HELLO whose tag checks is answered with a CHALLENGE and its reason, and
+// moves nothing (docs/protocol.md section 2)
+TEST(Link, AHelloIsWelcomedOnlyWithTheDcusCurrentChallengeAndOnlyOnce) {
   const auto key = key_of(21);
   auto d = make_dcu(key, 3);
   dcu::FrameMac mac;
   mac.set_key(key.data());
-  auto hello = [&](uint64_t t, uint8_t nonce, uint32_t seq = 0) {
+  // a HELLO, and the DCU's one answer to it
+  struct Answer { uint8_t type = 0; w::Challenge c; w::Welcome wm; uint64_t session = 0; };
+  auto hello = [&](uint64_t challenge, uint8_t nonce, uint32_t seq = 0, uint8_t major = w::kVersion, uint64_t session = 0) {
     w::Hello m;
-    m.time_us = t;
+    m.challenge = challenge, m.major = major;
     std::memset(m.nonce, nonce, sizeof m.nonce);
     uint8_t pl[64], f[w::kMaxFrame];
     const size_t pn = m.encode(pl);
     w::Header h;
-    h.type = w::kHello, h.session = 0, h.seq = seq;
-    const size_t n = w::seal(mac, h, pl, pn, f);
-    d->receive(f, n);
+    h.type = w::kHello, h.session = session, h.seq = seq;
+    d->receive(f, w::seal(mac, h, pl, pn, f));
+    Answer a;
+    const size_t n = d->next_frame(f);
+    EXPECT_EQ(d->next_frame(f), 0u);  // (one answer)
+    w::Header ah;
+    if (n == 0 || w::open(mac, f, n, false, ah) != w::Refusal::none) return a;
+    a.type = ah.type, a.session = ah.session;
+    if (ah.type == w::kChallenge) EXPECT_TRUE(a.c.decode(f + w::kHeader, ah.length));
+    if (ah.type == w::kWelcome) EXPECT_TRUE(a.wm.decode(f + w::kHeader, ah.length));
+    const uint8_t* echoed = ah.type == w::kChallenge ? a.c.host_nonce : a.wm.host_nonce;
+    for (int k = 0; k < 16; ++k) EXPECT_EQ(echoed[k], nonce);
+    return a;
   };
-  const uint64_t t0 = 1700000000000000ull;
-  hello(t0, 1);
-  const auto c1 = d->unit().counters();
-  EXPECT_EQ(c1.hellos, 1u);
-  hello(t0, 2);  // the same time, another nonce: a replay
-  const auto c2 = d->unit().counters();
-  EXPECT_EQ(c2.hellos, 1u);
-  EXPECT_EQ(c2.replay, c1.replay + 1);
-  hello(t0 - 1, 3);  // earlier: a replay
-  EXPECT_EQ(d->unit().counters().replay, c1.replay + 2);
-  hello(t0 + 1, 4);  // one microsecond later: taken
+  const Answer first = hello(0, 1);  // a host's first HELLO has no challenge
+  ASSERT_EQ(first.type, w::kChallenge);
+  EXPECT_EQ(first.c.reason, w::kChallenged);
+  EXPECT_EQ(first.session, 0u);
+  EXPECT_NE(first.c.challenge, 0u);
+  EXPECT_EQ(d->unit().counters().challenges, 1u);
+  EXPECT_EQ(d->unit().counters().hellos, 0u);
+  // one off: challenged again (the same challenge), nothing pending
+  for (const uint64_t off : std::array<uint64_t, 3>{first.c.challenge + 1, first.c.challenge - 1, first.c.challenge ^ (uint64_t(1) << 63)}) {
+    const Answer a = hello(off, 2);
+    ASSERT_EQ(a.type, w::kChallenge);
+    EXPECT_EQ(a.c.challenge, first.c.challenge);
+  }
+  EXPECT_EQ(d->unit().counters().hellos, 0u);
+  // a HELLO of another major version, or with a seq or a session, is answered with its reason
+  const Answer v2 = hello(first.c.challenge, 3, 0, 2);
+  ASSERT_EQ(v2.type, w::kChallenge);
+  EXPECT_EQ(v2.c.reason, w::kOtherVersion);
+  EXPECT_EQ(v2.c.major, w::kVersion);
+  EXPECT_EQ(v2.c.minor, w::kMinor);
+  const Answer s7 = hello(first.c.challenge, 4, 7);
+  ASSERT_EQ(s7.type, w::kChallenge);
+  EXPECT_EQ(s7.c.reason, w::kBadHello);
+  const Answer sess = hello(first.c.challenge, 4, 0, w::kVersion, 99);
+  ASSERT_EQ(sess.type, w::kChallenge);
+  EXPECT_EQ(sess.c.reason, w::kBadHello);
+  EXPECT_EQ(d->unit().counters().malformed, 3u);
+  EXPECT_EQ(d->unit().counters().hellos, 0u);
+  // the challenge: welcomed, in the session both nonces give
+  const Answer ok = hello(first.c.challenge, 5);
+  ASSERT_EQ(ok.type, w::kWelcome);
+  EXPECT_EQ(ok.wm.major, w::kVersion);
+  EXPECT_EQ(ok.wm.minor, w::kMinor);
+  uint8_t nh[16];
+  std::memset(nh, 5, 16);
+  EXPECT_EQ(ok.session, dcu::session_id(mac.hmac(), nh, ok.wm.dcu_nonce));
+  EXPECT_EQ(d->unit().counters().hellos, 1u);
+  // the same HELLO again (a recording): challenged, with a new challenge; a lockout by a HELLO from the
+  // future is not possible, there is no time in it
+  const Answer again = hello(first.c.challenge, 5);
+  ASSERT_EQ(again.type, w::kChallenge);
+  EXPECT_NE(again.c.challenge, first.c.challenge);
+  EXPECT_EQ(d->unit().counters().hellos, 1u);
+  const Answer next = hello(again.c.challenge, 6);
+  EXPECT_EQ(next.type, w::kWelcome);
   EXPECT_EQ(d->unit().counters().hellos, 2u);
-  EXPECT_EQ(d->unit().counters().replay, c1.replay + 2);
-  // a HELLO's seq is 0: one with seq 7, later and well sealed, is malformed, and its time not taken
-  const auto c3 = d->unit().counters();
-  hello(t0 + 10, 5, 7);
+}
+
+// Two hosts that connect at once each get in: the one whose challenge was taken is challenged again
+TEST(Link, TwoHostsConnectingAtOnceAreEachWelcomed) {
+  const auto key = key_of(23);
+  auto d = make_dcu(key, 3);
+  Net net(*d, nullptr);
+  host::SessionOptions o;
+  o.observe = true;
+  host::Session a(key.data(), o), b(key.data(), o);
+  net.host = &a, net.host2 = &b;
+  a.connect(net.t);
+  b.connect(net.t);
+  ASSERT_TRUE(net.until([&] { return a.state() == host::Session::State::ready && b.state() == host::Session::State::ready; }, 3));
   EXPECT_EQ(d->unit().counters().hellos, 2u);
-  EXPECT_EQ(d->unit().counters().malformed, c3.malformed + 1);
-  hello(t0 + 5, 6);  // (so a later HELLO of a real host is still taken)
-  EXPECT_EQ(d->unit().counters().hellos, 3u);
+  EXPECT_GE(d->unit().counters().challenges, 2u);
 }
 
 // The host takes a DCU's frame only with its own session's id, however well it is sealed; and it gives
@@ -793,7 +879,7 @@ TEST(Link, AnObserverLooksWithoutTakingOver) {
   o.observe = true;
   host::Session look(key.data(), o);
   net.host2 = &look;
-  look.connect(net.t, net.wall_us());
+  look.connect(net.t);
   ASSERT_TRUE(net.until([&] { return look.state() == host::Session::State::ready; }, 1));
   const uint32_t id = look.command(dcu::Op::state);
   ASSERT_TRUE(net.until([&] { return look.reply(id) != nullptr; }, 1));
@@ -914,4 +1000,239 @@ TEST(Link, ADeadEposLineStopsTheMoveWithinTheClientsTimeout) {
   ASSERT_GT(d->safe_tick(), 2000u);
   EXPECT_LE(d->safe_tick(), 2000u + 55u);
   for (int i = 0; i < 4; ++i) EXPECT_EQ(d->outputs().duty[i], 0.f);
+}
+
+// --- the defects an independent host found (issue 22), each against the unit frame by frame -----------
+
+namespace {
+
+// A host written out by hand: a session opened by HELLO, CHALLENGE, HELLO, WELCOME, then frames sealed
+// with their numbers, and the DCU's answers collected after each tick
+struct RawHost {
+  sim::VirtualDcu& d;
+  dcu::FrameMac mac;
+  uint64_t session = 0;
+  uint32_t seq = 0, peer = 1;
+  struct In { w::Header h; std::vector<uint8_t> p; };
+  std::vector<In> in;
+  RawHost(sim::VirtualDcu& dcu, const std::array<uint8_t, 32>& key) : d(dcu) { mac.set_key(key.data()); }
+  void collect() {
+    uint8_t f[w::kMaxFrame];
+    size_t n;
+    uint32_t to = 0;
+    while ((n = d.next_frame(f, &to))) {
+      w::Header h;
+      if (to == peer && w::open(mac, f, n, false, h) == w::Refusal::none) in.push_back({h, std::vector<uint8_t>(f + w::kHeader, f + w::kHeader + h.length)});
+    }
+  }
+  void raw(uint8_t type, const uint8_t* pl, size_t n, uint64_t s, uint32_t q) {
+    w::Header h;
+    h.type = type, h.session = s, h.seq = q;
+    uint8_t f[w::kMaxFrame];
+    d.receive(f, w::seal(mac, h, pl, n, f), peer);
+  }
+  void frame(uint8_t type, const uint8_t* pl, size_t n) { raw(type, pl, n, session, ++seq); }
+  bool beat = true;  // a HEARTBEAT every 10 ms of a session (the watchdog's 100 ms)
+  void run(double s) {  // tick by tick, as the main loop sends (the unit holds 8 frames to send)
+    for (uint64_t end = d.ticks() + uint64_t(s * d.rate()); d.ticks() < end;) {
+      d.run_to(d.ticks() + 1), collect();
+      if (beat && session && d.ticks() % 10 == 0) frame(w::kHeartbeat, nullptr, 0);
+    }
+  }
+  bool open_session() {
+    w::Hello m;
+    for (int k = 0; k < 16; ++k) m.nonce[k] = uint8_t(k + 7 * peer);
+    uint8_t pl[32];
+    for (int round = 0; round < 2; ++round) {
+      in.clear();
+      m.encode(pl);
+      raw(w::kHello, pl, 32, 0, 0);
+      collect();
+      if (in.size() != 1) return false;
+      if (in[0].h.type == w::kWelcome) {
+        w::Welcome wm;
+        wm.decode(in[0].p.data(), in[0].p.size());
+        session = in[0].h.session, seq = 0;
+        in.clear();
+        frame(w::kHeartbeat, nullptr, 0);  // makes it current
+        return session == dcu::session_id(mac.hmac(), m.nonce, wm.dcu_nonce);
+      }
+      w::Challenge c;
+      c.decode(in[0].p.data(), in[0].p.size());
+      m.challenge = c.challenge;
+    }
+    return false;
+  }
+  void command(uint32_t id, dcu::Op op, uint32_t program = 0, uint16_t knot_ticks = 0) {
+    w::CommandMsg c;
+    c.id = id, c.op = uint8_t(op), c.program = program, c.knot_ticks = knot_ticks;
+    uint8_t pl[16];
+    c.encode(pl);
+    frame(w::kCommand, pl, 16);
+  }
+  std::vector<In> of(uint8_t type) const {
+    std::vector<In> r;
+    for (const auto& x : in) if (x.h.type == type) r.push_back(x);
+    return r;
+  }
+};
+
+}  // namespace
+
+// Defect 2: RESENDs that arrive together are each answered, in turn (eight at a time; one more is
+// dropped and counted busy)
+TEST(Link, ResendsArrivingTogetherAreEachAnswered) {
+  const auto key = key_of(41);
+  auto d = make_dcu(key, 2);
+  RawHost h(*d, key);
+  ASSERT_TRUE(h.open_session());
+  h.run(0.5);  // some 50 samples made
+  h.in.clear();
+  for (uint32_t q = 10; q < 18; ++q) {  // eight RESENDs of one sample each, in one breath
+    w::Resend r;
+    r.first = q, r.count = 1;
+    uint8_t pl[8];
+    r.encode(pl);
+    h.frame(w::kResend, pl, 8);
+  }
+  w::Resend far;
+  far.first = 1000000, far.count = 3;  // a ninth: more than the DCU holds
+  uint8_t pl[8];
+  far.encode(pl);
+  h.frame(w::kResend, pl, 8);
+  h.run(0.05);
+  std::set<uint32_t> resent;
+  for (const auto& x : h.of(w::kTelemetry)) {
+    w::TelemetryMsg t;
+    ASSERT_TRUE(t.decode(x.p.data(), x.p.size()));
+    if (t.flags & 1) resent.insert(t.seq);
+  }
+  EXPECT_EQ(resent, (std::set<uint32_t>{10, 11, 12, 13, 14, 15, 16, 17}));
+  EXPECT_TRUE(h.of(w::kGone).empty());
+  EXPECT_EQ(d->unit().counters().busy, 1u);
+  // with room again, samples not yet made come back as one GONE
+  h.in.clear();
+  h.frame(w::kResend, pl, 8);
+  h.run(0.02);
+  ASSERT_EQ(h.of(w::kGone).size(), 1u);
+  w::Gone g;
+  g.decode(h.of(w::kGone)[0].p.data(), 12);
+  EXPECT_EQ(g.first, 1000000u);
+  EXPECT_EQ(g.count, 3u);
+}
+
+// Defect 3: every KNOTS frame is answered, the ones beyond the DCU's queue at once with `busy`
+TEST(Link, EveryKnotsFrameIsAnsweredAndThoseBeyondTheQueueAreBusy) {
+  const auto key = key_of(42);
+  auto d = make_dcu(key, 3);
+  RawHost h(*d, key);
+  ASSERT_TRUE(h.open_session());
+  h.command(1, dcu::Op::begin, 7, 5);
+  h.run(0.01);
+  ASSERT_EQ(h.of(w::kAck).size(), 1u);
+  w::AckMsg begun;
+  begun.decode(h.of(w::kAck)[0].p.data(), 24);
+  ASSERT_EQ(begun.result, uint8_t(dcu::Result::ok)) << dcu::result_name(dcu::Result(begun.result));
+  h.in.clear();
+  const auto l = d->rig().lengths();
+  const int frames = 12;
+  for (int k = 0; k < frames; ++k) {  // twelve frames of 32 knots where the rods stand, back to back
+    std::vector<float> v(32 * 4);
+    for (int j = 0; j < 32; ++j)
+      for (int i = 0; i < 4; ++i) v[4 * j + i] = float(l[i]);
+    w::KnotsMsg m;
+    m.program = 7, m.first = uint32_t(32 * k), m.count = 32;
+    uint8_t pl[w::kMaxPayload];
+    h.frame(w::kKnots, pl, m.encode(pl, v.data()));
+  }
+  h.collect();
+  const uint32_t queue = dcu::Unit<float>::kRequests;
+  auto acks = h.of(w::kKnotsAck);
+  ASSERT_EQ(acks.size(), size_t(frames) - queue);  // the ones beyond the queue: answered at once
+  for (const auto& x : acks) {
+    w::KnotsAck a;
+    a.decode(x.p.data(), x.p.size());
+    EXPECT_EQ(a.result, uint8_t(dcu::Result::busy));
+    EXPECT_EQ(a.next, 0u);
+  }
+  h.in.clear();
+  h.run(0.5);
+  acks = h.of(w::kKnotsAck);
+  ASSERT_EQ(acks.size(), size_t(queue));  // and the others when taken
+  uint32_t next = 0;
+  for (const auto& x : acks) {
+    w::KnotsAck a;
+    a.decode(x.p.data(), x.p.size());
+    EXPECT_EQ(a.result, uint8_t(dcu::Result::ok));
+    next = a.next;
+  }
+  EXPECT_EQ(next, 32 * queue);
+  EXPECT_EQ(d->unit().counters().busy, uint32_t(frames) - queue);
+}
+
+// Defect 4: a RELEASE whose ACK was lost, sent again, is answered again; nothing else of the released
+// session is taken
+TEST(Link, ARetransmittedReleaseIsAnsweredAgainAfterTheSessionEnds) {
+  const auto key = key_of(43);
+  auto d = make_dcu(key, 4);
+  RawHost h(*d, key);
+  ASSERT_TRUE(h.open_session());
+  h.beat = false;
+  h.command(1, dcu::Op::release);
+  h.run(0.01);
+  ASSERT_EQ(h.of(w::kAck).size(), 1u);
+  EXPECT_FALSE(d->unit().session_current());
+  h.in.clear();  // (as if lost)
+  h.command(1, dcu::Op::release);  // again, a new frame
+  h.run(0.01);
+  const auto acks = h.of(w::kAck);
+  ASSERT_EQ(acks.size(), 1u);
+  w::AckMsg a;
+  a.decode(acks[0].p.data(), acks[0].p.size());
+  EXPECT_EQ(a.id, 1u);
+  EXPECT_EQ(a.op, uint8_t(dcu::Op::release));
+  EXPECT_EQ(a.result, uint8_t(dcu::Result::ok));
+  EXPECT_EQ(acks[0].h.session, h.session);
+  EXPECT_FALSE(d->unit().session_current());  // still over
+  // but nothing else: another command, a heartbeat, the RELEASE's own frame again
+  const auto before = d->unit().counters().replay;
+  h.in.clear();
+  h.command(2, dcu::Op::state);
+  h.frame(w::kHeartbeat, nullptr, 0);
+  h.command(1, dcu::Op::hold);  // (RELEASE's id, another op)
+  h.run(0.05);
+  EXPECT_EQ(d->unit().counters().replay, before + 3);
+  EXPECT_TRUE(h.in.empty());
+  EXPECT_FALSE(d->unit().session_current());
+  EXPECT_FALSE(d->outputs().status & dcu::kFaultLatched);  // the watchdog stays disarmed
+}
+
+// Defect 11: a retransmission is the same command byte for byte; the last id with another command is
+// refused `stale` and not applied
+TEST(Link, TheLastIdWithAnotherCommandIsStaleNotARetransmission) {
+  const auto key = key_of(44);
+  auto d = make_dcu(key, 5);
+  RawHost h(*d, key);
+  ASSERT_TRUE(h.open_session());
+  h.command(1, dcu::Op::state);
+  h.run(0.01);
+  ASSERT_EQ(h.of(w::kState).size(), 1u);
+  h.in.clear();
+  h.command(1, dcu::Op::estop);  // the STATE's id: not applied, answered stale
+  h.run(0.01);
+  ASSERT_EQ(h.of(w::kAck).size(), 1u);
+  ASSERT_TRUE(h.of(w::kState).empty());
+  w::AckMsg a;
+  a.decode(h.of(w::kAck)[0].p.data(), 24);
+  EXPECT_EQ(a.result, uint8_t(dcu::Result::stale));
+  EXPECT_EQ(a.op, uint8_t(dcu::Op::estop));
+  EXPECT_FALSE(d->outputs().status & dcu::kFaultLatched);
+  h.in.clear();
+  h.command(1, dcu::Op::state);  // the same STATE again: answered afresh
+  h.run(0.01);
+  EXPECT_EQ(h.of(w::kState).size(), 1u);
+  h.in.clear();
+  h.command(2, dcu::Op::estop);  // a new id: applied
+  h.run(0.01);
+  EXPECT_TRUE(d->outputs().status & dcu::kFaultLatched);
 }

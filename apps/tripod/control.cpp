@@ -297,9 +297,11 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
       long n;
       double arrived = 0;
       uint32_t peer = 0;
-      while ((n = udp->receive(buf, sizeof buf, &peer, &arrived)) > 0) {
+      while ((n = udp->receive(buf, sizeof buf, &peer, &arrived)) >= 0) {
         if (arrived > 0) v.run_to(std::min(uint64_t((now - t0) / tick_s), uint64_t(std::max(0.0, arrived - clock_offset - t0) / tick_s)));
-        v.receive(buf, size_t(n), peer);
+        // every datagram goes to the unit, the empty and the over-long ones too (held to the buffer's
+        // 4096 bytes, which no frame's size matches): it counts them malformed
+        v.receive(buf, std::min(size_t(n), sizeof buf), peer);
       }
     } else {
       long n;

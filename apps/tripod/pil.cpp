@@ -25,10 +25,6 @@ namespace w = dcu::wire;
 
 namespace {
 
-uint64_t wall_us() {
-  return uint64_t(std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
-}
-
 // a host session over a byte stream, in the DCU's time (the ticks): connect, read the state, run a move
 struct Driver {
   host::Session s;
@@ -42,7 +38,7 @@ struct Driver {
     while ((n = read(b, sizeof b)) > 0)
       for (long i = 0; i < n; ++i)
         if (rx.push(b[i])) s.on_frame(rx.frame(), rx.size(), now);
-    s.poll(now, wall_us());
+    s.poll(now);
     uint8_t f[w::kMaxFrame], e[w::kMaxEncoded + 2];
     size_t m;
     while ((m = s.next_frame(f))) {
@@ -202,7 +198,7 @@ int run_pil(const Globals& g, const PilArgs& a) {
     while (!done() && pil.ticks() < end) tick();
     return done();
   };
-  d.s.connect(now(), wall_us());
+  d.s.connect(now());
   if (!until([&] { return d.s.state() != host::Session::State::connecting; }, 5) || d.s.state() != host::Session::State::ready)
     throw RunError("pil: no session with the firmware: " + d.s.why());
   const uint32_t st = d.s.command(dcu::Op::state);
@@ -269,7 +265,7 @@ int run_pil(const Globals& g, const PilArgs& a) {
     while (!done() && v.ticks() < end) vtick();
     return done();
   };
-  e.s.connect(vnow(), wall_us());
+  e.s.connect(vnow());
   vuntil([&] { return e.s.state() != host::Session::State::connecting; }, 5);
   host::MoveRun vrun(e.s, prog, 1, yaw);
   vuntil([&] {

@@ -36,6 +36,7 @@ const char* result_name(Result r) {
     case Result::op: return "op";
     case Result::stale: return "stale";
     case Result::late: return "late";
+    case Result::busy: return "busy";
   }
   return "?";
 }

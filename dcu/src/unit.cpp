@@ -66,17 +66,19 @@ bool Unit<S>::init(const Config<S>& c, const uint8_t key[wire::kKeySize], const 
   mac_.set_key(key);
   sha256(entropy, entropy ? n : 0, pool_);
   nonces_ = 0;
-  current_ = pending_ = last_hello_us_ = 0;
-  win_ = win_pending_ = {};
-  tx_seq_ = tx_seq_pending_ = 0;
+  current_ = pending_ = released_ = 0;
+  win_ = win_pending_ = win_released_ = {};
+  tx_seq_ = tx_seq_pending_ = tx_seq_released_ = 0;
   last_id_ = 0;
+  std::memset(last_cmd_, 0, sizeof last_cmd_);
   in_flight_ = have_last_ = hold_ = releasing_ = chunk_open_ = false;
-  newest_ = resend_first_ = resend_count_ = 0;
+  newest_ = resend_head_ = resend_n_ = 0;
   tx_head_ = tx_n_ = 0;
-  peer_ = peer_pending_ = 0;
+  peer_ = peer_pending_ = peer_released_ = 0;
   last_type_ = 0;
   n_ = {};
   accepted_.store(0);
+  challenge_ = fresh_challenge();
   return true;
 }
 
@@ -95,18 +97,33 @@ void Unit<S>::nonce(uint8_t out[wire::kNonce]) {
 }
 
 template <class S>
-bool Unit<S>::send(uint8_t type, const uint8_t* payload, size_t n, uint64_t session, uint32_t* seq) {
-  if (!tx_room() || session == 0 || *seq == 0xFFFFFFFEu) {
+uint64_t Unit<S>::fresh_challenge() {
+  uint64_t c = 0;
+  while (c == 0) {  // (0 is a host's "none")
+    uint8_t t[wire::kNonce];
+    nonce(t);
+    c = wire::get64(t);
+  }
+  return c;
+}
+
+template <class S>
+bool Unit<S>::send(uint8_t type, const uint8_t* payload, size_t n, uint64_t session, uint32_t peer) {
+  // each session's own numbering and peer; a CHALLENGE is outside any (session 0, seq 0)
+  uint32_t none = 0;
+  uint32_t* seq = session == 0 ? &none : session == current_ ? &tx_seq_ : session == pending_ ? &tx_seq_pending_
+                : session == released_ ? &tx_seq_released_ : nullptr;
+  if (!tx_room() || seq == nullptr || (session == 0) != (type == wire::kChallenge) || *seq == 0xFFFFFFFEu) {
     ++n_.tx_dropped;
     return false;
   }
   wire::Header h;
   h.type = type;
   h.session = session;
-  h.seq = ++*seq;
+  h.seq = session == 0 ? 0 : ++*seq;
   const uint32_t slot = (tx_head_ + tx_n_) % kTxSlots;
   tx_size_[slot] = static_cast<uint16_t>(wire::seal(mac_, h, payload, n, tx_[slot]));
-  tx_peer_[slot] = session == current_ ? peer_ : peer_pending_;
+  tx_peer_[slot] = session == 0 ? peer : session == current_ ? peer_ : session == pending_ ? peer_pending_ : peer_released_;
   ++tx_n_;
   ++n_.sealed;
   last_sealed_ = type;
@@ -155,56 +172,22 @@ bool Unit<S>::receive(const uint8_t* f, size_t n, uint32_t peer) {
     case wire::Refusal::replay: ++n_.replay; return false;
   }
   const uint8_t* p = f + wire::kHeader;
-  if (h.type == wire::kHello) {
-    wire::Hello m;
-    if (!m.decode(p, h.length) || m.protocol != wire::kVersion || h.session != 0 || h.seq != 0) {  // (HELLO's session and seq are 0)
-      ++n_.malformed;
-      return false;
+  if (h.type == wire::kHello) return hello(h, p, peer);
+  // the last session released: its RELEASE again (its ACK may have been lost), answered again as it was,
+  // and nothing else
+  if (released_ != 0 && h.session == released_) {
+    wire::CommandMsg m;
+    if (h.type == wire::kCommand && m.decode(p, h.length) && m.op == uint8_t(Op::release) && m.id == release_ack_.id &&
+        win_released_.fresh(h.seq)) {
+      win_released_.accept(h.seq);
+      ++n_.accepted;
+      last_type_ = h.type;
+      peer_released_ = peer;
+      respond(release_ack_);
+      return true;
     }
-    // a recorded HELLO played again is no later than the last one
-    if (m.time_us <= last_hello_us_) {
-      ++n_.replay;
-      return false;
-    }
-    last_hello_us_ = m.time_us;
-    wire::Welcome w;
-    std::memcpy(w.host_nonce, m.nonce, wire::kNonce);
-    uint64_t s = 0;
-    while (s == 0) {  // 0 is no session
-      nonce(w.dcu_nonce);
-      s = session_id(mac_.hmac(), m.nonce, w.dcu_nonce);
-    }
-    pending_ = s;
-    win_pending_ = {};
-    tx_seq_pending_ = 0;
-    peer_pending_ = peer;
-    std::memcpy(w.firmware, id_.firmware, 16);
-    std::memcpy(w.robot_hash, id_.robot_hash, 32);
-    w.rate_hz = static_cast<uint16_t>(c_.rate_hz < S(65535) ? c_.rate_hz : S(65535));
-    w.telemetry_ticks = c_.telemetry_ticks;
-    w.watchdog_ticks = static_cast<uint16_t>(c_.watchdog_steps);
-    w.ring = kRing;
-    w.history = kHistory;
-    w.max_knots = kMaxChunk;
-    w.speed = id_.speed;
-    for (int i = 0; i < kLinks; ++i) w.l_min[i] = f32(c_.l_min[i]), w.l_max[i] = f32(c_.l_max[i]);
-    w.soft_margin = f32(c_.soft_margin);
-    w.v_limit = f32(c_.v_limit);
-    w.v_nominal = f32(c_.v_nominal);
-    w.start_tolerance = f32(c_.start_tolerance);
-    w.turntable_min = f32(c_.turntable_min);
-    w.turntable_max = f32(c_.turntable_max);
-    w.status = status_word(status_);
-    w.knot_ticks_min = c_.knot_ticks_min;
-    w.knot_ticks_max = c_.knot_ticks_max;
-    w.telemetry_seq = newest_;
-    uint8_t buf[168];
-    w.encode(buf);
-    send(wire::kWelcome, buf, sizeof buf, pending_, &tx_seq_pending_);
-    ++n_.hellos;
-    ++n_.accepted;  // (not the watchdog's: that counts a session's frames)
-    last_type_ = wire::kHello;
-    return true;
+    ++n_.replay;
+    return false;
   }
   // a frame of a session: the current one, or the pending one (which it then makes current)
   const bool pending = h.session != 0 && h.session == pending_;
@@ -248,7 +231,8 @@ bool Unit<S>::receive(const uint8_t* f, size_t n, uint32_t peer) {
     pending_ = 0;
     last_id_ = 0;
     in_flight_ = have_last_ = releasing_ = false;
-    resend_count_ = 0;
+    std::memset(last_cmd_, 0, sizeof last_cmd_);
+    resend_n_ = 0;
     hold_ = true;
   }
   // the controlling session's frames, and only those, keep the watchdog quiet (not once it is releasing
@@ -259,9 +243,89 @@ bool Unit<S>::receive(const uint8_t* f, size_t n, uint32_t peer) {
 }
 
 template <class S>
+bool Unit<S>::hello(const wire::Header& h, const uint8_t* p, uint32_t peer) {
+  wire::Hello m;
+  if (!m.decode(p, h.length)) {  // (no nonce to answer to)
+    ++n_.malformed;
+    return false;
+  }
+  // freshness without clocks: a HELLO is welcomed only with the DCU's current challenge, which it then
+  // replaces; any other HELLO whose tag checks (a first one, a recorded one, another version's) is
+  // answered with a CHALLENGE giving the reason and the challenge to use, and moves nothing
+  uint8_t why = 0;
+  if (m.major != wire::kVersion) why = wire::kOtherVersion;
+  else if (h.session != 0 || h.seq != 0) why = wire::kBadHello;
+  else if (m.challenge != challenge_) why = wire::kChallenged;  // (challenge_ is never 0)
+  if (why != 0) {
+    if (why == wire::kChallenged) ++n_.challenges;
+    else ++n_.malformed;
+    wire::Challenge c;
+    std::memcpy(c.host_nonce, m.nonce, wire::kNonce);
+    c.challenge = challenge_;
+    c.reason = why;
+    uint8_t buf[28];
+    send(wire::kChallenge, buf, c.encode(buf), 0, peer);
+    return false;
+  }
+  challenge_ = fresh_challenge();  // each challenge welcomes one HELLO
+  wire::Welcome w;
+  std::memcpy(w.host_nonce, m.nonce, wire::kNonce);
+  uint64_t s = 0;
+  while (s == 0) {  // 0 is no session
+    nonce(w.dcu_nonce);
+    s = session_id(mac_.hmac(), m.nonce, w.dcu_nonce);
+  }
+  pending_ = s;
+  win_pending_ = {};
+  tx_seq_pending_ = 0;
+  peer_pending_ = peer;
+  std::memcpy(w.firmware, id_.firmware, 16);
+  std::memcpy(w.robot_hash, id_.robot_hash, 32);
+  w.rate_hz = static_cast<uint16_t>(c_.rate_hz < S(65535) ? c_.rate_hz : S(65535));
+  w.telemetry_ticks = c_.telemetry_ticks;
+  w.watchdog_ticks = static_cast<uint16_t>(c_.watchdog_steps);
+  w.ring = kRing;
+  w.history = kHistory;
+  w.max_knots = kMaxChunk;
+  w.speed = id_.speed;
+  for (int i = 0; i < kLinks; ++i) w.l_min[i] = f32(c_.l_min[i]), w.l_max[i] = f32(c_.l_max[i]);
+  w.soft_margin = f32(c_.soft_margin);
+  w.v_limit = f32(c_.v_limit);
+  w.v_nominal = f32(c_.v_nominal);
+  w.start_tolerance = f32(c_.start_tolerance);
+  w.turntable_min = f32(c_.turntable_min);
+  w.turntable_max = f32(c_.turntable_max);
+  w.status = status_word(status_);
+  w.knot_ticks_min = c_.knot_ticks_min;
+  w.knot_ticks_max = c_.knot_ticks_max;
+  w.telemetry_seq = newest_;
+  uint8_t buf[168];
+  w.encode(buf);
+  send(wire::kWelcome, buf, sizeof buf, pending_);
+  ++n_.hellos;
+  ++n_.accepted;  // (not the watchdog's: that counts a session's frames)
+  last_type_ = wire::kHello;
+  return true;
+}
+
+template <class S>
+void Unit<S>::busy_ack(const wire::CommandMsg& m, uint64_t session) {
+  // the interrupt's queue is full: answered at once, not applied; the host sends it again
+  ++n_.busy;
+  wire::AckMsg a;
+  a.id = m.id, a.op = m.op, a.result = uint8_t(Result::busy), a.status = status_word(status_), a.tick = tick_;
+  a.telemetry_seq = newest_;
+  uint8_t buf[24];
+  send(wire::kAck, buf, a.encode(buf), session);
+}
+
+template <class S>
 bool Unit<S>::push_command(const wire::CommandMsg& m, bool stale, uint64_t session) {
   Request* r = req_.claim();
-  if (!r) return false;  // the host sends it again
+  if (!r) {
+    busy_ack(m, session);
+    return false;
+  }
   r->kind = Request::command;
   r->stale = stale;
   r->session = session;
@@ -283,10 +347,12 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
       if (m.id > last_id_) {
         if (push_command(m, false, current_)) {
           last_id_ = m.id, in_flight_ = true, have_last_ = false;
+          std::memcpy(last_cmd_, p, sizeof last_cmd_);
           if (m.op == uint8_t(Op::release)) releasing_ = true;
         }
-      } else if (m.id == last_id_ && m.id != 0) {
-        // a retransmission: applied once; answered again (STATE afresh)
+      } else if (m.id == last_id_ && m.id != 0 && std::memcmp(last_cmd_, p, sizeof last_cmd_) == 0) {
+        // a retransmission (the same command, byte for byte): applied once; answered again (STATE afresh).
+        // The same id with another command is refused `stale`, below
         if (in_flight_) break;
         if (m.op == uint8_t(Op::state)) push_command(m, false, current_);
         else if (have_last_) respond(last_);
@@ -299,7 +365,16 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
       wire::KnotsMsg k;
       k.decode(p, h.length);
       Request* r = req_.claim();
-      if (!r) break;  // the host sends them again
+      if (!r) {
+        // the queue is full: answered at once, nothing looked at (next, tail and free 0: the main loop does
+        // not know them); the host's retransmission sends it again
+        ++n_.busy;
+        wire::KnotsAck a;
+        a.program = k.program, a.result = uint8_t(Result::busy), a.epoch = uint8_t(k.flags >> 8);
+        uint8_t buf[16];
+        send(wire::kKnotsAck, buf, a.encode(buf));
+        break;
+      }
       r->kind = Request::knot_chunk;
       r->stale = false;
       r->id = 0;
@@ -318,8 +393,11 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
     case wire::kResend: {
       wire::Resend r;
       r.decode(p, h.length);
-      resend_first_ = r.first;
-      resend_count_ = r.count;
+      if (resend_n_ == kResends) {  // (answered in turn; one more than they hold is dropped, counted)
+        ++n_.busy;
+        break;
+      }
+      resends_[(resend_head_ + resend_n_++) % kResends] = {r.first, r.count};
       break;
     }
     default: break;  // HEARTBEAT: its arrival was the point
@@ -328,10 +406,9 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
 
 template <class S>
 bool Unit<S>::respond(const Response& r) {
-  uint8_t buf[124];
+  uint8_t buf[132];
   const uint64_t session = r.session;
-  uint32_t* seq = session == current_ ? &tx_seq_ : &tx_seq_pending_;
-  auto send = [&](uint8_t type, const uint8_t* pl, size_t n) { return this->send(type, pl, n, session, seq); };
+  auto send = [&](uint8_t type, const uint8_t* pl, size_t n) { return this->send(type, pl, n, session); };
   if (r.kind == Response::knots_ack) {
     wire::KnotsAck a;
     a.program = r.program, a.next = r.next, a.tail = r.tail, a.result = r.result;
@@ -348,7 +425,7 @@ bool Unit<S>::respond(const Response& r) {
     s.turntable = f32(r.turntable), s.turntable_target = f32(r.turntable_target);
     s.telemetry_seq = r.sample_seq;
     s.accepted = n_.accepted, s.refused_crc = n_.crc, s.refused_mac = n_.mac, s.refused_replay = n_.replay;
-    s.refused_malformed = n_.malformed, s.hellos = n_.hellos;
+    s.refused_malformed = n_.malformed, s.hellos = n_.hellos, s.challenges = n_.challenges, s.busy = n_.busy;
     return send(wire::kState, buf, s.encode(buf));
   }
   wire::AckMsg a;
@@ -396,7 +473,11 @@ void Unit<S>::poll() {
     if (epos_on_ && r->kind == Response::ack && r->op == uint8_t(Op::clear) && r->result == uint8_t(Result::ok)) epos_.reset_fault();
     // a released session is over once its answer is sent
     if (r->session == current_ && r->kind == Response::ack && r->op == uint8_t(Op::release)) {
-      if (r->result == uint8_t(Result::ok)) current_ = 0;
+      if (r->result == uint8_t(Result::ok)) {
+        released_ = current_, win_released_ = win_, tx_seq_released_ = tx_seq_, peer_released_ = peer_;
+        release_ack_ = *r;
+        current_ = 0;
+      }
       releasing_ = false;
     }
     resp_.pop();
@@ -410,27 +491,33 @@ void Unit<S>::poll() {
     if (current_) telemetry(*s, false);
     samples_.pop();
   }
-  // RESEND: the samples still held, and one GONE for each run of those that are not
-  while (resend_count_ > 0 && current_ && tx_room()) {
-    const uint32_t q = resend_first_;
+  // RESEND, in the order they came: the samples still held, and one GONE for each run of those that are not
+  if (!current_) resend_n_ = 0;
+  while (resend_n_ > 0 && tx_room()) {
+    Ask& a = resends_[resend_head_];
+    if (a.count == 0) {
+      resend_head_ = (resend_head_ + 1) % kResends, --resend_n_;
+      continue;
+    }
+    const uint32_t q = a.first;
     const bool held = q >= 1 && q <= newest_ && newest_ - q < kHistory && history_[q % kHistory].seq == q;
     if (held) {
       telemetry(history_[q % kHistory], true);
-      ++resend_first_, --resend_count_;
+      ++a.first, --a.count;
       continue;
     }
     uint32_t run = 0;
-    while (run < resend_count_) {
-      const uint32_t x = resend_first_ + run;
+    while (run < a.count) {
+      const uint32_t x = a.first + run;
       if (x >= 1 && x <= newest_ && newest_ - x < kHistory && history_[x % kHistory].seq == x) break;
       ++run;
     }
     wire::Gone g;
-    g.first = resend_first_, g.count = run;
+    g.first = a.first, g.count = run;
     g.oldest = newest_ >= kHistory ? newest_ - kHistory + 1 : 1;
     uint8_t buf[12];
     send(wire::kGone, buf, g.encode(buf));
-    resend_first_ += run, resend_count_ -= run;
+    a.first += run, a.count -= run;
   }
 }
 

@@ -33,6 +33,7 @@ const char* type_name(uint8_t t) {
     case kKnotsAck: return "KNOTS_ACK";
     case kState: return "STATE";
     case kGone: return "GONE";
+    case kChallenge: return "CHALLENGE";
   }
   return "?";
 }
@@ -50,8 +51,9 @@ size_t payload_size(uint8_t type, int knots) {
     case kAck: return 24;
     case kTelemetry: return 96;
     case kKnotsAck: return 16;
-    case kState: return 124;
+    case kState: return 132;
     case kGone: return 12;
+    case kChallenge: return 28;
   }
   return 0;
 }
@@ -148,16 +150,37 @@ void ReplayWindow::accept(uint32_t seq) {
 
 size_t Hello::encode(uint8_t* p) const {
   std::memset(p, 0, 32);
-  put64(p, time_us);
-  std::memcpy(p + 8, nonce, kNonce);
-  p[24] = protocol;
+  std::memcpy(p, nonce, kNonce);
+  put64(p + 16, challenge);
+  p[24] = major;
+  p[25] = minor;
   return 32;
 }
 bool Hello::decode(const uint8_t* p, size_t n) {
   if (n != 32) return false;
-  time_us = get64(p);
-  std::memcpy(nonce, p + 8, kNonce);
-  protocol = p[24];
+  std::memcpy(nonce, p, kNonce);
+  challenge = get64(p + 16);
+  major = p[24];
+  minor = p[25];
+  return true;
+}
+
+size_t Challenge::encode(uint8_t* p) const {
+  std::memset(p, 0, 28);
+  std::memcpy(p, host_nonce, kNonce);
+  put64(p + 16, challenge);
+  p[24] = reason;
+  p[25] = major;
+  p[26] = minor;
+  return 28;
+}
+bool Challenge::decode(const uint8_t* p, size_t n) {
+  if (n != 28) return false;
+  std::memcpy(host_nonce, p, kNonce);
+  challenge = get64(p + 16);
+  reason = p[24];
+  major = p[25];
+  minor = p[26];
   return true;
 }
 
@@ -215,7 +238,8 @@ size_t Welcome::encode(uint8_t* p) const {
   std::memset(p, 0, 168);
   std::memcpy(p, host_nonce, kNonce);
   std::memcpy(p + 16, dcu_nonce, kNonce);
-  p[32] = protocol;
+  p[32] = major;
+  p[33] = minor;
   std::memcpy(p + 36, firmware, 16);
   std::memcpy(p + 52, robot_hash, 32);
   put16(p + 84, rate_hz);
@@ -242,7 +266,8 @@ bool Welcome::decode(const uint8_t* p, size_t n) {
   if (n != 168) return false;
   std::memcpy(host_nonce, p, kNonce);
   std::memcpy(dcu_nonce, p + 16, kNonce);
-  protocol = p[32];
+  major = p[32];
+  minor = p[33];
   std::memcpy(firmware, p + 36, 16);
   firmware[15] = 0;
   std::memcpy(robot_hash, p + 52, 32);
@@ -355,12 +380,12 @@ size_t StateMsg::encode(uint8_t* p) const {
     putf(p + 40 + 4 * i, measured[i]), putf(p + 56 + 4 * i, measured_mean[i]), putf(p + 72 + 4 * i, reference[i]);
   putf(p + 88, turntable);
   putf(p + 92, turntable_target);
-  const uint32_t c[7] = {telemetry_seq, accepted, refused_crc, refused_mac, refused_replay, refused_malformed, hellos};
-  for (int k = 0; k < 7; ++k) put32(p + 96 + 4 * k, c[k]);
-  return 124;
+  const uint32_t c[9] = {telemetry_seq, accepted, refused_crc, refused_mac, refused_replay, refused_malformed, hellos, challenges, busy};
+  for (int k = 0; k < 9; ++k) put32(p + 96 + 4 * k, c[k]);
+  return 132;
 }
 bool StateMsg::decode(const uint8_t* p, size_t n) {
-  if (n != 124) return false;
+  if (n != 132) return false;
   id = get32(p);
   status = get32(p + 4);
   tick = get64(p + 8);
@@ -374,8 +399,8 @@ bool StateMsg::decode(const uint8_t* p, size_t n) {
     measured[i] = getf(p + 40 + 4 * i), measured_mean[i] = getf(p + 56 + 4 * i), reference[i] = getf(p + 72 + 4 * i);
   turntable = getf(p + 88);
   turntable_target = getf(p + 92);
-  uint32_t* c[7] = {&telemetry_seq, &accepted, &refused_crc, &refused_mac, &refused_replay, &refused_malformed, &hellos};
-  for (int k = 0; k < 7; ++k) *c[k] = get32(p + 96 + 4 * k);
+  uint32_t* c[9] = {&telemetry_seq, &accepted, &refused_crc, &refused_mac, &refused_replay, &refused_malformed, &hellos, &challenges, &busy};
+  for (int k = 0; k < 9; ++k) *c[k] = get32(p + 96 + 4 * k);
   return true;
 }
 

@@ -23,7 +23,7 @@ int Driver::open(const std::string& url, const Key& key, const SessionOptions& o
   link_ = std::move(l.value());
   s_ = std::make_unique<Session>(key.data(), o);
   if (pcap) s_->log = &log_;
-  s_->connect(steady_now(), wall_now_us());
+  s_->connect(steady_now());
   until([&] { return s_->state() != Session::State::connecting; }, timeout, stop);
   if (s_->state() == Session::State::ready) return 0;
   if (stop && stop()) {
@@ -36,7 +36,7 @@ int Driver::open(const std::string& url, const Key& key, const SessionOptions& o
 
 void Driver::flush() {
   uint8_t buf[w::kMaxFrame + 64];
-  s_->poll(steady_now(), wall_now_us());
+  s_->poll(steady_now());
   size_t f;
   while ((f = s_->next_frame(buf))) link_->send(buf, f);
   if (pcap) {

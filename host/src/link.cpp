@@ -330,8 +330,8 @@ long UdpListener::receive(uint8_t* out, size_t cap, uint32_t* peer, double* arri
   m.msg_iovlen = 1;
   m.msg_control = ctrl;
   m.msg_controllen = sizeof ctrl;
-  const ssize_t n = ::recvmsg(fd_, &m, MSG_DONTWAIT);
-  if (n < 0) return 0;
+  const ssize_t n = ::recvmsg(fd_, &m, MSG_DONTWAIT | MSG_TRUNC);  // (the datagram's own size, even when longer than cap)
+  if (n < 0) return -1;
   if (arrived) {
     *arrived = -1;
     for (cmsghdr* c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c))
@@ -347,7 +347,7 @@ long UdpListener::receive(uint8_t* out, size_t cap, uint32_t* peer, double* arri
     if (book_[k].sin_addr.s_addr == from.sin_addr.s_addr && book_[k].sin_port == from.sin_port) break;
   if (k == std::min<uint32_t>(used_, kBook)) k = used_++ % kBook, book_[k] = from;
   *peer = k + 1;
-  return (m.msg_flags & MSG_TRUNC) ? 0 : n;
+  return n;
 }
 
 bool UdpListener::send(const uint8_t* f, size_t n, uint32_t peer) {

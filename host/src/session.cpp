@@ -63,23 +63,24 @@ size_t Session::next_frame(uint8_t* out) {
   return n;
 }
 
-void Session::send_hello(double now, uint64_t wall_us) {
-  randombytes_buf(nonce_, sizeof nonce_);
+void Session::send_hello(double now) {
+  randombytes_buf(nonce_, sizeof nonce_);  // a fresh nonce each HELLO: only the latest one's answers count
   w::Hello m;
-  m.time_us = wall_us;
   std::memcpy(m.nonce, nonce_, sizeof nonce_);
+  m.challenge = challenge_;
+  challenge_sent_ = challenge_;
   uint8_t p[32];
   m.encode(p);
   send(w::kHello, p, sizeof p);
   hello_at_ = now;
 }
 
-void Session::connect(double now, uint64_t wall_us) {
+void Session::connect(double now) {
   state_ = State::connecting;
   why_.clear();
   connect_at_ = now;
   last_tx_ = now;
-  send_hello(now, wall_us);
+  send_hello(now);
 }
 
 void Session::lose(const std::string& why) {
@@ -224,13 +225,13 @@ std::vector<uint32_t> Session::missing() const {
   return m;
 }
 
-void Session::poll(double now, uint64_t wall_us) {
+void Session::poll(double now) {
   if (state_ == State::connecting) {
     if (now - connect_at_ >= o_.connect_timeout) {
       lose("no WELCOME from the DCU: nothing there, or it does not have this key");
       return;
     }
-    if (now - hello_at_ >= o_.hello_retry) send_hello(now, wall_us);
+    if (now - hello_at_ >= o_.hello_retry) send_hello(now);
     return;
   }
   if (state_ != State::ready) return;
@@ -309,6 +310,33 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
     case w::Refusal::replay: ++n_.replay; return;
   }
   const uint8_t* p = f + w::kHeader;
+  if (h.type == w::kChallenge) {
+    w::Challenge c;
+    if (!c.decode(p, h.length)) {
+      ++n_.malformed;
+      return;
+    }
+    // an answer to this HELLO (its nonce), outside any session
+    if (state_ != State::connecting || std::memcmp(c.host_nonce, nonce_, sizeof nonce_) != 0 || h.session != 0 || h.seq != 0) {
+      ++n_.replay;
+      return;
+    }
+    ++n_.accepted;
+    if (c.reason == w::kOtherVersion) {
+      lose("the DCU speaks protocol " + std::to_string(c.major) + "." + std::to_string(c.minor) + ", this host " +
+           std::to_string(w::kVersion) + "." + std::to_string(w::kMinor));
+      return;
+    }
+    if (c.reason != w::kChallenged) {
+      lose("the DCU refused the HELLO (reason " + std::to_string(c.reason) + ")");
+      return;
+    }
+    // HELLO again at once with the DCU's challenge; a challenge already tried waits for the retry timer
+    // (another host took the one we had: the DCU draws a new one for each WELCOME)
+    challenge_ = c.challenge;
+    if (challenge_ != challenge_sent_) send_hello(now);
+    return;
+  }
   if (h.type == w::kWelcome) {
     w::Welcome m;
     if (!m.decode(p, h.length)) {
@@ -321,9 +349,10 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
       ++n_.replay;
       return;
     }
-    if (m.protocol != w::kVersion) {
+    if (m.major != w::kVersion) {
       ++n_.accepted;
-      lose("the DCU speaks protocol " + std::to_string(m.protocol) + ", not 1");
+      lose("the DCU speaks protocol " + std::to_string(m.major) + "." + std::to_string(m.minor) + ", this host " +
+           std::to_string(w::kVersion) + "." + std::to_string(w::kMinor));
       return;
     }
     if (!(m.speed > 0 && m.speed <= 1000) || m.rate_hz == 0 || m.telemetry_ticks == 0 || m.ring == 0) {
@@ -356,6 +385,11 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
   bool ok = false;
   // the answer to a command: the queue's next one is sent once this one is answered
   auto answered = [&](uint32_t id, const Reply& r) {
+    if (r.type == w::kAck && r.ack.result == uint8_t(dcu::Result::busy)) {
+      // not taken (the DCU's queue was full): sent again when the retransmission time is up
+      ++n_.busy;
+      return;
+    }
     if (!queue_.empty() && queue_.front().id == id) {
       queue_.pop_front();
       cmd_sent_at_ = -1;
@@ -377,6 +411,12 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
       w::KnotsAck a;
       ok = a.decode(p, h.length);
       if (!ok || a.program != program_) break;
+      if (a.result == uint8_t(dcu::Result::busy)) {
+        // not looked at (the DCU's queue was full; its next, tail and free are 0): the retransmission
+        // timer sends it again
+        ++n_.busy;
+        break;
+      }
       if (splice_state_ == Splice::pending) {
         const auto res = dcu::Result(a.result);
         if (a.epoch == splice_epoch_ && res == dcu::Result::ok) {

@@ -54,7 +54,7 @@ constexpr uint32_t kFaultBits = kFaultLatched | kFaultSensor | kFaultStall | kFa
 constexpr uint32_t kFaultLinkShift = 16;  // bits 16..19: the links whose fault is latched
 
 enum class Op : uint8_t { state = 1, hold, resume, stop, estop, clear, turntable, begin, start, release, lease };
-enum class Result : uint8_t { ok = 0, state, value, range, fault, program, start, gap, limits, speed, full, op, stale, late };
+enum class Result : uint8_t { ok = 0, state, value, range, fault, program, start, gap, limits, speed, full, op, stale, late, busy };
 const char* result_name(Result r);
 const char* op_name(Op o);
 

@@ -51,7 +51,10 @@ struct Identity {
 };
 
 struct LinkCounters {
-  uint32_t accepted = 0, crc = 0, mac = 0, replay = 0, malformed = 0, hellos = 0;
+  uint32_t accepted = 0, crc = 0, mac = 0, replay = 0, malformed = 0;
+  uint32_t hellos = 0;      //!< HELLOs answered with a WELCOME
+  uint32_t challenges = 0;  //!< HELLOs answered with a CHALLENGE (without the current challenge)
+  uint32_t busy = 0;        //!< frames accepted but not taken, their queue full (answered `busy`, or a RESEND dropped)
   uint32_t tx_dropped = 0;  //!< frames not sent for want of room (telemetry can be asked for again)
   uint32_t sealed = 0;      //!< frames made (sealed with their tag) to send
 };
@@ -61,6 +64,8 @@ class Unit {
  public:
   static constexpr uint32_t kHistory = 96;    //!< telemetry samples kept for RESEND (0.96 s at 10 ms)
   static constexpr uint32_t kTxSlots = 8;
+  static constexpr uint32_t kRequests = 8;  //!< COMMANDs and KNOTS frames waiting for the interrupt
+  static constexpr uint32_t kResends = 8;   //!< RESENDs being answered
   static constexpr int kKnotsPerTick = wire::kKnotsPerTick;  //!< knots of a chunk checked and taken a tick
   static constexpr size_t kTxFrame = wire::kOverhead + 168;  //!< the largest DCU frame (WELCOME)
 
@@ -96,7 +101,7 @@ class Unit {
   //! Nothing for the main loop to do until more bytes come or the interrupt hands something over: no
   //! answer, sample or frame waiting, no RESEND under way, no hold to hand over.
   bool main_idle() const {
-    return resp_.empty() && samples_.empty() && tx_n_ == 0 && (resend_count_ == 0 || !current_) && !hold_;
+    return resp_.empty() && samples_.empty() && tx_n_ == 0 && (resend_n_ == 0 || !current_) && !hold_;
   }
   //! The type of the last frame accepted (0 before any).
   uint8_t last_accepted_type() const { return last_type_; }
@@ -147,10 +152,15 @@ class Unit {
   };
 
   void nonce(uint8_t out[wire::kNonce]);
-  bool send(uint8_t type, const uint8_t* payload, size_t n, uint64_t session, uint32_t* seq);
-  bool send(uint8_t type, const uint8_t* payload, size_t n) { return send(type, payload, n, current_, &tx_seq_); }
+  uint64_t fresh_challenge();
+  //! A frame in `session` (the current, the pending or the released one), to its peer; or, in session
+  //! 0, a CHALLENGE to `peer`.
+  bool send(uint8_t type, const uint8_t* payload, size_t n, uint64_t session, uint32_t peer = 0);
+  bool send(uint8_t type, const uint8_t* payload, size_t n) { return send(type, payload, n, current_); }
   bool tx_room() const { return tx_n_ < kTxSlots; }
   bool respond(const Response& r);
+  bool hello(const wire::Header& h, const uint8_t* p, uint32_t peer);
+  void busy_ack(const wire::CommandMsg& m, uint64_t session);
   void telemetry(const Sample<S>& s, bool resent);
   void poll_epos();
   void handle(const wire::Header& h, const uint8_t* p);
@@ -158,7 +168,7 @@ class Unit {
   uint32_t status_word(uint32_t core_status) const { return core_status | (current_ ? uint32_t(kSession) : 0u); }
 
   // shared between the contexts
-  Spsc<Request, 4> req_;
+  Spsc<Request, kRequests> req_;
   Spsc<Response, 8> resp_;
   Spsc<Sample<S>, 16> samples_;
   std::atomic<uint32_t> accepted_{0};
@@ -176,14 +186,23 @@ class Unit {
   Config<S> c_{};
   uint8_t pool_[kSha256Size]{};
   uint64_t nonces_ = 0;
-  uint64_t current_ = 0, pending_ = 0, last_hello_us_ = 0;
+  uint64_t current_ = 0, pending_ = 0, challenge_ = 0;
   wire::ReplayWindow win_, win_pending_;
   uint32_t tx_seq_ = 0, tx_seq_pending_ = 0;
   uint32_t last_id_ = 0;
+  uint8_t last_cmd_[16]{};  // the last command's payload: a retransmission repeats it byte for byte
+  // the last session released: its RELEASE, sent again, is answered again with its ACK (which may have
+  // been lost); nothing else of it is accepted
+  uint64_t released_ = 0;
+  wire::ReplayWindow win_released_;
+  uint32_t tx_seq_released_ = 0, peer_released_ = 0;
   bool in_flight_ = false, have_last_ = false, hold_ = false, releasing_ = false;
-  Response last_{};
+  Response last_{}, release_ack_{};
   Sample<S> history_[kHistory]{};
-  uint32_t newest_ = 0, resend_first_ = 0, resend_count_ = 0;
+  uint32_t newest_ = 0;
+  struct Ask { uint32_t first = 0, count = 0; };
+  Ask resends_[kResends]{};
+  uint32_t resend_head_ = 0, resend_n_ = 0;
   uint32_t status_ = 0;
   uint64_t tick_ = 0;
   uint8_t tx_[kTxSlots][kTxFrame]{};

@@ -1,5 +1,5 @@
 #pragma once
-// The host <-> DCU wire format, version 1 (docs/protocol.md): frames, their CRC and tag, COBS for byte
+// The host <-> DCU wire format, protocol 1.0 (docs/protocol.md): frames, their CRC and tag, COBS for byte
 // streams, the replay window, and every message's payload. Freestanding (no heap, no exceptions, no
 // I/O): the DCU uses it with its own HMAC (dcu/sha256.hpp), the host with libsodium's.
 
@@ -9,7 +9,8 @@
 
 namespace dcu::wire {
 
-constexpr uint8_t kVersion = 1;
+constexpr uint8_t kVersion = 1;       //!< the protocol's major version: the frames' first byte
+constexpr uint8_t kMinor = 0;         //!< its minor version, in HELLO and WELCOME
 constexpr size_t kHeader = 16, kTag = 16, kCrc = 4, kOverhead = kHeader + kTag + kCrc;
 constexpr size_t kMaxPayload = 524;                     // KNOTS of 32 knots, the largest message
 constexpr size_t kMaxFrame = kOverhead + kMaxPayload;   // 560
@@ -22,8 +23,10 @@ constexpr int kKnotsPerTick = 1;
 
 enum Type : uint8_t {
   kHello = 0x01, kHeartbeat = 0x02, kCommand = 0x03, kKnots = 0x04, kResend = 0x05,
-  kWelcome = 0x81, kAck = 0x82, kTelemetry = 0x83, kKnotsAck = 0x84, kState = 0x85, kGone = 0x86,
+  kWelcome = 0x81, kAck = 0x82, kTelemetry = 0x83, kKnotsAck = 0x84, kState = 0x85, kGone = 0x86, kChallenge = 0x87,
 };
+//! Why a HELLO whose tag checks was answered with a CHALLENGE and not a WELCOME.
+enum HelloRefusal : uint8_t { kChallenged = 1, kOtherVersion = 2, kBadHello = 3 };
 const char* type_name(uint8_t t);
 //! The payload size a type must have; for KNOTS, the size of a frame with `knots` knots. 0 for unknown
 //! types (HEARTBEAT's is 0 too: use known_type()).
@@ -121,9 +124,17 @@ struct ReplayWindow {
 // (decode() is false on any other size).
 
 struct Hello {  // 32
-  uint64_t time_us = 0;
   uint8_t nonce[kNonce]{};
-  uint8_t protocol = 1;
+  uint64_t challenge = 0;  // the DCU's latest CHALLENGE; 0 when the host has none
+  uint8_t major = kVersion, minor = kMinor;
+  size_t encode(uint8_t* p) const;
+  bool decode(const uint8_t* p, size_t n);
+};
+
+struct Challenge {  // 28: the DCU's answer to a HELLO it does not welcome
+  uint8_t host_nonce[kNonce]{};
+  uint64_t challenge = 0;
+  uint8_t reason = kChallenged, major = kVersion, minor = kMinor;
   size_t encode(uint8_t* p) const;
   bool decode(const uint8_t* p, size_t n);
 };
@@ -161,7 +172,7 @@ struct Resend {  // 8
 
 struct Welcome {  // 168
   uint8_t host_nonce[kNonce]{}, dcu_nonce[kNonce]{};
-  uint8_t protocol = 1;
+  uint8_t major = kVersion, minor = kMinor;
   char firmware[16]{};
   uint8_t robot_hash[32]{};
   uint16_t rate_hz = 0, telemetry_ticks = 0, watchdog_ticks = 0, ring = 0, history = 0, max_knots = 0;
@@ -209,7 +220,7 @@ struct KnotsAck {  // 16
   bool decode(const uint8_t* p, size_t n);
 };
 
-struct StateMsg {  // 124
+struct StateMsg {  // 132
   uint32_t id = 0, status = 0;
   uint64_t tick = 0, clock = 0;
   uint32_t program = 0, next = 0, tail = 0;
@@ -217,6 +228,7 @@ struct StateMsg {  // 124
   float measured[4]{}, measured_mean[4]{}, reference[4]{};
   float turntable = 0, turntable_target = 0;
   uint32_t telemetry_seq = 0, accepted = 0, refused_crc = 0, refused_mac = 0, refused_replay = 0, refused_malformed = 0, hellos = 0;
+  uint32_t challenges = 0, busy = 0;
   size_t encode(uint8_t* p) const;
   bool decode(const uint8_t* p, size_t n);
 };

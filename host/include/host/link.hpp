@@ -55,7 +55,9 @@ class UdpListener {
   ~UdpListener();
   int fd() const { return fd_; }
   uint16_t port() const { return port_; }
-  //! One datagram if one is waiting (its size, 0 if none) and its sender's entry in the book (from 1).
+  //! One datagram if one is waiting: its own size (0 for an empty one; more than cap for one longer than
+  //! the buffer, of which out holds the first cap bytes), -1 if none; and its sender's entry in the book
+  //! (from 1).
   //! arrived: when the kernel took it [s since the epoch] (the simulated unit handles it at that tick,
   //! whenever the simulator itself gets to run).
   long receive(uint8_t* out, size_t cap, uint32_t* peer, double* arrived = nullptr);

@@ -64,6 +64,7 @@ struct Reply {
 struct HostCounters {
   uint32_t accepted = 0, crc = 0, mac = 0, replay = 0, malformed = 0;
   uint32_t sent = 0, retransmitted = 0, knots_resent = 0, knots_rewound = 0, resend_requests = 0;
+  uint32_t busy = 0;  //!< commands and KNOTS frames the DCU answered `busy` (its queue full): sent again
 };
 
 class Session {
@@ -72,12 +73,13 @@ class Session {
 
   Session(const uint8_t key[dcu::wire::kKeySize], SessionOptions o = {});
 
-  //! Starts the handshake: HELLO at wall-clock time now [s] (monotonic), stamped wall_us (µs since 1970).
-  void connect(double now, uint64_t wall_us);
+  //! Starts the handshake: HELLO at time now [s] (monotonic); the DCU's CHALLENGE is answered with
+  //! another, and its WELCOME opens the session (docs/protocol.md section 2).
+  void connect(double now);
   //! A frame from the DCU, received at now.
   void on_frame(const uint8_t* f, size_t n, double now);
   //! Timers: HELLO again, retransmissions, heartbeats, RESEND, liveness.
-  void poll(double now, uint64_t wall_us);
+  void poll(double now);
   //! The next frame to send (its size, 0 when none); out: room for wire::kMaxFrame.
   size_t next_frame(uint8_t* out);
 
@@ -152,7 +154,7 @@ class Session {
 
  private:
   void send(uint8_t type, const uint8_t* payload, size_t n);
-  void send_hello(double now, uint64_t wall_us);
+  void send_hello(double now);
   void send_command();
   void send_knots(double now);
   double dcu_time(double wall) const { return wall * speed_; }
@@ -164,6 +166,7 @@ class Session {
   State state_ = State::idle;
   std::string why_;
   uint8_t nonce_[dcu::wire::kNonce]{};
+  uint64_t challenge_ = 0, challenge_sent_ = 0;  // the DCU's latest CHALLENGE; the one the last HELLO carried
   double hello_at_ = 0, connect_at_ = 0;
   uint64_t session_ = 0;
   uint32_t tx_seq_ = 0;
