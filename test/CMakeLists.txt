@@ -53,6 +53,13 @@ target_link_libraries(control_test PRIVATE tripod_dcu GTest::gtest_main nlohmann
 target_compile_definitions(control_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>"
                                                 TRIPOD_PROXY="$<TARGET_FILE:udp_proxy>")
 add_dependencies(control_test tripod udp_proxy)
+# a hostile peer against dcu-sim while a legitimate host streams a program (docs/protocol.md section 13)
+add_executable(hostile_peer_test hostile_peer_test.cpp)
+target_link_libraries(hostile_peer_test PRIVATE tripod_dcu GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(hostile_peer_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>"
+                                                      TRIPOD_PROXY="$<TARGET_FILE:udp_proxy>")
+add_dependencies(hostile_peer_test tripod udp_proxy)
+gtest_discover_tests(hostile_peer_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 # in real time (or twice it): alone, so that another test's load does not starve the links' watchdogs
 gtest_discover_tests(control_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
@@ -124,3 +131,10 @@ target_include_directories(firmware_regs_test PRIVATE ${CMAKE_SOURCE_DIR}/firmwa
 target_link_libraries(firmware_regs_test PRIVATE GTest::gtest_main)
 target_compile_definitions(firmware_regs_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(firmware_regs_test DISCOVERY_TIMEOUT 60)
+
+# Appendix A of docs/protocol.md, the test vectors: made by the project's code and checked to be what it
+# makes; and checked independently by the conformance suite's own CRC, HMAC and COBS (Python's stdlib)
+add_executable(protocol_vectors ${CMAKE_SOURCE_DIR}/tools/vectors/protocol_vectors.cpp)
+target_link_libraries(protocol_vectors PRIVATE tripod_io tripod_sim)
+target_compile_definitions(protocol_vectors PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_test(NAME protocol_vectors COMMAND protocol_vectors --check ${CMAKE_SOURCE_DIR}/docs/protocol-vectors.md)

@@ -16,6 +16,11 @@
 #     of severity error and "[BAD CRC]" / "[MALFORMED]" in its Info column, matching the reason, and
 #     no good frame has either marker or an error;
 #   - no frame raised a Lua error while it was dissected;
+#   - every good HELLO and CHALLENGE decodes its fields (Nh and the challenge; a CHALLENGE's reason too)
+#     and shows them in its Info column; every good CHALLENGE echoes the Nh of a HELLO of the capture,
+#     and each of reason "challenge" gives a challenge other than 0 that a HELLO of the capture carries;
+#     a capture with a HELLO of challenge 0 (a host's first) and a WELCOME holds a CHALLENGE (protocol
+#     1.0: the DCU welcomes a HELLO only with the challenge it gave);
 #   - a display filter on the same criteria counts the same bad frames.
 # Prints one summary line on standard output (details of failures on standard error) and exits
 # 0 on success, 1 on a failed check, 2 on a usage error.
@@ -72,7 +77,9 @@ fi
 run_tshark -n -r "$pcap_abs" -X "lua_script:$lua_abs" -T fields \
     -E separator=/t -E occurrence=a -E aggregator=, -E header=n \
     -e frame.number -e udp.srcport -e tripod -e tripod.type -e tripod.seq -e tripod.crc_good \
-    -e _ws.expert.group -e _ws.expert.severity -e _ws.malformed -e _ws.lua.error -e _ws.col.Info \
+    -e _ws.expert.group -e _ws.expert.severity -e _ws.malformed -e _ws.lua.error \
+    -e tripod.hello.nh -e tripod.hello.challenge -e tripod.challenge.nh -e tripod.challenge.challenge \
+    -e tripod.challenge.reason -e _ws.col.Info \
     >"$work/fields" 2>"$work/fields.err"
 rc=$?
 if [ "$rc" -ne 0 ]; then
@@ -87,10 +94,12 @@ awk -F'\t' '
 BEGIN {
     name["1"] = "HELLO"; name["2"] = "HEARTBEAT"; name["3"] = "COMMAND"; name["4"] = "KNOTS"
     name["5"] = "RESEND"; name["129"] = "WELCOME"; name["130"] = "ACK"; name["131"] = "TELEMETRY"
-    name["132"] = "KNOTS_ACK"; name["133"] = "STATE"; name["134"] = "GONE"
+    name["132"] = "KNOTS_ACK"; name["133"] = "STATE"; name["134"] = "GONE"; name["135"] = "CHALLENGE"
+    reason["1"] = "challenge"; reason["2"] = "version"; reason["3"] = "hello"
     MALFORMED = 117440512   # PI_MALFORMED, 0x07000000
     ERROR = 8388608         # PI_ERROR, 0x00800000
     frames = udp = tripod = bad = 0
+    challenges = welcomes = hello_zero = 0
 }
 function first(s,   a) { split(s, a, ","); return a[1] }
 function number(s) {
@@ -118,7 +127,9 @@ function problem(msg) { print "frame " $1 ": " msg; problems++ }
 {
     frames++
     fno = $1; sport = $2; proto = $3; type = $4; seq = $5; crc_good = $6
-    groups = $7; severities = $8; ws_malformed = $9; lua_error = $10; info = $11
+    groups = $7; severities = $8; ws_malformed = $9; lua_error = $10
+    hello_nh = $11; hello_challenge = $12; challenge_nh = $13; challenge_challenge = $14; challenge_reason = $15
+    info = $16
     if (lua_error != "") problem("a Lua error while dissecting: " info)
     if (sport == "") next
     udp++
@@ -144,8 +155,47 @@ function problem(msg) { print "frame " $1 ": " msg; problems++ }
         problem("malformed expert info and [MALFORMED] in Info disagree: " info)
     if (is_bad && !has(severities, ERROR, "Error")) problem("marked bad without an expert info of severity error")
     if (!is_bad && has(severities, ERROR, "Error")) problem("an expert info of severity error in a frame not marked bad: " info)
+    # the handshake: HELLO and CHALLENGE (protocol 1.0), their fields and their Info. A bad HELLO is
+    # answered too (a CHALLENGE of reason version or hello): its Nh and challenge count, when decoded
+    if (t == "1" && hello_nh != "" && hello_challenge != "") {
+        hello_nonce[tolower(first(hello_nh))] = 1
+        carried[tolower(first(hello_challenge))] = 1   # (64 bits: compared as text, not as awk numbers)
+    }
+    if (is_bad) next
+    if (t == "1") {
+        if (hello_nh == "" || hello_challenge == "") { problem("a HELLO without its Nh or its challenge: " info); next }
+        hc = tolower(first(hello_challenge))
+        if (hc ~ /^0x0+$/) hello_zero++
+        if (index(info, "challenge=" hc) == 0)
+            problem("Info does not show the HELLO'"'"'s challenge " first(hello_challenge) ": " info)
+    } else if (t == "135") {
+        challenges++
+        if (challenge_nh == "" || challenge_challenge == "" || challenge_reason == "") {
+            problem("a CHALLENGE without its Nh, its challenge or its reason: " info); next
+        }
+        r = number(challenge_reason) ""
+        cc = tolower(first(challenge_challenge))
+        if (!(r in reason)) problem("a CHALLENGE of an unknown reason " r ": " info)
+        else if (index(info, "reason=" reason[r] " challenge=" cc) == 0)
+            problem("Info does not show the CHALLENGE'"'"'s reason " reason[r] " and challenge " first(challenge_challenge) ": " info)
+        echoed[challenges] = tolower(first(challenge_nh)); echoed_frame[challenges] = fno
+        if (r == "1") {
+            if (cc ~ /^0x0+$/) problem("a CHALLENGE of reason challenge gives challenge 0: " info)
+            given[fno] = cc
+        }
+    } else if (t == "129") welcomes++
 }
-END { print frames, udp, tripod, bad }
+END {
+    for (i = 1; i <= challenges; i++)
+        if (!(echoed[i] in hello_nonce))
+            print "frame " echoed_frame[i] ": the CHALLENGE echoes Nh " echoed[i] ", no HELLO'"'"'s in the capture"
+    for (f in given)
+        if (!(given[f] in carried))
+            print "frame " f ": no HELLO of the capture carries the challenge this CHALLENGE gave"
+    if (hello_zero > 0 && welcomes > 0 && challenges == 0)
+        print "a HELLO of challenge 0 and a WELCOME, but no CHALLENGE decoded"
+    print frames, udp, tripod, bad
+}
 ' "$work/fields" >"$work/checks"
 counts=$(tail -n 1 "$work/checks")
 if [ "$(wc -l <"$work/checks")" -gt 1 ]; then

@@ -1145,8 +1145,10 @@ TEST(Link, EveryKnotsFrameIsAnsweredAndThoseBeyondTheQueueAreBusy) {
     uint8_t pl[w::kMaxPayload];
     h.frame(w::kKnots, pl, m.encode(pl, v.data()));
   }
+  h.command(2, dcu::Op::state);  // a command behind them: it has room of its own
   h.collect();
-  const uint32_t queue = dcu::Unit<float>::kRequests;
+  const uint32_t queue = dcu::Unit<float>::kKnotFrames;
+  EXPECT_TRUE(h.of(w::kAck).empty());  // (not busy)
   auto acks = h.of(w::kKnotsAck);
   ASSERT_EQ(acks.size(), size_t(frames) - queue);  // the ones beyond the queue: answered at once
   for (const auto& x : acks) {
@@ -1157,6 +1159,7 @@ TEST(Link, EveryKnotsFrameIsAnsweredAndThoseBeyondTheQueueAreBusy) {
   }
   h.in.clear();
   h.run(0.5);
+  EXPECT_EQ(h.of(w::kState).size(), 1u);
   acks = h.of(w::kKnotsAck);
   ASSERT_EQ(acks.size(), size_t(queue));  // and the others when taken
   uint32_t next = 0;

@@ -2,7 +2,9 @@
 // whoever last sent to it, dropping, duplicating, delaying out of order and corrupting datagrams both ways
 // with seeded chances. Bounded: it exits after --seconds, or on SIGTERM. With --record FILE it writes
 // every datagram the host sent (length-prefixed) for a later replay; with --replay FILE it sends such a
-// file's datagrams to TARGET and exits.
+// file's datagrams to TARGET and exits. With --divert-after S it is also an on-path thief from S seconds
+// on: each host datagram goes to TARGET first from a socket of its own, then as the host's; what the
+// target answers to the thief is read and forgotten (docs/protocol.md section 4.2).
 //
 //   udp_proxy --listen P --target Q [--drop 0.1] [--dup 0.05] [--reorder 0.2] [--corrupt 0.01]
 //             [--seed N] [--seconds S] [--record FILE] [--stats FILE]
@@ -47,7 +49,7 @@ struct Held {
 
 int main(int argc, char** argv) {
   int listen_port = 0, target = 0;
-  double drop = 0, dup = 0, reorder = 0, corrupt = 0, seconds = 60;
+  double drop = 0, dup = 0, reorder = 0, corrupt = 0, seconds = 60, divert_after = -1;
   unsigned seed = 1;
   std::string record, replay, stats;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -63,6 +65,7 @@ int main(int argc, char** argv) {
     else if (k == "--record") record = v;
     else if (k == "--replay") replay = v;
     else if (k == "--stats") stats = v;
+    else if (k == "--divert-after") divert_after = std::atof(v.c_str());
     else return std::fprintf(stderr, "udp_proxy: unknown option %s\n", k.c_str()), 2;
   }
   if (target <= 0) return std::fprintf(stderr, "udp_proxy: --target PORT\n"), 2;
@@ -88,6 +91,10 @@ int main(int argc, char** argv) {
   sockaddr_in la = local(listen_port);
   if (bind(up, reinterpret_cast<sockaddr*>(&la), sizeof la) != 0) return std::perror("udp_proxy: bind"), 1;
   connect(down, reinterpret_cast<const sockaddr*>(&to), sizeof to);
+  const int thief = socket(AF_INET, SOCK_DGRAM, 0);
+  connect(thief, reinterpret_cast<const sockaddr*>(&to), sizeof to);
+  long n_diverted = 0, n_stolen = 0;
+  const double t_start = now();
   std::mt19937_64 rng(seed);
   auto u = [&] { return std::uniform_real_distribution<double>(0, 1)(rng); };
   sockaddr_in host{};
@@ -99,8 +106,10 @@ int main(int argc, char** argv) {
   const double end = now() + seconds;
   uint8_t buf[4096];
   while (!g_stop && now() < end) {
-    pollfd p[2] = {{up, POLLIN, 0}, {down, POLLIN, 0}};
-    poll(p, 2, 1);
+    pollfd p[3] = {{up, POLLIN, 0}, {down, POLLIN, 0}, {thief, POLLIN, 0}};
+    poll(p, 3, 1);
+    if (p[2].revents & POLLIN)
+      while (recv(thief, buf, sizeof buf, MSG_DONTWAIT) > 0) ++n_stolen;
     for (int side = 0; side < 2; ++side) {
       if (!(p[side].revents & POLLIN)) continue;
       sockaddr_in from{};
@@ -134,6 +143,10 @@ int main(int argc, char** argv) {
     const double t = now();
     for (size_t k = 0; k < held.size();) {
       if (held[k].at <= t) {
+        if (held[k].to_target && divert_after >= 0 && t - t_start >= divert_after) {
+          send(thief, held[k].b.data(), held[k].b.size(), 0);  // the thief's copy first
+          ++n_diverted;
+        }
         if (held[k].to_target) send(down, held[k].b.data(), held[k].b.size(), 0);
         else if (have_host) sendto(up, held[k].b.data(), held[k].b.size(), 0, reinterpret_cast<const sockaddr*>(&host), sizeof host);
         held.erase(held.begin() + long(k));
@@ -145,7 +158,7 @@ int main(int argc, char** argv) {
   if (!stats.empty()) {
     std::ofstream s(stats);
     s << "{\"datagrams\":" << n_in << ",\"dropped\":" << n_dropped << ",\"duplicated\":" << n_dup << ",\"corrupted\":" << n_corrupt
-      << ",\"delayed\":" << n_late << "}\n";
+      << ",\"delayed\":" << n_late << ",\"diverted\":" << n_diverted << ",\"stolen\":" << n_stolen << "}\n";
   }
   return 0;
 }

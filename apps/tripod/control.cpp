@@ -287,6 +287,7 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
   const double clock_offset = wall_s() - steady();  // the kernel stamps datagrams in wall-clock time
   const double tick_s = 1 / (speed * v.rate());
   uint32_t seen = 0;
+  uint64_t datagrams = 0;  // every datagram the unit was given (each is accepted or counted under a reason)
   uint8_t buf[4096], out[dcu::Unit<float>::kTxFrame + 16];
   while (!g_signal) {
     const double now = steady();
@@ -302,6 +303,7 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
         // every datagram goes to the unit, the empty and the over-long ones too (held to the buffer's
         // 4096 bytes, which no frame's size matches): it counts them malformed
         v.receive(buf, std::min(size_t(n), sizeof buf), peer);
+        ++datagrams;
       }
     } else {
       long n;
@@ -334,7 +336,9 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
   for (const auto& [bit, name] : kinds)
     if (seen & bit) faults.push_back(name);
   const bool tripped = seen & dcu::kFaultWatchdog;
-  json j{{"frames", {{"accepted", n.accepted}, {"refused", {{"crc", n.crc}, {"mac", n.mac}, {"replay", n.replay}, {"malformed", n.malformed}}}}},
+  json j{{"frames", {{"accepted", n.accepted}, {"refused", {{"crc", n.crc}, {"mac", n.mac}, {"replay", n.replay}, {"malformed", n.malformed}}},
+                     {"challenges", n.challenges}, {"busy", n.busy}}},
+         {"datagrams", datagrams},
          {"hellos", n.hellos},
          {"faults", faults},
          {"safe_state", bool(out_now.status & dcu::kFaultLatched)},
@@ -636,13 +640,15 @@ int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a
     j["program"] = s.program;
     j["ring"] = s.ring;
     j["moves"] = s.moves;
-    j["frames"] = {{"accepted", s.accepted}, {"refused", {{"crc", s.refused_crc}, {"mac", s.refused_mac}, {"replay", s.refused_replay}, {"malformed", s.refused_malformed}}}, {"hellos", s.hellos}};
+    j["frames"] = {{"accepted", s.accepted}, {"refused", {{"crc", s.refused_crc}, {"mac", s.refused_mac}, {"replay", s.refused_replay}, {"malformed", s.refused_malformed}}}, {"hellos", s.hellos},
+                   {"challenges", s.challenges}, {"busy", s.busy}};
     j["firmware"] = c.s->welcome().firmware;
     std::string names;
     for (const auto& n : status_names(s.status)) names += (names.empty() ? "" : " ") + n.get<std::string>();
     t += fmt("  status %s; lengths %.4f %.4f %.4f %.4f m; program %u, %u knots held; %u moves done\n", names.empty() ? "idle" : names.c_str(),
              s.measured_mean[0], s.measured_mean[1], s.measured_mean[2], s.measured_mean[3], s.program, s.ring, s.moves);
-    t += fmt("  frames accepted %u; refused crc %u, mac %u, replay %u, malformed %u\n", s.accepted, s.refused_crc, s.refused_mac, s.refused_replay, s.refused_malformed);
+    t += fmt("  frames accepted %u; refused crc %u, mac %u, replay %u, malformed %u; HELLOs challenged %u; busy %u\n", s.accepted, s.refused_crc,
+             s.refused_mac, s.refused_replay, s.refused_malformed, s.challenges, s.busy);
   }
   if (op != dcu::Op::state && c.s->state() == host::Session::State::ready) {
     // a command's session ends with it; after a stop or a hold the unit stays where it is

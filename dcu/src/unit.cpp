@@ -13,6 +13,13 @@ constexpr uint8_t kNonceLabel[] = {'t', 'r', 'i', 'p', 'o', 'd', ' ', 'n', 'o', 
 template <class S>
 float f32(S v) { return static_cast<float>(v); }
 
+// the DCU's code is freestanding: no memcmp
+bool same(const uint8_t* a, const uint8_t* b, size_t n) {
+  uint8_t d = 0;
+  for (size_t i = 0; i < n; ++i) d |= uint8_t(a[i] ^ b[i]);
+  return d == 0;
+}
+
 uint32_t bits(float v) {
   uint32_t b;
   std::memcpy(&b, &v, 4);
@@ -78,6 +85,8 @@ bool Unit<S>::init(const Config<S>& c, const uint8_t key[wire::kKeySize], const 
   last_type_ = 0;
   n_ = {};
   accepted_.store(0);
+  pool_head_ = 0;
+  pool_tail_.store(0);
   challenge_ = fresh_challenge();
   return true;
 }
@@ -350,7 +359,7 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
           std::memcpy(last_cmd_, p, sizeof last_cmd_);
           if (m.op == uint8_t(Op::release)) releasing_ = true;
         }
-      } else if (m.id == last_id_ && m.id != 0 && std::memcmp(last_cmd_, p, sizeof last_cmd_) == 0) {
+      } else if (m.id == last_id_ && m.id != 0 && same(last_cmd_, p, sizeof last_cmd_)) {
         // a retransmission (the same command, byte for byte): applied once; answered again (STATE afresh).
         // The same id with another command is refused `stale`, below
         if (in_flight_) break;
@@ -364,7 +373,7 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
     case wire::kKnots: {
       wire::KnotsMsg k;
       k.decode(p, h.length);
-      Request* r = req_.claim();
+      Request* r = pool_head_ - pool_tail_.load(std::memory_order_acquire) < kKnotFrames ? req_.claim() : nullptr;
       if (!r) {
         // the queue is full: answered at once, nothing looked at (next, tail and free 0: the main loop does
         // not know them); the host's retransmission sends it again
@@ -385,8 +394,10 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
       r->end = k.flags & wire::kKnotsEnd;
       r->splice = k.flags & wire::kKnotsSplice;
       r->epoch = uint8_t(k.flags >> 8);
+      r->slot = uint8_t(pool_head_ % kKnotFrames);
       for (int j = 0; j < k.count; ++j)
-        for (int i = 0; i < kLinks; ++i) r->knots[j * kLinks + i] = S(k.knot(j, i));
+        for (int i = 0; i < kLinks; ++i) knot_pool_[r->slot][j * kLinks + i] = S(k.knot(j, i));
+      ++pool_head_;
       req_.commit();
       break;
     }
@@ -557,7 +568,7 @@ void Unit<S>::tick(Inputs<S> in, Outputs<S>& out) {
       res = core_.command(hold);
     } else if (r->kind == Request::knot_chunk) {
       bool done = false;
-      if (!chunk_open_) res = core_.take_knots(r->program, r->first, r->knots, r->count, r->end, &done, r->epoch, r->splice);
+      if (!chunk_open_) res = core_.take_knots(r->program, r->first, knot_pool_[r->slot], r->count, r->end, &done, r->epoch, r->splice);
       if (res == Result::ok && !done) res = core_.feed_knots(kKnotsPerTick, &done);
       chunk_open_ = res == Result::ok && !done;
       finished = !chunk_open_;
@@ -592,6 +603,7 @@ void Unit<S>::tick(Inputs<S> in, Outputs<S>& out) {
       a->turntable = core_.turntable_angle();
       a->turntable_target = core_.turntable_target();
       resp_.commit();
+      if (r->kind == Request::knot_chunk) pool_tail_.store(pool_tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
       req_.pop();
     }
   }

@@ -52,14 +52,21 @@ struct World {
     dcu::Identity id;
     unit.init(config(), key(), id, entropy, 4);
     w::Hello h;
-    h.time_us = 1;
     for (int i = 0; i < 16; ++i) h.nonce[i] = uint8_t(i);
     uint8_t p[32];
+    uint8_t f[dcu::Unit<float>::kTxFrame];
+    // HELLO, its CHALLENGE, HELLO with the challenge, WELCOME
+    h.encode(p);
+    auto first = seal(w::kHello, 0, 0, p, 32);
+    keep(first);
+    unit.receive(first.data(), first.size());
+    w::Challenge c;
+    c.decode(f + w::kHeader, unit.next_frame(f) - w::kOverhead);
+    h.challenge = c.challenge;
     h.encode(p);
     auto hello = seal(w::kHello, 0, 0, p, 32);
     keep(hello);
     unit.receive(hello.data(), hello.size());
-    uint8_t f[dcu::Unit<float>::kTxFrame];
     const size_t n = unit.next_frame(f);
     w::Welcome wm;
     wm.decode(f + w::kHeader, n - w::kOverhead);

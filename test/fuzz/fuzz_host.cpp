@@ -21,13 +21,13 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
   unit.init(fz::config(), fz::key(), id, entropy, 4);
   session = new host::Session(fz::key());
   genuine = new std::set<std::vector<uint8_t>>;
-  session->connect(0, 1);
+  session->connect(0);
   // the handshake and a few hundred ticks of telemetry over an in-process link
   uint8_t f[w::kMaxFrame];
   std::vector<std::vector<uint8_t>> seeds;
   for (int k = 0; k < 400; ++k) {
     const double t = k * 0.001;
-    session->poll(t, 1 + uint64_t(k));
+    session->poll(t);
     size_t n;
     while ((n = session->next_frame(f))) unit.receive(f, n);
     dcu::Inputs<float> in;
@@ -78,6 +78,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   w::KnotsAck h; h.decode(data, size);
   w::StateMsg i; i.decode(data, size);
   w::Gone j; j.decode(data, size);
+  w::Challenge l; l.decode(data, size);
   uint8_t dec[w::kMaxEncoded + 8];
   if (size <= w::kMaxEncoded) w::cobs_decode(data, size, dec);
   return 0;

@@ -1,4 +1,4 @@
--- tripod.lua: a Wireshark dissector for the tripod host <-> DCU protocol, version 1
+-- tripod.lua: a Wireshark dissector for the tripod host <-> DCU protocol, protocol 1.0
 -- (docs/protocol.md), carried in UDP datagrams: one frame per datagram.
 --
 -- Use:   wireshark -X lua_script:tools/wireshark/tripod.lua capture.pcap
@@ -6,12 +6,15 @@
 -- or copy it into the personal Lua plugin folder (~/.local/lib/wireshark/plugins/).
 --
 -- The dissector is registered on UDP port 5555 (a preference) and as a heuristic UDP dissector
--- (version 1, size = 36 + length, length <= 524, a defined type), so it finds frames on any port.
+-- (major version 1 in the first byte, size = 36 + length, length <= 524, a defined type), so it finds
+-- frames on any port.
 -- It checks the frame's size (36 to 560 bytes), the CRC-32, the version, the type and the payload as
 -- a receiver does: its size for its type, a KNOTS count in 1..32 that matches the knots present, a
--- RESEND count in 1..64, a HELLO of protocol 1 in session 0; a failure is an expert info of severity
--- error and "[BAD CRC]" / "[MALFORMED]" in the Info column. Sequence number 0 outside a HELLO, session
--- 0 outside a HELLO and a WELCOME's sequence number other than 1 (refused as replays) are warnings.
+-- RESEND count in 1..64, a HELLO of major version 1 in session 0 with sequence number 0 (the DCU answers
+-- any other with a CHALLENGE of reason "version" or "hello"); a failure is an expert info of severity
+-- error and "[BAD CRC]" / "[MALFORMED]" in the Info column. Sequence number 0 and session 0 outside a
+-- HELLO or a CHALLENGE, a CHALLENGE outside session 0 or with a sequence number other than 0, and a
+-- WELCOME's sequence number other than 1 (refused as replays) are warnings.
 -- The tag (truncated HMAC-SHA-256) is shown but not verified unless the key is given as a preference
 -- (64 hexadecimal digits, as `tripod keygen` writes it); then the tag and a WELCOME's session id
 -- are verified too.
@@ -34,7 +37,7 @@ local p_tripod = Proto("tripod", "Tripod host-DCU protocol")
 local type_names = {
     [0x01] = "HELLO", [0x02] = "HEARTBEAT", [0x03] = "COMMAND", [0x04] = "KNOTS", [0x05] = "RESEND",
     [0x81] = "WELCOME", [0x82] = "ACK", [0x83] = "TELEMETRY", [0x84] = "KNOTS_ACK", [0x85] = "STATE",
-    [0x86] = "GONE",
+    [0x86] = "GONE", [0x87] = "CHALLENGE",
 }
 
 local op_names = {
@@ -45,6 +48,14 @@ local op_names = {
 local result_names = {
     [0] = "ok", [1] = "state", [2] = "value", [3] = "range", [4] = "fault", [5] = "program",
     [6] = "start", [7] = "gap", [8] = "limits", [9] = "speed", [10] = "full", [11] = "op", [12] = "stale", [13] = "late",
+    [14] = "busy",
+}
+
+-- a CHALLENGE's reason: why the DCU answered a HELLO with it and not with a WELCOME
+local reason_names = {
+    [1] = "challenge", -- send HELLO again with this challenge
+    [2] = "version",   -- the DCU does not speak the HELLO's major version
+    [3] = "hello",     -- a HELLO with a session or a sequence number other than 0
 }
 
 -- the status word's bits (section 3), in bit order
@@ -75,11 +86,11 @@ local STATUS_RESERVED_MASK = 0xFFC00000
 local function knots_size_ok(n) return n >= 12 + 16 and n <= 12 + 16 * MAX_KNOTS and (n - 12) % 16 == 0 end
 local payload_size = {
     [0x01] = 32, [0x02] = 0, [0x03] = 16, [0x04] = knots_size_ok, [0x05] = 8,
-    [0x81] = 168, [0x82] = 24, [0x83] = 96, [0x84] = 16, [0x85] = 124, [0x86] = 12,
+    [0x81] = 168, [0x82] = 24, [0x83] = 96, [0x84] = 16, [0x85] = 132, [0x86] = 12, [0x87] = 28,
 }
 local payload_size_text = {
     [0x01] = "32", [0x02] = "0", [0x03] = "16", [0x04] = "12 + 16 k, 1 <= k <= 32", [0x05] = "8",
-    [0x81] = "168", [0x82] = "24", [0x83] = "96", [0x84] = "16", [0x85] = "124", [0x86] = "12",
+    [0x81] = "168", [0x82] = "24", [0x83] = "96", [0x84] = "16", [0x85] = "132", [0x86] = "12", [0x87] = "28",
 }
 
 local function name_of(t, v) return t[v] or string.format("unknown(%d)", v) end
@@ -94,7 +105,7 @@ local fields_list = {}
 local function field(key, f) F[key] = f; fields_list[#fields_list + 1] = f; return f end
 
 -- frame
-field("version", ProtoField.uint8("tripod.version", "Version", base.DEC))
+field("version", ProtoField.uint8("tripod.version", "Version (the protocol's major version)", base.DEC))
 field("type", ProtoField.uint8("tripod.type", "Type", base.HEX, type_names))
 field("direction", ProtoField.string("tripod.direction", "Direction"))
 field("length", ProtoField.uint16("tripod.length", "Payload length", base.DEC))
@@ -126,13 +137,15 @@ field("status.reserved", ProtoField.uint32("tripod.status.reserved", "reserved b
     STATUS_RESERVED_MASK))
 
 -- the payload layouts: { offset, kind, name, label[, extra] }
--- kinds: u8 u16 u32 u64 f32 f32x4 bytes string reserved status op result flags16
+-- kinds: u8 u16 u32 u64 x64 (u64 shown in hexadecimal) f32 f32x4 bytes string reserved status op result
+-- reason flags16
 local layouts = {
     [0x01] = { prefix = "hello",
-        { 0, "time", "time", "Time (us since 1970)" },
-        { 8, "bytes", "nh", "Nh (host nonce)", 16 },
-        { 24, "u8", "protocol", "Protocol" },
-        { 25, "reserved", "reserved", "Reserved", 7 },
+        { 0, "bytes", "nh", "Nh (host nonce)", 16 },
+        { 16, "x64", "challenge", "Challenge (the DCU's latest CHALLENGE; 0: none)" },
+        { 24, "u8", "major", "Major version" },
+        { 25, "u8", "minor", "Minor version" },
+        { 26, "reserved", "reserved", "Reserved", 6 },
     },
     [0x02] = { prefix = "heartbeat" },
     [0x03] = { prefix = "command",
@@ -161,8 +174,9 @@ local layouts = {
     [0x81] = { prefix = "welcome",
         { 0, "bytes", "nh", "Nh (host nonce, echoed)", 16 },
         { 16, "bytes", "nd", "Nd (DCU nonce)", 16 },
-        { 32, "u8", "protocol", "Protocol" },
-        { 33, "reserved", "reserved", "Reserved", 3 },
+        { 32, "u8", "major", "Major version" },
+        { 33, "u8", "minor", "Minor version" },
+        { 34, "reserved", "reserved", "Reserved", 2 },
         { 36, "string", "firmware", "Firmware", 16 },
         { 52, "bytes", "robot_hash", "Robot hash (SHA-256)", 32 },
         { 84, "u16", "rate_hz", "Rate [Hz] (ticks per second)" },
@@ -242,16 +256,26 @@ local layouts = {
         { 112, "u32", "refused_replay", "Refused: replay" },
         { 116, "u32", "refused_malformed", "Refused: malformed" },
         { 120, "u32", "hellos", "HELLOs answered" },
+        { 124, "u32", "challenges", "HELLOs answered with a CHALLENGE" },
+        { 128, "u32", "busy", "Busy (frames accepted but not taken, their queue full)" },
     },
     [0x86] = { prefix = "gone",
         { 0, "u32", "first", "First sample" },
         { 4, "u32", "count", "Count" },
         { 8, "u32", "oldest", "Oldest sample held" },
     },
+    [0x87] = { prefix = "challenge",
+        { 0, "bytes", "nh", "Nh (host nonce, echoed)", 16 },
+        { 16, "x64", "challenge", "Challenge (for the next HELLO)" },
+        { 24, "reason", "reason", "Reason" },
+        { 25, "u8", "major", "Major version (the DCU's)" },
+        { 26, "u8", "minor", "Minor version (the DCU's)" },
+        { 27, "reserved", "reserved", "Reserved", 1 },
+    },
 }
 
-local kind_size = { u8 = 1, u16 = 2, u32 = 4, u64 = 8, time = 8, clock = 8, f32 = 4, f32x4 = 16,
-    status = 4, op = 1, result = 1, flags16 = 2 }
+local kind_size = { u8 = 1, u16 = 2, u32 = 4, u64 = 8, x64 = 8, clock = 8, f32 = 4, f32x4 = 16,
+    status = 4, op = 1, result = 1, reason = 1, flags16 = 2 }
 
 -- create the fields of the layouts
 for _, layout in pairs(layouts) do
@@ -265,14 +289,16 @@ for _, layout in pairs(layouts) do
             if kind == "u8" then f = ProtoField.uint8(abbr, label, base.DEC)
             elseif kind == "u16" then f = ProtoField.uint16(abbr, label, base.DEC)
             elseif kind == "u32" then f = ProtoField.uint32(abbr, label, base.DEC)
-            elseif kind == "u64" or kind == "time" or kind == "clock" then
+            elseif kind == "u64" or kind == "clock" then
                 f = ProtoField.uint64(abbr, label, base.DEC)
+            elseif kind == "x64" then f = ProtoField.uint64(abbr, label, base.HEX)
             elseif kind == "f32" or kind == "f32x4" then f = ProtoField.float(abbr, label)
             elseif kind == "bytes" or kind == "reserved" then f = ProtoField.bytes(abbr, label)
             elseif kind == "string" then f = ProtoField.string(abbr, label)
             elseif kind == "status" then f = ProtoField.uint32(abbr, label, base.HEX)
             elseif kind == "op" then f = ProtoField.uint8(abbr, label, base.DEC, op_names)
             elseif kind == "result" then f = ProtoField.uint8(abbr, label, base.DEC, result_names)
+            elseif kind == "reason" then f = ProtoField.uint8(abbr, label, base.DEC, reason_names)
             elseif kind == "flags16" then
                 f = ProtoField.uint16(abbr, label, base.HEX)
                 for _, b in ipairs(extra) do
@@ -311,7 +337,8 @@ local E = {
     bad_count = ProtoExpert.new("tripod.malformed.count",
         "Malformed frame: a KNOTS count outside 1..32 or not its number of knots, or a RESEND count outside 1..64",
         expert.group.MALFORMED, expert.severity.ERROR),
-    bad_hello = ProtoExpert.new("tripod.malformed.hello", "Malformed HELLO: a session other than 0, or a protocol other than 1",
+    bad_hello = ProtoExpert.new("tripod.malformed.hello",
+        "Bad HELLO: a session or a sequence number other than 0 (answered CHALLENGE reason hello), or a major version other than 1 (answered CHALLENGE reason version)",
         expert.group.MALFORMED, expert.severity.ERROR),
     bad_tag = ProtoExpert.new("tripod.bad_tag", "Tag does not verify under the configured key",
         expert.group.SECURITY, expert.severity.ERROR),
@@ -323,7 +350,7 @@ local E = {
         expert.group.PROTOCOL, expert.severity.WARN),
     session = ProtoExpert.new("tripod.session_unexpected", "Unexpected session id",
         expert.group.SEQUENCE, expert.severity.WARN),
-    seq0 = ProtoExpert.new("tripod.seq_zero", "Sequence number 0 outside a HELLO (always refused)",
+    seq0 = ProtoExpert.new("tripod.seq_zero", "Sequence number 0 outside a HELLO or a CHALLENGE (always refused)",
         expert.group.SEQUENCE, expert.severity.WARN),
     seq_unexpected = ProtoExpert.new("tripod.seq_unexpected", "Unexpected sequence number",
         expert.group.SEQUENCE, expert.severity.WARN),
@@ -502,26 +529,19 @@ local function decode_layout(layout, pr, n, tree)
         if off + size > n then break end
         local key = layout.prefix .. "." .. name
         local r = pr(off, size)
-        if kind == "u8" or kind == "u16" or kind == "u32" or kind == "op" or kind == "result" then
+        if kind == "u8" or kind == "u16" or kind == "u32" or kind == "op" or kind == "result" or kind == "reason" then
             v[name] = r:le_uint()
             local it = tree:add_le(F[key], r)
             if kind == "op" and not op_names[v[name]] then
                 it:add_proto_expert_info(E.value, "Unknown op " .. v[name])
             elseif kind == "result" and not result_names[v[name]] then
                 it:add_proto_expert_info(E.value, "Unknown result " .. v[name])
+            elseif kind == "reason" and not reason_names[v[name]] then
+                it:add_proto_expert_info(E.value, "Unknown reason " .. v[name])
             end
-        elseif kind == "u64" then
+        elseif kind == "u64" or kind == "x64" then
             v[name] = r:le_uint64()
             tree:add_le(F[key], r)
-        elseif kind == "time" then
-            v[name] = r:le_uint64()
-            local it = tree:add_le(F[key], r)
-            local us = v[name]:tonumber()
-            local secs = math.floor(us / 1e6)
-            local ok, txt = pcall(os.date, "!%Y-%m-%d %H:%M:%S", secs)
-            if ok and txt then
-                it:append_text(string.format(" (%s.%06d UTC)", txt, us - secs * 1e6))
-            end
         elseif kind == "clock" then
             v[name] = r:le_uint64()
             local it = tree:add_le(F[key], r)
@@ -572,13 +592,8 @@ end
 local function summary(t, v, n)
     local s
     if t == 0x01 then
-        s = ""
-        if v.protocol then s = "protocol=" .. v.protocol end
-        if v.time then
-            local secs = math.floor(v.time:tonumber() / 1e6)
-            local ok, txt = pcall(os.date, "!%Y-%m-%dT%H:%M:%SZ", secs)
-            if ok and txt then s = s .. " time=" .. txt end
-        end
+        if v.minor == nil then return "" end
+        s = string.format("challenge=0x%s v%d.%d", v.challenge:tohex(), v.major, v.minor)
     elseif t == 0x02 then
         s = ""
     elseif t == 0x03 then
@@ -598,7 +613,7 @@ local function summary(t, v, n)
         s = string.format("first=%d count=%d", v.first, v.count)
     elseif t == 0x81 then
         if v.telemetry_seq == nil then return "" end
-        s = string.format("protocol=%d firmware=\"%s\" rate=%dHz status=%s", v.protocol, v.firmware,
+        s = string.format("protocol=%d.%d firmware=\"%s\" rate=%dHz status=%s", v.major, v.minor, v.firmware,
             v.rate_hz, status_summary(v.status))
     elseif t == 0x82 then
         if v.status == nil then return "" end
@@ -616,12 +631,16 @@ local function summary(t, v, n)
             name_of(result_names, v.result), v.free)
     elseif t == 0x85 then
         if v.status == nil then return "" end
-        if v.hellos == nil then return "" end
+        if v.busy == nil then return "" end
         s = string.format("id=%d status=%s tick=%s program=%d sample=%d", v.id, status_summary(v.status),
             tostring(v.tick), v.program, v.telemetry_seq)
     elseif t == 0x86 then
         if v.oldest == nil then return "" end
         s = string.format("first=%d count=%d oldest=%d", v.first, v.count, v.oldest)
+    elseif t == 0x87 then
+        if v.minor == nil then return "" end
+        s = string.format("reason=%s challenge=0x%s v%d.%d", name_of(reason_names, v.reason), v.challenge:tohex(),
+            v.major, v.minor)
     end
     return s or ""
 end
@@ -664,19 +683,31 @@ local function dissect(tvb, pinfo, tree)
     local len_item = root:add_le(F.length, tvb(2, 2))
     local sess_item = root:add_le(F.session, tvb(4, 8))
     local session = tvb(4, 8):le_uint64()
+    -- a HELLO and a CHALLENGE are outside any session: session 0, sequence number 0. The DCU answers a
+    -- HELLO with another session or sequence number with a CHALLENGE of reason hello (counted malformed);
+    -- the host refuses such a CHALLENGE as a replay
     if t == 0x01 and session ~= UInt64(0) then
-        -- the DCU refuses it as malformed
-        sess_item:add_proto_expert_info(E.bad_hello, "A HELLO carries session 0 (refused as malformed)")
+        sess_item:add_proto_expert_info(E.bad_hello,
+            "A HELLO carries session 0 (answered with a CHALLENGE of reason hello)")
         malformed = true
-    elseif t ~= 0x01 and name and session == UInt64(0) then
-        sess_item:add_proto_expert_info(E.session, "Session 0 outside a HELLO (refused as a replay)")
+    elseif t == 0x87 and session ~= UInt64(0) then
+        sess_item:add_proto_expert_info(E.session, "A CHALLENGE carries session 0 (refused as a replay)")
+    elseif t ~= 0x01 and t ~= 0x87 and name and session == UInt64(0) then
+        sess_item:add_proto_expert_info(E.session, "Session 0 outside a HELLO or a CHALLENGE (refused as a replay)")
     end
-    -- a HELLO carries sequence number 0 (the DCU does not check it); every other frame counts from 1,
-    -- and a WELCOME is its session's first DCU frame (the host refuses any other number as a replay)
+    -- every other frame counts from 1, and a WELCOME is its session's first DCU frame (the host refuses
+    -- any other number as a replay)
     local seq_item = root:add_le(F.seq, tvb(12, 4))
     if t == 0x01 then
         if seq ~= 0 then
-            seq_item:add_proto_expert_info(E.seq_unexpected, string.format("A HELLO carries sequence number 0, not %d", seq))
+            seq_item:add_proto_expert_info(E.bad_hello,
+                string.format("A HELLO carries sequence number 0, not %d (answered with a CHALLENGE of reason hello)", seq))
+            malformed = true
+        end
+    elseif t == 0x87 then
+        if seq ~= 0 then
+            seq_item:add_proto_expert_info(E.seq_unexpected,
+                string.format("A CHALLENGE carries sequence number 0, not %d (refused as a replay)", seq))
         end
     elseif seq == 0 then
         seq_item:add_proto_expert_info(E.seq0)
@@ -729,11 +760,16 @@ local function dissect(tvb, pinfo, tree)
             if name and layouts[t] then
                 v = decode_layout(layouts[t], pr, n, ptree)
             end
-            if t == 0x01 and v.protocol ~= nil and v.protocol ~= 1 then
-                -- the DCU refuses a HELLO of another protocol as malformed
+            if t == 0x01 and v.major ~= nil and v.major ~= 1 then
+                -- the DCU answers a HELLO of another major version with a CHALLENGE of reason version
                 ptree:add_proto_expert_info(E.bad_hello,
-                    string.format("HELLO of protocol %d, not 1 (refused as malformed)", v.protocol))
+                    string.format("HELLO of major version %d, not 1 (answered with a CHALLENGE of reason version)",
+                        v.major))
                 malformed = true
+            end
+            if t == 0x84 and v.free ~= nil and v.result == 14 and (v.next ~= 0 or v.tail ~= 0 or v.free ~= 0) then
+                -- a busy DCU took nothing: its answer says nothing of the ring
+                ptree:add_proto_expert_info(E.value, "A KNOTS_ACK of result busy carries next, tail and free 0")
             end
             if t == 0x04 and v.count ~= nil then
                 -- the knots present: whole 16-byte knots after the 12-byte head

@@ -65,6 +65,7 @@ class Unit {
   static constexpr uint32_t kHistory = 96;    //!< telemetry samples kept for RESEND (0.96 s at 10 ms)
   static constexpr uint32_t kTxSlots = 8;
   static constexpr uint32_t kRequests = 8;  //!< COMMANDs and KNOTS frames waiting for the interrupt
+  static constexpr uint32_t kKnotFrames = 4;  //!< ... of which KNOTS frames (their knots wait in a pool)
   static constexpr uint32_t kResends = 8;   //!< RESENDs being answered
   static constexpr int kKnotsPerTick = wire::kKnotsPerTick;  //!< knots of a chunk checked and taken a tick
   static constexpr size_t kTxFrame = wire::kOverhead + 168;  //!< the largest DCU frame (WELCOME)
@@ -135,7 +136,7 @@ class Unit {
     uint16_t count = 0;
     bool end = false, splice = false;
     uint8_t epoch = 0;
-    S knots[kMaxChunk * kLinks]{};
+    uint8_t slot = 0;  // the knots' slot in the pool
   };
   struct Response {
     enum Kind : uint8_t { ack, knots_ack, state } kind = ack;
@@ -169,6 +170,12 @@ class Unit {
 
   // shared between the contexts
   Spsc<Request, kRequests> req_;
+  // the KNOTS frames' knots, claimed in order by the main loop (pool_head_) and given back in order by
+  // the interrupt as it finishes each frame (pool_tail_): at most kKnotFrames in the queue, so that a
+  // command never waits for room behind them
+  S knot_pool_[kKnotFrames][kMaxChunk * kLinks]{};
+  uint32_t pool_head_ = 0;
+  std::atomic<uint32_t> pool_tail_{0};
   Spsc<Response, 8> resp_;
   Spsc<Sample<S>, 16> samples_;
   std::atomic<uint32_t> accepted_{0};

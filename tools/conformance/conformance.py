@@ -1,0 +1,1947 @@
+#!/usr/bin/env python3
+"""A conformance suite for the host <-> DCU protocol 1.0 (docs/protocol.md).
+
+An independent host, written from the specification text alone: it drives a DCU over UDP or a
+serial line (a pseudo-terminal) and checks the requirements [R n.m] one row each. It also checks
+the test vectors of Appendix A (docs/protocol-vectors.md) without a DCU.
+
+Standard library only. Every timing is derived from the DCU's WELCOME (speed, rate_hz,
+watchdog_ticks, telemetry_ticks); every wait is bounded.
+"""
+
+import argparse
+import hashlib
+import hmac
+import math
+import os
+import re
+import select
+import socket
+import stat
+import struct
+import sys
+import time
+import zlib
+
+# ---------------------------------------------------------------------------------------------
+# Constants of the specification
+
+MAJOR, MINOR = 1, 0
+HEADER = struct.Struct('<BBHQI')          # major, type, length, session, seq
+HEADER_SIZE = 16
+TAG_SIZE = 16
+CRC_SIZE = 4
+OVERHEAD = HEADER_SIZE + TAG_SIZE + CRC_SIZE   # 36
+MAX_PAYLOAD = 524
+MAX_FRAME = OVERHEAD + MAX_PAYLOAD             # 560
+MAX_COLLECTION = 563
+
+HELLO, HEARTBEAT, COMMAND, KNOTS, RESEND = 0x01, 0x02, 0x03, 0x04, 0x05
+WELCOME, ACK, TELEMETRY, KNOTS_ACK, STATE, GONE, CHALLENGE = 0x81, 0x82, 0x83, 0x84, 0x85, 0x86, 0x87
+HOST_TYPES = (HELLO, HEARTBEAT, COMMAND, KNOTS, RESEND)
+DCU_TYPES = (WELCOME, ACK, TELEMETRY, KNOTS_ACK, STATE, GONE, CHALLENGE)
+TYPE_NAMES = {HELLO: 'HELLO', HEARTBEAT: 'HEARTBEAT', COMMAND: 'COMMAND', KNOTS: 'KNOTS',
+              RESEND: 'RESEND', WELCOME: 'WELCOME', ACK: 'ACK', TELEMETRY: 'TELEMETRY',
+              KNOTS_ACK: 'KNOTS_ACK', STATE: 'STATE', GONE: 'GONE', CHALLENGE: 'CHALLENGE'}
+FIXED_SIZES = {HELLO: 32, HEARTBEAT: 0, COMMAND: 16, RESEND: 8, WELCOME: 168, ACK: 24,
+               TELEMETRY: 96, KNOTS_ACK: 16, STATE: 132, GONE: 12, CHALLENGE: 28}
+
+# CHALLENGE reasons
+R_CHALLENGE, R_VERSION, R_HELLO = 1, 2, 3
+
+# ops
+OP_STATE, OP_HOLD, OP_RESUME, OP_STOP, OP_ESTOP, OP_CLEAR, OP_TURNTABLE, OP_BEGIN, OP_START, \
+    OP_RELEASE, OP_LEASE = range(1, 12)
+OP_NAMES = {1: 'STATE', 2: 'HOLD', 3: 'RESUME', 4: 'STOP', 5: 'ESTOP', 6: 'CLEAR', 7: 'TURNTABLE',
+            8: 'BEGIN', 9: 'START', 10: 'RELEASE', 11: 'LEASE'}
+
+# results
+RESULTS = ['ok', 'state', 'value', 'range', 'fault', 'program', 'start', 'gap', 'limits', 'speed',
+           'full', 'op', 'stale', 'late', 'busy']
+(OK, RSTATE, VALUE, RANGE, FAULT, PROGRAM, START_, GAP, LIMITS, SPEED, FULL, OP, STALE, LATE,
+ BUSY) = range(15)
+
+
+def rname(r):
+    return RESULTS[r] if 0 <= r < len(RESULTS) else 'result %d' % r
+
+
+# status bits
+ST_RUNNING, ST_DONE, ST_FAULT, ST_SENSOR, ST_STALL, ST_DRIVER, ST_WATCHDOG, ST_ESTOP, ST_LIMIT, \
+    ST_CONTOUR, ST_HOLDING, ST_STOPPING, ST_STARVED, ST_SESSION, ST_TURNTABLE, ST_TURNTABLE_NOW = \
+    [1 << i for i in range(16)]
+ST_LINKS = 0xF << 16
+ST_LEASED, ST_LAPSED = 1 << 20, 1 << 21
+ST_DEFINED = (1 << 22) - 1
+STATUS_NAMES = ['running', 'done', 'fault', 'sensor', 'stall', 'driver', 'watchdog', 'estop',
+                'limit', 'contour', 'holding', 'stopping', 'starved', 'session', 'turntable',
+                'turntable-now', 'link1', 'link2', 'link3', 'link4', 'leased', 'lapsed']
+
+
+def sname(s):
+    names = [STATUS_NAMES[i] if i < len(STATUS_NAMES) else 'bit%d' % i
+             for i in range(32) if s & (1 << i)]
+    return '0x%x(%s)' % (s, ','.join(names) or '-')
+
+
+FLAG_END, FLAG_SPLICE = 1, 2
+
+
+# ---------------------------------------------------------------------------------------------
+# CRC-32 (ISO-HDLC), written out, and checked against zlib's
+
+def _make_crc_table():
+    table = []
+    for n in range(256):
+        c = n
+        for _ in range(8):
+            c = (c >> 1) ^ 0xEDB88320 if c & 1 else c >> 1
+        table.append(c)
+    return table
+
+
+_CRC_TABLE = _make_crc_table()
+
+
+def crc32_own(data):
+    c = 0xFFFFFFFF
+    for b in data:
+        c = _CRC_TABLE[(c ^ b) & 0xFF] ^ (c >> 8)
+    return c ^ 0xFFFFFFFF
+
+
+def crc32(data):
+    return zlib.crc32(data) & 0xFFFFFFFF
+
+
+def self_check_crc():
+    """The check value of section 1, by both implementations; and both agree on other data."""
+    if crc32_own(b'123456789') != 0xCBF43926 or crc32(b'123456789') != 0xCBF43926:
+        raise SystemExit('internal error: CRC-32 check value')
+    probe = bytes(range(256)) * 3
+    for n in (0, 1, 35, 100, 560, len(probe)):
+        if crc32_own(probe[:n]) != crc32(probe[:n]):
+            raise SystemExit('internal error: CRC-32 implementations disagree')
+
+
+# ---------------------------------------------------------------------------------------------
+# Tags, session ids
+
+def mac(key, data):
+    return hmac.new(key, data, hashlib.sha256).digest()[:TAG_SIZE]
+
+
+def session_id(key, nh, nd):
+    return struct.unpack('<Q', hmac.new(key, b'tripod session' + nh + nd,
+                                        hashlib.sha256).digest()[:8])[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# Frames
+
+def seal(key, typ, session, seq, payload, major=MAJOR, length=None):
+    """A frame: header, payload, tag over both, CRC over all before it."""
+    if length is None:
+        length = len(payload)
+    body = HEADER.pack(major, typ, length & 0xFFFF, session, seq) + payload
+    body += mac(key, body)
+    return body + struct.pack('<I', crc32(body))
+
+
+def recrc(frame):
+    """The frame with its CRC recomputed (after tampering with bytes before it)."""
+    return frame[:-4] + struct.pack('<I', crc32(frame[:-4]))
+
+
+class Frame:
+    __slots__ = ('raw', 'major', 'type', 'length', 'session', 'seq', 'payload', 'tag', 'crc',
+                 't', 'link', 'msg')
+
+    def __repr__(self):
+        return '<%s s=%x seq=%d %s>' % (TYPE_NAMES.get(self.type, hex(self.type)), self.session,
+                                        self.seq, self.msg)
+
+
+def check_frame(key, raw, types):
+    """Section 2's steps 1-4 and 6 at the host; returns (Frame, None) or (None, reason)."""
+    if len(raw) < OVERHEAD:
+        return None, 'malformed: %d bytes' % len(raw)
+    major, typ, length, session, seq = HEADER.unpack_from(raw)
+    if length > MAX_PAYLOAD or len(raw) != OVERHEAD + length:
+        return None, 'malformed: %d bytes, length %d' % (len(raw), length)
+    crc = struct.unpack_from('<I', raw, len(raw) - 4)[0]
+    if crc32(raw[:-4]) != crc:
+        return None, 'crc'
+    tag = raw[HEADER_SIZE + length:HEADER_SIZE + length + TAG_SIZE]
+    if not hmac.compare_digest(mac(key, raw[:HEADER_SIZE + length]), tag):
+        return None, 'mac'
+    if major != MAJOR or typ not in types:
+        return None, 'malformed: major %d type 0x%02x' % (major, typ)
+    payload = raw[HEADER_SIZE:HEADER_SIZE + length]
+    if typ in FIXED_SIZES:
+        if length != FIXED_SIZES[typ]:
+            return None, 'malformed: %s of %d bytes' % (TYPE_NAMES[typ], length)
+    elif typ == KNOTS:
+        if length < 12:
+            return None, 'malformed: KNOTS of %d bytes' % length
+        count = struct.unpack_from('<H', payload, 8)[0]
+        if not 1 <= count <= 32 or length != 12 + 16 * count:
+            return None, 'malformed: KNOTS count %d in %d bytes' % (count, length)
+    f = Frame()
+    f.raw, f.major, f.type, f.length, f.session, f.seq = raw, major, typ, length, session, seq
+    f.payload, f.tag, f.crc, f.t, f.link, f.msg = payload, tag, crc, time.monotonic(), None, None
+    return f, None
+
+
+# ---------------------------------------------------------------------------------------------
+# COBS (section 1.1)
+
+def cobs_encode(data):
+    out = bytearray()
+    run = bytearray()
+    for b in data:
+        if b == 0:
+            out.append(len(run) + 1)
+            out += run
+            run = bytearray()
+        else:
+            run.append(b)
+            if len(run) == 254:
+                out.append(0xFF)
+                out += run
+                run = bytearray()
+    out.append(len(run) + 1)          # the closing code byte: 0x01 after a zero or a 254-run
+    out += run
+    return bytes(out)
+
+
+def cobs_decode(enc):
+    """Returns the frame, or None when the collection does not decode."""
+    if not enc:
+        return None
+    out = bytearray()
+    i, n = 0, len(enc)
+    while i < n:
+        code = enc[i]
+        if code == 0:
+            return None
+        i += 1
+        if i + code - 1 > n:
+            return None
+        out += enc[i:i + code - 1]
+        i += code - 1
+        if i < n and code != 0xFF:
+            out.append(0)
+    return bytes(out)
+
+
+# ---------------------------------------------------------------------------------------------
+# Messages
+
+S_HELLO = struct.Struct('<16sQBB6s')
+S_COMMAND = struct.Struct('<IBBHIf')
+S_KNOTS = struct.Struct('<IIHH')
+S_RESEND = struct.Struct('<IHH')
+S_WELCOME = struct.Struct('<16s16sBBH16s32sHHHHHHf4f4fffffffIHHI')
+S_ACK = struct.Struct('<IBBHIIQ')
+S_TELEMETRY = struct.Struct('<IHHQIIQf4f4f4fffHH')
+S_KNOTS_ACK = struct.Struct('<IIIBBH')
+S_STATE = struct.Struct('<IIQQIIIHH4f4f4fffI8I')
+S_GONE = struct.Struct('<III')
+S_CHALLENGE = struct.Struct('<16sQBBBB')
+assert S_WELCOME.size == 168 and S_TELEMETRY.size == 96 and S_STATE.size == 132
+assert S_ACK.size == 24 and S_CHALLENGE.size == 28 and S_KNOTS_ACK.size == 16
+
+
+class Msg(dict):
+    __getattr__ = dict.__getitem__
+
+    def __repr__(self):
+        return '{%s}' % ', '.join('%s=%r' % kv for kv in self.items() if kv[0] != 'raw')
+
+
+def hello_payload(nh, challenge, major=MAJOR, minor=MINOR, reserved=b'\0' * 6):
+    return S_HELLO.pack(nh, challenge, major, minor, reserved)
+
+
+def command_payload(cid, op, knot_ticks=0, program=0, value=0.0, reserved=0):
+    return S_COMMAND.pack(cid & 0xFFFFFFFF, op & 0xFF, reserved, knot_ticks & 0xFFFF,
+                          program & 0xFFFFFFFF, value)
+
+
+def knots_payload(program, first, knots, flags=0, count=None):
+    body = b''.join(struct.pack('<4f', *k) for k in knots)
+    return S_KNOTS.pack(program, first, len(knots) if count is None else count, flags) + body
+
+
+def resend_payload(first, count, reserved=0):
+    return S_RESEND.pack(first & 0xFFFFFFFF, count, reserved)
+
+
+def decode_msg(typ, p):
+    if typ == WELCOME:
+        v = S_WELCOME.unpack(p)
+        return Msg(nh=v[0], nd=v[1], major=v[2], minor=v[3], reserved=v[4],
+                   firmware=v[5], robot_hash=v[6], rate_hz=v[7], telemetry_ticks=v[8],
+                   watchdog_ticks=v[9], ring=v[10], history=v[11], max_knots=v[12], speed=v[13],
+                   l_min=v[14:18], l_max=v[18:22], soft_margin=v[22], v_limit=v[23],
+                   v_nominal=v[24], start_tolerance=v[25], turntable_min=v[26],
+                   turntable_max=v[27], status=v[28], knot_ticks_min=v[29], knot_ticks_max=v[30],
+                   telemetry_seq=v[31])
+    if typ == ACK:
+        v = S_ACK.unpack(p)
+        return Msg(id=v[0], op=v[1], result=v[2], reserved=v[3], status=v[4],
+                   telemetry_seq=v[5], tick=v[6])
+    if typ == TELEMETRY:
+        v = S_TELEMETRY.unpack(p)
+        return Msg(seq=v[0], flags=v[1], ring=v[2], tick=v[3], status=v[4], program=v[5],
+                   clock=v[6], kappa=v[7], measured=v[8:12], reference=v[12:16],
+                   duty=v[16:20], turntable=v[20], turntable_target=v[21], moves=v[22],
+                   reserved=v[23])
+    if typ == KNOTS_ACK:
+        v = S_KNOTS_ACK.unpack(p)
+        return Msg(program=v[0], next=v[1], tail=v[2], result=v[3], epoch=v[4], free=v[5])
+    if typ == STATE:
+        v = S_STATE.unpack(p)
+        return Msg(id=v[0], status=v[1], tick=v[2], clock=v[3], program=v[4], next=v[5],
+                   tail=v[6], ring=v[7], moves=v[8], measured=v[9:13], measured_mean=v[13:17],
+                   reference=v[17:21], turntable=v[21], turntable_target=v[22],
+                   telemetry_seq=v[23], accepted=v[24], refused_crc=v[25], refused_mac=v[26],
+                   refused_replay=v[27], refused_malformed=v[28], hellos=v[29],
+                   challenges=v[30], busy=v[31])
+    if typ == GONE:
+        v = S_GONE.unpack(p)
+        return Msg(first=v[0], count=v[1], oldest=v[2])
+    if typ == CHALLENGE:
+        v = S_CHALLENGE.unpack(p)
+        return Msg(nh=v[0], challenge=v[1], reason=v[2], major=v[3], minor=v[4], reserved=v[5])
+    if typ == HELLO:
+        v = S_HELLO.unpack(p)
+        return Msg(nonce=v[0], challenge=v[1], major=v[2], minor=v[3], reserved=v[4])
+    if typ == COMMAND:
+        v = S_COMMAND.unpack(p)
+        return Msg(id=v[0], op=v[1], reserved=v[2], knot_ticks=v[3], program=v[4], value=v[5])
+    if typ == KNOTS:
+        program, first, count, flags = S_KNOTS.unpack_from(p)
+        knots = [struct.unpack_from('<4f', p, 12 + 16 * i) for i in range(count)]
+        return Msg(program=program, first=first, count=count, flags=flags, knots=knots)
+    if typ == RESEND:
+        v = S_RESEND.unpack(p)
+        return Msg(first=v[0], count=v[1], reserved=v[2])
+    return Msg()
+
+
+def f32(x):
+    return struct.unpack('<f', struct.pack('<f', x))[0]
+
+
+COUNTERS = ('accepted', 'refused_crc', 'refused_mac', 'refused_replay', 'refused_malformed',
+            'hellos', 'challenges', 'busy')
+
+
+# ---------------------------------------------------------------------------------------------
+# Transports
+
+class Fail(Exception):
+    """A check that cannot go on (no answer, a wrong answer where the group needs a right one)."""
+
+
+class UsageError(Exception):
+    pass
+
+
+class UdpLink:
+    """One UDP socket on 127.0.0.1: one host address (R 4.13 tells hosts apart by address)."""
+    kind = 'udp'
+
+    def __init__(self, addr):
+        self.addr = addr
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
+        except OSError:
+            pass
+        self.sock.bind(('127.0.0.1', 0))
+        self.sock.connect(addr)
+        self.sock.setblocking(False)
+        self.port = self.sock.getsockname()[1]
+        self.refused = 0          # ICMP port unreachable: nothing listens there
+        self.violations = []
+
+    def fileno(self):
+        return self.sock.fileno()
+
+    def send_frame(self, frame):
+        self.send_raw(frame)
+
+    def send_raw(self, data):
+        try:
+            self.sock.send(data)
+        except ConnectionRefusedError:
+            self.refused += 1
+        except BlockingIOError:
+            r = select.select([], [self.sock], [], 1.0)
+            if r[1]:
+                self.sock.send(data)
+
+    def read(self):
+        out = []
+        while True:
+            try:
+                out.append(self.sock.recv(65536))
+            except (BlockingIOError, InterruptedError):
+                return out
+            except ConnectionRefusedError:
+                self.refused += 1
+                return out
+
+    def close(self):
+        self.sock.close()
+
+
+class SerialLink:
+    """A byte stream (a pseudo-terminal or a serial line): frames COBS-encoded between zeros."""
+    kind = 'serial'
+
+    def __init__(self, path, baud=921600):
+        import termios
+        import tty
+        self.path = path
+        self.fd = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        try:
+            tty.setraw(self.fd)
+            attrs = termios.tcgetattr(self.fd)
+            speed = getattr(termios, 'B%d' % baud, None)
+            if speed is not None:
+                attrs[4] = attrs[5] = speed
+            attrs[2] |= termios.CLOCAL | termios.CREAD
+            termios.tcsetattr(self.fd, termios.TCSANOW, attrs)
+        except termios.error:
+            pass
+        try:
+            termios.tcflush(self.fd, termios.TCIOFLUSH)   # what piled up before we listened
+        except termios.error:
+            pass
+        self.buf = bytearray()
+        self.zeros = 0              # zero bytes since the last collection ended
+        self.zeros_before = 0       # zero bytes before the collection being read
+        self.collections = 0
+        self.violations = []        # (requirement, text): the DCU's side of section 1.1
+        self.refused = 0
+        self.port = None
+        self.canonical_checked = 0
+
+    def fileno(self):
+        return self.fd
+
+    def send_frame(self, frame):
+        self.send_raw(b'\0' + cobs_encode(frame) + b'\0')
+
+    def send_raw(self, data):
+        data = memoryview(bytes(data))
+        deadline = time.monotonic() + 2.0
+        while data:
+            try:
+                n = os.write(self.fd, data)
+                data = data[n:]
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise Fail('the serial line does not take bytes (2 s)')
+                select.select([], [self.fd], [], 0.05)
+
+    def read(self):
+        out = []
+        while True:
+            try:
+                data = os.read(self.fd, 65536)
+            except (BlockingIOError, InterruptedError):
+                return out
+            except OSError as e:        # EIO: the other end closed
+                self.refused += 1
+                if not out:
+                    raise Fail('the serial line: %s' % e.strerror)
+                return out
+            if not data:
+                return out
+            self._feed(data, out)
+
+    def _feed(self, data, out):
+        i = 0
+        n = len(data)
+        while i < n:
+            j = data.find(0, i)
+            end = n if j < 0 else j
+            if end > i:
+                if not self.buf:
+                    self.zeros_before = self.zeros
+                self.buf += data[i:end]
+            if j < 0:
+                return
+            if self.buf:
+                self._collection(bytes(self.buf), out)
+                self.buf = bytearray()
+                self.zeros = 1
+            else:
+                self.zeros += 1
+            i = j + 1
+
+    def _collection(self, coll, out):
+        self.collections += 1
+        if self.collections == 1:
+            return          # we may have come in in the middle of a frame: its tail
+        if self.zeros_before < 2:
+            self.violations.append(('R 1.6', 'a frame from the DCU preceded by %d zero byte(s) '
+                                    'after the previous one' % self.zeros_before))
+        if len(coll) > MAX_COLLECTION:
+            self.violations.append(('R 1.7', 'a collection of %d bytes from the DCU' % len(coll)))
+            return
+        frame = cobs_decode(coll)
+        if frame is None:
+            self.violations.append(('1.1', 'a collection from the DCU that does not decode'))
+            return
+        self.canonical_checked += 1
+        if cobs_encode(frame) != coll:
+            self.violations.append(('1.1', 'a non-canonical COBS encoding from the DCU: %s'
+                                    % coll[-8:].hex()))
+        out.append(frame)
+
+    def close(self):
+        try:
+            os.close(self.fd)
+        except OSError:
+            pass
+
+
+# ---------------------------------------------------------------------------------------------
+# The host side: a pump (one select loop for every host, with their heartbeats) and hosts
+
+class Pump:
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.links = []
+        self.hosts = []
+        self.nh_owner = {}
+        self.session_owner = {}
+        self.bad = []            # DCU frames refused at the host: (reason, hex)
+        self.stray = []          # DCU frames no host of ours can claim
+        self.hb = 0.01           # heartbeat period [wall s], set from the WELCOME
+
+    def add_link(self, link):
+        if link not in self.links:
+            self.links.append(link)
+
+    def remove_link(self, link):
+        if link is self.ctx.serial:
+            return                  # the one line every host shares
+        if link in self.links and not any(h.link is link for h in self.hosts):
+            self.links.remove(link)
+            link.close()
+
+    def poll(self, timeout):
+        self.service()
+        nxt = self.next_heartbeat()
+        if nxt is not None:
+            timeout = min(timeout, max(0.0, nxt - time.monotonic()))
+        try:
+            r, _, _ = select.select(self.links, [], [], max(0.0, timeout))
+        except InterruptedError:
+            r = []
+        for link in r:
+            for raw in link.read():
+                self.dispatch(raw, link)
+        self.service()
+
+    def drain(self, seconds):
+        """Let time pass, receiving and heartbeating, for `seconds` of wall time."""
+        deadline = time.monotonic() + seconds
+        while True:
+            rem = deadline - time.monotonic()
+            if rem <= 0:
+                return
+            self.poll(rem)
+
+    def next_heartbeat(self):
+        t = None
+        for h in self.hosts:
+            if h.keepalive and h.current and h.session:
+                due = h.last_tx + self.hb
+                t = due if t is None else min(t, due)
+        return t
+
+    def service(self):
+        now = time.monotonic()
+        for h in self.hosts:
+            if h.keepalive and h.current and h.session and now >= h.last_tx + self.hb:
+                h.send(HEARTBEAT, b'')
+
+    def dispatch(self, raw, link):
+        f, why = check_frame(self.ctx.key, raw, DCU_TYPES)
+        if f is None:
+            self.bad.append((why, raw[:48].hex()))
+            return
+        f.link = link
+        try:
+            f.msg = decode_msg(f.type, f.payload)
+        except struct.error as e:
+            self.bad.append(('undecodable %s: %s' % (TYPE_NAMES[f.type], e), raw[:48].hex()))
+            return
+        owner = None
+        if f.type in (CHALLENGE, WELCOME):
+            owner = self.nh_owner.get(f.msg.nh)
+            if f.type == CHALLENGE and (f.session != 0 or f.seq != 0):
+                self.bad.append(('CHALLENGE in session %x seq %d' % (f.session, f.seq),
+                                 raw[:48].hex()))
+        elif f.session == 0:
+            self.bad.append(('%s in session 0' % TYPE_NAMES[f.type], raw[:48].hex()))
+            return
+        else:
+            owner = self.session_owner.get(f.session)
+        if owner is None:
+            self.stray.append(f)
+            return
+        owner.receive(f)
+
+
+class Host:
+    def __init__(self, ctx, name, link):
+        self.ctx = ctx
+        self.name = name
+        self.link = link
+        self.session = 0
+        self.sessions = []
+        self.next_seq = 1
+        self.next_id = 1
+        self.keepalive = True
+        self.current = False
+        self.inbox = []
+        self.telemetry = []
+        self.last_tx = 0.0
+        self.dcu_seq = {}            # session -> the highest sequence number from the DCU
+        self.seq_violations = []
+        self.welcome = None
+        self.welcome_frame = None
+        self.nh = None
+
+    # -- sending
+    def send(self, typ, payload, seq=None, session=None, major=MAJOR, length=None,
+             counted=True):
+        if seq is None:
+            seq = self.next_seq
+            self.next_seq += 1
+        else:
+            self.next_seq = max(self.next_seq, seq + 1)
+        frame = seal(self.ctx.key, typ, self.session if session is None else session, seq,
+                     payload, major=major, length=length)
+        self.link.send_frame(frame)
+        self.last_tx = time.monotonic()
+        if counted:
+            self.ctx.n_accepted += 1
+        if typ != COMMAND or payload[4] != OP_STATE:
+            self.current = True
+        return frame
+
+    def send_frame(self, frame, counted=False):
+        """A frame made by the caller (usually one the DCU must refuse)."""
+        self.link.send_frame(frame)
+        if counted:
+            self.ctx.n_accepted += 1
+
+    def hello(self, challenge, nh=None, major=MAJOR, minor=MINOR, session=0, seq=0,
+              frame_major=MAJOR, reserved=b'\0' * 6, payload=None, corrupt=None):
+        nh = nh or os.urandom(16)
+        self.ctx.pump.nh_owner[nh] = self
+        self.nh = nh
+        p = hello_payload(nh, challenge, major, minor, reserved) if payload is None else payload
+        frame = seal(self.ctx.key, HELLO, session, seq, p, major=frame_major)
+        if corrupt:
+            frame = corrupt(frame)
+        self.link.send_frame(frame)
+        return nh
+
+    def hello_answer(self, nh, timeout=None):
+        return self.expect(lambda f: f.type in (CHALLENGE, WELCOME) and f.msg.nh == nh,
+                           self.ctx.t_hello if timeout is None else timeout)
+
+    def adopt(self, f):
+        """Take a WELCOME (checked by the caller) as this host's session."""
+        self.session = session_id(self.ctx.key, self.nh, f.msg.nd)
+        self.sessions.append(self.session)
+        self.ctx.pump.session_owner[self.session] = self
+        self.next_seq = 1
+        self.next_id = 1
+        self.current = False
+        self.welcome = f.msg
+        self.welcome_frame = f
+        self.dcu_seq[self.session] = f.seq
+        self.ctx.n_accepted += 1
+
+    def connect(self):
+        """HELLO, CHALLENGE, HELLO, WELCOME; returns the WELCOME (pending session)."""
+        c = None
+        for _ in range(3):
+            nh = self.hello(0)
+            c = self.hello_answer(nh)
+            if c is not None:
+                break
+        if c is None:
+            raise Fail('no answer to HELLO (nothing there, or it does not have this key)')
+        if c.type != CHALLENGE or c.msg.reason != R_CHALLENGE:
+            raise Fail('HELLO with challenge 0 answered %r' % c)
+        for _ in range(3):
+            nh = self.hello(c.msg.challenge)
+            w = self.hello_answer(nh)
+            if w is None:
+                raise Fail('no answer to HELLO with the challenge')
+            if w.type == WELCOME:
+                break
+            if w.type == CHALLENGE and w.msg.reason == R_CHALLENGE:
+                c = w
+                continue
+            raise Fail('HELLO with the challenge answered %r' % w)
+        else:
+            raise Fail('HELLO with the challenge never welcomed')
+        if w.msg.major != MAJOR:
+            raise Fail('WELCOME of major %d' % w.msg.major)
+        if w.session != session_id(self.ctx.key, nh, w.msg.nd) or w.seq != 1:
+            raise Fail('WELCOME with session %x seq %d, not S from Nh and Nd, seq 1'
+                       % (w.session, w.seq))
+        self.adopt(w)
+        return w.msg
+
+    # -- receiving
+    def receive(self, f):
+        if f.session:
+            last = self.dcu_seq.get(f.session, 0)
+            if f.seq <= last:
+                self.seq_violations.append('%s seq %d after %d in session %x'
+                                           % (TYPE_NAMES[f.type], f.seq, last, f.session))
+            else:
+                self.dcu_seq[f.session] = f.seq
+        if f.type == TELEMETRY and not f.msg.flags & 1:
+            self.telemetry.append(f)
+        else:
+            self.inbox.append(f)
+
+    def expect(self, pred, timeout):
+        deadline = time.monotonic() + timeout
+        while True:
+            for i, f in enumerate(self.inbox):
+                if pred(f):
+                    del self.inbox[i]
+                    return f
+            rem = deadline - time.monotonic()
+            if rem <= 0:
+                return None
+            self.ctx.pump.poll(rem)
+
+    def collect(self, pred, seconds):
+        """Every frame matching pred that arrives within `seconds` (and those already in)."""
+        self.ctx.pump.drain(seconds)
+        got = [f for f in self.inbox if pred(f)]
+        self.inbox = [f for f in self.inbox if not pred(f)]
+        return got
+
+    def clear_inbox(self):
+        self.ctx.pump.poll(0)
+        self.inbox = []
+
+    # -- commands
+    def command(self, op, knot_ticks=0, program=0, value=0.0, cid=None, timeout=None,
+                reserved=0, wait=True):
+        if cid is None:
+            cid = self.next_id
+            self.next_id += 1
+        self.send(COMMAND, command_payload(cid, op, knot_ticks, program, value, reserved))
+        if not wait:
+            return cid
+        return self.answer(cid, timeout)
+
+    def answer(self, cid, timeout=None):
+        return self.expect(lambda f: f.type in (ACK, STATE) and f.msg.id == cid,
+                           self.ctx.t_answer if timeout is None else timeout)
+
+    def cmd(self, op, **kw):
+        """A command that must be answered: returns the ACK's (or STATE's) message."""
+        f = self.command(op, **kw)
+        if f is None:
+            raise Fail('no answer to COMMAND %s' % OP_NAMES.get(op, op))
+        return f.msg
+
+    def cmd_ok(self, op, **kw):
+        m = self.cmd(op, **kw)
+        if m.get('result', OK) != OK:
+            raise Fail('COMMAND %s answered %s (status %s)' % (OP_NAMES.get(op, op),
+                                                               rname(m.result), sname(m.status)))
+        return m
+
+    def state(self):
+        before = self.ctx.n_accepted
+        f = self.command(OP_STATE)
+        if f is None:
+            raise Fail('no answer to COMMAND STATE')
+        if f.type != STATE:
+            raise Fail('COMMAND STATE answered ACK %s' % rname(f.msg.result))
+        f.msg['_sent'] = before + 1
+        return f.msg
+
+    def knots(self, program, first, knots, flags=0, wait=True, timeout=None):
+        self.send(KNOTS, knots_payload(program, first, knots, flags))
+        if not wait:
+            return None
+        f = self.expect(lambda f: f.type == KNOTS_ACK, self.ctx.t_answer if timeout is None
+                        else timeout)
+        if f is None:
+            raise Fail('no KNOTS_ACK')
+        return f.msg
+
+    def knots_ack(self, timeout=None):
+        f = self.expect(lambda f: f.type == KNOTS_ACK, self.ctx.t_answer if timeout is None
+                        else timeout)
+        return None if f is None else f.msg
+
+    def latest_telemetry(self):
+        self.ctx.pump.poll(0)
+        return self.telemetry[-1].msg if self.telemetry else None
+
+    def wait_status(self, pred, timeout, poll_state=False):
+        """Telemetry (or STATE) until pred(status-bearing message); returns it or None."""
+        deadline = time.monotonic() + timeout
+        seen = len(self.telemetry)
+        while time.monotonic() < deadline:
+            if poll_state:
+                s = self.state()
+                if pred(s):
+                    return s
+                self.ctx.pump.drain(min(self.ctx.ticks(self.ctx.tt), max(0.0, deadline - time.monotonic())))
+                continue
+            self.ctx.pump.poll(max(0.0, deadline - time.monotonic()))
+            while seen < len(self.telemetry):
+                m = self.telemetry[seen].msg
+                seen += 1
+                if pred(m):
+                    return m
+        return None
+
+    def close(self):
+        self.keepalive = False
+        pump = self.ctx.pump
+        if self in pump.hosts:
+            pump.hosts.remove(self)
+        pump.remove_link(self.link)
+
+
+# ---------------------------------------------------------------------------------------------
+# Rows
+
+class Row:
+    """One row of the table: a requirement, its section, a name; PASS unless a check failed."""
+
+    def __init__(self, ctx, req, sec, name):
+        self.ctx, self.req, self.sec, self.name = ctx, req, sec, name
+        self.errors = []
+
+    def check(self, cond, msg):
+        if not cond:
+            self.errors.append(msg)
+        return bool(cond)
+
+    def eq(self, got, want, what):
+        return self.check(got == want, '%s %s, expected %s' % (what, fmt(got), fmt(want)))
+
+    def fail(self, msg):
+        self.errors.append(msg)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, et, ev, tb):
+        if et is not None and issubclass(et, (Fail, OSError)):
+            self.errors.append(str(ev) or et.__name__)
+        self.ctx.record(self.req, self.sec, self.name, self.errors)
+        if et is not None and issubclass(et, OSError):
+            raise Fail(str(ev))
+        return False
+
+
+def fmt(v):
+    if isinstance(v, int) and not isinstance(v, bool) and v > 0xFFFF:
+        return '0x%x' % v
+    if isinstance(v, float):
+        return '%.6g' % v
+    if isinstance(v, bytes):
+        return v.hex()
+    return str(v)
+
+
+def counter_errors(s0, s1, **want):
+    """The counters' moves between two STATEs against those expected (others must stand still,
+    'accepted' must move by exactly the frames this host sent that are to be accepted)."""
+    errs = []
+    for k in COUNTERS:
+        got = s1[k] - s0[k]
+        if k == 'accepted':
+            exp = s1['_sent'] - s0['_sent'] + want.get('accepted', 0)
+        else:
+            exp = want.get(k, 0)
+        if got != exp:
+            errs.append('%s moved %+d, expected %+d' % (k, got, exp))
+    return errs
+
+
+class Ctx:
+    def __init__(self, args, key):
+        self.args = args
+        self.key = key
+        self.rows = []
+        self.n_accepted = 0
+        self.pump = Pump(self)
+        self.serial = None
+        self.udp_addr = None
+        self.t_hello = 2.0
+        self.t_answer = 2.0
+        self.t_quiet = 0.1
+        self.W = None
+        url = args.dcu
+        if url.startswith('udp://'):
+            hostport = url[len('udp://'):].rstrip('/')
+            host, _, port = hostport.rpartition(':')
+            if not port.isdigit() or not host:
+                raise UsageError('--dcu %s: expected udp://127.0.0.1:PORT' % url)
+            if host not in ('127.0.0.1', 'localhost'):
+                raise UsageError('--dcu %s: this suite sends only to 127.0.0.1' % url)
+            self.udp_addr = ('127.0.0.1', int(port))
+            self.kind = 'udp'
+        elif url.startswith('serial://'):
+            path, _, query = url[len('serial://'):].partition('?')
+            baud = 921600
+            m = re.search(r'baud=(\d+)', query)
+            if m:
+                baud = int(m.group(1))
+            if not path:
+                raise UsageError('--dcu %s: expected serial:///path/to/pty' % url)
+            self.kind = 'serial'
+            self.serial_path, self.baud = path, baud
+        else:
+            raise UsageError('--dcu %s: expected udp://127.0.0.1:PORT or serial:///path' % url)
+
+    # -- timing, from the WELCOME
+    def set_timing(self, w):
+        if not (w.rate_hz > 0 and w.telemetry_ticks > 0 and w.watchdog_ticks > 0
+                and math.isfinite(w.speed) and w.speed > 0):
+            raise Fail('WELCOME gives no usable timing (rate_hz %d, telemetry_ticks %d, '
+                       'watchdog_ticks %d, speed %r)' % (w.rate_hz, w.telemetry_ticks,
+                                                         w.watchdog_ticks, w.speed))
+        self.W = w
+        self.rate = w.rate_hz
+        self.speed = w.speed
+        self.wd = w.watchdog_ticks
+        self.tt = w.telemetry_ticks
+        # heartbeats every 10 ms of DCU time (R 7.1 asks for 20 ms at most), and 4 per watchdog
+        self.pump.hb = min(self.ticks(0.010 * self.rate), self.ticks(self.wd) / 4)
+        # an answer: the request queue (8) of 32-knot frames (36 ticks each) at worst, doubled
+        self.t_answer = self.ticks(max(600, 4 * self.wd)) + 0.3
+        # nothing more to come: some ticks beyond the answer that came (or a telemetry period)
+        self.t_quiet = self.ticks(max(30, 2 * self.tt)) + 0.03
+        self.t_hello = self.ticks(100) + 0.5
+
+    def ticks(self, n):
+        """Wall-clock seconds for n ticks of DCU time."""
+        return n / (self.rate * self.speed)
+
+    def dcu_s(self, s):
+        return s / self.speed
+
+    # -- hosts
+    def host(self, name='host'):
+        if self.kind == 'udp':
+            link = UdpLink(self.udp_addr)
+        else:
+            if self.serial is None:
+                self.serial = SerialLink(self.serial_path, self.baud)
+            link = self.serial
+        self.pump.add_link(link)
+        h = Host(self, name, link)
+        self.pump.hosts.append(h)
+        return h
+
+    def new_link(self):
+        link = UdpLink(self.udp_addr)
+        self.pump.add_link(link)
+        return link
+
+    def close_all(self):
+        for h in list(self.pump.hosts):
+            h.close()
+
+    # -- the table
+    def record(self, req, sec, name, errors):
+        ok = not errors
+        why = ''
+        if errors:
+            why = errors[0] + (' (and %d more)' % (len(errors) - 1) if len(errors) > 1 else '')
+        self.rows.append((req, sec, name, ok, why))
+        line = '%-8s %-6s %-58s %s' % (req, sec, name[:58], 'PASS' if ok else 'FAIL: ' + why)
+        print(line, flush=True)
+
+    def row(self, req, sec, name):
+        return Row(self, req, sec, name)
+
+    def summary(self):
+        passed = sum(1 for r in self.rows if r[3])
+        failed = len(self.rows) - passed
+        return passed, failed
+
+
+# ---------------------------------------------------------------------------------------------
+# Helpers for the checks
+
+FAULTY = ST_FAULT | ST_ESTOP | ST_WATCHDOG | ST_LINKS | ST_TURNTABLE
+
+
+def fresh(ctx, name='host'):
+    """A host whose session is current and a DCU at rest: no program, nothing latched."""
+    h = ctx.host(name)
+    h.connect()
+    h.send(HEARTBEAT, b'')
+    s = h.state()
+    if s.status & ST_RUNNING:
+        h.cmd(OP_STOP)
+        h.wait_status(lambda m: not m.status & ST_RUNNING, ctx.ticks(2 * ctx.rate) + 0.5,
+                      poll_state=True)
+        s = h.state()
+    if s.status & (FAULTY | ST_DONE | ST_LAPSED) or s.program:
+        h.cmd(OP_CLEAR)
+        s = h.state()
+    if s.status & (ST_FAULT | ST_RUNNING):
+        raise Fail('the DCU does not come to rest: status %s after STOP and CLEAR' % sname(s.status))
+    h.clear_inbox()
+    return h
+
+
+def teardown(ctx):
+    """Release the session that is current (if it can be), close every host."""
+    for h in list(ctx.pump.hosts):
+        if h.current and h.keepalive and h.session:
+            try:
+                f = h.command(OP_STATE, timeout=ctx.t_quiet * 3)
+                if f is not None and f.type == STATE and f.msg.status & ST_RUNNING:
+                    h.command(OP_STOP, timeout=ctx.t_quiet * 3)
+                    h.wait_status(lambda m: not m.status & ST_RUNNING,
+                                  ctx.ticks(2 * ctx.rate) + 0.5, poll_state=True)
+                h.command(OP_RELEASE, timeout=ctx.t_quiet * 3)
+            except Fail:
+                pass
+    ctx.close_all()
+
+
+def others(h, cid=None):
+    """Frames this host holds that are not fresh telemetry (answers nobody asked for)."""
+    h.ctx.pump.poll(0)
+    return [f for f in h.inbox if cid is None or not (f.type in (ACK, STATE) and f.msg.id == cid)]
+
+
+def soft_limits(w):
+    lo = [w.l_min[i] + w.soft_margin for i in range(4)]
+    hi = [w.l_max[i] - w.soft_margin for i in range(4)]
+    return lo, hi
+
+
+def choose_kt(ctx):
+    """Knot spacing for the motion checks: 2 ms of DCU time (at least 2 ticks), in range."""
+    w = ctx.W
+    kt = max(2, int(round(ctx.rate * 0.002)))
+    return max(w.knot_ticks_min, min(w.knot_ticks_max, kt))
+
+
+def seg_max(ctx, kt):
+    """The farthest one knot may be from the one before (section 6.4, without the 1 % slack)."""
+    return ctx.W.v_limit * kt / ctx.rate
+
+
+_program_id = [int.from_bytes(os.urandom(2), 'little') * 1000 + 1000]
+
+
+def new_program():
+    _program_id[0] += 1
+    return _program_id[0]
+
+
+def home(ctx, h):
+    """The measured lengths (STATE's measured_mean), checked to lie inside the soft limits."""
+    s = h.state()
+    m = list(s.measured_mean)
+    lo, hi = soft_limits(ctx.W)
+    for i in range(4):
+        if not (math.isfinite(m[i]) and lo[i] + 0.002 < m[i] < hi[i] - 0.002):
+            raise Fail('measured_mean %s outside the soft limits [%s, %s]: cannot plan a move'
+                       % (['%.4f' % x for x in m], ['%.4f' % x for x in lo],
+                          ['%.4f' % x for x in hi]))
+    return [f32(x) for x in m]
+
+
+def send_all_knots(h, program, knots, start=0, flags_last=0, window=4, upto=None):
+    """Send knots[start:upto] in frames of 32, at most `window` unconfirmed; every answer must
+    be ok. Returns the KNOTS_ACKs."""
+    ctx = h.ctx
+    upto = len(knots) if upto is None else upto
+    acks = []
+    first = start
+    inflight = 0
+    while first < upto or inflight:
+        while first < upto and inflight < window:
+            chunk = knots[first:min(upto, first + 32)]
+            flags = flags_last if first + len(chunk) == len(knots) else 0
+            h.knots(program, first, chunk, flags, wait=False)
+            first += len(chunk)
+            inflight += 1
+        a = h.knots_ack()
+        if a is None:
+            raise Fail('no KNOTS_ACK (%d unconfirmed)' % inflight)
+        inflight -= 1
+        acks.append(a)
+        if a.result != OK:
+            raise Fail('KNOTS answered %s (next %d, tail %d, free %d)'
+                       % (rname(a.result), a.next, a.tail, a.free))
+    return acks
+
+
+def begun(ctx, h, n=0, kt=None, program=None, at=None):
+    """BEGIN a program and send n knots standing at `at` (the measured lengths)."""
+    kt = kt or choose_kt(ctx)
+    program = program or new_program()
+    h.cmd_ok(OP_BEGIN, program=program, knot_ticks=kt)
+    at = at or home(ctx, h)
+    if n:
+        send_all_knots(h, program, [tuple(at)] * n)
+    return program, kt, at
+
+
+# ---------------------------------------------------------------------------------------------
+# The checks, by group
+
+def g_welcome(ctx):
+    """Section 5.3 and 9: the WELCOME's fields."""
+    w, wf = ctx.W, ctx.W_frame
+    with ctx.row('R 4.8', '4.1', 'WELCOME: session S from Nh and Nd, seq 1, Nh echoed') as r:
+        r.eq(wf.session, session_id(ctx.key, ctx.W_nh, w.nd), 'session')
+        r.eq(wf.seq, 1, 'seq')
+        r.eq(w.nh, ctx.W_nh, 'Nh')
+        r.check(w.nd != bytes(16), 'Nd is zero')
+        r.check(wf.session != 0, 'session 0 (R 4.7)')
+    with ctx.row('R 3.3', '3', 'WELCOME: major 1, minor given') as r:
+        r.eq(w.major, MAJOR, 'major')
+        r.eq(wf.major, MAJOR, "the frame's major")
+    with ctx.row('R 0.1', '5.3', 'WELCOME: reserved bytes and undefined status bits 0') as r:
+        r.eq(w.reserved, 0, 'reserved [34..36)')
+        r.eq(w.status & ~ST_DEFINED, 0, 'undefined status bits')
+        fw = w.firmware
+        text = fw.rstrip(b'\0')
+        r.check(all(0x20 <= c < 0x7F for c in text), 'firmware is not ASCII: %r' % fw)
+        r.check(b'\0' not in text, 'firmware is not zero-padded: %r' % fw)
+    with ctx.row('', '5.3', 'WELCOME: timing fields usable') as r:
+        r.check(w.rate_hz > 0, 'rate_hz 0')
+        r.check(0 < w.telemetry_ticks <= w.rate_hz, 'telemetry_ticks %d' % w.telemetry_ticks)
+        r.check(0 < w.watchdog_ticks, 'watchdog_ticks 0')
+        r.check(math.isfinite(w.speed) and w.speed > 0, 'speed %r' % w.speed)
+        r.check(1 <= w.knot_ticks_min <= w.knot_ticks_max, 'knot_ticks [%d, %d]'
+                % (w.knot_ticks_min, w.knot_ticks_max))
+    with ctx.row('', '5.3', 'WELCOME: ranges and limits consistent') as r:
+        for i in range(4):
+            lo, hi = w.l_min[i], w.l_max[i]
+            r.check(math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi,
+                    'link %d range [%r, %r]' % (i + 1, lo, hi))
+            r.check(0 <= w.soft_margin and 2 * w.soft_margin < hi - lo,
+                    'soft_margin %r for link %d' % (w.soft_margin, i + 1))
+        r.check(math.isfinite(w.v_limit) and w.v_limit > 0, 'v_limit %r' % w.v_limit)
+        r.check(math.isfinite(w.v_nominal) and 0 < w.v_nominal, 'v_nominal %r' % w.v_nominal)
+        r.check(math.isfinite(w.start_tolerance) and w.start_tolerance > 0,
+                'start_tolerance %r' % w.start_tolerance)
+        r.check(math.isfinite(w.turntable_min) and math.isfinite(w.turntable_max)
+                and w.turntable_min < w.turntable_max,
+                'turntable [%r, %r]' % (w.turntable_min, w.turntable_max))
+    with ctx.row('', '9', 'WELCOME: ring 512, history 96, max_knots 32') as r:
+        r.eq(w.ring, 512, 'ring')
+        r.eq(w.history, 96, 'history')
+        r.eq(w.max_knots, 32, 'max_knots')
+
+
+def expect_one_answer(r, h, nh, what):
+    """The answer to the HELLO with nonce nh, and no second one (R 4.6)."""
+    a = h.hello_answer(nh)
+    if a is None:
+        r.fail('%s: no answer' % what)
+        return None
+    more = h.collect(lambda f: f.type in (CHALLENGE, WELCOME) and f.msg.nh == nh, ctx_quiet(h))
+    r.check(not more, '%s: answered %d more time(s) (R 4.6: exactly one frame)'
+            % (what, len(more)))
+    if h.ctx.kind == 'udp':
+        r.check(a.link is h.link, "%s: the answer went elsewhere than the HELLO's address (R 4.13)"
+                % what)
+    return a
+
+
+def ctx_quiet(h):
+    return h.ctx.t_quiet
+
+
+def check_challenge(r, a, nh, reason, what):
+    if a is None:
+        return False
+    if not r.check(a.type == CHALLENGE, '%s answered %s, expected CHALLENGE' %
+                   (what, TYPE_NAMES[a.type])):
+        return False
+    ok = r.eq(a.msg.reason, reason, '%s: CHALLENGE reason' % what)
+    r.eq(a.msg.nh, nh, '%s: CHALLENGE Nh' % what)
+    r.eq((a.session, a.seq), (0, 0), '%s: CHALLENGE (session, seq)' % what)
+    r.eq(a.msg.major, MAJOR, '%s: CHALLENGE major' % what)
+    r.eq(a.msg.reserved, 0, '%s: CHALLENGE reserved' % what)
+    if reason == R_CHALLENGE:
+        r.check(a.msg.challenge != 0, '%s: challenge 0' % what)
+    return ok
+
+
+def g_handshake(ctx):
+    """Section 4.1: HELLO, CHALLENGE, WELCOME, and the HELLOs refused."""
+    o = fresh(ctx, 'observer')           # a current session, to read the counters
+    a = ctx.host('hello')
+    s0 = o.state()
+
+    with ctx.row('R 4.4', '4.1', 'HELLO challenge 0: CHALLENGE reason challenge, Nh echoed') as r:
+        nh = a.hello(0)
+        c = expect_one_answer(r, a, nh, 'HELLO challenge 0')
+        check_challenge(r, c, nh, R_CHALLENGE, 'HELLO challenge 0')
+        s1 = o.state()
+        r.errors += counter_errors(s0, s1, challenges=1)
+    if c is None or c.type != CHALLENGE:
+        raise Fail('no challenge: the handshake cannot be checked')
+    C = c.msg.challenge
+
+    with ctx.row('R 4.5', '4.1', 'HELLO with C: WELCOME in S, seq 1; counted hellos') as r:
+        nh = a.hello(C)
+        w = expect_one_answer(r, a, nh, 'HELLO with C')
+        if r.check(w is not None and w.type == WELCOME, 'HELLO with C answered %r' % w):
+            S = session_id(ctx.key, nh, w.msg.nd)
+            r.eq(w.session, S, 'WELCOME session')
+            r.eq(w.seq, 1, 'WELCOME seq')
+            r.eq(w.msg.nh, nh, 'WELCOME Nh')
+            r.eq(w.msg.major, MAJOR, 'WELCOME major')
+            a.adopt(w)
+        s2 = o.state()
+        r.errors += counter_errors(s1, s2, hellos=1)
+    if not a.session:
+        raise Fail('no WELCOME: the handshake cannot be checked further')
+    first_nd, first_s = a.welcome.nd, a.session
+
+    with ctx.row('R 4.5', '4.1', 'the used challenge again: CHALLENGE with a new C') as r:
+        nh = a.hello(C)
+        c2 = expect_one_answer(r, a, nh, 'HELLO with the used C')
+        if check_challenge(r, c2, nh, R_CHALLENGE, 'HELLO with the used C'):
+            r.check(c2.msg.challenge != C, 'the challenge was not replaced: %x again' % C)
+        s3 = o.state()
+        r.errors += counter_errors(s2, s3, challenges=1)
+    if c2 is None or c2.type != CHALLENGE:
+        raise Fail('no second challenge')
+    C = c2.msg.challenge
+
+    with ctx.row('R 4.4', '4.1', 'challenge off by one (C+1, C-1, C^2^63): CHALLENGE C') as r:
+        for bad in ((C + 1) & 0xFFFFFFFFFFFFFFFF, (C - 1) & 0xFFFFFFFFFFFFFFFF, C ^ (1 << 63)):
+            nh = a.hello(bad)
+            c3 = expect_one_answer(r, a, nh, 'HELLO with %x' % bad)
+            if check_challenge(r, c3, nh, R_CHALLENGE, 'HELLO with %x' % bad):
+                r.eq(c3.msg.challenge, C, 'the challenge carried (R 4.6: unchanged)')
+        s4 = o.state()
+        r.errors += counter_errors(s3, s4, challenges=3)
+
+    with ctx.row('R 4.5', '4.1', 'HELLO with the new C welcomed: a fresh Nd and S') as r:
+        nh = a.hello(C)
+        w = expect_one_answer(r, a, nh, 'HELLO with the new C')
+        if r.check(w is not None and w.type == WELCOME, 'answered %r' % w):
+            r.check(w.msg.nd != first_nd, 'Nd drawn again the same')
+            r.eq(w.session, session_id(ctx.key, nh, w.msg.nd), 'session')
+            r.check(w.session != first_s, 'the same session id again')
+            a.adopt(w)
+        s5 = o.state()
+        r.errors += counter_errors(s4, s5, hellos=1)
+    pending = a.session
+
+    # a current challenge to offer, for the HELLOs to be refused for other reasons
+    nh = a.hello(0)
+    c = a.hello_answer(nh)
+    if c is None or c.type != CHALLENGE:
+        raise Fail('HELLO challenge 0 not answered CHALLENGE')
+    C = c.msg.challenge
+    s5 = o.state()
+
+    with ctx.row('R 4.2', '4.1', 'HELLO of major 2 (payload): CHALLENGE version, malformed') as r:
+        nh = a.hello(C, major=2)
+        v = expect_one_answer(r, a, nh, 'HELLO major 2')
+        if check_challenge(r, v, nh, R_VERSION, 'HELLO major 2'):
+            r.eq((v.msg.major, v.msg.minor), (ctx.W.major, ctx.W.minor),
+                 "CHALLENGE's (major, minor): the DCU's")
+        s6 = o.state()
+        r.errors += counter_errors(s5, s6, refused_malformed=1)
+
+    with ctx.row('R 3.3', '3', 'HELLO framed major 2 (byte 0 and payload): CHALLENGE version') as r:
+        nh = a.hello(C, major=2, frame_major=2)
+        v = expect_one_answer(r, a, nh, 'HELLO whose frame is major 2')
+        if check_challenge(r, v, nh, R_VERSION, 'HELLO whose frame is major 2'):
+            r.eq((v.msg.major, v.msg.minor), (ctx.W.major, ctx.W.minor),
+                 "CHALLENGE's (major, minor)")
+        s7 = o.state()
+        r.errors += counter_errors(s6, s7, refused_malformed=1)
+
+    with ctx.row('R 4.3', '4.1', 'HELLO seq 7 with C: CHALLENGE hello, malformed') as r:
+        nh = a.hello(C, seq=7)
+        v = expect_one_answer(r, a, nh, 'HELLO seq 7')
+        check_challenge(r, v, nh, R_HELLO, 'HELLO seq 7')
+        s8 = o.state()
+        r.errors += counter_errors(s7, s8, refused_malformed=1)
+
+    with ctx.row('R 4.3', '4.1', "HELLO in a session (the current one's): CHALLENGE hello") as r:
+        nh = a.hello(C, session=o.session, seq=o.next_seq + 5)
+        v = expect_one_answer(r, a, nh, 'HELLO in session S')
+        check_challenge(r, v, nh, R_HELLO, 'HELLO in session S')
+        nh = a.hello(C, session=0x0123456789ABCDEF)
+        v = expect_one_answer(r, a, nh, 'HELLO in another session')
+        check_challenge(r, v, nh, R_HELLO, 'HELLO in another session')
+        s9 = o.state()
+        r.errors += counter_errors(s8, s9, refused_malformed=2)
+
+    with ctx.row('R 4.2', '4.1', 'order: major 2 and seq 7 -> version; seq 7, bad C -> hello') as r:
+        nh = a.hello(C, major=2, seq=7)
+        check_challenge(r, expect_one_answer(r, a, nh, 'HELLO major 2 seq 7'), nh, R_VERSION,
+                        'HELLO major 2 seq 7')
+        nh = a.hello(C ^ 0x55, seq=7)
+        check_challenge(r, expect_one_answer(r, a, nh, 'HELLO seq 7 bad C'), nh, R_HELLO,
+                        'HELLO seq 7 bad C')
+        s10 = o.state()
+        r.errors += counter_errors(s9, s10, refused_malformed=2)
+
+    with ctx.row('R 4.2', '4.1', 'HELLO payload of 31, 33, 0 bytes: no answer, malformed') as r:
+        p = hello_payload(os.urandom(16), C)
+        nhs = []
+        for body in (p[:31], p + b'\0', b''):
+            nh = body[:16] if len(body) >= 16 else os.urandom(16)
+            ctx.pump.nh_owner[nh] = a
+            nhs.append(nh)
+            a.send_frame(seal(ctx.key, HELLO, 0, 0, body))
+        s11 = o.state()
+        got = a.collect(lambda f: f.type in (CHALLENGE, WELCOME), ctx.t_quiet)
+        r.check(not got, 'answered: %r' % got)
+        r.errors += counter_errors(s10, s11, refused_malformed=3)
+
+    with ctx.row('R 1.2', '1', 'HELLO with a bad tag: no answer, counted mac') as r:
+        nh = a.hello(C, corrupt=lambda fr: recrc(fr[:-20] + bytes([fr[-20] ^ 0x40]) + fr[-19:]))
+        s12 = o.state()
+        got = a.collect(lambda f: f.type in (CHALLENGE, WELCOME), ctx.t_quiet)
+        r.check(not got, 'answered: %r' % got)
+        r.errors += counter_errors(s11, s12, refused_mac=1)
+
+    with ctx.row('R 2.1', '2', 'HELLO with a bad CRC: no answer, counted crc') as r:
+        nh = a.hello(C, corrupt=lambda fr: fr[:-1] + bytes([fr[-1] ^ 1]))
+        s13 = o.state()
+        got = a.collect(lambda f: f.type in (CHALLENGE, WELCOME), ctx.t_quiet)
+        r.check(not got, 'answered: %r' % got)
+        r.errors += counter_errors(s12, s13, refused_crc=1)
+
+    with ctx.row('R 4.6', '4.1', 'refused HELLOs change nothing: pending and current stay') as r:
+        ps = a.state()
+        r.eq(ps.id, a.next_id - 1, 'the pending session\'s STATE id')
+        os_ = o.state()
+        r.check(os_.status & ST_SESSION, 'status without session')
+        r.eq(a.session, pending, 'pending session')
+
+    with ctx.row('R 3.1', '3', 'HELLO of minor 7 (C unused so far) welcomed') as r:
+        nh = a.hello(C, minor=7)
+        w = expect_one_answer(r, a, nh, 'HELLO minor 7')
+        if r.check(w is not None and w.type == WELCOME, 'answered %r (C was not used up by the '
+                   'refused HELLOs: R 4.6)' % w):
+            r.eq(w.msg.minor, ctx.W.minor, "WELCOME's minor: the DCU's")
+            a.adopt(w)
+        s14 = o.state()
+        r.errors += counter_errors(s13, s14, hellos=1)
+
+    with ctx.row('R 0.2', '5.1', 'HELLO with reserved bytes set: welcomed') as r:
+        nh = a.hello(0)
+        c = a.hello_answer(nh)
+        if r.check(c is not None and c.type == CHALLENGE, 'HELLO 0 answered %r' % c):
+            nh = a.hello(c.msg.challenge, reserved=b'\xff' * 6)
+            w = expect_one_answer(r, a, nh, 'HELLO reserved ff')
+            if r.check(w is not None and w.type == WELCOME, 'answered %r' % w):
+                a.adopt(w)
+    with ctx.row('R 4.5', '13', 'a recorded HELLO played again: CHALLENGE, moves nothing') as r:
+        nh = os.urandom(16)
+        ctx.pump.nh_owner[nh] = a
+        a.nh = nh
+        nh0 = a.hello(0)
+        c = a.hello_answer(nh0)
+        if r.check(c is not None and c.type == CHALLENGE, 'HELLO 0 answered %r' % c):
+            rec = seal(ctx.key, HELLO, 0, 0, hello_payload(nh, c.msg.challenge))
+            a.send_frame(rec)
+            w = a.hello_answer(nh)
+            if r.check(w is not None and w.type == WELCOME, 'answered %r' % w):
+                a.nh = nh
+                a.adopt(w)
+            s15 = o.state()
+            for _ in range(5):
+                a.send_frame(rec)
+            got = a.collect(lambda f: f.type in (CHALLENGE, WELCOME) and f.msg.nh == nh,
+                            ctx.t_quiet)
+            r.eq(len(got), 5, 'answers to 5 replays')
+            r.check(all(f.type == CHALLENGE and f.msg.reason == R_CHALLENGE for f in got),
+                    'replayed HELLO answered %r' % got)
+            cs = set(f.msg.challenge for f in got if f.type == CHALLENGE)
+            r.check(len(cs) <= 1, 'the replays changed the challenge: %d values' % len(cs))
+            s16 = o.state()
+            r.errors += counter_errors(s15, s16, challenges=5)
+            ps = a.state()      # the session welcomed from the original is still the pending one
+            r.check(ps is not None, 'the pending session lost')
+            if cs:
+                nh = a.hello(cs.pop())
+                w = a.hello_answer(nh)
+                r.check(w is not None and w.type == WELCOME,
+                        'the challenge the replays carried does not welcome: %r' % w)
+    teardown(ctx)
+
+
+def take_seq(h):
+    q = h.next_seq
+    h.next_seq += 1
+    return q
+
+
+def mk(h, typ, payload, seq=None, session=None, major=MAJOR, length=None, key=None):
+    """A frame in this host's session with a fresh sequence number (not sent)."""
+    return seal(key or h.ctx.key, typ, h.session if session is None else session,
+                take_seq(h) if seq is None else seq, payload, major=major, length=length)
+
+
+def flip(frame, i, bit=0x01):
+    i %= len(frame)
+    return frame[:i] + bytes([frame[i] ^ bit]) + frame[i + 1:]
+
+
+def state_payload(h):
+    cid = h.next_id
+    h.next_id += 1
+    return command_payload(cid, OP_STATE), cid
+
+
+def refused_row(ctx, h, req, sec, name, frames, want, extra=None, raw=False):
+    """Send frames (each must be dropped, unanswered) and check the counters' moves."""
+    with ctx.row(req, sec, name) as r:
+        s0 = h.state()
+        for fr in frames:
+            if raw:
+                h.link.send_raw(fr)
+            else:
+                h.send_frame(fr)
+        if extra:
+            extra(r)
+        s1 = h.state()
+        r.errors += counter_errors(s0, s1, **want)
+        got = others(h)
+        r.check(not got, 'answered: %r' % got[:2])
+        h.inbox = []
+        return r
+
+
+def g_refusals(ctx):
+    """Section 2: every reason a frame is dropped, in its order, each counted, none answered."""
+    h = fresh(ctx)
+    K = ctx.key
+
+    def hb():
+        return mk(h, HEARTBEAT, b'')
+
+    def st():
+        return mk(h, COMMAND, state_payload(h)[0])
+
+    if ctx.kind == 'udp':
+        good = st()
+        refused_row(ctx, h, 'R 2.1', '2', 'short frames (1, 16, 35 bytes): malformed',
+                    [good[:1], good[:16], good[:35]], {'refused_malformed': 3})
+    else:
+        good = st()
+        refused_row(ctx, h, 'R 2.1', '2', 'short frames (1, 16, 35 bytes): malformed',
+                    [good[:1], good[:16], good[:35]], {'refused_malformed': 3})
+    f1 = hb()
+    refused_row(ctx, h, 'R 2.1', '2', 'length field off by one (+1, -1, 0xffff): malformed',
+                [seal(K, HEARTBEAT, h.session, take_seq(h), b'', length=1),
+                 seal(K, COMMAND, h.session, take_seq(h), state_payload(h)[0], length=15),
+                 seal(K, COMMAND, h.session, take_seq(h), state_payload(h)[0], length=17),
+                 seal(K, COMMAND, h.session, take_seq(h), state_payload(h)[0], length=0xFFFF)],
+                {'refused_malformed': 4})
+    refused_row(ctx, h, 'R 2.1', '2', 'length 525 in a frame of 561 bytes: malformed',
+                [mk(h, KNOTS, knots_payload(1, 0, [(0.5,) * 4] * 32) + b'\x01')],
+                {'refused_malformed': 1})
+    crcs = []
+    for i in range(4):
+        crcs.append(flip(st(), -4 + i, 0x80))
+    refused_row(ctx, h, 'R 2.1', '2', 'a bad CRC (each of its 4 bytes): crc, not answered', crcs,
+                {'refused_crc': 4})
+    tags = []
+    for i in range(16):
+        fr = st()
+        tags.append(recrc(flip(fr, len(fr) - 20 + i, 1 << (i % 8))))
+    refused_row(ctx, h, 'R 1.2', '1', 'each of the 16 tag bytes flipped (CRC right): mac', tags,
+                {'refused_mac': 16})
+    other_key = bytes(b ^ 0x5A for b in K)
+    fr = st()
+    zero_tag = recrc(fr[:-20] + bytes(16) + fr[-4:])
+    fr2 = st()
+    payload_changed = recrc(flip(fr2, HEADER_SIZE + 4, 0x02))
+    refused_row(ctx, h, 'R 1.2', '1', 'tag of zeros, another key, a payload changed: mac',
+                [zero_tag, mk(h, COMMAND, state_payload(h)[0], key=other_key), payload_changed],
+                {'refused_mac': 3})
+
+    def estop_checks(r):
+        s = h.state()
+        r.check(not s.status & (ST_ESTOP | ST_FAULT), 'a forged ESTOP acted on: status %s'
+                % sname(s.status))
+    cid = h.next_id
+    h.next_id += 1
+    forged = recrc(flip(mk(h, COMMAND, command_payload(cid, OP_ESTOP)), -5, 0x10))
+    refused_row(ctx, h, 'R 1.2', '1', 'a forged ESTOP (bad tag) is not acted on', [forged],
+                {'refused_mac': 1}, extra=estop_checks)
+    # the order of the steps
+    bad_both = flip(flip(st(), -10, 0x04), -1, 0x04)                 # tag and CRC
+    short_bad_crc = flip(seal(K, HEARTBEAT, h.session, take_seq(h), b'', length=3), -1, 1)
+    tag_major = recrc(flip(mk(h, HEARTBEAT, b'', major=2), -6, 0x08))  # tag, then major
+    tag_type = recrc(flip(mk(h, 0x06, b''), -6, 0x08))
+    refused_row(ctx, h, 'R 2.1', '2', 'order: CRC before tag, size before CRC, tag before type',
+                [bad_both, short_bad_crc, tag_major, tag_type],
+                {'refused_crc': 1, 'refused_malformed': 1, 'refused_mac': 2})
+    refused_row(ctx, h, 'R 2.1', '2', 'major 0 and 2 (HEARTBEAT, COMMAND): malformed',
+                [mk(h, HEARTBEAT, b'', major=0), mk(h, HEARTBEAT, b'', major=2),
+                 mk(h, COMMAND, state_payload(h)[0], major=2)], {'refused_malformed': 3})
+    refused_row(ctx, h, 'R 2.1', '2', 'unknown types 0x00, 0x06, 0x07, 0x7f: malformed',
+                [mk(h, t, b'') for t in (0x00, 0x06, 0x07, 0x7F)], {'refused_malformed': 4})
+    dcu_types = [0x80] + list(DCU_TYPES) + [0x88, 0xFF]
+    refused_row(ctx, h, 'R 2.1', '2', 'DCU types (0x80-0x88, 0xff) at the DCU: malformed',
+                [mk(h, t, bytes(FIXED_SIZES.get(t, 0))) for t in dcu_types],
+                {'refused_malformed': len(dcu_types)})
+    refused_row(ctx, h, 'R 2.1', '2', 'order: type before replay (unknown type, seq 0)',
+                [mk(h, 0x06, b'', seq=0), mk(h, ACK, bytes(24), seq=0),
+                 mk(h, 0x06, b'', session=0x1234)], {'refused_malformed': 3})
+    refused_row(ctx, h, 'R 2.1', '2', 'order: replay before size (seq 0 / other session, size 15)',
+                [mk(h, COMMAND, state_payload(h)[0][:15], seq=0),
+                 mk(h, COMMAND, state_payload(h)[0][:15], session=h.session ^ 1),
+                 mk(h, HEARTBEAT, b'\0', seq=h.next_seq - 2)], {'refused_replay': 3})
+    sizes = [mk(h, HEARTBEAT, b'\0'), mk(h, HEARTBEAT, bytes(16)),
+             mk(h, COMMAND, state_payload(h)[0][:15]), mk(h, COMMAND, state_payload(h)[0] + b'\0'),
+             mk(h, COMMAND, b''), mk(h, RESEND, resend_payload(1, 1)[:7]),
+             mk(h, RESEND, resend_payload(1, 1) + b'\0'), mk(h, HELLO, hello_payload(bytes(16), 0))]
+    refused_row(ctx, h, 'R 5.1', '5', 'wrong payload sizes (HEARTBEAT, COMMAND, RESEND): malformed',
+                sizes[:7], {'refused_malformed': 7})
+    k1 = (0.5, 0.5, 0.5, 0.5)
+    knots_bad = [mk(h, KNOTS, knots_payload(1, 0, [], count=0)),
+                 mk(h, KNOTS, knots_payload(1, 0, [k1] * 32, count=33)),
+                 mk(h, KNOTS, knots_payload(1, 0, [k1] * 2, count=3)),
+                 mk(h, KNOTS, knots_payload(1, 0, [k1] * 2, count=1)),
+                 mk(h, KNOTS, knots_payload(1, 0, [k1])[:27]),
+                 mk(h, KNOTS, knots_payload(1, 0, [k1]) + b'\0'),
+                 mk(h, KNOTS, knots_payload(1, 0, [k1])[:11])]
+    refused_row(ctx, h, 'R 5.2', '5.1', 'KNOTS count 0, 33, mismatches, 11 bytes: malformed',
+                knots_bad, {'refused_malformed': len(knots_bad)})
+    refused_row(ctx, h, 'R 5.2', '5.1', 'KNOTS of 33 knots (540 bytes): malformed',
+                [mk(h, KNOTS, knots_payload(1, 0, [k1] * 33))], {'refused_malformed': 1})
+    refused_row(ctx, h, 'R 5.2', '5.1', 'RESEND count 0 and 65: malformed',
+                [mk(h, RESEND, resend_payload(1, 0)), mk(h, RESEND, resend_payload(1, 65)),
+                 mk(h, RESEND, resend_payload(1, 0xFFFF))], {'refused_malformed': 3})
+
+    with ctx.row('R 2.1', '2', 'a dropped frame uses up nothing: its seq, its id accepted') as r:
+        s0 = h.state()
+        for kind in ('crc', 'mac', 'size', 'major', 'type'):
+            q = take_seq(h)
+            p, cid = state_payload(h)
+            if kind == 'crc':
+                bad = flip(seal(K, COMMAND, h.session, q, p), -1, 0x20)
+            elif kind == 'mac':
+                bad = recrc(flip(seal(K, COMMAND, h.session, q, p), -7, 0x20))
+            elif kind == 'size':
+                bad = seal(K, COMMAND, h.session, q, p + b'\0')
+            elif kind == 'major':
+                bad = seal(K, COMMAND, h.session, q, p, major=2)
+            else:
+                bad = seal(K, 0x06, h.session, q, p)
+            h.send_frame(bad)
+            h.send(COMMAND, p, seq=q)
+            a = h.answer(cid)
+            r.check(a is not None and a.type == STATE,
+                    'after a %s refusal, seq %d with id %d answered %r' % (kind, q, cid, a))
+        s1 = h.state()
+        r.errors += counter_errors(s0, s1, refused_crc=1, refused_mac=1, refused_malformed=3)
+
+    if ctx.kind == 'udp':
+        refused_row(ctx, h, 'R 1.5', '1.1', 'datagrams: empty, 561 and 5000 bytes: malformed',
+                    [b'', bytes(561), os.urandom(5000)], {'refused_malformed': 3}, raw=True)
+        g1, g2 = st(), st()
+        refused_row(ctx, h, 'R 1.4', '1.1', 'two frames in a datagram; a frame and a byte: malformed',
+                    [g1 + g2, hb() + b'\0'], {'refused_malformed': 2}, raw=True)
+    else:
+        g_stream(ctx, h)
+    h.inbox = []
+    with ctx.row('R 2.1', '2', 'no refused frame answered, even later') as r:
+        got = h.collect(lambda f: True, ctx.t_quiet)
+        r.check(not got, 'answered: %r' % got[:2])
+        if ctx.kind == 'udp':       # (on a shared line, an earlier host's session may be there)
+            r.check(not ctx.pump.stray, 'frames of no session of ours: %r' % ctx.pump.stray[:2])
+
+
+def cobs_framed(frame):
+    return b'\0' + cobs_encode(frame) + b'\0'
+
+
+def find_frame(build, cond, tries=5000):
+    for i in range(tries):
+        fr = build(i)
+        if cond(fr):
+            return fr
+    return None
+
+
+def nonzero_knot(i, base):
+    """Lengths near base whose f32 bytes are all non-zero."""
+    out = []
+    for j in range(4):
+        x = base[j] + ((i * 7 + j * 13) % 97) * 1.3e-5 + 1e-6
+        b = bytearray(struct.pack('<f', x))
+        for t in range(4):
+            if b[t] == 0:
+                b[t] = 1
+        out.append(struct.unpack('<f', bytes(b))[0])
+    return tuple(out)
+
+
+def g_stream(ctx, h):
+    """Section 1.1 and R 1.7 over a byte stream."""
+    link = h.link
+    K = ctx.key
+    with ctx.row('R 1.7', '1.1', 'empty collections (zeros in a row) ignored') as r:
+        s0 = h.state()
+        link.send_raw(b'\0' * 8)
+        s1 = h.state()
+        r.errors += counter_errors(s0, s1)
+    refused_row(ctx, h, 'R 1.7', '1.1', 'a collection of 600 bytes: thrown away, malformed',
+                [b'\0' + b'\x41' * 600 + b'\0'], {'refused_malformed': 1}, raw=True)
+    big = find_frame(lambda i: mk(h, KNOTS, knots_payload(1, 0, [nonzero_knot(i, (0.5,) * 4)] * 32)
+                                  + b'\x07'), lambda fr: len(cobs_encode(fr)) == 564)
+    refused_row(ctx, h, 'R 1.7', '1.1', 'a collection of 564 bytes (a 561-byte frame): malformed',
+                [cobs_framed(big)] if big else [], {'refused_malformed': 1 if big else 0}, raw=True)
+    refused_row(ctx, h, 'R 1.7', '1.1', 'a collection that does not decode: malformed',
+                [b'\0\x05\x41\x41\0', b'\0\xff\x41\0'], {'refused_malformed': 2}, raw=True)
+
+    def answered_after(r, data_fn, what, n=1):
+        cids = []
+        data = b''
+        for _ in range(n):
+            p, cid = state_payload(h)
+            fr = mk(h, COMMAND, p)
+            ctx.n_accepted += 1
+            cids.append(cid)
+            data += cobs_encode(fr) + b'\0'
+        data_fn(data)
+        for cid in cids:
+            a = h.answer(cid)
+            r.check(a is not None and a.type == STATE, '%s: a frame not answered' % what)
+
+    with ctx.row('R 1.7', '1.1', 'garbage without a zero, then a frame: malformed, then in step') as r:
+        s0 = h.state()
+        answered_after(r, lambda d: link.send_raw(b'\x41\x42\x43\0' + d), 'after garbage')
+        s1 = h.state()
+        r.errors += counter_errors(s0, s1, refused_malformed=1)
+    with ctx.row('R 1.7', '1.1', 'a frame cut short (cable), then a frame: in step') as r:
+        s0 = h.state()
+        cut = cobs_encode(mk(h, COMMAND, state_payload(h)[0]))[:20]
+        answered_after(r, lambda d: link.send_raw(b'\0' + cut + b'\0' + d), 'after a cut frame')
+        s1 = h.state()
+        r.errors += counter_errors(s0, s1, refused_malformed=1)
+    with ctx.row('R 1.7', '1.1', 'frames one zero apart (no leading zero): each accepted') as r:
+        answered_after(r, lambda d: link.send_raw(b'\0' + d), 'one zero apart', n=3)
+    with ctx.row('R 1.7', '1.1', 'a frame written in pieces, with pauses: accepted') as r:
+        def pieces(d):
+            # pauses of 20 ticks, with nothing else written meanwhile (no heartbeat between)
+            link.send_raw(b'\0' + d[:5])
+            time.sleep(ctx.ticks(20))
+            link.send_raw(d[5:30])
+            time.sleep(ctx.ticks(20))
+            link.send_raw(d[30:])
+        answered_after(r, pieces, 'in pieces')
+    with ctx.row('', '1.1', 'the largest frame (560 bytes, a 563-byte collection) accepted') as r:
+        if h.session.to_bytes(8, 'little').count(0):
+            r.fail('(this session id has a zero byte: cannot build the frame)')
+        else:
+            seq0 = max(h.next_seq, 0x01010101)
+            lf = find_frame(lambda i: seal(K, KNOTS, h.session, seq0 + i % 200 + (i // 200) * 0x100,
+                                           knots_payload(0x11223344, 0x01010101,
+                                                         [nonzero_knot(i, (0.5,) * 4)] * 32,
+                                                         flags=0x0101)),
+                            lambda fr: len(cobs_encode(fr)) == 563)
+            if r.check(lf is not None, 'no such frame found'):
+                h.next_seq = HEADER.unpack_from(lf)[4] + 1
+                s0 = h.state()
+                link.send_raw(cobs_framed(lf))
+                ctx.n_accepted += 1
+                a = h.knots_ack()
+                r.check(a is not None, 'not answered')
+                s1 = h.state()
+                r.errors += counter_errors(s0, s1)
+    with ctx.row('', '1.1', 'a frame ending in a 254-byte run (FF..01) accepted') as r:
+        def build(i):
+            kn = [nonzero_knot(i + j, (0.5,) * 4) for j in range(16)]
+            b = bytearray(struct.pack('<f', kn[1][1]))
+            b[1] = 0
+            kn[1] = (kn[1][0], struct.unpack('<f', bytes(b))[0], kn[1][2], kn[1][3])
+            return mk(h, KNOTS, knots_payload(0x11223344, 0x01010101, kn, flags=0x0101),
+                      seq=h.next_seq + i)
+
+        def cond(fr):
+            return fr.rfind(b'\0') == len(fr) - 255
+        ff = find_frame(build, cond)
+        if r.check(ff is not None, 'no such frame found'):
+            enc = cobs_encode(ff)
+            r.check(enc[-256] == 0xFF and enc[-1] == 0x01, 'the encoding does not end FF..01')
+            h.next_seq = HEADER.unpack_from(ff)[4] + 1
+            s0 = h.state()
+            link.send_raw(cobs_framed(ff))
+            ctx.n_accepted += 1
+            a = h.knots_ack()
+            r.check(a is not None, 'not answered')
+            s1 = h.state()
+            r.errors += counter_errors(s0, s1)
+
+
+def g_replay(ctx):
+    """Section 4.5: the replay window, and frames of other sessions (R 4.18, R 4.20)."""
+    h = fresh(ctx)
+    h.keepalive = False          # every sequence number here is the check's own
+    K = ctx.key
+
+    def batch(seqs, n_ok):
+        """COMMAND STATE at each seq (in order, back to back); which were answered. n_ok: how
+        many the spec has accepted (for the counter)."""
+        sent = []
+        for q in seqs:
+            p, cid = state_payload(h)
+            h.send_frame(seal(K, COMMAND, h.session, q, p))
+            sent.append((q, cid))
+        h.next_seq = max(h.next_seq, max(seqs) + 1)
+        ctx.n_accepted += n_ok
+        last = h.state()       # after all of them: its answer comes after theirs
+        answered = []          # for each frame sent, whether it was answered
+        for q, cid in sent:
+            hit = [f for f in h.inbox if f.type == STATE and f.msg.id == cid]
+            answered.append(bool(hit))
+            for f in hit:
+                h.inbox.remove(f)
+        return answered, last
+
+    s0 = h.state()
+    H = h.next_seq + 100
+    seqs1 = [H, H - 64, H - 63, H - 63, 0, H - 5]
+    ans1, s1 = batch(seqs1, 3)
+    with ctx.row('R 4.18', '4.5', 'a jump ahead (H = last + 100) accepted') as r:
+        r.check(ans1[0], 'seq %d (last + 100) not answered' % H)
+    with ctx.row('R 4.18', '4.5', 'H - 64 refused replay') as r:
+        r.check(not ans1[1], 'seq H - 64 answered')
+    with ctx.row('R 4.18', '4.5', 'H - 63, unseen, accepted; again, refused') as r:
+        r.check(ans1[2], 'seq H - 63 (unseen) not answered')
+        r.check(not ans1[3], 'seq H - 63 a second time answered')
+    with ctx.row('R 4.18', '4.5', 'seq 0 refused replay') as r:
+        r.check(not ans1[4], 'seq 0 answered')
+    with ctx.row('R 4.18', '4.5', 'out of order within the window (H-5) accepted') as r:
+        r.check(ans1[5], 'seq H - 5 not answered')
+    with ctx.row('R 4.18', '4.5', 'refused_replay counts each (H-64, H-63 again, 0)') as r:
+        r.errors += counter_errors(s0, s1, refused_replay=3)
+    # a second window, further on, with seen numbers and a large jump
+    H2 = h.next_seq + 1000
+    seqs2 = [H2, H2 - 40, H2 - 40, H2, H2 - 1, H - 5, H2 - 63, H2 - 62]
+    ans2, s2 = batch(seqs2, 5)
+    with ctx.row('R 4.18', '4.5', 'numbers seen (H, H-40 again) refused; H-1, H-40 accepted') as r:
+        want = [True, True, False, False, True, False, True, True]
+        for (q, a, w) in zip(seqs2, ans2, want):
+            r.check(a == w, 'seq H%+d %s' % (q - H2, 'answered' if a else 'not answered'))
+        r.errors += counter_errors(s1, s2, refused_replay=3)
+
+    def probe_rows():
+        s_a = h.state()
+        p1, c1 = state_payload(h)
+        h.send_frame(seal(K, COMMAND, 0x0123456789ABCDEF ^ h.session, take_seq(h), p1))
+        p2, c2 = state_payload(h)
+        h.send_frame(seal(K, COMMAND, 0, take_seq(h), p2))
+        h.send_frame(seal(K, HEARTBEAT, 0, take_seq(h), b''))
+        h.send_frame(seal(K, HEARTBEAT, h.session + 1, take_seq(h), b''))
+        s_b = h.state()
+        return s_a, s_b, c1, c2
+    with ctx.row('R 4.20', '4.5', 'frames of another session and of session 0: replay') as r:
+        s_a, s_b, c1, c2 = probe_rows()
+        got = others(h)
+        r.check(not got, 'answered: %r' % got[:2])
+        r.errors += counter_errors(s_a, s_b, refused_replay=4)
+    h.inbox = []
+    with ctx.row('R 4.19', '4.5', 'seq 2^32 - 2, the last a sender may use, accepted') as r:
+        p, cid = state_payload(h)
+        h.send_frame(seal(K, COMMAND, h.session, 0xFFFFFFFE, p))
+        ctx.n_accepted += 1
+        a = h.answer(cid)
+        r.check(a is not None and a.type == STATE, 'seq 0xfffffffe not answered')
+        p, cid = state_payload(h)
+        h.send_frame(seal(K, COMMAND, h.session, 0xFFFFFFFE - 63, p))
+        ctx.n_accepted += 1
+        a = h.answer(cid)
+        r.check(a is not None and a.type == STATE, 'seq 0xfffffffe - 63 then not answered')
+    h.current = False            # this session can send no more
+
+
+# ---------------------------------------------------------------------------------------------
+# MAIN-PLACEHOLDER
+
+GROUPS = [
+    # name, requirement tags (for --only), function, slow
+    ('welcome', 'R 3.3 R 4.8 R 0.1 5.3 9', g_welcome, False),
+    ('handshake', 'R 4.1 R 4.2 R 4.3 R 4.4 R 4.5 R 4.6 R 3.1 R 3.3 R 1.2 R 0.2', g_handshake, False),
+    ('refusals', 'R 1.2 R 1.4 R 1.5 R 1.7 R 2.1 R 5.1 R 5.2 1.1', g_refusals, False),
+    ('replay', 'R 4.18 R 4.19 R 4.20', g_replay, False),
+]
+
+
+def read_key(path):
+    try:
+        st = os.stat(path)
+    except OSError as e:
+        raise UsageError('key file %s: %s' % (path, e.strerror))
+    if st.st_mode & 0o077:
+        raise UsageError('key file %s: mode %04o lets its group or others read or write it '
+                         '(R 1.3); chmod 600 it' % (path, stat.S_IMODE(st.st_mode)))
+    try:
+        with open(path, 'rb') as fh:
+            text = fh.read(200)
+    except OSError as e:
+        raise UsageError('key file %s: %s' % (path, e.strerror))
+    if not re.fullmatch(rb'[0-9a-f]{64}\n', text):
+        raise UsageError('key file %s: expected 64 lowercase hexadecimal digits and a newline'
+                         % path)
+    return bytes.fromhex(text[:64].decode())
+
+
+def run_dcu(args):
+    key = read_key(args.key)
+    ctx = Ctx(args, key)
+    print('conformance of %s to protocol 1.0 (docs/protocol.md)' % args.dcu, flush=True)
+    # the first session: the DCU's timing for every timer of the suite
+    try:
+        h = ctx.host('first')
+        w = h.connect()
+    except Fail as e:
+        print('error: the DCU at %s cannot be reached: %s' % (args.dcu, e), file=sys.stderr)
+        return 1
+    except OSError as e:
+        print('error: the DCU at %s cannot be reached: %s' % (args.dcu, e.strerror or e),
+              file=sys.stderr)
+        return 1
+    ctx.W_frame = h.welcome_frame
+    ctx.W_nh = h.nh
+    try:
+        ctx.set_timing(w)
+    except Fail as e:
+        print('error: %s' % e, file=sys.stderr)
+        return 1
+    print('firmware %r, rate %d Hz, speed %g, watchdog %d ticks, telemetry every %d ticks'
+          % (w.firmware.rstrip(b'\0').decode('ascii', 'replace'), w.rate_hz, w.speed,
+             w.watchdog_ticks, w.telemetry_ticks), flush=True)
+    h.close()
+    print('%-8s %-6s %-58s %s' % ('req', 'sec', 'check', 'result'))
+    print('-' * 90)
+    pattern = re.compile(args.only, re.I) if args.only else None
+    t0 = time.monotonic()
+    for name, tags, fn, slow in GROUPS:
+        if pattern and not (pattern.search(name) or pattern.search(tags)):
+            continue
+        if slow and args.skip_slow:
+            continue
+        try:
+            fn(ctx)
+        except Fail as e:
+            ctx.record('', '', '%s: aborted' % name, [str(e)])
+        except OSError as e:
+            ctx.record('', '', '%s: aborted' % name, ['%s' % e])
+        finally:
+            try:
+                teardown(ctx)
+            except (Fail, OSError):
+                ctx.close_all()
+        if os.environ.get('CONFORMANCE_TIMES'):
+            print('  [%s done at %.1f s]' % (name, time.monotonic() - t0), flush=True)
+    final_rows(ctx)
+    passed, failed = ctx.summary()
+    print('-' * 90)
+    print('%d passed, %d failed' % (passed, failed))
+    return 0 if failed == 0 and passed > 0 else 1
+
+
+def final_rows(ctx):
+    """What the host saw of every DCU frame during the run."""
+    pump = ctx.pump
+    with ctx.row('R 1.1', '1', "every DCU frame: size, CRC, tag, major, type's size") as r:
+        for why, hx in pump.bad[:3]:
+            r.fail('a DCU frame refused (%s): %s...' % (why, hx[:40]))
+    with ctx.row('R 4.17', '4.5', "the DCU's sequence numbers increase in each session") as r:
+        for h in pump.hosts + getattr(ctx, 'closed_hosts', []):
+            for v in h.seq_violations[:2]:
+                r.fail(v)
+    if ctx.kind == 'serial' and ctx.serial is not None:
+        with ctx.row('R 1.6', '1.1', "a zero byte before and after each of the DCU's frames") as r:
+            for req, text in ctx.serial.violations:
+                if req == 'R 1.6':
+                    r.fail(text)
+        with ctx.row('', '1.1', "the DCU's COBS encodings canonical, at most 563 bytes") as r:
+            r.check(ctx.serial.canonical_checked > 0, 'no frame received over the line')
+            for req, text in ctx.serial.violations:
+                if req != 'R 1.6':
+                    r.fail(text)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description='A conformance suite for the host <-> DCU protocol '
+                                 '1.0 (docs/protocol.md)')
+    ap.add_argument('--dcu', help='udp://127.0.0.1:PORT or serial:///path/to/pty')
+    ap.add_argument('--key', help='the key file (64 lowercase hex digits and a newline, 0600)')
+    ap.add_argument('--only', help='run only the groups whose name or requirements match')
+    ap.add_argument('--skip-slow', action='store_true', help='skip the long checks')
+    ap.add_argument('--vectors', help='check the test vectors of Appendix A only (no DCU)')
+
+    class Parser(argparse.ArgumentParser):
+        pass
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as e:
+        return 2 if e.code else 0
+    self_check_crc()
+    try:
+        if args.vectors:
+            if args.dcu:
+                raise UsageError('--vectors takes no --dcu')
+            return run_vectors(args.vectors)
+        if not args.dcu or not args.key:
+            raise UsageError('--dcu and --key are needed (or --vectors FILE)')
+        if args.only:
+            try:
+                re.compile(args.only)
+            except re.error as e:
+                raise UsageError('--only %s: %s' % (args.only, e))
+        return run_dcu(args)
+    except UsageError as e:
+        print('conformance.py: error: %s' % e, file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print('interrupted', file=sys.stderr)
+        return 1
+
+
+def run_vectors(path):
+    raise UsageError('vectors: not yet')
+
+
+if __name__ == '__main__':
+    sys.exit(main())
