@@ -445,11 +445,11 @@ TEST(Control, WrongKeysReplaysAndForgeriesAreRefusedAndNothingMoves) {
   const Result after = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
   ASSERT_EQ(after.code, 0);
   const json b = before.j(), a = after.j();
-  // (the recorded HELLOs are answered with a CHALLENGE and counted there; every other frame is a replay)
-  EXPECT_GT(a["frames"]["challenges"].get<int>() - b["frames"]["challenges"].get<int>(), 0);
-  EXPECT_EQ(a["frames"]["refused"]["replay"].get<int>() - b["frames"]["refused"]["replay"].get<int>() + a["frames"]["challenges"].get<int>() -
-                b["frames"]["challenges"].get<int>(),
-            n_replayed);
+  // (the recorded HELLOs are answered with a CHALLENGE and counted there, as are the first HELLOs of the
+  // two looks since, `rep` and `after`; every other recorded frame is a replay)
+  const int challenged = a["frames"]["challenges"].get<int>() - b["frames"]["challenges"].get<int>() - 2;
+  EXPECT_GT(challenged, 0);
+  EXPECT_EQ(a["frames"]["refused"]["replay"].get<int>() - b["frames"]["refused"]["replay"].get<int>() + challenged, n_replayed);
   EXPECT_EQ(a["frames"]["hellos"], b["frames"]["hellos"].get<int>() + 2);  // (the two looks since: no recorded HELLO welcomed)
   EXPECT_GE(a["frames"]["refused"]["mac"].get<int>() - b["frames"]["refused"]["mac"].get<int>(), 100);
   // no motion. The means of 50 readings with 0.7 counts of noise (and the quantisation's 1/12 count^2)

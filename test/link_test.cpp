@@ -1239,3 +1239,90 @@ TEST(Link, TheLastIdWithAnotherCommandIsStaleNotARetransmission) {
   h.run(0.01);
   EXPECT_TRUE(d->outputs().status & dcu::kFaultLatched);
 }
+
+// Defect 13: a final run of exactly 254 non-zero bytes is closed by one more code byte, 01
+// (docs/protocol.md section 1.1)
+TEST(Wire, AFinal254ByteRunIsClosedByTheCode01) {
+  const std::vector<uint8_t> v(254, 0x5A);
+  uint8_t enc[300], dec[300];
+  const size_t m = w::cobs_encode(v.data(), v.size(), enc);
+  ASSERT_EQ(m, 256u);
+  EXPECT_EQ(enc[0], 0xFF);
+  EXPECT_EQ(enc[255], 0x01);
+  EXPECT_EQ(w::cobs_decode(enc, m, dec), 254u);
+  // and one after a zero: 00 then 254 bytes
+  std::vector<uint8_t> z(255, 0x5A);
+  z[0] = 0;
+  const size_t m2 = w::cobs_encode(z.data(), z.size(), enc);
+  ASSERT_EQ(m2, 257u);
+  EXPECT_EQ(enc[0], 0x01);
+  EXPECT_EQ(enc[1], 0xFF);
+  EXPECT_EQ(enc[256], 0x01);
+  ASSERT_EQ(w::cobs_decode(enc, m2, dec), 255u);
+  EXPECT_TRUE(std::equal(z.begin(), z.end(), dec));
+}
+
+// Defect 5: a sender MUST lead each frame with a zero. Garbage without a zero after it (line noise
+// before the frame) joins the frame that follows and both are lost; with the leading zero the frame
+// gets through. The DCU's own stream frames are led and ended by a zero
+TEST(Wire, TheLeadingZeroKeepsAFrameAfterGarbage) {
+  const auto key = key_of(3);
+  dcu::FrameMac mac;
+  mac.set_key(key.data());
+  w::Header h;
+  h.type = w::kHeartbeat, h.session = 5, h.seq = 1;
+  uint8_t f[w::kMaxFrame], e[w::kMaxEncoded];
+  const size_t n = w::seal(mac, h, nullptr, 0, f);
+  const size_t m = w::cobs_encode(f, n, e);
+  auto frames_from = [&](bool leading_zero) {
+    w::StreamDecoder d;
+    int good = 0;
+    std::vector<uint8_t> s = {0x13, 0x37, 0x42};  // noise, after the last frame's zero
+    if (leading_zero) s.push_back(0);
+    s.insert(s.end(), e, e + m);
+    s.push_back(0);
+    for (uint8_t b : s)
+      if (d.push(b)) {
+        w::Header g;
+        good += w::open(mac, d.frame(), d.size(), true, g) == w::Refusal::none;
+      }
+    return good;
+  };
+  EXPECT_EQ(frames_from(false), 0);
+  EXPECT_EQ(frames_from(true), 1);
+  // the unit's stream frames: 00, COBS, 00
+  auto d = make_dcu(key, 2);
+  RawHost raw(*d, key);
+  w::Hello hm;
+  uint8_t pl[32];
+  hm.encode(pl);
+  raw.raw(w::kHello, pl, 32, 0, 0);
+  uint8_t out[dcu::Unit<float>::kTxFrame + 8];
+  const size_t k = d->next_stream(out);
+  ASSERT_GT(k, 2u);
+  EXPECT_EQ(out[0], 0);
+  EXPECT_EQ(out[k - 1], 0);
+  EXPECT_TRUE(std::find(out + 1, out + k - 1, 0) == out + k - 1);
+}
+
+// Defect 13: BEGIN may reuse the id of a discarded program (only the current one's is refused)
+TEST(Link, BeginMayReuseADiscardedProgramsId) {
+  const auto key = key_of(45);
+  auto d = make_dcu(key, 6);
+  RawHost h(*d, key);
+  ASSERT_TRUE(h.open_session());
+  auto result_of = [&](uint32_t id, dcu::Op op, uint32_t program, uint16_t kt) {
+    h.in.clear();
+    h.command(id, op, program, kt);
+    h.run(0.01);
+    const auto acks = h.of(w::kAck);
+    if (acks.size() != 1) return -1;
+    w::AckMsg a;
+    a.decode(acks[0].p.data(), 24);
+    return int(a.result);
+  };
+  EXPECT_EQ(result_of(1, dcu::Op::begin, 3, 5), int(dcu::Result::ok));
+  EXPECT_EQ(result_of(2, dcu::Op::begin, 3, 5), int(dcu::Result::program));  // the current one's id
+  EXPECT_EQ(result_of(3, dcu::Op::stop, 0, 0), int(dcu::Result::ok));       // discarded
+  EXPECT_EQ(result_of(4, dcu::Op::begin, 3, 5), int(dcu::Result::ok));      // and taken again
+}

@@ -1794,6 +1794,663 @@ def g_replay(ctx):
     h.current = False            # this session can send no more
 
 
+def running(ctx, h, n=512, kt=None):
+    """A program standing still at the measured lengths, started: (program, kt, at, START ACK)."""
+    prog, kt, at = begun(ctx, h, n=n, kt=kt)
+    a = h.cmd(OP_START, program=prog)
+    if a.result != OK:
+        raise Fail('START of a program at the measured lengths answered %s (status %s)'
+                   % (rname(a.result), sname(a.status)))
+    return prog, kt, at, a
+
+
+def wait_rest(ctx, h, timeout_s=2.0):
+    """Until no program runs (STATE); returns the STATE or None."""
+    return h.wait_status(lambda m: not m.status & ST_RUNNING, ctx.ticks(timeout_s * ctx.rate)
+                         + 0.5, poll_state=True)
+
+
+def g_sessions(ctx):
+    """Sections 4.1 (6), 4.2, 4.3, 4.4: pending, current, over, released."""
+    a = fresh(ctx, 'A')
+    prog, kt, at, _ = running(ctx, a)
+    b = ctx.host('B')
+    b.connect()
+    b.keepalive = False
+    with ctx.row('R 4.11', '4.1', "a pending session's STATE answered in S, no take-over") as r:
+        f = b.command(OP_STATE)
+        if r.check(f is not None and f.type == STATE, 'STATE of the pending session: %r' % f):
+            r.eq(f.session, b.session, 'session of the answer')
+            r.check(f.seq >= 2, 'seq %d in S (after WELCOME 1)' % f.seq)
+            r.check(f.msg.status & ST_RUNNING and not f.msg.status & ST_HOLDING,
+                    'status %s: the program held by a STATE' % sname(f.msg.status))
+            if ctx.kind == 'udp':
+                r.check(f.link is b.link, "the answer did not go to the pending host's address")
+        sa = a.state()
+        r.check(sa.status & ST_RUNNING and not sa.status & ST_HOLDING,
+                'the current session\'s program: status %s' % sname(sa.status))
+    if ctx.kind == 'udp':
+        with ctx.row('R 4.13', '4.2', 'telemetry to the current host only, not the pending one') as r:
+            n_a = len(a.telemetry)
+            ctx.pump.drain(ctx.ticks(4 * ctx.tt))
+            b.command(OP_STATE)
+            ctx.pump.drain(ctx.ticks(3 * ctx.tt))
+            r.check(len(a.telemetry) > n_a, 'the current host got no telemetry')
+            r.check(not b.telemetry, 'the pending host got telemetry')
+    with ctx.row('R 4.11', '4.1', 'another frame of pending S: current; the old session over') as r:
+        s_b0 = b.state()
+        b.keepalive = True
+        b.send(HEARTBEAT, b'')
+        a.keepalive = False
+        a.clear_inbox()
+        sb = b.state()
+        r.check(sb.status & ST_SESSION, 'status %s without session' % sname(sb.status))
+        fa = a.command(OP_STATE, timeout=ctx.t_quiet)
+        a.send(HEARTBEAT, b'', counted=False)
+        ctx.n_accepted -= 1   # (the STATE just above is refused too)
+        sb2 = b.state()
+        r.check(fa is None, "the old session's STATE answered: %r" % fa)
+        r.errors += counter_errors(sb, sb2, refused_replay=2)
+        r.check(s_b0 is not None, '')
+    with ctx.row('R 4.12', '4.1', 'a running program held at once: the first STATE after') as r:
+        r.check(sb.status & ST_RUNNING and sb.status & ST_HOLDING,
+                'status %s in the first STATE of the new current session, expected running '
+                'and holding' % sname(sb.status))
+        r.eq(sb.program, prog, 'program')
+    with ctx.row('R 4.12', '4.1', "the held program's clock comes to rest") as r:
+        # the hold ramp is 0.25 s: after 0.35 s of DCU time the clock must stand
+        ctx.pump.drain(ctx.dcu_s(0.35))
+        h1 = b.state()
+        ctx.pump.drain(ctx.ticks(3 * ctx.tt))
+        h2 = b.state()
+        r.check(h1.status & ST_HOLDING, 'status %s 0.35 s after the take-over' % sname(h1.status))
+        r.eq(h2.clock, h1.clock, 'the clock after %d more ticks' % (h2.tick - h1.tick))
+        if not sb.status & ST_HOLDING and h1.status & ST_HOLDING:
+            r.check(True, '')
+    if ctx.kind == 'udp':
+        with ctx.row('R 4.13', '4.2', 'telemetry follows the new current host') as r:
+            n_a, n_b = len(a.telemetry), len(b.telemetry)
+            ctx.pump.drain(ctx.ticks(2 * ctx.tt))
+            n_a, n_b = len(a.telemetry), len(b.telemetry)
+            ctx.pump.drain(ctx.ticks(5 * ctx.tt))
+            r.check(len(b.telemetry) > n_b, 'the new current host gets no telemetry')
+            r.eq(len(a.telemetry) - n_a, 0, 'samples to the old host')
+        with ctx.row('R 4.13', '4.2', "a host's new address (roaming) takes its answers") as r:
+            old = b.link
+            b.link = ctx.new_link()
+            f = b.command(OP_STATE)
+            if r.check(f is not None and f.type == STATE, 'STATE from the new address: %r' % f):
+                r.check(f.link is b.link, 'the answer went to the old address')
+            n_old = sum(1 for t in b.telemetry if t.link is old)
+            ctx.pump.drain(ctx.ticks(2 * ctx.tt))
+            n_new = sum(1 for t in b.telemetry if t.link is b.link)
+            n_old2 = sum(1 for t in b.telemetry if t.link is old)
+            ctx.pump.drain(ctx.ticks(4 * ctx.tt))
+            r.check(sum(1 for t in b.telemetry if t.link is b.link) > n_new,
+                    'no telemetry at the new address')
+            r.eq(sum(1 for t in b.telemetry if t.link is old) - n_old2, 0,
+                 'samples still to the old address')
+            r.check(n_old >= 0, '')
+    with ctx.row('R 4.7', '4.1', 'a later welcome replaces the pending session') as r:
+        c = ctx.host('C')
+        c.connect()
+        c.keepalive = False
+        d = ctx.host('D')
+        d.connect()
+        d.keepalive = False
+        s0 = b.state()
+        fc = c.command(OP_STATE, timeout=ctx.t_quiet)
+        ctx.n_accepted -= 1
+        fd = d.command(OP_STATE)
+        s1 = b.state()
+        r.check(fc is None, 'the replaced pending session answered: %r' % fc)
+        r.check(fd is not None and fd.type == STATE, 'the later pending session: %r' % fd)
+        r.errors += counter_errors(s0, s1, refused_replay=1)
+        r.check(s1.status & ST_SESSION, 'the current session lost: %s' % sname(s1.status))
+    with ctx.row('R 6.2', '6.2', 'RELEASE while running (holding): state') as r:
+        m = b.cmd(OP_RELEASE)
+        r.eq(rname(m.result), 'state', 'RELEASE')
+    b.cmd(OP_STOP)
+    st = wait_rest(ctx, b)
+    if st is None:
+        raise Fail('the program does not come to rest after STOP')
+    with ctx.row('R 4.15', '4.4', 'RELEASE ok; every other frame of it refused replay') as r:
+        rel = b.command(OP_RELEASE)
+        rel_id = b.next_id - 1
+        if not r.check(rel is not None and rel.type == ACK and rel.msg.result == OK,
+                       'RELEASE answered %r' % rel):
+            raise Fail('RELEASE not ok')
+        b.keepalive = False
+        e = ctx.host('E')
+        e.connect()
+        e.keepalive = False
+        s0 = e.state()
+        fb = b.command(OP_STATE, timeout=ctx.t_quiet)
+        b.send(HEARTBEAT, b'')
+        fb2 = b.command(OP_RELEASE, timeout=ctx.t_quiet)     # another id: refused too
+        ctx.n_accepted -= 3
+        s1 = e.state()
+        r.check(fb is None and fb2 is None, 'answered: %r %r' % (fb, fb2))
+        r.errors += counter_errors(s0, s1, refused_replay=3)
+    with ctx.row('R 7.2', '7', 'RELEASE disarms the watchdog; no session current then') as r:
+        ctx.pump.drain(ctx.ticks(2 * ctx.wd + 2 * ctx.tt))
+        s2 = e.state()
+        r.check(not s2.status & (ST_WATCHDOG | ST_FAULT), 'status %s after RELEASE and silence'
+                % sname(s2.status))
+        r.check(not s2.status & ST_SESSION, 'status %s: session still set' % sname(s2.status))
+        r.eq(s2.program, 0, 'program after RELEASE')
+        r.check(not s2.status & ST_RUNNING, 'running after RELEASE')
+    with ctx.row('', '8', 'no telemetry while no session is current') as r:
+        n = len(e.telemetry) + len(b.telemetry)
+        ctx.pump.drain(ctx.ticks(4 * ctx.tt))
+        r.eq(len(e.telemetry) + len(b.telemetry) - n, 0, 'samples sent')
+    with ctx.row('R 4.16', '4.4', 'RELEASE again, same id, fresh seq: the same ACK again') as r:
+        s0 = e.state()
+        p = command_payload(rel_id, OP_RELEASE)
+        for i in range(2):
+            b.send(COMMAND, p)
+            f = b.answer(rel_id)
+            if r.check(f is not None, 'RELEASE again (%d) not answered' % (i + 1)):
+                r.eq(f.session, b.session, 'session of the answer')
+                r.eq((f.msg.id, f.msg.op, rname(f.msg.result)), (rel_id, OP_RELEASE, 'ok'),
+                     '(id, op, result)')
+                r.eq(f.payload, rel.payload, 'the ACK\'s bytes (the same ACK)')
+        s1 = e.state()
+        r.errors += counter_errors(s0, s1)
+        r.check(not s1.status & ST_SESSION, 'the released session current again: %s'
+                % sname(s1.status))
+    with ctx.row('R 4.16', '4.4', 'RELEASE again with a seq already used: replay') as r:
+        s0 = e.state()
+        b.send_frame(seal(ctx.key, COMMAND, b.session, b.next_seq - 1,
+                          command_payload(rel_id, OP_RELEASE)))
+        s1 = e.state()
+        got = others(b)
+        r.check(not got, 'answered: %r' % got[:1])
+        r.errors += counter_errors(s0, s1, refused_replay=1)
+    with ctx.row('R 7.2', '7', "a released session's RELEASE keeps nothing alive") as r:
+        e.keepalive = True
+        e.send(HEARTBEAT, b'')                    # E current now: the watchdog armed
+        e.keepalive = False
+        for _ in range(6):
+            b.send(COMMAND, command_payload(rel_id, OP_RELEASE))
+            b.answer(rel_id, timeout=ctx.ticks(ctx.wd // 3))
+            ctx.pump.drain(ctx.ticks(ctx.wd // 3))
+        e.keepalive = True
+        s = e.state()
+        r.check(s.status & ST_WATCHDOG, 'no watchdog after %d ticks of RELEASEs of the released '
+                'session only: status %s' % (2 * ctx.wd, sname(s.status)))
+        e.cmd(OP_CLEAR)
+    with ctx.row('', '4.3', 'the released session kept until another is released') as r:
+        f = None
+        b.send(COMMAND, command_payload(rel_id, OP_RELEASE))
+        f = b.answer(rel_id)
+        r.check(f is not None, 'the released session\'s RELEASE not answered after another '
+                'session became current')
+        m = e.cmd(OP_RELEASE)
+        r.eq(rname(m.result), 'ok', "E's RELEASE")
+        e.keepalive = False
+        e.current = False
+        b.send(COMMAND, command_payload(rel_id, OP_RELEASE))
+        f = b.answer(rel_id, timeout=ctx.t_quiet)
+        r.check(f is None, "B's RELEASE answered after E's release (the DCU keeps the last only)")
+
+
+def g_commands(ctx):
+    """Section 6.2 and 6.3: every op's refusals, in order; command ids."""
+    h = fresh(ctx)
+    w = ctx.W
+    acks = []
+    last_tick = [0]
+
+    def cmd(op, **kw):
+        cid = kw.get('cid') or h.next_id
+        f = h.command(op, **kw)
+        if f is None:
+            raise Fail('no answer to %s' % OP_NAMES.get(op, 'op %d' % op))
+        if f.type == ACK:
+            acks.append((cid, op, f.msg))
+        return f.msg
+
+    def result_row(req, sec, name, op, want, after=None, **kw):
+        with ctx.row(req, sec, name) as r:
+            m = cmd(op, **kw)
+            r.eq(rname(m.get('result', 0)), want, '%s answered' % OP_NAMES.get(op, 'op %d' % op))
+            if after:
+                after(r, m)
+            return m
+
+    def nothing_begun(r, m):
+        s = h.state()
+        r.eq(s.program, 0, 'program after the refusal (R 6.2)')
+
+    result_row('R 6.1', '6.2', 'HOLD when idle: state', OP_HOLD, 'state')
+    result_row('R 6.1', '6.2', 'RESUME when idle: state', OP_RESUME, 'state')
+    result_row('R 6.1', '6.2', 'STOP when idle: ok', OP_STOP, 'ok')
+    result_row('R 6.1', '6.2', 'CLEAR when idle: ok', OP_CLEAR, 'ok')
+    kt = choose_kt(ctx)
+    result_row('R 6.1', '6.2', 'BEGIN program 0: program (nothing begun)', OP_BEGIN, 'program',
+               nothing_begun, program=0, knot_ticks=kt)
+    result_row('R 6.1', '6.2', 'BEGIN knot_ticks 0: range (nothing begun)', OP_BEGIN, 'range',
+               nothing_begun, program=new_program(), knot_ticks=0)
+    result_row('R 6.1', '6.2', 'BEGIN knot_ticks max+1: range', OP_BEGIN, 'range', nothing_begun,
+               program=new_program(), knot_ticks=w.knot_ticks_max + 1)
+    if w.knot_ticks_min > 1:
+        result_row('R 6.1', '6.2', 'BEGIN knot_ticks min-1: range', OP_BEGIN, 'range',
+                   nothing_begun, program=new_program(), knot_ticks=w.knot_ticks_min - 1)
+    result_row('R 6.1', '6.2', 'order: BEGIN program 0, knot_ticks 0: program', OP_BEGIN,
+               'program', program=0, knot_ticks=0)
+    result_row('R 6.1', '6.2', 'START without a program: program', OP_START, 'program',
+               program=new_program())
+    result_row('R 6.1', '6.2', 'LEASE without a program: program', OP_LEASE, 'program',
+               program=new_program(), knot_ticks=100)
+    t0 = h.state().turntable_target
+
+    def target_kept(r, m):
+        r.eq(h.state().turntable_target, t0, 'turntable_target after the refusal (R 6.2)')
+    for v, name in ((float('nan'), 'NaN'), (float('inf'), '+inf'), (float('-inf'), '-inf')):
+        result_row('R 6.1', '6.2', 'TURNTABLE %s: value' % name, OP_TURNTABLE, 'value',
+                   target_kept, value=v)
+    result_row('R 6.1', '6.2', 'TURNTABLE above turntable_max: range', OP_TURNTABLE, 'range',
+               target_kept, value=w.turntable_max + 0.1)
+    result_row('R 6.1', '6.2', 'TURNTABLE below turntable_min: range', OP_TURNTABLE, 'range',
+               target_kept, value=w.turntable_min - 0.1)
+    tv = f32(min(w.turntable_max, max(w.turntable_min, t0 + 0.01)))
+    if tv == t0:
+        tv = f32(t0 - 0.01)
+
+    def target_set(r, m):
+        r.eq(h.state().turntable_target, tv, 'turntable_target')
+    result_row('R 6.1', '6.2', 'TURNTABLE in range: ok, the target set', OP_TURNTABLE, 'ok',
+               target_set, value=tv)
+    h.cmd(OP_TURNTABLE, value=t0)
+    for op in (0, 12, 99, 255):
+        result_row('R 6.1', '6.2', 'unknown op %d: op' % op, op, 'op')
+
+    # a program begun
+    at = home(ctx, h)
+    p1 = new_program()
+
+    def begun_state(r, m):
+        s = h.state()
+        r.eq((s.program, s.next, s.tail, s.ring), (p1, 0, 0, 0), '(program, next, tail, ring)')
+    result_row('R 6.1', '6.2', 'BEGIN: ok; STATE program, next 0, ring 0', OP_BEGIN, 'ok',
+               begun_state, program=p1, knot_ticks=kt)
+    result_row('R 6.1', '6.2', "BEGIN the current program's id: program", OP_BEGIN, 'program',
+               program=p1, knot_ticks=kt)
+    result_row('R 6.1', '6.2', 'START another program id: program', OP_START, 'program',
+               program=p1 + 1)
+    result_row('R 6.1', '6.2', 'START without knots: start', OP_START, 'start', program=p1)
+    h.knots(p1, 0, [tuple(at)])
+    result_row('R 6.1', '6.2', 'START with one knot: start', OP_START, 'start', program=p1)
+    result_row('R 6.1', '6.2', 'LEASE another program id: program', OP_LEASE, 'program',
+               program=p1 + 1, knot_ticks=100)
+    result_row('R 6.1', '6.2', 'LEASE knot_ticks 0: range', OP_LEASE, 'range', program=p1,
+               knot_ticks=0)
+    result_row('R 6.1', '6.2', 'LEASE knot_ticks 1001: range', OP_LEASE, 'range', program=p1,
+               knot_ticks=1001)
+    p2 = new_program()
+    h.cmd_ok(OP_BEGIN, program=p2, knot_ticks=kt)
+    lo, hi = soft_limits(w)
+    tol = w.start_tolerance
+    off = list(at)
+    off[0] = at[0] + 3 * tol if at[0] + 3 * tol < hi[0] - 0.001 else at[0] - 3 * tol
+    ramp = [tuple(off)] * 4
+    a = h.knots(p2, 0, ramp)
+    with ctx.row('R 6.1', '6.2', 'START 3 x start_tolerance from the measured lengths: start') as r:
+        if r.check(a.result == OK, 'KNOTS answered %s' % rname(a.result)):
+            m = cmd(OP_START, program=p2)
+            r.eq(rname(m.result), 'start', 'START answered')
+            r.check(not h.state().status & ST_RUNNING, 'running after a refused START')
+    # running
+    p3 = new_program()
+    h.cmd_ok(OP_BEGIN, program=p3, knot_ticks=kt)
+    send_all_knots(h, p3, [tuple(at)] * 256)
+    with ctx.row('R 6.1', '6.2', 'START at the measured lengths: ok, running') as r:
+        m = cmd(OP_START, program=p3)
+        r.eq(rname(m.result), 'ok', 'START')
+        r.check(m.status & ST_RUNNING, 'ACK status %s without running' % sname(m.status))
+    result_row('R 6.1', '6.2', 'CLEAR while running: state', OP_CLEAR, 'state')
+    result_row('R 6.1', '6.2', 'BEGIN while running: state', OP_BEGIN, 'state',
+               program=new_program(), knot_ticks=kt)
+    result_row('R 6.1', '6.2', 'START while running: state', OP_START, 'state', program=p3)
+    result_row('R 6.1', '6.2', 'RESUME while running, not holding: state', OP_RESUME, 'state')
+    result_row('R 6.1', '6.2', 'RELEASE while running: state', OP_RELEASE, 'state')
+
+    def holding(r, m):
+        r.check(m.status & ST_HOLDING, 'ACK status %s without holding' % sname(m.status))
+    result_row('R 6.1', '6.2', 'HOLD while running: ok, holding', OP_HOLD, 'ok', holding)
+    result_row('R 6.1', '6.2', 'HOLD while holding: ok', OP_HOLD, 'ok')
+
+    def resumed(r, m):
+        r.check(not m.status & ST_HOLDING, 'ACK status %s still holding' % sname(m.status))
+    result_row('R 6.1', '6.2', 'RESUME while holding: ok', OP_RESUME, 'ok', resumed)
+
+    def stopping(r, m):
+        r.check(m.status & ST_STOPPING, 'ACK status %s without stopping' % sname(m.status))
+    result_row('R 6.1', '6.2', 'STOP while running: ok, stopping', OP_STOP, 'ok', stopping)
+    result_row('R 6.1', '6.2', 'HOLD while stopping: state', OP_HOLD, 'state')
+    result_row('R 6.1', '6.2', 'RESUME while stopping: state', OP_RESUME, 'state')
+    with ctx.row('', '6.2', 'STOP: decelerates, then the program discarded') as r:
+        s = wait_rest(ctx, h)
+        if r.check(s is not None, 'still running %s s of DCU time after STOP' % 2.0):
+            r.eq(s.program, 0, 'program')
+            r.check(not s.status & (ST_STOPPING | ST_FAULT), 'status %s' % sname(s.status))
+    # ESTOP and the fault refusals
+    p4 = new_program()
+    h.cmd_ok(OP_BEGIN, program=p4, knot_ticks=kt)
+
+    def estopped(r, m):
+        r.check(m.status & ST_ESTOP and m.status & ST_FAULT, 'ACK status %s without estop, fault'
+                % sname(m.status))
+        r.eq(h.state().program, 0, 'program after ESTOP')
+    result_row('R 6.1', '6.2', 'ESTOP: ok; estop and fault latched; program discarded', OP_ESTOP,
+               'ok', estopped)
+    result_row('R 6.1', '6.2', 'BEGIN with a fault latched: fault', OP_BEGIN, 'fault',
+               program=new_program(), knot_ticks=kt)
+    result_row('R 6.1', '6.2', 'order: BEGIN program 0 with a fault: fault', OP_BEGIN, 'fault',
+               program=0, knot_ticks=0)
+    result_row('R 6.1', '6.2', 'START with a fault latched: fault', OP_START, 'fault', program=p4)
+    result_row('R 6.1', '6.2', 'TURNTABLE with a fault latched: fault', OP_TURNTABLE, 'fault',
+               value=t0)
+    result_row('R 6.1', '6.2', 'order: TURNTABLE NaN with a fault: value', OP_TURNTABLE, 'value',
+               value=float('nan'))
+    result_row('R 6.1', '6.2', 'order: TURNTABLE out of range with a fault: range', OP_TURNTABLE,
+               'range', value=w.turntable_max + 1)
+    result_row('R 6.1', '6.2', 'LEASE with a fault latched: fault', OP_LEASE, 'fault',
+               program=p4, knot_ticks=100)
+
+    def cleared(r, m):
+        r.check(not m.status & (ST_FAULT | ST_ESTOP), 'ACK status %s' % sname(m.status))
+        s = h.state()
+        r.check(not s.status & (ST_FAULT | ST_ESTOP), 'STATE status %s' % sname(s.status))
+    result_row('R 6.1', '6.2', 'CLEAR: ok, the latch cleared', OP_CLEAR, 'ok', cleared)
+
+    # command ids (R 6.3)
+    p5 = new_program()
+    with ctx.row('R 6.3', '6.3', 'a retransmission (same bytes): same answer, applied once') as r:
+        cid = h.next_id
+        h.next_id += 1
+        pl = command_payload(cid, OP_BEGIN, kt, p5)
+        h.send(COMMAND, pl)
+        a1 = h.answer(cid)
+        r.check(a1 is not None and a1.msg.result == OK, 'BEGIN answered %r' % a1)
+        h.knots(p5, 0, [tuple(at)] * 3)
+        h.send(COMMAND, pl)
+        a2 = h.answer(cid)
+        if r.check(a2 is not None, 'the retransmission not answered'):
+            r.eq((a2.type, a2.msg.id, a2.msg.op, rname(a2.msg.result)),
+                 (ACK, cid, OP_BEGIN, 'ok'), '(type, id, op, result)')
+        s = h.state()
+        r.eq((s.program, s.next), (p5, 3), '(program, next): BEGIN applied again would empty it')
+    with ctx.row('R 6.3', '6.3', 'STATE retransmitted: answered afresh') as r:
+        cid = h.next_id
+        h.next_id += 1
+        pl = command_payload(cid, OP_STATE)
+        h.send(COMMAND, pl)
+        a1 = h.answer(cid)
+        ctx.pump.drain(ctx.ticks(2 * ctx.tt + 2))
+        h.send(COMMAND, pl)
+        a2 = h.answer(cid)
+        if r.check(a1 is not None and a2 is not None, 'not answered'):
+            r.eq(a2.type, STATE, 'the answer\'s type')
+            if a2.type == STATE and a1.type == STATE:
+                r.check(a2.msg.tick > a1.msg.tick, 'the same tick %d again: not afresh'
+                        % a2.msg.tick)
+    with ctx.row('R 6.3', '6.3', 'an older id: stale (an ACK, whatever the op)') as r:
+        old = h.next_id - 2
+        for op in (OP_STATE, OP_HOLD, OP_ESTOP):
+            f = h.command(op, cid=old)
+            if r.check(f is not None, '%s with an older id not answered' % OP_NAMES[op]):
+                r.eq((f.type, f.msg.get('op'), rname(f.msg.get('result', 0))),
+                     (ACK, op, 'stale'), '(type, op, result)')
+        r.check(not h.state().status & ST_ESTOP, 'an old ESTOP applied')
+    with ctx.row('R 6.3', '6.3', "a STATE's id reused for ESTOP: stale, not applied") as r:
+        cid = h.next_id
+        h.command(OP_STATE)
+        f = h.command(OP_ESTOP, cid=cid)
+        if r.check(f is not None, 'not answered'):
+            r.eq((f.type, rname(f.msg.get('result', 0))), (ACK, 'stale'), '(type, result)')
+        s = h.state()
+        r.check(not s.status & (ST_ESTOP | ST_FAULT), 'status %s: applied' % sname(s.status))
+    with ctx.row('R 6.3', '6.3', 'the last id, TURNTABLE with another value: stale') as r:
+        cid = h.next_id
+        f1 = h.command(OP_TURNTABLE, value=t0)
+        f2 = h.command(OP_TURNTABLE, value=tv, cid=cid)
+        r.check(f1 is not None and f1.msg.result == OK, 'TURNTABLE answered %r' % f1)
+        if r.check(f2 is not None, 'not answered'):
+            r.eq(rname(f2.msg.result), 'stale', 'result')
+        r.eq(h.state().turntable_target, t0, 'turntable_target')
+    with ctx.row('R 6.3', '6.3', 'the last id, only the reserved byte changed: stale') as r:
+        cid = h.next_id
+        f1 = h.command(OP_CLEAR)
+        f2 = h.command(OP_CLEAR, cid=cid, reserved=0x5A)
+        if r.check(f1 is not None and f2 is not None, 'not answered'):
+            r.eq(rname(f2.msg.result), 'stale', 'result (the 16 bytes differ)')
+    with ctx.row('R 6.3', '6.3', 'an id ahead by 10: a new command') as r:
+        h.next_id += 9
+        f = h.command(OP_STATE)
+        r.check(f is not None and f.type == STATE, 'answered %r' % f)
+    with ctx.row('R 0.2', '0', 'fields an op does not use, the reserved byte: ignored') as r:
+        f = h.command(OP_STATE, knot_ticks=999, program=0xDEADBEEF, value=float('nan'),
+                    reserved=0xFF)
+        r.check(f is not None and f.type == STATE, 'STATE with unused fields set: %r' % f)
+        f = h.command(OP_CLEAR, knot_ticks=0, program=77, value=float('inf'), reserved=0x80)
+        r.check(f is not None and f.type == ACK and f.msg.result == OK,
+                'CLEAR with unused fields set: %r' % f)
+        f = h.command(OP_HOLD, value=float('nan'))
+        r.check(f is not None and f.type == ACK and f.msg.result == RSTATE,
+                'HOLD (idle) with value NaN: %r' % f)
+    with ctx.row('R 0.1', '5.2', 'ACKs: id and op echoed, reserved 0, tick not going back') as r:
+        last = 0
+        for cid, op, m in acks:
+            r.eq((m.id, m.op), (cid, op), 'ACK (id, op)')
+            r.eq(m.reserved, 0, 'ACK reserved')
+            r.eq(m.status & ~ST_DEFINED, 0, 'undefined status bits')
+            r.check(m.tick >= last, 'ACK tick %d after %d' % (m.tick, last))
+            last = max(last, m.tick)
+    last_tick[0] = 0
+
+
+def g_knots(ctx):
+    """Section 6.4: KNOTS answered whole or not at all, each refusal in its order."""
+    h = fresh(ctx)
+    w = ctx.W
+    kt = choose_kt(ctx)
+    at = home(ctx, h)
+    lo, hi = soft_limits(w)
+    vmax = seg_max(ctx, kt)
+    A = tuple(at)
+
+    def moved(link, dx, base=A):
+        k = list(base)
+        k[link] = f32(k[link] + dx)
+        return tuple(k)
+
+    with ctx.row('R 6.4', '6.4', 'KNOTS without a program: program') as r:
+        a = h.knots(new_program(), 0, [A])
+        r.eq(rname(a.result), 'program', 'result')
+    p = new_program()
+    h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+    with ctx.row('R 6.4', '6.4', 'KNOTS of another program: program') as r:
+        a = h.knots(p + 1, 0, [A])
+        r.eq(rname(a.result), 'program', 'result')
+        r.eq(a.program, p + 1, "KNOTS_ACK's program (the frame's)")
+    with ctx.row('R 6.4', '6.4', 'KNOTS 0..7: ok; next 8, free = ring - 8, epoch 0') as r:
+        a = h.knots(p, 0, [A] * 8)
+        r.eq((rname(a.result), a.program, a.next, a.tail, a.epoch), ('ok', p, 8, 0, 0),
+             '(result, program, next, tail, epoch)')
+        r.eq(a.free, w.ring - 8, 'free')
+        s = h.state()
+        r.eq((s.next, s.tail, s.ring), (8, 0, 8), 'STATE (next, tail, ring)')
+    with ctx.row('R 6.4', '6.4', 'first beyond next (9): gap, next unchanged') as r:
+        a = h.knots(p, 9, [A])
+        r.eq((rname(a.result), a.next), ('gap', 8), '(result, next)')
+    with ctx.row('R 6.4', '6.4', 'all knots held (0..7 again): ok, nothing taken') as r:
+        a = h.knots(p, 0, [A] * 8)
+        r.eq((rname(a.result), a.next), ('ok', 8), '(result, next)')
+    with ctx.row('R 6.4', '6.4', 'overlapping (6..10): ok, the held ones skipped, next 11') as r:
+        a = h.knots(p, 6, [A] * 5)
+        r.eq((rname(a.result), a.next), ('ok', 11), '(result, next)')
+    n = 11
+    for name, knot, want in (('NaN (link 1)', (float('nan'),) + A[1:], 'value'),
+                             ('+inf (link 3)', A[:2] + (float('inf'),) + A[3:], 'value'),
+                             ('above the soft limit (link 2)', moved(1, hi[1] + 0.001 - A[1]),
+                              'limits'),
+                             ('below the soft limit (link 4)', moved(3, lo[3] - 0.001 - A[3]),
+                              'limits')):
+        with ctx.row('R 6.4', '6.4', 'a knot %s: %s, nothing taken' % (name, want)) as r:
+            a = h.knots(p, n, [A, A, knot, A])
+            r.eq((rname(a.result), a.next), (want, n), '(result, next)')
+    with ctx.row('R 6.4', '6.4', 'a segment at 1.05 x v_limit (link 1): speed') as r:
+        a = h.knots(p, n, [moved(0, 1.05 * vmax)])
+        r.eq((rname(a.result), a.next), ('speed', n), '(result, next)')
+    with ctx.row('R 6.4', '6.4', 'a segment at 1.05 x v_limit inside a frame (link 3, -): speed') as r:
+        a = h.knots(p, n, [A, A, moved(2, -1.05 * vmax), A])
+        r.eq((rname(a.result), a.next), ('speed', n), '(result, next)')
+    with ctx.row('R 6.4', '6.4', 'segments at 0.999 x v_limit (each link): ok') as r:
+        ks = []
+        cur = list(A)
+        for link in range(4):
+            cur = list(cur)
+            d = 0.999 * vmax
+            cur[link] = f32(cur[link] + (d if cur[link] + d < hi[link] else -d))
+            ks.append(tuple(cur))
+        back = []
+        for k in reversed(ks[:-1]):
+            back.append(k)
+        back.append(A)
+        a = h.knots(p, n, ks + back)
+        r.eq((rname(a.result), a.next), ('ok', n + len(ks) + len(back)), '(result, next)')
+        n = a.next if a.result == OK else n
+    with ctx.row('R 6.4', '6.4', 'order: the first knot and link that fails gives the result') as r:
+        a = h.knots(p, n, [moved(0, hi[0] + 0.01 - A[0]), (float('nan'),) * 4])
+        r.eq(rname(a.result), 'limits', 'knot 0 limits, knot 1 NaN')
+        a = h.knots(p, n, [moved(0, 1.05 * vmax)[:1] + (float('nan'),) + A[2:]])
+        r.eq(rname(a.result), 'speed', 'link 1 speed, link 2 NaN')
+        a = h.knots(p, n, [(float('nan'),) + moved(1, hi[1] + 0.01 - A[1])[1:]])
+        r.eq(rname(a.result), 'value', 'link 1 NaN, link 2 limits')
+        s = h.state()
+        r.eq(s.next, n, 'STATE next')
+    with ctx.row('R 6.4', '6.4', 'stale epoch (epoch 1 and 255, not splices): stale') as r:
+        a = h.knots(p, n, [A], flags=1 << 8)
+        r.eq((rname(a.result), a.next), ('stale', n), '(result, next)')
+        a = h.knots(p, n, [A], flags=255 << 8)
+        r.eq((rname(a.result), a.next), ('stale', n), '(result, next)')
+    with ctx.row('R 6.4', '6.4', "a program's first knot is checked for the limits only") as r:
+        q = new_program()
+        h.cmd_ok(OP_BEGIN, program=q, knot_ticks=kt)
+        a = h.knots(q, 0, [moved(0, lo[0] + 0.0005 - A[0])])
+        r.eq(rname(a.result), 'ok', 'knot 0 at 0.5 mm inside the soft limit (far from measured)')
+        q2 = new_program()
+        h.cmd_ok(OP_BEGIN, program=q2, knot_ticks=kt)
+        a = h.knots(q2, 0, [moved(0, lo[0] - 0.0005 - A[0])])
+        r.eq(rname(a.result), 'limits', 'knot 0 at 0.5 mm outside the soft limit')
+    if not ctx.args.skip_slow:
+        with ctx.row('R 6.4', '6.4', 'the ring: 512 knots ok, the 513th full; held ones ok') as r:
+            q = new_program()
+            h.cmd_ok(OP_BEGIN, program=q, knot_ticks=kt)
+            acks = send_all_knots(h, q, [A] * w.ring)
+            r.eq((acks[-1].next, acks[-1].free), (w.ring, 0), 'the last KNOTS_ACK (next, free)')
+            a = h.knots(q, w.ring, [A])
+            r.eq((rname(a.result), a.next), ('full', w.ring), '(result, next) of knot 512')
+            a = h.knots(q, w.ring - 4, [A] * 4)
+            r.eq(rname(a.result), 'ok', 'knots 508..511 again (held)')
+            s = h.state()
+            r.eq((s.next, s.ring), (w.ring, w.ring), 'STATE (next, ring)')
+    g_busy(ctx, h, kt, A)
+    g_splices(ctx, h, kt, A)
+
+
+def g_busy(ctx, h, kt, A):
+    """R 9.1: the request queue of 8."""
+    with ctx.row('R 9.1', '9', '12 KNOTS back to back: each answered, beyond 8 busy') as r:
+        p = new_program()
+        h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+        s0 = h.state()
+        for i in range(12):
+            h.knots(p, i, [A], wait=False)
+        got = []
+        for i in range(12):
+            a = h.knots_ack()
+            if a is None:
+                break
+            got.append(a)
+        s1 = h.state()
+        r.eq(len(got), 12, 'KNOTS_ACKs')
+        busy = [a for a in got if a.result == BUSY]
+        r.check(busy, 'none busy (12 requests at once, a queue of 8): %s'
+                % [rname(a.result) for a in got])
+        r.check(all(a.result in (OK, GAP, BUSY) for a in got), 'results %s'
+                % [rname(a.result) for a in got])
+        r.check(all(a.result != BUSY for a in got[:8]), 'busy among the first 8: %s'
+                % [rname(a.result) for a in got])
+        r.check(all((a.next, a.tail, a.free) == (0, 0, 0) for a in busy),
+                'a busy KNOTS_ACK with next, tail, free not 0')
+        r.errors += counter_errors(s0, s1, busy=len(busy))
+    with ctx.row('R 9.1', '9', "12 COMMANDs back to back: busy ones' ids not taken") as r:
+        s0 = h.state()
+        cids = []
+        for i in range(12):
+            cids.append(h.command(OP_STATE, wait=False))
+        ans = {}
+        for cid in cids:
+            f = h.answer(cid)
+            ans[cid] = f
+        s1 = h.state()
+        r.check(all(f is not None for f in ans.values()), 'not all answered')
+        busy = [cid for cid, f in ans.items() if f is not None and f.type == ACK
+                and f.msg.result == BUSY]
+        r.check(busy, 'none busy')
+        r.check(all(ans[c] is not None and ans[c].type == STATE for c in cids[:8]),
+                'the first 8 not all answered STATE')
+        r.errors += counter_errors(s0, s1, busy=len(busy))
+        taken = [c for c in cids if ans[c] is not None and ans[c].type == STATE]
+        later = [c for c in busy if not taken or c > max(taken)]
+        if later:
+            c = later[0]
+            h.send(COMMAND, command_payload(c, OP_STATE))
+            f = h.answer(c)
+            r.check(f is not None and f.type == STATE,
+                    'id %d sent again after busy: %r (the id must not have been taken)' % (c, f))
+
+
+def g_splices(ctx, h, kt, A):
+    """Section 6.5 on a program begun (its clock at knot 0)."""
+    p = new_program()
+    h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+    send_all_knots(h, p, [A] * 64)
+    vmax = seg_max(ctx, kt)
+    B = (f32(A[0] + 0.5 * vmax),) + A[1:]
+    with ctx.row('R 6.6', '6.5', 'a splice of epoch 1 at knot 10: ok, next 15, epoch 1') as r:
+        a = h.knots(p, 10, [B] * 5, flags=FLAG_SPLICE | (1 << 8))
+        r.eq((rname(a.result), a.next, a.epoch), ('ok', 15, 1), '(result, next, epoch)')
+    with ctx.row('R 6.6', '6.5', 'the same splice again: ok, nothing changed') as r:
+        a = h.knots(p, 10, [B] * 5, flags=FLAG_SPLICE | (1 << 8))
+        r.eq((rname(a.result), a.next, a.epoch), ('ok', 15, 1), '(result, next, epoch)')
+    with ctx.row('R 6.6', '6.5', 'after it: knots of epoch 0 stale, of epoch 1 ok') as r:
+        a = h.knots(p, 15, [B])
+        r.eq((rname(a.result), a.next), ('stale', 15), 'epoch 0: (result, next)')
+        a = h.knots(p, 15, [B], flags=1 << 8)
+        r.eq((rname(a.result), a.next), ('ok', 16), 'epoch 1: (result, next)')
+    with ctx.row('R 6.6', '6.5', 'a splice of epoch 3 (not the next): stale') as r:
+        a = h.knots(p, 12, [B], flags=FLAG_SPLICE | (3 << 8))
+        r.eq((rname(a.result), a.next, a.epoch), ('stale', 16, 1), '(result, next, epoch)')
+    with ctx.row('R 6.6', '6.5', 'a splice at knot 1 (below the clock\'s + 2): late') as r:
+        a = h.knots(p, 1, [A], flags=FLAG_SPLICE | (2 << 8))
+        r.eq((rname(a.result), a.next, a.epoch), ('late', 16, 1), '(result, next, epoch)')
+    with ctx.row('R 6.6', '6.5', 'a splice beyond next: gap') as r:
+        a = h.knots(p, 40, [A], flags=FLAG_SPLICE | (2 << 8))
+        r.eq((rname(a.result), a.next, a.epoch), ('gap', 16, 1), '(result, next, epoch)')
+    with ctx.row('R 6.6', '6.5', 'a splice too fast from the knot before first: speed') as r:
+        a = h.knots(p, 8, [(f32(A[0] + 1.05 * vmax),) + A[1:]], flags=FLAG_SPLICE | (2 << 8))
+        r.eq((rname(a.result), a.next, a.epoch), ('speed', 16, 1), '(result, next, epoch)')
+    with ctx.row('R 6.6', '6.5', 'epoch 2 splice after the refusals: ok, next = first + count') as r:
+        a = h.knots(p, 5, [A] * 3, flags=FLAG_SPLICE | (2 << 8))
+        r.eq((rname(a.result), a.next, a.epoch), ('ok', 8, 2), '(result, next, epoch)')
+        s = h.state()
+        r.eq(s.next, 8, 'STATE next')
+
+
 # ---------------------------------------------------------------------------------------------
 # MAIN-PLACEHOLDER
 
@@ -1803,6 +2460,9 @@ GROUPS = [
     ('handshake', 'R 4.1 R 4.2 R 4.3 R 4.4 R 4.5 R 4.6 R 3.1 R 3.3 R 1.2 R 0.2', g_handshake, False),
     ('refusals', 'R 1.2 R 1.4 R 1.5 R 1.7 R 2.1 R 5.1 R 5.2 1.1', g_refusals, False),
     ('replay', 'R 4.18 R 4.19 R 4.20', g_replay, False),
+    ('sessions', 'R 4.7 R 4.11 R 4.12 R 4.13 R 4.15 R 4.16 R 7.2 R 6.2', g_sessions, False),
+    ('commands', 'R 6.1 R 6.2 R 6.3 R 0.1 R 0.2', g_commands, False),
+    ('knots', 'R 6.4 R 6.6 R 9.1', g_knots, False),
 ]
 
 
