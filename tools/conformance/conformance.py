@@ -2377,16 +2377,18 @@ def g_busy(ctx, h, kt, A):
             got.append(a)
         s1 = h.state()
         r.eq(len(got), 12, 'KNOTS_ACKs')
+        # busy answers go at once, the others as their frames are taken: order by next
         busy = [a for a in got if a.result == BUSY]
-        r.check(busy, 'none busy (12 requests at once, a queue of 8): %s'
-                % [rname(a.result) for a in got])
-        r.check(all(a.result in (OK, GAP, BUSY) for a in got), 'results %s'
-                % [rname(a.result) for a in got])
-        r.check(all(a.result != BUSY for a in got[:8]), 'busy among the first 8: %s'
-                % [rname(a.result) for a in got])
+        oks = sorted(a.next for a in got if a.result == OK)
+        results = sorted(rname(a.result) for a in got)
+        r.check(busy, 'none busy (12 requests at once, a queue of 8): %s' % results)
+        r.check(all(a.result in (OK, GAP, BUSY) for a in got), 'results %s' % results)
+        r.check(len(oks) >= 8 and oks == list(range(1, len(oks) + 1)),
+                'the frames taken (next %s): not the first 8 or more' % oks)
         r.check(all((a.next, a.tail, a.free) == (0, 0, 0) for a in busy),
                 'a busy KNOTS_ACK with next, tail, free not 0')
         r.errors += counter_errors(s0, s1, busy=len(busy))
+        r.eq(s1.next, len(oks), 'STATE next (nothing of a busy frame taken)')
     with ctx.row('R 9.1', '9', "12 COMMANDs back to back: busy ones' ids not taken") as r:
         s0 = h.state()
         cids = []
@@ -2396,22 +2398,23 @@ def g_busy(ctx, h, kt, A):
         for cid in cids:
             f = h.answer(cid)
             ans[cid] = f
-        s1 = h.state()
         r.check(all(f is not None for f in ans.values()), 'not all answered')
         busy = [cid for cid, f in ans.items() if f is not None and f.type == ACK
                 and f.msg.result == BUSY]
-        r.check(busy, 'none busy')
-        r.check(all(ans[c] is not None and ans[c].type == STATE for c in cids[:8]),
-                'the first 8 not all answered STATE')
-        r.errors += counter_errors(s0, s1, busy=len(busy))
         taken = [c for c in cids if ans[c] is not None and ans[c].type == STATE]
+        r.check(busy, 'none busy')
+        r.check(len(taken) >= 8 and taken == cids[:len(taken)],
+                'the commands taken (%s) are not the first 8 or more' % taken)
         later = [c for c in busy if not taken or c > max(taken)]
         if later:
-            c = later[0]
+            c = min(later)
             h.send(COMMAND, command_payload(c, OP_STATE))
             f = h.answer(c)
             r.check(f is not None and f.type == STATE,
                     'id %d sent again after busy: %r (the id must not have been taken)' % (c, f))
+            h.next_id = max(cids) + 1
+        s1 = h.state()
+        r.errors += counter_errors(s0, s1, busy=len(busy))
 
 
 def g_splices(ctx, h, kt, A):
@@ -2451,6 +2454,494 @@ def g_splices(ctx, h, kt, A):
         r.eq(s.next, 8, 'STATE next')
 
 
+def plan_move(ctx, at, n, kt):
+    """Out and back along a cosine: every link moves D (towards the middle of its range) and
+    returns, at most 0.3 x v_limit. The last knot ends the move."""
+    w = ctx.W
+    lo, hi = soft_limits(w)
+    tm = n * kt / ctx.rate
+    d = min(0.005, 0.3 * w.v_limit * tm / math.pi)
+    sign = [1.0 if at[i] + d + 0.001 < hi[i] else -1.0 for i in range(4)]
+    for i in range(4):
+        if not lo[i] + 0.001 < at[i] + sign[i] * d < hi[i] - 0.001:
+            raise Fail('no room for a move of %.1f mm on link %d' % (d * 1e3, i + 1))
+    knots = []
+    for k in range(n):
+        u = (1 - math.cos(2 * math.pi * k / (n - 1))) / 2
+        knots.append(tuple(f32(at[i] + sign[i] * d * u) for i in range(4)))
+    knots[-1] = tuple(at)
+    return knots, d
+
+
+def g_program(ctx):
+    """Section 6.4 and 8: a whole move, the ring kept full (R 6.5), HOLD, RESUME, done."""
+    h = fresh(ctx)
+    w = ctx.W
+    kt = choose_kt(ctx)
+    at = home(ctx, h)
+    s_first = h.state()
+    moves0 = s_first.moves
+    ring = w.ring
+    n = ring + 128              # beyond the ring: R 6.5's refills
+    knots, dist = plan_move(ctx, at, n, kt)
+    p = new_program()
+    h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+    first_fill = min(n, ring)
+    acks = send_all_knots(h, p, knots, upto=first_fill, flags_last=FLAG_END)
+    with ctx.row('R 6.4', '5.2', 'KNOTS_ACK while filling: program, next, tail 0, free') as r:
+        nexts = sorted(a.next for a in acks)
+        r.eq(nexts, [min(first_fill, 32 * (i + 1)) for i in range((first_fill + 31) // 32)],
+             'the nexts')
+        for a in acks:
+            r.eq((a.program, a.tail, a.epoch), (p, 0, 0), 'KNOTS_ACK (program, tail, epoch)')
+            r.eq(a.free, ring - (a.next - a.tail), 'KNOTS_ACK free (next %d)' % a.next)
+    with ctx.row('', '5.4', 'STATE after the fill: program, next, tail 0, ring') as r:
+        s = h.state()
+        r.eq((s.program, s.next, s.tail, s.ring, s.clock), (p, first_fill, 0, first_fill, 0),
+             '(program, next, tail, ring, clock)')
+    start = h.cmd(OP_START, program=p)
+    with ctx.row('R 6.1', '6.2', 'START at the measured lengths: ok, running') as r:
+        r.eq(rname(start.result), 'ok', 'START')
+        r.check(start.status & ST_RUNNING, 'ACK status %s' % sname(start.status))
+    if start.result != OK:
+        raise Fail('the move cannot be run')
+    T0, q0 = start.tick, start.telemetry_seq
+    sent = first_fill
+    unconfirmed = 0
+    tail = 0
+    bad_acks = []
+    hold = {}
+    seen = 0
+    done_msg = None
+    budget = ctx.ticks(3 * n * kt + 2 * ctx.rate) + 2.0
+    deadline = time.monotonic() + budget
+    state = 'run'
+    t_hold = None
+    while time.monotonic() < deadline:
+        while seen < len(h.telemetry):
+            m = h.telemetry[seen].msg
+            seen += 1
+            if m.seq > q0 and m.program == p:
+                tail = max(tail, m.clock // (65536 * kt))
+            if m.status & ST_DONE and m.seq > q0:
+                done_msg = m
+        if done_msg:
+            break
+        while sent < n and sent < tail + ring and unconfirmed < 4:
+            upto = min(n, sent + 32, tail + ring)
+            chunk = knots[sent:upto]
+            h.knots(p, sent, chunk, FLAG_END if upto == n else 0, wait=False)
+            sent = upto
+            unconfirmed += 1
+        a = h.expect(lambda f: f.type == KNOTS_ACK, 0.0)
+        while a is not None:
+            unconfirmed -= 1
+            if a.msg.result != OK:
+                bad_acks.append(a.msg)
+                if a.msg.result in (GAP, FULL):
+                    sent = min(sent, a.msg.next)
+            else:
+                tail = max(tail, a.msg.tail)
+            a = h.expect(lambda f: f.type == KNOTS_ACK, 0.0)
+        if state == 'run' and tail >= n // 4:
+            hold['ack'] = h.cmd(OP_HOLD)
+            state = 'holding'
+            t_hold = time.monotonic()
+        elif state == 'holding' and time.monotonic() > t_hold + ctx.dcu_s(0.35):
+            hold['s1'] = h.state()
+            ctx.pump.drain(ctx.ticks(3 * ctx.tt))
+            hold['s2'] = h.state()
+            hold['resume'] = h.cmd(OP_RESUME)
+            state = 'resumed'
+        ctx.pump.poll(ctx.ticks(ctx.tt) / 2)
+    with ctx.row('R 6.1', '6.2', 'HOLD in the move: ok, holding; the clock stands') as r:
+        if r.check('s2' in hold, 'no HOLD made (the clock never reached a quarter)'):
+            r.eq(rname(hold['ack'].result), 'ok', 'HOLD')
+            r.check(hold['s1'].status & ST_HOLDING and hold['s1'].status & ST_RUNNING,
+                    'status %s 0.35 s after HOLD' % sname(hold['s1'].status))
+            r.eq(hold['s2'].clock, hold['s1'].clock, 'the clock %d ticks later'
+                 % (hold['s2'].tick - hold['s1'].tick))
+            r.eq(hold['s2'].tail, hold['s1'].tail, 'tail')
+    with ctx.row('R 6.1', '6.2', 'RESUME: ok, the clock goes on') as r:
+        if r.check('resume' in hold, 'no RESUME made'):
+            r.eq(rname(hold['resume'].result), 'ok', 'RESUME')
+            later = [t.msg for t in h.telemetry if t.msg.tick > hold['resume'].tick]
+            r.check(any(m.clock > hold['s2'].clock for m in later), 'the clock stands after RESUME')
+    with ctx.row('R 6.5', '6.4', 'the ring kept full from tail + ring: no gap, full, starved') as r:
+        r.check(not bad_acks, 'KNOTS answered %s' % [rname(a.result) for a in bad_acks[:4]])
+        r.eq(sent, n, 'knots sent')
+        move = [t.msg for t in h.telemetry if q0 < t.msg.seq and t.msg.program == p]
+        starved = [m for m in move if m.status & ST_STARVED]
+        r.check(not starved, 'starved at sample %d' % (starved[0].seq if starved else 0))
+        r.check(n > ring, '(the move fits the ring: --skip-slow)')
+    with ctx.row('', '6.4', 'the move reaches done, moves + 1') as r:
+        if r.check(done_msg is not None, 'not done within %.1f s' % budget):
+            r.eq(done_msg.moves, moves0 + 1, 'moves')
+        s = h.state()
+        r.check(s.status & ST_DONE and not s.status & (ST_RUNNING | FAULTY),
+                'STATE status %s' % sname(s.status))
+        r.eq((s.program, s.tail, s.clock), (p, n - 1, (n - 1) * kt * 65536),
+             '(program, tail, clock) at the end')
+        r.eq(s.moves, moves0 + 1, 'STATE moves')
+    with ctx.row('', '6.4', 'at the end every link within 1 mm of the last knot') as r:
+        ctx.pump.drain(ctx.ticks(60))
+        s = h.state()
+        err = max(abs(s.measured_mean[i] - knots[-1][i]) for i in range(4))
+        r.check(err <= 0.0015, 'measured_mean %.2f mm from the end' % (err * 1e3))
+    move = [t.msg for t in h.telemetry if t.msg.seq > q0 and t.msg.tick <= (done_msg or s).tick]
+    with ctx.row('', '8', "the move's samples at START's tick + k x telemetry_ticks") as r:
+        r.check(move, 'no samples')
+        if move:
+            r.eq(move[0].seq, q0 + 1, "the move's first sample (START's number + 1)")
+        for m in move:
+            if m.tick - T0 != (m.seq - q0) * ctx.tt:
+                r.fail('sample %d at tick %d: START at %d + %d x %d expected' %
+                       (m.seq, m.tick, T0, m.seq - q0, ctx.tt))
+                break
+    with ctx.row('', '6.4', 'the reference: the knots interpolated linearly at the clock') as r:
+        worst = (0.0, None)
+        for m in move:
+            x = m.clock / (65536.0 * kt)
+            i = min(int(x), n - 1)
+            u = x - i
+            for j in range(4):
+                nxt = knots[min(i + 1, n - 1)][j]
+                want = knots[i][j] + u * (nxt - knots[i][j])
+                e = abs(m.reference[j] - want)
+                if e > worst[0]:
+                    worst = (e, m.seq)
+        r.check(worst[0] <= 2e-6, 'reference %.3g m off the interpolated knots at sample %s'
+                % worst)
+        far = max((abs(m.reference[0] - at[0]) for m in move), default=0.0)
+        r.check(far >= 0.9 * dist, 'the reference went %.2f mm out of %.2f' % (far * 1e3,
+                                                                             dist * 1e3))
+    with ctx.row('', '8', 'TELEMETRY in the move: clock, kappa, reference, duty sane') as r:
+        lo, hi = soft_limits(w)
+        last = 0
+        for m in move:
+            if m.clock < last:
+                r.fail('the clock went back at sample %d' % m.seq)
+            last = m.clock
+            if m.clock > (m.tick - T0) * 65536:
+                r.fail('clock %d beyond 65536 a tick since START at sample %d' % (m.clock, m.seq))
+            if not 0.0 <= m.kappa <= 1.0:
+                r.fail('kappa %r at sample %d' % (m.kappa, m.seq))
+            for i in range(4):
+                if not (math.isfinite(m.reference[i]) and lo[i] - 1e-6 <= m.reference[i]
+                        <= hi[i] + 1e-6):
+                    r.fail('reference %r outside the soft limits at %d' % (m.reference[i], m.seq))
+                if not (math.isfinite(m.duty[i]) and -1.0 <= m.duty[i] <= 1.0):
+                    r.fail('duty %r at sample %d' % (m.duty[i], m.seq))
+            if m.status & FAULTY:
+                r.fail('status %s at sample %d' % (sname(m.status), m.seq))
+            if m.flags or m.reserved or m.status & ~ST_DEFINED:
+                r.fail('flags %d, reserved %d, status %s at sample %d'
+                       % (m.flags, m.reserved, sname(m.status), m.seq))
+            if len(r.errors) > 3:
+                break
+    with ctx.row('', '6.2', 'STOP when done: ok, the program discarded') as r:
+        m = h.cmd(OP_STOP)
+        r.eq(rname(m.result), 'ok', 'STOP')
+        s = wait_rest(ctx, h)
+        r.check(s is not None and s.program == 0, 'program %s after STOP' % (s and s.program))
+    g_lease(ctx, h, kt, at)
+
+
+def g_lease(ctx, h, kt, at):
+    """Section 6.2: LEASE."""
+    with ctx.row('', '6.2', 'LEASE renewed: runs leased, no lapse') as r:
+        p = new_program()
+        h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+        send_all_knots(h, p, [tuple(at)] * 256)
+        r.eq(rname(h.cmd(OP_LEASE, program=p, knot_ticks=100).result), 'ok', 'LEASE')
+        r.eq(rname(h.cmd(OP_START, program=p).result), 'ok', 'START')
+        t_end = time.monotonic() + ctx.ticks(300)
+        n0 = len(h.telemetry)
+        while time.monotonic() < t_end:
+            m = h.cmd(OP_LEASE, program=p, knot_ticks=100)
+            if m.result != OK:
+                r.fail('LEASE renewal answered %s' % rname(m.result))
+                break
+            ctx.pump.drain(ctx.ticks(30))
+        ms = [t.msg for t in h.telemetry[n0:]]
+        r.check(ms and all(m.status & ST_LEASED for m in ms if m.status & ST_RUNNING),
+                'a sample running without leased')
+        r.check(not any(m.status & ST_LAPSED for m in ms), 'lapsed while renewed')
+        r.check(h.state().status & ST_RUNNING, 'not running')
+        h.cmd(OP_STOP)
+        wait_rest(ctx, h)
+    with ctx.row('', '6.2', 'a lease run out: lapsed, the program discarded, no fault') as r:
+        p = new_program()
+        h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+        send_all_knots(h, p, [tuple(at)] * 256)
+        la = h.cmd(OP_LEASE, program=p, knot_ticks=60)
+        r.eq(rname(h.cmd(OP_START, program=p).result), 'ok', 'START')
+        m = h.wait_status(lambda m: m.status & ST_LAPSED, ctx.ticks(400) + 0.3)
+        if r.check(m is not None, 'no lapsed within 400 ticks of a 60-tick lease'):
+            r.check(m.tick >= la.tick + 60 - 1, 'lapsed at tick %d, the lease from %d + 60'
+                    % (m.tick, la.tick))
+        s = wait_rest(ctx, h, 1.0)
+        if r.check(s is not None, 'still running'):
+            r.eq(s.program, 0, 'program')
+            r.check(s.status & ST_LAPSED and not s.status & FAULTY, 'status %s' % sname(s.status))
+        m = h.cmd(OP_LEASE, program=p, knot_ticks=60)
+        r.eq(rname(m.result), 'program', 'LEASE after the discard')
+    with ctx.row('', '6.2', 'lapsed cleared by BEGIN') as r:
+        m = h.cmd(OP_BEGIN, program=new_program(), knot_ticks=kt)
+        r.eq(rname(m.result), 'ok', 'BEGIN')
+        r.check(not m.status & ST_LAPSED, 'ACK status %s' % sname(m.status))
+
+
+def gather(h, pred, n, timeout):
+    """Up to n frames matching pred, in their order of arrival (waiting at most timeout), then
+    any more that come within the quiet time."""
+    got = []
+    deadline = time.monotonic() + timeout
+    while len(got) < n:
+        f = h.expect(pred, max(0.0, deadline - time.monotonic()))
+        if f is None:
+            break
+        got.append(f)
+    got += h.collect(pred, h.ctx.t_quiet)
+    return got
+
+
+def is_resent(f):
+    return f.type == TELEMETRY and f.msg.flags & 1
+
+
+def is_answer(f):
+    return is_resent(f) or f.type == GONE
+
+
+def g_telemetry(ctx):
+    """Section 8: samples, RESEND, GONE."""
+    h = fresh(ctx)
+    tt = ctx.tt
+    w = ctx.W
+    n0 = len(h.telemetry)
+    ctx.pump.drain(ctx.ticks(30 * tt))
+    ms = [t for t in h.telemetry[n0:]]
+    with ctx.row('', '8', 'a sample every telemetry_ticks: seq + 1, tick + telemetry_ticks') as r:
+        r.check(len(ms) >= 10, '%d samples in 30 periods' % len(ms))
+        lost = 0
+        for a, b in zip(ms, ms[1:]):
+            ds, dt = b.msg.seq - a.msg.seq, b.msg.tick - a.msg.tick
+            if ds <= 0:
+                r.fail('sample %d after %d' % (b.msg.seq, a.msg.seq))
+            elif dt != ds * tt:
+                r.fail('samples %d and %d: %d ticks apart' % (a.msg.seq, b.msg.seq, dt))
+            lost += ds - 1
+        r.check(lost * 10 <= len(ms), '%d samples lost of %d' % (lost, len(ms) + lost))
+        for t in ms:
+            if t.session != h.session or t.msg.flags or t.msg.reserved or \
+                    t.msg.status & ~ST_DEFINED:
+                r.fail('sample %d: session %x, flags %d, reserved %d, status %s'
+                       % (t.msg.seq, t.session, t.msg.flags, t.msg.reserved, sname(t.msg.status)))
+                break
+        r.check(all(t.msg.status & ST_SESSION for t in ms), 'a sample without session')
+    fresh_by_seq = {t.msg.seq: t for t in h.telemetry}
+    L = h.telemetry[-1].msg.seq if h.telemetry else 0
+    if L < w.history + 80:
+        ctx.pump.drain(ctx.ticks((w.history + 100 - L) * tt))
+        L = h.telemetry[-1].msg.seq
+    fresh_by_seq = {t.msg.seq: t for t in h.telemetry}
+    with ctx.row('R 8.2', '8', 'RESEND of 5 held samples: each, resent flag, same sample') as r:
+        h.send(RESEND, resend_payload(L - 10, 5))
+        got = gather(h, is_answer, 5, ctx.t_answer)
+        r.eq([(f.type, f.msg.get('seq')) for f in got],
+             [(TELEMETRY, q) for q in range(L - 10, L - 5)], 'answers (type, seq)')
+        for f in got:
+            orig = fresh_by_seq.get(f.msg.get('seq'))
+            if f.type == TELEMETRY and orig is not None:
+                r.check(f.payload[:4] + f.payload[6:] == orig.payload[:4] + orig.payload[6:],
+                        'resent sample %d differs from the sample sent' % f.msg.seq)
+                r.eq(f.msg.flags, orig.msg.flags | 1, 'flags of the resent sample')
+    with ctx.row('R 8.2', '9', 'RESEND of 64 held samples: all 64, in order') as r:
+        L = h.telemetry[-1].msg.seq
+        h.send(RESEND, resend_payload(L - 70, 64))
+        got = gather(h, is_answer, 64, ctx.t_answer + ctx.ticks(64 * 2))
+        r.eq([f.msg.get('seq') for f in got if f.type == TELEMETRY], list(range(L - 70, L - 6)),
+             'resent seqs')
+        r.check(not [f for f in got if f.type == GONE], 'GONE: %r' % [f for f in got
+                                                                      if f.type == GONE][:1])
+    with ctx.row('R 8.2', '8', 'RESEND of samples not yet made: one GONE (first, count, oldest)') as r:
+        L = h.telemetry[-1].msg.seq
+        h.send(RESEND, resend_payload(L + 1000, 5))
+        got = gather(h, is_answer, 1, ctx.t_answer)
+        if r.check(len(got) == 1 and got[0].type == GONE, 'answers %r' % got):
+            g = got[0].msg
+            r.eq((g.first, g.count), (L + 1000, 5), 'GONE (first, count)')
+            r.check(L - w.history + 1 <= g.oldest <= L - w.history + 1 + 20,
+                    'GONE oldest %d, the latest sample being %d' % (g.oldest, L))
+    with ctx.row('R 8.1', '8', 'history: the latest - 90 held; the latest - 116 GONE') as r:
+        L = h.telemetry[-1].msg.seq
+        h.send(RESEND, resend_payload(L - 90, 1))
+        h.send(RESEND, resend_payload(L - w.history - 20, 1))
+        got = gather(h, is_answer, 2, ctx.t_answer)
+        r.eq([(f.type, f.msg.get('seq', f.msg.get('first'))) for f in got],
+             [(TELEMETRY, L - 90), (GONE, L - w.history - 20)], 'answers (type, seq/first)')
+    with ctx.row('R 8.2', '8', 'RESEND across the oldest: GONE for the old run, the rest resent') as r:
+        L = h.telemetry[-1].msg.seq
+        first = L - w.history - 10
+        h.send(RESEND, resend_payload(first, 20))
+        got = gather(h, is_answer, 11, ctx.t_answer)
+        gone = [f.msg for f in got if f.type == GONE]
+        tel = [f.msg.seq for f in got if f.type == TELEMETRY]
+        if r.check(len(gone) == 1, 'GONEs: %r' % gone):
+            g = gone[0]
+            r.eq(g.first, first, 'GONE first')
+            r.eq(g.oldest, g.first + g.count, 'GONE oldest (the first sample resent)')
+            r.eq(tel, list(range(g.first + g.count, first + 20)), 'resent seqs')
+    with ctx.row('R 8.2', '8', 'RESEND across the latest: resent, then GONE for the rest') as r:
+        L = h.telemetry[-1].msg.seq
+        h.send(RESEND, resend_payload(L - 2, 10))
+        got = gather(h, is_answer, 4, ctx.t_answer)
+        gone = [f.msg for f in got if f.type == GONE]
+        tel = [f.msg.seq for f in got if f.type == TELEMETRY]
+        if r.check(len(gone) == 1 and tel, 'answers %r' % got):
+            g = gone[0]
+            r.eq(tel, list(range(L - 2, g.first)), 'resent seqs')
+            r.eq(g.first + g.count, L + 8, 'GONE first + count')
+    with ctx.row('R 8.2', '8', 'RESENDs answered in the order they came') as r:
+        L = h.telemetry[-1].msg.seq
+        for first in (L - 5, L + 500, L - 6):
+            h.send(RESEND, resend_payload(first, 1))
+        got = gather(h, is_answer, 3, ctx.t_answer)
+        r.eq([(f.type, f.msg.get('seq', f.msg.get('first'))) for f in got],
+             [(TELEMETRY, L - 5), (GONE, L + 500), (TELEMETRY, L - 6)], 'answers')
+    with ctx.row('R 8.3', '8', '8 RESENDs sent together: each answered, none busy') as r:
+        L = h.telemetry[-1].msg.seq
+        s0 = h.state()
+        for i in range(8):
+            h.send(RESEND, resend_payload(L - 20 + i, 1))
+        got = gather(h, is_answer, 8, ctx.t_answer)
+        s1 = h.state()
+        r.eq([f.msg.get('seq') for f in got], list(range(L - 20, L - 12)), 'resent seqs')
+        r.errors += counter_errors(s0, s1)
+    with ctx.row('R 8.3', '8', '12 RESENDs together: 8 or more answered, the rest busy') as r:
+        L = h.telemetry[-1].msg.seq
+        s0 = h.state()
+        for i in range(12):
+            h.send(RESEND, resend_payload(L - 40 + 2 * i, 2))
+        got = gather(h, is_answer, 24, ctx.t_answer)
+        s1 = h.state()
+        answered = len(set(f.msg.seq for f in got if f.type == TELEMETRY)) // 2
+        busy = s1.busy - s0.busy
+        r.check(len(got) % 2 == 0 and answered >= 8, '%d samples answered' % len(got))
+        r.eq(answered + busy, 12, 'RESENDs answered + counted busy')
+        r.errors += counter_errors(s0, s1, busy=busy)
+    with ctx.row('', '8', 'samples numbered whether or not a session is current') as r:
+        a = h.telemetry[-1].msg
+        m = h.cmd(OP_RELEASE)
+        r.eq(rname(m.result), 'ok', 'RELEASE')
+        h.keepalive = False
+        h.current = False
+        ctx.pump.drain(ctx.ticks(20 * tt))
+        h2 = fresh(ctx, 'again')
+        ctx.pump.drain(ctx.ticks(3 * tt))
+        if r.check(h2.telemetry, 'no telemetry in the new session'):
+            b = h2.telemetry[0].msg
+            r.eq(b.tick - a.tick, (b.seq - a.seq) * tt, 'ticks between samples %d and %d'
+                 % (a.seq, b.seq))
+
+
+def g_watchdog(ctx):
+    """Section 7: the link watchdog."""
+    h = fresh(ctx)
+    wd, tt = ctx.wd, ctx.tt
+
+    def silent(during=None):
+        """CLEAR (an accepted frame at tick T0), then nothing from h but `during` every
+        watchdog_ticks / 5; the first sample showing watchdog, and STATE after."""
+        h.keepalive = False
+        m = h.cmd(OP_CLEAR)
+        h.last_ok_seq = h.next_seq - 1
+        t0 = m.tick
+        n0 = len(h.telemetry)
+        first = None
+        deadline = time.monotonic() + ctx.ticks(3 * wd + 3 * tt) + 0.2
+        while time.monotonic() < deadline and first is None:
+            if during:
+                during()
+            ctx.pump.drain(ctx.ticks(max(1, wd // 5)))
+            for t in h.telemetry[n0:]:
+                if t.msg.status & ST_WATCHDOG:
+                    first = t.msg
+                    break
+        h.keepalive = True
+        s = h.state()
+        return t0, first, s
+
+    def trip_row(req, name, during=None, before=None):
+        with ctx.row(req, '7', name) as r:
+            if before:
+                before()
+            t0, first, s = silent(during)
+            if r.check(first is not None, 'no sample with watchdog within %d ticks of silence'
+                       % (3 * wd)):
+                r.check(first.status & ST_FAULT, 'watchdog without fault: %s'
+                        % sname(first.status))
+                dt = first.tick - t0
+                r.check(wd - 2 <= dt <= wd + tt + 2, 'tripped %d ticks after the last frame, '
+                        'watchdog_ticks %d' % (dt, wd))
+            r.check(s.status & ST_WATCHDOG and s.status & ST_FAULT, 'STATE after: %s (latched)'
+                    % sname(s.status))
+            return s
+
+    with ctx.row('R 7.2', '7', 'frames every 0.6 x watchdog_ticks keep it alive') as r:
+        h.keepalive = False
+        h.cmd_ok(OP_CLEAR)
+        for _ in range(6):
+            h.send(HEARTBEAT, b'')
+            ctx.pump.drain(ctx.ticks(0.6 * wd))
+        h.keepalive = True
+        s = h.state()
+        r.check(not s.status & (ST_WATCHDOG | ST_FAULT), 'status %s' % sname(s.status))
+    trip_row('R 7.2', 'silence: fault and watchdog after watchdog_ticks')
+    with ctx.row('R 7.2', '7', 'CLEAR clears the trip; heartbeats keep it clear') as r:
+        m = h.cmd(OP_CLEAR)
+        r.eq(rname(m.result), 'ok', 'CLEAR')
+        r.check(not m.status & (ST_FAULT | ST_WATCHDOG), 'ACK status %s' % sname(m.status))
+        ctx.pump.drain(ctx.ticks(3 * wd))
+        s = h.state()
+        r.check(not s.status & (ST_FAULT | ST_WATCHDOG), 'status %s' % sname(s.status))
+    other = ctx.host('hellos')
+
+    def hellos():
+        other.hello(0)
+        if ctx.kind == 'udp':
+            h.hello(0)
+    trip_row('R 7.2', 'HELLOs (from the host and another) keep nothing alive', hellos)
+    pend = ctx.host('pending')
+    pend.connect()
+    pend.keepalive = False
+    answered = []
+
+    def pending_state():
+        f = pend.command(OP_STATE, timeout=ctx.ticks(wd // 6) + 0.01)
+        answered.append(f is not None)
+    trip_row('R 7.2', "a pending session's STATEs keep nothing alive", pending_state)
+    with ctx.row('R 4.11', '4.1', "(the pending session's STATEs were answered)") as r:
+        r.check(answered and all(answered), '%d of %d answered' % (sum(answered), len(answered)))
+    K = ctx.key
+
+    def refused():
+        h.send_frame(recrc(flip(mk(h, HEARTBEAT, b''), -6, 0x01)))
+        h.send_frame(seal(K, HEARTBEAT, h.session, h.last_ok_seq, b''))
+        h.send_frame(flip(mk(h, HEARTBEAT, b''), -1, 0x01))
+    trip_row('R 2.1', "refused frames of the session (mac, replay, crc) keep nothing alive",
+             refused)
+    h.cmd(OP_CLEAR)
+    with ctx.row('R 7.3', '7', 'a trip discards a running program') as r:
+        prog, kt, at, _ = running(ctx, h)
+        t0, first, s = silent()
+        r.check(first is not None, 'no trip')
+        r.eq(s.program, 0, 'program after the trip')
+        r.check(not s.status & ST_RUNNING, 'status %s' % sname(s.status))
+    h.cmd(OP_CLEAR)
+
+
 # ---------------------------------------------------------------------------------------------
 # MAIN-PLACEHOLDER
 
@@ -2463,6 +2954,9 @@ GROUPS = [
     ('sessions', 'R 4.7 R 4.11 R 4.12 R 4.13 R 4.15 R 4.16 R 7.2 R 6.2', g_sessions, False),
     ('commands', 'R 6.1 R 6.2 R 6.3 R 0.1 R 0.2', g_commands, False),
     ('knots', 'R 6.4 R 6.6 R 9.1', g_knots, False),
+    ('program', 'R 6.1 R 6.4 R 6.5 8 6.2 lease', g_program, False),
+    ('telemetry', 'R 8.1 R 8.2 R 8.3 8', g_telemetry, False),
+    ('watchdog', 'R 7.2 R 7.3 7', g_watchdog, False),
 ]
 
 
