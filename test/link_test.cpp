@@ -730,7 +730,36 @@ TEST(Link, AHelloIsWelcomedOnlyWithTheDcusCurrentChallengeAndOnlyOnce) {
   const Answer sess = hello(first.c.challenge, 4, 0, w::kVersion, 99);
   ASSERT_EQ(sess.type, w::kChallenge);
   EXPECT_EQ(sess.c.reason, w::kBadHello);
-  EXPECT_EQ(d->unit().counters().malformed, 3u);
+  {  // a HELLO framed in major version 2 (its first byte), sealed: answered version too (R 2.2)
+    w::Hello m;
+    m.major = 2;
+    std::memset(m.nonce, 8, sizeof m.nonce);
+    uint8_t pl[32], f[w::kMaxFrame];
+    m.encode(pl);
+    w::Header h;
+    h.type = w::kHello;
+    size_t n = w::seal(mac, h, pl, 32, f);
+    f[0] = 2;
+    mac.tag16(f, w::kHeader + 32, f + w::kHeader + 32);
+    w::put32(f + n - 4, w::crc32(f, n - 4));
+    d->receive(f, n);
+    const size_t k = d->next_frame(f);
+    w::Header ah;
+    ASSERT_EQ(w::open(mac, f, k, false, ah), w::Refusal::none);
+    ASSERT_EQ(ah.type, w::kChallenge);
+    w::Challenge c;
+    ASSERT_TRUE(c.decode(f + w::kHeader, ah.length));
+    EXPECT_EQ(c.reason, w::kOtherVersion);
+    // and any other frame of major 2 is malformed, unanswered
+    h.type = w::kHeartbeat, h.session = 5, h.seq = 1;
+    n = w::seal(mac, h, nullptr, 0, f);
+    f[0] = 2;
+    mac.tag16(f, w::kHeader, f + w::kHeader);
+    w::put32(f + n - 4, w::crc32(f, n - 4));
+    d->receive(f, n);
+    EXPECT_EQ(d->next_frame(f), 0u);
+  }
+  EXPECT_EQ(d->unit().counters().malformed, 5u);
   EXPECT_EQ(d->unit().counters().hellos, 0u);
   // the challenge: welcomed, in the session both nonces give
   const Answer ok = hello(first.c.challenge, 5);
@@ -822,6 +851,9 @@ TEST(Link, ANewSessionHoldsARunningMoveAndTheOldOneIsRefused) {
   net.host2 = &s;
   const uint32_t before = d->unit().counters().replay;
   connect(net, s2);
+  // the new host's first STATE already shows the hold (R 4.12: ahead of its commands)
+  ASSERT_TRUE(s2.last_state().has_value());
+  EXPECT_TRUE(s2.last_state()->status & dcu::kHolding);
   net.until([] { return false; }, 0.5);
   EXPECT_TRUE(d->outputs().status & dcu::kHolding);
   EXPECT_EQ(d->outputs().kappa, 0.0f);
@@ -1234,6 +1266,13 @@ TEST(Link, TheLastIdWithAnotherCommandIsStaleNotARetransmission) {
   h.command(1, dcu::Op::state);  // the same STATE again: answered afresh
   h.run(0.01);
   EXPECT_EQ(h.of(w::kState).size(), 1u);
+  h.in.clear();
+  h.command(0, dcu::Op::estop);  // id 0: never new, answered stale
+  h.run(0.01);
+  ASSERT_EQ(h.of(w::kAck).size(), 1u);
+  a.decode(h.of(w::kAck)[0].p.data(), 24);
+  EXPECT_EQ(a.result, uint8_t(dcu::Result::stale));
+  EXPECT_FALSE(d->outputs().status & dcu::kFaultLatched);
   h.in.clear();
   h.command(2, dcu::Op::estop);  // a new id: applied
   h.run(0.01);

@@ -14,9 +14,10 @@ template <class S>
 float f32(S v) { return static_cast<float>(v); }
 
 // the DCU's code is freestanding: no memcmp
-bool same(const uint8_t* a, const uint8_t* b, size_t n) {
+// the same command: its fields equal (id, op, knot_ticks, program, value), its reserved byte aside
+bool same_command(const uint8_t a[16], const uint8_t b[16]) {
   uint8_t d = 0;
-  for (size_t i = 0; i < n; ++i) d |= uint8_t(a[i] ^ b[i]);
+  for (size_t i = 0; i < 16; ++i) d |= i == 5 ? 0 : uint8_t(a[i] ^ b[i]);
   return d == 0;
 }
 
@@ -243,6 +244,7 @@ bool Unit<S>::receive(const uint8_t* f, size_t n, uint32_t peer) {
     std::memset(last_cmd_, 0, sizeof last_cmd_);
     resend_n_ = 0;
     hold_ = true;
+    push_hold();  // at once, ahead of this host's commands
   }
   // the controlling session's frames, and only those, keep the watchdog quiet (not once it is releasing
   // the unit: the watchdog is disarmed then, and must stay so)
@@ -262,7 +264,7 @@ bool Unit<S>::hello(const wire::Header& h, const uint8_t* p, uint32_t peer) {
   // replaces; any other HELLO whose tag checks (a first one, a recorded one, another version's) is
   // answered with a CHALLENGE giving the reason and the challenge to use, and moves nothing
   uint8_t why = 0;
-  if (m.major != wire::kVersion) why = wire::kOtherVersion;
+  if (h.major != wire::kVersion || m.major != wire::kVersion) why = wire::kOtherVersion;
   else if (h.session != 0 || h.seq != 0) why = wire::kBadHello;
   else if (m.challenge != challenge_) why = wire::kChallenged;  // (challenge_ is never 0)
   if (why != 0) {
@@ -329,6 +331,19 @@ void Unit<S>::busy_ack(const wire::CommandMsg& m, uint64_t session) {
 }
 
 template <class S>
+void Unit<S>::push_hold() {
+  if (!hold_) return;
+  if (Request* r = req_.claim()) {
+    r->kind = Request::hold;
+    r->stale = false;
+    r->id = 0;
+    r->session = current_;
+    req_.commit();
+    hold_ = false;
+  }
+}
+
+template <class S>
 bool Unit<S>::push_command(const wire::CommandMsg& m, bool stale, uint64_t session) {
   Request* r = req_.claim();
   if (!r) {
@@ -359,8 +374,8 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
           std::memcpy(last_cmd_, p, sizeof last_cmd_);
           if (m.op == uint8_t(Op::release)) releasing_ = true;
         }
-      } else if (m.id == last_id_ && m.id != 0 && same(last_cmd_, p, sizeof last_cmd_)) {
-        // a retransmission (the same command, byte for byte): applied once; answered again (STATE afresh).
+      } else if (m.id == last_id_ && m.id != 0 && same_command(last_cmd_, p)) {
+        // a retransmission (the same command: its fields equal): applied once; answered again (STATE afresh).
         // The same id with another command is refused `stale`, below
         if (in_flight_) break;
         if (m.op == uint8_t(Op::state)) push_command(m, false, current_);
@@ -460,20 +475,11 @@ template <class S>
 void Unit<S>::poll() {
   if (epos_on_) poll_epos();
   // a takeover's hold, handed over as soon as there is room
-  if (hold_) {
-    if (Request* r = req_.claim()) {
-      r->kind = Request::hold;
-      r->stale = false;
-      r->id = 0;
-      r->session = current_;
-      req_.commit();
-      hold_ = false;
-    }
-  }
+  push_hold();
   // the interrupt's answers, while there is room to send them (they wait otherwise)
   while (const Response* r = resp_.front()) {
     // the takeover's hold, or a session that is gone: no one to answer
-    if ((r->id == 0 && r->kind == Response::ack) || r->session == 0 || (r->session != current_ && r->session != pending_)) {
+    if (r->kind == Response::internal || r->session == 0 || (r->session != current_ && r->session != pending_)) {
       resp_.pop();
       continue;
     }
@@ -582,7 +588,8 @@ void Unit<S>::tick(Inputs<S> in, Outputs<S>& out) {
     }
     if (finished) {
       *a = Response{};
-      a->kind = r->kind == Request::knot_chunk ? Response::knots_ack : state ? Response::state : Response::ack;
+      a->kind = r->kind == Request::knot_chunk ? Response::knots_ack : r->kind == Request::hold ? Response::internal
+              : state ? Response::state : Response::ack;
       a->session = r->session;
       a->id = r->id;
       a->op = uint8_t(r->cmd.op);

@@ -139,7 +139,7 @@ class Unit {
     uint8_t slot = 0;  // the knots' slot in the pool
   };
   struct Response {
-    enum Kind : uint8_t { ack, knots_ack, state } kind = ack;
+    enum Kind : uint8_t { ack, knots_ack, state, internal } kind = ack;  // internal: the takeover's hold (no answer)
     uint64_t session = 0;
     uint32_t id = 0;
     uint8_t op = 0, result = 0;
@@ -162,6 +162,7 @@ class Unit {
   bool respond(const Response& r);
   bool hello(const wire::Header& h, const uint8_t* p, uint32_t peer);
   void busy_ack(const wire::CommandMsg& m, uint64_t session);
+  void push_hold();
   void telemetry(const Sample<S>& s, bool resent);
   void poll_epos();
   void handle(const wire::Header& h, const uint8_t* p);

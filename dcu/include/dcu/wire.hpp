@@ -72,6 +72,7 @@ class StreamDecoder {
 };
 
 struct Header {
+  uint8_t major = kVersion;  // (open(): the frame's first byte; seal() writes kVersion)
   uint8_t type = 0;
   uint16_t length = 0;
   uint64_t session = 0;
@@ -102,11 +103,15 @@ Refusal open(const Mac& mac, const uint8_t* f, size_t n, bool from_host, Header&
   const size_t body = n - kTag - kCrc;
   if (crc32(f, body + kTag) != get32(f + body + kTag)) return Refusal::crc;
   if (!mac.verify16(f, body, f + body)) return Refusal::mac;
+  h.major = f[0];
   h.type = f[1];
   h.length = get16(f + 2);
   h.session = get64(f + 4);
   h.seq = get32(f + 12);
-  if (f[0] != kVersion || !known_type(h.type) || ((h.type < 0x80) != from_host)) return Refusal::malformed;
+  // (a HELLO or a CHALLENGE of another major version passes: its answer, or its reading, says so; every
+  // major version keeps the header and those two messages as they are)
+  const bool handshake = h.type == kHello || h.type == kChallenge;
+  if ((f[0] != kVersion && !handshake) || !known_type(h.type) || ((h.type < 0x80) != from_host)) return Refusal::malformed;
   return Refusal::none;
 }
 
