@@ -138,3 +138,14 @@ add_executable(protocol_vectors ${CMAKE_SOURCE_DIR}/tools/vectors/protocol_vecto
 target_link_libraries(protocol_vectors PRIVATE tripod_io tripod_sim)
 target_compile_definitions(protocol_vectors PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_test(NAME protocol_vectors COMMAND protocol_vectors --check ${CMAKE_SOURCE_DIR}/docs/protocol-vectors.md)
+# the conformance suite, a second implementation written from docs/protocol.md, against dcu-sim over UDP
+# and a pty, against the firmware in QEMU over its pty, and on the test vectors with its own CRC, HMAC
+# and COBS
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME conformance_vectors COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/conformance/conformance.py
+         --vectors ${CMAKE_SOURCE_DIR}/docs/protocol-vectors.md)
+foreach(m udp pty firmware)
+  add_test(NAME conformance_${m} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/conformance.sh ${m} ${CMAKE_SOURCE_DIR} $<TARGET_FILE:tripod>)
+endforeach()
+set_tests_properties(conformance_udp conformance_pty PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(conformance_firmware PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
