@@ -28,6 +28,7 @@ struct Ring {
     if (h - tail.load(std::memory_order_acquire) < N) b[h % N] = c, head.store(h + 1, std::memory_order_release);
   }
   bool empty() const { return head.load(std::memory_order_acquire) == tail.load(std::memory_order_relaxed); }
+  bool full() const { return head.load(std::memory_order_relaxed) - tail.load(std::memory_order_acquire) >= N; }
   size_t take(uint8_t* out, size_t cap) {
     size_t n = 0;
     uint32_t t = tail.load(std::memory_order_relaxed);
@@ -145,7 +146,18 @@ void apply(const dcu::Outputs<float>& out) {
 }
 
 // QEMU's USARTs send at once (no line time): the room is unbounded
-size_t host_read(uint8_t* out, size_t cap) { return g_host.take(out, cap); }
+// QEMU's USARTs also receive at once (no line time): where a line at 921 600 baud brings 92 bytes a
+// millisecond, QEMU brings what the pty holds as fast as they are read. So the host line's interrupt
+// stops reading while its ring is full (RXNEIE off: the byte waits in DR, and QEMU holds the rest
+// back), and a read that made room lets it go on; no byte is lost for the ring's size
+size_t host_read(uint8_t* out, size_t cap) {
+  const size_t n = g_host.take(out, cap);
+  if (n) {
+    const uint32_t cr1 = Mmio::read(r::USART2 + r::USART_CR1);
+    if (!(cr1 & r::USART_CR1_RXNEIE)) Mmio::write(r::USART2 + r::USART_CR1, cr1 | r::USART_CR1_RXNEIE);
+  }
+  return n;
+}
 bool rx_pending() { return !g_host.empty() || !g_epos.empty(); }
 size_t host_room() { return SIZE_MAX; }
 void host_write(const uint8_t* p, size_t n) { usart_send(r::USART2, p, n); }
@@ -201,7 +213,13 @@ extern "C" void USART1_IRQHandler() {
 extern "C" void USART2_IRQHandler() {
   using namespace fw;
   namespace r = fw::reg;
-  while (Mmio::read(r::USART2 + r::USART_SR) & r::USART_SR_RXNE) board::g_host.put(uint8_t(Mmio::read(r::USART2 + r::USART_DR)));
+  while (Mmio::read(r::USART2 + r::USART_SR) & r::USART_SR_RXNE) {
+    if (board::g_host.full()) {  // (held in DR until the main loop makes room: host_read)
+      Mmio::write(r::USART2 + r::USART_CR1, Mmio::read(r::USART2 + r::USART_CR1) & ~r::USART_CR1_RXNEIE);
+      return;
+    }
+    board::g_host.put(uint8_t(Mmio::read(r::USART2 + r::USART_DR)));
+  }
 }
 
 extern "C" void USART3_IRQHandler() {

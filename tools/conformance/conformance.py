@@ -175,7 +175,7 @@ def check_frame(key, raw, types):
     tag = raw[HEADER_SIZE + length:HEADER_SIZE + length + TAG_SIZE]
     if not hmac.compare_digest(mac(key, raw[:HEADER_SIZE + length]), tag):
         return None, 'mac'
-    if major != MAJOR or typ not in types:
+    if typ not in types or (major != MAJOR and typ not in (HELLO, CHALLENGE)):   # R 2.2
         return None, 'malformed: major %d type 0x%02x' % (major, typ)
     payload = raw[HEADER_SIZE:HEADER_SIZE + length]
     if typ in FIXED_SIZES:
@@ -317,7 +317,7 @@ def decode_msg(typ, p):
         return Msg(nh=v[0], challenge=v[1], reason=v[2], major=v[3], minor=v[4], reserved=v[5])
     if typ == HELLO:
         v = S_HELLO.unpack(p)
-        return Msg(nonce=v[0], challenge=v[1], major=v[2], minor=v[3], reserved=v[4])
+        return Msg(nh=v[0], challenge=v[1], major=v[2], minor=v[3], reserved=v[4])
     if typ == COMMAND:
         v = S_COMMAND.unpack(p)
         return Msg(id=v[0], op=v[1], reserved=v[2], knot_ticks=v[3], program=v[4], value=v[5])
@@ -386,7 +386,7 @@ class UdpLink:
 
     def read(self):
         out = []
-        while True:
+        while len(out) < 256:           # bounded: a flood must not hold the loop
             try:
                 out.append(self.sock.recv(65536))
             except (BlockingIOError, InterruptedError):
@@ -394,6 +394,7 @@ class UdpLink:
             except ConnectionRefusedError:
                 self.refused += 1
                 return out
+        return out
 
     def close(self):
         self.sock.close()
@@ -448,10 +449,12 @@ class SerialLink:
                 if time.monotonic() > deadline:
                     raise Fail('the serial line does not take bytes (2 s)')
                 select.select([], [self.fd], [], 0.05)
+            except OSError as e:
+                raise Fail('the serial line: %s (closed at the other end?)' % e.strerror)
 
     def read(self):
         out = []
-        while True:
+        for _ in range(16):             # bounded: a flood must not hold the loop
             try:
                 data = os.read(self.fd, 65536)
             except (BlockingIOError, InterruptedError):
@@ -459,11 +462,12 @@ class SerialLink:
             except OSError as e:        # EIO: the other end closed
                 self.refused += 1
                 if not out:
-                    raise Fail('the serial line: %s' % e.strerror)
+                    raise Fail('the serial line: %s (closed at the other end?)' % e.strerror)
                 return out
             if not data:
                 return out
             self._feed(data, out)
+        return out
 
     def _feed(self, data, out):
         i = 0
@@ -564,14 +568,15 @@ class Pump:
         t = None
         for h in self.hosts:
             if h.keepalive and h.current and h.session:
-                due = h.last_tx + self.hb
+                due = max(h.last_tx + self.hb, h.quiet_until)
                 t = due if t is None else min(t, due)
         return t
 
     def service(self):
         now = time.monotonic()
         for h in self.hosts:
-            if h.keepalive and h.current and h.session and now >= h.last_tx + self.hb:
+            if h.keepalive and h.current and h.session and now >= h.last_tx + self.hb \
+                    and now >= h.quiet_until:
                 h.send(HEARTBEAT, b'')
 
     def dispatch(self, raw, link):
@@ -611,6 +616,8 @@ class Host:
         self.sessions = []
         self.next_seq = 1
         self.next_id = 1
+        self._alive_from = 0.0
+        self.quiet_until = 0.0
         self.keepalive = True
         self.current = False
         self.inbox = []
@@ -621,6 +628,16 @@ class Host:
         self.welcome = None
         self.welcome_frame = None
         self.nh = None
+
+    @property
+    def keepalive(self):
+        return self._keepalive
+
+    @keepalive.setter
+    def keepalive(self, on):
+        if on:
+            self._alive_from = time.monotonic()
+        self._keepalive = on
 
     # -- sending
     def send(self, typ, payload, seq=None, session=None, major=MAJOR, length=None,
@@ -633,7 +650,10 @@ class Host:
         frame = seal(self.ctx.key, typ, self.session if session is None else session, seq,
                      payload, major=major, length=length)
         self.link.send_frame(frame)
-        self.last_tx = time.monotonic()
+        now = time.monotonic()
+        if self.current and self.keepalive and self.last_tx:
+            self.ctx.max_gap = max(self.ctx.max_gap, now - max(self.last_tx, self._alive_from))
+        self.last_tx = now
         if counted:
             self.ctx.n_accepted += 1
         if typ != COMMAND or payload[4] != OP_STATE:
@@ -677,16 +697,9 @@ class Host:
 
     def connect(self):
         """HELLO, CHALLENGE, HELLO, WELCOME; returns the WELCOME (pending session)."""
-        c = None
-        for _ in range(3):
-            nh = self.hello(0)
-            c = self.hello_answer(nh)
-            if c is not None:
-                break
-        if c is None:
-            raise Fail('no answer to HELLO (nothing there, or it does not have this key)')
+        c = self.first_hello()
         if c.type != CHALLENGE or c.msg.reason != R_CHALLENGE:
-            raise Fail('HELLO with challenge 0 answered %r' % c)
+            raise Fail('HELLO with challenge 0 answered %s' % ans(c))
         for _ in range(3):
             nh = self.hello(c.msg.challenge)
             w = self.hello_answer(nh)
@@ -697,7 +710,7 @@ class Host:
             if w.type == CHALLENGE and w.msg.reason == R_CHALLENGE:
                 c = w
                 continue
-            raise Fail('HELLO with the challenge answered %r' % w)
+            raise Fail('HELLO with the challenge answered %s' % ans(w))
         else:
             raise Fail('HELLO with the challenge never welcomed')
         if w.msg.major != MAJOR:
@@ -707,6 +720,30 @@ class Host:
                        % (w.session, w.seq))
         self.adopt(w)
         return w.msg
+
+    def first_hello(self):
+        """HELLO with challenge 0 until a CHALLENGE echoes the latest Nh (R 4.1, R 4.10): again
+        with a new Nh after the retry time (0.2 s, longer once an older HELLO's answer shows the
+        DCU slower than that), giving up after the connect timeout."""
+        retry = 0.2 if self.ctx.W is None else max(0.2, self.ctx.t_hello / 4)
+        deadline = time.monotonic() + (3.0 if self.ctx.W is None else 2 * self.ctx.t_hello)
+        sent = []
+        while time.monotonic() < deadline:
+            nh = self.hello(0)
+            sent.append(nh)
+            until = min(deadline, time.monotonic() + retry)
+            while time.monotonic() < until:
+                f = self.expect(lambda f: f.type in (CHALLENGE, WELCOME) and f.msg.nh in sent,
+                                max(0.0, until - time.monotonic()))
+                if f is None:
+                    break
+                if f.msg.nh == nh:
+                    return f
+                retry *= 2          # an older HELLO answered: the DCU is slower than `retry`
+            if self.link.refused:
+                raise Fail('nothing listens there (ICMP port unreachable)')
+        raise Fail('no answer to HELLO in %.1f s (nothing there, or it does not have this key)'
+                   % (3.0 if self.ctx.W is None else 2 * self.ctx.t_hello))
 
     # -- receiving
     def receive(self, f):
@@ -776,7 +813,14 @@ class Host:
 
     def state(self):
         before = self.ctx.n_accepted
-        f = self.command(OP_STATE)
+        # no heartbeat of ours between this request and its answer: the counters in the answer
+        # then hold exactly the frames sent before it (at most half a watchdog period)
+        self.quiet_until = time.monotonic() + self.ctx.ticks(self.ctx.wd) / 2 \
+            if self.ctx.W is not None else 0.0
+        try:
+            f = self.command(OP_STATE)
+        finally:
+            self.quiet_until = 0.0
         if f is None:
             raise Fail('no answer to COMMAND STATE')
         if f.type != STATE:
@@ -798,10 +842,6 @@ class Host:
         f = self.expect(lambda f: f.type == KNOTS_ACK, self.ctx.t_answer if timeout is None
                         else timeout)
         return None if f is None else f.msg
-
-    def latest_telemetry(self):
-        self.ctx.pump.poll(0)
-        return self.telemetry[-1].msg if self.telemetry else None
 
     def wait_status(self, pred, timeout, poll_state=False):
         """Telemetry (or STATE) until pred(status-bearing message); returns it or None."""
@@ -855,12 +895,34 @@ class Row:
         return self
 
     def __exit__(self, et, ev, tb):
-        if et is not None and issubclass(et, (Fail, OSError)):
-            self.errors.append(str(ev) or et.__name__)
+        if et is not None:
+            if issubclass(et, (Fail, OSError)):
+                self.errors.append(str(ev) or et.__name__)
+            else:           # a check that crashed has not passed
+                self.errors.append('internal error: %s: %s' % (et.__name__, ev))
         self.ctx.record(self.req, self.sec, self.name, self.errors)
         if et is not None and issubclass(et, OSError):
             raise Fail(str(ev))
         return False
+
+
+def ans(f):
+    """An answer, in short, for a reason."""
+    if f is None:
+        return '(no answer)'
+    if isinstance(f, (list, tuple)):
+        return '[%s]' % ', '.join(ans(x) for x in f[:4])
+    if f.type == ACK:
+        return 'ACK %s (op %d, status %s)' % (rname(f.msg.result), f.msg.op, sname(f.msg.status))
+    if f.type == KNOTS_ACK:
+        return 'KNOTS_ACK %s (next %d)' % (rname(f.msg.result), f.msg.next)
+    if f.type == CHALLENGE:
+        return 'CHALLENGE reason %d' % f.msg.reason
+    if f.type == TELEMETRY:
+        return 'TELEMETRY %d%s' % (f.msg.seq, ' (resent)' if f.msg.flags & 1 else '')
+    if f.type == GONE:
+        return 'GONE %d+%d' % (f.msg.first, f.msg.count)
+    return TYPE_NAMES.get(f.type, hex(f.type))
 
 
 def fmt(v):
@@ -871,6 +933,13 @@ def fmt(v):
     if isinstance(v, bytes):
         return v.hex()
     return str(v)
+
+
+def field_diff(got, want):
+    def f(k, v):
+        return sname(v) if k == 'status' else fmt(v)
+    return ', '.join('%s %s (first %s)' % (k, f(k, got[k]), f(k, want[k])) for k in want
+                     if k in got and got[k] != want[k] and not k.startswith('_')) or 'same fields'
 
 
 def counter_errors(s0, s1, **want):
@@ -893,6 +962,8 @@ class Ctx:
         self.args = args
         self.key = key
         self.rows = []
+        self.max_gap = 0.0          # the longest a kept-alive host went without sending [s]
+        self.all_hosts = []
         self.n_accepted = 0
         self.pump = Pump(self)
         self.serial = None
@@ -943,6 +1014,8 @@ class Ctx:
         # nothing more to come: some ticks beyond the answer that came (or a telemetry period)
         self.t_quiet = self.ticks(max(30, 2 * self.tt)) + 0.03
         self.t_hello = self.ticks(100) + 0.5
+        # one command's answer when the request queue is empty
+        self.t_short = self.ticks(150) + 0.2
 
     def ticks(self, n):
         """Wall-clock seconds for n ticks of DCU time."""
@@ -962,6 +1035,7 @@ class Ctx:
         self.pump.add_link(link)
         h = Host(self, name, link)
         self.pump.hosts.append(h)
+        self.all_hosts.append(h)
         return h
 
     def new_link(self):
@@ -978,10 +1052,19 @@ class Ctx:
         ok = not errors
         why = ''
         if errors:
-            why = errors[0] + (' (and %d more)' % (len(errors) - 1) if len(errors) > 1 else '')
+            first = errors[0] if len(errors[0]) <= 240 else errors[0][:237] + '...'
+            why = first + (' (and %d more)' % (len(errors) - 1) if len(errors) > 1 else '')
+        if not ok and 'watchdog' in why and getattr(self, 'W', None) is not None:
+            why += (' [this host kept its session alive with gaps of at most %.0f ms; the '
+                    'watchdog is %.0f ms of wall time]' % (self.max_gap * 1e3,
+                                                          self.ticks(self.wd) * 1e3))
+        self.max_gap = 0.0
         self.rows.append((req, sec, name, ok, why))
-        line = '%-8s %-6s %-58s %s' % (req, sec, name[:58], 'PASS' if ok else 'FAIL: ' + why)
+        line = '%-7s %-5s %-64s %s' % (req, sec, name[:64], 'PASS' if ok else 'FAIL: ' + why)
         print(line, flush=True)
+        if errors and len(errors) > 1 and os.environ.get('CONFORMANCE_DEBUG'):
+            for e in errors[1:]:
+                print('%21s%s' % ('', e))
 
     def row(self, req, sec, name):
         return Row(self, req, sec, name)
@@ -1082,7 +1165,6 @@ def home(ctx, h):
 def send_all_knots(h, program, knots, start=0, flags_last=0, window=4, upto=None):
     """Send knots[start:upto] in frames of 32, at most `window` unconfirmed; every answer must
     be ok. Returns the KNOTS_ACKs."""
-    ctx = h.ctx
     upto = len(knots) if upto is None else upto
     acks = []
     first = start
@@ -1171,7 +1253,7 @@ def expect_one_answer(r, h, nh, what):
     if a is None:
         r.fail('%s: no answer' % what)
         return None
-    more = h.collect(lambda f: f.type in (CHALLENGE, WELCOME) and f.msg.nh == nh, ctx_quiet(h))
+    more = h.collect(lambda f: f.type in (CHALLENGE, WELCOME) and f.msg.nh == nh, h.ctx.t_quiet)
     r.check(not more, '%s: answered %d more time(s) (R 4.6: exactly one frame)'
             % (what, len(more)))
     if h.ctx.kind == 'udp':
@@ -1180,23 +1262,24 @@ def expect_one_answer(r, h, nh, what):
     return a
 
 
-def ctx_quiet(h):
-    return h.ctx.t_quiet
-
-
-def check_challenge(r, a, nh, reason, what):
+def check_challenge(r, a, nh, reason, what, current=None):
+    """Section 5.2: whatever the reason, a CHALLENGE echoes Nh, carries the DCU's current
+    challenge (`current`, when the caller knows it), and the DCU's major and minor."""
     if a is None:
         return False
     if not r.check(a.type == CHALLENGE, '%s answered %s, expected CHALLENGE' %
                    (what, TYPE_NAMES[a.type])):
         return False
+    w = r.ctx.W
     ok = r.eq(a.msg.reason, reason, '%s: CHALLENGE reason' % what)
     r.eq(a.msg.nh, nh, '%s: CHALLENGE Nh' % what)
     r.eq((a.session, a.seq), (0, 0), '%s: CHALLENGE (session, seq)' % what)
-    r.eq(a.msg.major, MAJOR, '%s: CHALLENGE major' % what)
+    r.eq((a.major, a.msg.major, a.msg.minor), (w.major, w.major, w.minor),
+         "%s: CHALLENGE's (frame major, major, minor), the DCU's" % what)
     r.eq(a.msg.reserved, 0, '%s: CHALLENGE reserved' % what)
-    if reason == R_CHALLENGE:
-        r.check(a.msg.challenge != 0, '%s: challenge 0' % what)
+    r.check(a.msg.challenge != 0, '%s: challenge 0' % what)
+    if current is not None:
+        r.eq(a.msg.challenge, current, "%s: the challenge carried (the DCU's current)" % what)
     return ok
 
 
@@ -1219,7 +1302,7 @@ def g_handshake(ctx):
     with ctx.row('R 4.5', '4.1', 'HELLO with C: WELCOME in S, seq 1; counted hellos') as r:
         nh = a.hello(C)
         w = expect_one_answer(r, a, nh, 'HELLO with C')
-        if r.check(w is not None and w.type == WELCOME, 'HELLO with C answered %r' % w):
+        if r.check(w is not None and w.type == WELCOME, 'HELLO with C answered %s' % ans(w)):
             S = session_id(ctx.key, nh, w.msg.nd)
             r.eq(w.session, S, 'WELCOME session')
             r.eq(w.seq, 1, 'WELCOME seq')
@@ -1247,15 +1330,14 @@ def g_handshake(ctx):
         for bad in ((C + 1) & 0xFFFFFFFFFFFFFFFF, (C - 1) & 0xFFFFFFFFFFFFFFFF, C ^ (1 << 63)):
             nh = a.hello(bad)
             c3 = expect_one_answer(r, a, nh, 'HELLO with %x' % bad)
-            if check_challenge(r, c3, nh, R_CHALLENGE, 'HELLO with %x' % bad):
-                r.eq(c3.msg.challenge, C, 'the challenge carried (R 4.6: unchanged)')
+            check_challenge(r, c3, nh, R_CHALLENGE, 'HELLO with %x' % bad, C)
         s4 = o.state()
         r.errors += counter_errors(s3, s4, challenges=3)
 
     with ctx.row('R 4.5', '4.1', 'HELLO with the new C welcomed: a fresh Nd and S') as r:
         nh = a.hello(C)
         w = expect_one_answer(r, a, nh, 'HELLO with the new C')
-        if r.check(w is not None and w.type == WELCOME, 'answered %r' % w):
+        if r.check(w is not None and w.type == WELCOME, 'answered %s' % ans(w)):
             r.check(w.msg.nd != first_nd, 'Nd drawn again the same')
             r.eq(w.session, session_id(ctx.key, nh, w.msg.nd), 'session')
             r.check(w.session != first_s, 'the same session id again')
@@ -1272,50 +1354,57 @@ def g_handshake(ctx):
     C = c.msg.challenge
     s5 = o.state()
 
-    with ctx.row('R 4.2', '4.1', 'HELLO of major 2 (payload): CHALLENGE version, malformed') as r:
+    with ctx.row('R 4.2', '4.1', 'HELLO of major 2 (payload): CHALLENGE version, C, malformed') as r:
         nh = a.hello(C, major=2)
         v = expect_one_answer(r, a, nh, 'HELLO major 2')
-        if check_challenge(r, v, nh, R_VERSION, 'HELLO major 2'):
-            r.eq((v.msg.major, v.msg.minor), (ctx.W.major, ctx.W.minor),
-                 "CHALLENGE's (major, minor): the DCU's")
+        check_challenge(r, v, nh, R_VERSION, 'HELLO major 2', C)
         s6 = o.state()
         r.errors += counter_errors(s5, s6, refused_malformed=1)
 
-    with ctx.row('R 3.3', '3', 'HELLO framed major 2 (byte 0 and payload): CHALLENGE version') as r:
+    with ctx.row('R 2.2', '2', 'HELLO framed major 2 (byte 0 and payload): CHALLENGE version') as r:
         nh = a.hello(C, major=2, frame_major=2)
         v = expect_one_answer(r, a, nh, 'HELLO whose frame is major 2')
-        if check_challenge(r, v, nh, R_VERSION, 'HELLO whose frame is major 2'):
-            r.eq((v.msg.major, v.msg.minor), (ctx.W.major, ctx.W.minor),
-                 "CHALLENGE's (major, minor)")
+        check_challenge(r, v, nh, R_VERSION, 'HELLO whose frame is major 2', C)
         s7 = o.state()
         r.errors += counter_errors(s6, s7, refused_malformed=1)
 
-    with ctx.row('R 4.3', '4.1', 'HELLO seq 7 with C: CHALLENGE hello, malformed') as r:
+    with ctx.row('R 4.2', '4.1', 'HELLO framed major 2, payload major 1: CHALLENGE version') as r:
+        nh = a.hello(C, frame_major=2)
+        v = expect_one_answer(r, a, nh, 'HELLO whose first byte is 2')
+        check_challenge(r, v, nh, R_VERSION, 'HELLO whose first byte is 2', C)
+        s7b = o.state()
+        r.errors += counter_errors(s7, s7b, refused_malformed=1)
+    s7 = s7b
+
+    with ctx.row('R 4.3', '4.1', 'HELLO seq 7 with C: CHALLENGE hello, C, malformed') as r:
         nh = a.hello(C, seq=7)
         v = expect_one_answer(r, a, nh, 'HELLO seq 7')
-        check_challenge(r, v, nh, R_HELLO, 'HELLO seq 7')
+        check_challenge(r, v, nh, R_HELLO, 'HELLO seq 7', C)
         s8 = o.state()
         r.errors += counter_errors(s7, s8, refused_malformed=1)
 
     with ctx.row('R 4.3', '4.1', "HELLO in a session (the current one's): CHALLENGE hello") as r:
         nh = a.hello(C, session=o.session, seq=o.next_seq + 5)
         v = expect_one_answer(r, a, nh, 'HELLO in session S')
-        check_challenge(r, v, nh, R_HELLO, 'HELLO in session S')
+        check_challenge(r, v, nh, R_HELLO, 'HELLO in session S', C)
         nh = a.hello(C, session=0x0123456789ABCDEF)
         v = expect_one_answer(r, a, nh, 'HELLO in another session')
-        check_challenge(r, v, nh, R_HELLO, 'HELLO in another session')
+        check_challenge(r, v, nh, R_HELLO, 'HELLO in another session', C)
         s9 = o.state()
         r.errors += counter_errors(s8, s9, refused_malformed=2)
 
     with ctx.row('R 4.2', '4.1', 'order: major 2 and seq 7 -> version; seq 7, bad C -> hello') as r:
         nh = a.hello(C, major=2, seq=7)
         check_challenge(r, expect_one_answer(r, a, nh, 'HELLO major 2 seq 7'), nh, R_VERSION,
-                        'HELLO major 2 seq 7')
+                        'HELLO major 2 seq 7', C)
+        nh = a.hello(C, frame_major=2, session=5)
+        check_challenge(r, expect_one_answer(r, a, nh, 'HELLO framed 2 in session 5'), nh,
+                        R_VERSION, 'HELLO framed 2 in session 5', C)
         nh = a.hello(C ^ 0x55, seq=7)
         check_challenge(r, expect_one_answer(r, a, nh, 'HELLO seq 7 bad C'), nh, R_HELLO,
-                        'HELLO seq 7 bad C')
+                        'HELLO seq 7 bad C', C)
         s10 = o.state()
-        r.errors += counter_errors(s9, s10, refused_malformed=2)
+        r.errors += counter_errors(s9, s10, refused_malformed=3)
 
     with ctx.row('R 4.2', '4.1', 'HELLO payload of 31, 33, 0 bytes: no answer, malformed') as r:
         p = hello_payload(os.urandom(16), C)
@@ -1327,21 +1416,21 @@ def g_handshake(ctx):
             a.send_frame(seal(ctx.key, HELLO, 0, 0, body))
         s11 = o.state()
         got = a.collect(lambda f: f.type in (CHALLENGE, WELCOME), ctx.t_quiet)
-        r.check(not got, 'answered: %r' % got)
+        r.check(not got, 'answered: %s' % ans(got))
         r.errors += counter_errors(s10, s11, refused_malformed=3)
 
     with ctx.row('R 1.2', '1', 'HELLO with a bad tag: no answer, counted mac') as r:
         nh = a.hello(C, corrupt=lambda fr: recrc(fr[:-20] + bytes([fr[-20] ^ 0x40]) + fr[-19:]))
         s12 = o.state()
         got = a.collect(lambda f: f.type in (CHALLENGE, WELCOME), ctx.t_quiet)
-        r.check(not got, 'answered: %r' % got)
+        r.check(not got, 'answered: %s' % ans(got))
         r.errors += counter_errors(s11, s12, refused_mac=1)
 
     with ctx.row('R 2.1', '2', 'HELLO with a bad CRC: no answer, counted crc') as r:
         nh = a.hello(C, corrupt=lambda fr: fr[:-1] + bytes([fr[-1] ^ 1]))
         s13 = o.state()
         got = a.collect(lambda f: f.type in (CHALLENGE, WELCOME), ctx.t_quiet)
-        r.check(not got, 'answered: %r' % got)
+        r.check(not got, 'answered: %s' % ans(got))
         r.errors += counter_errors(s12, s13, refused_crc=1)
 
     with ctx.row('R 4.6', '4.1', 'refused HELLOs change nothing: pending and current stay') as r:
@@ -1354,8 +1443,8 @@ def g_handshake(ctx):
     with ctx.row('R 3.1', '3', 'HELLO of minor 7 (C unused so far) welcomed') as r:
         nh = a.hello(C, minor=7)
         w = expect_one_answer(r, a, nh, 'HELLO minor 7')
-        if r.check(w is not None and w.type == WELCOME, 'answered %r (C was not used up by the '
-                   'refused HELLOs: R 4.6)' % w):
+        if r.check(w is not None and w.type == WELCOME, 'answered %s (C was not used up by the '
+                   'refused HELLOs: R 4.6)' % ans(w)):
             r.eq(w.msg.minor, ctx.W.minor, "WELCOME's minor: the DCU's")
             a.adopt(w)
         s14 = o.state()
@@ -1364,10 +1453,10 @@ def g_handshake(ctx):
     with ctx.row('R 0.2', '5.1', 'HELLO with reserved bytes set: welcomed') as r:
         nh = a.hello(0)
         c = a.hello_answer(nh)
-        if r.check(c is not None and c.type == CHALLENGE, 'HELLO 0 answered %r' % c):
+        if r.check(c is not None and c.type == CHALLENGE, 'HELLO 0 answered %s' % ans(c)):
             nh = a.hello(c.msg.challenge, reserved=b'\xff' * 6)
             w = expect_one_answer(r, a, nh, 'HELLO reserved ff')
-            if r.check(w is not None and w.type == WELCOME, 'answered %r' % w):
+            if r.check(w is not None and w.type == WELCOME, 'answered %s' % ans(w)):
                 a.adopt(w)
     with ctx.row('R 4.5', '13', 'a recorded HELLO played again: CHALLENGE, moves nothing') as r:
         nh = os.urandom(16)
@@ -1375,11 +1464,11 @@ def g_handshake(ctx):
         a.nh = nh
         nh0 = a.hello(0)
         c = a.hello_answer(nh0)
-        if r.check(c is not None and c.type == CHALLENGE, 'HELLO 0 answered %r' % c):
+        if r.check(c is not None and c.type == CHALLENGE, 'HELLO 0 answered %s' % ans(c)):
             rec = seal(ctx.key, HELLO, 0, 0, hello_payload(nh, c.msg.challenge))
             a.send_frame(rec)
             w = a.hello_answer(nh)
-            if r.check(w is not None and w.type == WELCOME, 'answered %r' % w):
+            if r.check(w is not None and w.type == WELCOME, 'answered %s' % ans(w)):
                 a.nh = nh
                 a.adopt(w)
             s15 = o.state()
@@ -1389,7 +1478,7 @@ def g_handshake(ctx):
                             ctx.t_quiet)
             r.eq(len(got), 5, 'answers to 5 replays')
             r.check(all(f.type == CHALLENGE and f.msg.reason == R_CHALLENGE for f in got),
-                    'replayed HELLO answered %r' % got)
+                    'replayed HELLO answered %s' % ans(got))
             cs = set(f.msg.challenge for f in got if f.type == CHALLENGE)
             r.check(len(cs) <= 1, 'the replays changed the challenge: %d values' % len(cs))
             s16 = o.state()
@@ -1400,7 +1489,7 @@ def g_handshake(ctx):
                 nh = a.hello(cs.pop())
                 w = a.hello_answer(nh)
                 r.check(w is not None and w.type == WELCOME,
-                        'the challenge the replays carried does not welcome: %r' % w)
+                        'the challenge the replays carried does not welcome: %s' % ans(w))
     teardown(ctx)
 
 
@@ -1441,7 +1530,7 @@ def refused_row(ctx, h, req, sec, name, frames, want, extra=None, raw=False):
         s1 = h.state()
         r.errors += counter_errors(s0, s1, **want)
         got = others(h)
-        r.check(not got, 'answered: %r' % got[:2])
+        r.check(not got, 'answered: %s' % ans(got))
         h.inbox = []
         return r
 
@@ -1457,15 +1546,9 @@ def g_refusals(ctx):
     def st():
         return mk(h, COMMAND, state_payload(h)[0])
 
-    if ctx.kind == 'udp':
-        good = st()
-        refused_row(ctx, h, 'R 2.1', '2', 'short frames (1, 16, 35 bytes): malformed',
-                    [good[:1], good[:16], good[:35]], {'refused_malformed': 3})
-    else:
-        good = st()
-        refused_row(ctx, h, 'R 2.1', '2', 'short frames (1, 16, 35 bytes): malformed',
-                    [good[:1], good[:16], good[:35]], {'refused_malformed': 3})
-    f1 = hb()
+    good = st()
+    refused_row(ctx, h, 'R 2.1', '2', 'short frames (1, 16, 35 bytes): malformed',
+                [good[:1], good[:16], good[:35]], {'refused_malformed': 3})
     refused_row(ctx, h, 'R 2.1', '2', 'length field off by one (+1, -1, 0xffff): malformed',
                 [seal(K, HEARTBEAT, h.session, take_seq(h), b'', length=1),
                  seal(K, COMMAND, h.session, take_seq(h), state_payload(h)[0], length=15),
@@ -1569,7 +1652,7 @@ def g_refusals(ctx):
             h.send(COMMAND, p, seq=q)
             a = h.answer(cid)
             r.check(a is not None and a.type == STATE,
-                    'after a %s refusal, seq %d with id %d answered %r' % (kind, q, cid, a))
+                    'after a %s refusal, seq %d with id %d answered %s' % (kind, q, cid, ans(a)))
         s1 = h.state()
         r.errors += counter_errors(s0, s1, refused_crc=1, refused_mac=1, refused_malformed=3)
 
@@ -1584,9 +1667,9 @@ def g_refusals(ctx):
     h.inbox = []
     with ctx.row('R 2.1', '2', 'no refused frame answered, even later') as r:
         got = h.collect(lambda f: True, ctx.t_quiet)
-        r.check(not got, 'answered: %r' % got[:2])
+        r.check(not got, 'answered: %s' % ans(got))
         if ctx.kind == 'udp':       # (on a shared line, an earlier host's session may be there)
-            r.check(not ctx.pump.stray, 'frames of no session of ours: %r' % ctx.pump.stray[:2])
+            r.check(not ctx.pump.stray, 'frames of no session of ours: %s' % ans(ctx.pump.stray))
 
 
 def cobs_framed(frame):
@@ -1710,6 +1793,18 @@ def g_stream(ctx, h):
             r.check(a is not None, 'not answered')
             s1 = h.state()
             r.errors += counter_errors(s0, s1)
+    with ctx.row('', '1.1', 'a final 254-byte run without the closing 01: accepted too') as r:
+        ff = find_frame(lambda i: build(i + 7919), cond)
+        if r.check(ff is not None, 'no such frame found'):
+            enc = cobs_encode(ff)
+            h.next_seq = HEADER.unpack_from(ff)[4] + 1
+            s0 = h.state()
+            link.send_raw(b'\0' + enc[:-1] + b'\0')
+            ctx.n_accepted += 1
+            a = h.knots_ack()
+            r.check(a is not None, 'not answered')
+            s1 = h.state()
+            r.errors += counter_errors(s0, s1)
 
 
 def g_replay(ctx):
@@ -1777,10 +1872,10 @@ def g_replay(ctx):
     with ctx.row('R 4.20', '4.5', 'frames of another session and of session 0: replay') as r:
         s_a, s_b, c1, c2 = probe_rows()
         got = others(h)
-        r.check(not got, 'answered: %r' % got[:2])
+        r.check(not got, 'answered: %s' % ans(got))
         r.errors += counter_errors(s_a, s_b, refused_replay=4)
     h.inbox = []
-    with ctx.row('R 4.19', '4.5', 'seq 2^32 - 2, the last a sender may use, accepted') as r:
+    with ctx.row('R 4.19', '4.5', 'seqs 2^32 - 2 and 2^32 - 1 accepted (no bound at a receiver)') as r:
         p, cid = state_payload(h)
         h.send_frame(seal(K, COMMAND, h.session, 0xFFFFFFFE, p))
         ctx.n_accepted += 1
@@ -1791,6 +1886,11 @@ def g_replay(ctx):
         ctx.n_accepted += 1
         a = h.answer(cid)
         r.check(a is not None and a.type == STATE, 'seq 0xfffffffe - 63 then not answered')
+        p, cid = state_payload(h)
+        h.send_frame(seal(K, COMMAND, h.session, 0xFFFFFFFF, p))
+        ctx.n_accepted += 1
+        a = h.answer(cid)
+        r.check(a is not None and a.type == STATE, 'seq 0xffffffff not answered')
     h.current = False            # this session can send no more
 
 
@@ -1819,7 +1919,7 @@ def g_sessions(ctx):
     b.keepalive = False
     with ctx.row('R 4.11', '4.1', "a pending session's STATE answered in S, no take-over") as r:
         f = b.command(OP_STATE)
-        if r.check(f is not None and f.type == STATE, 'STATE of the pending session: %r' % f):
+        if r.check(f is not None and f.type == STATE, 'STATE of the pending session: %s' % ans(f)):
             r.eq(f.session, b.session, 'session of the answer')
             r.check(f.seq >= 2, 'seq %d in S (after WELCOME 1)' % f.seq)
             r.check(f.msg.status & ST_RUNNING and not f.msg.status & ST_HOLDING,
@@ -1838,7 +1938,7 @@ def g_sessions(ctx):
             r.check(len(a.telemetry) > n_a, 'the current host got no telemetry')
             r.check(not b.telemetry, 'the pending host got telemetry')
     with ctx.row('R 4.11', '4.1', 'another frame of pending S: current; the old session over') as r:
-        s_b0 = b.state()
+        b.state()                   # (pending: answered, takes nothing over)
         b.keepalive = True
         b.send(HEARTBEAT, b'')
         a.keepalive = False
@@ -1851,7 +1951,6 @@ def g_sessions(ctx):
         sb2 = b.state()
         r.check(fa is None, "the old session's STATE answered: %r" % fa)
         r.errors += counter_errors(sb, sb2, refused_replay=2)
-        r.check(s_b0 is not None, '')
     with ctx.row('R 4.12', '4.1', 'a running program held at once: the first STATE after') as r:
         r.check(sb.status & ST_RUNNING and sb.status & ST_HOLDING,
                 'status %s in the first STATE of the new current session, expected running '
@@ -1865,8 +1964,6 @@ def g_sessions(ctx):
         h2 = b.state()
         r.check(h1.status & ST_HOLDING, 'status %s 0.35 s after the take-over' % sname(h1.status))
         r.eq(h2.clock, h1.clock, 'the clock after %d more ticks' % (h2.tick - h1.tick))
-        if not sb.status & ST_HOLDING and h1.status & ST_HOLDING:
-            r.check(True, '')
     if ctx.kind == 'udp':
         with ctx.row('R 4.13', '4.2', 'telemetry follows the new current host') as r:
             n_a, n_b = len(a.telemetry), len(b.telemetry)
@@ -1879,9 +1976,8 @@ def g_sessions(ctx):
             old = b.link
             b.link = ctx.new_link()
             f = b.command(OP_STATE)
-            if r.check(f is not None and f.type == STATE, 'STATE from the new address: %r' % f):
+            if r.check(f is not None and f.type == STATE, 'STATE from the new address: %s' % ans(f)):
                 r.check(f.link is b.link, 'the answer went to the old address')
-            n_old = sum(1 for t in b.telemetry if t.link is old)
             ctx.pump.drain(ctx.ticks(2 * ctx.tt))
             n_new = sum(1 for t in b.telemetry if t.link is b.link)
             n_old2 = sum(1 for t in b.telemetry if t.link is old)
@@ -1890,7 +1986,6 @@ def g_sessions(ctx):
                     'no telemetry at the new address')
             r.eq(sum(1 for t in b.telemetry if t.link is old) - n_old2, 0,
                  'samples still to the old address')
-            r.check(n_old >= 0, '')
     with ctx.row('R 4.7', '4.1', 'a later welcome replaces the pending session') as r:
         c = ctx.host('C')
         c.connect()
@@ -1903,8 +1998,8 @@ def g_sessions(ctx):
         ctx.n_accepted -= 1
         fd = d.command(OP_STATE)
         s1 = b.state()
-        r.check(fc is None, 'the replaced pending session answered: %r' % fc)
-        r.check(fd is not None and fd.type == STATE, 'the later pending session: %r' % fd)
+        r.check(fc is None, 'the replaced pending session answered: %s' % ans(fc))
+        r.check(fd is not None and fd.type == STATE, 'the later pending session: %s' % ans(fd))
         r.errors += counter_errors(s0, s1, refused_replay=1)
         r.check(s1.status & ST_SESSION, 'the current session lost: %s' % sname(s1.status))
     with ctx.row('R 6.2', '6.2', 'RELEASE while running (holding): state') as r:
@@ -1918,7 +2013,7 @@ def g_sessions(ctx):
         rel = b.command(OP_RELEASE)
         rel_id = b.next_id - 1
         if not r.check(rel is not None and rel.type == ACK and rel.msg.result == OK,
-                       'RELEASE answered %r' % rel):
+                       'RELEASE answered %s' % ans(rel)):
             raise Fail('RELEASE not ok')
         b.keepalive = False
         e = ctx.host('E')
@@ -1930,7 +2025,7 @@ def g_sessions(ctx):
         fb2 = b.command(OP_RELEASE, timeout=ctx.t_quiet)     # another id: refused too
         ctx.n_accepted -= 3
         s1 = e.state()
-        r.check(fb is None and fb2 is None, 'answered: %r %r' % (fb, fb2))
+        r.check(fb is None and fb2 is None, 'answered: %s, %s' % (ans(fb), ans(fb2)))
         r.errors += counter_errors(s0, s1, refused_replay=3)
     with ctx.row('R 7.2', '7', 'RELEASE disarms the watchdog; no session current then') as r:
         ctx.pump.drain(ctx.ticks(2 * ctx.wd + 2 * ctx.tt))
@@ -1954,7 +2049,11 @@ def g_sessions(ctx):
                 r.eq(f.session, b.session, 'session of the answer')
                 r.eq((f.msg.id, f.msg.op, rname(f.msg.result)), (rel_id, OP_RELEASE, 'ok'),
                      '(id, op, result)')
-                r.eq(f.payload, rel.payload, 'the ACK\'s bytes (the same ACK)')
+                r.eq((f.msg.telemetry_seq, f.msg.tick), (rel.msg.telemetry_seq, rel.msg.tick),
+                     "(telemetry_seq, tick): the first ACK's")
+                now = e.state().status
+                r.eq(sname(f.msg.status), sname(now), 'status (as it is now: no session current)')
+                r.check(not f.msg.status & ST_SESSION, 'status %s with session' % sname(f.msg.status))
         s1 = e.state()
         r.errors += counter_errors(s0, s1)
         r.check(not s1.status & ST_SESSION, 'the released session current again: %s'
@@ -1965,7 +2064,7 @@ def g_sessions(ctx):
                           command_payload(rel_id, OP_RELEASE)))
         s1 = e.state()
         got = others(b)
-        r.check(not got, 'answered: %r' % got[:1])
+        r.check(not got, 'answered: %s' % ans(got))
         r.errors += counter_errors(s0, s1, refused_replay=1)
     with ctx.row('R 7.2', '7', "a released session's RELEASE keeps nothing alive") as r:
         e.keepalive = True
@@ -1984,8 +2083,12 @@ def g_sessions(ctx):
         f = None
         b.send(COMMAND, command_payload(rel_id, OP_RELEASE))
         f = b.answer(rel_id)
-        r.check(f is not None, 'the released session\'s RELEASE not answered after another '
-                'session became current')
+        if r.check(f is not None, "the released session's RELEASE not answered after another "
+                   'session became current'):
+            r.check(f.msg.status & ST_SESSION, 'its status %s: without session, E current'
+                    % sname(f.msg.status))
+            r.eq((f.msg.telemetry_seq, f.msg.tick), (rel.msg.telemetry_seq, rel.msg.tick),
+                 "(telemetry_seq, tick): the first ACK's")
         m = e.cmd(OP_RELEASE)
         r.eq(rname(m.result), 'ok', "E's RELEASE")
         e.keepalive = False
@@ -1993,14 +2096,37 @@ def g_sessions(ctx):
         b.send(COMMAND, command_payload(rel_id, OP_RELEASE))
         f = b.answer(rel_id, timeout=ctx.t_quiet)
         r.check(f is None, "B's RELEASE answered after E's release (the DCU keeps the last only)")
+    with ctx.row('R 8.2', '8', "a pending session's RESEND makes it current") as r:
+        g = fresh(ctx, 'G')
+        ctx.pump.drain(ctx.ticks(3 * ctx.tt))
+        last = g.telemetry[-1].msg.seq if g.telemetry else 0
+        f = ctx.host('F')
+        f.connect()
+        f.send(RESEND, resend_payload(last, 1))
+        t = f.expect(is_answer, ctx.t_answer)
+        r.check(t is not None and t.session == f.session, 'the RESEND not answered in its session: '
+                '%s' % ans(t))
+        g.keepalive = False
+        fg = g.command(OP_STATE, timeout=ctx.t_quiet)
+        ctx.n_accepted -= 1
+        r.check(fg is None, 'the old current session still answered: %s' % ans(fg))
+        sf = f.state()
+        r.check(sf.status & ST_SESSION, 'status %s' % sname(sf.status))
 
 
 def g_commands(ctx):
     """Section 6.2 and 6.3: every op's refusals, in order; command ids."""
+    with ctx.row('R 6.3', '6.3', "id 0 as a session's first command: stale") as r:
+        z = ctx.host('first-id')
+        z.connect()
+        z.send(HEARTBEAT, b'')
+        f = z.command(OP_STATE, cid=0, timeout=ctx.t_short)
+        r.check(f is not None and f.type == ACK and f.msg.result == STALE,
+                'COMMAND STATE id 0 answered %s' % ans(f))
+        z.close()
     h = fresh(ctx)
     w = ctx.W
     acks = []
-    last_tick = [0]
 
     def cmd(op, **kw):
         cid = kw.get('cid') or h.next_id
@@ -2023,6 +2149,13 @@ def g_commands(ctx):
         s = h.state()
         r.eq(s.program, 0, 'program after the refusal (R 6.2)')
 
+    with ctx.row('R 6.3', '6.3', 'COMMAND id 0 (older than the last, 1): stale') as r:
+        f = h.command(OP_STATE, cid=0, timeout=ctx.t_short)
+        r.check(f is not None and f.type == ACK and f.msg.result == STALE,
+                'COMMAND STATE id 0 answered %s' % ans(f))
+        f = h.command(OP_HOLD, cid=0, timeout=ctx.t_short)
+        r.check(f is not None and f.type == ACK and f.msg.result == STALE,
+                'COMMAND HOLD id 0 answered %s' % ans(f))
     result_row('R 6.1', '6.2', 'HOLD when idle: state', OP_HOLD, 'state')
     result_row('R 6.1', '6.2', 'RESUME when idle: state', OP_RESUME, 'state')
     result_row('R 6.1', '6.2', 'STOP when idle: ok', OP_STOP, 'ok')
@@ -2173,7 +2306,7 @@ def g_commands(ctx):
         pl = command_payload(cid, OP_BEGIN, kt, p5)
         h.send(COMMAND, pl)
         a1 = h.answer(cid)
-        r.check(a1 is not None and a1.msg.result == OK, 'BEGIN answered %r' % a1)
+        r.check(a1 is not None and a1.msg.result == OK, 'BEGIN answered %s' % ans(a1))
         h.knots(p5, 0, [tuple(at)] * 3)
         h.send(COMMAND, pl)
         a2 = h.answer(cid)
@@ -2216,30 +2349,42 @@ def g_commands(ctx):
         cid = h.next_id
         f1 = h.command(OP_TURNTABLE, value=t0)
         f2 = h.command(OP_TURNTABLE, value=tv, cid=cid)
-        r.check(f1 is not None and f1.msg.result == OK, 'TURNTABLE answered %r' % f1)
+        r.check(f1 is not None and f1.msg.result == OK, 'TURNTABLE answered %s' % ans(f1))
         if r.check(f2 is not None, 'not answered'):
             r.eq(rname(f2.msg.result), 'stale', 'result')
         r.eq(h.state().turntable_target, t0, 'turntable_target')
-    with ctx.row('R 6.3', '6.3', 'the last id, only the reserved byte changed: stale') as r:
+    with ctx.row('R 6.3', '6.3', 'TURNTABLE NaN sent again (the same bytes): value again') as r:
         cid = h.next_id
-        f1 = h.command(OP_CLEAR)
-        f2 = h.command(OP_CLEAR, cid=cid, reserved=0x5A)
+        f1 = h.command(OP_TURNTABLE, value=float('nan'))
+        f2 = h.command(OP_TURNTABLE, value=float('nan'), cid=cid)
         if r.check(f1 is not None and f2 is not None, 'not answered'):
-            r.eq(rname(f2.msg.result), 'stale', 'result (the 16 bytes differ)')
+            r.eq((rname(f1.msg.result), rname(f2.msg.result)), ('value', 'value'),
+                 'results (the first, the retransmission)')
+    with ctx.row('R 6.3', '6.3', 'the last id, only the reserved byte changed: a retransmission') as r:
+        p6 = new_program()
+        cid = h.next_id
+        f1 = h.command(OP_BEGIN, program=p6, knot_ticks=kt)
+        h.knots(p6, 0, [tuple(at)] * 3)
+        f2 = h.command(OP_BEGIN, program=p6, knot_ticks=kt, cid=cid, reserved=0x5A)
+        if r.check(f1 is not None and f2 is not None, 'not answered'):
+            r.eq((rname(f1.msg.result), rname(f2.msg.result)), ('ok', 'ok'),
+                 'results (the first, the one with the reserved byte changed)')
+        s = h.state()
+        r.eq((s.program, s.next), (p6, 3), '(program, next): BEGIN applied again would empty it')
     with ctx.row('R 6.3', '6.3', 'an id ahead by 10: a new command') as r:
         h.next_id += 9
         f = h.command(OP_STATE)
-        r.check(f is not None and f.type == STATE, 'answered %r' % f)
+        r.check(f is not None and f.type == STATE, 'answered %s' % ans(f))
     with ctx.row('R 0.2', '0', 'fields an op does not use, the reserved byte: ignored') as r:
         f = h.command(OP_STATE, knot_ticks=999, program=0xDEADBEEF, value=float('nan'),
                     reserved=0xFF)
-        r.check(f is not None and f.type == STATE, 'STATE with unused fields set: %r' % f)
+        r.check(f is not None and f.type == STATE, 'STATE with unused fields set: %s' % ans(f))
         f = h.command(OP_CLEAR, knot_ticks=0, program=77, value=float('inf'), reserved=0x80)
         r.check(f is not None and f.type == ACK and f.msg.result == OK,
-                'CLEAR with unused fields set: %r' % f)
+                'CLEAR with unused fields set: %s' % ans(f))
         f = h.command(OP_HOLD, value=float('nan'))
         r.check(f is not None and f.type == ACK and f.msg.result == RSTATE,
-                'HOLD (idle) with value NaN: %r' % f)
+                'HOLD (idle) with value NaN: %s' % ans(f))
     with ctx.row('R 0.1', '5.2', 'ACKs: id and op echoed, reserved 0, tick not going back') as r:
         last = 0
         for cid, op, m in acks:
@@ -2248,7 +2393,15 @@ def g_commands(ctx):
             r.eq(m.status & ~ST_DEFINED, 0, 'undefined status bits')
             r.check(m.tick >= last, 'ACK tick %d after %d' % (m.tick, last))
             last = max(last, m.tick)
-    last_tick[0] = 0
+    with ctx.row('', '9', 'command id 2^32 - 1 (the last of a session) a new command') as r:
+        f = h.command(OP_STATE, cid=0xFFFFFFFF)
+        r.check(f is not None and f.type == STATE, 'answered %s' % ans(f))
+        f = h.command(OP_STATE, cid=0xFFFFFFFF)
+        r.check(f is not None and f.type == STATE, 'sent again: answered %s' % ans(f))
+    with ctx.row('R 6.3', '6.3', 'id 0 after id 2^32 - 1: an older id, stale') as r:
+        f = h.command(OP_STATE, cid=0, timeout=ctx.t_short)
+        r.check(f is not None and f.type == ACK and f.msg.result == STALE,
+                'answered %s' % ans(f))
 
 
 def g_knots(ctx):
@@ -2282,6 +2435,13 @@ def g_knots(ctx):
         r.eq(a.free, w.ring - 8, 'free')
         s = h.state()
         r.eq((s.next, s.tail, s.ring), (8, 0, 8), 'STATE (next, tail, ring)')
+    with ctx.row('', '9', 'a KNOTS frame of 32 knots (560 bytes, the largest frame): ok') as r:
+        q = new_program()
+        h.cmd_ok(OP_BEGIN, program=q, knot_ticks=kt)
+        a = h.knots(q, 0, [A] * 32)
+        r.eq((rname(a.result), a.next), ('ok', 32), '(result, next)')
+        h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+        h.knots(p, 0, [A] * 8)
     with ctx.row('R 6.4', '6.4', 'first beyond next (9): gap, next unchanged') as r:
         a = h.knots(p, 9, [A])
         r.eq((rname(a.result), a.next), ('gap', 8), '(result, next)')
@@ -2336,6 +2496,43 @@ def g_knots(ctx):
         r.eq((rname(a.result), a.next), ('stale', n), '(result, next)')
         a = h.knots(p, n, [A], flags=255 << 8)
         r.eq((rname(a.result), a.next), ('stale', n), '(result, next)')
+    def f32_up(x):
+        """The least f32 >= x."""
+        y = f32(x)
+        if y < x:
+            y = struct.unpack('<f', struct.pack('<I', struct.unpack('<I', struct.pack('<f', y))[0]
+                                                + (1 if y > 0 else -1)))[0]
+        return y
+
+    def f32_down(x):
+        """The greatest f32 <= x."""
+        y = f32(x)
+        if y > x:
+            y = struct.unpack('<f', struct.pack('<I', struct.unpack('<I', struct.pack('<f', y))[0]
+                                                - (1 if y > 0 else -1)))[0]
+        return y
+
+    def ulp_below(y):
+        return struct.unpack('<f', struct.pack('<I', struct.unpack('<I', struct.pack('<f', y))[0]
+                                               - 1))[0]
+
+    def ulp_above(y):
+        return struct.unpack('<f', struct.pack('<I', struct.unpack('<I', struct.pack('<f', y))[0]
+                                               + 1))[0]
+    with ctx.row('R 6.4', '6.4', 'the soft limits, bounds included; one f32 step beyond: limits') as r:
+        for link in range(4):
+            exact_lo = float(w.l_min[link]) + float(w.soft_margin)
+            exact_hi = float(w.l_max[link]) - float(w.soft_margin)
+            for x, want in ((f32_up(exact_lo), 'ok'), (ulp_below(f32_down(exact_lo)), 'limits'),
+                            (f32_down(exact_hi), 'ok'), (ulp_above(f32_up(exact_hi)), 'limits')):
+                q = new_program()
+                h.cmd_ok(OP_BEGIN, program=q, knot_ticks=kt)
+                k = list(A)
+                k[link] = x
+                a = h.knots(q, 0, [tuple(k)])
+                r.eq(rname(a.result), want, 'knot 0 with link %d at %.9g' % (link + 1, x))
+        h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+        send_all_knots(h, p, [A] * n)
     with ctx.row('R 6.4', '6.4', "a program's first knot is checked for the limits only") as r:
         q = new_program()
         h.cmd_ok(OP_BEGIN, program=q, knot_ticks=kt)
@@ -2363,58 +2560,109 @@ def g_knots(ctx):
 
 def g_busy(ctx, h, kt, A):
     """R 9.1: the request queue of 8."""
-    with ctx.row('R 9.1', '9', '12 KNOTS back to back: each answered, beyond 8 busy') as r:
-        p = new_program()
-        h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
-        s0 = h.state()
-        for i in range(12):
-            h.knots(p, i, [A], wait=False)
-        got = []
-        for i in range(12):
+    # The queue fills only if the frames arrive faster than the DCU takes them (one a tick). On
+    # a byte stream the line spreads them out, so each burst goes behind a KNOTS frame of 32
+    # knots: the DCU checks its knots one a tick (some 36 ticks) and the frames behind it wait
+    # (section 6.4, Timing). Whether that frame still counts among the 8 (and the 4 KNOTS) while
+    # its knots are checked is not said: either is taken.
+    big = [A] * 32
+
+    def burst(p, n_knots, n_cmds):
+        """KNOTS of 32 knots (0..31), then n_knots one-knot KNOTS (32, 33, ...), then n_cmds
+        COMMAND STATEs, back to back. Returns (the small frames' KNOTS_ACKs, the big one's,
+        {cid: answer})."""
+        h.knots(p, 0, big, wait=False)
+        for i in range(n_knots):
+            h.knots(p, 32 + i, [A], wait=False)
+        cids = [h.command(OP_STATE, wait=False) for _ in range(n_cmds)]
+        kacks = []
+        for _ in range(n_knots + 1):
             a = h.knots_ack()
             if a is None:
                 break
-            got.append(a)
-        s1 = h.state()
-        r.eq(len(got), 12, 'KNOTS_ACKs')
-        # busy answers go at once, the others as their frames are taken: order by next
-        busy = [a for a in got if a.result == BUSY]
-        oks = sorted(a.next for a in got if a.result == OK)
-        results = sorted(rname(a.result) for a in got)
-        r.check(busy, 'none busy (12 requests at once, a queue of 8): %s' % results)
-        r.check(all(a.result in (OK, GAP, BUSY) for a in got), 'results %s' % results)
-        r.check(len(oks) >= 8 and oks == list(range(1, len(oks) + 1)),
-                'the frames taken (next %s): not the first 8 or more' % oks)
+            kacks.append(a)
+        answers = {cid: h.answer(cid) for cid in cids}
+        first = [a for a in kacks if a.result == OK and a.next == 32]
+        rest = list(kacks)
+        if first:
+            rest.remove(first[0])
+        return rest, (first[0] if first else None), answers
+
+    def knots_taken(r, kacks, n_sent, allowed):
+        busy = [a for a in kacks if a.result == BUSY]
+        oks = sorted(a.next for a in kacks if a.result == OK)
+        results = sorted(rname(a.result) for a in kacks)
+        r.eq(len(kacks), n_sent, 'KNOTS_ACKs of the one-knot frames')
+        r.check(all(a.result in (OK, BUSY) for a in kacks), 'results %s' % results)
+        r.check(oks == list(range(33, 33 + len(oks))), 'the frames taken (next %s): not the first'
+                % oks)
+        r.check(len(oks) in allowed, '%d one-knot KNOTS frames taken behind the 32-knot one, '
+                'expected %s: %s' % (len(oks), ' or '.join(map(str, allowed)), results))
         r.check(all((a.next, a.tail, a.free) == (0, 0, 0) for a in busy),
                 'a busy KNOTS_ACK with next, tail, free not 0')
-        r.errors += counter_errors(s0, s1, busy=len(busy))
-        r.eq(s1.next, len(oks), 'STATE next (nothing of a busy frame taken)')
-    with ctx.row('R 9.1', '9', "12 COMMANDs back to back: busy ones' ids not taken") as r:
+        return busy, len(oks)
+
+    with ctx.row('R 9.1', '9', 'a 32-knot frame, 11 KNOTS behind it: 3 or 4 taken, the rest busy') as r:
+        p = new_program()
+        h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
         s0 = h.state()
-        cids = []
-        for i in range(12):
-            cids.append(h.command(OP_STATE, wait=False))
-        ans = {}
-        for cid in cids:
-            f = h.answer(cid)
-            ans[cid] = f
-        r.check(all(f is not None for f in ans.values()), 'not all answered')
-        busy = [cid for cid, f in ans.items() if f is not None and f.type == ACK
-                and f.msg.result == BUSY]
-        taken = [c for c in cids if ans[c] is not None and ans[c].type == STATE]
-        r.check(busy, 'none busy')
-        r.check(len(taken) >= 8 and taken == cids[:len(taken)],
-                'the commands taken (%s) are not the first 8 or more' % taken)
+        kacks, first, _ = burst(p, 11, 0)
+        s1 = h.state()
+        r.check(first is not None, 'the 32-knot frame not answered ok')
+        busy, taken = knots_taken(r, kacks, 11, (3, 4))
+        r.errors += counter_errors(s0, s1, busy=len(busy))
+        r.eq(s1.next, 32 + taken, 'STATE next (nothing of a busy frame taken)')
+    with ctx.row('R 9.1', '9', 'a 32-knot frame, 6 KNOTS, 4 COMMANDs: 3-4 KNOTS, the 4 taken') as r:
+        p = new_program()
+        h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+        s0 = h.state()
+        kacks, first, answers = burst(p, 6, 4)
+        s1 = h.state()
+        r.check(all(f is not None and f.type == STATE for f in answers.values()),
+                'the 4 COMMANDs behind the KNOTS frames: %s' % ans(list(answers.values())))
+        busy, _ = knots_taken(r, kacks, 6, (3, 4))
+        r.errors += counter_errors(s0, s1, busy=len(busy))
+    with ctx.row('R 9.1', '9', 'a 32-knot frame, 12 COMMANDs: 7 or 8 taken, busy ids not taken') as r:
+        p = new_program()
+        h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+        s0 = h.state()
+        _, first, answers = burst(p, 0, 12)
+        cids = sorted(answers)
+        r.check(all(f is not None for f in answers.values()), 'not all answered')
+        busy = [c for c in cids if answers[c] is not None and answers[c].type == ACK
+                and answers[c].msg.result == BUSY]
+        taken = [c for c in cids if answers[c] is not None and answers[c].type == STATE]
+        r.check(taken == cids[:len(taken)] and len(taken) in (7, 8),
+                '%d COMMANDs taken (%s), expected the first 7 or 8' % (len(taken), taken))
         later = [c for c in busy if not taken or c > max(taken)]
         if later:
             c = min(later)
             h.send(COMMAND, command_payload(c, OP_STATE))
             f = h.answer(c)
             r.check(f is not None and f.type == STATE,
-                    'id %d sent again after busy: %r (the id must not have been taken)' % (c, f))
+                    'id %d sent again after busy: %s (the id must not have been taken)'
+                    % (c, ans(f)))
             h.next_id = max(cids) + 1
         s1 = h.state()
         r.errors += counter_errors(s0, s1, busy=len(busy))
+    if ctx.kind == 'udp':           # datagrams arrive at once: the queue without a 32-knot frame
+        with ctx.row('R 9.1', '9', '12 one-knot KNOTS at once (UDP): 4 taken (+1 a tick), busy') as r:
+            p = new_program()
+            h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+            s0 = h.state()
+            t0 = time.monotonic()
+            for i in range(12):
+                h.knots(p, i, [A], wait=False)
+            slack = int(math.ceil((time.monotonic() - t0) * ctx.rate * ctx.speed)) + 1
+            kacks = [h.knots_ack() for _ in range(12)]
+            s1 = h.state()
+            kacks = [a for a in kacks if a is not None]
+            oks = sorted(a.next for a in kacks if a.result == OK)
+            busy = [a for a in kacks if a.result == BUSY]
+            r.eq(len(kacks), 12, 'KNOTS_ACKs')
+            r.check(oks == list(range(1, len(oks) + 1)) and 4 <= len(oks) <= 4 + slack,
+                    'taken (next %s), expected the first 4 (+%d)' % (oks, slack))
+            r.errors += counter_errors(s0, s1, busy=len(busy))
 
 
 def g_splices(ctx, h, kt, A):
@@ -2447,6 +2695,15 @@ def g_splices(ctx, h, kt, A):
     with ctx.row('R 6.6', '6.5', 'a splice too fast from the knot before first: speed') as r:
         a = h.knots(p, 8, [(f32(A[0] + 1.05 * vmax),) + A[1:]], flags=FLAG_SPLICE | (2 << 8))
         r.eq((rname(a.result), a.next, a.epoch), ('speed', 16, 1), '(result, next, epoch)')
+    with ctx.row('R 6.6', '6.5', 'order: the last epoch again, then a stale one, beat gap and late') as r:
+        a = h.knots(p, 40, [B], flags=FLAG_SPLICE | (1 << 8))
+        r.eq((rname(a.result), a.next, a.epoch), ('ok', 16, 1), 'epoch 1 again, first beyond next')
+        a = h.knots(p, 40, [B], flags=FLAG_SPLICE | (5 << 8))
+        r.eq((rname(a.result), a.next), ('stale', 16), 'epoch 5, first beyond next')
+        a = h.knots(p, 1, [A], flags=FLAG_SPLICE | (5 << 8))
+        r.eq((rname(a.result), a.next), ('stale', 16), 'epoch 5, first below the clock + 2')
+        a = h.knots(p + 1, 10, [A], flags=FLAG_SPLICE | (2 << 8))
+        r.eq(rname(a.result), 'program', 'another program (step 1 first)')
     with ctx.row('R 6.6', '6.5', 'epoch 2 splice after the refusals: ok, next = first + count') as r:
         a = h.knots(p, 5, [A] * 3, flags=FLAG_SPLICE | (2 << 8))
         r.eq((rname(a.result), a.next, a.epoch), ('ok', 8, 2), '(result, next, epoch)')
@@ -2639,6 +2896,16 @@ def g_program(ctx):
                        % (m.flags, m.reserved, sname(m.status), m.seq))
             if len(r.errors) > 3:
                 break
+    with ctx.row('', '6.4', 'done, more knots, START: goes on; done again, moves + 2') as r:
+        more = [tuple(knots[-1])] * 64
+        acks = send_all_knots(h, p, knots + more, start=n, flags_last=FLAG_END)
+        r.eq(max(a.next for a in acks), n + 64, 'KNOTS after done: next')
+        m = h.cmd(OP_START, program=p)
+        r.eq(rname(m.result), 'ok', 'START after done')
+        s = h.wait_status(lambda m: m.status & ST_DONE and m.moves == moves0 + 2,
+                          ctx.ticks(4 * 64 * kt + ctx.rate) + 0.5, poll_state=True)
+        if r.check(s is not None, 'not done again with moves + 2'):
+            r.eq((s.tail, s.program), (n + 63, p), '(tail, program)')
     with ctx.row('', '6.2', 'STOP when done: ok, the program discarded') as r:
         m = h.cmd(OP_STOP)
         r.eq(rname(m.result), 'ok', 'STOP')
@@ -2763,13 +3030,13 @@ def g_telemetry(ctx):
         got = gather(h, is_answer, 64, ctx.t_answer + ctx.ticks(64 * 2))
         r.eq([f.msg.get('seq') for f in got if f.type == TELEMETRY], list(range(L - 70, L - 6)),
              'resent seqs')
-        r.check(not [f for f in got if f.type == GONE], 'GONE: %r' % [f for f in got
-                                                                      if f.type == GONE][:1])
+        gone = [f for f in got if f.type == GONE]
+        r.check(not gone, 'GONE: %s' % ans(gone))
     with ctx.row('R 8.2', '8', 'RESEND of samples not yet made: one GONE (first, count, oldest)') as r:
         L = h.telemetry[-1].msg.seq
         h.send(RESEND, resend_payload(L + 1000, 5))
         got = gather(h, is_answer, 1, ctx.t_answer)
-        if r.check(len(got) == 1 and got[0].type == GONE, 'answers %r' % got):
+        if r.check(len(got) == 1 and got[0].type == GONE, 'answers %s' % ans(got)):
             g = got[0].msg
             r.eq((g.first, g.count), (L + 1000, 5), 'GONE (first, count)')
             r.check(L - w.history + 1 <= g.oldest <= L - w.history + 1 + 20,
@@ -2781,6 +3048,11 @@ def g_telemetry(ctx):
         got = gather(h, is_answer, 2, ctx.t_answer)
         r.eq([(f.type, f.msg.get('seq', f.msg.get('first'))) for f in got],
              [(TELEMETRY, L - 90), (GONE, L - w.history - 20)], 'answers (type, seq/first)')
+        for f in got:
+            if f.type == GONE:
+                r.eq(f.msg.count, 1, 'GONE count')
+                r.check(L - w.history + 1 <= f.msg.oldest <= L - w.history + 21,
+                        'GONE oldest %d, the latest sample %d' % (f.msg.oldest, L))
     with ctx.row('R 8.2', '8', 'RESEND across the oldest: GONE for the old run, the rest resent') as r:
         L = h.telemetry[-1].msg.seq
         first = L - w.history - 10
@@ -2788,21 +3060,23 @@ def g_telemetry(ctx):
         got = gather(h, is_answer, 11, ctx.t_answer)
         gone = [f.msg for f in got if f.type == GONE]
         tel = [f.msg.seq for f in got if f.type == TELEMETRY]
-        if r.check(len(gone) == 1, 'GONEs: %r' % gone):
+        if r.check(len(gone) == 1, 'GONEs: %s' % ans([f for f in got if f.type == GONE])):
             g = gone[0]
             r.eq(g.first, first, 'GONE first')
             r.eq(g.oldest, g.first + g.count, 'GONE oldest (the first sample resent)')
             r.eq(tel, list(range(g.first + g.count, first + 20)), 'resent seqs')
+            r.eq(got[0].type, GONE, 'the first answer (in increasing sample number)')
     with ctx.row('R 8.2', '8', 'RESEND across the latest: resent, then GONE for the rest') as r:
         L = h.telemetry[-1].msg.seq
         h.send(RESEND, resend_payload(L - 2, 10))
         got = gather(h, is_answer, 4, ctx.t_answer)
         gone = [f.msg for f in got if f.type == GONE]
         tel = [f.msg.seq for f in got if f.type == TELEMETRY]
-        if r.check(len(gone) == 1 and tel, 'answers %r' % got):
+        if r.check(len(gone) == 1 and tel, 'answers %s' % ans(got)):
             g = gone[0]
             r.eq(tel, list(range(L - 2, g.first)), 'resent seqs')
             r.eq(g.first + g.count, L + 8, 'GONE first + count')
+            r.eq(got[-1].type, GONE, 'the last answer (in increasing sample number)')
     with ctx.row('R 8.2', '8', 'RESENDs answered in the order they came') as r:
         L = h.telemetry[-1].msg.seq
         for first in (L - 5, L + 500, L - 6):
@@ -2826,10 +3100,17 @@ def g_telemetry(ctx):
             h.send(RESEND, resend_payload(L - 40 + 2 * i, 2))
         got = gather(h, is_answer, 24, ctx.t_answer)
         s1 = h.state()
-        answered = len(set(f.msg.seq for f in got if f.type == TELEMETRY)) // 2
+        seqs = [f.msg.seq for f in got if f.type == TELEMETRY]
+        answered = len(set(seqs)) // 2
         busy = s1.busy - s0.busy
-        r.check(len(got) % 2 == 0 and answered >= 8, '%d samples answered' % len(got))
-        r.eq(answered + busy, 12, 'RESENDs answered + counted busy')
+        r.check(len(seqs) == len(set(seqs)), 'a sample resent twice')
+        r.check(busy <= 4, '%d RESENDs counted busy: more than the 4 beyond 8' % busy)
+        if ctx.kind == 'udp':
+            r.check(len(got) % 2 == 0 and answered >= 8, '%d samples answered' % len(got))
+            r.eq(answered + busy, 12, 'RESENDs answered + counted busy')
+        else:
+            # on a line, an answer may also be lost to the DCU's 8 frames to send (section 9)
+            r.check(answered + busy <= 12, '%d answered + %d busy of 12' % (answered, busy))
         r.errors += counter_errors(s0, s1, busy=busy)
     with ctx.row('', '8', 'samples numbered whether or not a session is current') as r:
         a = h.telemetry[-1].msg
@@ -2869,6 +3150,9 @@ def g_watchdog(ctx):
                 if t.msg.status & ST_WATCHDOG:
                     first = t.msg
                     break
+        if first is not None:           # R 7.2: the session stays current, telemetry goes on
+            ctx.pump.drain(ctx.ticks(3 * tt))
+            silent.after = [t.msg for t in h.telemetry if t.msg.seq > first.seq]
         h.keepalive = True
         s = h.state()
         return t0, first, s
@@ -2898,7 +3182,14 @@ def g_watchdog(ctx):
         h.keepalive = True
         s = h.state()
         r.check(not s.status & (ST_WATCHDOG | ST_FAULT), 'status %s' % sname(s.status))
+    silent.after = []
     trip_row('R 7.2', 'silence: fault and watchdog after watchdog_ticks')
+    with ctx.row('R 7.2', '7', 'after the trip the session stays current: telemetry goes on') as r:
+        after = silent.after
+        r.check(len(after) >= 2, '%d samples in the %d ticks after the trip' % (len(after), 3 * tt))
+        r.check(all(m.status & ST_SESSION and m.status & ST_WATCHDOG for m in after),
+                'a sample after the trip without session or watchdog: %s'
+                % ', '.join(sname(m.status) for m in after[:2]))
     with ctx.row('R 7.2', '7', 'CLEAR clears the trip; heartbeats keep it clear') as r:
         m = h.cmd(OP_CLEAR)
         r.eq(rname(m.result), 'ok', 'CLEAR')
@@ -2944,6 +3235,280 @@ def g_watchdog(ctx):
 
 # ---------------------------------------------------------------------------------------------
 # MAIN-PLACEHOLDER
+
+# ---------------------------------------------------------------------------------------------
+# Appendix A: the test vectors, recomputed
+
+CANONICAL_KEYS = (['tripod-robot', 'OB', 'OA', 'OK', 'DK', 'l1.min', 'l1.max', 'l2.min', 'l2.max',
+                   'l3.min', 'l3.max', 'l4.min', 'l4.max', 'force_max', 'speed_unloaded',
+                   'speed_full_load', 'm', 'm_A', 'm_G', 'gravity', 'hinge_limits']
+                  + ['hinge.%s.%s' % (h, f) for h in ('A', 'B', 'C', 'D', 'A4')
+                     for f in ('enabled', 'axis0', 'axis1', 'axis2', 'half_angle')]
+                  + ['singularity_threshold'])
+
+FIELD_ALIASES = {'nonce': 'nh', 'Nh': 'nh', 'Nd': 'nd', 'dcu_nonce': 'nd',
+                 'robot hash': 'robot_hash', 'hash': 'robot_hash'}
+NAMED_VALUES = {'op': {v.lower(): k for k, v in OP_NAMES.items()},
+                'result': {v: i for i, v in enumerate(RESULTS)},
+                'reason': {'challenge': 1, 'version': 2, 'hello': 3}}
+
+
+def text_blocks(text):
+    """The fenced blocks marked ```text, each as its list of lines."""
+    blocks, cur = [], None
+    for line in text.split('\n'):
+        s = line.strip()
+        if cur is None:
+            if s.startswith('```') and s[3:].strip().lower() == 'text':
+                cur = []
+        elif s.startswith('```'):
+            blocks.append(cur)
+            cur = None
+        else:
+            cur.append(line.rstrip('\r'))
+    return blocks
+
+
+def parse_int(v):
+    return int(v, 0)
+
+
+def field_matches(msg, name, value):
+    """(ok, reason) for a 'field NAME VALUE' line against the decoded message."""
+    m = re.fullmatch(r'knot(\d+)', name)
+    if m and 'knots' in msg:
+        i = int(m.group(1))
+        if i >= len(msg.knots):
+            return False, '%s: the frame has %d knots' % (name, len(msg.knots))
+        got = msg.knots[i]
+        key = name
+    else:
+        key = FIELD_ALIASES.get(name, name)
+        key = key.lower() if key.lower() in msg else key
+        if key not in msg:
+            return False, 'no field %r in this message (section 5)' % name
+        got = msg[key]
+    try:
+        if isinstance(got, bytes):
+            if key == 'firmware' and not re.fullmatch(r'(0x)?[0-9a-fA-F]*', value):
+                want = value.strip('"').encode().ljust(16, b'\0')
+            else:
+                want = bytes.fromhex(value.replace(' ', '').removeprefix('0x'))
+        elif isinstance(got, (tuple, list)):
+            parts = [p for p in re.split(r'[,\s]+', value.strip('[]() ')) if p]
+            want = tuple(float(p) for p in parts)
+            return (len(want) == len(got) and all(f32(a) == f32(b) for a, b in zip(got, want)),
+                    '%s %s, the payload has %s' % (name, value, ','.join('%.9g' % g for g in got)))
+        elif isinstance(got, float):
+            want = float(value)
+            ok = f32(want) == got or (math.isnan(want) and math.isnan(got))
+            return ok, '%s %s, the payload has %r' % (name, value, got)
+        else:
+            named = NAMED_VALUES.get(key, {})
+            words = value.split()
+            if len(words) == 2 and named:         # "8 begin": the number and its name
+                if named.get(words[1].lower(), int(words[0], 0)) != int(words[0], 0) and \
+                        not (words[1] == '?' and int(words[0], 0) not in named.values()):
+                    return False, '%s %s: the number and the name disagree' % (name, value)
+                want = int(words[0], 0)
+            elif value.lower() in named:
+                want = named[value.lower()]
+            else:
+                want = parse_int(value)
+    except (ValueError, KeyError) as e:
+        return False, 'field %s: cannot read %r (%s)' % (name, value, e)
+    return got == want, '%s %s, the payload has %s' % (name, value, fmt(got))
+
+
+def run_vectors(path):
+    try:
+        with open(path, encoding='utf-8') as fh:
+            text = fh.read()
+    except OSError as e:
+        raise UsageError('%s: %s' % (path, e.strerror))
+    ctx = VectorCtx()
+
+    def vec(r, computed, given, what):
+        return r.check(computed == given, '%s: recomputed %s, the vector gives %s'
+                       % (what, fmt(computed), fmt(given)))
+    print('test vectors of %s, recomputed' % path)
+    print('%-7s %-5s %-64s %s' % ('req', 'sec', 'check', 'result'))
+    print('-' * 84)
+    with ctx.row('', '1', 'CRC-32 check value 0xCBF43926 (own table and zlib)') as r:
+        r.eq(crc32_own(b'123456789'), 0xCBF43926, 'own table')
+        r.eq(crc32(b'123456789'), 0xCBF43926, 'zlib')
+    blocks = text_blocks(text)
+    key = robot_text = robot_hash = None
+    nh = nd = session = None
+    frames = []
+    refused = []
+    for b in blocks:
+        kv = {}
+        fields = []
+        for line in b:
+            name, _, value = line.strip().partition(' ')
+            if name == 'field':
+                fname, _, fval = value.partition(' ')
+                fields.append((fname, fval.strip()))
+            elif name:
+                kv.setdefault(name, value.strip())
+        if b and b[0] == 'tripod-robot=1':
+            robot_text = ''.join(line + '\n' for line in b)
+        elif 'name' in kv and 'frame' in kv:
+            frames.append((kv, fields))
+        else:
+            for k in ('refused_crc', 'refused_mac', 'refused_malformed', 'refused_replay'):
+                if k in kv:
+                    refused.append((k, kv[k]))
+            if 'key' in kv:
+                key = kv['key']
+            if 'robot_hash' in kv:
+                robot_hash = kv['robot_hash']
+            if 'Nh' in kv and 'Nd' in kv:
+                nh, nd, session = kv['Nh'], kv['Nd'], kv.get('session')
+    with ctx.row('', 'A', 'the key: 64 lowercase hex digits') as r:
+        r.check(key is not None and re.fullmatch(r'[0-9a-f]{64}', key or ''),
+                'no "key <64 hex>" block' if key is None else 'key %r' % key)
+    kb = bytes.fromhex(key) if key and re.fullmatch(r'[0-9a-f]{64}', key) else None
+    with ctx.row('', '5.3', 'canonical text: the keys of 5.3, in order, no spaces') as r:
+        if r.check(robot_text is not None, 'no block starting tripod-robot=1'):
+            lines = robot_text[:-1].split('\n')
+            keys = [ln.partition('=')[0] for ln in lines]
+            if keys != CANONICAL_KEYS:
+                i = next((j for j, (a, b) in enumerate(zip(keys, CANONICAL_KEYS)) if a != b),
+                         min(len(keys), len(CANONICAL_KEYS)))
+                r.fail('key %d is %r, 5.3 gives %r' % (i + 1, keys[i] if i < len(keys) else None,
+                                                      CANONICAL_KEYS[i] if i < len(CANONICAL_KEYS)
+                                                      else None))
+            r.check(all('=' in ln and ' ' not in ln and '\t' not in ln for ln in lines),
+                    'a line not key=value without spaces')
+            r.check(all(c < 0x80 for c in robot_text.encode()), 'not ASCII')
+    with ctx.row('', '5.3', 'canonical text: numbers as %.17g, booleans 1/0, axes normalised') as r:
+        if robot_text is not None:
+            vals = dict(ln.partition('=')[::2] for ln in robot_text[:-1].split('\n'))
+            for k, v in vals.items():
+                if k == 'tripod-robot' or k == 'hinge_limits' or k.endswith('.enabled'):
+                    r.check(v in ('0', '1'), '%s=%s: not 0 or 1' % (k, v))
+                    continue
+                try:
+                    x = float(v)
+                except ValueError:
+                    r.fail('%s=%s: not a number' % (k, v))
+                    continue
+                r.check('%.17g' % x == v, '%s=%s: %%.17g prints %s' % (k, v, '%.17g' % x))
+            for hg in ('A', 'B', 'C', 'D', 'A4'):
+                try:
+                    ax = [float(vals['hinge.%s.axis%d' % (hg, i)]) for i in range(3)]
+                except (KeyError, ValueError):
+                    continue
+                norm = math.sqrt(sum(a * a for a in ax))
+                r.check(abs(norm - 1.0) < 4e-16 * 4, 'hinge %s axis norm %.17g' % (hg, norm))
+    with ctx.row('', '5.3', 'robot hash = SHA-256 of the canonical text') as r:
+        if r.check(robot_text is not None and robot_hash is not None,
+                   'no canonical text or no robot_hash line'):
+            vec(r, hashlib.sha256(robot_text.encode()).hexdigest(), robot_hash.lower(),
+                'SHA-256')
+    with ctx.row('R 4.7', '4.1', 'session id S from Nh and Nd under the key') as r:
+        if r.check(nh and nd and session and kb, 'no "Nh / Nd / session" block (or no key)'):
+            s = session_id(kb, bytes.fromhex(nh), bytes.fromhex(nd))
+            vec(r, '0x%016x' % s, session.lower(), 'S')
+    with ctx.row('', 'A', 'frame vectors present') as r:
+        r.check(frames, 'no frame block (lines name, direction, type, ..., frame, cobs)')
+    last_seq = {}
+    for i, (kv, fields) in enumerate(frames):
+        name = kv.get('name', '?')
+        with ctx.row('R 1.1', '1', 'vector %d %s (%s): tag, crc, frame, cobs, fields'
+                     % (i + 1, name, kv.get('direction', '?'))) as r:
+            try:
+                typ = parse_int(kv['type'])
+                ses = parse_int(kv['session'])
+                seq = parse_int(kv['seq'])
+                payload = bytes.fromhex(kv.get('payload', ''))
+                tag = bytes.fromhex(kv['tag'])
+                crc = parse_int(kv['crc'])
+                frame = bytes.fromhex(kv['frame'])
+                cobs = bytes.fromhex(kv['cobs'])
+            except (KeyError, ValueError) as e:
+                r.fail('cannot read the block: %s' % e)
+                continue
+            r.eq(TYPE_NAMES.get(typ), name, 'the name of type 0x%02x' % typ)
+            d = kv.get('direction')
+            r.eq(d, 'host->dcu' if typ < 0x80 else 'dcu->host', 'direction')
+            body = HEADER.pack(MAJOR, typ, len(payload), ses, seq) + payload
+            if kb is not None:
+                vec(r, mac(kb, body).hex(), tag.hex(), 'tag')
+            vec(r, '0x%08x' % crc32(body + tag), '0x%08x' % crc, 'crc (zlib)')
+            vec(r, '0x%08x' % crc32_own(body + tag), '0x%08x' % crc, 'crc (own table)')
+            want = body + tag + struct.pack('<I', crc)
+            vec(r, want.hex(), frame.hex(), 'frame')
+            vec(r, (b'\0' + cobs_encode(want) + b'\0').hex(), cobs.hex(), 'cobs')
+            if cobs[:1] == b'\0' and cobs[-1:] == b'\0':
+                r.check(cobs_decode(cobs[1:-1]) == frame, 'cobs does not decode to the frame')
+                r.check(b'\0' not in cobs[1:-1], 'a zero inside the encoding')
+            if kb is not None:
+                f, why = check_frame(kb, frame, HOST_TYPES if typ < 0x80 else DCU_TYPES)
+                r.check(f is not None, 'the frame does not pass section 2: %s' % why)
+            if typ in (HELLO, CHALLENGE):
+                r.eq((ses, seq), (0, 0), '(session, seq) of %s' % name)
+            elif session:
+                r.eq('0x%016x' % ses, session.lower(), 'session')
+                d_key = typ >= 0x80
+                r.check(seq > last_seq.get(d_key, 0), 'seq %d after %d' % (seq,
+                                                                         last_seq.get(d_key, 0)))
+                last_seq[d_key] = seq
+            if typ == WELCOME and len(payload) == 168:
+                m = decode_msg(typ, payload)
+                if nd:
+                    r.eq(m.nd.hex(), nd.lower(), "WELCOME's Nd")
+                if nh:
+                    r.eq(m.nh.hex(), nh.lower(), "WELCOME's Nh")
+                if robot_hash:
+                    r.eq(m.robot_hash.hex(), robot_hash.lower(), "WELCOME's robot hash")
+                if session:
+                    r.eq(seq, 1, "WELCOME's seq")
+            if fields:
+                try:
+                    m = decode_msg(typ, payload)
+                except struct.error as e:
+                    r.fail('payload does not decode: %s' % e)
+                    continue
+                for fname, fval in fields:
+                    ok, why = field_matches(m, fname, fval)
+                    r.check(ok, why)
+    known = []
+    for kv, _ in frames:
+        try:
+            known.append(bytes.fromhex(kv['frame']))
+        except ValueError:
+            pass
+    for k, hx in refused:
+        with ctx.row('R 2.1', '2', 'a frame to refuse, %s: refused so, a byte off a vector' % k) as r:
+            try:
+                fr = bytes.fromhex(hx)
+            except ValueError:
+                r.fail('not hexadecimal')
+                continue
+            if kb is not None:
+                f, why = check_frame(kb, fr, HOST_TYPES + DCU_TYPES)
+                r.check(f is None and why.split(':')[0] == k[len('refused_'):],
+                        'section 2 gives %s' % (why or 'accepted'))
+            near = [g for g in known if len(g) == len(fr)
+                    and sum(a != b for a, b in zip(g[:-4], fr[:-4])) + (g[-4:] != fr[-4:]
+                                                                         and k == 'refused_crc')
+                    == 1]
+            r.check(near, 'no frame vector from which it differs in one byte (CRC aside)')
+    passed, failed = ctx.summary()
+    print('-' * 84)
+    print('%d passed, %d failed' % (passed, failed))
+    return 0 if failed == 0 and passed > 0 else 1
+
+
+class VectorCtx(Ctx):
+    def __init__(self):             # pylint: disable=super-init-not-called
+        self.rows = []
+        self.max_gap = 0.0
+        self.W = None
+
 
 GROUPS = [
     # name, requirement tags (for --only), function, slow
@@ -3005,8 +3570,8 @@ def run_dcu(args):
           % (w.firmware.rstrip(b'\0').decode('ascii', 'replace'), w.rate_hz, w.speed,
              w.watchdog_ticks, w.telemetry_ticks), flush=True)
     h.close()
-    print('%-8s %-6s %-58s %s' % ('req', 'sec', 'check', 'result'))
-    print('-' * 90)
+    print('%-7s %-5s %-64s %s' % ('req', 'sec', 'check', 'result'))
+    print('-' * 84)
     pattern = re.compile(args.only, re.I) if args.only else None
     t0 = time.monotonic()
     for name, tags, fn, slow in GROUPS:
@@ -3020,6 +3585,12 @@ def run_dcu(args):
             ctx.record('', '', '%s: aborted' % name, [str(e)])
         except OSError as e:
             ctx.record('', '', '%s: aborted' % name, ['%s' % e])
+        except Exception as e:          # a DCU that makes the suite trip is failing it
+            if os.environ.get('CONFORMANCE_DEBUG'):
+                import traceback
+                traceback.print_exc()
+            ctx.record('', '', '%s: aborted' % name, ['internal error: %s: %s'
+                                                      % (type(e).__name__, e)])
         finally:
             try:
                 teardown(ctx)
@@ -3029,7 +3600,7 @@ def run_dcu(args):
             print('  [%s done at %.1f s]' % (name, time.monotonic() - t0), flush=True)
     final_rows(ctx)
     passed, failed = ctx.summary()
-    print('-' * 90)
+    print('-' * 84)
     print('%d passed, %d failed' % (passed, failed))
     return 0 if failed == 0 and passed > 0 else 1
 
@@ -3041,7 +3612,7 @@ def final_rows(ctx):
         for why, hx in pump.bad[:3]:
             r.fail('a DCU frame refused (%s): %s...' % (why, hx[:40]))
     with ctx.row('R 4.17', '4.5', "the DCU's sequence numbers increase in each session") as r:
-        for h in pump.hosts + getattr(ctx, 'closed_hosts', []):
+        for h in ctx.all_hosts:
             for v in h.seq_violations[:2]:
                 r.fail(v)
     if ctx.kind == 'serial' and ctx.serial is not None:
@@ -3065,8 +3636,6 @@ def main(argv=None):
     ap.add_argument('--skip-slow', action='store_true', help='skip the long checks')
     ap.add_argument('--vectors', help='check the test vectors of Appendix A only (no DCU)')
 
-    class Parser(argparse.ArgumentParser):
-        pass
     try:
         args = ap.parse_args(argv)
     except SystemExit as e:
@@ -3091,10 +3660,6 @@ def main(argv=None):
     except KeyboardInterrupt:
         print('interrupted', file=sys.stderr)
         return 1
-
-
-def run_vectors(path):
-    raise UsageError('vectors: not yet')
 
 
 if __name__ == '__main__':
