@@ -92,6 +92,7 @@ EOF
   run_suite "$work/$name.txt"
   code=$?
   failed=$(grep -E "\bFAIL\b" "$work/$name.txt" | head -4 | sed -E 's/ +/ /g' | cut -c1-110 | paste -sd ';' -)
+  [[ -n "$failed" ]] || failed="$(tail -2 "$work/$name.txt" | paste -sd ' ' - | cut -c1-200)"  # (no row: the suite's own last words)
   if [[ $code -eq 1 ]]; then
     echo "killed   $name: $failed"
   else

@@ -3553,6 +3553,13 @@ def run_dcu(args):
         h = ctx.host('first')
         w = h.connect()
     except Fail as e:
+        # (a row of its own: a DCU that answers, but not as the handshake requires, fails R 4.4-4.8)
+        print('%-7s %-5s %-64s %s' % ('req', 'sec', 'check', 'result'))
+        print('-' * 84)
+        print('%-7s %-5s %-64s %s' % ('R 4.4', '4.1', 'the first handshake: HELLO, CHALLENGE, HELLO, WELCOME',
+                                      'FAIL: %s' % e))
+        print('-' * 84)
+        print('0 passed, 1 failed')
         print('error: the DCU at %s cannot be reached: %s' % (args.dcu, e), file=sys.stderr)
         return 1
     except OSError as e:
