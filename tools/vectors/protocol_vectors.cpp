@@ -263,7 +263,11 @@ std::string make(const std::string& source_dir) {
   L();
   L("Each frame's block gives its header fields, its payload, tag and CRC, the whole frame, its stream form");
   L("(section 1.1: a leading zero, the COBS encoding, a trailing zero) and some decoded fields. All bytes are");
-  L("in hexadecimal, in the order they are sent.");
+  L("in hexadecimal, in the order they are sent. A line `field NAME VALUE` gives a decoded field by its name");
+  L("in section 5 (`nonce` is Nh, `dcu_nonce` Nd): integers in decimal, or in hexadecimal after 0x (the");
+  L("challenge, the status word, flags); `op` and `result` as their number and name (`8 begin`, `0 ok`);");
+  L("byte fields in hexadecimal; the firmware as its text; floats in decimal with 9 significant digits; a");
+  L("KNOTS frame's knots as `knotN l1,l2,l3,l4`.");
   L();
   L("## A.1 The test key");
   L();
