@@ -292,6 +292,16 @@ std::string make(const std::string& source_dir) {
   L("```");
   L();
 
+  // a frame sent, and the DCU's answer of `type` to it, each written with its title and what it shows
+  auto exchange = [&](const std::vector<uint8_t>& f, const std::string& title, const std::string& about, uint8_t type,
+                      const std::string& answer_title, const std::string& answer_about) {
+    h.deliver(f);
+    out.frame(title, about, f);
+    const auto answer = h.await(type);
+    out.frame(answer_title, answer_about, answer);
+    return answer;
+  };
+
   // --- the handshake ---
   w::Hello m1;
   for (int i = 0; i < 16; ++i) m1.nonce[i] = uint8_t(0xa0 + i);
@@ -361,32 +371,19 @@ std::string make(const std::string& source_dir) {
   sm.decode(st.data() + w::kHeader, 132);
 
   // refusals of commands
-  const auto hold_idle = h.command(2, dcu::Op::hold);
-  h.deliver(hold_idle);
-  out.frame("COMMAND op HOLD, while idle", "Command id 2: nothing runs.", hold_idle);
-  out.frame("ACK, result state", "HOLD is allowed only while a program runs (section 6.2).", h.await(w::kAck));
-  const auto begin0 = h.command(3, dcu::Op::begin, 0, 5);
-  h.deliver(begin0);
-  out.frame("COMMAND op BEGIN, program 0", "Command id 3.", begin0);
-  out.frame("ACK, result program", "A program's id is never 0.", h.await(w::kAck));
-  const auto tt = h.command(4, dcu::Op::turntable, 0, 0, 100.0f);
-  h.deliver(tt);
-  out.frame("COMMAND op TURNTABLE, 100 rad", "Command id 4.", tt);
-  out.frame("ACK, result range", "Outside [turntable_min, turntable_max].", h.await(w::kAck));
-  const auto opx = h.command(5, dcu::Op(99));
-  h.deliver(opx);
-  out.frame("COMMAND op 99", "Command id 5: no such op.", opx);
-  out.frame("ACK, result op", "", h.await(w::kAck));
-  const auto old = h.command(5, dcu::Op::estop);
-  h.deliver(old);
-  out.frame("COMMAND op ESTOP with the last id", "Command id 5 again, with another op: not a retransmission (R 6.3).", old);
-  out.frame("ACK, result stale", "Not applied: the unit is not in its safe state.", h.await(w::kAck));
+  exchange(h.command(2, dcu::Op::hold), "COMMAND op HOLD, while idle", "Command id 2: nothing runs.",
+           w::kAck, "ACK, result state", "HOLD is allowed only while a program runs (section 6.2).");
+  exchange(h.command(3, dcu::Op::begin, 0, 5), "COMMAND op BEGIN, program 0", "Command id 3.",
+           w::kAck, "ACK, result program", "A program's id is never 0.");
+  exchange(h.command(4, dcu::Op::turntable, 0, 0, 100.0f), "COMMAND op TURNTABLE, 100 rad", "Command id 4.",
+           w::kAck, "ACK, result range", "Outside [turntable_min, turntable_max].");
+  exchange(h.command(5, dcu::Op(99)), "COMMAND op 99", "Command id 5: no such op.", w::kAck, "ACK, result op", "");
+  exchange(h.command(5, dcu::Op::estop), "COMMAND op ESTOP with the last id", "Command id 5 again, with another op: not a retransmission (R 6.3).",
+           w::kAck, "ACK, result stale", "Not applied: the unit is not in its safe state.");
 
   // a program of 32 knots from the measured lengths, link 1 out by 2 mm and back
-  const auto begin = h.command(6, dcu::Op::begin, 1, 10);
-  h.deliver(begin);
-  out.frame("COMMAND op BEGIN", "Command id 6: program 1, a knot every 10 ticks.", begin);
-  out.frame("ACK, result ok", "", h.await(w::kAck));
+  exchange(h.command(6, dcu::Op::begin, 1, 10), "COMMAND op BEGIN", "Command id 6: program 1, a knot every 10 ticks.",
+           w::kAck, "ACK, result ok", "");
   std::vector<float> knots;
   const int count = 32;
   for (int k = 0; k < count; ++k) {
@@ -430,28 +427,16 @@ std::string make(const std::string& source_dir) {
   h.deliver(resend2);
   out.frame("RESEND of samples not yet made", "", resend2);
   out.frame("GONE", "Not held: first, count, and the oldest sample the DCU holds.", h.await(w::kGone));
-  const auto hold = h.command(8, dcu::Op::hold);
-  h.deliver(hold);
-  out.frame("COMMAND op HOLD", "Command id 8, while the move runs.", hold);
-  out.frame("ACK, result ok, to HOLD", "", h.await(w::kAck));
-  const auto resume = h.command(9, dcu::Op::resume);
-  h.deliver(resume);
-  out.frame("COMMAND op RESUME", "Command id 9.", resume);
-  out.frame("ACK, result ok, to RESUME", "", h.await(w::kAck));
-  const auto stop = h.command(10, dcu::Op::stop);
-  h.deliver(stop);
-  out.frame("COMMAND op STOP", "Command id 10: decelerates, then discards the program.", stop);
-  out.frame("ACK, result ok, to STOP", "", h.await(w::kAck));
+  exchange(h.command(8, dcu::Op::hold), "COMMAND op HOLD", "Command id 8, while the move runs.", w::kAck, "ACK, result ok, to HOLD", "");
+  exchange(h.command(9, dcu::Op::resume), "COMMAND op RESUME", "Command id 9.", w::kAck, "ACK, result ok, to RESUME", "");
+  exchange(h.command(10, dcu::Op::stop), "COMMAND op STOP", "Command id 10: decelerates, then discards the program.",
+           w::kAck, "ACK, result ok, to STOP", "");
   for (int k = 0; k < 600; ++k) h.await(w::kTelemetry);  // (the stop's 0.25 s ramp, and the rods at rest)
   h.in.clear();
-  const auto release = h.command(11, dcu::Op::release);
-  h.deliver(release);
-  out.frame("COMMAND op RELEASE", "Command id 11: the host is done.", release);
-  out.frame("ACK, result ok, to RELEASE", "The session is released once this is sent (section 4.4).", h.await(w::kAck));
-  const auto release2 = h.command(11, dcu::Op::release);
-  h.deliver(release2);
-  out.frame("COMMAND op RELEASE, again", "The same command in a new frame, as a host whose ACK was lost sends it (R 4.16).", release2);
-  out.frame("ACK, to RELEASE again", "The same answer again, in the released session.", h.await(w::kAck));
+  exchange(h.command(11, dcu::Op::release), "COMMAND op RELEASE", "Command id 11: the host is done.",
+           w::kAck, "ACK, result ok, to RELEASE", "The session is released once this is sent (section 4.4).");
+  exchange(h.command(11, dcu::Op::release), "COMMAND op RELEASE, again", "The same command in a new frame, as a host whose ACK was lost sends it (R 4.16).",
+           w::kAck, "ACK, to RELEASE again", "The same answer again, in the released session.");
   L("## A.5 Frames refused without an answer");
   L();
   L(fmt("These come back with nothing; the DCU counts each (section 2). Change one byte of the COMMAND of A.4.%d", state_at));
