@@ -51,7 +51,7 @@ add_executable(udp_proxy udp_proxy.cpp)
 add_executable(control_test control_test.cpp)
 target_link_libraries(control_test PRIVATE tripod_dcu GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(control_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>"
-                                                TRIPOD_PROXY="$<TARGET_FILE:udp_proxy>")
+                                                TRIPOD_PROXY="$<TARGET_FILE:udp_proxy>" TRIPOD_BINARY_DIR="${CMAKE_BINARY_DIR}")
 add_dependencies(control_test tripod udp_proxy)
 # a hostile peer against dcu-sim while a legitimate host streams a program (docs/protocol.md section 13)
 add_executable(hostile_peer_test hostile_peer_test.cpp)

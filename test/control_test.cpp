@@ -662,6 +662,23 @@ TEST(Control, TheDemosMoveRunsOnTheFirmwareInQemu) {
   RecordProperty("instructions_max", std::to_string(j["instructions_per_step"]["max"].get<double>()));
 }
 
+// QEMU's USART brings a host byte as soon as the firmware has read the last: the host ring fills
+// whenever the main loop is slower than the line's bytes come. The PIL image with a ring of 32 bytes
+// (tripod-dcu-pil-ring32) fills it in every frame of more than 32 bytes; the line is held back while
+// it is full, and the move runs as on the full-sized ring, with nothing lost
+TEST(Control, AFullHostRingOnTheFirmwareHoldsTheLineBackAndLosesNothing) {
+  Dir d;
+  const std::string image = (fs::path(TRIPOD_BINARY_DIR) / "firmware" / "tripod-dcu-pil-ring32.elf").string();
+  ASSERT_TRUE(fs::exists(image)) << image;
+  const Result r = tripod(d, "pil " + kShortMove + " --firmware " + image + " --json", 600);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = r.j();
+  EXPECT_TRUE(j["completed"].get<bool>());
+  EXPECT_EQ(j["sitl_max_difference_m"].get<double>(), 0.0);
+  EXPECT_EQ(j["telemetry"]["lost"].get<int>(), 0);
+  EXPECT_EQ(j["commands_outside_limits"].get<int>(), 0);
+}
+
 // The firmware's pace behind a pseudo-terminal: the speed asked, where the machine can keep up with it
 // (a twentieth of real time: this machine's QEMU reaches about a fifth), neither ahead nor behind
 TEST(Control, TheFirmwaresPaceIsTheOneAsked) {

@@ -40,7 +40,11 @@ struct Ring {
 };
 }  // namespace
 
-static Ring<256> g_host;
+// (a test image is built with a ring of 32 bytes, so that it fills: PIL_HOST_RING)
+#ifndef PIL_HOST_RING
+#define PIL_HOST_RING 256
+#endif
+static Ring<PIL_HOST_RING> g_host;
 static Ring<64> g_epos;
 // the plant's frames are short: a collector of their own (the host link's holds 563 bytes)
 struct PlantRx {
@@ -148,14 +152,14 @@ void apply(const dcu::Outputs<float>& out) {
 // QEMU's USARTs send at once (no line time): the room is unbounded
 // QEMU's USARTs also receive at once (no line time): where a line at 921 600 baud brings 92 bytes a
 // millisecond, QEMU brings what the pty holds as fast as they are read. So the host line's interrupt
-// stops reading while its ring is full (RXNEIE off: the byte waits in DR, and QEMU holds the rest
-// back), and a read that made room lets it go on; no byte is lost for the ring's size
+// stops reading while its ring is full: it masks its own line in the NVIC and leaves the byte in DR
+// (QEMU holds the rest back while RXNE is set), and a read that made room unmasks it. (Not RXNEIE:
+// QEMU 7.2's USART does not lower its interrupt line when RXNEIE is cleared, and the NVIC pends a line
+// held high again at the handler's return, so the handler ran again and again and the main loop never
+// did.) No byte is lost for the ring's size
 size_t host_read(uint8_t* out, size_t cap) {
   const size_t n = g_host.take(out, cap);
-  if (n) {
-    const uint32_t cr1 = Mmio::read(r::USART2 + r::USART_CR1);
-    if (!(cr1 & r::USART_CR1_RXNEIE)) Mmio::write(r::USART2 + r::USART_CR1, cr1 | r::USART_CR1_RXNEIE);
-  }
+  if (n) Mmio::write(r::NVIC_ISER + 4u * (r::IRQ_USART2 / 32), 1u << (r::IRQ_USART2 % 32));
   return n;
 }
 bool rx_pending() { return !g_host.empty() || !g_epos.empty(); }
@@ -215,7 +219,7 @@ extern "C" void USART2_IRQHandler() {
   namespace r = fw::reg;
   while (Mmio::read(r::USART2 + r::USART_SR) & r::USART_SR_RXNE) {
     if (board::g_host.full()) {  // (held in DR until the main loop makes room: host_read)
-      Mmio::write(r::USART2 + r::USART_CR1, Mmio::read(r::USART2 + r::USART_CR1) & ~r::USART_CR1_RXNEIE);
+      Mmio::write(r::NVIC_ICER + 4u * (r::IRQ_USART2 / 32), 1u << (r::IRQ_USART2 % 32));
       return;
     }
     board::g_host.put(uint8_t(Mmio::read(r::USART2 + r::USART_DR)));

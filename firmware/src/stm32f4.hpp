@@ -92,7 +92,7 @@ constexpr uint32_t RNG_CR_EN = 1u << 2, RNG_SR_DRDY = 1u << 0, RNG_SR_ERRORS = (
 
 // the Cortex-M4 core: system control block, NVIC, SysTick (PM0214)
 constexpr uint32_t SCB_VTOR = 0xE000ED08, SCB_AIRCR = 0xE000ED0C, SCB_SHCSR = 0xE000ED24, SCB_CPACR = 0xE000ED88;
-constexpr uint32_t NVIC_ISER = 0xE000E100, NVIC_IPR = 0xE000E400;
+constexpr uint32_t NVIC_ISER = 0xE000E100, NVIC_ICER = 0xE000E180, NVIC_IPR = 0xE000E400;
 constexpr uint32_t SYST_CSR = 0xE000E010, SYST_RVR = 0xE000E014, SYST_CVR = 0xE000E018;
 // the data watchpoint and trace unit's cycle counter (ARMv7-M ARM C1.8), enabled through DEMCR.TRCENA
 constexpr uint32_t DEMCR = 0xE000EDFC, DWT_CTRL = 0xE0001000, DWT_CYCCNT = 0xE0001004;
