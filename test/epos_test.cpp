@@ -7,11 +7,15 @@
 // - The client end to end against the simulator, over a line carrying 11 bytes per millisecond each way
 //   (115200 baud): power-up to operation enabled, a target within the profile's time, halt, values
 //   refused, flipped bits, a dead line, a drive fault and its reset.
+// - Homing: the simulator's homing mode, and the client's homing against it (both methods, the zero
+//   checked against the simulator's true position and the switch's, a homing error, a switch never
+//   found, no target while homing, a halt, a fault, a drive that loses its reference).
 #include "dcu/epos.hpp"
 #include "sim/epos_sim.hpp"
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -619,8 +623,9 @@ struct Bench {
   int body_byte = 0, answer_byte = 0;
   std::vector<EposSim::State> states;
 
-  explicit Bench(const EposParams& p = {}) : epos(p) {
-    EXPECT_TRUE(dcu.init(config()));
+  Bytes sent;  // every byte the EPOS received
+  explicit Bench(const EposParams& p = {}, const Config& c = config()) : epos(p) {
+    EXPECT_TRUE(dcu.init(c));
     states.push_back(epos.state());
   }
   void down(uint8_t b) {
@@ -628,6 +633,7 @@ struct Bench {
     body_byte = epos.line() == EposSim::Line::body ? body_byte + 1 : 0;
     if (flip_body > 0 && body_byte == 1) b ^= 0x08, --flip_body;
     if (flip_opcode > 0 && epos.line() == EposSim::Line::opcode) b ^= 0x04, --flip_opcode;
+    sent.push_back(b);
     epos.receive(&b, 1);
   }
   void up(uint8_t b) {
@@ -1022,4 +1028,677 @@ TEST(EposClient, ADriveThatDoesNotFollowIsAskedAgain) {
   ASSERT_TRUE(b.up_and_ready());
   b.target = 0.2f, b.halt = false;
   ASSERT_TRUE(b.run_until([&] { return b.dcu.target_reached(); }, 5.0));
+}
+
+// ===================================================================================================
+// homing
+
+namespace {
+
+// the turntable's counts per radian by hand: 512 lines, quadrature, gear 100 (the client's own factor
+// is float(this))
+constexpr double kCountsPerRad = 4 * 512 * 100 / (2 * kPi);  // 32594.93
+constexpr double kCountsPerSecPerRpm = 2048.0 / 60;          // the simulator's motor: counts/s per rpm
+
+// the request the switch tests use, and its values in the drive's units by hand: 0.2 rad/s * 954.93 =
+// 190.99 -> 191 rpm; 0.02 rad/s -> 19.10 -> 19 rpm; 1 rad/s^2 -> 955 rpm/s; 0.1 rad * 32594.93 =
+// 3259.49 -> 3259 counts
+Homing switch_homing(HomingMethod m) {
+  Homing h;
+  h.method = m;
+  h.switch_speed = 0.2f;
+  h.zero_speed = 0.02f;
+  h.acceleration = 1.0f;
+  h.home_offset = 0.1f;
+  h.timeout_ticks = 20000;  // 20 s
+  return h;
+}
+constexpr uint32_t kSwitchRpm = 191, kZeroRpm = 19, kHomingRpmS = 955;
+constexpr int32_t kOffsetCounts = 3259;
+
+// the WriteObjects among the bytes the EPOS received (its frames and, between them, the DCU's
+// acknowledgements of the answers, 'O' or 'F'): index, subindex, value
+struct Written {
+  uint16_t index;
+  uint8_t sub;
+  uint32_t value;
+};
+std::vector<Written> writes_in(const Bytes& b) {
+  std::vector<Written> w;
+  size_t i = 0;
+  while (i < b.size()) {
+    const uint8_t op = b[i];
+    if (op != kOpRead && op != kOpWrite) {  // an acknowledgement
+      ++i;
+      continue;
+    }
+    if (i + 1 >= b.size()) break;
+    const size_t len = size_t(b[i + 1]) + 1, n = 2 + 2 * (len + 1);
+    if (i + n > b.size()) break;
+    const auto word = [&](size_t k) { return uint16_t(b[i + 2 * k] | (b[i + 2 * k + 1] << 8)); };  // data word k
+    if (op == kOpWrite && len == 4) w.push_back({word(1), uint8_t(word(2) & 0xFF), word(3) | (uint32_t(word(4)) << 16)});
+    i += n;
+  }
+  return w;
+}
+
+// the simulator with its switch ahead of the motor: the motor's true position at power-up -30000, its
+// count then 777777 more (an arbitrary zero), the switch at 0 (method 23, ahead on the positive side) or
+// at -60000 (method 27); 30000 counts of search either way (4.6 s at 191 rpm)
+EposParams switch_ahead(HomingMethod m) {
+  EposParams p;
+  p.position = -30000;
+  p.power_up_offset = 777777;
+  p.home_switch = m == HomingMethod::home_switch_positive ? 0 : -60000;
+  return p;
+}
+
+bool ended(const Client& c) { return c.homing_state() != HomingState::homing; }
+
+}  // namespace
+
+// The frames of the homing objects, checked against this file's XMODEM (the CRC) and the Guide's
+// WriteObject layout: 0x6098 (an INTEGER8) = 23, 0x6099 sub 1 = 191 rpm (the subindex in the low byte of
+// the second word), 0x607C = -3259 (two's complement), the controlword 0x001F (enable operation and
+// bit 4, the homing's start).
+TEST(EposFrame, HomingObjects) {
+  const Frame m = write_object(kHomingMethod, 0, 23);
+  const uint16_t wm[6] = {0x1103, 0x6098, 0x0000, 0x0017, 0x0000, xmodem_words({0x1103, 0x6098, 0x0000, 0x0017, 0x0000})};
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(m.word[i], wm[i]) << i;
+  const Frame v = write_object(kHomingSpeeds, kSubSwitchSearch, 191);
+  EXPECT_EQ(v.word[2], 0x0001);
+  EXPECT_EQ(v.word[3], 0x00BF);
+  EXPECT_EQ(v.crc(), xmodem_words({0x1103, 0x6099, 0x0001, 0x00BF, 0x0000}));
+  uint8_t b[32];
+  ASSERT_EQ(wire_bytes(v, b, sizeof b), 12u);
+  EXPECT_EQ(hex(Bytes(b, b + 10)), "11 03 99 60 01 00 BF 00 00 00 ");
+  const Frame o = write_object(kHomeOffset, 0, uint32_t(int32_t(-3259)));  // 0xFFFFF345
+  EXPECT_EQ(o.word[3], 0xF345);
+  EXPECT_EQ(o.word[4], 0xFFFF);
+  EXPECT_EQ(o.crc(), xmodem_words({0x1103, 0x607C, 0x0000, 0xF345, 0xFFFF}));
+  EXPECT_EQ(kCmdHomingStart, 0x001F);
+  EXPECT_EQ(write_object(kControlword, 0, kCmdHomingStart).crc(), xmodem_words({0x1103, 0x6040, 0x0000, 0x001F, 0x0000}));
+  EXPECT_STREQ(homing_state_name(HomingState::timed_out), "homing timed out");
+  EXPECT_STREQ(homing_state_name(HomingState::error), "homing error");
+}
+
+TEST(EposSim, HomingObjects) {
+  EposSim s;
+  uint32_t v = 0;
+  EXPECT_EQ(s.read_object(kHomingSpeeds, 0, v), kErrNone);
+  EXPECT_EQ(v, 2u);  // two speeds
+  EXPECT_EQ(s.write_object(kHomingSpeeds, 0, 2), kErrReadOnly);
+  EXPECT_EQ(s.write_object(kHomingSpeeds, 3, 100), kErrSubindex);
+  EXPECT_EQ(s.write_object(kHomingSpeeds, kSubSwitchSearch, 0), kErrRange);
+  EXPECT_EQ(s.write_object(kHomingSpeeds, kSubSwitchSearch, 25001), kErrRange);  // above 0x607F
+  EXPECT_EQ(s.write_object(kHomingSpeeds, kSubSwitchSearch, 191), kErrNone);
+  EXPECT_EQ(s.write_object(kHomingSpeeds, kSubZeroSearch, 19), kErrNone);
+  EXPECT_EQ(s.read_object(kHomingSpeeds, kSubSwitchSearch, v), kErrNone);
+  EXPECT_EQ(v, 191u);
+  EXPECT_EQ(s.read_object(kHomingSpeeds, kSubZeroSearch, v), kErrNone);
+  EXPECT_EQ(v, 19u);
+  EXPECT_EQ(s.write_object(kHomingAcceleration, 0, 0), kErrRange);
+  EXPECT_EQ(s.write_object(kHomingAcceleration, 1, 955), kErrSubindex);
+  EXPECT_EQ(s.write_object(kHomingAcceleration, 0, 955), kErrNone);
+  EXPECT_EQ(s.write_object(kHomeOffset, 0, uint32_t(int32_t(-3259))), kErrNone);
+  EXPECT_EQ(s.read_object(kHomeOffset, 0, v), kErrNone);
+  EXPECT_EQ(int32_t(v), -3259);
+  for (int m : {23, 27, 35}) EXPECT_EQ(s.write_object(kHomingMethod, 0, uint32_t(m)), kErrNone) << m;
+  for (int m : {37, 7, 0, -1, 34}) EXPECT_EQ(s.write_object(kHomingMethod, 0, uint32_t(m)), kErrRange) << m;
+  EXPECT_EQ(s.write_object(kHomingMethod, 0, 0x123), kErrRange);  // not an INTEGER8
+  EXPECT_EQ(s.read_object(kHomingMethod, 0, v), kErrNone);
+  EXPECT_EQ(v, 35u);
+  EXPECT_EQ(s.write_object(kModes, 0, uint32_t(kHomingMode)), kErrNone);
+  EXPECT_EQ(s.read_object(kModesDisplay, 0, v), kErrNone);
+  EXPECT_EQ(v, 6u);
+}
+
+// The simulator's homing on its own: the search at the switch speed, back at the zero speed, the zero
+// latched at the switch (the count there is the home offset), the statusword's bits in each phase, an
+// interruption by bit 4, a homing error by a travel limit.
+TEST(EposSim, HomingOnTheSwitch) {
+  EposParams p;
+  p.position = 1000, p.power_up_offset = -424242, p.home_switch = 9000;
+  EposSim s(p);
+  s.step(0.2);
+  ASSERT_EQ(s.position(), 1000 - 424242);
+  ASSERT_EQ(s.true_position(), 1000);
+  s.write_object(kModes, 0, uint32_t(kHomingMode));
+  s.write_object(kHomingMethod, 0, 23);
+  s.write_object(kHomingSpeeds, 1, kSwitchRpm);
+  s.write_object(kHomingSpeeds, 2, kZeroRpm);
+  s.write_object(kHomingAcceleration, 0, kHomingRpmS);
+  s.write_object(kHomeOffset, 0, uint32_t(kOffsetCounts));
+  s.write_object(kControlword, 0, kCmdShutdown);
+  s.write_object(kControlword, 0, kCmdSwitchOn);
+  s.write_object(kControlword, 0, kCmdEnableOperation);
+  // standing, not started: CiA 402's "homing interrupted or not started" (10 set, 12 and 13 clear)
+  EXPECT_EQ(s.statusword() & 0x3400, 0x0400);
+  s.write_object(kControlword, 0, kCmdHomingStart);
+  EXPECT_EQ(s.counters().homings, 1u);
+  s.step(0.001);
+  EXPECT_EQ(s.statusword() & 0x3400, 0x0000);  // in progress
+  double vmax = 0, vmin = 0;
+  for (int i = 0; i < 5000 && !(s.statusword() & kSwHomingAttained); ++i) {
+    s.step(0.001);
+    vmax = std::max(vmax, s.velocity()), vmin = std::min(vmin, s.velocity());
+  }
+  ASSERT_TRUE(s.statusword() & kSwHomingAttained);
+  EXPECT_NEAR(vmax, kSwitchRpm * kCountsPerSecPerRpm, 1e-9);   // the search: positive, at the switch speed
+  EXPECT_NEAR(-vmin, kZeroRpm * kCountsPerSecPerRpm, 1e-9);    // back through the switch at the zero speed
+  // the zero: the count at the switch is the home offset, wherever the count stood before
+  EXPECT_NEAR(s.position() - s.true_position(), kOffsetCounts - 9000, 1e-6);
+  EXPECT_TRUE(s.referenced());
+  EXPECT_TRUE(s.statusword() & kSwReferenced);
+  for (int i = 0; i < 1000 && s.velocity() != 0; ++i) s.step(0.001);
+  EXPECT_EQ(s.statusword() & 0x3400, 0x1400);  // attained and standing
+  // past the switch by no more than the zero speed's stopping distance (v^2 / 2a)
+  const double v2 = kZeroRpm * kCountsPerSecPerRpm, a = kHomingRpmS * kCountsPerSecPerRpm;
+  EXPECT_LT(s.true_position(), 9000);
+  EXPECT_GT(s.true_position(), 9000 - v2 * v2 / (2 * a) - 1);
+  // the reference stays in profile position mode
+  s.write_object(kModes, 0, uint32_t(kProfilePosition));
+  EXPECT_TRUE(s.statusword() & kSwReferenced);
+
+  // again, interrupted by bit 4 low: not attained, no error, the reference gone with the new start
+  s.write_object(kModes, 0, uint32_t(kHomingMode));
+  s.write_object(kHomingMethod, 0, 27);
+  s.write_object(kControlword, 0, kCmdEnableOperation);
+  s.write_object(kControlword, 0, kCmdHomingStart);
+  EXPECT_FALSE(s.referenced());
+  s.step(0.3);
+  EXPECT_TRUE(s.homing());
+  EXPECT_LT(s.velocity(), 0);  // method 27: negative
+  s.write_object(kControlword, 0, kCmdEnableOperation);
+  EXPECT_FALSE(s.homing());
+  s.step(0.5);
+  EXPECT_EQ(s.velocity(), 0);
+  EXPECT_EQ(s.statusword() & 0x3400, 0x0400);
+
+  // a travel limit before the switch: a homing error (13), and it stops
+  EposParams q = p;
+  q.travel_max = 5000;
+  EposSim l(q);
+  l.step(0.2);
+  l.write_object(kModes, 0, uint32_t(kHomingMode));
+  l.write_object(kHomingMethod, 0, 23);
+  l.write_object(kControlword, 0, kCmdShutdown);
+  l.write_object(kControlword, 0, kCmdEnableOperation);
+  l.write_object(kControlword, 0, kCmdHomingStart);
+  for (int i = 0; i < 60000 && !(l.statusword() & kSwHomingError); ++i) l.step(0.001);
+  ASSERT_TRUE(l.statusword() & kSwHomingError);
+  EXPECT_GE(l.true_position(), 5000);
+  EXPECT_FALSE(l.statusword() & kSwHomingAttained);
+  for (int i = 0; i < 2000 && l.velocity() != 0; ++i) l.step(0.001);
+  EXPECT_EQ(l.statusword() & 0x3400, 0x2400);  // error, standing
+  EXPECT_EQ(l.position() - l.true_position(), -424242);  // the zero never moved
+}
+
+// Both switch methods through the client: homed, with the zero where the switch is (the count at the
+// switch is the home offset, in the simulator's true frame: independent of the client's arithmetic), the
+// frames in the order the procedure says, and then a profile-position move that lands where the new
+// zero puts it.
+TEST(EposClient, HomingOnTheSwitchSetsTheZeroThereAndMovesFollowIt) {
+  for (const HomingMethod m : {HomingMethod::home_switch_positive, HomingMethod::home_switch_negative}) {
+    SCOPED_TRACE(int(m));
+    const EposParams p = switch_ahead(m);
+    Bench b(p);
+    ASSERT_TRUE(b.up_and_ready());
+    EXPECT_EQ(b.dcu.homing_state(), HomingState::not_homed);
+    EXPECT_FALSE(b.epos.statusword() & kSwReferenced);
+    ASSERT_TRUE(b.dcu.home(switch_homing(m)));
+    EXPECT_EQ(b.dcu.homing_state(), HomingState::homing);
+    EXPECT_FALSE(b.dcu.home(switch_homing(m)));  // one at a time
+    b.halt = false;  // the DCU lets the turntable move (the target is 0 rad: not sent while homing)
+    const uint32_t writes0 = b.epos.counters().target_writes;
+    double vmax = 0;
+    ASSERT_TRUE(b.run_until([&] {
+      vmax = std::max(vmax, std::abs(b.epos.velocity()));
+      return ended(b.dcu);
+    }, 10.0));
+    // the angle the client read at the standstill that ended the homing (the DCU's target, 0 rad in the
+    // new frame, follows at once): the turntable's true angle from the switch, plus 0.1 rad
+    EXPECT_EQ(b.epos.velocity(), 0);
+    EXPECT_NEAR(b.dcu.angle(), (b.epos.true_position() - p.home_switch + kOffsetCounts) / kCountsPerRad, 1 / kCountsPerRad);
+    ASSERT_EQ(b.dcu.homing_state(), HomingState::homed);
+    EXPECT_TRUE(b.dcu.homed());
+    EXPECT_EQ(b.epos.counters().target_writes, writes0);
+    EXPECT_EQ(b.epos.counters().homings, 1u);
+    EXPECT_EQ(b.dcu.counters().homings, 1u);
+    EXPECT_EQ(b.epos.mode(), kProfilePosition);  // back in profile position mode
+    EXPECT_TRUE(b.epos.referenced());
+    EXPECT_NEAR(vmax, kSwitchRpm * kCountsPerSecPerRpm, 1e-9);
+    // what the client wrote: the drive holds it
+    EXPECT_EQ(b.epos.homing_method(), int8_t(m));
+    EXPECT_EQ(b.epos.homing_speed(1), kSwitchRpm);
+    EXPECT_EQ(b.epos.homing_speed(2), kZeroRpm);
+    EXPECT_EQ(b.epos.homing_acceleration(), kHomingRpmS);
+    EXPECT_EQ(b.epos.home_offset(), kOffsetCounts);
+    // the zero: the count at the switch is the offset
+    EXPECT_NEAR(b.epos.position() - b.epos.true_position(), kOffsetCounts - p.home_switch, 1e-6);
+    EXPECT_TRUE(b.dcu.ready());
+
+    // the frames, in order, from the homing method's write: the objects, the mode, the start, the halt,
+    // the mode back; no target among them
+    const std::vector<Written> w = writes_in(b.sent);
+    size_t i = 0;
+    while (i < w.size() && w[i].index != kHomingMethod) ++i;
+    const std::vector<std::array<uint32_t, 3>> want = {
+        {kHomingMethod, 0, uint32_t(m)},      {kHomingSpeeds, 1, kSwitchRpm},    {kHomingSpeeds, 2, kZeroRpm},
+        {kHomingAcceleration, 0, kHomingRpmS}, {kHomeOffset, 0, uint32_t(kOffsetCounts)}, {kModes, 0, 6},
+        {kControlword, 0, kCmdHomingStart},   {kControlword, 0, kCmdEnableOperation | kCwHalt}, {kModes, 0, 1}};
+    ASSERT_LE(i + want.size(), w.size());
+    for (size_t k = 0; k < want.size(); ++k) {
+      EXPECT_EQ(w[i + k].index, want[k][0]) << k;
+      EXPECT_EQ(w[i + k].sub, want[k][1]) << k;
+      EXPECT_EQ(w[i + k].value, want[k][2]) << k;
+    }
+
+    // a move after homing: to 0.5 rad, which is 0.4 rad past the switch in the true frame
+    b.target = 0.5f;
+    ASSERT_TRUE(b.run_until([&] { return b.dcu.target_reached(); }, 5.0));
+    const double target_counts = std::lround(0.5 * kCountsPerRad);  // 16297
+    EXPECT_NEAR(b.epos.true_position(), p.home_switch + target_counts - kOffsetCounts, 1e-6);
+    EXPECT_NEAR(b.dcu.angle(), 0.5f, 1 / kCountsPerRad);
+    EXPECT_TRUE(b.dcu.homed());
+  }
+}
+
+// Homing on the current position (method 35): no motion; the count where it stands becomes the offset.
+TEST(EposClient, HomingOnTheCurrentPosition) {
+  EposParams p;
+  p.position = 12345, p.power_up_offset = -987654;
+  Bench b(p);
+  ASSERT_TRUE(b.up_and_ready());
+  EXPECT_NEAR(b.dcu.angle(), (12345 - 987654) / kCountsPerRad, 1 / kCountsPerRad);  // an arbitrary zero
+  Homing h = switch_homing(HomingMethod::actual_position);
+  h.home_offset = 0.25f;  // 0.25 * 32594.93 = 8148.73 -> 8149 counts
+  b.halt = false;
+  ASSERT_TRUE(b.dcu.home(h));
+  double vmax = 0;
+  const double t0 = b.t;
+  ASSERT_TRUE(b.run_until([&] {
+    vmax = std::max(vmax, std::abs(b.epos.velocity()));
+    return ended(b.dcu);
+  }, 1.0));
+  ASSERT_EQ(b.dcu.homing_state(), HomingState::homed);
+  EXPECT_LT(b.t - t0, 0.05);  // a handful of frames and a poll
+  EXPECT_EQ(vmax, 0);
+  EXPECT_EQ(b.epos.true_position(), 12345);
+  EXPECT_EQ(b.epos.position(), 8149);
+  EXPECT_EQ(b.epos.homing_method(), 35);
+  EXPECT_NEAR(b.dcu.angle(), 0.25f, 1 / kCountsPerRad);
+  // the DCU's target, 0 rad: the new zero, 8149 counts back in the true frame
+  ASSERT_TRUE(b.run_until([&] { return b.dcu.target_reached(); }, 5.0));
+  EXPECT_EQ(b.epos.true_position(), 12345 - 8149);
+  EXPECT_EQ(b.epos.position(), 0);
+}
+
+// A homing error: the switch is behind the motor (method 23 searches the positive side) and a travel
+// limit comes first. Reported as error, long before the time-out; the drive halted, back in profile
+// position mode, unreferenced, its zero where it was. Then an error injected during a search.
+TEST(EposClient, AHomingErrorIsReportedAsError) {  // SAFETY(epos-homing-error)
+  EposParams p;
+  p.position = 0, p.power_up_offset = 5555, p.home_switch = -20000, p.travel_max = 8000;
+  Config needs = config();
+  needs.require_homing = true;  // (without, the DCU's target would follow at once)
+  Bench b(p, needs);
+  ASSERT_TRUE(b.up_and_ready());
+  b.halt = false;
+  ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::home_switch_positive)));
+  const double t0 = b.t;
+  ASSERT_TRUE(b.run_until([&] { return ended(b.dcu); }, 10.0));
+  EXPECT_EQ(b.dcu.homing_state(), HomingState::error);
+  EXPECT_FALSE(b.dcu.homed());
+  // 8000 counts at 6519 counts/s (1.23 s, and 0.2 s to speed up): reported within a poll of the limit
+  EXPECT_LT(b.t - t0, 1.23 + 0.2 + 0.05);
+  EXPECT_GT(b.t - t0, 1.23);
+  EXPECT_FALSE(b.dcu.fault());  // a homing error is not a fault of the drive
+  b.run(0.5);
+  EXPECT_EQ(b.epos.velocity(), 0);
+  EXPECT_EQ(b.epos.mode(), kProfilePosition);
+  EXPECT_TRUE(b.epos.controlword() & kCwHalt);
+  EXPECT_FALSE(b.epos.referenced());
+  EXPECT_EQ(b.epos.position() - b.epos.true_position(), 5555);
+  EXPECT_TRUE(b.dcu.ready());
+
+  // again, with the way clear, and an error the drive reports during the search
+  Bench c(switch_ahead(HomingMethod::home_switch_positive), needs);
+  ASSERT_TRUE(c.up_and_ready());
+  c.halt = false;
+  ASSERT_TRUE(c.dcu.home(switch_homing(HomingMethod::home_switch_positive)));
+  ASSERT_TRUE(c.run_until([&] { return c.epos.homing(); }, 1.0));
+  c.run(0.5);
+  c.epos.inject_homing_error();
+  ASSERT_TRUE(c.run_until([&] { return ended(c.dcu); }, 0.1));
+  EXPECT_EQ(c.dcu.homing_state(), HomingState::error);
+  c.run(0.5);
+  EXPECT_EQ(c.epos.velocity(), 0);
+  EXPECT_EQ(c.epos.mode(), kProfilePosition);
+}
+
+// A switch that is never found (absent): the drive searches on; the client reports timed_out on the
+// time-out's tick exactly (not one before), halts the drive and takes it back to profile position mode.
+TEST(EposClient, ASwitchNeverFoundTimesOut) {  // SAFETY(epos-homing-timeout)
+  EposParams p = switch_ahead(HomingMethod::home_switch_negative);
+  p.home_switch_present = false;
+  Config needs = config();
+  needs.require_homing = true;  // (without, the DCU's target would follow at once)
+  Bench b(p, needs);
+  ASSERT_TRUE(b.up_and_ready());
+  b.halt = false;
+  Homing h = switch_homing(HomingMethod::home_switch_negative);
+  h.timeout_ticks = 3000;  // 3 s
+  ASSERT_TRUE(b.dcu.home(h));
+  for (uint32_t k = 1; k < h.timeout_ticks; ++k) {
+    b.tick();
+    ASSERT_EQ(b.dcu.homing_state(), HomingState::homing) << k;
+  }
+  EXPECT_TRUE(b.epos.homing());  // still searching
+  EXPECT_NEAR(b.epos.velocity(), -(kSwitchRpm * kCountsPerSecPerRpm), 1e-9);
+  b.tick();  // the time-out's tick
+  EXPECT_EQ(b.dcu.homing_state(), HomingState::timed_out);
+  EXPECT_STREQ(homing_state_name(b.dcu.homing_state()), "homing timed out");
+  // halted: on the homing deceleration (6519 counts/s at 32595 counts/s^2: 0.2 s), plus a few frames
+  ASSERT_TRUE(b.run_until([&] { return b.epos.velocity() == 0; }, 0.3));
+  b.run(0.2);
+  EXPECT_FALSE(b.epos.homing());
+  EXPECT_EQ(b.epos.mode(), kProfilePosition);
+  EXPECT_TRUE(b.epos.controlword() & kCwHalt);
+  EXPECT_FALSE(b.epos.referenced());
+  EXPECT_FALSE(b.dcu.homed());
+  EXPECT_FALSE(b.dcu.fault());
+  EXPECT_TRUE(b.dcu.ready());
+}
+
+// No target goes to the drive from the request to the return to profile position mode, however the
+// DCU's target changes; a homing asked for while the turntable moves starts from a standstill (the
+// drive halted first on its profile's deceleration, the mode changed only at rest).
+TEST(EposClient, NoTargetIsSentWhileHoming) {  // SAFETY(epos-homing-no-target) SAFETY(epos-homing-standstill)
+  const EposParams p = switch_ahead(HomingMethod::home_switch_positive);
+  Bench b(p);
+  ASSERT_TRUE(b.up_and_ready());
+  b.target = -1.0f, b.halt = false;
+  b.run(1.0);  // cruising towards -1 rad
+  ASSERT_LT(b.epos.velocity(), -1000);
+  const uint32_t writes0 = b.epos.counters().target_writes, setpoints0 = b.epos.counters().setpoints;
+  ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::home_switch_positive)));
+  bool mode_seen = false;
+  double v_at_mode = -1;
+  int k = 0;
+  ASSERT_TRUE(b.run_until([&] {
+    if (++k % 50 == 0) b.target = float(k % 7) * 0.3f - 1.0f;  // the DCU's target keeps changing
+    if (!mode_seen && b.epos.mode() == kHomingMode) mode_seen = true, v_at_mode = b.epos.velocity();
+    EXPECT_EQ(b.epos.counters().target_writes, writes0);
+    return ended(b.dcu);
+  }, 15.0));
+  ASSERT_EQ(b.dcu.homing_state(), HomingState::homed);
+  EXPECT_TRUE(mode_seen);
+  EXPECT_EQ(v_at_mode, 0);
+  EXPECT_EQ(b.epos.counters().target_writes, writes0);
+  EXPECT_EQ(b.epos.counters().setpoints, setpoints0);
+  // the zero where the switch is, though the homing began on the move
+  EXPECT_NEAR(b.epos.position() - b.epos.true_position(), kOffsetCounts - p.home_switch, 1e-6);
+  // then the DCU's target, in the new frame
+  b.target = 0.3f;
+  ASSERT_TRUE(b.run_until([&] { return b.dcu.target_reached(); }, 10.0));
+  EXPECT_NEAR(b.epos.true_position(), p.home_switch + std::lround(0.3 * kCountsPerRad) - kOffsetCounts, 1e-6);
+}
+
+// A halt: asked for before the start, the homing waits (nothing moves, its time-out runs on); asked for
+// during the search, it interrupts it: the drive stands, and the homing is aborted.
+TEST(EposClient, AHaltHoldsOrStopsTheHoming) {  // SAFETY(epos-homing-halt)
+  const EposParams p = switch_ahead(HomingMethod::home_switch_positive);
+  Bench b(p);
+  ASSERT_TRUE(b.up_and_ready());
+  ASSERT_TRUE(b.halt);
+  ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::home_switch_positive)));
+  b.run(1.0);
+  EXPECT_EQ(b.dcu.homing_state(), HomingState::homing);
+  EXPECT_EQ(b.epos.counters().homings, 0u);
+  EXPECT_EQ(b.epos.true_position(), p.position);
+  b.halt = false;  // released: it goes
+  ASSERT_TRUE(b.run_until([&] { return ended(b.dcu); }, 10.0));
+  ASSERT_EQ(b.dcu.homing_state(), HomingState::homed);
+
+  // once more, halted in the search
+  ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::home_switch_negative)));  // the switch is behind now
+  EXPECT_FALSE(b.dcu.homed());
+  ASSERT_TRUE(b.run_until([&] { return b.epos.velocity() < -6000; }, 1.0));
+  b.halt = true;
+  ASSERT_TRUE(b.run_until([&] { return ended(b.dcu); }, 0.05));
+  EXPECT_EQ(b.dcu.homing_state(), HomingState::aborted);
+  // 6519 counts/s at 32595 counts/s^2: 0.2 s to stand, after the halt's few ms
+  ASSERT_TRUE(b.run_until([&] { return b.epos.velocity() == 0; }, 0.25));
+  const double stood = b.epos.true_position();
+  b.run(1.0);
+  EXPECT_EQ(b.epos.true_position(), stood);
+  EXPECT_FALSE(b.epos.homing());
+  EXPECT_EQ(b.epos.mode(), kProfilePosition);
+  EXPECT_FALSE(b.dcu.homed());
+}
+
+// A robot file that needs homing: no target reaches the drive before it is homed, nor after a homing
+// that failed; once homed, the move is made.
+TEST(EposClient, ATurntableThatNeedsHomingRefusesMovesUntilHomed) {  // SAFETY(epos-homing-required)
+  Config c = config();
+  c.require_homing = true;
+  EposParams p = switch_ahead(HomingMethod::home_switch_positive);
+  p.home_switch_present = false;
+  Bench b(p, c);
+  ASSERT_TRUE(b.up_and_ready());
+  b.target = 1.0f, b.halt = false;
+  b.run(1.0);
+  EXPECT_EQ(b.epos.counters().target_writes, 0u);
+  EXPECT_EQ(b.epos.true_position(), p.position);
+  EXPECT_FALSE(b.dcu.target_reached());
+  // a homing that times out: still no move
+  Homing h = switch_homing(HomingMethod::home_switch_positive);
+  h.timeout_ticks = 500;
+  ASSERT_TRUE(b.dcu.home(h));
+  ASSERT_TRUE(b.run_until([&] { return ended(b.dcu); }, 1.0));
+  ASSERT_EQ(b.dcu.homing_state(), HomingState::timed_out);
+  b.run(1.0);
+  EXPECT_EQ(b.epos.counters().target_writes, 0u);
+  EXPECT_EQ(b.epos.velocity(), 0);
+  // homed where it stands: the move follows
+  ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::actual_position)));
+  ASSERT_TRUE(b.run_until([&] { return ended(b.dcu); }, 1.0));
+  ASSERT_EQ(b.dcu.homing_state(), HomingState::homed);
+  const double from = b.epos.true_position();
+  ASSERT_TRUE(b.run_until([&] { return b.dcu.target_reached(); }, 10.0));
+  EXPECT_NEAR(b.epos.true_position() - from, std::lround(1.0 * kCountsPerRad) - kOffsetCounts, 1e-6);
+}
+
+// A drive that loses its reference (power cycled while the DCU runs on) is no longer homed: with homing
+// required, the client sends no target in the drive's new, arbitrary frame until homed again.
+TEST(EposClient, ADriveThatLosesItsReferenceIsNoLongerHomed) {  // SAFETY(epos-homing-referenced)
+  Config c = config();
+  c.require_homing = true;
+  EposParams p;
+  p.power_up_offset = 40000;
+  Bench b(p, c);
+  ASSERT_TRUE(b.up_and_ready());
+  b.target = 0.5f, b.halt = false;
+  ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::actual_position)));
+  ASSERT_TRUE(b.run_until([&] { return ended(b.dcu); }, 1.0));
+  ASSERT_EQ(b.dcu.homing_state(), HomingState::homed);
+  ASSERT_TRUE(b.run_until([&] { return b.dcu.target_reached(); }, 10.0));
+  const double at = b.epos.true_position();
+  b.target = 0.6f;  // the next target comes with the drive's restart
+  b.epos.power_cycle();
+  const uint32_t writes = b.epos.counters().target_writes;
+  b.run(0.5);
+  if (b.dcu.fault()) b.dcu.reset_fault();  // an exchange cut by the restart is a link fault
+  b.run(1.0);
+  EXPECT_EQ(b.dcu.homing_state(), HomingState::not_homed);
+  EXPECT_EQ(b.epos.state(), EposSim::State::operation_enabled);
+  EXPECT_EQ(b.epos.counters().target_writes, writes);
+  EXPECT_EQ(b.epos.true_position(), at);
+  // homed again: on to the target in the new frame
+  ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::actual_position)));
+  ASSERT_TRUE(b.run_until([&] { return b.dcu.target_reached(); }, 10.0));
+  EXPECT_NEAR(b.epos.true_position() - at, std::lround(0.6 * kCountsPerRad) - kOffsetCounts, 1e-6);
+}
+
+// A fault during the homing ends it at once as aborted: a fault of the drive (it stops on its quick-stop
+// ramp), and a dead line (the drive halted when the line comes back). After the reset: profile position
+// mode, not homed.
+TEST(EposClient, AFaultAbortsTheHoming) {  // SAFETY(epos-homing-fault)
+  const EposParams p = switch_ahead(HomingMethod::home_switch_positive);
+  {
+    Bench b(p);
+    ASSERT_TRUE(b.up_and_ready());
+    b.halt = false;
+    ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::home_switch_positive)));
+    ASSERT_TRUE(b.run_until([&] { return b.epos.velocity() > 6000; }, 1.0));
+    b.epos.inject_fault(0x8611);
+    ASSERT_TRUE(b.run_until([&] { return b.dcu.fault(); }, 0.05));
+    b.run(0.02);
+    EXPECT_EQ(b.dcu.homing_state(), HomingState::aborted);
+    b.run(0.5);
+    EXPECT_EQ(b.epos.velocity(), 0);
+    b.dcu.reset_fault();
+    ASSERT_TRUE(b.up_and_ready());
+    b.run(0.5);
+    EXPECT_EQ(b.epos.mode(), kProfilePosition);
+    EXPECT_EQ(b.dcu.homing_state(), HomingState::aborted);
+    EXPECT_EQ(b.epos.counters().homings, 1u);  // not started again by itself
+    EXPECT_FALSE(b.epos.referenced());
+  }
+  {
+    Bench b(p);
+    ASSERT_TRUE(b.up_and_ready());
+    b.halt = false;
+    ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::home_switch_positive)));
+    ASSERT_TRUE(b.run_until([&] { return b.epos.velocity() > 6000; }, 1.0));
+    b.dead = true;
+    ASSERT_TRUE(b.run_until([&] { return b.dcu.fault(); }, 0.2));
+    EXPECT_EQ(b.dcu.homing_state(), HomingState::aborted);
+    b.dead = false;  // the line back: the drive is halted, its homing interrupted
+    ASSERT_TRUE(b.run_until([&] { return b.epos.velocity() == 0; }, 0.5));
+    EXPECT_FALSE(b.epos.homing());
+    EXPECT_FALSE(b.epos.referenced());
+    b.dcu.reset_fault();
+    ASSERT_TRUE(b.up_and_ready());
+    EXPECT_EQ(b.epos.mode(), kProfilePosition);
+    EXPECT_FALSE(b.dcu.homed());
+  }
+}
+
+// The drive disabled during the search by someone else (a disable voltage): its homing stops with its
+// enable, and the client says aborted at once rather than waiting for the time-out; it enables the drive
+// again halted, in profile position mode.
+TEST(EposClient, ADriveDisabledDuringTheHomingAbortsIt) {
+  Bench b(switch_ahead(HomingMethod::home_switch_positive));
+  ASSERT_TRUE(b.up_and_ready());
+  b.halt = false;
+  ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::home_switch_positive)));
+  ASSERT_TRUE(b.run_until([&] { return b.epos.velocity() > 6000; }, 1.0));
+  b.epos.write_object(kControlword, 0, kCmdDisableVoltage);
+  ASSERT_TRUE(b.run_until([&] { return ended(b.dcu); }, 0.05));
+  EXPECT_EQ(b.dcu.homing_state(), HomingState::aborted);
+  ASSERT_TRUE(b.run_until([&] { return b.dcu.ready(); }, 0.5));
+  EXPECT_EQ(b.epos.mode(), kProfilePosition);
+  EXPECT_FALSE(b.epos.homing());
+  EXPECT_FALSE(b.epos.referenced());
+}
+
+// A homing value the drive refuses (a switch speed above its maximal profile velocity): a value fault,
+// the homing aborted before anything moved; after the reset, profile position mode, not homed.
+TEST(EposClient, AHomingValueTheDriveRefusesAbortsTheHoming) {  // SAFETY(epos-homing-fault)
+  EposParams p = switch_ahead(HomingMethod::home_switch_positive);
+  p.max_profile_velocity = 150;  // 0x6099 sub 1 = 191 rpm: out of range
+  Bench b(p);
+  b.velocity = 0.1f;             // (95 rpm: within it)
+  ASSERT_TRUE(b.up_and_ready());
+  b.halt = false;
+  ASSERT_TRUE(b.dcu.home(switch_homing(HomingMethod::home_switch_positive)));
+  ASSERT_TRUE(b.run_until([&] { return b.dcu.fault(); }, 0.2));
+  EXPECT_TRUE(b.dcu.value_fault());
+  EXPECT_EQ(b.dcu.last_error(), kErrRange);
+  EXPECT_EQ(b.dcu.homing_state(), HomingState::aborted);
+  b.run(0.5);
+  EXPECT_EQ(b.dcu.homing_state(), HomingState::aborted);
+  EXPECT_EQ(b.epos.counters().homings, 0u);
+  EXPECT_EQ(b.epos.true_position(), p.position);
+  EXPECT_EQ(b.epos.mode(), kProfilePosition);
+  b.dcu.reset_fault();
+  ASSERT_TRUE(b.up_and_ready());
+  EXPECT_FALSE(b.dcu.homed());
+}
+
+// Every value of a homing request is checked: refused, counted, and nothing of it reaches the drive;
+// nor is a request taken during a fault or while another runs.
+TEST(EposClient, AHomingRequestWithABadValueIsRefused) {  // SAFETY(epos-homing-values)
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  Bench b(switch_ahead(HomingMethod::home_switch_positive));
+  ASSERT_TRUE(b.up_and_ready());
+  b.halt = false;
+  const Homing good = switch_homing(HomingMethod::home_switch_positive);
+  std::vector<Homing> bad;
+  for (float x : {nan, inf, -inf, 0.0f, -0.2f, 1e30f}) {
+    Homing h = good;
+    h.switch_speed = x, bad.push_back(h);
+    h = good, h.zero_speed = x, bad.push_back(h);
+    h = good, h.acceleration = x, bad.push_back(h);
+  }
+  for (float x : {nan, inf, -inf, 1e10f, -1e10f}) {
+    Homing h = good;
+    h.home_offset = x, bad.push_back(h);
+  }
+  for (int m : {37, 0, 7, -1}) {
+    Homing h = good;
+    h.method = HomingMethod(m), bad.push_back(h);
+  }
+  Homing h0 = good;
+  h0.timeout_ticks = 0, bad.push_back(h0);
+  for (const Homing& h : bad) {
+    EXPECT_FALSE(b.dcu.home(h));
+    b.run(0.02);
+  }
+  EXPECT_EQ(b.dcu.counters().refused_commands, bad.size());
+  EXPECT_EQ(b.dcu.homing_state(), HomingState::not_homed);
+  b.run(0.3);
+  EXPECT_EQ(b.epos.mode(), kProfilePosition);
+  EXPECT_EQ(b.epos.counters().homings, 0u);
+  EXPECT_EQ(b.epos.homing_speed(1), 100u);  // the simulator's power-up values, untouched
+  EXPECT_EQ(b.epos.homing_acceleration(), 1000u);
+  EXPECT_EQ(b.epos.home_offset(), 0);
+  // during a fault: refused (not counted as a bad value); after the reset: taken
+  b.epos.inject_fault(0x5113);
+  ASSERT_TRUE(b.run_until([&] { return b.dcu.fault(); }, 0.1));
+  EXPECT_FALSE(b.dcu.home(good));
+  EXPECT_EQ(b.dcu.counters().refused_commands, bad.size());
+  b.dcu.reset_fault();
+  ASSERT_TRUE(b.up_and_ready());
+  ASSERT_TRUE(b.dcu.home(good));
+  EXPECT_FALSE(b.dcu.home(good));  // one at a time
+  ASSERT_TRUE(b.run_until([&] { return ended(b.dcu); }, 10.0));
+  EXPECT_EQ(b.dcu.homing_state(), HomingState::homed);
+}
+
+// A time-out can come at any step of the procedure (standing, the objects, the mode, the start, the
+// search): whichever, the drive ends in profile position mode and the DCU's moves go on.
+TEST(EposClient, ATimeOutAtAnyStepLeavesTheDriveInProfilePositionMode) {  // SAFETY(epos-mode-checked)
+  EposParams p;
+  p.home_switch = 60000;  // (2 rad ahead: a search of 9 s)
+  for (uint32_t ticks = 1; ticks <= 40; ++ticks) {
+    SCOPED_TRACE(ticks);
+    Bench b(p);
+    ASSERT_TRUE(b.up_and_ready());
+    b.target = 0, b.halt = false;
+    b.run(0.05);
+    Homing h = switch_homing(HomingMethod::home_switch_positive);
+    h.timeout_ticks = ticks;
+    ASSERT_TRUE(b.dcu.home(h));
+    ASSERT_TRUE(b.run_until([&] { return ended(b.dcu); }, 0.1));
+    EXPECT_EQ(b.dcu.homing_state(), HomingState::timed_out);
+    b.run(0.3);
+    EXPECT_EQ(b.epos.mode(), kProfilePosition);
+    EXPECT_FALSE(b.epos.homing());
+    b.target = 0.2f;
+    ASSERT_TRUE(b.run_until([&] { return b.dcu.target_reached(); }, 5.0));
+    EXPECT_NEAR(b.epos.position(), std::lround(0.2 * kCountsPerRad), 0.5);
+  }
 }

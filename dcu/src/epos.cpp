@@ -44,6 +44,18 @@ const char* state_name(State s) {
   return "?";
 }
 
+const char* homing_state_name(HomingState s) {
+  switch (s) {
+    case HomingState::not_homed: return "not homed";
+    case HomingState::homing: return "homing";
+    case HomingState::homed: return "homed";
+    case HomingState::error: return "homing error";
+    case HomingState::timed_out: return "homing timed out";
+    case HomingState::aborted: return "homing aborted";
+  }
+  return "?";
+}
+
 uint16_t frame_crc(const uint16_t* words, size_t n) {
   // the register shifts each word in, most significant bit first; a bit carried out of bit 15 folds the
   // generator 0x1021 back in. The zero CRC word at the end pushes the last data bits through (the
@@ -144,7 +156,7 @@ bool Client::fault() const {
 }
 
 bool Client::ready() const {
-  return ok_ && !fault() && configured_ && state() == State::operation_enabled;
+  return ok_ && !fault() && hm_ == Hm::none && mode_checked_ == kProfilePosition && state() == State::operation_enabled;
 }
 
 bool Client::target_reached() const {
@@ -163,6 +175,53 @@ void Client::reset_fault() {
   reset_ = true;
 }
 
+bool Client::home(const Homing& h) {
+  if (!ok_) return false;
+  const int8_t m = int8_t(h.method);
+  const float v1 = h.switch_speed * c_.velocity_rpm_per_rad_s, v2 = h.zero_speed * c_.velocity_rpm_per_rad_s;
+  const float a = h.acceleration * c_.accel_rpm_s_per_rad_s2, offset = h.home_offset * c_.counts_per_rad;
+  // a method of ours, every value finite, the speeds and the acceleration positive and within uint32, the
+  // offset within int32 counts, a time-out
+  const bool ok = (m == int8_t(HomingMethod::home_switch_positive) || m == int8_t(HomingMethod::home_switch_negative) ||
+                   m == int8_t(HomingMethod::actual_position)) &&
+                  finite_(h.switch_speed) && h.switch_speed > 0 && in_(v1, 0, kMaxProfile) && finite_(h.zero_speed) &&
+                  h.zero_speed > 0 && in_(v2, 0, kMaxProfile) && finite_(h.acceleration) && h.acceleration > 0 &&
+                  in_(a, 0, kMaxProfile) && finite_(h.home_offset) && in_(offset, -kMaxCounts, kMaxCounts) &&
+                  h.timeout_ticks >= 1;
+  if (!ok) return ++n_.refused_commands, false;  // SAFETY(epos-homing-values)
+  if (fault() || hm_ != Hm::none) return false;
+  const auto units = [](float v) {
+    const uint32_t u = uint32_t(v + 0.5f);
+    return u < 1 ? 1u : u;  // the slowest the units hold
+  };
+  hm_method_ = m;
+  hm_v1_ = units(v1), hm_v2_ = units(v2), hm_a_ = units(a);
+  hm_offset_ = round_(offset);
+  hm_timeout_ = h.timeout_ticks;
+  hm_age_ = 0;
+  hm_object_ = 0;
+  hm_result_ = HomingState::homing;
+  hs_ = HomingState::homing;
+  hm_ = Hm::stand;
+  return true;
+}
+
+// the homing's result decided: a failure is reported at once, success once back in profile position
+// mode; the drive halted first if its homing may have started
+void Client::end_homing(HomingState result) {
+  hm_result_ = result;
+  if (result != HomingState::homed) hs_ = result;
+  hm_ = hm_ == Hm::start || hm_ == Hm::run ? Hm::stop : Hm::back;
+}
+
+// a fault: the homing is over at once (the fault's own handling halts the drive; the mode goes back to
+// profile position mode after the reset)
+void Client::abort_homing() {
+  if (hm_ == Hm::none) return;
+  hs_ = hm_result_ == HomingState::homing ? HomingState::aborted : hm_result_;
+  hm_ = Hm::none;
+}
+
 // ---------------------------------------------------------------------------------------------------
 // the decisions: one request at a time, chosen from what the client knows of the drive
 
@@ -176,7 +235,8 @@ void Client::next() {
   if (st == State::fault || st == State::fault_reaction_active) {
     sp_ = Sp::none;
     sent_valid_ = false;
-    configured_ = mode_written_ = false;
+    mode_sent_ = mode_checked_ = 0;
+    abort_homing();  // SAFETY(epos-homing-fault)
     if (reset_ && st == State::fault) {
       // the reset is bit 7's rising edge: low first if it may be high
       if (!cw_known_ || (cw_ & kCwFaultReset)) return control(kCmdDisableVoltage, Why::reset_low);
@@ -192,9 +252,9 @@ void Client::next() {
     return poll();
   }
 
-  // profile position mode, checked in the modes display
-  if (!configured_) {
-    if (!mode_written_) return write(kModes, uint32_t(kProfilePosition), Job::write_mode);
+  // the mode (profile position mode; homing mode while homing), checked in the modes display
+  if (!mode_ok()) {
+    if (mode_sent_ != mode_wanted()) return write(kModes, uint32_t(uint8_t(mode_wanted())), Job::write_mode);
     return read(kModesDisplay, Job::read_mode);
   }
 
@@ -203,6 +263,7 @@ void Client::next() {
   if (st != State::operation_enabled) {
     sp_ = Sp::none;
     sent_valid_ = false;
+    if (hm_ == Hm::run) end_homing(HomingState::aborted);  // the drive's homing stopped with its enable
     if (hold_) return poll();
     switch (st) {
       case State::switch_on_disabled: return control(kCmdShutdown, Why::machine);
@@ -213,8 +274,11 @@ void Client::next() {
     }
   }
 
+  // a homing under way: its own requests, and no target
+  if (hm_ != Hm::none) return homing();  // SAFETY(epos-homing-no-target)
   // operation enabled: stand
   if (halt_wanted()) return stand();  // SAFETY(epos-halt)
+  if (c_.require_homing && hs_ != HomingState::homed) return stand();  // SAFETY(epos-homing-required)
   // ... or move: the profile first, then the set-point's handshake
   if (sp_ == Sp::none) {
     if (!profile_known_ || v_sent_ != v_rpm_) return write(kProfileVelocity, v_rpm_, Job::write_velocity);
@@ -241,6 +305,52 @@ void Client::next() {
   return read(kStatusword, Job::read_status);
 }
 
+// the homing's next step, the drive operation enabled in the mode the step wants (next() sees to both)
+void Client::homing() {
+  switch (hm_) {
+    case Hm::none: return;
+    case Hm::stand:
+      // from a standstill: no set-point under way, halted, and a statusword since that shows it standing
+      if (sp_ != Sp::none || !halted() || (cw_ & kCwNewSetpoint)) return stand();  // SAFETY(epos-homing-standstill)
+      if (!(sw_ & kSwTargetReached)) return poll();
+      hm_ = Hm::objects;
+      hm_object_ = 0;
+      [[fallthrough]];
+    case Hm::objects:
+      switch (hm_object_) {
+        case 0: return write(kHomingMethod, uint32_t(uint8_t(hm_method_)), Job::write_homing);
+        case 1: return write(kHomingSpeeds, hm_v1_, Job::write_homing, kSubSwitchSearch);
+        case 2: return write(kHomingSpeeds, hm_v2_, Job::write_homing, kSubZeroSearch);
+        case 3: return write(kHomingAcceleration, hm_a_, Job::write_homing);
+        case 4: return write(kHomeOffset, uint32_t(hm_offset_), Job::write_homing);
+        default: break;
+      }
+      hm_ = Hm::mode;  // homing mode now wanted: next() writes and checks it first
+      return next();
+    case Hm::mode:
+      hm_ = Hm::start;
+      [[fallthrough]];
+    case Hm::start:
+      if (halt_wanted()) return poll();  // SAFETY(epos-homing-halt)
+      // the start is bit 4's rising edge: low first if it may be high
+      if (!cw_known_ || (cw_ & kCwHomingStart)) return control(kCmdEnableOperation, Why::homing_low);
+      return control(kCmdHomingStart, Why::homing_start);
+    case Hm::run:
+      if (halt_wanted()) return end_homing(HomingState::aborted), homing();  // SAFETY(epos-homing-halt)
+      // what the drive says in a statusword read since the start: an error, or attained and standing
+      if (sw_reads_ != hm_mark_ && (sw_ & kSwHomingError)) return end_homing(HomingState::error), homing();  // SAFETY(epos-homing-error)
+      if (sw_reads_ != hm_mark_ && (sw_ & kSwHomingAttained) && (sw_ & kSwTargetReached)) {
+        return end_homing(HomingState::homed), homing();
+      }
+      return poll();
+    case Hm::stop: return control(kCmdEnableOperation | kCwHalt, Why::homing_stop);
+    case Hm::back:  // in profile position mode again, checked
+      hm_ = Hm::none;
+      hs_ = hm_result_;
+      return next();
+  }
+}
+
 // halted (the controlword's bit 8), whatever set-point was under way
 void Client::stand() {
   if (sp_ == Sp::target) sp_ = Sp::none;  // the target written but not started: forget it
@@ -262,8 +372,8 @@ void Client::read(uint16_t index, Job job) {
   send();
 }
 
-void Client::write(uint16_t index, uint32_t value, Job job) {
-  req_ = write_object(index, 0, value);
+void Client::write(uint16_t index, uint32_t value, Job job, uint8_t subindex) {
+  req_ = write_object(index, subindex, value);
   wrote_ = value;
   job_ = job;
   attempt_ = 0;
@@ -286,6 +396,7 @@ void Client::done(uint32_t error, uint32_t value) {
       have_sw_ = true;
       sw_stale_ = false;
       ++sw_reads_;
+      if (hs_ == HomingState::homed && !(sw_ & kSwReferenced)) hs_ = HomingState::not_homed;  // SAFETY(epos-homing-referenced)
       if (machine_pending_) {
         machine_pending_ = false;
         if (decode(sw_) == machine_from_) {  // not followed (refused, or not yet): wait a poll period
@@ -298,17 +409,24 @@ void Client::done(uint32_t error, uint32_t value) {
       }
       break;
     case Job::read_position: pos_ = int32_t(value); pos_due_ = false; break;
-    case Job::write_mode: mode_written_ = true; break;
+    case Job::write_mode:
+      // the drive's mode is this one now: not known to be any other until the display says so
+      mode_sent_ = int8_t(value & 0xFF);
+      mode_checked_ = 0;  // SAFETY(epos-mode-checked)
+      break;
     case Job::read_mode:
-      if (int8_t(value & 0xFF) == kProfilePosition) {
-        configured_ = true;
+      mode_checked_ = int8_t(value & 0xFF);
+      if (mode_checked_ == mode_sent_) {
         mode_tries_ = 0;
       } else if (++mode_tries_ > kRetries) {  // the drive does not take the mode: a refused value
-        sdo_fault_ = true;
+        latch_value_fault();
         mode_tries_ = 0;
       } else {
-        mode_written_ = false;
+        mode_sent_ = 0;  // written again
       }
+      break;
+    case Job::write_homing:
+      if (hm_ == Hm::objects) ++hm_object_;
       break;
     case Job::write_velocity: v_sent_ = value; profile_known_ = true; sent_valid_ = false; break;
     case Job::write_acceleration: a_sent_ = value; sent_valid_ = false; break;
@@ -337,6 +455,16 @@ void Client::done(uint32_t error, uint32_t value) {
           break;
         case Why::reset_low: break;
         case Why::reset_edge: reset_ = false; sw_stale_ = true; break;
+        case Why::homing_low: break;
+        case Why::homing_start:
+          ++n_.homings;
+          if (hm_ == Hm::start) hm_ = Hm::run, hm_mark_ = sw_reads_;  // (not if it ended meanwhile: stop follows)
+          break;
+        case Why::homing_stop:
+          if (hm_ == Hm::stop) hm_ = Hm::back;
+          sent_valid_ = false;  // the zero may have moved: any set-point is sent afresh
+          sw_stale_ = true;
+          break;
       }
       break;
   }
@@ -346,7 +474,13 @@ void Client::done(uint32_t error, uint32_t value) {
 void Client::refused(uint32_t error) {
   ++n_.sdo_errors;
   last_error_ = error;
+  latch_value_fault();
+}
+
+// a value the drive did not take (refused, or a mode it did not enter): a fault until reset_fault()
+void Client::latch_value_fault() {
   sdo_fault_ = true;
+  abort_homing();  // SAFETY(epos-homing-fault)
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -408,12 +542,13 @@ void Client::invalidate() {
   sw_stale_ = true;
   pos_due_ = false;
   cw_known_ = false;
-  configured_ = mode_written_ = false;
+  mode_sent_ = mode_checked_ = 0;
   profile_known_ = false;
   v_sent_ = a_sent_ = d_sent_ = q_sent_ = 0;
   sent_valid_ = false;
   sp_ = Sp::none;
   machine_pending_ = hold_ = false;
+  abort_homing();  // SAFETY(epos-homing-fault)
 }
 
 void Client::receive(const uint8_t* bytes, size_t n) {
@@ -510,6 +645,8 @@ void Client::tick() {
   if (!ok_) return;
   if (poll_age_ < 0xFFFFFFFFu) ++poll_age_;
   if (sp_ == Sp::ack && sp_age_ < 0xFFFFFFFFu) ++sp_age_;
+  // the homing's time-out, whatever the client is busy with (a drive that never enables, a halt)
+  if (hm_ != Hm::none && hm_result_ == HomingState::homing && ++hm_age_ >= hm_timeout_) end_homing(HomingState::timed_out);  // SAFETY(epos-homing-timeout)
   switch (link_) {
     case Link::idle: break;
     case Link::backoff:

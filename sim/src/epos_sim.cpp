@@ -22,12 +22,21 @@ constexpr uint16_t kCwSwitchOn = 0x01, kCwEnableVoltage = 0x02, kCwQuickStopOff 
 bool known(uint16_t index) {
   switch (index) {
     case 0x1001: case 0x603F: case 0x6040: case 0x6041: case 0x6060: case 0x6061: case 0x6064: case 0x6067:
-    case 0x607A: case 0x607F: case 0x6081: case 0x6083: case 0x6084: case 0x6085: return true;
+    case 0x607A: case 0x607C: case 0x607F: case 0x6081: case 0x6083: case 0x6084: case 0x6085: case 0x6098:
+    case 0x6099: case 0x609A: return true;
     default: return false;
   }
 }
 
 bool valid_mode(int v) { return v == 1 || v == 3 || v == 6 || (v >= -6 && v <= -1); }
+bool valid_method(int v) { return v == 23 || v == 27 || v == 35; }  // the methods simulated
+
+// an INTEGER8 written in 32 bits: its value in the low byte, the rest zero (or its sign); false otherwise
+bool int8_of(uint32_t value, int& v) {
+  const uint32_t high = value >> 8;
+  v = int8_t(value & 0xFF);
+  return high == 0 || high == 0xFFFFFF;
+}
 
 }  // namespace
 
@@ -49,7 +58,8 @@ EposSim::EposSim(const EposParams& p) : p_(p) {
   mode_ = p.mode;
   max_pv_ = p.max_profile_velocity;
   window_ = p.position_window;
-  pos_ = p.position;
+  shift_ = p.power_up_offset;
+  pos_ = p.position + shift_;
   target_obj_ = target_ = int32_t(std::llround(pos_));
   sp_pv_ = pv_, sp_pa_ = pa_, sp_pd_ = pd_;
 }
@@ -198,6 +208,11 @@ void EposSim::process() {
 
 uint32_t EposSim::read_object(uint16_t index, uint8_t subindex, uint32_t& value) const {
   if (!known(index)) return kNoObject;
+  if (index == 0x6099) {  // the homing speeds: sub 0 their number, 1 and 2 the speeds
+    if (subindex > 2) return kNoSubindex;
+    value = subindex == 0 ? 2u : subindex == 1 ? hs1_ : hs2_;
+    return 0;
+  }
   if (subindex != 0) return kNoSubindex;
   switch (index) {
     case 0x1001: value = error_register_; break;
@@ -209,11 +224,14 @@ uint32_t EposSim::read_object(uint16_t index, uint8_t subindex, uint32_t& value)
     case 0x6064: value = uint32_t(int32_t(std::llround(pos_))); break;
     case 0x6067: value = window_; break;
     case 0x607A: value = uint32_t(target_obj_); break;
+    case 0x607C: value = uint32_t(home_offset_); break;
     case 0x607F: value = max_pv_; break;
     case 0x6081: value = pv_; break;
     case 0x6083: value = pa_; break;
     case 0x6084: value = pd_; break;
     case 0x6085: value = qd_; break;
+    case 0x6098: value = uint8_t(method_); break;
+    case 0x609A: value = ha_; break;
     default: return kNoObject;
   }
   return 0;
@@ -221,12 +239,19 @@ uint32_t EposSim::read_object(uint16_t index, uint8_t subindex, uint32_t& value)
 
 uint32_t EposSim::write_object(uint16_t index, uint8_t subindex, uint32_t value) {
   if (!known(index)) return kNoObject;
-  if (subindex != 0) return kNoSubindex;
   const auto accel = [&](uint32_t& to) {
     if (value < 1 || value > p_.max_acceleration) return kRange;
     to = value;
     return 0u;
   };
+  if (index == 0x6099) {  // the homing speeds, within the maximal profile velocity
+    if (subindex == 0) return kReadOnly;
+    if (subindex > 2) return kNoSubindex;
+    if (value < 1 || value > max_pv_) return kRange;
+    (subindex == 1 ? hs1_ : hs2_) = value;
+    return 0;
+  }
+  if (subindex != 0) return kNoSubindex;
   switch (index) {
     case 0x1001: case 0x603F: case 0x6041: case 0x6061: case 0x6064: return kReadOnly;
     case 0x6040:
@@ -234,15 +259,19 @@ uint32_t EposSim::write_object(uint16_t index, uint8_t subindex, uint32_t value)
       control(uint16_t(value));
       return 0;
     case 0x6060: {
-      // an INTEGER8: its value in the low byte, the rest zero (or its sign)
-      const uint32_t high = value >> 8;
-      const int v = int8_t(value & 0xFF);
-      if ((high != 0 && high != 0xFFFFFF) || !valid_mode(v)) return kRange;
+      int v = 0;
+      if (!int8_of(value, v) || !valid_mode(v)) return kRange;
+      if ((mode_ == 6) != (v == 6)) {  // into or out of homing mode: what either was doing stops
+        moving_ = pending_valid_ = ack_ = false;
+        target_ = int32_t(std::llround(pos_));
+        if (homing()) hm_ = Hm::idle;
+      }
       mode_ = int8_t(v);
       return 0;
     }
     case 0x6067: window_ = value; return 0;
-    case 0x607A: target_obj_ = int32_t(value); return 0;
+    case 0x607A: target_obj_ = int32_t(value); ++n_.target_writes; return 0;
+    case 0x607C: home_offset_ = int32_t(value); return 0;
     case 0x607F:
       if (value < 1 || value > 1000000) return kRange;
       max_pv_ = value;
@@ -254,6 +283,13 @@ uint32_t EposSim::write_object(uint16_t index, uint8_t subindex, uint32_t value)
     case 0x6083: return accel(pa_);
     case 0x6084: return accel(pd_);
     case 0x6085: return accel(qd_);
+    case 0x6098: {
+      int v = 0;
+      if (!int8_of(value, v) || !valid_method(v)) return kRange;
+      method_ = int8_t(v);
+      return 0;
+    }
+    case 0x609A: return accel(ha_);
     default: return kNoObject;
   }
 }
@@ -279,7 +315,15 @@ uint16_t EposSim::statusword() const {
     if (reached) s |= 0x0400;
     if (ack_) s |= 0x1000;
   }
+  if (st_ == State::operation_enabled && mode_ == 6) {
+    // CiA 402: 10 at a standstill with no homing running (not started, interrupted, failed or done),
+    // 12 homing attained, 13 homing error
+    if ((hm_ == Hm::idle || hm_ == Hm::done) && vel_ == 0) s |= 0x0400;
+    if (attained_) s |= 0x1000;
+    if (homing_error_) s |= 0x2000;
+  }
   if (following_error_) s |= 0x2000;
+  if (referenced_ && st_ != State::not_ready) s |= 0x8000;  // position referenced to home position
   return s;
 }
 
@@ -291,6 +335,7 @@ void EposSim::enter(State s) {
     target_ = int32_t(std::llround(pos_));  // holds where it stands
   }
   if (s != State::operation_enabled) moving_ = pending_valid_ = ack_ = false;
+  if (s != State::operation_enabled && homing()) hm_ = Hm::idle;  // disabled: the homing interrupted
   // the power stage off: the geared turntable stops at once
   if (s != State::operation_enabled && s != State::quick_stop_active && s != State::fault_reaction_active) vel_ = 0;
 }
@@ -351,6 +396,45 @@ void EposSim::control(uint16_t cw) {
   if (to != st_) enter(to);
   if (!(cw & kCwNewSetpoint)) ack_ = false;  // the handshake: bit 12 follows bit 4 back down
   if (st_ == S::operation_enabled && mode_ == 1 && (cw & kCwNewSetpoint) && !(prev & kCwNewSetpoint)) setpoint();
+  // homing mode: bit 4's rising edge starts a homing, its falling edge or the halt interrupts it
+  if (st_ == S::operation_enabled && mode_ == 6) {
+    if ((cw & kCwHalt) || !(cw & kCwNewSetpoint)) {
+      if (homing()) hm_ = Hm::idle;
+    } else if (!(prev & kCwNewSetpoint)) {
+      start_homing();
+    }
+  }
+}
+
+void EposSim::start_homing() {
+  ++n_.homings;
+  hm_method_ = method_, hm_v1_ = hs1_, hm_v2_ = hs2_, hm_a_ = ha_, hm_offset_ = home_offset_;
+  attained_ = homing_error_ = referenced_ = false;
+  if (hm_method_ == 35) {  // actual position: the count here is the home offset, at once
+    shift_ = hm_offset_ - true_position();
+    pos_ = hm_offset_;
+    attained_ = referenced_ = true;
+    hm_ = Hm::done;
+    return;
+  }
+  hm_dir_ = hm_method_ == 23 ? 1.0 : -1.0;
+  hm_ = Hm::search;
+}
+
+void EposSim::inject_homing_error() {
+  if (!homing()) return;
+  homing_error_ = true;
+  hm_ = Hm::idle;
+}
+
+void EposSim::power_cycle() {
+  const Counters n = n_;
+  const EposParams p = p_;
+  EposParams q = p_;
+  q.position = true_position();
+  *this = EposSim(q);
+  p_ = p;
+  n_ = n;
 }
 
 void EposSim::setpoint() {
@@ -415,6 +499,7 @@ void EposSim::advance(double h) {
     if (vel_ == 0) enter(st_ == State::quick_stop_active ? State::switch_on_disabled : State::fault);
     return;
   }
+  if (st_ == State::operation_enabled && mode_ == 6) return home(h);
   if (st_ != State::operation_enabled || mode_ != 1) {
     vel_ = 0;
     return;
@@ -451,6 +536,36 @@ void EposSim::advance(double h) {
   const double v1 = std::max(std::min({vmax, v + up * h, stop}), v - dec * h);
   pos_ += dir * 0.5 * (v + v1) * h;
   vel_ = dir * v1;
+}
+
+// homing mode's motion: towards the velocity its phase wants at the homing acceleration (none when no
+// homing runs: it stops), the switch passed first at the search speed, then again on the way back at the
+// zero-search speed, where the zero is latched
+void EposSim::home(double h) {
+  const double kk = k(), acc = hm_a_ * kk;
+  const double want = hm_ == Hm::search ? hm_dir_ * hm_v1_ * kk : hm_ == Hm::back ? -hm_dir_ * hm_v2_ * kk : 0.0;
+  const double v0 = vel_;
+  vel_ = want > v0 ? std::min(want, v0 + acc * h) : std::max(want, v0 - acc * h);
+  const double t0 = true_position();
+  pos_ += 0.5 * (v0 + vel_) * h;
+  const double t1 = true_position();
+  if (!homing()) return;
+  if (t1 < p_.travel_min || t1 > p_.travel_max) {  // a travel limit before the switch: a homing error
+    homing_error_ = true;
+    hm_ = Hm::idle;
+    return;
+  }
+  if (!p_.home_switch_present) return;
+  const double sw = p_.home_switch, d = hm_ == Hm::search ? hm_dir_ : -hm_dir_;  // the way it must pass
+  if (!(d > 0 ? t0 < sw && t1 >= sw : t0 > sw && t1 <= sw)) return;
+  if (hm_ == Hm::search) {
+    hm_ = Hm::back;
+    return;
+  }
+  shift_ = hm_offset_ - sw;  // the count at the switch is the home offset
+  pos_ = t1 + shift_;
+  attained_ = referenced_ = true;
+  hm_ = Hm::done;
 }
 
 }  // namespace sim

@@ -43,6 +43,22 @@
 // Every value command() is given is checked: a target, velocity or acceleration that is not finite, not
 // positive where it must be, or outside what the units can hold is never sent; the client keeps the last
 // valid command and stands (halt) until a valid one arrives.
+//
+// Homing (CiA 402 homing mode, 0x6060 = 6; the sequence of maxon's Application Note "Device Programming",
+// "Homing Mode", as libEPOS follows it: mode 6, 0x6098, controlword 0x000F then 0x001F, then bits 12 and
+// 13): home() asks for it. The client first stands the drive (halt, at a standstill: bit 10),
+// writes the method (0x6098), the speeds (0x6099 sub 1: the search for the switch, sub 2: the search for
+// the zero), the acceleration (0x609A) and the home offset (0x607C), switches to homing mode (checked in
+// 0x6061), and starts it with the controlword's bit 4 (rising edge, 0x001F, held high while it runs: its
+// falling edge would interrupt it). It then watches the statusword: bit 13 is a homing error; bits 12
+// (homing attained) and 10 (target reached: at a standstill) together are success. Either way it halts the
+// drive (0x010F) and returns to profile position mode, checked, before it sends any target again. No
+// target is sent from the request to the return. While the DCU asks for a halt the homing does not start
+// (its time-out runs on); a halt after the start interrupts it (aborted). No success within the request's
+// time-out is timed_out; a fault of the drive or the link, or a value the drive refuses, aborts it. The
+// drive's statusword bit 15 (position referenced to home position) is watched always: a drive that stops
+// reporting it (reset, power cycled) is no longer homed. With Config::require_homing the client sends no
+// target before homed(): the drive stands.
 
 #include <cstddef>
 #include <cstdint>
@@ -64,6 +80,10 @@ constexpr uint16_t kErrorRegister = 0x1001, kErrorCode = 0x603F, kControlword = 
                    kProfileVelocity = 0x6081, kProfileAcceleration = 0x6083, kProfileDeceleration = 0x6084,
                    kQuickStopDeceleration = 0x6085;
 constexpr int8_t kProfilePosition = 1;  // 0x6060's value for profile position mode
+// homing: the objects (0x6099 has subindices 1 and 2; the others subindex 0) and the mode
+constexpr uint16_t kHomeOffset = 0x607C, kHomingMethod = 0x6098, kHomingSpeeds = 0x6099, kHomingAcceleration = 0x609A;
+constexpr uint8_t kSubSwitchSearch = 1, kSubZeroSearch = 2;  // 0x6099: speed for switch search, for zero search
+constexpr int8_t kHomingMode = 6;  // 0x6060's value for homing mode
 
 // statusword bits
 constexpr uint16_t kSwReadyToSwitchOn = 1u << 0, kSwSwitchedOn = 1u << 1, kSwOperationEnabled = 1u << 2,
@@ -71,6 +91,8 @@ constexpr uint16_t kSwReadyToSwitchOn = 1u << 0, kSwSwitchedOn = 1u << 1, kSwOpe
                    kSwSwitchOnDisabled = 1u << 6, kSwWarning = 1u << 7, kSwOffsetCurrent = 1u << 8,
                    kSwRemote = 1u << 9, kSwTargetReached = 1u << 10, kSwInternalLimit = 1u << 11,
                    kSwSetpointAck = 1u << 12, kSwFollowingError = 1u << 13, kSwReferenced = 1u << 15;
+// bits 12 and 13 in homing mode (in profile position mode: the set-point's acknowledgement, following error)
+constexpr uint16_t kSwHomingAttained = 1u << 12, kSwHomingError = 1u << 13;
 // controlword bits and the state machine's commands
 constexpr uint16_t kCwSwitchOn = 1u << 0, kCwEnableVoltage = 1u << 1, kCwQuickStop = 1u << 2,  // active low
                    kCwEnableOperation = 1u << 3, kCwNewSetpoint = 1u << 4, kCwChangeImmediately = 1u << 5,
@@ -79,6 +101,8 @@ constexpr uint16_t kCmdShutdown = 0x0006, kCmdSwitchOn = 0x0007, kCmdEnableOpera
                    kCmdDisableVoltage = 0x0000, kCmdQuickStop = 0x0002, kCmdDisableOperation = 0x0007,
                    kCmdFaultReset = 0x0080;
 constexpr uint16_t kCmdSetpoint = kCmdEnableOperation | kCwNewSetpoint | kCwChangeImmediately;  // 0x003F
+constexpr uint16_t kCwHomingStart = 1u << 4;  // bit 4 in homing mode: its rising edge starts, its falling edge stops
+constexpr uint16_t kCmdHomingStart = kCmdEnableOperation | kCwHomingStart;  // 0x001F
 
 // the answer's error codes (CANopen SDO abort codes and maxon's own)
 constexpr uint32_t kErrNone = 0, kErrReadOnly = 0x06010002, kErrNoObject = 0x06020000, kErrRange = 0x06090030,
@@ -98,6 +122,42 @@ enum class State : uint8_t {
 };
 State decode(uint16_t statusword);
 const char* state_name(State s);
+
+//! The homing methods the client uses (0x6098), in maxon's numbering for the first-generation EPOS (and
+//! the EPOS2): maxon's EPOS Command Library, Definitions.h: HM_ACTUAL_POSITION = 35,
+//! HM_HOME_SWITCH_POSITIVE_SPEED = 23, HM_HOME_SWITCH_NEGATIVE_SPEED = 27; the same in libEPOS, written
+//! for an EPOS 24/1 from the EPOS Firmware Specification (April 2006). These are DSP 402 v2's numbers;
+//! later editions of CiA 402, and the EPOS4, number "homing on the current position" 37, which the
+//! first-generation EPOS does not list.
+enum class HomingMethod : int8_t {
+  home_switch_positive = 23,  // towards the home switch at positive speed; the zero at its edge
+  home_switch_negative = 27,  // the same at negative speed
+  actual_position = 35        // where it stands: no motion
+};
+
+//! A homing request. Speeds and acceleration are the turntable's (converted with the Config's factors);
+//! every value is checked, and written, whatever the method.
+struct Homing {
+  HomingMethod method = HomingMethod::actual_position;
+  float switch_speed = 0;       // 0x6099 sub 1: the search for the switch [rad/s] (> 0)
+  float zero_speed = 0;         // 0x6099 sub 2: the search for the zero, the switch approached again [rad/s] (> 0)
+  float acceleration = 0;       // 0x609A: acceleration and deceleration while homing [rad/s^2] (> 0)
+  float home_offset = 0;        // 0x607C: the angle the home position is given [rad] (as the simulator
+                                // takes it; the EPOS also has 0x2081 "home position": check which of the
+                                // two sets the count on the machine before relying on a nonzero offset)
+  uint32_t timeout_ticks = 0;   // not homed within this many tick() calls of home(): timed out (>= 1)
+};
+
+//! How the last homing stands or ended.
+enum class HomingState : uint8_t {
+  not_homed,  // none since init(), or the drive no longer reports its position referenced (bit 15)
+  homing,     // asked for and under way
+  homed,      // attained, back in profile position mode, and the drive reports its position referenced
+  error,      // the drive reported a homing error (statusword bit 13 in homing mode)
+  timed_out,  // not attained within the request's time-out
+  aborted     // interrupted by a halt, a fault of the drive or of the link, or a value the drive refused
+};
+const char* homing_state_name(HomingState s);
 
 //! The CRC of a frame of n words (header, data, CRC word): the Guide's CalcFieldCRC over all n words,
 //! the last one (the CRC field) taken as 0 whatever it holds.
@@ -125,6 +185,7 @@ struct Config {
   float accel_rpm_s_per_rad_s2 = 0;  // profile acceleration units (rpm/s) per rad/s^2
   uint32_t timeout_ticks = 50;       // no answer for this many tick() calls: a link fault
   uint32_t poll_ticks = 10;          // read statusword and actual position every this many ticks when idle
+  bool require_homing = false;       // no target is sent before homed(): the drive stands until then
 };
 
 struct Counters {
@@ -143,6 +204,7 @@ struct Counters {
   uint32_t setpoints = 0;         // set-points the drive acknowledged
   uint32_t setpoint_timeouts = 0; // set-points not acknowledged within timeout_ticks (sent again)
   uint32_t stray_bytes = 0;       // bytes received when none was expected
+  uint32_t homings = 0;           // homings started on the drive (controlword bit 4's rising edge taken)
 };
 
 class Client {
@@ -171,6 +233,13 @@ class Client {
   //! Ask for a fault reset (the DCU's CLEAR): the link's and the refused value's latches are cleared at
   //! once; a fault of the drive is reset by the controlword's bit 7, and the drive enabled again.
   void reset_fault();
+  //! Home the drive (see the top of this file). True: taken, homing_state() is homing until it ends.
+  //! False, nothing changed, when a value is not finite or out of range (counted in refused_commands),
+  //! when a fault is reported (reset it first), or while a homing is under way or being wound up.
+  bool home(const Homing& h);
+  HomingState homing_state() const { return hs_; }
+  //! The zero is the one homing set (and the drive still reports it referenced).
+  bool homed() const { return hs_ == HomingState::homed; }
 
   // for the tests and the diagnostics
   bool link_fault() const { return link_fault_; }
@@ -185,16 +254,26 @@ class Client {
   enum class Link : uint8_t { idle, ready_ack, end_ack, answer_op, answer_len, answer_body, backoff };
   enum class Job : uint8_t {
     read_status, read_position, read_mode, write_mode, write_velocity, write_acceleration, write_deceleration,
-    write_quick_stop, write_target, write_control
+    write_quick_stop, write_target, write_control, write_homing
   };
-  enum class Why : uint8_t { machine, stand, setpoint, setpoint_clear, setpoint_done, reset_low, reset_edge };
+  enum class Why : uint8_t {
+    machine, stand, setpoint, setpoint_clear, setpoint_done, reset_low, reset_edge, homing_low, homing_start, homing_stop
+  };
   enum class Sp : uint8_t { none, target, ack };  // the set-point handshake: target written, waiting for ack
+  // the homing: standing first, its objects written, the mode, the start, running, then halted, and back
+  // to profile position mode
+  enum class Hm : uint8_t { none, stand, objects, mode, start, run, stop, back };
 
   bool halt_wanted() const { return !have_cmd_ || invalid_ || halt_cmd_; }
+  int8_t mode_wanted() const { return hm_ >= Hm::mode && hm_ <= Hm::stop ? kHomingMode : kProfilePosition; }
+  bool mode_ok() const { return mode_checked_ == mode_wanted(); }
   void next();
+  void homing();
+  void end_homing(HomingState result);
+  void abort_homing();
   void poll();
   void read(uint16_t index, Job job);
-  void write(uint16_t index, uint32_t value, Job job);
+  void write(uint16_t index, uint32_t value, Job job, uint8_t subindex = 0);
   void control(uint16_t cw, Why why);
   void send();
   void take(uint8_t b);
@@ -206,6 +285,7 @@ class Client {
   void malformed();
   void refuse();
   void refused(uint32_t error);
+  void latch_value_fault();
   void stand();
   void lost();
   void invalidate();
@@ -238,7 +318,8 @@ class Client {
   int32_t pos_ = 0;
   uint16_t cw_ = 0;
   bool cw_known_ = false;
-  bool mode_written_ = false, configured_ = false;
+  int8_t mode_sent_ = 0, mode_checked_ = 0;  // the mode last written, and the one the modes display showed
+                                             // (0: none since the client last knew the drive)
   int mode_tries_ = 0;
   bool profile_known_ = false;
   uint32_t v_sent_ = 0, a_sent_ = 0, d_sent_ = 0, q_sent_ = 0;
@@ -257,6 +338,13 @@ class Client {
   // faults
   bool link_fault_ = false, sdo_fault_ = false, reset_ = false;
   uint32_t last_error_ = 0;
+  // the homing: the request (in the drive's units), where it stands, its result once decided
+  Hm hm_ = Hm::none;
+  HomingState hs_ = HomingState::not_homed, hm_result_ = HomingState::homing;  // homing: not yet decided
+  int8_t hm_method_ = 0;
+  uint8_t hm_object_ = 0;  // the homing objects written so far
+  uint32_t hm_v1_ = 1, hm_v2_ = 1, hm_a_ = 1, hm_timeout_ = 1, hm_age_ = 0, hm_mark_ = 0;
+  int32_t hm_offset_ = 0;
 };
 
 }  // namespace dcu::epos
