@@ -67,7 +67,7 @@ if(TRIPOD_X86_64)
 endif()
 
 # the drive control unit's core: freestanding (no exceptions, no RTTI, no heap, no I/O)
-add_library(tripod_dcu dcu/src/core.cpp dcu/src/sha256.cpp dcu/src/wire.cpp dcu/src/unit.cpp dcu/src/epos.cpp)
+add_library(tripod_dcu dcu/src/core.cpp dcu/src/sha256.cpp dcu/src/wire.cpp dcu/src/unit.cpp dcu/src/epos.cpp dcu/src/config_record.cpp)
 target_include_directories(tripod_dcu PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/dcu/include)
 target_compile_options(tripod_dcu PRIVATE -fno-exceptions -fno-rtti -fno-math-errno -ffreestanding)
 
@@ -75,7 +75,7 @@ target_compile_options(tripod_dcu PRIVATE -fno-exceptions -fno-rtti -fno-math-er
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 add_library(tripod_host host/src/program.cpp host/src/telemetry.cpp host/src/session.cpp host/src/move.cpp host/src/link.cpp
-            host/src/driver.cpp host/src/station_log.cpp host/src/jog.cpp)
+            host/src/driver.cpp host/src/station_log.cpp host/src/jog.cpp host/src/dcu_config.cpp)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 target_include_directories(tripod_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/host/include)
 target_link_libraries(tripod_host PUBLIC tripod_core tripod_dcu PkgConfig::SODIUM PRIVATE PkgConfig::SQLITE3)
@@ -122,31 +122,21 @@ if(TRIPOD_BUILD_REPORT)
   add_dependencies(tripod report_assets)
 endif()
 
-# the DCU firmware (firmware/): the robot's configuration generated from the robot file, then the images
-# for the STM32F407 and for QEMU's netduinoplus2 built with Debian's arm-none-eabi toolchain into
-# build/firmware/ (ELF, .bin, .hex, .map)
+# the DCU firmware (firmware/): the images for the STM32F407 and for QEMU's netduinoplus2, built with
+# Debian's arm-none-eabi toolchain into build/firmware/ (ELF, .bin, .hex, .map). No robot is built in:
+# a host configures the DCU at run time (`tripod dcu configure`), and the firmware keeps that record in
+# flash (firmware/include/firmware/config_sector.hpp)
 option(TRIPOD_BUILD_FIRMWARE "Build the DCU firmware (arm-none-eabi, from scripts/install-deps.sh)" ON)
 if(TRIPOD_BUILD_FIRMWARE)
-  add_executable(gen_config firmware/tools/gen_config.cpp)
-  target_link_libraries(gen_config PRIVATE tripod_io tripod_sim)
   set(TRIPOD_FIRMWARE_DIR ${CMAKE_BINARY_DIR}/firmware)
-  set(TRIPOD_ROBOT_YAML ${CMAKE_CURRENT_SOURCE_DIR}/config/paper.yaml CACHE FILEPATH "the robot the firmware is built for")
-  add_custom_command(OUTPUT ${TRIPOD_FIRMWARE_DIR}/generated/robot_config.hpp
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${TRIPOD_FIRMWARE_DIR}/generated
-    COMMAND gen_config ${TRIPOD_ROBOT_YAML} ${TRIPOD_FIRMWARE_DIR}/generated/robot_config.hpp
-    DEPENDS gen_config ${TRIPOD_ROBOT_YAML}
-    COMMENT "The firmware's robot configuration")
-  add_custom_target(firmware_config DEPENDS ${TRIPOD_FIRMWARE_DIR}/generated/robot_config.hpp)
   include(ExternalProject)
   ExternalProject_Add(firmware
     SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/firmware
     BINARY_DIR ${TRIPOD_FIRMWARE_DIR}/build
     CMAKE_ARGS -DCMAKE_TOOLCHAIN_FILE=${CMAKE_CURRENT_SOURCE_DIR}/firmware/arm-none-eabi.cmake
                -DCMAKE_BUILD_TYPE=Release -DTRIPOD_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}
-               -DTRIPOD_ROBOT_CONFIG_DIR=${TRIPOD_FIRMWARE_DIR}/generated
     BUILD_ALWAYS ON
-    INSTALL_COMMAND ""
-    DEPENDS firmware_config)
+    INSTALL_COMMAND "")
 endif()
 
 foreach(ex 01_kinematics 02_volume_study)

@@ -5,7 +5,6 @@ cmake_minimum_required(VERSION 3.22)
 project(tripod_firmware CXX C)
 
 set(TRIPOD_SOURCE_DIR "" CACHE PATH "the tripod source tree")
-set(TRIPOD_ROBOT_CONFIG_DIR "" CACHE PATH "where gen_config wrote robot_config.hpp")
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -20,7 +19,7 @@ add_compile_definitions(DCU_FLOAT_ONLY)
 
 set(dcu ${TRIPOD_SOURCE_DIR}/dcu)
 set(common src/startup.cpp src/main.cpp
-    ${dcu}/src/core.cpp ${dcu}/src/sha256.cpp ${dcu}/src/wire.cpp ${dcu}/src/unit.cpp ${dcu}/src/epos.cpp)
+    ${dcu}/src/core.cpp ${dcu}/src/sha256.cpp ${dcu}/src/wire.cpp ${dcu}/src/unit.cpp ${dcu}/src/epos.cpp ${dcu}/src/config_record.cpp)
 
 # (tripod-dcu-pil-ring32: the PIL image with a host ring of 32 bytes, for the test of a full ring)
 foreach(image tripod-dcu tripod-dcu-pil tripod-dcu-pil-ring32)
@@ -36,7 +35,7 @@ foreach(image tripod-dcu tripod-dcu-pil tripod-dcu-pil-ring32)
     target_compile_definitions(${image} PRIVATE PIL_HOST_RING=32)
   endif()
   set_target_properties(${image} PROPERTIES SUFFIX ".elf")
-  target_include_directories(${image} PRIVATE src include ${dcu}/include ${TRIPOD_ROBOT_CONFIG_DIR})
+  target_include_directories(${image} PRIVATE src include ${dcu}/include)
   target_link_options(${image} PRIVATE ${cpu} -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections
                       -L${CMAKE_CURRENT_SOURCE_DIR}/ld -T${CMAKE_CURRENT_SOURCE_DIR}/ld/${ld}
                       -Wl,-Map=${CMAKE_BINARY_DIR}/../${image}.map -Wl,--print-memory-usage)

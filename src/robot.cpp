@@ -92,6 +92,13 @@ bool link4_hinges_ok(const Robot& r, double phi) {
 
 }  // namespace
 
+SensorMap nominal_sensor(const Range& length) {
+  SensorMap m;
+  m.gain = (length.max - length.min) / 3995.0;
+  m.offset = length.min - 50 * m.gain;
+  return m;
+}
+
 Outcome<Robot> make_robot(const RobotSpec& spec) {
   const struct { const char* name; double v; } geo[] = {
       {"geometry.OB", spec.OB}, {"geometry.OA", spec.OA}, {"geometry.OK", spec.OK}};
@@ -116,8 +123,28 @@ Outcome<Robot> make_robot(const RobotSpec& spec) {
   if (!finite(spec.singularity_threshold) || spec.singularity_threshold <= 0 || spec.singularity_threshold >= 1)
     return bad("singularity_threshold: expected a value in (0, 1)");
 
+  // the sensors: a map that gives every length of the stroke within the valid band, rising with the
+  // counts (the DCU's own checks are its record's: host::dcu_contents)
+  const DcuSettings& d = spec.dcu;
+  if (!(d.adc_valid_min >= 0 && d.adc_valid_min < d.adc_valid_max && d.adc_valid_max <= 4095))
+    return bad("sensors.valid: expected counts 0 <= min < max <= 4095");
   Robot r;
   r.spec = spec;
+  for (int i = 0; i < 4; ++i) {
+    SensorMap& m = r.spec.sensor[i];
+    const std::string key = "sensors.l" + std::to_string(i + 1);
+    if (!m.given) {
+      m = nominal_sensor(spec.length[i]);
+      continue;
+    }
+    if (!finite(m.offset) || !finite(m.gain) || m.gain <= 0 || m.gain > 1e-2)
+      return bad(key + ".gain: expected a positive gain in m per count (at most 0.01), got " + num(m.gain));
+    const double c_lo = (spec.length[i].min - m.offset) / m.gain, c_hi = (spec.length[i].max - m.offset) / m.gain;
+    if (c_lo < d.adc_valid_min || c_hi > d.adc_valid_max)
+      return bad(key + ": the stroke [" + num(spec.length[i].min) + ", " + num(spec.length[i].max) + "] m reads counts [" +
+                 num(c_lo) + ", " + num(c_hi) + "], outside the valid band [" + std::to_string(d.adc_valid_min) + ", " +
+                 std::to_string(d.adc_valid_max) + "]");
+  }
   for (int i = 0; i < kHingeCount; ++i) {
     HingeLimit& h = r.spec.hinge[i];
     const std::string key = std::string("hinge_limits.") + hinge_name(static_cast<HingeId>(i));

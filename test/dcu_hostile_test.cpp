@@ -172,8 +172,8 @@ std::vector<IntField<S>> int_fields() {
                [](int64_t x) { return x < 2 || x >= kWindow; }});
   f.push_back({"watchdog_steps", [](Config<S>& c, int64_t x) { c.watchdog_steps = uint32_t(x); },
                [](const Config<S>& c) { return int64_t(c.watchdog_steps); },
-               {0, 1, 2, u32, u32 - 1, 99999, 100000, 100001, 0x80000000ll},
-               [](int64_t x) { return x < 1; }});
+               {0, 1, 2, u32, u32 - 1, 59999, 60000, 60001, 100000, 0x80000000ll},
+               [](int64_t x) { return x < 1 || x > 60000; }});  // (WELCOME carries it in 16 bits)
   return f;
 }
 
@@ -945,7 +945,7 @@ void extreme_configurations(int configs, int steps_per_config) {
     if (coin(0.2)) c.telemetry_ticks = uint16_t(coin(0.5) ? 1 : 65535), what << " telemetry_ticks=" << c.telemetry_ticks;
     if (coin(0.2)) c.speed_window = coin(0.5) ? 1 : kWindow - 1, what << " speed_window=" << c.speed_window;
     if (coin(0.2)) c.slope_window = coin(0.5) ? 2 : kWindow - 1, what << " slope_window=" << c.slope_window;
-    if (coin(0.2)) c.watchdog_steps = coin(0.5) ? 1 : 100000, what << " watchdog_steps=" << c.watchdog_steps;
+    if (coin(0.2)) c.watchdog_steps = coin(0.5) ? 1 : 60000, what << " watchdog_steps=" << c.watchdog_steps;
     if (coin(0.2)) c.adc_valid_min = 0, c.adc_valid_max = 4095, what << " adc band 0..4095";
     if (coin(0.1)) c.contour = false, what << " contour=false";
     if (!try_init(*core, c, st, what.str())) continue;

@@ -13,7 +13,7 @@ cxx=clang++
 command -v "$cxx" > /dev/null || cxx=clang++-14
 flags=(-std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
        -I"$src/dcu/include" -I"$src/host/include" -I"$src/include" -I/usr/include/eigen3)
-dcu_src=("$src/dcu/src/core.cpp" "$src/dcu/src/sha256.cpp" "$src/dcu/src/wire.cpp" "$src/dcu/src/unit.cpp" "$src/dcu/src/epos.cpp")
+dcu_src=("$src/dcu/src/core.cpp" "$src/dcu/src/sha256.cpp" "$src/dcu/src/wire.cpp" "$src/dcu/src/unit.cpp" "$src/dcu/src/epos.cpp" "$src/dcu/src/config_record.cpp")
 "$cxx" "${flags[@]}" "$src/test/fuzz/fuzz_dcu.cpp" "${dcu_src[@]}" -o "$work/fuzz_dcu" & a=$!
 "$cxx" "${flags[@]}" "$src/test/fuzz/fuzz_host.cpp" "$src/host/src/session.cpp" "${dcu_src[@]}" -lsodium -o "$work/fuzz_host" & b=$!
 "$cxx" "${flags[@]}" "$src/test/fuzz/fuzz_epos.cpp" "$src/dcu/src/epos.cpp" -o "$work/fuzz_epos" & c=$!

@@ -23,6 +23,8 @@
 #include "tripod/positioning.hpp"
 #include "tripod/workspace.hpp"
 
+#include "host/dcu_config.hpp"
+
 namespace tripod::cli {
 
 using nlohmann::json;
@@ -30,6 +32,8 @@ using nlohmann::json;
 Robot load(const Globals& g) {
   auto r = io::load_robot(g.config);
   if (!r) throw RunError(r.error().message);
+  // its DCU settings make a configuration a DCU takes (the one place that makes it: host::dcu_contents)
+  if (auto d = host::dcu_contents(*r); !d) throw RunError(g.config + ": " + d.error().message);
   if (!g.no_hinge_limits) return *r;
   RobotSpec s = r->spec;
   s.hinge_limits = false;

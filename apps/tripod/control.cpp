@@ -20,9 +20,11 @@
 #include <iostream>
 
 #include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "firmware/key_record.hpp"
 #include "host/driver.hpp"
+#include "host/dcu_config.hpp"
 #include "host/link.hpp"
 #include "host/move.hpp"
 #include "host/program.hpp"
@@ -31,6 +33,7 @@
 #include "report.hpp"
 #include "station.hpp"
 #include "sim/virtual_dcu.hpp"
+#include "tripod/io/files.hpp"
 #include "tripod/planner.hpp"
 
 namespace tripod::cli {
@@ -138,7 +141,7 @@ void check_link_url(const std::string& url) {
 }
 
 // connects (as an observer, when only looking) and checks the handshake; exit code 0 or 3
-int open_client(const Globals& g, const LinkArgs& a, const Robot& r, bool observe, Client& c, std::string& err) {
+int open_client(const Globals& g, const LinkArgs& a, const Robot& r, bool observe, Client& c, std::string& err, bool check_robot = true) {
   const host::Key key = key_or_throw(a.key);
   check_link_url(a.dcu);
   if (!a.pcap.empty()) {
@@ -148,7 +151,7 @@ int open_client(const Globals& g, const LinkArgs& a, const Robot& r, bool observ
   }
   host::SessionOptions o;
   o.observe = observe;
-  o.robot_hash = host::robot_hash(r.spec);
+  if (check_robot) o.robot_hash = host::robot_hash(r.spec);
   const int code = c.d.open(a.dcu, key, o, 10, [] { return g_signal != 0; });
   if (!c.d.has_session()) {  // the link itself did not open
     err = c.d.error();
@@ -159,8 +162,13 @@ int open_client(const Globals& g, const LinkArgs& a, const Robot& r, bool observ
   const auto h = host::robot_hash(r.spec);
   if (c.s->state() == host::Session::State::failed && c.s->welcome().rate_hz != 0 &&
       std::memcmp(h.data(), c.s->welcome().robot_hash, 32) != 0) {
-    err = "the DCU is configured for another robot (its hash " + host::hex(c.s->welcome().robot_hash, 8) + "..., " +
-          g.config + "'s " + host::hex(h.data(), 8) + "...)";
+    static const uint8_t none[32] = {};
+    if (std::memcmp(c.s->welcome().robot_hash, none, 32) == 0)
+      err = "the DCU has no configuration (its hash 0000000000000000..., " + g.config + "'s " + host::hex(h.data(), 8) +
+            "...): tripod dcu configure sends it";
+    else
+      err = "the DCU is configured for another robot (its hash " + host::hex(c.s->welcome().robot_hash, 8) + "..., " +
+            g.config + "'s " + host::hex(h.data(), 8) + "...)";
     return 3;
   }
   if (c.s->state() != host::Session::State::ready) {
@@ -220,6 +228,49 @@ int run_key_record(const Globals& g, const std::string& key, const std::string& 
 
 // --- dcu-sim -------------------------------------------------------------------------------------
 
+// dcu-sim --sensor-error FILE: per rod `lN: {offset: M, gain: G}` (the true map's offset and relative
+// gain error against the robot file's) and `noise: COUNTS` (every rod's), each optional
+std::array<sim::RigOptions::SensorError, 4> read_sensor_error(const std::string& path) {
+  auto text = io::read_input(path, 64 * 1024);
+  if (!text) throw UsageError("--sensor-error: " + text.error().message);
+  std::array<sim::RigOptions::SensorError, 4> e{};
+  auto number = [&](const YAML::Node& n, const std::string& key, double lo, double hi) {
+    double v = 0;
+    try {
+      v = n.as<double>();
+    } catch (const YAML::Exception&) {
+      throw UsageError("--sensor-error: " + path + ": " + key + ": expected a number");
+    }
+    if (!(v >= lo && v <= hi)) throw UsageError("--sensor-error: " + path + ": " + key + ": expected a value in [" + fmt("%g", lo) + ", " + fmt("%g", hi) + "]");
+    return v;
+  };
+  try {
+    const YAML::Node root = YAML::Load(*text);
+    if (!root.IsMap()) throw UsageError("--sensor-error: " + path + ": expected a mapping of l1..l4 and noise");
+    for (const auto& kv : root) {
+      const std::string k = kv.first.as<std::string>();
+      if (k == "noise") {
+        const double nz = number(kv.second, "noise", 0, 100);
+        for (auto& x : e) x.noise = nz;
+      } else if (k.size() == 2 && k[0] == 'l' && k[1] >= '1' && k[1] <= '4') {
+        auto& x = e[size_t(k[1] - '1')];
+        if (!kv.second.IsMap()) throw UsageError("--sensor-error: " + path + ": " + k + ": expected {offset: M, gain: G}");
+        for (const auto& f : kv.second) {
+          const std::string fk = f.first.as<std::string>();
+          if (fk == "offset") x.offset = number(f.second, k + ".offset", -0.1, 0.1);
+          else if (fk == "gain") x.gain = number(f.second, k + ".gain", -0.5, 0.5);
+          else throw UsageError("--sensor-error: " + path + ": " + k + "." + fk + ": unknown key; expected offset, gain");
+        }
+      } else {
+        throw UsageError("--sensor-error: " + path + ": " + k + ": unknown key; expected l1, l2, l3, l4, noise");
+      }
+    }
+  } catch (const YAML::Exception& ex) {
+    throw UsageError("--sensor-error: " + path + ": not valid YAML: " + ex.msg);
+  }
+  return e;
+}
+
 int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
   const Robot r = load(g);
   const host::Key key = key_or_throw(a.key);
@@ -252,6 +303,18 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
     if (v[0] < 1 || v[0] > 4 || v[0] != std::floor(v[0]) || v[1] < 0) throw UsageError("--slow: expected LINK:NEWTONS, LINK 1..4, NEWTONS >= 0");
     o.rig.extra_load[static_cast<int>(v[0]) - 1] = v[1];
   }
+  if (!a.sensor_error.empty()) o.rig.sensor_error = read_sensor_error(a.sensor_error);
+  // the board's flash: the record a CONFIG left there, used when it checks
+  std::vector<uint8_t> flash;
+  if (!a.flash.empty() && std::filesystem::exists(a.flash)) {
+    auto t = io::read_input(a.flash, 4096);
+    if (!t) throw RunError("--flash: " + t.error().message);
+    flash.assign(t->begin(), t->end());
+    o.record = &flash;
+  } else if (!a.flash.empty()) {
+    o.record = &flash;  // (no file: an erased sector)
+  }
+  o.unconfigured = a.unconfigured;
   o.keep_telemetry = !a.telemetry.empty();
   dcu::Identity id;
   std::snprintf(id.firmware, sizeof id.firmware, "tripod-dcu-sim");
@@ -311,6 +374,16 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
     }
     v.run_to(uint64_t((now - t0) / tick_s));
     seen |= v.outputs().status;
+    // a configuration a host's CONFIG made current: into the board's flash, whole or not at all
+    if (uint8_t rec[dcu::record::kRecordSize]; v.take_record(rec) && !a.flash.empty()) {
+      const std::string tmp = a.flash + ".new";
+      {
+        std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+        f.write(reinterpret_cast<const char*>(rec), sizeof rec);
+        if (!f.flush()) throw RunError("--flash: cannot write " + tmp);
+      }
+      if (std::rename(tmp.c_str(), a.flash.c_str()) != 0) throw RunError("--flash: cannot replace " + a.flash);
+    }
     size_t n;
     if (udp) {
       uint32_t peer = 0;
@@ -609,15 +682,50 @@ int run_run(const Globals& g, const RunArgs& a) {
 
 // --- dcu status|hold|resume|stop|estop|clear ----------------------------------------------------
 
+// dcu configure: the robot file's configuration to the DCU, which checks it, takes it while no program is
+// loaded, and keeps it (the firmware: in flash); the robot's hash, before and after
+int run_dcu_configure(const Globals& g, const LinkArgs& a, const Robot& r) {
+  auto rec = host::dcu_record(r);
+  if (!rec) throw RunError(g.config + ": " + rec.error().message);
+  if (auto st = station_holding(a.dcu))
+    return fail(3, "dcu configure: tripod station at " + *st + " holds this DCU: stop the station first");
+  Client c;
+  std::string err;
+  if (int code = open_client(g, a, r, false, c, err, false)) return fail(code, "dcu configure: " + err);
+  const std::string before = host::hex(c.s->welcome().robot_hash, 32);
+  const uint32_t id = c.s->configure(rec->bytes);
+  c.until([&] { return c.s->reply(id) != nullptr || c.s->state() != host::Session::State::ready; }, 10);
+  const host::Reply* rep = c.s->reply(id);
+  if (!rep) return fail(3, "dcu configure: " + c.s->why());
+  const auto h = host::robot_hash(r.spec);
+  const std::string robot = host::hex(h.data(), 32), record = host::hex(rec->hash(), 32);
+  json j{{"command", "configure"}, {"result", dcu::result_name(rep->result())}, {"robot_before", before}, {"robot", robot},
+         {"record", record}, {"record_bytes", dcu::record::kRecordSize}};
+  std::string t;
+  if (rep->result() == dcu::Result::ok)
+    t = "dcu configure: ok: the DCU runs " + g.config + " (robot " + robot.substr(0, 16) + "..., record " + record.substr(0, 16) +
+        "..., " + std::to_string(dcu::record::kRecordSize) + " bytes); it had " + before.substr(0, 16) + "...\n";
+  else
+    t = std::string("dcu configure: ") + dcu::result_name(rep->result()) +
+        (rep->result() == dcu::Result::state ? ": a program is loaded (stop it first)" : rep->result() == dcu::Result::value ? ": the DCU refused a value" : "") + "\n";
+  if (c.s->state() == host::Session::State::ready) {
+    const host::Reply* rel = call(c, dcu::Op::release);
+    j["released"] = rel && rel->result() == dcu::Result::ok;
+  }
+  emit(g, j, t);
+  return rep->result() == dcu::Result::ok ? 0 : 4;
+}
+
 int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a) {
   const Robot r = load(g);
+  if (verb == "configure") return run_dcu_configure(g, a, r);
   const struct { const char* name; dcu::Op op; } verbs[] = {{"status", dcu::Op::state}, {"hold", dcu::Op::hold}, {"resume", dcu::Op::resume},
                                                           {"stop", dcu::Op::stop}, {"estop", dcu::Op::estop}, {"clear", dcu::Op::clear}};
   dcu::Op op = dcu::Op::state;
   bool found = false;
   for (const auto& v : verbs)
     if (verb == v.name) op = v.op, found = true;
-  if (!found) throw UsageError("dcu: expected status, hold, resume, stop, estop or clear, got '" + verb + "'");
+  if (!found) throw UsageError("dcu: expected status, hold, resume, stop, estop, clear or configure, got '" + verb + "'");
   if (op != dcu::Op::state)
     if (auto st = station_holding(a.dcu))
       return fail(3, "dcu " + verb + ": tripod station at " + *st + " holds this DCU: ask it (tripod " + verb + "), or stop the station first");

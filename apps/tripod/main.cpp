@@ -195,6 +195,9 @@ int main(int argc, char** argv) {
   c_dcusim->add_option("--payload", ds.payload, "carried mass [kg] (default none)");
   c_dcusim->add_option("--fault", ds.faults, "KIND[:LINK]@T, T from start-up: sensor-open, sensor-short, stall, overload; lost-commands, turntable (the EPOS reports a fault), epos-line (its serial line goes dead)");
   c_dcusim->add_option("--slow", ds.slow, "LINK:NEWTONS: a constant extra load against that rod's motion");
+  c_dcusim->add_option("--flash", ds.flash, "the board's flash for the configuration: FILE's record used at start when it checks (none, or one that does not: unconfigured), and a host's CONFIG kept there");
+  c_dcusim->add_flag("--unconfigured", ds.unconfigured, "start without a configuration (as a new board), whatever --flash holds");
+  c_dcusim->add_option("--sensor-error", ds.sensor_error, "FILE (YAML): the potentiometers' true maps against the robot file's: per rod offset [m] and gain (relative), and noise [counts]");
 
   RunArgs ra;
   CLI::App* c_run = sub("run", "the PC's control program: plan from the DCU's measured state, stream the program, supervise it");
@@ -242,9 +245,9 @@ int main(int argc, char** argv) {
 
   std::string dcu_verb;
   LinkArgs da;
-  CLI::App* c_dcu = sub("dcu", "one command to the DCU: status (looks without taking over), hold, resume, stop, estop, clear");
-  c_dcu->add_option("command", dcu_verb, "status|hold|resume|stop|estop|clear")
-      ->required()->check(CLI::IsMember({"status", "hold", "resume", "stop", "estop", "clear"}));
+  CLI::App* c_dcu = sub("dcu", "one command to the DCU: status (looks without taking over), hold, resume, stop, estop, clear; configure (the robot file's configuration, kept by the DCU)");
+  c_dcu->add_option("command", dcu_verb, "status|hold|resume|stop|estop|clear|configure")
+      ->required()->check(CLI::IsMember({"status", "hold", "resume", "stop", "estop", "clear", "configure"}));
   c_dcu->add_option("--dcu", da.dcu, "udp://HOST:PORT or serial:///dev/ttyX[?baud=N]")->required();
   c_dcu->add_option("--key", da.key, "key file (tripod keygen)")->required();
   c_dcu->add_option("--pcap", da.pcap, "capture the session's frames");

@@ -54,12 +54,13 @@ const char* op_name(Op o) {
     case Op::start: return "start";
     case Op::release: return "release";
     case Op::lease: return "lease";
+    case Op::configure: return "configure";
   }
   return "?";
 }
 
 template <class S>
-bool Core<S>::init(const Config<S>& c) {
+bool Core<S>::valid(const Config<S>& c) {
   // every value finite and within a range a real unit can have
   bool ok = in_(c.rate_hz, S(10), S(100000)) && in_(c.soft_margin, S(0), S(1)) && in_(c.v_nominal, S(1e-4), S(10)) &&
             in_(c.v_limit, S(1e-5), c.v_nominal) && in_(c.kp, S(0), S(1000)) && in_(c.contour_e0, S(0), S(1)) &&
@@ -74,7 +75,7 @@ bool Core<S>::init(const Config<S>& c) {
   // a stall check that cannot trip is none: its duty below what the speed limit lets the duty reach
   ok = ok && in_(c.stall_duty, S(0), S(0.9) * c.v_limit / c.v_nominal);
   ok = ok && c.knot_ticks_min >= 1 && c.knot_ticks_min <= c.knot_ticks_max && c.knot_ticks_max <= 60000;
-  ok = ok && c.telemetry_ticks >= 1 && c.watchdog_steps >= 1 && c.watchdog_steps <= 100000;
+  ok = ok && c.telemetry_ticks >= 1 && c.watchdog_steps >= 1 && c.watchdog_steps <= 60000;  // (WELCOME's 16 bits)
   ok = ok && c.lease_ticks_max >= 1 && c.lease_ticks_max <= 60000;
   ok = ok && c.adc_valid_min < c.adc_valid_max && c.adc_valid_max <= 4095 && c.speed_window >= 1 && c.speed_window < kWindow;
   ok = ok && c.slope_window >= 2 && c.slope_window < kWindow && in_(c.v_loaded, S(1e-5), c.v_nominal);
@@ -82,7 +83,12 @@ bool Core<S>::init(const Config<S>& c) {
     ok = in_(c.l_min[i], S(0), S(100)) && in_(c.l_max[i], c.l_min[i] + 2 * c.soft_margin + S(1e-6), S(100)) &&
          in_(c.adc_scale[i], S(1e-9), S(1)) && in_(c.adc_l0[i], S(-100), S(100));
   }
-  if (!ok) return false;  // SAFETY(config)
+  return ok;
+}
+
+template <class S>
+bool Core<S>::init(const Config<S>& c) {
+  if (!valid(c)) return false;  // SAFETY(config)
   c_ = c;
   dt_ = S(1) / c.rate_hz;
   const int32_t n = c.slope_window;
@@ -129,6 +135,20 @@ bool Core<S>::init(const Config<S>& c) {
 }
 
 template <class S>
+Result Core<S>::reconfigure(const Config<S>& c) {
+  if (!ready_) return init(c) ? Result::ok : Result::value;
+  if (program_ != 0 || chunk_.active) return Result::state;
+  if (!valid(c)) return Result::value;  // SAFETY(reconfigure)
+  const uint64_t tick = tick_;
+  const uint32_t faults = status_ & (kFaultBits | (0xFu << kFaultLinkShift)), seq = sample_seq_;
+  const uint16_t moves = moves_;
+  init(c);
+  tick_ = tick, sample_seq_ = seq, moves_ = moves;
+  status_ |= faults;
+  return Result::ok;
+}
+
+template <class S>
 void Core<S>::discard() {
   chunk_.active = false;
   program_ = head_ = knot_ = within_ = 0;
@@ -148,7 +168,7 @@ void Core<S>::trip(uint32_t bit, int link) {
 
 template <class S>
 Result Core<S>::command(const Command<S>& c) {
-  if (!ready_) return Result::state;
+  if (!ready_) return c.op == Op::state ? Result::ok : Result::state;  // (unconfigured: a look only)
   const bool running = status_ & kRunning, fault = status_ & kFaultLatched;
   switch (c.op) {
     case Op::state: return Result::ok;
@@ -222,6 +242,7 @@ Result Core<S>::command(const Command<S>& c) {
       held_for_ = 0;
       return Result::ok;
     }
+    case Op::configure: return Result::op;  // (a CONFIG message's, through reconfigure(); not a COMMAND)
   }
   return Result::op;
 }

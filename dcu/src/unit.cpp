@@ -59,16 +59,56 @@ uint64_t session_id(const HmacSha256& key, const uint8_t host_nonce[wire::kNonce
 template <class S>
 bool Unit<S>::init(const Config<S>& c, const uint8_t key[wire::kKeySize], const Identity& id, const uint8_t* entropy, size_t n,
                    const epos::Config* turntable) {
-  if (key == nullptr || c.watchdog_steps > 60000) return false;
+  if (key == nullptr) return false;
   if (turntable && !epos_.init(*turntable)) return false;
   if (!core_.init(c)) return false;
   epos_on_ = turntable != nullptr;
+  epos_line_ = turntable != nullptr;
+  c_ = c;
+  tt_ = turntable ? *turntable : epos::Config{};
+  has_turntable_ = turntable != nullptr;
+  configured_ = true;
+  return start(key, id, entropy, n);
+}
+
+template <class S>
+bool Unit<S>::init(const record::Contents& rec, const uint8_t key[wire::kKeySize], const Identity& id, const uint8_t* entropy,
+                   size_t n, bool epos_line) {
+  Identity with = id;
+  for (int i = 0; i < 32; ++i) with.robot_hash[i] = rec.robot[i];
+  const bool tt = epos_line && rec.has_turntable;
+  if (!init(rec.core, key, with, entropy, n, tt ? &rec.turntable : nullptr)) return false;
+  epos_line_ = epos_line;
+  tt_ = rec.turntable;
+  has_turntable_ = rec.has_turntable;
+  return true;
+}
+
+template <class S>
+bool Unit<S>::init_unconfigured(const uint8_t key[wire::kKeySize], const Identity& id, const uint8_t* entropy, size_t n,
+                                float rate_hz, bool epos_line) {
+  if (key == nullptr || !(rate_hz >= 10 && rate_hz <= 65535)) return false;
+  core_ = Core<S>{};  // not ready: the step's outputs are the safe state
+  c_ = Config<S>{};
+  c_.rate_hz = S(rate_hz);
+  epos_on_ = false;  // (the EPOS's client starts with the configuration that says how to drive it)
+  epos_line_ = epos_line;
+  tt_ = epos::Config{};
+  has_turntable_ = false;
+  configured_ = false;
+  Identity none = id;
+  for (int i = 0; i < 32; ++i) none.robot_hash[i] = 0;
+  return start(key, none, entropy, n);
+}
+
+template <class S>
+bool Unit<S>::start(const uint8_t key[wire::kKeySize], const Identity& id, const uint8_t* entropy, size_t n) {
   epos_ticks_ = 0;
   ticks_.store(0);
   tt_halt_.store(true);
   tt_fault_.store(false);
   tt_target_.store(0), tt_velocity_.store(0), tt_acceleration_.store(0), tt_angle_.store(0);
-  c_ = c;
+  slot_busy_ = record_new_ = false;
   id_ = id;
   id_.firmware[15] = 0;
   mac_.set_key(key);
@@ -89,6 +129,19 @@ bool Unit<S>::init(const Config<S>& c, const uint8_t key[wire::kKeySize], const 
   pool_head_ = 0;
   pool_tail_.store(0);
   challenge_ = fresh_challenge();
+  return true;
+}
+
+template <class S>
+bool Unit<S>::take_record(uint8_t out[record::kRecordSize]) {
+  if (!record_new_) return false;
+  record::Contents c;
+  c.core = c_;
+  c.turntable = tt_;
+  c.has_turntable = has_turntable_;
+  for (int i = 0; i < 32; ++i) c.robot[i] = id_.robot_hash[i];
+  record::encode(c, out);
+  record_new_ = false;
   return true;
 }
 
@@ -213,6 +266,7 @@ bool Unit<S>::receive(const uint8_t* f, size_t n, uint32_t peer) {
     case wire::kCommand: ok = h.length == wire::payload_size(wire::kCommand); break;
     case wire::kResend: { wire::Resend r; ok = r.decode(p, h.length); break; }
     case wire::kKnots: { wire::KnotsMsg k; ok = k.decode(p, h.length); break; }
+    case wire::kConfig: ok = h.length == wire::kConfigPayload; break;
     default: break;
   }
   if (!ok) {
@@ -416,6 +470,7 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
       req_.commit();
       break;
     }
+    case wire::kConfig: config_request(h, p); break;
     case wire::kResend: {
       wire::Resend r;
       r.decode(p, h.length);
@@ -428,6 +483,75 @@ void Unit<S>::handle(const wire::Header& h, const uint8_t* p) {
     }
     default: break;  // HEARTBEAT: its arrival was the point
   }
+}
+
+template <class S>
+void Unit<S>::config_request(const wire::Header& h, const uint8_t* p) {
+  wire::ConfigMsg m;
+  m.decode(p, h.length);
+  // its id follows the commands': a retransmission (the same id and record) is answered again
+  uint8_t digest[16];
+  for (int i = 0; i < 16; ++i) digest[i] = m.record[record::kHashAt + i];
+  wire::CommandMsg as;  // (the answer's fields, and the id's bookkeeping, as for a command)
+  as.id = m.id, as.op = uint8_t(Op::configure);
+  if (m.id == last_id_ && m.id != 0 && same_command(last_cmd_, digest)) {
+    if (!in_flight_ && have_last_) respond(last_);
+    return;
+  }
+  auto answer = [&](Result res) {
+    wire::AckMsg a;
+    a.id = m.id, a.op = uint8_t(Op::configure), a.result = uint8_t(res), a.status = status_word(status_), a.tick = tick_;
+    a.telemetry_seq = newest_;
+    uint8_t buf[24];
+    send(wire::kAck, buf, a.encode(buf));
+  };
+  if (m.id <= last_id_) return answer(Result::stale);
+  if (slot_busy_) {  // (one configuration at a time: the host sends it again)
+    ++n_.busy;
+    return answer(Result::busy);
+  }
+  // the record whole and every value in range before anything of it is used
+  // (and at the board's rate: its timer ticks the core)
+  if (record::decode(m.record, wire::kConfigRecord, slot_) != record::Check::ok || slot_.core.rate_hz != f32(c_.rate_hz)) {
+    last_id_ = m.id;  // (answered: its id is spent)
+    std::memcpy(last_cmd_, digest, sizeof last_cmd_);
+    last_ = Response{};
+    last_.kind = Response::ack, last_.session = current_, last_.id = m.id, last_.op = uint8_t(Op::configure);
+    last_.result = uint8_t(Result::value), last_.status = status_, last_.tick = tick_, last_.sample_seq = newest_;
+    have_last_ = true, in_flight_ = false;
+    return answer(Result::value);
+  }
+  Request* r = req_.claim();
+  if (!r) {
+    ++n_.busy;
+    return answer(Result::busy);
+  }
+  r->kind = Request::configure;
+  r->stale = false;
+  r->session = current_;
+  r->id = m.id;
+  r->cmd = Command<S>{};
+  r->cmd.op = Op::configure;
+  slot_busy_ = true;
+  req_.commit();
+  last_id_ = m.id, in_flight_ = true, have_last_ = false;
+  std::memcpy(last_cmd_, digest, sizeof last_cmd_);
+}
+
+template <class S>
+void Unit<S>::config_done(const Response& r) {
+  slot_busy_ = false;
+  if (r.result != uint8_t(Result::ok)) return;
+  // the unit's now: WELCOME's values and robot, the EPOS's client, the record to keep
+  c_ = slot_.core;
+  tt_ = slot_.turntable;
+  has_turntable_ = slot_.has_turntable;
+  for (int i = 0; i < 32; ++i) id_.robot_hash[i] = slot_.robot[i];
+  const bool tt = epos_line_ && has_turntable_;
+  if (tt) epos_.init(tt_);  // (checked with the record: record::decode)
+  epos_on_ = tt;
+  configured_ = true;
+  record_new_ = true;
 }
 
 template <class S>
@@ -478,6 +602,8 @@ void Unit<S>::poll() {
   push_hold();
   // the interrupt's answers, while there is room to send them (they wait otherwise)
   while (const Response* r = resp_.front()) {
+    // a configuration's answer: the unit's once the interrupt took it, whether or not its host is still there
+    if (slot_busy_ && r->kind == Response::ack && r->op == uint8_t(Op::configure)) config_done(*r);
     // the takeover's hold, or a session that is gone: no one to answer
     if (r->kind == Response::internal || r->session == 0 || (r->session != current_ && r->session != pending_)) {
       resp_.pop();
@@ -580,6 +706,9 @@ void Unit<S>::tick(Inputs<S> in, Outputs<S>& out) {
       finished = !chunk_open_;
     } else if (r->stale) {
       res = Result::stale;
+    } else if (r->kind == Request::configure) {
+      res = core_.reconfigure(slot_.core);
+      at = core_.tick();
     } else {
       const bool start = r->cmd.op == Op::start;
       res = core_.command(r->cmd);
@@ -625,9 +754,6 @@ void Unit<S>::tick(Inputs<S> in, Outputs<S>& out) {
   }
 }
 
-template class Unit<float>;
-#ifndef DCU_FLOAT_ONLY
-template class Unit<double>;
-#endif
+template class Unit<float>;  // (the configuration's record is in float: the unit too)
 
 }  // namespace dcu

@@ -27,6 +27,7 @@ const char* type_name(uint8_t t) {
     case kCommand: return "COMMAND";
     case kKnots: return "KNOTS";
     case kResend: return "RESEND";
+    case kConfig: return "CONFIG";
     case kWelcome: return "WELCOME";
     case kAck: return "ACK";
     case kTelemetry: return "TELEMETRY";
@@ -47,6 +48,7 @@ size_t payload_size(uint8_t type, int knots) {
     case kCommand: return 16;
     case kKnots: return 12 + 16 * size_t(knots);
     case kResend: return 8;
+    case kConfig: return kConfigPayload;
     case kWelcome: return 168;
     case kAck: return 24;
     case kTelemetry: return 96;

@@ -22,8 +22,10 @@ SECTIONS
   .data : { . = ALIGN(4); _sdata = .; *(.data*) . = ALIGN(4); _edata = .; } > SRAM AT> FLASH
   .bss (NOLOAD) : { . = ALIGN(4); _sbss = .; *(.bss*) *(COMMON) . = ALIGN(4); _ebss = .; } > SRAM AT> SRAM
   ASSERT(_ebss <= ORIGIN(SRAM) + LENGTH(SRAM), "no room in SRAM")
-  /* the link key lives in its own flash sector, written by scripts/flash.sh (never in the image) */
+  /* the link key lives in its own flash sector, written by scripts/flash.sh (never in the image), and the
+     configuration's records in the sector below it (firmware/config_sector.hpp) */
   _key_sector = 0x080E0000;
-  ASSERT(LOADADDR(.data) + SIZEOF(.data) <= _key_sector, "the image runs into the key sector")
+  _config_sector = 0x080C0000;
+  ASSERT(LOADADDR(.data) + SIZEOF(.data) <= _config_sector, "the image runs into the configuration's sector")
   /DISCARD/ : { *(.comment) *(.ARM.attributes) }
 }

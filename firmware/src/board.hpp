@@ -42,6 +42,13 @@ size_t epos_room();
 void epos_write(const uint8_t* p, size_t n);
 //! Feeds the independent watchdog.
 void feed_watchdog();
+//! The control interrupt's rate [Hz] (a configuration of another rate is refused).
+extern const float kRateHz;
+//! Keeps a configuration's record (firmware/config_sector.hpp) for the next start; false when it could
+//! not (the sector full, a programming error: the configuration holds until the next start).
+//! `rec` stays untouched until storing() is false again.
+bool store_record(const uint8_t* rec, size_t n);
+bool storing();
 //! Sleeps until an interrupt (WFI) unless `busy()` says there is work, checked with interrupts masked so
 //! that none is missed between the check and the sleep (PM0214: WFI wakes on a pending interrupt even
 //! with PRIMASK set); interrupts are unmasked again on return.

@@ -12,6 +12,7 @@
 #include <cstring>
 
 #include "board.hpp"
+#include "firmware/config_sector.hpp"
 #include "setup.hpp"
 #include "stm32f4.hpp"
 
@@ -116,6 +117,19 @@ void apply(const dcu::Outputs<float>& out) {
 }
 
 const uint32_t kCycleMask = 0xFFFFFFFF;
+const float kRateHz = 1000;  // TIM2's update (setup.hpp)
+
+bool store_record(const uint8_t* rec, size_t n) {
+  // appended in the sector's next erased slot (firmware/config_sector.hpp); a full sector keeps the
+  // configuration until the next start
+  dcu::record::Contents c;
+  size_t next = 0;
+  current_record(reinterpret_cast<const uint8_t*>(kConfigAddress), c, &next);
+  if (n != dcu::record::kRecordSize || next >= kConfigSlots) return false;
+  Mmio bus;
+  return flash_program(bus, kConfigAddress + uint32_t(next * kConfigSlot), rec, n);
+}
+bool storing() { return false; }  // (store_record() programs before it returns)
 uint32_t cycles() { return Mmio::read(r::DWT_CYCCNT); }
 
 size_t host_read(uint8_t* out, size_t cap) { return g_host.take(out, cap); }

@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "board.hpp"
+#include "dcu/config_record.hpp"
 #include "firmware/plant_link.hpp"
 #include "setup.hpp"
 #include "stm32f4.hpp"
@@ -88,9 +89,44 @@ static void plant_send(const uint8_t* frame, size_t n) {
   usart_send(r::USART1, e, m + 2);
 }
 
+// a configuration's record to the plant (its flash): handed over by the main loop, sent by the control
+// interrupt after its OUTPUTS frame (the one context that writes USART1), COBS-encoded as it goes
+static const uint8_t* g_store = nullptr;
+static std::atomic<bool> g_store_pending{false};
+static void plant_send_record() {
+  uint8_t head = plant::kStored;
+  auto at = [&](size_t i) { return i == 0 ? head : g_store[i - 1]; };
+  const size_t n = 1 + dcu::record::kRecordSize;
+  uint8_t z = 0;
+  usart_send(r::USART1, &z, 1);
+  // COBS: each block a code (1 + the bytes before the next zero, at most 254 of them), then those bytes
+  for (size_t i = 0; i <= n;) {
+    size_t j = i;
+    while (j < n && at(j) != 0 && j - i < 254) ++j;
+    const uint8_t code = uint8_t(j - i + 1);
+    usart_send(r::USART1, &code, 1);
+    for (size_t k = i; k < j; ++k) {
+      const uint8_t b = at(k);
+      usart_send(r::USART1, &b, 1);
+    }
+    if (j - i == 254 && j < n) i = j;  // (a full block: no zero consumed)
+    else i = j + 1;
+  }
+  usart_send(r::USART1, &z, 1);
+}
+
 static uint32_t systick() { return Mmio::read(r::SYST_CVR); }
 
 const uint32_t kCycleMask = 0xFFFFFF;
+const float kRateHz = 1000;  // the plant's ticks (sim::RigOptions::control_rate)
+
+bool store_record(const uint8_t* rec, size_t n) {
+  if (n != dcu::record::kRecordSize || g_store_pending.load(std::memory_order_acquire)) return false;
+  g_store = rec;
+  g_store_pending.store(true, std::memory_order_release);
+  return true;
+}
+bool storing() { return g_store_pending.load(std::memory_order_acquire); }
 uint32_t cycles() { return (0xFFFFFFu - Mmio::read(r::SYST_CVR)) & kCycleMask; }
 
 void init() {
@@ -210,6 +246,10 @@ extern "C" void USART1_IRQHandler() {
   board::g_outputs.isr_cycles = board::g_isr_cycles;
   last_n = plant::encode_outputs(board::g_outputs, last);
   board::plant_send(last, last_n);
+  if (board::g_store_pending.load(std::memory_order_acquire)) {
+    board::plant_send_record();
+    board::g_store_pending.store(false, std::memory_order_release);
+  }
   board::g_cycles = (t1 - t2) & 0xFFFFFF;
   board::g_isr_cycles = (t0 - board::systick()) & 0xFFFFFF;
 }

@@ -7,7 +7,7 @@
 #include "board.hpp"
 #include "dcu/unit.hpp"
 #include "dcu/wire.hpp"
-#include "robot_config.hpp"
+#include "firmware/config_sector.hpp"
 #include "watchdog_feed.hpp"
 
 namespace fw {
@@ -68,22 +68,27 @@ const uint8_t* provisioned_key() {
 int main() {
   using namespace fw;
   board::init();
-  // no key, or a unit that refuses its configuration: the outputs stay safe and nothing listens
+  // no key, or no entropy: the outputs stay safe and nothing listens. The configuration is the last
+  // record a host's CONFIG left in flash; without one that checks, the unit starts unconfigured (its
+  // drives off) and waits for a host to configure it
   const uint8_t* key = board::key();
   uint8_t entropy[32];
   dcu::Identity id;
-  std::memcpy(id.firmware, "tripod-dcu 0.3", 15);
-  std::memcpy(id.robot_hash, robot::kHash, 32);
+  std::memcpy(id.firmware, "tripod-dcu 0.4", 15);
   id.speed = board::speed();
-  const dcu::epos::Config turntable = robot::turntable();
-  if (!key || !board::entropy(entropy, sizeof entropy) ||
-      !g_unit.init(robot::config(), key, id, entropy, sizeof entropy, &turntable)) {
+  dcu::record::Contents rec;
+  const bool have = current_record(reinterpret_cast<const uint8_t*>(kConfigAddress), rec, nullptr) != nullptr;
+  const bool ok = key && board::entropy(entropy, sizeof entropy) &&
+                  (have ? g_unit.init(rec, key, id, entropy, sizeof entropy, true)
+                        : g_unit.init_unconfigured(key, id, entropy, sizeof entropy, board::kRateHz, true));
+  if (!ok) {
     board::safe_outputs();
     board::fault_stop();
     for (;;) board::feed_watchdog();  // (the drives are off; the board says why where it can)
   }
   board::start();
   uint8_t rx[128], tx[dcu::Unit<float>::kTxFrame + 16];
+  static uint8_t record[dcu::record::kRecordSize];  // a new configuration's record, on its way to flash
   fw::WatchdogFeed feed;
   for (;;) {
     // the host's bytes: a pass that completes one frame is that frame's cost (COBS, tag, replay, handling)
@@ -104,6 +109,8 @@ int main() {
       g_cost[plant::Stats::any_tx].add(c);
       if (made == 1 && g_unit.last_sealed_type() == dcu::wire::kTelemetry) g_cost[plant::Stats::telemetry_tx].add(c);
     }
+    // a configuration a host's CONFIG made current: kept in flash, used from the next start
+    if (!board::storing() && g_unit.take_record(record)) board::store_record(record, sizeof record);
     // the turntable's EPOS: its answers in, the client's requests out (poll() ran the client)
     uint8_t e[32];
     if ((m = board::epos_read(e, sizeof e))) g_unit.epos_receive(e, m);

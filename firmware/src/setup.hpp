@@ -193,4 +193,29 @@ void iwdg_init(Bus& b, uint32_t ms) {
   b.write(reg::IWDG_KR, reg::IWDG_RELOAD);
 }
 
+//! Programs n bytes (a multiple of 4) at a word-aligned, erased flash address, 32 bits at a time (RM0090
+//! 3.6.4: the supply between 2.7 and 3.6 V allows x32): unlock, PSIZE x32 and PG, each word written and
+//! BSY awaited, the errors checked, PG cleared and the interface locked again. The CPU stalls on flash
+//! reads while a word programs (16 us at most): a record of 284 bytes, about a millisecond in all.
+template <class Bus>
+bool flash_program(Bus& b, uint32_t addr, const uint8_t* p, size_t n) {
+  if ((addr & 3) || (n & 3)) return false;
+  auto idle = [&] {
+    for (uint32_t k = 0; k < 1000000; ++k)
+      if (!(b.read(reg::FLASH_SR) & reg::FLASH_SR_BSY)) return true;
+    return false;
+  };
+  if (!idle()) return false;
+  if (b.read(reg::FLASH_CR) & reg::FLASH_CR_LOCK) b.write(reg::FLASH_KEYR, reg::FLASH_KEY1), b.write(reg::FLASH_KEYR, reg::FLASH_KEY2);
+  b.write(reg::FLASH_SR, reg::FLASH_SR_ERRORS | reg::FLASH_SR_EOP);  // (write 1 to clear)
+  b.write(reg::FLASH_CR, reg::FLASH_CR_PSIZE_X32 | reg::FLASH_CR_PG);
+  bool ok = true;
+  for (size_t i = 0; i < n && ok; i += 4) {
+    b.write(addr + uint32_t(i), uint32_t(p[i]) | uint32_t(p[i + 1]) << 8 | uint32_t(p[i + 2]) << 16 | uint32_t(p[i + 3]) << 24);
+    ok = idle() && !(b.read(reg::FLASH_SR) & reg::FLASH_SR_ERRORS);
+  }
+  b.write(reg::FLASH_CR, reg::FLASH_CR_LOCK);
+  return ok;
+}
+
 }  // namespace fw

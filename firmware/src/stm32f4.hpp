@@ -38,6 +38,11 @@ constexpr uint32_t APB2_TIM1 = 1u << 0, APB2_USART1 = 1u << 4, APB2_ADC1 = 1u <<
 
 // flash interface (3.9) and power (5.4)
 constexpr uint32_t FLASH_ACR = 0x40023C00;
+// the flash interface's programming (RM0090 section 3.6): keys, status and control
+constexpr uint32_t FLASH_KEYR = 0x40023C04, FLASH_SR = 0x40023C0C, FLASH_CR = 0x40023C10;
+constexpr uint32_t FLASH_KEY1 = 0x45670123, FLASH_KEY2 = 0xCDEF89AB;
+constexpr uint32_t FLASH_SR_EOP = 1u << 0, FLASH_SR_ERRORS = 0xF0u /* WRPERR PGAERR PGPERR PGSERR */, FLASH_SR_BSY = 1u << 16;
+constexpr uint32_t FLASH_CR_PG = 1u << 0, FLASH_CR_PSIZE_X32 = 2u << 8, FLASH_CR_LOCK = 1u << 31;
 constexpr uint32_t FLASH_ACR_PRFTEN = 1u << 8, FLASH_ACR_ICEN = 1u << 9, FLASH_ACR_DCEN = 1u << 10;
 constexpr uint32_t PWR_CR = 0x40007000, PWR_CR_VOS = 1u << 14;
 

@@ -215,7 +215,7 @@ std::string canonical_text(const tripod::RobotSpec& s) {
     std::snprintf(b, sizeof b, "%s=%.17g\n", k, v);
     t += b;
   };
-  t += "tripod-robot=1\n";
+  t += "tripod-robot=2\n";
   num("OB", s.OB), num("OA", s.OA), num("OK", s.OK), num("DK", s.DK);
   const char* ln[4] = {"l1", "l2", "l3", "l4"};
   for (int i = 0; i < 4; ++i) {
@@ -241,6 +241,28 @@ std::string canonical_text(const tripod::RobotSpec& s) {
     num(k, hl.half_angle);
   }
   num("singularity_threshold", s.singularity_threshold);
+  // the sensors and the DCU's settings (version 2): a DCU configured from this text drives by them
+  for (int i = 0; i < 4; ++i) {
+    char k[32];
+    std::snprintf(k, sizeof k, "sensor.%s.offset", ln[i]), num(k, s.sensor[i].offset);
+    std::snprintf(k, sizeof k, "sensor.%s.gain", ln[i]), num(k, s.sensor[i].gain);
+  }
+  const tripod::DcuSettings& d = s.dcu;
+  num("sensor.valid_min", d.adc_valid_min), num("sensor.valid_max", d.adc_valid_max);
+  num("dcu.rate_hz", d.rate_hz), num("dcu.soft_margin", d.soft_margin), num("dcu.kp", d.kp);
+  t += std::string("dcu.contour=") + (d.contour ? "1" : "0") + "\n";
+  num("dcu.contour_start", d.contour_start), num("dcu.contour_stop", d.contour_stop);
+  num("dcu.done_tolerance", d.done_tolerance), num("dcu.start_tolerance", d.start_tolerance);
+  num("dcu.ramp_time", d.ramp_time), num("dcu.starve_time", d.starve_time), num("dcu.telemetry_period", d.telemetry_period);
+  num("dcu.watchdog", d.watchdog), num("dcu.jump_max", d.jump_max);
+  num("dcu.stall.duty", d.stall_duty), num("dcu.stall.fraction", d.stall_fraction), num("dcu.stall.time", d.stall_time);
+  num("dcu.hold_time", d.hold_time), num("dcu.settle_time", d.settle_time), num("dcu.lease_ramp_time", d.lease_ramp_time);
+  num("dcu.lease_max", d.lease_max), num("dcu.knot_period_max", d.knot_period_max);
+  num("dcu.turntable.min", d.turntable.min), num("dcu.turntable.max", d.turntable.max);
+  num("dcu.turntable.velocity", d.turntable_velocity), num("dcu.turntable.acceleration", d.turntable_acceleration);
+  t += std::string("dcu.epos.enabled=") + (d.epos ? "1" : "0") + "\n";
+  num("dcu.epos.encoder_counts_per_rev", d.encoder_counts_per_rev), num("dcu.epos.gear", d.gear);
+  num("dcu.epos.timeout", d.epos_timeout), num("dcu.epos.poll", d.epos_poll);
   return t;
 }
 

@@ -101,14 +101,32 @@ uint32_t Session::command(dcu::Op op, uint32_t program, uint16_t knot_ticks, flo
   return p.id;
 }
 
+uint32_t Session::configure(const uint8_t record[w::kConfigRecord]) {
+  Pending p;
+  p.id = ++next_id_;
+  p.m.id = p.id;
+  p.m.op = uint8_t(dcu::Op::configure);
+  p.config.assign(record, record + w::kConfigRecord);
+  queue_.push_back(p);
+  return p.id;
+}
+
 const Reply* Session::reply(uint32_t id) const {
   auto it = replies_.find(id);
   return it == replies_.end() ? nullptr : &it->second;
 }
 
 void Session::send_command() {
+  const Pending& c = queue_.front();
+  if (!c.config.empty()) {
+    uint8_t p[w::kConfigPayload];
+    w::ConfigMsg m;
+    m.id = c.id;
+    send(w::kConfig, p, m.encode(p, c.config.data()));
+    return;
+  }
   uint8_t p[16];
-  queue_.front().m.encode(p);
+  c.m.encode(p);
   send(w::kCommand, p, sizeof p);
 }
 

@@ -50,6 +50,51 @@ struct HingeLimit {
 //! the singularity where links 1-3 lie in that plane, so it works on the branch it is assembled in.
 enum class Branch { working, mirror };
 
+//! A rod's potentiometer as the DCU reads it: length = offset + counts * gain, over the 12-bit ADC's
+//! counts (docs/model.md, `sensors`). A robot file without one gets the nominal map: the stroke over
+//! counts 50..4045 (nominal_sensor()).
+struct SensorMap {
+  double offset = 0;  //!< the length at count 0 [m]
+  double gain = 0;    //!< [m per count]
+  bool given = false; //!< from the robot file (false: the nominal map)
+};
+
+//! The drive control unit's settings (docs/model.md, `dcu`): what the host sends the DCU besides the
+//! ranges, the rods' speeds and the sensor maps. Defaults are the values every test and figure of this
+//! project uses.
+struct DcuSettings {
+  double rate_hz = 1000;             //!< the control step's rate [Hz]
+  double soft_margin = 0.002;        //!< soft limits this far inside the length ranges [m]
+  double kp = 8;                     //!< position gain [1/s]
+  bool contour = true;               //!< contour control (the program's clock waits for a lagging rod)
+  double contour_start = 0.001;      //!< lag where the clock starts slowing [m]
+  double contour_stop = 0.006;       //!< lag where it stops [m]
+  double done_tolerance = 0.001;     //!< a move's end reached within this [m]
+  double start_tolerance = 0.003;    //!< START: every rod this close to the program's first knot [m]
+  double ramp_time = 0.25;           //!< hold and resume ramp [s]
+  double starve_time = 0.1;          //!< the program's clock slows over this when knots run low [s]
+  double telemetry_period = 0.01;    //!< a telemetry sample every [s]
+  double watchdog = 0.1;             //!< no frame from the host for this long: a fault [s]
+  double jump_max = 0.004;           //!< a reading this far from the last: a sensor fault [m]
+  int adc_valid_min = 40, adc_valid_max = 4055;  //!< the sensors' valid band [counts]
+  double stall_duty = 0.3;           //!< stall: a duty at least this, ...
+  double stall_fraction = 0.5;       //!< ... the rod slower than this fraction of what it gives under the rated load ...
+  double stall_time = 0.05;          //!< ... for this long [s]
+  double hold_time = 0.5;            //!< contour control holding the clock this long: a stall [s]
+  double settle_time = 1.0;          //!< a move's end not reached this long after its last knot: a stall [s]
+  double lease_ramp_time = 0.05;     //!< a lapsed lease's stop [s]
+  double lease_max = 1.0;            //!< the longest lease one LEASE grants [s]
+  double knot_period_max = 1.0;      //!< the widest knot spacing a program may use [s]
+  Range turntable{-3.1, 3.1};        //!< the turntable's angle range [rad]
+  double turntable_velocity = 0.5, turntable_acceleration = 1.0;  //!< its profile's limits [rad/s, rad/s^2]
+  // the turntable's drive: a maxon motor under an EPOS 70/10 (the paper names neither encoder nor gear)
+  bool epos = true;                  //!< the turntable commanded through its EPOS
+  double encoder_counts_per_rev = 2048;  //!< quadrature counts a motor turn (a 512-line encoder)
+  double gear = 100;                 //!< motor turns per turntable turn
+  double epos_timeout = 0.05;        //!< no answer from the EPOS this long: a link fault [s]
+  double epos_poll = 0.01;           //!< the EPOS's state read this often when idle [s]
+};
+
 //! What a robot file gives, in SI units; validated and completed by make_robot().
 struct RobotSpec {
   std::string name = "robot";
@@ -65,7 +110,13 @@ struct RobotSpec {
                                                   //!< the service area and positioning are that branch's
   std::array<HingeLimit, kHingeCount> hinge{};    //!< indexed by HingeId
   double singularity_threshold = 1e-6;            //!< below this measure a pose counts as singular
+  std::array<SensorMap, 4> sensor{};              //!< the rods' potentiometers (make_robot: the nominal
+                                                  //!< map where not given)
+  DcuSettings dcu;                                //!< the drive control unit's settings
 };
+
+//! The nominal potentiometer map of a rod with this range: the stroke over ADC counts 50..4045.
+SensorMap nominal_sensor(const Range& length);
 
 //! The validated robot and what follows from it. Immutable: build it with make_robot().
 struct Robot {

@@ -1,5 +1,7 @@
 #include "sim/closed_loop.hpp"
 
+#include "host/dcu_config.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -31,7 +33,11 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
   const double hc = 1 / opt.control_rate;
   // the DCU, configured from the robot
   static dcu::Core<S> core;  // the knot ring: static, as on the unit
-  dcu::Config<S> cfg = dcu_config<S>(r, opt.control_rate);
+  auto made = host::dcu_config<S>(r);
+  if (!made) return made.error();
+  dcu::Config<S> cfg = *made;
+  if (double(cfg.rate_hz) != opt.control_rate)
+    return Error{Error::Code::invalid_argument, "simulate: the control rate must be the robot file's dcu.rate_hz"};
   cfg.contour = opt.contour;
   cfg.kp = S(opt.kp);
   if (!core.init(cfg)) return Error{Error::Code::internal, "simulate: the DCU refused its configuration"};

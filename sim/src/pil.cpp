@@ -1,5 +1,7 @@
 #include "sim/pil.hpp"
 
+#include "host/dcu_config.hpp"
+
 #include "firmware/key_record.hpp"
 
 #include <fcntl.h>
@@ -99,8 +101,8 @@ RigOptions with_epos(RigOptions o) {
 }
 }  // namespace
 
-Pil::Pil(const tripod::Robot& r, const PilOptions& o)
-    : r_(&r), o_(o), cfg_(dcu_config<float>(r, o.rig.control_rate)), rig_(r, with_epos(o.rig), o.start) {}
+Pil::Pil(const tripod::Robot& r, const PilOptions& o, const dcu::Config<float>& c)
+    : r_(&r), o_(o), cfg_(c), rig_(r, with_epos(o.rig), o.start) {}
 
 Pil::~Pil() {
   for (int fd : {plant_, host_, epos_, monitor_})
@@ -118,7 +120,12 @@ Pil::~Pil() {
 tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const PilOptions& o, const uint8_t key[32]) {
   if (!std::filesystem::exists(o.firmware)) return fail("no firmware image " + o.firmware + " (build the project)");
   if (o.icount_shift < 0 || o.icount_shift > 10) return fail("icount shift in 0..10");
-  std::unique_ptr<Pil> p(new Pil(r, o));
+  auto made = host::dcu_record(r);
+  if (!made) return made.error();
+  const host::DcuRecord rec_of_robot = *made;
+  auto cfg = host::dcu_config<float>(r);
+  if (!cfg) return cfg.error();
+  std::unique_ptr<Pil> p(new Pil(r, o, *cfg));
   char tmpl[] = "/tmp/tripod_pil_XXXXXX";
   if (!mkdtemp(tmpl)) return fail("cannot make a temporary folder");
   p->dir_ = tmpl;
@@ -131,12 +138,21 @@ tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const P
     k.write(reinterpret_cast<const char*>(rec), sizeof rec);
   }
   sodium_memzero(rec, sizeof rec);
+  // the configuration's sector, as a host's CONFIG leaves it: the robot file's record, the one given, or none
+  const std::string config_file = p->dir_ + "/config.bin";
+  {
+    std::ofstream c(config_file, std::ios::binary);
+    if (!o.record.empty()) c.write(reinterpret_cast<const char*>(o.record.data()), std::streamsize(o.record.size()));
+    else if (!o.unconfigured) c.write(reinterpret_cast<const char*>(rec_of_robot.bytes), sizeof rec_of_robot.bytes);
+    else c.write("\xff\xff\xff\xff", 4);  // (erased flash)
+  }
   const std::string sock[3] = {p->dir_ + "/plant.sock", p->dir_ + "/host.sock", p->dir_ + "/epos.sock"};
   const std::string monitor = p->dir_ + "/monitor.sock";
   const char* names[3] = {"plant", "host", "epos"};
   std::vector<std::string> args = {o.qemu, "-M", "netduinoplus2", "-nographic", "-monitor", "unix:" + monitor + ",server=on,wait=off", "-icount",
                                    "shift=" + std::to_string(o.icount_shift) + ",sleep=off", "-kernel", o.firmware, "-device",
-                                   "loader,file=" + key_file + ",addr=0x080E0000,force-raw=on"};
+                                   "loader,file=" + key_file + ",addr=0x080E0000,force-raw=on", "-device",
+                                   "loader,file=" + config_file + ",addr=0x080C0000,force-raw=on"};
   // (a debugging aid: QEMU's log of exceptions and guest errors, where TRIPOD_PIL_QEMU_LOG says)
   if (const char* qlog = std::getenv("TRIPOD_PIL_QEMU_LOG")) {
     for (const char* x : {"-d", "int,guest_errors,unimp", "-D"}) args.push_back(x);

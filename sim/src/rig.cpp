@@ -50,26 +50,6 @@ bool parse_fault(const std::string& s, Fault& f) {
 }
 
 template <class S>
-dcu::Config<S> dcu_config(const tripod::Robot& r, double control_rate) {
-  dcu::Config<S> c;
-  c.rate_hz = S(control_rate);
-  c.v_nominal = S(r.spec.speed_unloaded);
-  c.v_limit = S(r.spec.speed_unloaded);
-  c.v_loaded = S(r.spec.speed_full_load);
-  for (int i = 0; i < 4; ++i) {
-    const auto& rg = r.spec.length[i];
-    c.l_min[i] = S(rg.min), c.l_max[i] = S(rg.max);
-    // the potentiometer spans the stroke over counts 50..4045
-    const double scale = (rg.max - rg.min) / 3995.0;
-    c.adc_scale[i] = S(scale);
-    c.adc_l0[i] = S(rg.min - 50 * scale);
-  }
-  return c;
-}
-template dcu::Config<float> dcu_config<float>(const tripod::Robot&, double);
-template dcu::Config<double> dcu_config<double>(const tripod::Robot&, double);
-
-template <class S>
 int outside_limits(const dcu::Config<S>& c, const dcu::Outputs<S>& out) {
   int bad = 0;
   for (int i = 0; i < 4; ++i) {
@@ -87,24 +67,16 @@ int outside_limits(const dcu::Config<S>& c, const dcu::Outputs<S>& out) {
 template int outside_limits<float>(const dcu::Config<float>&, const dcu::Outputs<float>&);
 template int outside_limits<double>(const dcu::Config<double>&, const dcu::Outputs<double>&);
 
-double TurntableDrive::counts_per_rad() const { return counts_per_motor_rev * gear / (2 * M_PI); }
-
-dcu::epos::Config epos_config(const TurntableDrive& d) {
-  dcu::epos::Config c;
-  c.counts_per_rad = float(d.counts_per_rad());
-  c.velocity_rpm_per_rad_s = float(d.gear * 60 / (2 * M_PI));  // motor rpm per turntable rad/s
-  c.accel_rpm_s_per_rad_s2 = c.velocity_rpm_per_rad_s;
-  c.timeout_ticks = 50;  // 50 ms: a request and its answer take under 2 ms at 115 200 baud
-  c.poll_ticks = 10;
-  return c;
-}
+double turntable_counts_per_rad(const tripod::Robot& r) { return r.spec.dcu.encoder_counts_per_rev * r.spec.dcu.gear / (2 * M_PI); }
 
 Rig::Rig(const tripod::Robot& r, const RigOptions& o, const Lengths& start) : r_(&r), o_(o), rng_(o.seed) {
   if (o.epos) epos_ = std::make_unique<EposSim>();
   for (int i = 0; i < 4; ++i) {
     const auto& rg = r.spec.length[i];
-    sensors_[i].scale = (rg.max - rg.min) / 3995.0;
-    sensors_[i].l0 = rg.min - 50 * sensors_[i].scale;
+    // the potentiometers as the robot file maps them (what the DCU believes), and as they are
+    sensors_[i].scale = r.spec.sensor[i].gain * (1 + o.sensor_error[i].gain);
+    sensors_[i].l0 = r.spec.sensor[i].offset + o.sensor_error[i].offset;
+    if (o.sensor_error[i].noise >= 0) sensors_[i].noise_counts = o.sensor_error[i].noise;
     act_[i].p.speed_unloaded = r.spec.speed_unloaded;
     act_[i].p.speed_full_load = r.spec.speed_full_load;
     act_[i].p.force_rated = r.spec.force_max;
@@ -220,7 +192,7 @@ void Rig::apply(const dcu::Outputs<S>& out, double t) {
     n = epos_->transmit(b, std::min(sizeof b, size_t(credit_out_)));
     credit_out_ -= double(n);
     if (!dead) to_dcu_.insert(to_dcu_.end(), b, b + n);
-    const double k = TurntableDrive{}.counts_per_rad();
+    const double k = turntable_counts_per_rad(*r_);
     platform_.angle = epos_->position() / k;
     platform_.rate = epos_->velocity() / k;
   }

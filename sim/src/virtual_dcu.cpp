@@ -1,9 +1,11 @@
 #include "sim/virtual_dcu.hpp"
 
+#include "host/dcu_config.hpp"
+
 namespace sim {
 
-VirtualDcu::VirtualDcu(const tripod::Robot& r, const VirtualDcuOptions& o)
-    : r_(&r), o_(o), cfg_(dcu_config<float>(r, o.rig.control_rate)), rig_(r, o.rig, o.start) {
+VirtualDcu::VirtualDcu(const tripod::Robot& r, const VirtualDcuOptions& o, const dcu::Config<float>& c)
+    : r_(&r), o_(o), cfg_(c), rig_(r, o.rig, o.start) {
   if (o.watchdog_steps) cfg_.watchdog_steps = o.watchdog_steps;
 }
 
@@ -17,9 +19,26 @@ tripod::Outcome<std::unique_ptr<VirtualDcu>> VirtualDcu::make(const tripod::Robo
   for (int i = 0; i < 4; ++i)
     if (!r.spec.length[i].contains(o.start[i]))
       return Error{Error::Code::invalid_argument, "dcu-sim: --start: link " + std::to_string(i + 1) + " outside its range"};
-  std::unique_ptr<VirtualDcu> v(new VirtualDcu(r, o));
-  const dcu::epos::Config turntable = epos_config();
-  if (!v->unit_.init(v->cfg_, key, id, entropy, n, o.rig.epos ? &turntable : nullptr)) return Error{Error::Code::internal, "dcu-sim: the unit refused its configuration"};
+  auto made = host::dcu_contents(r);
+  if (!made) return made.error();
+  dcu::record::Contents rec = *made;
+  if (double(rec.core.rate_hz) != o.rig.control_rate)
+    return Error{Error::Code::invalid_argument, "dcu-sim: the control rate must be the robot file's dcu.rate_hz"};
+  std::unique_ptr<VirtualDcu> v(new VirtualDcu(r, o, rec.core));
+  rec.core = v->cfg_;  // (a watchdog of the options')
+  bool ok = false;
+  if (o.unconfigured) {
+    ok = v->unit_.init_unconfigured(key, id, entropy, n, float(o.rig.control_rate), o.rig.epos);
+  } else if (o.record) {
+    dcu::record::Contents c;
+    if (dcu::record::decode(o.record->data(), o.record->size(), c) != dcu::record::Check::ok)
+      ok = v->unit_.init_unconfigured(key, id, entropy, n, float(o.rig.control_rate), o.rig.epos);
+    else
+      ok = v->unit_.init(c, key, id, entropy, n, o.rig.epos);
+  } else {
+    ok = v->unit_.init(rec, key, id, entropy, n, o.rig.epos);
+  }
+  if (!ok) return Error{Error::Code::internal, "dcu-sim: the unit refused its configuration"};
   dcu::Inputs<float> in;
   if (!v->rig_.read(0, in)) return Error{Error::Code::not_assemblable, "dcu-sim: --start: the lengths cannot be assembled"};
   return v;
@@ -50,7 +69,7 @@ void VirtualDcu::run_to(uint64_t k) {
     // a program starts: its noise from the seed (simulate does the same), so that a move's run does not
     // depend on when the host started it
     if ((out_.status & dcu::kRunning) && !(before & dcu::kRunning)) rig_.reseed();
-    outside_ += outside_limits(cfg_, out_);
+    outside_ += outside_limits(unit_.config(), out_);
     {
       const bool running = out_.status & dcu::kRunning;
       const uint32_t prog = unit_.core().program();

@@ -92,7 +92,7 @@ class Reader {
 RobotSpec read_spec(const YAML::Node& root, Reader& rd) {
   RobotSpec s = paper_spec();  // hinge defaults; every other field is required below
   rd.keys(root, "", {"name", "geometry", "links", "actuator", "masses", "gravity", "singularity_threshold",
-                     "hinge_limits"});
+                     "hinge_limits", "sensors", "dcu"});
   const YAML::Node name = rd.child(root, "", "name");
   if (!name.IsScalar()) throw Fail{Reader::line_of(name), "name", "expected a string"};
   s.name = name.Scalar();
@@ -140,6 +140,77 @@ RobotSpec read_spec(const YAML::Node& root, Reader& rd) {
       if (h["enabled"]) lim.enabled = rd.boolean(h["enabled"], path + ".enabled");
       lim.axis = rd.vec3(rd.child(h, path, "axis"), path + ".axis");
       lim.half_angle = rd.number_at(h, path, "half_angle");
+    }
+  }
+
+  // the sensors' maps and the DCU's settings: optional, key by key (docs/model.md)
+  DcuSettings& d = s.dcu;
+  auto opt = [&](const YAML::Node& n, const std::string& path, const char* k, double& v) {
+    if (n[k]) v = rd.number_at(n, path, k);
+  };
+  auto count = [&](const YAML::Node& n, const std::string& key) {
+    const double v = rd.number(n, key);
+    if (v != std::floor(v) || v < 0 || v > 4095) throw Fail{Reader::line_of(n), key, "expected a whole count in 0..4095"};
+    return int(v);
+  };
+  if (const YAML::Node sn = root["sensors"]) {
+    rd.keys(sn, "sensors", {"valid", "l1", "l2", "l3", "l4"});
+    if (const YAML::Node v = sn["valid"]) {
+      if (!v.IsSequence() || v.size() != 2) throw Fail{Reader::line_of(v), "sensors.valid", "expected [min, max] in counts"};
+      d.adc_valid_min = count(v[0], "sensors.valid"), d.adc_valid_max = count(v[1], "sensors.valid");
+    }
+    for (int i = 0; i < 4; ++i) {
+      const std::string k = "l" + std::to_string(i + 1), path = "sensors." + k;
+      const YAML::Node m = sn[k];
+      if (!m) continue;
+      rd.keys(m, path, {"offset", "gain"});
+      s.sensor[i].offset = rd.number_at(m, path, "offset");
+      s.sensor[i].gain = rd.number_at(m, path, "gain");
+      s.sensor[i].given = true;
+    }
+  }
+  if (const YAML::Node dn = root["dcu"]) {
+    rd.keys(dn, "dcu", {"rate_hz", "soft_margin", "kp", "contour", "contour_start", "contour_stop", "done_tolerance",
+                        "start_tolerance", "ramp_time", "starve_time", "telemetry_period", "watchdog", "jump_max", "stall",
+                        "hold_time", "settle_time", "lease_ramp_time", "lease_max", "knot_period_max", "turntable", "epos"});
+    opt(dn, "dcu", "rate_hz", d.rate_hz);
+    opt(dn, "dcu", "soft_margin", d.soft_margin);
+    opt(dn, "dcu", "kp", d.kp);
+    if (dn["contour"]) d.contour = rd.boolean(dn["contour"], "dcu.contour");
+    opt(dn, "dcu", "contour_start", d.contour_start);
+    opt(dn, "dcu", "contour_stop", d.contour_stop);
+    opt(dn, "dcu", "done_tolerance", d.done_tolerance);
+    opt(dn, "dcu", "start_tolerance", d.start_tolerance);
+    opt(dn, "dcu", "ramp_time", d.ramp_time);
+    opt(dn, "dcu", "starve_time", d.starve_time);
+    opt(dn, "dcu", "telemetry_period", d.telemetry_period);
+    opt(dn, "dcu", "watchdog", d.watchdog);
+    opt(dn, "dcu", "jump_max", d.jump_max);
+    opt(dn, "dcu", "hold_time", d.hold_time);
+    opt(dn, "dcu", "settle_time", d.settle_time);
+    opt(dn, "dcu", "lease_ramp_time", d.lease_ramp_time);
+    opt(dn, "dcu", "lease_max", d.lease_max);
+    opt(dn, "dcu", "knot_period_max", d.knot_period_max);
+    if (const YAML::Node st = dn["stall"]) {
+      rd.keys(st, "dcu.stall", {"duty", "fraction", "time"});
+      opt(st, "dcu.stall", "duty", d.stall_duty);
+      opt(st, "dcu.stall", "fraction", d.stall_fraction);
+      opt(st, "dcu.stall", "time", d.stall_time);
+    }
+    if (const YAML::Node tt = dn["turntable"]) {
+      rd.keys(tt, "dcu.turntable", {"min", "max", "velocity", "acceleration"});
+      opt(tt, "dcu.turntable", "min", d.turntable.min);
+      opt(tt, "dcu.turntable", "max", d.turntable.max);
+      opt(tt, "dcu.turntable", "velocity", d.turntable_velocity);
+      opt(tt, "dcu.turntable", "acceleration", d.turntable_acceleration);
+    }
+    if (const YAML::Node ep = dn["epos"]) {
+      rd.keys(ep, "dcu.epos", {"enabled", "encoder_counts_per_rev", "gear", "timeout", "poll"});
+      if (ep["enabled"]) d.epos = rd.boolean(ep["enabled"], "dcu.epos.enabled");
+      opt(ep, "dcu.epos", "encoder_counts_per_rev", d.encoder_counts_per_rev);
+      opt(ep, "dcu.epos", "gear", d.gear);
+      opt(ep, "dcu.epos", "timeout", d.epos_timeout);
+      opt(ep, "dcu.epos", "poll", d.epos_poll);
     }
   }
   return s;

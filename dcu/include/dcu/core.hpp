@@ -50,10 +50,12 @@ enum Status : uint32_t {
 // bits 20, 21: a streamed program's lease (COMMAND op LEASE: a jog, a program its host must keep renewing)
 constexpr uint32_t kLeased = 1u << 20;   // the program runs under a lease
 constexpr uint32_t kLapsed = 1u << 21;   // its lease lapsed: stopped at rest (not a fault), the program discarded
+// bit 22: the unit has no configuration (dcu::Unit): its drives are off, it takes CONFIG and STATE only
+constexpr uint32_t kUnconfigured = 1u << 22;
 constexpr uint32_t kFaultBits = kFaultLatched | kFaultSensor | kFaultStall | kFaultDriver | kFaultWatchdog | kFaultEstop | kFaultTurntable;
 constexpr uint32_t kFaultLinkShift = 16;  // bits 16..19: the links whose fault is latched
 
-enum class Op : uint8_t { state = 1, hold, resume, stop, estop, clear, turntable, begin, start, release, lease };
+enum class Op : uint8_t { state = 1, hold, resume, stop, estop, clear, turntable, begin, start, release, lease, configure };
 enum class Result : uint8_t { ok = 0, state, value, range, fault, program, start, gap, limits, speed, full, op, stale, late, busy };
 const char* result_name(Result r);
 const char* op_name(Op o);
@@ -150,9 +152,16 @@ struct Outputs {
 template <class S>
 class Core {
  public:
+  //! Every value of a configuration finite and within its range (what init() checks).
+  static bool valid(const Config<S>& c);
   //! Checks and stores the configuration; false (nothing changed) when a value is not finite or out of
   //! its range.
   bool init(const Config<S>& c);
+  //! A new configuration for a core that runs (CONFIG, docs/protocol.md section 5.10): refused `state`
+  //! while a program is loaded or a chunk of knots is being taken, `value` when not valid(); else it
+  //! takes effect at the next step, the tick, the telemetry's numbering and the latched faults kept, the
+  //! sensors' history begun afresh (the map from counts to length may have changed).
+  Result reconfigure(const Config<S>& c);
   //! One command (docs/protocol.md, section 4.1). Nothing of a refused command is applied.
   Result command(const Command<S>& c);
   //! Knots first .. first + count - 1 of `program` (count <= kMaxChunk, 4 lengths each); `end_of_move`

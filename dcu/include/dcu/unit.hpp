@@ -19,6 +19,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "dcu/config_record.hpp"
 #include "dcu/core.hpp"
 #include "dcu/epos.hpp"
 #include "dcu/sha256.hpp"
@@ -76,6 +77,21 @@ class Unit {
   //! come from it; without, they come with tick()'s inputs. False when a configuration is refused.
   bool init(const Config<S>& c, const uint8_t key[wire::kKeySize], const Identity& id, const uint8_t* entropy, size_t n,
             const epos::Config* turntable = nullptr);
+  //! The same from a configuration's record (a board's flash): id.robot_hash is the record's. With
+  //! `epos_line`, the board has the EPOS's serial line (the record's turntable settings drive it).
+  bool init(const record::Contents& rec, const uint8_t key[wire::kKeySize], const Identity& id, const uint8_t* entropy,
+            size_t n, bool epos_line);
+  //! A unit without a configuration (none in flash, or one that does not check): its drives stay off
+  //! (status kUnconfigured | kFaultLatched) and it takes only CONFIG and STATE until a host configures
+  //! it. Its WELCOME reports the board's `rate_hz`, the core's defaults and zero ranges and robot hash.
+  bool init_unconfigured(const uint8_t key[wire::kKeySize], const Identity& id, const uint8_t* entropy, size_t n,
+                         float rate_hz, bool epos_line);
+  bool configured() const { return configured_; }
+  //! The configuration WELCOME reports (the core's once CONFIG's answer is out; defaults when unconfigured).
+  const Config<S>& config() const { return c_; }
+  //! A configuration CONFIG made current since the last call: its record (record::kRecordSize bytes) in
+  //! out, to keep (the firmware: in flash, used from the next start). False when there is none.
+  bool take_record(uint8_t out[record::kRecordSize]);
 
   // --- main loop ---
   //! One frame (a datagram, or one cut from a stream); `peer` names its sender for the transport (a
@@ -127,7 +143,7 @@ class Unit {
 
  private:
   struct Request {
-    enum Kind : uint8_t { command, knot_chunk, hold } kind = command;
+    enum Kind : uint8_t { command, knot_chunk, hold, configure } kind = command;  // configure: the slot's
     bool stale = false;  // answer with `stale`, apply nothing
     uint64_t session = 0;  // the session to answer in
     uint32_t id = 0;
@@ -167,7 +183,12 @@ class Unit {
   void poll_epos();
   void handle(const wire::Header& h, const uint8_t* p);
   bool push_command(const wire::CommandMsg& m, bool stale, uint64_t session);
-  uint32_t status_word(uint32_t core_status) const { return core_status | (current_ ? uint32_t(kSession) : 0u); }
+  uint32_t status_word(uint32_t core_status) const {
+    return core_status | (current_ ? uint32_t(kSession) : 0u) | (configured_ ? 0u : kUnconfigured);
+  }
+  bool start(const uint8_t key[wire::kKeySize], const Identity& id, const uint8_t* entropy, size_t n);
+  void config_request(const wire::Header& h, const uint8_t* p);
+  void config_done(const Response& r);
 
   // shared between the contexts
   Spsc<Request, kRequests> req_;
@@ -184,7 +205,12 @@ class Unit {
   // -> interrupt), each a float's bits or a flag; the interrupt's tick count paces the EPOS client
   std::atomic<uint32_t> tt_target_{0}, tt_velocity_{0}, tt_acceleration_{0}, tt_angle_{0}, ticks_{0};
   std::atomic<bool> tt_halt_{true}, tt_fault_{false};
-  bool epos_on_ = false;
+  std::atomic<bool> epos_on_{false};  // (the main loop sets it when a configuration starts the client)
+  bool epos_line_ = false;            // the board has the EPOS's line
+  // a configuration on its way (CONFIG): written by the main loop, read by the interrupt while its
+  // request is queued, then made the unit's by the main loop when the interrupt's answer is ok
+  record::Contents slot_{};
+  bool slot_busy_ = false;
   // the interrupt's
   Core<S> core_;
   bool chunk_open_ = false;
@@ -192,6 +218,8 @@ class Unit {
   FrameMac mac_;
   Identity id_{};
   Config<S> c_{};
+  epos::Config tt_{};
+  bool has_turntable_ = false, configured_ = false, record_new_ = false;
   uint8_t pool_[kSha256Size]{};
   uint64_t nonces_ = 0;
   uint64_t current_ = 0, pending_ = 0, challenge_ = 0;

@@ -10,7 +10,7 @@
 namespace dcu::wire {
 
 constexpr uint8_t kVersion = 1;       //!< the protocol's major version: the frames' first byte
-constexpr uint8_t kMinor = 0;         //!< its minor version, in HELLO and WELCOME
+constexpr uint8_t kMinor = 1;         //!< its minor version, in HELLO and WELCOME (1: CONFIG)
 constexpr size_t kHeader = 16, kTag = 16, kCrc = 4, kOverhead = kHeader + kTag + kCrc;
 constexpr size_t kMaxPayload = 524;                     // KNOTS of 32 knots, the largest message
 constexpr size_t kMaxFrame = kOverhead + kMaxPayload;   // 560
@@ -22,7 +22,7 @@ constexpr int kMaxKnots = 32, kMaxResend = 64;
 constexpr int kKnotsPerTick = 1;
 
 enum Type : uint8_t {
-  kHello = 0x01, kHeartbeat = 0x02, kCommand = 0x03, kKnots = 0x04, kResend = 0x05,
+  kHello = 0x01, kHeartbeat = 0x02, kCommand = 0x03, kKnots = 0x04, kResend = 0x05, kConfig = 0x06,
   kWelcome = 0x81, kAck = 0x82, kTelemetry = 0x83, kKnotsAck = 0x84, kState = 0x85, kGone = 0x86, kChallenge = 0x87,
 };
 //! Why a HELLO whose tag checks was answered with a CHALLENGE and not a WELCOME.
@@ -166,6 +166,24 @@ struct KnotsMsg {  // 12 + 16 count
   //! Encodes with the knots given as count * 4 floats.
   size_t encode(uint8_t* p, const float* values) const;
   bool decode(const uint8_t* p, size_t n);
+};
+
+//! CONFIG (protocol 1.1): an id in the commands' sequence, 4 reserved bytes, and the configuration's
+//! record (dcu/config_record.hpp), which the DCU checks whole before it uses any of it.
+constexpr size_t kConfigRecord = 284, kConfigPayload = 8 + kConfigRecord;
+struct ConfigMsg {
+  uint32_t id = 0;
+  const uint8_t* record = nullptr;  // decode: in place
+  size_t encode(uint8_t* p, const uint8_t rec[kConfigRecord]) const {
+    put32(p, id), put32(p + 4, 0);
+    std::memcpy(p + 8, rec, kConfigRecord);
+    return kConfigPayload;
+  }
+  bool decode(const uint8_t* p, size_t n) {
+    if (n != kConfigPayload) return false;
+    id = get32(p), record = p + 8;
+    return true;
+  }
 };
 
 struct Resend {  // 8

@@ -11,7 +11,9 @@
 
 namespace fw::plant {
 
-enum Type : uint8_t { kHello = 0x01, kSensors = 0x02, kQuery = 0x03, kReady = 0x81, kOutputs = 0x82, kStopped = 0x83, kStats = 0x84 };
+enum Type : uint8_t { kHello = 0x01, kSensors = 0x02, kQuery = 0x03, kReady = 0x81, kOutputs = 0x82, kStopped = 0x83, kStats = 0x84, kStored = 0x85 };
+// STORED (firmware -> plant, after an OUTPUTS frame): a configuration's record for the flash (the type, then
+// dcu/config_record.hpp's bytes); the plant keeps it, as the board's flash would (QEMU's flash is read-only)
 
 struct Hello {           // plant -> firmware, once: what the board would have from its RNG, and its pace
   uint8_t entropy[32];

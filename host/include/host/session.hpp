@@ -90,6 +90,9 @@ class Session {
 
   //! Queues a command (sent when those before it are answered); its id.
   uint32_t command(dcu::Op op, uint32_t program = 0, uint16_t knot_ticks = 0, float value = 0);
+  //! A CONFIG with this record (dcu/config_record.hpp), sent and retried as a command; its ACK's op is
+  //! configure.
+  uint32_t configure(const uint8_t record[dcu::wire::kConfigRecord]);
   //! The answer to command id, once it has come.
   const Reply* reply(uint32_t id) const;
   //! The latest STATE the DCU sent (any command's).
@@ -179,6 +182,7 @@ class Session {
   struct Pending {
     uint32_t id;
     dcu::wire::CommandMsg m;
+    std::vector<uint8_t> config;  // a CONFIG's record (m.op configure), else empty
   };
   std::deque<Pending> queue_;
   uint32_t next_id_ = 0;

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <vector>
+
 #include "dcu/core.hpp"
 #include "firmware/plant_link.hpp"
 #include "sim/rig.hpp"
@@ -27,6 +29,10 @@ struct PilOptions {
   int host_bytes_per_tick = 92;
   //! Each step's instructions (the step, the whole interrupt) kept for instructions_trace().
   bool keep_trace = false;
+  //! The configuration's flash sector at start: this record's bytes (a record a CONFIG left, or a
+  //! damaged one), erased with `unconfigured`, else the robot file's record (host::dcu_record).
+  std::vector<uint8_t> record;
+  bool unconfigured = false;
 };
 
 //! Flash and RAM an ELF image takes (its allocated sections: flash holds the code, the constants and
@@ -80,7 +86,7 @@ class Pil {
   uint64_t kicks() const { return kicks_; }
 
  private:
-  Pil(const tripod::Robot& r, const PilOptions& o);
+  Pil(const tripod::Robot& r, const PilOptions& o, const dcu::Config<float>& c);
   bool read_frame(uint8_t* type, std::vector<uint8_t>& frame);
   void kick();
   //! What the firmware sent on its host and EPOS lines, read now into host_rx_ and epos_rx_: QEMU's

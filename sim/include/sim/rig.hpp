@@ -44,22 +44,18 @@ struct RigOptions {
   //! turns as the EPOS drives it. Off: the DCU's three numbers and halt flag drive the turntable's model.
   bool epos = false;
   double epos_baud = 115200;
+  //! The potentiometers' errors against the robot file's maps (dcu-sim --sensor-error): the true length
+  //! at a count is (offset + error.offset) + counts * gain * (1 + error.gain); noise adds to the reading.
+  struct SensorError {
+    double offset = 0;  //!< [m]
+    double gain = 0;    //!< relative
+    double noise = -1;  //!< the reading's standard deviation [counts]; < 0: the model's (0.7)
+  };
+  std::array<SensorError, 4> sensor_error{};
 };
 
-//! The turntable's drive (assumptions: the paper names a maxon motor under an EPOS 70/10, and neither
-//! encoder nor gear): a 512-line encoder (2048 counts a motor turn), a 100:1 reduction to the turntable.
-struct TurntableDrive {
-  double counts_per_motor_rev = 2048;
-  double gear = 100;
-  double counts_per_rad() const;
-};
-//! The DCU's EPOS client's configuration for that drive.
-dcu::epos::Config epos_config(const TurntableDrive& d = {});
-
-//! The DCU's configuration for this robot and these sensors: the ranges, the rods' speed, and the
-//! potentiometers spanning each stroke over ADC counts 50..4045.
-template <class S>
-dcu::Config<S> dcu_config(const tripod::Robot& r, double control_rate = 1000);
+//! The turntable's drive: encoder counts per turntable radian (the robot file's `dcu.epos`).
+double turntable_counts_per_rad(const tripod::Robot& r);
 
 //! Outputs that break a limit of this configuration (0 to 5 of them): a duty off [0, 1] or above the speed
 //! limit, both inputs of a bridge high, a rod driven further into its soft margin, a duty in the safe

@@ -18,7 +18,12 @@ struct VirtualDcuOptions {
                                      //!< on its serial line (on by default: the unit talks to it in frames)
   tripod::Lengths start{1.400, 1.500, 1.352, 0.903};  //!< the rods' lengths at start-up [m]
   bool keep_telemetry = false;       //!< keep every sample the unit made (for the tests)
-  uint32_t watchdog_steps = 0;       //!< the link watchdog [ticks]; 0: the machine's own (dcu_config)
+  uint32_t watchdog_steps = 0;       //!< the link watchdog [ticks]; 0: the robot file's (host::dcu_config)
+  //! The board's flash (dcu-sim --flash): the configuration's record kept there, used when it checks;
+  //! a record that does not check, or `unconfigured`, starts the unit without a configuration. Neither:
+  //! the unit configured from the robot file, as a host's CONFIG would.
+  const std::vector<uint8_t>* record = nullptr;
+  bool unconfigured = false;
 };
 
 class VirtualDcu {
@@ -31,7 +36,7 @@ class VirtualDcu {
   //! Runs the board up to tick k (the DCU's time k / rate), the main loop polled after every tick.
   void run_to(uint64_t k);
   uint64_t ticks() const { return ticks_; }
-  double rate() const { return cfg_.rate_hz; }
+  double rate() const { return cfg_.rate_hz; }  // (the board's: a CONFIG of another rate is refused)
   double time() const { return double(ticks_) / cfg_.rate_hz; }
   //! A frame for the unit from `peer` (dropped while a lost-commands fault is in force). True when accepted.
   bool receive(const uint8_t* f, size_t n, uint32_t peer = 0);
@@ -42,7 +47,10 @@ class VirtualDcu {
   const dcu::Unit<float>& unit() const { return unit_; }
   const Rig& rig() const { return rig_; }
   const dcu::Outputs<float>& outputs() const { return out_; }
-  const dcu::Config<float>& config() const { return cfg_; }
+  //! The unit's configuration now (a CONFIG changes it).
+  const dcu::Config<float>& config() const { return unit_.config(); }
+  //! A record CONFIG made current since the last call (the board keeps it in flash).
+  bool take_record(uint8_t out[dcu::record::kRecordSize]) { return unit_.take_record(out); }
   int commands_outside_limits() const { return outside_; }
   //! The largest change between one tick and the next of any rod's program speed (the speed the unit
   //! feeds forward, Outputs::feed), over ticks where one program runs [m/s]; its tick and link (1..4).
@@ -61,7 +69,7 @@ class VirtualDcu {
   const std::vector<dcu::Sample<float>>& samples() const { return samples_; }
 
  private:
-  VirtualDcu(const tripod::Robot& r, const VirtualDcuOptions& o);
+  VirtualDcu(const tripod::Robot& r, const VirtualDcuOptions& o, const dcu::Config<float>& c);
   const tripod::Robot* r_;
   VirtualDcuOptions o_;
   dcu::Config<float> cfg_;
