@@ -140,6 +140,40 @@ TEST(Dcu, RefusesBadConfiguration) {  // SAFETY(config)
   EXPECT_TRUE(core.init(config()));
 }
 
+// CONFIG's new configuration (Core::reconfigure): refused whole while a program is loaded or when a value
+// is bad; taken otherwise, with the tick, the telemetry's numbering and the latched faults kept
+TEST(Dcu, AReconfigurationIsRefusedWholeWhenBadOrWhileAProgramIsLoaded) {  // SAFETY(reconfigure) SAFETY(reconfigure-idle)
+  static Core<float> core;
+  const Knot a{1.40f, 1.50f, 1.352f, 0.903f};
+  Bench b(core, config(), a);
+  for (int k = 0; k < 200; ++k) b.step();
+  const uint64_t tick = core.tick();
+  Config<float> bad = config();
+  bad.l_max[1] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(core.reconfigure(bad), Result::value);
+  EXPECT_EQ(core.config().l_max[1], config().l_max[1]);
+  Config<float> narrow = config();
+  narrow.l_max[0] = 1.45f;
+  // a program loaded (BEGIN): refused, nothing changed
+  Command<float> begin;
+  begin.op = Op::begin, begin.program = 3, begin.knot_ticks = 5;
+  ASSERT_EQ(core.command(begin), Result::ok);
+  EXPECT_EQ(core.reconfigure(narrow), Result::state);
+  EXPECT_EQ(core.config().l_max[0], config().l_max[0]);
+  Command<float> stop;
+  stop.op = Op::stop;
+  core.command(stop);
+  for (int k = 0; k < 600; ++k) b.step();
+  ASSERT_EQ(core.program(), 0u);
+  EXPECT_EQ(core.reconfigure(narrow), Result::ok);
+  EXPECT_EQ(core.config().l_max[0], 1.45f);
+  EXPECT_GE(core.tick(), tick + 600);  // (the tick kept)
+  // and enforced: a knot beyond the new soft limit is refused
+  ASSERT_EQ(core.command(begin), Result::ok);
+  float k[2][4] = {{a[0], a[1], a[2], a[3]}, {1.449f, a[1], a[2], a[3]}};
+  EXPECT_EQ(core.append_knots(3, 0, &k[0][0], 2, true), Result::limits);
+}
+
 TEST(Dcu, KnotsAreCheckedWholeBeforeAnyIsTaken) {
   static Core<float> core;
   Bench b(core, config(), kA);

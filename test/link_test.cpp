@@ -5,12 +5,17 @@
 #include <algorithm>
 #include <cstring>
 #include <functional>
+#include <limits>
 #include <random>
 #include <set>
 #include <vector>
 
 #include "dcu/unit.hpp"
 #include "dcu/wire.hpp"
+#include "dcu/config_record.hpp"
+#include "dcu/sha256.hpp"
+#include "host/dcu_config.hpp"
+#include "host/link.hpp"
 #include "host/move.hpp"
 #include "host/program.hpp"
 #include "host/session.hpp"
@@ -1364,4 +1369,212 @@ TEST(Link, BeginMayReuseADiscardedProgramsId) {
   EXPECT_EQ(result_of(2, dcu::Op::begin, 3, 5), int(dcu::Result::program));  // the current one's id
   EXPECT_EQ(result_of(3, dcu::Op::stop, 0, 0), int(dcu::Result::ok));       // discarded
   EXPECT_EQ(result_of(4, dcu::Op::begin, 3, 5), int(dcu::Result::ok));      // and taken again
+}
+
+// --- the DCU configured at run time (CONFIG, protocol 1.1) ----------------------------------------
+
+namespace {
+// the robot file's record, with one of its settings changed
+host::DcuRecord record_of(const tripod::Robot& r) {
+  auto rec = host::dcu_record(r);
+  EXPECT_TRUE(rec.ok()) << (rec.ok() ? "" : rec.error().message);
+  return *rec;
+}
+tripod::Robot with_range(const tripod::Robot& r, int link, double lo, double hi) {
+  tripod::RobotSpec s = r.spec;
+  s.length[link] = {lo, hi};
+  for (auto& m : s.sensor) m.given = true;  // (the sensors stay as mounted: their maps do not follow the range)
+  auto out = tripod::make_robot(s);
+  EXPECT_TRUE(out.ok()) << (out.ok() ? "" : out.error().message);
+  return *out;
+}
+const host::Reply* wait_reply(Net& net, host::Session& s, uint32_t id) {
+  net.until([&] { return s.reply(id) != nullptr; }, 2.0);
+  return s.reply(id);
+}
+}  // namespace
+
+TEST(Config, TheRecordRoundTripsAndEveryDamageIsRefusedForItsReason) {
+  namespace rc = dcu::record;
+  const host::DcuRecord rec = record_of(paper_robot());
+  rc::Contents c;
+  ASSERT_EQ(rc::decode(rec.bytes, rc::kRecordSize, c), rc::Check::ok);
+  // the fields are the robot file's (host::dcu_config), bit for bit
+  const auto want = host::dcu_config<float>(paper_robot());
+  ASSERT_TRUE(want.ok());
+  EXPECT_EQ(std::memcmp(&c.core.l_max, &want->l_max, sizeof want->l_max), 0);
+  EXPECT_EQ(c.core.watchdog_steps, want->watchdog_steps);
+  EXPECT_EQ(c.core.adc_scale[3], want->adc_scale[3]);
+  EXPECT_EQ(c.core.speed_window, want->speed_window);
+  EXPECT_EQ(c.core.slope_window, want->slope_window);
+  EXPECT_EQ(c.core.contour, want->contour);
+  EXPECT_TRUE(c.has_turntable);
+  const auto h = host::robot_hash(paper_robot().spec);
+  EXPECT_EQ(std::memcmp(c.robot, h.data(), 32), 0);
+  // encoding what was decoded gives the same bytes
+  uint8_t again[rc::kRecordSize];
+  rc::encode(c, again);
+  EXPECT_EQ(std::memcmp(again, rec.bytes, rc::kRecordSize), 0);
+  // cut short, by every length down to nothing
+  for (size_t n : {size_t(0), size_t(8), size_t(44), rc::kRecordSize - 1}) EXPECT_EQ(rc::decode(rec.bytes, n, c), rc::Check::short_record) << n;
+  // one byte changed anywhere: its hash no longer checks (or, in the header, what it names)
+  for (size_t i = 0; i < rc::kRecordSize; ++i) {
+    uint8_t b[rc::kRecordSize];
+    std::memcpy(b, rec.bytes, sizeof b);
+    b[i] ^= 0x01;
+    const rc::Check ck = rc::decode(b, sizeof b, c);
+    const rc::Check expect = i < 8 ? rc::Check::magic : i < 10 ? rc::Check::version : i < 12 ? rc::Check::size : rc::Check::hash;
+    ASSERT_EQ(ck, expect) << "byte " << i;
+  }
+  // another version, its hash made again: refused for its version
+  {
+    uint8_t b[rc::kRecordSize];
+    std::memcpy(b, rec.bytes, sizeof b);
+    w::put16(b + 8, 2);
+    dcu::sha256(b, rc::kHashAt, b + rc::kHashAt);
+    EXPECT_EQ(rc::decode(b, sizeof b, c), rc::Check::version);
+  }
+  // a whole record of a value the core refuses (a NaN soft margin, a watchdog of 0): refused for its values
+  for (int k = 0; k < 3; ++k) {
+    rc::Contents bad;
+    ASSERT_EQ(rc::decode(rec.bytes, rc::kRecordSize, bad), rc::Check::ok);
+    if (k == 0) bad.core.soft_margin = std::numeric_limits<float>::quiet_NaN();
+    if (k == 1) bad.core.watchdog_steps = 0;
+    if (k == 2) bad.turntable.counts_per_rad = -1;
+    uint8_t b[rc::kRecordSize];
+    rc::encode(bad, b);
+    EXPECT_EQ(rc::decode(b, sizeof b, c), rc::Check::values) << k;
+  }
+}
+
+// A new board: no configuration, its drives off, until a host's CONFIG; then the record's limits are the
+// DCU's own, enforced whatever the host streams; damaged records and records at the wrong time are refused
+// and change nothing
+TEST(Config, AnUnconfiguredDcuDrivesNothingUntilConfiguredAndThenEnforcesTheRecordsLimits) {
+  const auto key = key_of(21);
+  sim::VirtualDcuOptions o;
+  o.unconfigured = true;
+  o.keep_telemetry = true;
+  dcu::Identity id;
+  const uint8_t entropy[4] = {4, 5, 6, 7};
+  auto made = sim::VirtualDcu::make(paper_robot(), o, key.data(), id, entropy, sizeof entropy);
+  ASSERT_TRUE(made.ok());
+  sim::VirtualDcu& d = *made.value();
+  Net net(d, nullptr);
+  // a second alone: nothing driven, nothing outside the limits (an unconfigured unit makes no telemetry:
+  // a host stays only as long as it keeps asking)
+  net.until([] { return false; }, 1.0);
+  EXPECT_EQ(d.last_driven_tick(), 0u);
+  EXPECT_EQ(d.commands_outside_limits(), 0);
+  EXPECT_TRUE(d.outputs().status & dcu::kFaultLatched);
+  host::Session s(key.data());
+  const tripod::Lengths seen = connect(net, s);  // (a look works unconfigured: it reads no lengths)
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(seen[i], 0.0);
+  EXPECT_TRUE(s.welcome().status & dcu::kUnconfigured);
+  const tripod::Lengths l0 = o.start;
+  for (int i = 0; i < 32; ++i) ASSERT_EQ(s.welcome().robot_hash[i], 0);
+  // a program's commands are refused, and over a second nothing is driven
+  const host::Program p = plan_program(l0, kTarget);
+  const uint32_t begin = s.command(dcu::Op::begin, 5, p.knot_ticks);
+  const host::Reply* rb = wait_reply(net, s, begin);
+  ASSERT_NE(rb, nullptr);
+  EXPECT_EQ(rb->result(), dcu::Result::state);
+  // the move's first rod to change beyond a limit between where it is and where the move takes it
+  int link = 0;
+  for (int i = 0; i < 4; ++i)
+    if (std::abs(p.knots.back()[i] - l0[i]) > std::abs(p.knots.back()[link] - l0[link])) link = i;
+  const double mid = (l0[link] + p.knots.back()[link]) / 2;
+  const bool up = p.knots.back()[link] > l0[link];
+  const tripod::Robot& paper = paper_robot();
+  const tripod::Robot narrow = with_range(paper, link, up ? paper.spec.length[link].min : mid, up ? mid : paper.spec.length[link].max);
+  const host::DcuRecord rec = record_of(narrow);
+  // a damaged record: refused `value`, the unit still unconfigured
+  {
+    host::DcuRecord bad = rec;
+    bad.bytes[100] ^= 0x40;
+    const host::Reply* r = wait_reply(net, s, s.configure(bad.bytes));
+    ASSERT_NE(r, nullptr);
+    EXPECT_EQ(r->result(), dcu::Result::value);
+    EXPECT_FALSE(d.unit().configured());
+  }
+  // the narrow robot's record taken: the DCU's range is the record's
+  const host::Reply* r = wait_reply(net, s, s.configure(rec.bytes));
+  ASSERT_NE(r, nullptr);
+  ASSERT_EQ(r->result(), dcu::Result::ok);
+  EXPECT_EQ(r->ack.op, uint8_t(dcu::Op::configure));
+  net.until([] { return false; }, 0.05);
+  EXPECT_TRUE(d.unit().configured());
+  EXPECT_FLOAT_EQ(d.config().l_max[link], float(narrow.spec.length[link].max));
+  EXPECT_FLOAT_EQ(d.config().l_min[link], float(narrow.spec.length[link].min));
+  uint8_t kept[dcu::record::kRecordSize];
+  ASSERT_TRUE(d.take_record(kept));
+  EXPECT_EQ(std::memcmp(kept, rec.bytes, sizeof kept), 0) << "the record kept is not the record sent";
+  EXPECT_FALSE(d.take_record(kept));  // (once)
+  // a host that streams the paper's move anyway (a new session: its WELCOME tells the new ranges, which a
+  // host's own checks are not asked to honour here): the rod stops at the record's soft limit
+  host::Session s2(key.data());
+  connect(net, s2);
+  EXPECT_FALSE(s2.welcome().status & dcu::kUnconfigured);
+  EXPECT_FLOAT_EQ(s2.welcome().l_max[link], float(narrow.spec.length[link].max));
+  host::MoveRun run(s2, p, 7);
+  finish(net, run, 20);
+  EXPECT_EQ(run.phase(), host::MoveRun::Phase::failed);
+  EXPECT_NE(run.why().find("limits"), std::string::npos) << run.why();
+  // (its first knots, inside the limits, may have started it: stopped, it is discarded)
+  wait_reply(net, s2, s2.command(dcu::Op::stop));
+  net.until([&] { return !(d.outputs().status & dcu::kRunning); }, 3.0);
+  wait_reply(net, s2, s2.command(dcu::Op::clear));
+  // the same move with that rod's knots held inside the record's soft limits: taken, and the rod goes to
+  // the limit the record set, not the paper's
+  const double soft = up ? narrow.spec.length[link].max - narrow.spec.dcu.soft_margin : narrow.spec.length[link].min + narrow.spec.dcu.soft_margin;
+  host::Program q = p;
+  for (auto& k : q.knots) k[link] = up ? std::min(k[link], soft - 1e-4) : std::max(k[link], soft + 1e-4);
+  host::MoveRun run2(s2, q, 8);
+  ASSERT_TRUE(finish(net, run2, 20));
+  double reached = up ? 0 : 10;
+  for (const auto& smp : d.samples()) reached = up ? std::max(reached, double(smp.measured[link])) : std::min(reached, double(smp.measured[link]));
+  // (the DCU never drives a rod into its soft margin, commands_outside_limits; the rod's own overshoot of
+  // its last knot stays inside the record's range)
+  const double hard = up ? narrow.spec.length[link].max : narrow.spec.length[link].min;
+  EXPECT_TRUE(up ? reached <= hard : reached >= hard) << "link " << link + 1 << " reached " << reached << ", the record's range ends at " << hard;
+  EXPECT_TRUE(up ? reached > soft - 2e-3 : reached < soft + 2e-3) << "the rod did not go to its limit: " << reached << " (" << run2.why() << ")";
+  EXPECT_EQ(d.commands_outside_limits(), 0);
+  // another board rate: refused, nothing changed
+  {
+    tripod::RobotSpec sp = paper.spec;
+    sp.dcu.rate_hz = 500;
+    auto fast = tripod::make_robot(sp);
+    ASSERT_TRUE(fast.ok());
+    const host::DcuRecord other = record_of(*fast);
+    const host::Reply* rr = wait_reply(net, s2, s2.configure(other.bytes));
+    ASSERT_NE(rr, nullptr);
+    EXPECT_EQ(rr->result(), dcu::Result::value);
+    EXPECT_FLOAT_EQ(d.config().rate_hz, 1000.0f);
+  }
+}
+
+TEST(Config, AConfigWhileAProgramIsLoadedIsRefusedAndTheMoveGoesOn) {
+  const auto key = key_of(22);
+  auto d = make_dcu(key, 2, true);
+  Net net(*d, nullptr);
+  host::Session s(key.data());
+  const tripod::Lengths l0 = connect(net, s);
+  const host::Program p = plan_program(l0, kTarget);
+  host::MoveRun run(s, p, 3);
+  // half a second into the move, the narrow record
+  net.until([&] { run.step(net.t); return d->outputs().status & dcu::kRunning; }, 2.0);
+  const host::DcuRecord rec = record_of(with_range(paper_robot(), 0, 1.2, 1.6));
+  const uint32_t id = s.configure(rec.bytes);
+  bool answered = false;
+  ASSERT_TRUE(net.until([&] {
+    run.step(net.t);
+    answered = s.reply(id) != nullptr;
+    return answered;
+  }, 2.0));
+  EXPECT_EQ(s.reply(id)->result(), dcu::Result::state);
+  ASSERT_TRUE(finish(net, run, 20));
+  EXPECT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+  EXPECT_FLOAT_EQ(d->config().l_max[0], float(paper_robot().spec.length[0].max));
+  uint8_t kept[dcu::record::kRecordSize];
+  EXPECT_FALSE(d->take_record(kept));
 }

@@ -94,6 +94,7 @@ json status_names(uint32_t s) {
     if (s & (1u << (dcu::kFaultLinkShift + i))) j.push_back("link" + std::to_string(i + 1));
   if (s & dcu::kLeased) j.push_back("leased");
   if (s & dcu::kLapsed) j.push_back("lapsed");
+  if (s & dcu::kUnconfigured) j.push_back("unconfigured");
   return j;
 }
 
@@ -731,7 +732,8 @@ int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a
       return fail(3, "dcu " + verb + ": tripod station at " + *st + " holds this DCU: ask it (tripod " + verb + "), or stop the station first");
   Client c;
   std::string err;
-  if (int code = open_client(g, a, r, op == dcu::Op::state, c, err)) return fail(code, "dcu " + verb + ": " + err);
+  // (a look is allowed whatever the DCU's configuration: it says whose it is)
+  if (int code = open_client(g, a, r, op == dcu::Op::state, c, err, op != dcu::Op::state)) return fail(code, "dcu " + verb + ": " + err);
   const host::Reply* rep = call(c, op);
   if (!rep) return fail(3, "dcu " + verb + ": " + c.s->why());
   // the state after it, as an observer would see it
@@ -751,10 +753,15 @@ int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a
     j["frames"] = {{"accepted", s.accepted}, {"refused", {{"crc", s.refused_crc}, {"mac", s.refused_mac}, {"replay", s.refused_replay}, {"malformed", s.refused_malformed}}}, {"hellos", s.hellos},
                    {"challenges", s.challenges}, {"busy", s.busy}};
     j["firmware"] = c.s->welcome().firmware;
+    const auto mine = host::robot_hash(r.spec);
+    j["robot"] = host::hex(c.s->welcome().robot_hash, 32);
+    j["robot_matches"] = std::memcmp(mine.data(), c.s->welcome().robot_hash, 32) == 0;
     std::string names;
     for (const auto& n : status_names(s.status)) names += (names.empty() ? "" : " ") + n.get<std::string>();
     t += fmt("  status %s; lengths %.4f %.4f %.4f %.4f m; program %u, %u knots held; %u moves done\n", names.empty() ? "idle" : names.c_str(),
              s.measured_mean[0], s.measured_mean[1], s.measured_mean[2], s.measured_mean[3], s.program, s.ring, s.moves);
+    t += "  robot " + host::hex(c.s->welcome().robot_hash, 8) + "..." +
+         (std::memcmp(mine.data(), c.s->welcome().robot_hash, 32) == 0 ? " (" + g.config + "'s)\n" : ", not " + g.config + "'s " + host::hex(mine.data(), 8) + "...\n");
     t += fmt("  frames accepted %u; refused crc %u, mac %u, replay %u, malformed %u; HELLOs challenged %u; busy %u\n", s.accepted, s.refused_crc,
              s.refused_mac, s.refused_replay, s.refused_malformed, s.challenges, s.busy);
   }

@@ -137,7 +137,7 @@ bool Core<S>::init(const Config<S>& c) {
 template <class S>
 Result Core<S>::reconfigure(const Config<S>& c) {
   if (!ready_) return init(c) ? Result::ok : Result::value;
-  if (program_ != 0 || chunk_.active) return Result::state;
+  if (program_ != 0 || chunk_.active) return Result::state;  // SAFETY(reconfigure-idle)
   if (!valid(c)) return Result::value;  // SAFETY(reconfigure)
   const uint64_t tick = tick_;
   const uint32_t faults = status_ & (kFaultBits | (0xFu << kFaultLinkShift)), seq = sample_seq_;

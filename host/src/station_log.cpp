@@ -25,6 +25,7 @@ std::string status_words(uint32_t s) {
     if (s & (1u << (dcu::kFaultLinkShift + i))) out += (out.empty() ? "" : " ") + std::string("link") + char('1' + i);
   if (s & dcu::kLeased) out += (out.empty() ? "" : " ") + std::string("leased");
   if (s & dcu::kLapsed) out += (out.empty() ? "" : " ") + std::string("lapsed");
+  if (s & dcu::kUnconfigured) out += (out.empty() ? "" : " ") + std::string("unconfigured");
   return out.empty() ? "idle" : out;
 }
 
