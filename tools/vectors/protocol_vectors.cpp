@@ -21,6 +21,7 @@
 #include "dcu/unit.hpp"
 #include "dcu/wire.hpp"
 #include "host/link.hpp"
+#include "host/dcu_config.hpp"
 #include "sim/virtual_dcu.hpp"
 #include "tripod/io/robot_file.hpp"
 
@@ -251,7 +252,7 @@ std::string make(const std::string& source_dir) {
   Host h(d, key);
   Writer out;
   auto L = [&](const std::string& s = "") { out.line(s); };
-  L("# Appendix A: test vectors of protocol 1.0");
+  L("# Appendix A: test vectors of protocol 1.1");
   L();
   L("One whole session between a host and a DCU (`tripod dcu-sim`'s unit on the simulated machine), frame by");
   L("frame, under the published test key below, with the refusals a host meets; and the robot hash of");
@@ -382,7 +383,27 @@ std::string make(const std::string& source_dir) {
            w::kAck, "ACK, result stale", "Not applied: the unit is not in its safe state.");
 
   // a program of 32 knots from the measured lengths, link 1 out by 2 mm and back
-  exchange(h.command(6, dcu::Op::begin, 1, 10), "COMMAND op BEGIN", "Command id 6: program 1, a knot every 10 ticks.",
+  // the configuration (protocol 1.1): the robot file's record, then a record damaged in one byte
+  {
+    auto rec = host::dcu_record(r);
+    if (!rec.ok()) std::exit(2);
+    uint8_t pl[w::kConfigPayload];
+    w::ConfigMsg m;
+    m.id = 6;
+    m.encode(pl, rec->bytes);
+    exchange(h.seal(w::kConfig, pl, sizeof pl, h.session, ++h.seq), "CONFIG, the robot file's record",
+             "Command id 6: config/paper.yaml's configuration (section 5.10), its hash the record's last 32 bytes.", w::kAck,
+             "ACK, result ok, to CONFIG", "Taken while no program is loaded (op 12, configure); the robot hash in a WELCOME from now on is the record's.");
+    m.id = 7;
+    uint8_t bad[w::kConfigRecord];
+    std::memcpy(bad, rec->bytes, sizeof bad);
+    bad[100] ^= 0x40;
+    m.encode(pl, bad);
+    exchange(h.seal(w::kConfig, pl, sizeof pl, h.session, ++h.seq), "CONFIG, a record damaged in one byte",
+             "Command id 7: byte 100 of the record changed, its hash not.", w::kAck, "ACK, result value, to CONFIG",
+             "The record does not check (R 5.12): nothing of it is used.");
+  }
+  exchange(h.command(8, dcu::Op::begin, 1, 10), "COMMAND op BEGIN", "Command id 8: program 1, a knot every 10 ticks.",
            w::kAck, "ACK, result ok", "");
   std::vector<float> knots;
   const int count = 32;
@@ -402,9 +423,9 @@ std::string make(const std::string& source_dir) {
   h.deliver(kg);
   out.frame("KNOTS beyond the next", "A knot numbered 100, when the DCU expects 32.", kg);
   out.frame("KNOTS_ACK, result gap", "Send again from next (section 6.1).", h.await(w::kKnotsAck));
-  const auto start = h.command(7, dcu::Op::start, 1);
+  const auto start = h.command(9, dcu::Op::start, 1);
   h.deliver(start);
-  out.frame("COMMAND op START", "Command id 7.", start);
+  out.frame("COMMAND op START", "Command id 9.", start);
   const auto started = h.await(w::kAck);
   out.frame("ACK, result ok, to START", "Its tick is the move's time 0; its telemetry_seq the sample before the move's first.", started);
   const auto tel = h.await(w::kTelemetry);
@@ -427,15 +448,15 @@ std::string make(const std::string& source_dir) {
   h.deliver(resend2);
   out.frame("RESEND of samples not yet made", "", resend2);
   out.frame("GONE", "Not held: first, count, and the oldest sample the DCU holds.", h.await(w::kGone));
-  exchange(h.command(8, dcu::Op::hold), "COMMAND op HOLD", "Command id 8, while the move runs.", w::kAck, "ACK, result ok, to HOLD", "");
-  exchange(h.command(9, dcu::Op::resume), "COMMAND op RESUME", "Command id 9.", w::kAck, "ACK, result ok, to RESUME", "");
-  exchange(h.command(10, dcu::Op::stop), "COMMAND op STOP", "Command id 10: decelerates, then discards the program.",
+  exchange(h.command(10, dcu::Op::hold), "COMMAND op HOLD", "Command id 10, while the move runs.", w::kAck, "ACK, result ok, to HOLD", "");
+  exchange(h.command(11, dcu::Op::resume), "COMMAND op RESUME", "Command id 11.", w::kAck, "ACK, result ok, to RESUME", "");
+  exchange(h.command(12, dcu::Op::stop), "COMMAND op STOP", "Command id 12: decelerates, then discards the program.",
            w::kAck, "ACK, result ok, to STOP", "");
   for (int k = 0; k < 600; ++k) h.await(w::kTelemetry);  // (the stop's 0.25 s ramp, and the rods at rest)
   h.in.clear();
-  exchange(h.command(11, dcu::Op::release), "COMMAND op RELEASE", "Command id 11: the host is done.",
+  exchange(h.command(13, dcu::Op::release), "COMMAND op RELEASE", "Command id 13: the host is done.",
            w::kAck, "ACK, result ok, to RELEASE", "The session is released once this is sent (section 4.4).");
-  exchange(h.command(11, dcu::Op::release), "COMMAND op RELEASE, again", "The same command in a new frame, as a host whose ACK was lost sends it (R 4.16).",
+  exchange(h.command(13, dcu::Op::release), "COMMAND op RELEASE, again", "The same command in a new frame, as a host whose ACK was lost sends it (R 4.16).",
            w::kAck, "ACK, to RELEASE again", "The same answer again, in the released session.");
   L("## A.5 Frames refused without an answer");
   L();
