@@ -121,7 +121,7 @@ bool StreamDecoder::push(uint8_t b) {
     return false;
   }
   if (n == 0) return false;  // an empty collection: a flush
-  const size_t m = cobs_decode(buf_, n, out_);
+  const size_t m = cobs_decode(buf_, n, buf_);  // (in place: each byte is written below where it was read)
   if (m == SIZE_MAX || m > kMaxFrame) {
     ++overruns;
     return false;

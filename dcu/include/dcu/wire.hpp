@@ -51,22 +51,22 @@ uint32_t crc32(const uint8_t* data, size_t n);
 
 //! COBS: encodes n bytes into dst (room for n + n / 254 + 1), without the zero delimiter; its length.
 size_t cobs_encode(const uint8_t* src, size_t n, uint8_t* dst);
-//! Decodes in place-free fashion into dst (room for n); its length, or SIZE_MAX when malformed.
+//! Decodes into dst (room for n; dst may be src: every byte is written below where it was read); its
+//! length, or SIZE_MAX when malformed.
 size_t cobs_decode(const uint8_t* src, size_t n, uint8_t* dst);
 
 //! A byte stream cut into frames at zero bytes (docs/protocol.md: byte streams). push() returns true
-//! when a frame is ready in frame()/size(); an over-long or undecodable collection is dropped and
-//! counted in overruns.
+//! when a frame is ready in frame()/size(), valid until the next push() (it is decoded in place); an
+//! over-long or undecodable collection is dropped and counted in overruns.
 class StreamDecoder {
  public:
   bool push(uint8_t b);
-  const uint8_t* frame() const { return out_; }
+  const uint8_t* frame() const { return buf_; }
   size_t size() const { return out_n_; }
   uint32_t overruns = 0;
 
  private:
   uint8_t buf_[kMaxEncoded]{};
-  uint8_t out_[kMaxFrame]{};
   size_t n_ = 0, out_n_ = 0;
   bool skipping_ = false;
 };
