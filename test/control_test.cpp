@@ -34,6 +34,17 @@ namespace fs = std::filesystem;
 
 namespace {
 
+std::string fmt2(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+std::string fmt2(const char* f, uint8_t v) {
+  char b[8];
+  std::snprintf(b, sizeof b, f, unsigned(v));
+  return b;
+}
+
 const std::string kProxy = TRIPOD_PROXY, kSource = TRIPOD_SOURCE_DIR;
 // the demo's feasible case (Mk' of `tripod demo`), line-cubic with 15 kg; planned from the measured state
 // with 5 % of the force limit to spare (at the demo's 10 %, the point it was found by, a plan from lengths
@@ -677,6 +688,98 @@ TEST(Control, AFullHostRingOnTheFirmwareHoldsTheLineBackAndLosesNothing) {
   EXPECT_EQ(j["sitl_max_difference_m"].get<double>(), 0.0);
   EXPECT_EQ(j["telemetry"]["lost"].get<int>(), 0);
   EXPECT_EQ(j["commands_outside_limits"].get<int>(), 0);
+}
+
+// A new board: dcu-sim with an empty flash is unconfigured, and refuses a host, naming both hashes; tripod
+// dcu configure sends the robot file's record, which it keeps in its flash and uses from its next start; a
+// host with another robot file is refused with both hashes named
+TEST(Control, AnUnconfiguredDcuIsConfiguredOnceAndUsesItFromItsNextStart) {
+  Dir d;
+  const std::string k = key(d);
+  const std::string flash = d / "flash.bin";
+  {
+    DcuSim sim(d, "dcu-sim --listen udp://127.0.0.1:0 --key " + k + " --speed 2 --flash " + flash);
+    const Result refused = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kShortMove + " --json", 30);
+    EXPECT_EQ(refused.code, 3) << refused.out << refused.err;
+    EXPECT_NE(refused.err.find("no configuration (its hash 0000000000000000"), std::string::npos) << refused.err;
+    const Result st = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
+    ASSERT_EQ(st.code, 0) << st.err;
+    EXPECT_NE(st.j()["status_names"].dump().find("unconfigured"), std::string::npos) << st.out;
+    EXPECT_FALSE(st.j()["robot_matches"].get<bool>());
+    const Result cfg = tripod(d, "dcu configure --dcu " + sim.url + " --key " + k + " --json");
+    ASSERT_EQ(cfg.code, 0) << cfg.out << cfg.err;
+    EXPECT_EQ(cfg.j()["result"], "ok");
+    EXPECT_EQ(cfg.j()["robot_before"], std::string(64, '0'));
+    EXPECT_EQ(cfg.j()["record_bytes"].get<int>(), 284);
+    // the flash holds the record the host sent: its hash is the one it names
+    const std::string rec = slurp(flash);
+    ASSERT_EQ(rec.size(), 284u);
+    std::string tail_hex;
+    for (size_t i = 252; i < 284; ++i) tail_hex += fmt2("%02x", uint8_t(rec[i]));
+    EXPECT_EQ(tail_hex, cfg.j()["record"].get<std::string>());
+    sim.stop();
+  }
+  // its next start: configured from its flash, a move runs at once
+  DcuSim sim(d, "dcu-sim --listen udp://127.0.0.1:0 --key " + k + " --speed 2 --flash " + flash, "dcu2");
+  const Result r = tripod(d, "run --dcu " + sim.url + " --key " + k + " " + kShortMove + " --json", 60);
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_TRUE(r.j()["completed"].get<bool>());
+  // a host whose robot file differs in one DCU setting: refused, both hashes named
+  const std::string other = d / "other.yaml";
+  {
+    std::ofstream o(other);
+    o << slurp(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml") << "\ndcu:\n  soft_margin: 0.003\n";
+  }
+  const Result no = tripod(d, "--config " + other + " run --dcu " + sim.url + " --key " + k + " " + kShortMove + " --json", 30);
+  EXPECT_EQ(no.code, 3) << no.out << no.err;
+  const Result st = tripod(d, "dcu status --dcu " + sim.url + " --key " + k + " --json");
+  ASSERT_EQ(st.code, 0) << st.err;
+  const std::string mine = st.j()["robot"].get<std::string>().substr(0, 16);
+  EXPECT_NE(no.err.find("configured for another robot (its hash " + mine), std::string::npos) << no.err;
+  EXPECT_NE(no.err.find(other + "'s "), std::string::npos) << no.err;
+  const json dj = sim.stop();
+  EXPECT_EQ(dj["commands_outside_limits"].get<int>(), 0);
+}
+
+// The firmware in QEMU with an erased configuration sector: unconfigured; configured over its host link
+// with a robot file whose range for link 1 is narrower, it reports that range, stores the record (the PIL's
+// flash), and starts from it the next time
+TEST(Control, TheFirmwareInQemuIsConfiguredOverItsLinkAndStartsFromItsFlash) {
+  Dir d;
+  const std::string k = key(d);
+  const std::string flash = d / "fw-flash.bin", narrow = d / "narrow.yaml";
+  {
+    std::string y = slurp(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml");
+    const std::string from = "l1: {min: 1.160, max: 1.770}";
+    ASSERT_NE(y.find(from), std::string::npos);
+    y.replace(y.find(from), from.size(), "l1: {min: 1.160, max: 1.600}");
+    // (the potentiometer stays as mounted: the paper's map of link 1)
+    y += "\nsensors:\n  l1: {offset: " + fmt2("%.17g", 1.160 - 50 * (0.61 / 3995.0)) + ", gain: " + fmt2("%.17g", 0.61 / 3995.0) + "}\n";
+    std::ofstream(narrow) << y;
+  }
+  {
+    DcuSim fw(d, "pil --pty " + d / "fw.pty --key " + k + " --flash " + flash, "fw");
+    const Result st = tripod(d, "--config " + narrow + " dcu status --dcu " + fw.url + " --key " + k + " --json", 60);
+    ASSERT_EQ(st.code, 0) << st.err;
+    EXPECT_NE(st.j()["status_names"].dump().find("unconfigured"), std::string::npos) << st.out;
+    const Result cfg = tripod(d, "--config " + narrow + " dcu configure --dcu " + fw.url + " --key " + k + " --json", 60);
+    ASSERT_EQ(cfg.code, 0) << cfg.out << cfg.err;
+    const Result st2 = tripod(d, "--config " + narrow + " dcu status --dcu " + fw.url + " --key " + k + " --json", 60);
+    ASSERT_EQ(st2.code, 0) << st2.err;
+    EXPECT_TRUE(st2.j()["robot_matches"].get<bool>()) << st2.out;
+    EXPECT_NEAR(st2.j()["ranges"]["l_max"][0].get<double>(), 1.600, 1e-6);
+    EXPECT_NEAR(st2.j()["ranges"]["l_max"][1].get<double>(), 1.750, 1e-6);
+    const json fj = fw.stop();
+    EXPECT_EQ(fj["config_stored"].get<int>(), 1);
+  }
+  ASSERT_EQ(slurp(flash).size(), 284u);
+  DcuSim fw(d, "pil --pty " + d / "fw.pty --key " + k + " --flash " + flash, "fw2");
+  const Result st = tripod(d, "--config " + narrow + " dcu status --dcu " + fw.url + " --key " + k + " --json", 60);
+  ASSERT_EQ(st.code, 0) << st.err;
+  EXPECT_TRUE(st.j()["robot_matches"].get<bool>()) << st.out;
+  EXPECT_EQ(st.j()["status_names"].dump().find("unconfigured"), std::string::npos) << st.out;
+  EXPECT_NEAR(st.j()["ranges"]["l_max"][0].get<double>(), 1.600, 1e-6);
+  fw.stop();
 }
 
 // The firmware's pace behind a pseudo-terminal: the speed asked, where the machine can keep up with it

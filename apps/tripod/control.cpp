@@ -756,6 +756,9 @@ int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a
     const auto mine = host::robot_hash(r.spec);
     j["robot"] = host::hex(c.s->welcome().robot_hash, 32);
     j["robot_matches"] = std::memcmp(mine.data(), c.s->welcome().robot_hash, 32) == 0;
+    const auto& wm = c.s->welcome();
+    j["ranges"] = {{"l_min", {wm.l_min[0], wm.l_min[1], wm.l_min[2], wm.l_min[3]}}, {"l_max", {wm.l_max[0], wm.l_max[1], wm.l_max[2], wm.l_max[3]}},
+                   {"soft_margin", wm.soft_margin}, {"watchdog_ticks", wm.watchdog_ticks}};
     std::string names;
     for (const auto& n : status_names(s.status)) names += (names.empty() ? "" : " ") + n.get<std::string>();
     t += fmt("  status %s; lengths %.4f %.4f %.4f %.4f m; program %u, %u knots held; %u moves done\n", names.empty() ? "idle" : names.c_str(),

@@ -48,6 +48,7 @@ struct PilArgs {
   std::string to, law = "link-sine", T = "auto", payload, hold_fraction, seed = "1", start, firmware, qemu, telemetry, yaw, trace;
   // serving the firmware's host link on a pseudo-terminal, for tripod run (instead of a move)
   std::string pty, key, speed, exit_after, ready;  // (speed: 0.1 when empty)
+  std::string flash;  // with --pty: the configuration's flash sector as a file
   bool hold_forces = false;
 };
 //! SIGINT and SIGTERM end a wait at once and set interrupted(); the steady clock [s].

@@ -229,6 +229,7 @@ int main(int argc, char** argv) {
   c_pil->add_option("--speed", pa.speed, "with --pty: the firmware's time per wall-clock time (default 0.1, which this machine's QEMU keeps while it serves a move; it reaches about 0.4 idle)");
   c_pil->add_option("--exit-after", pa.exit_after, "with --pty: stop after this many seconds (default: at Ctrl-C)");
   c_pil->add_option("--ready", pa.ready, "with --pty: write the link's URL to this file once it is up");
+  c_pil->add_option("--flash", pa.flash, "with --pty: the board's configuration sector as a file: its record at start (none: erased, the firmware unconfigured), the record a host's CONFIG left written back at exit");
   c_pil->add_option("--law", pa.law, "link-sine|line-cubic|line-soft|fastest")
       ->check(CLI::IsMember({"link-sine", "line-cubic", "line-soft", "fastest"}))->capture_default_str();
   c_pil->add_option("--T", pa.T, "duration [s] or auto")->capture_default_str();

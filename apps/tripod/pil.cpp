@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include <nlohmann/json.hpp>
 
@@ -17,6 +18,7 @@
 #include "host/session.hpp"
 #include "sim/pil.hpp"
 #include "sim/virtual_dcu.hpp"
+#include "tripod/io/files.hpp"
 
 namespace tripod::cli {
 
@@ -93,6 +95,18 @@ int serve_pil(const Globals& g, const PilArgs& a) {
   }
   sim::PilOptions po = pil_options(a, parse_payload(a.payload));
   po.speed = float(speed);
+  // the board's configuration sector: FILE's record (whatever it holds), erased when FILE does not
+  // exist; without --flash, the robot file's record, as a host's CONFIG would have left it
+  if (!a.flash.empty()) {
+    if (std::filesystem::exists(a.flash)) {
+      auto t = io::read_input(a.flash, 4096);
+      if (!t) throw RunError("--flash: " + t.error().message);
+      po.record.assign(t->begin(), t->end());
+      if (po.record.empty()) po.unconfigured = true;
+    } else {
+      po.unconfigured = true;
+    }
+  }
   const auto size = sim::image_size(po.firmware);
   if (!size) throw RunError(size.error().message);
   auto pty = host::Pty::open(a.pty);
@@ -134,7 +148,18 @@ int serve_pil(const Globals& g, const PilArgs& a) {
   }
   const double wall = steady_seconds() - t0;
   const auto loop = pil.stats();
+  // a configuration the firmware stored: into the board's flash file, whole or not at all
+  if (!a.flash.empty() && pil.stores() > 0) {
+    const std::string tmp = a.flash + ".new";
+    {
+      std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+      f.write(reinterpret_cast<const char*>(pil.stored_record().data()), std::streamsize(pil.stored_record().size()));
+      if (!f.flush()) throw RunError("--flash: cannot write " + tmp);
+    }
+    if (std::rename(tmp.c_str(), a.flash.c_str()) != 0) throw RunError("--flash: cannot replace " + a.flash);
+  }
   json j{{"ticks", pil.ticks()},
+         {"config_stored", pil.stores()},
          {"speed", speed},
          {"speed_reached", wall > 0 ? double(pil.ticks()) / pil.rate() / wall : 0.0},
          {"instructions_per_step", {{"mean", pil.instructions_mean()}, {"max", pil.instructions_max()}, {"steps_measured", pil.instructions_count()}}},

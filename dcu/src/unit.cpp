@@ -88,7 +88,7 @@ template <class S>
 bool Unit<S>::init_unconfigured(const uint8_t key[wire::kKeySize], const Identity& id, const uint8_t* entropy, size_t n,
                                 float rate_hz, bool epos_line) {
   if (key == nullptr || !(rate_hz >= 10 && rate_hz <= 65535)) return false;
-  core_ = Core<S>{};  // not ready: the step's outputs are the safe state
+  core_.forget();  // not ready: the step's outputs are the safe state (in place: the core is 10 KB)
   c_ = Config<S>{};
   c_.rate_hz = S(rate_hz);
   epos_on_ = false;  // (the EPOS's client starts with the configuration that says how to drive it)

@@ -15,6 +15,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <cstdio>
@@ -256,18 +257,19 @@ bool Pil::read_frame(uint8_t* type, std::vector<uint8_t>& frame) {
     // meanwhile (drain())
     pollfd pf{plant_, POLLIN, 0};
     const int wait_ms = int(std::max(0.0, (end - now()) * 1000));
-    drain();
+    drain();  // (the plant's bytes too: what it took is in plant_buf_, looked at above)
+    if (!plant_buf_.empty() && std::find(plant_buf_.begin(), plant_buf_.end(), uint8_t(0)) != plant_buf_.end()) continue;
     if (poll(&pf, 1, std::min(wait_ms, 2)) < 0 && errno != EINTR) break;
-    drain();
     if (!(pf.revents & POLLIN)) kick();
     if (pf.revents & POLLIN) {
       uint8_t b[512];
-      const ssize_t n = ::read(plant_, b, sizeof b);
-      if (n <= 0) {
+      const ssize_t n = ::recv(plant_, b, sizeof b, MSG_DONTWAIT);
+      if (n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) {
         error_ = "the firmware's plant link closed";
         return false;
       }
-      plant_buf_.insert(plant_buf_.end(), b, b + n);
+      if (n > 0) plant_buf_.insert(plant_buf_.end(), b, b + n);
+      drain();
     } else if (now() > end) {
       error_ = "the firmware stopped answering (no frame for " + std::to_string(int(o_.timeout)) + " s)";
       return false;
@@ -284,6 +286,10 @@ void Pil::drain() {
     while ((n = ::read(host_, b, sizeof b)) > 0) host_rx_.insert(host_rx_.end(), b, b + n);
   if (epos_ >= 0)
     while ((n = ::read(epos_, b, sizeof b)) > 0) epos_rx_.insert(epos_rx_.end(), b, b + n);
+  // and the plant's line: its frames wait in plant_buf_ for read_frame() (a STORED record of 300 bytes
+  // comes in one burst between two ticks)
+  if (plant_ >= 0)
+    while ((n = ::recv(plant_, b, sizeof b, MSG_DONTWAIT)) > 0) plant_buf_.insert(plant_buf_.end(), b, b + n);
 }
 
 void Pil::kick() {
@@ -356,7 +362,7 @@ bool Pil::step() {
     while (ioctl(host_, SIOCOUTQ, &unread) == 0 && unread > 0) {
       const double t_now = now();
       if (t_now > end) {
-        error_ = "the firmware stopped reading its host link";
+        error_ = "the firmware stopped reading its host link (" + where() + ")";
         return false;
       }
       if (unread != last) last = unread, since = t_now;
@@ -421,6 +427,12 @@ bool Pil::step() {
     if (type == plant::kStopped) {
       error_ = "the firmware stopped (a fault handler ran)";
       return false;
+    }
+    // a configuration's record for the flash (after the last tick's outputs)
+    if (type == plant::kStored && frame.size() == 1 + dcu::record::kRecordSize + 4) {
+      stored_.assign(frame.begin() + 1, frame.begin() + 1 + long(dcu::record::kRecordSize));
+      ++stores_;
+      continue;
     }
     if (type == plant::kOutputs && plant::decode_outputs(frame.data(), frame.size(), out_) && out_.tick == s.tick) break;
   }

@@ -162,6 +162,13 @@ class Core {
   //! takes effect at the next step, the tick, the telemetry's numbering and the latched faults kept, the
   //! sensors' history begun afresh (the map from counts to length may have changed).
   Result reconfigure(const Config<S>& c);
+  //! Back to no configuration: every step's outputs the safe state, every command but STATE refused.
+  void forget() {
+    ready_ = false;
+    status_ = 0;
+    program_ = 0;
+    chunk_ = Chunk{};
+  }
   //! One command (docs/protocol.md, section 4.1). Nothing of a refused command is applied.
   Result command(const Command<S>& c);
   //! Knots first .. first + count - 1 of `program` (count <= kMaxChunk, 4 lengths each); `end_of_move`

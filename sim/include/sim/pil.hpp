@@ -84,6 +84,10 @@ class Pil {
   uint64_t resent() const { return resent_; }
   //! QEMU's main loop woken through its monitor, an answer being 2 ms late.
   uint64_t kicks() const { return kicks_; }
+  //! The last configuration's record the firmware stored (its flash: the plant keeps it), and how many it
+  //! stored; empty and 0 when none.
+  const std::vector<uint8_t>& stored_record() const { return stored_; }
+  int stores() const { return stores_; }
 
  private:
   Pil(const tripod::Robot& r, const PilOptions& o, const dcu::Config<float>& c);
@@ -102,7 +106,9 @@ class Pil {
   std::string dir_;
   int pid_ = -1, plant_ = -1, host_ = -1, epos_ = -1, monitor_ = -1;
   std::vector<uint8_t> plant_buf_, host_tx_;
-  std::vector<uint8_t> host_rx_, epos_rx_;  // read from QEMU while this waits on the plant (drain())
+  std::vector<uint8_t> host_rx_, epos_rx_;
+  std::vector<uint8_t> stored_;
+  int stores_ = 0;  // read from QEMU while this waits on the plant (drain())
   fw::plant::Outputs out_{};
   uint64_t ticks_ = 0;
   uint32_t status_ = 0;
