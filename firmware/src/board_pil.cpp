@@ -91,12 +91,15 @@ static void plant_send(const uint8_t* frame, size_t n) {
 
 // a configuration's record to the plant (its flash): handed over by the main loop, sent by the control
 // interrupt after its OUTPUTS frame (the one context that writes USART1), COBS-encoded as it goes
+// (the frame: the type, the record, the CRC-32 of both, as every plant frame)
 static const uint8_t* g_store = nullptr;
+static uint8_t g_store_crc[4];
 static std::atomic<bool> g_store_pending{false};
 static void plant_send_record() {
-  uint8_t head = plant::kStored;
-  auto at = [&](size_t i) { return i == 0 ? head : g_store[i - 1]; };
-  const size_t n = 1 + dcu::record::kRecordSize;
+  const uint8_t head = plant::kStored;
+  constexpr size_t kRec = dcu::record::kRecordSize;
+  auto at = [&](size_t i) { return i == 0 ? head : i <= kRec ? g_store[i - 1] : g_store_crc[i - 1 - kRec]; };
+  const size_t n = 1 + kRec + 4;
   uint8_t z = 0;
   usart_send(r::USART1, &z, 1);
   // COBS: each block a code (1 + the bytes before the next zero, at most 254 of them), then those bytes
@@ -123,6 +126,14 @@ const float kRateHz = 1000;  // the plant's ticks (sim::RigOptions::control_rate
 bool store_record(const uint8_t* rec, size_t n) {
   if (n != dcu::record::kRecordSize || g_store_pending.load(std::memory_order_acquire)) return false;
   g_store = rec;
+  // the CRC-32 of the type and the record, as one run (zlib's crc32 continued over the second part)
+  uint8_t head = plant::kStored;
+  uint32_t c = ~dcu::wire::crc32(&head, 1);
+  for (size_t i = 0; i < n; ++i) {
+    c ^= rec[i];
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+  }
+  dcu::wire::put32(g_store_crc, ~c);
   g_store_pending.store(true, std::memory_order_release);
   return true;
 }
