@@ -37,6 +37,7 @@ add_library(tripod_core
   src/workspace.cpp
   src/positioning.cpp
   src/identify.cpp
+  src/calibration.cpp
   src/dynamics.cpp
   src/motion.cpp
   src/analysis.cpp
@@ -92,7 +93,7 @@ target_link_libraries(tripod_io PUBLIC tripod_core PRIVATE yaml-cpp)
 # the command-line tool
 add_executable(tripod apps/tripod/main.cpp apps/tripod/app.cpp apps/tripod/demo.cpp apps/tripod/report.cpp
                apps/tripod/cli_util.cpp apps/tripod/control.cpp apps/tripod/pil.cpp apps/tripod/station.cpp
-               apps/tripod/station_api.cpp apps/tripod/station_client.cpp)
+               apps/tripod/station_api.cpp apps/tripod/station_client.cpp apps/tripod/calibrate.cpp)
 target_link_libraries(tripod PRIVATE tripod_io tripod_sim CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(tripod PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" TRIPOD_BINARY_DIR="${CMAKE_BINARY_DIR}"
                            TRIPOD_VERSION="${PROJECT_VERSION}")

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstring>
 #include <functional>
+#include <optional>
 #include <limits>
 #include <random>
 #include <set>
@@ -22,6 +23,7 @@
 #include "sim/closed_loop.hpp"
 #include "sim/virtual_dcu.hpp"
 #include "test_util.hpp"
+#include "tripod/calibration.hpp"
 #include "tripod/planner.hpp"
 
 namespace w = dcu::wire;
@@ -1577,4 +1579,133 @@ TEST(Config, AConfigWhileAProgramIsLoadedIsRefusedAndTheMoveGoesOn) {
   EXPECT_FLOAT_EQ(d->config().l_max[0], float(paper_robot().spec.length[0].max));
   uint8_t kept[dcu::record::kRecordSize];
   EXPECT_FALSE(d->take_record(kept));
+}
+
+// --- sensor calibration (bring-up) ------------------------------------------------------------------
+
+namespace {
+// plans from `from` to `to` on robot r (its executable form); nullopt when the planner refuses
+std::optional<host::Program> plan_on(const tripod::Robot& r, const tripod::Lengths& from, const tripod::Vec3& to) {
+  auto rx = host::executable_robot(r);
+  if (!rx) return std::nullopt;
+  tripod::PlanOptions o;
+  o.law = tripod::Law::link_sine;
+  auto p = tripod::plan(*rx, from, to, o);
+  if (!p || !p->analysis.feasible) return std::nullopt;
+  return host::make_program(p->trajectory);
+}
+tripod::Lengths measured_now(Net& net, host::Session& s) {
+  const uint32_t id = s.command(dcu::Op::state);
+  net.until([&] { return s.reply(id) != nullptr; }, 1.0);
+  tripod::Lengths l{};
+  if (const host::Reply* r = s.reply(id))
+    for (int i = 0; i < 4; ++i) l[i] = r->state.measured_mean[i];
+  return l;
+}
+}  // namespace
+
+// A machine whose potentiometers read a few millimetres and a few per cent off the robot file's maps:
+// driven to poses over its stroke, the DCU's readings and the rods' true lengths (the tape) fit maps
+// within 0.3 mm of the true ones over the whole stroke; configured with them, a move ends within 1 mm of
+// its target, where with the robot file's nominal maps it ended off by the sensors' error
+TEST(Calibration, PointsRecoverTheTrueMapsAndAMoveThenEndsOnItsTarget) {
+  const auto key = key_of(31);
+  sim::VirtualDcuOptions o;
+  // (errors the valid band allows: the nominal map leaves 10 counts at each end of the stroke, so that a
+  // sensor reading 3 mm high would read below the band at its short end, a fault there on the machine too)
+  const double off[4] = {-0.003, -0.002, -0.0025, -0.002}, gain[4] = {0.02, 0.015, 0.01, 0.02};
+  for (int i = 0; i < 4; ++i) o.rig.sensor_error[i].offset = off[i], o.rig.sensor_error[i].gain = gain[i];
+  dcu::Identity id;
+  const uint8_t entropy[4] = {3, 1, 4, 1};
+  const tripod::Robot& paper = paper_robot();
+  auto made = sim::VirtualDcu::make(paper, o, key.data(), id, entropy, sizeof entropy);
+  ASSERT_TRUE(made.ok());
+  sim::VirtualDcu& d = *made.value();
+  Net net(d, nullptr);
+  host::Session s(key.data());
+  connect(net, s);
+  // the poses: targets over the service area, each reached from the last (those the planner takes)
+  std::vector<tripod::SensorPoint> pts[4];
+  std::mt19937_64 tape(5);
+  std::normal_distribution<double> tape_error(0, 0.1e-3);  // a tape read to a tenth of a millimetre
+  auto record = [&] {
+    const tripod::Lengths rep = measured_now(net, s), truth = d.rig().lengths();
+    for (int i = 0; i < 4; ++i) pts[i].push_back({tripod::counts_of(paper.spec.sensor[i], rep[i]), truth[i] + tape_error(tape)});
+  };
+  record();
+  const tripod::Vec3 targets[] = {{0.25, 1.25, 0.6}, {-0.25, 1.55, -0.1}, {0.0, 1.15, 0.9}, {0.3, 1.6, -0.3}, {-0.3, 1.3, 0.4}, {0.0, 1.45, 0.1}};
+  int moved = 0;
+  for (const auto& to : targets) {
+    auto p = plan_on(paper, measured_now(net, s), to);
+    if (!p) continue;
+    host::MoveRun run(s, *p, 40 + moved);
+    ASSERT_TRUE(finish(net, run, 30));
+    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+    net.until([] { return false; }, 0.2);  // (at rest: the mean over 50 readings settles)
+    record();
+    ++moved;
+  }
+  ASSERT_GE(moved, 4) << "too few of the poses could be planned";
+  // the fit against the truth, over the whole stroke
+  tripod::RobotSpec cal = paper.spec;
+  for (int i = 0; i < 4; ++i) {
+    auto f = tripod::fit_sensor(pts[i], paper.spec.length[i]);
+    ASSERT_TRUE(f.ok()) << f.error().message;
+    const tripod::SensorMap& nom = paper.spec.sensor[i];
+    const double t_off = nom.offset + off[i], t_gain = nom.gain * (1 + gain[i]);
+    double worst = 0;
+    for (const double l : {paper.spec.length[i].min, paper.spec.length[i].max}) {
+      const double c = (l - t_off) / t_gain;
+      worst = std::max(worst, std::abs((f->map.offset + f->map.gain * c) - (t_off + t_gain * c)));
+    }
+    EXPECT_LT(worst, 0.3e-3) << "link " << i + 1 << ": the fitted map is " << worst * 1e3 << " mm off the true one";
+    EXPECT_LT(f->rms, 0.3e-3) << "link " << i + 1;
+    RecordProperty("map_error_mm_l" + std::to_string(i + 1), std::to_string(worst * 1e3));
+    RecordProperty("uncertainty_mm_l" + std::to_string(i + 1), std::to_string(f->uncertainty * 1e3));
+    cal.sensor[i] = f->map;
+  }
+  // a move on the nominal maps: it ends where the DCU believes, off by the sensors' error
+  const tripod::Vec3 goal(0.1, 1.4, 0.2);
+  auto before = plan_on(paper, measured_now(net, s), goal);
+  ASSERT_TRUE(before.has_value());
+  {
+    host::MoveRun run(s, *before, 60);
+    ASSERT_TRUE(finish(net, run, 30));
+    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+  }
+  double err_before = 0;
+  for (int i = 0; i < 4; ++i) err_before = std::max(err_before, std::abs(d.rig().lengths()[i] - before->knots.back()[i]));
+  EXPECT_GT(err_before, 2e-3) << "the sensors' error did not show";
+  // configured with the fitted maps (a robot file's, through CONFIG), the same move from a new start
+  auto calibrated = tripod::make_robot(cal);
+  ASSERT_TRUE(calibrated.ok()) << calibrated.error().message;
+  auto rec = host::dcu_record(*calibrated);
+  ASSERT_TRUE(rec.ok());
+  // (the move done holds its end until the session is released: a configuration waits for that)
+  ASSERT_NE(wait_reply(net, s, s.command(dcu::Op::release)), nullptr);
+  host::Session s2(key.data());
+  connect(net, s2);
+  const host::Reply* r = wait_reply(net, s2, s2.configure(rec->bytes));
+  ASSERT_NE(r, nullptr);
+  ASSERT_EQ(r->result(), dcu::Result::ok);
+  net.until([] { return false; }, 0.2);
+  ASSERT_FALSE(d.outputs().status & dcu::kFaultBits) << "status " << d.outputs().status;
+  auto away = plan_on(*calibrated, measured_now(net, s2), tripod::Vec3(-0.2, 1.3, 0.5));
+  ASSERT_TRUE(away.has_value());
+  {
+    host::MoveRun run(s2, *away, 61);
+    ASSERT_TRUE(finish(net, run, 30));
+    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why() << "; status " << d.outputs().status;
+  }
+  auto after = plan_on(*calibrated, measured_now(net, s2), goal);
+  ASSERT_TRUE(after.has_value());
+  host::MoveRun run(s2, *after, 62);
+  ASSERT_TRUE(finish(net, run, 30));
+  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+  double err_after = 0;
+  for (int i = 0; i < 4; ++i) err_after = std::max(err_after, std::abs(d.rig().lengths()[i] - after->knots.back()[i]));
+  EXPECT_LT(err_after, 1e-3) << "before calibration " << err_before * 1e3 << " mm";
+  RecordProperty("end_error_before_mm", std::to_string(err_before * 1e3));
+  RecordProperty("end_error_after_mm", std::to_string(err_after * 1e3));
+  std::printf("calibration: the end's error %.2f mm before, %.3f mm after\n", err_before * 1e3, err_after * 1e3);
 }

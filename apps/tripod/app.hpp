@@ -47,5 +47,7 @@ std::string plan_text(const Plan& p);
 
 // tripod demo: the robot, its service area, the section 8 experiment and its closed loop
 int run_demo(const Globals& g, const std::string& out_dir);
+//! tripod calibrate --points FILE [--out FILE | --in-place] (calibrate.cpp)
+int run_calibrate(const Globals& g, const std::string& points, const std::string& out, bool in_place);
 
 }  // namespace tripod::cli

@@ -544,11 +544,17 @@ void Unit<S>::config_done(const Response& r) {
   if (r.result != uint8_t(Result::ok)) return;
   // the unit's now: WELCOME's values and robot, the EPOS's client, the record to keep
   c_ = slot_.core;
+  // the EPOS's client started afresh only when its settings change (a running client's drive stays
+  // where it is; a new one reads its state again before it commands it)
+  const bool same_tt = epos_on_ && has_turntable_ == slot_.has_turntable && tt_.counts_per_rad == slot_.turntable.counts_per_rad &&
+                       tt_.velocity_rpm_per_rad_s == slot_.turntable.velocity_rpm_per_rad_s &&
+                       tt_.accel_rpm_s_per_rad_s2 == slot_.turntable.accel_rpm_s_per_rad_s2 &&
+                       tt_.timeout_ticks == slot_.turntable.timeout_ticks && tt_.poll_ticks == slot_.turntable.poll_ticks;
   tt_ = slot_.turntable;
   has_turntable_ = slot_.has_turntable;
   for (int i = 0; i < 32; ++i) id_.robot_hash[i] = slot_.robot[i];
   const bool tt = epos_line_ && has_turntable_;
-  if (tt) epos_.init(tt_);  // (checked with the record: record::decode)
+  if (tt && !same_tt) epos_.init(tt_);  // (checked with the record: record::decode)
   epos_on_ = tt;
   configured_ = true;
   record_new_ = true;
