@@ -181,6 +181,49 @@ TEST(Cli, Identify) {
   expect_bad("identify --readings /nonexistent.csv", "cannot read");
 }
 
+// tripod calibrate --points: exact synthetic points of a map 2 mm and 1.5 % off the nominal one give that
+// map back (to the file's printed precision), a robot file that loads with it, and bad input one line
+TEST(Cli, CalibratePoints) {
+  const std::string pts = tmpdir() + "/points.csv", out = tmpdir() + "/calibrated.yaml", bad = tmpdir() + "/badpts.csv";
+  const auto robot = *tripod::io::load_robot(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml");
+  double t_off[4], t_gain[4];
+  {
+    std::ofstream f(pts);
+    f << "tape_l1,tape_l2,tape_l3,tape_l4,reported_l1,reported_l2,reported_l3,reported_l4\n";
+    for (int i = 0; i < 4; ++i) t_off[i] = robot.spec.sensor[i].offset - 0.002, t_gain[i] = robot.spec.sensor[i].gain * 1.015;
+    for (int k = 0; k < 5; ++k) {
+      double tape[4], rep[4];
+      for (int i = 0; i < 4; ++i) {
+        const double c = 300 + 800 * k + 17 * i;  // counts over the stroke
+        tape[i] = t_off[i] + t_gain[i] * c;
+        rep[i] = robot.spec.sensor[i].offset + robot.spec.sensor[i].gain * c;
+      }
+      char b[256];
+      std::snprintf(b, sizeof b, "%.12f,%.12f,%.12f,%.12f,%.12f,%.12f,%.12f,%.12f\n", tape[0], tape[1], tape[2], tape[3], rep[0], rep[1], rep[2], rep[3]);
+      f << b;
+    }
+  }
+  const json j = run_json("calibrate --points " + pts + " --out " + out);
+  ASSERT_EQ(j["sensors"].size(), 4u);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(j["sensors"][i]["offset"].get<double>(), t_off[i], 1e-9) << i;
+    EXPECT_NEAR(j["sensors"][i]["gain"].get<double>(), t_gain[i], 1e-12) << i;
+    EXPECT_LT(j["sensors"][i]["residual_max"].get<double>(), 1e-9);
+    EXPECT_GT(j["sensors"][i]["correction_max"].get<double>(), 1.5e-3);  // the old map was off by 2 mm and more
+  }
+  const auto back = tripod::io::load_robot(out);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(back->spec.sensor[i].gain, t_gain[i], 1e-12);
+  EXPECT_EQ(back->spec.OB, robot.spec.OB);
+  // the robot file itself only with --in-place; bad points: one line, nothing written
+  expect_bad("calibrate --points " + pts + " --out " + std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml", "--in-place");
+  std::ofstream(bad) << "reported_l1,reported_l2,reported_l3,reported_l4,tape_l1,tape_l2,tape_l3,tape_l4\n1.4,1.5,1.3,0.9,1.4,x,1.3,0.9\n";
+  expect_bad("calibrate --points " + bad + " --out " + tmpdir() + "/never.yaml", ":2:");
+  EXPECT_FALSE(std::ifstream(tmpdir() + "/never.yaml").good());
+  std::ofstream(bad) << "reported_l1,reported_l2,reported_l3,reported_l4,tape_l1,tape_l2,tape_l3,tape_l4\n1.4,1.5,1.3,0.9,1.4,1.5,1.3,0.9\n";
+  expect_bad("calibrate --points " + bad, "three points");
+}
+
 TEST(Cli, Robot) {
   const json j = run_json("robot");
   EXPECT_EQ(j["name"], "paper");
