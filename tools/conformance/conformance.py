@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""A conformance suite for the host <-> DCU protocol 1.0 (docs/protocol.md).
+"""A conformance suite for the host <-> DCU protocol 1.1 (docs/protocol.md).
 
 An independent host, written from the specification text alone: it drives a DCU over UDP or a
 serial line (a pseudo-terminal) and checks the requirements [R n.m] one row each. It also checks
@@ -26,7 +26,7 @@ import zlib
 # ---------------------------------------------------------------------------------------------
 # Constants of the specification
 
-MAJOR, MINOR = 1, 0
+MAJOR, MINOR = 1, 1           # protocol 1.1 (section 3): CONFIG, op 12, status bit 22
 HEADER = struct.Struct('<BBHQI')          # major, type, length, session, seq
 HEADER_SIZE = 16
 TAG_SIZE = 16
@@ -36,14 +36,15 @@ MAX_PAYLOAD = 524
 MAX_FRAME = OVERHEAD + MAX_PAYLOAD             # 560
 MAX_COLLECTION = 563
 
-HELLO, HEARTBEAT, COMMAND, KNOTS, RESEND = 0x01, 0x02, 0x03, 0x04, 0x05
+HELLO, HEARTBEAT, COMMAND, KNOTS, RESEND, CONFIG = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
 WELCOME, ACK, TELEMETRY, KNOTS_ACK, STATE, GONE, CHALLENGE = 0x81, 0x82, 0x83, 0x84, 0x85, 0x86, 0x87
-HOST_TYPES = (HELLO, HEARTBEAT, COMMAND, KNOTS, RESEND)
+HOST_TYPES = (HELLO, HEARTBEAT, COMMAND, KNOTS, RESEND, CONFIG)
+UNKNOWN_HOST_TYPES = (0x00, 0x07, 0x08, 0x7F)     # no host type of 1.1 (0x06 is CONFIG since 1.1)
 DCU_TYPES = (WELCOME, ACK, TELEMETRY, KNOTS_ACK, STATE, GONE, CHALLENGE)
 TYPE_NAMES = {HELLO: 'HELLO', HEARTBEAT: 'HEARTBEAT', COMMAND: 'COMMAND', KNOTS: 'KNOTS',
-              RESEND: 'RESEND', WELCOME: 'WELCOME', ACK: 'ACK', TELEMETRY: 'TELEMETRY',
+              RESEND: 'RESEND', CONFIG: 'CONFIG', WELCOME: 'WELCOME', ACK: 'ACK', TELEMETRY: 'TELEMETRY',
               KNOTS_ACK: 'KNOTS_ACK', STATE: 'STATE', GONE: 'GONE', CHALLENGE: 'CHALLENGE'}
-FIXED_SIZES = {HELLO: 32, HEARTBEAT: 0, COMMAND: 16, RESEND: 8, WELCOME: 168, ACK: 24,
+FIXED_SIZES = {HELLO: 32, HEARTBEAT: 0, COMMAND: 16, RESEND: 8, CONFIG: 292, WELCOME: 168, ACK: 24,
                TELEMETRY: 96, KNOTS_ACK: 16, STATE: 132, GONE: 12, CHALLENGE: 28}
 
 # CHALLENGE reasons
@@ -51,9 +52,10 @@ R_CHALLENGE, R_VERSION, R_HELLO = 1, 2, 3
 
 # ops
 OP_STATE, OP_HOLD, OP_RESUME, OP_STOP, OP_ESTOP, OP_CLEAR, OP_TURNTABLE, OP_BEGIN, OP_START, \
-    OP_RELEASE, OP_LEASE = range(1, 12)
+    OP_RELEASE, OP_LEASE, OP_CONFIGURE = range(1, 13)
 OP_NAMES = {1: 'STATE', 2: 'HOLD', 3: 'RESUME', 4: 'STOP', 5: 'ESTOP', 6: 'CLEAR', 7: 'TURNTABLE',
-            8: 'BEGIN', 9: 'START', 10: 'RELEASE', 11: 'LEASE'}
+            8: 'BEGIN', 9: 'START', 10: 'RELEASE', 11: 'LEASE', 12: 'CONFIGURE'}
+# (op 12 is CONFIG's ACK's op only: in a COMMAND it is answered `op`, section 6.2)
 
 # results
 RESULTS = ['ok', 'state', 'value', 'range', 'fault', 'program', 'start', 'gap', 'limits', 'speed',
@@ -72,10 +74,12 @@ ST_RUNNING, ST_DONE, ST_FAULT, ST_SENSOR, ST_STALL, ST_DRIVER, ST_WATCHDOG, ST_E
     [1 << i for i in range(16)]
 ST_LINKS = 0xF << 16
 ST_LEASED, ST_LAPSED = 1 << 20, 1 << 21
-ST_DEFINED = (1 << 22) - 1
+ST_UNCONFIGURED = 1 << 22          # minor 1 (section 5.5)
+ST_DEFINED = (1 << 23) - 1
 STATUS_NAMES = ['running', 'done', 'fault', 'sensor', 'stall', 'driver', 'watchdog', 'estop',
                 'limit', 'contour', 'holding', 'stopping', 'starved', 'session', 'turntable',
-                'turntable-now', 'link1', 'link2', 'link3', 'link4', 'leased', 'lapsed']
+                'turntable-now', 'link1', 'link2', 'link3', 'link4', 'leased', 'lapsed',
+                'unconfigured']
 
 
 def sname(s):
@@ -155,7 +159,7 @@ def recrc(frame):
 
 class Frame:
     __slots__ = ('raw', 'major', 'type', 'length', 'session', 'seq', 'payload', 'tag', 'crc',
-                 't', 'link', 'msg')
+                 't', 'link', 'msg', 'prev_tick')
 
     def __repr__(self):
         return '<%s s=%x seq=%d %s>' % (TYPE_NAMES.get(self.type, hex(self.type)), self.session,
@@ -190,6 +194,7 @@ def check_frame(key, raw, types):
     f = Frame()
     f.raw, f.major, f.type, f.length, f.session, f.seq = raw, major, typ, length, session, seq
     f.payload, f.tag, f.crc, f.t, f.link, f.msg = payload, tag, crc, time.monotonic(), None, None
+    f.prev_tick = None
     return f, None
 
 
@@ -328,11 +333,140 @@ def decode_msg(typ, p):
     if typ == RESEND:
         v = S_RESEND.unpack(p)
         return Msg(first=v[0], count=v[1], reserved=v[2])
+    if typ == CONFIG:
+        cid, reserved = struct.unpack_from('<II', p)
+        if len(p) != 8 + RECORD_SIZE:
+            raise struct.error('CONFIG of %d bytes' % len(p))
+        return Msg(id=cid, reserved=reserved, record=bytes(p[8:]))
     return Msg()
 
 
 def f32(x):
     return struct.unpack('<f', struct.pack('<f', x))[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# The configuration's record (section 5.6, minor 1)
+
+RECORD_SIZE = 284
+RECORD_MAGIC = b'TRIPODC1'
+# (offset, name, struct format) of each field, as section 5.6's table gives them
+RECORD_LAYOUT = [
+    (0, 'magic', '8s'), (8, 'version', 'H'), (10, 'size', 'H'), (12, 'robot_hash', '32s'),
+    (44, 'rate_hz', 'f'), (48, 'l_min', '4f'), (64, 'l_max', '4f'), (80, 'soft_margin', 'f'),
+    (84, 'v_nominal', 'f'), (88, 'v_loaded', 'f'), (92, 'v_limit', 'f'), (96, 'kp', 'f'),
+    (100, 'contour_e0', 'f'), (104, 'contour_e1', 'f'), (108, 'done_tolerance', 'f'),
+    (112, 'start_tolerance', 'f'), (116, 'ramp_time', 'f'), (120, 'starve_time', 'f'),
+    (124, 'knot_ticks_min', 'H'), (126, 'knot_ticks_max', 'H'), (128, 'telemetry_ticks', 'H'),
+    (130, 'adc_valid_min', 'H'), (132, 'adc_valid_max', 'H'), (134, 'lease_ticks_max', 'H'),
+    (136, 'adc_l0', '4f'), (152, 'adc_scale', '4f'), (168, 'jump_max', 'f'),
+    (172, 'stall_duty', 'f'), (176, 'stall_fraction', 'f'), (180, 'stall_time', 'f'),
+    (184, 'hold_time', 'f'), (188, 'settle_time', 'f'), (192, 'watchdog_steps', 'I'),
+    (196, 'lease_ramp_time', 'f'), (200, 'turntable_min', 'f'), (204, 'turntable_max', 'f'),
+    (208, 'turntable_velocity', 'f'), (212, 'turntable_acceleration', 'f'),
+    (216, 'counts_per_rad', 'f'), (220, 'velocity_rpm_per_rad_s', 'f'),
+    (224, 'accel_rpm_s_per_rad_s2', 'f'), (228, 'epos_timeout_ticks', 'I'),
+    (232, 'epos_poll_ticks', 'I'), (236, 'flags', 'I'), (240, 'speed_window', 'H'),
+    (242, 'slope_window', 'H'), (244, 'reserved', '8s'), (252, 'hash', '32s')]
+RECORD_FIELDS = {name: (off, fmt) for off, name, fmt in RECORD_LAYOUT}
+RECORD_FLAGS = 0x3                 # bit 0 contour control, bit 1 the turntable's controller
+
+
+def _check_layout():
+    off = 0
+    for o, _, fmt in RECORD_LAYOUT:
+        assert o == off, 'record layout: offset %d, expected %d' % (o, off)
+        off += struct.calcsize('<' + fmt)
+    assert off == RECORD_SIZE
+
+
+_check_layout()
+
+# The good record: Appendix A's A.4.21, the record of config/paper.yaml (the robot every DCU under
+# test runs), taken byte for byte (the CONFIG's payload without its id and reserved u32). The vectors
+# mode checks that this copy is the appendix's; the DCU mode checks that the DCU's WELCOME gives
+# this record's robot hash, ranges and limits before it sends any CONFIG.
+GOOD_RECORD = bytes.fromhex(
+    '545249504f44433101001c0147155a98c23dca2a8daee7646c0b83a75ba06273b318aa7022a1554edd40f1b4'
+    '00007a44e17a943f85eb913f85eb913fd9ce573f5c8fe23f0000e03f0000e03f6666a63f6f12033bb81e853d'
+    'ec51383db81e853d000000416f12833aa69bc43b6f12833aa69b443b0000803ecdcccc3d0100e8030a002800'
+    'd70fe803b680933f5af1903f5af1903f0158563fa41b2039a41b2039a41b203945e6ef386f12833b9a99993e'
+    '0000003fcdcc4c3d0000003f0000803f64000000cdcc4c3d666646c0666646400000003f0000803fdda5fe46'
+    '80bb6e4480bb6e44320000000a00000003000000320020000000000000000000847bf43f06493d29a01b43ce'
+    '7d967ba1abf3a91a0f5ac492d8d77d99e7b77c11')
+assert len(GOOD_RECORD) == RECORD_SIZE
+
+
+def record_fields(rec):
+    """The record's fields by name (arrays as tuples); None when it is not 284 bytes."""
+    if len(rec) != RECORD_SIZE:
+        return None
+    m = Msg()
+    for off, name, fmt in RECORD_LAYOUT:
+        v = struct.unpack_from('<' + fmt, rec, off)
+        m[name] = v if len(v) > 1 else v[0]
+    return m
+
+
+def record_hash(rec):
+    return hashlib.sha256(bytes(rec[:252])).digest()
+
+
+def rehash(rec):
+    """The record with its hash (bytes 252..284) made good again."""
+    return bytes(rec[:252]) + record_hash(rec)
+
+
+def record_with(rec, name, value, index=None, keep_hash=False):
+    """The record with one field (or one element of an array field) set; the hash recomputed
+    unless keep_hash."""
+    off, fmt = RECORD_FIELDS[name]
+    if index is not None:
+        elem = fmt[-1]
+        off += index * struct.calcsize('<' + elem)
+        fmt = elem
+    b = bytearray(rec)
+    struct.pack_into('<' + fmt, b, off, value)
+    return bytes(b) if keep_hash else rehash(b)
+
+
+def record_problems(rec, rate_hz=None):
+    """What section 5.6 and R 5.11 let a host see wrong with a record: magic, version, size, hash,
+    then the values (finite, the ranges 5.6 itself states, reserved bytes and flags 0) and rate_hz
+    (when the DCU's is known). An empty list: nothing this suite can tell wrong (the ranges that
+    5.6 sends to docs/drives.md and docs/model.md are not checked here: SPEC_QUESTIONS.md 28)."""
+    if len(rec) != RECORD_SIZE:
+        return ['%d bytes, not %d' % (len(rec), RECORD_SIZE)]
+    f = record_fields(rec)
+    out = []
+    if f.magic != RECORD_MAGIC:
+        out.append('magic %r' % f.magic)
+    if f.version != 1:
+        out.append('version %d' % f.version)
+    if f.size != RECORD_SIZE:
+        out.append('size %d' % f.size)
+    if record_hash(rec) != f.hash:
+        out.append('its hash is not the SHA-256 of bytes 0..251')
+    for _, name, fmt in RECORD_LAYOUT:
+        if fmt.endswith('f'):
+            vals = f[name] if isinstance(f[name], tuple) else (f[name],)
+            if not all(math.isfinite(x) for x in vals):
+                out.append('%s not finite' % name)
+    if f.reserved != bytes(8):
+        out.append('reserved bytes %s' % f.reserved.hex())
+    if f.flags & ~RECORD_FLAGS:
+        out.append('flags 0x%x: undefined bits' % f.flags)
+    if math.isfinite(f.v_limit) and math.isfinite(f.v_nominal) and f.v_limit > f.v_nominal:
+        out.append('v_limit %r above v_nominal %r' % (f.v_limit, f.v_nominal))
+    if f.watchdog_steps > 60000:
+        out.append('watchdog_steps %d above 60 000' % f.watchdog_steps)
+    if rate_hz is not None and f.rate_hz != rate_hz:
+        out.append('rate_hz %r, not the DCU\'s %r' % (f.rate_hz, rate_hz))
+    return out
+
+
+def config_payload(cid, rec, reserved=0):
+    return struct.pack('<II', cid & 0xFFFFFFFF, reserved & 0xFFFFFFFF) + bytes(rec)
 
 
 COUNTERS = ('accepted', 'refused_crc', 'refused_mac', 'refused_replay', 'refused_malformed',
@@ -529,6 +663,7 @@ class Pump:
         self.bad = []            # DCU frames refused at the host: (reason, hex)
         self.stray = []          # DCU frames no host of ours can claim
         self.hb = 0.01           # heartbeat period [wall s], set from the WELCOME
+        self.answer_tick = 0     # the latest tick of an ACK or STATE received (any session)
 
     def add_link(self, link):
         if link not in self.links:
@@ -590,6 +725,9 @@ class Pump:
         except struct.error as e:
             self.bad.append(('undecodable %s: %s' % (TYPE_NAMES[f.type], e), raw[:48].hex()))
             return
+        if f.type in (ACK, STATE):
+            f.prev_tick = self.answer_tick      # the DCU's time can only have advanced since
+            self.answer_tick = max(self.answer_tick, f.msg.tick)
         owner = None
         if f.type in (CHALLENGE, WELCOME):
             owner = self.nh_owner.get(f.msg.nh)
@@ -793,6 +931,17 @@ class Host:
             return cid
         return self.answer(cid, timeout)
 
+    def config(self, rec, cid=None, reserved=0, wait=True, timeout=None):
+        """CONFIG (section 5.6) with the command id cid (the next one by default): its answer,
+        an ACK of op 12 (or whatever came with that id), or None."""
+        if cid is None:
+            cid = self.next_id
+            self.next_id += 1
+        self.send(CONFIG, config_payload(cid, rec, reserved))
+        if not wait:
+            return cid
+        return self.answer(cid, timeout)
+
     def answer(self, cid, timeout=None):
         return self.expect(lambda f: f.type in (ACK, STATE) and f.msg.id == cid,
                            self.ctx.t_answer if timeout is None else timeout)
@@ -962,6 +1111,8 @@ class Ctx:
         self.args = args
         self.key = key
         self.rows = []
+        self.skipped = []
+        self.subs = []              # contexts of other DCUs (--unconfigured-dcu)
         self.max_gap = 0.0          # the longest a kept-alive host went without sending [s]
         self.all_hosts = []
         self.n_accepted = 0
@@ -1068,6 +1219,11 @@ class Ctx:
 
     def row(self, req, sec, name):
         return Row(self, req, sec, name)
+
+    def skip(self, req, sec, name, why):
+        """A row the suite cannot run against this DCU: printed, neither passed nor failed."""
+        self.skipped.append((req, sec, name, why))
+        print('%-7s %-5s %-64s %s' % (req, sec, name[:64], 'SKIP: ' + why), flush=True)
 
     def summary(self):
         passed = sum(1 for r in self.rows if r[3])
@@ -1210,9 +1366,10 @@ def g_welcome(ctx):
         r.eq(w.nh, ctx.W_nh, 'Nh')
         r.check(w.nd != bytes(16), 'Nd is zero')
         r.check(wf.session != 0, 'session 0 (R 4.7)')
-    with ctx.row('R 3.3', '3', 'WELCOME: major 1, minor given') as r:
+    with ctx.row('R 3.3', '3', 'WELCOME: major 1, minor 1 (this page is 1.1)') as r:
         r.eq(w.major, MAJOR, 'major')
         r.eq(wf.major, MAJOR, "the frame's major")
+        r.eq(w.minor, MINOR, 'minor')
     with ctx.row('R 0.1', '5.3', 'WELCOME: reserved bytes and undefined status bits 0') as r:
         r.eq(w.reserved, 0, 'reserved [34..36)')
         r.eq(w.status & ~ST_DEFINED, 0, 'undefined status bits')
@@ -1458,6 +1615,16 @@ def g_handshake(ctx):
             w = expect_one_answer(r, a, nh, 'HELLO reserved ff')
             if r.check(w is not None and w.type == WELCOME, 'answered %s' % ans(w)):
                 a.adopt(w)
+    with ctx.row('R 3.1', '3', 'HELLO of minor 0 (a 1.0 host) welcomed; WELCOME minor 1') as r:
+        nh = a.hello(0)
+        c = a.hello_answer(nh)
+        if r.check(c is not None and c.type == CHALLENGE, 'HELLO 0 answered %s' % ans(c)):
+            nh = a.hello(c.msg.challenge, minor=0)
+            w = expect_one_answer(r, a, nh, 'HELLO minor 0')
+            if r.check(w is not None and w.type == WELCOME, 'answered %s' % ans(w)):
+                r.eq((w.msg.major, w.msg.minor), (MAJOR, ctx.W.minor),
+                     "WELCOME's (major, minor): the DCU's own")
+                a.adopt(w)
     with ctx.row('R 4.5', '13', 'a recorded HELLO played again: CHALLENGE, moves nothing') as r:
         nh = os.urandom(16)
         ctx.pump.nh_owner[nh] = a
@@ -1591,22 +1758,24 @@ def g_refusals(ctx):
     bad_both = flip(flip(st(), -10, 0x04), -1, 0x04)                 # tag and CRC
     short_bad_crc = flip(seal(K, HEARTBEAT, h.session, take_seq(h), b'', length=3), -1, 1)
     tag_major = recrc(flip(mk(h, HEARTBEAT, b'', major=2), -6, 0x08))  # tag, then major
-    tag_type = recrc(flip(mk(h, 0x06, b''), -6, 0x08))
+    tag_type = recrc(flip(mk(h, 0x07, b''), -6, 0x08))
     refused_row(ctx, h, 'R 2.1', '2', 'order: CRC before tag, size before CRC, tag before type',
                 [bad_both, short_bad_crc, tag_major, tag_type],
                 {'refused_crc': 1, 'refused_malformed': 1, 'refused_mac': 2})
     refused_row(ctx, h, 'R 2.1', '2', 'major 0 and 2 (HEARTBEAT, COMMAND): malformed',
                 [mk(h, HEARTBEAT, b'', major=0), mk(h, HEARTBEAT, b'', major=2),
                  mk(h, COMMAND, state_payload(h)[0], major=2)], {'refused_malformed': 3})
-    refused_row(ctx, h, 'R 2.1', '2', 'unknown types 0x00, 0x06, 0x07, 0x7f: malformed',
-                [mk(h, t, b'') for t in (0x00, 0x06, 0x07, 0x7F)], {'refused_malformed': 4})
+    refused_row(ctx, h, 'R 2.1', '2', 'unknown types %s: malformed'
+                % ', '.join('0x%02x' % t for t in UNKNOWN_HOST_TYPES),
+                [mk(h, t, b'') for t in UNKNOWN_HOST_TYPES] + [mk(h, 0x07, bytes(292))],
+                {'refused_malformed': len(UNKNOWN_HOST_TYPES) + 1})
     dcu_types = [0x80] + list(DCU_TYPES) + [0x88, 0xFF]
     refused_row(ctx, h, 'R 2.1', '2', 'DCU types (0x80-0x88, 0xff) at the DCU: malformed',
                 [mk(h, t, bytes(FIXED_SIZES.get(t, 0))) for t in dcu_types],
                 {'refused_malformed': len(dcu_types)})
     refused_row(ctx, h, 'R 2.1', '2', 'order: type before replay (unknown type, seq 0)',
-                [mk(h, 0x06, b'', seq=0), mk(h, ACK, bytes(24), seq=0),
-                 mk(h, 0x06, b'', session=0x1234)], {'refused_malformed': 3})
+                [mk(h, 0x07, b'', seq=0), mk(h, ACK, bytes(24), seq=0),
+                 mk(h, 0x07, b'', session=0x1234)], {'refused_malformed': 3})
     refused_row(ctx, h, 'R 2.1', '2', 'order: replay before size (seq 0 / other session, size 15)',
                 [mk(h, COMMAND, state_payload(h)[0][:15], seq=0),
                  mk(h, COMMAND, state_payload(h)[0][:15], session=h.session ^ 1),
@@ -1647,7 +1816,7 @@ def g_refusals(ctx):
             elif kind == 'major':
                 bad = seal(K, COMMAND, h.session, q, p, major=2)
             else:
-                bad = seal(K, 0x06, h.session, q, p)
+                bad = seal(K, 0x07, h.session, q, p)
             h.send_frame(bad)
             h.send(COMMAND, p, seq=q)
             a = h.answer(cid)
@@ -2196,8 +2365,10 @@ def g_commands(ctx):
     result_row('R 6.1', '6.2', 'TURNTABLE in range: ok, the target set', OP_TURNTABLE, 'ok',
                target_set, value=tv)
     h.cmd(OP_TURNTABLE, value=t0)
-    for op in (0, 12, 99, 255):
+    for op in (0, 13, 99, 255):
         result_row('R 6.1', '6.2', 'unknown op %d: op' % op, op, 'op')
+    result_row('R 6.1', '6.2', "op 12 (configure, CONFIG's ACK's op) in a COMMAND: op",
+               OP_CONFIGURE, 'op')
 
     # a program begun
     at = home(ctx, h)
@@ -3237,6 +3408,619 @@ def g_watchdog(ctx):
 # MAIN-PLACEHOLDER
 
 # ---------------------------------------------------------------------------------------------
+# CONFIG (section 5.6, minor 1)
+
+# the WELCOME's fields that section 5.6's record gives (R 5.13: "its WELCOMEs give its ranges,
+# limits and robot hash"): WELCOME field -> record field (SPEC_QUESTIONS.md 27)
+WELCOME_FROM_RECORD = [('robot_hash', 'robot_hash'), ('rate_hz', 'rate_hz'), ('l_min', 'l_min'),
+                       ('l_max', 'l_max'), ('soft_margin', 'soft_margin'), ('v_limit', 'v_limit'),
+                       ('v_nominal', 'v_nominal'), ('start_tolerance', 'start_tolerance'),
+                       ('turntable_min', 'turntable_min'), ('turntable_max', 'turntable_max'),
+                       ('knot_ticks_min', 'knot_ticks_min'), ('knot_ticks_max', 'knot_ticks_max'),
+                       ('telemetry_ticks', 'telemetry_ticks'),
+                       ('watchdog_ticks', 'watchdog_steps')]
+
+
+def welcome_vs_record(w, rec):
+    """The WELCOME's fields that differ from the record's (each as a short text)."""
+    f = record_fields(rec)
+    out = []
+    for wk, rk in WELCOME_FROM_RECORD:
+        got, want = w[wk], f[rk]
+        if isinstance(got, tuple):
+            same = len(got) == len(want) and all(f32(a) == f32(b) for a, b in zip(got, want))
+        elif isinstance(got, bytes):
+            same = got == want
+        else:
+            same = got == want if not isinstance(want, float) else f32(got) == f32(want)
+        if not same:
+            if isinstance(got, tuple):
+                out.append('%s %s, the record %s' % (wk, ','.join('%.6g' % x for x in got),
+                                                     ','.join('%.6g' % x for x in want)))
+            else:
+                out.append('%s %s, the record %s' % (wk, fmt(got), fmt(want)))
+    return out
+
+
+def welcome_of(ctx, name='probe'):
+    """A WELCOME from the DCU as it is now: a host that connects and never sends in its session
+    (its session stays pending, the current one stays current: R 4.11)."""
+    p = ctx.host(name)
+    p.keepalive = False
+    try:
+        return p.connect()
+    finally:
+        p.close()
+
+
+def changed_record(ctx, at):
+    """For R 5.13 and for the refusals that must not be used: the good record with l_max of one link
+    40 mm lower (inside its range, with 10 mm or more between the measured length and the new soft
+    limit), another robot hash (the SHA-256 of a text naming the change: no robot file gives it,
+    and the DCU cannot tell), and its hash recomputed. Returns (record, link index, new l_max)."""
+    g = record_fields(GOOD_RECORD)
+    for i in (1, 0, 2, 3):
+        new = f32(g.l_max[i] - 0.040)
+        if at[i] + 0.010 < new - g.soft_margin and g.l_min[i] + 2 * g.soft_margin + 0.05 < new:
+            rec = record_with(GOOD_RECORD, 'l_max', new, index=i)
+            rec = record_with(rec, 'robot_hash', hashlib.sha256(
+                b'conformance.py: config/paper.yaml with l%d.max lowered by 40 mm' % (i + 1)).digest())
+            return rec, i, new
+    raise Fail('no link with 50 mm between its measured length %s and its l_max: cannot make '
+               'a changed record' % ['%.4f' % x for x in at])
+
+
+def cfg_answer(r, a, cid, want, what):
+    """An answer to CONFIG: an ACK of op 12 with its id, the result wanted."""
+    if not r.check(a is not None, '%s: no answer' % what):
+        return False
+    if not r.check(a.type == ACK, '%s answered %s, expected an ACK' % (what, TYPE_NAMES[a.type])):
+        return False
+    ok = r.eq((a.msg.id, a.msg.op), (cid, OP_CONFIGURE), '%s: ACK (id, op)' % what)
+    ok = r.eq(rname(a.msg.result), want, '%s: result' % what) and ok
+    r.eq(a.msg.reserved, 0, '%s: ACK reserved' % what)
+    r.eq(a.msg.status & ~ST_DEFINED, 0, '%s: undefined status bits' % what)
+    return ok
+
+
+def settle(ctx, h, timeout_s=3.0):
+    """Until STATE shows neither turntable-now nor a latched fault for 0.2 s, a CLEAR every 0.5 s
+    of DCU time while one shows (no program running); returns the last STATE and whether it came
+    to that. (After a CONFIG, dcu-sim was seen to report turntable-now for long: SPEC_QUESTIONS.md
+    36. The row 'a CONFIG of the record it runs changes nothing' reports it; this keeps it from
+    failing other rows.)"""
+    deadline = time.monotonic() + ctx.dcu_s(timeout_s) + 0.5
+    last_clear = None
+    clear_since = None
+    while True:
+        s = h.state()
+        if not s.status & (ST_TURNTABLE_NOW | FAULTY):
+            if clear_since is None:
+                clear_since = s.tick
+            if s.tick - clear_since >= 0.2 * ctx.rate:     # clear for 0.2 s of DCU time
+                return s, True
+        else:
+            clear_since = None
+        if time.monotonic() > deadline:
+            return s, False
+        if not s.status & ST_RUNNING and (last_clear is None or
+                                          time.monotonic() - last_clear > ctx.dcu_s(0.5)):
+            h.cmd(OP_CLEAR)
+            last_clear = time.monotonic()
+        ctx.pump.drain(ctx.ticks(ctx.tt))
+
+
+def g_config(ctx):
+    """Section 5.6: CONFIG at a configured DCU (R 5.10 - R 5.13); the good record put back."""
+    w0 = ctx.W
+    with ctx.row('R 5.13', '5.6', "the DCU runs A.4.21's record: its WELCOME gives its fields") as r:
+        r.check(w0.minor >= 1, 'the DCU is %d.%d: no CONFIG may be sent to it (R 3.2)'
+                % (w0.major, w0.minor))
+        r.check(not w0.status & ST_UNCONFIGURED, 'WELCOME status %s: unconfigured'
+                % sname(w0.status))
+        diff = welcome_vs_record(w0, GOOD_RECORD)
+        for d in diff:
+            r.fail('the first WELCOME: ' + d)
+    if w0.minor < 1 or diff:
+        raise Fail('the DCU does not run the record of config/paper.yaml (or is 1.0): no CONFIG '
+                   'sent, so as not to change its configuration')
+    h = fresh(ctx)
+    at = home(ctx, h)
+    bad_base, li, new_lmax = changed_record(ctx, at)
+    g = record_fields(GOOD_RECORD)
+    acks = []                 # every CONFIG's ACK: (what, frame)
+    state = {'dirty': False}  # a record other than the good one may have been taken
+
+    def config(rec, what, **kw):
+        a = h.config(rec, **kw)
+        if a is not None:
+            acks.append((what, a))
+        return a
+
+    def still_good(r, s0=None, what='after it'):
+        """Nothing of a refused record used: a new WELCOME gives the good record, STATE as before."""
+        w = welcome_of(ctx)
+        for d in welcome_vs_record(w, GOOD_RECORD):
+            r.fail('WELCOME %s: %s' % (what, d))
+        if s0 is not None:
+            s = h.state()
+            keep = FAULTY | ST_UNCONFIGURED | ST_RUNNING | ST_DONE | ST_SESSION
+            r.eq(sname(s.status & keep), sname(s0.status & keep), 'STATE status %s' % what)
+            r.eq(s.program, s0.program, 'program %s' % what)
+            return s
+        return None
+
+    try:
+        # -- R 5.12 first (a program started before any CONFIG is taken: see settle)
+        with ctx.row('R 5.12', '5.6', 'CONFIG while a program is begun: state; the program goes on') as r:
+            prog, kt, _ = begun(ctx, h, n=3, at=at)
+            cid = h.next_id
+            a = config(bad_base, 'CONFIG while begun')
+            cfg_answer(r, a, cid, 'state', 'CONFIG while a program is begun')
+            s = h.state()
+            r.eq((s.program, s.next), (prog, 3), '(program, next) after the refusal')
+            k = h.knots(prog, 3, [tuple(at)] * 2)
+            r.eq((rname(k.result), k.next), ('ok', 5), 'KNOTS after it: (result, next)')
+            still_good(r)
+        with ctx.row('R 5.12', '5.6', 'CONFIG while a program runs: state; it runs on') as r:
+            h.cmd_ok(OP_CLEAR)
+            s, ok = settle(ctx, h)
+            if not ok:
+                raise Fail('status %s 3 s after CLEARs: no program can start' % sname(s.status))
+            prog, kt, _, _ = running(ctx, h)
+            s0 = h.state()
+            cid = h.next_id
+            a = config(bad_base, 'CONFIG while running')
+            cfg_answer(r, a, cid, 'state', 'CONFIG while a program runs')
+            ctx.pump.drain(ctx.ticks(3 * ctx.tt))
+            s1 = h.state()
+            r.check(s1.status & ST_RUNNING and s1.program == prog, 'after the refusal: status %s, '
+                    'program %d' % (sname(s1.status), s1.program))
+            r.check(s1.clock > s0.clock, 'the clock stood (%d, then %d)' % (s0.clock, s1.clock))
+            still_good(r)
+        h.cmd(OP_STOP)
+        if wait_rest(ctx, h) is None:
+            raise Fail('the program does not come to rest after STOP')
+        with ctx.row('R 5.13', '5.6', 'a CONFIG of the record it runs changes nothing: status, 8 x 0.2 s') as r:
+            s0, ok = settle(ctx, h)
+            r.check(ok, 'before: status %s for 3 s, CLEARs sent' % sname(s0.status))
+            for i in range(8):           # (each against the status before the first)
+                n = len(h.telemetry)
+                cid = h.next_id
+                a = config(GOOD_RECORD, 'CONFIG %d of 8' % (i + 1))
+                cfg_answer(r, a, cid, 'ok', 'CONFIG %d of 8' % (i + 1))
+                ctx.pump.drain(ctx.dcu_s(0.2))
+                seen = [(t.msg.tick, t.msg.status) for t in h.telemetry[n:]]
+                s1 = h.state()
+                seen.append((s1.tick, s1.status))
+                changed = [(t, st) for t, st in seen if st & ~s0.status & ~(ST_LIMIT | ST_CONTOUR)]
+                if changed and a is not None:
+                    r.fail('CONFIG %d of 8 (ok at tick %d): status %s at tick %d (before %s)%s'
+                           % (i + 1, a.msg.tick, sname(changed[0][1]), changed[0][0],
+                              sname(s0.status), '; %s at tick %d' % (sname(s1.status), s1.tick)))
+        with ctx.row('R 5.12', '5.6', 'CONFIG once STOP has discarded the program: taken (ok)') as r:
+            s = h.state()
+            r.eq(s.program, 0, 'program after STOP')
+            cid = h.next_id
+            a = config(GOOD_RECORD, 'CONFIG after STOP')
+            cfg_answer(r, a, cid, 'ok', 'CONFIG after STOP')
+        # -- R 5.10: a command, answered by an ACK of op 12; ids as R 6.3's
+        with ctx.row('R 5.10', '5.6', "CONFIG of the DCU's record: ACK op 12 configure, its id, ok") as r:
+            s0 = h.state()
+            cid = h.next_id
+            a = config(GOOD_RECORD, 'CONFIG')
+            cfg_answer(r, a, cid, 'ok', 'CONFIG')
+            if a is not None:
+                r.check(not a.msg.status & ST_UNCONFIGURED, 'ACK status %s' % sname(a.msg.status))
+            more = h.collect(lambda f: f.type in (ACK, STATE) and f.msg.id == cid, ctx.t_quiet)
+            r.check(not more, 'answered %d more time(s)' % len(more))
+            s1 = h.state()
+            r.errors += counter_errors(s0, s1)
+        with ctx.row('R 5.10', '5.6', 'the same id and record again: answered again, ok, not applied '
+                     'twice') as r:
+            s0 = h.state()
+            cid = h.next_id
+            p = config_payload(cid, GOOD_RECORD)
+            h.next_id += 1
+            h.send(CONFIG, p)
+            a1 = h.answer(cid)
+            cfg_answer(r, a1, cid, 'ok', 'CONFIG')
+            h.send(CONFIG, p)
+            a2 = h.answer(cid)
+            cfg_answer(r, a2, cid, 'ok', 'the same CONFIG again')
+            for a in (a1, a2):
+                if a is not None:
+                    acks.append(('CONFIG', a))
+            more = h.collect(lambda f: f.type in (ACK, STATE) and f.msg.id == cid, ctx.t_quiet)
+            r.check(not more, 'answered %d more time(s): each frame once' % len(more))
+            s1 = h.state()
+            r.errors += counter_errors(s0, s1)
+            keep = FAULTY | ST_UNCONFIGURED | ST_RUNNING | ST_SESSION
+            r.eq(sname(s1.status & keep), sname(s0.status & keep), 'STATE status')
+        with ctx.row('R 5.10', '5.6', 'the last id with another record: stale, nothing of it used') as r:
+            cid = h.next_id
+            a = config(GOOD_RECORD, 'CONFIG')
+            cfg_answer(r, a, cid, 'ok', 'CONFIG')
+            state['dirty'] = True
+            a = config(bad_base, 'CONFIG, the last id with another record', cid=cid)
+            cfg_answer(r, a, cid, 'stale', 'the last id with the changed record')
+            still_good(r)
+        with ctx.row('R 5.10', '5.6', 'a stale id (older than the last; 0): stale, nothing used') as r:
+            h.command(OP_STATE)
+            old = h.next_id - 2
+            a = config(bad_base, 'CONFIG with an older id', cid=old)
+            cfg_answer(r, a, old, 'stale', 'CONFIG with an older id')
+            a = config(bad_base, 'CONFIG with id 0', cid=0)
+            cfg_answer(r, a, 0, 'stale', 'CONFIG with id 0')
+            still_good(r)
+        with ctx.row('R 5.10', '5.6', "a COMMAND's id (the last) for a CONFIG: stale, nothing used") as r:
+            cid = h.next_id
+            f = h.command(OP_STATE)
+            r.check(f is not None and f.type == STATE, 'STATE answered %s' % ans(f))
+            a = config(bad_base, "CONFIG with the last COMMAND's id", cid=cid)
+            cfg_answer(r, a, cid, 'stale', "CONFIG with the last COMMAND's id")
+            still_good(r)
+        with ctx.row('R 5.10', '5.6', "a CONFIG's id (the last) for a COMMAND: stale, not applied") as r:
+            cid = h.next_id
+            a = config(GOOD_RECORD, 'CONFIG')
+            cfg_answer(r, a, cid, 'ok', 'CONFIG')
+            f = h.command(OP_ESTOP, cid=cid)
+            if r.check(f is not None, "ESTOP with the CONFIG's id not answered"):
+                r.eq((f.type, f.msg.get('op'), rname(f.msg.get('result', 0))),
+                     (ACK, OP_ESTOP, 'stale'), '(type, op, result)')
+            f = h.command(OP_STATE, cid=cid)
+            if r.check(f is not None, "STATE with the CONFIG's id not answered"):
+                r.eq((f.type, rname(f.msg.get('result', 0))), (ACK, 'stale'), '(type, result)')
+            s = h.state()
+            r.check(not s.status & (ST_ESTOP | ST_FAULT), 'status %s: the ESTOP applied'
+                    % sname(s.status))
+        with ctx.row('R 0.2', '5.1', "CONFIG with its reserved u32 set: taken (ignored)") as r:
+            cid = h.next_id
+            a = config(GOOD_RECORD, 'CONFIG, reserved set', reserved=0xA5A5A5A5)
+            cfg_answer(r, a, cid, 'ok', 'CONFIG with reserved 0xa5a5a5a5')
+
+        # -- R 5.1 and R 2.1: a CONFIG of another size
+        with ctx.row('R 5.1', '5.1', 'CONFIG payloads of 291, 293, 0, 8, 524 bytes: malformed, '
+                     'unanswered') as r:
+            s0 = h.state()
+            pl = config_payload(h.next_id, bad_base)
+            frames = [mk(h, CONFIG, pl[:291]), mk(h, CONFIG, pl + b'\0'), mk(h, CONFIG, b''),
+                      mk(h, CONFIG, pl[:8]), mk(h, CONFIG, (pl * 2)[:524])]
+            for fr in frames:
+                h.send_frame(fr)
+            s1 = h.state()
+            r.errors += counter_errors(s0, s1, refused_malformed=len(frames))
+            got = others(h)
+            r.check(not got, 'answered: %s' % ans(got))
+            h.inbox = []
+            still_good(r)
+        with ctx.row('R 2.1', '2', 'CONFIG of 291 bytes at seq 0: replay (step 5 before 6)') as r:
+            s0 = h.state()
+            h.send_frame(mk(h, CONFIG, config_payload(h.next_id, bad_base)[:291], seq=0))
+            s1 = h.state()
+            r.errors += counter_errors(s0, s1, refused_replay=1)
+        with ctx.row('R 2.1', '2', 'a CONFIG dropped for its size uses up nothing: its seq and id') as r:
+            q = take_seq(h)
+            cid = h.next_id
+            h.next_id += 1
+            p = config_payload(cid, GOOD_RECORD)
+            h.send_frame(seal(ctx.key, CONFIG, h.session, q, p + b'\0'))
+            h.send(CONFIG, p, seq=q)
+            a = h.answer(cid)
+            cfg_answer(r, a, cid, 'ok', 'CONFIG at the seq and id of the dropped one')
+            if a is not None:
+                acks.append(('CONFIG', a))
+
+        # -- R 5.11: a record that does not check: value, nothing of it used
+        s_ref = h.state()
+
+        def refused_records(req, name, recs):
+            with ctx.row(req, '5.6', name) as r:
+                for what, rec in recs:
+                    cid = h.next_id
+                    a = config(rec, what)
+                    cfg_answer(r, a, cid, 'value', what)
+                still_good(r, s_ref)
+        flips = []
+        for off, name, fmt in RECORD_LAYOUT:
+            n = struct.calcsize('<' + fmt)
+            i = off + (n // 2 if name != 'hash' else n - 1)
+            b = bytearray(bad_base)
+            b[i] ^= 0x10
+            flips.append(('byte %d (%s) changed' % (i, name), bytes(b)))
+        refused_records('R 5.11', 'a byte changed in each field (its hash kept): value each', flips)
+        b = bytearray(GOOD_RECORD)
+        b[100] ^= 0x40                   # A.4.23's damage, the record's hash kept
+        refused_records('R 5.11', "A.4.23's record (byte 100 of the good one changed): value",
+                        [('A.4.23', bytes(b))])
+        refused_records('R 5.11', 'another version (0, 2), its hash recomputed: value',
+                        [('version %d' % v, record_with(bad_base, 'version', v)) for v in (0, 2)])
+        refused_records('R 5.11', 'another size field (283, 285, 0), its hash recomputed: value',
+                        [('size %d' % v, record_with(bad_base, 'size', v)) for v in (283, 285, 0)])
+        refused_records('R 5.11', 'a bad magic (TRIPODC2, tripodc1), its hash recomputed: value',
+                        [('magic %r' % v, record_with(bad_base, 'magic', v))
+                         for v in (b'TRIPODC2', b'tripodc1')])
+        refused_records('R 5.11', 'values not finite (NaN, +inf, -inf), hash recomputed: value',
+                        [('l_max[%d] NaN' % li, record_with(bad_base, 'l_max', float('nan'), index=li)),
+                         ('kp +inf', record_with(bad_base, 'kp', float('inf'))),
+                         ('turntable_min -inf', record_with(bad_base, 'turntable_min',
+                                                            float('-inf'))),
+                         ('adc_scale[3] NaN', record_with(bad_base, 'adc_scale', float('nan'),
+                                                          index=3))])
+        refused_records('R 5.11', "rate_hz not the DCU's own (half, +1), hash recomputed: value",
+                        [('rate_hz %g' % v, record_with(bad_base, 'rate_hz', v))
+                         for v in (g.rate_hz / 2, g.rate_hz + 1)])
+        refused_records('R 5.11', 'reserved bytes or undefined flag bits set, hash recomputed: value',
+                        [('reserved byte 244 set', record_with(bad_base, 'reserved', b'\x01' + bytes(7))),
+                         ('reserved byte 251 set', record_with(bad_base, 'reserved', bytes(7) + b'\x80')),
+                         ('flags bit 2', record_with(bad_base, 'flags', g.flags | 4)),
+                         ('flags bit 31', record_with(bad_base, 'flags', g.flags | 1 << 31))])
+        refused_records('R 5.11', 'v_limit above v_nominal; watchdog_steps 60 001: value',
+                        [('v_limit 1.5 x v_nominal', record_with(bad_base, 'v_limit',
+                                                                 f32(1.5 * g.v_nominal))),
+                         ('watchdog_steps 60001', record_with(bad_base, 'watchdog_steps', 60001))])
+
+        # -- R 5.12: refused while a program is loaded, taken otherwise
+        with ctx.row('R 5.12', '5.6', 'CONFIG with ESTOP latched: taken, the latch kept; CLEAR') as r:
+            h.cmd_ok(OP_ESTOP)
+            cid = h.next_id
+            a = config(GOOD_RECORD, 'CONFIG with a fault latched')
+            if cfg_answer(r, a, cid, 'ok', 'CONFIG with ESTOP latched'):
+                r.check(a.msg.status & ST_ESTOP and a.msg.status & ST_FAULT,
+                        'ACK status %s: the latch not kept' % sname(a.msg.status))
+            s = h.state()
+            r.check(s.status & ST_ESTOP and s.status & ST_FAULT, 'STATE status %s: the latch not '
+                    'kept' % sname(s.status))
+            m = h.cmd(OP_CLEAR)
+            r.eq(rname(m.result), 'ok', 'CLEAR')
+            s = h.state()
+            r.check(not s.status & (ST_ESTOP | ST_FAULT), 'after CLEAR: status %s' % sname(s.status))
+        with ctx.row('R 5.12', '5.6', "a CONFIG taken: the tick and the telemetry's numbering go on") as r:
+            ctx.pump.drain(ctx.ticks(3 * ctx.tt))
+            s0 = h.state()
+            before = [t.msg for t in h.telemetry if t.msg.seq <= s0.telemetry_seq]
+            cid = h.next_id
+            a = config(GOOD_RECORD, 'CONFIG')
+            cfg_answer(r, a, cid, 'ok', 'CONFIG')
+            ctx.pump.drain(ctx.ticks(4 * ctx.tt))
+            s1 = h.state()
+            r.check(s1.tick > s0.tick, 'tick %d after %d' % (s1.tick, s0.tick))
+            r.check(s1.telemetry_seq > s0.telemetry_seq, 'telemetry_seq %d after %d'
+                    % (s1.telemetry_seq, s0.telemetry_seq))
+            after = [t.msg for t in h.telemetry if t.msg.seq > s0.telemetry_seq]
+            if r.check(before and after, 'samples before (%d) and after (%d) the CONFIG'
+                       % (len(before), len(after))):
+                b0, a0 = before[-1], after[0]
+                r.eq(a0.seq, b0.seq + 1, 'the first sample after sample %d (numbered on)' % b0.seq)
+                r.check(a0.tick > b0.tick, 'sample %d at tick %d after sample %d at tick %d'
+                        % (a0.seq, a0.tick, b0.seq, b0.tick))
+                r.eq([x.seq for x in after], list(range(a0.seq, a0.seq + len(after))),
+                     'the samples after the CONFIG')
+                # (whether the sampling interval may start afresh at a CONFIG taken, as it does
+                # at a program's start, is not said: SPEC_QUESTIONS.md 33; from then on, every
+                # telemetry_ticks)
+                late = [x for x in after if a is not None and x.tick > a.msg.tick]
+                r.eq([y.tick - x.tick for x, y in zip(late, late[1:])],
+                     [ctx.tt] * max(0, len(late) - 1), 'ticks between the samples after it')
+        with ctx.row('R 5.12', '5.6', 'two CONFIGs back to back: each ok, or busy and then taken') as r:
+            cids = [h.config(GOOD_RECORD, wait=False), h.config(GOOD_RECORD, wait=False)]
+            for cid in cids:
+                p = config_payload(cid, GOOD_RECORD)
+                a = h.answer(cid)
+                tries = 0
+                while a is not None and a.type == ACK and a.msg.result == BUSY and tries < 25:
+                    tries += 1          # section 10: sent again after 40 ms of DCU time
+                    ctx.pump.drain(ctx.ticks(0.040 * ctx.rate))
+                    h.send(CONFIG, p)
+                    a = h.answer(cid)
+                cfg_answer(r, a, cid, 'ok', 'CONFIG %d of 2%s' % (cids.index(cid) + 1,
+                                                                  ' (after %d busy)' % tries
+                                                                  if tries else ''))
+                if a is not None:
+                    acks.append(('CONFIG', a))
+
+        # -- R 5.13: the new configuration, from the ok on
+        with ctx.row('R 5.13', '5.6', "after an ok: a new session's WELCOME gives the record's fields") as r:
+            cid = h.next_id
+            a = config(bad_base, 'CONFIG, l%d.max lowered' % (li + 1))
+            cfg_answer(r, a, cid, 'ok', 'CONFIG with l%d.max %.4f' % (li + 1, new_lmax))
+            w = welcome_of(ctx)
+            for d in welcome_vs_record(w, bad_base):
+                r.fail('the new WELCOME: ' + d)
+            r.eq(f32(w.l_max[li]), new_lmax, 'the new WELCOME\'s l_max[%d]' % li)
+        with ctx.row('R 5.13', '5.6', 'the DCU drives by it: a knot beyond the new soft limit: limits') as r:
+            h.keepalive = False                 # R 5.13: a host connects again after a CONFIG
+            h.current = False
+            h = fresh(ctx, 'reconnected')
+            prog = new_program()
+            h.cmd_ok(OP_BEGIN, program=prog, knot_ticks=choose_kt(ctx))
+            k = list(at)
+            k[li] = f32(new_lmax - g.soft_margin + 0.010)   # inside the old soft limits
+            a = h.knots(prog, 0, [tuple(k)])
+            r.eq(rname(a.result), 'limits', 'knot 0 with l%d %.4f (the new soft limit %.4f, the '
+                 'old %.4f): KNOTS' % (li + 1, k[li], new_lmax - g.soft_margin,
+                                       g.l_max[li] - g.soft_margin))
+            a = h.knots(prog, 0, [tuple(at)])
+            r.eq(rname(a.result), 'ok', 'knot 0 at the measured lengths')
+            h.cmd_ok(OP_STOP)
+        with ctx.row('R 5.13', '5.6', 'the record of config/paper.yaml put back: WELCOME as at first') as r:
+            cid = h.next_id
+            a = config(GOOD_RECORD, 'CONFIG, the good record again')
+            if cfg_answer(r, a, cid, 'ok', 'CONFIG of the good record'):
+                state['dirty'] = False
+            w = welcome_of(ctx)
+            for d in welcome_vs_record(w, GOOD_RECORD):
+                r.fail('the WELCOME: ' + d)
+        settle(ctx, h)              # (the DCU left as it was found, turntable-now aside: see above)
+        with ctx.row('', '5.2', "CONFIG's ACKs: op 12, reserved 0, tick not going back") as r:
+            r.check(acks, 'no ACK')
+            n_back = 0
+            for what, a in acks:
+                r.eq(a.msg.op, OP_CONFIGURE, '%s: ACK op' % what)
+                if a.prev_tick is not None and a.msg.tick < a.prev_tick:
+                    n_back += 1
+                    if n_back <= 3:
+                        r.fail('%s answered %s at tick %d (telemetry_seq %d), after an answer at '
+                               'tick %d' % (what, rname(a.msg.result), a.msg.tick,
+                                            a.msg.telemetry_seq, a.prev_tick))
+            if n_back > 3:
+                r.fail('%d of %d ACKs in all' % (n_back, len(acks)))
+    finally:
+        if state['dirty']:          # a row failed between: the good record back, whatever it takes
+            try:
+                x = fresh(ctx, 'restore')
+                x.cmd(OP_STOP)
+                wait_rest(ctx, x)
+                a = x.config(GOOD_RECORD)
+                if a is None or a.type != ACK or a.msg.result != OK:
+                    print('warning: the good record could not be put back: %s' % ans(a),
+                          file=sys.stderr)
+            except Fail as e:
+                print('warning: the good record could not be put back: %s' % e, file=sys.stderr)
+
+
+UNCONFIGURED_ROWS = [
+    ('R 5.14', 'unconfigured: WELCOME bit 22, robot hash 0, zero ranges, rate_hz'),
+    ('R 5.14', 'unconfigured: STATE bit 22, its lengths 0'),
+    ('R 5.14', 'unconfigured: every COMMAND but STATE answered state'),
+    ('R 5.14', 'unconfigured: KNOTS answered state, nothing held'),
+    ('R 5.14', 'unconfigured: no telemetry made'),
+    ('R 5.11', 'unconfigured: a damaged record, another rate: value, still unconfigured'),
+    ('R 5.15', 'unconfigured: CONFIG of the record: ok, configured from then'),
+]
+
+
+def g_unconfigured(ctx):
+    """R 5.14 and R 5.15 against a second DCU started without a configuration."""
+    url = ctx.args.unconfigured_dcu
+    if not url:
+        why = ctx.args.no_unconfigured_dcu or 'no --unconfigured-dcu given'
+        for req, name in UNCONFIGURED_ROWS:
+            ctx.skip(req, '5.6', name, why)
+        return
+    args = argparse.Namespace(**vars(ctx.args))
+    args.dcu = url
+    u = Ctx(args, ctx.key)
+    u.rows, u.skipped = ctx.rows, ctx.skipped     # one table
+    ctx.subs.append(u)
+    h = u.host('unconfigured')
+    try:
+        w = h.connect()
+    except Fail as e:
+        raise Fail('the unconfigured DCU at %s: %s' % (url, e))
+    # timing: its own rate and speed; the telemetry and watchdog periods of the configured DCU
+    # where its WELCOME gives none (R 5.14 gives only rate_hz: SPEC_QUESTIONS.md 31)
+    t = Msg(w)
+    for k in ('rate_hz', 'telemetry_ticks', 'watchdog_ticks'):
+        if not t[k]:
+            t[k] = ctx.W[k]
+    if not (math.isfinite(t.speed) and t.speed > 0):
+        t['speed'] = ctx.W.speed
+    u.set_timing(t)
+    u.W_frame = h.welcome_frame
+    prog = new_program()
+    try:
+        with u.row('R 5.14', '5.6', UNCONFIGURED_ROWS[0][1]) as r:
+            r.eq((w.major, w.minor), (MAJOR, MINOR), '(major, minor)')
+            r.check(w.status & ST_UNCONFIGURED, 'status %s without unconfigured' % sname(w.status))
+            r.eq(w.status & ~ST_DEFINED, 0, 'undefined status bits')
+            r.eq(w.robot_hash, bytes(32), 'robot hash')
+            r.eq(tuple(w.l_min) + tuple(w.l_max), (0.0,) * 8, '(l_min, l_max)')
+            r.check(w.rate_hz > 0, 'rate_hz 0')
+            r.eq(w.telemetry_seq, 0, 'telemetry_seq (no sample made since start-up)')
+        h.send(HEARTBEAT, b'')
+        with u.row('R 5.14', '5.6', UNCONFIGURED_ROWS[1][1]) as r:
+            s = h.state()
+            r.check(s.status & ST_UNCONFIGURED, 'status %s without unconfigured' % sname(s.status))
+            r.check(s.status & ST_SESSION, 'status %s without session' % sname(s.status))
+            for k in ('measured', 'measured_mean', 'reference'):
+                r.eq(tuple(s[k]), (0.0,) * 4, k)
+            r.eq(s.program, 0, 'program')
+        with u.row('R 5.14', '5.6', UNCONFIGURED_ROWS[2][1]) as r:
+            s0 = h.state()
+            for op, kw in ((OP_HOLD, {}), (OP_RESUME, {}), (OP_STOP, {}), (OP_ESTOP, {}),
+                           (OP_CLEAR, {}), (OP_TURNTABLE, {'value': 0.0}),
+                           (OP_BEGIN, {'program': prog, 'knot_ticks': 10}),
+                           (OP_START, {'program': prog}),
+                           (OP_LEASE, {'program': prog, 'knot_ticks': 100}), (OP_RELEASE, {})):
+                f = h.command(op, **kw)
+                if r.check(f is not None, '%s not answered' % OP_NAMES[op]):
+                    r.eq((f.type, f.msg.get('op'), rname(f.msg.get('result', 0))),
+                         (ACK, op, 'state'), '%s: (type, op, result)' % OP_NAMES[op])
+                    r.check(f.msg.status & ST_UNCONFIGURED, '%s: ACK status %s'
+                            % (OP_NAMES[op], sname(f.msg.status)))
+            s1 = h.state()
+            r.check(not s1.status & (ST_ESTOP | ST_FAULT), 'status %s: ESTOP applied'
+                    % sname(s1.status))
+            r.check(s1.status & ST_SESSION, 'status %s: RELEASE applied' % sname(s1.status))
+            r.eq(s1.program, 0, 'program: BEGIN applied')
+            r.eq(s1.turntable_target, s0.turntable_target, 'turntable_target')
+            r.errors += counter_errors(s0, s1)
+        with u.row('R 5.14', '5.6', UNCONFIGURED_ROWS[3][1]) as r:
+            k = h.knots(prog, 0, [(1.4, 1.5, 1.35, 0.9)])
+            r.eq((k.program, rname(k.result)), (prog, 'state'), 'KNOTS_ACK (program, result)')
+            s = h.state()
+            r.eq((s.program, s.next, s.ring), (0, 0, 0), 'STATE (program, next, ring)')
+        with u.row('R 5.14', '5.6', UNCONFIGURED_ROWS[4][1]) as r:
+            s0 = h.state()
+            u.pump.drain(u.ticks(max(10 * u.tt, 0.2 * u.rate)))
+            s1 = h.state()
+            r.eq(len(h.telemetry), 0, 'TELEMETRY frames received')
+            r.eq(s1.telemetry_seq, s0.telemetry_seq, 'telemetry_seq %.0f ms of DCU time later'
+                 % (1e3 * max(10 * u.tt, 0.2 * u.rate) / u.rate))
+            # (whether an unconfigured DCU's tick runs is not said: SPEC_QUESTIONS.md 32)
+        with u.row('R 5.11', '5.6', UNCONFIGURED_ROWS[5][1]) as r:
+            b = bytearray(GOOD_RECORD)
+            b[100] ^= 0x40
+            for what, rec in (('A.4.23 (byte 100 changed)', bytes(b)),
+                              ('rate_hz %g' % (w.rate_hz / 2),
+                               record_with(GOOD_RECORD, 'rate_hz', w.rate_hz / 2))):
+                cid = h.next_id
+                a = h.config(rec)
+                if cfg_answer(r, a, cid, 'value', what):
+                    r.check(a.msg.status & ST_UNCONFIGURED, '%s: ACK status %s' %
+                            (what, sname(a.msg.status)))
+            s = h.state()
+            r.check(s.status & ST_UNCONFIGURED, 'STATE status %s' % sname(s.status))
+            w2 = welcome_of(u)
+            r.eq(w2.robot_hash, bytes(32), "a new WELCOME's robot hash")
+        with u.row('R 5.15', '5.6', UNCONFIGURED_ROWS[6][1]) as r:
+            cid = h.next_id
+            a = h.config(GOOD_RECORD)
+            if cfg_answer(r, a, cid, 'ok', 'CONFIG of the record of config/paper.yaml'):
+                r.check(not a.msg.status & ST_UNCONFIGURED, 'ACK status %s' % sname(a.msg.status))
+            u.pump.drain(u.ticks(60 + 3 * u.tt))      # 50 readings for measured_mean
+            s = h.state()
+            gr = record_fields(GOOD_RECORD)
+            r.check(not s.status & ST_UNCONFIGURED, 'STATE status %s' % sname(s.status))
+            for i in range(4):
+                r.check(gr.l_min[i] - 0.01 <= s.measured_mean[i] <= gr.l_max[i] + 0.01,
+                        'measured_mean %s outside the ranges' % ['%.4f' % x for x in
+                                                                 s.measured_mean])
+            r.check(h.telemetry, 'no TELEMETRY to the current session once configured')
+            r.check(all(not t.msg.status & ST_UNCONFIGURED for t in h.telemetry),
+                    'TELEMETRY with status unconfigured')
+            w3 = welcome_of(u)
+            for d in welcome_vs_record(w3, GOOD_RECORD):
+                r.fail('a new WELCOME: ' + d)
+            r.check(not w3.status & ST_UNCONFIGURED, 'a new WELCOME status %s' % sname(w3.status))
+            p2 = new_program()
+            m = h.cmd(OP_BEGIN, program=p2, knot_ticks=10)
+            r.eq(rname(m.result), 'ok', 'BEGIN once configured')
+            at = [f32(x) for x in s.measured_mean]
+            k = h.knots(p2, 0, [tuple(at)] * 2)
+            r.eq(rname(k.result), 'ok', 'KNOTS at the measured lengths once configured')
+            h.cmd(OP_STOP)
+    finally:
+        try:
+            teardown(u)
+        except (Fail, OSError):
+            u.close_all()
+        if u.serial is not None:
+            u.serial.close()
+
+
+# ---------------------------------------------------------------------------------------------
 # Appendix A: the test vectors, recomputed
 
 CANONICAL_KEYS = (['tripod-robot', 'OB', 'OA', 'OK', 'DK', 'l1.min', 'l1.max', 'l2.min', 'l2.max',
@@ -3244,7 +4028,81 @@ CANONICAL_KEYS = (['tripod-robot', 'OB', 'OA', 'OK', 'DK', 'l1.min', 'l1.max', '
                    'speed_full_load', 'm', 'm_A', 'm_G', 'gravity', 'hinge_limits']
                   + ['hinge.%s.%s' % (h, f) for h in ('A', 'B', 'C', 'D', 'A4')
                      for f in ('enabled', 'axis0', 'axis1', 'axis2', 'half_angle')]
-                  + ['singularity_threshold'])
+                  + ['singularity_threshold']
+                  # version 2 (protocol 1.1): the sensors, then the DCU's settings (section 5.3)
+                  + ['sensor.l%d.%s' % (i, f) for i in range(1, 5) for f in ('offset', 'gain')]
+                  + ['sensor.valid_min', 'sensor.valid_max']
+                  + ['dcu.' + k for k in (
+                      'rate_hz', 'soft_margin', 'kp', 'contour', 'contour_start', 'contour_stop',
+                      'done_tolerance', 'start_tolerance', 'ramp_time', 'starve_time',
+                      'telemetry_period', 'watchdog', 'jump_max', 'stall.duty', 'stall.fraction',
+                      'stall.time', 'hold_time', 'settle_time', 'lease_ramp_time', 'lease_max',
+                      'knot_period_max', 'turntable.min', 'turntable.max', 'turntable.velocity',
+                      'turntable.acceleration', 'epos.enabled', 'epos.encoder_counts_per_rev',
+                      'epos.gear', 'epos.timeout', 'epos.poll')])
+CANONICAL_VERSION = 2
+CANONICAL_BOOLEANS = ('hinge_limits', 'dcu.contour', 'dcu.epos.enabled')   # and hinge.*.enabled
+
+# How A.4.21's record comes from the canonical text, as far as the text lets a reader see it
+# (SPEC_QUESTIONS.md 29): record field <- key (as f32), or (key, 'ticks'): the key's seconds times
+# dcu.rate_hz, rounded. Not checked: v_limit, knot_ticks_min, counts_per_rad,
+# velocity_rpm_per_rad_s, accel_rpm_s_per_rad_s2, speed_window, slope_window (no key gives them).
+RECORD_FROM_TEXT = (
+    [('rate_hz', None, 'dcu.rate_hz')]
+    + [('l_min', i, 'l%d.min' % (i + 1)) for i in range(4)]
+    + [('l_max', i, 'l%d.max' % (i + 1)) for i in range(4)]
+    + [('soft_margin', None, 'dcu.soft_margin'), ('v_nominal', None, 'speed_unloaded'),
+       ('v_loaded', None, 'speed_full_load'), ('kp', None, 'dcu.kp'),
+       ('contour_e0', None, 'dcu.contour_start'), ('contour_e1', None, 'dcu.contour_stop'),
+       ('done_tolerance', None, 'dcu.done_tolerance'),
+       ('start_tolerance', None, 'dcu.start_tolerance'), ('ramp_time', None, 'dcu.ramp_time'),
+       ('starve_time', None, 'dcu.starve_time'),
+       ('knot_ticks_max', None, ('dcu.knot_period_max', 'ticks')),
+       ('telemetry_ticks', None, ('dcu.telemetry_period', 'ticks')),
+       ('adc_valid_min', None, 'sensor.valid_min'), ('adc_valid_max', None, 'sensor.valid_max'),
+       ('lease_ticks_max', None, ('dcu.lease_max', 'ticks'))]
+    + [('adc_l0', i, 'sensor.l%d.offset' % (i + 1)) for i in range(4)]
+    + [('adc_scale', i, 'sensor.l%d.gain' % (i + 1)) for i in range(4)]
+    + [('jump_max', None, 'dcu.jump_max'), ('stall_duty', None, 'dcu.stall.duty'),
+       ('stall_fraction', None, 'dcu.stall.fraction'), ('stall_time', None, 'dcu.stall.time'),
+       ('hold_time', None, 'dcu.hold_time'), ('settle_time', None, 'dcu.settle_time'),
+       ('watchdog_steps', None, ('dcu.watchdog', 'ticks')),
+       ('lease_ramp_time', None, 'dcu.lease_ramp_time'),
+       ('turntable_min', None, 'dcu.turntable.min'), ('turntable_max', None, 'dcu.turntable.max'),
+       ('turntable_velocity', None, 'dcu.turntable.velocity'),
+       ('turntable_acceleration', None, 'dcu.turntable.acceleration'),
+       ('epos_timeout_ticks', None, ('dcu.epos.timeout', 'ticks')),
+       ('epos_poll_ticks', None, ('dcu.epos.poll', 'ticks'))])
+
+
+def record_vs_text(rec, vals):
+    """The record's fields that are not the canonical text's values (RECORD_FROM_TEXT)."""
+    f = record_fields(rec)
+    out = []
+    try:
+        rate = float(vals['dcu.rate_hz'])
+    except (KeyError, ValueError):
+        return ['no dcu.rate_hz in the canonical text']
+    for name, i, key in RECORD_FROM_TEXT:
+        got = f[name] if i is None else f[name][i]
+        k = key[0] if isinstance(key, tuple) else key
+        if k not in vals:
+            out.append('no %s in the canonical text' % k)
+            continue
+        x = float(vals[k])
+        want = round(x * rate) if isinstance(key, tuple) else x
+        if isinstance(got, float):
+            ok = got == f32(want)
+        else:
+            ok = got == want
+        if not ok:
+            out.append('%s%s %r, the text\'s %s=%s gives %r' % (name, '' if i is None else '[%d]' % i,
+                                                               got, k, vals[k], want))
+    flags = (1 if vals.get('dcu.contour') == '1' else 0) | \
+        (2 if vals.get('dcu.epos.enabled') == '1' else 0)
+    if f.flags != flags:
+        out.append('flags 0x%x, the text gives 0x%x (contour, epos.enabled)' % (f.flags, flags))
+    return out
 
 FIELD_ALIASES = {'nonce': 'nh', 'Nh': 'nh', 'Nd': 'nd', 'dcu_nonce': 'nd',
                  'robot hash': 'robot_hash', 'hash': 'robot_hash'}
@@ -3352,7 +4210,7 @@ def run_vectors(path):
                 fields.append((fname, fval.strip()))
             elif name:
                 kv.setdefault(name, value.strip())
-        if b and b[0] == 'tripod-robot=1':
+        if b and b[0].startswith('tripod-robot='):
             robot_text = ''.join(line + '\n' for line in b)
         elif 'name' in kv and 'frame' in kv:
             frames.append((kv, fields))
@@ -3371,7 +4229,8 @@ def run_vectors(path):
                 'no "key <64 hex>" block' if key is None else 'key %r' % key)
     kb = bytes.fromhex(key) if key and re.fullmatch(r'[0-9a-f]{64}', key) else None
     with ctx.row('', '5.3', 'canonical text: the keys of 5.3, in order, no spaces') as r:
-        if r.check(robot_text is not None, 'no block starting tripod-robot=1'):
+        if r.check(robot_text is not None, 'no block starting tripod-robot='):
+            r.eq(robot_text.split('\n')[0], 'tripod-robot=%d' % CANONICAL_VERSION, 'the first line')
             lines = robot_text[:-1].split('\n')
             keys = [ln.partition('=')[0] for ln in lines]
             if keys != CANONICAL_KEYS:
@@ -3387,7 +4246,9 @@ def run_vectors(path):
         if robot_text is not None:
             vals = dict(ln.partition('=')[::2] for ln in robot_text[:-1].split('\n'))
             for k, v in vals.items():
-                if k == 'tripod-robot' or k == 'hinge_limits' or k.endswith('.enabled'):
+                if k == 'tripod-robot':
+                    continue
+                if k in CANONICAL_BOOLEANS or k.endswith('.enabled'):
                     r.check(v in ('0', '1'), '%s=%s: not 0 or 1' % (k, v))
                     continue
                 try:
@@ -3412,6 +4273,10 @@ def run_vectors(path):
         if r.check(nh and nd and session and kb, 'no "Nh / Nd / session" block (or no key)'):
             s = session_id(kb, bytes.fromhex(nh), bytes.fromhex(nd))
             vec(r, '0x%016x' % s, session.lower(), 'S')
+    with ctx.row('', 'A.2', "the canonical text's length: the appendix's figure") as r:
+        m = re.search(r'canonical text[^\n]*?, (\d+) bytes', text)
+        if r.check(m and robot_text is not None, 'no "canonical text ..., N bytes" or no text'):
+            r.eq(len(robot_text.encode()), int(m.group(1)), 'bytes')
     with ctx.row('', 'A', 'frame vectors present') as r:
         r.check(frames, 'no frame block (lines name, direction, type, ..., frame, cobs)')
     last_seq = {}
@@ -3475,6 +4340,7 @@ def run_vectors(path):
                 for fname, fval in fields:
                     ok, why = field_matches(m, fname, fval)
                     r.check(ok, why)
+    config_rows(ctx, frames, robot_text, robot_hash)
     known = []
     for kv, _ in frames:
         try:
@@ -3503,9 +4369,74 @@ def run_vectors(path):
     return 0 if failed == 0 and passed > 0 else 1
 
 
+def config_rows(ctx, frames, robot_text, robot_hash):
+    """Appendix A's CONFIG frames (section 5.6) against their ACKs, the canonical text and the
+    WELCOME; the ACKs' ticks."""
+    msgs = []
+    for kv, _ in frames:
+        try:
+            typ = parse_int(kv['type'])
+            msgs.append((typ, parse_int(kv['seq']), decode_msg(typ, bytes.fromhex(kv.get('payload', '')))))
+        except (KeyError, ValueError, struct.error):
+            msgs.append((None, None, None))
+    welcome = next((m for t, _, m in msgs if t == WELCOME), None)
+    vals = {}
+    if robot_text is not None:
+        vals = dict(ln.partition('=')[::2] for ln in robot_text[:-1].split('\n'))
+    configs = [(i, m) for i, (t, _, m) in enumerate(msgs) if t == CONFIG]
+    with ctx.row('', 'A.4', 'CONFIG vectors present, each with its ACK (op 12)') as r:
+        r.check(configs, 'no CONFIG frame')
+    good = None
+    for i, m in configs:
+        a = next((x for t, _, x in msgs[i + 1:] if t == ACK and x.id == m.id), None)
+        with ctx.row('R 5.11', '5.6', 'vector %d CONFIG id %d: the record checks as its ACK says'
+                     % (i + 1, m.id)) as r:
+            if not r.check(a is not None, 'no ACK of id %d after it' % m.id):
+                continue
+            r.eq(a.op, OP_CONFIGURE, 'the ACK\'s op')
+            probs = record_problems(m.record, welcome.rate_hz if welcome else None)
+            if a.result == OK:
+                r.check(not probs, 'answered ok, but the record: %s' % '; '.join(probs))
+                good = good or m.record
+            elif a.result == VALUE:
+                r.check(probs, 'answered value, but this suite finds nothing wrong in the record')
+            else:
+                r.fail('answered %s' % rname(a.result))
+            r.eq(m.reserved, 0, 'the CONFIG\'s reserved u32')
+    with ctx.row('R 5.13', '5.6', "the record taken: the suite's own (GOOD_RECORD), A.2's robot hash") as r:
+        if r.check(good is not None, 'no CONFIG answered ok'):
+            r.check(good == GOOD_RECORD, "the record differs from the suite's copy of A.4.21 (bytes "
+                    "%s)" % [j for j in range(RECORD_SIZE) if good[j] != GOOD_RECORD[j]][:8])
+            if robot_hash:
+                r.eq(record_fields(good).robot_hash.hex(), robot_hash.lower(), 'its robot hash')
+    with ctx.row('', '5.6', "the record taken: the canonical text's values (as read, Q 29)") as r:
+        if r.check(good is not None and vals, 'no record taken, or no canonical text'):
+            for d in record_vs_text(good, vals):
+                r.fail(d)
+    with ctx.row('R 5.13', '5.3', "the WELCOME gives the record's fields (ranges, limits, hash)") as r:
+        if r.check(good is not None and welcome is not None, 'no record taken, or no WELCOME'):
+            for d in welcome_vs_record(welcome, good):
+                r.fail(d)
+    with ctx.row('', '5.2', "the ACKs' ticks do not go back (answers again aside)") as r:
+        last, seen = None, set()
+        for i, (t, _, m) in enumerate(msgs):
+            if t not in (ACK, STATE):
+                continue
+            if t == ACK and m.id in seen:
+                continue            # an answer again (R 4.16: the first's tick)
+            seen.add(m.id)
+            if last is not None and m.tick < last[1]:
+                r.fail('vector %d %s id %d (%s) at tick %d, after vector %d at tick %d'
+                       % (i + 1, TYPE_NAMES[t], m.id, rname(m.get('result', 0)), m.tick,
+                          last[0] + 1, last[1]))
+            if last is None or m.tick >= last[1]:
+                last = (i, m.tick)
+
+
 class VectorCtx(Ctx):
     def __init__(self):             # pylint: disable=super-init-not-called
         self.rows = []
+        self.skipped = []
         self.max_gap = 0.0
         self.W = None
 
@@ -3522,6 +4453,8 @@ GROUPS = [
     ('program', 'R 6.1 R 6.4 R 6.5 8 6.2 lease', g_program, False),
     ('telemetry', 'R 8.1 R 8.2 R 8.3 8', g_telemetry, False),
     ('watchdog', 'R 7.2 R 7.3 7', g_watchdog, False),
+    ('config', 'R 5.1 R 5.10 R 5.11 R 5.12 R 5.13 5.6 CONFIG', g_config, False),
+    ('unconfigured', 'R 5.14 R 5.15 R 5.11 5.6 CONFIG', g_unconfigured, False),
 ]
 
 
@@ -3547,7 +4480,12 @@ def read_key(path):
 def run_dcu(args):
     key = read_key(args.key)
     ctx = Ctx(args, key)
-    print('conformance of %s to protocol 1.0 (docs/protocol.md)' % args.dcu, flush=True)
+    if args.unconfigured_dcu:       # (its URL checked now, not when its rows come)
+        Ctx(argparse.Namespace(**dict(vars(args), dcu=args.unconfigured_dcu)), key)
+    print('conformance of %s to protocol 1.1 (docs/protocol.md)' % args.dcu, flush=True)
+    if args.unconfigured_dcu:
+        print('the rows of a DCU with no configuration (R 5.14, R 5.15) against %s'
+              % args.unconfigured_dcu, flush=True)
     # the first session: the DCU's timing for every timer of the suite
     try:
         h = ctx.host('first')
@@ -3606,28 +4544,31 @@ def run_dcu(args):
         if os.environ.get('CONFORMANCE_TIMES'):
             print('  [%s done at %.1f s]' % (name, time.monotonic() - t0), flush=True)
     final_rows(ctx)
+    for u in ctx.subs:
+        final_rows(u, ' (the unconfigured DCU)')
     passed, failed = ctx.summary()
     print('-' * 84)
-    print('%d passed, %d failed' % (passed, failed))
+    print('%d passed, %d failed%s' % (passed, failed, ', %d skipped' % len(ctx.skipped)
+                                      if ctx.skipped else ''))
     return 0 if failed == 0 and passed > 0 else 1
 
 
-def final_rows(ctx):
+def final_rows(ctx, of=''):
     """What the host saw of every DCU frame during the run."""
     pump = ctx.pump
-    with ctx.row('R 1.1', '1', "every DCU frame: size, CRC, tag, major, type's size") as r:
+    with ctx.row('R 1.1', '1', "every DCU frame: size, CRC, tag, major, type's size" + of) as r:
         for why, hx in pump.bad[:3]:
             r.fail('a DCU frame refused (%s): %s...' % (why, hx[:40]))
-    with ctx.row('R 4.17', '4.5', "the DCU's sequence numbers increase in each session") as r:
+    with ctx.row('R 4.17', '4.5', "the DCU's sequence numbers increase in each session" + of) as r:
         for h in ctx.all_hosts:
             for v in h.seq_violations[:2]:
                 r.fail(v)
     if ctx.kind == 'serial' and ctx.serial is not None:
-        with ctx.row('R 1.6', '1.1', "a zero byte before and after each of the DCU's frames") as r:
+        with ctx.row('R 1.6', '1.1', "a zero byte before and after each of the DCU's frames" + of) as r:
             for req, text in ctx.serial.violations:
                 if req == 'R 1.6':
                     r.fail(text)
-        with ctx.row('', '1.1', "the DCU's COBS encodings canonical, at most 563 bytes") as r:
+        with ctx.row('', '1.1', "the DCU's COBS encodings canonical, at most 563 bytes" + of) as r:
             r.check(ctx.serial.canonical_checked > 0, 'no frame received over the line')
             for req, text in ctx.serial.violations:
                 if req != 'R 1.6':
@@ -3636,8 +4577,13 @@ def final_rows(ctx):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description='A conformance suite for the host <-> DCU protocol '
-                                 '1.0 (docs/protocol.md)')
+                                 '1.1 (docs/protocol.md)')
     ap.add_argument('--dcu', help='udp://127.0.0.1:PORT or serial:///path/to/pty')
+    ap.add_argument('--unconfigured-dcu', metavar='URL',
+                    help='a second DCU, started without a configuration (dcu-sim --unconfigured), '
+                    'for the rows of R 5.14 and R 5.15; the suite configures it (use it once)')
+    ap.add_argument('--no-unconfigured-dcu', metavar='WHY',
+                    help='no such DCU: the R 5.14/5.15 rows are skipped, and WHY printed')
     ap.add_argument('--key', help='the key file (64 lowercase hex digits and a newline, 0600)')
     ap.add_argument('--only', help='run only the groups whose name or requirements match')
     ap.add_argument('--skip-slow', action='store_true', help='skip the long checks')
@@ -3655,6 +4601,10 @@ def main(argv=None):
             return run_vectors(args.vectors)
         if not args.dcu or not args.key:
             raise UsageError('--dcu and --key are needed (or --vectors FILE)')
+        if args.unconfigured_dcu and args.no_unconfigured_dcu:
+            raise UsageError('--unconfigured-dcu and --no-unconfigured-dcu exclude each other')
+        if args.unconfigured_dcu and args.unconfigured_dcu == args.dcu:
+            raise UsageError('--unconfigured-dcu is the --dcu: it must be a second DCU')
         if args.only:
             try:
                 re.compile(args.only)
