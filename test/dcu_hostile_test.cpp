@@ -815,14 +815,15 @@ bool try_init(Core<S>& core, const Config<S>& c, Stats& st, const std::string& w
   return ok;
 }
 
-// the core before any init: it refuses everything and stays in the safe state
+// the core before any init (a DCU with no configuration): it refuses everything but a look (STATE) and
+// stays in the safe state
 template <class S>
 void uninitialised(Stats& st) {
   auto core = std::make_unique<Core<S>>();
   Command<S> x;
   for (int op = 0; op < 256; ++op) {
     x.op = static_cast<Op>(op);
-    EXPECT_EQ(core->command(x), Result::state) << op;
+    EXPECT_EQ(core->command(x), op == int(Op::state) ? Result::ok : Result::state) << op;
   }
   const S k[4] = {1, 1, 1, 1};
   EXPECT_NE(core->append_knots(0, 0, k, 1, false), Result::ok);

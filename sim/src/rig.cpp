@@ -193,7 +193,7 @@ void Rig::apply(const dcu::Outputs<S>& out, double t) {
     credit_out_ -= double(n);
     if (!dead) to_dcu_.insert(to_dcu_.end(), b, b + n);
     const double k = turntable_counts_per_rad(*r_);
-    platform_.angle = epos_->position() / k;
+    platform_.angle = epos_->true_position() / k;  // (the machine's angle: the count differs by the zero homing set)
     platform_.rate = epos_->velocity() / k;
   }
 }
