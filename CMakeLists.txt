@@ -38,6 +38,7 @@ add_library(tripod_core
   src/positioning.cpp
   src/identify.cpp
   src/calibration.cpp
+  src/masses.cpp
   src/dynamics.cpp
   src/motion.cpp
   src/analysis.cpp

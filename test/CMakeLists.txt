@@ -149,3 +149,11 @@ foreach(m udp pty firmware)
 endforeach()
 set_tests_properties(conformance_udp conformance_pty PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 set_tests_properties(conformance_firmware PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+
+# the masses of eq. 3 from telemetry (tripod/masses.hpp) and tripod identify --masses: 100 seeded
+# simulated runs of the designed move (some 20 s), the command line on a telemetry CSV and a station's log
+add_executable(masses_test masses_test.cpp)
+target_link_libraries(masses_test PRIVATE tripod_io tripod_sim GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(masses_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>")
+add_dependencies(masses_test tripod)
+gtest_discover_tests(masses_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -20,9 +20,11 @@
 #include "station.hpp"
 #include "station_api.hpp"
 #include "host/program.hpp"
+#include "host/station_log.hpp"
 #include "host/telemetry.hpp"
 #include "sim/closed_loop.hpp"
 #include "tripod/identify.hpp"
+#include "tripod/masses.hpp"
 #include "tripod/io/files.hpp"
 #include "tripod/io/robot_file.hpp"
 #include "tripod/planner.hpp"
@@ -102,9 +104,17 @@ int main(int argc, char** argv) {
   c_ws->add_option("--contains", ws_contains, "X,Y,Z: is this point inside, and if not, why");
   c_ws->add_option("--n", ws_n, "volume grid cells per axis")->check(CLI::Range(8, 2048));
 
-  std::string id_readings;
-  CLI::App* c_id = sub("identify", "identify OB, OA (one reading) or all four parameters (several)");
-  c_id->add_option("--readings", id_readings, "CSV with columns l1,l2,l3,l4,x,y,z,phi")->required();
+  std::string id_readings, id_from, id_move, id_payload_range, id_mA_range, id_cycles;
+  bool id_masses = false, id_design = false;
+  CLI::App* c_id = sub("identify", "identify OB, OA (one reading) or all four parameters (several); --masses: m + m_G and m_A from telemetry");
+  c_id->add_option("--readings", id_readings, "CSV with columns l1,l2,l3,l4,x,y,z,phi (the geometry)");
+  c_id->add_flag("--masses", id_masses, "the masses of eq. 3 (m + m_G at the gripper, so the payload m_G; m_A at hinge A) from the rods' speeds under load");
+  c_id->add_option("--from", id_from, "with --masses: the moves' telemetry, a station's log (SQLite) or a telemetry CSV");
+  c_id->add_option("--move", id_move, "with --from LOG: the moves to use, N, N,M,... or N-M (default: every sample of the log)");
+  c_id->add_flag("--design", id_design, "with --masses: design an identification move that makes both masses observable inside the limits");
+  c_id->add_option("--payload-range", id_payload_range, "with --design: LO,HI the payloads [kg] it must be feasible for (default the robot file's m_G)");
+  c_id->add_option("--m-A-range", id_mA_range, "with --design: LO,HI the base's m_A [kg] it must be feasible for (default the robot file's)");
+  c_id->add_option("--cycles", id_cycles, "with --design: out-and-back cycles (default: as many as 1 % of the lightest masses takes, at most 20)");
 
   std::string pl_from, pl_to, pl_law = "link-sine", pl_philaw = "positioning", pl_mu, pl_T = "auto", pl_payload, pl_dt = "0.01", pl_csv;
   bool pl_hold = false;
@@ -785,6 +795,179 @@ int main(int argc, char** argv) {
     }
 
     if (c_id->parsed()) {
+      if (id_masses) {
+        // the masses of eq. 3 from telemetry (tripod/masses.hpp), or the move that makes them observable
+        if (!id_readings.empty()) throw UsageError("identify --masses: --readings is the geometry's (give --from LOG or --design)");
+        if (id_design == !id_from.empty()) throw UsageError("identify --masses: give one of --from LOG and --design");
+        if (!id_move.empty() && id_from.empty()) throw UsageError("identify --masses: --move goes with --from LOG");
+        if (!id_design && (!id_payload_range.empty() || !id_mA_range.empty() || !id_cycles.empty()))
+          throw UsageError("identify --masses: --payload-range, --m-A-range and --cycles go with --design");
+        auto kg = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+        auto mass_json = [&](const MassValue& m) {
+          return json{{"observable", m.observable}, {"value", kg(m.value)}, {"stddev", kg(m.stddev)}, {"stddev_fit", kg(m.stddev_fit)},
+                      {"lo", kg(m.lo)}, {"hi", kg(m.hi)}, {"why", m.why}};
+        };
+        if (id_design) {
+          auto range = [](const std::string& name, const std::string& v, double dflt) {
+            if (v.empty()) return std::array<double, 2>{dflt, dflt};
+            const auto p = parse_list(name, v, 2);
+            if (!(p[0] >= 0 && p[1] >= p[0] && p[1] <= 1000)) throw UsageError(name + ": expected LO,HI [kg], 0 <= LO <= HI <= 1000, got '" + v + "'");
+            return std::array<double, 2>{p[0], p[1]};
+          };
+          MassDesignOptions o;
+          const auto pg = range("--payload-range", id_payload_range, r.spec.m_G), pa = range("--m-A-range", id_mA_range, r.spec.m_A);
+          if (!(pa[0] > 0)) throw UsageError("--m-A-range: m_A must be above 0 kg");
+          o.payload_min = pg[0], o.payload_max = pg[1], o.m_A_min = pa[0], o.m_A_max = pa[1];
+          if (!id_cycles.empty()) {
+            const double n = parse_number("--cycles", id_cycles);
+            if (!(n >= 1 && n <= 1000 && n == std::floor(n))) throw UsageError("--cycles: expected a whole number in [1, 1000], got '" + id_cycles + "'");
+            o.max_cycles = static_cast<int>(n), o.target_relative_error = 1e-9;  // (exactly n)
+          }
+          auto d = design_mass_move(r, o);
+          if (!d) throw RunError("identify --masses --design: " + d.error().message);
+          const double per_cycle = d->T_out + d->T_back;
+          auto end_json = [](const Lengths& l, const Pose& q) { return json{{"l", l}, {"p_OM", to_json(q.p_OM)}, {"phi", q.phi}}; };
+          auto pred_json = [&](const MassPrediction& p) {
+            return json{{"stddev_gripper", kg(p.stddev_M)}, {"stddev_m_A", kg(p.stddev_A)}, {"condition", kg(p.condition)},
+                        {"observable_gripper", p.observable_M}, {"observable_m_A", p.observable_A}};
+          };
+          json j{{"start", end_json(d->start, d->q_start)}, {"end", end_json(d->end, d->q_end)}, {"T_out", d->T_out}, {"T_back", d->T_back},
+                 {"cycles", d->cycles}, {"duration", d->cycles * per_cycle}, {"payload_range", pg}, {"m_A_range", pa},
+                 {"prediction", pred_json(d->prediction)}, {"one_cycle", pred_json(d->one_cycle)},
+                 {"candidates_scored", d->evaluated}, {"certified", d->certified}};
+          auto csv = [](const Lengths& l) { return fmt("%.5f,%.5f,%.5f,%.5f", l[0], l[1], l[2], l[3]); };
+          const std::string A = csv(d->start), B = csv(d->end);
+          const bool box = pg[0] < pg[1] || pa[0] < pa[1];
+          std::string t = box ? fmt("designed identification move, feasible for m_G %g..%g kg and m_A %g..%g kg (each leg certified at the four corners):\n",
+                                    pg[0], pg[1], pa[0], pa[1])
+                              : fmt("designed identification move, feasible for m_G %g kg and m_A %g kg (each leg certified):\n", pg[0], pa[0]);
+          t += "  A: l = " + lens(d->start) + " m, M = " + vec(d->q_start.p_OM) + fmt(" m, phi = %.4f rad\n", d->q_start.phi);
+          t += "  B: l = " + lens(d->end) + " m, M = " + vec(d->q_end.p_OM) + fmt(" m, phi = %.4f rad\n", d->q_end.phi);
+          t += fmt("  A -> B in %.3f s, back in %.3f s (link-sine), %d cycles: %.1f min of moving\n", d->T_out, d->T_back, d->cycles, d->cycles * per_cycle / 60);
+          auto pred = [&](const MassPrediction& p) {
+            return fmt("m + m_G +- %.3f kg, m_A +- %.3f kg, conditioning %.3g", p.stddev_M, p.stddev_A, p.condition);
+          };
+          t += fmt("  predicted at the robot file's masses (%g + %g kg at M, %g kg at A), from the duties' noise alone (the model's own error, "
+                   "%g %% of m_A, comes on top):\n", r.spec.m, r.spec.m_G, r.spec.m_A, 100 * MassOptions{}.model_error_A);
+          t += "    one cycle: " + pred(d->one_cycle) + "\n    all " + std::to_string(d->cycles) + ": " + pred(d->prediction) + "\n";
+          t += "  to run it through the station, then identify from its log:\n";
+          t += "    tripod move --lengths " + A + " --yes\n";
+          t += fmt("    %d times: tripod move --lengths %s --T %.3f --yes; tripod move --lengths %s --T %.3f --yes\n", d->cycles, B.c_str(), d->T_out,
+                   A.c_str(), d->T_back);
+          t += "    tripod identify --masses --from LOG\n";
+          emit(g, j, t);
+          return 0;
+        }
+        // the telemetry: a station's log (SQLite) or a telemetry CSV (tripod run/simulate --telemetry, tripod log export)
+        auto head = io::first_line(id_from);
+        if (!head) throw RunError("identify --masses: " + head.error().message);
+        std::map<double, DriveSample> by_time;  // (in time order, each sample once)
+        std::string source;
+        const double rate = r.spec.dcu.rate_hz;
+        if (head->rfind("SQLite format 3", 0) == 0) {
+          auto s = host::read_log(id_from);
+          if (!s) throw RunError("identify --masses: " + s.error().message);
+          std::vector<std::pair<uint32_t, uint32_t>> spans;
+          if (id_move.empty()) {
+            spans.push_back({0, UINT32_MAX});
+            source = fmt("every sample of %s (%zu moves)", id_from.c_str(), s->moves.size());
+          } else {
+            // N, N,M,... or N-M
+            std::vector<int64_t> ids;
+            size_t at = 0;
+            while (at <= id_move.size()) {
+              const size_t comma = std::min(id_move.find(',', at), id_move.size());
+              const std::string part = id_move.substr(at, comma - at);
+              const size_t dash = part.find('-', 1);
+              const double a = parse_number("--move", dash == std::string::npos ? part : part.substr(0, dash));
+              const double b = dash == std::string::npos ? a : parse_number("--move", part.substr(dash + 1));
+              if (!(a >= 1 && b >= a && a == std::floor(a) && b == std::floor(b) && b - a < 100000))
+                throw UsageError("--move: expected N, N,M,... or N-M (moves from 1), got '" + id_move + "'");
+              for (double k = a; k <= b; ++k) ids.push_back(static_cast<int64_t>(k));
+              at = comma + 1;
+            }
+            for (const int64_t id : ids) {
+              const host::LogMove* m = nullptr;
+              for (const auto& x : s->moves)
+                if (x.id == id) m = &x;
+              if (!m) throw UsageError(fmt("--move: no move %lld in %s (it has %zu)", static_cast<long long>(id), id_from.c_str(), s->moves.size()));
+              if (!m->first_seq) throw UsageError(fmt("--move: move %lld of %s has no telemetry", static_cast<long long>(id), id_from.c_str()));
+              spans.push_back({m->first_seq, m->last_seq ? m->last_seq : UINT32_MAX});
+            }
+            source = fmt("move%s %s of %s", ids.size() > 1 ? "s" : "", id_move.c_str(), id_from.c_str());
+          }
+          for (const auto& [first, last] : spans) {
+            auto rows = host::read_log_samples(id_from, first, last);
+            if (!rows) throw RunError("identify --masses: " + rows.error().message);
+            for (const auto& row : *rows) {
+              DriveSample x;
+              x.t = double(row.m.tick) / rate;
+              for (int i = 0; i < 4; ++i) x.l[i] = row.m.measured[i], x.duty[i] = row.m.duty[i], x.reference[i] = row.m.reference[i];
+              by_time[x.t] = x;
+            }
+          }
+        } else {
+          if (!id_move.empty()) throw UsageError("identify --masses: --move picks moves of a station's log; " + id_from + " is a CSV");
+          auto tab = io::read_table_csv(id_from);
+          if (!tab) throw RunError("identify --masses: " + tab.error().message);
+          auto col = [&](const std::string& name, bool needed) {
+            const int k = tab->index(name);
+            if (k < 0 && needed)
+              throw RunError("identify --masses: " + id_from + ": no column " + name + " (expected a telemetry CSV: tripod run or simulate --telemetry, tripod log export)");
+            return k;
+          };
+          const int kt = col("tick", false) >= 0 ? col("tick", false) : col("t", true);
+          const double per = tab->index("tick") >= 0 ? 1 / rate : 1;
+          int kl[4], ku[4], kr[4];
+          for (int i = 0; i < 4; ++i) {
+            const std::string n = std::to_string(i + 1);
+            kl[i] = col("measured_l" + n, true), ku[i] = col("duty" + n, true), kr[i] = col("reference_l" + n, false);
+          }
+          for (size_t row = 0; row < tab->rows(); ++row) {
+            DriveSample x;
+            x.t = tab->cols[kt][row] * per;
+            for (int i = 0; i < 4; ++i) {
+              x.l[i] = tab->cols[kl[i]][row], x.duty[i] = tab->cols[ku[i]][row];
+              x.reference[i] = kr[i] >= 0 ? tab->cols[kr[i]][row] : 0.0;
+            }
+            if (!std::isfinite(x.t)) throw RunError(fmt("identify --masses: %s: row %zu: its time is not a number", id_from.c_str(), row + 1));
+            by_time[x.t] = x;
+          }
+          source = id_from;
+        }
+        std::vector<DriveSample> samples;
+        samples.reserve(by_time.size());
+        for (const auto& [tt, x] : by_time) samples.push_back(x);
+        auto e = estimate_masses(r, samples);
+        if (!e) throw RunError("identify --masses: " + id_from + ": " + e.error().message);
+        json rods = json::array();
+        for (int i = 0; i < 4; ++i)
+          rods.push_back({{"link", i + 1}, {"windows", e->windows[i]}, {"against_load", e->informative[i]}, {"with_load", e->helped[i]},
+                          {"used", e->used[i]}, {"rms", e->rms[i]}});
+        json j{{"source", source}, {"samples", samples.size()}, {"samples_with_pose", e->samples},
+               {"gripper", mass_json(e->gripper)}, {"payload", mass_json(e->payload)}, {"m_A", mass_json(e->base)},
+               {"m", r.spec.m}, {"z", MassOptions{}.z}, {"correlation", e->correlation}, {"condition", kg(e->condition)},
+               {"lag", e->lag}, {"rods", rods}};
+        auto line = [&](const std::string& name, const MassValue& m) {
+          if (!m.observable) return fmt("  %s: not observable: %s\n", name.c_str(), m.why.c_str());
+          return fmt("  %s = %.3f kg +- %.3f (95 %%: %.3f .. %.3f)\n", name.c_str(), m.value, m.stddev, m.lo, m.hi);
+        };
+        std::string t = fmt("masses from %zu telemetry samples (%s):\n", samples.size(), source.c_str());
+        t += line("m + m_G (at the gripper M)", e->gripper);
+        t += line("m_G (the payload; m = " + fmt("%g", r.spec.m) + " kg, the robot file's)", e->payload);
+        t += line("m_A (the tilting base's share at its hinge A)", e->base);
+        if (std::isfinite(e->condition))
+          t += fmt("  conditioning %.3g (the information on both, scaled by the robot file's %g and %g kg), correlation %.2f\n", e->condition,
+                   r.spec.m + r.spec.m_G, r.spec.m_A, e->correlation);
+        t += "  windows against the load / with it, per link:";
+        for (int i = 0; i < 4; ++i) t += fmt(" %d/%d%s", e->informative[i], e->helped[i], e->used[i] ? "" : " (not used)");
+        t += "\n";
+        emit(g, j, t);
+        return 0;
+      }
+      if (id_readings.empty()) throw UsageError("identify: give --readings FILE (the geometry) or --masses (the masses)");
+      if (!id_from.empty() || !id_move.empty() || id_design || !id_payload_range.empty() || !id_mA_range.empty() || !id_cycles.empty())
+        throw UsageError("identify: --from, --move, --design, --payload-range, --m-A-range and --cycles go with --masses");
       auto rd = io::load_readings(id_readings);
       if (!rd) throw RunError(rd.error().message);
       if (rd->size() == 1) {
