@@ -442,6 +442,15 @@ TEST(MassesCli, IdentifiesTheMassesFromATelemetryCsvAndAStationsLog) {
   // masses to a few hundredths of their standard error (which decides which nodes count as loaded)
   EXPECT_NEAR(jb["payload"]["value"].get<double>(), ja["payload"]["value"].get<double>(), 0.05 * ja["payload"]["stddev"].get<double>());
   EXPECT_NEAR(jb["m_A"]["value"].get<double>(), ja["m_A"]["value"].get<double>(), 0.05 * ja["m_A"]["stddev"].get<double>());
+  // the log exported by tripod log export (its status in words, a column of text, left out): the
+  // same lines as the CSV, so the same masses exactly
+  const std::string exported = tmpdir() + "/exported.csv";
+  std::filesystem::remove(exported);
+  ASSERT_EQ(run_tripod("log export " + log + " --csv " + exported).code, 0);
+  const Ran x = run_tripod("identify --masses --from " + exported + " --json");
+  ASSERT_EQ(x.code, 0) << x.err;
+  EXPECT_EQ(parse(x)["payload"]["value"], ja["payload"]["value"]);
+  EXPECT_EQ(parse(x)["m_A"]["value"], ja["m_A"]["value"]);
   // the moves picked: all of them is the whole log; one leg is a move one way
   const Ran c = run_tripod("identify --masses --from " + log + " --move 1-" + std::to_string(tel.legs.size()) + " --json");
   ASSERT_EQ(c.code, 0) << c.err;

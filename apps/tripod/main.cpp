@@ -908,7 +908,26 @@ int main(int argc, char** argv) {
           }
         } else {
           if (!id_move.empty()) throw UsageError("identify --masses: --move picks moves of a station's log; " + id_from + " is a CSV");
-          auto tab = io::read_table_csv(id_from);
+          // (tripod log export adds the status in words, the one column that is not a number: left out)
+          auto read = io::read_input(id_from, io::kMaxTableBytes);
+          if (!read) throw RunError("identify --masses: " + read.error().message);
+          std::string text = read.value();
+          const std::string words = ",status_words";
+          const std::string header = text.substr(0, text.find('\n'));
+          if (header.size() >= words.size() && header.compare(header.size() - words.size(), words.size(), words) == 0) {
+            std::string kept;
+            kept.reserve(text.size());
+            for (size_t at = 0; at < text.size();) {
+              const size_t end = std::min(text.find('\n', at), text.size());
+              const std::string ln = text.substr(at, end - at);
+              const size_t comma = ln.rfind(',');
+              kept += comma == std::string::npos ? ln : ln.substr(0, comma);
+              kept += '\n';
+              at = end + 1;
+            }
+            text = kept;
+          }
+          auto tab = io::parse_table_csv(text, id_from);
           if (!tab) throw RunError("identify --masses: " + tab.error().message);
           auto col = [&](const std::string& name, bool needed) {
             const int k = tab->index(name);
