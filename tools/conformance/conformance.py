@@ -434,7 +434,8 @@ def record_problems(rec, rate_hz=None):
     """What section 5.6 and R 5.11 let a host see wrong with a record: magic, version, size, hash,
     then the values (finite, the ranges 5.6 itself states, reserved bytes and flags 0) and rate_hz
     (when the DCU's is known). An empty list: nothing this suite can tell wrong (the ranges that
-    5.6 sends to docs/drives.md and docs/model.md are not checked here: SPEC_QUESTIONS.md 28)."""
+    5.6 sends to docs/drives.md and docs/model.md, but for watchdog's 1 to 60 000 ticks, are not
+    given field by field, and are not checked here: SPEC_QUESTIONS.md 28)."""
     if len(rec) != RECORD_SIZE:
         return ['%d bytes, not %d' % (len(rec), RECORD_SIZE)]
     f = record_fields(rec)
@@ -458,8 +459,8 @@ def record_problems(rec, rate_hz=None):
         out.append('flags 0x%x: undefined bits' % f.flags)
     if math.isfinite(f.v_limit) and math.isfinite(f.v_nominal) and f.v_limit > f.v_nominal:
         out.append('v_limit %r above v_nominal %r' % (f.v_limit, f.v_nominal))
-    if f.watchdog_steps > 60000:
-        out.append('watchdog_steps %d above 60 000' % f.watchdog_steps)
+    if not 1 <= f.watchdog_steps <= 60000:
+        out.append('watchdog_steps %d outside 1 ... 60 000' % f.watchdog_steps)
     if rate_hz is not None and f.rate_hz != rate_hz:
         out.append('rate_hz %r, not the DCU\'s %r' % (f.rate_hz, rate_hz))
     return out
@@ -3581,7 +3582,7 @@ def g_config(ctx):
         h.cmd(OP_STOP)
         if wait_rest(ctx, h) is None:
             raise Fail('the program does not come to rest after STOP')
-        with ctx.row('R 5.13', '5.6', 'a CONFIG of the record it runs changes nothing: status, 8 x 0.2 s') as r:
+        with ctx.row('R 5.13', '5.6', 'a CONFIG of the record it runs changes nothing (8 x 0.2 s)') as r:
             s0, ok = settle(ctx, h)
             r.check(ok, 'before: status %s for 3 s, CLEARs sent' % sname(s0.status))
             for i in range(8):           # (each against the status before the first)
@@ -3616,8 +3617,7 @@ def g_config(ctx):
             r.check(not more, 'answered %d more time(s)' % len(more))
             s1 = h.state()
             r.errors += counter_errors(s0, s1)
-        with ctx.row('R 5.10', '5.6', 'the same id and record again: answered again, ok, not applied '
-                     'twice') as r:
+        with ctx.row('R 5.10', '5.6', 'the same id and record again: answered again, not applied twice') as r:
             s0 = h.state()
             cid = h.next_id
             p = config_payload(cid, GOOD_RECORD)
@@ -3680,8 +3680,7 @@ def g_config(ctx):
             cfg_answer(r, a, cid, 'ok', 'CONFIG with reserved 0xa5a5a5a5')
 
         # -- R 5.1 and R 2.1: a CONFIG of another size
-        with ctx.row('R 5.1', '5.1', 'CONFIG payloads of 291, 293, 0, 8, 524 bytes: malformed, '
-                     'unanswered') as r:
+        with ctx.row('R 5.1', '5.1', 'CONFIG payloads of 291, 293, 0, 8, 524 bytes: malformed') as r:
             s0 = h.state()
             pl = config_payload(h.next_id, bad_base)
             frames = [mk(h, CONFIG, pl[:291]), mk(h, CONFIG, pl + b'\0'), mk(h, CONFIG, b''),
@@ -3750,15 +3749,17 @@ def g_config(ctx):
         refused_records('R 5.11', "rate_hz not the DCU's own (half, +1), hash recomputed: value",
                         [('rate_hz %g' % v, record_with(bad_base, 'rate_hz', v))
                          for v in (g.rate_hz / 2, g.rate_hz + 1)])
-        refused_records('R 5.11', 'reserved bytes or undefined flag bits set, hash recomputed: value',
+        refused_records('R 5.11', 'reserved bytes, undefined flag bits set, hash recomputed: value',
                         [('reserved byte 244 set', record_with(bad_base, 'reserved', b'\x01' + bytes(7))),
                          ('reserved byte 251 set', record_with(bad_base, 'reserved', bytes(7) + b'\x80')),
                          ('flags bit 2', record_with(bad_base, 'flags', g.flags | 4)),
                          ('flags bit 31', record_with(bad_base, 'flags', g.flags | 1 << 31))])
-        refused_records('R 5.11', 'v_limit above v_nominal; watchdog_steps 60 001: value',
+        # (5.6: v_limit <= v_nominal, watchdog_steps at most 60 000; docs/model.md: 1 to 60 000 ticks)
+        refused_records('R 5.11', 'v_limit above v_nominal; watchdog_steps 60 001, 0: value',
                         [('v_limit 1.5 x v_nominal', record_with(bad_base, 'v_limit',
                                                                  f32(1.5 * g.v_nominal))),
-                         ('watchdog_steps 60001', record_with(bad_base, 'watchdog_steps', 60001))])
+                         ('watchdog_steps 60001', record_with(bad_base, 'watchdog_steps', 60001)),
+                         ('watchdog_steps 0', record_with(bad_base, 'watchdog_steps', 0))])
 
         # -- R 5.12: refused while a program is loaded, taken otherwise
         with ctx.row('R 5.12', '5.6', 'CONFIG with ESTOP latched: taken, the latch kept; CLEAR') as r:
@@ -3885,7 +3886,7 @@ UNCONFIGURED_ROWS = [
     ('R 5.14', 'unconfigured: every COMMAND but STATE answered state'),
     ('R 5.14', 'unconfigured: KNOTS answered state, nothing held'),
     ('R 5.14', 'unconfigured: no telemetry made'),
-    ('R 5.11', 'unconfigured: a damaged record, another rate: value, still unconfigured'),
+    ('R 5.11', 'unconfigured: a damaged record, another rate: value, unconfigured'),
     ('R 5.15', 'unconfigured: CONFIG of the record: ok, configured from then'),
 ]
 
@@ -4403,7 +4404,7 @@ def config_rows(ctx, frames, robot_text, robot_hash):
             else:
                 r.fail('answered %s' % rname(a.result))
             r.eq(m.reserved, 0, 'the CONFIG\'s reserved u32')
-    with ctx.row('R 5.13', '5.6', "the record taken: the suite's own (GOOD_RECORD), A.2's robot hash") as r:
+    with ctx.row('R 5.13', '5.6', "the record taken is the suite's copy, with A.2's robot hash") as r:
         if r.check(good is not None, 'no CONFIG answered ok'):
             r.check(good == GOOD_RECORD, "the record differs from the suite's copy of A.4.21 (bytes "
                     "%s)" % [j for j in range(RECORD_SIZE) if good[j] != GOOD_RECORD[j]][:8])
