@@ -176,6 +176,15 @@ TEST(Cli, Identify) {
   EXPECT_NEAR(k["OK"].get<double>(), 0.5554, 1e-8);
   EXPECT_NEAR(k["DK"].get<double>(), 0.100, 1e-8);
   EXPECT_LT(k["max_abs"].get<double>(), 1e-9);
+  // --out: the robot file with the identified geometry, which loads
+  const std::string out = tmpdir() + "/identified-geometry.yaml";
+  const json w = run_json("identify --readings " + many + " --out " + out);
+  EXPECT_EQ(w["robot_file"], out);
+  const auto back = tripod::io::load_robot(out);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_NEAR(back->spec.OK, 0.5554, 1e-8);
+  EXPECT_NEAR(back->spec.DK, 0.100, 1e-8);
+  expect_bad("identify --readings " + one + " --out " + out, "several readings");
   std::ofstream(bad) << "l1,l2,l3,l4,x,y,z,phi\n1.4,1.5,oops,0.9,0,1,0,0\n";
   expect_bad("identify --readings " + bad, ":2:");
   expect_bad("identify --readings /nonexistent.csv", "cannot read");

@@ -5,6 +5,8 @@
 #include "tripod/masses.hpp"
 
 #include <gtest/gtest.h>
+
+#include "tripod/io/robot_file.hpp"
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -460,6 +462,22 @@ TEST(MassesCli, IdentifiesTheMassesFromATelemetryCsvAndAStationsLog) {
   EXPECT_NE(one.out.find("m_A (the tilting base's share at its hinge A): not observable"), std::string::npos) << one.out;
   EXPECT_NE(one.out.find("m + m_G (at the gripper M): not observable"), std::string::npos) << one.out;
   std::printf("%s", run_tripod("identify --masses --from " + csv).out.c_str());
+  // --out: a robot file with the identified masses, the rest the robot file's; a move that made nothing
+  // observable writes nothing
+  const std::string out = tmpdir() + "/identified.yaml";
+  std::filesystem::remove(out);
+  const Ran w = run_tripod("identify --masses --from " + csv + " --out " + out + " --json");
+  ASSERT_EQ(w.code, 0) << w.err;
+  const auto back = tripod::io::load_robot(out);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_DOUBLE_EQ(back->spec.m_G, ja["payload"]["value"].get<double>());
+  EXPECT_DOUBLE_EQ(back->spec.m_A, ja["m_A"]["value"].get<double>());
+  EXPECT_EQ(back->spec.m, 50);
+  EXPECT_EQ(back->spec.OB, tripod::test::paper_robot().spec.OB);
+  const std::string none = tmpdir() + "/never.yaml";
+  std::filesystem::remove(none);
+  EXPECT_NE(run_tripod("identify --masses --from " + log + " --move 2 --out " + none).code, 0);
+  EXPECT_FALSE(std::filesystem::exists(none));
 }
 
 TEST(MassesCli, DesignsAMoveInsideTheLimits) {

@@ -2,6 +2,7 @@
 // The tool's shared pieces: global options, loading, printing, and the readable and JSON forms of
 // results. Commands are in main.cpp, the main job in demo.cpp.
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -11,6 +12,10 @@
 #include "cli_util.hpp"
 #include "tripod/planner.hpp"
 #include "tripod/workspace.hpp"
+
+namespace YAML {
+class Node;
+}
 
 namespace tripod::cli {
 
@@ -47,6 +52,9 @@ std::string plan_text(const Plan& p);
 
 // tripod demo: the robot, its service area, the section 8 experiment and its closed loop
 int run_demo(const Globals& g, const std::string& out_dir);
+//! A robot file `to` made from `from` by `edit` (yaml-cpp re-emits it: its comments are lost; a line
+//! says what wrote it), written whole only when it loads as a robot (calibrate.cpp). Throws RunError.
+void write_robot_file(const std::string& from, const std::string& to, const std::string& by, const std::function<void(YAML::Node&)>& edit);
 //! tripod calibrate --points FILE [--out FILE | --in-place] (calibrate.cpp)
 int run_calibrate(const Globals& g, const std::string& points, const std::string& out, bool in_place);
 

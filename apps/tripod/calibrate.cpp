@@ -2,6 +2,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <functional>
 #include <cstdio>
 #include <sstream>
 
@@ -74,6 +75,27 @@ std::array<std::vector<SensorPoint>, 4> read_points(const std::string& path, con
 
 }  // namespace
 
+void write_robot_file(const std::string& from, const std::string& to, const std::string& by, const std::function<void(YAML::Node&)>& edit) {
+  auto text = io::read_input(from, 1 << 20);
+  if (!text) throw RunError(text.error().message);
+  YAML::Node root;
+  try {
+    root = YAML::Load(*text);
+  } catch (const YAML::Exception& e) {
+    throw RunError(from + ": not valid YAML: " + e.msg);
+  }
+  edit(root);
+  YAML::Emitter e;
+  e.SetDoublePrecision(17);
+  e << root;
+  const std::string y = "# written by " + by + " from " + from + "\n" + e.c_str() + "\n";
+  // what is written must load as a robot whose DCU settings make a configuration, or nothing is written
+  auto back = io::parse_robot(y, to);
+  if (!back) throw RunError("the new robot file would not load: " + back.error().message);
+  auto w = io::write_output(to, y);
+  if (!w) throw RunError(w.error().message);
+}
+
 int run_calibrate(const Globals& g, const std::string& points, const std::string& out, bool in_place) {
   const Robot r = load(g);
   if (points.empty()) throw UsageError("calibrate: --points FILE is required (--ends is not built yet: docs/bring-up.md)");
@@ -87,28 +109,18 @@ int run_calibrate(const Globals& g, const std::string& points, const std::string
     if (!f) throw RunError("calibrate: link " + std::to_string(i + 1) + ": " + f.error().message);
     fit[i] = *f;
   }
-  // the new robot file: the old one with its sensors' maps (yaml-cpp re-emits it: comments are lost)
+  // the new robot file: the old one with its sensors' maps
   std::string written;
   if (!target.empty()) {
-    auto text = io::read_input(g.config, 1 << 20);
-    if (!text) throw RunError(text.error().message);
-    YAML::Node root = YAML::Load(*text);
-    for (int i = 0; i < 4; ++i) {
-      YAML::Node m;
-      m["offset"] = fit[i].map.offset;
-      m["gain"] = fit[i].map.gain;
-      m.SetStyle(YAML::EmitterStyle::Flow);
-      root["sensors"]["l" + std::to_string(i + 1)] = m;
-    }
-    YAML::Emitter e;
-    e.SetDoublePrecision(17);
-    e << root;
-    const std::string y = "# calibrated by tripod calibrate --points " + points + " from " + g.config + "\n" + e.c_str() + "\n";
-    // what is written must load as a robot, or nothing is written
-    auto back = io::parse_robot(y, target);
-    if (!back) throw RunError("calibrate: the new robot file would not load: " + back.error().message);
-    auto w = io::write_output(target, y);
-    if (!w) throw RunError("calibrate: " + w.error().message);
+    write_robot_file(g.config, target, "tripod calibrate --points " + points, [&](YAML::Node& root) {
+      for (int i = 0; i < 4; ++i) {
+        YAML::Node m;
+        m["offset"] = fit[i].map.offset;
+        m["gain"] = fit[i].map.gain;
+        m.SetStyle(YAML::EmitterStyle::Flow);
+        root["sensors"]["l" + std::to_string(i + 1)] = m;
+      }
+    });
     written = target;
   }
   json j = json::array();

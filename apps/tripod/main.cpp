@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "app.hpp"
 #include "control.hpp"
@@ -105,6 +106,7 @@ int main(int argc, char** argv) {
   c_ws->add_option("--n", ws_n, "volume grid cells per axis")->check(CLI::Range(8, 2048));
 
   std::string id_readings, id_from, id_move, id_payload_range, id_mA_range, id_cycles;
+  std::string id_out;
   bool id_masses = false, id_design = false;
   CLI::App* c_id = sub("identify", "identify OB, OA (one reading) or all four parameters (several); --masses: m + m_G and m_A from telemetry");
   c_id->add_option("--readings", id_readings, "CSV with columns l1,l2,l3,l4,x,y,z,phi (the geometry)");
@@ -114,6 +116,7 @@ int main(int argc, char** argv) {
   c_id->add_flag("--design", id_design, "with --masses: design an identification move that makes both masses observable inside the limits");
   c_id->add_option("--payload-range", id_payload_range, "with --design: LO,HI the payloads [kg] it must be feasible for (default the robot file's m_G)");
   c_id->add_option("--m-A-range", id_mA_range, "with --design: LO,HI the base's m_A [kg] it must be feasible for (default the robot file's)");
+  c_id->add_option("--out", id_out, "write the robot file (--config) with the identified geometry or masses here");
   c_id->add_option("--cycles", id_cycles, "with --design: out-and-back cycles (default: as many as 1 % of the lightest masses takes, at most 20)");
 
   std::string pl_from, pl_to, pl_law = "link-sine", pl_philaw = "positioning", pl_mu, pl_T = "auto", pl_payload, pl_dt = "0.01", pl_csv;
@@ -800,6 +803,7 @@ int main(int argc, char** argv) {
         if (!id_readings.empty()) throw UsageError("identify --masses: --readings is the geometry's (give --from LOG or --design)");
         if (id_design == !id_from.empty()) throw UsageError("identify --masses: give one of --from LOG and --design");
         if (!id_move.empty() && id_from.empty()) throw UsageError("identify --masses: --move goes with --from LOG");
+        if (id_design && !id_out.empty()) throw UsageError("identify --masses: --out goes with --from LOG (the design identifies nothing)");
         if (!id_design && (!id_payload_range.empty() || !id_mA_range.empty() || !id_cycles.empty()))
           throw UsageError("identify --masses: --payload-range, --m-A-range and --cycles go with --design");
         auto kg = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
@@ -981,15 +985,28 @@ int main(int argc, char** argv) {
         t += "  windows against the load / with it, per link:";
         for (int i = 0; i < 4; ++i) t += fmt(" %d/%d%s", e->informative[i], e->helped[i], e->used[i] ? "" : " (not used)");
         t += "\n";
+        if (!id_out.empty()) {
+          // the masses the move made observable; the others as the robot file had them
+          if (!e->payload.observable && !e->base.observable) throw RunError("identify --masses: --out: neither mass is observable from this telemetry: nothing to write");
+          if (id_out == g.config) throw UsageError("identify: --out names the robot file itself: write a new one");
+          write_robot_file(g.config, id_out, "tripod identify --masses --from " + id_from, [&](YAML::Node& root) {
+            if (e->payload.observable) root["masses"]["m_G"] = e->payload.value;
+            if (e->base.observable) root["masses"]["m_A"] = e->base.value;
+          });
+          j["robot_file"] = id_out;
+          t += "wrote " + id_out + "\n";
+        }
         emit(g, j, t);
         return 0;
       }
       if (id_readings.empty()) throw UsageError("identify: give --readings FILE (the geometry) or --masses (the masses)");
       if (!id_from.empty() || !id_move.empty() || id_design || !id_payload_range.empty() || !id_mA_range.empty() || !id_cycles.empty())
         throw UsageError("identify: --from, --move, --design, --payload-range, --m-A-range and --cycles go with --masses");
+      if (!id_out.empty() && id_out == g.config) throw UsageError("identify: --out names the robot file itself: write a new one");
       auto rd = io::load_readings(id_readings);
       if (!rd) throw RunError(rd.error().message);
       if (rd->size() == 1) {
+        if (!id_out.empty()) throw UsageError("identify: --out needs several readings (one fixes OB and OA only)");
         auto one = identify_one(rd->front(), r.spec.DK);
         if (!one) throw RunError("identify: " + one.error().message);
         auto opt = [](const std::optional<double>& v) { return v ? json(*v) : json(nullptr); };
@@ -1018,6 +1035,13 @@ int main(int argc, char** argv) {
       const double vals[4] = {fit->g.OB, fit->g.OA, fit->g.OK, fit->g.DK};
       for (int i = 0; i < 4; ++i) t += fmt("  %s = %.5f m  +- %.1e\n", names[i], vals[i], fit->stddev[i]);
       t += fmt("residuals: rms %.2e m, max %.2e m\n", fit->rms, fit->max_abs);
+      if (!id_out.empty()) {
+        write_robot_file(g.config, id_out, "tripod identify --readings " + id_readings, [&](YAML::Node& root) {
+          for (int i = 0; i < 4; ++i) root["geometry"][names[i]] = vals[i];
+        });
+        j["robot_file"] = id_out;
+        t += "wrote " + id_out + "\n";
+      }
       emit(g, j, t);
       return 0;
     }
