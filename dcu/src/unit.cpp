@@ -616,6 +616,9 @@ void Unit<S>::poll() {
       continue;
     }
     if (!tx_room()) break;
+    // (the main loop's own answers, busy and a refused CONFIG, give the latest tick it knows: never before
+    // one the interrupt gave)
+    if (r->tick > tick_) tick_ = r->tick;
     if (r->session == current_ && r->id == last_id_ && r->kind != Response::knots_ack) last_ = *r, have_last_ = true, in_flight_ = false;
     respond(*r);
     // CLEAR: the turntable's faults are reset too (the drive's by its controlword)
@@ -636,7 +639,7 @@ void Unit<S>::poll() {
     history_[s->seq % kHistory] = *s;
     newest_ = s->seq;
     status_ = s->status;
-    tick_ = s->tick;
+    if (s->tick > tick_) tick_ = s->tick;
     if (current_) telemetry(*s, false);
     samples_.pop();
   }
