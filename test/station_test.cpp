@@ -1166,9 +1166,21 @@ TEST(Station, TheEdgeGivesControlToOneConsoleAtATime) {
   EXPECT_EQ(h.code, 200) << h.body;
   EXPECT_EQ(h.j().value("note", std::string()), "the move is held as it starts") << h.body;
   json held = status_until(st, [](const json& j) { return j["state"]["word"] == "held"; }, 10);
-  const double p0 = held["move"].value("progress", 1.0);
+  // (from rest: the hold's ramp, and on a loaded machine the telemetry's own lag, end first; "held" is
+  // said as the HOLD is taken)
+  double p0 = held["move"].value("progress", 1.0);
+  for (int k = 0; k < 20; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const double p = st.get("status").j()["move"].value("progress", 1.0);
+    if (std::abs(p - p0) < 1e-4) break;
+    p0 = p;
+  }
   std::this_thread::sleep_for(std::chrono::milliseconds(600));
-  EXPECT_NEAR(st.get("status").j()["move"].value("progress", 1.0), p0, 0.02) << "a held move went on";
+  const json after = st.get("status").j();
+  EXPECT_EQ(after["state"]["word"], "held") << after.dump();
+  ASSERT_TRUE(after["move"].is_object()) << "the held move ended: " << after.dump();
+  EXPECT_LT(p0, 0.2) << "the move went far before it was held";
+  EXPECT_NEAR(after["move"].value("progress", 1.0), p0, 0.02) << "a held move went on";
   EXPECT_EQ(as("c1", "POST", "resume").code, 200);
   json done = status_until(st, [](const json& j) { return j["move"].is_null() && j["last_move"].is_object(); }, 30);
   EXPECT_EQ(done["last_move"]["outcome"], "completed") << done.dump();

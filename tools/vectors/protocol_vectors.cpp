@@ -1,4 +1,4 @@
-// Appendix A of docs/protocol.md, the test vectors: one whole session of protocol 1.0 under a published
+// Appendix A of docs/protocol.md, the test vectors: one whole session of protocol 1.1 under a published
 // test key, frame by frame, made by the project's own code (the DCU's unit on the simulated machine,
 // the host's frames sealed by hand with fixed nonces), and the robot hash of config/paper.yaml.
 //
@@ -356,7 +356,7 @@ std::string make(const std::string& source_dir) {
   const auto hello3 = h.seal(w::kHello, pl, 32, 0, 0);
   h.deliver(hello3);
   out.frame("HELLO of major version 2", "A HELLO of another major version: welcomed by no DCU of version 1.", hello3);
-  out.frame("CHALLENGE, reason version", "The answer: reason 2, and the DCU's own version, 1.0 (R 3.3, R 4.2).", h.await(w::kChallenge, 5));
+  out.frame("CHALLENGE, reason version", "The answer: reason 2, and the DCU's own version, 1.1 (R 3.3, R 4.2).", h.await(w::kChallenge, 5));
 
   // the session taken up (a pending session's STATE would not: a HEARTBEAT does)
   const auto beat = h.seal(w::kHeartbeat, nullptr, 0, h.session, ++h.seq);
@@ -392,7 +392,7 @@ std::string make(const std::string& source_dir) {
     m.id = 6;
     m.encode(pl, rec->bytes);
     exchange(h.seal(w::kConfig, pl, sizeof pl, h.session, ++h.seq), "CONFIG, the robot file's record",
-             "Command id 6: config/paper.yaml's configuration (section 5.10), its hash the record's last 32 bytes.", w::kAck,
+             "Command id 6: config/paper.yaml's configuration (section 5.6), its hash the record's last 32 bytes.", w::kAck,
              "ACK, result ok, to CONFIG", "Taken while no program is loaded (op 12, configure); the robot hash in a WELCOME from now on is the record's.");
     m.id = 7;
     uint8_t bad[w::kConfigRecord];
@@ -401,7 +401,7 @@ std::string make(const std::string& source_dir) {
     m.encode(pl, bad);
     exchange(h.seal(w::kConfig, pl, sizeof pl, h.session, ++h.seq), "CONFIG, a record damaged in one byte",
              "Command id 7: byte 100 of the record changed, its hash not.", w::kAck, "ACK, result value, to CONFIG",
-             "The record does not check (R 5.12): nothing of it is used.");
+             "The record does not check (R 5.11): nothing of it is used.");
   }
   exchange(h.command(8, dcu::Op::begin, 1, 10), "COMMAND op BEGIN", "Command id 8: program 1, a knot every 10 ticks.",
            w::kAck, "ACK, result ok", "");
