@@ -188,6 +188,7 @@ TEST(Wire, Crc32CheckValue) {
   const uint8_t s[] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
   EXPECT_EQ(w::crc32(s, 9), 0xCBF43926u);
   EXPECT_EQ(w::crc32(nullptr, 0), 0u);
+  EXPECT_EQ(w::crc32_more(w::crc32(s, 4), s + 4, 5), 0xCBF43926u);  // (continued over the rest)
 }
 
 TEST(Wire, CobsRoundTripsAndHasNoZeros) {

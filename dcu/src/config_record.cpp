@@ -73,8 +73,6 @@ constexpr size_t kFieldsAt = 44;
 // the fields' bytes: 42 floats, 8 half-words (6, then the two windows), 4 words; zeros after them
 constexpr size_t kFieldBytes = 4 * 42 + 2 * 8 + 4 * 4;
 
-bool in_(float v, float lo, float hi) { return v >= lo && v <= hi; }  // (false for NaN)
-
 }  // namespace
 
 const char* check_name(Check c) {
@@ -133,12 +131,7 @@ Check decode(const uint8_t* p, size_t n, Contents& c) {
   c.has_turntable = flags & kFlagTurntable;
   if (flags & ~(kFlagContour | kFlagTurntable)) return Check::values;
   if (!Core<float>::valid(c.core)) return Check::values;
-  // the EPOS client's own ranges (epos::Client::init refuses the same)
-  const epos::Config& t = c.turntable;
-  const bool tt_ok = in_(t.counts_per_rad, 1e-3f, 1e9f) && in_(t.velocity_rpm_per_rad_s, 1e-6f, 1e9f) &&
-                     in_(t.accel_rpm_s_per_rad_s2, 1e-6f, 1e9f) && t.timeout_ticks >= 1 && t.timeout_ticks <= 1000000 &&
-                     t.poll_ticks >= 1 && t.poll_ticks <= 1000000;
-  if (c.has_turntable && !tt_ok) return Check::values;
+  if (c.has_turntable && !epos::Client::valid(c.turntable)) return Check::values;
   return Check::ok;
 }
 

@@ -112,10 +112,14 @@ size_t wire_bytes(const Frame& f, uint8_t* out, size_t cap) {
 // ---------------------------------------------------------------------------------------------------
 // the client: configuration and the DCU's side
 
+bool Client::valid(const Config& c) {
+  return in_(c.counts_per_rad, 1e-3f, 1e9f) && in_(c.velocity_rpm_per_rad_s, 1e-6f, 1e9f) &&
+         in_(c.accel_rpm_s_per_rad_s2, 1e-6f, 1e9f) && c.timeout_ticks >= 1 && c.timeout_ticks <= 1000000 &&
+         c.poll_ticks >= 1 && c.poll_ticks <= 1000000;
+}
+
 bool Client::init(const Config& c) {
-  const bool ok = in_(c.counts_per_rad, 1e-3f, 1e9f) && in_(c.velocity_rpm_per_rad_s, 1e-6f, 1e9f) &&
-                  in_(c.accel_rpm_s_per_rad_s2, 1e-6f, 1e9f) && c.timeout_ticks >= 1 &&
-                  c.timeout_ticks <= 1000000 && c.poll_ticks >= 1 && c.poll_ticks <= 1000000;
+  const bool ok = valid(c);
   *this = Client{};  // every piece of state afresh
   if (!ok) return false;
   c_ = c;

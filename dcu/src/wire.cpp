@@ -60,11 +60,13 @@ size_t payload_size(uint8_t type, int knots) {
   return 0;
 }
 
-uint32_t crc32(const uint8_t* data, size_t n) {
-  uint32_t c = 0xFFFFFFFFu;
+uint32_t crc32_more(uint32_t crc, const uint8_t* data, size_t n) {
+  uint32_t c = crc ^ 0xFFFFFFFFu;
   for (size_t i = 0; i < n; ++i) c = kCrc32.t[(c ^ data[i]) & 0xFF] ^ (c >> 8);
   return c ^ 0xFFFFFFFFu;
 }
+
+uint32_t crc32(const uint8_t* data, size_t n) { return crc32_more(0, data, n); }
 
 size_t cobs_encode(const uint8_t* src, size_t n, uint8_t* dst) {
   // each run of up to 254 non-zero bytes is led by its length + 1; a zero ends a run

@@ -126,14 +126,9 @@ const float kRateHz = 1000;  // the plant's ticks (sim::RigOptions::control_rate
 bool store_record(const uint8_t* rec, size_t n) {
   if (n != dcu::record::kRecordSize || g_store_pending.load(std::memory_order_acquire)) return false;
   g_store = rec;
-  // the CRC-32 of the type and the record, as one run (zlib's crc32 continued over the second part)
-  uint8_t head = plant::kStored;
-  uint32_t c = ~dcu::wire::crc32(&head, 1);
-  for (size_t i = 0; i < n; ++i) {
-    c ^= rec[i];
-    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
-  }
-  dcu::wire::put32(g_store_crc, ~c);
+  // the CRC-32 of the type and the record, as one run
+  const uint8_t head = plant::kStored;
+  dcu::wire::put32(g_store_crc, dcu::wire::crc32_more(dcu::wire::crc32(&head, 1), rec, n));
   g_store_pending.store(true, std::memory_order_release);
   return true;
 }

@@ -212,6 +212,8 @@ class Client {
   //! Checks and stores the configuration and starts afresh (the statusword is read first). False (the
   //! client stays silent: it sends nothing and reports a fault) when a value is not finite or out of range.
   bool init(const Config& c);
+  //! Every value of a configuration within its range (what init() checks).
+  static bool valid(const Config& c);
   //! The DCU's wishes, every main-loop pass: a target [rad] (within the DCU's limits already), the
   //! profile's velocity [rad/s] and acceleration [rad/s^2] limits (> 0), halt (true: stand, whatever the
   //! target). A value not finite or out of range: refused, counted, and the drive stands.

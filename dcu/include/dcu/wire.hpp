@@ -48,6 +48,8 @@ inline float getf(const uint8_t* p) { const uint32_t u = get32(p); float v; std:
 
 //! CRC-32/ISO-HDLC (zlib's crc32): reflected 0xEDB88320, init and final XOR 0xFFFFFFFF.
 uint32_t crc32(const uint8_t* data, size_t n);
+//! The same continued over more bytes: crc32(a ++ b) == crc32_more(crc32(a), b).
+uint32_t crc32_more(uint32_t crc, const uint8_t* data, size_t n);
 
 //! COBS: encodes n bytes into dst (room for n + n / 254 + 1), without the zero delimiter; its length.
 size_t cobs_encode(const uint8_t* src, size_t n, uint8_t* dst);
