@@ -38,3 +38,9 @@ hinge_limits:
   C:  {axis: [0, 1, 0], half_angle: 1.0471975512}
   D:  {axis: [0, 0.6087614290, 0.7933533403], half_angle: 0.6108652382}  # 35 deg about 37.5 deg forward of vertical
   A4: {axis: [0, 0, -1], half_angle: 1.0471975512}                 # 60 deg about -v
+
+# Not in the paper: the DCU's settings (docs/model.md; every other one has its default). This simulated
+# machine's turntable starts at its EPOS's zero, so it is not required to home first; a real machine's
+# file leaves `required` out (true): its turntable refuses moves until `tripod home --turntable`.
+dcu:
+  homing: {required: false}

@@ -58,6 +58,8 @@ RobotSpec paper_spec() {
   // link 4 at A: 60 deg about the base's -v axis (from A back down towards O)
   s.hinge[static_cast<int>(HingeId::A4)] =
       HingeLimit{true, Vec3(0, 0, -1), 60 * deg, std::cos(60 * deg)};
+  // the simulated machine's turntable starts at its EPOS's zero (config/paper.yaml says the same)
+  s.dcu.home_required = false;
   return s;
 }
 

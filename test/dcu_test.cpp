@@ -1081,3 +1081,172 @@ TEST(Dcu, ASpliceIsTakenUpToTheKnotBeforeItsFirstAndNoFurther) {  // SAFETY(spli
     EXPECT_EQ(core.epoch(), behind == 2 ? 1 : 0);
   }
 }
+
+// ---------------------------------------------------------------------------------------------------
+// The turntable's homing (COMMAND op HOME): the core takes the request, hands it to the turntable's
+// controller through its outputs, and follows the controller's homing state in its inputs
+
+namespace {
+// the controller's side, as the unit gives it: its homing state and the last HOME it took
+struct Controller {
+  Homing state = Homing::not_homed;
+  uint32_t taken = 0;
+  Inputs<float> with(Inputs<float> in) const {
+    in.turntable_homing = uint8_t(state);
+    in.turntable_home_taken = taken;
+    return in;
+  }
+};
+Homing homing_bits(uint32_t status) { return static_cast<Homing>((status & kHomingMask) >> kHomingShift); }
+Config<float> homing_config() {
+  Config<float> c = config();
+  c.home_required = true;
+  c.home_switch_speed = 0.1f, c.home_zero_speed = 0.02f;
+  return c;
+}
+}  // namespace
+
+TEST(Dcu, HomeIsCheckedWholeBeforeItIsTaken) {
+  static Core<float> core;
+  const Config<float> c = homing_config();
+  Bench b(core, c, kA);
+  Controller tt;
+  // a unit whose turntable cannot home (no controller: the inputs' none): refused state
+  b.step();
+  EXPECT_EQ(homing_bits(b.out.status), Homing::none);
+  EXPECT_EQ(b.cmd(Op::home, 1000, kHomeCurrent, 0), Result::state);
+  b.step(tt.with(b.inputs()));
+  EXPECT_EQ(homing_bits(b.out.status), Homing::not_homed);
+  // a method the unit does not know, a time-out of 0, an angle not finite or off the range
+  EXPECT_EQ(b.cmd(Op::home, 1000, 0, 0), Result::value);
+  EXPECT_EQ(b.cmd(Op::home, 1000, 24, 0), Result::value);
+  EXPECT_EQ(b.cmd(Op::home, 0, kHomeCurrent, 0), Result::value);
+  EXPECT_EQ(b.cmd(Op::home, 1000, kHomeCurrent, std::numeric_limits<float>::quiet_NaN()), Result::value);
+  EXPECT_EQ(b.cmd(Op::home, 1000, kHomeCurrent, c.turntable_max + 0.01f), Result::range);
+  EXPECT_EQ(b.cmd(Op::home, 1000, kHomeCurrent, c.turntable_min - 0.01f), Result::range);
+  // a switch method without the configuration's speeds
+  {
+    static Core<float> slow;
+    Config<float> c0 = homing_config();
+    c0.home_switch_speed = 0;
+    Bench b0(slow, c0, kA);
+    b0.step(tt.with(b0.inputs()));
+    EXPECT_EQ(b0.cmd(Op::home, 1000, kHomeSwitchPositive, 0), Result::value);
+    EXPECT_EQ(b0.cmd(Op::home, 1000, kHomeCurrent, 0), Result::ok);  // (no motion: needs no speed)
+  }
+  // nothing of a refused HOME was taken
+  b.step(tt.with(b.inputs()));
+  EXPECT_EQ(b.out.turntable_home, 0u);
+  EXPECT_FALSE(b.out.turntable_homing);
+  EXPECT_TRUE(b.out.turntable_halt);
+  // a program running: refused state; a fault latched: refused fault
+  ASSERT_EQ(b.begin(line(kA, kB, 400)), Result::ok);
+  ASSERT_EQ(b.cmd(Op::start, b.program), Result::ok);
+  b.step(tt.with(b.inputs()));
+  EXPECT_EQ(b.cmd(Op::home, 1000, kHomeCurrent, 0), Result::state);
+  ASSERT_EQ(b.cmd(Op::estop), Result::ok);
+  b.step(tt.with(b.inputs()));
+  EXPECT_EQ(b.cmd(Op::home, 1000, kHomeCurrent, 0), Result::fault);
+  // the controller in fault: refused fault
+  ASSERT_EQ(b.cmd(Op::clear), Result::ok);
+  Inputs<float> in = tt.with(b.inputs());
+  in.turntable_fault = true;
+  b.step(in);
+  EXPECT_EQ(b.cmd(Op::home, 1000, kHomeCurrent, 0), Result::fault);
+}
+
+TEST(Dcu, AHomingIsHandedToTheControllerAndEndsWhenItSaysSo) {
+  static Core<float> core;
+  const Config<float> c = homing_config();
+  Bench b(core, c, kA);
+  Controller tt;
+  tt.state = Homing::homed, tt.taken = 0;  // (homed before: a new HOME must not end on that old state)
+  b.step(tt.with(b.inputs()));
+  ASSERT_EQ(b.cmd(Op::home, 5000, kHomeSwitchNegative, 0.25f), Result::ok);
+  b.step(tt.with(b.inputs()));
+  EXPECT_EQ(b.out.turntable_home, 1u);
+  EXPECT_TRUE(b.out.turntable_homing);
+  EXPECT_FALSE(b.out.turntable_halt);  // (a halt would keep the controller from homing)
+  EXPECT_EQ(b.out.home_method, kHomeSwitchNegative);
+  EXPECT_EQ(b.out.home_timeout_ticks, 5000u);
+  EXPECT_EQ(b.out.home_offset, 0.25f);
+  EXPECT_EQ(homing_bits(b.out.status), Homing::homing);
+  // not yet taken by the controller: the old homed state does not end it
+  for (int k = 0; k < 5; ++k) b.step(tt.with(b.inputs()));
+  EXPECT_TRUE(b.out.turntable_homing);
+  // while it homes: another HOME, a TURNTABLE and a START are refused state
+  tt.taken = 1, tt.state = Homing::homing;
+  b.step(tt.with(b.inputs()));
+  EXPECT_EQ(b.cmd(Op::home, 5000, kHomeCurrent, 0), Result::state);
+  EXPECT_EQ(b.cmd(Op::turntable, 0, 0, 0.1f), Result::state);
+  ASSERT_EQ(b.begin(line(kA, kB, 400)), Result::ok);
+  EXPECT_EQ(b.cmd(Op::start, b.program), Result::state);
+  // a reconfiguration waits for it too
+  EXPECT_EQ(core.reconfigure(c), Result::state);
+  // the controller done: the core stands the turntable (halt) until a TURNTABLE means a target
+  tt.state = Homing::homed;
+  b.step(tt.with(b.inputs()));
+  EXPECT_FALSE(b.out.turntable_homing);
+  EXPECT_TRUE(b.out.turntable_halt);
+  EXPECT_EQ(homing_bits(b.out.status), Homing::homed);
+  EXPECT_EQ(b.cmd(Op::start, b.program), Result::ok);
+  EXPECT_EQ(b.cmd(Op::turntable, 0, 0, 0.1f), Result::ok);
+  b.step(tt.with(b.inputs()));
+  EXPECT_FALSE(b.out.turntable_halt);
+  EXPECT_EQ(b.out.turntable_target, 0.1f);
+}
+
+TEST(Dcu, ATurntableThatMustBeHomedRefusesTargetsUntilItIs) {  // SAFETY(turntable-unhomed)
+  static Core<float> core;
+  Config<float> c = homing_config();
+  Bench b(core, c, kA);
+  Controller tt;
+  for (Homing h : {Homing::none, Homing::not_homed, Homing::error, Homing::timed_out, Homing::aborted}) {
+    tt.state = h;
+    b.step(tt.with(b.inputs()));
+    EXPECT_EQ(b.cmd(Op::turntable, 0, 0, 0.1f), Result::unhomed) << homing_name(h);
+    b.step(tt.with(b.inputs()));
+    EXPECT_TRUE(b.out.turntable_halt) << homing_name(h);
+  }
+  tt.state = Homing::homed;
+  b.step(tt.with(b.inputs()));
+  EXPECT_EQ(b.cmd(Op::turntable, 0, 0, 0.1f), Result::ok);
+  // not required: taken whatever the homing
+  static Core<float> free_core;
+  c.home_required = false;
+  Bench f(free_core, c, kA);
+  tt.state = Homing::not_homed;
+  f.step(tt.with(f.inputs()));
+  EXPECT_EQ(f.cmd(Op::turntable, 0, 0, 0.1f), Result::ok);
+}
+
+TEST(Dcu, StopReleaseAndFaultsInterruptAHoming) {  // SAFETY(turntable-homing)
+  static Core<float> core;
+  const Config<float> c = homing_config();
+  Controller tt;
+  for (int how = 0; how < 4; ++how) {
+    Bench b(core, c, kA);
+    tt = Controller{};
+    b.step(tt.with(b.inputs()));
+    ASSERT_EQ(b.cmd(Op::home, 5000, kHomeSwitchPositive, 0), Result::ok) << how;
+    b.step(tt.with(b.inputs()));
+    ASSERT_EQ(b.out.turntable_home, 1u) << how;
+    tt.taken = 1, tt.state = Homing::homing;
+    b.step(tt.with(b.inputs()));
+    ASSERT_FALSE(b.out.turntable_halt) << how;
+    Inputs<float> in = tt.with(b.inputs());
+    if (how == 0) ASSERT_EQ(b.cmd(Op::stop), Result::ok);
+    if (how == 1) ASSERT_EQ(b.cmd(Op::release), Result::ok);
+    if (how == 2) ASSERT_EQ(b.cmd(Op::estop), Result::ok);
+    if (how == 3) in.turntable_fault = true;  // the controller in fault while it homes: latched
+    b.step(in);
+    EXPECT_TRUE(b.out.turntable_halt) << how;
+    EXPECT_FALSE(b.out.turntable_homing) << how;
+    if (how == 3) EXPECT_TRUE(b.out.status & kFaultTurntable);
+    // the halt stays while the controller winds up its homing (it reports it ended, aborted)
+    tt.state = Homing::aborted;
+    b.step(tt.with(b.inputs()));
+    EXPECT_TRUE(b.out.turntable_halt) << how;
+    EXPECT_EQ(homing_bits(b.out.status), Homing::aborted) << how;
+  }
+}

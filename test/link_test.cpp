@@ -1429,13 +1429,58 @@ TEST(Config, TheRecordRoundTripsAndEveryDamageIsRefusedForItsReason) {
     const rc::Check expect = i < 8 ? rc::Check::magic : i < 10 ? rc::Check::version : i < 12 ? rc::Check::size : rc::Check::hash;
     ASSERT_EQ(ck, expect) << "byte " << i;
   }
-  // another version, its hash made again: refused for its version
-  {
+  // another version (0, 3), its hash made again: refused for its version
+  for (uint16_t v : {uint16_t(0), uint16_t(3)}) {
     uint8_t b[rc::kRecordSize];
     std::memcpy(b, rec.bytes, sizeof b);
-    w::put16(b + 8, 2);
+    w::put16(b + 8, v);
     dcu::sha256(b, rc::kHashAt, b + rc::kHashAt);
-    EXPECT_EQ(rc::decode(b, sizeof b, c), rc::Check::version);
+    EXPECT_EQ(rc::decode(b, sizeof b, c), rc::Check::version) << v;
+  }
+  // the homing's fields (version 2): the flag and the two speeds round-trip, at bytes 244 and 248
+  {
+    rc::Contents h;
+    ASSERT_EQ(rc::decode(rec.bytes, rc::kRecordSize, h), rc::Check::ok);
+    h.core.home_required = true, h.core.home_switch_speed = 0.125f, h.core.home_zero_speed = 0.03125f;
+    uint8_t b[rc::kRecordSize];
+    rc::encode(h, b);
+    EXPECT_EQ(w::getf(b + 244), 0.125f);
+    EXPECT_EQ(w::getf(b + 248), 0.03125f);
+    EXPECT_EQ(w::get32(b + 236) & 4u, 4u);  // flags bit 2
+    rc::Contents back;
+    ASSERT_EQ(rc::decode(b, sizeof b, back), rc::Check::ok);
+    EXPECT_TRUE(back.core.home_required);
+    EXPECT_TRUE(back.turntable.require_homing);
+    EXPECT_EQ(back.core.home_switch_speed, 0.125f);
+    EXPECT_EQ(back.core.home_zero_speed, 0.03125f);
+    // a homing required of a turntable without its controller, a speed above the turntable's, a negative
+    // one, a flag bit not defined: refused for their values
+    for (int k = 0; k < 4; ++k) {
+      rc::Contents bad = back;
+      if (k == 0) bad.has_turntable = false;
+      if (k == 1) bad.core.home_switch_speed = bad.core.turntable_velocity * 1.01f;
+      if (k == 2) bad.core.home_zero_speed = -0.01f;
+      rc::encode(bad, b);
+      if (k == 3) w::put32(b + 236, w::get32(b + 236) | 8u), dcu::sha256(b, rc::kHashAt, b + rc::kHashAt);
+      EXPECT_EQ(rc::decode(b, sizeof b, c), rc::Check::values) << k;
+    }
+    // version 1 (a protocol 1.1 host's): read without homing when bytes 244..251 are 0 and flag bit 2 is
+    // clear; refused for its values otherwise
+    for (int k = 0; k < 3; ++k) {
+      rc::Contents v1 = back;
+      v1.core.home_required = k == 2;
+      v1.turntable.require_homing = k == 2;
+      v1.core.home_switch_speed = v1.core.home_zero_speed = k == 1 ? 0.1f : 0.0f;
+      rc::encode(v1, b);
+      w::put16(b + 8, 1);
+      dcu::sha256(b, rc::kHashAt, b + rc::kHashAt);
+      rc::Contents got;
+      EXPECT_EQ(rc::decode(b, sizeof b, got), k == 0 ? rc::Check::ok : rc::Check::values) << k;
+      if (k == 0) {
+        EXPECT_FALSE(got.core.home_required);
+        EXPECT_EQ(got.core.home_switch_speed, 0.f);
+      }
+    }
   }
   // a whole record of a value the core refuses (a NaN soft margin, a watchdog of 0): refused for its values
   for (int k = 0; k < 3; ++k) {
@@ -1709,4 +1754,172 @@ TEST(Calibration, PointsRecoverTheTrueMapsAndAMoveThenEndsOnItsTarget) {
   RecordProperty("end_error_before_mm", std::to_string(err_before * 1e3));
   RecordProperty("end_error_after_mm", std::to_string(err_after * 1e3));
   std::printf("calibration: the end's error %.2f mm before, %.3f mm after\n", err_before * 1e3, err_after * 1e3);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// The turntable's homing through the unit (COMMAND op HOME), against the simulated EPOS on its serial
+// line: the machine's true angle (the rig's) against the angle the DCU reports (the EPOS's count)
+
+namespace {
+const tripod::Robot& homing_robot() {
+  static const tripod::Robot r = [] {
+    tripod::RobotSpec s = tripod::paper_spec();
+    s.dcu.home_required = true;
+    return *tripod::make_robot(s);
+  }();
+  return r;
+}
+std::unique_ptr<sim::VirtualDcu> make_homing_dcu(const std::array<uint8_t, 32>& key, const sim::RigOptions& rig) {
+  sim::VirtualDcuOptions o;
+  o.rig = rig;
+  o.rig.epos = true;
+  dcu::Identity id;
+  const uint8_t entropy[4] = {9, 8, 7, 6};
+  auto v = sim::VirtualDcu::make(homing_robot(), o, key.data(), id, entropy, sizeof entropy);
+  EXPECT_TRUE(v.ok());
+  return std::move(v.value());
+}
+dcu::Homing homing_of(uint32_t status) { return static_cast<dcu::Homing>((status & dcu::kHomingMask) >> dcu::kHomingShift); }
+// one command, answered; its result
+dcu::Result ask(Net& net, host::Session& s, dcu::Op op, uint32_t program = 0, uint16_t knot_ticks = 0, float value = 0) {
+  const uint32_t id = s.command(op, program, knot_ticks, value);
+  EXPECT_TRUE(net.until([&] { return s.reply(id) != nullptr; }, 1.0));
+  return s.reply(id) ? s.reply(id)->result() : dcu::Result::busy;
+}
+// waits until the telemetry shows the homing over (a sample made after `after`); its end state and tick
+std::pair<dcu::Homing, uint64_t> homing_end(Net& net, host::Session& s, uint64_t after, double budget) {
+  std::pair<dcu::Homing, uint64_t> r{dcu::Homing::homing, 0};
+  net.until([&] {
+    const auto& tl = s.latest();
+    if (!tl || tl->tick <= after) return false;
+    const dcu::Homing h = homing_of(tl->status);
+    if (h == dcu::Homing::homing) return false;
+    r = {h, tl->tick};
+    return true;
+  }, budget);
+  return r;
+}
+uint64_t latest_tick(host::Session& s) { return s.latest() ? s.latest()->tick : 0; }
+// HOME, answered ok; its ACK's tick (the samples after it show the homing)
+uint64_t home(Net& net, host::Session& s, uint32_t timeout_ticks, uint16_t method, float angle) {
+  const uint32_t id = s.command(dcu::Op::home, timeout_ticks, method, angle);
+  EXPECT_TRUE(net.until([&] { return s.reply(id) != nullptr; }, 1.0));
+  const host::Reply* r = s.reply(id);
+  EXPECT_TRUE(r && r->result() == dcu::Result::ok) << (r ? dcu::result_name(r->result()) : "no answer");
+  return r ? r->ack.tick : 0;
+}
+}  // namespace
+
+TEST(Link, TheTurntableIsHomedOnItsSwitchThroughTheUnitAndThenTakesTargets) {
+  const auto key = key_of(41);
+  sim::RigOptions rig;
+  rig.turntable_power_up_offset = 0.3;  // the count's zero at power-up: 0.3 rad off the machine's
+  rig.turntable_home_switch = 0.4;      // the home switch at the machine's 0.4 rad
+  auto d = make_homing_dcu(key, rig);
+  Net net(*d, nullptr);
+  host::Session s(key.data());
+  connect(net, s);
+  ASSERT_TRUE(net.until([&] { return d->unit().epos().ready(); }, 2.0));
+  // not homed: a target is refused, and the turntable stands
+  EXPECT_EQ(ask(net, s, dcu::Op::turntable, 0, 0, 0.2f), dcu::Result::unhomed);
+  ASSERT_TRUE(net.until([&] { return s.latest() && homing_of(s.latest()->status) == dcu::Homing::not_homed; }, 1.0));
+  EXPECT_NEAR(s.latest()->turntable, 0.3, 1e-4);  // what the drive's count says at power-up
+  EXPECT_NEAR(d->rig().yaw(), 0.0, 1e-9);
+  // HOME on the switch at positive speed (0.1 rad/s, then 0.02), the home position given 0 rad
+  const uint64_t t0 = home(net, s, 20000, dcu::kHomeSwitchPositive, 0.0f);
+  ASSERT_TRUE(net.until([&] { return s.latest() && s.latest()->tick > t0 && homing_of(s.latest()->status) == dcu::Homing::homing; }, 1.0));
+  // the rods' START waits while it homes
+  const auto [end, end_tick] = homing_end(net, s, t0, 30.0);
+  ASSERT_EQ(end, dcu::Homing::homed);
+  const sim::EposSim* ep = d->rig().epos();
+  EXPECT_TRUE(ep->referenced());
+  EXPECT_EQ(ep->homing_method(), 23);
+  EXPECT_EQ(ep->homing_speed(1), uint32_t(std::lround(0.1 * 100 * 60 / (2 * M_PI))));
+  EXPECT_EQ(ep->homing_speed(2), uint32_t(std::lround(0.02 * 100 * 60 / (2 * M_PI))));
+  EXPECT_EQ(ep->mode(), 1);  // back in profile position mode
+  EXPECT_TRUE(d->unit().epos().homed());
+  // it took the search to the switch at 0.1 rad/s (4 s) and the way back at 0.02: between 4 and 6 s
+  const double took = double(end_tick - t0) / 1000;
+  EXPECT_GT(took, 4.0);
+  EXPECT_LT(took, 6.0);
+  // the zero is the switch: the angle the DCU reports is the machine's minus 0.4, to a few counts
+  ASSERT_TRUE(net.until([&] { return s.latest() && s.latest()->tick > end_tick + 20; }, 1.0));
+  EXPECT_NEAR(s.latest()->turntable, d->rig().yaw() - 0.4, 2e-4);
+  // the turntable stood after it: no target sent that the host did not mean
+  EXPECT_TRUE(d->outputs().turntable_halt);
+  // now a target is taken, and reached in the new frame: 0.1 rad is the machine's 0.5
+  ASSERT_EQ(ask(net, s, dcu::Op::turntable, 0, 0, 0.1f), dcu::Result::ok);
+  ASSERT_TRUE(net.until([&] { return std::abs(d->rig().yaw() - 0.5) < 1e-3 && d->unit().epos().target_reached(); }, 10.0));
+  EXPECT_NEAR(s.latest()->turntable, 0.1, 2e-3);
+  EXPECT_FALSE(s.latest()->status & dcu::kFaultLatched);
+}
+
+TEST(Link, AHomingWhoseSwitchIsNeverFoundTimesOutAndTheTurntableStands) {
+  const auto key = key_of(42);
+  sim::RigOptions rig;
+  rig.turntable_home_switch_present = false;
+  auto d = make_homing_dcu(key, rig);
+  Net net(*d, nullptr);
+  host::Session s(key.data());
+  connect(net, s);
+  ASSERT_TRUE(net.until([&] { return d->unit().epos().ready(); }, 2.0));
+  const uint64_t t0 = home(net, s, 2000, dcu::kHomeSwitchNegative, 0.0f);  // 2 s
+  const auto [end, end_tick] = homing_end(net, s, t0, 10.0);
+  ASSERT_EQ(end, dcu::Homing::timed_out);
+  // at its time-out (the client counts its ticks from the request: within 0.1 s of 2 s)
+  EXPECT_GE(double(end_tick - t0) / 1000, 2.0);
+  EXPECT_LT(double(end_tick - t0) / 1000, 2.1);
+  // it searched (the machine turned, negative), then the drive stood
+  const double at_end = d->rig().yaw();
+  EXPECT_LT(at_end, -0.1);
+  net.until([] { return false; }, 0.5);
+  EXPECT_NEAR(d->rig().yaw(), at_end, 0.01);  // (the deceleration's last few millimetres at most)
+  const double stood = d->rig().yaw();
+  net.until([] { return false; }, 0.5);
+  EXPECT_EQ(d->rig().yaw(), stood);
+  EXPECT_FALSE(d->rig().epos()->referenced());
+  EXPECT_EQ(ask(net, s, dcu::Op::turntable, 0, 0, 0.0f), dcu::Result::unhomed);
+  EXPECT_FALSE(s.latest()->status & dcu::kFaultLatched);  // (not a fault: the host is told, nothing latches)
+}
+
+TEST(Link, HomingOnTheCurrentPositionAHomingErrorAndAStopThatInterruptsASearch) {
+  const auto key = key_of(43);
+  sim::RigOptions rig;
+  rig.turntable_power_up_offset = -0.7;
+  rig.turntable_home_switch_present = false;
+  rig.turntable_travel = 0.3;  // a search that gets this far fails: the drive's homing error
+  auto d = make_homing_dcu(key, rig);
+  Net net(*d, nullptr);
+  host::Session s(key.data());
+  connect(net, s);
+  ASSERT_TRUE(net.until([&] { return d->unit().epos().ready(); }, 2.0));
+  // on the current position: no motion, and the angle there becomes the one given
+  uint64_t t0 = home(net, s, 2000, dcu::kHomeCurrent, 0.25f);
+  auto e = homing_end(net, s, t0, 5.0);
+  ASSERT_EQ(e.first, dcu::Homing::homed);
+  EXPECT_LT(double(e.second - t0) / 1000, 0.2);
+  EXPECT_NEAR(d->rig().yaw(), 0.0, 1e-9);
+  ASSERT_TRUE(net.until([&] { return s.latest() && s.latest()->tick > e.second + 20; }, 1.0));
+  EXPECT_NEAR(s.latest()->turntable, 0.25, 1e-4);
+  EXPECT_EQ(ask(net, s, dcu::Op::turntable, 0, 0, 0.25f), dcu::Result::ok);
+  // a search interrupted by a STOP: aborted, the drive decelerates and stands
+  t0 = home(net, s, 20000, dcu::kHomeSwitchNegative, 0.0f);
+  net.until([] { return false; }, 1.0);
+  const double moving = d->rig().yaw();
+  ASSERT_EQ(ask(net, s, dcu::Op::stop), dcu::Result::ok);
+  e = homing_end(net, s, t0, 5.0);
+  EXPECT_EQ(e.first, dcu::Homing::aborted);
+  net.until([] { return false; }, 0.5);
+  const double stood = d->rig().yaw();
+  EXPECT_LT(stood, moving);          // it was moving negative ...
+  EXPECT_GT(stood, moving - 0.02);   // ... and stopped within its deceleration
+  net.until([] { return false; }, 0.5);
+  EXPECT_EQ(d->rig().yaw(), stood);
+  // a search to a switch that is not there, until the travel's end: the drive's homing error
+  t0 = home(net, s, 20000, dcu::kHomeSwitchPositive, 0.0f);
+  e = homing_end(net, s, t0, 10.0);
+  ASSERT_EQ(e.first, dcu::Homing::error);
+  EXPECT_LT(double(e.second - t0) / 1000, 5.0);  // (0.4 rad at 0.1 rad/s)
+  EXPECT_EQ(ask(net, s, dcu::Op::turntable, 0, 0, 0.0f), dcu::Result::unhomed);  // (the error lost the zero)
+  EXPECT_FALSE(s.latest()->status & dcu::kFaultLatched);
 }

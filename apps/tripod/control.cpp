@@ -305,6 +305,9 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
     o.rig.extra_load[static_cast<int>(v[0]) - 1] = v[1];
   }
   if (!a.sensor_error.empty()) o.rig.sensor_error = read_sensor_error(a.sensor_error);
+  if (!a.turntable_offset.empty()) o.rig.turntable_power_up_offset = parse_number("--turntable-offset", a.turntable_offset, 10);
+  if (a.home_switch == "none") o.rig.turntable_home_switch_present = false;
+  else if (!a.home_switch.empty()) o.rig.turntable_home_switch = parse_number("--home-switch", a.home_switch, 10);
   // the board's flash: the record a CONFIG left there, used when it checks
   std::vector<uint8_t> flash;
   if (!a.flash.empty() && std::filesystem::exists(a.flash)) {

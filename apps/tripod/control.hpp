@@ -15,7 +15,7 @@ namespace tripod::cli {
 struct DcuSimArgs {
   std::string key, listen, pty, start, seed = "1", speed = "1", exit_after, ready, telemetry, payload, watchdog;
   std::vector<std::string> faults, slow;
-  std::string flash, sensor_error;
+  std::string flash, sensor_error, turntable_offset, home_switch;
   bool unconfigured = false;
 };
 int run_dcu_sim(const Globals& g, const DcuSimArgs& a);

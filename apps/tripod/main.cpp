@@ -216,6 +216,8 @@ int main(int argc, char** argv) {
   c_dcusim->add_option("--slow", ds.slow, "LINK:NEWTONS: a constant extra load against that rod's motion");
   c_dcusim->add_option("--flash", ds.flash, "the board's flash for the configuration: FILE's record used at start when it checks (none, or one that does not: unconfigured), and a host's CONFIG kept there");
   c_dcusim->add_flag("--unconfigured", ds.unconfigured, "start without a configuration (as a new board), whatever --flash holds");
+  c_dcusim->add_option("--turntable-offset", ds.turntable_offset, "RAD: the EPOS's count at power-up this far from the machine's true turntable angle (what a homing corrects)");
+  c_dcusim->add_option("--home-switch", ds.home_switch, "RAD|none: the turntable's home switch at this true angle (default 0), or none (a search never finds it)");
   c_dcusim->add_option("--sensor-error", ds.sensor_error, "FILE (YAML): the potentiometers' true maps against the robot file's: per rod offset [m] and gain (relative), and noise [counts]");
 
   RunArgs ra;
@@ -324,6 +326,9 @@ int main(int argc, char** argv) {
                                                  : "through the station: clear a latched fault";
     verbs.emplace_back(v, client(sub(v, what)));
   }
+  bool home_turntable = false;
+  CLI::App* c_home = client(sub("home", "through the station: home the turntable (CiA 402 homing, the robot file's dcu.homing)"));
+  c_home->add_flag("--turntable", home_turntable, "the turntable (the one axis that homes)")->required();
   bool st_watch = false;
   CLI::App* c_status = client(sub("status", "through the station: the state in words, lengths, pose, the move, the link, the clients"));
   c_status->add_flag("--watch", st_watch, "keep showing it (Ctrl-C ends)");
@@ -458,6 +463,7 @@ int main(int argc, char** argv) {
     for (const auto& [v, c] : verbs)
       if (c->parsed()) return run_station_verb(g, ca, v);
     if (c_status->parsed()) return run_status(g, ca, st_watch);
+    if (c_home->parsed()) return run_home(g, ca);
     if (c_teach->parsed()) return run_teach(g, ca, teach_name);
     if (c_points->parsed()) return run_points(g, ca);
     if (c_jog->parsed()) return run_jog(g, ca, ja);

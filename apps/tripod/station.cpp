@@ -419,6 +419,9 @@ class Station {
   void end_program(const std::string& outcome, const std::string& why);
   Answer jog(const json& b, const std::string& client, const std::string& session = {});
   Answer jog_alive(const json& b, bool end);
+  Answer home(const json& b, const std::string& client);
+  void finish_home();
+  json homing_json() const;
   void finish_jog();
   void event(const std::string& kind, const json& detail);
   void wire_session();
@@ -453,6 +456,16 @@ class Station {
   double state_sent_ = 0, rtt_ = -1;
   double last_pass_ = 0, max_gap_ = 0;
   uint64_t ack_tick_ = 0;
+  // the turntable's homing (POST home): the one under way, and how the last one ended
+  struct HomeRun {
+    int number = 0;
+    std::string client, method;
+    double t0 = 0, timeout_s = 0;
+    uint64_t tick = 0;  // its ACK's tick: the samples after it show the homing
+  };
+  std::optional<HomeRun> home_;
+  json last_home_;
+  int homes_ = 0;
   uint32_t ack_status_ = 0;
   uint32_t last_status_ = 0xffffffffu;
   bool have_status_ = false;
@@ -607,6 +620,7 @@ void Station::pass(int wait_ms) {
     if (ph == host::JogRun::Phase::done || ph == host::JogRun::Phase::failed) finish_jog();
   }
   if (program_) step_program();
+  if (home_) finish_home();
   // state changes and faults, as the telemetry shows them
   if (s.latest()) {
     const uint32_t st = s.latest()->status;
@@ -1594,6 +1608,70 @@ Answer Station::move_info(int n) {
   return {200, j};
 }
 
+namespace {
+const char* method_name(int m) {
+  return m == dcu::kHomeSwitchPositive ? "switch_positive" : m == dcu::kHomeSwitchNegative ? "switch_negative" : "current";
+}
+dcu::Homing homing_of(uint32_t status) { return static_cast<dcu::Homing>((status & dcu::kHomingMask) >> dcu::kHomingShift); }
+}  // namespace
+
+json Station::homing_json() const {
+  const uint32_t st = status_word();
+  const tripod::DcuSettings& d = r_.spec.dcu;
+  json j{{"turntable", dcu::homing_name(homing_of(st))}, {"required", d.home_required && d.epos}, {"method", method_name(d.home_method)}};
+  if (home_) j["current"] = {{"home", home_->number}, {"client", home_->client}, {"method", home_->method}, {"for_s", host::steady_now() - home_->t0}};
+  else j["current"] = nullptr;
+  j["last"] = last_home_.is_null() ? json(nullptr) : last_home_;
+  return j;
+}
+
+Answer Station::home(const json& b, const std::string& client) {
+  only_fields(b, {"turntable"});
+  if (!(b.contains("turntable") && b["turntable"] == true)) throw Refused(400, "value", "home: {\"turntable\": true} (the turntable is the one axis that homes)");
+  if (!d_ || !d_->ready()) throw Refused(503, "link", "no session with the DCU");
+  if (move_ || jog_ || program_) throw Refused(409, "busy", "a move, jog or program is under way: stop it first");
+  if (home_) throw Refused(409, "busy", "a homing is under way (home " + std::to_string(home_->number) + ")");
+  const tripod::DcuSettings& d = r_.spec.dcu;
+  if (!d.epos) throw Refused(409, "state", "the robot file's turntable has no EPOS (dcu.epos.enabled: false): nothing to home");
+  const double ticks = std::round(d.home_timeout * d.rate_hz);
+  const host::Reply* r = d_->call(dcu::Op::home, uint32_t(ticks), uint16_t(d.home_method), float(d.home_offset), 2);
+  if (!r) throw Refused(503, "link", "the DCU did not answer home");
+  const auto res = r->result();
+  if (r->type == w::kAck && r->ack.tick >= ack_tick_) ack_tick_ = r->ack.tick, ack_status_ = r->ack.status;
+  event("home", json{{"client", client}, {"result", dcu::result_name(res)}, {"method", method_name(d.home_method)}});
+  if (res != dcu::Result::ok) {
+    const std::string why = res == dcu::Result::fault ? "a fault is latched or the turntable's controller reports one: clear it first"
+                          : res == dcu::Result::state ? "the DCU cannot home now (a program runs, a homing is under way, or it has no turntable controller)"
+                          : res == dcu::Result::value ? "the DCU refused the homing's values (a switch method needs the record's homing speeds)"
+                          : res == dcu::Result::range ? "dcu.homing.offset is outside the DCU's turntable range"
+                                                      : std::string("the DCU refused HOME: ") + dcu::result_name(res);
+    throw Refused(409, dcu::result_name(res), why);
+  }
+  home_ = HomeRun{++homes_, client, method_name(d.home_method), host::steady_now(), d.home_timeout, r->ack.tick};
+  return {200, json{{"api", kStationApi}, {"command", "home"}, {"result", "ok"}, {"home", home_->number}, {"method", home_->method},
+                    {"timeout_s", d.home_timeout}, {"note", "the turntable homes; status's homing shows how it ends"}}};
+}
+
+void Station::finish_home() {
+  const auto& s = d_->session();
+  const auto& tl = s.latest();
+  if (!tl || tl->tick <= home_->tick) return;  // (no sample after its ACK yet)
+  const dcu::Homing h = homing_of(tl->status);
+  if (h == dcu::Homing::homing) return;
+  const double took = double(tl->tick - home_->tick) / r_.spec.dcu.rate_hz;
+  std::string why;
+  if (h == dcu::Homing::homed) why = "homed: the turntable's zero is set";
+  else if (h == dcu::Homing::timed_out) why = fmt("not homed within %g s (dcu.homing.timeout)%s", home_->timeout_s,
+                                                 home_->method == "current" ? "" : ": the home switch was never found");
+  else if (h == dcu::Homing::error) why = "the EPOS reported a homing error";
+  else if (h == dcu::Homing::aborted) why = tl->status & dcu::kFaultLatched ? "aborted by a fault (" + fault_names(tl->status) + ")" : "aborted (a stop, a release, or the EPOS refused it)";
+  else why = std::string("ended ") + dcu::homing_name(h);
+  last_home_ = json{{"home", home_->number}, {"client", home_->client}, {"method", home_->method}, {"outcome", dcu::homing_name(h)},
+                    {"why", why}, {"took_s", took}, {"turntable", tl->turntable}};
+  event("home", json{{"home", home_->number}, {"outcome", dcu::homing_name(h)}, {"why", why}, {"took_s", took}});
+  home_.reset();
+}
+
 Answer Station::status(const std::string& session) {
   json j{{"api", kStationApi}};
   j["control"] = control_json(session);
@@ -1642,6 +1720,7 @@ Answer Station::status(const std::string& session) {
     j["jog"] = nullptr;
   }
   j["last_move"] = moves_.empty() ? json(nullptr) : moves_.rbegin()->second;
+  j["homing"] = homing_json();
   json link{{"ready", ready}, {"why", link_why_.empty() ? json(nullptr) : json(link_why_)}, {"dcu", a_.link.dcu}};
   if (s) {
     const uint64_t expected = s->latest() && first_seq_ ? uint64_t(s->latest()->seq - first_seq_ + 1) : 0;
@@ -1704,6 +1783,7 @@ Answer Station::handle(const std::string& method, const std::string& target, con
     else if (p == "resume" || p == "stop" || p == "clear") want("POST"), no_fields(), commands(p.c_str()), a = verb(p, client);
     else if (p == "teach") want("POST"), commands("teach"), a = teach(b);
     else if (p == "jog") want("POST"), commands("jog"), a = jog(b, client, session);
+    else if (p == "home") want("POST"), commands("home"), a = home(b, client);
     else if (p == "program") {
       if (method == "POST") commands("run a program");
       a = method == "POST" ? program(b, client) : program_info();

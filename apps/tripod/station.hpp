@@ -49,6 +49,8 @@ int run_go(const Globals& g, const ClientArgs& c, const std::string& preview, bo
 //! hold, resume, stop, estop, clear
 int run_station_verb(const Globals& g, const ClientArgs& c, const std::string& verb);
 int run_status(const Globals& g, const ClientArgs& c, bool watch);
+//! home --turntable: the turntable homed through the station, waited for; exit 1 unless homed
+int run_home(const Globals& g, const ClientArgs& c);
 int run_teach(const Globals& g, const ClientArgs& c, const std::string& name);
 int run_points(const Globals& g, const ClientArgs& c);
 

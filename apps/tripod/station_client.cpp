@@ -205,7 +205,9 @@ std::string status_text(const json& s) {
       const int n = int(std::clamp((l - lo) / (hi - lo), 0.0, 1.0) * 20);
       t += fmt("  l%d %.4f m  [%.3f %s%s %.3f]\n", i + 1, l, lo, std::string(n, '#').c_str(), std::string(20 - n, '-').c_str(), hi);
     }
-    t += "  pose " + pose_text(s["pose"]) + fmt(", turntable %.4f rad\n", s["turntable"].get<double>());
+    t += "  pose " + pose_text(s["pose"]) + fmt(", turntable %.4f rad", s["turntable"].get<double>());
+    if (s.contains("homing")) t += " (" + s["homing"]["turntable"].get<std::string>() + (s["homing"]["required"].get<bool>() ? ", homing required" : "") + ")";
+    t += "\n";
   }
   if (s["move"].is_object()) {
     const auto& m = s["move"];
@@ -399,6 +401,41 @@ int run_station_verb(const Globals& g, const ClientArgs& c, const std::string& v
     check(r);
     emit(g, r.body, verb + ": " + r.body.value("result", std::string("ok")) + (r.body.contains("note") ? " (" + r.body["note"].get<std::string>() + ")" : "") + "\n");
     return 0;
+  });
+}
+
+int run_home(const Globals& g, const ClientArgs& c) {
+  return guarded(g, [&] {
+    const Station st = find_station(c);
+    const json b{{"turntable", true}};
+    Reply r = request(st, http::verb::post, "home", &b);
+    check(r);
+    const int n = r.body["home"].get<int>();
+    const double timeout = r.body["timeout_s"].get<double>();
+    if (!g.json) std::cerr << "homing the turntable (home " << n << ", method " << r.body["method"].get<std::string>() << ", time-out " << timeout << " s)\n";
+    // the station reports the end; the wait is bounded by the DCU's own time-out, and a little more
+    catch_int();
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout + 10);
+    bool stopped = false;
+    for (;;) {
+      if (g_int && !stopped) {
+        stopped = true;
+        const json none = json::object();
+        request(st, http::verb::post, "stop", &none);  // (a STOP interrupts the homing)
+      }
+      Reply s = request(st, http::verb::get, "status");
+      check(s);
+      const json& hm = s.body["homing"];
+      if (hm["last"].is_object() && hm["last"]["home"].get<int>() == n) {
+        const json& l = hm["last"];
+        const bool ok = l["outcome"] == "homed";
+        emit(g, l, "turntable: " + l["why"].get<std::string>() + fmt(" (in %.2f s; its angle now %.4f rad)\n", l["took_s"].get<double>(), l["turntable"].get<double>()));
+        if (!ok) throw Exit(1, "the turntable is not homed: " + l["why"].get<std::string>());
+        return 0;
+      }
+      if (std::chrono::steady_clock::now() > until) throw Exit(1, "the station reported no end of the homing within its time-out and 10 s more");
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
   });
 }
 

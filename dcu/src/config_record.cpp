@@ -9,7 +9,7 @@ namespace dcu::record {
 namespace {
 
 constexpr uint8_t kMagic[8] = {'T', 'R', 'I', 'P', 'O', 'D', 'C', '1'};
-constexpr uint32_t kFlagContour = 1u << 0, kFlagTurntable = 1u << 1;
+constexpr uint32_t kFlagContour = 1u << 0, kFlagTurntable = 1u << 1, kFlagHomeRequired = 1u << 2;
 
 // the fields in order, written or read by one walk so that the two cannot disagree
 struct Writer {
@@ -70,8 +70,9 @@ void walk(IO& io, C& core, T& tt, F& flags) {
 }
 
 constexpr size_t kFieldsAt = 44;
-// the fields' bytes: 42 floats, 8 half-words (6, then the two windows), 4 words; zeros after them
-constexpr size_t kFieldBytes = 4 * 42 + 2 * 8 + 4 * 4;
+// the fields' bytes: 42 floats, 8 half-words (6, then the two windows), 4 words, then (version 2) the
+// homing's two speeds: up to the hash
+constexpr size_t kFieldBytes = 4 * 42 + 2 * 8 + 4 * 4 + 4 * 2;
 
 }  // namespace
 
@@ -97,11 +98,14 @@ void encode(const Contents& c, uint8_t out[kRecordSize]) {
   Writer w{out + kFieldsAt};
   Config<float> core = c.core;
   epos::Config tt = c.turntable;
-  uint32_t flags = (core.contour ? kFlagContour : 0u) | (c.has_turntable ? kFlagTurntable : 0u);
+  uint32_t flags = (core.contour ? kFlagContour : 0u) | (c.has_turntable ? kFlagTurntable : 0u) |
+                   (core.home_required ? kFlagHomeRequired : 0u);
   walk(w, core, tt, flags);
   uint16_t windows[2] = {uint16_t(core.speed_window), uint16_t(core.slope_window)};
   w.u16(windows[0]);
   w.u16(windows[1]);
+  w.f(core.home_switch_speed);
+  w.f(core.home_zero_speed);
   sha256(out, kHashAt, out + kHashAt);
 }
 
@@ -110,7 +114,8 @@ Check decode(const uint8_t* p, size_t n, Contents& c) {
   if (n < kRecordSize) return Check::short_record;
   for (size_t i = 0; i < 8; ++i)
     if (p[i] != kMagic[i]) return Check::magic;
-  if (wire::get16(p + 8) != kVersion) return Check::version;
+  const uint16_t version = wire::get16(p + 8);
+  if (version != kVersion && version != 1) return Check::version;  // (1: a protocol 1.1 host's, read as 2)
   if (wire::get16(p + 10) != kRecordSize || n != kRecordSize) return Check::size;
   uint8_t h[kSha256Size];
   sha256(p, kHashAt, h);
@@ -122,14 +127,22 @@ Check decode(const uint8_t* p, size_t n, Contents& c) {
   uint16_t windows[2];
   r.u16(windows[0]);
   r.u16(windows[1]);
+  if (version == 1)
+    for (const uint8_t* z = r.p; z < r.p + 8; ++z)
+      if (*z) return Check::values;  // (version 1: reserved, 0; the homing's speeds then 0)
+  r.f(c.core.home_switch_speed);
+  r.f(c.core.home_zero_speed);
   if (r.p != p + kFieldsAt + kFieldBytes) return Check::size;
-  for (const uint8_t* z = r.p; z < p + kHashAt; ++z)
-    if (*z) return Check::values;  // (reserved: zero in version 1)
+  if (version == 1 && (flags & kFlagHomeRequired)) return Check::values;  // (a flag version 1 does not have)
   c.core.speed_window = windows[0];
   c.core.slope_window = windows[1];
   c.core.contour = flags & kFlagContour;
   c.has_turntable = flags & kFlagTurntable;
-  if (flags & ~(kFlagContour | kFlagTurntable)) return Check::values;
+  c.core.home_required = flags & kFlagHomeRequired;
+  c.turntable.require_homing = c.core.home_required;
+  if (flags & ~(kFlagContour | kFlagTurntable | kFlagHomeRequired)) return Check::values;
+  // a homing required of a turntable that is not commanded through its controller could never be done
+  if (c.core.home_required && !c.has_turntable) return Check::values;
   if (!Core<float>::valid(c.core)) return Check::values;
   if (c.has_turntable && !epos::Client::valid(c.turntable)) return Check::values;
   return Check::ok;

@@ -37,6 +37,20 @@ const char* result_name(Result r) {
     case Result::stale: return "stale";
     case Result::late: return "late";
     case Result::busy: return "busy";
+    case Result::unhomed: return "unhomed";
+  }
+  return "?";
+}
+
+const char* homing_name(Homing h) {
+  switch (h) {
+    case Homing::none: return "none";
+    case Homing::not_homed: return "not homed";
+    case Homing::homing: return "homing";
+    case Homing::homed: return "homed";
+    case Homing::error: return "error";
+    case Homing::timed_out: return "timed out";
+    case Homing::aborted: return "aborted";
   }
   return "?";
 }
@@ -55,6 +69,7 @@ const char* op_name(Op o) {
     case Op::release: return "release";
     case Op::lease: return "lease";
     case Op::configure: return "configure";
+    case Op::home: return "home";
   }
   return "?";
 }
@@ -71,7 +86,8 @@ bool Core<S>::valid(const Config<S>& c) {
             in_(c.hold_time, S(1) / c.rate_hz, S(10)) && in_(c.settle_time, S(1) / c.rate_hz, S(10)) &&
             in_(c.turntable_min, S(-100), S(100)) &&
             in_(c.turntable_max, c.turntable_min + S(1e-6), S(100)) && in_(c.turntable_velocity, S(1e-6), S(100)) &&
-            in_(c.turntable_acceleration, S(1e-6), S(1000)) && in_(c.lease_ramp_time, S(2) / c.rate_hz, S(100));
+            in_(c.turntable_acceleration, S(1e-6), S(1000)) && in_(c.lease_ramp_time, S(2) / c.rate_hz, S(100)) &&
+            in_(c.home_switch_speed, S(0), c.turntable_velocity) && in_(c.home_zero_speed, S(0), c.turntable_velocity);
   // a stall check that cannot trip is none: its duty below what the speed limit lets the duty reach
   ok = ok && in_(c.stall_duty, S(0), S(0.9) * c.v_limit / c.v_nominal);
   ok = ok && c.knot_ticks_min >= 1 && c.knot_ticks_min <= c.knot_ticks_max && c.knot_ticks_max <= 60000;
@@ -129,6 +145,10 @@ bool Core<S>::init(const Config<S>& c) {
   armed_ = releasing_ = false;
   turntable_set_ = turntable_fault_ = false;
   turntable_target_ = turntable_angle_ = 0;
+  homing_ = false;
+  home_seq_ = 0;
+  home_method_ = 0, home_timeout_ = 0, home_offset_ = 0;
+  homing_in_ = 0;
   sum_n_ = 0;
   sample_seq_ = 0;
   return true;
@@ -137,13 +157,14 @@ bool Core<S>::init(const Config<S>& c) {
 template <class S>
 Result Core<S>::reconfigure(const Config<S>& c) {
   if (!ready_) return init(c) ? Result::ok : Result::value;
-  if (program_ != 0 || chunk_.active) return Result::state;  // SAFETY(reconfigure-idle)
+  if (program_ != 0 || chunk_.active || homing_) return Result::state;  // SAFETY(reconfigure-idle)
   if (!valid(c)) return Result::value;  // SAFETY(reconfigure)
   const uint64_t tick = tick_;
+  const uint32_t home_seq = home_seq_;  // (the count of HOMEs never goes back: the unit compares it)
   const uint32_t faults = status_ & (kFaultBits | (0xFu << kFaultLinkShift)), seq = sample_seq_;
   const uint16_t moves = moves_;
   init(c);
-  tick_ = tick, sample_seq_ = seq, moves_ = moves;
+  tick_ = tick, sample_seq_ = seq, moves_ = moves, home_seq_ = home_seq;
   status_ |= faults;
   return Result::ok;
 }
@@ -183,6 +204,7 @@ Result Core<S>::command(const Command<S>& c) {
     case Op::stop:
       if (running) status_ |= kStopping;
       else discard();
+      homing_ = false;  // a homing under way is interrupted (the turntable halted)  SAFETY(homing-stop)
       return Result::ok;
     case Op::estop:
       trip(kFaultEstop, -1);  // SAFETY(estop)
@@ -197,6 +219,8 @@ Result Core<S>::command(const Command<S>& c) {
       if (!finite_(c.value)) return Result::value;
       if (!(c.value >= c_.turntable_min && c.value <= c_.turntable_max)) return Result::range;  // SAFETY(turntable-range)
       if (fault || turntable_fault_) return Result::fault;
+      if (homing_) return Result::state;  // SAFETY(turntable-homing)
+      if (c_.home_required && homing_in_ != uint8_t(Homing::homed)) return Result::unhomed;  // SAFETY(turntable-unhomed)
       turntable_target_ = c.value;
       turntable_set_ = true;
       return Result::ok;
@@ -219,6 +243,7 @@ Result Core<S>::command(const Command<S>& c) {
       discard();
       status_ &= ~kDone;
       releasing_ = true;
+      homing_ = false;  // nothing moves once the host is done  SAFETY(homing-release)
       return Result::ok;
     case Op::lease:
       // the program runs only while its host renews this: knot_ticks more ticks from now
@@ -231,7 +256,7 @@ Result Core<S>::command(const Command<S>& c) {
       return Result::ok;
     case Op::start: {
       if (fault || turntable_fault_) return Result::fault;
-      if (running) return Result::state;
+      if (running || homing_) return Result::state;  // SAFETY(start-homing)
       if (program_ == 0 || c.program != program_) return Result::program;
       if (head_ - knot_ < 2 || !have_prev_) return Result::start;
       for (int i = 0; i < kLinks; ++i)
@@ -243,6 +268,23 @@ Result Core<S>::command(const Command<S>& c) {
       return Result::ok;
     }
     case Op::configure: return Result::op;  // (a CONFIG message's, through reconfigure(); not a COMMAND)
+    case Op::home: {
+      // the turntable's controller homes: knot_ticks the method, program the time-out [ticks], value the
+      // angle the home position is given
+      if (fault || turntable_fault_) return Result::fault;  // SAFETY(home-fault)
+      if (homing_in_ == uint8_t(Homing::none) || running || homing_) return Result::state;  // SAFETY(home-idle)
+      const uint16_t m = c.knot_ticks;
+      const bool on_switch = m == kHomeSwitchPositive || m == kHomeSwitchNegative;
+      if (!on_switch && m != kHomeCurrent) return Result::value;
+      if (on_switch && !(c_.home_switch_speed > 0 && c_.home_zero_speed > 0)) return Result::value;
+      if (c.program == 0 || !finite_(c.value)) return Result::value;
+      if (!(c.value >= c_.turntable_min && c.value <= c_.turntable_max)) return Result::range;  // SAFETY(home-range)
+      homing_ = true;
+      ++home_seq_;
+      home_method_ = m, home_timeout_ = c.program, home_offset_ = c.value;
+      turntable_set_ = false;  // after it, the turntable stands until a TURNTABLE
+      return Result::ok;
+    }
   }
   return Result::op;
 }
@@ -390,7 +432,11 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   // where the host's plan puts it (TURNTABLE and START are refused while it lasts)
   turntable_fault_ = in.turntable_fault;
   status_ = turntable_fault_ ? status_ | kTurntableFault : status_ & ~kTurntableFault;
-  if (turntable_fault_ && (turntable_set_ || (status_ & kRunning))) trip(kFaultTurntable, -1);  // SAFETY(turntable-fault)
+  if (turntable_fault_ && (turntable_set_ || homing_ || (status_ & kRunning))) trip(kFaultTurntable, -1);  // SAFETY(turntable-fault)
+  // the homing: over once the controller took this HOME and no longer homes (or a fault stopped it)
+  homing_in_ = in.turntable_homing < kHomingCodes ? in.turntable_homing : uint8_t(Homing::none);
+  if (homing_ && in.turntable_home_taken == home_seq_ && homing_in_ != uint8_t(Homing::homing)) homing_ = false;
+  if (status_ & kFaultLatched) homing_ = false;  // SAFETY(homing-fault)
   // the readings' window: the mean's sum and the slope's sums move by one reading, exactly (integers)
   {
     const uint32_t at = hist_at_ & (kWindow - 1);
@@ -521,8 +567,14 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   // the turntable: halted until commanded, and in the safe state
   out.turntable_velocity = c_.turntable_velocity;
   out.turntable_acceleration = c_.turntable_acceleration;
-  out.turntable_halt = !turntable_set_ || (status_ & kFaultLatched);
+  // (a homing: not halted, or the controller would not home; it sends no target while homing)
+  if (status_ & kFaultLatched) homing_ = false;  // SAFETY(homing-fault)
+  out.turntable_halt = !(turntable_set_ || homing_) || (status_ & kFaultLatched);
   out.turntable_target = turntable_set_ ? turntable_target_ : clamp_(turntable_angle_, c_.turntable_min, c_.turntable_max);
+  out.turntable_home = home_seq_;
+  out.turntable_homing = homing_;
+  out.home_method = home_method_, out.home_timeout_ticks = home_timeout_, out.home_offset = home_offset_;
+  status_ = (status_ & ~kHomingMask) | (uint32_t(homing_ ? uint8_t(Homing::homing) : homing_in_) << kHomingShift);
   if (status_ & kFaultLatched) {
     // the safe state: every bridge braked at duty 0, the turntable halted
     for (int i = 0; i < kLinks; ++i) out.duty[i] = 0, out.in_a[i] = out.in_b[i] = false;  // SAFETY(safe-state)

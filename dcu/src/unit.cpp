@@ -31,6 +31,17 @@ float from_bits(uint32_t b) {
   std::memcpy(&v, &b, 4);
   return v;
 }
+uint32_t homing_code(epos::HomingState h) {
+  switch (h) {
+    case epos::HomingState::not_homed: return uint32_t(Homing::not_homed);
+    case epos::HomingState::homing: return uint32_t(Homing::homing);
+    case epos::HomingState::homed: return uint32_t(Homing::homed);
+    case epos::HomingState::error: return uint32_t(Homing::error);
+    case epos::HomingState::timed_out: return uint32_t(Homing::timed_out);
+    case epos::HomingState::aborted: return uint32_t(Homing::aborted);
+  }
+  return uint32_t(Homing::not_homed);
+}
 
 }  // namespace
 
@@ -60,12 +71,14 @@ template <class S>
 bool Unit<S>::init(const Config<S>& c, const uint8_t key[wire::kKeySize], const Identity& id, const uint8_t* entropy, size_t n,
                    const epos::Config* turntable) {
   if (key == nullptr) return false;
-  if (turntable && !epos_.init(*turntable)) return false;
+  epos::Config with = turntable ? *turntable : epos::Config{};
+  with.require_homing = c.home_required;  // (the core's rule, and the client's as a second guard)
+  if (turntable && !epos_.init(with)) return false;
   if (!core_.init(c)) return false;
   epos_on_ = turntable != nullptr;
   epos_line_ = turntable != nullptr;
   c_ = c;
-  tt_ = turntable ? *turntable : epos::Config{};
+  tt_ = with;
   has_turntable_ = turntable != nullptr;
   configured_ = true;
   return start(key, id, entropy, n);
@@ -80,6 +93,7 @@ bool Unit<S>::init(const record::Contents& rec, const uint8_t key[wire::kKeySize
   if (!init(rec.core, key, with, entropy, n, tt ? &rec.turntable : nullptr)) return false;
   epos_line_ = epos_line;
   tt_ = rec.turntable;
+  tt_.require_homing = rec.core.home_required;
   has_turntable_ = rec.has_turntable;
   return true;
 }
@@ -108,6 +122,9 @@ bool Unit<S>::start(const uint8_t key[wire::kKeySize], const Identity& id, const
   tt_halt_.store(true);
   tt_fault_.store(false);
   tt_target_.store(0), tt_velocity_.store(0), tt_acceleration_.store(0), tt_angle_.store(0);
+  tt_home_.store(0), tt_home_method_.store(0), tt_home_timeout_.store(0), tt_home_offset_.store(0);
+  tt_homing_.store(false), tt_homing_state_.store(0), tt_home_taken_.store(0);
+  home_taken_ = 0, home_refused_ = false;
   slot_busy_ = record_new_ = false;
   id_ = id;
   id_.firmware[15] = 0;
@@ -549,8 +566,10 @@ void Unit<S>::config_done(const Response& r) {
   const bool same_tt = epos_on_ && has_turntable_ == slot_.has_turntable && tt_.counts_per_rad == slot_.turntable.counts_per_rad &&
                        tt_.velocity_rpm_per_rad_s == slot_.turntable.velocity_rpm_per_rad_s &&
                        tt_.accel_rpm_s_per_rad_s2 == slot_.turntable.accel_rpm_s_per_rad_s2 &&
-                       tt_.timeout_ticks == slot_.turntable.timeout_ticks && tt_.poll_ticks == slot_.turntable.poll_ticks;
+                       tt_.timeout_ticks == slot_.turntable.timeout_ticks && tt_.poll_ticks == slot_.turntable.poll_ticks &&
+                       tt_.require_homing == slot_.core.home_required;
   tt_ = slot_.turntable;
+  tt_.require_homing = slot_.core.home_required;
   has_turntable_ = slot_.has_turntable;
   for (int i = 0; i < 32; ++i) id_.robot_hash[i] = slot_.robot[i];
   const bool tt = epos_line_ && has_turntable_;
@@ -679,13 +698,31 @@ void Unit<S>::poll_epos() {
   // since the last pass (a main loop late by more than a few is not made up: the timeouts only stretch)
   const uint32_t t = ticks_.load(std::memory_order_acquire);
   if (t == 0) return;  // nothing published yet
-  const bool halt = tt_halt_.load(std::memory_order_acquire);
+  // a HOME the core took: given to the client once (its values were published before the count)
+  const uint32_t home = tt_home_.load(std::memory_order_acquire);
+  if (home != home_taken_) {
+    epos::Homing h;
+    h.method = static_cast<epos::HomingMethod>(int8_t(tt_home_method_.load(std::memory_order_relaxed)));
+    h.switch_speed = float(c_.home_switch_speed), h.zero_speed = float(c_.home_zero_speed);
+    h.acceleration = float(c_.turntable_acceleration);
+    h.home_offset = from_bits(tt_home_offset_.load(std::memory_order_relaxed));
+    h.timeout_ticks = tt_home_timeout_.load(std::memory_order_relaxed);
+    home_refused_ = !epos_.home(h);
+    home_taken_ = home;
+  }
+  // the core's halt; and while the core waits for a homing the client is not (or no longer) doing, a
+  // halt too: the target the core gives then is not one it means
+  bool halt = tt_halt_.load(std::memory_order_acquire);
+  if (tt_homing_.load(std::memory_order_acquire) && epos_.homing_state() != epos::HomingState::homing) halt = true;
   epos_.command(from_bits(tt_target_.load(std::memory_order_relaxed)), from_bits(tt_velocity_.load(std::memory_order_relaxed)),
                 from_bits(tt_acceleration_.load(std::memory_order_relaxed)), halt);
   for (int k = 0; k < 4 && epos_ticks_ != t; ++k) epos_.tick(), ++epos_ticks_;
   epos_ticks_ = t;
   tt_angle_.store(bits(epos_.angle()), std::memory_order_relaxed);
   tt_fault_.store(epos_.fault(), std::memory_order_release);
+  // the homing's state before the HOME it belongs to (the interrupt reads them the other way round)
+  tt_homing_state_.store(home_refused_ ? uint32_t(Homing::aborted) : homing_code(epos_.homing_state()), std::memory_order_relaxed);
+  tt_home_taken_.store(home_taken_, std::memory_order_release);
 }
 
 template <class S>
@@ -694,6 +731,8 @@ void Unit<S>::tick(Inputs<S> in, Outputs<S>& out) {
   if (epos_on_) {
     in.turntable_fault = tt_fault_.load(std::memory_order_acquire);
     in.turntable_angle = S(from_bits(tt_angle_.load(std::memory_order_relaxed)));
+    in.turntable_home_taken = tt_home_taken_.load(std::memory_order_acquire);
+    in.turntable_homing = uint8_t(tt_homing_state_.load(std::memory_order_relaxed));
   }
   // one request a tick, and a chunk of knots a few knots a tick, but none on a tick that makes a
   // telemetry sample: the interrupt's work stays bounded
@@ -758,7 +797,12 @@ void Unit<S>::tick(Inputs<S> in, Outputs<S>& out) {
     tt_target_.store(bits(f32(out.turntable_target)), std::memory_order_relaxed);
     tt_velocity_.store(bits(f32(out.turntable_velocity)), std::memory_order_relaxed);
     tt_acceleration_.store(bits(f32(out.turntable_acceleration)), std::memory_order_relaxed);
+    tt_home_method_.store(out.home_method, std::memory_order_relaxed);
+    tt_home_timeout_.store(out.home_timeout_ticks, std::memory_order_relaxed);
+    tt_home_offset_.store(bits(f32(out.home_offset)), std::memory_order_relaxed);
+    tt_homing_.store(out.turntable_homing, std::memory_order_relaxed);
     tt_halt_.store(out.turntable_halt, std::memory_order_release);
+    tt_home_.store(out.turntable_home, std::memory_order_release);
     ticks_.store(ticks_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
   }
 }

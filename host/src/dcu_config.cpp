@@ -47,6 +47,16 @@ tripod::Outcome<dcu::Config<S>> dcu_config(const tripod::Robot& r) {
   c.lease_ramp_time = S(d.lease_ramp_time);
   c.turntable_min = S(d.turntable.min), c.turntable_max = S(d.turntable.max);
   c.turntable_velocity = S(d.turntable_velocity), c.turntable_acceleration = S(d.turntable_acceleration);
+  c.home_required = d.home_required && d.epos;
+  c.home_switch_speed = S(d.home_switch_speed), c.home_zero_speed = S(d.home_zero_speed);
+  if (!(d.home_switch_speed > 0 && d.home_switch_speed <= d.turntable_velocity))
+    return bad("dcu.homing.switch_speed: expected a speed in (0, dcu.turntable.velocity] rad/s");
+  if (!(d.home_zero_speed > 0 && d.home_zero_speed <= d.turntable_velocity))
+    return bad("dcu.homing.zero_speed: expected a speed in (0, dcu.turntable.velocity] rad/s");
+  if (!(d.home_offset >= d.turntable.min && d.home_offset <= d.turntable.max))
+    return bad("dcu.homing.offset: expected an angle within dcu.turntable's range");
+  if (!(d.home_timeout > 0 && d.home_timeout * d.rate_hz <= 4e9 && d.home_timeout * d.rate_hz >= 1))
+    return bad("dcu.homing.timeout: expected a time of at least one tick, under 4e9 ticks");
   long t = 0;
   if (!ticks_of(d.telemetry_period, d.rate_hz, 1, 65535, t)) return bad("dcu.telemetry_period: expected 1 to 65 535 of the DCU's ticks");
   c.telemetry_ticks = uint16_t(t);

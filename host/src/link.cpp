@@ -215,7 +215,7 @@ std::string canonical_text(const tripod::RobotSpec& s) {
     std::snprintf(b, sizeof b, "%s=%.17g\n", k, v);
     t += b;
   };
-  t += "tripod-robot=2\n";
+  t += "tripod-robot=3\n";
   num("OB", s.OB), num("OA", s.OA), num("OK", s.OK), num("DK", s.DK);
   const char* ln[4] = {"l1", "l2", "l3", "l4"};
   for (int i = 0; i < 4; ++i) {
@@ -263,6 +263,10 @@ std::string canonical_text(const tripod::RobotSpec& s) {
   t += std::string("dcu.epos.enabled=") + (d.epos ? "1" : "0") + "\n";
   num("dcu.epos.encoder_counts_per_rev", d.encoder_counts_per_rev), num("dcu.epos.gear", d.gear);
   num("dcu.epos.timeout", d.epos_timeout), num("dcu.epos.poll", d.epos_poll);
+  t += std::string("dcu.homing.required=") + (d.home_required ? "1" : "0") + "\n";
+  num("dcu.homing.method", d.home_method), num("dcu.homing.switch_speed", d.home_switch_speed);
+  num("dcu.homing.zero_speed", d.home_zero_speed), num("dcu.homing.offset", d.home_offset);
+  num("dcu.homing.timeout", d.home_timeout);
   return t;
 }
 

@@ -34,7 +34,8 @@ MoveRun::Phase MoveRun::step(double now) {
       } else if (const Reply* r = s_.reply(cmd_)) {
         if (r->result() != dcu::Result::ok) {
           phase_ = Phase::failed;
-          why_ = std::string("the DCU refused TURNTABLE: ") + dcu::result_name(r->result());
+          why_ = std::string("the DCU refused TURNTABLE: ") + dcu::result_name(r->result()) +
+                 (r->result() == dcu::Result::unhomed ? " (the turntable is not homed: tripod home --turntable)" : "");
           fault_status_ = r->ack.status & dcu::kFaultLatched ? r->ack.status : 0;
           break;
         }

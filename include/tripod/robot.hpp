@@ -93,6 +93,13 @@ struct DcuSettings {
   double gear = 100;                 //!< motor turns per turntable turn
   double epos_timeout = 0.05;        //!< no answer from the EPOS this long: a link fault [s]
   double epos_poll = 0.01;           //!< the EPOS's state read this often when idle [s]
+  // the turntable's homing (CiA 402 homing mode through the DCU: `tripod home --turntable`)
+  bool home_required = true;         //!< TURNTABLE refused until the turntable is homed
+  int home_method = 35;              //!< 35 on the current position, 23 / 27 to a home switch at positive / negative speed
+  double home_switch_speed = 0.1;    //!< the search for the switch [rad/s]
+  double home_zero_speed = 0.02;     //!< the search for the zero at the switch's edge [rad/s]
+  double home_offset = 0;            //!< the angle the home position is given [rad]
+  double home_timeout = 60;          //!< not homed within this: timed out [s]
 };
 
 //! What a robot file gives, in SI units; validated and completed by make_robot().

@@ -70,7 +70,16 @@ template int outside_limits<double>(const dcu::Config<double>&, const dcu::Outpu
 double turntable_counts_per_rad(const tripod::Robot& r) { return r.spec.dcu.encoder_counts_per_rev * r.spec.dcu.gear / (2 * M_PI); }
 
 Rig::Rig(const tripod::Robot& r, const RigOptions& o, const Lengths& start) : r_(&r), o_(o), rng_(o.seed) {
-  if (o.epos) epos_ = std::make_unique<EposSim>();
+  if (o.epos) {
+    EposParams ep;
+    const double k = turntable_counts_per_rad(r);
+    ep.counts_per_rev = r.spec.dcu.encoder_counts_per_rev;
+    ep.power_up_offset = o.turntable_power_up_offset * k;
+    ep.home_switch = o.turntable_home_switch * k;
+    ep.home_switch_present = o.turntable_home_switch_present;
+    if (o.turntable_travel < 1e300) ep.travel_min = -o.turntable_travel * k, ep.travel_max = o.turntable_travel * k;
+    epos_ = std::make_unique<EposSim>(ep);
+  }
   for (int i = 0; i < 4; ++i) {
     const auto& rg = r.spec.length[i];
     // the potentiometers as the robot file maps them (what the DCU believes), and as they are

@@ -172,7 +172,7 @@ RobotSpec read_spec(const YAML::Node& root, Reader& rd) {
   if (const YAML::Node dn = root["dcu"]) {
     rd.keys(dn, "dcu", {"rate_hz", "soft_margin", "kp", "contour", "contour_start", "contour_stop", "done_tolerance",
                         "start_tolerance", "ramp_time", "starve_time", "telemetry_period", "watchdog", "jump_max", "stall",
-                        "hold_time", "settle_time", "lease_ramp_time", "lease_max", "knot_period_max", "turntable", "epos"});
+                        "hold_time", "settle_time", "lease_ramp_time", "lease_max", "knot_period_max", "turntable", "epos", "homing"});
     opt(dn, "dcu", "rate_hz", d.rate_hz);
     opt(dn, "dcu", "soft_margin", d.soft_margin);
     opt(dn, "dcu", "kp", d.kp);
@@ -211,6 +211,21 @@ RobotSpec read_spec(const YAML::Node& root, Reader& rd) {
       opt(ep, "dcu.epos", "gear", d.gear);
       opt(ep, "dcu.epos", "timeout", d.epos_timeout);
       opt(ep, "dcu.epos", "poll", d.epos_poll);
+    }
+    if (const YAML::Node hm = dn["homing"]) {
+      rd.keys(hm, "dcu.homing", {"required", "method", "switch_speed", "zero_speed", "offset", "timeout"});
+      if (hm["required"]) d.home_required = rd.boolean(hm["required"], "dcu.homing.required");
+      if (const YAML::Node m = hm["method"]) {
+        const std::string v = m.IsScalar() ? m.Scalar() : std::string();
+        if (v == "current") d.home_method = 35;
+        else if (v == "switch_positive") d.home_method = 23;
+        else if (v == "switch_negative") d.home_method = 27;
+        else throw Fail{Reader::line_of(m), "dcu.homing.method", "expected current, switch_positive or switch_negative"};
+      }
+      opt(hm, "dcu.homing", "switch_speed", d.home_switch_speed);
+      opt(hm, "dcu.homing", "zero_speed", d.home_zero_speed);
+      opt(hm, "dcu.homing", "offset", d.home_offset);
+      opt(hm, "dcu.homing", "timeout", d.home_timeout);
     }
   }
   return s;

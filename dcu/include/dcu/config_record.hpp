@@ -2,13 +2,16 @@
 // The DCU's configuration as bytes: the record the host sends in a CONFIG message (docs/protocol.md,
 // section 5.10) and the firmware keeps in flash beside the key's record. Freestanding, like dcu/.
 //
-// The record (version 1, kRecordSize bytes, every field little-endian, floats IEEE 754 binary32):
+// The record (version 2, kRecordSize bytes, every field little-endian, floats IEEE 754 binary32):
 //   0  magic "TRIPODC1"                      8
 //   8  version (1)                  u16      10 size (kRecordSize)  u16
 //  12  robot: the SHA-256 of the robot file's canonical text the host made it from      32
 //  44  the core's configuration (dcu::Config, in the order of encode()), then the turntable's EPOS
-//      client's (dcu::epos::Config) and its flags
-// 252  SHA-256 of bytes 0..251: the record's hash (what WELCOME reports, what a host compares)  32
+//      client's (dcu::epos::Config) and its flags (bit 2: the turntable must be homed), the windows, and
+//      the homing's switch and zero speeds
+// 252  SHA-256 of bytes 0..251: the record's hash                                             32
+// A version 1 record (protocol 1.1: bytes 244..251 reserved, 0; flag bit 2 not defined) is read as a
+// version 2 one without homing (not required, speeds 0); encode() writes version 2.
 // A record is whole when its magic, version, size and hash check; its values are then checked by
 // Core::valid() and epos::Client's rules before any is used.
 
@@ -21,7 +24,7 @@
 
 namespace dcu::record {
 
-constexpr uint16_t kVersion = 1;
+constexpr uint16_t kVersion = 2;  //!< 2 (protocol 1.2): the homing's speeds and flag
 constexpr size_t kRecordSize = wire::kConfigRecord;
 constexpr size_t kHashAt = kRecordSize - 32;
 constexpr size_t kRobotAt = 12;

@@ -52,11 +52,27 @@ constexpr uint32_t kLeased = 1u << 20;   // the program runs under a lease
 constexpr uint32_t kLapsed = 1u << 21;   // its lease lapsed: stopped at rest (not a fault), the program discarded
 // bit 22: the unit has no configuration (dcu::Unit): its drives are off, it takes CONFIG and STATE only
 constexpr uint32_t kUnconfigured = 1u << 22;
+// bits 23..25 (protocol 1.2): the turntable's homing, a Homing code (COMMAND op HOME)
+constexpr uint32_t kHomingShift = 23, kHomingMask = 7u << kHomingShift;
+//! How the turntable's homing stands (status bits 23..25; the unit's EPOS client reports it).
+enum class Homing : uint8_t {
+  none = 0,    // the unit has no turntable controller that homes (HOME refused `state`)
+  not_homed,   // none since the controller started, or it no longer reports its position referenced
+  homing,      // a HOME taken and under way
+  homed,       // the zero set by the last homing, the controller reporting its position referenced
+  error,       // the controller reported a homing error
+  timed_out,   // not homed within HOME's time-out (a switch never found)
+  aborted      // interrupted: STOP, RELEASE, a fault, a value the controller refused
+};
+constexpr uint8_t kHomingCodes = 7;
+const char* homing_name(Homing h);
+// HOME's methods (COMMAND knot_ticks), the EPOS's numbers (dcu::epos::HomingMethod)
+constexpr uint16_t kHomeSwitchPositive = 23, kHomeSwitchNegative = 27, kHomeCurrent = 35;
 constexpr uint32_t kFaultBits = kFaultLatched | kFaultSensor | kFaultStall | kFaultDriver | kFaultWatchdog | kFaultEstop | kFaultTurntable;
 constexpr uint32_t kFaultLinkShift = 16;  // bits 16..19: the links whose fault is latched
 
-enum class Op : uint8_t { state = 1, hold, resume, stop, estop, clear, turntable, begin, start, release, lease, configure };
-enum class Result : uint8_t { ok = 0, state, value, range, fault, program, start, gap, limits, speed, full, op, stale, late, busy };
+enum class Op : uint8_t { state = 1, hold, resume, stop, estop, clear, turntable, begin, start, release, lease, configure, home };
+enum class Result : uint8_t { ok = 0, state, value, range, fault, program, start, gap, limits, speed, full, op, stale, late, busy, unhomed };
 const char* result_name(Result r);
 const char* op_name(Op o);
 
@@ -98,6 +114,9 @@ struct Config {
   uint16_t lease_ticks_max = 1000;  // the longest lease one LEASE grants [ticks]
   S turntable_min = S(-3.1), turntable_max = S(3.1);  // turntable angle limits [rad]
   S turntable_velocity = S(0.5), turntable_acceleration = S(1.0);  // profile limits [rad/s, rad/s^2]
+  bool home_required = false;       // TURNTABLE refused `unhomed` until the turntable is homed
+  S home_switch_speed = 0;          // HOME: the search for the switch [rad/s] (0: no homing on a switch)
+  S home_zero_speed = 0;            // HOME: the search for the zero at the switch's edge [rad/s] (0: the same)
 };
 
 template <class S>
@@ -107,6 +126,8 @@ struct Inputs {
   uint32_t host_counter = 0;        // frames accepted from the host (the link watchdog's input)
   S turntable_angle = 0;            // the position controller's actual position [rad]
   bool turntable_fault = false;     // the position controller (or its link) reports a fault
+  uint8_t turntable_homing = 0;     // its homing (a Homing code; 0: it cannot home)
+  uint32_t turntable_home_taken = 0;  // the last HOME (Outputs::turntable_home) the controller took
 };
 
 template <class S>
@@ -114,7 +135,7 @@ struct Command {
   Op op = Op::state;
   uint16_t knot_ticks = 0;          // BEGIN; LEASE: the lease [ticks]
   uint32_t program = 0;             // BEGIN, START
-  S value = 0;                      // TURNTABLE [rad]
+  S value = 0;                      // TURNTABLE [rad]; HOME: the home position's angle [rad]
 };
 
 //! One telemetry sample: the means and states over telemetry_ticks ticks.
@@ -139,6 +160,13 @@ struct Outputs {
   S turntable_target = 0;           // to the position controller, within its limits [rad]
   S turntable_velocity = 0, turntable_acceleration = 0;
   bool turntable_halt = true;
+  // a homing: the HOMEs taken (a count; a new one is a request), its method, time-out and home angle;
+  // turntable_homing while the core waits for the controller to finish it (the halt is then released)
+  uint32_t turntable_home = 0;
+  bool turntable_homing = false;
+  uint16_t home_method = 0;
+  uint32_t home_timeout_ticks = 0;
+  S home_offset = 0;
   uint32_t status = 0;
   uint64_t clock = 0;               // the program's clock [1/65536 tick]
   S kappa = 0;
@@ -257,6 +285,12 @@ class Core {
   // the turntable
   bool turntable_set_ = false, turntable_fault_ = false;
   S turntable_target_ = 0, turntable_angle_ = 0;
+  // the homing: the core's request under way, the HOMEs taken, the last one's values; the controller's state
+  bool homing_ = false;
+  uint32_t home_seq_ = 0, home_timeout_ = 0;
+  uint16_t home_method_ = 0;
+  S home_offset_ = 0;
+  uint8_t homing_in_ = 0;
   // a chunk of knots being taken: its new knots src[0..n), j of them checked and written
   struct Chunk {
     bool active = false, end = false, splice = false;

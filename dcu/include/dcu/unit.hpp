@@ -205,6 +205,11 @@ class Unit {
   // -> interrupt), each a float's bits or a flag; the interrupt's tick count paces the EPOS client
   std::atomic<uint32_t> tt_target_{0}, tt_velocity_{0}, tt_acceleration_{0}, tt_angle_{0}, ticks_{0};
   std::atomic<bool> tt_halt_{true}, tt_fault_{false};
+  // the homing: the core's HOMEs (a count) and its request's values, and whether it waits for one
+  // (interrupt -> main loop); the client's homing state and the last HOME it took (main loop -> interrupt)
+  std::atomic<uint32_t> tt_home_{0}, tt_home_method_{0}, tt_home_timeout_{0}, tt_home_offset_{0};
+  std::atomic<bool> tt_homing_{false};
+  std::atomic<uint32_t> tt_homing_state_{0}, tt_home_taken_{0};
   std::atomic<bool> epos_on_{false};  // (the main loop sets it when a configuration starts the client)
   bool epos_line_ = false;            // the board has the EPOS's line
   // a configuration on its way (CONFIG): written by the main loop, read by the interrupt while its
@@ -250,6 +255,8 @@ class Unit {
   LinkCounters n_{};
   epos::Client epos_;
   uint32_t epos_ticks_ = 0;
+  uint32_t home_taken_ = 0;     // the last of the core's HOMEs given to the client
+  bool home_refused_ = false;   // the client refused it (reported aborted until the next)
   uint8_t last_type_ = 0, last_sealed_ = 0;
 };
 

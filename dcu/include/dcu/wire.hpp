@@ -10,7 +10,7 @@
 namespace dcu::wire {
 
 constexpr uint8_t kVersion = 1;       //!< the protocol's major version: the frames' first byte
-constexpr uint8_t kMinor = 1;         //!< its minor version, in HELLO and WELCOME (1: CONFIG)
+constexpr uint8_t kMinor = 2;         //!< its minor version, in HELLO and WELCOME (1: CONFIG; 2: HOME)
 constexpr size_t kHeader = 16, kTag = 16, kCrc = 4, kOverhead = kHeader + kTag + kCrc;
 constexpr size_t kMaxPayload = 524;                     // KNOTS of 32 knots, the largest message
 constexpr size_t kMaxFrame = kOverhead + kMaxPayload;   // 560

@@ -44,6 +44,13 @@ struct RigOptions {
   //! turns as the EPOS drives it. Off: the DCU's three numbers and halt flag drive the turntable's model.
   bool epos = false;
   double epos_baud = 115200;
+  //! The EPOS's turntable as it powers up: its count's zero this far from the machine's (the angle it
+  //! reports minus the true one, until a homing sets the zero), and its home switch, at this true angle
+  //! (or none: a search never finds it) [rad of the turntable].
+  double turntable_power_up_offset = 0;
+  double turntable_home_switch = 0;
+  bool turntable_home_switch_present = true;
+  double turntable_travel = 1e300;  //!< a homing that reaches this far from 0 (true) fails: a homing error [rad]
   //! The potentiometers' errors against the robot file's maps (dcu-sim --sensor-error): the true length
   //! at a count is (offset + error.offset) + counts * gain * (1 + error.gain); noise adds to the reading.
   struct SensorError {
