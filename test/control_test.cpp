@@ -814,7 +814,7 @@ TEST(Control, TheFirmwareInQemuServesTripodRunOverAPseudoTerminal) {
   const Result st = tripod(d, "dcu status --dcu " + fw.url + " --key " + k + " --json");
   ASSERT_EQ(st.code, 0) << st.err;
   EXPECT_EQ(st.j()["moves"].get<int>(), 1);
-  EXPECT_EQ(st.j()["firmware"].get<std::string>(), "tripod-dcu 0.4");
+  EXPECT_EQ(st.j()["firmware"].get<std::string>(), "tripod-dcu 0.5");
   const json fj = fw.stop();
   EXPECT_EQ(fj["commands_outside_limits"].get<int>(), 0);
   EXPECT_NEAR(fj["turntable_rad"].get<double>(), 0.2, 1e-3);

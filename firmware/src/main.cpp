@@ -74,7 +74,7 @@ int main() {
   const uint8_t* key = board::key();
   uint8_t entropy[32];
   dcu::Identity id;
-  std::memcpy(id.firmware, "tripod-dcu 0.4", 15);
+  std::memcpy(id.firmware, "tripod-dcu 0.5", 15);
   id.speed = board::speed();
   dcu::record::Contents rec;
   const bool have = current_record(reinterpret_cast<const uint8_t*>(kConfigAddress), rec, nullptr) != nullptr;

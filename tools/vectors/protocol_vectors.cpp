@@ -1,4 +1,4 @@
-// Appendix A of docs/protocol.md, the test vectors: one whole session of protocol 1.1 under a published
+// Appendix A of docs/protocol.md, the test vectors: one whole session of protocol 1.2 under a published
 // test key, frame by frame, made by the project's own code (the DCU's unit on the simulated machine,
 // the host's frames sealed by hand with fixed nonces), and the robot hash of config/paper.yaml.
 //
@@ -252,7 +252,7 @@ std::string make(const std::string& source_dir) {
   Host h(d, key);
   Writer out;
   auto L = [&](const std::string& s = "") { out.line(s); };
-  L("# Appendix A: test vectors of protocol 1.1");
+  L("# Appendix A: test vectors of protocol 1.2");
   L();
   L("One whole session between a host and a DCU (`tripod dcu-sim`'s unit on the simulated machine), frame by");
   L("frame, under the published test key below, with the refusals a host meets; and the robot hash of");
@@ -356,7 +356,7 @@ std::string make(const std::string& source_dir) {
   const auto hello3 = h.seal(w::kHello, pl, 32, 0, 0);
   h.deliver(hello3);
   out.frame("HELLO of major version 2", "A HELLO of another major version: welcomed by no DCU of version 1.", hello3);
-  out.frame("CHALLENGE, reason version", "The answer: reason 2, and the DCU's own version, 1.1 (R 3.3, R 4.2).", h.await(w::kChallenge, 5));
+  out.frame("CHALLENGE, reason version", "The answer: reason 2, and the DCU's own version, 1.2 (R 3.3, R 4.2).", h.await(w::kChallenge, 5));
 
   // the session taken up (a pending session's STATE would not: a HEARTBEAT does)
   const auto beat = h.seal(w::kHeartbeat, nullptr, 0, h.session, ++h.seq);
@@ -454,9 +454,20 @@ std::string make(const std::string& source_dir) {
            w::kAck, "ACK, result ok, to STOP", "");
   for (int k = 0; k < 600; ++k) h.await(w::kTelemetry);  // (the stop's 0.25 s ramp, and the rods at rest)
   h.in.clear();
-  exchange(h.command(13, dcu::Op::release), "COMMAND op RELEASE", "Command id 13: the host is done.",
+  // the turntable homed on its current position (protocol 1.2, section 6.6)
+  exchange(h.command(13, dcu::Op::home, 1000, dcu::kHomeCurrent, 0.0f), "COMMAND op HOME, on the current position",
+           "Command id 13: knot_ticks 35 (the method), program 1000 (the time-out, ticks), value 0 rad (the home angle).",
+           w::kAck, "ACK, result ok, to HOME", "The status's homing code (bits 23..25) is 2, homing, from the next tick until the controller ends it.");
+  for (int k = 0; k < 400; ++k) {
+    const auto t = h.await(w::kTelemetry);
+    if (((w::get32(t.data() + w::kHeader + 16) >> dcu::kHomingShift) & 7u) == uint32_t(dcu::Homing::homed)) break;
+  }
+  h.in.clear();
+  exchange(h.command(14, dcu::Op::state), "COMMAND op STATE, after the homing", "Command id 14.", w::kState,
+           "STATE, homed", "Its status's bits 23..25 hold 3, homed (section 5.5).");
+  exchange(h.command(15, dcu::Op::release), "COMMAND op RELEASE", "Command id 15: the host is done.",
            w::kAck, "ACK, result ok, to RELEASE", "The session is released once this is sent (section 4.4).");
-  exchange(h.command(13, dcu::Op::release), "COMMAND op RELEASE, again", "The same command in a new frame, as a host whose ACK was lost sends it (R 4.16).",
+  exchange(h.command(15, dcu::Op::release), "COMMAND op RELEASE, again", "The same command in a new frame, as a host whose ACK was lost sends it (R 4.16).",
            w::kAck, "ACK, to RELEASE again", "The same answer again, in the released session.");
   L("## A.5 Frames refused without an answer");
   L();
