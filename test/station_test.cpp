@@ -1211,3 +1211,80 @@ TEST(Station, TheEdgeGivesControlToOneConsoleAtATime) {
   EXPECT_EQ(st.stop(), 0);
   sim.stop();
 }
+
+// The turntable's homing through the station: a machine whose robot file requires it refuses the
+// turntable's jog until `tripod home --turntable` has homed it on its switch; a switch never found ends
+// in a time-out that the command names
+TEST(Station, TheTurntableIsHomedThroughTheStationAndASwitchNeverFoundTimesOut) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  std::string paper = slurp(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml");
+  const std::string from = "homing: {required: false}";
+  ASSERT_NE(paper.find(from), std::string::npos);
+  auto robot = [&](const std::string& name, const std::string& homing) {
+    std::string t = paper;
+    t.replace(t.find(from), from.size(), "homing: " + homing);
+    std::ofstream(d / name) << t;
+    return d / name;
+  };
+  const std::string r1 = robot("switch.yaml", "{required: true, method: switch_positive, timeout: 20}");
+  {
+    // the EPOS's count 0.2 rad off the machine's at power-up; its home switch at the machine's 0.3 rad
+    DcuSim sim(d, "--config " + r1 + " dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 1 --turntable-offset 0.2 --home-switch 0.3");
+    StationProc st(d, sim.url, k, "--config " + r1);
+    // (what the drive's count says at power-up, once the DCU has read it)
+    const json before = status_until(st, [](const json& j) {
+      return j["turntable"].is_number() && std::abs(j["turntable"].get<double>() - 0.2) < 1e-3 && j["homing"]["turntable"] == "not homed";
+    }, 5);
+    EXPECT_TRUE(before["homing"]["required"].get<bool>());
+    // not homed: the turntable's jog is refused, with the way out named
+    Result r = tripod(d, "jog --turntable --speed 0.05 --for 0.5", 30);
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find("unhomed"), std::string::npos) << r.err << r.out << slurp(d / "station.err");
+    EXPECT_NE(r.err.find("tripod home --turntable"), std::string::npos) << r.err;
+    // homed on its switch: 0.3 rad at 0.1 rad/s, then back to its edge at 0.02 rad/s
+    r = tripod(d, "--json home --turntable", 60);
+    ASSERT_EQ(r.code, 0) << r.err << r.out << slurp(d / "station.err");
+    const json h = r.j();
+    EXPECT_EQ(h["outcome"], "homed");
+    EXPECT_EQ(h["method"], "switch_positive");
+    EXPECT_GT(h["took_s"].get<double>(), 3.0);
+    EXPECT_LT(h["took_s"].get<double>(), 5.0);
+    // the zero at the switch: the angle reported is within a few hundredths of it (the drive stopped
+    // just past the edge)
+    EXPECT_NEAR(h["turntable"].get<double>(), 0.0, 0.01);
+    const json after = st.get("status").j();
+    EXPECT_EQ(after["homing"]["turntable"], "homed");
+    EXPECT_EQ(after["homing"]["last"]["outcome"], "homed");
+    EXPECT_NE(after["status_words"].get<std::string>().find("homed"), std::string::npos);
+    // now the jog turns it
+    r = tripod(d, "--json jog --turntable --speed 0.05 --for 0.5", 30);
+    EXPECT_EQ(r.code, 0) << r.err << r.out;
+    EXPECT_GT(std::abs(r.j()["travelled"].get<double>()), 0.01);
+    // the log has the homing's start and end
+    EXPECT_EQ(st.stop(), 0);
+    const json dj = sim.stop();
+    EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+  }
+  {
+    // a machine whose switch is never found: the homing times out after its 2 s, and says so
+    const std::string r2 = robot("noswitch.yaml", "{required: true, method: switch_negative, timeout: 2}");
+    Dir d2;  // (a station's own runtime folder and files)
+    runtime_in(d2);
+    DcuSim sim(d2, "--config " + r2 + " dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 1 --home-switch none");
+    StationProc st(d2, sim.url, k, "--config " + r2);
+    status_until(st, [](const json& j) { return j["homing"]["turntable"] == "not homed"; }, 5);
+    const double t0 = now();
+    const Result r = tripod(d2, "home --turntable", 60);
+    EXPECT_EQ(r.code, 1) << r.err << r.out;
+    EXPECT_NE(r.err.find("not homed within 2 s"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("the home switch was never found"), std::string::npos) << r.err;
+    EXPECT_GT(now() - t0, 1.9);
+    const json s = st.get("status").j();
+    EXPECT_EQ(s["homing"]["turntable"], "timed out");
+    EXPECT_EQ(s["fault"], nullptr);  // (no fault: the host is told)
+    EXPECT_EQ(st.stop(), 0);
+    sim.stop();
+  }
+}

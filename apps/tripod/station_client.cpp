@@ -548,6 +548,7 @@ int run_jog(const Globals& g, const ClientArgs& c, const JogArgs& j) {
     if (out.contains("lengths")) t += "  lengths " + f4(out["lengths"]) + " m, " + pose_text(out.value("pose", json())) + "\n";
     emit(g, out, t);
     const std::string o = out["outcome"].get<std::string>();
+    if (o != "released" && o != "lapsed" && out.contains("why")) throw Exit(4, "the jog " + o + ": " + out["why"].get<std::string>());
     return o == "released" || o == "lapsed" ? 0 : 4;
   });
 }

@@ -174,7 +174,8 @@ JogRun::Phase JogRun::step_turntable() {
   if (phase_ == Phase::running) {
     if (const Reply* r = tt_cmd_ ? s_.reply(tt_cmd_) : nullptr; r && r->result() != dcu::Result::ok) {
       phase_ = Phase::failed;
-      why_ = std::string("the DCU refused TURNTABLE: ") + dcu::result_name(r->result());
+      why_ = std::string("the DCU refused TURNTABLE: ") + dcu::result_name(r->result()) +
+             (r->result() == dcu::Result::unhomed ? " (the turntable is not homed: tripod home --turntable)" : "");
       return phase_;
     }
     // the confirmations stopped for a lease's time: no more targets; the turntable stops at the last (a
