@@ -49,6 +49,7 @@ struct Bench {
   Config<float> c;
   float l[4];
   float factor[4] = {1, 1, 1, 1};
+  float stop_lo[4] = {-1e9f, -1e9f, -1e9f, -1e9f}, stop_hi[4] = {1e9f, 1e9f, 1e9f, 1e9f};
   uint32_t counter = 0;
   bool frames = true;                // the host keeps sending
   std::vector<Knot> prog;
@@ -97,7 +98,10 @@ struct Bench {
   Outputs<float> step(const Inputs<float>& in) {
     out = core.step(in);
     const float dt = 1 / c.rate_hz;
-    for (int i = 0; i < 4; ++i) l[i] += (out.in_a[i] ? 1.f : out.in_b[i] ? -1.f : 0.f) * out.duty[i] * c.v_nominal * dt * factor[i];
+    for (int i = 0; i < 4; ++i) {
+      l[i] += (out.in_a[i] ? 1.f : out.in_b[i] ? -1.f : 0.f) * out.duty[i] * c.v_nominal * dt * factor[i];
+      l[i] = std::clamp(l[i], stop_lo[i], stop_hi[i]);  // the rods' mechanical ends
+    }
     return out;
   }
   Outputs<float> step() { return step(inputs()); }
@@ -1249,4 +1253,242 @@ TEST(Dcu, StopReleaseAndFaultsInterruptAHoming) {  // SAFETY(turntable-homing)
     EXPECT_TRUE(b.out.turntable_halt) << how;
     EXPECT_EQ(homing_bits(b.out.status), Homing::aborted) << how;
   }
+}
+
+// ---------------------------------------------------------------------------------------------------
+// A rod's end search (COMMAND op SEEK): one rod at a low duty past its soft limits to its mechanical end,
+// found where it stalls; or back inside the soft limits
+
+namespace {
+Seek seek_bits(uint32_t status) { return static_cast<Seek>((status & kSeekMask) >> kSeekShift); }
+Knot core_lengths(const Core<float>& k) { return Knot{k.measured()[0], k.measured()[1], k.measured()[2], k.measured()[3]}; }
+}  // namespace
+
+TEST(Dcu, SeekIsCheckedWholeBeforeItIsTaken) {  // SAFETY(seek-duty) SAFETY(seek-idle) SAFETY(seek-inward)
+  static Core<float> core;
+  const Config<float> c = config();
+  Bench b(core, c, kA);
+  b.step();
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 0, -0.1f), Result::value);  // link 0
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 5, -0.1f), Result::value);  // link 5
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 1 | (2 << 8), -0.1f), Result::value);  // a mode not defined
+  EXPECT_EQ(b.cmd(Op::seek, 0, 1, -0.1f), Result::value);      // no time-out
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 1, 0.0f), Result::value);    // no duty
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 1, std::numeric_limits<float>::quiet_NaN()), Result::value);
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 1, -0.26f), Result::range);  // above kSeekDutyMax
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 1, 0.26f), Result::range);
+  EXPECT_EQ(b.cmd(Op::seek, kSeekTicksMax + 1, 1, 0.1f), Result::range);
+  // back inside, but outwards (the rod is mid-range: its middle is... below it for link 2 at 1.5 m)
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 2 | kSeekInside, 0.1f), Result::value);
+  b.step();
+  EXPECT_EQ(seek_bits(b.out.status), Seek::none);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(b.out.duty[i], 0.f);
+  // while a program runs: state; while one seeks: state (and START, HOME, a reconfiguration too)
+  ASSERT_EQ(b.begin(line(kA, kB, 400)), Result::ok);
+  ASSERT_EQ(b.cmd(Op::start, b.program), Result::ok);
+  b.step();
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 1, -0.1f), Result::state);
+  ASSERT_EQ(b.cmd(Op::stop), Result::ok);
+  for (int k = 0; k < 400; ++k) b.step();
+  ASSERT_FALSE(b.out.status & kRunning);
+  ASSERT_EQ(b.cmd(Op::seek, 5000, 1, -0.1f), Result::ok);
+  b.step();
+  EXPECT_EQ(seek_bits(b.out.status), Seek::seeking);
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 2, -0.1f), Result::state);
+  ASSERT_EQ(b.begin(line(kA, kB, 400)), Result::ok);
+  EXPECT_EQ(b.cmd(Op::start, b.program), Result::state);
+  EXPECT_EQ(core.reconfigure(c), Result::state);
+  // a fault latched: fault
+  ASSERT_EQ(b.cmd(Op::estop), Result::ok);
+  b.step();
+  EXPECT_EQ(b.cmd(Op::seek, 1000, 1, -0.1f), Result::fault);
+}
+
+TEST(Dcu, ASeekDrivesOneRodPastItsSoftLimitToItsEndAndBackInside) {
+  static Core<float> core;
+  const Config<float> c = config();
+  Knot at = kA;
+  at[0] = c.l_min[0] + 0.004f;  // rod 1 4 mm from its range's end, 2 mm inside its soft limit
+  Bench b(core, c, at);
+  b.stop_lo[0] = c.l_min[0] - 0.001f;  // its true end 1 mm past the range (a sensor map 1 mm off)
+  b.step();
+  ASSERT_EQ(b.cmd(Op::seek, 20000, 1, -0.2f), Result::ok);
+  const Knot others{b.l[0], b.l[1], b.l[2], b.l[3]};
+  int k = 0, at_end = -1;
+  float duty_max = 0;
+  for (; k < 20000; ++k) {
+    b.step();
+    duty_max = std::max(duty_max, b.out.duty[0]);
+    for (int i = 1; i < 4; ++i) ASSERT_EQ(b.out.duty[i], 0.f) << "rod " << i + 1 << " driven at tick " << k;
+    if (at_end < 0 && b.l[0] <= b.stop_lo[0]) at_end = k;
+    if (seek_bits(b.out.status) != Seek::seeking) break;
+  }
+  ASSERT_EQ(seek_bits(b.out.status), Seek::reached);
+  EXPECT_FALSE(b.out.status & kFaultLatched);
+  EXPECT_NEAR(duty_max, 0.2f, 1e-6);
+  // past the soft limit (2 mm inside the range) to the end, 5 mm of travel at 0.2 x 65 mm/s: 0.38 s
+  ASSERT_GE(at_end, 0);
+  EXPECT_NEAR(at_end, 0.005 / (0.2 * 0.065) * 1000, 20);
+  // it stood there: found within the slope window and the stall time of arriving (32 + 50 ticks, and the
+  // leaky count's ramp)
+  EXPECT_GT(k - at_end, 40);
+  EXPECT_LT(k - at_end, 200);
+  EXPECT_EQ(b.l[0], b.stop_lo[0]);
+  for (int j = 0; j < 50; ++j) b.step();
+  EXPECT_EQ(b.out.duty[0], 0.f);
+  EXPECT_FALSE(b.out.in_a[0] || b.out.in_b[0]);
+  for (int i = 1; i < 4; ++i) EXPECT_EQ(b.l[i], others[i]);
+  // back inside: towards the middle, until it is inside the soft limits by done_tolerance, then braked
+  ASSERT_EQ(b.cmd(Op::seek, 20000, 1 | kSeekInside, 0.2f), Result::ok);
+  b.step();
+  for (k = 0; k < 20000 && seek_bits(b.out.status) == Seek::seeking; ++k) b.step();
+  ASSERT_EQ(seek_bits(b.out.status), Seek::reached);
+  EXPECT_GE(b.l[0], c.l_min[0] + c.soft_margin + c.done_tolerance - c.adc_scale[0]);  // (to a count)
+  EXPECT_LT(b.l[0], c.l_min[0] + c.soft_margin + c.done_tolerance + 0.0005f);
+  b.step();
+  EXPECT_EQ(b.out.duty[0], 0.f);
+  // the other way, to the extend end: also past its soft limit
+  static Core<float> core2;
+  Knot hi = kA;
+  hi[3] = c.l_max[3] - 0.003f;
+  Bench e(core2, c, hi);
+  e.stop_hi[3] = c.l_max[3] + 0.002f;
+  e.step();
+  ASSERT_EQ(e.cmd(Op::seek, 20000, 4, 0.15f), Result::ok);
+  e.step();
+  for (k = 0; k < 20000 && seek_bits(e.out.status) == Seek::seeking; ++k) e.step();
+  EXPECT_EQ(seek_bits(e.out.status), Seek::reached);
+  EXPECT_EQ(e.l[3], e.stop_hi[3]);
+  // the speed limit holds for the seeking rod too: a duty of 0.25 is 16 mm/s, the limit here 10 mm/s
+  static Core<float> core3;
+  Config<float> slow = c;
+  slow.v_limit = 0.01f;
+  slow.stall_duty = 0.1f;
+  Bench v(core3, slow, kA);
+  v.step();
+  ASSERT_EQ(v.cmd(Op::seek, 2000, 2, 0.25f), Result::ok);
+  for (k = 0; k < 100; ++k) {
+    v.step();
+    ASSERT_LE(v.out.duty[1], 0.01f / slow.v_nominal + 1e-6f) << k;
+  }
+  EXPECT_GT(v.out.duty[1], 0.f);
+}
+
+TEST(Dcu, ASeekEndsAtItsTimeOutAndOnStopReleaseAndFaults) {  // SAFETY(seek-timeout) SAFETY(seek-stop) SAFETY(seek-release) SAFETY(seek-fault)
+  static Core<float> core;
+  const Config<float> c = config();
+  for (int how = 0; how < 4; ++how) {
+    Bench b(core, c, kA);
+    b.step();
+    ASSERT_EQ(b.cmd(Op::seek, 300, 2, 0.1f), Result::ok);  // 0.3 s: a rod that never stalls
+    for (int k = 0; k < 100; ++k) b.step();
+    ASSERT_EQ(seek_bits(b.out.status), Seek::seeking);
+    ASSERT_GT(b.out.duty[1], 0.f);
+    if (how == 1) ASSERT_EQ(b.cmd(Op::stop), Result::ok);
+    if (how == 2) ASSERT_EQ(b.cmd(Op::release), Result::ok);
+    if (how == 3) ASSERT_EQ(b.cmd(Op::estop), Result::ok);
+    int k = 0;
+    for (; k < 1000 && seek_bits(b.out.status) == Seek::seeking; ++k) b.step();
+    EXPECT_EQ(seek_bits(b.out.status), Seek::ended) << how;
+    if (how == 0) EXPECT_NEAR(k, 200, 2);  // its 300 ticks
+    else EXPECT_LE(k, 1);
+    b.step();
+    EXPECT_EQ(b.out.duty[1], 0.f) << how;
+  }
+}
+
+TEST(Dcu, TheSeekingRodMayReadPastTheBandButNotAnOpenWire) {  // SAFETY(sensor-band)
+  static Core<float> core;
+  const Config<float> c = config();
+  auto length_at = [&](int i, float counts) { return c.adc_l0[i] + counts * c.adc_scale[i]; };
+  Knot at = kA;
+  at[0] = length_at(0, 45);  // in the band (40 ..), its end below it, at count 20
+  Bench b(core, c, at);
+  b.stop_lo[0] = length_at(0, 20);
+  b.step();
+  ASSERT_FALSE(b.out.status & kFaultLatched);
+  ASSERT_EQ(b.cmd(Op::seek, 5000, 1, -0.1f), Result::ok);
+  b.step();
+  int k = 0;
+  for (; k < 5000 && seek_bits(b.out.status) == Seek::seeking; ++k) b.step();
+  ASSERT_EQ(seek_bits(b.out.status), Seek::reached);
+  EXPECT_FALSE(b.out.status & kFaultLatched) << "the rod at count 20, past the band, while it seeks and after";
+  for (k = 0; k < 100; ++k) b.step();
+  EXPECT_FALSE(b.out.status & kFaultLatched);
+  // another rod past its band: a fault as ever
+  {
+    static Core<float> other;
+    Bench o(other, c, at);
+    o.stop_lo[0] = length_at(0, 20);
+    o.step();
+    ASSERT_EQ(o.cmd(Op::seek, 5000, 1, -0.1f), Result::ok);
+    Inputs<float> in = o.inputs();
+    in.adc[1] = uint16_t(c.adc_valid_min - 1);
+    o.l[1] = length_at(1, float(c.adc_valid_min - 1));
+    o.step(in);
+    EXPECT_TRUE(o.out.status & kFaultSensor);
+    EXPECT_TRUE(o.out.status & (1u << (kFaultLinkShift + 1)));
+  }
+  // the seeking rod's wiper open (reading near 0): a fault
+  Inputs<float> in = b.inputs();
+  in.adc[0] = 3;
+  b.step(in);
+  EXPECT_TRUE(b.out.status & kFaultSensor);
+  EXPECT_TRUE(b.out.status & (1u << kFaultLinkShift));
+  // once a program starts, the rod's band is the configured one again: the rod seeks its end past the
+  // band, comes back inside, a program starts, and a reading past the band is a fault (the jump rule
+  // widened here so that only the band can trip)
+  static Core<float> again;
+  Config<float> cj = c;
+  cj.jump_max = 0.02f;
+  Bench p(again, cj, at);
+  p.stop_lo[0] = length_at(0, 20);
+  p.step();
+  ASSERT_EQ(p.cmd(Op::seek, 5000, 1, -0.1f), Result::ok);
+  p.step();
+  for (k = 0; k < 5000 && seek_bits(p.out.status) == Seek::seeking; ++k) p.step();
+  ASSERT_EQ(seek_bits(p.out.status), Seek::reached);
+  ASSERT_EQ(p.cmd(Op::seek, 5000, 1 | kSeekInside, 0.1f), Result::ok);
+  p.step();
+  for (k = 0; k < 5000 && seek_bits(p.out.status) == Seek::seeking; ++k) p.step();
+  ASSERT_EQ(seek_bits(p.out.status), Seek::reached);
+  ASSERT_FALSE(p.out.status & kFaultLatched);
+  const Knot here = core_lengths(again);
+  Knot there = here;
+  there[0] += 0.02f;
+  ASSERT_EQ(p.begin(line(here, there, 400)), Result::ok);
+  ASSERT_EQ(p.cmd(Op::start, p.program), Result::ok);
+  p.step();
+  ASSERT_FALSE(p.out.status & kFaultLatched);
+  Inputs<float> pin = p.inputs();
+  pin.adc[0] = uint16_t(c.adc_valid_min - 1);
+  p.step(pin);
+  EXPECT_TRUE(p.out.status & kFaultSensor);
+}
+
+TEST(Dcu, ASeekAfterAMoveLeavesNoRodServoedToTheMovesEnd) {  // SAFETY(seek-discards)
+  static Core<float> core;
+  const Config<float> c = config();
+  Bench b(core, c, kA);
+  ASSERT_EQ(b.begin(line(kA, kB, 400)), Result::ok);
+  ASSERT_EQ(b.cmd(Op::start, b.program), Result::ok);
+  b.run(20000);
+  ASSERT_TRUE(b.out.status & kDone);
+  const Knot end{b.l[0], b.l[1], b.l[2], b.l[3]};
+  b.stop_lo[0] = b.l[0] - 0.003f;  // rod 1's end 3 mm below where the move left it
+  ASSERT_EQ(b.cmd(Op::seek, 5000, 1, -0.2f), Result::ok);
+  b.step();
+  EXPECT_FALSE(b.out.status & kDone);
+  EXPECT_EQ(b.core.program(), 0u);
+  int k = 0;
+  for (; k < 5000 && seek_bits(b.out.status) == Seek::seeking; ++k) {
+    b.step();
+    for (int i = 1; i < 4; ++i) ASSERT_EQ(b.out.duty[i], 0.f) << i;
+  }
+  ASSERT_EQ(seek_bits(b.out.status), Seek::reached);
+  // it stays against its end: not driven back to the move's end
+  for (k = 0; k < 500; ++k) b.step();
+  EXPECT_EQ(b.l[0], b.stop_lo[0]);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(b.out.duty[i], 0.f);
+  for (int i = 1; i < 4; ++i) EXPECT_EQ(b.l[i], end[i]);
 }

@@ -56,6 +56,6 @@ int run_demo(const Globals& g, const std::string& out_dir);
 //! says what wrote it), written whole only when it loads as a robot (calibrate.cpp). Throws RunError.
 void write_robot_file(const std::string& from, const std::string& to, const std::string& by, const std::function<void(YAML::Node&)>& edit);
 //! tripod calibrate --points FILE [--out FILE | --in-place] (calibrate.cpp)
-int run_calibrate(const Globals& g, const std::string& points, const std::string& out, bool in_place);
+
 
 }  // namespace tripod::cli

@@ -185,12 +185,16 @@ int main(int argc, char** argv) {
   c_demo->add_option("--out", demo_out, "output folder")->capture_default_str();
 
   std::string kg_out;
-  std::string cal_points, cal_out;
-  bool cal_in_place = false;
-  CLI::App* c_cal = sub("calibrate", "the rods' potentiometer maps fitted to lengths measured by hand (docs/bring-up.md)");
-  c_cal->add_option("--points", cal_points, "CSV: reported_l1..reported_l4 (tripod dcu status's measured_mean at a pose) and tape_l1..tape_l4 (the rods measured there) [m], a pose a line");
-  c_cal->add_option("--out", cal_out, "write the robot file with the fitted maps here");
-  c_cal->add_flag("--in-place", cal_in_place, "replace the robot file (--config) itself");
+  CalibrateArgs cal;
+  CLI::App* c_cal = sub("calibrate", "the rods' potentiometer maps: from lengths measured by hand, or from the rods' ends (docs/bring-up.md)");
+  c_cal->add_option("--points", cal.points, "CSV: reported_l1..reported_l4 (tripod dcu status's measured_mean at a pose) and tape_l1..tape_l4 (the rods measured there) [m], a pose a line");
+  c_cal->add_flag("--ends", cal.ends, "through the station: each rod driven slowly to both its ends, the map through them (the robot file's ranges are the strokes)");
+  c_cal->add_option("--duty", cal.duty, "--ends: the duty the rods seek their ends at (default 0.15, at most 0.25)");
+  c_cal->add_option("--approach", cal.approach, "--ends: the planned move stops this far from each end before the slow search [m] (default 0.025)");
+  c_cal->add_option("--station", cal.client.station, "--ends: the station's URL (default: the one running on this machine)");
+  c_cal->add_option("--token-file", cal.client.token_file, "--ends: the station's token file");
+  c_cal->add_option("--out", cal.out, "write the robot file with the fitted maps here");
+  c_cal->add_flag("--in-place", cal.in_place, "replace the robot file (--config) itself");
   CLI::App* c_keygen = sub("keygen", "write a new 256-bit key for the host <-> DCU link (a file of mode 0600)");
   c_keygen->add_option("--out", kg_out, "the key file to create (never overwritten)")->required();
 
@@ -451,7 +455,7 @@ int main(int argc, char** argv) {
     if (c_keygen->parsed()) return run_keygen(g, kg_out);
     if (c_keyrec->parsed()) return run_key_record(g, kr_key, kr_out);
     if (c_dcusim->parsed()) return run_dcu_sim(g, ds);
-    if (c_cal->parsed()) return run_calibrate(g, cal_points, cal_out, cal_in_place);
+    if (c_cal->parsed()) return run_calibrate(g, cal);
     if (c_run->parsed() && c_run->get_option("--phi-law")->count() > 0 && ra.law != "line-cubic" && ra.law != "line-soft")
       throw UsageError("--phi-law: only the line laws (line-cubic, line-soft) take an end tilt law");
     if (c_run->parsed()) return run_run(g, ra);

@@ -148,6 +148,9 @@ struct Answer {
   // work too long for the station's loop (a section of the service area, a report): run on a thread of
   // its own, and its answer sent when it is done. It reads only what it captured, never the station.
   std::function<Answer()> later;
+  // with later: run on the loop's thread with later's answer, before it is sent (it may read and change
+  // the station; a Refused it throws is answered as an error)
+  std::function<Answer(Answer)> then;
 };
 
 Answer error(int code, const std::string& word, const std::string& msg, json extra = json::object()) {
@@ -390,6 +393,9 @@ class Station {
   Answer area(const std::string& path, const std::string& target);
   Answer report(int n);
   Answer preview(const json& b);
+  //! The same for a client (POST move): planned on a thread of its own, so that the loop keeps the DCU's
+  //! link (its watchdog allows 100 ms) while a plan is certified; kept, and with go run, on the loop.
+  Answer preview_later(const json& b, bool go, const std::string& client);
   Answer go(const json& b, const std::string& client);
   Vec3 resolve_target(const api::MoveRequest& req, PlanOptions& o, std::string& kind, std::optional<double>* yaw);
   json preview_body(const std::string& id, const std::string& kind, const Plan& p, const Vec3& target, json start, std::optional<double> yaw,
@@ -420,6 +426,7 @@ class Station {
   Answer jog(const json& b, const std::string& client, const std::string& session = {});
   Answer jog_alive(const json& b, bool end);
   Answer home(const json& b, const std::string& client);
+  Answer seek(const json& b, const std::string& client);
   void finish_home();
   json homing_json() const;
   void finish_jog();
@@ -466,6 +473,8 @@ class Station {
   std::optional<HomeRun> home_;
   json last_home_;
   int homes_ = 0;
+  int seek_rod_ = 0;  // the rod of the last SEEK
+  bool down_ = false;  // shut down
   uint32_t ack_status_ = 0;
   uint32_t last_status_ = 0xffffffffu;
   bool have_status_ = false;
@@ -854,6 +863,60 @@ Answer Station::preview(const json& b) {
   pv.j = preview_body(pv.id, kind, *p, target, {{"lengths", lengths_json(l0)}, {"pose", q0 ? pose_json(*q0) : json(nullptr)}}, yaw, o.payload);
   pv.plan = std::move(*p);
   return keep(std::move(pv));
+}
+
+Answer Station::preview_later(const json& b, bool go_too, const std::string& client) {
+  const api::MoveRequest req = api::parse_move(b);
+  if ((program_ && !in_program_) || (move_ && !program_) || move_ || jog_) return preview(b);  // (refused, or a re-target: at once)
+  PlanOptions o = req.options;
+  std::optional<double> yaw = req.yaw;
+  const bool nearest = req.nearest;
+  std::string kind;
+  const Vec3 target = resolve_target(req, o, kind, &yaw);
+  const Start at = start();
+  // the plan, made on its thread from what was captured here; then, on the loop, kept as a preview
+  struct Made {
+    std::optional<Plan> plan;
+    std::optional<Answer> refused;
+  };
+  auto made = std::make_shared<Made>();
+  Answer a;
+  a.later = [made, rx = at.rx, l0 = at.l0, target, o, nearest]() -> Answer {
+    try {
+      auto p = host::plan_from_state(*rx, l0, target, o, nearest);
+      if (!p && p.error().code == Error::Code::not_reachable) unreachable(*rx, l0, target, o, p.error().message);
+      if (!p) throw Refused(422, "plan", p.error().message);
+      made->plan = std::move(*p);
+    } catch (const Refused& e) {
+      made->refused = error(e.code, e.word, e.what(), e.extra);
+    }
+    return Answer{};
+  };
+  a.then = [this, made, at, target, o, yaw, kind, go_too, client](Answer) -> Answer {
+    if (made->refused) return *made->refused;
+    if (down_) throw Refused(503, "link", "the station is stopping");
+    Preview pv;
+    pv.id = "p" + std::to_string(++next_preview_);
+    pv.yaw = yaw;
+    pv.l0 = at.l0;
+    pv.moves_at = at.moves;
+    pv.program_at = at.program;
+    pv.kind = kind;
+    pv.feasible = made->plan->T_found && made->plan->analysis.feasible;
+    const auto q0 = forward_kinematics(*at.rx, at.l0);
+    pv.j = preview_body(pv.id, kind, *made->plan, target, {{"lengths", lengths_json(at.l0)}, {"pose", q0 ? pose_json(*q0) : json(nullptr)}}, yaw,
+                        o.payload);
+    pv.plan = std::move(*made->plan);
+    Answer r = keep(std::move(pv));
+    if (go_too && r.body.value("feasible", false)) {
+      Answer g = go(json{{"preview", r.body["preview"]}}, client);
+      r.body["started"] = true;
+      r.body["move"] = g.body["move"];
+      if (g.body.contains("retarget")) r.body["taken"] = g.body;
+    }
+    return r;
+  };
+  return a;
 }
 
 Answer Station::go(const json& b, const std::string& client) {
@@ -1625,6 +1688,30 @@ json Station::homing_json() const {
   return j;
 }
 
+Answer Station::seek(const json& b, const std::string& client) {
+  only_fields(b, {"rod", "duty", "to", "timeout_s"});
+  for (const char* k : {"rod", "duty", "to", "timeout_s"})
+    if (!b.contains(k)) throw Refused(400, "value", std::string("seek: ") + k + " missing (rod 1..4, duty: signed, > 0 extends, to: end|inside, timeout_s)");
+  const int rod = int(number_field(b, "rod", 1, 4));
+  if (b["rod"].get<double>() != rod) throw Refused(400, "value", "rod: 1, 2, 3 or 4");
+  const double duty = number_field(b, "duty", -dcu::kSeekDutyMax, dcu::kSeekDutyMax);
+  if (duty == 0) throw Refused(400, "value", "duty: not 0 (its sign is the direction)");
+  if (!b["to"].is_string() || (b["to"] != "end" && b["to"] != "inside")) throw Refused(400, "value", "to: end or inside");
+  const double rate = r_.spec.dcu.rate_hz;
+  const double timeout = number_field(b, "timeout_s", 1 / rate, dcu::kSeekTicksMax / rate);
+  if (!d_ || !d_->ready()) throw Refused(503, "link", "no session with the DCU");
+  if (move_ || jog_ || program_ || home_) throw Refused(409, "busy", "a move, jog, program or homing is under way: stop it first");
+  const uint16_t kt = uint16_t(rod | (b["to"] == "inside" ? dcu::kSeekInside : 0));
+  const host::Reply* r = d_->call(dcu::Op::seek, uint32_t(std::lround(timeout * rate)), kt, float(duty), 2);
+  if (!r) throw Refused(503, "link", "the DCU did not answer seek");
+  const auto res = r->result();
+  if (r->type == w::kAck && r->ack.tick >= ack_tick_) ack_tick_ = r->ack.tick, ack_status_ = r->ack.status;
+  event("seek", json{{"client", client}, {"rod", rod}, {"duty", duty}, {"to", b["to"]}, {"result", dcu::result_name(res)}});
+  if (res != dcu::Result::ok) throw Refused(409, dcu::result_name(res), std::string("the DCU refused SEEK: ") + dcu::result_name(res));
+  seek_rod_ = rod;
+  return {200, json{{"api", kStationApi}, {"command", "seek"}, {"result", "ok"}, {"rod", rod}, {"tick", r->ack.tick}}};
+}
+
 Answer Station::home(const json& b, const std::string& client) {
   only_fields(b, {"turntable"});
   if (!(b.contains("turntable") && b["turntable"] == true)) throw Refused(400, "value", "home: {\"turntable\": true} (the turntable is the one axis that homes)");
@@ -1697,8 +1784,9 @@ Answer Station::status(const std::string& session) {
     j["turntable"] = tl.turntable;
     j["moves_completed"] = tl.moves;
     j["sample"] = tl.seq;
+    j["tick"] = tl.tick;
   } else {
-    j["lengths"] = j["pose"] = j["tilt"] = j["turntable"] = nullptr;
+    j["lengths"] = j["pose"] = j["tilt"] = j["turntable"] = j["tick"] = nullptr;
   }
   if (move_) {
     json mv = move_info(move_->number).body;
@@ -1721,6 +1809,11 @@ Answer Station::status(const std::string& session) {
   }
   j["last_move"] = moves_.empty() ? json(nullptr) : moves_.rbegin()->second;
   j["homing"] = homing_json();
+  {
+    const auto sk = static_cast<dcu::Seek>((st & dcu::kSeekMask) >> dcu::kSeekShift);
+    j["seek"] = {{"state", dcu::seek_name(sk)}, {"rod", seek_rod_ ? json(seek_rod_) : json(nullptr)}};
+  }
+  j["robot_hash"] = host::hex(host::robot_hash(r_.spec).data(), 32);
   json link{{"ready", ready}, {"why", link_why_.empty() ? json(nullptr) : json(link_why_)}, {"dcu", a_.link.dcu}};
   if (s) {
     const uint64_t expected = s->latest() && first_seq_ ? uint64_t(s->latest()->seq - first_seq_ + 1) : 0;
@@ -1770,9 +1863,10 @@ Answer Station::handle(const std::string& method, const std::string& target, con
     else if (p == "version") want("GET"), a = {200, json{{"api", kStationApi}, {"tripod", TRIPOD_VERSION}}};
     else if (p == "move") {
       want("POST");
-      if (b.is_object() && b.contains("go") && b["go"] == true) commands("run a move");
-      a = preview(b);
-      if (b.value("go", false) && a.body.value("feasible", false)) {
+      const bool go_too = b.is_object() && b.contains("go") && b["go"] == true;
+      if (go_too) commands("run a move");
+      a = preview_later(b, go_too, client);
+      if (!a.later && go_too && a.body.value("feasible", false)) {
         Answer g = go(json{{"preview", a.body["preview"]}}, client);
         a.body["started"] = true;
         a.body["move"] = g.body["move"];
@@ -1784,6 +1878,7 @@ Answer Station::handle(const std::string& method, const std::string& target, con
     else if (p == "teach") want("POST"), commands("teach"), a = teach(b);
     else if (p == "jog") want("POST"), commands("jog"), a = jog(b, client, session);
     else if (p == "home") want("POST"), commands("home"), a = home(b, client);
+    else if (p == "seek") want("POST"), commands("seek"), a = seek(b, client);
     else if (p == "program") {
       if (method == "POST") commands("run a program");
       a = method == "POST" ? program(b, client) : program_info();
@@ -1809,12 +1904,31 @@ Answer Station::handle(const std::string& method, const std::string& target, con
   } catch (const RunError& e) {
     a = error(500, "file", e.what());
   }
+  if (a.then) {
+    // (answered on the loop once its work is done: its errors caught, and logged then)
+    auto then = std::move(a.then);
+    a.then = [this, then = std::move(then), method, target, body, client](Answer w) {
+      Answer r;
+      try {
+        r = then(std::move(w));
+      } catch (const Refused& e) {
+        r = error(e.code, e.word, e.what(), e.extra);
+      } catch (const RunError& e) {
+        r = error(500, "file", e.what());
+      }
+      if (log_ && method == "POST")
+        log_->command(wall(), client, method + " " + target.substr(0, 256), body.substr(0, 4096), r.code, r.body.dump().substr(0, 4096));
+      return r;
+    };
+    return a;
+  }
   if (log_ && method == "POST")
     log_->command(wall(), client, method + " " + target.substr(0, 256), body.substr(0, 4096), a.code, a.body.dump().substr(0, 4096));
   return a;
 }
 
 void Station::shut_down() {
+  down_ = true;  // (an answer still being computed starts nothing now)
   if (!d_ || !d_->ready()) return;
   if (jog_) {
     jog_->released = true;
@@ -2086,7 +2200,7 @@ class HttpConn : public std::enable_shared_from_this<HttpConn> {
       return;
     }
     Answer a = srv_.station().handle(h.method, target, req.body(), h.client, address_, h.session);
-    if (a.later) return later(std::move(a.later), req.version(), req.keep_alive());
+    if (a.later) return later(std::move(a.later), std::move(a.then), req.version(), req.keep_alive());
     reply(a, req.version(), req.keep_alive());
   }
   // the console's files: the Host and Origin rules, no token (docs/station.md, "The console")
@@ -2116,10 +2230,10 @@ class HttpConn : public std::enable_shared_from_this<HttpConn> {
     write(req.keep_alive());
   }
   // an answer computed on a thread of its own, sent from the loop's thread when it is done
-  void later(std::function<Answer()> work, unsigned version, bool keep) {
+  void later(std::function<Answer()> work, std::function<Answer(Answer)> then, unsigned version, bool keep) {
     if (srv_.jobs >= 2) return reply(error(503, "busy", "two answers are being computed: ask again in a moment"), version, false);
     ++srv_.jobs;
-    std::thread([work = std::move(work), self = shared_from_this(), version, keep] {
+    std::thread([work = std::move(work), then = std::move(then), self = shared_from_this(), version, keep] {
       // below the station's loop: never SCHED_FIFO (a station under --realtime would otherwise share its
       // priority with this work, and two of them hold both processors), and nice 10; so are the
       // processes it starts
@@ -2132,8 +2246,9 @@ class HttpConn : public std::enable_shared_from_this<HttpConn> {
       } catch (const std::exception& e) {
         a = error(500, "file", e.what());
       }
-      net::post(self->srv_.ioc(), [self, a = std::move(a), version, keep] {
+      net::post(self->srv_.ioc(), [self, a = std::move(a), then, version, keep]() mutable {
         --self->srv_.jobs;
+        if (then) a = then(std::move(a));
         self->reply(a, version, keep);
       });
     }).detach();

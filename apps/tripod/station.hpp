@@ -51,6 +51,28 @@ int run_station_verb(const Globals& g, const ClientArgs& c, const std::string& v
 int run_status(const Globals& g, const ClientArgs& c, bool watch);
 //! home --turntable: the turntable homed through the station, waited for; exit 1 unless homed
 int run_home(const Globals& g, const ClientArgs& c);
+
+//! One rod's ends as its potentiometer reads them (calibrate --ends): the counts where it stood against
+//! its retract and its extend end, each the mean of the samples taken there, and their standard errors.
+struct RodEnds {
+  double counts_lo = 0, counts_hi = 0, se_lo = 0, se_hi = 0;
+  bool have_lo = false, have_hi = false;  //!< false: that end out of reach within the limits (why says)
+  std::string why_lo, why_hi;
+  int samples = 0;
+};
+//! Through the station: each rod in turn to near its ends by a planned move (`approach` metres short of
+//! the range's end under the present map), then at `duty` past its soft limit until it stalls against the
+//! end (SEEK), read there, back inside (SEEK inside), and at last back where it started. The robot must
+//! be the station's (the same robot hash). Throws Exit with the reason.
+std::array<RodEnds, 4> measure_ends(const Globals& g, const ClientArgs& c, const Robot& r, double duty, double approach);
+
+struct CalibrateArgs {
+  std::string points, out, duty, approach;
+  bool in_place = false, ends = false;
+  ClientArgs client;  //!< --ends: the station
+};
+//! calibrate --points FILE (lengths taped by hand) or --ends (through the station, measure_ends)
+int run_calibrate(const Globals& g, const CalibrateArgs& a);
 int run_teach(const Globals& g, const ClientArgs& c, const std::string& name);
 int run_points(const Globals& g, const ClientArgs& c);
 

@@ -23,9 +23,11 @@
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "host/link.hpp"
 #include "host/station_log.hpp"
 #include "host/telemetry.hpp"
 #include "station.hpp"
+#include "tripod/calibration.hpp"
 #include "tripod/io/files.hpp"
 
 namespace tripod::cli {
@@ -438,6 +440,172 @@ int run_home(const Globals& g, const ClientArgs& c) {
     }
   });
 }
+
+namespace {
+std::array<RodEnds, 4> measure_ends_or_exit(const Globals& g, const ClientArgs& c, const Robot& r, double duty, double approach);
+}  // namespace
+
+std::array<RodEnds, 4> measure_ends(const Globals& g, const ClientArgs& c, const Robot& r, double duty, double approach) {
+  try {
+    return measure_ends_or_exit(g, c, r, duty, approach);
+  } catch (const Exit& e) {
+    throw RunError(e.what());
+  }
+}
+
+namespace {
+std::array<RodEnds, 4> measure_ends_or_exit(const Globals& g, const ClientArgs& c, const Robot& r, double duty, double approach) {
+  const Station st = find_station(c);
+  Reply s0 = request(st, http::verb::get, "status");
+  check(s0);
+  const std::string hash = host::hex(host::robot_hash(r.spec).data(), 32);
+  if (s0.body.value("robot_hash", std::string()) != hash)
+    throw Exit(2, "the station drives another robot file (robot hash " + s0.body.value("robot_hash", std::string("?")).substr(0, 16) +
+                      "..., this one " + hash.substr(0, 16) + "...): give calibrate the station's --config");
+  if (!s0.body["lengths"].is_array()) throw Exit(3, "the station has no telemetry from the DCU");
+  tripod::Lengths home{};
+  for (int i = 0; i < 4; ++i) home[size_t(i)] = s0.body["lengths"][i].get<double>();
+  catch_int();
+  const bool say = !g.json;
+  auto lengths_now = [&] {
+    Reply s = request(st, http::verb::get, "status");
+    check(s);
+    tripod::Lengths l{};
+    for (int i = 0; i < 4; ++i) l[size_t(i)] = s.body["lengths"][i].get<double>();
+    return l;
+  };
+  auto run_preview = [&](const json& pv, const std::string& what) {
+    const json b{{"preview", pv["preview"]}};
+    Reply m = request(st, http::verb::post, "go", &b);
+    check(m);
+    json out;
+    const int code = wait_move(g, st, m.body["move"].get<int>(), out);
+    if (code != 0) throw Exit(code, "the move " + what + " ended " + out.value("outcome", std::string("?")) + (out.contains("why") ? ": " + out["why"].get<std::string>() : ""));
+  };
+  auto preview = [&](const tripod::Lengths& l) {
+    const json b{{"lengths", json::array({l[0], l[1], l[2], l[3]})}};
+    Reply m = request(st, http::verb::post, "move", &b);
+    if (m.code == 422) return json{{"feasible", false}, {"reasons", {m.body.value("error", std::string("refused"))}}};  // (outside the service area)
+    check(m);
+    return m.body;
+  };
+  auto reason = [](const json& pv) {
+    return pv.contains("reasons") && pv["reasons"].is_array() && !pv["reasons"].empty() ? pv["reasons"][0].get<std::string>() : std::string("?");
+  };
+  auto move_to = [&](const tripod::Lengths& l, const std::string& what) {
+    const json pv = preview(l);
+    if (!pv.value("feasible", false)) throw Exit(4, "the move " + what + " is not feasible: " + reason(pv));
+    run_preview(pv, what);
+  };
+  // rod i near an end: from where the others stand if that is feasible, else with the others moved to
+  // a pose that makes it so (a rod at its end may load another past its force, or a hinge past its cone)
+  auto move_near = [&](int i, double li, const std::string& what) {
+    tripod::Lengths l = lengths_now();
+    l[size_t(i)] = li;
+    json pv = preview(l);
+    const std::string why = reason(pv);
+    const double fr[3] = {0.5, 0.3, 0.7};
+    for (int a = 0; a < 27 && !pv.value("feasible", false); ++a) {
+      int k = 0;
+      for (int j = 0; j < 4; ++j) {
+        if (j == i) continue;
+        const int pick = (a / (k == 0 ? 1 : k == 1 ? 3 : 9)) % 3;
+        const auto& rg = r.spec.length[size_t(j)];
+        l[size_t(j)] = rg.min + fr[pick] * (rg.max - rg.min);
+        ++k;
+      }
+      pv = preview(l);
+    }
+    if (!pv.value("feasible", false)) return "the move " + what + " is not feasible from here or from 27 other poses: " + why;
+    run_preview(pv, what);
+    return std::string();
+  };
+  // a SEEK, waited for; its end state
+  auto seek = [&](int rod, double d, const char* to, double timeout) {
+    const json b{{"rod", rod}, {"duty", d}, {"to", to}, {"timeout_s", timeout}};
+    Reply a = request(st, http::verb::post, "seek", &b);
+    check(a);
+    const uint64_t tick = a.body["tick"].get<uint64_t>();
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout + 10);
+    for (;;) {
+      if (g_int) {
+        const json none = json::object();
+        request(st, http::verb::post, "stop", &none);
+        throw Exit(5, "stopped (Ctrl-C): the rod braked where it stood");
+      }
+      Reply s = request(st, http::verb::get, "status");
+      check(s);
+      const std::string state = s.body["seek"]["state"].get<std::string>();
+      if (s.body["fault"].is_string()) throw Exit(4, fmt("rod %d: a fault during its end search: ", rod) + s.body["fault"].get<std::string>());
+      const bool fresh = s.body["tick"].is_number() && s.body["tick"].get<uint64_t>() > tick;  // (a sample after the SEEK)
+      if (fresh && state != "seeking") {
+        if (state == "reached") return;
+        throw Exit(4, fmt("rod %d: its end search ended without %s (time-out %.1f s)", rod, std::string(to) == "end" ? "reaching its end" : "coming back inside", timeout));
+      }
+      if (std::chrono::steady_clock::now() > until) throw Exit(4, "the station reported no end of the end search");
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  };
+  // the counts where the rod stands: the mean over `n` telemetry samples (each a mean over its interval)
+  auto read_counts = [&](int i, double& mean, double& se) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // (the samples of the seek's last ticks out)
+    std::vector<double> c;
+    int last = -1;
+    for (int k = 0; k < 400 && c.size() < 20; ++k) {
+      Reply s = request(st, http::verb::get, "status");
+      check(s);
+      const int seq = s.body.value("sample", 0);
+      if (seq != last) {
+        last = seq;
+        c.push_back(counts_of(r.spec.sensor[size_t(i)], s.body["lengths"][i].get<double>()));
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    double m = 0, v = 0;
+    for (double x : c) m += x;
+    m /= double(c.size());
+    for (double x : c) v += (x - m) * (x - m);
+    mean = m;
+    se = c.size() > 1 ? std::sqrt(v / double(c.size() - 1) / double(c.size())) : 0;
+    return int(c.size());
+  };
+  std::array<RodEnds, 4> out{};
+  const double v_slow = duty * r.spec.speed_full_load;
+  const double timeout = (approach + 0.02) / v_slow + 2;
+  for (int i = 0; i < 4; ++i) {
+    const auto& rg = r.spec.length[size_t(i)];
+    for (int side = 0; side < 2; ++side) {
+      tripod::Lengths near = lengths_now();
+      near[size_t(i)] = side == 0 ? rg.min + approach : rg.max - approach;
+      if (say) std::cerr << fmt("rod %d: to %.1f mm from its %s end\n", i + 1, approach * 1e3, side == 0 ? "retract" : "extend");
+      const std::string out_of_reach = move_near(i, near[size_t(i)], fmt("of rod %d near its end", i + 1));
+      if (!out_of_reach.empty()) {
+        (side == 0 ? out[size_t(i)].why_lo : out[size_t(i)].why_hi) = out_of_reach;
+        if (say) std::cerr << fmt("rod %d: its %s end is out of reach: ", i + 1, side == 0 ? "retract" : "extend") << out_of_reach << "\n";
+        continue;
+      }
+      const double before = lengths_now()[size_t(i)];
+      if (say) std::cerr << fmt("rod %d: at duty %.2f to its %s end\n", i + 1, duty, side == 0 ? "retract" : "extend");
+      seek(i + 1, side == 0 ? -duty : duty, "end", timeout);
+      double m = 0, se = 0;
+      out[size_t(i)].samples = read_counts(i, m, se);
+      // a rod that hardly moved stood on its load, not against its end (the planned move near the end
+      // kept every force within its limit; the map's error may make the rest of the way short)
+      const double travelled = std::abs(r.spec.sensor[size_t(i)].offset + m * r.spec.sensor[size_t(i)].gain - before);
+      if (travelled < 0.002)
+        throw Exit(4, fmt("rod %d stalled %.1f mm into its search, %.0f mm from where its end should be: its load, not its end?",
+                          i + 1, travelled * 1e3, approach * 1e3));
+      (side == 0 ? out[size_t(i)].counts_lo : out[size_t(i)].counts_hi) = m;
+      (side == 0 ? out[size_t(i)].se_lo : out[size_t(i)].se_hi) = se;
+      (side == 0 ? out[size_t(i)].have_lo : out[size_t(i)].have_hi) = true;
+      if (say) std::cerr << fmt("rod %d: its %s end reads %.2f counts (+- %.2f)\n", i + 1, side == 0 ? "retract" : "extend", m, se);
+      seek(i + 1, side == 0 ? duty : -duty, "inside", timeout);
+    }
+  }
+  move_to(home, "back to where the rods started");
+  return out;
+}
+}  // namespace
 
 int run_status(const Globals& g, const ClientArgs& c, bool watch) {
   return guarded(g, [&] {

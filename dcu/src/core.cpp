@@ -55,6 +55,16 @@ const char* homing_name(Homing h) {
   return "?";
 }
 
+const char* seek_name(Seek s) {
+  switch (s) {
+    case Seek::none: return "none";
+    case Seek::seeking: return "seeking";
+    case Seek::reached: return "reached";
+    case Seek::ended: return "ended";
+  }
+  return "?";
+}
+
 const char* op_name(Op o) {
   switch (o) {
     case Op::state: return "state";
@@ -70,6 +80,7 @@ const char* op_name(Op o) {
     case Op::lease: return "lease";
     case Op::configure: return "configure";
     case Op::home: return "home";
+    case Op::seek: return "seek";
   }
   return "?";
 }
@@ -149,6 +160,9 @@ bool Core<S>::init(const Config<S>& c) {
   home_seq_ = 0;
   home_method_ = 0, home_timeout_ = 0, home_offset_ = 0;
   homing_in_ = 0;
+  seek_ = Seek::none;
+  seek_link_ = 0, seek_inside_ = false, seek_duty_ = seek_slow_ = 0, seek_left_ = seek_age_ = 0;
+  seek_wide_ = -1;
   sum_n_ = 0;
   sample_seq_ = 0;
   return true;
@@ -157,7 +171,7 @@ bool Core<S>::init(const Config<S>& c) {
 template <class S>
 Result Core<S>::reconfigure(const Config<S>& c) {
   if (!ready_) return init(c) ? Result::ok : Result::value;
-  if (program_ != 0 || chunk_.active || homing_) return Result::state;  // SAFETY(reconfigure-idle)
+  if (program_ != 0 || chunk_.active || homing_ || seeking()) return Result::state;  // SAFETY(reconfigure-idle)
   if (!valid(c)) return Result::value;  // SAFETY(reconfigure)
   const uint64_t tick = tick_;
   const uint32_t home_seq = home_seq_;  // (the count of HOMEs never goes back: the unit compares it)
@@ -205,6 +219,7 @@ Result Core<S>::command(const Command<S>& c) {
       if (running) status_ |= kStopping;
       else discard();
       homing_ = false;  // a homing under way is interrupted (the turntable halted)  SAFETY(homing-stop)
+      if (seeking()) seek_ = Seek::ended;  // and an end search (the rod braked)  SAFETY(seek-stop)
       return Result::ok;
     case Op::estop:
       trip(kFaultEstop, -1);  // SAFETY(estop)
@@ -244,6 +259,7 @@ Result Core<S>::command(const Command<S>& c) {
       status_ &= ~kDone;
       releasing_ = true;
       homing_ = false;  // nothing moves once the host is done  SAFETY(homing-release)
+      if (seeking()) seek_ = Seek::ended;  // SAFETY(seek-release)
       return Result::ok;
     case Op::lease:
       // the program runs only while its host renews this: knot_ticks more ticks from now
@@ -256,13 +272,14 @@ Result Core<S>::command(const Command<S>& c) {
       return Result::ok;
     case Op::start: {
       if (fault || turntable_fault_) return Result::fault;
-      if (running || homing_) return Result::state;  // SAFETY(start-homing)
+      if (running || homing_ || seeking()) return Result::state;  // SAFETY(start-homing)
       if (program_ == 0 || c.program != program_) return Result::program;
       if (head_ - knot_ < 2 || !have_prev_) return Result::start;
       for (int i = 0; i < kLinks; ++i)
         if (!(abs_(knot(knot_, i) - l_prev_[i]) <= c_.start_tolerance)) return Result::start;  // SAFETY(start-tolerance)
       status_ = (status_ | kRunning) & ~(kDone | kHolding | kStopping | kStarved);
       starting_ = true;  // the clock starts at the next tick
+      seek_wide_ = -1;   // (every rod inside its soft limits now: the band is the configured one)  SAFETY(seek-band)
       kappa_hold_ = kappa_ring_ = 1;
       held_for_ = 0;
       return Result::ok;
@@ -272,7 +289,7 @@ Result Core<S>::command(const Command<S>& c) {
       // the turntable's controller homes: knot_ticks the method, program the time-out [ticks], value the
       // angle the home position is given
       if (fault || turntable_fault_) return Result::fault;  // SAFETY(home-fault)
-      if (homing_in_ == uint8_t(Homing::none) || running || homing_) return Result::state;  // SAFETY(home-idle)
+      if (homing_in_ == uint8_t(Homing::none) || running || homing_ || seeking()) return Result::state;  // SAFETY(home-idle)
       const uint16_t m = c.knot_ticks;
       const bool on_switch = m == kHomeSwitchPositive || m == kHomeSwitchNegative;
       if (!on_switch && m != kHomeCurrent) return Result::value;
@@ -283,6 +300,28 @@ Result Core<S>::command(const Command<S>& c) {
       ++home_seq_;
       home_method_ = m, home_timeout_ = c.program, home_offset_ = c.value;
       turntable_set_ = false;  // after it, the turntable stands until a TURNTABLE
+      return Result::ok;
+    }
+    case Op::seek: {
+      // one rod driven at a low duty, past its soft limits, until it stands against its end (the rod's
+      // end found by where it stalls), or (kSeekInside) until it is back inside its soft limits
+      if (fault) return Result::fault;
+      if (running || homing_ || seeking()) return Result::state;  // SAFETY(seek-idle)
+      const int link = c.knot_ticks & 0xFF, mode = c.knot_ticks >> 8;
+      if (link < 1 || link > kLinks || mode > 1 || c.program == 0 || !finite_(c.value) || c.value == 0) return Result::value;
+      if (abs_(c.value) > S(kSeekDutyMax) || c.program > kSeekTicksMax) return Result::range;  // SAFETY(seek-duty)
+      if (!have_prev_) return Result::state;
+      // back inside: only towards the range's middle
+      const int i = link - 1;
+      if (mode == 1 && (c.value > 0) != (l_prev_[i] < (lo_[i] + hi_[i]) / 2)) return Result::value;  // SAFETY(seek-inward)
+      // the program (a move done, holding its end) discarded: no rod is servoed, the others braked, and
+      // none is driven back where a program had it once the search ends
+      discard();
+      status_ &= ~kDone;  // SAFETY(seek-discards)
+      seek_ = Seek::seeking;
+      seek_link_ = i, seek_inside_ = mode == 1, seek_duty_ = c.value;
+      seek_left_ = c.program, seek_age_ = 0, seek_slow_ = 0;
+      seek_wide_ = i;
       return Result::ok;
     }
   }
@@ -422,7 +461,12 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   S l[kLinks];
   for (int i = 0; i < kLinks; ++i) {
     l[i] = c_.adc_l0[i] + S(in.adc[i]) * c_.adc_scale[i];
-    if (in.adc[i] < c_.adc_valid_min || in.adc[i] > c_.adc_valid_max) trip(kFaultSensor, i);  // SAFETY(sensor-band)
+    // (the rod of an end search may read past the band, whose map is not yet known to be right, but not
+    // near the ADC's ends, where an open or shorted wiper reads)
+    const bool wide = i == seek_wide_;
+    const uint16_t lo_band = wide ? uint16_t(c_.adc_valid_min / 4) : c_.adc_valid_min;
+    const uint16_t hi_band = wide ? uint16_t(4095 - (4095 - c_.adc_valid_max) / 4) : c_.adc_valid_max;
+    if (in.adc[i] < lo_band || in.adc[i] > hi_band) trip(kFaultSensor, i);  // SAFETY(sensor-band)
     if (have_prev_ && abs_(l[i] - l_prev_[i]) > c_.jump_max) trip(kFaultSensor, i);  // SAFETY(sensor-jump)
     if (in.diag_fault[i]) trip(kFaultDriver, i);  // SAFETY(diag)
     out.length[i] = l[i];
@@ -437,6 +481,7 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   homing_in_ = in.turntable_homing < kHomingCodes ? in.turntable_homing : uint8_t(Homing::none);
   if (homing_ && in.turntable_home_taken == home_seq_ && homing_in_ != uint8_t(Homing::homing)) homing_ = false;
   if (status_ & kFaultLatched) homing_ = false;  // SAFETY(homing-fault)
+  if ((status_ & kFaultLatched) && seeking()) seek_ = Seek::ended;  // SAFETY(seek-fault)
   // the readings' window: the mean's sum and the slope's sums move by one reading, exactly (integers)
   {
     const uint32_t at = hist_at_ & (kWindow - 1);
@@ -545,8 +590,24 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
     // the speed limit and the soft limits, whatever the program says
     if (v > c_.v_limit) v = c_.v_limit, limited = true;  // SAFETY(speed-limit)
     if (v < -c_.v_limit) v = -c_.v_limit, limited = true;  // SAFETY(speed-limit)
-    if (v > 0 && l[i] >= hi_[i]) v = 0, limited = true;  // SAFETY(soft-limit-extend)
-    if (v < 0 && l[i] <= lo_[i]) v = 0, limited = true;  // SAFETY(soft-limit-retract)
+    const bool seek = seeking() && i == seek_link_ && !(status_ & kFaultLatched);
+    if (seek) {
+      // the end search's rod: at its duty, past the soft limits (its end is what it looks for); its end
+      // is where it stalls, after its speed window has filled since the start
+      v = seek_duty_ * c_.v_nominal;
+      if (v > c_.v_limit) v = c_.v_limit;  // SAFETY(seek-speed)
+      if (v < -c_.v_limit) v = -c_.v_limit;  // SAFETY(seek-speed)
+      ++seek_age_;
+      const S d = abs_(v) * inv_v_nominal_, along = v > 0 ? speed_[i] : -speed_[i];
+      const bool settled = seek_age_ > uint32_t(slope_n_) + uint32_t(c_.stall_time * c_.rate_hz);
+      seek_slow_ = settled && along < stall_k_ * d ? seek_slow_ + dt_ : (seek_slow_ > dt_ ? seek_slow_ - dt_ : S(0));
+      const bool inside = l[i] >= lo_[i] + c_.done_tolerance && l[i] <= hi_[i] - c_.done_tolerance;
+      if (seek_inside_ ? inside : seek_slow_ >= c_.stall_time) seek_ = Seek::reached, v = 0;
+      else if (--seek_left_ == 0) seek_ = Seek::ended, v = 0;  // SAFETY(seek-timeout)
+    } else {
+      if (v > 0 && l[i] >= hi_[i]) v = 0, limited = true;  // SAFETY(soft-limit-extend)
+      if (v < 0 && l[i] <= lo_[i]) v = 0, limited = true;  // SAFETY(soft-limit-retract)
+    }
     if (!(v == v)) v = 0;
     const S duty = clamp_(abs_(v) * inv_v_nominal_, S(0), S(1));
     out.duty[i] = duty;
@@ -554,7 +615,7 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
     out.in_b[i] = v < 0 && duty > 0;
     // stall: driven hard, and slower along its direction than that duty gives under the rated load; a
     // leaky count, so that the noise of one reading does not reset it
-    const bool driven = duty >= c_.stall_duty && duty > 0;
+    const bool driven = duty >= c_.stall_duty && duty > 0 && !seek;
     const S along = v > 0 ? speed_[i] : -speed_[i];
     const bool slow = along < stall_k_ * duty;
     stall_for_[i] = driven && slow ? stall_for_[i] + dt_ : (stall_for_[i] > dt_ ? stall_for_[i] - dt_ : S(0));
@@ -575,6 +636,7 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   out.turntable_homing = homing_;
   out.home_method = home_method_, out.home_timeout_ticks = home_timeout_, out.home_offset = home_offset_;
   status_ = (status_ & ~kHomingMask) | (uint32_t(homing_ ? uint8_t(Homing::homing) : homing_in_) << kHomingShift);
+  status_ = (status_ & ~kSeekMask) | (uint32_t(seek_) << kSeekShift);
   if (status_ & kFaultLatched) {
     // the safe state: every bridge braked at duty 0, the turntable halted
     for (int i = 0; i < kLinks; ++i) out.duty[i] = 0, out.in_a[i] = out.in_b[i] = false;  // SAFETY(safe-state)

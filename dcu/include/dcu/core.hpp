@@ -66,12 +66,26 @@ enum class Homing : uint8_t {
 };
 constexpr uint8_t kHomingCodes = 7;
 const char* homing_name(Homing h);
+// bits 26..27 (protocol 1.2): a rod's end search (COMMAND op SEEK), a Seek code
+constexpr uint32_t kSeekShift = 26, kSeekMask = 3u << kSeekShift;
+//! How the last end search stands (status bits 26..27).
+enum class Seek : uint8_t {
+  none = 0,  // none since the unit started
+  seeking,   // a SEEK under way: its rod driven at its duty, the others braked
+  reached,   // it ended where it was to: against the rod's end (it stood there), or back inside the soft limits
+  ended      // it ended otherwise: its time-out, STOP, RELEASE, a fault
+};
+const char* seek_name(Seek s);
+// SEEK: knot_ticks = the link (1..4) | kSeekInside (back inside its soft limits, not to its end)
+constexpr uint16_t kSeekInside = 1u << 8;
+constexpr float kSeekDutyMax = 0.25f;      // the largest duty a SEEK drives at
+constexpr uint32_t kSeekTicksMax = 120000;  // the longest time-out a SEEK takes [ticks]
 // HOME's methods (COMMAND knot_ticks), the EPOS's numbers (dcu::epos::HomingMethod)
 constexpr uint16_t kHomeSwitchPositive = 23, kHomeSwitchNegative = 27, kHomeCurrent = 35;
 constexpr uint32_t kFaultBits = kFaultLatched | kFaultSensor | kFaultStall | kFaultDriver | kFaultWatchdog | kFaultEstop | kFaultTurntable;
 constexpr uint32_t kFaultLinkShift = 16;  // bits 16..19: the links whose fault is latched
 
-enum class Op : uint8_t { state = 1, hold, resume, stop, estop, clear, turntable, begin, start, release, lease, configure, home };
+enum class Op : uint8_t { state = 1, hold, resume, stop, estop, clear, turntable, begin, start, release, lease, configure, home, seek };
 enum class Result : uint8_t { ok = 0, state, value, range, fault, program, start, gap, limits, speed, full, op, stale, late, busy, unhomed };
 const char* result_name(Result r);
 const char* op_name(Op o);
@@ -291,6 +305,14 @@ class Core {
   uint16_t home_method_ = 0;
   S home_offset_ = 0;
   uint8_t homing_in_ = 0;
+  // the end search: its state, rod, mode, signed duty, ticks left and run, and how long the rod was slow
+  Seek seek_ = Seek::none;
+  int seek_link_ = 0;
+  bool seek_inside_ = false;
+  S seek_duty_ = 0, seek_slow_ = 0;
+  uint32_t seek_left_ = 0, seek_age_ = 0;
+  int seek_wide_ = -1;  // the rod of the last SEEK, read in the wide band until a program starts
+  bool seeking() const { return seek_ == Seek::seeking; }
   // a chunk of knots being taken: its new knots src[0..n), j of them checked and written
   struct Chunk {
     bool active = false, end = false, splice = false;
