@@ -1288,3 +1288,73 @@ TEST(Station, TheTurntableIsHomedThroughTheStationAndASwitchNeverFoundTimesOut) 
     sim.stop();
   }
 }
+
+// Calibration from the rods' ends through the station (tripod calibrate --ends), on a machine whose
+// potentiometers read a few millimetres and a few per cent off the robot file's maps: the maps written
+// are within 0.3 mm of the true ones over each stroke; configured with them, a move ends within 1 mm
+// of its target. (Rod 4's extend end breaks its force limit in every pose: its offset alone is fitted,
+// so its sensor here is off by an offset alone.)
+TEST(Station, CalibrationFromTheRodsEndsRecoversTheTrueMaps) {
+  Dir d;
+  runtime_in(d);
+  const std::string k = key(d);
+  const double off[4] = {0.002, -0.003, 0.001, -0.002}, gain[4] = {0.02, 0.01, -0.005, 0.0};
+  {
+    std::ofstream e(d / "err.yaml");
+    for (int i = 0; i < 4; ++i) e << "l" << i + 1 << ": {offset: " << off[i] << ", gain: " << gain[i] << "}\n";
+  }
+  const std::string paper = std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml";
+  // (the DCU's time twice the wall clock's; its watchdog 0.4 s of it, 200 ms of the wall clock's, room
+  // for a hiccup of a loaded machine's; the host's link is lost after 300 ms of the DCU's time, 150 ms)
+  DcuSim sim(d, "dcu-sim --key " + k + " --listen udp://127.0.0.1:0 --speed 2 --watchdog 0.4 --sensor-error " + d / "err.yaml");
+  std::string url = sim.url;
+  json cal;
+  {
+    StationProc st(d, url, k);
+    status_until(st, [](const json& j) { return j["lengths"].is_array(); }, 5);
+    const Result r = tripod(d, "--json calibrate --ends --out " + d / "cal.yaml", 240);
+    ASSERT_EQ(r.code, 0) << r.err << r.out << slurp(d / "station.err");
+    cal = r.j();
+    EXPECT_EQ(st.stop(), 0);
+  }
+  // config/paper.yaml's ranges, and the nominal maps they give (docs/model.md: the stroke over counts
+  // 50 .. 4045)
+  const double lo[4] = {1.160, 1.140, 1.140, 0.843}, hi[4] = {1.770, 1.750, 1.750, 1.300};
+  ASSERT_TRUE(cal["sensors"].is_array());
+  for (int i = 0; i < 4; ++i) {
+    const json& f = cal["sensors"][i];
+    const double nom_gain = (hi[i] - lo[i]) / 3995, nom_offset = lo[i] - 50 * nom_gain;
+    const double t_off = nom_offset + off[i], t_gain = nom_gain * (1 + gain[i]);
+    double worst = 0;
+    for (const double l : {lo[i], hi[i]}) {
+      const double c = (l - t_off) / t_gain;
+      worst = std::max(worst, std::abs((f["offset"].get<double>() + f["gain"].get<double>() * c) - (t_off + t_gain * c)));
+    }
+    EXPECT_LT(worst, 0.3e-3) << "link " << i + 1 << ": " << f.dump();
+    EXPECT_EQ(f["points"].get<int>(), i < 3 ? 2 : 1) << f.dump();
+    RecordProperty("ends_map_error_mm_l" + std::to_string(i + 1), std::to_string(worst * 1e3));
+    std::printf("[ ends] link %d: the map %.4f mm off the true one over the stroke\n", i + 1, worst * 1e3);
+  }
+  // the calibrated robot file sent to the DCU, and a move on it
+  const std::string calfile = d / "cal.yaml";
+  Result r = tripod(d, "--config " + calfile + " dcu configure --dcu " + url + " --key " + k, 30);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  {
+    Dir d2;  // (the second station's own files)
+    runtime_in(d2);
+    StationProc st(d2, url, k, "--config " + calfile);
+    status_until(st, [](const json& j) { return j["lengths"].is_array(); }, 5);
+    r = tripod(d2, "--json move --lengths 1.45,1.42,1.40,0.95 --yes", 120);
+    ASSERT_EQ(r.code, 0) << r.err << r.out << slurp(d2 / "station.err");
+    EXPECT_EQ(st.stop(), 0);
+  }
+  const json dj = sim.stop();
+  const double want[4] = {1.45, 1.42, 1.40, 0.95};
+  double worst = 0;
+  for (int i = 0; i < 4; ++i) worst = std::max(worst, std::abs(dj["true_lengths"][i].get<double>() - want[i]));
+  EXPECT_LT(worst, 1e-3) << dj.dump();
+  EXPECT_EQ(dj["commands_outside_limits"], 0) << "(the end searches' rods past their soft limits are SEEK's)";
+  EXPECT_EQ(dj["faults"].size(), 0u) << dj.dump();
+  RecordProperty("ends_end_error_mm", std::to_string(worst * 1e3));
+  std::printf("[ ends] a move on the calibrated maps ends %.3f mm from its target (the truth)\n", worst * 1e3);
+}

@@ -421,6 +421,7 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
          {"safe_state", bool(out_now.status & dcu::kFaultLatched)},
          {"safe_state_after_last_frame_s", tripped && v.safe_tick() >= v.last_frame_tick() ? json(double(v.safe_tick() - v.last_frame_tick()) / v.rate()) : json(nullptr)},
          {"lengths", {out_now.length[0], out_now.length[1], out_now.length[2], out_now.length[3]}},
+         {"true_lengths", {v.rig().lengths()[0], v.rig().lengths()[1], v.rig().lengths()[2], v.rig().lengths()[3]}},  // (the simulated rods')
          {"status", out_now.status},
          {"status_names", status_names(out_now.status)},
          {"commands_outside_limits", v.commands_outside_limits()},

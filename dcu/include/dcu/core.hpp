@@ -178,6 +178,7 @@ struct Outputs {
   // turntable_homing while the core waits for the controller to finish it (the halt is then released)
   uint32_t turntable_home = 0;
   bool turntable_homing = false;
+  int seek_link = -1;               // the rod an end search (SEEK) drives now (0..3), or -1
   uint16_t home_method = 0;
   uint32_t home_timeout_ticks = 0;
   S home_offset = 0;
