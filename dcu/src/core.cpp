@@ -218,8 +218,8 @@ Result Core<S>::command(const Command<S>& c) {
     case Op::stop:
       if (running) status_ |= kStopping;
       else discard();
-      homing_ = false;  // a homing under way is interrupted (the turntable halted)  SAFETY(homing-stop)
-      if (seeking()) seek_ = Seek::ended;  // and an end search (the rod braked)  SAFETY(seek-stop)
+      homing_ = false;  // SAFETY(homing-stop): a homing under way is interrupted (the turntable halted)
+      if (seeking()) seek_ = Seek::ended;  // SAFETY(seek-stop): and an end search (the rod braked)
       return Result::ok;
     case Op::estop:
       trip(kFaultEstop, -1);  // SAFETY(estop)
@@ -258,7 +258,7 @@ Result Core<S>::command(const Command<S>& c) {
       discard();
       status_ &= ~kDone;
       releasing_ = true;
-      homing_ = false;  // nothing moves once the host is done  SAFETY(homing-release)
+      homing_ = false;  // SAFETY(homing-release): nothing moves once the host is done
       if (seeking()) seek_ = Seek::ended;  // SAFETY(seek-release)
       return Result::ok;
     case Op::lease:
