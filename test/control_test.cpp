@@ -728,7 +728,12 @@ TEST(Control, AnUnconfiguredDcuIsConfiguredOnceAndUsesItFromItsNextStart) {
   const std::string other = d / "other.yaml";
   {
     std::ofstream o(other);
-    o << slurp(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml") << "\ndcu:\n  soft_margin: 0.003\n";
+    // (config/paper.yaml's dcu section with one more key)
+    std::string t = slurp(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml");
+    const std::string at = "\ndcu:\n";
+    ASSERT_NE(t.find(at), std::string::npos);
+    t.insert(t.find(at) + at.size(), "  soft_margin: 0.003\n");
+    o << t;
   }
   const Result no = tripod(d, "--config " + other + " run --dcu " + sim.url + " --key " + k + " " + kShortMove + " --json", 30);
   EXPECT_EQ(no.code, 3) << no.out << no.err;

@@ -475,6 +475,7 @@ class Station {
   int homes_ = 0;
   int seek_rod_ = 0;  // the rod of the last SEEK
   bool down_ = false;  // shut down
+  std::string robot_hex_;  // the robot file's hash, in hex (made once)
   uint32_t ack_status_ = 0;
   uint32_t last_status_ = 0xffffffffu;
   bool have_status_ = false;
@@ -1813,7 +1814,8 @@ Answer Station::status(const std::string& session) {
     const auto sk = static_cast<dcu::Seek>((st & dcu::kSeekMask) >> dcu::kSeekShift);
     j["seek"] = {{"state", dcu::seek_name(sk)}, {"rod", seek_rod_ ? json(seek_rod_) : json(nullptr)}};
   }
-  j["robot_hash"] = host::hex(host::robot_hash(r_.spec).data(), 32);
+  if (robot_hex_.empty()) robot_hex_ = host::hex(host::robot_hash(r_.spec).data(), 32);
+  j["robot_hash"] = robot_hex_;
   json link{{"ready", ready}, {"why", link_why_.empty() ? json(nullptr) : json(link_why_)}, {"dcu", a_.link.dcu}};
   if (s) {
     const uint64_t expected = s->latest() && first_seq_ ? uint64_t(s->latest()->seq - first_seq_ + 1) : 0;
