@@ -1845,6 +1845,10 @@ TEST(Link, TheTurntableIsHomedOnItsSwitchThroughTheUnitAndThenTakesTargets) {
   // the zero is the switch: the angle the DCU reports is the machine's minus 0.4, to a few counts
   ASSERT_TRUE(net.until([&] { return s.latest() && s.latest()->tick > end_tick + 20; }, 1.0));
   EXPECT_NEAR(s.latest()->turntable, d->rig().yaw() - 0.4, 2e-4);
+  RecordProperty("homing_took_s", std::to_string(took));
+  RecordProperty("homing_zero_error_mrad", std::to_string((s.latest()->turntable - (d->rig().yaw() - 0.4)) * 1e3));
+  std::printf("[ homing] on the switch in %.3f s of the DCU's time; the zero %.4f mrad from the switch\n", took,
+              (s.latest()->turntable - (d->rig().yaw() - 0.4)) * 1e3);
   // the turntable stood after it: no target sent that the host did not mean
   EXPECT_TRUE(d->outputs().turntable_halt);
   // now a target is taken, and reached in the new frame: 0.1 rad is the machine's 0.5
