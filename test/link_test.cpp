@@ -1886,6 +1886,38 @@ TEST(Link, AHomingWhoseSwitchIsNeverFoundTimesOutAndTheTurntableStands) {
   EXPECT_FALSE(s.latest()->status & dcu::kFaultLatched);  // (not a fault: the host is told, nothing latches)
 }
 
+// a configuration without the homing's speeds (a version 1 record's): the current position still homes
+TEST(Link, HomingOnTheCurrentPositionNeedsNoSpeeds) {
+  const auto key = key_of(44);
+  sim::VirtualDcuOptions o;
+  o.rig.epos = true;
+  tripod::RobotSpec sp = tripod::paper_spec();
+  sp.dcu.home_required = true;
+  const tripod::Robot r = *tripod::make_robot(sp);
+  auto rec = host::dcu_contents(r);
+  ASSERT_TRUE(rec.ok());
+  dcu::record::Contents k = *rec;
+  k.core.home_switch_speed = k.core.home_zero_speed = 0;
+  dcu::Identity id;
+  const uint8_t entropy[4] = {4, 4, 4, 4};
+  auto v = sim::VirtualDcu::make(r, o, key.data(), id, entropy, sizeof entropy);
+  ASSERT_TRUE(v.ok());
+  sim::VirtualDcu& d = *v.value();
+  Net net(d, nullptr);
+  host::Session s(key.data());
+  connect(net, s);
+  uint8_t b[dcu::record::kRecordSize];
+  dcu::record::encode(k, b);
+  const host::Reply* c = wait_reply(net, s, s.configure(b));
+  ASSERT_NE(c, nullptr);
+  ASSERT_EQ(c->result(), dcu::Result::ok);
+  ASSERT_TRUE(net.until([&] { return d.unit().epos().ready(); }, 2.0));
+  EXPECT_EQ(ask(net, s, dcu::Op::home, 1000, dcu::kHomeSwitchPositive, 0.0f), dcu::Result::value);  // (a switch needs them)
+  const uint64_t t0 = home(net, s, 1000, dcu::kHomeCurrent, 0.1f);
+  const auto e = homing_end(net, s, t0, 5.0);
+  EXPECT_EQ(e.first, dcu::Homing::homed);
+}
+
 TEST(Link, HomingOnTheCurrentPositionAHomingErrorAndAStopThatInterruptsASearch) {
   const auto key = key_of(43);
   sim::RigOptions rig;

@@ -704,6 +704,12 @@ void Unit<S>::poll_epos() {
     epos::Homing h;
     h.method = static_cast<epos::HomingMethod>(int8_t(tt_home_method_.load(std::memory_order_relaxed)));
     h.switch_speed = float(c_.home_switch_speed), h.zero_speed = float(c_.home_zero_speed);
+    // (on the current position nothing moves: a record without the speeds, version 1's, still homes; the
+    // client takes none of 0)
+    if (h.method == epos::HomingMethod::actual_position) {
+      if (!(h.switch_speed > 0)) h.switch_speed = float(c_.turntable_velocity);
+      if (!(h.zero_speed > 0)) h.zero_speed = float(c_.turntable_velocity);
+    }
     h.acceleration = float(c_.turntable_acceleration);
     h.home_offset = from_bits(tt_home_offset_.load(std::memory_order_relaxed));
     h.timeout_ticks = tt_home_timeout_.load(std::memory_order_relaxed);
