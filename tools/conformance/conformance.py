@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""A conformance suite for the host <-> DCU protocol 1.1 (docs/protocol.md).
+"""A conformance suite for the host <-> DCU protocol 1.2 (docs/protocol.md).
 
 An independent host, written from the specification text alone: it drives a DCU over UDP or a
 serial line (a pseudo-terminal) and checks the requirements [R n.m] one row each. It also checks
@@ -26,7 +26,9 @@ import zlib
 # ---------------------------------------------------------------------------------------------
 # Constants of the specification
 
-MAJOR, MINOR = 1, 1           # protocol 1.1 (section 3): CONFIG, op 12, status bit 22
+MAJOR, MINOR = 1, 2           # protocol 1.2 (section 3): minor 1 CONFIG, op 12, status bit 22;
+                              # minor 2 HOME (op 13), result unhomed (15), status bits 23..25, and
+                              # SEEK (op 14), status bits 26..27
 HEADER = struct.Struct('<BBHQI')          # major, type, length, session, seq
 HEADER_SIZE = 16
 TAG_SIZE = 16
@@ -39,7 +41,7 @@ MAX_COLLECTION = 563
 HELLO, HEARTBEAT, COMMAND, KNOTS, RESEND, CONFIG = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
 WELCOME, ACK, TELEMETRY, KNOTS_ACK, STATE, GONE, CHALLENGE = 0x81, 0x82, 0x83, 0x84, 0x85, 0x86, 0x87
 HOST_TYPES = (HELLO, HEARTBEAT, COMMAND, KNOTS, RESEND, CONFIG)
-UNKNOWN_HOST_TYPES = (0x00, 0x07, 0x08, 0x7F)     # no host type of 1.1 (0x06 is CONFIG since 1.1)
+UNKNOWN_HOST_TYPES = (0x00, 0x07, 0x08, 0x7F)     # no host type of 1.2 (0x06 is CONFIG since 1.1)
 DCU_TYPES = (WELCOME, ACK, TELEMETRY, KNOTS_ACK, STATE, GONE, CHALLENGE)
 TYPE_NAMES = {HELLO: 'HELLO', HEARTBEAT: 'HEARTBEAT', COMMAND: 'COMMAND', KNOTS: 'KNOTS',
               RESEND: 'RESEND', CONFIG: 'CONFIG', WELCOME: 'WELCOME', ACK: 'ACK', TELEMETRY: 'TELEMETRY',
@@ -52,16 +54,21 @@ R_CHALLENGE, R_VERSION, R_HELLO = 1, 2, 3
 
 # ops
 OP_STATE, OP_HOLD, OP_RESUME, OP_STOP, OP_ESTOP, OP_CLEAR, OP_TURNTABLE, OP_BEGIN, OP_START, \
-    OP_RELEASE, OP_LEASE, OP_CONFIGURE = range(1, 13)
+    OP_RELEASE, OP_LEASE, OP_CONFIGURE, OP_HOME, OP_SEEK = range(1, 15)
 OP_NAMES = {1: 'STATE', 2: 'HOLD', 3: 'RESUME', 4: 'STOP', 5: 'ESTOP', 6: 'CLEAR', 7: 'TURNTABLE',
-            8: 'BEGIN', 9: 'START', 10: 'RELEASE', 11: 'LEASE', 12: 'CONFIGURE'}
+            8: 'BEGIN', 9: 'START', 10: 'RELEASE', 11: 'LEASE', 12: 'CONFIGURE', 13: 'HOME',
+            14: 'SEEK'}
 # (op 12 is CONFIG's ACK's op only: in a COMMAND it is answered `op`, section 6.2)
+UNKNOWN_OPS = (0, 15, 99, 255)     # no op of 1.2 (13 is HOME, 14 SEEK since 1.2)
+# HOME (minor 2, section 6.6): knot_ticks the method, program the time-out [ticks], value the angle
+HOME_CURRENT, HOME_SWITCH_POSITIVE, HOME_SWITCH_NEGATIVE = 35, 23, 27
+HOME_METHODS = (HOME_CURRENT, HOME_SWITCH_POSITIVE, HOME_SWITCH_NEGATIVE)
 
 # results
 RESULTS = ['ok', 'state', 'value', 'range', 'fault', 'program', 'start', 'gap', 'limits', 'speed',
-           'full', 'op', 'stale', 'late', 'busy']
+           'full', 'op', 'stale', 'late', 'busy', 'unhomed']
 (OK, RSTATE, VALUE, RANGE, FAULT, PROGRAM, START_, GAP, LIMITS, SPEED, FULL, OP, STALE, LATE,
- BUSY) = range(15)
+ BUSY, UNHOMED) = range(16)
 
 
 def rname(r):
@@ -75,16 +82,37 @@ ST_RUNNING, ST_DONE, ST_FAULT, ST_SENSOR, ST_STALL, ST_DRIVER, ST_WATCHDOG, ST_E
 ST_LINKS = 0xF << 16
 ST_LEASED, ST_LAPSED = 1 << 20, 1 << 21
 ST_UNCONFIGURED = 1 << 22          # minor 1 (section 5.5)
-ST_DEFINED = (1 << 23) - 1
+ST_HOMING_SHIFT = 23               # minor 2: bits 23..25, the homing's code (section 5.5)
+ST_HOMING = 0x7 << ST_HOMING_SHIFT
+ST_SEEK_SHIFT = 26                 # minor 2: bits 26..27, the last end search's code (section 5.5)
+ST_SEEK = 0x3 << ST_SEEK_SHIFT
+ST_DEFINED = (1 << 28) - 1
 STATUS_NAMES = ['running', 'done', 'fault', 'sensor', 'stall', 'driver', 'watchdog', 'estop',
                 'limit', 'contour', 'holding', 'stopping', 'starved', 'session', 'turntable',
                 'turntable-now', 'link1', 'link2', 'link3', 'link4', 'leased', 'lapsed',
                 'unconfigured']
+# the homing's codes (section 5.5)
+H_NONE, H_NOT_HOMED, H_HOMING, H_HOMED, H_ERROR, H_TIMED_OUT, H_ABORTED = range(7)
+HOMING_NAMES = ['none', 'not homed', 'homing', 'homed', 'error', 'timed out', 'aborted']
+H_ENDS = (H_HOMED, H_ERROR, H_TIMED_OUT, H_ABORTED)
+
+
+def homing(s):
+    """The homing code of a status word (bits 23..25)."""
+    return (s & ST_HOMING) >> ST_HOMING_SHIFT
+
+
+def hname(code):
+    return '%d %s' % (code, HOMING_NAMES[code] if code < len(HOMING_NAMES) else '(undefined)')
 
 
 def sname(s):
     names = [STATUS_NAMES[i] if i < len(STATUS_NAMES) else 'bit%d' % i
-             for i in range(32) if s & (1 << i)]
+             for i in range(32) if s & (1 << i) and not (ST_HOMING | ST_SEEK) & (1 << i)]
+    if s & ST_HOMING:
+        names.append('homing=%d' % homing(s))
+    if s & ST_SEEK:
+        names.append('seek=%d' % ((s & ST_SEEK) >> ST_SEEK_SHIFT))
     return '0x%x(%s)' % (s, ','.join(names) or '-')
 
 
@@ -346,7 +374,7 @@ def f32(x):
 
 
 # ---------------------------------------------------------------------------------------------
-# The configuration's record (section 5.6, minor 1)
+# The configuration's record (section 5.6, minor 1; its version 2, minor 2)
 
 RECORD_SIZE = 284
 RECORD_MAGIC = b'TRIPODC1'
@@ -367,9 +395,16 @@ RECORD_LAYOUT = [
     (216, 'counts_per_rad', 'f'), (220, 'velocity_rpm_per_rad_s', 'f'),
     (224, 'accel_rpm_s_per_rad_s2', 'f'), (228, 'epos_timeout_ticks', 'I'),
     (232, 'epos_poll_ticks', 'I'), (236, 'flags', 'I'), (240, 'speed_window', 'H'),
-    (242, 'slope_window', 'H'), (244, 'reserved', '8s'), (252, 'hash', '32s')]
+    (242, 'slope_window', 'H'), (244, 'home_switch_speed', 'f'), (248, 'home_zero_speed', 'f'),
+    (252, 'hash', '32s')]
 RECORD_FIELDS = {name: (off, fmt) for off, name, fmt in RECORD_LAYOUT}
-RECORD_FLAGS = 0x3                 # bit 0 contour control, bit 1 the turntable's controller
+RECORD_VERSION = 2                 # protocol 1.2; a DCU of minor 2 also takes version 1
+# flags: bit 0 contour control, bit 1 the turntable's controller, bit 2 (version 2) the turntable
+# must be homed before it takes a target (only with bit 1)
+FLAG_CONTOUR, FLAG_CONTROLLER, FLAG_HOMING_REQUIRED = 1, 2, 4
+RECORD_FLAGS = 0x7
+RECORD_FLAGS_V1 = 0x3
+HOME_SPEEDS = ('home_switch_speed', 'home_zero_speed')     # version 2's bytes 244..251
 
 
 def _check_layout():
@@ -382,18 +417,18 @@ def _check_layout():
 
 _check_layout()
 
-# The good record: Appendix A's A.4.21, the record of config/paper.yaml (the robot every DCU under
-# test runs), taken byte for byte (the CONFIG's payload without its id and reserved u32). The vectors
-# mode checks that this copy is the appendix's; the DCU mode checks that the DCU's WELCOME gives
-# this record's robot hash, ranges and limits before it sends any CONFIG.
+# The good record: Appendix A's A.4.21 (protocol 1.2: version 2), the record of config/paper.yaml
+# (the robot every DCU under test runs), taken byte for byte (the CONFIG's payload without its id and
+# reserved u32). The vectors mode checks that this copy is the appendix's; the DCU mode checks that
+# the DCU's WELCOME gives this record's robot hash, ranges and limits before it sends any CONFIG.
 GOOD_RECORD = bytes.fromhex(
-    '545249504f44433101001c0147155a98c23dca2a8daee7646c0b83a75ba06273b318aa7022a1554edd40f1b4'
+    '545249504f44433102001c01bd006eb9c375a08c97ad76b7d4cb304f6cc06720b310070e3fcd4211b5ffb47b'
     '00007a44e17a943f85eb913f85eb913fd9ce573f5c8fe23f0000e03f0000e03f6666a63f6f12033bb81e853d'
     'ec51383db81e853d000000416f12833aa69bc43b6f12833aa69b443b0000803ecdcccc3d0100e8030a002800'
     'd70fe803b680933f5af1903f5af1903f0158563fa41b2039a41b2039a41b203945e6ef386f12833b9a99993e'
     '0000003fcdcc4c3d0000003f0000803f64000000cdcc4c3d666646c0666646400000003f0000803fdda5fe46'
-    '80bb6e4480bb6e44320000000a00000003000000320020000000000000000000847bf43f06493d29a01b43ce'
-    '7d967ba1abf3a91a0f5ac492d8d77d99e7b77c11')
+    '80bb6e4480bb6e44320000000a0000000300000032002000cdcccc3d0ad7a33cfdba96271ba04bc20796c4fd'
+    '914e225d7a0200cb287fc13c90b49ade4e6b686e')
 assert len(GOOD_RECORD) == RECORD_SIZE
 
 
@@ -417,17 +452,53 @@ def rehash(rec):
     return bytes(rec[:252]) + record_hash(rec)
 
 
-def record_with(rec, name, value, index=None, keep_hash=False):
-    """The record with one field (or one element of an array field) set; the hash recomputed
-    unless keep_hash."""
-    off, fmt = RECORD_FIELDS[name]
-    if index is not None:
-        elem = fmt[-1]
-        off += index * struct.calcsize('<' + elem)
-        fmt = elem
-    b = bytearray(rec)
-    struct.pack_into('<' + fmt, b, off, value)
-    return bytes(b) if keep_hash else rehash(b)
+def encode_record(fields, keep_hash=False):
+    """The suite's own record encoder: the 284 bytes of section 5.6 from its fields by name (as
+    record_fields gives them; a field missing is 0), the hash over bytes 0..251 computed unless
+    keep_hash (then the fields' own `hash`). A version 1 record (protocol 1.1) is made from the
+    same fields: its bytes 244..251 are then whatever home_switch_speed and home_zero_speed hold
+    (0 for a good one, section 5.6)."""
+    b = bytearray(RECORD_SIZE)
+    for off, name, fmt in RECORD_LAYOUT:
+        if name == 'hash':
+            continue
+        v = fields.get(name)
+        if v is None:
+            continue
+        struct.pack_into('<' + fmt, b, off, *(v if isinstance(v, (tuple, list)) else (v,)))
+    if keep_hash:
+        struct.pack_into('<32s', b, RECORD_FIELDS['hash'][0], fields.get('hash', bytes(32)))
+        return bytes(b)
+    return rehash(b)
+
+
+def record_with(rec, name=None, value=None, index=None, keep_hash=False, **more):
+    """The record with one field (or one element of an array field) set, and any more given by
+    name (more=value), through the suite's own encoder; the hash recomputed unless keep_hash."""
+    f = record_fields(rec)
+    changes = dict(more)
+    if name is not None:
+        if index is not None:
+            arr = list(f[name])
+            arr[index] = value
+            value = tuple(arr)
+        changes[name] = value
+    for k, v in changes.items():
+        if k not in RECORD_FIELDS:
+            raise KeyError('no record field %r' % k)
+        f[k] = v
+    out = encode_record(f, keep_hash=True)
+    return out if keep_hash else rehash(out)
+
+
+def record_v1(rec, **more):
+    """A version 1 record (protocol 1.1) of the same values: version 1, bytes 244..251 0, flag
+    bit 2 clear; then `more` set (which may make it a bad one); the hash recomputed."""
+    f = record_fields(rec)
+    ch = {'version': 1, 'flags': f.flags & ~FLAG_HOMING_REQUIRED, 'home_switch_speed': 0.0,
+          'home_zero_speed': 0.0}
+    ch.update(more)
+    return record_with(rec, **ch)
 
 
 def record_problems(rec, rate_hz=None):
@@ -442,7 +513,7 @@ def record_problems(rec, rate_hz=None):
     out = []
     if f.magic != RECORD_MAGIC:
         out.append('magic %r' % f.magic)
-    if f.version != 1:
+    if f.version not in (1, 2):
         out.append('version %d' % f.version)
     if f.size != RECORD_SIZE:
         out.append('size %d' % f.size)
@@ -453,10 +524,20 @@ def record_problems(rec, rate_hz=None):
             vals = f[name] if isinstance(f[name], tuple) else (f[name],)
             if not all(math.isfinite(x) for x in vals):
                 out.append('%s not finite' % name)
-    if f.reserved != bytes(8):
-        out.append('reserved bytes %s' % f.reserved.hex())
-    if f.flags & ~RECORD_FLAGS:
-        out.append('flags 0x%x: undefined bits' % f.flags)
+    if f.version == 1:
+        if rec[244:252] != bytes(8):
+            out.append('version 1: bytes 244..251 %s, not 0' % bytes(rec[244:252]).hex())
+        if f.flags & ~RECORD_FLAGS_V1:
+            out.append('version 1: flags 0x%x (bit 2 or undefined bits)' % f.flags)
+    else:
+        if f.flags & ~RECORD_FLAGS:
+            out.append('flags 0x%x: undefined bits' % f.flags)
+        if f.flags & FLAG_HOMING_REQUIRED and not f.flags & FLAG_CONTROLLER:
+            out.append('flags 0x%x: bit 2 without bit 1' % f.flags)
+        for k in HOME_SPEEDS:
+            x, vmax = f[k], f.turntable_velocity
+            if math.isfinite(x) and math.isfinite(vmax) and not 0 <= x <= vmax:
+                out.append('%s %r outside [0, turntable_velocity %r]' % (k, x, vmax))
     if math.isfinite(f.v_limit) and math.isfinite(f.v_nominal) and f.v_limit > f.v_nominal:
         out.append('v_limit %r above v_nominal %r' % (f.v_limit, f.v_nominal))
     if not 1 <= f.watchdog_steps <= 60000:
@@ -1339,8 +1420,12 @@ def send_all_knots(h, program, knots, start=0, flags_last=0, window=4, upto=None
         inflight -= 1
         acks.append(a)
         if a.result != OK:
-            raise Fail('KNOTS answered %s (next %d, tail %d, free %d)'
-                       % (rname(a.result), a.next, a.tail, a.free))
+            try:
+                st = 'STATE: status %s, program %d' % (sname(h.state().status), h.state().program)
+            except Fail as e:
+                st = str(e)
+            raise Fail('KNOTS answered %s (next %d, tail %d, free %d; %s)'
+                       % (rname(a.result), a.next, a.tail, a.free, st))
     return acks
 
 
@@ -1367,13 +1452,15 @@ def g_welcome(ctx):
         r.eq(w.nh, ctx.W_nh, 'Nh')
         r.check(w.nd != bytes(16), 'Nd is zero')
         r.check(wf.session != 0, 'session 0 (R 4.7)')
-    with ctx.row('R 3.3', '3', 'WELCOME: major 1, minor 1 (this page is 1.1)') as r:
+    with ctx.row('R 3.3', '3', 'WELCOME: major 1, minor 2 (this page is 1.2)') as r:
         r.eq(w.major, MAJOR, 'major')
         r.eq(wf.major, MAJOR, "the frame's major")
         r.eq(w.minor, MINOR, 'minor')
     with ctx.row('R 0.1', '5.3', 'WELCOME: reserved bytes and undefined status bits 0') as r:
         r.eq(w.reserved, 0, 'reserved [34..36)')
         r.eq(w.status & ~ST_DEFINED, 0, 'undefined status bits')
+        r.check(homing(w.status) <= H_ABORTED, 'the homing code %d (section 5.5: 0 to 6)'
+                % homing(w.status))
         fw = w.firmware
         text = fw.rstrip(b'\0')
         r.check(all(0x20 <= c < 0x7F for c in text), 'firmware is not ASCII: %r' % fw)
@@ -1616,7 +1703,7 @@ def g_handshake(ctx):
             w = expect_one_answer(r, a, nh, 'HELLO reserved ff')
             if r.check(w is not None and w.type == WELCOME, 'answered %s' % ans(w)):
                 a.adopt(w)
-    with ctx.row('R 3.1', '3', 'HELLO of minor 0 (a 1.0 host) welcomed; WELCOME minor 1') as r:
+    with ctx.row('R 3.1', '3', "HELLO of minor 0 (a 1.0 host) welcomed; the DCU's minor") as r:
         nh = a.hello(0)
         c = a.hello_answer(nh)
         if r.check(c is not None and c.type == CHALLENGE, 'HELLO 0 answered %s' % ans(c)):
@@ -2366,7 +2453,7 @@ def g_commands(ctx):
     result_row('R 6.1', '6.2', 'TURNTABLE in range: ok, the target set', OP_TURNTABLE, 'ok',
                target_set, value=tv)
     h.cmd(OP_TURNTABLE, value=t0)
-    for op in (0, 13, 99, 255):
+    for op in UNKNOWN_OPS:
         result_row('R 6.1', '6.2', 'unknown op %d: op' % op, op, 'op')
     result_row('R 6.1', '6.2', "op 12 (configure, CONFIG's ACK's op) in a COMMAND: op",
                OP_CONFIGURE, 'op')
@@ -3484,7 +3571,7 @@ def cfg_answer(r, a, cid, want, what):
     return ok
 
 
-def settle(ctx, h, timeout_s=3.0):
+def settle(ctx, h, timeout_s=3.0, clean_s=0.2):
     """Until STATE shows neither turntable-now nor a latched fault for 0.2 s, a CLEAR every 0.5 s
     of DCU time while one shows (no program running); returns the last STATE and whether it came
     to that. (After a CONFIG, dcu-sim was seen to report turntable-now for long: SPEC_QUESTIONS.md
@@ -3498,7 +3585,7 @@ def settle(ctx, h, timeout_s=3.0):
         if not s.status & (ST_TURNTABLE_NOW | FAULTY):
             if clear_since is None:
                 clear_since = s.tick
-            if s.tick - clear_since >= 0.2 * ctx.rate:     # clear for 0.2 s of DCU time
+            if s.tick - clear_since >= clean_s * ctx.rate:     # clear for 0.2 s of DCU time
                 return s, True
         else:
             clear_since = None
@@ -3732,8 +3819,8 @@ def g_config(ctx):
         b[100] ^= 0x40                   # A.4.23's damage, the record's hash kept
         refused_records('R 5.11', "A.4.23's record (byte 100 of the good one changed): value",
                         [('A.4.23', bytes(b))])
-        refused_records('R 5.11', 'another version (0, 2), its hash recomputed: value',
-                        [('version %d' % v, record_with(bad_base, 'version', v)) for v in (0, 2)])
+        refused_records('R 5.11', 'another version (0, 3), its hash recomputed: value',
+                        [('version %d' % v, record_with(bad_base, 'version', v)) for v in (0, 3)])
         refused_records('R 5.11', 'another size field (283, 285, 0), its hash recomputed: value',
                         [('size %d' % v, record_with(bad_base, 'size', v)) for v in (283, 285, 0)])
         refused_records('R 5.11', 'a bad magic (TRIPODC2, tripodc1), its hash recomputed: value',
@@ -3749,11 +3836,34 @@ def g_config(ctx):
         refused_records('R 5.11', "rate_hz not the DCU's own (half, +1), hash recomputed: value",
                         [('rate_hz %g' % v, record_with(bad_base, 'rate_hz', v))
                          for v in (g.rate_hz / 2, g.rate_hz + 1)])
-        refused_records('R 5.11', 'reserved bytes, undefined flag bits set, hash recomputed: value',
-                        [('reserved byte 244 set', record_with(bad_base, 'reserved', b'\x01' + bytes(7))),
-                         ('reserved byte 251 set', record_with(bad_base, 'reserved', bytes(7) + b'\x80')),
-                         ('flags bit 2', record_with(bad_base, 'flags', g.flags | 4)),
-                         ('flags bit 31', record_with(bad_base, 'flags', g.flags | 1 << 31))])
+        refused_records('R 5.11', 'undefined flag bits (3, 31), bit 2 without bit 1: value',
+                        [('flags bit 3', record_with(bad_base, 'flags', g.flags | 8)),
+                         ('flags bit 31', record_with(bad_base, 'flags', g.flags | 1 << 31)),
+                         ('flags bit 2 without bit 1', record_with(
+                             bad_base, 'flags', (g.flags & ~FLAG_CONTROLLER) | FLAG_HOMING_REQUIRED))])
+        # (version 2, section 5.6: each homing speed in [0, turntable_velocity])
+        refused_records('R 5.11', 'a homing speed < 0, > turntable_velocity, NaN: value',
+                        [('home_switch_speed -0.01', record_with(bad_base, 'home_switch_speed',
+                                                                 -0.01)),
+                         ('home_switch_speed turntable_velocity x 1.01', record_with(
+                             bad_base, 'home_switch_speed', f32(g.turntable_velocity * 1.01))),
+                         ('home_zero_speed -inf', record_with(bad_base, 'home_zero_speed',
+                                                              float('-inf'))),
+                         ('home_zero_speed turntable_velocity + 1', record_with(
+                             bad_base, 'home_zero_speed', f32(g.turntable_velocity + 1))),
+                         ('home_zero_speed NaN', record_with(bad_base, 'home_zero_speed',
+                                                             float('nan')))])
+        # (a version 1 record: bytes 244..251 reserved and 0, no flag bit 2: R 5.11)
+        refused_records('R 5.11', 'version 1 with a byte of 244..251 set, or flag bit 2: value',
+                        [('version 1, byte 244 set', record_v1(bad_base, home_switch_speed=
+                                                               struct.unpack('<f', b'\x01\0\0\0')[0])),
+                         ('version 1, byte 251 set', record_v1(bad_base, home_zero_speed=
+                                                               struct.unpack('<f', b'\0\0\0\x80')[0])),
+                         ('version 1 with the version 2 speeds', record_v1(
+                             bad_base, home_switch_speed=g.home_switch_speed,
+                             home_zero_speed=g.home_zero_speed)),
+                         ('version 1, flag bit 2', record_v1(
+                             bad_base, flags=g.flags | FLAG_HOMING_REQUIRED))])
         # (5.6: v_limit <= v_nominal, watchdog_steps at most 60 000; docs/model.md: 1 to 60 000 ticks)
         refused_records('R 5.11', 'v_limit above v_nominal; watchdog_steps 60 001, 0: value',
                         [('v_limit 1.5 x v_nominal', record_with(bad_base, 'v_limit',
@@ -3880,6 +3990,493 @@ def g_config(ctx):
                 print('warning: the good record could not be put back: %s' % e, file=sys.stderr)
 
 
+# ---------------------------------------------------------------------------------------------
+# Section 6.6 (minor 2): the turntable's homing
+
+def quiet_turntable(ctx, h, timeout_s=6.0):
+    """A STATE free of turntable-now and of latched faults (settle's CLEARs when one shows). After
+    a CONFIG that changes the record, dcu-sim was seen to report turntable-now for some 2 s
+    (SPEC_QUESTIONS.md 36, 43): every HOME and TURNTABLE is then answered `fault` first."""
+    s = h.state()
+    if not s.status & (ST_TURNTABLE_NOW | FAULTY):
+        return s, True
+    return settle(ctx, h, timeout_s)
+
+
+def homing_trace(ctx, h, after_tick, n_tel, done, timeout_s):
+    """The homing as the DCU shows it: (tick, code, turntable angle, what) of every fresh TELEMETRY
+    (from h.telemetry[n_tel] on) and of STATEs polled, each of a tick after `after_tick`, in tick
+    order, until done(trace) or timeout_s of DCU time."""
+    deadline = time.monotonic() + ctx.dcu_s(timeout_s) + 0.3
+    polled = []
+    while True:
+        s = h.state()
+        polled.append((s.tick, homing(s.status), s.turntable, 'STATE'))
+        tel = [(t.msg.tick, homing(t.msg.status), t.msg.turntable, 'TELEMETRY %d' % t.msg.seq)
+               for t in h.telemetry[n_tel:]]
+        tr = sorted([x for x in polled + tel if x[0] > after_tick], key=lambda x: (x[0], x[3]))
+        if done(tr) or time.monotonic() > deadline:
+            return tr
+        ctx.pump.drain(min(ctx.ticks(max(2, ctx.tt // 2)), max(0.0, deadline - time.monotonic())))
+
+
+def ended(tr):
+    return bool(tr) and tr[-1][1] != H_HOMING
+
+
+def check_codes(r, tr, what, end=None):
+    """R 6.7: from the tick a HOME is applied the code is 2 until the controller ends it, then the
+    end's (3..6): the samples of later ticks show 2, ..., 2, then one end code, which stays. `end`:
+    the end expected (None: any, or none yet). Returns the end code seen (or None)."""
+    if not r.check(tr, '%s: no TELEMETRY or STATE of a later tick' % what):
+        return None
+    codes = [c for _, c, _, _ in tr]
+    first = codes[0]
+    r.check(first == H_HOMING or first in H_ENDS, '%s: the first sample of a later tick (%s at tick '
+            '%d) gives the homing code %s, expected 2 homing or an end (R 6.7)'
+            % (what, tr[0][3], tr[0][0], hname(first)))
+    i = next((j for j, c in enumerate(codes) if c != H_HOMING), None)
+    got = None
+    if i is not None:
+        got = codes[i]
+        r.check(got in H_ENDS, '%s: the homing code %s at tick %d after 2 homing'
+                % (what, hname(got), tr[i][0]))
+        back = [x for x in tr[i:] if x[1] != got]
+        r.check(not back, '%s: the end %s at tick %d, then %s at tick %d' %
+                (what, hname(got), tr[i][0], hname(back[0][1]), back[0][0]) if back else '')
+    if end is not None:
+        r.check(got == end, '%s: the homing ended %s, expected %s (%s)'
+                % (what, hname(got) if got is not None else '(not: still 2 homing)', hname(end),
+                   trace_text(tr)))
+    return got
+
+
+def trace_text(tr):
+    """A homing trace in short: each run of one code as code@first tick..last tick."""
+    runs = []
+    for t, c, _, _ in tr:
+        if runs and runs[-1][0] == c:
+            runs[-1][2] = t
+        else:
+            runs.append([c, t, t])
+    return 'codes ' + ', '.join('%d@%d..%d' % tuple(x) for x in runs[:8])
+
+
+def wait_stands(ctx, h, timeout_s=1.0, span_s=0.05, tol=1.5e-4):
+    """Until the turntable's angle (STATE) stays within tol (some 5 encoder counts) over span_s of
+    DCU time (longer than its controller takes to act on a command); returns the STATE, or None."""
+    deadline = time.monotonic() + ctx.dcu_s(timeout_s) + 0.3
+    s0 = h.state()
+    while time.monotonic() < deadline:
+        ctx.pump.drain(ctx.dcu_s(span_s))
+        s1 = h.state()
+        if abs(s1.turntable - s0.turntable) <= tol:
+            return s1
+        s0 = s1
+    return None
+
+
+def stands_still(ctx, h, r, angle, seconds, what, tol=1e-3):
+    """R 6.9: over `seconds` of DCU time every fresh TELEMETRY and a last STATE give the turntable
+    within tol of `angle`; returns the last STATE."""
+    n = len(h.telemetry)
+    ctx.pump.drain(ctx.dcu_s(seconds))
+    s = h.state()
+    seen = [(t.msg.tick, t.msg.turntable) for t in h.telemetry[n:]] + [(s.tick, s.turntable)]
+    away = [(t, a) for t, a in seen if not abs(a - angle) <= tol]
+    r.check(not away, '%s: the turntable at %.5f rad at tick %d, %.5f away from where it stood '
+            '(%.5f)' % (what, away[0][1], away[0][0], away[0][1] - angle, angle) if away else '')
+    return s
+
+
+def g_homing(ctx):
+    """Section 6.6 (minor 2): HOME's refusals in R 6.1's order, the homing's codes (R 6.7), what is
+    refused while it is under way and what interrupts it (R 6.8), the turntable after it (R 6.9), a
+    record that requires it (flag bit 2, R 6.10), a version 1 record (section 5.6)."""
+    w0 = ctx.W
+    if w0.minor < 2:
+        ctx.skip('R 3.2', '6.6', 'HOME (section 6.6): its rows', 'the DCU is %d.%d: no HOME may be '
+                 'sent to it (R 3.2)' % (w0.major, w0.minor))
+        return
+    h = fresh(ctx)
+    s = h.state()
+    rate = ctx.rate
+    if homing(s.status) == H_NONE:
+        with ctx.row('R 6.1', '6.2', 'HOME at homing code 0 (no controller that homes): state') as r:
+            m = h.cmd(OP_HOME, knot_ticks=HOME_CURRENT, program=rate, value=f32(s.turntable))
+            r.eq(rname(m.result), 'state', 'HOME')
+        ctx.skip('R 6.7', '6.6', 'HOME (section 6.6): the other rows', 'the DCU reports the '
+                 'homing code 0: it has no turntable controller that homes')
+        return
+    s, ok = quiet_turntable(ctx, h)
+    if not ok:
+        raise Fail('status %s for 6 s, CLEARs sent: no HOME can be taken' % sname(s.status))
+    ctx.homing_dirty = False      # a record other than the good one may have been taken
+    try:
+        homing_rows(ctx, h, s)
+    finally:
+        if ctx.homing_dirty:        # a row failed between: the good record back, whatever it takes
+            try:
+                x = fresh(ctx, 'restore')
+                a = x.config(GOOD_RECORD)
+                if a is None or a.type != ACK or a.msg.result != OK:
+                    print('warning: the good record could not be put back: %s' % ans(a),
+                          file=sys.stderr)
+            except Fail as e:
+                print('warning: the good record could not be put back: %s' % e, file=sys.stderr)
+
+
+def homing_rows(ctx, h, s):
+    w0 = ctx.W
+    rate = ctx.rate
+    lo, hi = w0.turntable_min, w0.turntable_max
+
+    def inside(x):
+        return f32(min(hi - 0.01, max(lo + 0.01, x)))
+
+    def home(method=HOME_CURRENT, timeout=None, value=None):
+        f = h.command(OP_HOME, knot_ticks=method, program=rate if timeout is None else timeout,
+                      value=inside(s.turntable) if value is None else value)
+        if f is None:
+            raise Fail('no answer to HOME')
+        return f.msg
+
+    def abort_if_taken(m):
+        if m.get('result') == OK:           # a HOME that should have been refused: stop it
+            h.command(OP_STOP)
+
+    def home_refused(r, what, want, **kw):
+        m = home(**kw)
+        r.eq((m.op, rname(m.result)), (OP_HOME, want), '%s: (op, result)' % what)
+        abort_if_taken(m)
+        return m
+
+    def nothing_homed(r, code_before, what='after the refusals'):
+        s = h.state()
+        r.eq(hname(homing(s.status)), hname(code_before), 'the homing code %s (R 6.2: nothing '
+             'applied)' % what)
+        return s
+
+    # -- HOME's refusals, R 6.1's order: fault, state, value, range
+    code0 = homing(s.status)
+    with ctx.row('R 6.1', '6.2', 'HOME method (knot_ticks) 0, 1, 34, 36, 99, 65535: value') as r:
+        for meth in (0, 1, 34, 36, 99, 65535):
+            home_refused(r, 'HOME method %d' % meth, 'value', method=meth)
+        nothing_homed(r, code0)
+    with ctx.row('R 6.1', '6.2', 'HOME time-out (program) 0: value, each method') as r:
+        for meth in HOME_METHODS:
+            home_refused(r, 'HOME method %d time-out 0' % meth, 'value', method=meth,
+                         timeout=0)
+        nothing_homed(r, code0)
+    with ctx.row('R 6.1', '6.2', 'HOME value NaN, +inf, -inf: value') as r:
+        for v in (float('nan'), float('inf'), float('-inf')):
+            home_refused(r, 'HOME value %r' % v, 'value', value=v)
+        nothing_homed(r, code0)
+    with ctx.row('R 6.1', '6.2', 'HOME value above turntable_max, below turntable_min: range') as r:
+        for v in (f32(hi + 0.1), f32(lo - 0.1)):
+            home_refused(r, 'HOME value %.4f' % v, 'range', value=v)
+        nothing_homed(r, code0)
+    with ctx.row('R 6.1', '6.2', 'order: HOME method 99 (or time-out 0), value out of range: value') as r:
+        home_refused(r, 'HOME method 99, value above max', 'value', method=99,
+                     value=f32(hi + 1))
+        home_refused(r, 'HOME time-out 0, value below min', 'value', timeout=0,
+                     value=f32(lo - 1))
+        nothing_homed(r, code0)
+    prog, kt, _, _ = running(ctx, h, n=32)
+    with ctx.row('R 6.1', '6.2', 'HOME while running: state; the program runs on') as r:
+        home_refused(r, 'HOME while running', 'state')
+        s1 = nothing_homed(r, code0)
+        r.check(s1.status & ST_RUNNING and s1.program == prog, 'status %s, program %d'
+                % (sname(s1.status), s1.program))
+    with ctx.row('R 6.1', '6.2', 'order: HOME while running, method 99, value NaN: state') as r:
+        home_refused(r, 'HOME running, method 99, value NaN', 'state', method=99,
+                     value=float('nan'))
+        home_refused(r, 'HOME running, time-out 0, value above max', 'state', timeout=0,
+                     value=f32(hi + 1))
+        nothing_homed(r, code0)
+    h.cmd_ok(OP_ESTOP)          # (the program discarded at once, a fault latched)
+    with ctx.row('R 6.1', '6.2', 'HOME with a fault latched (ESTOP): fault') as r:
+        home_refused(r, 'HOME with ESTOP latched', 'fault')
+        nothing_homed(r, code0)
+    with ctx.row('R 6.1', '6.2', 'order: HOME with a fault, method 99, value out of range: fault') as r:
+        home_refused(r, 'HOME fault, method 99, value above max', 'fault', method=99,
+                     value=f32(hi + 1))
+        home_refused(r, 'HOME fault, time-out 0, value NaN', 'fault', timeout=0,
+                     value=float('nan'))
+        nothing_homed(r, code0)
+    h.cmd_ok(OP_CLEAR)
+    s, ok = quiet_turntable(ctx, h)
+    if not ok:
+        raise Fail('status %s for 6 s after CLEAR: no HOME can be taken' % sname(s.status))
+
+    # -- a homing under way: a switch method (23, positive), interrupted. Its time-out, 1 s of DCU
+    # time, bounds what a lost interruption costs; the rows under way take some 0.1 s
+    a0, t0 = s.turntable, s.turntable_target
+    long_timeout = rate
+    tv = inside(t0 + 0.01 if t0 + 0.01 < hi - 0.01 else t0 - 0.01)
+
+    def wait_turning(r, what, since):
+        """R 6.7's homing under way until the turntable has turned 2 mrad the positive way from
+        where it stood (method 23: the controller searching at home_switch_speed, section 6.6):
+        its STATE, or None."""
+        deadline = time.monotonic() + ctx.dcu_s(0.5) + 0.3
+        while time.monotonic() < deadline:
+            s = h.state()
+            if homing(s.status) != H_HOMING:
+                r.fail('%s: the homing code %s at tick %d before the turntable turned'
+                       % (what, hname(homing(s.status)), s.tick))
+                return None
+            if s.turntable - since >= 2e-3:
+                return s
+            ctx.pump.drain(ctx.ticks(2))
+        r.fail('%s: the turntable has not turned 0.5 s of DCU time after HOME %d (at %.5f)'
+               % (what, HOME_SWITCH_POSITIVE, s.turntable))
+        return None
+
+    with ctx.row('R 6.8', '6.6', 'STOP the tick after HOME 23 (sent behind it): aborted') as r:
+        probe_timeout = max(50, rate // 10)         # 0.1 s: a STOP lost costs no more
+        c_before = homing(h.state().status)
+        n = len(h.telemetry)
+        cid = h.command(OP_HOME, knot_ticks=HOME_SWITCH_POSITIVE, program=probe_timeout,
+                        value=inside(a0), wait=False)
+        sid = h.command(OP_STOP, wait=False)
+        fa, fb = h.answer(cid), h.answer(sid)
+        if not (r.check(fa is not None and fb is not None, 'HOME or STOP not answered: %s, %s'
+                        % (ans(fa), ans(fb)))
+                and r.eq((rname(fa.msg.result), rname(fb.msg.result)), ('ok', 'ok'),
+                         '(HOME, STOP) answered')):
+            raise Fail('HOME and STOP not both ok')
+        tr = homing_trace(ctx, h, fb.msg.tick, n, ended, probe_timeout / rate + 0.3)
+        got = check_codes(r, tr, 'STOP at tick %d, HOME at tick %d (the homing code %s before)'
+                          % (fb.msg.tick, fa.msg.tick, hname(c_before)), end=H_ABORTED)
+        if got is None:             # (still 2: wait for its time-out, so that the rows go on)
+            homing_trace(ctx, h, fb.msg.tick, n, ended, 1.0)
+        r.check(wait_stands(ctx, h) is not None, 'the turntable still turning 1 s after STOP')
+        s = h.state()
+        a0 = s.turntable
+
+    def under_way(r, what):
+        s = h.state()
+        return r.check(homing(s.status) == H_HOMING, '%s: the homing code %s at tick %d: the homing '
+                       'is no longer under way, so this was not checked (it must last longer)'
+                       % (what, hname(homing(s.status)), s.tick))
+
+    def start_long(r, what):
+        """A long homing (23 from where the turntable stands: wait_turning tells its search from
+        a turntable still moving)."""
+        st = wait_stands(ctx, h)
+        if st is None:
+            raise Fail('%s: the turntable does not stand still before it' % what)
+        n = len(h.telemetry)
+        m = home(HOME_SWITCH_POSITIVE, timeout=long_timeout, value=inside(a0))
+        if not r.eq(rname(m.result), 'ok', '%s: HOME %d' % (what, HOME_SWITCH_POSITIVE)):
+            raise Fail('HOME %d (time-out %d ticks) answered %s (status %s)'
+                       % (HOME_SWITCH_POSITIVE, long_timeout, rname(m.result), sname(m.status)))
+        tr = homing_trace(ctx, h, m.tick, n, lambda tr: bool(tr), 50.0 / ctx.rate)
+        check_codes(r, tr, what)
+        return m, tr, st.turntable
+
+    with ctx.row('R 6.7', '6.6', 'HOME 23 (switch, positive): ok; the code 2 from a later tick') as r:
+        m, tr, a0 = start_long(r, 'HOME 23')
+        if tr and tr[0][1] != H_HOMING:
+            raise Fail('the homing ended %s at once: the rows of a homing under way cannot be '
+                       'checked' % hname(tr[0][1]))
+    with ctx.row('R 6.8', '6.6', 'while homing: TURNTABLE, START, HOME refused state; none applied') as r:
+        for op, kw in ((OP_TURNTABLE, {'value': tv}), (OP_START, {'program': new_program()}),
+                       (OP_HOME, {'knot_ticks': HOME_CURRENT, 'program': rate,
+                                  'value': inside(a0)})):
+            m = h.cmd(op, **kw)
+            r.eq((m.op, rname(m.result)), (op, 'state'), '%s while homing: (op, result)'
+                 % OP_NAMES[op])
+            if op == OP_START and m.result == OK:
+                h.command(OP_STOP)
+        s1 = h.state()
+        r.eq(f32(s1.turntable_target), f32(t0), 'turntable_target (R 6.2)')
+        r.eq(s1.program, 0, 'program')
+        under_way(r, 'after the refusals')
+    with ctx.row('R 6.1', '6.2', 'order, while homing: TURNTABLE NaN value, beyond max range') as r:
+        m = h.cmd(OP_TURNTABLE, value=float('nan'))
+        r.eq(rname(m.result), 'value', 'TURNTABLE NaN while homing')
+        m = h.cmd(OP_TURNTABLE, value=f32(hi + 0.1))
+        r.eq(rname(m.result), 'range', 'TURNTABLE above turntable_max while homing')
+        m = home(99, value=f32(hi + 1))
+        r.eq(rname(m.result), 'state', 'HOME method 99, value above max, while homing')
+        under_way(r, 'after them')
+    with ctx.row('R 6.8', '6.6', 'while homing: CONFIG refused state, nothing of it used') as r:
+        rec = record_with(GOOD_RECORD, robot_hash=hashlib.sha256(
+            b'conformance.py: config/paper.yaml, a CONFIG sent while the turntable homes').digest())
+        cid = h.next_id
+        a = h.config(rec)
+        if a is not None and a.type == ACK and a.msg.result == OK:
+            ctx.homing_dirty = True
+        cfg_answer(r, a, cid, 'state', 'CONFIG while homing')
+        under_way(r, 'after it')
+        w = welcome_of(ctx)
+        r.eq(w.robot_hash, GOOD_RECORD[12:44], "a new WELCOME's robot hash (the record's in use)")
+    with ctx.row('R 6.8', '6.6', 'STOP while the turntable turns: aborted; decelerates, stands') as r:
+        if wait_turning(r, 'before STOP', a0) is None:
+            raise Fail('no homing turning the turntable to interrupt')
+        n = len(h.telemetry)
+        m = h.cmd_ok(OP_STOP)
+        tr = homing_trace(ctx, h, m.tick, n, ended, 0.5)
+        check_codes(r, tr, 'after STOP', end=H_ABORTED)
+        st = wait_stands(ctx, h)
+        r.check(st is not None, 'the turntable still turning 1 s of DCU time after STOP')
+    with ctx.row('R 6.9', '6.6', 'after it the turntable stands, turntable_target unchanged') as r:
+        if st is None:
+            raise Fail('the turntable does not stand')
+        s1 = stands_still(ctx, h, r, st.turntable, 0.05, 'after the aborted homing')
+        r.eq(f32(s1.turntable_target), f32(t0), 'turntable_target (the last TURNTABLE\'s)')
+        r.eq(hname(homing(s1.status)), hname(H_ABORTED), 'the homing code')
+    with ctx.row('R 6.10', '6.6', 'flag bit 2 clear, not homed (aborted): TURNTABLE taken') as r:
+        tv = inside(st.turntable)                   # (where it stands: no motion to wait for)
+        m = h.cmd(OP_TURNTABLE, value=tv)
+        r.eq(rname(m.result), 'ok', 'TURNTABLE %.4f (homing code %s)' % (tv, hname(homing(m.status))))
+        r.eq(f32(h.state().turntable_target), tv, 'turntable_target')
+    with ctx.row('R 6.8', '6.6', 'ESTOP while the turntable turns (homing): aborted; CLEAR') as r:
+        m, tr, a2 = start_long(r, 'HOME 23 again')
+        if wait_turning(r, 'before ESTOP', a2) is not None:
+            n = len(h.telemetry)
+            e = h.cmd_ok(OP_ESTOP)
+            tr = homing_trace(ctx, h, e.tick, n, ended, 0.5)
+            check_codes(r, tr, 'after ESTOP', end=H_ABORTED)
+            r.check(wait_stands(ctx, h) is not None, 'the turntable still turning 1 s after ESTOP')
+        h.cmd_ok(OP_CLEAR)
+    s, ok = quiet_turntable(ctx, h)
+    with ctx.row('R 6.8', '6.6', 'RELEASE while it turns (homing): aborted, seen by the next host') as r:
+        if not ok:
+            raise Fail('status %s for 6 s after CLEAR: no HOME can be taken' % sname(s.status))
+        m, tr, a2 = start_long(r, 'HOME 23 once more')
+        if wait_turning(r, 'before RELEASE', a2) is not None:
+            rel = h.cmd_ok(OP_RELEASE)
+            h.keepalive = False
+            h.current = False
+            h = fresh(ctx, 'after-release')
+            tr = homing_trace(ctx, h, rel.tick, 0, ended, 0.5)
+            check_codes(r, tr, 'after RELEASE', end=H_ABORTED)
+            r.check(wait_stands(ctx, h) is not None, 'the turntable still turning 1 s after '
+                    'RELEASE')
+    # (a time-out, R 6.8's last sentence, is not checked: no text gives the home switch's place,
+    # so no HOME can be made that must time out: SPEC_QUESTIONS.md 40)
+    ctx.skip('R 6.8', '6.6', 'a homing not homed within its time-out: timed out', 'the text '
+             'does not say where the home switch is: no HOME must time out (SPEC_QUESTIONS.md 40)')
+
+    # -- records: version 1 (read as no homing, speeds 0), then flag bit 2 (homing required)
+    diff = welcome_vs_record(welcome_of(ctx), GOOD_RECORD)
+    if diff:
+        ctx.skip('R 6.10', '6.6', 'the rows that send CONFIG', 'the DCU does not run the record of '
+                 'config/paper.yaml (%s): no CONFIG sent' % diff[0])
+        return
+    g = record_fields(GOOD_RECORD)
+    rec_v1 = record_v1(GOOD_RECORD, robot_hash=hashlib.sha256(
+        b'conformance.py: config/paper.yaml as a version 1 record (protocol 1.1)').digest())
+    # (the suite's own encoder: GOOD_RECORD's fields, flag bit 2 set, a robot hash of its own)
+    rec_req = record_with(GOOD_RECORD, flags=g.flags | FLAG_HOMING_REQUIRED,
+                          robot_hash=hashlib.sha256(
+                              b'conformance.py: config/paper.yaml with dcu.homing.required=1').digest())
+    for rec in (rec_v1, rec_req):
+        assert not record_problems(rec, g.rate_hz), record_problems(rec, g.rate_hz)
+    ctx.homing_dirty = True
+    with ctx.row('R 5.11', '5.6', 'a version 1 record (244..251 0, flag bit 2 clear): taken') as r:
+        cid = h.next_id
+        a = h.config(rec_v1)
+        cfg_answer(r, a, cid, 'ok', 'CONFIG of a version 1 record')
+        for d in welcome_vs_record(welcome_of(ctx), rec_v1):
+            r.fail('a new WELCOME: ' + d)
+    s, ok = settle(ctx, h, 6.0, 0.1)
+    with ctx.row('R 6.1', '6.2', 'version 1 read as speeds 0: HOME 23 and 27 value') as r:
+        if not ok:
+            raise Fail('status %s for 6 s after the CONFIG: HOME is answered fault first '
+                       '(SPEC_QUESTIONS.md 43)' % sname(s.status))
+        c1 = homing(s.status)
+        for meth in (HOME_SWITCH_POSITIVE, HOME_SWITCH_NEGATIVE):
+            home_refused(r, 'HOME %d' % meth, 'value', method=meth, timeout=long_timeout)
+        nothing_homed(r, c1)
+    with ctx.row('R 6.10', '6.6', 'version 1 read as homing not required: TURNTABLE taken') as r:
+        s = h.state()
+        tv = inside(s.turntable)
+        m = h.cmd(OP_TURNTABLE, value=tv)
+        r.eq(rname(m.result), 'ok', 'TURNTABLE (homing code %s)' % hname(homing(m.status)))
+        r.eq(f32(h.state().turntable_target), tv, 'turntable_target')
+    with ctx.row('R 6.10', '6.6', "flag bit 2 (the suite's record): taken; NaN value, beyond range") as r:
+        cid = h.next_id
+        a = h.config(rec_req)
+        cfg_answer(r, a, cid, 'ok', 'CONFIG with flag bit 2')
+        for d in welcome_vs_record(welcome_of(ctx), rec_req):
+            r.fail('a new WELCOME: ' + d)
+        m = h.cmd(OP_TURNTABLE, value=float('nan'))
+        r.eq(rname(m.result), 'value', 'TURNTABLE NaN (before unhomed)')
+        m = h.cmd(OP_TURNTABLE, value=f32(lo - 0.1))
+        r.eq(rname(m.result), 'range', 'TURNTABLE below turntable_min (before unhomed)')
+    s, ok = settle(ctx, h, 6.0, 0.1)
+    if not ok:
+        raise Fail('status %s for 6 s after the CONFIG: TURNTABLE and HOME are answered '
+                   'fault first (SPEC_QUESTIONS.md 43)' % sname(s.status))
+    tgt = s.turntable_target
+    with ctx.row('R 6.10', '6.6', 'homing required, not homed: TURNTABLE unhomed, not applied') as r:
+        r.check(homing(s.status) != H_HOMED, 'the homing code %s already: cannot be checked'
+                % hname(homing(s.status)))
+        tv = inside(s.turntable + 0.01)
+        m = h.cmd(OP_TURNTABLE, value=tv)
+        r.eq(rname(m.result), 'unhomed', 'TURNTABLE %.4f (homing code %s)'
+             % (tv, hname(homing(m.status))))
+        r.eq(f32(h.state().turntable_target), f32(tgt), 'turntable_target (R 6.2)')
+    with ctx.row('R 6.1', '6.2', 'order: homing required, not homed, a fault: TURNTABLE fault') as r:
+        h.cmd_ok(OP_ESTOP)
+        m = h.cmd(OP_TURNTABLE, value=inside(s.turntable))
+        r.eq(rname(m.result), 'fault', 'TURNTABLE with ESTOP latched, not homed')
+        h.cmd_ok(OP_CLEAR)
+    s, ok = quiet_turntable(ctx, h)
+    if not ok:
+        raise Fail('status %s for 6 s after CLEAR' % sname(s.status))
+    a1 = s.turntable
+    v = inside(a1 + 0.05 if a1 + 0.05 < hi - 0.01 else a1 - 0.05)
+    n = len(h.telemetry)
+    m = home(HOME_CURRENT, timeout=2 * rate, value=v)
+    tt = h.cmd(OP_TURNTABLE, value=inside(a1))       # at once: while the homing is under way
+    with ctx.row('R 6.7', '6.6', 'HOME 35 (current position): ok; the code 2, then 3 homed') as r:
+        if not r.eq(rname(m.result), 'ok', 'HOME 35 value %.4f' % v):
+            raise Fail('HOME 35 answered %s (status %s)' % (rname(m.result), sname(m.status)))
+        tr = homing_trace(ctx, h, m.tick, n, ended, 2.5)
+        check_codes(r, tr, 'HOME 35', end=H_HOMED)
+    name = 'homing required, a homing under way: TURNTABLE state'
+    if not [x for x in tr if x[0] > tt.tick and x[1] == H_HOMING]:
+        ctx.skip('R 6.8', '6.6', name, 'no sample after the TURNTABLE (tick %d) shows 2 homing: '
+                 'it came after the homing (a loaded host?)' % tt.tick)
+    else:
+        with ctx.row('R 6.8', '6.6', name) as r:
+            r.eq(rname(tt.result), 'state', 'TURNTABLE while homing (homing required: state '
+                 'before unhomed)')
+    with ctx.row('R 6.9', '6.6', 'after HOME 35: stands at its value, the old target not sent') as r:
+        st = wait_stands(ctx, h)
+        if st is None:
+            raise Fail('the turntable does not stand after the homing')
+        r.check(abs(st.turntable - v) <= 2e-3, 'the turntable at %.5f after homing where it '
+                'stood to %.5f (section 6.6: the count where it stands becomes value)'
+                % (st.turntable, v))
+        # (a target from before sent again would have moved it towards tgt during wait_stands,
+        # 0.05 rad away: the check of v above; and this for 0.1 s more)
+        s1 = stands_still(ctx, h, r, st.turntable, 0.1, 'after the homing (the target from '
+                          'before it, %.5f, is %.3f rad away)' % (tgt, tgt - st.turntable))
+        r.eq(f32(s1.turntable_target), f32(tgt), 'turntable_target (the last TURNTABLE\'s)')
+    with ctx.row('R 6.10', '6.6', 'homing required, homed: TURNTABLE taken, the target set') as r:
+        s = h.state()
+        r.eq(hname(homing(s.status)), hname(H_HOMED), 'the homing code')
+        m = h.cmd(OP_TURNTABLE, value=v)
+        r.eq(rname(m.result), 'ok', 'TURNTABLE %.4f' % v)
+        r.eq(f32(h.state().turntable_target), v, 'turntable_target')
+    with ctx.row('R 5.13', '5.6', 'the record of config/paper.yaml put back: WELCOME as at first') as r:
+        cid = h.next_id
+        a = h.config(GOOD_RECORD)
+        if cfg_answer(r, a, cid, 'ok', 'CONFIG of the good record'):
+            ctx.homing_dirty = False
+        for d in welcome_vs_record(welcome_of(ctx), GOOD_RECORD):
+            r.fail('the WELCOME: ' + d)
+    # (the DCU is left homed, its turntable's zero 0.05 rad from where it was: a host sees no more
+    # of that than the angles; not waited for: a turntable-now after this CONFIG, SPEC_QUESTIONS.md
+    # 36, is for the next host to settle, as the groups here do)
+
+
 UNCONFIGURED_ROWS = [
     ('R 5.14', 'unconfigured: WELCOME bit 22, robot hash 0, zero ranges, rate_hz'),
     ('R 5.14', 'unconfigured: STATE bit 22, its lengths 0'),
@@ -3939,11 +4536,14 @@ def g_unconfigured(ctx):
             r.eq(s.program, 0, 'program')
         with u.row('R 5.14', '5.6', UNCONFIGURED_ROWS[2][1]) as r:
             s0 = h.state()
-            for op, kw in ((OP_HOLD, {}), (OP_RESUME, {}), (OP_STOP, {}), (OP_ESTOP, {}),
-                           (OP_CLEAR, {}), (OP_TURNTABLE, {'value': 0.0}),
-                           (OP_BEGIN, {'program': prog, 'knot_ticks': 10}),
-                           (OP_START, {'program': prog}),
-                           (OP_LEASE, {'program': prog, 'knot_ticks': 100}), (OP_RELEASE, {})):
+            ops = ((OP_HOLD, {}), (OP_RESUME, {}), (OP_STOP, {}), (OP_ESTOP, {}),
+                   (OP_CLEAR, {}), (OP_TURNTABLE, {'value': 0.0}),
+                   (OP_BEGIN, {'program': prog, 'knot_ticks': 10}),
+                   (OP_START, {'program': prog}),
+                   (OP_LEASE, {'program': prog, 'knot_ticks': 100}), (OP_RELEASE, {}))
+            if w.minor >= 2:            # (HOME: minor 2, R 3.2)
+                ops += ((OP_HOME, {'knot_ticks': HOME_CURRENT, 'program': 1000, 'value': 0.0}),)
+            for op, kw in ops:
                 f = h.command(op, **kw)
                 if r.check(f is not None, '%s not answered' % OP_NAMES[op]):
                     r.eq((f.type, f.msg.get('op'), rname(f.msg.get('result', 0))),
@@ -4040,9 +4640,13 @@ CANONICAL_KEYS = (['tripod-robot', 'OB', 'OA', 'OK', 'DK', 'l1.min', 'l1.max', '
                       'stall.time', 'hold_time', 'settle_time', 'lease_ramp_time', 'lease_max',
                       'knot_period_max', 'turntable.min', 'turntable.max', 'turntable.velocity',
                       'turntable.acceleration', 'epos.enabled', 'epos.encoder_counts_per_rev',
-                      'epos.gear', 'epos.timeout', 'epos.poll')])
-CANONICAL_VERSION = 2
-CANONICAL_BOOLEANS = ('hinge_limits', 'dcu.contour', 'dcu.epos.enabled')   # and hinge.*.enabled
+                      'epos.gear', 'epos.timeout', 'epos.poll')]
+                  # version 3 (protocol 1.2): the turntable's homing, at the end (section 5.3)
+                  + ['dcu.homing.' + k for k in (
+                      'required', 'method', 'switch_speed', 'zero_speed', 'offset', 'timeout')])
+CANONICAL_VERSION = 3
+CANONICAL_BOOLEANS = ('hinge_limits', 'dcu.contour', 'dcu.epos.enabled',
+                      'dcu.homing.required')                        # and hinge.*.enabled
 
 # How A.4.21's record comes from the canonical text, as far as the text lets a reader see it
 # (SPEC_QUESTIONS.md 29): record field <- key (as f32), or (key, 'ticks'): the key's seconds times
@@ -4073,7 +4677,10 @@ RECORD_FROM_TEXT = (
        ('turntable_velocity', None, 'dcu.turntable.velocity'),
        ('turntable_acceleration', None, 'dcu.turntable.acceleration'),
        ('epos_timeout_ticks', None, ('dcu.epos.timeout', 'ticks')),
-       ('epos_poll_ticks', None, ('dcu.epos.poll', 'ticks'))])
+       ('epos_poll_ticks', None, ('dcu.epos.poll', 'ticks')),
+       # version 2 of the record, text version 3 (protocol 1.2)
+       ('home_switch_speed', None, 'dcu.homing.switch_speed'),
+       ('home_zero_speed', None, 'dcu.homing.zero_speed')])
 
 
 def record_vs_text(rec, vals):
@@ -4099,10 +4706,14 @@ def record_vs_text(rec, vals):
         if not ok:
             out.append('%s%s %r, the text\'s %s=%s gives %r' % (name, '' if i is None else '[%d]' % i,
                                                                got, k, vals[k], want))
-    flags = (1 if vals.get('dcu.contour') == '1' else 0) | \
-        (2 if vals.get('dcu.epos.enabled') == '1' else 0)
+    flags = (FLAG_CONTOUR if vals.get('dcu.contour') == '1' else 0) | \
+        (FLAG_CONTROLLER if vals.get('dcu.epos.enabled') == '1' else 0) | \
+        (FLAG_HOMING_REQUIRED if vals.get('dcu.homing.required') == '1' else 0)
     if f.flags != flags:
-        out.append('flags 0x%x, the text gives 0x%x (contour, epos.enabled)' % (f.flags, flags))
+        out.append('flags 0x%x, the text gives 0x%x (contour, epos.enabled, homing.required)'
+                   % (f.flags, flags))
+    if f.version != RECORD_VERSION:
+        out.append('version %d, not %d' % (f.version, RECORD_VERSION))
     return out
 
 FIELD_ALIASES = {'nonce': 'nh', 'Nh': 'nh', 'Nd': 'nd', 'dcu_nonce': 'nd',
@@ -4342,6 +4953,7 @@ def run_vectors(path):
                     ok, why = field_matches(m, fname, fval)
                     r.check(ok, why)
     config_rows(ctx, frames, robot_text, robot_hash)
+    vector_homing_rows(ctx, frames)
     known = []
     for kv, _ in frames:
         try:
@@ -4434,6 +5046,58 @@ def config_rows(ctx, frames, robot_text, robot_hash):
                 last = (i, m.tick)
 
 
+def vector_homing_rows(ctx, frames):
+    """Protocol 1.2 in Appendix A: every status word's bits (the homing code 0..6, section 5.5),
+    and the HOME exchange (section 6.6, R 6.7, R 3.2)."""
+    msgs = []
+    for kv, _ in frames:
+        try:
+            typ = parse_int(kv['type'])
+            msgs.append((typ, decode_msg(typ, bytes.fromhex(kv.get('payload', '')))))
+        except (KeyError, ValueError, struct.error):
+            msgs.append((None, None))
+    with ctx.row('R 0.1', '5.5', 'every status word: undefined bits 0, the homing code 0..6') as r:
+        n = 0
+        for i, (t, m) in enumerate(msgs):
+            if m is None or 'status' not in m or t not in (WELCOME, ACK, STATE, TELEMETRY):
+                continue
+            n += 1
+            r.check(not m.status & ~ST_DEFINED, 'vector %d %s: status %s, undefined bits set'
+                    % (i + 1, TYPE_NAMES[t], sname(m.status)))
+            r.check(homing(m.status) <= H_ABORTED, 'vector %d %s: homing code %d'
+                    % (i + 1, TYPE_NAMES[t], homing(m.status)))
+        r.check(n, 'no status word')
+    hello = next((m for t, m in msgs if t == HELLO and m.challenge), None)
+    welcome = next((m for t, m in msgs if t == WELCOME), None)
+    homes = [(i, m) for i, (t, m) in enumerate(msgs) if t == COMMAND and m.op == OP_HOME]
+    with ctx.row('', 'A.4', 'a HOME vector present (minor 2), with its ACK (op 13)') as r:
+        r.check(homes, 'no COMMAND op 13')
+    for i, m in homes:
+        with ctx.row('R 6.7', '6.6', 'vector %d HOME id %d: its fields, its ACK, a later STATE'
+                     % (i + 1, m.id)) as r:
+            if r.check(welcome is not None and hello is not None, 'no HELLO or WELCOME'):
+                r.check(min(hello.minor, welcome.minor) >= 2, 'HOME in a session of minors %d '
+                        '(HELLO) and %d (WELCOME): R 3.2' % (hello.minor, welcome.minor))
+            r.check(m.knot_ticks in HOME_METHODS, 'method (knot_ticks) %d' % m.knot_ticks)
+            r.check(m.program != 0, 'time-out (program) 0')
+            if welcome is not None:
+                r.check(math.isfinite(m.value) and welcome.turntable_min <= m.value
+                        <= welcome.turntable_max, 'value %r outside [turntable_min, '
+                        'turntable_max]' % m.value)
+            j, a = next(((j, x) for j, (t, x) in enumerate(msgs[i + 1:], i + 1)
+                         if t == ACK and x.id == m.id), (None, None))
+            if not r.check(a is not None, 'no ACK of id %d after it' % m.id):
+                continue
+            r.eq((a.op, rname(a.result)), (OP_HOME, 'ok'), "the ACK's (op, result)")
+            later = next(((k, x) for k, (t, x) in enumerate(msgs[j + 1:], j + 1)
+                          if t in (STATE, TELEMETRY) and x.tick > a.tick), (None, None))
+            if r.check(later[1] is not None, 'no STATE or TELEMETRY of a later tick than the ACK'):
+                code = homing(later[1].status)
+                r.check(code == H_HOMING or code in H_ENDS, 'vector %d (tick %d, after the ACK '
+                        'at tick %d): homing code %s, expected 2 homing or an end'
+                        % (later[0] + 1, later[1].tick, a.tick, hname(code)))
+
+
 class VectorCtx(Ctx):
     def __init__(self):             # pylint: disable=super-init-not-called
         self.rows = []
@@ -4455,6 +5119,7 @@ GROUPS = [
     ('telemetry', 'R 8.1 R 8.2 R 8.3 8', g_telemetry, False),
     ('watchdog', 'R 7.2 R 7.3 7', g_watchdog, False),
     ('config', 'R 5.1 R 5.10 R 5.11 R 5.12 R 5.13 5.6 CONFIG', g_config, False),
+    ('homing', 'R 6.1 R 6.7 R 6.8 R 6.9 R 6.10 R 5.11 R 5.13 6.6 HOME', g_homing, False),
     ('unconfigured', 'R 5.14 R 5.15 R 5.11 5.6 CONFIG', g_unconfigured, False),
 ]
 
@@ -4483,7 +5148,7 @@ def run_dcu(args):
     ctx = Ctx(args, key)
     if args.unconfigured_dcu:       # (its URL checked now, not when its rows come)
         Ctx(argparse.Namespace(**dict(vars(args), dcu=args.unconfigured_dcu)), key)
-    print('conformance of %s to protocol 1.1 (docs/protocol.md)' % args.dcu, flush=True)
+    print('conformance of %s to protocol 1.2 (docs/protocol.md)' % args.dcu, flush=True)
     if args.unconfigured_dcu:
         print('the rows of a DCU with no configuration (R 5.14, R 5.15) against %s'
               % args.unconfigured_dcu, flush=True)
@@ -4578,7 +5243,7 @@ def final_rows(ctx, of=''):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description='A conformance suite for the host <-> DCU protocol '
-                                 '1.1 (docs/protocol.md)')
+                                 '1.2 (docs/protocol.md)')
     ap.add_argument('--dcu', help='udp://127.0.0.1:PORT or serial:///path/to/pty')
     ap.add_argument('--unconfigured-dcu', metavar='URL',
                     help='a second DCU, started without a configuration (dcu-sim --unconfigured), '
