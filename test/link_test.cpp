@@ -1959,3 +1959,31 @@ TEST(Link, HomingOnTheCurrentPositionAHomingErrorAndAStopThatInterruptsASearch) 
   EXPECT_EQ(ask(net, s, dcu::Op::turntable, 0, 0, 0.0f), dcu::Result::unhomed);  // (the error lost the zero)
   EXPECT_FALSE(s.latest()->status & dcu::kFaultLatched);
 }
+
+// A STOP right behind a HOME (in the tick after it, before the EPOS client has started it): the homing
+// ends aborted at once, not held by the halt until its time-out (the conformance suite's row 'STOP the
+// tick after HOME 23 (sent behind it): aborted' found it)
+TEST(Link, AStopRightBehindAHomeAbortsItAtOnce) {
+  const auto key = key_of(45);
+  sim::RigOptions rig;
+  rig.turntable_home_switch_present = false;
+  auto d = make_homing_dcu(key, rig);
+  Net net(*d, nullptr);
+  host::Session s(key.data());
+  connect(net, s);
+  ASSERT_TRUE(net.until([&] { return d->unit().epos().ready(); }, 2.0));
+  for (int round = 0; round < 3; ++round) {
+    const uint32_t h = s.command(dcu::Op::home, 20000, dcu::kHomeSwitchPositive, 0.0f);
+    const uint32_t st = s.command(dcu::Op::stop);
+    const host::Reply* a = wait_reply(net, s, h);
+    ASSERT_NE(a, nullptr);
+    ASSERT_EQ(a->result(), dcu::Result::ok);
+    ASSERT_NE(wait_reply(net, s, st), nullptr);
+    const auto e = homing_end(net, s, a->ack.tick, 5.0);
+    EXPECT_EQ(e.first, dcu::Homing::aborted) << "round " << round;
+    EXPECT_LT(double(e.second - a->ack.tick) / 1000, 0.5) << "round " << round;
+    // the turntable stood: no search ran
+    EXPECT_LT(std::abs(d->rig().yaw()), 0.01) << "round " << round;
+    net.until([] { return false; }, 0.3);
+  }
+}

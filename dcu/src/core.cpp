@@ -171,15 +171,17 @@ bool Core<S>::init(const Config<S>& c) {
 template <class S>
 Result Core<S>::reconfigure(const Config<S>& c) {
   if (!ready_) return init(c) ? Result::ok : Result::value;
-  if (program_ != 0 || chunk_.active || homing_ || seeking()) return Result::state;  // SAFETY(reconfigure-idle)
+  if (program_ != 0 || chunk_.active || homing_now() || seeking()) return Result::state;  // SAFETY(reconfigure-idle)
   if (!valid(c)) return Result::value;  // SAFETY(reconfigure)
   const uint64_t tick = tick_;
   const uint32_t home_seq = home_seq_;  // (the count of HOMEs never goes back: the unit compares it)
+  const uint8_t homing_in = homing_in_;
   const uint32_t faults = status_ & (kFaultBits | (0xFu << kFaultLinkShift)), seq = sample_seq_;
   const uint16_t moves = moves_;
   init(c);
   tick_ = tick, sample_seq_ = seq, moves_ = moves, home_seq_ = home_seq;
-  status_ |= faults;
+  homing_in_ = homing_in;  // (the controller's homing is what it was: its code in the status at once)
+  status_ |= faults | (uint32_t(homing_in) << kHomingShift);
   return Result::ok;
 }
 
@@ -234,7 +236,7 @@ Result Core<S>::command(const Command<S>& c) {
       if (!finite_(c.value)) return Result::value;
       if (!(c.value >= c_.turntable_min && c.value <= c_.turntable_max)) return Result::range;  // SAFETY(turntable-range)
       if (fault || turntable_fault_) return Result::fault;
-      if (homing_) return Result::state;  // SAFETY(turntable-homing)
+      if (homing_now()) return Result::state;  // SAFETY(turntable-homing)
       if (c_.home_required && homing_in_ != uint8_t(Homing::homed)) return Result::unhomed;  // SAFETY(turntable-unhomed)
       turntable_target_ = c.value;
       turntable_set_ = true;
@@ -272,7 +274,7 @@ Result Core<S>::command(const Command<S>& c) {
       return Result::ok;
     case Op::start: {
       if (fault || turntable_fault_) return Result::fault;
-      if (running || homing_ || seeking()) return Result::state;  // SAFETY(start-homing)
+      if (running || homing_now() || seeking()) return Result::state;  // SAFETY(start-homing)
       if (program_ == 0 || c.program != program_) return Result::program;
       if (head_ - knot_ < 2 || !have_prev_) return Result::start;
       for (int i = 0; i < kLinks; ++i)
@@ -289,7 +291,7 @@ Result Core<S>::command(const Command<S>& c) {
       // the turntable's controller homes: knot_ticks the method, program the time-out [ticks], value the
       // angle the home position is given
       if (fault || turntable_fault_) return Result::fault;  // SAFETY(home-fault)
-      if (homing_in_ == uint8_t(Homing::none) || running || homing_ || seeking()) return Result::state;  // SAFETY(home-idle)
+      if (homing_in_ == uint8_t(Homing::none) || running || homing_now() || seeking()) return Result::state;  // SAFETY(home-idle)
       const uint16_t m = c.knot_ticks;
       const bool on_switch = m == kHomeSwitchPositive || m == kHomeSwitchNegative;
       if (!on_switch && m != kHomeCurrent) return Result::value;
@@ -306,7 +308,7 @@ Result Core<S>::command(const Command<S>& c) {
       // one rod driven at a low duty, past its soft limits, until it stands against its end (the rod's
       // end found by where it stalls), or (kSeekInside) until it is back inside its soft limits
       if (fault) return Result::fault;
-      if (running || homing_ || seeking()) return Result::state;  // SAFETY(seek-idle)
+      if (running || homing_now() || seeking()) return Result::state;  // SAFETY(seek-idle)
       const int link = c.knot_ticks & 0xFF, mode = c.knot_ticks >> 8;
       if (link < 1 || link > kLinks || mode > 1 || c.program == 0 || !finite_(c.value) || c.value == 0) return Result::value;
       if (abs_(c.value) > S(kSeekDutyMax) || c.program > kSeekTicksMax) return Result::range;  // SAFETY(seek-duty)

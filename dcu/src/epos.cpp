@@ -218,6 +218,11 @@ void Client::end_homing(HomingState result) {
   hm_ = hm_ == Hm::start || hm_ == Hm::run ? Hm::stop : Hm::back;
 }
 
+void Client::cancel_homing() {
+  if (hm_ == Hm::none || hm_ == Hm::stop || hm_ == Hm::back || hm_result_ != HomingState::homing) return;
+  end_homing(HomingState::aborted);
+}
+
 // a fault: the homing is over at once (the fault's own handling halts the drive; the mode goes back to
 // profile position mode after the reset)
 void Client::abort_homing() {

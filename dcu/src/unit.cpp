@@ -566,10 +566,10 @@ void Unit<S>::config_done(const Response& r) {
   const bool same_tt = epos_on_ && has_turntable_ == slot_.has_turntable && tt_.counts_per_rad == slot_.turntable.counts_per_rad &&
                        tt_.velocity_rpm_per_rad_s == slot_.turntable.velocity_rpm_per_rad_s &&
                        tt_.accel_rpm_s_per_rad_s2 == slot_.turntable.accel_rpm_s_per_rad_s2 &&
-                       tt_.timeout_ticks == slot_.turntable.timeout_ticks && tt_.poll_ticks == slot_.turntable.poll_ticks &&
-                       tt_.require_homing == slot_.core.home_required;
+                       tt_.timeout_ticks == slot_.turntable.timeout_ticks && tt_.poll_ticks == slot_.turntable.poll_ticks;
   tt_ = slot_.turntable;
   tt_.require_homing = slot_.core.home_required;
+  if (same_tt) epos_.set_require_homing(tt_.require_homing);  // (in place: its drive and its homing kept)
   has_turntable_ = slot_.has_turntable;
   for (int i = 0; i < 32; ++i) id_.robot_hash[i] = slot_.robot[i];
   const bool tt = epos_line_ && has_turntable_;
@@ -700,7 +700,12 @@ void Unit<S>::poll_epos() {
   if (t == 0) return;  // nothing published yet
   // a HOME the core took: given to the client once (its values were published before the count)
   const uint32_t home = tt_home_.load(std::memory_order_acquire);
-  if (home != home_taken_) {
+  const bool wish = tt_homing_.load(std::memory_order_acquire);
+  if (home != home_taken_ && !wish) {
+    // taken and already let go (a STOP in the tick after it): never started, reported aborted
+    home_refused_ = true;
+    home_taken_ = home;
+  } else if (home != home_taken_) {
     epos::Homing h;
     h.method = static_cast<epos::HomingMethod>(int8_t(tt_home_method_.load(std::memory_order_relaxed)));
     h.switch_speed = float(c_.home_switch_speed), h.zero_speed = float(c_.home_zero_speed);
@@ -719,7 +724,9 @@ void Unit<S>::poll_epos() {
   // the core's halt; and while the core waits for a homing the client is not (or no longer) doing, a
   // halt too: the target the core gives then is not one it means
   bool halt = tt_halt_.load(std::memory_order_acquire);
-  if (tt_homing_.load(std::memory_order_acquire) && epos_.homing_state() != epos::HomingState::homing) halt = true;
+  if (wish && epos_.homing_state() != epos::HomingState::homing) halt = true;
+  // the core let the homing go (STOP, RELEASE, a fault): the client's ends now, started or not
+  if (!wish && home == home_taken_ && epos_.homing_state() == epos::HomingState::homing) epos_.cancel_homing();
   epos_.command(from_bits(tt_target_.load(std::memory_order_relaxed)), from_bits(tt_velocity_.load(std::memory_order_relaxed)),
                 from_bits(tt_acceleration_.load(std::memory_order_relaxed)), halt);
   for (int k = 0; k < 4 && epos_ticks_ != t; ++k) epos_.tick(), ++epos_ticks_;

@@ -314,6 +314,8 @@ class Core {
   uint32_t seek_left_ = 0, seek_age_ = 0;
   int seek_wide_ = -1;  // the rod of the last SEEK, read in the wide band until a program starts
   bool seeking() const { return seek_ == Seek::seeking; }
+  // a homing under way: the core's request, or the controller's, still winding one up
+  bool homing_now() const { return homing_ || homing_in_ == uint8_t(Homing::homing); }
   // a chunk of knots being taken: its new knots src[0..n), j of them checked and written
   struct Chunk {
     bool active = false, end = false, splice = false;

@@ -240,6 +240,12 @@ class Client {
   //! when a fault is reported (reset it first), or while a homing is under way or being wound up.
   bool home(const Homing& h);
   HomingState homing_state() const { return hs_; }
+  //! The DCU no longer wants the homing under way (its STOP): it ends aborted, the drive halted and back
+  //! in profile position mode, whether or not it had started (a homing held by a halt before its start
+  //! would otherwise wait for its time-out). Nothing when none is under way or it is being wound up.
+  void cancel_homing();
+  //! Config::require_homing changed in place (a new configuration that changes nothing else of the client's).
+  void set_require_homing(bool r) { c_.require_homing = r; }
   //! The zero is the one homing set (and the drive still reports it referenced).
   bool homed() const { return hs_ == HomingState::homed; }
 
