@@ -1304,7 +1304,7 @@ TEST(Dcu, SeekIsCheckedWholeBeforeItIsTaken) {  // SAFETY(seek-duty) SAFETY(seek
   EXPECT_EQ(b.cmd(Op::seek, 1000, 1, -0.1f), Result::fault);
 }
 
-TEST(Dcu, ASeekDrivesOneRodPastItsSoftLimitToItsEndAndBackInside) {
+TEST(Dcu, ASeekDrivesOneRodPastItsSoftLimitToItsEndAndBackInside) {  // SAFETY(seek-speed)
   static Core<float> core;
   const Config<float> c = config();
   Knot at = kA;

@@ -281,7 +281,7 @@ Result Core<S>::command(const Command<S>& c) {
         if (!(abs_(knot(knot_, i) - l_prev_[i]) <= c_.start_tolerance)) return Result::start;  // SAFETY(start-tolerance)
       status_ = (status_ | kRunning) & ~(kDone | kHolding | kStopping | kStarved);
       starting_ = true;  // the clock starts at the next tick
-      seek_wide_ = -1;   // (every rod inside its soft limits now: the band is the configured one)  SAFETY(seek-band)
+      seek_wide_ = -1;   // SAFETY(seek-band): every rod inside its soft limits now, the band the configured one
       kappa_hold_ = kappa_ring_ = 1;
       held_for_ = 0;
       return Result::ok;
@@ -308,14 +308,13 @@ Result Core<S>::command(const Command<S>& c) {
       // one rod driven at a low duty, past its soft limits, until it stands against its end (the rod's
       // end found by where it stalls), or (kSeekInside) until it is back inside its soft limits
       if (fault) return Result::fault;
-      if (running || homing_now() || seeking()) return Result::state;  // SAFETY(seek-idle)
+      if (running || homing_now() || seeking() || !have_prev_) return Result::state;  // SAFETY(seek-idle)
       const int link = c.knot_ticks & 0xFF, mode = c.knot_ticks >> 8;
       if (link < 1 || link > kLinks || mode > 1 || c.program == 0 || !finite_(c.value) || c.value == 0) return Result::value;
-      if (abs_(c.value) > S(kSeekDutyMax) || c.program > kSeekTicksMax) return Result::range;  // SAFETY(seek-duty)
-      if (!have_prev_) return Result::state;
       // back inside: only towards the range's middle
       const int i = link - 1;
       if (mode == 1 && (c.value > 0) != (l_prev_[i] < (lo_[i] + hi_[i]) / 2)) return Result::value;  // SAFETY(seek-inward)
+      if (abs_(c.value) > S(kSeekDutyMax) || c.program > kSeekTicksMax) return Result::range;  // SAFETY(seek-duty)
       // the program (a move done, holding its end) discarded: no rod is servoed, the others braked, and
       // none is driven back where a program had it once the search ends
       discard();
