@@ -4477,6 +4477,694 @@ def homing_rows(ctx, h, s):
     # 36, is for the next host to settle, as the groups here do)
 
 
+# ---------------------------------------------------------------------------------------------
+# Section 6.7 (minor 2): a rod's end search
+
+SEEK_DUTY_MAX = 0.25             # SEEK's `range`: |value| above it (section 6.2)
+SEEK_TIMEOUT_MAX = 120000        # and program (the time-out) above it
+SK_NONE, SK_SEEKING, SK_REACHED, SK_ENDED = range(4)
+SEEK_NAMES = ['none', 'seeking', 'reached', 'ended']
+SK_ENDS = (SK_REACHED, SK_ENDED)
+
+
+def seek_code(s):
+    """The seek code of a status word (bits 26..27)."""
+    return (s & ST_SEEK) >> ST_SEEK_SHIFT
+
+
+def kname(code):
+    return '%d %s' % (code, SEEK_NAMES[code])
+
+
+def seek_kt(link, mode=0):
+    """SEEK's knot_ticks: the link (1..4) in the low byte, the mode in the high byte."""
+    return (mode << 8) | link
+
+
+def seek_trace(ctx, h, after_tick, n_tel, done, timeout_s, link, poll_ticks=None):
+    """The search as the DCU shows it: (tick, seek code, the link's measured length, the duties
+    (TELEMETRY) or None (STATE), what) of every fresh TELEMETRY (from h.telemetry[n_tel] on) and of
+    STATEs polled every poll_ticks ticks (0: back to back), each of a tick after `after_tick`, in
+    tick order, until done(trace) or timeout_s of DCU time."""
+    if poll_ticks is None:
+        poll_ticks = max(2, ctx.tt // 2)
+    deadline = time.monotonic() + ctx.dcu_s(timeout_s) + 0.3
+    polled = []
+    while True:
+        s = h.state()
+        polled.append((s.tick, seek_code(s.status), s.measured[link - 1], None, 'STATE'))
+        tel = [(t.msg.tick, seek_code(t.msg.status), t.msg.measured[link - 1], t.msg.duty,
+                'TELEMETRY %d' % t.msg.seq) for t in h.telemetry[n_tel:]]
+        tr = sorted([x for x in polled + tel if x[0] > after_tick], key=lambda x: (x[0], x[4]))
+        if done(tr) or time.monotonic() > deadline:
+            return tr
+        if poll_ticks:
+            ctx.pump.drain(min(ctx.ticks(poll_ticks), max(0.0, deadline - time.monotonic())))
+        else:
+            ctx.pump.poll(0)
+
+
+def sk_ended(tr):
+    return bool(tr) and tr[-1][1] in SK_ENDS
+
+
+def sk_text(tr):
+    """A search's trace in short: each run of one code as code@first tick..last tick."""
+    runs = []
+    for x in tr:
+        if runs and runs[-1][0] == x[1]:
+            runs[-1][2] = x[0]
+        else:
+            runs.append([x[1], x[0], x[0]])
+    return 'codes ' + ', '.join('%d@%d..%d' % tuple(x) for x in runs[:8])
+
+
+def check_seek_codes(r, tr, what, end=None):
+    """R 6.11, R 6.12: from the tick a SEEK is applied the seek code is 1 until it ends, then the
+    end's (2 reached, 3 ended): the samples of later ticks show 1, ..., 1, then one end code, which
+    stays. Returns the index of the first end sample in tr (or None)."""
+    if not r.check(tr, '%s: no TELEMETRY or STATE of a later tick' % what):
+        return None
+    codes = [x[1] for x in tr]
+    r.check(codes[0] in (SK_SEEKING,) + SK_ENDS, '%s: the first sample of a later tick (%s at tick '
+            '%d) gives the seek code %s, expected 1 seeking or an end (R 6.11)'
+            % (what, tr[0][4], tr[0][0], kname(codes[0])))
+    i = next((j for j, c in enumerate(codes) if c != SK_SEEKING), None)
+    if i is not None:
+        got = codes[i]
+        back = [x for x in tr[i:] if x[1] != got]
+        r.check(not back, '%s: the end %s at tick %d, then %s at tick %d' %
+                (what, kname(got), tr[i][0], kname(back[0][1]), back[0][0]) if back else '')
+    if end is not None:
+        got = codes[i] if i is not None else None
+        r.check(got == end, '%s: the search ended %s, expected %s (%s)'
+                % (what, kname(got) if got is not None else '(not: still 1 seeking)', kname(end),
+                   sk_text(tr)))
+    return i
+
+
+def check_driven(r, tr, link, value, w, what):
+    """R 6.11: every TELEMETRY of the search (seek code 1, a tick after SEEK's) gives that link's
+    duty as value's (at most v_limit / v_nominal), every other link's 0. Returns how many."""
+    want = math.copysign(min(abs(value), w.v_limit / w.v_nominal), value)
+    n = 0
+    for tick, code, _, duty, src in tr:
+        if duty is None or code != SK_SEEKING:
+            continue
+        n += 1
+        others_ = [duty[i] for i in range(4) if i != link - 1]
+        if any(d != 0.0 for d in others_):
+            r.fail('%s: %s (tick %d) gives the duties %s: another link driven (R 6.11: every '
+                   'other bridge at duty 0)' % (what, src, tick, ['%.4f' % d for d in duty]))
+            break
+        if not abs(duty[link - 1] - want) <= 1e-5:
+            r.fail('%s: %s (tick %d) gives link %d the duty %.5f, expected %.5f (R 6.11)'
+                   % (what, src, tick, link, duty[link - 1], want))
+            break
+    return n
+
+
+def check_prompt(r, tr, t, what):
+    """R 6.12: a search ends on STOP, RELEASE or a fault: no sample of a tick after the tick that
+    follows theirs (t) still gives the seek code 1."""
+    late = [x for x in tr if x[0] > t + 1 and x[1] == SK_SEEKING]
+    r.check(not late, '%s at tick %d: %s at tick %d still gives the seek code 1 seeking (%s)'
+            % ((what, t, late[0][4], late[0][0], sk_text(tr)) if late else ('', 0, '', 0, '')))
+
+
+def check_braked(r, tr, what):
+    """R 6.12: however the search ends the link is then braked: every TELEMETRY that shows the end
+    gives every duty 0 (no program runs)."""
+    bad = [x for x in tr if x[3] is not None and x[1] in SK_ENDS and any(d != 0.0 for d in x[3])]
+    r.check(not bad, '%s: %s (tick %d) shows the end %s with the duties %s (R 6.12: the link '
+            'braked)' % ((what, bad[0][4], bad[0][0], kname(bad[0][1]),
+                          ['%.4f' % d for d in bad[0][3]]) if bad else ('', '', 0, 0, [])))
+
+
+def trapezoid(d, vmax, ramp):
+    """A move of d (> 0) metres at most vmax, its speed ramped over `ramp` seconds: its time and
+    its position at t."""
+    ramp = min(ramp, d / vmax)
+    T = d / vmax + ramp
+    a = vmax / ramp
+
+    def x(t):
+        if t <= 0:
+            return 0.0
+        if t >= T:
+            return d
+        if t < ramp:
+            return a * t * t / 2
+        if t > T - ramp:
+            u = T - t
+            return d - a * u * u / 2
+        return a * ramp * ramp / 2 + vmax * (t - ramp)
+    return T, x
+
+
+def plan_link_move(ctx, at, link, target, v_frac=0.85, ramp=0.1):
+    """Knots that move one link from at[link] to target (the others standing at `at`), at most
+    v_frac x v_limit, every knot inside the soft limits; at most 480 knots. (knots, knot_ticks)."""
+    w = ctx.W
+    lo, hi = soft_limits(w)
+    i = link - 1
+    d = target - at[i]
+    T, x = trapezoid(abs(d), v_frac * w.v_limit, ramp)
+    kt = max(choose_kt(ctx), int(math.ceil(T * ctx.rate / 480.0)))
+    kt = max(w.knot_ticks_min, min(w.knot_ticks_max, kt))
+    n = int(math.ceil(T * ctx.rate / kt)) + 2
+    knots = []
+    for k in range(n):
+        p = list(at)
+        p[i] = f32(at[i] + math.copysign(x(k * kt / ctx.rate), d))
+        p[i] = min(max(p[i], f32(lo[i] + 2e-6)), f32(hi[i] - 2e-6))
+        knots.append(tuple(p))
+    knots[0] = tuple(at)
+    return knots, kt
+
+
+def run_move(ctx, h, knots, kt, what):
+    """BEGIN, every knot (the last ends the move), START, until done: the done STATE."""
+    p = new_program()
+    h.cmd_ok(OP_BEGIN, program=p, knot_ticks=kt)
+    send_all_knots(h, p, knots, flags_last=FLAG_END)
+    m = h.cmd(OP_START, program=p)
+    if m.result != OK:
+        raise Fail('%s: START answered %s (status %s)' % (what, rname(m.result), sname(m.status)))
+    s = h.wait_status(lambda m: m.status & (ST_DONE | FAULTY), ctx.ticks(2 * len(knots) * kt
+                                                                         + ctx.rate) + 0.5,
+                      poll_state=True)
+    if s is None or not s.status & ST_DONE or s.status & FAULTY:
+        raise Fail('%s: not done (status %s)' % (what, sname(s.status) if s else '(none)'))
+    return s, p
+
+
+def g_seek(ctx):
+    """Section 6.7 (minor 2): SEEK's refusals in R 6.1's order (section 6.2), the search (R 6.11), its
+    ends (R 6.12), what is refused while it runs (R 6.13); a rod driven to its end and back."""
+    w0 = ctx.W
+    if w0.minor < 2:
+        ctx.skip('R 3.2', '6.7', 'SEEK (section 6.7): its rows', 'the DCU is %d.%d: no SEEK may be '
+                 'sent to it (R 3.2)' % (w0.major, w0.minor))
+        return
+    h = fresh(ctx)
+    ctx.seek_dirty = False        # a record other than the good one may have been taken
+    try:
+        seek_rows(ctx, h)
+    finally:
+        if ctx.seek_dirty:
+            try:
+                x = fresh(ctx, 'restore')
+                a = x.config(GOOD_RECORD)
+                if a is None or a.type != ACK or a.msg.result != OK:
+                    print('warning: the good record could not be put back: %s' % ans(a),
+                          file=sys.stderr)
+            except Fail as e:
+                print('warning: the good record could not be put back: %s' % e, file=sys.stderr)
+
+
+def seek_rows(ctx, h):
+    w = ctx.W
+    rate = ctx.rate
+    lo, hi = soft_limits(w)
+    at = home(ctx, h)
+    mid = [(w.l_min[i] + w.l_max[i]) / 2 for i in range(4)]
+    # the DCU's record, when it is config/paper.yaml's (else what needs its stall rule and
+    # done_tolerance is not checked)
+    g = record_fields(GOOD_RECORD) if not welcome_vs_record(w, GOOD_RECORD) else None
+
+    def inward(i):
+        """The sign that drives link i + 1 towards the middle of its range."""
+        return 1.0 if at[i] < mid[i] else -1.0
+
+    # a link well off the middle (mode 1's direction rule), with room towards the middle
+    off = sorted(range(4), key=lambda i: -abs(at[i] - mid[i]))
+    if abs(at[off[0]] - mid[off[0]]) < 0.02:
+        raise Fail('every link within 20 mm of the middle of its range (measured %s): mode 1\'s '
+                   'direction cannot be told' % ['%.4f' % x for x in at])
+    # the link of the searches that must not reach an end: the one farthest from its soft limits
+    # (its searches go some millimetres towards the middle of its range and back)
+    free = max(range(4), key=lambda i: min(at[i] - lo[i], hi[i] - at[i]))
+    FL = free + 1
+    fin = inward(free)
+
+    def seek(link=FL, value=None, timeout=200, mode=0, kt=None):
+        v = 0.2 * fin if value is None else value
+        f = h.command(OP_SEEK, knot_ticks=seek_kt(link, mode) if kt is None else kt,
+                      program=timeout, value=v)
+        if f is None:
+            raise Fail('no answer to SEEK')
+        return f.msg
+
+    def stop_if_taken(m):
+        if m.get('result') == OK:           # a SEEK that should have been refused: stop it
+            h.command(OP_STOP)
+
+    def refused(r, what, want, **kw):
+        m = seek(**kw)
+        r.eq((m.op, rname(m.result)), (OP_SEEK, want), '%s: (op, result)' % what)
+        stop_if_taken(m)
+        return m
+
+    def nothing_sought(r, code_before, what='after the refusals'):
+        s = h.state()
+        r.eq(kname(seek_code(s.status)), kname(code_before), 'the seek code %s (R 6.2: nothing '
+             'applied)' % what)
+        m = h.wait_status(lambda m: m.tick > s.tick, ctx.ticks(3 * ctx.tt) + 0.2)
+        if r.check(m is not None, 'no TELEMETRY after the refusals'):
+            if not s.status & ST_RUNNING:
+                r.check(all(d == 0.0 for d in m.duty), 'TELEMETRY %d: duties %s %s (R 6.2: '
+                        'nothing driven)' % (m.seq, ['%.4f' % d for d in m.duty], what))
+        return s
+
+    # -- SEEK's refusals, R 6.1's order: fault, state, value, range (the rod standing, idle)
+    s = h.state()
+    code0 = seek_code(s.status)
+    with ctx.row('R 6.1', '6.2', 'SEEK link (knot_ticks low byte) 0, 5, 255; mode 2, 255: value') as r:
+        for kt in (seek_kt(0), seek_kt(5), seek_kt(255), seek_kt(0, 1), seek_kt(FL, 2),
+                   seek_kt(FL, 255), 0xFFFF):
+            refused(r, 'SEEK knot_ticks 0x%04x' % kt, 'value', kt=kt)
+        nothing_sought(r, code0)
+    with ctx.row('R 6.1', '6.2', 'SEEK time-out (program) 0: value, modes 0 and 1') as r:
+        refused(r, 'SEEK mode 0 time-out 0', 'value', timeout=0)
+        refused(r, 'SEEK mode 1 time-out 0', 'value', timeout=0, mode=1)
+        nothing_sought(r, code0)
+    with ctx.row('R 6.1', '6.2', 'SEEK value NaN, +inf, -inf, 0, -0: value') as r:
+        for v in (float('nan'), float('inf'), float('-inf'), 0.0, -0.0):
+            refused(r, 'SEEK value %r' % v, 'value', value=v)
+        nothing_sought(r, code0)
+    with ctx.row('R 6.1', '6.2', "SEEK mode 1, value's sign away from the middle: value") as r:
+        for i in off[:2]:
+            if abs(at[i] - mid[i]) < 0.02:
+                continue
+            refused(r, 'SEEK mode 1 link %d (at %.4f, the middle %.4f) value %+.2f'
+                    % (i + 1, at[i], mid[i], -0.1 * inward(i)), 'value', link=i + 1,
+                    value=-0.1 * inward(i), mode=1)
+        nothing_sought(r, code0)
+    above = struct.unpack('<f', struct.pack('<I', struct.unpack('<I', struct.pack(
+        '<f', SEEK_DUTY_MAX))[0] + 1))[0]
+    with ctx.row('R 6.1', '6.2', 'SEEK |value| above 0.25 (one f32 step, 1), time-out 120 001: range') as r:
+        for v in (above * fin, -above * fin, 1.0 * fin):
+            refused(r, 'SEEK value %.9g' % v, 'range', value=v)
+        refused(r, 'SEEK value %.9g, mode 1' % (above * fin), 'range', value=above * fin, mode=1)
+        refused(r, 'SEEK time-out %d' % (SEEK_TIMEOUT_MAX + 1), 'range',
+                timeout=SEEK_TIMEOUT_MAX + 1)
+        nothing_sought(r, code0)
+    with ctx.row('R 6.1', '6.2', 'order: SEEK value refusals before range ones: value') as r:
+        refused(r, 'SEEK link 0, value 1', 'value', kt=seek_kt(0), value=1.0)
+        refused(r, 'SEEK mode 2, time-out 120 001', 'value', kt=seek_kt(FL, 2),
+                timeout=SEEK_TIMEOUT_MAX + 1)
+        refused(r, 'SEEK time-out 0, value 1', 'value', timeout=0, value=fin)
+        i = off[0]
+        refused(r, 'SEEK mode 1 away from the middle, value %+.1f' % (-inward(i)), 'value',
+                link=i + 1, value=-1.0 * inward(i), mode=1)
+        nothing_sought(r, code0)
+    prog, _, _, _ = running(ctx, h, n=32)
+    with ctx.row('R 6.1', '6.2', 'SEEK while running: state, before value and range') as r:
+        refused(r, 'SEEK while running', 'state')
+        refused(r, 'SEEK while running, link 0', 'state', kt=seek_kt(0))
+        refused(r, 'SEEK while running, value NaN, time-out 120 001', 'state',
+                value=float('nan'), timeout=SEEK_TIMEOUT_MAX + 1)
+        s1 = nothing_sought(r, code0)
+        r.check(s1.status & ST_RUNNING and s1.program == prog, 'status %s, program %d: the '
+                'program does not run on' % (sname(s1.status), s1.program))
+    h.cmd_ok(OP_ESTOP)
+    with ctx.row('R 6.1', '6.2', 'SEEK with a fault latched (ESTOP): fault, before the rest') as r:
+        refused(r, 'SEEK with ESTOP latched', 'fault')
+        refused(r, 'SEEK fault, link 5, value 1', 'fault', kt=seek_kt(5), value=1.0)
+        refused(r, 'SEEK fault, time-out 120 001', 'fault', timeout=SEEK_TIMEOUT_MAX + 1)
+        nothing_sought(r, code0)
+    h.cmd_ok(OP_CLEAR)
+    ctx.skip('R 6.1', '6.2', 'SEEK with no reading taken yet: state', 'a DCU that answers has '
+             'taken readings: no host can make one that has none')
+    ctx.skip('R 6.13', '6.7', "the searched link's reading checked against the wider band",
+             'no host can make a reading between the configured band and the wider one: a rod '
+             'whose map is right reads inside the band at its end (SPEC_QUESTIONS.md 50)')
+
+    # -- SEEK while a homing is under way (R 6.1, section 6.2's state)
+    s, ok = quiet_turntable(ctx, h)
+    name = 'SEEK while a homing is under way (HOME 23): state'
+    if homing(s.status) == H_NONE:
+        ctx.skip('R 6.1', '6.2', name, 'the homing code 0: no turntable controller that homes')
+    elif not ok:
+        ctx.skip('R 6.1', '6.2', name, 'status %s: no HOME can be taken' % sname(s.status))
+    else:
+        with ctx.row('R 6.1', '6.2', name) as r:
+            tv = f32(min(w.turntable_max - 0.01, max(w.turntable_min + 0.01, s.turntable)))
+            # (its time-out 0.3 s: a STOP that does not interrupt it costs no more)
+            m = h.cmd(OP_HOME, knot_ticks=HOME_SWITCH_POSITIVE, program=max(50, 3 * rate // 10),
+                      value=tv)
+            if not r.eq(rname(m.result), 'ok', 'HOME 23'):
+                raise Fail('HOME 23 answered %s: no homing under way' % rname(m.result))
+            s1 = h.state()
+            if r.check(homing(s1.status) == H_HOMING, 'the homing code %s at tick %d: no homing '
+                       'under way to check this with' % (hname(homing(s1.status)), s1.tick)):
+                refused(r, 'SEEK while homing', 'state')
+                refused(r, 'SEEK while homing, link 0', 'state', kt=seek_kt(0))
+                s2 = nothing_sought(r, code0)
+                r.eq(hname(homing(s2.status)), hname(H_HOMING), 'the homing code after it')
+            h.cmd_ok(OP_STOP)           # (whether it ends the homing is the homing group's row)
+            homing_trace(ctx, h, h.state().tick, len(h.telemetry), ended, 0.5)
+            r.check(wait_stands(ctx, h) is not None, 'the turntable still turning 1 s after STOP')
+
+    # -- a search under way (R 6.11, R 6.13), at SEEK's bounds, then stopped (R 6.12)
+    s, _ = run_move(ctx, h, [tuple(home(ctx, h))] * 16, choose_kt(ctx), 'a move standing still')
+    done_prog = s.program
+    n = len(h.telemetry)
+    v = SEEK_DUTY_MAX * fin
+    m = seek(value=v, timeout=SEEK_TIMEOUT_MAX)
+    T = m.tick
+    with ctx.row('R 6.1', '6.2', 'SEEK at its bounds (|value| 0.25, time-out 120 000), a move done: ok') as r:
+        r.eq((m.op, rname(m.result)), (OP_SEEK, 'ok'), 'SEEK link %d value %+.2f: (op, result)'
+             % (FL, v))
+        if m.result != OK:
+            raise Fail('SEEK answered %s (status %s): the rows of a search cannot be checked'
+                       % (rname(m.result), sname(m.status)))
+    with ctx.row('R 6.11', '6.7', "SEEK's ACK: the status after it, seek code 1 seeking") as r:
+        r.eq(kname(seek_code(m.status)), kname(SK_SEEKING), 'the seek code in the ACK (section '
+             '5.2: the status word after it; R 6.11: from the tick a SEEK is applied)')
+    probe_s = max(0.05, 4.0 * ctx.tt / rate)
+    tr = seek_trace(ctx, h, T, n, lambda tr: len([x for x in tr if x[3] is not None]) >= 3 or
+                    sk_ended(tr), probe_s + 0.2, FL)
+    with ctx.row('R 6.11', '6.7', 'the seek code 1 seeking from a later tick, while it runs') as r:
+        i = check_seek_codes(r, tr, 'SEEK at tick %d' % T)
+        r.check(i is None, 'the search ended %s at tick %d, some %d ticks after it began, at duty '
+                '%.2f towards the middle of link %d (%s)' % (kname(tr[i][1]), tr[i][0], tr[i][0] - T,
+                                                            v, FL, sk_text(tr)) if i is not None else '')
+    with ctx.row('R 6.11', '6.7', 'while it runs: that link alone driven, at duty value') as r:
+        k = check_driven(r, tr, FL, v, w, 'SEEK link %d value %+.2f' % (FL, v))
+        r.check(k >= 2, 'only %d TELEMETRY of the search (seek code 1) to look at' % k)
+    with ctx.row('R 6.11', '6.7', 'the move done is discarded: program 0 in STATE and TELEMETRY') as r:
+        st = h.state()
+        r.eq(st.program, 0, 'STATE program (the program %d was done)' % done_prog)
+        tel = [t.msg for t in h.telemetry[n:] if t.msg.tick > T]
+        r.check(tel, 'no TELEMETRY after the SEEK')
+        for t in tel:
+            if t.program != 0:
+                r.fail('TELEMETRY %d (tick %d): program %d' % (t.seq, t.tick, t.program))
+                break
+        r.check(not st.status & ST_RUNNING, 'STATE status %s' % sname(st.status))
+    with ctx.row('R 6.13', '6.7', 'while it runs: START and SEEK refused state, before the rest') as r:
+        for op, kw in ((OP_START, {'program': new_program()}),
+                       (OP_START, {'program': done_prog}),
+                       (OP_SEEK, {'knot_ticks': seek_kt(FL), 'program': 100, 'value': 0.1 * fin}),
+                       (OP_SEEK, {'knot_ticks': seek_kt(0), 'program': 0, 'value': 1.0})):
+            x = h.cmd(op, **kw)
+            r.eq((x.op, rname(x.result)), (op, 'state'), '%s %s while seeking: (op, result)'
+                 % (OP_NAMES[op], kw))
+        st = h.state()
+        r.eq(kname(seek_code(st.status)), kname(SK_SEEKING), 'the seek code after them')
+        r.eq(st.program, 0, 'program')
+    name = 'while it runs: HOME refused state, the homing code unchanged'
+    st = h.state()
+    if st.status & (ST_TURNTABLE_NOW | FAULTY):
+        ctx.skip('R 6.13', '6.7', name, 'status %s: HOME is refused fault first' % sname(st.status))
+    else:
+        with ctx.row('R 6.13', '6.7', name) as r:
+            x = h.cmd(OP_HOME, knot_ticks=HOME_CURRENT, program=rate, value=f32(
+                min(w.turntable_max - 0.01, max(w.turntable_min + 0.01, st.turntable))))
+            r.eq((x.op, rname(x.result)), (OP_HOME, 'state'), 'HOME 35 while seeking: (op, result)')
+            if x.result == OK:
+                r.fail('(a homing started: the STOP below ends both)')
+            s2 = h.state()
+            r.eq(kname(seek_code(s2.status)), kname(SK_SEEKING), 'the seek code after it')
+            if x.result != OK:
+                r.eq(hname(homing(s2.status)), hname(homing(st.status)), 'the homing code after it')
+    name = 'while it runs: CONFIG refused state, nothing of it used'
+    if g is None:
+        ctx.skip('R 6.13', '6.7', name, 'the DCU does not run the record of config/paper.yaml: '
+                 'no CONFIG sent')
+    else:
+        with ctx.row('R 6.13', '6.7', name) as r:
+            rec = record_with(GOOD_RECORD, robot_hash=hashlib.sha256(
+                b'conformance.py: config/paper.yaml, a CONFIG sent while a rod seeks its end').digest())
+            cid = h.next_id
+            a = h.config(rec)
+            if a is not None and a.type == ACK and a.msg.result == OK:
+                ctx.seek_dirty = True
+            cfg_answer(r, a, cid, 'state', 'CONFIG while seeking')
+            st = h.state()
+            r.eq(kname(seek_code(st.status)), kname(SK_SEEKING), 'the seek code after it')
+            w2 = welcome_of(ctx)
+            r.eq(w2.robot_hash, GOOD_RECORD[12:44], "a new WELCOME's robot hash (the record's in use)")
+    with ctx.row('R 6.12', '6.7', 'STOP while seeking: ended (3); the link braked') as r:
+        n = len(h.telemetry)
+        st = h.state()
+        r.eq(kname(seek_code(st.status)), kname(SK_SEEKING), 'the seek code before STOP')
+        x = h.cmd_ok(OP_STOP)
+        tr = seek_trace(ctx, h, x.tick, n, lambda tr: sk_ended(tr) and
+                        len([y for y in tr if y[3] is not None]) >= 2, 0.3, FL)
+        check_seek_codes(r, tr, 'after STOP (tick %d)' % x.tick, end=SK_ENDED)
+        check_prompt(r, tr, x.tick, 'STOP')
+        check_braked(r, tr, 'after STOP')
+        k = [y for y in tr if y[1] == SK_ENDED and y[3] is not None]
+        r.check(k, 'no TELEMETRY showing the end')
+
+    # -- a time-out (R 6.12): mode 0, the way back to where it stood, time-out 100 ticks
+    P = 100
+    with ctx.row('R 6.12', '6.7', 'mode 0, time-out 100 ticks: ended at its time-out (+-2 ticks)') as r:
+        n = len(h.telemetry)
+        v = -0.2 * fin
+        m = seek(value=v, timeout=P)
+        if not r.eq(rname(m.result), 'ok', 'SEEK link %d value %+.2f time-out %d' % (FL, v, P)):
+            raise Fail('SEEK answered %s' % rname(m.result))
+        T = m.tick
+        ctx.pump.drain(max(0.0, ctx.ticks(P - 12)))
+        tr = seek_trace(ctx, h, T, n, lambda tr: sk_ended(tr) and tr[-1][0] >= T + P + 3,
+                        (P + 60.0) / rate, FL, poll_ticks=0)
+        i = check_seek_codes(r, tr, 'SEEK at tick %d' % T, end=SK_ENDED)
+        if i is not None and tr[i][1] == SK_ENDED:
+            t1 = tr[i - 1][0] if i > 0 else T
+            t2 = tr[i][0]
+            r.check(t2 >= T + P - 2 and t1 <= T + P + 2, 'ended between ticks %d and %d: %d to %d '
+                    'ticks after the SEEK, expected its time-out, %d (+-2)'
+                    % (t1, t2, t1 - T, t2 - T, P))
+            r.check(t1 >= T + P - 3 and t2 <= T + P + 3, 'the end seen between ticks %d and %d '
+                    '(%d to %d after SEEK): too coarse to tell it is at %d (+-2)'
+                    % (t1, t2, t1 - T, t2 - T, P))
+        check_driven(r, tr, FL, v, w, 'SEEK link %d value %+.2f' % (FL, v))
+        check_braked(r, tr, 'after its time-out')
+
+    # -- ESTOP and RELEASE end it (R 6.12: a fault, RELEASE), the link braked
+    with ctx.row('R 6.12', '6.7', 'ESTOP while seeking: ended (3); braked; CLEAR') as r:
+        n = len(h.telemetry)
+        m = seek(value=0.2 * fin, timeout=2 * rate)
+        if not r.eq(rname(m.result), 'ok', 'SEEK'):
+            raise Fail('SEEK answered %s' % rname(m.result))
+        ctx.pump.drain(ctx.ticks(2 * ctx.tt))
+        st = h.state()
+        r.eq(kname(seek_code(st.status)), kname(SK_SEEKING), 'the seek code before ESTOP')
+        e = h.cmd_ok(OP_ESTOP)
+        tr = seek_trace(ctx, h, e.tick, n, lambda tr: sk_ended(tr) and
+                        len([y for y in tr if y[3] is not None]) >= 2, 0.3, FL)
+        check_seek_codes(r, tr, 'after ESTOP (tick %d)' % e.tick, end=SK_ENDED)
+        check_prompt(r, tr, e.tick, 'ESTOP')
+        check_braked(r, tr, 'after ESTOP')
+        h.cmd_ok(OP_CLEAR)
+    with ctx.row('R 6.12', '6.7', 'RELEASE while seeking: ended (3), seen by the next host; braked') as r:
+        m = seek(value=-0.2 * fin, timeout=2 * rate)
+        if not r.eq(rname(m.result), 'ok', 'SEEK'):
+            raise Fail('SEEK answered %s' % rname(m.result))
+        ctx.pump.drain(ctx.ticks(2 * ctx.tt))
+        rel = h.cmd_ok(OP_RELEASE)
+        h.keepalive = False
+        h.current = False
+        h = fresh(ctx, 'after-release')
+        tr = seek_trace(ctx, h, rel.tick, 0, lambda tr: sk_ended(tr) and
+                        len([y for y in tr if y[3] is not None]) >= 2, 0.3, FL)
+        check_seek_codes(r, tr, 'after RELEASE (tick %d)' % rel.tick, end=SK_ENDED)
+        check_prompt(r, tr, rel.tick, 'RELEASE')
+        check_braked(r, tr, 'after RELEASE')
+
+    # -- mode 1 from inside the soft limits: reached at once
+    with ctx.row('R 6.12', '6.7', 'mode 1 inside the soft limits, to the middle: reached (2) at once') as r:
+        n = len(h.telemetry)
+        v = 0.2 * fin
+        m = seek(value=v, timeout=rate, mode=1)
+        if not r.eq(rname(m.result), 'ok', 'SEEK mode 1 link %d value %+.2f' % (FL, v)):
+            raise Fail('SEEK answered %s' % rname(m.result))
+        T = m.tick
+        tr = seek_trace(ctx, h, T, n, lambda tr: sk_ended(tr) and
+                        len([y for y in tr if y[3] is not None]) >= 1, 0.3, FL, poll_ticks=0)
+        check_seek_codes(r, tr, 'SEEK mode 1 at tick %d' % T, end=SK_REACHED)
+        late = [x for x in tr if x[1] == SK_SEEKING and x[0] > T + 3]
+        r.check(not late, '%s at tick %d (%d ticks after the SEEK) still gives the seek code 1: the '
+                'link was inside its soft limits already (%s)'
+                % ((late[0][4], late[0][0], late[0][0] - T, sk_text(tr)) if late else ('', 0, 0, '')))
+        check_braked(r, tr, 'after it')
+
+    seek_end_rows(ctx, h, g)
+    seek_limit_rows(ctx, h, g, FL, fin)
+
+
+def seek_limit_rows(ctx, h, g, FL, fin):
+    """R 6.11: the duty at most the speed limit, v_limit / v_nominal: a record whose v_limit is 0.15 x
+    v_nominal (the suite's encoder, a robot hash of its own), a SEEK at 0.25, the good record back."""
+    name = 'duty at most v_limit / v_nominal: a record of v_limit 0.15 x v_nominal'
+    if g is None:
+        ctx.skip('R 6.11', '6.7', name, 'the DCU does not run the record of config/paper.yaml: '
+                 'no CONFIG sent')
+        return
+    # (stall_duty below the new limit too: docs/drives.md has a DCU refuse "a stall duty the speed
+    # limit never lets the duty reach"; the text gives no other range, SPEC_QUESTIONS.md 28)
+    vl = f32(0.15 * g.v_nominal)
+    rec = record_with(GOOD_RECORD, v_limit=vl, stall_duty=f32(0.1), robot_hash=hashlib.sha256(
+        b'conformance.py: config/paper.yaml with v_limit 0.15 x v_nominal, stall_duty 0.1').digest())
+    assert not record_problems(rec, g.rate_hz), record_problems(rec, g.rate_hz)
+    ctx.seek_dirty = True
+    cid = h.next_id
+    a = h.config(rec)
+    if a is not None and a.type == ACK and a.msg.id == cid and a.msg.result == VALUE:
+        ctx.skip('R 6.11', '6.7', name, 'the DCU refuses that record (value): the text gives no '
+                 'range of v_limit (SPEC_QUESTIONS.md 28)')
+        ctx.seek_dirty = False
+        return
+    with ctx.row('R 6.11', '6.7', name) as r:
+        if not cfg_answer(r, a, cid, 'ok', 'CONFIG of v_limit %.5f' % vl):
+            raise Fail('the record of v_limit %.5f not taken' % vl)
+        n = len(h.telemetry)
+        v = SEEK_DUTY_MAX * fin
+        m = seek_cmd(h, FL, v, 60)
+        if not r.eq(rname(m.result), 'ok', 'SEEK link %d value %+.2f' % (FL, v)):
+            raise Fail('SEEK answered %s (status %s)' % (rname(m.result), sname(m.status)))
+        tr = seek_trace(ctx, h, m.tick, n, sk_ended, 0.3, FL)
+        check_seek_codes(r, tr, 'SEEK at tick %d' % m.tick, end=SK_ENDED)
+        w2 = Msg(ctx.W)
+        w2.update(v_limit=vl, v_nominal=g.v_nominal)
+        k = check_driven(r, tr, FL, v, w2, 'SEEK link %d value %+.2f, v_limit %.5f, v_nominal %.5f'
+                         % (FL, v, vl, g.v_nominal))
+        r.check(k >= 2, 'only %d TELEMETRY of the search (seek code 1) to look at' % k)
+        check_braked(r, tr, 'after its time-out')
+    with ctx.row('R 5.13', '5.6', 'the record of config/paper.yaml put back: WELCOME as at first') as r:
+        cid = h.next_id
+        a = h.config(GOOD_RECORD)
+        if cfg_answer(r, a, cid, 'ok', 'CONFIG of the good record'):
+            ctx.seek_dirty = False
+        for d in welcome_vs_record(welcome_of(ctx), GOOD_RECORD):
+            r.fail('the WELCOME: ' + d)
+
+
+def seek_end_rows(ctx, h, g):
+    """A rod driven to its end (R 6.12, mode 0 `reached`) and back inside (mode 1): a move first
+    takes the link nearest its end to half a millimetre inside its soft limit; then back where it
+    stood."""
+    w = ctx.W
+    rate = ctx.rate
+    lo, hi = soft_limits(w)
+    at = home(ctx, h)
+    # the link nearest an end of its range, and that end
+    dist = []
+    for i in range(4):
+        dist.append((at[i] - lo[i], i, -1.0))
+        dist.append((hi[i] - at[i], i, 1.0))
+    d, i, sign = min(dist)
+    L = i + 1
+    vmove = 0.85 * w.v_limit
+    t_move = d / vmove + 0.1
+    budget = 2 * t_move + 2.0          # there and back, the searches and the settling
+    names = ["mode 0 to the rod's end: reached (2), beyond its soft limit; braked",
+             'mode 0 from against its end: reached, not before its speed window filled',
+             'mode 1 from its end: reached once inside its soft limits by done_tolerance',
+             'after the search, a move back to where the rod stood: done']
+    why = None
+    if budget > 10.0:
+        why = ('the link nearest its end (link %d) is %.0f mm from its soft limit: some %.0f s of '
+               'DCU time there and back' % (L, d * 1e3, budget))
+    elif ctx.args.skip_slow:
+        why = ('--skip-slow: link %d %.0f mm to its soft limit and back, some %.0f s of DCU time '
+               '(%.0f s of wall time at speed %g)' % (L, d * 1e3, budget, ctx.dcu_s(budget),
+                                                     ctx.speed))
+    if why:
+        for k, nm in enumerate(names):
+            ctx.skip('R 6.12' if k < 3 else '', '6.7', nm, why)
+        return
+    name = names[0]
+    target = f32((lo[i] + 0.0005) if sign < 0 else (hi[i] - 0.0005))
+    knots, kt = plan_link_move(ctx, at, L, target)
+    run_move(ctx, h, knots, kt, 'the move of link %d to %.4f' % (L, target))
+    soft = lo[i] if sign < 0 else hi[i]
+    rng = w.l_min[i] if sign < 0 else w.l_max[i]
+    v = SEEK_DUTY_MAX * sign
+    with ctx.row('R 6.12', '6.7', name) as r:
+        n = len(h.telemetry)
+        m = seek_cmd(h, L, v, 2 * rate)
+        if not r.eq(rname(m.result), 'ok', 'SEEK link %d value %+.2f' % (L, v)):
+            raise Fail('SEEK answered %s (status %s)' % (rname(m.result), sname(m.status)))
+        T = m.tick
+        tr = seek_trace(ctx, h, T, n, sk_ended, 2.2, L)
+        check_seek_codes(r, tr, 'SEEK link %d at tick %d' % (L, T), end=SK_REACHED)
+        check_driven(r, tr, L, v, w, 'SEEK link %d value %+.2f' % (L, v))
+        check_braked(r, tr, 'after it')
+        ctx.pump.drain(ctx.ticks(60))
+        st = h.state()
+        x = st.measured_mean[i]
+        r.check((x - soft) * sign > 0, 'measured_mean %.5f at its end: not beyond its soft limit '
+                '%.5f (the range ends at %.5f)' % (x, soft, rng))
+        r.check(not st.status & (FAULTY | ST_STALL | ST_SENSOR), 'status %s at its end (R 6.11: '
+                'its stall rule does not apply)' % sname(st.status))
+    with ctx.row('R 6.12', '6.7', names[1]) as r:
+        n = len(h.telemetry)
+        m = seek_cmd(h, L, v, 2 * rate)
+        if not r.eq(rname(m.result), 'ok', 'SEEK link %d value %+.2f' % (L, v)):
+            raise Fail('SEEK answered %s' % rname(m.result))
+        T = m.tick
+        tr = seek_trace(ctx, h, T, n, sk_ended, 2.2, L, poll_ticks=2)
+        i2 = check_seek_codes(r, tr, 'SEEK link %d at tick %d' % (L, T), end=SK_REACHED)
+        if g is not None and i2 is not None:
+            wmin = g.slope_window + 2 * g.stall_time * rate
+            r.check(tr[i2][0] - T >= wmin - 1, 'reached at tick %d, %d ticks after the SEEK: before '
+                    'its speed window filled (slope_window %d readings and stall_time %.3f s, then '
+                    'stall_time: %d ticks at one reading a tick)'
+                    % (tr[i2][0], tr[i2][0] - T, g.slope_window, g.stall_time, wmin))
+        check_braked(r, tr, 'after it')
+    with ctx.row('R 6.12', '6.7', names[2]) as r:
+        n = len(h.telemetry)
+        m = seek_cmd(h, L, -v, 2 * rate, mode=1)
+        if not r.eq(rname(m.result), 'ok', 'SEEK mode 1 link %d value %+.2f' % (L, -v)):
+            raise Fail('SEEK answered %s' % rname(m.result))
+        T = m.tick
+        tr = seek_trace(ctx, h, T, n, sk_ended, 2.2, L, poll_ticks=1)
+        i3 = check_seek_codes(r, tr, 'SEEK mode 1 link %d at tick %d' % (L, T), end=SK_REACHED)
+        check_braked(r, tr, 'after it')
+        ctx.pump.drain(ctx.ticks(60))
+        st = h.state()
+        x = st.measured_mean[i]
+        if g is not None:
+            bound = soft - sign * g.done_tolerance
+            r.check((bound - x) * sign >= -3e-4, 'measured_mean %.5f after it: not inside the soft '
+                    'limit %.5f by done_tolerance %.4f (%.5f)' % (x, soft, g.done_tolerance, bound))
+            r.check((bound - x) * sign <= 3e-3, 'measured_mean %.5f after it: %.1f mm inside %.5f '
+                    '(the soft limit by done_tolerance): it went on' % (x, (bound - x) * sign * 1e3,
+                                                                        bound))
+            early = [y for y in tr[:i3] if y[3] is None and (bound - y[2]) * sign > 3e-4] \
+                if i3 is not None else []
+            r.check(not early, 'STATE at tick %d gives %.5f, inside %.5f, and the seek code 1'
+                    % (early[0][0], early[0][2], bound) if early else '')
+        else:
+            r.check((soft - x) * sign >= 0, 'measured_mean %.5f after it: not inside the soft limit '
+                    '%.5f' % (x, soft))
+        r.check(not st.status & (FAULTY | ST_STALL | ST_SENSOR), 'status %s' % sname(st.status))
+    with ctx.row('', '6.7', names[3]) as r:
+        now = [f32(x) for x in h.state().measured_mean]
+        now[i] = min(max(now[i], f32(lo[i] + 2e-6)), f32(hi[i] - 2e-6))
+        knots, kt = plan_link_move(ctx, now, L, at[i])
+        s, _ = run_move(ctx, h, knots, kt, 'the move of link %d back to %.4f' % (L, at[i]))
+        ctx.pump.drain(ctx.ticks(60))
+        st = h.state()
+        r.check(abs(st.measured_mean[i] - at[i]) <= 0.0015, 'link %d at %.5f, not within 1 mm of '
+                '%.5f' % (L, st.measured_mean[i], at[i]))
+        r.check(not st.status & FAULTY, 'status %s' % sname(st.status))
+        h.cmd(OP_STOP)
+
+
+def seek_cmd(h, link, value, timeout, mode=0):
+    """SEEK link (1..4), value the duty with its sign, timeout [ticks]: its ACK."""
+    f = h.command(OP_SEEK, knot_ticks=seek_kt(link, mode), program=timeout, value=value)
+    if f is None:
+        raise Fail('no answer to SEEK')
+    return f.msg
+
+
 UNCONFIGURED_ROWS = [
     ('R 5.14', 'unconfigured: WELCOME bit 22, robot hash 0, zero ranges, rate_hz'),
     ('R 5.14', 'unconfigured: STATE bit 22, its lengths 0'),
@@ -4541,8 +5229,9 @@ def g_unconfigured(ctx):
                    (OP_BEGIN, {'program': prog, 'knot_ticks': 10}),
                    (OP_START, {'program': prog}),
                    (OP_LEASE, {'program': prog, 'knot_ticks': 100}), (OP_RELEASE, {}))
-            if w.minor >= 2:            # (HOME: minor 2, R 3.2)
-                ops += ((OP_HOME, {'knot_ticks': HOME_CURRENT, 'program': 1000, 'value': 0.0}),)
+            if w.minor >= 2:            # (HOME and SEEK: minor 2, R 3.2)
+                ops += ((OP_HOME, {'knot_ticks': HOME_CURRENT, 'program': 1000, 'value': 0.0}),
+                        (OP_SEEK, {'knot_ticks': seek_kt(1), 'program': 100, 'value': 0.1}))
             for op, kw in ops:
                 f = h.command(op, **kw)
                 if r.check(f is not None, '%s not answered' % OP_NAMES[op]):
@@ -5118,6 +5807,7 @@ GROUPS = [
     ('program', 'R 6.1 R 6.4 R 6.5 8 6.2 lease', g_program, False),
     ('telemetry', 'R 8.1 R 8.2 R 8.3 8', g_telemetry, False),
     ('watchdog', 'R 7.2 R 7.3 7', g_watchdog, False),
+    ('seek', 'R 6.1 R 6.2 R 6.11 R 6.12 R 6.13 6.7 SEEK', g_seek, False),
     ('config', 'R 5.1 R 5.10 R 5.11 R 5.12 R 5.13 5.6 CONFIG', g_config, False),
     ('homing', 'R 6.1 R 6.7 R 6.8 R 6.9 R 6.10 R 5.11 R 5.13 6.6 HOME', g_homing, False),
     ('unconfigured', 'R 5.14 R 5.15 R 5.11 5.6 CONFIG', g_unconfigured, False),
