@@ -1292,6 +1292,7 @@ TEST(Dcu, SeekIsCheckedWholeBeforeItIsTaken) {  // SAFETY(seek-duty) SAFETY(seek
   for (int k = 0; k < 400; ++k) b.step();
   ASSERT_FALSE(b.out.status & kRunning);
   ASSERT_EQ(b.cmd(Op::seek, 5000, 1, -0.1f), Result::ok);
+  EXPECT_EQ(seek_bits(core.status()), Seek::seeking);  // (what its ACK gives)
   b.step();
   EXPECT_EQ(seek_bits(b.out.status), Seek::seeking);
   EXPECT_EQ(b.cmd(Op::seek, 1000, 2, -0.1f), Result::state);

@@ -302,6 +302,7 @@ Result Core<S>::command(const Command<S>& c) {
       ++home_seq_;
       home_method_ = m, home_timeout_ = c.program, home_offset_ = c.value;
       turntable_set_ = false;  // after it, the turntable stands until a TURNTABLE
+      status_ = (status_ & ~kHomingMask) | (uint32_t(Homing::homing) << kHomingShift);  // (in the ACK already)
       return Result::ok;
     }
     case Op::seek: {
@@ -323,6 +324,7 @@ Result Core<S>::command(const Command<S>& c) {
       seek_link_ = i, seek_inside_ = mode == 1, seek_duty_ = c.value;
       seek_left_ = c.program, seek_age_ = 0, seek_slow_ = 0;
       seek_wide_ = i;
+      status_ = (status_ & ~kSeekMask) | (uint32_t(Seek::seeking) << kSeekShift);  // (in the ACK already)
       return Result::ok;
     }
   }
