@@ -1676,7 +1676,7 @@ namespace {
 const char* method_name(int m) {
   return m == dcu::kHomeSwitchPositive ? "switch_positive" : m == dcu::kHomeSwitchNegative ? "switch_negative" : "current";
 }
-dcu::Homing homing_of(uint32_t status) { return static_cast<dcu::Homing>((status & dcu::kHomingMask) >> dcu::kHomingShift); }
+using dcu::homing_of;
 }  // namespace
 
 json Station::homing_json() const {
@@ -1811,7 +1811,7 @@ Answer Station::status(const std::string& session) {
   j["last_move"] = moves_.empty() ? json(nullptr) : moves_.rbegin()->second;
   j["homing"] = homing_json();
   {
-    const auto sk = static_cast<dcu::Seek>((st & dcu::kSeekMask) >> dcu::kSeekShift);
+    const auto sk = dcu::seek_of(st);
     j["seek"] = {{"state", dcu::seek_name(sk)}, {"rod", seek_rod_ ? json(seek_rod_) : json(nullptr)}};
   }
   if (robot_hex_.empty()) robot_hex_ = host::hex(host::robot_hash(r_.spec).data(), 32);

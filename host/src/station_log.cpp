@@ -27,7 +27,7 @@ std::string status_words(uint32_t s) {
   if (s & dcu::kLapsed) out += (out.empty() ? "" : " ") + std::string("lapsed");
   if (s & dcu::kUnconfigured) out += (out.empty() ? "" : " ") + std::string("unconfigured");
   // the turntable's homing, once one was asked for (none, and not homed, add no word)
-  const auto h = static_cast<dcu::Homing>((s & dcu::kHomingMask) >> dcu::kHomingShift);
+  const auto h = dcu::homing_of(s);
   static const char* hw[] = {"", "", "homing", "homed", "homing-error", "homing-timed-out", "homing-aborted", ""};
   if (hw[uint8_t(h) & 7][0]) out += (out.empty() ? "" : " ") + std::string(hw[uint8_t(h) & 7]);
   return out.empty() ? "idle" : out;

@@ -76,6 +76,9 @@ enum class Seek : uint8_t {
   ended      // it ended otherwise: its time-out, STOP, RELEASE, a fault
 };
 const char* seek_name(Seek s);
+//! The homing's and the end search's codes a status word carries (bits 23..25, 26..27).
+inline Homing homing_of(uint32_t status) { return static_cast<Homing>((status & kHomingMask) >> kHomingShift); }
+inline Seek seek_of(uint32_t status) { return static_cast<Seek>((status & kSeekMask) >> kSeekShift); }
 // SEEK: knot_ticks = the link (1..4) | kSeekInside (back inside its soft limits, not to its end)
 constexpr uint16_t kSeekInside = 1u << 8;
 constexpr float kSeekDutyMax = 0.25f;      // the largest duty a SEEK drives at
