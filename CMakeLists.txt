@@ -9,16 +9,53 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
-option(TRIPOD_BUILD_TESTS "Build the tests" ON)
+include(GNUInstallDirs)
+# the parts, each with what it needs (Debian packages, scripts/install-deps.sh):
+#   core      Eigen, Boost's headers (odeint); xsimd if present (SIMD kernels, else scalar ones)
+#   dcu       nothing (freestanding C++)
+#   io        yaml-cpp                    host, sim   libsodium, SQLite
+#   the tool  CLI11, nlohmann-json        report      Node.js and web/node_modules
+#   python    pybind11, numpy             firmware    gcc-arm-none-eabi, newlib
+# TRIPOD_CORE_ONLY=ON builds the core and the DCU's core alone, with only those two needs.
+option(TRIPOD_CORE_ONLY "Build only the libraries tripod::core and tripod::dcu (Eigen, Boost headers)" OFF)
+if(TRIPOD_CORE_ONLY)
+  set(_tripod_default OFF)
+else()
+  set(_tripod_default ON)
+endif()
+option(TRIPOD_BUILD_IO "Build tripod::io (robot files, data files; yaml-cpp)" ${_tripod_default})
+option(TRIPOD_BUILD_CONTROL "Build tripod::host and tripod::sim (the PC's side of the link and the simulator; libsodium, SQLite)" ${_tripod_default})
+option(TRIPOD_BUILD_CLI "Build the command-line tool (needs io and control; CLI11, nlohmann-json)" ${_tripod_default})
+option(TRIPOD_BUILD_TESTS "Build the tests (needs everything else that is on)" ${_tripod_default})
 option(TRIPOD_BUILD_BENCH "Build the benchmarks" OFF)
-option(TRIPOD_BUILD_REPORT "Bundle the visual report's page (Node.js and web/node_modules, from scripts/install-deps.sh)" ON)
+option(TRIPOD_BUILD_REPORT "Bundle the visual report's page (Node.js and web/node_modules, from scripts/install-deps.sh)" ${_tripod_default})
+option(TRIPOD_BUILD_PYTHON "Build the Python module (pybind11, numpy)" ${_tripod_default})
+option(TRIPOD_BUILD_EXAMPLES "Build the C++ examples (examples/)" ON)
+if(TRIPOD_BUILD_CLI AND NOT (TRIPOD_BUILD_IO AND TRIPOD_BUILD_CONTROL))
+  message(FATAL_ERROR "TRIPOD_BUILD_CLI needs TRIPOD_BUILD_IO and TRIPOD_BUILD_CONTROL")
+endif()
+if(TRIPOD_BUILD_TESTS AND NOT TRIPOD_BUILD_CLI)
+  message(FATAL_ERROR "TRIPOD_BUILD_TESTS needs the tool (TRIPOD_BUILD_CLI); configure with -DTRIPOD_BUILD_TESTS=OFF")
+endif()
+if(TRIPOD_BUILD_REPORT AND NOT TRIPOD_BUILD_CLI)
+  set(TRIPOD_BUILD_REPORT OFF)
+endif()
+if(TRIPOD_BUILD_PYTHON AND NOT (TRIPOD_BUILD_IO AND TRIPOD_BUILD_CONTROL))
+  message(FATAL_ERROR "TRIPOD_BUILD_PYTHON needs TRIPOD_BUILD_IO and TRIPOD_BUILD_CONTROL")
+endif()
+# the libraries are static, and position-independent so that the Python module can take them in
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(yaml-cpp REQUIRED)
-find_package(CLI11 REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)
 find_package(Boost REQUIRED)
-find_package(xsimd 8 REQUIRED)
+find_package(xsimd 8 QUIET)
+if(TRIPOD_BUILD_IO)
+  find_package(yaml-cpp REQUIRED)
+endif()
+if(TRIPOD_BUILD_CLI)
+  find_package(CLI11 REQUIRED)
+  find_package(nlohmann_json 3 REQUIRED)
+endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
@@ -48,7 +85,8 @@ add_library(tripod_core
   src/planner.cpp
   src/certify.cpp
 )
-target_include_directories(tripod_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(tripod_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # the core never reads errno: let sqrt be one instruction instead of a call guarded by a check
 target_compile_options(tripod_core PRIVATE -fno-math-errno)
 target_link_libraries(tripod_core PUBLIC Eigen3::Eigen Boost::headers)
@@ -59,7 +97,13 @@ target_link_libraries(tripod_core PUBLIC Eigen3::Eigen Boost::headers)
 set_source_files_properties(src/certify.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
 # xsimd is header-only; Debian's package config also names an `xtl` library that the headers do not
 # need (and the package does not ship), so only its include directory is used
-target_include_directories(tripod_core PRIVATE ${xsimd_INCLUDE_DIRS})
+if(xsimd_FOUND)
+  target_include_directories(tripod_core PRIVATE ${xsimd_INCLUDE_DIRS})
+  target_compile_definitions(tripod_core PRIVATE TRIPOD_HAVE_XSIMD)
+else()
+  message(STATUS "xsimd not found: the checks' sample kernel is built scalar only")
+  set(TRIPOD_X86_64 OFF)
+endif()
 if(TRIPOD_X86_64)
   target_compile_definitions(tripod_core PRIVATE TRIPOD_X86_64_KERNELS)
   set_source_files_properties(src/sample_batch_avx2.cpp PROPERTIES COMPILE_OPTIONS "-march=x86-64-v3")
@@ -70,34 +114,44 @@ endif()
 
 # the drive control unit's core: freestanding (no exceptions, no RTTI, no heap, no I/O)
 add_library(tripod_dcu dcu/src/core.cpp dcu/src/sha256.cpp dcu/src/wire.cpp dcu/src/unit.cpp dcu/src/epos.cpp dcu/src/config_record.cpp)
-target_include_directories(tripod_dcu PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/dcu/include)
+target_include_directories(tripod_dcu PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/dcu/include>
+                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_options(tripod_dcu PRIVATE -fno-exceptions -fno-rtti -fno-math-errno -ffreestanding)
 
+if(TRIPOD_BUILD_CONTROL)
 # the PC's side of the control system: trajectory -> DCU program, telemetry
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 add_library(tripod_host host/src/program.cpp host/src/telemetry.cpp host/src/session.cpp host/src/move.cpp host/src/link.cpp
             host/src/driver.cpp host/src/station_log.cpp host/src/jog.cpp host/src/dcu_config.cpp)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
-target_include_directories(tripod_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/host/include)
+target_include_directories(tripod_host PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/host/include>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(tripod_host PUBLIC tripod_core tripod_dcu PkgConfig::SODIUM PRIVATE PkgConfig::SQLITE3)
 
 # plant models, the simulated board and the closed-loop runner
 add_library(tripod_sim sim/src/plant.cpp sim/src/rig.cpp sim/src/closed_loop.cpp sim/src/virtual_dcu.cpp sim/src/pil.cpp sim/src/epos_sim.cpp)
-target_include_directories(tripod_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sim/include ${CMAKE_CURRENT_SOURCE_DIR}/firmware/include)
+target_include_directories(tripod_sim PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/sim/include>
+                                             $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/firmware/include>
+                                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(tripod_sim PUBLIC tripod_core tripod_dcu tripod_host)
+endif()
 
+if(TRIPOD_BUILD_IO)
 # the edge: robot files and data files
-add_library(tripod_io src/io/robot_file.cpp src/io/files.cpp)
+add_library(tripod_io src/io/robot_file.cpp src/io/files.cpp src/io/mjcf.cpp)
 target_link_libraries(tripod_io PUBLIC tripod_core PRIVATE yaml-cpp)
+endif()
 
-# the command-line tool
-add_executable(tripod apps/tripod/main.cpp apps/tripod/app.cpp apps/tripod/demo.cpp apps/tripod/report.cpp
-               apps/tripod/cli_util.cpp apps/tripod/control.cpp apps/tripod/pil.cpp apps/tripod/station.cpp
-               apps/tripod/station_api.cpp apps/tripod/station_client.cpp apps/tripod/calibrate.cpp)
+if(TRIPOD_BUILD_CLI)
+# the command-line tool: apps/tripod/main.cpp dispatches, one file per command
+file(GLOB TRIPOD_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/tripod/*.cpp
+                                                ${CMAKE_CURRENT_SOURCE_DIR}/apps/tripod/commands/*.cpp)
+add_executable(tripod ${TRIPOD_CLI_SOURCES})
 target_link_libraries(tripod PRIVATE tripod_io tripod_sim CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(tripod PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" TRIPOD_BINARY_DIR="${CMAKE_BINARY_DIR}"
                            TRIPOD_VERSION="${PROJECT_VERSION}")
+endif()
 
 # the visual report's page: web/src bundled with three.js and Plotly.js (from web/node_modules) into
 # share/tripod/report, which `tripod report` inlines into every page
@@ -128,7 +182,7 @@ endif()
 # Debian's arm-none-eabi toolchain into build/firmware/ (ELF, .bin, .hex, .map). No robot is built in:
 # a host configures the DCU at run time (`tripod dcu configure`), and the firmware keeps that record in
 # flash (firmware/include/firmware/config_sector.hpp)
-option(TRIPOD_BUILD_FIRMWARE "Build the DCU firmware (arm-none-eabi, from scripts/install-deps.sh)" ON)
+option(TRIPOD_BUILD_FIRMWARE "Build the DCU firmware (arm-none-eabi, from scripts/install-deps.sh)" ${_tripod_default})
 if(TRIPOD_BUILD_FIRMWARE)
   set(TRIPOD_FIRMWARE_DIR ${CMAKE_BINARY_DIR}/firmware)
   include(ExternalProject)
@@ -141,10 +195,21 @@ if(TRIPOD_BUILD_FIRMWARE)
     INSTALL_COMMAND "")
 endif()
 
-foreach(ex 01_kinematics 02_volume_study)
-  add_executable(example_${ex} examples/${ex}.cpp)
-  target_link_libraries(example_${ex} PRIVATE tripod_core)
-endforeach()
+if(TRIPOD_BUILD_EXAMPLES)
+  foreach(ex 01_kinematics 02_volume_study)
+    add_executable(example_${ex} examples/${ex}.cpp)
+    target_link_libraries(example_${ex} PRIVATE tripod_core)
+  endforeach()
+endif()
+
+# the Python module (python/): import tripod
+if(TRIPOD_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
+
+# cmake --install: headers, the libraries as tripod::core, ::dcu, ::io, ::host, ::sim, tripodConfig.cmake,
+# the robot files and the report's bundle (cmake/install.cmake)
+include(cmake/install.cmake)
 
 if(TRIPOD_BUILD_TESTS)
   enable_testing()

@@ -7,7 +7,8 @@ cd "$(dirname "$0")/.."
 pkgs=(g++ cmake make libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
       libgtest-dev libgmock-dev libbenchmark-dev libboost-dev libxsimd-dev libsodium-dev libsqlite3-dev pkg-config valgrind
       gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm tshark clang libfuzzer-14-dev libclang-rt-14-dev
-      chromium fonts-liberation fonts-dejavu-core ca-certificates python3)
+      chromium fonts-liberation fonts-dejavu-core ca-certificates python3
+      pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib libmujoco-dev)
 # Node.js and npm: the machine's own if it has them, else Debian's
 command -v node > /dev/null && command -v npm > /dev/null || pkgs+=(nodejs npm)
 missing=()

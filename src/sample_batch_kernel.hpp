@@ -10,7 +10,12 @@
 #include <numbers>
 #include <utility>
 
+#ifdef TRIPOD_HAVE_XSIMD
 #include <xsimd/xsimd.hpp>
+#else
+// built without xsimd (a core-only build may leave it out): the scalar kernel alone
+#define XSIMD_NO_SUPPORTED_ARCHITECTURE
+#endif
 
 #include "sample_batch.hpp"
 #include "tripod/limits.hpp"

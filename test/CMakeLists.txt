@@ -40,6 +40,9 @@ target_compile_definitions(cli_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DI
                                             TRIPOD_FAIL_FSYNC="$<TARGET_FILE:fail_fsync>")
 add_dependencies(cli_test tripod fail_fsync)
 gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60)
+# the installed package: cmake --install, a consumer with find_package(tripod), the core built alone
+add_test(NAME install_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(install_package PROPERTIES TIMEOUT 900)
 # the command line under hostile input: every command, mutated robot files, readings and report folders
 add_executable(hostile_cli_test hostile_cli_test.cpp)
 target_link_libraries(hostile_cli_test PRIVATE tripod_io GTest::gtest_main nlohmann_json::nlohmann_json)
@@ -157,3 +160,24 @@ target_link_libraries(masses_test PRIVATE tripod_io tripod_sim GTest::gtest_main
 target_compile_definitions(masses_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>")
 add_dependencies(masses_test tripod)
 gtest_discover_tests(masses_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# the MuJoCo export (tripod/io/mjcf.hpp) loaded and run in Debian's MuJoCo (libmujoco-dev): its
+# accelerations, tendon lengths and moments against eq. 3 at random states and forces
+find_package(mujoco CONFIG QUIET)
+if(TARGET mujoco::mujoco)
+  # Debian 12's package config names /usr/include/libqhull_r/, which only libqhull-dev installs and
+  # MuJoCo's public headers do not need: the target keeps the directories that exist
+  get_target_property(_mujoco_inc mujoco::mujoco INTERFACE_INCLUDE_DIRECTORIES)
+  set(_mujoco_inc_found)
+  foreach(_dir IN LISTS _mujoco_inc)
+    if(EXISTS "${_dir}")
+      list(APPEND _mujoco_inc_found "${_dir}")
+    endif()
+  endforeach()
+  set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_mujoco_inc_found}")
+  add_executable(mjcf_test mjcf_test.cpp)
+  target_link_libraries(mjcf_test PRIVATE tripod_io mujoco::mujoco GTest::gtest_main)
+  gtest_discover_tests(mjcf_test DISCOVERY_TIMEOUT 60)
+else()
+  message(STATUS "MuJoCo not found (libmujoco-dev): mjcf_test is not built")
+endif()
