@@ -102,26 +102,39 @@ SensorMap nominal_sensor(const Range& length) {
 }
 
 Outcome<Robot> make_robot(const RobotSpec& spec) {
+  // every number against a physical range (robot.hpp, kPhysical): a value no machine of this kind has
+  // (a file in the wrong units, a typo of exponent) is refused here, where it enters
+  const PhysicalRanges& P = kPhysical;
+  auto length_ok = [&](double v) { return finite(v) && v >= P.length_min && v <= P.length_max; };
+  const std::string lengths = "a length in [" + num(P.length_min) + ", " + num(P.length_max) + "] m";
   const struct { const char* name; double v; } geo[] = {
       {"geometry.OB", spec.OB}, {"geometry.OA", spec.OA}, {"geometry.OK", spec.OK}};
   for (auto& g : geo)
-    if (!finite(g.v) || g.v <= 0) return bad(std::string(g.name) + ": expected a positive length in m, got " + num(g.v));
-  if (!finite(spec.DK) || spec.DK < 0) return bad("geometry.DK: expected a length >= 0 in m, got " + num(spec.DK));
+    if (!length_ok(g.v)) return bad(std::string(g.name) + ": expected " + lengths + ", got " + num(g.v));
+  if (!finite(spec.DK) || spec.DK < 0 || spec.DK > P.length_max)
+    return bad("geometry.DK: expected a length in [0, " + num(P.length_max) + "] m, got " + num(spec.DK));
   for (int i = 0; i < 4; ++i) {
     const Range& rg = spec.length[i];
     const std::string key = "links.l" + std::to_string(i + 1);
-    if (!finite(rg.min) || rg.min <= 0) return bad(key + ".min: expected a positive length in m, got " + num(rg.min));
-    if (!finite(rg.max) || rg.max <= 0) return bad(key + ".max: expected a positive length in m, got " + num(rg.max));
+    if (!length_ok(rg.min)) return bad(key + ".min: expected " + lengths + ", got " + num(rg.min));
+    if (!length_ok(rg.max)) return bad(key + ".max: expected " + lengths + ", got " + num(rg.max));
     if (rg.min >= rg.max) return bad(key + ": expected min < max, got min " + num(rg.min) + " >= max " + num(rg.max));
   }
-  if (!finite(spec.force_max) || spec.force_max <= 0) return bad("actuator.force_max: expected a positive force in N");
-  if (!finite(spec.speed_unloaded) || spec.speed_unloaded <= 0) return bad("actuator.speed_unloaded: expected a positive speed in m/s");
-  if (!finite(spec.speed_full_load) || spec.speed_full_load <= 0) return bad("actuator.speed_full_load: expected a positive speed in m/s");
+  if (!finite(spec.force_max) || spec.force_max <= 0 || spec.force_max > P.force_max)
+    return bad("actuator.force_max: expected a force in (0, " + num(P.force_max) + "] N, got " + num(spec.force_max));
+  if (!finite(spec.speed_unloaded) || spec.speed_unloaded <= 0 || spec.speed_unloaded > P.speed_max)
+    return bad("actuator.speed_unloaded: expected a speed in (0, " + num(P.speed_max) + "] m/s, got " + num(spec.speed_unloaded));
+  if (!finite(spec.speed_full_load) || spec.speed_full_load <= 0 || spec.speed_full_load > P.speed_max)
+    return bad("actuator.speed_full_load: expected a speed in (0, " + num(P.speed_max) + "] m/s, got " + num(spec.speed_full_load));
   if (spec.speed_full_load > spec.speed_unloaded) return bad("actuator.speed_full_load: expected at most speed_unloaded");
-  if (!finite(spec.m) || spec.m <= 0) return bad("masses.m: expected a positive mass in kg");
-  if (!finite(spec.m_A) || spec.m_A <= 0) return bad("masses.m_A: expected a positive mass in kg");
-  if (!finite(spec.m_G) || spec.m_G < 0) return bad("masses.m_G: expected a mass >= 0 in kg");
-  if (!finite(spec.gravity) || spec.gravity < 0) return bad("gravity: expected a value >= 0 in m/s^2");
+  const std::string masses = num(P.mass_max) + "] kg, got ";
+  if (!finite(spec.m) || spec.m <= 0 || spec.m > P.mass_max) return bad("masses.m: expected a mass in (0, " + masses + num(spec.m));
+  if (!finite(spec.m_A) || spec.m_A <= 0 || spec.m_A > P.mass_max)
+    return bad("masses.m_A: expected a mass in (0, " + masses + num(spec.m_A));
+  if (!finite(spec.m_G) || spec.m_G < 0 || spec.m_G > P.mass_max)
+    return bad("masses.m_G: expected a mass in [0, " + masses + num(spec.m_G));
+  if (!finite(spec.gravity) || spec.gravity < 0 || spec.gravity > P.gravity_max)
+    return bad("gravity: expected a value in [0, " + num(P.gravity_max) + "] m/s^2, got " + num(spec.gravity));
   if (!finite(spec.singularity_threshold) || spec.singularity_threshold <= 0 || spec.singularity_threshold >= 1)
     return bad("singularity_threshold: expected a value in (0, 1)");
 

@@ -43,6 +43,8 @@ gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60)
 # the installed package: cmake --install, a consumer with find_package(tripod), the core built alone
 add_test(NAME install_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(install_package PROPERTIES TIMEOUT 900)
+# no tracked file names a path outside the repository
+add_test(NAME repo_paths COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/repo_paths.sh ${CMAKE_SOURCE_DIR})
 # the command line under hostile input: every command, mutated robot files, readings and report folders
 add_executable(hostile_cli_test hostile_cli_test.cpp)
 target_link_libraries(hostile_cli_test PRIVATE tripod_io GTest::gtest_main nlohmann_json::nlohmann_json)
@@ -163,7 +165,7 @@ gtest_discover_tests(masses_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 # the MuJoCo export (tripod/io/mjcf.hpp) loaded and run in Debian's MuJoCo (libmujoco-dev): its
 # accelerations, tendon lengths and moments against eq. 3 at random states and forces
-find_package(mujoco CONFIG QUIET)
+find_package(mujoco CONFIG REQUIRED)
 if(TARGET mujoco::mujoco)
   # Debian 12's package config names /usr/include/libqhull_r/, which only libqhull-dev installs and
   # MuJoCo's public headers do not need: the target keeps the directories that exist
@@ -178,6 +180,4 @@ if(TARGET mujoco::mujoco)
   add_executable(mjcf_test mjcf_test.cpp)
   target_link_libraries(mjcf_test PRIVATE tripod_io mujoco::mujoco GTest::gtest_main)
   gtest_discover_tests(mjcf_test DISCOVERY_TIMEOUT 60)
-else()
-  message(STATUS "MuJoCo not found (libmujoco-dev): mjcf_test is not built")
 endif()

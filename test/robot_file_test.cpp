@@ -87,7 +87,7 @@ TEST(RobotFile, ErrorsNameFileLineAndKey) {
   }
   {
     std::string s = with_line("  OK: 0.5554", "  OK: -0.5");
-    expect_error(s, "geometry.OK", line_of(s, "  OK: -0.5"), "positive");
+    expect_error(s, "geometry.OK", line_of(s, "  OK: -0.5"), "expected a length in [0.001, 100] m, got -0.5");
   }
   {
     std::string s = with_line("  l2: {min", "  l2: {min: 1.8, max: 1.750}");
@@ -139,6 +139,33 @@ TEST(RobotFile, ErrorsNameFileLineAndKey) {
   EXPECT_NE(missing.error().message.find("cannot read"), std::string::npos);
   EXPECT_FALSE(io::parse_robot("", "empty.yaml").ok());
   EXPECT_FALSE(io::parse_robot("- 1\n- 2\n", "list.yaml").ok());
+}
+
+// a value no machine of this kind has is refused where it enters, with its physical range (robot.hpp,
+// kPhysical), and the value just inside the range is still taken
+TEST(RobotFile, ValuesOutsideTheirPhysicalRangeAreRefused) {
+  struct Case { const char* find; const char* line; const char* key; const char* what; };
+  const Case bad[] = {
+      {"  m: 50", "  m: 1e308", "masses.m", "expected a mass in (0, 100000] kg, got 1e+308"},
+      {"  m: 50", "  m: 1e30", "masses.m", "(0, 100000] kg"},
+      {"  m_A: 60", "  m_A: 100001", "masses.m_A", "(0, 100000] kg"},
+      {"  OB: 0.3553", "  OB: 1e30", "geometry.OB", "expected a length in [0.001, 100] m, got 1e+30"},
+      {"  OB: 0.3553", "  OB: 0.0009", "geometry.OB", "[0.001, 100] m"},
+      {"  l1: {min", "  l1: {min: 1.160, max: 1e30}", "links.l1.max", "[0.001, 100] m"},
+      {"  force_max: 2300", "  force_max: 1e30", "actuator.force_max", "(0, 1e+07] N"},
+      {"  speed_unloaded: 0.065", "  speed_unloaded: 11", "actuator.speed_unloaded", "(0, 10] m/s"},
+      {"gravity: 9.81", "gravity: 1e30", "gravity", "[0, 100] m/s^2"},
+      {"  m_G: 15", "  m_G: 1e6", "masses.m_G", "[0, 100000] kg"},
+      {"  DK: 0.100", "  DK: 101", "geometry.DK", "[0, 100] m"},
+  };
+  for (const Case& c : bad) {
+    const std::string s = with_line(c.find, c.line);
+    expect_error(s, c.key, line_of(s, c.line), c.what);
+  }
+  // the ranges' own ends are machines too (a heavy one, a fast one)
+  EXPECT_TRUE(io::parse_robot(with_line("  m: 50", "  m: 100000"), "heavy.yaml").ok());
+  EXPECT_TRUE(io::parse_robot(with_line("  m_A: 60", "  m_A: 100000"), "heavy.yaml").ok());
+  EXPECT_TRUE(io::parse_robot(with_line("gravity: 9.81", "gravity: 100"), "g.yaml").ok());
 }
 
 TEST(RobotFile, HingeLimitsCanBeSwitchedOffAndDefault) {

@@ -102,6 +102,19 @@ struct DcuSettings {
   double home_timeout = 60;          //!< not homed within this: timed out [s]
 };
 
+//! The physical ranges make_robot() holds a robot to (docs/model.md, "The robot file"): wide enough for
+//! any machine of this kind, from a bench model to a crane, narrow enough that a file in the wrong units
+//! or with a stray exponent (m: 1e308) is refused where it enters, before it reaches a computation.
+struct PhysicalRanges {
+  double length_min = 1e-3;   //!< every geometric length and link length [m] (DK may be 0)
+  double length_max = 100;    //!< [m]
+  double mass_max = 1e5;      //!< m, m_A, m_G and any payload [kg]
+  double force_max = 1e7;     //!< actuator.force_max [N]
+  double speed_max = 10;      //!< the rods' speeds [m/s]
+  double gravity_max = 100;   //!< [m/s^2]
+};
+inline constexpr PhysicalRanges kPhysical{};
+
 //! What a robot file gives, in SI units; validated and completed by make_robot().
 struct RobotSpec {
   std::string name = "robot";
