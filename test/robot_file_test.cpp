@@ -146,16 +146,16 @@ TEST(RobotFile, ErrorsNameFileLineAndKey) {
 TEST(RobotFile, ValuesOutsideTheirPhysicalRangeAreRefused) {
   struct Case { const char* find; const char* line; const char* key; const char* what; };
   const Case bad[] = {
-      {"  m: 50", "  m: 1e308", "masses.m", "expected a mass in (0, 100000] kg, got 1e+308"},
-      {"  m: 50", "  m: 1e30", "masses.m", "(0, 100000] kg"},
-      {"  m_A: 60", "  m_A: 100001", "masses.m_A", "(0, 100000] kg"},
+      {"  m: 50", "  m: 1e308", "masses.m", "expected a mass in (0, 1e+06] kg, got 1e+308"},
+      {"  m: 50", "  m: 1e30", "masses.m", "(0, 1e+06] kg"},
+      {"  m_A: 60", "  m_A: 1000001", "masses.m_A", "(0, 1e+06] kg"},
       {"  OB: 0.3553", "  OB: 1e30", "geometry.OB", "expected a length in [0.001, 100] m, got 1e+30"},
       {"  OB: 0.3553", "  OB: 0.0009", "geometry.OB", "[0.001, 100] m"},
       {"  l1: {min", "  l1: {min: 1.160, max: 1e30}", "links.l1.max", "[0.001, 100] m"},
       {"  force_max: 2300", "  force_max: 1e30", "actuator.force_max", "(0, 1e+07] N"},
       {"  speed_unloaded: 0.065", "  speed_unloaded: 11", "actuator.speed_unloaded", "(0, 10] m/s"},
       {"gravity: 9.81", "gravity: 1e30", "gravity", "[0, 100] m/s^2"},
-      {"  m_G: 15", "  m_G: 1e6", "masses.m_G", "[0, 100000] kg"},
+      {"  m_G: 15", "  m_G: 1e7", "masses.m_G", "[0, 1e+06] kg"},
       {"  DK: 0.100", "  DK: 101", "geometry.DK", "[0, 100] m"},
   };
   for (const Case& c : bad) {
@@ -163,8 +163,8 @@ TEST(RobotFile, ValuesOutsideTheirPhysicalRangeAreRefused) {
     expect_error(s, c.key, line_of(s, c.line), c.what);
   }
   // the ranges' own ends are machines too (a heavy one, a fast one)
-  EXPECT_TRUE(io::parse_robot(with_line("  m: 50", "  m: 100000"), "heavy.yaml").ok());
-  EXPECT_TRUE(io::parse_robot(with_line("  m_A: 60", "  m_A: 100000"), "heavy.yaml").ok());
+  EXPECT_TRUE(io::parse_robot(with_line("  m: 50", "  m: 1000000"), "heavy.yaml").ok());
+  EXPECT_TRUE(io::parse_robot(with_line("  m_A: 60", "  m_A: 1000000"), "heavy.yaml").ok());
   EXPECT_TRUE(io::parse_robot(with_line("gravity: 9.81", "gravity: 100"), "g.yaml").ok());
 }
 

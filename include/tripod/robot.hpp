@@ -108,7 +108,7 @@ struct DcuSettings {
 struct PhysicalRanges {
   double length_min = 1e-3;   //!< every geometric length and link length [m] (DK may be 0)
   double length_max = 100;    //!< [m]
-  double mass_max = 1e5;      //!< m, m_A, m_G and any payload [kg]
+  double mass_max = 1e6;      //!< m, m_A, m_G and any payload [kg] (the command line's --payload too)
   double force_max = 1e7;     //!< actuator.force_max [N]
   double speed_max = 10;      //!< the rods' speeds [m/s]
   double gravity_max = 100;   //!< [m/s^2]
