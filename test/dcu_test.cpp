@@ -1,12 +1,14 @@
 // The DCU core on its own: the streamed program, the command set, the integer clock, and each safety
 // rule by a test that fails when the rule is deleted (test/safety_mutations.sh names them).
 #include "dcu/core.hpp"
+#include "dcu/spsc.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <random>
 #include <vector>
@@ -1492,4 +1494,46 @@ TEST(Dcu, ASeekAfterAMoveLeavesNoRodServoedToTheMovesEnd) {  // SAFETY(seek-disc
   EXPECT_EQ(b.l[0], b.stop_lo[0]);
   for (int i = 0; i < 4; ++i) EXPECT_EQ(b.out.duty[i], 0.f);
   for (int i = 1; i < 4; ++i) EXPECT_EQ(b.l[i], end[i]);
+}
+
+// The queue between the DCU's contexts and the firmware's byte rings (dcu/spsc.hpp), against a
+// std::deque under a seeded random mix of pushes and takes that wraps the indices many times
+TEST(Spsc, AgreesWithADequeThroughWrapsFullAndEmpty) {
+  dcu::Spsc<uint8_t, 16> q;
+  std::deque<uint8_t> model;
+  std::mt19937 rng(7);
+  uint8_t next = 0;
+  int dropped = 0, taken = 0;
+  for (int step = 0; step < 20000; ++step) {
+    ASSERT_EQ(q.room(), 16u - model.size());
+    ASSERT_EQ(q.full(), model.size() == 16);
+    ASSERT_EQ(q.empty(), model.empty());
+    const bool filling = (step / 500) % 2 == 0;  // phases that fill it and phases that drain it
+    if (rng() % 10 < (filling ? 9u : 2u)) {
+      const bool stored = q.push(next);
+      ASSERT_EQ(stored, model.size() < 16);  // a full ring drops what does not fit
+      if (stored) model.push_back(next); else ++dropped;
+      ++next;
+    } else {
+      uint8_t out[8];
+      const uint32_t cap = 1 + rng() % 8;
+      const uint32_t n = q.take(out, cap);
+      ASSERT_EQ(n, std::min<uint32_t>(cap, uint32_t(model.size())));
+      for (uint32_t i = 0; i < n; ++i, model.pop_front()) ASSERT_EQ(out[i], model.front());
+      taken += int(n);
+    }
+  }
+  EXPECT_GT(dropped, 0);    // the mix reached full ...
+  EXPECT_GT(taken, 5000);   // ... and moved many laps of 16
+  // front/pop and take see the same entries
+  dcu::Spsc<int, 4> r;
+  for (int i = 0; i < 4; ++i) ASSERT_TRUE(r.push(i));
+  EXPECT_FALSE(r.push(9));
+  EXPECT_EQ(*r.front(), 0);
+  r.pop();
+  int out[4];
+  EXPECT_EQ(r.take(out, 4), 3u);
+  EXPECT_EQ(out[0], 1);
+  EXPECT_EQ(out[2], 3);
+  EXPECT_TRUE(r.empty());
 }

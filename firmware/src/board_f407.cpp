@@ -11,6 +11,8 @@
 #include <atomic>
 #include <cstring>
 
+#include "dcu/spsc.hpp"
+
 #include "board.hpp"
 #include "firmware/config_sector.hpp"
 #include "setup.hpp"
@@ -22,25 +24,10 @@ namespace r = fw::reg;
 
 namespace {
 
+// the byte rings between a line's interrupt and the main loop (dcu/spsc.hpp: one side pushes, the
+// other takes)
 template <uint32_t N>
-struct Ring {
-  uint8_t b[N];
-  std::atomic<uint32_t> head{0}, tail{0};
-  void put(uint8_t c) {
-    const uint32_t h = head.load(std::memory_order_relaxed);
-    if (h - tail.load(std::memory_order_acquire) < N) b[h % N] = c, head.store(h + 1, std::memory_order_release);
-  }
-  size_t room() const { return N - (head.load(std::memory_order_relaxed) - tail.load(std::memory_order_acquire)); }
-  bool empty() const { return head.load(std::memory_order_acquire) == tail.load(std::memory_order_relaxed); }
-  size_t take(uint8_t* out, size_t cap) {
-    size_t n = 0;
-    uint32_t t = tail.load(std::memory_order_relaxed);
-    const uint32_t h = head.load(std::memory_order_acquire);
-    while (t != h && n < cap) out[n++] = b[t++ % N];
-    tail.store(t, std::memory_order_release);
-    return n;
-  }
-};
+using Ring = dcu::Spsc<uint8_t, N>;
 
 }  // namespace
 
@@ -55,7 +42,7 @@ namespace {
 // transmit interrupt on
 template <uint32_t N>
 void usart_queue(uint32_t base, Ring<N>& ring, const uint8_t* p, size_t n) {
-  for (size_t i = 0; i < n && ring.room() > 0; ++i) ring.put(p[i]);
+  for (size_t i = 0; i < n && ring.room() > 0; ++i) ring.push(p[i]);
   Mmio::write(base + r::USART_CR1, Mmio::read(base + r::USART_CR1) | r::USART_CR1_TXEIE);
 }
 
@@ -65,7 +52,7 @@ template <uint32_t N, uint32_t M>
 void usart_irq(uint32_t base, Ring<N>& rx, Ring<M>& tx) {
   uint32_t sr;
   while ((sr = Mmio::read(base + r::USART_SR)) & (r::USART_SR_RXNE | r::USART_SR_ORE))
-    rx.put(uint8_t(Mmio::read(base + r::USART_DR)));  // (reading DR clears an overrun too)
+    rx.push(uint8_t(Mmio::read(base + r::USART_DR)));  // (reading DR clears an overrun too)
   if ((sr & r::USART_SR_TXE) && (Mmio::read(base + r::USART_CR1) & r::USART_CR1_TXEIE)) {
     uint8_t c;
     if (tx.take(&c, 1)) Mmio::write(base + r::USART_DR, c);

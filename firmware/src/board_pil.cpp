@@ -7,6 +7,8 @@
 #include <atomic>
 #include <cstring>
 
+#include "dcu/spsc.hpp"
+
 #include "board.hpp"
 #include "dcu/config_record.hpp"
 #include "firmware/plant_link.hpp"
@@ -18,27 +20,11 @@ namespace fw::board {
 
 namespace r = fw::reg;
 
-// a byte ring filled by a receive interrupt and emptied by the main loop
 namespace {
+// the byte rings between a line's interrupt and the main loop (dcu/spsc.hpp: one side pushes, the
+// other takes)
 template <uint32_t N>
-struct Ring {
-  uint8_t b[N];
-  std::atomic<uint32_t> head{0}, tail{0};
-  void put(uint8_t c) {
-    const uint32_t h = head.load(std::memory_order_relaxed);
-    if (h - tail.load(std::memory_order_acquire) < N) b[h % N] = c, head.store(h + 1, std::memory_order_release);
-  }
-  bool empty() const { return head.load(std::memory_order_acquire) == tail.load(std::memory_order_relaxed); }
-  bool full() const { return head.load(std::memory_order_relaxed) - tail.load(std::memory_order_acquire) >= N; }
-  size_t take(uint8_t* out, size_t cap) {
-    size_t n = 0;
-    uint32_t t = tail.load(std::memory_order_relaxed);
-    const uint32_t h = head.load(std::memory_order_acquire);
-    while (t != h && n < cap) out[n++] = b[t++ % N];
-    tail.store(t, std::memory_order_release);
-    return n;
-  }
-};
+using Ring = dcu::Spsc<uint8_t, N>;
 }  // namespace
 
 // (a test image is built with a ring of 32 bytes, so that it fills: PIL_HOST_RING)
@@ -268,12 +254,12 @@ extern "C" void USART2_IRQHandler() {
       Mmio::write(r::NVIC_ICER + 4u * (r::IRQ_USART2 / 32), 1u << (r::IRQ_USART2 % 32));
       return;
     }
-    board::g_host.put(uint8_t(Mmio::read(r::USART2 + r::USART_DR)));
+    board::g_host.push(uint8_t(Mmio::read(r::USART2 + r::USART_DR)));
   }
 }
 
 extern "C" void USART3_IRQHandler() {
   using namespace fw;
   namespace r = fw::reg;
-  while (Mmio::read(r::USART3 + r::USART_SR) & r::USART_SR_RXNE) board::g_epos.put(uint8_t(Mmio::read(r::USART3 + r::USART_DR)));
+  while (Mmio::read(r::USART3 + r::USART_SR) & r::USART_SR_RXNE) board::g_epos.push(uint8_t(Mmio::read(r::USART3 + r::USART_DR)));
 }

@@ -40,20 +40,6 @@ bool int8_of(uint32_t value, int& v) {
 
 }  // namespace
 
-const char* EposSim::state_name(State s) {
-  switch (s) {
-    case State::not_ready: return "not ready to switch on";
-    case State::switch_on_disabled: return "switch on disabled";
-    case State::ready_to_switch_on: return "ready to switch on";
-    case State::switched_on: return "switched on";
-    case State::operation_enabled: return "operation enabled";
-    case State::quick_stop_active: return "quick stop active";
-    case State::fault_reaction_active: return "fault reaction active";
-    case State::fault: return "fault";
-  }
-  return "?";
-}
-
 EposSim::EposSim(const EposParams& p) : p_(p) {
   mode_ = p.mode;
   max_pv_ = p.max_profile_velocity;
@@ -308,6 +294,7 @@ uint16_t EposSim::statusword() const {
     case State::quick_stop_active: s = 0x0017; break;
     case State::fault_reaction_active: s = 0x001F; break;
     case State::fault: s = 0x0008; break;
+    case State::unknown: break;  // (never the simulator's)
   }
   if (st_ != State::not_ready) s |= 0x0100;  // offset current measured (after the initialisation)
   if (st_ == State::operation_enabled && mode_ == 1) {

@@ -35,6 +35,17 @@ class Spsc {
   }
   void pop() { tail_.store(tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release); }
   bool empty() const { return front() == nullptr; }
+  //! The consumer's side, in bulk: up to cap of the oldest entries into out, their count returned.
+  uint32_t take(T* out, uint32_t cap) {
+    uint32_t t = tail_.load(std::memory_order_relaxed), n = 0;
+    const uint32_t h = head_.load(std::memory_order_acquire);
+    while (t != h && n < cap) out[n++] = slots_[t++ & (N - 1)];
+    tail_.store(t, std::memory_order_release);
+    return n;
+  }
+  //! The producer's side: the entries push() can still store (the consumer may free more meanwhile).
+  uint32_t room() const { return N - (head_.load(std::memory_order_relaxed) - tail_.load(std::memory_order_acquire)); }
+  bool full() const { return room() == 0; }
 
  private:
   T slots_[N]{};

@@ -44,6 +44,8 @@
 #include <deque>
 #include <vector>
 
+#include "dcu/epos.hpp"
+
 namespace sim {
 
 struct EposParams {
@@ -66,11 +68,10 @@ struct EposParams {
 
 class EposSim {
  public:
-  enum class State : uint8_t {
-    not_ready, switch_on_disabled, ready_to_switch_on, switched_on, operation_enabled, quick_stop_active,
-    fault_reaction_active, fault
-  };
-  static const char* state_name(State s);
+  //! The CiA 402 states, as the DCU's client reads them (dcu/epos.hpp; the simulator is never in
+  //! `unknown`), with their names written once there
+  using State = dcu::epos::State;
+  static const char* state_name(State s) { return dcu::epos::state_name(s); }
   //! Where the line stands: waiting for a frame's OpCode, its (Len - 1) byte, its body (data and CRC);
   //! or, the answer's OpCode sent, waiting for the master's ready 'O'; or, the answer sent, for its end 'O'.
   enum class Line : uint8_t { opcode, len, body, ready_ack, end_ack };
