@@ -320,6 +320,7 @@ class Jog:
         self.answer = answer
         self.number = int(answer["jog"])
         self.confirmations = 0
+        self.longest_gap = 0.0        # the longest between two confirmations answered [s]
         self.refused = None           # the answer that refused a confirmation (the jog ended by itself)
         self._every = min(max(float(answer.get("confirm_every_s", 0.1)) / 3, 1e-3), 0.02)
         self._stop = threading.Event()
@@ -332,6 +333,7 @@ class Jog:
 
     def _confirm(self):
         body = {"jog": self.number}
+        last = time.monotonic()
         while not self._stop.is_set():
             try:
                 a = self._conn.request("POST", "jog/alive", body, check=False)
@@ -342,6 +344,9 @@ class Jog:
                 self.refused = a      # it ended (an edge reached, a fault, a stop from elsewhere)
                 return
             self.confirmations += 1
+            now = time.monotonic()
+            self.longest_gap = max(self.longest_gap, now - last)
+            last = now
             self._stop.wait(self._every)
 
     def run_for(self, seconds):
