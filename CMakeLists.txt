@@ -196,7 +196,7 @@ if(TRIPOD_BUILD_FIRMWARE)
 endif()
 
 if(TRIPOD_BUILD_EXAMPLES)
-  foreach(ex 01_kinematics 02_volume_study)
+  foreach(ex 00_first_move 01_kinematics 02_volume_study)
     add_executable(example_${ex} examples/${ex}.cpp)
     target_link_libraries(example_${ex} PRIVATE tripod_core)
   endforeach()

@@ -45,6 +45,17 @@ add_test(NAME install_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_t
 set_tests_properties(install_package PROPERTIES TIMEOUT 900)
 # no tracked file names a path outside the repository
 add_test(NAME repo_paths COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/repo_paths.sh ${CMAKE_SOURCE_DIR})
+# the README's promises: its command blocks run, its examples are the files and print what it shows,
+# its `tripod demo` figures are the demo's (test/readme_test.py)
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+if(TRIPOD_BUILD_PYTHON)
+  set(_readme_pythonpath ${CMAKE_BINARY_DIR}/python)
+else()
+  set(_readme_pythonpath "")
+endif()
+add_test(NAME readme_test COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py ${CMAKE_SOURCE_DIR}
+                                  ${CMAKE_BINARY_DIR}/bin ${_readme_pythonpath})
+set_tests_properties(readme_test PROPERTIES TIMEOUT 600 RUN_SERIAL FALSE)
 # the command line under hostile input: every command, mutated robot files, readings and report folders
 add_executable(hostile_cli_test hostile_cli_test.cpp)
 target_link_libraries(hostile_cli_test PRIVATE tripod_io GTest::gtest_main nlohmann_json::nlohmann_json)
