@@ -66,6 +66,10 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
 else()
   set(TRIPOD_X86_64 OFF)
 endif()
+if(NOT xsimd_FOUND)
+  message(STATUS "xsimd not found: the checks' sample kernel is built scalar only")
+  set(TRIPOD_X86_64 OFF)
+endif()
 add_library(tripod_core
   src/robot.cpp
   src/kinematics.cpp
@@ -100,9 +104,6 @@ set_source_files_properties(src/certify.cpp PROPERTIES COMPILE_OPTIONS "-ffp-con
 if(xsimd_FOUND)
   target_include_directories(tripod_core PRIVATE ${xsimd_INCLUDE_DIRS})
   target_compile_definitions(tripod_core PRIVATE TRIPOD_HAVE_XSIMD)
-else()
-  message(STATUS "xsimd not found: the checks' sample kernel is built scalar only")
-  set(TRIPOD_X86_64 OFF)
 endif()
 if(TRIPOD_X86_64)
   target_compile_definitions(tripod_core PRIVATE TRIPOD_X86_64_KERNELS)

@@ -40,8 +40,9 @@ install(EXPORT tripodTargets NAMESPACE tripod:: DESTINATION ${TRIPOD_CMAKE_DIR})
 
 set(TRIPOD_PACKAGE_HAS_IO ${TRIPOD_BUILD_IO})
 set(TRIPOD_PACKAGE_HAS_CONTROL ${TRIPOD_BUILD_CONTROL})
+set(TRIPOD_DATA_INSTALL_DIR ${CMAKE_INSTALL_DATADIR}/tripod)
 configure_package_config_file(cmake/tripodConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/tripodConfig.cmake
-                              INSTALL_DESTINATION ${TRIPOD_CMAKE_DIR})
+                              INSTALL_DESTINATION ${TRIPOD_CMAKE_DIR} PATH_VARS TRIPOD_DATA_INSTALL_DIR)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/tripodConfigVersion.cmake
                                  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/tripodConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/tripodConfigVersion.cmake

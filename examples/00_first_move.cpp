@@ -4,7 +4,7 @@
 #include "tripod/planner.hpp"
 
 int main() {
-  const auto robot = tripod::make_robot(tripod::paper_spec());  // or tripod::load_robot("my.yaml")
+  const auto robot = tripod::make_robot(tripod::paper_spec());  // or tripod::io::load_robot("my.yaml")
   const tripod::Lengths l0{1.400, 1.500, 1.352, 0.903};          // the rods' lengths [m]
   const auto q0 = tripod::forward_kinematics(*robot, l0);        // eq. 2: the gripper M and the tilt
   std::printf("M0 = (%.4f, %.4f, %.4f) m, phi0 = %.4f rad\n", q0->p_OM.x(), q0->p_OM.y(), q0->p_OM.z(), q0->phi);

@@ -50,7 +50,7 @@ say "find_package(tripod 0.2) refused"
 hide=(-DCMAKE_DISABLE_FIND_PACKAGE_yaml-cpp=ON -DCMAKE_DISABLE_FIND_PACKAGE_xsimd=ON -DCMAKE_DISABLE_FIND_PACKAGE_CLI11=ON
       -DCMAKE_DISABLE_FIND_PACKAGE_nlohmann_json=ON -DCMAKE_DISABLE_FIND_PACKAGE_PkgConfig=ON -DCMAKE_DISABLE_FIND_PACKAGE_GTest=ON
       -DCMAKE_DISABLE_FIND_PACKAGE_pybind11=ON -DCMAKE_DISABLE_FIND_PACKAGE_Python3=ON)
-cmake -S "$src" -B "$tmp/core" -DTRIPOD_CORE_ONLY=ON -DTRIPOD_BUILD_EXAMPLES=OFF -DCMAKE_BUILD_TYPE=Debug "${hide[@]}" \
+cmake -S "$src" -B "$tmp/core" -DTRIPOD_CORE_ONLY=ON -DTRIPOD_BUILD_EXAMPLES=OFF -DCMAKE_BUILD_TYPE=None "${hide[@]}" \
   > "$tmp/core.log" 2>&1 || { cat "$tmp/core.log"; exit 1; }
 cmake --build "$tmp/core" -j2 > "$tmp/coreb.log" 2>&1 || { tail -30 "$tmp/coreb.log"; exit 1; }
 cmake --install "$tmp/core" --prefix "$tmp/coreonly" > /dev/null

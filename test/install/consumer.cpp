@@ -24,7 +24,7 @@ int fail(const char* what, const std::string& why) {
 
 int main() {
 #ifdef CONSUMER_FULL
-  auto robot = tripod::load_robot(std::string(TRIPOD_DATA_DIR) + "/config/paper.yaml");
+  auto robot = tripod::io::load_robot(std::string(TRIPOD_DATA_DIR) + "/config/paper.yaml");
 #else
   auto robot = tripod::make_robot(tripod::paper_spec());
 #endif
