@@ -41,13 +41,20 @@ foreach(f ${TRIPOD_PY_SOURCES})
 endforeach()
 
 if(TRIPOD_BUILD_TESTS)
+  # (the top CMakeLists enables testing after adding this folder: without this, its tests would be lost)
+  enable_testing()
   set(_py_env "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "TRIPOD_TOOL=$<TARGET_FILE:tripod>"
               "TRIPOD_SOURCE_DIR=${CMAKE_SOURCE_DIR}" "MPLBACKEND=Agg" "PYTHONDONTWRITEBYTECODE=1")
-  # the module against the tool's JSON, the vectorised calls against the single ones, the station's client
+  # the module against the tool's JSON, the vectorised calls against the single ones
   add_test(NAME python_module
-           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
-  set_tests_properties(python_module PROPERTIES ENVIRONMENT "${_py_env}" TIMEOUT 300 LABELS python
-                       RUN_SERIAL ON)  # (its station test starts processes on 127.0.0.1)
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests
+                   --ignore=${CMAKE_CURRENT_SOURCE_DIR}/tests/test_station.py)
+  set_tests_properties(python_module PROPERTIES ENVIRONMENT "${_py_env}" TIMEOUT 300 LABELS python)
+  # the station's client against a tripod station on a tripod dcu-sim (processes in real time: one at a
+  # time, as the other process tests)
+  add_test(NAME python_station
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_station.py)
+  set_tests_properties(python_station PROPERTIES ENVIRONMENT "${_py_env}" TIMEOUT 300 LABELS python RUN_SERIAL ON)
   # the Fig. 6 study: its PNG, and its numbers against tripod plan / dynamics
   add_test(NAME python_fig6
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/example_fig6.py)

@@ -92,6 +92,14 @@ def test_a_bad_robot_raises_the_tools_message(tmp_path):
     assert "OB" in str(e.value)
 
 
+def test_a_robot_from_yaml_text_is_the_files():
+    text = open(PAPER_YAML).read()
+    assert tripod.Robot.from_yaml(text, "paper.yaml").spec == tripod.Robot.from_file(PAPER_YAML).spec
+    with pytest.raises(tripod.Error) as e:
+        tripod.Robot.from_yaml(text.replace("OB:", "OBB:", 1), "mine.yaml")
+    assert str(e.value).startswith("mine.yaml:")
+
+
 def test_without_hinge_limits_as_the_tools_flag():
     r = tripod.Robot.from_file(PAPER_YAML, hinge_limits=False)
     assert r.spec["hinge_limits"] is False
