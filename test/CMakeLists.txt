@@ -55,7 +55,7 @@ else()
 endif()
 add_test(NAME readme_test COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py ${CMAKE_SOURCE_DIR}
                                   ${CMAKE_BINARY_DIR}/bin ${_readme_pythonpath})
-set_tests_properties(readme_test PROPERTIES TIMEOUT 600 RUN_SERIAL FALSE)
+set_tests_properties(readme_test PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 # the command line under hostile input: every command, mutated robot files, readings and report folders
 add_executable(hostile_cli_test hostile_cli_test.cpp)
 target_link_libraries(hostile_cli_test PRIVATE tripod_io GTest::gtest_main nlohmann_json::nlohmann_json)

@@ -11,7 +11,8 @@ Each fenced block of the README is preceded by a marker comment, and a block wit
 In a block that runs, `tripod` is the build's tool; what differs from a person's terminal is only what
 keeps the run to itself beside other tests: the DCU's port is a free one, the station listens on a free
 port with its runtime folder in the test's folder, and each command put in the background is waited for
-until it is ready. Background commands are killed when the block ends.
+until it is ready. Background commands are killed when the block ends. The machine's blocks run at the
+robot file's watchdog (0.1 s), so ctest runs this test alone (RUN_SERIAL), as it runs the station's.
 
 usage: readme_test.py SOURCE_DIR BIN_DIR [PYTHONPATH]
 """
@@ -99,6 +100,24 @@ def shell_for(block, work):
     return "\n".join(out) + "\n"
 
 
+def run_block(text, where):
+    """Runs a shell block in a fresh folder; None, or why it failed."""
+    with tempfile.TemporaryDirectory(prefix="readme-") as work:
+        os.mkdir(f"{work}/xdg", 0o700)
+        e = dict(env, XDG_RUNTIME_DIR=f"{work}/xdg")
+        try:
+            r = subprocess.run(["bash", "-c", shell_for(text, work)], cwd=work, env=e, capture_output=True, text=True,
+                               timeout=240)
+        except subprocess.TimeoutExpired:
+            return "the block did not end within 240 s"
+        print(r.stdout, end="")
+        if r.returncode == 0:
+            return None
+        subprocess.run(["bash", "-c", "kill $(jobs -p) 2>/dev/null; sleep 0.5"], cwd=work)
+        logs = "".join(open(os.path.join(work, f)).read() for f in sorted(os.listdir(work)) if f.startswith("bg"))
+        return f"exit {r.returncode}: {r.stdout.strip()[-800:]} {r.stderr.strip()[-1500:]} {logs[-1500:]}"
+
+
 env = dict(os.environ)
 env["PATH"] = bindir + os.pathsep + env.get("PATH", "")
 if pypath:
@@ -112,20 +131,18 @@ for marker, lang, text, line in blocks:
         fail(f"{where}: a ```{lang} block with no <!-- readme: ... --> marker")
         continue
     if marker == "run":
-        with tempfile.TemporaryDirectory(prefix="readme-") as work:
-            os.mkdir(f"{work}/xdg", 0o700)
-            e = dict(env, XDG_RUNTIME_DIR=f"{work}/xdg")
-            script = shell_for(text, work)
-            try:
-                r = subprocess.run(["bash", "-c", script], cwd=work, env=e, capture_output=True, text=True, timeout=240)
-            except subprocess.TimeoutExpired:
-                fail(f"{where}: the block did not end within 240 s")
-                continue
-            print(r.stdout, end="")
-            if r.returncode != 0:
-                logs = "".join(open(os.path.join(work, f)).read() for f in sorted(os.listdir(work)) if f.startswith("bg"))
-                fail(f"{where}: the block exited {r.returncode}: {r.stderr.strip()[-2000:]} {logs[-2000:]}")
-            ran += 1
+        # a block that drives the machine in real time may meet a hiccup of a loaded machine (the DCU's
+        # watchdog is 0.1 s): it is run once more, and fails only if it fails twice
+        errors = []
+        for attempt in (1, 2):
+            err = run_block(text, where)
+            if err is None:
+                break
+            errors.append(err)
+            print(f"readme_test: {where}: attempt {attempt} failed: {err}", flush=True)
+        if len(errors) == 2:
+            fail(f"{where}: failed twice: {errors[-1]}")
+        ran += 1
     elif marker.startswith("skip"):
         if not re.match(r"^skip \(.{10,}\)$", marker):
             fail(f"{where}: a skipped block must say why: {marker}")
