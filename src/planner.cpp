@@ -115,6 +115,26 @@ std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const V
   return from + a * (to - from);
 }
 
+Outcome<double> eq17_end_tilt(const Robot& r, double phi0, double mu) {
+  if (!std::isfinite(mu) || mu <= -12) return Error{Error::Code::invalid_argument, "mu must be finite and > -12"};
+  const double phi_T = 12 * phi0 / (12 + mu);
+  // the tilts link 4 (and its hinges) allow, widened to the start's own when it lies outside them
+  const double lo = std::min(r.phi_range.min, phi0), hi = std::max(r.phi_range.max, phi0);
+  if (std::isfinite(phi_T) && phi_T >= lo && phi_T <= hi) return phi_T;
+  // the factors that keep the end within [lo, hi] from this phi0 (phi(T) has phi0's sign; 12 + mu > 0)
+  const double far = phi0 > 0 ? hi : lo, near = phi0 > 0 ? lo : hi;
+  const double mu_min = 12 * phi0 / far - 12;
+  const double mu_max = near * phi0 > 0 ? 12 * phi0 / near - 12 : HUGE_VAL;
+  char range[96], m[320];
+  if (std::isfinite(mu_max)) std::snprintf(range, sizeof range, "lie in [%.6g, %.6g]", mu_min, mu_max);
+  else std::snprintf(range, sizeof range, "be at least %.6g", mu_min);
+  std::snprintf(m, sizeof m,
+                "mu = %.17g: eq. 17 ends the tilt at 12 phi0 / (12 + mu) = %.4g rad, outside the tilts link 4 allows, "
+                "[%.4f, %.4f] rad; from this start (phi0 = %.4f rad) mu must %s",
+                mu, phi_T, lo, hi, phi0, range);
+  return Error{Error::Code::invalid_argument, m};
+}
+
 namespace {
 
 Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, const PlanOptions& opt) {
@@ -124,9 +144,15 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
   if (opt.T && *opt.T / opt.dt > 1e6)
     return Error{Error::Code::invalid_argument, "T / dt must be at most 1e6 samples"};
   if (!(opt.payload >= 0 && std::isfinite(opt.payload))) return Error{Error::Code::invalid_argument, "payload must be >= 0"};
-  if (!std::isfinite(opt.mu) || opt.mu <= -12) return Error{Error::Code::invalid_argument, "mu must be finite and > -12"};
   auto q0 = forward_kinematics(r, l0);
   if (!q0) return Error{Error::Code::invalid_argument, "start lengths: " + q0.error().message};
+  const bool line = opt.law == Law::line_cubic || opt.law == Law::line_soft;
+  std::optional<double> eq17_phi;  // (mu enters here: its end tilt must be one the base can take)
+  if (line && opt.phi_law == PhiLaw::eq17) {
+    auto e = eq17_end_tilt(r, q0->phi, opt.mu);
+    if (!e) return e.error();
+    eq17_phi = *e;
+  }
   PositioningOptions popt;
   if (opt.hold_forces) popt.hold_payload = opt.payload, popt.hold_fraction = opt.hold_fraction;
   Outcome<Positioning> pos = Positioning{};
@@ -157,9 +183,9 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
   p.lk = pos->l;
   // the tilt law of the line laws
   if (opt.law == Law::line_cubic || opt.law == Law::line_soft) {
-    if (opt.phi_law == PhiLaw::eq17) {
+    if (eq17_phi) {
       p.mu = opt.mu;
-      p.qk.phi = 12 * q0->phi / (12 + opt.mu);
+      p.qk.phi = *eq17_phi;
       p.lk = inverse_kinematics(r, p.qk);
     } else {
       p.mu_defined = std::abs(p.qk.phi) > 1e-12;

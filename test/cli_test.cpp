@@ -540,7 +540,7 @@ TEST(Cli, NoNonFiniteAnswers) {
       yaml.replace(v, end - v, yaml.substr(v, end - v) + "e-300");
     }
   std::ofstream(tmpdir() + "/tiny.yaml") << yaml;
-  expect_bad("--config " + tmpdir() + "/tiny.yaml robot", "not finite");
+  expect_bad("--config " + tmpdir() + "/tiny.yaml robot", "geometry.OB: expected a length in");
 }
 
 TEST(Cli, WritesAreCheckedToTheEnd) {
@@ -717,4 +717,104 @@ TEST(Cli, ReportBadInput) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/none.html"));
   unsetenv("TRIPOD_REPORT_ASSETS");
   ASSERT_EQ(run("report --from " + dir).code, 0);
+}
+
+// eq. 17's factor: phi(T) = 12 phi0 / (12 + mu) must be a tilt the base can take. Just above -12 the
+// end tilt was 2.18e15 rad, answered as a plan; now refused with the range of mu from this start
+TEST(Cli, Eq17MuOutsideTheTiltsRange) {
+  const std::string mv = "plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law line-cubic --phi-law eq17 --T 10";
+  expect_bad(mv + " --mu -11.9999999999999982", "outside the tilts link 4 allows");
+  expect_bad(mv + " --mu -11.9999999999999982 --json", "mu must be at least -3.2");
+  expect_bad(mv + " --mu -11", "outside the tilts link 4 allows");
+  expect_bad(mv + " --mu -12", "mu must be finite and > -12");
+  expect_bad(mv + " --mu -1e300", "mu");
+  // within the range: answered, its end tilt eq. 17's
+  const json j = run_json(mv + " --mu 1e6");
+  EXPECT_NEAR(j["end"]["phi"].get<double>(), 12 * 0.3230109 / (12 + 1e6), 1e-9);
+  const json k = run_json(mv + " --mu -2");
+  EXPECT_NEAR(k["end"]["phi"].get<double>(), 12 * 0.3230109 / 10, 1e-6);
+  EXPECT_LT(std::abs(k["final"]["phi"].get<double>()), 1.0);
+}
+
+// a blank in --fault, before a word or after it, is refused alike (strtod skipped a leading one)
+TEST(Cli, FaultWithABlank) {
+  const std::string mv = "simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T 5 --fault ";
+  for (const char* f : {"' stall:1@1'", "'stall:1@ 1'", "'stall:1@1 '", "'stall: 1@1'", "'stall:1 @1'"})
+    expect_bad(mv + f, "--fault: expected KIND:LINK@T");
+  const std::string key = tmpdir() + "/fault_blank.key";
+  ASSERT_EQ(run("keygen --out " + key).code, 0);
+  expect_bad("dcu-sim --key " + key + " --listen udp://127.0.0.1:0 --exit-after 1 --fault 'stall:1@ 1'", "--fault: expected KIND:LINK@T");
+  expect_bad("dcu-sim --key " + key + " --listen udp://127.0.0.1:0 --exit-after 1 --fault ' stall:1@1'", "--fault: expected KIND:LINK@T");
+}
+
+// with --json, help and the version are one JSON object on stdout too
+TEST(Cli, JsonHelp) {
+  for (const char* args : {"--json --help", "--help --json", "plan --help --json", "--json --help-all", "--json --version"}) {
+    const RunResult r = run(args);
+    EXPECT_EQ(r.code, 0) << args << "\n" << r.err;
+    json j;
+    ASSERT_NO_THROW(j = json::parse(r.out)) << args << ": not one JSON object:\n" << r.out;
+    ASSERT_TRUE(j.is_object()) << args;
+    const std::string key = std::string(args).find("version") != std::string::npos ? "version" : "help";
+    ASSERT_TRUE(j[key].is_string()) << args << ": " << r.out;
+    EXPECT_NE(j[key].get<std::string>().find("tripod"), std::string::npos) << args;
+  }
+  EXPECT_NE(json::parse(run("plan --help --json").out)["help"].get<std::string>().find("--phi-law"), std::string::npos);
+  // without --json, the text as before
+  const RunResult t = run("--help");
+  EXPECT_EQ(t.code, 0);
+  EXPECT_EQ(t.out.rfind("tripod: plan, simulate and control", 0), 0u) << t.out;
+}
+
+namespace {
+
+// the tool at `exe` (not TRIPOD_BIN), as run() runs it
+RunResult run_tool_at(const std::string& exe, const std::string& args) {
+  const std::string o = tmpdir() + "/stdout", e = tmpdir() + "/stderr";
+  const std::string cmd = exe + " " + args + " >" + o + " 2>" + e + " </dev/null";
+  const int st = std::system(cmd.c_str());
+  return RunResult{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(o), slurp(e)};
+}
+
+}  // namespace
+
+// the default robot file is found at run time: share/tripod/config/paper.yaml beside the tool's bin/
+// (an installed prefix), else, for the tool in its build tree, the source tree's; a copy with neither
+// says so in one line
+TEST(Cli, DefaultRobotFileFoundAtRunTime) {
+  namespace fs = std::filesystem;
+  const fs::path prefix = fs::path(tmpdir()) / "prefix";
+  fs::create_directories(prefix / "bin");
+  fs::copy_file(TRIPOD_BIN, prefix / "bin" / "tripod", fs::copy_options::overwrite_existing);
+  const std::string exe = (prefix / "bin" / "tripod").string();
+  // neither place: a clear error, and --help says no default was found
+  const RunResult none = run_tool_at(exe, "robot");
+  EXPECT_EQ(none.code, 1);
+  EXPECT_TRUE(none.out.empty());
+  EXPECT_EQ(none.err.rfind("tripod: error: no robot file: give --config FILE", 0), 0u) << none.err;
+  EXPECT_EQ(std::count(none.err.begin(), none.err.end(), '\n'), 1) << none.err;
+  EXPECT_NE(none.err.find((prefix / "share/tripod/config/paper.yaml").string()), std::string::npos) << none.err;
+  EXPECT_NE(run_tool_at(exe, "--help").out.find("no default found"), std::string::npos);
+  // with --config it needs none
+  EXPECT_EQ(run_tool_at(exe, "--config " + std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml robot").code, 0);
+  // the installed layout (cmake/install.cmake): share/tripod/config/paper.yaml and the report's bundle
+  fs::create_directories(prefix / "share" / "tripod" / "config");
+  std::string yaml = slurp(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml");
+  const size_t at = yaml.find("name: paper\n");
+  ASSERT_NE(at, std::string::npos);
+  yaml.replace(at, 12, "name: installed\n");
+  std::ofstream(prefix / "share" / "tripod" / "config" / "paper.yaml") << yaml;
+  const fs::path bundle = fs::path(TRIPOD_BIN).parent_path().parent_path() / "share" / "tripod" / "report";
+  fs::copy(bundle, prefix / "share" / "tripod" / "report", fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+  const RunResult r = run_tool_at(exe, "robot --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(json::parse(r.out)["name"], "installed");
+  EXPECT_NE(run_tool_at(exe, "--help").out.find((prefix / "share/tripod/config/paper.yaml").string()), std::string::npos);
+  const std::string page = tmpdir() + "/installed.html";
+  const RunResult p = run_tool_at(exe, "plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T 30 --report " + page);
+  EXPECT_EQ(p.code, 0) << p.err;
+  EXPECT_TRUE(fs::exists(page));
+  // the tool in its build tree: the source tree's robot file, shown by --help
+  EXPECT_NE(run("--help").out.find(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml"), std::string::npos);
+  EXPECT_EQ(run_json("robot")["name"], "paper");
 }

@@ -29,7 +29,33 @@ namespace tripod::cli {
 
 using nlohmann::json;
 
+std::vector<std::string> default_robot_file_candidates() {
+  std::vector<std::string> c;
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return {std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml"};
+  const std::filesystem::path prefix = exe.parent_path().parent_path();
+  c.push_back((prefix / "share" / "tripod" / "config" / "paper.yaml").lexically_normal().string());
+  // the source tree's only for the tool in its own build tree (bin/ of TRIPOD_BINARY_DIR): an installed
+  // or copied tool does not read a source tree that happens to be where it was built
+  if (std::filesystem::equivalent(prefix, TRIPOD_BINARY_DIR, ec)) c.push_back(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml");
+  return c;
+}
+
+std::string default_robot_file() {
+  for (const auto& f : default_robot_file_candidates()) {
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(f, ec)) return f;
+  }
+  return {};
+}
+
 Robot load(const Globals& g) {
+  if (g.config.empty()) {
+    std::string where;
+    for (const auto& f : default_robot_file_candidates()) where += (where.empty() ? "" : " nor ") + f;
+    throw RunError("no robot file: give --config FILE (the default robot file is not at " + where + ")");
+  }
   auto r = io::load_robot(g.config);
   if (!r) throw RunError(r.error().message);
   // its DCU settings make a configuration a DCU takes (the one place that makes it: host::dcu_contents)

@@ -19,8 +19,15 @@ class Node;
 
 namespace tripod::cli {
 
+//! Where the default robot file is, looked up at run time: share/tripod/config/paper.yaml beside the
+//! running tool's bin/ (an installed prefix, or a build tree), else, for the tool in its own build tree,
+//! the source tree's config/paper.yaml; empty when neither exists.
+std::string default_robot_file();
+//! The places default_robot_file() looks, in its order.
+std::vector<std::string> default_robot_file_candidates();
+
 struct Globals {
-  std::string config = std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml";
+  std::string config = default_robot_file();  //!< --config; empty when no default was found
   bool json = false;
   bool no_hinge_limits = false;
   std::string command_line;  //!< the whole command line as given (for reports: it reproduces them)

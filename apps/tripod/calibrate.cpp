@@ -110,6 +110,106 @@ double correction(const SensorMap& old, const SensorMap& now, const Range& strok
 }
 }  // namespace
 
+namespace {
+
+// the map through the two ends: the robot file's ranges are the rods' strokes, end to end. A rod with
+// one end out of reach keeps its gain, its offset from the end it reached
+SensorFit fit_ends(const RodEnds& e, const Range& rg, const SensorMap& old, int i) {
+  SensorFit f;
+  if (!e.have_lo && !e.have_hi) throw RunError(fmt("calibrate: rod %d: neither end within reach: ", i + 1) + e.why_lo);
+  if (e.have_lo && e.have_hi) {
+    if (!(e.counts_hi - e.counts_lo > 100))
+      throw RunError(fmt("calibrate: rod %d: its ends read %.1f and %.1f counts: no stroke between them", i + 1, e.counts_lo, e.counts_hi));
+    f.map.gain = (rg.max - rg.min) / (e.counts_hi - e.counts_lo);
+    f.map.offset = rg.min - e.counts_lo * f.map.gain;
+    f.points = 2;
+    // each end's reading is a mean with its standard error: the map's 1-sigma error at a length is
+    // the two ends' errors carried linearly, largest at an end
+    f.uncertainty = f.map.gain * std::max(e.se_lo, e.se_hi);
+    const double n = e.counts_hi - e.counts_lo;
+    f.sd_gain = f.map.gain * std::hypot(e.se_lo, e.se_hi) / n;
+    f.sd_offset = std::hypot(f.map.gain * e.se_lo, e.counts_lo * f.sd_gain);
+  } else {
+    f.map.gain = old.gain;
+    f.map.offset = e.have_lo ? rg.min - e.counts_lo * old.gain : rg.max - e.counts_hi * old.gain;
+    f.points = 1;
+    f.sd_offset = old.gain * (e.have_lo ? e.se_lo : e.se_hi);
+    f.uncertainty = f.sd_offset;  // (and the gain's error, which one end does not show)
+  }
+  return f;
+}
+
+// what calibrate found: the four maps, the ends they came from (--ends), the valid band
+struct Calibration {
+  std::array<SensorFit, 4> fit;
+  std::array<RodEnds, 4> ends{};
+  bool from_ends = false;
+  int valid_min = 0, valid_max = 0;
+  bool widened = false;
+  std::string how, written;
+};
+
+void fit_from_ends(const Globals& g, const CalibrateArgs& a, const Robot& r, Calibration& c) {
+  const double duty = a.duty.empty() ? 0.15 : parse_number("--duty", a.duty, 1);
+  if (!(duty >= 0.05 && duty <= dcu::kSeekDutyMax)) throw UsageError(fmt("--duty: expected a duty in [0.05, %.2f]", double(dcu::kSeekDutyMax)));
+  const double approach = a.approach.empty() ? 0.025 : parse_number("--approach", a.approach, 1);
+  if (!(approach >= 0.005 && approach <= 0.1)) throw UsageError("--approach: expected a distance in [0.005, 0.1] m");
+  c.ends = measure_ends(g, a.client, r, duty, approach);
+  for (int i = 0; i < 4; ++i) c.fit[size_t(i)] = fit_ends(c.ends[size_t(i)], r.spec.length[size_t(i)], r.spec.sensor[size_t(i)], i);
+  c.how = "tripod calibrate --ends";
+}
+
+void write_maps(const Globals& g, const std::string& target, const Calibration& c) {
+  write_robot_file(g.config, target, c.how, [&](YAML::Node& root) {
+    for (int i = 0; i < 4; ++i) {
+      YAML::Node m;
+      m["offset"] = c.fit[size_t(i)].map.offset;
+      m["gain"] = c.fit[size_t(i)].map.gain;
+      m.SetStyle(YAML::EmitterStyle::Flow);
+      root["sensors"]["l" + std::to_string(i + 1)] = m;
+    }
+    if (c.widened) {
+      YAML::Node v;
+      v.push_back(c.valid_min);
+      v.push_back(c.valid_max);
+      v.SetStyle(YAML::EmitterStyle::Flow);
+      root["sensors"]["valid"] = v;
+    }
+  });
+}
+
+// one rod's map in the answer: its JSON row, and its line of text
+json calibration_row(const Robot& r, const Calibration& c, int i, std::string& t) {
+  const auto& f = c.fit[size_t(i)];
+  const auto& old = r.spec.sensor[size_t(i)];
+  const double shift = correction(old, f.map, r.spec.length[size_t(i)]);
+  json row{{"link", i + 1},        {"offset", f.map.offset}, {"gain", f.map.gain}, {"sd_offset", f.sd_offset},
+           {"sd_gain", f.sd_gain}, {"points", f.points},     {"uncertainty", f.uncertainty}, {"correction_max", shift}};
+  if (c.from_ends) {
+    const auto& e = c.ends[size_t(i)];
+    row["ends_counts"] = {e.have_lo ? json(e.counts_lo) : json(nullptr), e.have_hi ? json(e.counts_hi) : json(nullptr)};
+    row["ends_se_counts"] = {e.have_lo ? json(e.se_lo) : json(nullptr), e.have_hi ? json(e.se_hi) : json(nullptr)};
+    if (!e.have_lo || !e.have_hi) row["out_of_reach"] = e.have_lo ? e.why_hi : e.why_lo;
+    row["samples"] = e.samples;
+    const std::string lo = e.have_lo ? fmt("%.2f (+- %.2f)", e.counts_lo, e.se_lo) : std::string("out of reach");
+    const std::string hi = e.have_hi ? fmt("%.2f (+- %.2f)", e.counts_hi, e.se_hi) : std::string("out of reach");
+    t += fmt("link %d: its ends read %s and %s counts; offset %.6f m, gain %.6e m/count (%+.2f %% of the old%s); "
+             "the map's uncertainty over the stroke %.3f mm (1 sigma); the old map off by up to %.2f mm\n",
+             i + 1, lo.c_str(), hi.c_str(), f.map.offset, f.map.gain, 100 * (f.map.gain / old.gain - 1),
+             f.points == 1 ? ": one end only, the gain kept" : "", f.uncertainty * 1e3, shift * 1e3);
+    if (f.points == 1) t += "  " + (e.have_lo ? e.why_hi : e.why_lo) + "\n";
+  } else {
+    row["residual_rms"] = f.rms, row["residual_max"] = f.max_abs, row["residuals"] = f.residuals;
+    t += fmt("link %d: offset %.6f m, gain %.6e m/count (%+.2f %% of the old); %d points, residuals RMS %.3f mm, max %.3f mm; "
+             "the map's uncertainty over the stroke %.3f mm (1 sigma); the old map off by up to %.2f mm\n",
+             i + 1, f.map.offset, f.map.gain, 100 * (f.map.gain / old.gain - 1), f.points, f.rms * 1e3, f.max_abs * 1e3,
+             f.uncertainty * 1e3, shift * 1e3);
+  }
+  return row;
+}
+
+}  // namespace
+
 int run_calibrate(const Globals& g, const CalibrateArgs& a) {
   const Robot r = load(g);
   if (a.points.empty() == !a.ends) throw UsageError("calibrate: give one of --points FILE and --ends");
@@ -117,116 +217,35 @@ int run_calibrate(const Globals& g, const CalibrateArgs& a) {
   if (!a.ends && (!a.duty.empty() || !a.approach.empty())) throw UsageError("calibrate: --duty and --approach go with --ends");
   const std::string target = a.in_place ? g.config : a.out;
   if (!target.empty() && !a.in_place && target == g.config) throw UsageError("calibrate: --out names the robot file itself: use --in-place to replace it");
-  std::array<SensorFit, 4> fit;
-  std::array<RodEnds, 4> ends{};
-  std::string how;
+  Calibration c;
+  c.from_ends = a.ends;
   if (a.ends) {
-    const double duty = a.duty.empty() ? 0.15 : parse_number("--duty", a.duty, 1);
-    if (!(duty >= 0.05 && duty <= dcu::kSeekDutyMax)) throw UsageError(fmt("--duty: expected a duty in [0.05, %.2f]", double(dcu::kSeekDutyMax)));
-    const double approach = a.approach.empty() ? 0.025 : parse_number("--approach", a.approach, 1);
-    if (!(approach >= 0.005 && approach <= 0.1)) throw UsageError("--approach: expected a distance in [0.005, 0.1] m");
-    ends = measure_ends(g, a.client, r, duty, approach);
-    // the map through the two ends: the robot file's ranges are the rods' strokes, end to end. A rod
-    // with one end out of reach keeps its gain, its offset from the end it reached
-    for (int i = 0; i < 4; ++i) {
-      const auto& e = ends[size_t(i)];
-      const auto& rg = r.spec.length[size_t(i)];
-      const auto& old = r.spec.sensor[size_t(i)];
-      SensorFit f;
-      if (!e.have_lo && !e.have_hi) throw RunError(fmt("calibrate: rod %d: neither end within reach: ", i + 1) + e.why_lo);
-      if (e.have_lo && e.have_hi) {
-        if (!(e.counts_hi - e.counts_lo > 100))
-          throw RunError(fmt("calibrate: rod %d: its ends read %.1f and %.1f counts: no stroke between them", i + 1, e.counts_lo, e.counts_hi));
-        f.map.gain = (rg.max - rg.min) / (e.counts_hi - e.counts_lo);
-        f.map.offset = rg.min - e.counts_lo * f.map.gain;
-        f.points = 2;
-        // each end's reading is a mean with its standard error: the map's 1-sigma error at a length is
-        // the two ends' errors carried linearly, largest at an end
-        f.uncertainty = f.map.gain * std::max(e.se_lo, e.se_hi);
-        const double n = e.counts_hi - e.counts_lo;
-        f.sd_gain = f.map.gain * std::hypot(e.se_lo, e.se_hi) / n;
-        f.sd_offset = std::hypot(f.map.gain * e.se_lo, e.counts_lo * f.sd_gain);
-      } else {
-        f.map.gain = old.gain;
-        f.map.offset = e.have_lo ? rg.min - e.counts_lo * old.gain : rg.max - e.counts_hi * old.gain;
-        f.points = 1;
-        f.sd_offset = old.gain * (e.have_lo ? e.se_lo : e.se_hi);
-        f.uncertainty = f.sd_offset;  // (and the gain's error, which one end does not show)
-      }
-      fit[size_t(i)] = f;
-    }
-    how = "tripod calibrate --ends";
+    fit_from_ends(g, a, r, c);
   } else {
     const auto pts = read_points(a.points, r);
     for (int i = 0; i < 4; ++i) {
       auto f = fit_sensor(pts[size_t(i)], r.spec.length[size_t(i)]);
       if (!f) throw RunError("calibrate: link " + std::to_string(i + 1) + ": " + f.error().message);
-      fit[size_t(i)] = *f;
+      c.fit[size_t(i)] = *f;
     }
-    how = "tripod calibrate --points " + a.points;
+    c.how = "tripod calibrate --points " + a.points;
   }
   // the valid band, widened where an end reads outside it (4 counts beyond the end, within the ADC's
   // 1 .. 4094, so that an open or shorted wiper still reads outside)
-  int valid_min = r.spec.dcu.adc_valid_min, valid_max = r.spec.dcu.adc_valid_max;
+  c.valid_min = r.spec.dcu.adc_valid_min, c.valid_max = r.spec.dcu.adc_valid_max;
   if (a.ends)
-    for (const auto& e : ends) {
-      if (e.have_lo) valid_min = std::min(valid_min, std::max(1, int(std::floor(e.counts_lo)) - 4));
-      if (e.have_hi) valid_max = std::max(valid_max, std::min(4094, int(std::ceil(e.counts_hi)) + 4));
+    for (const auto& e : c.ends) {
+      if (e.have_lo) c.valid_min = std::min(c.valid_min, std::max(1, int(std::floor(e.counts_lo)) - 4));
+      if (e.have_hi) c.valid_max = std::max(c.valid_max, std::min(4094, int(std::ceil(e.counts_hi)) + 4));
     }
-  const bool widened = valid_min != r.spec.dcu.adc_valid_min || valid_max != r.spec.dcu.adc_valid_max;
-  std::string written;
-  if (!target.empty()) {
-    write_robot_file(g.config, target, how, [&](YAML::Node& root) {
-      for (int i = 0; i < 4; ++i) {
-        YAML::Node m;
-        m["offset"] = fit[size_t(i)].map.offset;
-        m["gain"] = fit[size_t(i)].map.gain;
-        m.SetStyle(YAML::EmitterStyle::Flow);
-        root["sensors"]["l" + std::to_string(i + 1)] = m;
-      }
-      if (widened) {
-        YAML::Node v;
-        v.push_back(valid_min);
-        v.push_back(valid_max);
-        v.SetStyle(YAML::EmitterStyle::Flow);
-        root["sensors"]["valid"] = v;
-      }
-    });
-    written = target;
-  }
+  c.widened = c.valid_min != r.spec.dcu.adc_valid_min || c.valid_max != r.spec.dcu.adc_valid_max;
+  if (!target.empty()) write_maps(g, target, c), c.written = target;
   json j = json::array();
   std::string t;
-  for (int i = 0; i < 4; ++i) {
-    const auto& f = fit[size_t(i)];
-    const auto& old = r.spec.sensor[size_t(i)];
-    const double shift = correction(old, f.map, r.spec.length[size_t(i)]);
-    json row{{"link", i + 1},        {"offset", f.map.offset}, {"gain", f.map.gain}, {"sd_offset", f.sd_offset},
-             {"sd_gain", f.sd_gain}, {"points", f.points},     {"uncertainty", f.uncertainty}, {"correction_max", shift}};
-    if (a.ends) {
-      const auto& e = ends[size_t(i)];
-      row["ends_counts"] = {e.have_lo ? json(e.counts_lo) : json(nullptr), e.have_hi ? json(e.counts_hi) : json(nullptr)};
-      row["ends_se_counts"] = {e.have_lo ? json(e.se_lo) : json(nullptr), e.have_hi ? json(e.se_hi) : json(nullptr)};
-      if (!e.have_lo || !e.have_hi) row["out_of_reach"] = e.have_lo ? e.why_hi : e.why_lo;
-      row["samples"] = e.samples;
-      const std::string lo = e.have_lo ? fmt("%.2f (+- %.2f)", e.counts_lo, e.se_lo) : std::string("out of reach");
-      const std::string hi = e.have_hi ? fmt("%.2f (+- %.2f)", e.counts_hi, e.se_hi) : std::string("out of reach");
-      t += fmt("link %d: its ends read %s and %s counts; offset %.6f m, gain %.6e m/count (%+.2f %% of the old%s); "
-               "the map's uncertainty over the stroke %.3f mm (1 sigma); the old map off by up to %.2f mm\n",
-               i + 1, lo.c_str(), hi.c_str(), f.map.offset, f.map.gain, 100 * (f.map.gain / old.gain - 1),
-               f.points == 1 ? ": one end only, the gain kept" : "", f.uncertainty * 1e3, shift * 1e3);
-      if (f.points == 1) t += "  " + (e.have_lo ? e.why_hi : e.why_lo) + "\n";
-    } else {
-      row["residual_rms"] = f.rms, row["residual_max"] = f.max_abs, row["residuals"] = f.residuals;
-      t += fmt("link %d: offset %.6f m, gain %.6e m/count (%+.2f %% of the old); %d points, residuals RMS %.3f mm, max %.3f mm; "
-               "the map's uncertainty over the stroke %.3f mm (1 sigma); the old map off by up to %.2f mm\n",
-               i + 1, f.map.offset, f.map.gain, 100 * (f.map.gain / old.gain - 1), f.points, f.rms * 1e3, f.max_abs * 1e3,
-               f.uncertainty * 1e3, shift * 1e3);
-    }
-    j.push_back(row);
-  }
-  if (widened) t += fmt("an end reads outside the valid band: sensors.valid widened to [%d, %d]\n", valid_min, valid_max);
-  if (!written.empty()) t += "wrote " + written + " (send it to the DCU: tripod --config " + written + " dcu configure)\n";
-  emit(g, json{{"sensors", j}, {"valid", {valid_min, valid_max}}, {"robot_file", written.empty() ? json(nullptr) : json(written)}}, t);
+  for (int i = 0; i < 4; ++i) j.push_back(calibration_row(r, c, i, t));
+  if (c.widened) t += fmt("an end reads outside the valid band: sensors.valid widened to [%d, %d]\n", c.valid_min, c.valid_max);
+  if (!c.written.empty()) t += "wrote " + c.written + " (send it to the DCU: tripod --config " + c.written + " dcu configure)\n";
+  emit(g, json{{"sensors", j}, {"valid", {c.valid_min, c.valid_max}}, {"robot_file", c.written.empty() ? json(nullptr) : json(c.written)}}, t);
   return 0;
 }
 

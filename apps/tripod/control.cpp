@@ -98,13 +98,15 @@ json status_names(uint32_t s) {
   return j;
 }
 
+// the DCU's faults by their status bits, in the order their names are given
+constexpr std::pair<uint32_t, const char*> kFaultKinds[] = {{dcu::kFaultSensor, "sensor"}, {dcu::kFaultStall, "stall"}, {dcu::kFaultDriver, "driver"},
+                                                            {dcu::kFaultWatchdog, "watchdog"}, {dcu::kFaultEstop, "estop"},
+                                                            {dcu::kFaultTurntable, "turntable"}};
+
 // the fault's name(s): sensor, stall, driver, watchdog, estop, turntable
 std::string fault_name(uint32_t s) {
   std::string n;
-  const std::pair<uint32_t, const char*> kinds[] = {{dcu::kFaultSensor, "sensor"}, {dcu::kFaultStall, "stall"}, {dcu::kFaultDriver, "driver"},
-                                                    {dcu::kFaultWatchdog, "watchdog"}, {dcu::kFaultEstop, "estop"},
-                                                    {dcu::kFaultTurntable, "turntable"}};
-  for (const auto& [bit, name] : kinds)
+  for (const auto& [bit, name] : kFaultKinds)
     if (s & bit) n += (n.empty() ? "" : "+") + std::string(name);
   for (int i = 0; i < 4; ++i)
     if (s & (1u << (dcu::kFaultLinkShift + i))) n += " (link " + std::to_string(i + 1) + ")";
@@ -272,21 +274,24 @@ std::array<sim::RigOptions::SensorError, 4> read_sensor_error(const std::string&
   return e;
 }
 
-int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
-  const Robot r = load(g);
-  const host::Key key = key_or_throw(a.key);
-  if (a.listen.empty() == a.pty.empty()) throw UsageError("dcu-sim: give exactly one of --listen udp://HOST:PORT and --pty PATH");
+namespace {
+
+// dcu-sim's options as the virtual DCU takes them; its clock's speed and when it stops
+struct DcuSimSetup {
   sim::VirtualDcuOptions o;
+  std::vector<uint8_t> flash;  // the board's flash, when --flash (o.record points here)
+  double speed = 1, exit_after = 0;
+};
+
+void parse_dcu_sim(const DcuSimArgs& a, DcuSimSetup& d) {
+  sim::VirtualDcuOptions& o = d.o;
   if (!a.start.empty()) o.start = to_lengths(parse_list("--start", a.start, 4, kMaxMetres));
-  const double seed = parse_number("--seed", a.seed);
-  if (seed < 0 || seed != std::floor(seed) || seed > 4e9) throw UsageError("--seed: expected a whole number >= 0");
-  o.rig.seed = unsigned(seed);
-  const double speed = parse_number("--speed", a.speed);
-  if (!(speed >= 0.01 && speed <= 100)) throw UsageError("--speed: expected a factor in [0.01, 100]");
-  double exit_after = 0;
+  o.rig.seed = parse_seed(a.seed);
+  d.speed = parse_number("--speed", a.speed);
+  if (!(d.speed >= 0.01 && d.speed <= 100)) throw UsageError("--speed: expected a factor in [0.01, 100]");
   if (!a.exit_after.empty()) {
-    exit_after = parse_number("--exit-after", a.exit_after);
-    if (!(exit_after > 0 && exit_after <= 1e6)) throw UsageError("--exit-after: expected seconds in (0, 1e6]");
+    d.exit_after = parse_number("--exit-after", a.exit_after);
+    if (!(d.exit_after > 0 && d.exit_after <= 1e6)) throw UsageError("--exit-after: expected seconds in (0, 1e6]");
   }
   o.rig.payload = parse_payload(a.payload);
   if (!a.watchdog.empty()) {
@@ -294,128 +299,130 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
     if (!(w > 0) || steps < 1 || steps > 60000) throw UsageError("--watchdog: expected seconds of the DCU's time, one tick to 60 000 ticks");
     o.watchdog_steps = uint32_t(steps);
   }
-  for (const auto& f : a.faults) {
-    sim::Fault fl;
-    if (!sim::parse_fault(f, fl)) throw UsageError("--fault: expected KIND:LINK@T (KIND sensor-open, sensor-short, stall, overload) or KIND@T (lost-commands, turntable, epos-line), got '" + f + "'");
-    o.rig.faults.push_back(fl);
-  }
-  for (const auto& sl : a.slow) {
-    const auto v = parse_list("--slow", sl.size() > 2 && sl[1] == ':' ? std::string(1, sl[0]) + "," + sl.substr(2) : sl, 2);
-    if (v[0] < 1 || v[0] > 4 || v[0] != std::floor(v[0]) || v[1] < 0) throw UsageError("--slow: expected LINK:NEWTONS, LINK 1..4, NEWTONS >= 0");
-    o.rig.extra_load[static_cast<int>(v[0]) - 1] = v[1];
-  }
+  o.rig.faults = parse_faults(a.faults, "KIND:LINK@T (KIND sensor-open, sensor-short, stall, overload) or KIND@T (lost-commands, turntable, epos-line)");
+  parse_slow(a.slow, o.rig.extra_load);
   if (!a.sensor_error.empty()) o.rig.sensor_error = read_sensor_error(a.sensor_error);
   if (!a.turntable_offset.empty()) o.rig.turntable_power_up_offset = parse_number("--turntable-offset", a.turntable_offset, 10);
   if (a.home_switch == "none") o.rig.turntable_home_switch_present = false;
   else if (!a.home_switch.empty()) o.rig.turntable_home_switch = parse_number("--home-switch", a.home_switch, 10);
   // the board's flash: the record a CONFIG left there, used when it checks
-  std::vector<uint8_t> flash;
   if (!a.flash.empty() && std::filesystem::exists(a.flash)) {
     auto t = io::read_input(a.flash, 4096);
     if (!t) throw RunError("--flash: " + t.error().message);
-    flash.assign(t->begin(), t->end());
-    o.record = &flash;
+    d.flash.assign(t->begin(), t->end());
+    o.record = &d.flash;
   } else if (!a.flash.empty()) {
-    o.record = &flash;  // (no file: an erased sector)
+    o.record = &d.flash;  // (no file: an erased sector)
   }
   o.unconfigured = a.unconfigured;
   o.keep_telemetry = !a.telemetry.empty();
-  dcu::Identity id;
-  std::snprintf(id.firmware, sizeof id.firmware, "tripod-dcu-sim");
-  const auto h = host::robot_hash(r.spec);
-  std::memcpy(id.robot_hash, h.data(), 32);
-  id.speed = float(speed);
-  uint8_t entropy[32];
-  randombytes_buf(entropy, sizeof entropy);
-  auto vd = sim::VirtualDcu::make(r, o, key.data(), id, entropy, sizeof entropy);
-  if (!vd) throw RunError(vd.error().message);
-  sim::VirtualDcu& v = *vd.value();
+}
+
+// the virtual DCU's link: a UDP socket or a pseudo-terminal
+struct SimLink {
   std::unique_ptr<host::UdpListener> udp;
   std::unique_ptr<host::Pty> pty;
   std::string url;
   int fd = -1;
+};
+
+SimLink open_sim_link(const DcuSimArgs& a) {
+  SimLink k;
   if (!a.listen.empty()) {
     auto l = host::UdpListener::bind(a.listen);
     if (!l) throw UsageError(l.error().message);
-    udp = std::move(l.value());
-    fd = udp->fd();
-    url = "udp://" + a.listen.substr(6, a.listen.rfind(':') - 6) + ":" + std::to_string(udp->port());
+    k.udp = std::move(l.value());
+    k.fd = k.udp->fd();
+    k.url = "udp://" + a.listen.substr(6, a.listen.rfind(':') - 6) + ":" + std::to_string(k.udp->port());
   } else {
     auto p = host::Pty::open(a.pty);
     if (!p) throw RunError(p.error().message);
-    pty = std::move(p.value());
-    fd = pty->fd();
-    url = "serial://" + a.pty;
+    k.pty = std::move(p.value());
+    k.fd = k.pty->fd();
+    k.url = "serial://" + a.pty;
   }
-  if (!a.ready.empty()) write_lines(a.ready, url, {});
-  if (!g.json) std::cout << "dcu-sim: " << url << ", robot " << host::hex(h.data(), 8) << "..., speed " << speed << "\n" << std::flush;
-  catch_signals();
+  return k;
+}
+
+// a configuration a host's CONFIG made current: into the board's flash, whole or not at all
+void keep_record(sim::VirtualDcu& v, const std::string& flash) {
+  uint8_t rec[dcu::record::kRecordSize];
+  if (!v.take_record(rec) || flash.empty()) return;
+  const std::string tmp = flash + ".new";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f.write(reinterpret_cast<const char*>(rec), sizeof rec);
+    if (!f.flush()) throw RunError("--flash: cannot write " + tmp);
+  }
+  if (std::rename(tmp.c_str(), flash.c_str()) != 0) throw RunError("--flash: cannot replace " + flash);
+}
+
+// what the serving loop saw: every status bit, every datagram given to the unit, its wall and processor time
+struct Served {
+  uint32_t seen = 0;
+  uint64_t datagrams = 0;
+  double wall = 0, cpu = 0;
+};
+
+// the main loop until a signal, --exit-after or a rig that cannot go on: what arrived, then the ticks
+// due, then what to send
+Served serve_dcu(sim::VirtualDcu& v, SimLink& k, const DcuSimSetup& d, const std::string& flash) {
+  Served s;
   const double t0 = steady(), cpu0 = cpu_seconds();
   const double clock_offset = wall_s() - steady();  // the kernel stamps datagrams in wall-clock time
-  const double tick_s = 1 / (speed * v.rate());
-  uint32_t seen = 0;
-  uint64_t datagrams = 0;  // every datagram the unit was given (each is accepted or counted under a reason)
+  const double tick_s = 1 / (d.speed * v.rate());
   uint8_t buf[4096], out[dcu::Unit<float>::kTxFrame + 16];
   while (!g_signal) {
     const double now = steady();
-    if (exit_after > 0 && now - t0 >= exit_after) break;
-    // the main loop: what arrived, then the ticks due, then what to send
-    if (udp) {
+    if (d.exit_after > 0 && now - t0 >= d.exit_after) break;
+    if (k.udp) {
       // each frame at the tick it arrived in, however late this process got to run
       long n;
       double arrived = 0;
       uint32_t peer = 0;
-      while ((n = udp->receive(buf, sizeof buf, &peer, &arrived)) >= 0) {
+      while ((n = k.udp->receive(buf, sizeof buf, &peer, &arrived)) >= 0) {
         if (arrived > 0) v.run_to(std::min(uint64_t((now - t0) / tick_s), uint64_t(std::max(0.0, arrived - clock_offset - t0) / tick_s)));
         // every datagram goes to the unit, the empty and the over-long ones too (held to the buffer's
         // 4096 bytes, which no frame's size matches): it counts them malformed
         v.receive(buf, std::min(size_t(n), sizeof buf), peer);
-        ++datagrams;
+        ++s.datagrams;
       }
     } else {
       long n;
-      while ((n = pty->read(buf, sizeof buf)) > 0) v.receive_stream(buf, size_t(n));
+      while ((n = k.pty->read(buf, sizeof buf)) > 0) v.receive_stream(buf, size_t(n));
     }
     v.run_to(uint64_t((now - t0) / tick_s));
-    seen |= v.outputs().status;
-    // a configuration a host's CONFIG made current: into the board's flash, whole or not at all
-    if (uint8_t rec[dcu::record::kRecordSize]; v.take_record(rec) && !a.flash.empty()) {
-      const std::string tmp = a.flash + ".new";
-      {
-        std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-        f.write(reinterpret_cast<const char*>(rec), sizeof rec);
-        if (!f.flush()) throw RunError("--flash: cannot write " + tmp);
-      }
-      if (std::rename(tmp.c_str(), a.flash.c_str()) != 0) throw RunError("--flash: cannot replace " + a.flash);
-    }
+    s.seen |= v.outputs().status;
+    keep_record(v, flash);
     size_t n;
-    if (udp) {
+    if (k.udp) {
       uint32_t peer = 0;
-      while ((n = v.next_frame(out, &peer))) udp->send(out, n, peer);
+      while ((n = v.next_frame(out, &peer))) k.udp->send(out, n, peer);
     } else {
-      while ((n = v.next_stream(out))) pty->write(out, n);
+      while ((n = v.next_stream(out))) k.pty->write(out, n);
     }
     if (!v.rig_ok()) break;
     // sleep until the next tick is due or a frame comes
     const double next = t0 + double(v.ticks() + 1) * tick_s;
     const double wait = std::max(0.0, next - steady());
     timespec ts{time_t(wait), long((wait - std::floor(wait)) * 1e9)};
-    pollfd pf{fd, POLLIN, 0};
+    pollfd pf{k.fd, POLLIN, 0};
     ppoll(&pf, 1, &ts, nullptr);
   }
-  const double wall = steady() - t0, cpu = cpu_seconds() - cpu0;
+  s.wall = steady() - t0, s.cpu = cpu_seconds() - cpu0;
+  return s;
+}
+
+json dcu_sim_json(const sim::VirtualDcu& v, const Served& s, double speed, const std::string& url) {
   const auto& n = v.unit().counters();
   const auto& out_now = v.outputs();
   json faults = json::array();
-  const std::pair<uint32_t, const char*> kinds[] = {{dcu::kFaultSensor, "sensor"}, {dcu::kFaultStall, "stall"}, {dcu::kFaultDriver, "driver"},
-                                                    {dcu::kFaultWatchdog, "watchdog"}, {dcu::kFaultEstop, "estop"},
-                                                    {dcu::kFaultTurntable, "turntable"}};
-  for (const auto& [bit, name] : kinds)
-    if (seen & bit) faults.push_back(name);
-  const bool tripped = seen & dcu::kFaultWatchdog;
+  for (const auto& [bit, name] : kFaultKinds)
+    if (s.seen & bit) faults.push_back(name);
+  const bool tripped = s.seen & dcu::kFaultWatchdog;
   json j{{"frames", {{"accepted", n.accepted}, {"refused", {{"crc", n.crc}, {"mac", n.mac}, {"replay", n.replay}, {"malformed", n.malformed}}},
                      {"challenges", n.challenges}, {"busy", n.busy}}},
-         {"datagrams", datagrams},
+         {"datagrams", s.datagrams},
          {"hellos", n.hellos},
          {"faults", faults},
          {"safe_state", bool(out_now.status & dcu::kFaultLatched)},
@@ -429,21 +436,52 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
          {"ticks", v.ticks()},
          {"last_driven_tick", v.last_driven_tick()},
          {"dcu_time_s", v.time()},
-         {"wall_s", wall},
-         {"cpu_s", cpu},
+         {"wall_s", s.wall},
+         {"cpu_s", s.cpu},
          {"speed", speed},
          {"link", url}};
   if (!v.rig_ok()) j["error"] = "the rods reached lengths that cannot be assembled";
+  return j;
+}
+
+std::string dcu_sim_text(const sim::VirtualDcu& v) {
+  const auto& n = v.unit().counters();
+  return "dcu-sim: " + std::to_string(v.ticks()) + " ticks, frames accepted " + std::to_string(n.accepted) + ", refused crc " +
+         std::to_string(n.crc) + " mac " + std::to_string(n.mac) + " replay " + std::to_string(n.replay) + " malformed " +
+         std::to_string(n.malformed) + (v.outputs().status & dcu::kFaultLatched ? ", safe state" : "") + "\n";
+}
+
+}  // namespace
+
+int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
+  const Robot r = load(g);
+  const host::Key key = key_or_throw(a.key);
+  if (a.listen.empty() == a.pty.empty()) throw UsageError("dcu-sim: give exactly one of --listen udp://HOST:PORT and --pty PATH");
+  DcuSimSetup d;
+  parse_dcu_sim(a, d);
+  dcu::Identity id;
+  std::snprintf(id.firmware, sizeof id.firmware, "tripod-dcu-sim");
+  const auto h = host::robot_hash(r.spec);
+  std::memcpy(id.robot_hash, h.data(), 32);
+  id.speed = float(d.speed);
+  uint8_t entropy[32];
+  randombytes_buf(entropy, sizeof entropy);
+  auto vd = sim::VirtualDcu::make(r, d.o, key.data(), id, entropy, sizeof entropy);
+  if (!vd) throw RunError(vd.error().message);
+  sim::VirtualDcu& v = *vd.value();
+  SimLink k = open_sim_link(a);
+  if (!a.ready.empty()) write_lines(a.ready, k.url, {});
+  if (!g.json) std::cout << "dcu-sim: " << k.url << ", robot " << host::hex(h.data(), 8) << "..., speed " << d.speed << "\n" << std::flush;
+  catch_signals();
+  const Served s = serve_dcu(v, k, d, a.flash);
+  json j = dcu_sim_json(v, s, d.speed, k.url);
   if (!a.telemetry.empty()) {
     std::vector<std::string> lines;
-    for (const auto& s : v.samples()) lines.push_back(host::telemetry_line(host::to_row(s, 0, v.rate())));
+    for (const auto& x : v.samples()) lines.push_back(host::telemetry_line(host::to_row(x, 0, v.rate())));
     write_lines(a.telemetry, host::kTelemetryHeader, lines);
     j["telemetry"] = a.telemetry;
   }
-  std::string t = "dcu-sim: " + std::to_string(v.ticks()) + " ticks, frames accepted " + std::to_string(n.accepted) + ", refused crc " +
-                  std::to_string(n.crc) + " mac " + std::to_string(n.mac) + " replay " + std::to_string(n.replay) + " malformed " +
-                  std::to_string(n.malformed) + (out_now.status & dcu::kFaultLatched ? ", safe state" : "") + "\n";
-  emit(g, j, t);
+  emit(g, j, dcu_sim_text(v));
   return v.rig_ok() ? 0 : 1;
 }
 
@@ -466,31 +504,255 @@ std::string go_realtime(int priority) {
   return {};
 }
 
+int parse_realtime(const std::string& text) {
+  if (text.empty()) return 0;
+  const double v = parse_number("--realtime", text);
+  if (!(v >= 1 && v <= 99 && v == std::floor(v))) throw UsageError("--realtime: expected a SCHED_FIFO priority, an integer in 1..99");
+  return int(v);
+}
+
+namespace {
+
+// the progress bar on a terminal: how far the program's clock is, and the contour error there
+void show_progress(const Robot& r, Client& c, const host::PathMeter& meter, const host::Program& prog) {
+  const auto& tl = *c.s->latest();
+  const double tc = double(tl.clock) / dcu::kClockUnit / c.s->welcome().rate_hz;
+  double contour = 0;
+  Lengths lm{};
+  for (int i = 0; i < 4; ++i) lm[i] = tl.measured[i];
+  if (auto q = forward_kinematics(r, lm)) contour = meter.distance(q->p_OM, tc);
+  const double frac = std::clamp(tc / std::max(1e-9, prog.duration()), 0.0, 1.0);
+  const int filled = int(frac * 30);
+  std::fprintf(stderr, "\r[%s%s] %3.0f%%  t %6.2f / %.2f s  contour %.2f mm ", std::string(filled, '=').c_str(),
+               std::string(30 - filled, ' ').c_str(), frac * 100, tc, prog.duration(), contour * 1e3);
+}
+
+// what streaming the move took: whether it was interrupted, the longest pass of the host's loop, the
+// wall and processor time
+struct Streamed {
+  bool interrupted = false;
+  double max_gap = 0, wall = 0, cpu = 0;
+};
+
+// the move streamed and supervised to its end (done, failed or stopped; a signal stops it), then the
+// unit released where it may be
+Streamed stream_move(const Globals& g, const Robot& r, Client& c, host::MoveRun& run, const host::PathMeter& meter,
+                     const host::Program& prog, double last_pass, double max_gap) {
+  Streamed s;
+  const bool bar = isatty(STDERR_FILENO) && !g.json;
+  const double t0 = steady(), cpu0 = cpu_seconds();
+  double last_bar = 0;
+  for (;;) {
+    const double pass = steady();
+    max_gap = std::max(max_gap, pass - last_pass);
+    last_pass = pass;
+    c.pump(2);
+    const auto ph = run.step(steady());
+    if (ph == host::MoveRun::Phase::done || ph == host::MoveRun::Phase::failed || ph == host::MoveRun::Phase::stopped) break;
+    if (g_signal && !s.interrupted) {
+      s.interrupted = true;
+      run.stop();
+    }
+    if (bar && steady() - last_bar > 0.1 && c.s->latest()) {
+      last_bar = steady();
+      show_progress(r, c, meter, prog);
+    }
+  }
+  s.max_gap = std::max(max_gap, steady() - last_pass);  // (the pass that saw the end may have been the long one)
+  if (bar) std::fprintf(stderr, "\n");
+  s.wall = steady() - t0, s.cpu = cpu_seconds() - cpu0;
+  // done with the unit: release it, so that its watchdog waits for the next host (a faulted unit stays
+  // latched, and a lost link has no one to release)
+  g_signal = 0;  // the interruption was the stop, done: the release is not to be cut short too
+  if (c.s->state() == host::Session::State::ready && !(run.fault_status() & dcu::kFaultLatched) &&
+      (run.phase() == host::MoveRun::Phase::done || run.phase() == host::MoveRun::Phase::stopped))
+    call(c, dcu::Op::release);
+  return s;
+}
+
+// the telemetry through forward kinematics: the records, the contour error and the final error
+struct Measured {
+  std::vector<sim::SimRecord> records;
+  double cmax = 0, crms = 0, final_error = -1;
+};
+
+Measured measure_move(const Robot& r, const Plan& p, const host::PathMeter& meter, const std::vector<host::TelemetryRow>& rows) {
+  Measured m;
+  double csum = 0;
+  for (const auto& row : rows) {
+    Lengths lm{};
+    for (int i = 0; i < 4; ++i) lm[i] = row.measured[i];
+    auto q = forward_kinematics(r, lm);
+    if (!q) continue;
+    const double e = meter.distance(q->p_OM, row.clock);
+    m.cmax = std::max(m.cmax, e), csum += e * e;
+    m.final_error = (q->p_OM - meter.end()).norm();
+    sim::SimRecord rec;
+    rec.t = row.t, rec.progress = row.clock, rec.measured = lm, rec.actual = q->p_OM, rec.phi = q->phi, rec.contour_error = e;
+    tripod::Pose pq;
+    p.trajectory.place(std::clamp(row.t, 0.0, p.T), rec.program, pq);
+    rec.planned = pq.p_OM;
+    for (int i = 0; i < 4; ++i) rec.rates[i] = std::nan(""), rec.force[i] = std::nan("");  // (not measured: the telemetry has lengths)
+    rec.yaw = row.turntable, rec.status = row.status;
+    m.records.push_back(rec);
+  }
+  m.crms = m.records.empty() ? 0 : std::sqrt(csum / double(m.records.size()));
+  return m;
+}
+
+// everything run answers with: its JSON and its text are made from this
+struct RunAnswer {
+  const Plan& plan;
+  const host::Program& prog;
+  const host::MoveRun& run;
+  const host::Session& session;
+  const Lengths& l0;
+  const Streamed& streamed;
+  const Measured& measured;
+  int realtime = 0;
+  bool completed = false, starved = false;
+  uint32_t fault = 0;
+  std::string why;
+  double dcu_speed = 1;
+};
+
+// a watchdog trip with a gap of the host's own close to the watchdog's time: the host was not run
+void explain_starvation(RunAnswer& a) {
+  const auto& wl = a.session.welcome();
+  a.dcu_speed = wl.speed > 0 ? double(wl.speed) : 1.0;
+  const double watchdog_wall = wl.rate_hz ? double(wl.watchdog_ticks) / wl.rate_hz / a.dcu_speed : 0.0;
+  const double heartbeat_wall = host::SessionOptions{}.heartbeat / a.dcu_speed;
+  a.starved = (a.fault & dcu::kFaultWatchdog) && watchdog_wall > 0 && a.streamed.max_gap >= watchdog_wall - 2 * heartbeat_wall;
+  a.why = a.run.why();
+  if (a.starved)
+    a.why = fmt("the DCU's watchdog tripped: this host did not run for %.0f ms of wall time, and the watchdog allows %.0f ms "
+                "(%u ticks at %u Hz, speed %g); the host needs a processor of its own%s",
+                a.streamed.max_gap * 1e3, watchdog_wall * 1e3, unsigned(wl.watchdog_ticks), unsigned(wl.rate_hz), a.dcu_speed,
+                a.realtime ? "" : " (tripod run --realtime)");
+}
+
+json run_answer_json(const RunAnswer& a) {
+  const Measured& m = a.measured;
+  const auto lost = a.run.lost();
+  json lost_j = json::array();
+  for (uint32_t q : lost) lost_j.push_back(q);
+  const auto& hc = a.session.counters();
+  const auto& wl = a.session.welcome();
+  const bool at_end = m.final_error >= 0;
+  json j{{"completed", a.completed},
+         {"final_error", a.completed && at_end ? json(m.final_error) : json(nullptr)},
+         {"distance_to_go", !a.completed && at_end ? json(m.final_error) : json(nullptr)},
+         {"stopped_at", !a.completed && !m.records.empty() ? json{{"x", m.records.back().actual.x()}, {"y", m.records.back().actual.y()},
+                                                                  {"z", m.records.back().actual.z()}, {"phi", m.records.back().phi}}
+                                                            : json(nullptr)},
+         {"contour_max", m.cmax},
+         {"contour_rms", m.crms},
+         {"telemetry", {{"expected", a.run.expected()}, {"received", a.run.received()}, {"recovered", a.run.recovered()}, {"lost", lost.size()}, {"lost_samples", lost_j}}},
+         {"fault", a.fault ? json(fault_name(a.fault)) : json(nullptr)},
+         {"interrupted", a.streamed.interrupted},
+         {"plan", plan_json(a.plan)},
+         {"start", {a.l0[0], a.l0[1], a.l0[2], a.l0[3]}},
+         {"start_tick", a.run.start_tick()},
+         {"dcu", {{"firmware", wl.firmware}, {"speed", wl.speed}, {"rate_hz", wl.rate_hz},
+                  {"pace_measured", a.session.pace() ? json(*a.session.pace()) : json(nullptr)}}},
+         {"frames", {{"sent", hc.sent}, {"accepted", hc.accepted}, {"retransmitted", hc.retransmitted}, {"knots_resent", hc.knots_resent},
+                     {"knots_rewound", hc.knots_rewound},
+                     {"resend_requests", hc.resend_requests}, {"refused", {{"crc", hc.crc}, {"mac", hc.mac}, {"replay", hc.replay}, {"malformed", hc.malformed}}}}},
+         {"wall_s", a.streamed.wall},
+         {"cpu_s", a.streamed.cpu},
+         {"host_max_gap_s", a.streamed.max_gap},
+         {"host_starved", a.starved},
+         {"realtime", a.realtime ? json{{"policy", "SCHED_FIFO"}, {"priority", a.realtime}, {"memory_locked", true}} : json(nullptr)}};
+  if (!a.completed && !a.why.empty()) j["why"] = a.why;
+  return j;
+}
+
+std::string run_answer_text(const RunAnswer& a) {
+  const Plan& p = a.plan;
+  const Measured& m = a.measured;
+  std::string t = fmt("%s: %s, T = %.3f s, %zu knots\n", a.completed ? "completed" : a.streamed.interrupted ? "interrupted" : "not completed",
+                      law_name(p.law), p.T, a.prog.knots.size());
+  if (!p.target_reachable)
+    t += fmt("  the target is outside the service area: planned to the nearest reachable point (%.4f, %.4f, %.4f) m (--nearest)\n",
+             p.qk.p_OM.x(), p.qk.p_OM.y(), p.qk.p_OM.z());
+  if (!a.completed && !a.why.empty()) t += "  " + a.why + (a.fault && !a.starved ? " (" + fault_name(a.fault) + ")" : "") + "\n";
+  if (a.completed) {
+    t += fmt("  contour error max %.3f mm, RMS %.3f mm; final error %.3f mm\n", m.cmax * 1e3, m.crms * 1e3, m.final_error * 1e3);
+  } else {
+    // not a final error: where the rods stopped, and what was still to go
+    t += fmt("  contour error max %.3f mm, RMS %.3f mm\n", m.cmax * 1e3, m.crms * 1e3);
+    if (!m.records.empty())
+      t += fmt("  the rods stopped at (%.4f, %.4f, %.4f) m, tilt %.4f rad, %.1f mm from the target\n", m.records.back().actual.x(),
+               m.records.back().actual.y(), m.records.back().actual.z(), m.records.back().phi, m.final_error * 1e3);
+  }
+  t += fmt("  telemetry: %u expected, %u received, %u recovered, %zu lost\n", a.run.expected(), a.run.received(), a.run.recovered(), a.run.lost().size());
+  if (a.session.pace_short())
+    t += fmt("  the DCU's clock kept %.3g of the wall clock's, not the %g its WELCOME announced (an emulator short of processor, or a board's clock set up wrong)\n",
+             *a.session.pace(), a.dcu_speed);
+  return t;
+}
+
+void write_run_report(const Globals& g, const Robot& r, const Robot& rx, const RunAnswer& a, double payload, const std::string& text,
+                      const std::string& file) {
+  const Plan& p = a.plan;
+  ReportParts rp;
+  rp.title = fmt("tripod run: %s on the DCU", law_name(p.law));
+  rp.source = g.command_line;
+  rp.laws.emplace_back(std::string(law_name(p.law)) + " (program)", io::trajectory_table(rx, p.trajectory, payload, 0.01));
+  rp.laws.emplace_back("measured (telemetry)", measured_table(a.measured.records));
+  rp.closed_loop = closed_loop_table(a.measured.records);
+  rp.closed_loop_label = law_name(p.law);
+  rp.plans = json::array({plan_json(p)});
+  rp.plans[0]["law"] = rp.laws.front().first;
+  rp.text = text;
+  rp.notes.push_back("measured lengths from the DCU's telemetry (means over 10 ms); rod rates and forces are not measured");
+  complete_from_robot(r, rp);
+  write_report(r, rp, file);
+}
+
+// the move's program streamed and supervised, its telemetry measured, and the answer printed: the exit code
+int run_move_on_dcu(const Globals& g, const RunArgs& a, const Robot& r, const Robot& rx, Client& c, const Plan& p, const Lengths& l0,
+                    uint32_t current_program, double payload, int realtime, double last_pass, double max_gap) {
+  const host::Program prog = host::make_program(p.trajectory, 5, c.s->welcome().rate_hz);
+  uint32_t program_id = 0;
+  while (program_id == 0 || program_id == current_program) program_id = randombytes_random();
+  host::MoveRun run(*c.s, prog, program_id, parse_yaw(a.yaw));
+  const host::PathMeter meter(p.trajectory);
+  const Streamed streamed = stream_move(g, r, c, run, meter, prog, last_pass, max_gap);
+  const auto rows = run.rows();
+  const Measured measured = measure_move(r, p, meter, rows);
+  RunAnswer ans{p, prog, run, *c.s, l0, streamed, measured, realtime, run.phase() == host::MoveRun::Phase::done, false, run.fault_status(), {}, 1};
+  explain_starvation(ans);
+  json j = run_answer_json(ans);
+  if (!a.telemetry.empty()) {
+    std::vector<std::string> lines;
+    for (const auto& row : rows) lines.push_back(host::telemetry_line(row));
+    write_lines(a.telemetry, host::kTelemetryHeader, lines);
+    j["telemetry_csv"] = a.telemetry;
+  }
+  if (c.d.pcap) {
+    c.pump(0);
+    if (!c.d.pcap->close()) throw RunError(a.link.pcap + ": cannot write");
+    j["pcap"] = a.link.pcap;
+  }
+  const std::string t = run_answer_text(ans);
+  if (!a.report.empty() && !measured.records.empty()) write_run_report(g, r, rx, ans, payload, t, a.report), j["report"] = a.report;
+  emit(g, j, t);
+  if (ans.completed) return 0;
+  if (streamed.interrupted || run.phase() == host::MoveRun::Phase::stopped) return 5;
+  if (c.s->state() != host::Session::State::ready) return 3;
+  return 4;
+}
+
+}  // namespace
+
 int run_run(const Globals& g, const RunArgs& a) {
   const Robot r = load(g);
   // every input checked before anything is sent
   const auto to = parse_list("--to", a.to, 3, kMaxMetres);
-  PlanOptions o;
-  parse_law(a.law, o.law);
-  o.phi_law = a.phi_law == "eq17" ? PhiLaw::eq17 : PhiLaw::positioning;
-  if (!a.mu.empty()) {
-    if (o.phi_law != PhiLaw::eq17) throw UsageError("--mu needs --phi-law eq17");
-    o.mu = parse_number("--mu", a.mu);
-    if (o.mu <= -12) throw UsageError("--mu: expected a value > -12 (phi(T) = 12 phi0 / (12 + mu))");
-  }
-  o.T = parse_duration(a.T, o.law);
-  o.payload = parse_payload(a.payload);
-  o.dt = parse_number("--dt", a.dt);
-  if (o.dt < 1e-4 || o.dt > 10) throw UsageError("--dt: expected a step in [1e-4, 10] s");
-  o.hold_forces = a.hold_forces;
-  if (!a.hold_fraction.empty()) o.hold_fraction = parse_hold_fraction(a.hold_fraction, a.hold_forces);
+  const PlanOptions o = parse_plan_options(a.plan);
   if (!a.report.empty()) require_report_assets();
-  int realtime = 0;
-  if (!a.realtime.empty()) {
-    const double v = parse_number("--realtime", a.realtime);
-    if (!(v >= 1 && v <= 99 && v == std::floor(v))) throw UsageError("--realtime: expected a SCHED_FIFO priority, an integer in 1..99");
-    realtime = int(v);
-  }
+  const int realtime = parse_realtime(a.realtime);
   // a station holds this DCU: it is asked, not fought for the session
   if (auto st = station_holding(a.link.dcu))
     return fail(3, "run: tripod station at " + *st + " holds this DCU: ask it (tripod move --to ...), or stop the station first");
@@ -506,7 +768,7 @@ int run_run(const Globals& g, const RunArgs& a) {
   if (!st) return fail(3, "run: " + c.s->why());
   // the DCU's watchdog runs from here: the longest this host went without a pass of its loop (planning
   // included), to tell a host kept off the processor from a fault of the unit's own
-  double last_pass = steady(), max_gap = 0;
+  const double last_pass = steady();
   const auto& state = st->state;
   if (state.status & dcu::kFaultLatched)
     return fail(4, "run: the DCU is in its safe state (" + fault_name(state.status) + "): tripod dcu clear, once the cause is gone");
@@ -524,165 +786,7 @@ int run_run(const Globals& g, const RunArgs& a) {
   };
   if (!p) return refuse(p.error().message + (p.error().code == tripod::Error::Code::not_reachable ? "; --nearest goes there" : ""));
   if (const std::string why = host::infeasible_reason(*p); !why.empty()) return refuse("the move is not feasible: " + why);
-  const host::Program prog = host::make_program(p->trajectory, 5, c.s->welcome().rate_hz);
-  uint32_t program_id = 0;
-  while (program_id == 0 || program_id == state.program) program_id = randombytes_random();
-  host::MoveRun run(*c.s, prog, program_id, parse_yaw(a.yaw));
-  const host::PathMeter meter(p->trajectory);
-  const bool bar = isatty(STDERR_FILENO) && !g.json;
-  const double t0 = steady(), cpu0 = cpu_seconds();
-  bool interrupted = false;
-  double last_bar = 0;
-  for (;;) {
-    const double pass = steady();
-    max_gap = std::max(max_gap, pass - last_pass);
-    last_pass = pass;
-    c.pump(2);
-    const auto ph = run.step(steady());
-    if (ph == host::MoveRun::Phase::done || ph == host::MoveRun::Phase::failed || ph == host::MoveRun::Phase::stopped) break;
-    if (g_signal && !interrupted) {
-      interrupted = true;
-      run.stop();
-    }
-    if (bar && steady() - last_bar > 0.1 && c.s->latest()) {
-      last_bar = steady();
-      const auto& tl = *c.s->latest();
-      const double tc = double(tl.clock) / dcu::kClockUnit / c.s->welcome().rate_hz;
-      double contour = 0;
-      Lengths lm{};
-      for (int i = 0; i < 4; ++i) lm[i] = tl.measured[i];
-      if (auto q = forward_kinematics(r, lm)) contour = meter.distance(q->p_OM, tc);
-      const double frac = std::clamp(tc / std::max(1e-9, prog.duration()), 0.0, 1.0);
-      const int filled = int(frac * 30);
-      std::fprintf(stderr, "\r[%s%s] %3.0f%%  t %6.2f / %.2f s  contour %.2f mm ", std::string(filled, '=').c_str(),
-                   std::string(30 - filled, ' ').c_str(), frac * 100, tc, prog.duration(), contour * 1e3);
-    }
-  }
-  max_gap = std::max(max_gap, steady() - last_pass);  // (the pass that saw the end may have been the long one)
-  if (bar) std::fprintf(stderr, "\n");
-  const double wall = steady() - t0, cpu = cpu_seconds() - cpu0;
-  // done with the unit: release it, so that its watchdog waits for the next host (a faulted unit stays
-  // latched, and a lost link has no one to release)
-  g_signal = 0;  // the interruption was the stop, done: the release is not to be cut short too
-  if (c.s->state() == host::Session::State::ready && !(run.fault_status() & dcu::kFaultLatched) &&
-      (run.phase() == host::MoveRun::Phase::done || run.phase() == host::MoveRun::Phase::stopped))
-    call(c, dcu::Op::release);
-  // the telemetry, through forward kinematics: the contour error and the final error
-  const auto rows = run.rows();
-  double cmax = 0, csum = 0, final_error = -1;
-  std::vector<sim::SimRecord> records;
-  for (const auto& row : rows) {
-    Lengths lm{};
-    for (int i = 0; i < 4; ++i) lm[i] = row.measured[i];
-    auto q = forward_kinematics(r, lm);
-    if (!q) continue;
-    const double e = meter.distance(q->p_OM, row.clock);
-    cmax = std::max(cmax, e), csum += e * e;
-    final_error = (q->p_OM - meter.end()).norm();
-    sim::SimRecord rec;
-    rec.t = row.t, rec.progress = row.clock, rec.measured = lm, rec.actual = q->p_OM, rec.phi = q->phi, rec.contour_error = e;
-    tripod::Pose pq;
-    p->trajectory.place(std::clamp(row.t, 0.0, p->T), rec.program, pq);
-    rec.planned = pq.p_OM;
-    for (int i = 0; i < 4; ++i) rec.rates[i] = std::nan(""), rec.force[i] = std::nan("");  // (not measured: the telemetry has lengths)
-    rec.yaw = row.turntable, rec.status = row.status;
-    records.push_back(rec);
-  }
-  const double crms = records.empty() ? 0 : std::sqrt(csum / double(records.size()));
-  const auto lost = run.lost();
-  const bool completed = run.phase() == host::MoveRun::Phase::done;
-  const uint32_t fs = run.fault_status();
-  json lost_j = json::array();
-  for (uint32_t q : lost) lost_j.push_back(q);
-  const auto& hc = c.s->counters();
-  // a watchdog trip with a gap of the host's own close to the watchdog's time: the host was not run
-  const auto& wl = c.s->welcome();
-  const double dcu_speed = wl.speed > 0 ? double(wl.speed) : 1.0;
-  const double watchdog_wall = wl.rate_hz ? double(wl.watchdog_ticks) / wl.rate_hz / dcu_speed : 0.0;
-  const double heartbeat_wall = host::SessionOptions{}.heartbeat / dcu_speed;
-  const bool starved = (fs & dcu::kFaultWatchdog) && watchdog_wall > 0 && max_gap >= watchdog_wall - 2 * heartbeat_wall;
-  std::string why = run.why();
-  if (starved)
-    why = fmt("the DCU's watchdog tripped: this host did not run for %.0f ms of wall time, and the watchdog allows %.0f ms "
-              "(%u ticks at %u Hz, speed %g); the host needs a processor of its own%s",
-              max_gap * 1e3, watchdog_wall * 1e3, unsigned(wl.watchdog_ticks), unsigned(wl.rate_hz), dcu_speed,
-              realtime ? "" : " (tripod run --realtime)");
-  json j{{"completed", completed},
-         {"final_error", completed && final_error >= 0 ? json(final_error) : json(nullptr)},
-         {"distance_to_go", !completed && final_error >= 0 ? json(final_error) : json(nullptr)},
-         {"stopped_at", !completed && !records.empty() ? json{{"x", records.back().actual.x()}, {"y", records.back().actual.y()},
-                                                              {"z", records.back().actual.z()}, {"phi", records.back().phi}}
-                                                        : json(nullptr)},
-         {"contour_max", cmax},
-         {"contour_rms", crms},
-         {"telemetry", {{"expected", run.expected()}, {"received", run.received()}, {"recovered", run.recovered()}, {"lost", lost.size()}, {"lost_samples", lost_j}}},
-         {"fault", fs ? json(fault_name(fs)) : json(nullptr)},
-         {"interrupted", interrupted},
-         {"plan", plan_json(*p)},
-         {"start", {l0[0], l0[1], l0[2], l0[3]}},
-         {"start_tick", run.start_tick()},
-         {"dcu", {{"firmware", c.s->welcome().firmware}, {"speed", c.s->welcome().speed}, {"rate_hz", c.s->welcome().rate_hz},
-                  {"pace_measured", c.s->pace() ? json(*c.s->pace()) : json(nullptr)}}},
-         {"frames", {{"sent", hc.sent}, {"accepted", hc.accepted}, {"retransmitted", hc.retransmitted}, {"knots_resent", hc.knots_resent},
-                     {"knots_rewound", hc.knots_rewound},
-                     {"resend_requests", hc.resend_requests}, {"refused", {{"crc", hc.crc}, {"mac", hc.mac}, {"replay", hc.replay}, {"malformed", hc.malformed}}}}},
-         {"wall_s", wall},
-         {"cpu_s", cpu},
-         {"host_max_gap_s", max_gap},
-         {"host_starved", starved},
-         {"realtime", realtime ? json{{"policy", "SCHED_FIFO"}, {"priority", realtime}, {"memory_locked", true}} : json(nullptr)}};
-  if (!completed && !why.empty()) j["why"] = why;
-  if (!a.telemetry.empty()) {
-    std::vector<std::string> lines;
-    for (const auto& row : rows) lines.push_back(host::telemetry_line(row));
-    write_lines(a.telemetry, host::kTelemetryHeader, lines);
-    j["telemetry_csv"] = a.telemetry;
-  }
-  if (c.d.pcap) {
-    c.pump(0);
-    if (!c.d.pcap->close()) throw RunError(a.link.pcap + ": cannot write");
-    j["pcap"] = a.link.pcap;
-  }
-  std::string t = fmt("%s: %s, T = %.3f s, %zu knots\n", completed ? "completed" : interrupted ? "interrupted" : "not completed",
-                      law_name(p->law), p->T, prog.knots.size());
-  if (!p->target_reachable)
-    t += fmt("  the target is outside the service area: planned to the nearest reachable point (%.4f, %.4f, %.4f) m (--nearest)\n",
-             p->qk.p_OM.x(), p->qk.p_OM.y(), p->qk.p_OM.z());
-  if (!completed && !why.empty()) t += "  " + why + (fs && !starved ? " (" + fault_name(fs) + ")" : "") + "\n";
-  if (completed) {
-    t += fmt("  contour error max %.3f mm, RMS %.3f mm; final error %.3f mm\n", cmax * 1e3, crms * 1e3, final_error * 1e3);
-  } else {
-    // not a final error: where the rods stopped, and what was still to go
-    t += fmt("  contour error max %.3f mm, RMS %.3f mm\n", cmax * 1e3, crms * 1e3);
-    if (!records.empty())
-      t += fmt("  the rods stopped at (%.4f, %.4f, %.4f) m, tilt %.4f rad, %.1f mm from the target\n", records.back().actual.x(),
-               records.back().actual.y(), records.back().actual.z(), records.back().phi, final_error * 1e3);
-  }
-  t += fmt("  telemetry: %u expected, %u received, %u recovered, %zu lost\n", run.expected(), run.received(), run.recovered(), lost.size());
-  if (c.s->pace_short())
-    t += fmt("  the DCU's clock kept %.3g of the wall clock's, not the %g its WELCOME announced (an emulator short of processor, or a board's clock set up wrong)\n",
-             *c.s->pace(), dcu_speed);
-  if (!a.report.empty() && !records.empty()) {
-    ReportParts rp;
-    rp.title = fmt("tripod run: %s on the DCU", law_name(p->law));
-    rp.source = g.command_line;
-    rp.laws.emplace_back(std::string(law_name(p->law)) + " (program)", io::trajectory_table(*rx, p->trajectory, o.payload, 0.01));
-    rp.laws.emplace_back("measured (telemetry)", measured_table(records));
-    rp.closed_loop = closed_loop_table(records);
-    rp.closed_loop_label = law_name(p->law);
-    rp.plans = json::array({plan_json(*p)});
-    rp.plans[0]["law"] = rp.laws.front().first;
-    rp.text = t;
-    rp.notes.push_back("measured lengths from the DCU's telemetry (means over 10 ms); rod rates and forces are not measured");
-    complete_from_robot(r, rp);
-    write_report(r, rp, a.report);
-    j["report"] = a.report;
-  }
-  emit(g, j, t);
-  if (completed) return 0;
-  if (interrupted || run.phase() == host::MoveRun::Phase::stopped) return 5;
-  if (c.s->state() != host::Session::State::ready) return 3;
-  return 4;
+  return run_move_on_dcu(g, a, r, *rx, c, *p, l0, state.program, o.payload, realtime, last_pass, 0);
 }
 
 // --- dcu status|hold|resume|stop|estop|clear ----------------------------------------------------

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "app.hpp"
+#include "commands/plan_options.hpp"
 
 namespace tripod::cli {
 
@@ -26,10 +27,10 @@ struct LinkArgs {
 
 struct RunArgs {
   LinkArgs link;
-  std::string to, law = "link-sine", phi_law = "positioning", mu, T = "auto", payload, dt = "0.01";
-  bool hold_forces = false;
+  std::string to;
+  PlanArgs plan;         //!< the move's options (commands/plan_options.hpp)
   bool nearest = false;  //!< a target outside the service area: the nearest reachable point instead of a refusal
-  std::string hold_fraction, telemetry, report, yaw;
+  std::string telemetry, report, yaw;
   std::string realtime;  //!< SCHED_FIFO priority 1..99 with the memory locked (empty: as started)
 };
 int run_run(const Globals& g, const RunArgs& a);
@@ -39,17 +40,19 @@ int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a
 //! This process under SCHED_FIFO at `priority` with its memory locked (both or neither); empty when
 //! done, else why it was refused (run --realtime, station --realtime).
 std::string go_realtime(int priority);
+//! --realtime P: a SCHED_FIFO priority 1..99, 0 when not given (run, station).
+int parse_realtime(const std::string& text);
 
 int run_keygen(const Globals& g, const std::string& out);
 //! tripod key-record: the key's record for the DCU's flash sector (firmware/key_record.hpp).
 int run_key_record(const Globals& g, const std::string& key, const std::string& out);
 
 struct PilArgs {
-  std::string to, law = "link-sine", T = "auto", payload, hold_fraction, seed = "1", start, firmware, qemu, telemetry, yaw, trace;
+  std::string to, seed = "1", start, firmware, qemu, telemetry, yaw, trace;
+  PlanArgs plan;  //!< the move's options: --law, --T, --payload, --hold-forces, --hold-fraction
   // serving the firmware's host link on a pseudo-terminal, for tripod run (instead of a move)
   std::string pty, key, speed, exit_after, ready;  // (speed: 0.1 when empty)
   std::string flash;  // with --pty: the configuration's flash sector as a file
-  bool hold_forces = false;
 };
 //! SIGINT and SIGTERM end a wait at once and set interrupted(); the steady clock [s].
 void catch_interrupts();

@@ -62,15 +62,22 @@ std::string side_by_side(const std::vector<Plan>& plans) {
   return t;
 }
 
-std::string run_experiment(const Robot& r, const std::string& out_dir, json& plans_out) {
-  const Lengths l0{1.400, 1.500, 1.352, 0.903};
-  const Vec3 Mk(0.300, 1.500, -0.700);
-  const double T = 7.1, payload = r.spec.m_G, dt = 0.01;
-  std::string t = "\n== The paper's experiment (section 8): l0 = " + lens(l0) + " m, Mk = " + vec(Mk) +
-                  fmt(" m, T = %.1f s, m = %.0f kg, m_A = %.0f kg, payload %.0f kg\n", T, r.spec.m, r.spec.m_A, payload);
-  // 1. as written
+// the paper's experiment (section 8): its start, target, duration, payload and sampling step
+struct Experiment {
+  Lengths l0{1.400, 1.500, 1.352, 0.903};
+  Vec3 Mk{0.300, 1.500, -0.700};
+  double T = 7.1, payload = 0, dt = 0.01;
+  std::string out_dir;
+};
+
+// 1. as written: each law at the paper's duration, and why none is feasible
+std::string experiment_as_written(const Robot& r, const Experiment& x, json& plans_written) {
+  const Lengths& l0 = x.l0;
+  const Vec3& Mk = x.Mk;
+  const double T = x.T, payload = x.payload, dt = x.dt;
+  const std::string& out_dir = x.out_dir;
+  std::string t;
   std::vector<Plan> written;
-  json plans_written = json::array();
   for (Law law : {Law::link_sine, Law::line_cubic, Law::line_soft}) {
     PlanOptions o;
     o.law = law, o.T = T, o.payload = payload, o.dt = dt;
@@ -96,12 +103,19 @@ std::string run_experiment(const Robot& r, const std::string& out_dir, json& pla
   t += fmt("    * at T = 7.1 s the rods would need up to %.3f m/s (limit %.3f m/s unloaded).\n",
            std::max({written[0].analysis.peak_speed[2], written[1].analysis.peak_speed[2], written[2].analysis.peak_speed[2]}),
            r.spec.speed_unloaded);
-  // 2. the nearest feasible case, planned 2.5 mm inside the ranges (where the DCU's soft limits begin)
-  // so that it can also be executed
+  return t;
+}
+
+// 2. the nearest feasible case, planned 2.5 mm inside the ranges (where the DCU's soft limits begin) so
+// that it can also be executed
+// (rx: the robot the plans are of, which their trajectories refer to: the caller keeps it)
+std::string experiment_feasible(const Robot& r, const Robot& rx, const Experiment& x, json& plans_out, std::vector<Plan>& feasible_case) {
+  const Lengths& l0 = x.l0;
+  const Vec3& Mk = x.Mk;
+  const double payload = x.payload, dt = x.dt;
+  const std::string& out_dir = x.out_dir;
+  std::string t;
   const double fraction = 0.9;
-  auto rxo = host::executable_robot(r);
-  if (!rxo) throw RunError("demo: " + rxo.error().message);
-  const Robot& rx = *rxo;
   auto q0 = forward_kinematics(r, l0);
   auto Mf = farthest_holdable(rx, l0, q0->p_OM, Mk, payload, fraction);
   if (!Mf) throw RunError("demo: no point of M0 -> Mk can be reached and held");
@@ -110,7 +124,6 @@ std::string run_experiment(const Robot& r, const std::string& out_dir, json& pla
        fmt(" m (%.1f %% of the way); end tilt by eq. 4 among the tilts that hold; planned 2.5 mm inside the\n"
            "   length ranges (the DCU's soft limits); T = least feasible:\n",
            100 * (*Mf - q0->p_OM).norm() / (Mk - q0->p_OM).norm());
-  std::vector<Plan> feasible_case;
   for (Law law : {Law::link_sine, Law::line_cubic, Law::line_soft, Law::fastest}) {
     PlanOptions o;
     o.law = law, o.payload = payload, o.dt = dt, o.hold_forces = true, o.hold_fraction = fraction;
@@ -137,8 +150,15 @@ std::string run_experiment(const Robot& r, const std::string& out_dir, json& pla
                p.angles->predicted_changes[2] ? "yes" : "no", p.analysis.sign_changes[1], p.analysis.sign_changes[2]);
   t += "  trajectories -> " + out_dir + "/{link-sine,line-cubic,line-soft,fastest}.csv\n";
 
-  // 3. the "experimental" half of Fig. 9: the straight line through the DCU core and the drives
-  const Plan& line = feasible_case[1];
+  return t;
+}
+
+// 3. the "experimental" half of Fig. 9: the straight line through the DCU core and the drives, with a
+// slowed rod and each fault
+std::string experiment_closed_loop(const Robot& r, const Experiment& x, const Plan& line) {
+  const double payload = x.payload;
+  const std::string& out_dir = x.out_dir;
+  std::string t;
   t += "\n== Closed loop (Fig. 9): " + std::string(law_name(line.law)) +
        fmt(" of the feasible case, T = %.3f s, DCU core in float at 1 kHz, plant at 2 kHz, seed 1\n", line.T);
   auto simulate_case = [&](sim::SimOptions so) {
@@ -185,7 +205,72 @@ std::string run_experiment(const Robot& r, const std::string& out_dir, json& pla
          (rep.t_safe >= 0 && rep.t_driven >= 0 ? fmt(" (%.3f s after the link's duty reached 0.3)\n", rep.t_safe - std::max(rep.t_driven, f.t))
                                                : std::string("\n"));
   }
+  return t;
+}
+
+std::string run_experiment(const Robot& r, const std::string& out_dir, json& plans_out) {
+  Experiment x;
+  x.payload = r.spec.m_G, x.out_dir = out_dir;
+  std::string t = "\n== The paper's experiment (section 8): l0 = " + lens(x.l0) + " m, Mk = " + vec(x.Mk) +
+                  fmt(" m, T = %.1f s, m = %.0f kg, m_A = %.0f kg, payload %.0f kg\n", x.T, r.spec.m, r.spec.m_A, x.payload);
+  json plans_written = json::array();
+  t += experiment_as_written(r, x, plans_written);
+  auto rx = host::executable_robot(r);
+  if (!rx) throw RunError("demo: " + rx.error().message);
+  std::vector<Plan> feasible_case;
+  t += experiment_feasible(r, *rx, x, plans_out, feasible_case);
+  t += experiment_closed_loop(r, x, feasible_case[1]);
   for (const auto& pj : plans_written) plans_out.push_back(pj);  // after the feasible case's
+  return t;
+}
+
+// the service area, with and without the hinges; its sections and boundary mesh into out_dir
+std::string demo_service_area(const Robot& r, const VolumeResult& vr, double phi0, const std::string& out_dir) {
+  std::string t;
+  RobotSpec nh = r.spec;
+  nh.hinge_limits = false;
+  const Robot r_nh = *make_robot(nh);
+  const VolumeResult vr_nh = volume(r_nh);
+  const VolumeResult vr_phi0 = volume(r, phi0);
+  t += "\n== The service area (section 3, Fig. 3)\n";
+  t += fmt("  over every tilt   %.4f m^3 (+- %.1e), bounds %s .. %s m\n", vr.volume, vr.error_estimate,
+           vec(vr.min).c_str(), vec(vr.max).c_str());
+  t += fmt("  at phi0 only      %.4f m^3\n", vr_phi0.volume);
+  t += fmt("  lengths alone     %.4f m^3 (the working branch): the hinge limits cost %.1f %%\n", vr_nh.volume,
+           100 * (1 - vr.volume / vr_nh.volume));
+  t += "                    (the mirror branch behind the base has as much again; the machine cannot\n"
+       "                    reach it without passing the singularity in the base's plane)\n";
+  for (char axis : {'z', 'x'}) {
+    const double value = axis == 'z' ? 0.0 : 0.0;
+    const Section s = section(r, std::nullopt, axis, value);
+    const std::string file = out_dir + fmt("/section_%c0.csv", axis);
+    auto w = io::write_section_csv(s, file);
+    if (!w) throw RunError(w.error().message);
+    t += fmt("  section %c = 0     %zu curve(s) -> %s\n", axis, s.curves.size(), file.c_str());
+  }
+  const Mesh mesh = boundary_mesh(r, std::nullopt, 60, terminal_progress("mesh"));
+  const std::string mesh_file = out_dir + "/service_area.ply";
+  auto w = io::write_mesh(mesh, mesh_file);
+  if (!w) throw RunError(w.error().message);
+  t += fmt("  boundary mesh     %zu triangles -> %s\n", mesh.triangles.size(), mesh_file.c_str());
+  return t;
+}
+
+// the paper's target and optimal positioning (section 5)
+std::string demo_positioning(const Robot& r, const Lengths& l0) {
+  std::string t;
+  const Vec3 Mk(0.300, 1.500, -0.700);
+  auto pos = position(r, l0, Mk);
+  if (!pos) throw RunError(pos.error().message);
+  t += "\n== Positioning to the paper's target Mk = " + vec(Mk) + " m (section 5, eq. 4)\n";
+  if (pos->reachable) {
+    t += fmt("  reachable: phi = %.4f rad, l = %s m\n", pos->pose.phi, lens(pos->l).c_str());
+  } else {
+    t += "  NOT reachable: the paper's target lies outside its own limits:\n" + list_violations(pos->reasons, "    ");
+    t += "  nearest reachable point " + vec(pos->nearest) +
+         fmt(" m (%.1f mm away)\n", (pos->nearest - Mk).norm() * 1e3);
+    t += fmt("  positioned there: phi = %.4f rad, l = %s m\n", pos->pose.phi, lens(pos->l).c_str());
+  }
   return t;
 }
 
@@ -213,47 +298,8 @@ int run_demo(const Globals& g, const std::string& out_dir) {
   const auto v0 = check_limits(r, *q0, l0);
   t += v0.empty() ? "  within every limit\n" : "  past limits:\n" + list_violations(v0, "    ");
 
-  // the service area, with and without the hinges
-  RobotSpec nh = r.spec;
-  nh.hinge_limits = false;
-  const Robot r_nh = *make_robot(nh);
-  const VolumeResult vr_nh = volume(r_nh);
-  const VolumeResult vr_phi0 = volume(r, q0->phi);
-  t += "\n== The service area (section 3, Fig. 3)\n";
-  t += fmt("  over every tilt   %.4f m^3 (+- %.1e), bounds %s .. %s m\n", vr.volume, vr.error_estimate,
-           vec(vr.min).c_str(), vec(vr.max).c_str());
-  t += fmt("  at phi0 only      %.4f m^3\n", vr_phi0.volume);
-  t += fmt("  lengths alone     %.4f m^3 (the working branch): the hinge limits cost %.1f %%\n", vr_nh.volume,
-           100 * (1 - vr.volume / vr_nh.volume));
-  t += "                    (the mirror branch behind the base has as much again; the machine cannot\n"
-       "                    reach it without passing the singularity in the base's plane)\n";
-  for (char axis : {'z', 'x'}) {
-    const double value = axis == 'z' ? 0.0 : 0.0;
-    const Section s = section(r, std::nullopt, axis, value);
-    const std::string file = out_dir + fmt("/section_%c0.csv", axis);
-    auto w = io::write_section_csv(s, file);
-    if (!w) throw RunError(w.error().message);
-    t += fmt("  section %c = 0     %zu curve(s) -> %s\n", axis, s.curves.size(), file.c_str());
-  }
-  const Mesh mesh = boundary_mesh(r, std::nullopt, 60, terminal_progress("mesh"));
-  const std::string mesh_file = out_dir + "/service_area.ply";
-  auto w = io::write_mesh(mesh, mesh_file);
-  if (!w) throw RunError(w.error().message);
-  t += fmt("  boundary mesh     %zu triangles -> %s\n", mesh.triangles.size(), mesh_file.c_str());
-
-  // the paper's target and optimal positioning (section 5)
-  const Vec3 Mk(0.300, 1.500, -0.700);
-  auto pos = position(r, l0, Mk);
-  if (!pos) throw RunError(pos.error().message);
-  t += "\n== Positioning to the paper's target Mk = " + vec(Mk) + " m (section 5, eq. 4)\n";
-  if (pos->reachable) {
-    t += fmt("  reachable: phi = %.4f rad, l = %s m\n", pos->pose.phi, lens(pos->l).c_str());
-  } else {
-    t += "  NOT reachable: the paper's target lies outside its own limits:\n" + list_violations(pos->reasons, "    ");
-    t += "  nearest reachable point " + vec(pos->nearest) +
-         fmt(" m (%.1f mm away)\n", (pos->nearest - Mk).norm() * 1e3);
-    t += fmt("  positioned there: phi = %.4f rad, l = %s m\n", pos->pose.phi, lens(pos->l).c_str());
-  }
+  t += demo_service_area(r, vr, q0->phi, out_dir);
+  t += demo_positioning(r, l0);
   std::cout << t << std::flush;
   json plans = json::array();
   const std::string te = run_experiment(r, out_dir, plans);

@@ -62,15 +62,102 @@ std::string firmware_image(const PilArgs& a) {
 
 // what both modes take alike: the seed, the payload, the rods' start, the image and the emulator
 sim::PilOptions pil_options(const PilArgs& a, double payload) {
-  const double seed = parse_number("--seed", a.seed);
-  if (seed < 0 || seed != std::floor(seed) || seed > 4e9) throw UsageError("--seed: expected a whole number >= 0");
   sim::PilOptions po;
-  po.rig.seed = unsigned(seed);
+  po.rig.seed = parse_seed(a.seed);
   po.rig.payload = payload;
   if (!a.start.empty()) po.start = to_lengths(parse_list("--start", a.start, 4, kMaxMetres));
   po.firmware = firmware_image(a);
   if (!a.qemu.empty()) po.qemu = a.qemu;
   return po;
+}
+
+// the configuration sector of --flash: FILE's record (whatever it holds), erased when FILE does not
+// exist; without --flash, the robot file's record, as a host's CONFIG would have left it
+void read_flash(const std::string& flash, sim::PilOptions& po) {
+  if (flash.empty()) return;
+  if (std::filesystem::exists(flash)) {
+    auto t = io::read_input(flash, 4096);
+    if (!t) throw RunError("--flash: " + t.error().message);
+    po.record.assign(t->begin(), t->end());
+    if (po.record.empty()) po.unconfigured = true;
+  } else {
+    po.unconfigured = true;
+  }
+}
+
+// a configuration the firmware stored: into the board's flash file, whole or not at all
+void write_flash(const std::string& flash, sim::Pil& pil) {
+  if (flash.empty() || pil.stores() == 0) return;
+  const std::string tmp = flash + ".new";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f.write(reinterpret_cast<const char*>(pil.stored_record().data()), std::streamsize(pil.stored_record().size()));
+    if (!f.flush()) throw RunError("--flash: cannot write " + tmp);
+  }
+  if (std::rename(tmp.c_str(), flash.c_str()) != 0) throw RunError("--flash: cannot replace " + flash);
+}
+
+// what serving the link saw: every status bit, the bytes each way, why it stopped (empty: asked to)
+struct PilServed {
+  uint32_t seen = 0;
+  uint64_t host_in = 0, host_out = 0;
+  std::string why;
+  double wall = 0;
+};
+
+// the firmware's ticks paced at `speed` of the wall clock, the pseudo-terminal's bytes both ways, until a
+// signal, --exit-after or a failed step
+PilServed serve_link(sim::Pil& pil, host::Pty& pty, double speed, double exit_after) {
+  PilServed s;
+  const double t0 = steady_seconds(), tick_s = 1 / (speed * pil.rate());
+  uint8_t b[4096];
+  while (!interrupted()) {
+    const double now = steady_seconds();
+    if (exit_after > 0 && now - t0 >= exit_after) break;
+    long n;
+    while ((n = pty.read(b, sizeof b)) > 0) pil.host_write(b, size_t(n)), s.host_in += uint64_t(n);
+    // the ticks due (QEMU's pace may be short of them: the host is told the speed, and the report says
+    // what was reached)
+    const uint64_t due = uint64_t((now - t0) / tick_s);
+    bool ok = true;
+    for (int k = 0; k < 50 && pil.ticks() < due && ok; ++k) {
+      ok = pil.step();
+      s.seen |= pil.outputs().status;
+      while ((n = pil.host_read(b, sizeof b)) > 0) pty.write(b, size_t(n)), s.host_out += uint64_t(n);
+    }
+    if (!ok) {
+      s.why = pil.error();
+      break;
+    }
+    const double wait = std::max(0.0, t0 + double(pil.ticks() + 1) * tick_s - steady_seconds());
+    timespec ts{time_t(wait), long((wait - std::floor(wait)) * 1e9)};
+    pollfd pf{pty.fd(), POLLIN, 0};
+    ppoll(&pf, 1, &ts, nullptr);
+  }
+  s.wall = steady_seconds() - t0;
+  return s;
+}
+
+json served_json(sim::Pil& pil, host::Pty& pty, const PilServed& s, const sim::ImageSize& size, double speed, const std::string& url) {
+  const auto loop = pil.stats();
+  json j{{"ticks", pil.ticks()},
+         {"config_stored", pil.stores()},
+         {"speed", speed},
+         {"speed_reached", s.wall > 0 ? double(pil.ticks()) / pil.rate() / s.wall : 0.0},
+         {"instructions_per_step", {{"mean", pil.instructions_mean()}, {"max", pil.instructions_max()}, {"steps_measured", pil.instructions_count()}}},
+         {"flash_bytes", size.flash},
+         {"ram_bytes", size.ram},
+         {"stack_bytes", loop ? json{{"used", loop->stack_used}, {"size", loop->stack_size}} : json(nullptr)},
+         {"commands_outside_limits", pil.commands_outside_limits()},
+         {"safe_state", bool(pil.outputs().status & dcu::kFaultLatched)},
+         {"status_seen", s.seen},
+         {"turntable_rad", pil.rig().yaw()},
+         {"plant_frames_resent", pil.resent()},
+         {"qemu_kicks", pil.kicks()},
+         {"host_bytes", {{"in", s.host_in}, {"out", s.host_out}, {"dropped", pty.dropped()}}},
+         {"url", url}};
+  if (!s.why.empty()) j["why"] = s.why;
+  return j;
 }
 
 // tripod pil --pty: the firmware, the plant and the EPOS in lockstep, paced at --speed of the wall clock,
@@ -81,7 +168,7 @@ int serve_pil(const Globals& g, const PilArgs& a) {
   if (!a.to.empty()) throw UsageError("pil: --to runs a move; --pty serves the link for one (give one of them)");
   if (a.key.empty()) throw UsageError("pil --pty: --key FILE is required (the host's key: tripod keygen)");
   // (the move's options belong to tripod run, which plans it)
-  if (a.law != "link-sine" || a.T != "auto" || !a.hold_fraction.empty() || a.hold_forces || !a.yaw.empty() || !a.trace.empty() ||
+  if (a.plan.law != "link-sine" || a.plan.T != "auto" || !a.plan.hold_fraction.empty() || a.plan.hold_forces || !a.yaw.empty() || !a.trace.empty() ||
       !a.telemetry.empty())
     throw UsageError("pil --pty: --law, --T, --hold-forces, --hold-fraction, --yaw, --trace and --telemetry go with a move (--to), or to tripod run");
   auto key = host::read_key(a.key);
@@ -93,20 +180,9 @@ int serve_pil(const Globals& g, const PilArgs& a) {
     exit_after = parse_number("--exit-after", a.exit_after);
     if (!(exit_after > 0 && exit_after <= 1e6)) throw UsageError("--exit-after: expected seconds in (0, 1e6]");
   }
-  sim::PilOptions po = pil_options(a, parse_payload(a.payload));
+  sim::PilOptions po = pil_options(a, parse_payload(a.plan.payload));
   po.speed = float(speed);
-  // the board's configuration sector: FILE's record (whatever it holds), erased when FILE does not
-  // exist; without --flash, the robot file's record, as a host's CONFIG would have left it
-  if (!a.flash.empty()) {
-    if (std::filesystem::exists(a.flash)) {
-      auto t = io::read_input(a.flash, 4096);
-      if (!t) throw RunError("--flash: " + t.error().message);
-      po.record.assign(t->begin(), t->end());
-      if (po.record.empty()) po.unconfigured = true;
-    } else {
-      po.unconfigured = true;
-    }
-  }
+  read_flash(a.flash, po);
   const auto size = sim::image_size(po.firmware);
   if (!size) throw RunError(size.error().message);
   auto pty = host::Pty::open(a.pty);
@@ -118,67 +194,152 @@ int serve_pil(const Globals& g, const PilArgs& a) {
   if (!a.ready.empty()) write_csv(a.ready, url, {});
   if (!g.json) std::printf("pil: the firmware's host link on %s, speed %g\n", url.c_str(), speed), std::fflush(stdout);
   catch_interrupts();
-  const double t0 = steady_seconds(), tick_s = 1 / (speed * pil.rate());
-  uint32_t seen = 0;
-  uint64_t host_in = 0, host_out = 0;
-  std::string why;
-  uint8_t b[4096];
-  while (!interrupted()) {
-    const double now = steady_seconds();
-    if (exit_after > 0 && now - t0 >= exit_after) break;
-    long n;
-    while ((n = (*pty)->read(b, sizeof b)) > 0) pil.host_write(b, size_t(n)), host_in += uint64_t(n);
-    // the ticks due (QEMU's pace may be short of them: the host is told the speed, and the report says
-    // what was reached)
-    const uint64_t due = uint64_t((now - t0) / tick_s);
-    bool ok = true;
-    for (int k = 0; k < 50 && pil.ticks() < due && ok; ++k) {
-      ok = pil.step();
-      seen |= pil.outputs().status;
-      while ((n = pil.host_read(b, sizeof b)) > 0) (*pty)->write(b, size_t(n)), host_out += uint64_t(n);
-    }
-    if (!ok) {
-      why = pil.error();
-      break;
-    }
-    const double wait = std::max(0.0, t0 + double(pil.ticks() + 1) * tick_s - steady_seconds());
-    timespec ts{time_t(wait), long((wait - std::floor(wait)) * 1e9)};
-    pollfd pf{(*pty)->fd(), POLLIN, 0};
-    ppoll(&pf, 1, &ts, nullptr);
-  }
-  const double wall = steady_seconds() - t0;
+  const PilServed s = serve_link(pil, **pty, speed, exit_after);
+  write_flash(a.flash, pil);
+  const json j = served_json(pil, **pty, s, *size, speed, url);
+  emit(g, j, fmt("pil: %llu ticks in %.1f s (speed %.3f of %.3f asked), %.0f instructions a step (mean), %.0f at most%s\n",
+                 (unsigned long long)pil.ticks(), s.wall, j["speed_reached"].get<double>(), speed, pil.instructions_mean(),
+                 pil.instructions_max(), s.why.empty() ? "" : ("; stopped: " + s.why).c_str()));
+  return s.why.empty() ? 0 : 4;
+}
+
+// the main loop's costs, by kind of frame, and the CPU's load at the link's designed rates
+struct LoopCost {
+  json by_kind = json::object();
+  double per_s = 0;  // instructions a second
+  size_t stack_used = 0, stack_size = 0;
+};
+
+LoopCost loop_cost(sim::Pil& pil, const sim::PilOptions& po) {
   const auto loop = pil.stats();
-  // a configuration the firmware stored: into the board's flash file, whole or not at all
-  if (!a.flash.empty() && pil.stores() > 0) {
-    const std::string tmp = a.flash + ".new";
-    {
-      std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-      f.write(reinterpret_cast<const char*>(pil.stored_record().data()), std::streamsize(pil.stored_record().size()));
-      if (!f.flush()) throw RunError("--flash: cannot write " + tmp);
-    }
-    if (std::rename(tmp.c_str(), a.flash.c_str()) != 0) throw RunError("--flash: cannot replace " + a.flash);
+  if (!loop) throw RunError("pil: " + loop.error().message);
+  LoopCost lc;
+  const double per = 0.168 * double(1u << po.icount_shift);  // SysTick counts a step, in core cycles per instruction
+  const char* kind_names[] = {"hello", "heartbeat", "command", "knots", "resend", "other", "telemetry_sent", "any_sent"};
+  for (int k = 0; k < fw::plant::Stats::kinds; ++k) {
+    const auto& c = loop->cost[k];
+    if (c.n) lc.by_kind[kind_names[k]] = {{"frames", c.n}, {"mean", double(c.mean) / per}, {"max", double(c.max) / per}};
   }
-  json j{{"ticks", pil.ticks()},
-         {"config_stored", pil.stores()},
-         {"speed", speed},
-         {"speed_reached", wall > 0 ? double(pil.ticks()) / pil.rate() / wall : 0.0},
+  // the designed rates: the control step at 1 kHz, a heartbeat and a telemetry sample every 10 ms, a
+  // chunk of 32 knots every 160 ms of a move (5 ms knots) and its KNOTS_ACK
+  const auto& cs = loop->cost;
+  lc.per_s = pil.rate() * pil.instructions_mean() + 100 * double(cs[fw::plant::Stats::heartbeat].mean) / per +
+             100 * double(cs[fw::plant::Stats::telemetry_tx].mean) / per + 6.25 * double(cs[fw::plant::Stats::knots].mean) / per +
+             6.25 * double(cs[fw::plant::Stats::any_tx].mean) / per;
+  lc.stack_used = loop->stack_used, lc.stack_size = loop->stack_size;
+  return lc;
+}
+
+// the same move on the virtual DCU: the same program, start, seed and board, in the same lockstep; its
+// telemetry against the firmware's: how many samples at the same times, and the most they differ
+struct SilComparison {
+  bool completed = false;
+  size_t compared = 0;
+  double worst = -1;
+};
+
+SilComparison compare_with_sil(const Robot& r, const sim::PilOptions& po, const uint8_t* key, const host::SessionOptions& so,
+                               const host::Program& prog, const std::optional<double>& yaw, const std::vector<host::TelemetryRow>& rows) {
+  sim::VirtualDcuOptions vo;
+  vo.rig = po.rig;
+  vo.start = po.start;
+  dcu::Identity id;
+  std::memcpy(id.robot_hash, so.robot_hash->data(), 32);
+  uint8_t entropy[32];
+  randombytes_buf(entropy, sizeof entropy);
+  auto vd = sim::VirtualDcu::make(r, vo, key, id, entropy, sizeof entropy);
+  if (!vd) throw RunError(vd.error().message);
+  sim::VirtualDcu& v = *vd.value();
+  Driver e(key, so);
+  auto vnow = [&] { return v.time(); };
+  auto vread = [&](uint8_t* b, size_t cap) {
+    size_t n = 0, m;
+    uint8_t f[dcu::Unit<float>::kTxFrame + 16];
+    while (n + sizeof f <= cap && (m = v.next_stream(f))) std::memcpy(b + n, f, m), n += m;
+    return long(n);
+  };
+  auto vwrite = [&](const uint8_t* b, size_t n) { v.receive_stream(b, n); };
+  auto vuntil = [&](auto done, double dcu_seconds) {
+    const uint64_t end = v.ticks() + uint64_t(dcu_seconds * v.rate());
+    while (!done() && v.ticks() < end) v.run_to(v.ticks() + 1), e.pump(vnow(), vread, vwrite);
+    return done();
+  };
+  e.s.connect(vnow());
+  vuntil([&] { return e.s.state() != host::Session::State::connecting; }, 5);
+  host::MoveRun vrun(e.s, prog, 1, yaw);
+  vuntil([&] {
+    const auto ph = vrun.step(vnow());
+    return ph == host::MoveRun::Phase::done || ph == host::MoveRun::Phase::failed;
+  }, prog.duration() + 30);
+  SilComparison c;
+  c.completed = vrun.phase() == host::MoveRun::Phase::done;
+  const auto vrows = vrun.rows();
+  std::map<long long, const host::TelemetryRow*> by_t;
+  for (const auto& x : vrows) by_t[std::llround(x.t * 1e6)] = &x;
+  for (const auto& x : rows) {
+    auto it = by_t.find(std::llround(x.t * 1e6));
+    if (it == by_t.end()) continue;
+    ++c.compared;
+    for (int i = 0; i < 4; ++i)
+      c.worst = std::max({c.worst, std::abs(x.measured[i] - it->second->measured[i]), std::abs(x.reference[i] - it->second->reference[i])});
+  }
+  return c;
+}
+
+// everything pil answers with for a move: its JSON and its text are made from this
+struct PilAnswer {
+  sim::Pil& pil;
+  const sim::PilOptions& po;
+  const Plan& plan;
+  const host::Program& prog;
+  const host::MoveRun& run;
+  const LoopCost& cost;
+  const SilComparison& sil;
+  const sim::ImageSize& size;
+  const std::optional<double>& yaw;
+};
+
+json pil_json(const PilAnswer& a) {
+  sim::Pil& pil = a.pil;
+  const bool completed = a.run.phase() == host::MoveRun::Phase::done;
+  json j{{"completed", completed},
+         {"steps", pil.ticks()},
          {"instructions_per_step", {{"mean", pil.instructions_mean()}, {"max", pil.instructions_max()}, {"steps_measured", pil.instructions_count()}}},
-         {"flash_bytes", size->flash},
-         {"ram_bytes", size->ram},
-         {"stack_bytes", loop ? json{{"used", loop->stack_used}, {"size", loop->stack_size}} : json(nullptr)},
+         {"main_loop_instructions", a.cost.by_kind},
+         {"cpu_load", {{"instructions_per_second", a.cost.per_s}, {"fraction_at_168_mhz", a.cost.per_s / 168e6},
+                       {"rates", "control 1 kHz; heartbeat, telemetry 100 Hz; knots and KNOTS_ACK 6.25 chunks/s"}}},
+         {"stack_bytes", {{"used", a.cost.stack_used}, {"size", a.cost.stack_size}}},
+         {"flash_bytes", a.size.flash},
+         {"ram_bytes", a.size.ram},
+         {"sitl_max_difference_m", a.sil.compared ? json(a.sil.worst) : json(nullptr)},
+         {"samples_compared", a.sil.compared},
          {"commands_outside_limits", pil.commands_outside_limits()},
-         {"safe_state", bool(pil.outputs().status & dcu::kFaultLatched)},
-         {"status_seen", seen},
-         {"turntable_rad", pil.rig().yaw()},
+         {"telemetry", {{"expected", a.run.expected()}, {"received", a.run.received()}, {"recovered", a.run.recovered()}, {"lost", a.run.lost().size()}}},
+         {"sil_completed", a.sil.completed},
+         {"plan", {{"law", law_name(a.plan.law)}, {"T", a.plan.T}, {"knots", a.prog.knots.size()}}},
+         {"icount_shift", a.po.icount_shift},
          {"plant_frames_resent", pil.resent()},
          {"qemu_kicks", pil.kicks()},
-         {"host_bytes", {{"in", host_in}, {"out", host_out}, {"dropped", (*pty)->dropped()}}},
-         {"url", url}};
-  if (!why.empty()) j["why"] = why;
-  emit(g, j, fmt("pil: %llu ticks in %.1f s (speed %.3f of %.3f asked), %.0f instructions a step (mean), %.0f at most%s\n",
-                 (unsigned long long)pil.ticks(), wall, j["speed_reached"].get<double>(), speed, pil.instructions_mean(),
-                 pil.instructions_max(), why.empty() ? "" : ("; stopped: " + why).c_str()));
-  return why.empty() ? 0 : 4;
+         {"firmware", a.po.firmware}};
+  if (!completed) j["why"] = a.run.why(), j["dcu_status"] = pil.outputs().status;
+  if (a.yaw) {
+    const auto* ep = pil.rig().epos();
+    j["turntable"] = {{"target_rad", *a.yaw}, {"final_rad", pil.rig().yaw()},
+                      {"epos", {{"frames", ep->counters().frames}, {"setpoints", ep->counters().setpoints},
+                                {"crc_errors", ep->counters().crc_errors}, {"state", sim::EposSim::state_name(ep->state())}}}};
+  }
+  return j;
+}
+
+std::string pil_text(const PilAnswer& a) {
+  sim::Pil& pil = a.pil;
+  const bool completed = a.run.phase() == host::MoveRun::Phase::done;
+  std::string t = fmt("pil: %s, %s, T = %.3f s; %llu steps; %.0f instructions a step (mean), %.0f at most; flash %llu B, RAM %llu B\n",
+                      completed ? "completed" : "not completed", law_name(a.plan.law), a.plan.T, (unsigned long long)pil.ticks(),
+                      pil.instructions_mean(), pil.instructions_max(), (unsigned long long)a.size.flash, (unsigned long long)a.size.ram);
+  t += a.sil.compared ? fmt("  telemetry against the virtual DCU's of the same move and seed: %zu samples, at most %.3g m apart\n", a.sil.compared, a.sil.worst)
+                      : std::string("  no telemetry to compare\n");
+  return t;
 }
 
 }  // namespace
@@ -190,12 +351,7 @@ int run_pil(const Globals& g, const PilArgs& a) {
     throw UsageError("pil: --key, --speed, --exit-after and --ready go with --pty (a move makes a key of its own)");
   const Robot r = load(g);
   const auto to = parse_list("--to", a.to, 3, kMaxMetres);
-  PlanOptions o;
-  parse_law(a.law, o.law);
-  o.T = parse_duration(a.T, o.law);
-  o.payload = parse_payload(a.payload);
-  o.hold_forces = a.hold_forces;
-  if (!a.hold_fraction.empty()) o.hold_fraction = parse_hold_fraction(a.hold_fraction, a.hold_forces);
+  const PlanOptions o = parse_plan_options(a.plan);
   const std::optional<double> yaw = parse_yaw(a.yaw);
   sim::PilOptions po = pil_options(a, o.payload);
   po.keep_trace = !a.trace.empty();
@@ -214,13 +370,12 @@ int run_pil(const Globals& g, const PilArgs& a) {
   Driver d(key, so);
   auto read = [&](uint8_t* b, size_t n) { return pil.host_read(b, n); };
   auto write = [&](const uint8_t* b, size_t n) { pil.host_write(b, n); };
-  auto tick = [&] {
-    if (!pil.step()) throw RunError("pil: at tick " + std::to_string(pil.ticks()) + ": " + pil.error());
-    d.pump(now(), read, write);
-  };
   auto until = [&](auto done, double dcu_seconds) {
     const uint64_t end = pil.ticks() + uint64_t(dcu_seconds * pil.rate());
-    while (!done() && pil.ticks() < end) tick();
+    while (!done() && pil.ticks() < end) {
+      if (!pil.step()) throw RunError("pil: at tick " + std::to_string(pil.ticks()) + ": " + pil.error());
+      d.pump(now(), read, write);
+    }
     return done();
   };
   d.s.connect(now());
@@ -241,100 +396,11 @@ int run_pil(const Globals& g, const PilArgs& a) {
     const auto ph = run.step(now());
     return ph == host::MoveRun::Phase::done || ph == host::MoveRun::Phase::failed;
   }, prog.duration() + 30);
-  const bool completed = run.phase() == host::MoveRun::Phase::done;
   const auto rows = run.rows();
-  // the main loop's costs, by kind of frame, and the CPU's load at the link's designed rates
-  const auto loop = pil.stats();
-  if (!loop) throw RunError("pil: " + loop.error().message);
-  const double per = 0.168 * double(1u << po.icount_shift);  // SysTick counts a step, in core cycles per instruction
-  const char* kind_names[] = {"hello", "heartbeat", "command", "knots", "resend", "other", "telemetry_sent", "any_sent"};
-  json ml = json::object();
-  for (int k = 0; k < fw::plant::Stats::kinds; ++k) {
-    const auto& c = loop->cost[k];
-    if (c.n) ml[kind_names[k]] = {{"frames", c.n}, {"mean", double(c.mean) / per}, {"max", double(c.max) / per}};
-  }
-  // the designed rates: the control step at 1 kHz, a heartbeat and a telemetry sample every 10 ms, a
-  // chunk of 32 knots every 160 ms of a move (5 ms knots) and its KNOTS_ACK
-  const auto& cs = loop->cost;
-  const double rate = pil.rate(), per_s =
-      rate * pil.instructions_mean() + 100 * double(cs[fw::plant::Stats::heartbeat].mean) / per +
-      100 * double(cs[fw::plant::Stats::telemetry_tx].mean) / per + 6.25 * double(cs[fw::plant::Stats::knots].mean) / per +
-      6.25 * double(cs[fw::plant::Stats::any_tx].mean) / per;
-  // the same move on the virtual DCU: the same program, start, seed and board, in the same lockstep
-  sim::VirtualDcuOptions vo;
-  vo.rig = po.rig;
-  vo.start = po.start;
-  dcu::Identity id;
-  std::memcpy(id.robot_hash, so.robot_hash->data(), 32);
-  uint8_t entropy[32];
-  randombytes_buf(entropy, sizeof entropy);
-  auto vd = sim::VirtualDcu::make(r, vo, key, id, entropy, sizeof entropy);
-  if (!vd) throw RunError(vd.error().message);
-  sim::VirtualDcu& v = *vd.value();
-  Driver e(key, so);
-  std::vector<uint8_t> to_dcu;
-  auto vnow = [&] { return v.time(); };
-  auto vread = [&](uint8_t* b, size_t cap) {
-    size_t n = 0, m;
-    uint8_t f[dcu::Unit<float>::kTxFrame + 16];
-    while (n + sizeof f <= cap && (m = v.next_stream(f))) std::memcpy(b + n, f, m), n += m;
-    return long(n);
-  };
-  auto vwrite = [&](const uint8_t* b, size_t n) { v.receive_stream(b, n); };
-  auto vtick = [&] {
-    v.run_to(v.ticks() + 1);
-    e.pump(vnow(), vread, vwrite);
-  };
-  auto vuntil = [&](auto done, double dcu_seconds) {
-    const uint64_t end = v.ticks() + uint64_t(dcu_seconds * v.rate());
-    while (!done() && v.ticks() < end) vtick();
-    return done();
-  };
-  e.s.connect(vnow());
-  vuntil([&] { return e.s.state() != host::Session::State::connecting; }, 5);
-  host::MoveRun vrun(e.s, prog, 1, yaw);
-  vuntil([&] {
-    const auto ph = vrun.step(vnow());
-    return ph == host::MoveRun::Phase::done || ph == host::MoveRun::Phase::failed;
-  }, prog.duration() + 30);
-  const auto vrows = vrun.rows();
-  double worst = -1;
-  size_t compared = 0;
-  std::map<long long, const host::TelemetryRow*> by_t;
-  for (const auto& x : vrows) by_t[std::llround(x.t * 1e6)] = &x;
-  for (const auto& x : rows) {
-    auto it = by_t.find(std::llround(x.t * 1e6));
-    if (it == by_t.end()) continue;
-    ++compared;
-    for (int i = 0; i < 4; ++i)
-      worst = std::max({worst, std::abs(x.measured[i] - it->second->measured[i]), std::abs(x.reference[i] - it->second->reference[i])});
-  }
-  json j{{"completed", completed},
-         {"steps", pil.ticks()},
-         {"instructions_per_step", {{"mean", pil.instructions_mean()}, {"max", pil.instructions_max()}, {"steps_measured", pil.instructions_count()}}},
-         {"main_loop_instructions", ml},
-         {"cpu_load", {{"instructions_per_second", per_s}, {"fraction_at_168_mhz", per_s / 168e6},
-                       {"rates", "control 1 kHz; heartbeat, telemetry 100 Hz; knots and KNOTS_ACK 6.25 chunks/s"}}},
-         {"stack_bytes", {{"used", loop->stack_used}, {"size", loop->stack_size}}},
-         {"flash_bytes", size->flash},
-         {"ram_bytes", size->ram},
-         {"sitl_max_difference_m", compared ? json(worst) : json(nullptr)},
-         {"samples_compared", compared},
-         {"commands_outside_limits", pil.commands_outside_limits()},
-         {"telemetry", {{"expected", run.expected()}, {"received", run.received()}, {"recovered", run.recovered()}, {"lost", run.lost().size()}}},
-         {"sil_completed", vrun.phase() == host::MoveRun::Phase::done},
-         {"plan", {{"law", law_name(p->law)}, {"T", p->T}, {"knots", prog.knots.size()}}},
-         {"icount_shift", po.icount_shift},
-         {"plant_frames_resent", pil.resent()},
-         {"qemu_kicks", pil.kicks()},
-         {"firmware", po.firmware}};
-  if (!completed) j["why"] = run.why(), j["dcu_status"] = pil.outputs().status;
-  if (yaw) {
-    const auto* ep = pil.rig().epos();
-    j["turntable"] = {{"target_rad", *yaw}, {"final_rad", pil.rig().yaw()},
-                      {"epos", {{"frames", ep->counters().frames}, {"setpoints", ep->counters().setpoints},
-                                {"crc_errors", ep->counters().crc_errors}, {"state", sim::EposSim::state_name(ep->state())}}}};
-  }
+  const LoopCost cost = loop_cost(pil, po);
+  const SilComparison sil = compare_with_sil(r, po, key, so, prog, yaw, rows);
+  const PilAnswer ans{pil, po, *p, prog, run, cost, sil, *size, yaw};
+  json j = pil_json(ans);
   if (!a.trace.empty()) {
     std::vector<std::string> lines;
     for (const auto& c : pil.instructions_trace()) lines.push_back(fmt("%llu,%.0f,%.0f,%u", (unsigned long long)c.tick, c.step, c.isr, c.status));
@@ -347,13 +413,8 @@ int run_pil(const Globals& g, const PilArgs& a) {
     write_telemetry_csv(a.telemetry, lines);
     j["telemetry_csv"] = a.telemetry;
   }
-  std::string t = fmt("pil: %s, %s, T = %.3f s; %llu steps; %.0f instructions a step (mean), %.0f at most; flash %llu B, RAM %llu B\n",
-                      completed ? "completed" : "not completed", law_name(p->law), p->T, (unsigned long long)pil.ticks(),
-                      pil.instructions_mean(), pil.instructions_max(), (unsigned long long)size->flash, (unsigned long long)size->ram);
-  t += compared ? fmt("  telemetry against the virtual DCU's of the same move and seed: %zu samples, at most %.3g m apart\n", compared, worst)
-                : std::string("  no telemetry to compare\n");
-  emit(g, j, t);
-  return completed ? 0 : 4;
+  emit(g, j, pil_text(ans));
+  return ans.run.phase() == host::MoveRun::Phase::done ? 0 : 4;
 }
 
 }  // namespace tripod::cli

@@ -127,13 +127,95 @@ std::string report_assets_dir() {
   return "share/tripod/report";
 }
 
-ReportParts report_parts_from_dir(const std::string& dir) {
+namespace {
+
+// a section CSV (curve,x,y,z): its plane, the coordinate that does not vary, and its curves
+Section section_of(const io::Table& t, const std::string& path) {
+  Section s;
+  const int cx = t.index("x");
+  for (int k = 0; k < 3; ++k)
+    for (size_t row = 0; row < t.rows(); ++row)
+      if (!std::isfinite(t.cols[cx + k][row]))
+        throw RunError(path + ":" + std::to_string(row + 2) + ": " + "xyz"[k] + ": expected a finite number");
+  int fixed = -1;
+  for (int k = 0; k < 3; ++k) {
+    const auto& c = t.cols[cx + k];
+    const auto [lo, hi] = std::minmax_element(c.begin(), c.end());
+    if (*hi - *lo < 1e-9) fixed = k;
+  }
+  if (fixed < 0) throw RunError(path + ": no coordinate is constant: not a planar section");
+  s.axis = "xyz"[fixed];
+  s.value = t.cols[cx + fixed].front();
+  const auto& curve = t.cols[t.index("curve")];
+  for (size_t k = 0; k < t.rows(); ++k) {
+    if (!(curve[k] >= 0 && curve[k] <= 100000 && curve[k] == std::floor(curve[k])))
+      throw RunError(path + ":" + std::to_string(k + 2) + ": curve: expected a curve number 0, 1, ...");
+    const size_t c = static_cast<size_t>(curve[k]);
+    if (c >= s.curves.size()) s.curves.resize(c + 1);
+    s.curves[c].emplace_back(t.cols[cx][k], t.cols[cx + 1][k], t.cols[cx + 2][k]);
+  }
+  return s;
+}
+
+// a CSV of the folder: a trajectory, the closed loop's table or a section; false for another kind
+bool read_report_csv(const fs::path& f, ReportParts& p) {
+  const std::string path = f.string();
+  auto head = io::first_line(path);
+  if (!head) throw RunError(head.error().message);
+  const bool traj = *head == io::kTrajectoryHeader, loop = starts_with(*head, "t,program_l1,");
+  const bool sect = *head == "curve,x,y,z";
+  if (!traj && !loop && !sect) return false;
+  auto t = io::read_table_csv(path);
+  if (!t) throw RunError(t.error().message);
+  if (traj || loop) {
+    // times: finite and increasing, at least two of them
+    const auto& ts = t->cols[0];
+    if (ts.size() < 2) throw RunError(path + ": expected at least two rows (a start and an end)");
+    for (size_t k = 0; k < ts.size(); ++k)
+      if (!std::isfinite(ts[k]) || (k > 0 && !(ts[k] > ts[k - 1])))
+        throw RunError(path + ":" + std::to_string(k + 2) + ": t: expected times that increase");
+  }
+  if (traj) {
+    p.laws.emplace_back(f.stem().string(), std::move(*t));
+  } else if (loop) {
+    for (const char* c : kClosedLoopColumns)
+      if (t->index(c) < 0) throw RunError(path + ": header lacks column '" + c + "'");
+    if (p.closed_loop) throw RunError(path + ": a second closed-loop table (the first: " + p.closed_loop_label + ")");
+    p.closed_loop = std::move(*t);
+    p.closed_loop_label = f.stem().string();
+  } else {
+    p.sections.push_back(section_of(*t, path));
+  }
+  return true;
+}
+
+// run.json: the title, the command and the plans
+void read_run_json(const fs::path& f, ReportParts& p) {
+  const std::string path = f.string();
+  json run;
+  const std::string text = read_file(f);
+  // (the parse recurses: a nesting deeper than the tool ever writes is refused before it)
+  if (io::json_depth(text) > io::kMaxJsonDepth)
+    throw RunError(path + ": nested deeper than " + std::to_string(io::kMaxJsonDepth) + " levels");
+  try {
+    run = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw RunError(path + ": not valid JSON (at byte " + std::to_string(e.byte) + ")");
+  }
+  if (!run.is_object()) throw RunError(path + ": expected a JSON object {title, command, plans}");
+  if (run.contains("title") && run["title"].is_string()) p.title = run["title"];
+  if (run.contains("command") && run["command"].is_string()) p.command = run["command"];
+  if (run.contains("plans")) {
+    if (!run["plans"].is_array()) throw RunError(path + ": plans: expected an array of plans");
+    p.plans = run["plans"];
+  }
+}
+
+// the folder's regular files, the laws in the demo's order first (its feasible case, then the paper's
+// as written), then the others by name; what is not a regular file into `skipped`
+std::vector<fs::path> report_files(const std::string& dir, std::vector<std::string>& skipped) {
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw RunError(dir + ": not a folder (expected a run's output folder, such as demo's out/)");
-  ReportParts p;
-  p.source = dir;
   std::vector<fs::path> files;
-  std::vector<std::string> skipped;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     std::error_code fe;
     if (e.is_regular_file(fe)) files.push_back(e.path());
@@ -141,7 +223,6 @@ ReportParts report_parts_from_dir(const std::string& dir) {
   }
   if (ec) throw RunError(dir + ": cannot list: " + ec.message());
   std::sort(files.begin(), files.end());
-  // the laws in the demo's order first (its feasible case, then the paper's as written), then the others by name
   const std::vector<std::string> order = {"link-sine",           "line-cubic",           "line-soft", "fastest",
                                           "as-written_link-sine", "as-written_line-cubic", "as-written_line-soft"};
   std::stable_sort(files.begin(), files.end(), [&](const fs::path& a, const fs::path& b) {
@@ -151,84 +232,27 @@ ReportParts report_parts_from_dir(const std::string& dir) {
     };
     return rank(a) < rank(b);
   });
-  for (const fs::path& f : files) {
+  return files;
+}
+
+}  // namespace
+
+ReportParts report_parts_from_dir(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw RunError(dir + ": not a folder (expected a run's output folder, such as demo's out/)");
+  ReportParts p;
+  p.source = dir;
+  std::vector<std::string> skipped;
+  for (const fs::path& f : report_files(dir, skipped)) {
     const std::string name = f.filename().string(), path = f.string();
     if (f.extension() == ".csv") {
-      auto head = io::first_line(path);
-      if (!head) throw RunError(head.error().message);
-      const bool traj = *head == io::kTrajectoryHeader, loop = starts_with(*head, "t,program_l1,");
-      const bool sect = *head == "curve,x,y,z";
-      if (!traj && !loop && !sect) {
-        skipped.push_back(name);
-        continue;
-      }
-      auto t = io::read_table_csv(path);
-      if (!t) throw RunError(t.error().message);
-      if (traj || loop) {
-        // times: finite and increasing, at least two of them
-        const auto& ts = t->cols[0];
-        if (ts.size() < 2) throw RunError(path + ": expected at least two rows (a start and an end)");
-        for (size_t k = 0; k < ts.size(); ++k)
-          if (!std::isfinite(ts[k]) || (k > 0 && !(ts[k] > ts[k - 1])))
-            throw RunError(path + ":" + std::to_string(k + 2) + ": t: expected times that increase");
-      }
-      if (traj) {
-        p.laws.emplace_back(f.stem().string(), std::move(*t));
-      } else if (loop) {
-        for (const char* c : kClosedLoopColumns)
-          if (t->index(c) < 0) throw RunError(path + ": header lacks column '" + c + "'");
-        if (p.closed_loop) throw RunError(path + ": a second closed-loop table (the first: " + p.closed_loop_label + ")");
-        p.closed_loop = std::move(*t);
-        p.closed_loop_label = f.stem().string();
-      } else {
-        Section s;
-        const int cx = t->index("x");
-        for (int k = 0; k < 3; ++k)
-          for (size_t row = 0; row < t->rows(); ++row)
-            if (!std::isfinite(t->cols[cx + k][row]))
-              throw RunError(path + ":" + std::to_string(row + 2) + ": " + "xyz"[k] + ": expected a finite number");
-        // the plane: the coordinate that does not vary
-        int fixed = -1;
-        for (int k = 0; k < 3; ++k) {
-          const auto& c = t->cols[cx + k];
-          const auto [lo, hi] = std::minmax_element(c.begin(), c.end());
-          if (*hi - *lo < 1e-9) fixed = k;
-        }
-        if (fixed < 0) throw RunError(path + ": no coordinate is constant: not a planar section");
-        s.axis = "xyz"[fixed];
-        s.value = t->cols[cx + fixed].front();
-        const auto& curve = t->cols[t->index("curve")];
-        for (size_t k = 0; k < t->rows(); ++k) {
-          if (!(curve[k] >= 0 && curve[k] <= 100000 && curve[k] == std::floor(curve[k])))
-            throw RunError(path + ":" + std::to_string(k + 2) + ": curve: expected a curve number 0, 1, ...");
-          const size_t c = static_cast<size_t>(curve[k]);
-          if (c >= s.curves.size()) s.curves.resize(c + 1);
-          s.curves[c].emplace_back(t->cols[cx][k], t->cols[cx + 1][k], t->cols[cx + 2][k]);
-        }
-        p.sections.push_back(std::move(s));
-      }
+      if (!read_report_csv(f, p)) skipped.push_back(name);
     } else if (name == "service_area.ply") {
       auto m = io::read_mesh_ply(path);
       if (!m) throw RunError(m.error().message);
       p.mesh = std::move(*m);
     } else if (name == "run.json") {
-      json run;
-      const std::string text = read_file(f);
-      // (the parse recurses: a nesting deeper than the tool ever writes is refused before it)
-      if (io::json_depth(text) > io::kMaxJsonDepth)
-        throw RunError(path + ": nested deeper than " + std::to_string(io::kMaxJsonDepth) + " levels");
-      try {
-        run = json::parse(text);
-      } catch (const json::parse_error& e) {
-        throw RunError(path + ": not valid JSON (at byte " + std::to_string(e.byte) + ")");
-      }
-      if (!run.is_object()) throw RunError(path + ": expected a JSON object {title, command, plans}");
-      if (run.contains("title") && run["title"].is_string()) p.title = run["title"];
-      if (run.contains("command") && run["command"].is_string()) p.command = run["command"];
-      if (run.contains("plans")) {
-        if (!run["plans"].is_array()) throw RunError(path + ": plans: expected an array of plans");
-        p.plans = run["plans"];
-      }
+      read_run_json(f, p);
     } else if (name == "summary.txt") {
       p.text = read_file(f);
     } else if (name != "report.html" && name != "robot.yaml") {
@@ -295,31 +319,39 @@ io::Table measured_table(const std::vector<sim::SimRecord>& records) {
 // their rates by differences of the 10 ms samples) and its measured lengths (means over 10 ms; rates and
 // forces not measured), the contour error against the path the references trace, and its plan's verdict
 // where the log has its preview.
-int run_report_from_log(const Globals& g, const std::string& file, const std::string& move, std::string out) {
-  require_report_assets();
-  const Robot r = load(g);
-  auto s = host::read_log(file);
-  if (!s) throw RunError("report --from-log: " + s.error().message);
+namespace {
+
+// --move N of the log, or its last move with telemetry
+const host::LogMove& log_move(const host::LogSummary& s, const std::string& file, const std::string& move) {
   const host::LogMove* m = nullptr;
   if (!move.empty()) {
     const double n = parse_number("--move", move);
-    for (const auto& x : s->moves)
+    for (const auto& x : s.moves)
       if (double(x.id) == n) m = &x;
-    if (!m) throw UsageError("--move: no move " + move + " in " + file + fmt(" (it has %zu)", s->moves.size()));
+    if (!m) throw UsageError("--move: no move " + move + " in " + file + fmt(" (it has %zu)", s.moves.size()));
   } else {
-    for (const auto& x : s->moves)
+    for (const auto& x : s.moves)
       if (x.kind != "jog" && x.first_seq) m = &x;
     if (!m) throw RunError("report --from-log: " + file + " has no move with telemetry");
   }
-  auto rows = host::read_log_samples(file, m->first_seq, m->last_seq ? m->last_seq : UINT32_MAX);
-  if (!rows) throw RunError("report --from-log: " + rows.error().message);
-  if (rows->size() < 2) throw RunError(fmt("report --from-log: move %lld has %zu telemetry samples in %s: nothing to plot", (long long)m->id, rows->size(), file.c_str()));
-  const double rate = 1000;  // the DCU's ticks [Hz] (its WELCOME's; the log's samples carry ticks)
-  const uint64_t t0 = m->start_tick ? m->start_tick : rows->front().m.tick;
+  return *m;
+}
+
+// a move's telemetry as the report's records: what was measured, and the program its references trace
+// (with its rates by differences), and each measured point's contour error against that path
+struct LogRecords {
   std::vector<sim::SimRecord> meas, prog;
+  double cmax = 0, crms = 0;
+};
+
+LogRecords log_records(const Robot& r, const std::vector<host::LogSample>& rows, uint64_t t0) {
+  const double rate = 1000;  // the DCU's ticks [Hz] (its WELCOME's; the log's samples carry ticks)
+  LogRecords lr;
+  auto& meas = lr.meas;
+  auto& prog = lr.prog;
   std::vector<Vec3> ref_points;
   std::vector<double> ref_t;
-  for (const auto& row : *rows) {
+  for (const auto& row : rows) {
     sim::SimRecord a, b;
     a.t = b.t = (double(row.m.tick) - double(t0)) / rate;
     for (int i = 0; i < 4; ++i) a.measured[i] = row.m.measured[i], a.program[i] = b.program[i] = b.measured[i] = row.m.reference[i];
@@ -352,21 +384,47 @@ int run_report_from_log(const Globals& g, const std::string& file, const std::st
         return Vec3(ref_points[k - 1] + w * (ref_points[k] - ref_points[k - 1]));
       },
       T, int(std::min<size_t>(20000, ref_points.size() * 4)));
-  double cmax = 0, csum = 0;
+  double csum = 0;
   for (auto& a : meas) {
     a.contour_error = path.distance(a.actual, a.t - ref_t.front());
-    cmax = std::max(cmax, a.contour_error), csum += a.contour_error * a.contour_error;
+    lr.cmax = std::max(lr.cmax, a.contour_error), csum += a.contour_error * a.contour_error;
   }
+  lr.crms = std::sqrt(csum / double(meas.size()));
+  return lr;
+}
+
+std::string log_move_text(const host::LogMove& m, size_t samples, const LogRecords& lr) {
+  const json mj = m.json.empty() ? json::object() : json::parse(m.json, nullptr, false);
+  std::string t = fmt("move %lld (%s): %s, %zu telemetry samples\n", (long long)m.id, m.kind.c_str(), m.ended ? m.outcome.c_str() : "not ended (the log stops mid-move)",
+                      samples);
+  if (mj.is_object() && mj.contains("final_error")) t += fmt("  final error %.3f mm\n", mj["final_error"].get<double>() * 1e3);
+  if (mj.is_object() && mj.contains("retargets") && !mj["retargets"].empty()) t += fmt("  re-targeted %zu times\n", mj["retargets"].size());
+  t += fmt("  contour error against the path the references trace: max %.3f mm, RMS %.3f mm\n", lr.cmax * 1e3, lr.crms * 1e3);
+  return t;
+}
+
+}  // namespace
+
+int run_report_from_log(const Globals& g, const std::string& file, const std::string& move, std::string out) {
+  require_report_assets();
+  const Robot r = load(g);
+  auto s = host::read_log(file);
+  if (!s) throw RunError("report --from-log: " + s.error().message);
+  const host::LogMove& m = log_move(*s, file, move);
+  auto rows = host::read_log_samples(file, m.first_seq, m.last_seq ? m.last_seq : UINT32_MAX);
+  if (!rows) throw RunError("report --from-log: " + rows.error().message);
+  if (rows->size() < 2) throw RunError(fmt("report --from-log: move %lld has %zu telemetry samples in %s: nothing to plot", (long long)m.id, rows->size(), file.c_str()));
+  const LogRecords lr = log_records(r, *rows, m.start_tick ? m.start_tick : rows->front().m.tick);
   ReportParts rp;
-  rp.title = fmt("tripod report --from-log: move %lld of %s", (long long)m->id, std::filesystem::path(file).filename().c_str());
+  rp.title = fmt("tripod report --from-log: move %lld of %s", (long long)m.id, std::filesystem::path(file).filename().c_str());
   rp.source = g.command_line;
   const std::string pname = "program (from the log)";
-  rp.laws.emplace_back(pname, measured_table(prog));
-  rp.laws.emplace_back("measured (telemetry)", measured_table(meas));
-  rp.closed_loop = closed_loop_table(meas);
-  rp.closed_loop_label = "move " + std::to_string(m->id);
+  rp.laws.emplace_back(pname, measured_table(lr.prog));
+  rp.laws.emplace_back("measured (telemetry)", measured_table(lr.meas));
+  rp.closed_loop = closed_loop_table(lr.meas);
+  rp.closed_loop_label = "move " + std::to_string(m.id);
   rp.plans = json::array();
-  if (auto it = s->previews.find(m->preview); it != s->previews.end()) {
+  if (auto it = s->previews.find(m.preview); it != s->previews.end()) {
     const json pv = json::parse(it->second, nullptr, false);
     if (pv.is_object() && pv.contains("plan")) {
       json pl = pv["plan"];
@@ -374,23 +432,17 @@ int run_report_from_log(const Globals& g, const std::string& file, const std::st
       rp.plans.push_back(pl);
     }
   }
-  const json mj = m->json.empty() ? json::object() : json::parse(m->json, nullptr, false);
-  std::string t = fmt("move %lld (%s): %s, %zu telemetry samples\n", (long long)m->id, m->kind.c_str(), m->ended ? m->outcome.c_str() : "not ended (the log stops mid-move)",
-                      rows->size());
-  if (mj.is_object() && mj.contains("final_error")) t += fmt("  final error %.3f mm\n", mj["final_error"].get<double>() * 1e3);
-  if (mj.is_object() && mj.contains("retargets") && !mj["retargets"].empty()) t += fmt("  re-targeted %zu times\n", mj["retargets"].size());
-  t += fmt("  contour error against the path the references trace: max %.3f mm, RMS %.3f mm\n", cmax * 1e3,
-           std::sqrt(csum / double(meas.size())) * 1e3);
+  const std::string t = log_move_text(m, rows->size(), lr);
   rp.text = t;
   rp.notes.push_back("from a station's log: the program is the DCU's reference lengths in its telemetry (rates by differences of its 10 ms samples); "
                      "the measured lengths are means over 10 ms; rod rates and forces are not measured");
   complete_from_robot(r, rp);
   if (out.empty()) {
     std::filesystem::path p(file);
-    out = (p.parent_path() / (p.stem().string() + "-move" + std::to_string(m->id) + ".html")).string();
+    out = (p.parent_path() / (p.stem().string() + "-move" + std::to_string(m.id) + ".html")).string();
   }
   write_report(r, rp, out);
-  emit(g, json{{"report", out}, {"log", file}, {"move", m->id}, {"samples", rows->size()}, {"contour_max", cmax}}, "report -> " + out + "\n" + t);
+  emit(g, json{{"report", out}, {"log", file}, {"move", m.id}, {"samples", rows->size()}, {"contour_max", lr.cmax}}, "report -> " + out + "\n" + t);
   return 0;
 }
 

@@ -2322,45 +2322,34 @@ bool parse_listen(const std::string& url, std::string& host, uint16_t& port) {
 
 }  // namespace
 
-int run_station(const Globals& g, const StationArgs& a) {
-  const Robot r = load(g);
-  // every input checked before the DCU is touched
-  if (a.link.key.empty()) throw UsageError("--key FILE is required (tripod keygen --out FILE writes one)");
-  auto key = host::read_key(a.link.key);
-  if (!key) throw UsageError(key.error().message);
-  if (a.link.dcu.rfind("udp://", 0) != 0 && a.link.dcu.rfind("serial://", 0) != 0)
-    throw UsageError("--dcu: expected udp://HOST:PORT or serial:///dev/ttyX, got '" + a.link.dcu + "'");
+namespace {
+
+// --listen http://HOST:PORT: a loopback address, or another with --allow-remote and --token-file
+struct Listen {
   std::string host;
   uint16_t port = 0;
-  if (!parse_listen(a.listen, host, port)) throw UsageError("--listen: expected http://HOST:PORT, got '" + a.listen + "'");
+  net::ip::address addr;
+};
+
+Listen parse_station_listen(const StationArgs& a) {
+  Listen l;
+  if (!parse_listen(a.listen, l.host, l.port)) throw UsageError("--listen: expected http://HOST:PORT, got '" + a.listen + "'");
   boost::system::error_code aec;
-  const auto addr = net::ip::make_address(host == "localhost" ? "127.0.0.1" : host, aec);
-  if (aec) throw UsageError("--listen: '" + host + "' is not an IP address");
-  if (!addr.is_loopback()) {
+  l.addr = net::ip::make_address(l.host == "localhost" ? "127.0.0.1" : l.host, aec);
+  if (aec) throw UsageError("--listen: '" + l.host + "' is not an IP address");
+  if (!l.addr.is_loopback()) {
     if (!a.allow_remote) throw UsageError("--listen " + a.listen + ": not a loopback address; a station others can reach needs --allow-remote");
     if (a.token_file.empty()) throw UsageError("--allow-remote needs --token-file FILE (where the clients' token is written)");
   }
-  double exit_after = 0;
-  if (!a.exit_after.empty()) {
-    exit_after = parse_number("--exit-after", a.exit_after);
-    if (!(exit_after > 0 && exit_after <= 1e7)) throw UsageError("--exit-after: expected seconds in (0, 1e7]");
-  }
-  int realtime = 0;
-  if (!a.realtime.empty()) {
-    const double v = parse_number("--realtime", a.realtime);
-    if (!(v >= 1 && v <= 99 && v == std::floor(v))) throw UsageError("--realtime: expected a SCHED_FIFO priority, an integer in 1..99");
-    realtime = int(v);
-  }
-  (void)load_points(a.points);  // a bad points file is refused now, not at the first teach
-  const std::string rt = station_runtime_dir();
-  if (auto other = running_station()) throw RunError("a station already runs on this machine (pid " + std::to_string((*other)["pid"].get<long>()) + ", " +
-                                                     (*other)["url"].get<std::string>() + ")");
+  return l;
+}
+
+// the log: a new file for this run in --log's folder, with what it is of
+std::unique_ptr<host::StationLog> open_station_log(const Globals& g, const StationArgs& a, const Robot& r, std::string& log_path) {
   if (!std::filesystem::is_directory(a.log_dir)) throw UsageError("--log: " + a.log_dir + " is not a folder");
-  // the log: a new file for this run
   char stamp[32];
   const std::time_t now_t = std::time(nullptr);
   std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", std::gmtime(&now_t));
-  std::string log_path;
   std::unique_ptr<host::StationLog> log;
   for (int k = 0; k < 100 && !log; ++k) {
     log_path = a.log_dir + "/station-" + stamp + (k ? "-" + std::to_string(k) : "") + ".sqlite";
@@ -2375,55 +2364,12 @@ int run_station(const Globals& g, const StationArgs& a) {
   log->meta("config", g.config);
   log->meta("started", std::to_string(wall()));
   log->meta("tripod", TRIPOD_VERSION);
+  return log;
+}
 
-  struct sigaction sa {};
-  sa.sa_handler = on_stop;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-  signal(SIGPIPE, SIG_IGN);
-
-  // (before the link opens: a refusal sends nothing)
-  if (realtime)
-    if (const std::string why = go_realtime(realtime); !why.empty()) return fail_line(1, "station: --realtime " + std::to_string(realtime) + ": " + why);
-  Station st(r, a, *key, log.get());
-  {
-    std::error_code ec;
-    st.self_exe = std::filesystem::read_symlink("/proc/self/exe", ec).string();
-    st.config = g.config;
-  }
-  std::string err;
-  if (int code = st.connect(err)) {
-    log->event(wall(), "link", "refused: " + err);
-    return fail_line(code, "station: " + err);
-  }
-  net::io_context ioc;
-  ServerConfig cfg;
-  cfg.gate.token = hex_token();
-  std::unique_ptr<Server> srv;
-  try {
-    srv = std::make_unique<Server>(ioc, tcp::endpoint(addr, port), st, cfg);
-  } catch (const boost::system::system_error& e) {
-    return fail_line(1, "station: --listen " + a.listen + ": " + e.code().message());
-  }
-  const uint16_t bound = srv->port();
-  const std::string url = "http://" + host + ":" + std::to_string(bound);
-  st.url = url;
-  ServerConfig& c = const_cast<ServerConfig&>(srv->cfg());
-  c.gate.hosts = {host + ":" + std::to_string(bound), "127.0.0.1:" + std::to_string(bound), "localhost:" + std::to_string(bound)};
-  for (const auto& h : c.gate.hosts) c.gate.origins.insert("http://" + h);
-  const std::string token_file = a.token_file.empty() ? rt + "/station.token" : a.token_file;
-  write_private(token_file, cfg.gate.token + "\n");
-  write_private(rt + "/station.json", json{{"url", url}, {"pid", getpid()}, {"dcu", a.link.dcu}, {"token_file", token_file}, {"log", log_path}}.dump() + "\n");
-  log->meta("url", url);
-  srv->accept();
-  if (!a.ready.empty()) write_private(a.ready, url + "\n");
-  if (!g.json)
-    std::cout << "station: " << url << " (token in " << token_file << "), DCU " << a.link.dcu << ", log " << log_path << "\n"
-              << "console: " << url << "/console/#token=" << cfg.gate.token << "\n"
-              << std::flush;
-  // the loop waits on whatever comes first, a frame from the DCU or a client (at most a millisecond),
-  // so that neither waits for the other
+// the loop until a signal or --exit-after: it waits on whatever comes first, a frame from the DCU or
+// a client (at most a millisecond), so that neither waits for the other
+void serve_station(net::io_context& ioc, Station& st, double exit_after) {
   net::posix::stream_descriptor dcu_fd(ioc);
   bool armed = false;
   uint64_t generation = 0;
@@ -2461,6 +2407,81 @@ int run_station(const Globals& g, const StationArgs& a) {
   g_stop = 0;
   unwatch();
   st.on_relink = nullptr;
+}
+
+void catch_station_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+}
+
+}  // namespace
+
+int run_station(const Globals& g, const StationArgs& a) {
+  const Robot r = load(g);
+  // every input checked before the DCU is touched
+  if (a.link.key.empty()) throw UsageError("--key FILE is required (tripod keygen --out FILE writes one)");
+  auto key = host::read_key(a.link.key);
+  if (!key) throw UsageError(key.error().message);
+  if (a.link.dcu.rfind("udp://", 0) != 0 && a.link.dcu.rfind("serial://", 0) != 0)
+    throw UsageError("--dcu: expected udp://HOST:PORT or serial:///dev/ttyX, got '" + a.link.dcu + "'");
+  const Listen listen = parse_station_listen(a);
+  double exit_after = 0;
+  if (!a.exit_after.empty()) {
+    exit_after = parse_number("--exit-after", a.exit_after);
+    if (!(exit_after > 0 && exit_after <= 1e7)) throw UsageError("--exit-after: expected seconds in (0, 1e7]");
+  }
+  const int realtime = parse_realtime(a.realtime);
+  (void)load_points(a.points);  // a bad points file is refused now, not at the first teach
+  const std::string rt = station_runtime_dir();
+  if (auto other = running_station()) throw RunError("a station already runs on this machine (pid " + std::to_string((*other)["pid"].get<long>()) + ", " +
+                                                     (*other)["url"].get<std::string>() + ")");
+  std::string log_path;
+  std::unique_ptr<host::StationLog> log = open_station_log(g, a, r, log_path);
+  catch_station_signals();
+  // (before the link opens: a refusal sends nothing)
+  if (realtime)
+    if (const std::string why = go_realtime(realtime); !why.empty()) return fail_line(1, "station: --realtime " + std::to_string(realtime) + ": " + why);
+  Station st(r, a, *key, log.get());
+  {
+    std::error_code ec;
+    st.self_exe = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+    st.config = g.config;
+  }
+  std::string err;
+  if (int code = st.connect(err)) {
+    log->event(wall(), "link", "refused: " + err);
+    return fail_line(code, "station: " + err);
+  }
+  net::io_context ioc;
+  ServerConfig cfg;
+  cfg.gate.token = hex_token();
+  std::unique_ptr<Server> srv;
+  try {
+    srv = std::make_unique<Server>(ioc, tcp::endpoint(listen.addr, listen.port), st, cfg);
+  } catch (const boost::system::system_error& e) {
+    return fail_line(1, "station: --listen " + a.listen + ": " + e.code().message());
+  }
+  const uint16_t bound = srv->port();
+  const std::string url = "http://" + listen.host + ":" + std::to_string(bound);
+  st.url = url;
+  ServerConfig& c = const_cast<ServerConfig&>(srv->cfg());
+  c.gate.hosts = {listen.host + ":" + std::to_string(bound), "127.0.0.1:" + std::to_string(bound), "localhost:" + std::to_string(bound)};
+  for (const auto& h : c.gate.hosts) c.gate.origins.insert("http://" + h);
+  const std::string token_file = a.token_file.empty() ? rt + "/station.token" : a.token_file;
+  write_private(token_file, cfg.gate.token + "\n");
+  write_private(rt + "/station.json", json{{"url", url}, {"pid", getpid()}, {"dcu", a.link.dcu}, {"token_file", token_file}, {"log", log_path}}.dump() + "\n");
+  log->meta("url", url);
+  srv->accept();
+  if (!a.ready.empty()) write_private(a.ready, url + "\n");
+  if (!g.json)
+    std::cout << "station: " << url << " (token in " << token_file << "), DCU " << a.link.dcu << ", log " << log_path << "\n"
+              << "console: " << url << "/console/#token=" << cfg.gate.token << "\n"
+              << std::flush;
+  serve_station(ioc, st, exit_after);
   st.shut_down();
   // the answers still being computed on their threads read the robot: they end first
   for (const double until = host::steady_now() + 20; srv->jobs > 0 && host::steady_now() < until;) ioc.run_one_for(std::chrono::milliseconds(10));

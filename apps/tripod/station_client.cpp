@@ -454,52 +454,45 @@ std::array<RodEnds, 4> measure_ends(const Globals& g, const ClientArgs& c, const
 }
 
 namespace {
-std::array<RodEnds, 4> measure_ends_or_exit(const Globals& g, const ClientArgs& c, const Robot& r, double duty, double approach) {
-  const Station st = find_station(c);
-  Reply s0 = request(st, http::verb::get, "status");
-  check(s0);
-  const std::string hash = host::hex(host::robot_hash(r.spec).data(), 32);
-  if (s0.body.value("robot_hash", std::string()) != hash)
-    throw Exit(2, "the station drives another robot file (robot hash " + s0.body.value("robot_hash", std::string("?")).substr(0, 16) +
-                      "..., this one " + hash.substr(0, 16) + "...): give calibrate the station's --config");
-  if (!s0.body["lengths"].is_array()) throw Exit(3, "the station has no telemetry from the DCU");
-  tripod::Lengths home{};
-  for (int i = 0; i < 4; ++i) home[size_t(i)] = s0.body["lengths"][i].get<double>();
-  catch_int();
-  const bool say = !g.json;
-  auto lengths_now = [&] {
-    Reply s = request(st, http::verb::get, "status");
+
+// calibrate --ends through the station: each rod moved near each of its ends, the end found by SEEK, read
+class EndSearch {
+ public:
+  EndSearch(const Globals& g, const Station& st, const Robot& r) : g_(g), st_(st), r_(r) {}
+
+  tripod::Lengths lengths_now() const {
+    Reply s = request(st_, http::verb::get, "status");
     check(s);
     tripod::Lengths l{};
     for (int i = 0; i < 4; ++i) l[size_t(i)] = s.body["lengths"][i].get<double>();
     return l;
-  };
-  auto run_preview = [&](const json& pv, const std::string& what) {
+  }
+  void run_preview(const json& pv, const std::string& what) const {
     const json b{{"preview", pv["preview"]}};
-    Reply m = request(st, http::verb::post, "go", &b);
+    Reply m = request(st_, http::verb::post, "go", &b);
     check(m);
     json out;
-    const int code = wait_move(g, st, m.body["move"].get<int>(), out);
+    const int code = wait_move(g_, st_, m.body["move"].get<int>(), out);
     if (code != 0) throw Exit(code, "the move " + what + " ended " + out.value("outcome", std::string("?")) + (out.contains("why") ? ": " + out["why"].get<std::string>() : ""));
-  };
-  auto preview = [&](const tripod::Lengths& l) {
+  }
+  json preview(const tripod::Lengths& l) const {
     const json b{{"lengths", json::array({l[0], l[1], l[2], l[3]})}};
-    Reply m = request(st, http::verb::post, "move", &b);
+    Reply m = request(st_, http::verb::post, "move", &b);
     if (m.code == 422) return json{{"feasible", false}, {"reasons", {m.body.value("error", std::string("refused"))}}};  // (outside the service area)
     check(m);
     return m.body;
-  };
-  auto reason = [](const json& pv) {
+  }
+  static std::string reason(const json& pv) {
     return pv.contains("reasons") && pv["reasons"].is_array() && !pv["reasons"].empty() ? pv["reasons"][0].get<std::string>() : std::string("?");
-  };
-  auto move_to = [&](const tripod::Lengths& l, const std::string& what) {
+  }
+  void move_to(const tripod::Lengths& l, const std::string& what) const {
     const json pv = preview(l);
     if (!pv.value("feasible", false)) throw Exit(4, "the move " + what + " is not feasible: " + reason(pv));
     run_preview(pv, what);
-  };
+  }
   // rod i near an end: from where the others stand if that is feasible, else with the others moved to
   // a pose that makes it so (a rod at its end may load another past its force, or a hinge past its cone)
-  auto move_near = [&](int i, double li, const std::string& what) {
+  std::string move_near(int i, double li, const std::string& what) const {
     tripod::Lengths l = lengths_now();
     l[size_t(i)] = li;
     json pv = preview(l);
@@ -510,7 +503,7 @@ std::array<RodEnds, 4> measure_ends_or_exit(const Globals& g, const ClientArgs& 
       for (int j = 0; j < 4; ++j) {
         if (j == i) continue;
         const int pick = (a / (k == 0 ? 1 : k == 1 ? 3 : 9)) % 3;
-        const auto& rg = r.spec.length[size_t(j)];
+        const auto& rg = r_.spec.length[size_t(j)];
         l[size_t(j)] = rg.min + fr[pick] * (rg.max - rg.min);
         ++k;
       }
@@ -519,21 +512,21 @@ std::array<RodEnds, 4> measure_ends_or_exit(const Globals& g, const ClientArgs& 
     if (!pv.value("feasible", false)) return "the move " + what + " is not feasible from here or from 27 other poses: " + why;
     run_preview(pv, what);
     return std::string();
-  };
+  }
   // a SEEK, waited for; its end state
-  auto seek = [&](int rod, double d, const char* to, double timeout) {
+  void seek(int rod, double d, const char* to, double timeout) const {
     const json b{{"rod", rod}, {"duty", d}, {"to", to}, {"timeout_s", timeout}};
-    Reply a = request(st, http::verb::post, "seek", &b);
+    Reply a = request(st_, http::verb::post, "seek", &b);
     check(a);
     const uint64_t tick = a.body["tick"].get<uint64_t>();
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout + 10);
     for (;;) {
       if (g_int) {
         const json none = json::object();
-        request(st, http::verb::post, "stop", &none);
+        request(st_, http::verb::post, "stop", &none);
         throw Exit(5, "stopped (Ctrl-C): the rod braked where it stood");
       }
-      Reply s = request(st, http::verb::get, "status");
+      Reply s = request(st_, http::verb::get, "status");
       check(s);
       const std::string state = s.body["seek"]["state"].get<std::string>();
       if (s.body["fault"].is_string()) throw Exit(4, fmt("rod %d: a fault during its end search: ", rod) + s.body["fault"].get<std::string>());
@@ -545,19 +538,19 @@ std::array<RodEnds, 4> measure_ends_or_exit(const Globals& g, const ClientArgs& 
       if (std::chrono::steady_clock::now() > until) throw Exit(4, "the station reported no end of the end search");
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-  };
+  }
   // the counts where the rod stands: the mean over `n` telemetry samples (each a mean over its interval)
-  auto read_counts = [&](int i, double& mean, double& se) {
+  int read_counts(int i, double& mean, double& se) const {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));  // (the samples of the seek's last ticks out)
     std::vector<double> c;
     int last = -1;
     for (int k = 0; k < 400 && c.size() < 20; ++k) {
-      Reply s = request(st, http::verb::get, "status");
+      Reply s = request(st_, http::verb::get, "status");
       check(s);
       const int seq = s.body.value("sample", 0);
       if (seq != last) {
         last = seq;
-        c.push_back(counts_of(r.spec.sensor[size_t(i)], s.body["lengths"][i].get<double>()));
+        c.push_back(counts_of(r_.spec.sensor[size_t(i)], s.body["lengths"][i].get<double>()));
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
@@ -568,7 +561,19 @@ std::array<RodEnds, 4> measure_ends_or_exit(const Globals& g, const ClientArgs& 
     mean = m;
     se = c.size() > 1 ? std::sqrt(v / double(c.size() - 1) / double(c.size())) : 0;
     return int(c.size());
-  };
+  }
+  // every rod's two ends, then back to `home`
+  std::array<RodEnds, 4> measure(double duty, double approach, const tripod::Lengths& home) const;
+
+ private:
+  const Globals& g_;
+  const Station& st_;
+  const Robot& r_;
+};
+
+std::array<RodEnds, 4> EndSearch::measure(double duty, double approach, const tripod::Lengths& home) const {
+  const Robot& r = r_;
+  const bool say = !g_.json;
   std::array<RodEnds, 4> out{};
   const double v_slow = duty * r.spec.speed_full_load;
   const double timeout = (approach + 0.02) / v_slow + 2;
@@ -604,6 +609,21 @@ std::array<RodEnds, 4> measure_ends_or_exit(const Globals& g, const ClientArgs& 
   }
   move_to(home, "back to where the rods started");
   return out;
+}
+
+std::array<RodEnds, 4> measure_ends_or_exit(const Globals& g, const ClientArgs& c, const Robot& r, double duty, double approach) {
+  const Station st = find_station(c);
+  Reply s0 = request(st, http::verb::get, "status");
+  check(s0);
+  const std::string hash = host::hex(host::robot_hash(r.spec).data(), 32);
+  if (s0.body.value("robot_hash", std::string()) != hash)
+    throw Exit(2, "the station drives another robot file (robot hash " + s0.body.value("robot_hash", std::string("?")).substr(0, 16) +
+                      "..., this one " + hash.substr(0, 16) + "...): give calibrate the station's --config");
+  if (!s0.body["lengths"].is_array()) throw Exit(3, "the station has no telemetry from the DCU");
+  tripod::Lengths home{};
+  for (int i = 0; i < 4; ++i) home[size_t(i)] = s0.body["lengths"][i].get<double>();
+  catch_int();
+  return EndSearch(g, st, r).measure(duty, approach, home);
 }
 }  // namespace
 

@@ -65,8 +65,14 @@ struct Plan {
   std::optional<ToppResult> topp;   //!< fastest
 };
 
+//! Eq. 17's end tilt phi(T) = 12 phi0 / (12 + mu) from the start's tilt phi0, where mu enters: it must be
+//! a tilt the base can take, within r.phi_range (or between it and phi0, for a start outside it). Errors:
+//! invalid_argument for a mu that is not finite, is <= -12, or ends the tilt outside that range (the
+//! message gives the range of mu that does not, from this phi0).
+Outcome<double> eq17_end_tilt(const Robot& r, double phi0, double mu);
+
 //! Plans a move from lengths l0 to target p_OM. Errors: invalid_argument (non-finite input, l0 that
-//! cannot be assembled, T not in [1e-3, 1e4] s, dt not in [1e-4, 10] s, more than 1e6 samples, payload < 0),
+//! cannot be assembled, T not in [1e-3, 1e4] s, a line law's eq. 17 mu (eq17_end_tilt), dt not in [1e-4, 10] s, more than 1e6 samples, payload < 0),
 //! and the failures of the fastest law.
 Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& p_OM, const PlanOptions& opt);
 
