@@ -818,3 +818,27 @@ TEST(Cli, DefaultRobotFileFoundAtRunTime) {
   EXPECT_NE(run("--help").out.find(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml"), std::string::npos);
   EXPECT_EQ(run_json("robot")["name"], "paper");
 }
+
+// tripod export --mjcf FILE: the mechanism as a MuJoCo model, written whole; a path that cannot be
+// written is one line
+TEST(Cli, ExportMjcf) {
+  const std::string file = tmpdir() + "/tripod.xml";
+  std::filesystem::remove(file);
+  const json j = run_json("export --mjcf " + file);
+  EXPECT_EQ(j["mjcf"], file);
+  const std::string xml = slurp(file);
+  EXPECT_EQ(xml.rfind("<mujoco", 0), 0u) << xml.substr(0, 200);
+  EXPECT_EQ(j["bytes"].get<size_t>(), xml.size());
+  // the payload: the robot file's m_G by default, or --payload
+  auto spec = tripod::io::load_robot(std::string(TRIPOD_SOURCE_DIR) + "/config/paper.yaml");
+  ASSERT_TRUE(spec.ok());
+  EXPECT_DOUBLE_EQ(j["payload"].get<double>(), spec->spec.m_G);
+  const RunResult t = run("export --mjcf " + file + " --payload 3.5");
+  EXPECT_EQ(t.code, 0) << t.err;
+  EXPECT_NE(t.out.find("payload 3.5 kg"), std::string::npos) << t.out;
+  EXPECT_EQ(slurp(file).rfind("<mujoco", 0), 0u);
+  expect_bad("export --mjcf " + tmpdir() + "/no_such_folder/tripod.xml", "export: ");
+  expect_bad("export --mjcf " + file + " --payload -1", "--payload");
+  expect_bad("export", "--mjcf");
+  expect_bad("export --mjcf /dev/full", "No space left on device");
+}

@@ -289,6 +289,7 @@ TEST(Hostile, EveryCommandsOptions) {
       {"plan", {{"--from", L}, {"--to", P}, {"--law", "line-soft"}, {"--phi-law", "eq17"}, {"--mu", "1"}, {"--hold-forces", ""}, {"--hold-fraction", "0.9"}}},
       {"dynamics", {{"--q", "0.1,1.4,0.2,0.3"}, {"--qdd", "0,0,0,0"}, {"--payload", "5"}}},
       {"dynamics", {{"--q", "0.1,1.4,0.2,0.3"}, {"--F", "100,200,300,400"}}},
+      {"export", {{"--mjcf", dir() + "/model.xml"}, {"--payload", "5"}}},
       {"simulate", {{"--from", L}, {"--to", P}, {"--T", "6"}, {"--payload", "5"}, {"--seed", "3"}, {"--yaw", "0.1"}}},
       {"keygen", {{"--out", dir() + "/new.key"}}},
       {"key-record", {{"--key", key}, {"--out", dir() + "/new.rec"}}},

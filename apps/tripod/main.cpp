@@ -19,6 +19,7 @@ const CommandEntry kCommands[] = {
     {"identify", "identify OB, OA (one reading) or all four parameters (several); --masses: m + m_G and m_A from telemetry", make_identify_command},
     {"plan", "plan one move: positioning, a law, the checks over the whole duration", make_plan_command},
     {"dynamics", "eq. 3: link forces from accelerations (--qdd) or accelerations from forces (--F)", make_dynamics_command},
+    {"export", "the mechanism as a MuJoCo model (MJCF): --mjcf FILE", make_export_command},
     {"simulate", "run a planned move through host, DCU core, drives, mechanism and sensors", make_simulate_command},
     {"report", "the visual report (one HTML page) of a run's output folder, or of a move in a station's log", make_report_command},
     {"demo", "the main job: the paper's robot, its service area, and its section 8 experiment", make_demo_command},

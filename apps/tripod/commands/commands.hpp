@@ -19,6 +19,7 @@ std::unique_ptr<Command> make_workspace_command();
 std::unique_ptr<Command> make_identify_command();
 std::unique_ptr<Command> make_plan_command();
 std::unique_ptr<Command> make_dynamics_command();
+std::unique_ptr<Command> make_export_command();
 std::unique_ptr<Command> make_simulate_command();
 std::unique_ptr<Command> make_report_command();
 std::unique_ptr<Command> make_demo_command();
