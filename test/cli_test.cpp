@@ -842,3 +842,11 @@ TEST(Cli, ExportMjcf) {
   expect_bad("export", "--mjcf");
   expect_bad("export --mjcf /dev/full", "No space left on device");
 }
+
+// the PIL's image: a missing one says where it was looked for and how to make it; a device is refused
+// before it is read (the reader takes a file whole)
+TEST(Cli, PilWithoutItsFirmware) {
+  expect_bad("pil --to 0.1,1.4,0.2 --firmware " + tmpdir() + "/none.elf", "pil: no firmware image at");
+  expect_bad("pil --to 0.1,1.4,0.2 --firmware /dev/zero", "not a firmware image");
+  expect_bad("pil --to 0.1,1.4,0.2 --firmware " + tmpdir(), "not a firmware image");
+}

@@ -56,8 +56,18 @@ struct Driver {
 
 namespace {
 
+// the PIL image: --firmware, else the build tree's (configured with TRIPOD_BUILD_FIRMWARE); a regular
+// file of at most 64 MiB (the reader takes it whole), a missing one named with how to make it
 std::string firmware_image(const PilArgs& a) {
-  return a.firmware.empty() ? (std::filesystem::path(TRIPOD_BINARY_DIR) / "firmware" / "tripod-dcu-pil.elf").string() : a.firmware;
+  const std::string f =
+      a.firmware.empty() ? (std::filesystem::path(TRIPOD_BINARY_DIR) / "firmware" / "tripod-dcu-pil.elf").string() : a.firmware;
+  std::error_code ec;
+  if (!std::filesystem::exists(f, ec))
+    throw RunError("pil: no firmware image at " + f +
+                   (a.firmware.empty() ? " (configure the build with -DTRIPOD_BUILD_FIRMWARE=ON, or give --firmware FILE)" : ""));
+  if (!std::filesystem::is_regular_file(f, ec) || std::filesystem::file_size(f, ec) > (64u << 20) || ec)
+    throw RunError("pil: --firmware " + f + ": not a firmware image (a regular ELF file of at most 64 MiB)");
+  return f;
 }
 
 // what both modes take alike: the seed, the payload, the rods' start, the image and the emulator
