@@ -12,27 +12,75 @@ namespace {
 
 using nlohmann::json;
 
+// what workspace answers: the volume at the tilt asked for, a point's membership, the files written
+struct WorkspaceAnswer {
+  VolumeResult vr;
+  PhiChoice phi;
+  Range phi_range;
+  std::string branch;
+  std::optional<std::pair<Vec3, Membership>> point;
+  std::optional<std::string> mesh_file;
+  size_t mesh_vertices = 0, mesh_triangles = 0;
+  std::optional<std::string> section_file;
+  char axis = 0;
+  double value = 0;
+  size_t curves = 0, points = 0;
+};
+
+json workspace_json(const WorkspaceAnswer& a) {
+  const VolumeResult& vr = a.vr;
+  json j{{"volume_m3", vr.volume}, {"error_estimate_m3", vr.error_estimate}, {"grid", vr.n},
+         {"bounds", {{"min", to_json(vr.min)}, {"max", to_json(vr.max)}}},
+         {"phi", a.phi ? json(*a.phi) : json(nullptr)}, {"phi_range", {a.phi_range.min, a.phi_range.max}},
+         {"branch", a.branch}};
+  if (a.point) {
+    const Membership& m = a.point->second;
+    j["inside"] = m.inside;
+    j["reasons"] = to_json(m.reasons);
+    j["at_phi"] = m.phi;
+  }
+  if (a.mesh_file) j["mesh"] = {{"file", *a.mesh_file}, {"vertices", a.mesh_vertices}, {"triangles", a.mesh_triangles}};
+  if (a.section_file)
+    j["section"] = {{"file", *a.section_file}, {"axis", std::string(1, a.axis)}, {"value", a.value}, {"curves", a.curves}, {"points", a.points}};
+  return j;
+}
+
+std::string workspace_text(const WorkspaceAnswer& a) {
+  const VolumeResult& vr = a.vr;
+  std::string t = fmt("service area %s: %.5f m^3 (error estimate %.1e m^3)\n",
+                      a.phi ? fmt("at phi = %.4f rad", *a.phi).c_str() : "over every tilt", vr.volume, vr.error_estimate);
+  if (a.phi && !a.phi_range.contains(*a.phi))
+    t += fmt("phi is outside the range link 4 allows, [%.4f, %.4f] rad\n", a.phi_range.min, a.phi_range.max);
+  t += "bounds " + vec(vr.min) + " .. " + vec(vr.max) + " m\n";
+  if (a.point) {
+    const auto& [p, m] = *a.point;
+    t += "point " + vec(p) + (m.inside ? fmt(" is inside (at phi = %.4f rad)\n", m.phi)
+                                       : fmt(" is outside; at the closest tilt, phi = %.4f rad:\n", m.phi) + list_violations(m.reasons, "  "));
+  }
+  if (a.mesh_file) t += fmt("mesh: %zu vertices, %zu triangles -> %s\n", a.mesh_vertices, a.mesh_triangles, a.mesh_file->c_str());
+  if (a.section_file)
+    t += fmt("section %c = %.4f: %zu curve(s), %zu points -> %s\n", a.axis, a.value, a.curves, a.points, a.section_file->c_str());
+  return t;
+}
+
 class WorkspaceCommand : public Command {
   std::string phi_, mesh_, section_, out_, contains_, branch_ = "working";
   int n_ = 256, mesh_n_ = 60;
 
-  // the mesh to --mesh: into j and t
-  void write_mesh(const Robot& rw, const PhiChoice& phi, json& j, std::string& t) const {
-    const Mesh mesh = boundary_mesh(rw, phi, mesh_n_, terminal_progress("mesh"));
+  // the mesh to --mesh
+  void write_mesh(const Robot& rw, WorkspaceAnswer& a) const {
+    const Mesh mesh = boundary_mesh(rw, a.phi, mesh_n_, terminal_progress("mesh"));
     auto w = io::write_mesh(mesh, mesh_);
     if (!w) throw RunError(w.error().message);
-    j["mesh"] = {{"file", mesh_}, {"vertices", mesh.vertices.size()}, {"triangles", mesh.triangles.size()}};
-    t += fmt("mesh: %zu vertices, %zu triangles -> %s\n", mesh.vertices.size(), mesh.triangles.size(), mesh_.c_str());
+    a.mesh_file = mesh_, a.mesh_vertices = mesh.vertices.size(), a.mesh_triangles = mesh.triangles.size();
   }
-  // the section axis = value to --out: into j and t
-  void write_section(const Robot& rw, const PhiChoice& phi, char axis, double value, json& j, std::string& t) const {
-    const Section s = section(rw, phi, axis, value);
+  // the section a.axis = a.value to --out
+  void write_section(const Robot& rw, WorkspaceAnswer& a) const {
+    const Section s = section(rw, a.phi, a.axis, a.value);
     auto w = io::write_section_csv(s, out_);
     if (!w) throw RunError(w.error().message);
-    size_t pts = 0;
-    for (const auto& c : s.curves) pts += c.size();
-    j["section"] = {{"file", out_}, {"axis", std::string(1, axis)}, {"value", value}, {"curves", s.curves.size()}, {"points", pts}};
-    t += fmt("section %c = %.4f: %zu curve(s), %zu points -> %s\n", axis, value, s.curves.size(), pts, out_.c_str());
+    for (const auto& c : s.curves) a.points += c.size();
+    a.section_file = out_, a.curves = s.curves.size();
   }
 
  public:
@@ -70,27 +118,13 @@ class WorkspaceCommand : public Command {
       const auto p = parse_list("--contains", contains_, 3, kMaxMetres);
       point = Vec3(p[0], p[1], p[2]);
     }
-    const VolumeResult vr = volume(rw, phi, n_);
-    json j{{"volume_m3", vr.volume}, {"error_estimate_m3", vr.error_estimate}, {"grid", vr.n},
-           {"bounds", {{"min", to_json(vr.min)}, {"max", to_json(vr.max)}}},
-           {"phi", phi ? json(*phi) : json(nullptr)}, {"phi_range", {r.phi_range.min, r.phi_range.max}},
-           {"branch", branch_}};
-    std::string t = fmt("service area %s: %.5f m^3 (error estimate %.1e m^3)\n",
-                        phi ? fmt("at phi = %.4f rad", *phi).c_str() : "over every tilt", vr.volume, vr.error_estimate);
-    if (phi && !r.phi_range.contains(*phi))
-      t += fmt("phi is outside the range link 4 allows, [%.4f, %.4f] rad\n", r.phi_range.min, r.phi_range.max);
-    t += "bounds " + vec(vr.min) + " .. " + vec(vr.max) + " m\n";
-    if (point) {
-      const Membership m = classify(rw, *point, phi);
-      j["inside"] = m.inside;
-      j["reasons"] = to_json(m.reasons);
-      j["at_phi"] = m.phi;
-      t += "point " + vec(*point) + (m.inside ? fmt(" is inside (at phi = %.4f rad)\n", m.phi)
-                                              : fmt(" is outside; at the closest tilt, phi = %.4f rad:\n", m.phi) + list_violations(m.reasons, "  "));
-    }
-    if (!mesh_.empty()) write_mesh(rw, phi, j, t);
-    if (axis) write_section(rw, phi, axis, value, j, t);
-    emit(in.g, j, t);
+    WorkspaceAnswer a;
+    a.vr = volume(rw, phi, n_), a.phi = phi, a.phi_range = r.phi_range, a.branch = branch_;
+    if (point) a.point.emplace(*point, classify(rw, *point, phi));
+    a.axis = axis, a.value = value;
+    if (!mesh_.empty()) write_mesh(rw, a);
+    if (axis) write_section(rw, a);
+    emit(in.g, workspace_json(a), workspace_text(a));
     return 0;
   }
 };
