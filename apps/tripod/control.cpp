@@ -98,11 +98,6 @@ json status_names(uint32_t s) {
   return j;
 }
 
-// the DCU's faults by their status bits, in the order their names are given
-constexpr std::pair<uint32_t, const char*> kFaultKinds[] = {{dcu::kFaultSensor, "sensor"}, {dcu::kFaultStall, "stall"}, {dcu::kFaultDriver, "driver"},
-                                                            {dcu::kFaultWatchdog, "watchdog"}, {dcu::kFaultEstop, "estop"},
-                                                            {dcu::kFaultTurntable, "turntable"}};
-
 // the fault's name(s): sensor, stall, driver, watchdog, estop, turntable
 std::string fault_name(uint32_t s) {
   std::string n;

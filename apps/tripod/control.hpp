@@ -4,14 +4,23 @@
 // command applied), 2 bad input, 3 no connection or the authentication or handshake refused, 4 the DCU
 // faulted (or refused the command), 5 interrupted; 1 a robot file or output file.
 
+#include <cstdint>
 #include <optional>
+#include <utility>
 #include <string>
 #include <vector>
 
 #include "app.hpp"
 #include "commands/plan_options.hpp"
+#include "dcu/core.hpp"
 
 namespace tripod::cli {
+
+//! The DCU's faults by their status bits, in the order their names are given (run, dcu, dcu-sim, the
+//! station): the one table of their names.
+inline constexpr std::pair<uint32_t, const char*> kFaultKinds[] = {
+    {dcu::kFaultSensor, "sensor"},     {dcu::kFaultStall, "stall"}, {dcu::kFaultDriver, "driver"},
+    {dcu::kFaultWatchdog, "watchdog"}, {dcu::kFaultEstop, "estop"}, {dcu::kFaultTurntable, "turntable"}};
 
 struct DcuSimArgs {
   std::string key, listen, pty, start, seed = "1", speed = "1", exit_after, ready, telemetry, payload, watchdog;

@@ -170,10 +170,7 @@ struct Words {
 
 std::string fault_names(uint32_t s) {
   std::string n;
-  const std::pair<uint32_t, const char*> kinds[] = {{dcu::kFaultSensor, "sensor"}, {dcu::kFaultStall, "stall"}, {dcu::kFaultDriver, "driver"},
-                                                    {dcu::kFaultWatchdog, "watchdog"}, {dcu::kFaultEstop, "estop"},
-                                                    {dcu::kFaultTurntable, "turntable"}};
-  for (const auto& [bit, name] : kinds)
+  for (const auto& [bit, name] : kFaultKinds)
     if (s & bit) n += (n.empty() ? "" : "+") + std::string(name);
   std::string links;
   for (int i = 0; i < 4; ++i)
