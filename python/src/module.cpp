@@ -290,12 +290,6 @@ Vec3 one_point(const py::handle& p, const std::string& what) {
   if (!finite_row(r.p, 3)) fail(what + ": expected finite numbers");
   return Vec3(r.p[0], r.p[1], r.p[2]);
 }
-Vec4 one_vec4(const py::handle& p, const std::string& what) {
-  const Rows r = rows_of(p, 4, what);
-  if (!r.single) fail(what + ": expected four numbers");
-  if (!finite_row(r.p, 4)) fail(what + ": expected finite numbers");
-  return Vec4(r.p[0], r.p[1], r.p[2], r.p[3]);
-}
 
 Arr table_array(const io::Table& t) {
   const ssize_t rows = static_cast<ssize_t>(t.rows()), cols = static_cast<ssize_t>(t.cols.size());
