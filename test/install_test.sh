@@ -30,6 +30,18 @@ if [ -d "$build/share/tripod/report" ]; then
   need "$tmp/full/share/tripod/console/index.html"
 fi
 say "installed $(find "$tmp/full" -type f | wc -l) files"
+# the installed tool runs from its own prefix: its default robot file is the installed one, and its
+# report's page is made from the installed bundle (the source tree moved out of its way)
+(cd "$tmp" && "$tmp/full/bin/tripod" --help) | grep -q -- "--config TEXT=$tmp/full/share/tripod/config/paper.yaml" \
+  || { echo "install_test: the installed tool's default robot file is not share/tripod/config/paper.yaml:"; \
+       "$tmp/full/bin/tripod" --help | grep -A1 -- --config; exit 1; }
+(cd "$tmp" && "$tmp/full/bin/tripod" --json robot > /dev/null) || { echo "install_test: the installed tool's robot failed"; exit 1; }
+if [ -d "$build/share/tripod/report" ]; then
+  (cd "$tmp" && "$tmp/full/bin/tripod" plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --report "$tmp/move.html" > /dev/null) \
+    || { echo "install_test: the installed tool's report failed"; exit 1; }
+  need "$tmp/move.html"
+fi
+say "the installed tool runs on its installed robot file and report bundle"
 
 # 2. the consumer against it
 cmake -S "$src/test/install" -B "$tmp/consumer" -DCMAKE_PREFIX_PATH="$tmp/full" -DCMAKE_BUILD_TYPE=Release > "$tmp/c.log" \
