@@ -312,8 +312,9 @@ TEST(Mjcf, MuJoCosRk4StepsFollowTheProjectsRk4) {
 
 TEST(Mjcf, ABadPayloadIsRefusedInOneLine) {
   const Robot& r = paper_robot();
+  // (and a payload past the physical range every mass is held to, robot.hpp kPhysical)
   for (const double p : {-1.0, -1e-300, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
-                         -std::numeric_limits<double>::infinity()}) {
+                         -std::numeric_limits<double>::infinity(), 1.000001e6, 1e308}) {
     const Outcome<std::string> xml = mjcf_model(r, p);
     ASSERT_FALSE(xml) << p;
     EXPECT_EQ(xml.error().code, Error::Code::invalid_argument);
@@ -321,5 +322,6 @@ TEST(Mjcf, ABadPayloadIsRefusedInOneLine) {
     EXPECT_EQ(xml.error().message.find('\n'), std::string::npos) << xml.error().message;
   }
   EXPECT_TRUE(mjcf_model(r, 0));
+  EXPECT_TRUE(mjcf_model(r, 1e6));
   EXPECT_TRUE(mjcf_model(r));
 }

@@ -50,8 +50,9 @@ std::string comment(const std::string& s) {
 }  // namespace
 
 Outcome<std::string> mjcf_model(const Robot& r, double payload) {
-  if (!std::isfinite(payload) || payload < 0)
-    return Error{Error::Code::invalid_argument, "payload: expected a finite mass >= 0 in kg, got " + num(payload)};
+  if (!std::isfinite(payload) || payload < 0 || payload > kPhysical.mass_max)
+    return Error{Error::Code::invalid_argument,
+                 "payload: expected a mass in [0, " + num(kPhysical.mass_max) + "] kg, got " + num(payload)};
   const RobotSpec& s = r.spec;
   const double m = s.m + payload;
   if (!std::isfinite(m))

@@ -17,7 +17,7 @@
 namespace tripod {
 
 //! The MJCF text of robot r with `payload` [kg] added to the mass at M. Fails (invalid_argument) for a
-//! payload that is not finite or is negative. Does no I/O: the caller writes the text.
+//! payload that is not a mass in [0, kPhysical.mass_max] kg (robot.hpp). Does no I/O: the caller writes the text.
 Outcome<std::string> mjcf_model(const Robot& r, double payload = 0);
 
 }  // namespace tripod
