@@ -17,10 +17,10 @@ const char* law_name(Law law) {
   return "?";
 }
 
-bool parse_law(const std::string& s, Law& law) {
+Outcome<Law> parse_law(const std::string& s) {
   for (Law l : {Law::link_sine, Law::line_cubic, Law::line_soft, Law::fastest})
-    if (s == law_name(l)) return law = l, true;
-  return false;
+    if (s == law_name(l)) return l;
+  return Error{Error::Code::invalid_argument, "expected link-sine, line-cubic, line-soft or fastest"};
 }
 
 Timing sine_timing(double tau) {

@@ -188,3 +188,33 @@ TEST(ClosedLoop, NoStallIsReportedOnMovesThatRunAsPlanned) {
     }
   }
 }
+
+// The fault names the command line, the Python module and dcu-sim take, parsed in one place
+// (sim::parse_fault): every form, and what is refused (a blank anywhere, a link where none belongs or
+// none where one does, a link past 4, a time past its range)
+TEST(Faults, ParsedInOnePlace) {
+  const auto stall = sim::parse_fault("stall:2@1.5");
+  ASSERT_TRUE(stall);
+  EXPECT_EQ(stall->kind, sim::Fault::Kind::stall);
+  EXPECT_EQ(stall->link, 2);
+  EXPECT_DOUBLE_EQ(stall->t, 1.5);
+  const auto lost = sim::parse_fault("lost-commands@4");
+  ASSERT_TRUE(lost);
+  EXPECT_EQ(lost->kind, sim::Fault::Kind::lost_commands);
+  EXPECT_TRUE(sim::parse_fault("sensor-open:1@0"));
+  EXPECT_TRUE(sim::parse_fault("epos-line@2"));
+  for (const char* bad : {"stall:1@ 1", " stall:1@1", "stall:1@1 ", "stall :1@1", "stall:1@1\t", "stall:5@1", "stall:0@1",
+                          "stall@1", "lost-commands:1@1", "stall:1@-1", "stall:1@1e7", "stall:1@nan", "stall:1@", "stall:1",
+                          "smoke:1@1", ""}) {
+    const auto f = sim::parse_fault(bad);
+    EXPECT_FALSE(f) << "'" << bad << "'";
+    if (!f) EXPECT_EQ(f.error().code, Error::Code::invalid_argument);
+  }
+  // and the laws, the same way
+  ASSERT_TRUE(parse_law("line-cubic"));
+  EXPECT_EQ(*parse_law("line-cubic"), Law::line_cubic);
+  EXPECT_EQ(*parse_law("fastest"), Law::fastest);
+  EXPECT_FALSE(parse_law("blend"));  // a re-target's law, not one a user asks for
+  EXPECT_FALSE(parse_law("Line-cubic"));
+  EXPECT_FALSE(parse_law(""));
+}

@@ -190,7 +190,9 @@ MoveRequest parse_move(const json& b) {
   PlanOptions& o = m.options;
   if (b.contains("law")) {
     const std::string law = string_field(b, "law");
-    if (!parse_law(law, o.law)) throw Refused(400, "value", "law: expected link-sine, line-cubic, line-soft or fastest, got '" + printable(law) + "'");
+    const Outcome<Law> parsed = parse_law(law);
+    if (parsed) o.law = *parsed;
+    if (!parsed) throw Refused(400, "value", "law: expected link-sine, line-cubic, line-soft or fastest, got '" + printable(law) + "'");
   }
   if (b.contains("phi_law")) {
     const std::string pl = string_field(b, "phi_law");

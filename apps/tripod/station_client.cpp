@@ -319,10 +319,9 @@ int run_move(const Globals& g, const ClientArgs& c, const MoveArgs& m) {
     if (!m.point.empty()) b["point"] = m.point;
     if (auto y = parse_yaw(m.yaw)) b["yaw"] = *y;
     b["law"] = m.law;
-    Law law;
-    parse_law(m.law, law);
+    const Outcome<Law> law = parse_law(m.law);  // (the station refuses a bad name with its own answer)
     if (m.T != "auto") {
-      if (law == Law::fastest) throw UsageError("--T: the fastest law finds its own duration");
+      if (law && *law == Law::fastest) throw UsageError("--T: the fastest law finds its own duration");
       b["T"] = parse_number("--T", m.T);
     }
     if (!m.payload.empty()) b["payload"] = parse_payload(m.payload);

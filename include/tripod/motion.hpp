@@ -17,7 +17,8 @@ namespace tripod {
 //! a moving state to rest (Trajectory::blend); not a law a user asks for (parse_law does not take it).
 enum class Law { link_sine, line_cubic, line_soft, fastest, blend };
 const char* law_name(Law law);
-bool parse_law(const std::string& s, Law& law);
+//! A law by its name (link-sine, line-cubic, line-soft, fastest); fails (invalid_argument) for any other.
+Outcome<Law> parse_law(const std::string& s);
 
 //! A normalised timing s(tau) on tau in [0, 1], s(0) = 0, s(1) = 1, with its derivatives d/dtau.
 struct Timing {

@@ -469,9 +469,9 @@ PhiChoice phi_of(const py::object& phi) {
 }
 
 Law law_of(const std::string& s) {
-  Law law;
-  if (!parse_law(s, law) || law == Law::blend) fail("law: expected link-sine, line-cubic, line-soft or fastest, got '" + s + "'");
-  return law;
+  const Outcome<Law> law = parse_law(s);  // (never the blend: not a law a user asks for)
+  if (!law) fail("law: expected link-sine, line-cubic, line-soft or fastest, got '" + s + "'");
+  return *law;
 }
 
 std::optional<double> duration_of(const py::object& T, Law law) {
@@ -1106,12 +1106,12 @@ PYBIND11_MODULE(_tripod, m) {
             if (!(std::abs(yaw) <= 3.1)) fail("yaw: expected an angle within +-3.1 rad");
             so.platform_target = yaw;
             for (const auto& f : faults) {
-              sim::Fault fl;
-              if (!sim::parse_fault(f, fl))
+              const auto parsed = sim::parse_fault(f);
+              if (!parsed)
                 fail("faults: expected KIND:LINK@T (KIND sensor-open, sensor-short, stall, overload) or lost-commands@T, got '" + f + "'");
-              if (fl.kind == sim::Fault::Kind::turntable || fl.kind == sim::Fault::Kind::epos_line)
+              if (parsed->kind == sim::Fault::Kind::turntable || parsed->kind == sim::Fault::Kind::epos_line)
                 fail("faults: " + f + " needs the turntable's EPOS, which simulate does not model (tripod dcu-sim does)");
-              so.faults.push_back(fl);
+              so.faults.push_back(*parsed);
             }
             for (const auto& [link, newtons] : slow) {
               if (link < 1 || link > 4 || !(newtons >= 0) || !std::isfinite(newtons)) fail("slow: expected {LINK: NEWTONS}, LINK 1..4, NEWTONS >= 0");

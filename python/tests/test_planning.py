@@ -220,3 +220,8 @@ def test_a_simulated_fault_ends_safe(robot):
     assert s["commands_outside_limits"] == 0
     with pytest.raises(tripod.Error, match="needs the turntable's EPOS"):
         robot.simulate(L0, TARGET, faults=["turntable@1"])
+    # the library's parser refuses what the tool refuses (a blank anywhere), so the module does too
+    for bad in ("stall:1@ 1", " stall:1@1", "stall:1@1 ", "stall:5@1", "lost-commands:1@1", "stall@1"):
+        with pytest.raises(tripod.Error, match="faults: expected"):
+            robot.simulate(L0, TARGET, faults=[bad])
+        assert "--fault: expected" in tool_error("simulate", "--from", csv(L0), "--to", csv(TARGET), "--fault", bad)

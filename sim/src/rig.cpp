@@ -24,19 +24,23 @@ const char* fault_name(Fault::Kind k) {
   return "?";
 }
 
-bool parse_fault(const std::string& s, Fault& f) {
+tripod::Outcome<Fault> parse_fault(const std::string& s) {
+  const tripod::Error bad{tripod::Error::Code::invalid_argument, "expected KIND:LINK@T or KIND@T"};
+  // (a blank anywhere is refused, before or after a word alike: strtod would skip a leading one)
+  if (s.find_first_of(" \t\n\r\f\v") != std::string::npos) return bad;
+  Fault f;
   const auto at = s.find('@');
-  if (at == std::string::npos) return false;
+  if (at == std::string::npos) return bad;
   std::string head = s.substr(0, at), tail = s.substr(at + 1);
   char* end = nullptr;
   f.t = std::strtod(tail.c_str(), &end);
-  if (tail.empty() || *end != 0 || !std::isfinite(f.t) || f.t < 0 || f.t > 1e6) return false;
+  if (tail.empty() || *end != 0 || !std::isfinite(f.t) || f.t < 0 || f.t > 1e6) return bad;
   std::string kind = head;
   const auto colon = head.find(':');
   if (colon != std::string::npos) {
     kind = head.substr(0, colon);
     const std::string link = head.substr(colon + 1);
-    if (link.size() != 1 || link[0] < '1' || link[0] > '4') return false;
+    if (link.size() != 1 || link[0] < '1' || link[0] > '4') return bad;
     f.link = link[0] - '0';
   }
   for (auto k : {Fault::Kind::sensor_open, Fault::Kind::sensor_short, Fault::Kind::stall, Fault::Kind::overload,
@@ -44,9 +48,10 @@ bool parse_fault(const std::string& s, Fault& f) {
     if (kind == fault_name(k)) {
       f.kind = k;
       const bool whole = k == Fault::Kind::lost_commands || k == Fault::Kind::turntable || k == Fault::Kind::epos_line;
-      return whole == (colon == std::string::npos);
+      if (whole != (colon == std::string::npos)) return bad;
+      return f;
     }
-  return false;
+  return bad;
 }
 
 template <class S>

@@ -19,7 +19,9 @@ CLI::Option* add_phi_law_option(CLI::App& s, PlanArgs& a, const char* descriptio
 
 PlanOptions parse_plan_options(const PlanArgs& a) {
   PlanOptions o;
-  if (!parse_law(a.law, o.law)) throw UsageError("--law: expected link-sine, line-cubic, line-soft or fastest, got '" + a.law + "'");
+  const Outcome<Law> law = parse_law(a.law);
+  if (law) o.law = *law;
+  if (!law) throw UsageError("--law: expected link-sine, line-cubic, line-soft or fastest, got '" + a.law + "'");
   const bool line = o.law == Law::line_cubic || o.law == Law::line_soft;
   if (a.phi_law_option && a.phi_law_option->count() > 0 && !line)
     throw UsageError("--phi-law: only the line laws (line-cubic, line-soft) take an end tilt law");
@@ -49,11 +51,9 @@ unsigned parse_seed(const std::string& text) {
 std::vector<sim::Fault> parse_faults(const std::vector<std::string>& given, const std::string& usage) {
   std::vector<sim::Fault> out;
   for (const auto& f : given) {
-    sim::Fault fl;
-    // (a blank anywhere is refused, before or after a word alike: strtod would skip a leading one)
-    if (f.find_first_of(" \t\n\r\f\v") != std::string::npos || !sim::parse_fault(f, fl))
-      throw UsageError("--fault: expected " + usage + ", got '" + f + "'");
-    out.push_back(fl);
+    const auto fl = sim::parse_fault(f);  // (a blank anywhere is refused there)
+    if (!fl) throw UsageError("--fault: expected " + usage + ", got '" + f + "'");
+    out.push_back(*fl);
   }
   return out;
 }

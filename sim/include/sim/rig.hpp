@@ -28,9 +28,9 @@ struct Fault {
   double force = 3000; // overload: extra force against the motion [N]
 };
 const char* fault_name(Fault::Kind k);
-// "sensor-open:2@3.0", "stall:1@2", "overload:3@2.5", "lost-commands@4", "turntable@1", "epos-line@2":
-// false when malformed
-bool parse_fault(const std::string& s, Fault& f);
+// "sensor-open:2@3.0", "stall:1@2", "overload:3@2.5", "lost-commands@4", "turntable@1", "epos-line@2";
+// fails (invalid_argument) when malformed, a blank anywhere included, or at a time not in [0, 1e6] s
+tripod::Outcome<Fault> parse_fault(const std::string& s);
 
 struct RigOptions {
   unsigned seed = 1;
