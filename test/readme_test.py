@@ -18,6 +18,7 @@ usage: readme_test.py SOURCE_DIR BIN_DIR [PYTHONPATH]
 """
 import os
 import re
+import signal
 import socket
 import subprocess
 import sys
@@ -105,17 +106,24 @@ def run_block(text, where):
     with tempfile.TemporaryDirectory(prefix="readme-") as work:
         os.mkdir(f"{work}/xdg", 0o700)
         e = dict(env, XDG_RUNTIME_DIR=f"{work}/xdg")
+        # its own process group, so that whatever it left running is stopped with it, even on a time-out
+        p = subprocess.Popen(["bash", "-c", shell_for(text, work)], cwd=work, env=e, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, start_new_session=True)
         try:
-            r = subprocess.run(["bash", "-c", shell_for(text, work)], cwd=work, env=e, capture_output=True, text=True,
-                               timeout=240)
+            out, err = p.communicate(timeout=240)
         except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.communicate()
             return "the block did not end within 240 s"
-        print(r.stdout, end="")
-        if r.returncode == 0:
+        try:
+            os.killpg(p.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        print(out, end="")
+        if p.returncode == 0:
             return None
-        subprocess.run(["bash", "-c", "kill $(jobs -p) 2>/dev/null; sleep 0.5"], cwd=work)
         logs = "".join(open(os.path.join(work, f)).read() for f in sorted(os.listdir(work)) if f.startswith("bg"))
-        return f"exit {r.returncode}: {r.stdout.strip()[-800:]} {r.stderr.strip()[-1500:]} {logs[-1500:]}"
+        return f"exit {p.returncode}: {out.strip()[-800:]} {err.strip()[-1500:]} {logs[-1500:]}"
 
 
 env = dict(os.environ)
