@@ -27,7 +27,7 @@ ln -s /usr/include/xsimd "$inc/xsimd" && ln -s /usr/include/boost "$inc/boost"
 for fpu in vfpv3-d16 neon-vfpv4; do
   # (Eigen's own NEON code does not build against newlib's int32_t: not ours to test here)
   arm-none-eabi-g++ -std=c++20 -mcpu=cortex-a7 -mfpu=$fpu -mfloat-abi=hard -O2 -fno-math-errno -D_POSIX_C_SOURCE=200809L \
-    -DEIGEN_DONT_VECTORIZE -Wall -Wextra -Werror -I"$src/include" -I/usr/include/eigen3 -I"$inc" \
+    -DEIGEN_DONT_VECTORIZE -DTRIPOD_HAVE_XSIMD -Wall -Wextra -Werror -I"$src/include" -I/usr/include/eigen3 -I"$inc" \
     -c "$src/src/sample_batch.cpp" -o "$inc/sb.o"
   if arm-none-eabi-nm -C "$inc/sb.o" | grep -q 'BlockKernel<tripod::detail::ScalarLanes>::run'; then
     echo "ok: 32-bit ARM ($fpu) builds the one-sample kernel"; passed=$((passed + 1))
