@@ -40,8 +40,7 @@ class PlanCommand : public Command {
     a_.has_dt = true;
     s.add_option("--csv", csv_, "write the trajectory as CSV");
     s.add_option("--report", report_, "write the visual report (HTML) of the move");
-    s.add_flag("--hold-forces", a_.hold_forces, "end tilt only where the links hold the payload at rest within their force limit");
-    s.add_option("--hold-fraction", a_.hold_fraction, "with --hold-forces: within this fraction of the force limit, (0, 1] (default 1)");
+    add_hold_options(s, a_);
   }
   int run(const Invocation& in) override {
     if (!report_.empty()) require_report_assets();

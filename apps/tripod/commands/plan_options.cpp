@@ -48,6 +48,11 @@ unsigned parse_seed(const std::string& text) {
   return static_cast<unsigned>(seed);
 }
 
+void add_hold_options(CLI::App& s, PlanArgs& a) {
+  s.add_flag("--hold-forces", a.hold_forces, "end tilt only where the links hold the payload at rest within their force limit");
+  s.add_option("--hold-fraction", a.hold_fraction, "with --hold-forces: within this fraction of the force limit, (0, 1] (default 1)");
+}
+
 std::vector<sim::Fault> parse_faults(const std::vector<std::string>& given, const std::string& usage) {
   std::vector<sim::Fault> out;
   for (const auto& f : given) {

@@ -31,6 +31,8 @@ CLI::Option* add_phi_law_option(CLI::App& s, PlanArgs& a, const char* descriptio
 //! --phi-law eq17 (its range is the planner's: eq17_end_tilt), --T a duration or auto (none for the
 //! fastest law), --payload, --dt and T / dt, --hold-fraction with --hold-forces. Throws UsageError.
 PlanOptions parse_plan_options(const PlanArgs& a);
+//! --hold-forces and --hold-fraction, as plan, simulate and run declare them.
+void add_hold_options(CLI::App& s, PlanArgs& a);
 
 //! --seed: a whole number >= 0
 unsigned parse_seed(const std::string& text);

@@ -25,8 +25,7 @@ class RunCommand : public Command {
     s.add_option("--payload", p.payload, "carried mass [kg] (default none)");
     s.add_option("--dt", p.dt, "sampling step of the plan's figures [s] (its checks hold at every instant)")->capture_default_str();
     p.has_dt = true;
-    s.add_flag("--hold-forces", p.hold_forces, "end tilt only where the links hold the payload at rest within their force limit");
-    s.add_option("--hold-fraction", p.hold_fraction, "with --hold-forces: within this fraction of the force limit, (0, 1] (default 1)");
+    add_hold_options(s, p);
     s.add_option("--telemetry", a_.telemetry, "the move's telemetry as CSV (docs/protocol.md)");
     s.add_option("--report", a_.report, "write the visual report (HTML) with Fig. 9 from the telemetry");
     s.add_option("--yaw", a_.yaw, "turntable angle to reach during the move [rad] (default: the turntable stays)");

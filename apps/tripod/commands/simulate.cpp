@@ -178,8 +178,7 @@ class SimulateCommand : public Command {
     s.add_option("--report", report_, "write the visual report (HTML): the program, what the drives did, Fig. 9");
     s.add_option("--start", start_, "the rods' true lengths at the start L1,L2,L3,L4 [m], when not --from (a plan from measured lengths)");
     s.add_option("--telemetry", telemetry_, "the DCU's telemetry of the move as CSV (as tripod run writes it)");
-    s.add_flag("--hold-forces", a_.hold_forces, "end tilt only where the links hold the payload at rest within their force limit");
-    s.add_option("--hold-fraction", a_.hold_fraction, "with --hold-forces: within this fraction of the force limit, (0, 1] (default 1)");
+    add_hold_options(s, a_);
   }
   int run(const Invocation& in) override {
     if (!report_.empty()) require_report_assets();
