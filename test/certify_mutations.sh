@@ -3,11 +3,13 @@
 #
 #   bash test/certify_mutations.sh SOURCE_DIR CORE_LIBRARY
 #
-# Every rule of the check is a line of SOURCE_DIR/src/certify.cpp marked `// RULE(name)`. For each name
-# the lines marked with it are deleted from a copy of certify.cpp, which is compiled and linked with
-# test/certify_test.cpp ahead of CORE_LIBRARY (libtripod_core.a: its own certify.o is then not used);
-# some test must fail, or the rule is untested ("SURVIVED"). Exit status: 0 when the baseline passes
-# and every rule is killed, 1 when one survived, 2 when something else went wrong. Writes only under a
+# Every rule of the check is a line of SOURCE_DIR/src/certify.cpp marked `// RULE(name)`, a whole
+# statement. In a copy of certify.cpp each such line is made conditional on a switch read at start
+# (`if (tripod_mutant != K) { the line }`, K the rule's number), and the copy is compiled once and linked
+# with test/certify_test.cpp ahead of CORE_LIBRARY (libtripod_core.a: its own certify.o is then not
+# used). Run with TRIPOD_MUTANT=K, the test runs without rule K's lines, as if they were deleted; some
+# test must fail, or the rule is untested ("SURVIVED"). Exit status: 0 when the baseline passes and
+# every rule is killed, 1 when one survived, 2 when something else went wrong. Writes only under a
 # mktemp directory, removed on exit.
 set -uo pipefail
 
@@ -22,28 +24,40 @@ work="$(mktemp -d "${TMPDIR:-/tmp}/certify_mutations.XXXXXX")" || die "mktemp fa
 trap 'rm -rf "$work"' EXIT
 cp "$src/src/certify.cpp" "$src/src/enclosure.hpp" "$src/src/enclosure_lanes.hpp" "$work/" || die "cannot copy the sources"
 
-"$CXX" "${flags[@]}" -c "$src/test/certify_test.cpp" -o "$work/test.o" || die "the test does not compile"
-# builds and runs one version of certify.cpp (with the tests named by $2, a gtest filter): the test's
-# exit status
-run() {
-  "$CXX" "${flags[@]}" -c "$1" -o "$work/certify.o" || return 100
-  "$CXX" "$work/test.o" "$work/certify.o" "$lib" -lgtest_main -lgtest -pthread -o "$work/t" || return 100
-  timeout 600 "$work/t" --gtest_fail_fast --gtest_brief=1 --gtest_filter="$2" >"$work/log" 2>&1
-}
-# the baseline: every test passes; a mutant: the test of each limit on its own, or (for the rules of the
-# look in lanes, RULE(lanes_...)) the comparison of that look with the look one sub-interval at a time,
-# must fail
-run "$work/certify.cpp" '*'
-
-[[ $? -eq 0 ]] || { cat "$work/log"; die "the baseline fails"; }
 names=$(grep -o 'RULE([a-z_]*)' "$work/certify.cpp" | sort -u | sed 's/RULE(\(.*\))/\1/')
 [[ -n "$names" ]] || die "no rules marked"
-survived=0
+# each marked line behind its rule's switch; every marked line must have been taken
+k=0
+edits=()
 for n in $names; do
-  sed "/RULE($n)/d" "$work/certify.cpp" >"$work/mutant.cpp"
-  run "$work/mutant.cpp" 'Certify.EveryLimitIsCheckedOnItsOwn:Certify.TheLookInLanesKeepsTheRootsTheLookOneAtATimeKeeps'
+  k=$((k + 1))
+  edits+=(-e "s|^\([[:space:]]*\)\(.*;\)[[:space:]]*// RULE($n)[[:space:]]*\$|\1if (tripod_mutant != $k) { \2 }  // RULE($n)|")
+done
+{ echo 'extern int tripod_mutant;'; sed "${edits[@]}" "$work/certify.cpp"; } >"$work/switched.cpp"
+marked=$(grep -c '// RULE(' "$work/certify.cpp")
+switched=$(grep -c '^[[:space:]]*if (tripod_mutant != [0-9]*) {.*}  // RULE(' "$work/switched.cpp")
+[[ "$marked" -eq "$switched" ]] || die "$marked lines marked, $switched of them put behind a switch (a rule must be one whole statement on its line)"
+printf '#include <cstdlib>\nint tripod_mutant = [] { const char* k = std::getenv("TRIPOD_MUTANT"); return k ? std::atoi(k) : 0; }();\n' >"$work/switch.cpp"
+
+"$CXX" "${flags[@]}" -c "$src/test/certify_test.cpp" -o "$work/test.o" || die "the test does not compile"
+"$CXX" "${flags[@]}" -c "$work/switched.cpp" -o "$work/certify.o" || die "the switched certify.cpp does not compile"
+"$CXX" "${flags[@]}" -c "$work/switch.cpp" -o "$work/switch.o" || die "the switch does not compile"
+"$CXX" "$work/test.o" "$work/certify.o" "$work/switch.o" "$lib" -lgtest_main -lgtest -pthread -o "$work/t" || die "the test does not link"
+# runs the tests named by $2 (a gtest filter) without rule $1 (0: none); the test's exit status
+run() {
+  TRIPOD_MUTANT="$1" timeout 600 "$work/t" --gtest_fail_fast --gtest_brief=1 --gtest_filter="$2" >"$work/log" 2>&1
+}
+# the baseline: every test passes with every rule in; a mutant: the test of each limit on its own, or
+# (for the rules of the look in lanes, RULE(lanes_...)) the comparison of that look with the look one
+# sub-interval at a time, must fail
+run 0 '*'
+[[ $? -eq 0 ]] || { cat "$work/log"; die "the baseline fails"; }
+survived=0
+k=0
+for n in $names; do
+  k=$((k + 1))
+  run "$k" 'Certify.EveryLimitIsCheckedOnItsOwn:Certify.TheLookInLanesKeepsTheRootsTheLookOneAtATimeKeeps'
   rc=$?
-  if [[ $rc -eq 100 ]]; then die "the mutant without $n does not build"; fi
   if [[ $rc -eq 0 ]]; then echo "SURVIVED  $n"; survived=1; else echo "killed    $n ($(grep -m1 -o 'Certify\.[A-Za-z]*\|Enclosure\.[A-Za-z]*' "$work/log"))"; fi
 done
 exit $survived

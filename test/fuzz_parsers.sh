@@ -2,8 +2,8 @@
 # The input parsers under libFuzzer (Debian's clang, with AddressSanitizer, LeakSanitizer and
 # UndefinedBehaviorSanitizer), one target per parser: the robot file, readings, the CSV tables, PLY
 # meshes and a report folder's run.json (test/fuzz/fuzz_parsers.cpp), and the station's requests over
-# HTTP (test/fuzz/fuzz_station.cpp: Boost.Beast's parser, the gate, the body, the fields). The core and the parsers are
-# compiled here with the sanitizers (the baseline sample kernel only); each target starts from a seed
+# HTTP (test/fuzz/fuzz_station.cpp: Boost.Beast's parser, the gate, the body, the fields). The parsers and
+# the parts of the core they use are compiled here with the sanitizers; each target starts from a seed
 # corpus of the tool's own outputs, made by the tripod built beside it, and runs a fixed number of inputs.
 # usage: fuzz_parsers.sh SOURCE_DIR TRIPOD_BIN RUNS
 set -euo pipefail
@@ -16,7 +16,9 @@ cxx=clang++
 command -v "$cxx" > /dev/null || cxx=clang++-14
 flags=(-std=c++20 -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-math-errno
        -ffp-contract=off -I"$src/include" -I/usr/include/eigen3)
-core=(robot kinematics limits intervals workspace positioning identify dynamics motion analysis sample_batch topp planner certify)
+# the core's sources the parsers reach (the planner, certify and the rest are not: a parser that comes to
+# need one of them fails to link here, and the test with it)
+core=(robot kinematics limits intervals workspace dynamics motion)
 objs=()
 pids=()
 for f in "${core[@]}"; do
