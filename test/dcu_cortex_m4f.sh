@@ -22,7 +22,7 @@ dcu::Unit<float> the_unit;
 CPP
 arm-none-eabi-g++ "${flags[@]}" -c "$out/budget.cpp" -o "$out/budget.o"
 undefined="$(arm-none-eabi-nm -u "${objs[@]}" "$out/budget.o" | grep -v ':$' | awk '{print $2}' | sort -u)"
-if echo "$undefined" | grep -q '__aeabi_d'; then
+if grep -q '__aeabi_d' <<<"$undefined"; then
   echo "FAIL: the float build calls double-precision helpers:"; echo "$undefined" | grep '__aeabi_d'; exit 1
 fi
 # what it needs from outside itself: the C library's memory functions and the compiler's 64-bit integer

@@ -32,7 +32,10 @@ fi
 say "installed $(find "$tmp/full" -type f | wc -l) files"
 # the installed tool runs from its own prefix: its default robot file is the installed one, and its
 # report's page is made from the installed bundle (the source tree moved out of its way)
-(cd "$tmp" && "$tmp/full/bin/tripod" --help) | grep -q -- "--config TEXT=$tmp/full/share/tripod/config/paper.yaml" \
+# (the help taken whole first: grep -q stops reading at its match, and under pipefail the tool's SIGPIPE
+# would then fail the test)
+help="$(cd "$tmp" && "$tmp/full/bin/tripod" --help)"
+grep -q -- "--config TEXT=$tmp/full/share/tripod/config/paper.yaml" <<<"$help" \
   || { echo "install_test: the installed tool's default robot file is not share/tripod/config/paper.yaml:"; \
        "$tmp/full/bin/tripod" --help | grep -A1 -- --config; exit 1; }
 (cd "$tmp" && "$tmp/full/bin/tripod" --json robot > /dev/null) || { echo "install_test: the installed tool's robot failed"; exit 1; }

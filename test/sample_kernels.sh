@@ -29,7 +29,7 @@ for fpu in vfpv3-d16 neon-vfpv4; do
   arm-none-eabi-g++ -std=c++20 -mcpu=cortex-a7 -mfpu=$fpu -mfloat-abi=hard -O2 -fno-math-errno -D_POSIX_C_SOURCE=200809L \
     -DEIGEN_DONT_VECTORIZE -DTRIPOD_HAVE_XSIMD -Wall -Wextra -Werror -I"$src/include" -I/usr/include/eigen3 -I"$inc" \
     -c "$src/src/sample_batch.cpp" -o "$inc/sb.o"
-  if arm-none-eabi-nm -C "$inc/sb.o" | grep -q 'BlockKernel<tripod::detail::ScalarLanes>::run'; then
+  if arm-none-eabi-nm -C "$inc/sb.o" | grep 'BlockKernel<tripod::detail::ScalarLanes>::run' > /dev/null; then  # (not -q: under pipefail nm's SIGPIPE would fail it)
     echo "ok: 32-bit ARM ($fpu) builds the one-sample kernel"; passed=$((passed + 1))
   else
     echo "FAIL: 32-bit ARM ($fpu) has no one-sample kernel"; failed=$((failed + 1))
