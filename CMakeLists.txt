@@ -150,11 +150,12 @@ file(GLOB TRIPOD_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/
                                                 ${CMAKE_CURRENT_SOURCE_DIR}/apps/tripod/commands/*.cpp)
 add_executable(tripod ${TRIPOD_CLI_SOURCES})
 target_link_libraries(tripod PRIVATE tripod_io tripod_sim CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
-# the commands in batches of one translation unit each: every file includes CLI11 and nlohmann-json, whose
-# inline code is then compiled once a batch rather than once a file (apps/tripod/*.cpp, larger, alone)
+# the tool's files in batches of eight, each batch one translation unit: every file includes CLI11 and
+# nlohmann-json, whose inline code is then compiled once a batch rather than once a file (the station's
+# three files, the largest, and alike in their names, alone)
 set_target_properties(tripod PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
-file(GLOB TRIPOD_CLI_EDGE CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/tripod/*.cpp)
-set_source_files_properties(${TRIPOD_CLI_EDGE} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+set_source_files_properties(apps/tripod/station.cpp apps/tripod/station_api.cpp apps/tripod/station_client.cpp
+                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_compile_definitions(tripod PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" TRIPOD_BINARY_DIR="${CMAKE_BINARY_DIR}"
                            TRIPOD_VERSION="${PROJECT_VERSION}")
 endif()

@@ -230,12 +230,16 @@ def longest_stall_during(f):
 
 def test_long_calls_let_other_threads_run(robot):
     q = random_poses(robot, 1000000, seed=4)
+    q4 = np.concatenate([q] * 4)
     # with the GIL held through a call the spinning thread would stand still for all of it; released, it
-    # stands only for the interpreter's switches (5 ms)
-    for name, f in (("ik", lambda: robot.ik(q, return_mask=True)),
-                    ("fk", lambda: robot.fk(q)),
-                    ("contains", lambda: robot.contains(q[:400000, :3])),
-                    ("volume", lambda: robot.volume(n=512))):
-        gap, took = longest_stall_during(f)
+    # stands only for the interpreter's switches (5 ms). Each call must last long enough to tell the two
+    # apart: on a fast machine fk of 10^6 poses took 38 ms, so the larger input is taken when needed
+    for name, small, large in (("ik", lambda: robot.ik(q, return_mask=True), lambda: robot.ik(q4, return_mask=True)),
+                               ("fk", lambda: robot.fk(q), lambda: robot.fk(q4)),
+                               ("contains", lambda: robot.contains(q[:400000, :3]), lambda: robot.contains(q4[:1600000, :3])),
+                               ("volume", lambda: robot.volume(n=512), lambda: robot.volume(n=1024))):
+        gap, took = longest_stall_during(small)
+        if took <= 0.05:
+            gap, took = longest_stall_during(large)
         assert took > 0.05, (name, took)
         assert gap < 0.5 * took, (name, gap, took)
