@@ -140,7 +140,7 @@ endif()
 
 if(TRIPOD_BUILD_IO)
 # the edge: robot files and data files
-add_library(tripod_io src/io/robot_file.cpp src/io/files.cpp src/io/mjcf.cpp)
+add_library(tripod_io src/io/robot_file.cpp src/io/files.cpp src/io/csv.cpp src/io/mjcf.cpp)
 target_link_libraries(tripod_io PUBLIC tripod_core PRIVATE yaml-cpp)
 endif()
 

@@ -7,6 +7,7 @@ set(TRIPOD_TESTS
   positioning_test
   identify_test
   robot_file_test
+  csv_test
   motion_test
   dynamics_test
   planner_test
@@ -35,7 +36,7 @@ gtest_discover_tests(mac_test DISCOVERY_TIMEOUT 60)
 # fsync that fails, preloaded into the tool by cli_test
 add_library(fail_fsync SHARED fail_fsync.cpp)
 add_executable(cli_test cli_test.cpp)
-target_link_libraries(cli_test PRIVATE tripod_io GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(cli_test PRIVATE tripod_io tripod_sim GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE TRIPOD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRIPOD_BIN="$<TARGET_FILE:tripod>"
                                             TRIPOD_FAIL_FSYNC="$<TARGET_FILE:fail_fsync>")
 add_dependencies(cli_test tripod fail_fsync)

@@ -12,6 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "host/telemetry.hpp"
+#include "sim/closed_loop.hpp"
 #include "tripod/io/files.hpp"
 #include "tripod/io/robot_file.hpp"
 #include "tripod/workspace.hpp"
@@ -188,6 +190,49 @@ TEST(Cli, Identify) {
   std::ofstream(bad) << "l1,l2,l3,l4,x,y,z,phi\n1.4,1.5,oops,0.9,0,1,0,0\n";
   expect_bad("identify --readings " + bad, ":2:");
   expect_bad("identify --readings /nonexistent.csv", "cannot read");
+}
+
+// Every CSV the tool writes follows io/csv.hpp's one precision policy: each field is exactly what the
+// policy writes for the number it reads as, in its column's quantity (a time written %.4f, say, fails).
+// The demo's folder (trajectories, Fig. 9, sections) and simulate's three files; a CSV of a header this
+// test does not know fails too, so that a new table is added here.
+TEST(Cli, EveryCsvTheToolWritesFollowsThePrecisionPolicy) {
+  namespace fs = std::filesystem;
+  const std::string d = tmpdir() + "/policy";
+  fs::create_directories(d);
+  ASSERT_EQ(run("demo --out " + d).code, 0);
+  ASSERT_EQ(run("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --csv " + d + "/m.csv --compare " + d + "/c.csv --telemetry " + d +
+                "/tm.csv").code, 0);
+  const std::vector<tripod::Columns> known = {
+      tripod::trajectory_columns(), sim::compare_columns(), host::telemetry_columns(),
+      {{"curve", tripod::Quantity::count}, {"x", tripod::Quantity::length}, {"y", tripod::Quantity::length}, {"z", tripod::Quantity::length}}};
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(d)) {
+    if (e.path().extension() != ".csv") continue;
+    std::ifstream in(e.path());
+    std::string header, line;
+    std::getline(in, header);
+    const tripod::Columns* cols = nullptr;
+    for (const auto& k : known)
+      if (tripod::io::csv_header(k) == header) cols = &k;
+    ASSERT_NE(cols, nullptr) << e.path() << ": a table this test does not know: " << header;
+    size_t rows = 0, bad = 0;
+    std::string first_bad;
+    while (std::getline(in, line)) {
+      ++rows;
+      std::stringstream ss(line);
+      std::string f;
+      for (size_t j = 0; std::getline(ss, f, ','); ++j) {
+        ASSERT_LT(j, cols->size()) << e.path() << ": " << line;
+        if (tripod::io::format_cell(std::strtod(f.c_str(), nullptr), (*cols)[j].quantity) != f && ++bad == 1)
+          first_bad = (*cols)[j].name + " '" + f + "' in: " + line;
+      }
+    }
+    EXPECT_GT(rows, 0u) << e.path();
+    EXPECT_EQ(bad, 0u) << e.path() << ": " << first_bad;
+    ++files;
+  }
+  EXPECT_EQ(files, 13);  // the demo's 7 trajectories, its Fig. 9 table and 2 sections; simulate's 3
 }
 
 // tripod calibrate --points: exact synthetic points of a map 2 mm and 1.5 % off the nominal one give that

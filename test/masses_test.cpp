@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "tripod/io/csv.hpp"
 #include "tripod/io/robot_file.hpp"
 #include <sys/wait.h>
 
@@ -377,7 +378,7 @@ std::string write_csv(const Telemetry& t) {
   const std::string path = tmpdir() + "/run.csv";
   std::ofstream f(path);
   f << host::kTelemetryHeader << "\n";
-  for (const auto& row : t.rows) f << host::telemetry_line(row) << "\n";
+  for (const auto& row : t.rows) f << tripod::io::csv_line(host::telemetry_columns(), host::telemetry_cells(row).data()) << "\n";
   return path;
 }
 

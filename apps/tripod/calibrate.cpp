@@ -4,7 +4,6 @@
 #include <cmath>
 #include <functional>
 #include <cstdio>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -28,50 +27,25 @@ namespace {
 std::array<std::vector<SensorPoint>, 4> read_points(const std::string& path, const Robot& r) {
   auto text = io::read_input(path, 1 << 20);
   if (!text) throw UsageError("--points: " + text.error().message);
-  std::istringstream in(*text);
-  std::string line;
-  int ln = 0, col[8];
-  bool header = false;
+  auto t = io::parse_table_csv(*text, path);
+  if (!t) throw UsageError("--points: " + t.error().message);
+  int col[8];
+  for (int k = 0; k < 8; ++k) {
+    const std::string name = std::string(k < 4 ? "reported_l" : "tape_l") + char('1' + k % 4);
+    col[k] = t->index(name);
+    if (col[k] < 0) throw UsageError("--points: " + path + ": expected a header with reported_l1..reported_l4 and tape_l1..tape_l4, no " + name);
+  }
   std::array<std::vector<SensorPoint>, 4> pts;
-  auto cells = [](const std::string& s) {
-    std::vector<std::string> out;
-    std::string c;
-    std::istringstream ss(s);
-    while (std::getline(ss, c, ',')) {
-      while (!c.empty() && (c.back() == ' ' || c.back() == '\r')) c.pop_back();
-      while (!c.empty() && c.front() == ' ') c.erase(c.begin());
-      out.push_back(c);
-    }
-    return out;
-  };
-  while (std::getline(in, line)) {
-    ++ln;
-    if (const auto h = line.find('#'); h != std::string::npos) line.resize(h);
-    const auto cs = cells(line);
-    if (cs.empty() || (cs.size() == 1 && cs[0].empty())) continue;
-    const std::string where = path + ":" + std::to_string(ln) + ": ";
-    if (!header) {
-      for (int k = 0; k < 8; ++k) {
-        const std::string name = std::string(k < 4 ? "reported_l" : "tape_l") + char('1' + k % 4);
-        col[k] = -1;
-        for (size_t c = 0; c < cs.size(); ++c)
-          if (cs[c] == name) col[k] = int(c);
-        if (col[k] < 0) throw UsageError("--points: " + where + "expected a header with reported_l1..reported_l4 and tape_l1..tape_l4, no " + name);
-      }
-      header = true;
-      continue;
-    }
+  for (size_t row = 0; row < t->rows(); ++row) {
     double v[8];
     for (int k = 0; k < 8; ++k) {
-      if (size_t(col[k]) >= cs.size()) throw UsageError("--points: " + where + "expected 8 numbers");
-      char* end = nullptr;
-      v[k] = std::strtod(cs[size_t(col[k])].c_str(), &end);
-      if (cs[size_t(col[k])].empty() || *end != 0 || !std::isfinite(v[k]) || v[k] <= 0 || v[k] > 100)
-        throw UsageError("--points: " + where + "expected a length in metres, got '" + cs[size_t(col[k])] + "'");
+      v[k] = t->cols[size_t(col[k])][row];
+      if (!std::isfinite(v[k]) || v[k] <= 0 || v[k] > 100)
+        throw UsageError("--points: " + path + ":" + std::to_string(t->lines[row]) + ": " + t->names[size_t(col[k])] +
+                         ": expected a length in metres, got " + fmt("%g", v[k]));
     }
     for (int i = 0; i < 4; ++i) pts[i].push_back({counts_of(r.spec.sensor[i], v[i]), v[4 + i]});
   }
-  if (!header) throw UsageError("--points: " + path + ": no header");
   return pts;
 }
 

@@ -115,12 +115,6 @@ host::Key key_or_throw(const std::string& path) {
   return *k;
 }
 
-void write_lines(const std::string& path, const std::string& header, const std::vector<std::string>& lines) {
-  std::string text = header + "\n";
-  for (const auto& l : lines) text += l + "\n";
-  auto w = io::write_output(path, text);
-  if (!w) throw RunError(w.error().message);
-}
 
 // the link, the session and the loop that moves frames between them (host::Driver), ended early by a signal
 struct Client {
@@ -185,12 +179,23 @@ const host::Reply* call(Client& c, dcu::Op op, uint32_t program = 0, uint16_t kn
 
 }  // namespace
 
-void write_telemetry_csv(const std::string& path, const std::vector<std::string>& lines) {
-  write_lines(path, host::kTelemetryHeader, lines);
+std::string telemetry_csv(const std::vector<host::TelemetryRow>& rows, const std::vector<std::string>* words) {
+  const tripod::Columns& c = host::telemetry_columns();
+  std::string t = io::csv_header(c) + (words ? ",status_words\n" : "\n");
+  for (size_t k = 0; k < rows.size(); ++k) {
+    t += io::csv_line(c, host::telemetry_cells(rows[k]).data());
+    if (words) t += "," + (*words)[k];
+    t += "\n";
+  }
+  return t;
 }
 
-void write_csv(const std::string& path, const std::string& header, const std::vector<std::string>& lines) {
-  write_lines(path, header, lines);
+void write_telemetry_csv(const std::string& path, const std::vector<host::TelemetryRow>& rows) {
+  write_text(path, telemetry_csv(rows));
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  if (auto w = io::write_output(path, text); !w) throw RunError(w.error().message);
 }
 
 // --- keygen --------------------------------------------------------------------------------------
@@ -465,15 +470,15 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
   if (!vd) throw RunError(vd.error().message);
   sim::VirtualDcu& v = *vd.value();
   SimLink k = open_sim_link(a);
-  if (!a.ready.empty()) write_lines(a.ready, k.url, {});
+  if (!a.ready.empty()) write_text(a.ready, k.url + "\n");
   if (!g.json) std::cout << "dcu-sim: " << k.url << ", robot " << host::hex(h.data(), 8) << "..., speed " << d.speed << "\n" << std::flush;
   catch_signals();
   const Served s = serve_dcu(v, k, d, a.flash);
   json j = dcu_sim_json(v, s, d.speed, k.url);
   if (!a.telemetry.empty()) {
-    std::vector<std::string> lines;
-    for (const auto& x : v.samples()) lines.push_back(host::telemetry_line(host::to_row(x, 0, v.rate())));
-    write_lines(a.telemetry, host::kTelemetryHeader, lines);
+    std::vector<host::TelemetryRow> rows;
+    for (const auto& x : v.samples()) rows.push_back(host::to_row(x, 0, v.rate()));
+    write_telemetry_csv(a.telemetry, rows);
     j["telemetry"] = a.telemetry;
   }
   emit(g, j, dcu_sim_text(v));
@@ -720,9 +725,7 @@ int run_move_on_dcu(const Globals& g, const RunArgs& a, const Robot& r, const Ro
   explain_starvation(ans);
   json j = run_answer_json(ans);
   if (!a.telemetry.empty()) {
-    std::vector<std::string> lines;
-    for (const auto& row : rows) lines.push_back(host::telemetry_line(row));
-    write_lines(a.telemetry, host::kTelemetryHeader, lines);
+    write_telemetry_csv(a.telemetry, rows);
     j["telemetry_csv"] = a.telemetry;
   }
   if (c.d.pcap) {

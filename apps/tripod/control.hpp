@@ -13,6 +13,7 @@
 #include "app.hpp"
 #include "commands/plan_options.hpp"
 #include "dcu/core.hpp"
+#include "host/telemetry.hpp"
 
 namespace tripod::cli {
 
@@ -73,9 +74,12 @@ std::optional<double> parse_yaw(const std::string& s);
 //! tripod pil: the firmware in QEMU with the plant in the loop, a move on it, and the same on the virtual DCU.
 int run_pil(const Globals& g, const PilArgs& a);
 
-//! Writes a telemetry CSV (host::kTelemetryHeader) whole, or not at all.
-void write_telemetry_csv(const std::string& path, const std::vector<std::string>& lines);
-//! Writes a CSV with its header whole, or not at all.
-void write_csv(const std::string& path, const std::string& header, const std::vector<std::string>& lines);
+//! The telemetry CSV's text (host::telemetry_columns(), io/csv.hpp's policy); with words (one a row), a
+//! last column status_words of them.
+std::string telemetry_csv(const std::vector<host::TelemetryRow>& rows, const std::vector<std::string>* words = nullptr);
+//! Writes a telemetry CSV whole, or not at all.
+void write_telemetry_csv(const std::string& path, const std::vector<host::TelemetryRow>& rows);
+//! Writes a file's text whole, or not at all (a RunError with the reason otherwise).
+void write_text(const std::string& path, const std::string& text);
 
 }  // namespace tripod::cli

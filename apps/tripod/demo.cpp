@@ -173,16 +173,10 @@ std::string experiment_closed_loop(const Robot& r, const Experiment& x, const Pl
            nominal.contour_max * 1e3, nominal.contour_rms * 1e3, nominal.final_error * 1e3, nominal.link_error_max[0] * 1e3,
            nominal.link_error_max[1] * 1e3, nominal.link_error_max[2] * 1e3, nominal.link_error_max[3] * 1e3);
   {
-    const std::string file = out_dir + "/fig9_line-cubic.csv";
-    std::ostringstream f;
-    f << "t,program_l1,program_l2,program_l3,program_l4,measured_l1,measured_l2,measured_l3,measured_l4,contour_error\n";
-    for (const auto& rec : nominal.records) {
-      f << fmt("%.4f", rec.t);
-      for (double v : rec.program) f << fmt(",%.9f", v);
-      for (double v : rec.measured) f << fmt(",%.9f", v);
-      f << fmt(",%.9g\n", rec.contour_error);
-    }
-    if (auto w = io::write_output(file, f.str()); !w) throw RunError(w.error().message);
+    const std::string file = out_dir + "/fig9_line-cubic.csv";  // (simulate --compare's table)
+    auto text = io::csv_table(sim::compare_columns(), nominal.records, sim::compare_row);
+    if (!text) throw RunError(text.error().message);
+    if (auto w = io::write_output(file, *text); !w) throw RunError(w.error().message);
     t += "  program against measured -> " + file + "\n";
   }
   sim::SimOptions slow, slow_ind;

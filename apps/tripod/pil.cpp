@@ -201,7 +201,7 @@ int serve_pil(const Globals& g, const PilArgs& a) {
   if (!started) throw RunError(started.error().message);
   sim::Pil& pil = *started.value();
   const std::string url = "serial://" + a.pty;
-  if (!a.ready.empty()) write_csv(a.ready, url, {});
+  if (!a.ready.empty()) write_text(a.ready, url + "\n");
   if (!g.json) std::printf("pil: the firmware's host link on %s, speed %g\n", url.c_str(), speed), std::fflush(stdout);
   catch_interrupts();
   const PilServed s = serve_link(pil, **pty, speed, exit_after);
@@ -412,15 +412,17 @@ int run_pil(const Globals& g, const PilArgs& a) {
   const PilAnswer ans{pil, po, *p, prog, run, cost, sil, *size, yaw};
   json j = pil_json(ans);
   if (!a.trace.empty()) {
-    std::vector<std::string> lines;
-    for (const auto& c : pil.instructions_trace()) lines.push_back(fmt("%llu,%.0f,%.0f,%u", (unsigned long long)c.tick, c.step, c.isr, c.status));
-    write_csv(a.trace, "tick,step_instructions,isr_instructions,status", lines);
+    using Q = tripod::Quantity;
+    const tripod::Columns columns = {{"tick", Q::count}, {"step_instructions", Q::count}, {"isr_instructions", Q::count}, {"status", Q::count}};
+    std::vector<double> cells;
+    for (const auto& c : pil.instructions_trace()) cells.insert(cells.end(), {double(c.tick), c.step, c.isr, double(c.status)});
+    auto text = io::csv_text(columns, cells);
+    if (!text) throw RunError(text.error().message);
+    write_text(a.trace, *text);
     j["trace_csv"] = a.trace;
   }
   if (!a.telemetry.empty()) {
-    std::vector<std::string> lines;
-    for (const auto& row : rows) lines.push_back(host::telemetry_line(row));
-    write_telemetry_csv(a.telemetry, lines);
+    write_telemetry_csv(a.telemetry, rows);
     j["telemetry_csv"] = a.telemetry;
   }
   emit(g, j, pil_text(ans));

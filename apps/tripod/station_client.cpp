@@ -889,14 +889,16 @@ int run_log(const Globals& g, const std::string& verb, const std::string& path, 
     if (!rows) throw RunError(rows.error().message);
     const double rate = 1000;
     const uint64_t t0 = mv ? mv->start_tick : (rows->empty() ? 0 : rows->front().m.tick);
-    std::vector<std::string> lines;
+    std::vector<host::TelemetryRow> out;
+    std::vector<std::string> words;
     for (const auto& r : *rows) {
       auto row = host::to_row(r.m, t0, rate);
       row.recovered = r.resent;
-      lines.push_back(host::telemetry_line(row) + "," + r.words);
+      out.push_back(row);
+      words.push_back(r.words);
     }
-    write_csv(csv, std::string(host::kTelemetryHeader) + ",status_words", lines);
-    emit(g, json{{"csv", csv}, {"rows", lines.size()}}, fmt("wrote %zu samples to %s\n", lines.size(), csv.c_str()));
+    write_text(csv, telemetry_csv(out, &words));
+    emit(g, json{{"csv", csv}, {"rows", out.size()}}, fmt("wrote %zu samples to %s\n", out.size(), csv.c_str()));
     return 0;
   }
   throw UsageError("log: expected list, show or export, got '" + verb + "'");

@@ -14,17 +14,34 @@ TelemetryRow to_row(const dcu::wire::TelemetryMsg& m, uint64_t start_tick, doubl
   return to_row(s, start_tick, rate_hz);
 }
 
-std::string telemetry_line(const TelemetryRow& r) {
-  char b[512];
-  int n = std::snprintf(b, sizeof b, "%.4f,%u,%llu,%u,%u,%.6f,%.6g", r.t, r.seq, static_cast<unsigned long long>(r.tick),
-                        r.status, r.program, r.clock, r.kappa);
-  std::string s(b, n);
-  for (const auto* a : {&r.measured, &r.reference})
-    for (double v : *a) n = std::snprintf(b, sizeof b, ",%.9g", v), s.append(b, n);
-  for (double v : r.duty) n = std::snprintf(b, sizeof b, ",%.6g", v), s.append(b, n);
-  n = std::snprintf(b, sizeof b, ",%.9g,%.9g,%u,%u,%d", r.turntable, r.turntable_target, r.ring, r.moves, r.recovered ? 1 : 0);
-  s.append(b, n);
-  return s;
+const tripod::Columns& telemetry_columns() {
+  using Q = tripod::Quantity;
+  static const tripod::Columns c = {
+      {"t", Q::time},           {"seq", Q::count},          {"tick", Q::count},         {"status", Q::count},
+      {"program", Q::count},    {"clock", Q::time},         {"kappa", Q::ratio},        {"measured_l1", Q::length},
+      {"measured_l2", Q::length}, {"measured_l3", Q::length}, {"measured_l4", Q::length}, {"reference_l1", Q::length},
+      {"reference_l2", Q::length}, {"reference_l3", Q::length}, {"reference_l4", Q::length}, {"duty1", Q::ratio},
+      {"duty2", Q::ratio},      {"duty3", Q::ratio},        {"duty4", Q::ratio},        {"turntable", Q::angle},
+      {"turntable_target", Q::angle}, {"ring", Q::count},   {"moves", Q::count},        {"recovered", Q::count}};
+  return c;
+}
+
+std::array<double, 24> telemetry_cells(const TelemetryRow& r) {
+  return {r.t,
+          double(r.seq),
+          double(r.tick),
+          double(r.status),
+          double(r.program),
+          r.clock,
+          r.kappa,
+          r.measured[0], r.measured[1], r.measured[2], r.measured[3],
+          r.reference[0], r.reference[1], r.reference[2], r.reference[3],
+          r.duty[0], r.duty[1], r.duty[2], r.duty[3],
+          r.turntable,
+          r.turntable_target,
+          double(r.ring),
+          double(r.moves),
+          r.recovered ? 1.0 : 0.0};
 }
 
 PathMeter::PathMeter(const tripod::Trajectory& tr, int n) : T_(tr.duration()) {

@@ -186,4 +186,24 @@ tripod::Outcome<SimResult> simulate_closed_loop(const Robot& r, const tripod::Tr
   return opt.single_precision ? run<float>(r, program, opt) : run<double>(r, program, opt);
 }
 
+std::array<double, 17> measured_row(const SimRecord& r) {
+  return {r.t,          r.measured[0], r.measured[1], r.measured[2], r.measured[3], r.rates[0], r.rates[1], r.rates[2], r.rates[3],
+          r.actual.x(), r.actual.y(),  r.actual.z(),  r.phi,         r.force[0],    r.force[1], r.force[2], r.force[3]};
+}
+
+const tripod::Columns& compare_columns() {
+  using Q = tripod::Quantity;
+  static const tripod::Columns c = {
+      {"t", Q::time},             {"program_l1", Q::length},  {"program_l2", Q::length},  {"program_l3", Q::length},
+      {"program_l4", Q::length},  {"measured_l1", Q::length}, {"measured_l2", Q::length}, {"measured_l3", Q::length},
+      {"measured_l4", Q::length}, {"contour_error", Q::length}, {"progress", Q::ratio},   {"yaw", Q::angle},
+      {"status", Q::count}};
+  return c;
+}
+
+std::array<double, 13> compare_row(const SimRecord& r) {
+  return {r.t,           r.program[0],  r.program[1],  r.program[2],    r.program[3], r.measured[0], r.measured[1],
+          r.measured[2], r.measured[3], r.contour_error, r.progress,  r.yaw,        double(r.status)};
+}
+
 }  // namespace sim

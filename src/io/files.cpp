@@ -245,15 +245,14 @@ Outcome<bool> write_mesh(const Mesh& mesh, const std::string& path) {
 }
 
 Outcome<bool> write_section_csv(const Section& s, const std::string& path) {
-  std::ostringstream out;
-  out << "curve,x,y,z\n";
-  char buf[128];
+  using Q = Quantity;
+  const Columns columns = {{"curve", Q::count}, {"x", Q::length}, {"y", Q::length}, {"z", Q::length}};
+  std::vector<double> cells;
   for (size_t c = 0; c < s.curves.size(); ++c)
-    for (const auto& p : s.curves[c]) {
-      std::snprintf(buf, sizeof buf, "%zu,%.9g,%.9g,%.9g\n", c, p.x(), p.y(), p.z());
-      out << buf;
-    }
-  return write_output(path, out.str());
+    for (const auto& p : s.curves[c]) cells.insert(cells.end(), {double(c), p.x(), p.y(), p.z()});
+  auto text = csv_text(columns, cells);
+  if (!text) return text.error();
+  return write_output(path, *text);
 }
 
 int Table::index(const std::string& name) const {
@@ -285,6 +284,7 @@ Outcome<Table> parse_table_csv(const std::string& text, const std::string& path)
   bool have_header = false;
   while (std::getline(in, line)) {
     ++ln;
+    if (const auto h = line.find('#'); h != std::string::npos) line.resize(h);
     line = trim(line);
     if (line.empty()) continue;
     const auto f = split(line, ',');
@@ -313,6 +313,7 @@ Outcome<Table> parse_table_csv(const std::string& text, const std::string& path)
         return Error{Error::Code::invalid_argument, at + t.names[i] + ": expected a number, got '" + f[i] + "'"};
       t.cols[i].push_back(v);
     }
+    t.lines.push_back(ln);
   }
   if (!have_header) return Error{Error::Code::invalid_argument, path + ": empty (expected a header line)"};
   if (t.rows() == 0) return Error{Error::Code::invalid_argument, path + ": a header but no rows"};
@@ -321,7 +322,7 @@ Outcome<Table> parse_table_csv(const std::string& text, const std::string& path)
 
 Table trajectory_table(const Robot& r, const Trajectory& tr, double payload, double dt) {
   Table t;
-  t.names = split(kTrajectoryHeader, ',');
+  for (const auto& c : trajectory_columns()) t.names.push_back(c.name);
   t.cols.assign(t.names.size(), {});
   const double T = tr.duration();
   const int n = std::max(1, static_cast<int>(std::ceil(T / dt - 1e-9)));
@@ -340,17 +341,14 @@ Table trajectory_table(const Robot& r, const Trajectory& tr, double payload, dou
 }
 
 Outcome<bool> write_trajectory_csv(const Robot& r, const Trajectory& tr, double payload, double dt, const std::string& path) {
-  std::ostringstream out;
-  out << kTrajectoryHeader << "\n";
   const Table t = trajectory_table(r, tr, payload, dt);
-  char buf[512];
-  for (size_t k = 0; k < t.rows(); ++k) {
-    auto c = [&](int j) { return t.cols[j][k]; };
-    std::snprintf(buf, sizeof buf, "%.6f,%.9f,%.9f,%.9f,%.9f,%.9g,%.9g,%.9g,%.9g,%.9f,%.9f,%.9f,%.9f,%.6f,%.6f,%.6f,%.6f\n", c(0),
-                  c(1), c(2), c(3), c(4), c(5), c(6), c(7), c(8), c(9), c(10), c(11), c(12), c(13), c(14), c(15), c(16));
-    out << buf;
-  }
-  return write_output(path, out.str());
+  std::vector<double> cells;
+  cells.reserve(t.rows() * t.cols.size());
+  for (size_t k = 0; k < t.rows(); ++k)
+    for (const auto& c : t.cols) cells.push_back(c[k]);
+  auto text = csv_text(trajectory_columns(), cells);
+  if (!text) return text.error();
+  return write_output(path, *text);
 }
 
 Outcome<Mesh> read_mesh_ply(const std::string& path) {

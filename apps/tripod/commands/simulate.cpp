@@ -2,8 +2,8 @@
 // the sensors (sim/closed_loop.hpp); its answer, its CSVs and its visual report.
 #include "commands.hpp"
 
-#include <sstream>
 
+#include "../control.hpp"
 #include "../report.hpp"
 #include "host/program.hpp"
 #include "host/telemetry.hpp"
@@ -77,43 +77,9 @@ std::string sim_text(const SimAnswer& a) {
   return t;
 }
 
-// the measured trajectory, in the project's trajectory CSV
-std::string measured_csv(const std::vector<sim::SimRecord>& records) {
-  std::ostringstream f;
-  f << io::kTrajectoryHeader << "\n";
-  for (const auto& rec : records) {
-    f << fmt("%.4f", rec.t);
-    for (double v : rec.measured) f << fmt(",%.9f", v);
-    for (double v : rec.rates) f << fmt(",%.9g", v);
-    f << fmt(",%.9f,%.9f,%.9f,%.9f", rec.actual.x(), rec.actual.y(), rec.actual.z(), rec.phi);
-    for (double v : rec.force) f << fmt(",%.6f", v);
-    f << "\n";
-  }
-  return f.str();
-}
-
-// program against measured (Fig. 9)
-std::string compare_csv(const std::vector<sim::SimRecord>& records) {
-  std::ostringstream f;
-  f << "t,program_l1,program_l2,program_l3,program_l4,measured_l1,measured_l2,measured_l3,measured_l4,contour_error,progress,yaw,status\n";
-  for (const auto& rec : records) {
-    f << fmt("%.4f", rec.t);
-    for (double v : rec.program) f << fmt(",%.9f", v);
-    for (double v : rec.measured) f << fmt(",%.9f", v);
-    f << fmt(",%.9g,%.6f,%.6f,%u\n", rec.contour_error, rec.progress, rec.yaw, rec.status);
-  }
-  return f.str();
-}
-
-std::string telemetry_csv(const sim::SimResult& res) {
-  std::ostringstream f;
-  f << host::kTelemetryHeader << "\n";
-  for (const auto& row : res.telemetry) f << host::telemetry_line(row) << "\n";
-  return f.str();
-}
-
-void write_file(const std::string& path, const std::string& text) {
-  if (auto w = io::write_output(path, text); !w) throw RunError(w.error().message);
+void write_table(const std::string& path, const Outcome<std::string>& text) {
+  if (!text) throw RunError(text.error().message);
+  write_text(path, *text);
 }
 
 class SimulateCommand : public Command {
@@ -138,9 +104,10 @@ class SimulateCommand : public Command {
     return so;
   }
   void write_files(const sim::SimResult& res, json& j) const {
-    if (!csv_.empty()) write_file(csv_, measured_csv(res.records)), j["csv"] = csv_;
-    if (!telemetry_.empty()) write_file(telemetry_, telemetry_csv(res)), j["telemetry_csv"] = telemetry_;
-    if (!compare_.empty()) write_file(compare_, compare_csv(res.records)), j["compare"] = compare_;
+    // the measured trajectory in the trajectory's columns; the DCU's telemetry; program against measured
+    if (!csv_.empty()) write_table(csv_, io::csv_table(trajectory_columns(), res.records, sim::measured_row)), j["csv"] = csv_;
+    if (!telemetry_.empty()) write_text(telemetry_, telemetry_csv(res.telemetry)), j["telemetry_csv"] = telemetry_;
+    if (!compare_.empty()) write_table(compare_, io::csv_table(sim::compare_columns(), res.records, sim::compare_row)), j["compare"] = compare_;
   }
   void write_report_of(const Invocation& in, const Robot& r, const Robot& rx, const SimAnswer& a, const std::string& text) const {
     const Plan& p = a.plan;

@@ -10,6 +10,7 @@
 #include "dcu/core.hpp"
 #include "dcu/wire.hpp"
 #include "tripod/motion.hpp"
+#include "tripod/table.hpp"
 
 namespace host {
 
@@ -51,8 +52,10 @@ inline constexpr const char* kTelemetryHeader =
     "t,seq,tick,status,program,clock,kappa,measured_l1,measured_l2,measured_l3,measured_l4,"
     "reference_l1,reference_l2,reference_l3,reference_l4,duty1,duty2,duty3,duty4,turntable,turntable_target,"
     "ring,moves,recovered";
-//! One CSV line (no line end) of a row, in kTelemetryHeader's columns.
-std::string telemetry_line(const TelemetryRow& r);
+//! kTelemetryHeader's columns with their quantities (io/csv.hpp writes them), and a row's numbers in
+//! them: the integers exactly, the clock's rate kappa and the duties as ratios.
+const tripod::Columns& telemetry_columns();
+std::array<double, 24> telemetry_cells(const TelemetryRow& r);
 
 //! The planned path as a polyline (n segments), for the contour error: the gripper's distance from it.
 class PathMeter {

@@ -1,10 +1,12 @@
 #pragma once
-//! Reading and writing the project's data files: readings (CSV), meshes (PLY, OBJ), sections (CSV).
+//! Reading and writing the project's data files: readings (CSV), meshes (PLY, OBJ), sections (CSV),
+//! trajectories (CSV). The tables' text itself, and the numeric tables' reader, are io/csv.hpp's.
 
 #include <string>
 #include <vector>
 
 #include "tripod/analysis.hpp"
+#include "tripod/io/csv.hpp"
 #include "tripod/identify.hpp"
 #include "tripod/workspace.hpp"
 
@@ -45,22 +47,9 @@ Outcome<bool> write_mesh(const Mesh& mesh, const std::string& path);
 //! Writes section curves as CSV "curve,x,y,z": consecutive rows of one curve form a polyline.
 Outcome<bool> write_section_csv(const Section& s, const std::string& path);
 
-//! The header every trajectory CSV of the project has (SI units; dl are rod rates).
+//! The header every trajectory CSV of the project has (SI units; dl are rod rates): the names of
+//! trajectory_columns() (tripod/table.hpp).
 inline constexpr const char* kTrajectoryHeader = "t,l1,l2,l3,l4,dl1,dl2,dl3,dl4,x,y,z,phi,F1,F2,F3,F4";
-
-//! A numeric table: named columns of equal length.
-struct Table {
-  std::vector<std::string> names;
-  std::vector<std::vector<double>> cols;  //!< cols[j][row]
-  size_t rows() const { return cols.empty() ? 0 : cols.front().size(); }
-  int index(const std::string& name) const;  //!< the column's index, -1 if absent
-};
-
-//! Reads a CSV with a header line and numbers below it ("nan" allowed: a force where there is no pose).
-//! Errors name the file and line: no header, a repeated column, a wrong field count, a field that is not
-//! a number, no rows.
-Outcome<Table> read_table_csv(const std::string& path);
-Outcome<Table> parse_table_csv(const std::string& text, const std::string& path);
 
 //! The first line of a file (without its line end; at most 1 MiB of it is read), with read_input's
 //! checks; an error if it cannot be read.
@@ -70,7 +59,7 @@ Outcome<std::string> first_line(const std::string& path);
 //! (forces NaN where the pose is singular).
 Table trajectory_table(const Robot& r, const Trajectory& tr, double payload, double dt);
 
-//! Writes a trajectory sampled every dt [s] (and at T) with its link forces as CSV.
+//! Writes a trajectory sampled every dt [s] (and at T) with its link forces as CSV (trajectory_columns()).
 Outcome<bool> write_trajectory_csv(const Robot& r, const Trajectory& tr, double payload, double dt, const std::string& path);
 
 //! Reads a triangle mesh from ASCII PLY as write_mesh() writes it (vertex x y z, faces of 3).

@@ -2,6 +2,7 @@
 // Closed-loop simulation (Fig. 9's "experimental" half): a planned move through host -> DCU core ->
 // H-bridges -> actuators -> mechanism -> potentiometers, with seeded noise and injected faults.
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -9,6 +10,7 @@
 #include "host/telemetry.hpp"
 #include "sim/rig.hpp"
 #include "tripod/motion.hpp"
+#include "tripod/table.hpp"
 
 namespace sim {
 
@@ -41,6 +43,13 @@ struct SimRecord {
   double yaw = 0;                    // turntable angle [rad]
   uint32_t status = 0;
 };
+
+//! The measured move as a row of the trajectory's table (tripod::trajectory_columns(); simulate --csv):
+//! the rods' true lengths and rates, the gripper's point, the tilt and the link loads at time t.
+std::array<double, 17> measured_row(const SimRecord& r);
+//! Program against measured (Fig. 9; simulate --compare and the demo's file): the columns, and a row.
+const tripod::Columns& compare_columns();
+std::array<double, 13> compare_row(const SimRecord& r);
 
 struct FaultReport {
   Fault fault;
