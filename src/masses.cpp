@@ -824,7 +824,7 @@ Outcome<MassDesign> design_mass_move(const Robot& r, const MassDesignOptions& o)
         PlanOptions po;
         po.law = Law::link_sine, po.payload = c.payload, po.figures = false, po.end_lengths = to.l;
         auto p = plan(c.r, from.l, to.q.p_OM, po);
-        if (!p || !p->T_found || !p->least_T) { ok = false; break; }
+        if (!p || p->verdict == Plan::Verdict::no_duration || !p->least_T) { ok = false; break; }
         T[leg] = std::max(T[leg], *p->least_T);
       }
       if (!ok) break;

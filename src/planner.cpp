@@ -34,7 +34,57 @@ std::string short_reason(const TrajectoryViolation& v) {
   return buf;
 }
 
+// The plan's verdict and its reasons (planner.hpp), from what was found: verdict no_duration already set
+// where no duration is, else feasible exactly where the certificate is and no violation is left.
+// analysis.feasible and the T_found mirror agree with it. `how`: the line on how T was found.
+void settle_verdict(Plan& p, const std::string& how) {
+  using V = Plan::Verdict;
+  const Certificate& c = p.certificate;
+  p.reasons.clear();
+  if (p.verdict == V::no_duration) {
+    p.reasons.push_back(p.least_T_note);
+    for (const auto& v : p.analysis.violations) p.reasons.push_back(describe(v));
+  } else if (p.analysis.violations.empty() && c.feasible()) {
+    p.verdict = V::feasible;
+    p.reasons.push_back(describe(c));
+    p.reasons.push_back(how);
+  } else {
+    p.verdict = V::infeasible;
+    for (const auto& v : p.analysis.violations) p.reasons.push_back(describe(v));
+    // (undecided: no witness among the violations; the certificate's line says where it stayed open)
+    if (!c.feasible() && c.verdict != Certificate::Verdict::infeasible) p.reasons.push_back(describe(c));
+    // a T given: what the search found, if it ran (the least feasible, or why there is none)
+    if (!p.T_auto && p.law != Law::fastest && p.least_T) {
+      char b[96];
+      std::snprintf(b, sizeof b, "T given; the least feasible is %.6g s", *p.least_T);
+      p.reasons.push_back(b);
+    } else if (!p.T_auto && p.law != Law::fastest && p.least_T_note.rfind("no duration", 0) == 0) {
+      p.reasons.push_back("T given; " + p.least_T_note);
+    }
+  }
+  p.analysis.feasible = p.verdict == V::feasible;
+  p.T_found = p.verdict != V::no_duration;
+}
+
+// how T was found, for the reasons of a feasible plan
+std::string how_T(const Plan& p) {
+  if (p.law == Law::fastest) return "T " + p.least_T_note;
+  if (p.T_auto) return "T the least certified duration (" + p.least_T_note + ")";
+  char b[96] = "";
+  if (p.least_T) std::snprintf(b, sizeof b, "; the least feasible is %.6g s", *p.least_T);
+  return std::string("T given") + b;
+}
+
 }  // namespace
+
+const char* verdict_name(Plan::Verdict v) {
+  switch (v) {
+    case Plan::Verdict::feasible: return "feasible";
+    case Plan::Verdict::infeasible: return "infeasible";
+    case Plan::Verdict::no_duration: return "no_duration";
+  }
+  return "?";
+}
 
 std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note,
                                        Certificate* at_least, bool from_estimate) {
@@ -203,7 +253,7 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
       p.least_T_note = "time-optimal along the link-space line";
     } else {
       // no timing along the link-space line: an answer. The same line, slowly (link-sine), shows why
-      p.T_found = false;
+      p.verdict = Plan::Verdict::no_duration;
       const std::string m = tp.error().message, head = "fastest: ";
       p.least_T_note = "no duration: " + (m.rfind(head, 0) == 0 ? m.substr(head.size()) : m);
       p.T = 1e2;
@@ -215,7 +265,7 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
     p.T_auto = !opt.T;
     if (opt.T) p.T = *opt.T;
     else if (p.least_T) p.T = *p.least_T;
-    else p.T = 1e2, p.T_found = false;  // nothing feasible: analyse a slow move to show why
+    else p.T = 1e2, p.verdict = Plan::Verdict::no_duration;  // nothing feasible: analyse a slow move to show why
     p.trajectory = make_trajectory(r, opt.law, p, p.T);
   }
   if (opt.figures) p.analysis = analyse(r, p.trajectory, opt.payload, opt.dt);
@@ -233,11 +283,10 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
       const double tol = copt.tolerance * (v.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0);
       return v.kind != TrajectoryViolation::Kind::pose && v.amount <= tol;
     });
-  p.analysis.feasible = p.analysis.violations.empty() && c.feasible() && p.T_found;
   if (opt.law == Law::line_cubic || opt.law == Law::line_soft) p.angles = line_angles(r, p.q0, p.qk);
   // no duration: the headline names the worst violation of the move the figures are of, with the same
   // amount its line among the violations gives
-  if (!p.T_found && opt.law != Law::fastest && !p.analysis.violations.empty()) {
+  if (p.verdict == Plan::Verdict::no_duration && opt.law != Law::fastest && !p.analysis.violations.empty()) {
     const auto worst = std::max_element(p.analysis.violations.begin(), p.analysis.violations.end(),
                                         [](const TrajectoryViolation& a, const TrajectoryViolation& b) { return a.amount < b.amount; });
     const bool geo = geometric(*worst);
@@ -246,6 +295,7 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
     p.least_T_note = std::string(geo ? "no duration: the path leaves the service area (" : "no duration: even a very slow move breaks a limit (") +
                      short_reason(*worst) + (geo ? ")" : std::string(" in the ") + t + " move analysed)");
   }
+  settle_verdict(p, how_T(p));
   return p;
 }
 
@@ -317,7 +367,7 @@ Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& en
       p.least_T_note = "the least certified duration of a scan by factors of 1.1, bisected to 0.2 %";
     } else {
       p.T = kMaxBlend;
-      p.T_found = false;
+      p.verdict = Plan::Verdict::no_duration;
       p.least_T_note = "no duration up to " + std::to_string(int(kMaxBlend)) + " s is certified from this state";
       cert = certify(r, blend(p.T), opt.payload);
     }
@@ -335,13 +385,13 @@ Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& en
       return v.kind != TrajectoryViolation::Kind::pose && v.amount <= tol;
     });
   }
-  p.analysis.feasible = p.analysis.violations.empty() && c.feasible() && p.T_found;
+  settle_verdict(p, how_T(p));
   return p;
 }
 
 Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const PlanOptions& opt) {
   auto p = plan_once(r, l0, target, opt);
-  if (!p || !opt.hold_forces || p->T_found || opt.law == Law::fastest) return p;
+  if (!p || !opt.hold_forces || p->verdict != Plan::Verdict::no_duration || opt.law == Law::fastest) return p;
   // The end tilt held the payload at rest right at its limit, and the law's own acceleration at the end
   // (line-cubic's is not zero) takes a link past it at every duration. A tilt with room to spare: the
   // static forces within a little less of the limit, until one has a duration.
@@ -350,12 +400,13 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& target, const 
     o.hold_fraction = opt.hold_fraction * (1 - spare);
     auto q = plan_once(r, l0, target, o);
     if (!q) return q;
-    if (q->T_found && q->target_reachable) {
+    if (q->verdict != Plan::Verdict::no_duration && q->target_reachable) {
       char n[160];
-      std::snprintf(n, sizeof n, "; the end tilt holds the payload within %.4g of the force limit (%.4g asked: its edge left no duration)",
+      std::snprintf(n, sizeof n, "the end tilt holds the payload within %.4g of the force limit (%.4g asked: its edge left no duration)",
                     o.hold_fraction, opt.hold_fraction);
       Plan out = q.value();
-      out.least_T_note += n;
+      out.least_T_note += std::string("; ") + n;
+      out.reasons.push_back(n);
       return out;
     }
   }

@@ -313,6 +313,10 @@ TEST(Cli, Plan) {
   for (const char* k : {"feasible", "violations", "T", "rod_travel", "sign_changes", "peak_speed", "peak_force", "final"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_TRUE(j["feasible"].get<bool>());
+  EXPECT_EQ(j["verdict"], "feasible");
+  ASSERT_TRUE(j["reasons"].is_array());
+  EXPECT_FALSE(j["reasons"].empty());
+  EXPECT_EQ(j["reasons"][0], j["certificate"]["message"]);
   EXPECT_DOUBLE_EQ(j["T"].get<double>(), 30.0);
   EXPECT_EQ(j["rod_travel"].size(), 4u);
   EXPECT_EQ(j["final"]["l"].size(), 4u);
@@ -333,8 +337,10 @@ TEST(Cli, Plan) {
   // the paper's target at the paper's T: answered, infeasible, with reasons
   const json p = run_json("plan --from 1.4,1.5,1.352,0.903 --to 0.3,1.5,-0.7 --law line-cubic --T 7.1 --payload 15");
   EXPECT_FALSE(p["feasible"].get<bool>());
+  EXPECT_EQ(p["verdict"], "infeasible");
   EXPECT_FALSE(p["target_reachable"].get<bool>());
   EXPECT_FALSE(p["violations"].empty());
+  EXPECT_EQ(p["reasons"][0], p["violations"][0]["message"]);
   // --hold-forces where every reachable tilt overloads link 4 at rest: flagged, not hidden
   const json h = run_json("plan --from 1.4,1.5,1.352,0.903 --to 0.2889,1.4745,-0.6881 --payload 15 --hold-forces --T 50");
   EXPECT_TRUE(h["force_limited"].get<bool>());
@@ -355,11 +361,21 @@ TEST(Cli, Plan) {
   EXPECT_TRUE(an["T"].is_null());
   EXPECT_TRUE(an["least_T"].is_null());
   EXPECT_FALSE(an["feasible"].get<bool>());
+  EXPECT_EQ(an["verdict"], "no_duration");
+  ASSERT_FALSE(an["reasons"].empty());
+  EXPECT_EQ(an["reasons"][0], an["reason"]);
+  EXPECT_EQ(an["reasons"][0], an["least_T_note"]);
   EXPECT_NE(an["reason"].get<std::string>().find("no duration"), std::string::npos) << an["reason"];
   EXPECT_DOUBLE_EQ(an["analysed_T"].get<double>(), 100.0);
   EXPECT_FALSE(an.contains("csv"));
   EXPECT_FALSE(std::filesystem::exists(none_csv));  // no trajectory: none written, and stderr says so
   EXPECT_NE(na.err.find("no trajectory written"), std::string::npos) << na.err;
+  // the text's first line ends on the verdict's word
+  const RunResult tx = run("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --T 4");
+  EXPECT_EQ(tx.code, 0) << tx.err;
+  EXPECT_EQ(tx.out.rfind("link-sine: T = 4.000 s, infeasible\n", 0), 0u) << tx.out;
+  const RunResult tn = run("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --payload 500");
+  EXPECT_EQ(tn.out.rfind("link-sine: no_duration, no duration", 0), 0u) << tn.out;
   expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law fastest --T 5", "--T");
   expect_bad("plan --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law link-sine --phi-law eq17", "--phi-law");
   expect_bad("simulate --from 1.4,1.5,1.352,0.903 --to 0.1,1.4,0.2 --law fastest --payload 500", "no duration");

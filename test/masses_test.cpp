@@ -221,10 +221,10 @@ TEST(Masses, ACycleThatLeavesLink4StillMakesMAUnobservable) {
   PlanOptions po;
   po.law = Law::link_sine, po.payload = 30, po.figures = false, po.end_lengths = b;
   auto p = plan(r, a, forward_kinematics(r, b)->p_OM, po);
-  ASSERT_TRUE(p.ok() && p->T_found && p->certificate.feasible());
+  ASSERT_TRUE(p.ok() && p->verdict == Plan::Verdict::feasible);
   po.end_lengths = a;
   auto q = plan(r, b, forward_kinematics(r, a)->p_OM, po);
-  ASSERT_TRUE(q.ok() && q->T_found && q->certificate.feasible());
+  ASSERT_TRUE(q.ok() && q->verdict == Plan::Verdict::feasible);
   const double mG = 30, mA = 70;
   const Telemetry tel = simulate_legs(machine(mA), a, b, 1.05 * p->T, 1.05 * q->T, 16, mG, 7);
   auto e = estimate_masses(r, samples_of(tel));
@@ -249,7 +249,7 @@ TEST(Masses, AnOrdinaryMoveOneWayMakesNeitherMassObservable) {
   PlanOptions po;
   po.law = Law::link_sine, po.payload = 15, po.figures = false;
   auto p = plan(r, Lengths{1.400, 1.500, 1.352, 0.903}, Vec3(0.1, 1.4, 0.2), po);
-  ASSERT_TRUE(p.ok() && p->T_found);
+  ASSERT_TRUE(p.ok() && p->verdict != Plan::Verdict::no_duration);
   sim::SimOptions so;
   so.payload = 15, so.seed = 3;
   auto res = sim::simulate_closed_loop(r, p->trajectory, so);
@@ -284,10 +284,10 @@ TEST(Masses, TheDesignIsBetterConditionedThanAnOrdinaryCycle) {
   PlanOptions po;
   po.law = Law::link_sine, po.payload = 15, po.figures = false;
   auto p = plan(r, l0, Vec3(0.1, 1.4, 0.2), po);
-  ASSERT_TRUE(p.ok() && p->T_found);
+  ASSERT_TRUE(p.ok() && p->verdict != Plan::Verdict::no_duration);
   po.end_lengths = l0;
   auto q = plan(r, p->lk, forward_kinematics(r, l0)->p_OM, po);
-  ASSERT_TRUE(q.ok() && q->T_found);
+  ASSERT_TRUE(q.ok() && q->verdict != Plan::Verdict::no_duration);
   auto ordinary = estimate_masses(r, samples_of(simulate_legs(r, l0, p->lk, p->T, q->T, 8, 15, 9)));
   const MassDesign& d = box_design();
   auto designed = estimate_masses(r, samples_of(simulate_legs(r, d.start, d.end, d.T_out, d.T_back, 8, 15, 9)));

@@ -150,7 +150,7 @@ TEST(Analysis, NoDurationIsAnAnswerWithItsReason) {
     o.law = law, o.payload = 500;
     auto p = plan(r, kL0, kTarget, o);
     ASSERT_TRUE(p.ok()) << p.error().message;
-    EXPECT_FALSE(p->T_found) << law_name(law);
+    EXPECT_EQ(p->verdict, Plan::Verdict::no_duration) << law_name(law);
     EXPECT_FALSE(p->least_T.has_value());
     EXPECT_FALSE(p->analysis.feasible);
     EXPECT_EQ(p->least_T_note.rfind("no duration", 0), 0u) << p->least_T_note;
@@ -171,7 +171,7 @@ TEST(Analysis, NoDurationIsAnAnswerWithItsReason) {
   o.law = Law::fastest, o.payload = 15;
   auto p = plan(paper_robot(), kL0, kTarget, o);
   ASSERT_TRUE(p.ok());
-  EXPECT_TRUE(p->T_found);
+  EXPECT_EQ(p->verdict, Plan::Verdict::feasible);
 }
 
 TEST(Analysis, FastestAgainstBoundsAndRefinement) {
@@ -273,8 +273,11 @@ TEST(Planner, HoldForcesNeverChoosesAnEndTiltWithNoDuration) {
   o.law = Law::line_cubic, o.payload = 15, o.hold_forces = true;
   auto p = plan(r, kL0, target, o);
   ASSERT_TRUE(p.ok()) << p.error().message;
-  EXPECT_TRUE(p->T_found) << p->least_T_note;
+  EXPECT_EQ(p->verdict, Plan::Verdict::feasible) << p->least_T_note;
   EXPECT_TRUE(p->analysis.feasible) << p->least_T_note;
+  // the retry's tilt is the reasons' last line
+  ASSERT_FALSE(p->reasons.empty());
+  EXPECT_EQ(p->reasons.back().rfind("the end tilt holds the payload within", 0), 0u) << p->reasons.back();
   EXPECT_TRUE(p->target_reachable);
   EXPECT_NE(p->least_T_note.find("within"), std::string::npos) << p->least_T_note;
   // its end holds the payload at rest below the limit, by what the margin leaves
@@ -285,7 +288,7 @@ TEST(Planner, HoldForcesNeverChoosesAnEndTiltWithNoDuration) {
   o.law = Law::link_sine;
   auto q = plan(r, kL0, target, o);
   ASSERT_TRUE(q.ok());
-  EXPECT_TRUE(q->T_found);
+  EXPECT_NE(q->verdict, Plan::Verdict::no_duration);
   EXPECT_EQ(q->least_T_note.find("its edge left no duration"), std::string::npos) << q->least_T_note;
 }
 
@@ -311,7 +314,7 @@ TEST(Analysis, ARetargetIsPlannedFromTheRunningMovesState) {
     auto b = plan_blend(r, s, *end, o);
     const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ASSERT_TRUE(b.ok()) << b.error().message;
-    ASSERT_TRUE(b->T_found) << b->least_T_note;
+    ASSERT_EQ(b->verdict, Plan::Verdict::feasible) << b->least_T_note;
     EXPECT_TRUE(b->analysis.feasible);
     EXPECT_EQ(b->law, Law::blend);
     const MotionState b0 = b->trajectory.at(0);
@@ -345,6 +348,7 @@ TEST(Analysis, ARetargetIsPlannedFromTheRunningMovesState) {
     auto fast = plan_blend(r, s, *end, go);
     ASSERT_TRUE(fast.ok());
     EXPECT_EQ(fast->T, 0.3);
+    EXPECT_EQ(fast->verdict, Plan::Verdict::infeasible);
     EXPECT_FALSE(fast->analysis.feasible);
     EXPECT_FALSE(fast->analysis.violations.empty());
     ++planned;
@@ -357,4 +361,134 @@ TEST(Analysis, ARetargetIsPlannedFromTheRunningMovesState) {
   auto end = plan(r, l0, Vec3(-0.2, 1.2, 0.6), eo);
   ASSERT_TRUE(end.ok());
   EXPECT_FALSE(plan_blend(r, bad, *end, o).ok());
+}
+
+// ---- the plan's verdict (issue 24): one per verdict, each from a case whose outcome is known apart from
+// the planner, and each agreeing with analysis.feasible and the certificate ----------------------------
+
+namespace {
+
+// Dense samples (every 1 ms) of a move against the rods' load-dependent speed limits and the force limit:
+// the first broken, as kind and link (nullopt where none is), found without the certificate
+std::optional<std::pair<TrajectoryViolation::Kind, int>> first_broken_by_samples(const Robot& r, const Trajectory& tr, double payload) {
+  for (double t = 0; t <= tr.duration(); t += 1e-3) {
+    LinkFrame f;
+    const MotionState m = tr.at(t, &f);
+    if (!m.ok) return std::make_pair(TrajectoryViolation::Kind::pose, 0);
+    auto F = inverse_dynamics(r, f, m.qdd, payload);
+    if (!F.ok()) return std::make_pair(TrajectoryViolation::Kind::pose, 0);
+    for (int i = 0; i < 4; ++i) {
+      if (std::abs(m.ld[i]) > speed_limit(r, (*F)[i], m.ld[i]) + 1e-9) return std::make_pair(TrajectoryViolation::Kind::speed, i + 1);
+      if (std::abs((*F)[i]) > r.spec.force_max + 1e-6) return std::make_pair(TrajectoryViolation::Kind::force, i + 1);
+    }
+  }
+  return std::nullopt;
+}
+
+bool any_reason_has(const Plan& p, const std::string& s) {
+  return std::any_of(p.reasons.begin(), p.reasons.end(), [&](const std::string& x) { return x.find(s) != std::string::npos; });
+}
+
+}  // namespace
+
+TEST(Planner, VerdictNames) {
+  EXPECT_STREQ(verdict_name(Plan::Verdict::feasible), "feasible");
+  EXPECT_STREQ(verdict_name(Plan::Verdict::infeasible), "infeasible");
+  EXPECT_STREQ(verdict_name(Plan::Verdict::no_duration), "no_duration");
+}
+
+// The demo's (and the README's) move with T auto: 5.075 s, certified feasible (README, "From C++"); dense
+// samples of it keep every speed and force limit
+TEST(Planner, VerdictFeasibleForTheDemosMove) {
+  const Robot& r = paper_robot();
+  auto p = plan(r, kL0, kTarget, PlanOptions{});
+  ASSERT_TRUE(p.ok()) << p.error().message;
+  EXPECT_EQ(p->verdict, Plan::Verdict::feasible);
+  EXPECT_TRUE(p->T_auto);
+  EXPECT_NEAR(p->T, 5.075, 5e-4);
+  ASSERT_TRUE(p->least_T.has_value());
+  EXPECT_EQ(p->T, *p->least_T);
+  EXPECT_FALSE(first_broken_by_samples(r, p->trajectory, 0).has_value());
+  // the verdict agrees with the figures' flag, the certificate, and the certificate made again
+  EXPECT_TRUE(p->analysis.feasible);
+  EXPECT_TRUE(p->analysis.violations.empty());
+  EXPECT_TRUE(p->certificate.feasible());
+  EXPECT_TRUE(certify(r, p->trajectory, 0).feasible());
+  EXPECT_TRUE(p->T_found);  // (the deprecated mirror)
+  // its reasons: the certificate's line, then how T was found
+  ASSERT_EQ(p->reasons.size(), 2u);
+  EXPECT_EQ(p->reasons[0], describe(p->certificate));
+  EXPECT_EQ(p->reasons[1].rfind("T the least certified duration", 0), 0u) << p->reasons[1];
+  // a T given above it: feasible too, and said to be given
+  PlanOptions o;
+  o.T = 8.0;
+  auto g = plan(r, kL0, kTarget, o);
+  ASSERT_TRUE(g.ok());
+  EXPECT_EQ(g->verdict, Plan::Verdict::feasible);
+  EXPECT_FALSE(g->T_auto);
+  ASSERT_EQ(g->reasons.size(), 2u);
+  EXPECT_EQ(g->reasons[1].rfind("T given", 0), 0u) << g->reasons[1];
+}
+
+// The same move at 0.95 times its least T: the rods run 1/0.95 times as fast, and dense samples find a
+// limit broken; the verdict is infeasible and its reasons name that limit
+TEST(Planner, VerdictInfeasibleBelowTheLeastDurationNamesTheLimit) {
+  const Robot& r = paper_robot();
+  auto least = plan(r, kL0, kTarget, PlanOptions{});
+  ASSERT_TRUE(least.ok() && least->least_T);
+  PlanOptions o;
+  o.T = 0.95 * *least->least_T;
+  auto p = plan(r, kL0, kTarget, o);
+  ASSERT_TRUE(p.ok()) << p.error().message;
+  const auto broken = first_broken_by_samples(r, p->trajectory, 0);
+  ASSERT_TRUE(broken.has_value()) << "dense samples keep every limit at 0.95 T";
+  EXPECT_EQ(p->verdict, Plan::Verdict::infeasible);
+  EXPECT_FALSE(p->T_auto);
+  EXPECT_TRUE(p->T_found);  // a duration there is: this one breaks a limit
+  EXPECT_FALSE(p->analysis.feasible);
+  EXPECT_EQ(p->certificate.verdict, Certificate::Verdict::infeasible);
+  EXPECT_FALSE(certify(r, p->trajectory, 0).feasible());
+  // one reason per violation, each its description, then the least feasible T; the limit the samples
+  // broke among them
+  ASSERT_EQ(p->reasons.size(), p->analysis.violations.size() + 1);
+  for (size_t k = 0; k < p->analysis.violations.size(); ++k) EXPECT_EQ(p->reasons[k], describe(p->analysis.violations[k]));
+  EXPECT_EQ(p->reasons.back().rfind("T given; the least feasible is 5.07", 0), 0u) << p->reasons.back();
+  const std::string name = broken->first == TrajectoryViolation::Kind::speed
+                               ? "rod " + std::to_string(broken->second) + " faster than its load-dependent limit"
+                               : "link " + std::to_string(broken->second) + " force past its limit";
+  EXPECT_TRUE(any_reason_has(*p, name)) << name << " not among the reasons; the first: " << p->reasons[0];
+}
+
+// 500 kg: the links cannot hold it at rest at the start (eq. 3 with no motion), where a link-sine move
+// begins with neither rate nor acceleration, so no duration can work; the verdict is no_duration, T null
+// in the JSON, and the reasons say why and then what the slow move analysed breaks
+TEST(Planner, VerdictNoDurationForAPayloadTheLinksCannotHoldAtRest) {
+  const Robot& r = paper_robot();
+  auto F0 = inverse_dynamics(r, *forward_kinematics(r, kL0), Vec4::Zero(), 500);
+  ASSERT_TRUE(F0.ok());
+  ASSERT_GT(F0->cwiseAbs().maxCoeff(), r.spec.force_max) << "500 kg is held at rest at the start";
+  const MotionState s0 = Trajectory::link_space(r, kL0, kL0, 10).at(0);  // (any link-sine move: at rest at t = 0)
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(s0.ldd[i], 0.0);
+  PlanOptions o;
+  o.payload = 500;
+  auto p = plan(r, kL0, kTarget, o);
+  ASSERT_TRUE(p.ok()) << p.error().message;
+  EXPECT_EQ(p->verdict, Plan::Verdict::no_duration);
+  EXPECT_FALSE(p->T_found);
+  EXPECT_FALSE(p->least_T.has_value());
+  EXPECT_FALSE(p->analysis.feasible);
+  EXPECT_FALSE(p->certificate.feasible());
+  EXPECT_FALSE(certify(r, p->trajectory, 500).feasible());
+  ASSERT_FALSE(p->reasons.empty());
+  EXPECT_EQ(p->reasons[0], p->least_T_note);
+  EXPECT_EQ(p->reasons[0].rfind("no duration", 0), 0u) << p->reasons[0];
+  EXPECT_EQ(p->reasons.size(), 1 + p->analysis.violations.size());
+  EXPECT_TRUE(any_reason_has(*p, "force past its limit")) << p->reasons[0];
+  // a T given changes nothing of the search: there is still none
+  o.T = 20.0;
+  auto g = plan(r, kL0, kTarget, o);
+  ASSERT_TRUE(g.ok());
+  EXPECT_EQ(g->verdict, Plan::Verdict::infeasible) << "a given T is a duration: it breaks a limit";
+  EXPECT_FALSE(g->analysis.feasible);
+  EXPECT_EQ(g->reasons.back().rfind("T given; no duration", 0), 0u) << g->reasons.back();
 }

@@ -193,11 +193,14 @@ json plan_json(const Plan& p) {
     cert.update({{"kind", kind_name(c.kind)}, {"link", c.link}, {"t", c.t}, {"amount", c.amount}});
   if (c.verdict == Certificate::Verdict::undecided)
     cert.update({{"kind", kind_name(c.kind)}, {"link", c.link}, {"t", c.t}, {"t_end", c.t_end}});
+  const bool found = p.verdict != Plan::Verdict::no_duration;
   json j{{"law", law_name(p.law)},
+         {"verdict", verdict_name(p.verdict)},
+         {"reasons", p.reasons},
          {"feasible", a.feasible},
          {"certificate", cert},
          {"violations", violations_json(a.violations)},
-         {"T", p.T_found ? json(p.T) : json(nullptr)},
+         {"T", found ? json(p.T) : json(nullptr)},
          {"T_auto", p.T_auto},
          {"least_T", p.least_T ? json(*p.least_T) : json(nullptr)},
          {"least_T_note", p.least_T_note},
@@ -223,7 +226,7 @@ json plan_json(const Plan& p) {
                      {"predicted_path_length_links_2_3", p.angles->predicted_path_length},
                      {"eq10_max_mismatch", a.max_eq10_mismatch}};
   }
-  if (!p.T_found) {
+  if (!found) {
     // no duration: why, and which slow move the figures and violations above are of
     j["reason"] = p.least_T_note;
     j["analysed_T"] = p.T;
@@ -237,11 +240,11 @@ json plan_json(const Plan& p) {
 
 std::string plan_text(const Plan& p) {
   const Analysis& a = p.analysis;
-  std::string t = p.T_found ? fmt("%s: T = %.3f s%s, %s\n", law_name(p.law), p.T, p.T_auto ? " (least feasible)" : "",
-                                  a.feasible ? "feasible" : "NOT feasible")
-                             : fmt("%s: NOT feasible, %s; the figures below are of a %.0f s %s move along the same path\n",
-                                   law_name(p.law), p.least_T_note.c_str(), p.T,
-                                   law_name(p.law == Law::fastest ? Law::link_sine : p.law));
+  const bool found = p.verdict != Plan::Verdict::no_duration;
+  // the first line ends on the verdict's word
+  std::string t = found ? fmt("%s: T = %.3f s%s, %s\n", law_name(p.law), p.T, p.T_auto ? " (least feasible)" : "", verdict_name(p.verdict))
+                        : fmt("%s: %s, %s; the figures below are of a %.0f s %s move along the same path\n", law_name(p.law),
+                              verdict_name(p.verdict), p.least_T_note.c_str(), p.T, law_name(p.law == Law::fastest ? Law::link_sine : p.law));
   if (p.positioning.force_limited)
     t += "  every reachable tilt at the end overloads a link at rest: eq. 4's tilt kept, the forces will show it\n";
   else if (!p.target_reachable)
@@ -251,8 +254,8 @@ std::string plan_text(const Plan& p) {
   t += fmt("  sign changes %d %d %d %d\n", a.sign_changes[0], a.sign_changes[1], a.sign_changes[2], a.sign_changes[3]);
   t += fmt("  peak speed   %.4f %.4f %.4f %.4f m/s\n", a.peak_speed[0], a.peak_speed[1], a.peak_speed[2], a.peak_speed[3]);
   t += fmt("  peak force   %.0f %.0f %.0f %.0f N\n", a.peak_force[0], a.peak_force[1], a.peak_force[2], a.peak_force[3]);
-  if (p.T_found) t += p.least_T ? fmt("  least feasible T %.3f s\n", *p.least_T) : "  least feasible T: " + p.least_T_note + "\n";
-  if (p.T_found) t += "  " + describe(p.certificate) + "\n";
+  if (found) t += p.least_T ? fmt("  least feasible T %.3f s\n", *p.least_T) : "  least feasible T: " + p.least_T_note + "\n";
+  if (found) t += "  " + describe(p.certificate) + "\n";
   for (const auto& v : a.violations) t += "  " + describe(v) + "\n";
   return t;
 }

@@ -786,16 +786,16 @@ json path_json(const Trajectory& tr) {
 json Station::preview_body(const std::string& id, const std::string& kind, const Plan& p, const Vec3& target, json start,
                            std::optional<double> yaw, double payload) const {
   json reasons = json::array();
-  if (!p.T_found) reasons.push_back(p.least_T_note);
+  if (p.verdict == Plan::Verdict::no_duration) reasons.push_back(p.least_T_note);
   for (const auto& v : p.analysis.violations) reasons.push_back(describe(v));
   const Analysis& an = p.analysis;
   return {{"api", kStationApi},
           {"preview", id},
           {"kind", kind},
-          {"feasible", p.T_found && p.analysis.feasible},
+          {"feasible", p.verdict == Plan::Verdict::feasible},
           {"reasons", reasons},
           {"law", law_name(p.law)},
-          {"T", p.T_found ? json(p.T) : json(nullptr)},
+          {"T", p.verdict != Plan::Verdict::no_duration ? json(p.T) : json(nullptr)},
           {"least_T", p.least_T ? json(*p.least_T) : json(nullptr)},
           {"target", kind == "move" ? to_json(target) : to_json(p.qk.p_OM)},
           {"target_reachable", p.target_reachable},
@@ -856,7 +856,7 @@ Answer Station::preview(const json& b) {
   pv.moves_at = moves_at;
   pv.program_at = program_at;
   pv.kind = kind;
-  pv.feasible = p->T_found && p->analysis.feasible;
+  pv.feasible = p->verdict == Plan::Verdict::feasible;
   const auto q0 = forward_kinematics(*rx, l0);
   pv.j = preview_body(pv.id, kind, *p, target, {{"lengths", lengths_json(l0)}, {"pose", q0 ? pose_json(*q0) : json(nullptr)}}, yaw, o.payload);
   pv.plan = std::move(*p);
@@ -900,7 +900,7 @@ Answer Station::preview_later(const json& b, bool go_too, const std::string& cli
     pv.moves_at = at.moves;
     pv.program_at = at.program;
     pv.kind = kind;
-    pv.feasible = made->plan->T_found && made->plan->analysis.feasible;
+    pv.feasible = made->plan->verdict == Plan::Verdict::feasible;
     const auto q0 = forward_kinematics(*at.rx, at.l0);
     pv.j = preview_body(pv.id, kind, *made->plan, target, {{"lengths", lengths_json(at.l0)}, {"pose", q0 ? pose_json(*q0) : json(nullptr)}}, yaw,
                         o.payload);
@@ -1019,19 +1019,20 @@ std::optional<Station::Splice> Station::plan_splice(const Plan& end, const PlanO
     auto p = plan_blend(rx, sp.from, end, o);
     if (!p) throw Refused(422, "plan", p.error().message);
     Plan chosen = *p;
-    if (chosen.T_found && chosen.analysis.feasible && !o.T) {
+    if (chosen.verdict == Plan::Verdict::feasible && !o.T) {
       PlanOptions o2 = o;
       o2.T = 1.05 * chosen.T;
       auto q = plan_blend(rx, sp.from, end, o2);
-      if (q && q->analysis.feasible) {
+      if (q && q->verdict == Plan::Verdict::feasible) {
         Plan slower = *q;
         slower.least_T = chosen.T;
         slower.least_T_note = "5 % above the least certified duration (" + chosen.least_T_note + ")";
+        slower.reasons = {describe(slower.certificate), "T " + slower.least_T_note};
         chosen = std::move(slower);
       }
     }
     sp.plan = std::move(chosen);
-    const bool ok = sp.plan.T_found && sp.plan.analysis.feasible;
+    const bool ok = sp.plan.verdict == Plan::Verdict::feasible;
     if (ok || !best) {
       sp.prog = host::make_program(sp.plan.trajectory, m.prog.knot_ticks, s.welcome().rate_hz ? s.welcome().rate_hz : 1000);
       best = std::move(sp);
@@ -1077,7 +1078,7 @@ Answer Station::retarget_preview(const api::MoveRequest& req, const json& b) {
   pv.end = *end;
   pv.options = o;
   pv.kind = kind;
-  pv.feasible = p.T_found && p.analysis.feasible;
+  pv.feasible = p.verdict == Plan::Verdict::feasible;
   pv.l0 = sp->from.l;
   pv.j = preview_body(pv.id, kind, p, target,
                       {{"lengths", lengths_json(sp->from.l)}, {"pose", pose_json(sp->from.q)}, {"at_s", sp->t},
@@ -1103,8 +1104,8 @@ Answer Station::retarget_go(Preview& pv, const std::string& client) {
     std::string why;
     auto sp = plan_splice(pv.end, pv.options, lead, why);
     if (!sp) throw Refused(409, "state", why);
-    if (!sp->plan.T_found || !sp->plan.analysis.feasible) {
-      std::string reason = sp->plan.T_found ? "" : sp->plan.least_T_note;
+    if (sp->plan.verdict != Plan::Verdict::feasible) {
+      std::string reason = sp->plan.verdict == Plan::Verdict::no_duration ? sp->plan.least_T_note : "";
       for (const auto& v : sp->plan.analysis.violations) reason += (reason.empty() ? "" : "; ") + describe(v);
       throw Refused(422, "infeasible", "the re-target from the move's state now is not feasible: " + reason);
     }

@@ -52,10 +52,10 @@ tripod::Outcome<tripod::Plan> plan_from_state(const tripod::Robot& rx, const tri
 }
 
 std::string infeasible_reason(const tripod::Plan& p) {
-  if (!p.T_found) return p.least_T_note;
+  if (p.verdict == tripod::Plan::Verdict::no_duration) return p.least_T_note;
   std::string why;
   for (const auto& v : p.analysis.violations) why += (why.empty() ? "" : "; ") + tripod::describe(v);
-  if (p.analysis.feasible) return "";
+  if (p.verdict == tripod::Plan::Verdict::feasible) return "";
   return why.empty() ? "not certified" : why;
 }
 

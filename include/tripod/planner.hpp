@@ -4,6 +4,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "tripod/analysis.hpp"
 #include "tripod/certify.hpp"
@@ -42,28 +43,57 @@ struct PlanOptions {
 };
 
 struct Plan {
+  //! How the plan came out: one verdict, with its reasons. It agrees with the certificate (feasible only
+  //! where the certificate is) and with analysis.feasible (true exactly when the verdict is feasible).
+  enum class Verdict {
+    //! certified feasible at T over the whole move (every instant, every limit)
+    feasible,
+    //! a duration T (given, or the least found) at which a limit is broken, or which the certificate
+    //! could not decide (counted infeasible): analysis.violations say which limit, and where
+    infeasible,
+    //! no duration is certified: the path leaves the service area, even a slow move breaks a limit (the
+    //! static forces), the fastest law finds no timing, or a blend none up to kMaxBlend. T is then that
+    //! of a slow move along the same path (or the longest blend tried), analysed to show why
+    no_duration,
+  };
   Law law = Law::link_sine;
   Positioning positioning;          //!< the end configuration (for the nearest point if unreachable)
+  //! whether the target itself was reached (false: planned to the nearest point, positioning.nearest);
+  //! a fact about the target, not the verdict: the move to the nearest point has its own verdict
   bool target_reachable = true;
   Pose q0, qk;                      //!< start and end poses
   Lengths l0{}, lk{};
   double mu = 0;                    //!< eq. 17's factor in effect (line laws)
   bool mu_defined = true;           //!< false when phi(T) = 0 (no mu gives it)
-  double T = 0;
-  //! false: no duration works (least_T_note says why); T is then that of a slow move along the same
-  //! path, analysed to show what breaks, and the plan is infeasible
+  double T = 0;                     //!< the duration [s]; with no_duration, that of the move analysed
+  Verdict verdict = Verdict::feasible;
+  //! One line each. feasible: the certificate's line, then how T was found ("T given", or the least
+  //! certified with the search's note). infeasible: one line per violation (analysis.violations,
+  //! described), the certificate's line when it left the move undecided, and with a T given what the
+  //! search found, if it ran ("T given; the least feasible is ...", or why there is none). no_duration: why there is
+  //! none (least_T_note), then the violations of the move analysed. After plan()'s hold_forces retry
+  //! (a tilt with room to spare, when the one asked for left no duration), a last line on the tilt taken.
+  std::vector<std::string> reasons;
+  //! Deprecated mirror of verdict != Verdict::no_duration, set with it (settle_verdict in planner.cpp):
+  //! read only by apps/tripod/commands/simulate.cpp, to go when that file reads the verdict.
   bool T_found = true;
-  bool T_auto = false;
+  bool T_auto = false;              //!< T was chosen by the planner (no T given): an input, not a verdict
   std::optional<double> least_T;    //!< the least feasible duration, if any [s]
-  std::string least_T_note;         //!< why there is none, or how it was found
+  //! The note of the duration's search only: how the least T was shown ("certified (every instant) at
+  //! T; ..."), "not searched", or why there is none ("no duration: ..."), with the hold_forces retry's
+  //! end tilt appended. The verdict's reasons quote it; it stays for the JSON's least_T_note.
+  std::string least_T_note;
   Trajectory trajectory;
-  //! the figures on samples every dt; analysis.feasible is the certificate's verdict (a violation the
-  //! samples miss is added to analysis.violations from its witness)
+  //! the figures on samples every dt; analysis.feasible is verdict == Verdict::feasible (a violation
+  //! the samples miss is added to analysis.violations from the certificate's witness)
   Analysis analysis;
   Certificate certificate;          //!< the whole move, every instant (certify.hpp)
   std::optional<LineAngles> angles; //!< line laws
   std::optional<ToppResult> topp;   //!< fastest
 };
+
+//! "feasible", "infeasible", "no_duration" (the JSON's "verdict")
+const char* verdict_name(Plan::Verdict v);
 
 //! Eq. 17's end tilt phi(T) = 12 phi0 / (12 + mu) from the start's tilt phi0, where mu enters: it must be
 //! a tilt the base can take, within r.phi_range (or between it and phi0, for a start outside it). Errors:
@@ -84,7 +114,7 @@ Outcome<Plan> plan(const Robot& r, const Lengths& l0, const Vec3& p_OM, const Pl
 //! guess (the rods' travel at their unloaded speed, a quintic's peak 1.875 times its mean) tried in
 //! turn up to kMaxBlend, then bisected to 0.2 % against the last one not certified. (A blend's path
 //! changes with T, so feasibility need not be monotone in it: the least found is the least of that scan.)
-//! Figures as opt asks. T_found false when none is certified (the plan then infeasible, at the longest tried).
+//! Figures as opt asks. Verdict no_duration when none is certified (analysed at the longest tried).
 constexpr double kMaxBlend = 30;
 Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& end, const PlanOptions& opt);
 

@@ -389,12 +389,15 @@ py::dict plan_dict(const Plan& p) {
   const Analysis& a = p.analysis;
   std::string reason;
   for (const auto& v : p.positioning.reasons) reason += (reason.empty() ? "" : "; ") + describe(v);
+  const bool found = p.verdict != Plan::Verdict::no_duration;
   py::dict j;
   j["law"] = law_name(p.law);
+  j["verdict"] = verdict_name(p.verdict);
+  j["reasons"] = py::cast(p.reasons);
   j["feasible"] = a.feasible;
   j["certificate"] = certificate_dict(p.certificate);
   j["violations"] = trajectory_violations(a.violations);
-  j["T"] = p.T_found ? py::object(py::float_(p.T)) : py::object(py::none());
+  j["T"] = found ? py::object(py::float_(p.T)) : py::object(py::none());
   j["T_auto"] = p.T_auto;
   j["least_T"] = opt(p.least_T);
   j["least_T_note"] = p.least_T_note;
@@ -428,7 +431,7 @@ py::dict plan_dict(const Plan& p) {
       j["angles"] = an;
     }
   }
-  if (!p.T_found) {
+  if (!found) {
     j["reason"] = p.least_T_note;
     j["analysed_T"] = p.T;
     j["analysed_law"] = law_name(p.law == Law::fastest ? Law::link_sine : p.law);
@@ -1135,7 +1138,7 @@ PYBIND11_MODULE(_tripod, m) {
             }
             if (!*p) fail("simulate: ", p->error());
             s.plan.p = std::move(p->value());
-            if (!s.plan.p.T_found)
+            if (s.plan.p.verdict == Plan::Verdict::no_duration)
               fail("simulate: " + s.plan.p.least_T_note + std::string(o.law == Law::fastest ? "" : " (give T to simulate a move of that duration)"));
             std::optional<Outcome<sim::SimResult>> res;
             {
@@ -1159,8 +1162,13 @@ PYBIND11_MODULE(_tripod, m) {
       .def_property_readonly("certificate", [](const PyPlan& s) { return certificate_dict(s.p.certificate); })
       .def_property_readonly("feasible", [](const PyPlan& s) { return s.p.analysis.feasible; })
       .def_property_readonly("law", [](const PyPlan& s) { return std::string(law_name(s.p.law)); })
-      .def_property_readonly("T", [](const PyPlan& s) { return s.p.T_found ? py::object(py::float_(s.p.T)) : py::object(py::none()); })
-      .def_property_readonly("T_found", [](const PyPlan& s) { return s.p.T_found; })
+      .def_property_readonly("verdict", [](const PyPlan& s) { return std::string(verdict_name(s.p.verdict)); },
+                             "\"feasible\", \"infeasible\" (a limit broken at T) or \"no_duration\" (none certified; T is None)")
+      .def_property_readonly("reasons", [](const PyPlan& s) { return s.p.reasons; },
+                             "One line each: why it is not feasible, or how T was found")
+      .def_property_readonly("T", [](const PyPlan& s) {
+        return s.p.verdict != Plan::Verdict::no_duration ? py::object(py::float_(s.p.T)) : py::object(py::none());
+      })
       .def_property_readonly("T_auto", [](const PyPlan& s) { return s.p.T_auto; })
       .def_property_readonly("least_T", [](const PyPlan& s) { return opt(s.p.least_T); })
       .def_property_readonly("least_T_note", [](const PyPlan& s) { return s.p.least_T_note; })
@@ -1181,7 +1189,7 @@ PYBIND11_MODULE(_tripod, m) {
       .def(
           "_table",
           [](const PyPlan& s, const py::object& dt_) {
-            if (!s.p.T_found) fail("plan: " + s.p.least_T_note + ": no trajectory");
+            if (s.p.verdict == Plan::Verdict::no_duration) fail("plan: " + s.p.least_T_note + ": no trajectory");
             const double dt = dt_.is_none() ? s.dt : num(dt_, "dt");
             if (!(dt >= 1e-4 && dt <= 10)) fail("dt: expected a step in [1e-4, 10] s");
             if (s.p.T / dt > 1e6) fail("dt: T / dt must be at most 1e6 samples");
@@ -1203,7 +1211,7 @@ PYBIND11_MODULE(_tripod, m) {
       .def(
           "certify",
           [](const PyPlan& s, const py::object& T, const py::object& payload_, int initial, double min_width, int max_intervals, double tolerance) {
-            if (!s.p.T_found && T.is_none()) fail("certify: " + s.p.least_T_note + ": give T");
+            if (s.p.verdict == Plan::Verdict::no_duration && T.is_none()) fail("certify: " + s.p.least_T_note + ": give T");
             const double payload = payload_.is_none() ? s.payload : payload_of(num(payload_, "payload"));
             CertifyOptions co;
             if (initial < 1 || initial > 4096) fail("certify: initial: expected 1 to 4096 sub-intervals");
@@ -1228,8 +1236,8 @@ PYBIND11_MODULE(_tripod, m) {
           py::arg("max_intervals") = 200000, py::arg("tolerance") = 1e-12,
           "Certifies the move at every instant (certify.hpp); with T, the same path at that duration; with payload, carrying that")
       .def("__repr__", [](const PyPlan& s) {
-        return fmt("<tripod.Plan %s, T = %s, %s>", law_name(s.p.law), s.p.T_found ? fmt("%.3f s", s.p.T).c_str() : "none",
-                   s.p.analysis.feasible ? "feasible" : "not feasible");
+        return fmt("<tripod.Plan %s, T = %s, %s>", law_name(s.p.law),
+                   s.p.verdict != Plan::Verdict::no_duration ? fmt("%.3f s", s.p.T).c_str() : "none", verdict_name(s.p.verdict));
       });
 
   py::class_<PySim>(m, "Simulation", "A closed-loop run (Robot.simulate)")

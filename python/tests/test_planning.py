@@ -133,6 +133,7 @@ def test_plan_equals_the_tools_json_and_csv(robot, tmp_path, law, extra):
     close(p.to_dict(), j)
     assert p.feasible == j["feasible"] and p.T == j["T"] and p.law == law
     assert p.certificate["verdict"] == j["certificate"]["verdict"] == "feasible"
+    assert p.verdict == j["verdict"] == "feasible" and p.reasons == j["reasons"] and len(p.reasons) == 2
     assert p.analysis["peak_force"] == j["peak_force"]
     tr = p.trajectory()
     assert tr.columns == tuple(open(tmp_path / "t.csv").readline().strip().split(","))
@@ -160,7 +161,7 @@ def test_certify_at_other_durations_agrees_with_the_tool(robot):
     assert hi["verdict"] == "feasible" and lo["verdict"] == "infeasible"
     j = run_tool("plan", "--from", csv(L0), "--to", csv(TARGET), "--law", "line-cubic", "--T", least * 0.95)
     close(lo, j["certificate"])
-    assert j["feasible"] is False
+    assert j["feasible"] is False and j["verdict"] == "infeasible"
     # a heavier payload at the same T: the forces grow, the verdict can change only towards infeasible
     heavy = p.certify(payload=200.0)
     assert heavy["verdict"] in ("infeasible", "feasible")
@@ -184,6 +185,19 @@ def test_plan_errors_carry_the_tools_message(robot):
     j = run_tool("plan", "--from", csv(L0), "--to", csv(far), "--T", 20)
     assert p.target_reachable is False is j["target_reachable"]
     close(p.to_dict()["end"], j["end"])
+
+
+def test_the_verdict_with_no_duration_equals_the_tools(robot):
+    # 500 kg: no duration (the links cannot hold it at rest); T None, the reasons first say why
+    j = run_tool("plan", "--from", csv(L0), "--to", csv(TARGET), "--payload", 500)
+    p = robot.plan(L0, TARGET, payload=500.0)
+    close(p.to_dict(), j)
+    assert p.verdict == j["verdict"] == "no_duration"
+    assert p.T is None is j["T"] and p.feasible is False
+    assert p.reasons == j["reasons"] and p.reasons[0] == p.least_T_note == j["reason"]
+    assert "no_duration" in repr(p)
+    q = robot.plan(L0, TARGET, T=0.95 * robot.plan(L0, TARGET).least_T)
+    assert q.verdict == "infeasible" and q.feasible is False and q.reasons
 
 
 # ---- simulate ----------------------------------------------------------------------------------------

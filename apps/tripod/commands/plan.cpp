@@ -54,7 +54,7 @@ class PlanCommand : public Command {
     nlohmann::json j = plan_json(*p);
     std::string csv = csv_, report = report_;
     // no duration works: there is no trajectory to write (the slow move analysed is not the plan)
-    if (!p->T_found && (!csv.empty() || !report.empty())) {
+    if (p->verdict == Plan::Verdict::no_duration && (!csv.empty() || !report.empty())) {
       std::fprintf(stderr, "tripod: plan: %s: no trajectory written%s%s\n", p->least_T_note.c_str(),
                    csv.empty() ? "" : (" to " + csv).c_str(), report.empty() ? "" : ", no report");
       csv.clear(), report.clear();
