@@ -36,7 +36,7 @@ std::string short_reason(const TrajectoryViolation& v) {
 
 // The plan's verdict and its reasons (planner.hpp), from what was found: verdict no_duration already set
 // where no duration is, else feasible exactly where the certificate is and no violation is left.
-// analysis.feasible and the T_found mirror agree with it. `how`: the line on how T was found.
+// analysis.feasible agrees with it. `how`: the line on how T was found.
 void settle_verdict(Plan& p, const std::string& how) {
   using V = Plan::Verdict;
   const Certificate& c = p.certificate;
@@ -63,7 +63,6 @@ void settle_verdict(Plan& p, const std::string& how) {
     }
   }
   p.analysis.feasible = p.verdict == V::feasible;
-  p.T_found = p.verdict != V::no_duration;
 }
 
 // how T was found, for the reasons of a feasible plan

@@ -414,7 +414,6 @@ TEST(Planner, VerdictFeasibleForTheDemosMove) {
   EXPECT_TRUE(p->analysis.violations.empty());
   EXPECT_TRUE(p->certificate.feasible());
   EXPECT_TRUE(certify(r, p->trajectory, 0).feasible());
-  EXPECT_TRUE(p->T_found);  // (the deprecated mirror)
   // its reasons: the certificate's line, then how T was found
   ASSERT_EQ(p->reasons.size(), 2u);
   EXPECT_EQ(p->reasons[0], describe(p->certificate));
@@ -444,7 +443,6 @@ TEST(Planner, VerdictInfeasibleBelowTheLeastDurationNamesTheLimit) {
   ASSERT_TRUE(broken.has_value()) << "dense samples keep every limit at 0.95 T";
   EXPECT_EQ(p->verdict, Plan::Verdict::infeasible);
   EXPECT_FALSE(p->T_auto);
-  EXPECT_TRUE(p->T_found);  // a duration there is: this one breaks a limit
   EXPECT_FALSE(p->analysis.feasible);
   EXPECT_EQ(p->certificate.verdict, Certificate::Verdict::infeasible);
   EXPECT_FALSE(certify(r, p->trajectory, 0).feasible());
@@ -474,7 +472,6 @@ TEST(Planner, VerdictNoDurationForAPayloadTheLinksCannotHoldAtRest) {
   auto p = plan(r, kL0, kTarget, o);
   ASSERT_TRUE(p.ok()) << p.error().message;
   EXPECT_EQ(p->verdict, Plan::Verdict::no_duration);
-  EXPECT_FALSE(p->T_found);
   EXPECT_FALSE(p->least_T.has_value());
   EXPECT_FALSE(p->analysis.feasible);
   EXPECT_FALSE(p->certificate.feasible());

@@ -74,9 +74,6 @@ struct Plan {
   //! none (least_T_note), then the violations of the move analysed. After plan()'s hold_forces retry
   //! (a tilt with room to spare, when the one asked for left no duration), a last line on the tilt taken.
   std::vector<std::string> reasons;
-  //! Deprecated mirror of verdict != Verdict::no_duration, set with it (settle_verdict in planner.cpp):
-  //! read only by apps/tripod/commands/simulate.cpp, to go when that file reads the verdict.
-  bool T_found = true;
   bool T_auto = false;              //!< T was chosen by the planner (no T given): an input, not a verdict
   std::optional<double> least_T;    //!< the least feasible duration, if any [s]
   //! The note of the duration's search only: how the least T was shown ("certified (every instant) at

@@ -588,7 +588,6 @@ struct PySim {
   sim::SimOptions so;
 };
 
-const char* kCompareHeader = "t,program_l1,program_l2,program_l3,program_l4,measured_l1,measured_l2,measured_l3,measured_l4,contour_error,progress,yaw,status";
 
 py::object or_none(double v) { return v >= 0 ? py::object(py::float_(v)) : py::object(py::none()); }
 
@@ -632,48 +631,45 @@ py::dict sim_dict(const PySim& s) {
   return j;
 }
 
-// the measured move in the trajectory CSV's columns (what `simulate --csv` writes, at full precision)
-Arr sim_records(const PySim& s) {
-  const auto& rec = s.res.records;
-  Arr a(std::vector<ssize_t>{static_cast<ssize_t>(rec.size()), 17});
+// a closed-loop table: one row a record (or telemetry sample), by the row function the tool's CSV uses
+template <class Records, class RowOf>
+Arr rows_array(const Records& recs, size_t width, RowOf row_of) {
+  Arr a(std::vector<ssize_t>{static_cast<ssize_t>(recs.size()), static_cast<ssize_t>(width)});
   double* p = a.mutable_data();
-  for (size_t i = 0; i < rec.size(); ++i, p += 17) {
-    const auto& x = rec[i];
-    p[0] = x.t;
-    for (int k = 0; k < 4; ++k) p[1 + k] = x.measured[k], p[5 + k] = x.rates[k], p[13 + k] = x.force[k];
-    p[9] = x.actual.x(), p[10] = x.actual.y(), p[11] = x.actual.z(), p[12] = x.phi;
+  for (const auto& x : recs) {
+    const auto row = row_of(x);
+    p = std::copy(row.begin(), row.end(), p);
   }
   return a;
 }
 
+// the measured move in the trajectory's columns (what `simulate --csv` writes, at full precision)
+Arr sim_records(const PySim& s) { return rows_array(s.res.records, trajectory_columns().size(), sim::measured_row); }
 // program against measured (`simulate --compare`)
-Arr sim_compare(const PySim& s) {
-  const auto& rec = s.res.records;
-  Arr a(std::vector<ssize_t>{static_cast<ssize_t>(rec.size()), 13});
-  double* p = a.mutable_data();
-  for (size_t i = 0; i < rec.size(); ++i, p += 13) {
-    const auto& x = rec[i];
-    p[0] = x.t;
-    for (int k = 0; k < 4; ++k) p[1 + k] = x.program[k], p[5 + k] = x.measured[k];
-    p[9] = x.contour_error, p[10] = x.progress, p[11] = x.yaw, p[12] = double(x.status);
+Arr sim_compare(const PySim& s) { return rows_array(s.res.records, sim::compare_columns().size(), sim::compare_row); }
+// the DCU's telemetry (`simulate --telemetry`)
+Arr sim_telemetry(const PySim& s) { return rows_array(s.res.telemetry, host::telemetry_columns().size(), host::telemetry_cells); }
+
+// the columns of one of the tool's tables, by the names a Table carries
+const Columns* columns_named(const std::vector<std::string>& names) {
+  for (const Columns* c : {&trajectory_columns(), &sim::compare_columns(), &host::telemetry_columns()}) {
+    if (c->size() != names.size()) continue;
+    bool same = true;
+    for (size_t j = 0; j < names.size(); ++j) same = same && (*c)[j].name == names[j];
+    if (same) return c;
   }
-  return a;
+  return nullptr;
 }
 
-// the DCU's telemetry (`simulate --telemetry`), in host::kTelemetryHeader's columns
-Arr sim_telemetry(const PySim& s) {
-  const auto& rows = s.res.telemetry;
-  Arr a(std::vector<ssize_t>{static_cast<ssize_t>(rows.size()), 24});
-  double* p = a.mutable_data();
-  for (size_t i = 0; i < rows.size(); ++i, p += 24) {
-    const auto& r = rows[i];
-    const double v[24] = {r.t, double(r.seq), double(r.tick), double(r.status), double(r.program), r.clock, r.kappa,
-                          r.measured[0], r.measured[1], r.measured[2], r.measured[3], r.reference[0], r.reference[1], r.reference[2], r.reference[3],
-                          r.duty[0], r.duty[1], r.duty[2], r.duty[3], r.turntable, r.turntable_target, double(r.ring), double(r.moves),
-                          r.recovered ? 1.0 : 0.0};
-    std::copy(std::begin(v), std::end(v), p);
-  }
-  return a;
+// Table.to_csv's text: the tool's own writer and precision policy (io/csv.hpp)
+std::string table_csv(const std::vector<std::string>& names, const py::object& array) {
+  const Columns* c = columns_named(names);
+  if (!c) fail("to_csv: not one of the tool's tables (trajectory, compare, telemetry): its precision is unknown");
+  const Rows in = rows_of(array, int(c->size()), "to_csv: array");
+  std::vector<double> cells(in.p, in.p + in.n * ssize_t(c->size()));
+  auto text = io::csv_text(*c, cells);
+  if (!text) fail(text.error().message);
+  return *text;
 }
 
 std::vector<std::string> split(const std::string& s) {
@@ -792,9 +788,11 @@ PYBIND11_MODULE(_tripod, m) {
     }
   });
 
-  m.attr("TRAJECTORY_COLUMNS") = py::cast(split(io::kTrajectoryHeader));
-  m.attr("COMPARE_COLUMNS") = py::cast(split(kCompareHeader));
-  m.attr("TELEMETRY_COLUMNS") = py::cast(split(host::kTelemetryHeader));
+  m.attr("TRAJECTORY_COLUMNS") = py::cast(split(io::csv_header(trajectory_columns())));
+  m.attr("COMPARE_COLUMNS") = py::cast(split(io::csv_header(sim::compare_columns())));
+  m.attr("TELEMETRY_COLUMNS") = py::cast(split(io::csv_header(host::telemetry_columns())));
+  m.def("_table_csv", &table_csv, py::arg("columns"), py::arg("array"),
+        "The CSV text of one of the tool's tables, by its column names, in the tool's precision policy.");
   m.def("paper_spec", [] { return spec_dict(paper_spec()); }, "The paper's machine (config/paper.yaml) as the keyword arguments of Robot.");
 
   py::class_<PyRobot>(m, "Robot", "A validated robot (immutable). Robot(**kw): the paper's machine with these parameters changed.")

@@ -204,8 +204,8 @@ def test_the_verdict_with_no_duration_equals_the_tools(robot):
 
 def test_simulate_equals_the_tool(robot, tmp_path):
     j = run_tool("simulate", "--from", csv(L0), "--to", csv(TARGET), "--seed", 3, "--slow", "3:500",
-                 "--csv", tmp_path / "m.csv", "--compare", tmp_path / "c.csv")
-    for k in ("csv", "compare"):
+                 "--csv", tmp_path / "m.csv", "--compare", tmp_path / "c.csv", "--telemetry", tmp_path / "t.csv")
+    for k in ("csv", "compare", "telemetry_csv"):
         del j[k]
     s = robot.simulate(L0, TARGET, seed=3, slow={3: 500.0})
     close(s.to_dict(), j)
@@ -224,6 +224,12 @@ def test_simulate_equals_the_tool(robot, tmp_path):
     plan = robot.plan(L0, TARGET, find_least_T=False, for_dcu=True)
     assert s.plan.T == plan.T == j["T"]
     assert len(s.telemetry) > 100 and s.telemetry.columns[0] == "t"
+    # the module's tables written as the tool writes them: the same bytes, file for file
+    for table, name in ((s.records, "m.csv"), (s.compare, "c.csv"), (s.telemetry, "t.csv")):
+        table.to_csv(tmp_path / ("py_" + name))
+        assert (tmp_path / ("py_" + name)).read_bytes() == (tmp_path / name).read_bytes(), name
+    with pytest.raises(tripod.Error, match="not one of the tool's tables"):
+        tripod.Table(s.records.array[:, :2], ("a", "b")).to_csv(tmp_path / "other.csv")
 
 
 def test_a_simulated_fault_ends_safe(robot):

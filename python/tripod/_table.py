@@ -5,7 +5,7 @@ import numpy as np
 
 class Table:
     """A table of named columns: ``t.array`` is the (rows, columns) array, ``t["F1"]`` or ``t.F1`` a column
-    (a view), ``t.columns`` the names in the CSV's order. ``t.to_csv(path)`` writes the tool's header."""
+    (a view), ``t.columns`` the names in the CSV's order. ``t.to_csv(path)`` writes it as the tool does."""
 
     __slots__ = ("array", "columns", "_index")
 
@@ -43,6 +43,11 @@ class Table:
         """The columns as a dict of 1-D arrays (views)."""
         return {c: self.array[:, k] for k, c in enumerate(self.columns)}
 
-    def to_csv(self, path, fmt="%.9g"):
-        """Writes the table as CSV with its header (the tool's columns)."""
-        np.savetxt(path, self.array, delimiter=",", header=",".join(self.columns), comments="", fmt=fmt)
+    def to_csv(self, path):
+        """Writes the table as the tool writes it: its header, then every number in the tool's precision
+        policy for its column's quantity (1 us, 1 nm, 1 uN, 9 significant digits for rates; the same
+        bytes as ``tripod simulate --csv``). Only the tool's own tables: another raises tripod.Error."""
+        from ._tripod import _table_csv
+        text = _table_csv(list(self.columns), self.array)
+        with open(path, "w") as f:
+            f.write(text)

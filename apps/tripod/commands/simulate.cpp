@@ -163,7 +163,7 @@ class SimulateCommand : public Command {
     if (!p) throw RunError("simulate: " + p.error().message);
     // (an infeasible move of a given duration is simulated, to see what it does; a move with no
     // duration at all has no trajectory to simulate)
-    if (!p->T_found) throw UsageError("simulate: " + p->least_T_note + std::string(o.law == Law::fastest ? "" : " (give --T to simulate a move of that duration)"));
+    if (p->verdict == Plan::Verdict::no_duration) throw UsageError("simulate: " + p->least_T_note + std::string(o.law == Law::fastest ? "" : " (give --T to simulate a move of that duration)"));
     auto res = sim::simulate_closed_loop(r, p->trajectory, so);
     if (!res) throw RunError("simulate: " + res.error().message);
     const SimAnswer a{*p, *res, so};
