@@ -16,50 +16,6 @@ double speed_limit(const Robot& r, double F, double ld) {
   return s.speed_unloaded - (s.speed_unloaded - s.speed_full_load) * load;
 }
 
-const char* kind_name(TrajectoryViolation::Kind k) {
-  switch (k) {
-    case TrajectoryViolation::Kind::too_short: return "too_short";
-    case TrajectoryViolation::Kind::too_long: return "too_long";
-    case TrajectoryViolation::Kind::hinge: return "hinge";
-    case TrajectoryViolation::Kind::speed: return "speed";
-    case TrajectoryViolation::Kind::force: return "force";
-    case TrajectoryViolation::Kind::pose: return "pose";
-    case TrajectoryViolation::Kind::assembly: return "assembly";
-  }
-  return "?";
-}
-
-std::string describe(const TrajectoryViolation& v) {
-  char buf[200];
-  switch (v.kind) {
-    case TrajectoryViolation::Kind::too_short:
-    case TrajectoryViolation::Kind::too_long:
-      std::snprintf(buf, sizeof buf, "link %d %s by up to %.4f m (from t = %.3f s, worst at %.3f s)", v.link,
-                    v.kind == TrajectoryViolation::Kind::too_short ? "too short" : "too long", v.amount, v.t_first, v.t_worst);
-      break;
-    case TrajectoryViolation::Kind::hinge:
-      std::snprintf(buf, sizeof buf, "hinge %s of link %d past its limit by up to %.4f rad (from t = %.3f s, worst at %.3f s)",
-                    hinge_name(v.hinge), v.link, v.amount, v.t_first, v.t_worst);
-      break;
-    case TrajectoryViolation::Kind::speed:
-      std::snprintf(buf, sizeof buf, "rod %d faster than its load-dependent limit by up to %.4f m/s (from t = %.3f s, worst at %.3f s)",
-                    v.link, v.amount, v.t_first, v.t_worst);
-      break;
-    case TrajectoryViolation::Kind::force:
-      std::snprintf(buf, sizeof buf, "link %d force past its limit by up to %.3g N (from t = %.3f s, worst at %.3f s)", v.link,
-                    v.amount, v.t_first, v.t_worst);
-      break;
-    case TrajectoryViolation::Kind::pose:
-      std::snprintf(buf, sizeof buf, "no pose (lengths not assemblable or singular) from t = %.3f s", v.t_first);
-      break;
-    case TrajectoryViolation::Kind::assembly:
-      std::snprintf(buf, sizeof buf, "the gripper behind the base's plane by up to %.4f m, on the other assembly branch (from t = %.3f s, worst at %.3f s)",
-                    v.amount, v.t_first, v.t_worst);
-      break;
-  }
-  return buf;
-}
-
 namespace {
 
 double angle(const Vec3& a, const Vec3& b) {
@@ -69,20 +25,20 @@ double angle(const Vec3& a, const Vec3& b) {
 
 // gathers violations by kind and link
 struct Gather {
-  std::vector<TrajectoryViolation> v;
-  void add(TrajectoryViolation::Kind k, int link, HingeId h, double t, double amount) {
+  std::vector<Violation> v;
+  void add(Violation::Kind k, int link, HingeId h, double t, double amount) {
     for (auto& x : v)
-      if (x.kind == k && x.link == link && (k != TrajectoryViolation::Kind::hinge || x.hinge == h)) {
-        if (amount > x.amount) x.amount = amount, x.t_worst = t;
+      if (x.kind == k && x.link == link && (k != Violation::Kind::hinge || x.hinge == h)) {
+        if (amount > x.amount) x.amount = amount, x.during->t_worst = t;
         return;
       }
-    v.push_back({k, link, h, t, t, amount});
+    v.push_back(Violation::of_move(k, link, h, t, t, amount));
   }
 };
 
 // the violations of sample j of a block (one that is not clean)
 void gather(const Robot& r, const detail::SampleBlock& b, int j, Gather& g) {
-  using K = TrajectoryViolation::Kind;
+  using K = Violation::Kind;
   const double t = b.t[j];
   if (b.ok[j] == 0) {
     g.add(K::pose, 0, HingeId::A, t, 0);
@@ -92,9 +48,8 @@ void gather(const Robot& r, const detail::SampleBlock& b, int j, Gather& g) {
   std::array<double, kHingeCount> cosines{};
   for (int i = 0; i < 4; ++i) l[i] = b.l[i][j];
   for (int h = 0; h < kHingeCount; ++h) cosines[h] = b.cosine[h][j];
-  for (const Violation& v : check_limits(r, l, cosines))
-    g.add(v.kind == Violation::Kind::too_short ? K::too_short : v.kind == Violation::Kind::too_long ? K::too_long : K::hinge,
-          v.link, v.hinge, t, v.amount);
+  // (from the lengths and cosines: too_short, too_long and hinge only)
+  for (const Violation& v : check_limits(r, l, cosines)) g.add(v.kind, v.link, v.hinge, t, v.amount);
   for (int i = 0; i < 4; ++i) {
     const double F = b.F[i][j], ld = b.ld[i][j];
     const double margin = speed_limit(r, F, ld) - std::abs(ld);

@@ -20,7 +20,7 @@ namespace {
 
 using detail::Enc;
 using detail::EncL;
-using K = TrajectoryViolation::Kind;
+using K = Violation::Kind;
 
 // the smallest interval holding both (unknown if either is)
 Enc hull(const Enc& a, const Enc& b) {
@@ -568,7 +568,7 @@ std::string describe(const Certificate& c) {
                     c.t, c.t_end, kind_name(c.kind), c.link);
       break;
     case Certificate::Verdict::infeasible: {
-      TrajectoryViolation v{c.kind, c.link, c.hinge, c.t, c.t, c.amount};
+      const Violation v = Violation::of_move(c.kind, c.link, c.hinge, c.t, c.t, c.amount);
       std::snprintf(buf, sizeof buf, "certified infeasible: %s", describe(v).c_str());
       break;
     }

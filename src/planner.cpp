@@ -14,13 +14,13 @@ Trajectory make_trajectory(const Robot& r, Law law, const Plan& p, double T) {
 }
 
 // the geometric limits (service area) do not depend on T
-bool geometric(const TrajectoryViolation& v) {
-  using K = TrajectoryViolation::Kind;
+bool geometric(const Violation& v) {
+  using K = Violation::Kind;
   return v.kind == K::too_short || v.kind == K::too_long || v.kind == K::hinge || v.kind == K::pose || v.kind == K::assembly;
 }
 
-std::string short_reason(const TrajectoryViolation& v) {
-  using K = TrajectoryViolation::Kind;
+std::string short_reason(const Violation& v) {
+  using K = Violation::Kind;
   char buf[120];
   switch (v.kind) {
     case K::force: std::snprintf(buf, sizeof buf, "link %d force past its limit by %.3g N", v.link, v.amount); break;
@@ -98,7 +98,7 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
   const Certificate slow = certified(kMaxDuration);
   if (!slow.feasible()) {
     if (!note) return std::nullopt;
-    const TrajectoryViolation v{slow.kind, slow.link, slow.hinge, slow.t, slow.t, slow.amount};
+    const Violation v = Violation::of_move(slow.kind, slow.link, slow.hinge, slow.t, slow.t, slow.amount);
     if (slow.verdict == Certificate::Verdict::undecided)
       *note = "no duration certified: even a very slow move is " + describe(slow);
     else if (geometric(v))
@@ -276,18 +276,18 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
   // on a sample within the certificate's tolerance (a move that touches a limit) is none
   const Certificate& c = p.certificate;
   if (c.verdict == Certificate::Verdict::infeasible && p.analysis.violations.empty())
-    p.analysis.violations.push_back({c.kind, c.link, c.hinge, c.t, c.t, c.amount});
+    p.analysis.violations.push_back(Violation::of_move(c.kind, c.link, c.hinge, c.t, c.t, c.amount));
   if (c.feasible())
-    std::erase_if(p.analysis.violations, [&](const TrajectoryViolation& v) {
-      const double tol = copt.tolerance * (v.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0);
-      return v.kind != TrajectoryViolation::Kind::pose && v.amount <= tol;
+    std::erase_if(p.analysis.violations, [&](const Violation& v) {
+      const double tol = copt.tolerance * (v.kind == Violation::Kind::force ? r.spec.force_max : 1.0);
+      return v.kind != Violation::Kind::pose && v.amount <= tol;
     });
   if (opt.law == Law::line_cubic || opt.law == Law::line_soft) p.angles = line_angles(r, p.q0, p.qk);
   // no duration: the headline names the worst violation of the move the figures are of, with the same
   // amount its line among the violations gives
   if (p.verdict == Plan::Verdict::no_duration && opt.law != Law::fastest && !p.analysis.violations.empty()) {
     const auto worst = std::max_element(p.analysis.violations.begin(), p.analysis.violations.end(),
-                                        [](const TrajectoryViolation& a, const TrajectoryViolation& b) { return a.amount < b.amount; });
+                                        [](const Violation& a, const Violation& b) { return a.amount < b.amount; });
     const bool geo = geometric(*worst);
     char t[48];
     std::snprintf(t, sizeof t, "%.0f s", p.T);
@@ -376,12 +376,12 @@ Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& en
   if (opt.figures) p.analysis = analyse(r, p.trajectory, opt.payload, opt.dt);
   const Certificate& c = p.certificate;
   if (c.verdict == Certificate::Verdict::infeasible && p.analysis.violations.empty())
-    p.analysis.violations.push_back({c.kind, c.link, c.hinge, c.t, c.t, c.amount});
+    p.analysis.violations.push_back(Violation::of_move(c.kind, c.link, c.hinge, c.t, c.t, c.amount));
   if (c.feasible()) {
     const CertifyOptions copt;
-    std::erase_if(p.analysis.violations, [&](const TrajectoryViolation& v) {
-      const double tol = copt.tolerance * (v.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0);
-      return v.kind != TrajectoryViolation::Kind::pose && v.amount <= tol;
+    std::erase_if(p.analysis.violations, [&](const Violation& v) {
+      const double tol = copt.tolerance * (v.kind == Violation::Kind::force ? r.spec.force_max : 1.0);
+      return v.kind != Violation::Kind::pose && v.amount <= tol;
     });
   }
   settle_verdict(p, how_T(p));

@@ -32,7 +32,7 @@ struct Margins {
   double u = 0, measure = 0;
   // every limit's margin (>= 0 kept), and which kind it is
   struct M {
-    TrajectoryViolation::Kind kind;
+    Violation::Kind kind;
     int link;
     double value;
   };
@@ -40,7 +40,7 @@ struct Margins {
 };
 
 Margins at(const Robot& r, const Trajectory& tr, double payload, double t) {
-  using K = TrajectoryViolation::Kind;
+  using K = Violation::Kind;
   Margins m;
   LinkFrame f;
   const MotionState s = tr.at(t, &f);
@@ -73,7 +73,7 @@ Margins at(const Robot& r, const Trajectory& tr, double payload, double t) {
 // the worst (value < 0: broken), its instant and its kind.
 struct Dense {
   double worst = 1e300, t = 0;
-  TrajectoryViolation::Kind kind = TrajectoryViolation::Kind::pose;
+  Violation::Kind kind = Violation::Kind::pose;
   int link = 0;
   int samples = 0;
 };
@@ -85,7 +85,7 @@ Dense dense(const Robot& r, const Trajectory& tr, double payload, double coarse 
   auto take = [&](const Margins& m, double t) {
     ++d.samples;
     if (!m.ok) {
-      if (d.worst > -1) d.worst = -1, d.t = t, d.kind = TrajectoryViolation::Kind::pose, d.link = 0;
+      if (d.worst > -1) d.worst = -1, d.t = t, d.kind = Violation::Kind::pose, d.link = 0;
       return;
     }
     for (const auto& x : m.margins)
@@ -500,13 +500,13 @@ TEST(Certify, BoundsOverTheFastestLawsSegmentsHoldEverySample) {
 namespace {
 
 // the limits the move breaks anywhere on the dense samples
-std::set<TrajectoryViolation::Kind> broken(const Robot& r, const Trajectory& tr, double payload, double coarse) {
-  std::set<TrajectoryViolation::Kind> out;
+std::set<Violation::Kind> broken(const Robot& r, const Trajectory& tr, double payload, double coarse) {
+  std::set<Violation::Kind> out;
   const double T = tr.duration();
   const int n = std::max(2, static_cast<int>(std::ceil(T / coarse)));
   for (int k = 0; k <= n; ++k) {
     const Margins m = at(r, tr, payload, std::min(T, k * T / n));
-    if (!m.ok) out.insert(TrajectoryViolation::Kind::pose);
+    if (!m.ok) out.insert(Violation::Kind::pose);
     for (const auto& x : m.margins)
       if (x.value < 0) out.insert(x.kind);
   }
@@ -628,7 +628,7 @@ std::vector<Robot> limit_robots(const Robot& paper) {
 }  // namespace
 
 TEST(Certify, EveryLimitIsCheckedOnItsOwn) {
-  using K = TrajectoryViolation::Kind;
+  using K = Violation::Kind;
   const Robot& paper = test::paper_robot();
   const std::vector<Robot> robots = limit_robots(paper);
   const auto poses = test::sample_poses(paper, 40, 8);
@@ -690,7 +690,7 @@ TEST(Certify, TheFastestLawsTableIsCertifiedSegmentsAndAll) {
       if (d.worst < 0) ++dense_broken;
       if (c.feasible()) {
         ++feasible;
-        const double tol = CertifyOptions{}.tolerance * (d.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0);
+        const double tol = CertifyOptions{}.tolerance * (d.kind == Violation::Kind::force ? r.spec.force_max : 1.0);
         EXPECT_GE(d.worst, -tol)
             << "margin " << margin << ": " << kind_name(d.kind) << " of link " << d.link << " broken by " << -d.worst
             << " at t = " << d.t;
@@ -699,7 +699,7 @@ TEST(Certify, TheFastestLawsTableIsCertifiedSegmentsAndAll) {
         ++infeasible;
         EXPECT_TRUE(witnessed(r, tr, mv.payload, c)) << "the witness " << describe(c);
       }
-      if (d.worst < -1e-9 * (d.kind == TrajectoryViolation::Kind::force ? r.spec.force_max : 1.0)) {
+      if (d.worst < -1e-9 * (d.kind == Violation::Kind::force ? r.spec.force_max : 1.0)) {
         EXPECT_FALSE(c.feasible()) << "margin " << margin;
       }
     }
@@ -718,7 +718,7 @@ TEST(Certify, TheFastestLawsTableIsCertifiedSegmentsAndAll) {
     const Trajectory tr = Trajectory::link_space_timed(r, p->l0, p->lk, tb);
     const Certificate c = certify(r, tr, mv.payload);
     ASSERT_EQ(c.verdict, Certificate::Verdict::infeasible) << describe(c);
-    EXPECT_EQ(c.kind, TrajectoryViolation::Kind::speed);
+    EXPECT_EQ(c.kind, Violation::Kind::speed);
     EXPECT_EQ(c.t, tr.duration());
     EXPECT_GT(std::abs(tr.at(tr.duration()).ld[c.link - 1]), r.spec.speed_unloaded);
   }

@@ -242,6 +242,34 @@ TEST(Limits, ViolationsByHand) {
   for (const auto& v : check_limits(nh, up)) EXPECT_NE(v.kind, Violation::Kind::hinge);
 }
 
+// one type for a pose's and a move's broken limit (issue 24): the origin is told by `during`, each
+// origin with its own line, the kinds named as the tool's JSON names them
+TEST(Limits, OneViolationTypeForAPoseAndAMove) {
+  const Robot& r = paper_robot();
+  const auto vs = check_limits(r, Pose{Vec3(0, 2.5, 0), 0.0});
+  ASSERT_FALSE(vs.empty());
+  for (const auto& v : vs) {
+    EXPECT_FALSE(v.during);
+    EXPECT_TRUE(std::isfinite(v.value) && std::isfinite(v.limit));
+  }
+  Violation pose;
+  pose.kind = Violation::Kind::too_long, pose.link = 2, pose.value = 1.7823, pose.limit = 1.77, pose.amount = 0.0123;
+  EXPECT_EQ(describe(pose), "link 2 too long by 0.0123 m (1.7823 > 1.7700)");
+  const Violation move = Violation::of_move(Violation::Kind::too_long, 2, HingeId::A, 0.5, 0.75, 0.0123);
+  ASSERT_TRUE(move.during);
+  EXPECT_EQ(move.during->t_first, 0.5);
+  EXPECT_EQ(move.during->t_worst, 0.75);
+  EXPECT_TRUE(std::isnan(move.value) && std::isnan(move.limit));
+  EXPECT_EQ(describe(move), "link 2 too long by up to 0.0123 m (from t = 0.500 s, worst at 0.750 s)");
+  EXPECT_EQ(describe(Violation::of_move(Violation::Kind::pose, 0, HingeId::A, 1.25, 1.25, 0)),
+            "no pose (lengths not assemblable or singular) from t = 1.250 s");
+  using K = Violation::Kind;
+  const std::pair<K, const char*> names[] = {{K::too_short, "too_short"}, {K::too_long, "too_long"}, {K::hinge, "hinge"},
+                                             {K::speed, "speed"}, {K::force, "force"}, {K::pose, "pose"},
+                                             {K::assembly, "assembly"}};
+  for (const auto& [k, name] : names) EXPECT_STREQ(kind_name(k), name);
+}
+
 TEST(Limits, HingeCosinesByHandAndOfALinkOfNoLength) {
   const Robot& r = paper_robot();
   // link 2 pointing straight up from B at phi = 0: its direction (0, 0, 1), in base coordinates too

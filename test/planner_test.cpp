@@ -104,7 +104,7 @@ TEST(Analysis, LeastFeasibleDuration) {
     ASSERT_TRUE(q.ok());
     EXPECT_FALSE(q->analysis.feasible);
     bool speed = false;
-    for (const auto& v : q->analysis.violations) speed |= v.kind == TrajectoryViolation::Kind::speed;
+    for (const auto& v : q->analysis.violations) speed |= v.kind == Violation::Kind::speed;
     EXPECT_TRUE(speed);
   }
 }
@@ -155,7 +155,7 @@ TEST(Analysis, NoDurationIsAnAnswerWithItsReason) {
     EXPECT_FALSE(p->analysis.feasible);
     EXPECT_EQ(p->least_T_note.rfind("no duration", 0), 0u) << p->least_T_note;
     ASSERT_FALSE(p->analysis.violations.empty());
-    EXPECT_EQ(p->analysis.violations[0].kind, TrajectoryViolation::Kind::force);
+    EXPECT_EQ(p->analysis.violations[0].kind, Violation::Kind::force);
     if (law != Law::fastest) {
       // the headline's amount is its detail's: the worst violation of the move analysed, in the same form
       const auto worst = *std::max_element(p->analysis.violations.begin(), p->analysis.violations.end(),
@@ -370,16 +370,16 @@ namespace {
 
 // Dense samples (every 1 ms) of a move against the rods' load-dependent speed limits and the force limit:
 // the first broken, as kind and link (nullopt where none is), found without the certificate
-std::optional<std::pair<TrajectoryViolation::Kind, int>> first_broken_by_samples(const Robot& r, const Trajectory& tr, double payload) {
+std::optional<std::pair<Violation::Kind, int>> first_broken_by_samples(const Robot& r, const Trajectory& tr, double payload) {
   for (double t = 0; t <= tr.duration(); t += 1e-3) {
     LinkFrame f;
     const MotionState m = tr.at(t, &f);
-    if (!m.ok) return std::make_pair(TrajectoryViolation::Kind::pose, 0);
+    if (!m.ok) return std::make_pair(Violation::Kind::pose, 0);
     auto F = inverse_dynamics(r, f, m.qdd, payload);
-    if (!F.ok()) return std::make_pair(TrajectoryViolation::Kind::pose, 0);
+    if (!F.ok()) return std::make_pair(Violation::Kind::pose, 0);
     for (int i = 0; i < 4; ++i) {
-      if (std::abs(m.ld[i]) > speed_limit(r, (*F)[i], m.ld[i]) + 1e-9) return std::make_pair(TrajectoryViolation::Kind::speed, i + 1);
-      if (std::abs((*F)[i]) > r.spec.force_max + 1e-6) return std::make_pair(TrajectoryViolation::Kind::force, i + 1);
+      if (std::abs(m.ld[i]) > speed_limit(r, (*F)[i], m.ld[i]) + 1e-9) return std::make_pair(Violation::Kind::speed, i + 1);
+      if (std::abs((*F)[i]) > r.spec.force_max + 1e-6) return std::make_pair(Violation::Kind::force, i + 1);
     }
   }
   return std::nullopt;
@@ -451,7 +451,7 @@ TEST(Planner, VerdictInfeasibleBelowTheLeastDurationNamesTheLimit) {
   ASSERT_EQ(p->reasons.size(), p->analysis.violations.size() + 1);
   for (size_t k = 0; k < p->analysis.violations.size(); ++k) EXPECT_EQ(p->reasons[k], describe(p->analysis.violations[k]));
   EXPECT_EQ(p->reasons.back().rfind("T given; the least feasible is 5.07", 0), 0u) << p->reasons.back();
-  const std::string name = broken->first == TrajectoryViolation::Kind::speed
+  const std::string name = broken->first == Violation::Kind::speed
                                ? "rod " + std::to_string(broken->second) + " faster than its load-dependent limit"
                                : "link " + std::to_string(broken->second) + " force past its limit";
   EXPECT_TRUE(any_reason_has(*p, name)) << name << " not among the reasons; the first: " << p->reasons[0];

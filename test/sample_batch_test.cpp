@@ -175,16 +175,16 @@ TEST(SampleBatch, EveryKernelMatchesThePerSampleFunctions) {
 // analyse() as it was written before the block kernel: one sample at a time from the per-sample
 // functions (the violations gathered by kind and link, sign changes by bisection on the rate)
 Analysis sample_by_sample(const Robot& r, const Trajectory& tr, double payload, double dt) {
-  using K = TrajectoryViolation::Kind;
+  using K = Violation::Kind;
   Analysis an;
-  std::vector<TrajectoryViolation>& v = an.violations;
+  std::vector<Violation>& v = an.violations;
   auto add = [&](K k, int link, HingeId h, double t, double amount) {
     for (auto& x : v)
       if (x.kind == k && x.link == link && (k != K::hinge || x.hinge == h)) {
-        if (amount > x.amount) x.amount = amount, x.t_worst = t;
+        if (amount > x.amount) x.amount = amount, x.during->t_worst = t;
         return;
       }
-    v.push_back({k, link, h, t, t, amount});
+    v.push_back(Violation::of_move(k, link, h, t, t, amount));
   };
   const std::vector<double> ts = grid(tr.duration(), dt);
   an.min_speed_margin = 1e300;
@@ -196,9 +196,7 @@ Analysis sample_by_sample(const Robot& r, const Trajectory& tr, double payload, 
     if (!s.ok) {
       add(K::pose, 0, HingeId::A, t, 0);
     } else {
-      for (const Violation& x : check_limits(r, s.m.l, s.cosines))
-        add(x.kind == Violation::Kind::too_short ? K::too_short : x.kind == Violation::Kind::too_long ? K::too_long : K::hinge,
-            x.link, x.hinge, t, x.amount);
+      for (const Violation& x : check_limits(r, s.m.l, s.cosines)) add(x.kind, x.link, x.hinge, t, x.amount);
       for (int i = 0; i < 4; ++i) {
         const double mi = speed_limit(r, s.F[i], s.m.ld[i]) - std::abs(s.m.ld[i]);
         an.min_speed_margin = std::min(an.min_speed_margin, mi);
@@ -258,12 +256,13 @@ TEST(SampleBatch, AnalysisMatchesASampleBySampleOne) {
       (e.feasible ? n_feasible : n_infeasible) += 1;
       ASSERT_EQ(a.violations.size(), e.violations.size()) << where;
       for (size_t k = 0; k < e.violations.size(); ++k) {
-        const TrajectoryViolation &x = a.violations[k], &y = e.violations[k];
+        const Violation &x = a.violations[k], &y = e.violations[k];
+        ASSERT_TRUE(x.during && y.during) << where;
         EXPECT_EQ(x.kind, y.kind) << where;
         EXPECT_EQ(x.link, y.link) << where;
         EXPECT_EQ(x.hinge, y.hinge) << where;
-        EXPECT_EQ(x.t_first, y.t_first) << where;
-        EXPECT_EQ(x.t_worst, y.t_worst) << where;
+        EXPECT_EQ(x.during->t_first, y.during->t_first) << where;
+        EXPECT_EQ(x.during->t_worst, y.during->t_worst) << where;
         expect_near_rel(x.amount, y.amount, 1e-9, "violation amount", where);
         kind_seen[static_cast<int>(y.kind)] = true;
       }

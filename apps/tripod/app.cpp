@@ -170,17 +170,6 @@ std::string robot_text(const Robot& r, const VolumeResult& vr) {
 }
 
 // ---- plan ------------------------------------------------------------------------------------------
-json violations_json(const std::vector<TrajectoryViolation>& vs) {
-  json a = json::array();
-  for (const auto& v : vs) {
-    json j{{"kind", kind_name(v.kind)}, {"link", v.link}, {"t_first", v.t_first}, {"t_worst", v.t_worst},
-           {"amount", v.amount}, {"message", describe(v)}};
-    if (v.kind == TrajectoryViolation::Kind::hinge) j["hinge"] = hinge_name(v.hinge);
-    a.push_back(j);
-  }
-  return a;
-}
-
 json plan_json(const Plan& p) {
   const Analysis& a = p.analysis;
   json times = json::array();
@@ -199,7 +188,7 @@ json plan_json(const Plan& p) {
          {"reasons", p.reasons},
          {"feasible", a.feasible},
          {"certificate", cert},
-         {"violations", violations_json(a.violations)},
+         {"violations", to_json(a.violations)},
          {"T", found ? json(p.T) : json(nullptr)},
          {"T_auto", p.T_auto},
          {"least_T", p.least_T ? json(*p.least_T) : json(nullptr)},

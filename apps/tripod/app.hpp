@@ -53,7 +53,6 @@ double parse_hold_fraction(const std::string& text, bool hold_forces);
 
 nlohmann::json robot_json(const Robot& r, const VolumeResult& vr);
 std::string robot_text(const Robot& r, const VolumeResult& vr);
-nlohmann::json violations_json(const std::vector<TrajectoryViolation>& vs);
 nlohmann::json plan_json(const Plan& p);
 std::string plan_text(const Plan& p);
 

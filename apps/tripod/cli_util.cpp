@@ -46,12 +46,10 @@ std::vector<double> parse_list(const std::string& option, const std::string& tex
 }
 
 nlohmann::json to_json(const Violation& v) {
-  const char* kind = v.kind == Violation::Kind::too_short  ? "too_short"
-                     : v.kind == Violation::Kind::too_long ? "too_long"
-                     : v.kind == Violation::Kind::hinge    ? "hinge"
-                                                           : "assembly";
-  nlohmann::json j{{"kind", kind}, {"link", v.link}, {"value", v.value}, {"limit", v.limit}, {"amount", v.amount},
-                   {"message", describe(v)}};
+  nlohmann::json j{{"kind", kind_name(v.kind)}, {"link", v.link}, {"amount", v.amount}, {"message", describe(v)}};
+  // a move's: when; a pose's: the value and the bound
+  if (v.during) j["t_first"] = v.during->t_first, j["t_worst"] = v.during->t_worst;
+  else j["value"] = v.value, j["limit"] = v.limit;
   if (v.kind == Violation::Kind::hinge) j["hinge"] = hinge_name(v.hinge);
   return j;
 }

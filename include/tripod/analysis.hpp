@@ -17,19 +17,6 @@ namespace tripod {
 //! against the load); the unloaded speed when the load helps.
 double speed_limit(const Robot& r, double F, double ld);
 
-//! One kind of broken limit along a trajectory, gathered over all samples.
-struct TrajectoryViolation {
-  enum class Kind { too_short, too_long, hinge, speed, force, pose, assembly };
-  Kind kind;
-  int link = 0;                 //!< 1..4 (0 for pose)
-  HingeId hinge = HingeId::A;   //!< for Kind::hinge
-  double t_first = 0;           //!< first sample past the limit [s]
-  double t_worst = 0;           //!< where it is worst [s]
-  double amount = 0;            //!< worst excess: [m], [rad], [m/s] or [N]
-};
-const char* kind_name(TrajectoryViolation::Kind k);
-std::string describe(const TrajectoryViolation& v);
-
 //! The angles of eqs. 6-12 for a straight-line move M0 -> Mk: beta, gamma between the lines M0B,
 //! M0C and the path (the paper's links 2, 3); alpha between A0M0 and the path; delta between A0M0
 //! and the path of A. The paper's conditions: link 2 (3) keeps a positive rate when beta (gamma)
@@ -46,7 +33,7 @@ LineAngles line_angles(const Robot& r, const Pose& q0, const Pose& qk);
 //! Everything the checks find along a sampled trajectory.
 struct Analysis {
   bool feasible = true;
-  std::vector<TrajectoryViolation> violations;
+  std::vector<Violation> violations;  //!< a move's (limits.hpp): one per kind and link, with its times
   std::array<double, 4> rod_travel{};               //!< sum of |dl| over the move [m]
   double total_travel = 0;
   std::array<int, 4> sign_changes{};

@@ -52,7 +52,7 @@ struct Certificate {
   Verdict verdict = Verdict::undecided;
   //! infeasible: a limit broken for certain at instant t [s], by at least `amount` ([m], [rad], [m/s]
   //! or [N]: a lower bound, with rounding); undecided: the sub-interval [t, t_end] left open
-  TrajectoryViolation::Kind kind = TrajectoryViolation::Kind::pose;
+  Violation::Kind kind = Violation::Kind::pose;
   int link = 0;
   HingeId hinge = HingeId::A;
   double t = 0, t_end = 0;

@@ -302,17 +302,16 @@ Arr table_array(const io::Table& t) {
 
 // ---- JSON-like answers, as the tool prints them -------------------------------------------------------
 
-const char* violation_kind(Violation::Kind k) {
-  return k == Violation::Kind::too_short ? "too_short" : k == Violation::Kind::too_long ? "too_long" : k == Violation::Kind::hinge ? "hinge" : "assembly";
-}
-
+// a pose's (value, limit) or a move's (t_first, t_worst), in the tool's keys
 py::list violations(const std::vector<Violation>& vs) {
   py::list a;
   for (const auto& v : vs) {
     py::dict d;
-    d["kind"] = violation_kind(v.kind);
+    d["kind"] = kind_name(v.kind);
     d["link"] = v.link;
-    d["value"] = v.value, d["limit"] = v.limit, d["amount"] = v.amount;
+    if (v.during) d["t_first"] = v.during->t_first, d["t_worst"] = v.during->t_worst;
+    else d["value"] = v.value, d["limit"] = v.limit;
+    d["amount"] = v.amount;
     d["message"] = describe(v);
     if (v.kind == Violation::Kind::hinge) d["hinge"] = hinge_name(v.hinge);
     a.append(d);
@@ -324,20 +323,6 @@ py::dict singularity_dict(const Singularity& s) {
   py::dict d;
   d["measure"] = s.measure, d["gripper"] = s.gripper, d["base"] = s.base, d["singular"] = s.singular;
   return d;
-}
-
-py::list trajectory_violations(const std::vector<TrajectoryViolation>& vs) {
-  py::list a;
-  for (const auto& v : vs) {
-    py::dict d;
-    d["kind"] = kind_name(v.kind);
-    d["link"] = v.link;
-    d["t_first"] = v.t_first, d["t_worst"] = v.t_worst, d["amount"] = v.amount;
-    d["message"] = describe(v);
-    if (v.kind == TrajectoryViolation::Kind::hinge) d["hinge"] = hinge_name(v.hinge);
-    a.append(d);
-  }
-  return a;
 }
 
 py::dict certificate_dict(const Certificate& c) {
@@ -352,7 +337,7 @@ py::dict certificate_dict(const Certificate& c) {
     d["t"] = c.t;
     if (c.verdict == Certificate::Verdict::infeasible) d["amount"] = c.amount;
     else d["t_end"] = c.t_end;
-    if (c.kind == TrajectoryViolation::Kind::hinge) d["hinge"] = hinge_name(c.hinge);
+    if (c.kind == Violation::Kind::hinge) d["hinge"] = hinge_name(c.hinge);
   }
   return d;
 }
@@ -362,7 +347,7 @@ py::object opt(const std::optional<double>& v) { return v ? py::object(py::float
 py::dict analysis_dict(const Analysis& a) {
   py::dict d;
   d["feasible"] = a.feasible;
-  d["violations"] = trajectory_violations(a.violations);
+  d["violations"] = violations(a.violations);
   d["rod_travel"] = lens(a.rod_travel);
   d["total_travel"] = a.total_travel;
   d["sign_changes"] = py::cast(std::vector<int>(a.sign_changes.begin(), a.sign_changes.end()));
@@ -396,7 +381,7 @@ py::dict plan_dict(const Plan& p) {
   j["reasons"] = py::cast(p.reasons);
   j["feasible"] = a.feasible;
   j["certificate"] = certificate_dict(p.certificate);
-  j["violations"] = trajectory_violations(a.violations);
+  j["violations"] = violations(a.violations);
   j["T"] = found ? py::object(py::float_(p.T)) : py::object(py::none());
   j["T_auto"] = p.T_auto;
   j["least_T"] = opt(p.least_T);
