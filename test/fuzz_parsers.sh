@@ -25,7 +25,7 @@ for f in "${core[@]}"; do
   "$cxx" "${flags[@]}" -c "$src/src/$f.cpp" -o "$work/$f.o" & pids+=($!)
   objs+=("$work/$f.o")
 done
-for f in robot_file files; do
+for f in robot_file files csv; do
   "$cxx" "${flags[@]}" -c "$src/src/io/$f.cpp" -o "$work/io_$f.o" & pids+=($!)
   objs+=("$work/io_$f.o")
 done
