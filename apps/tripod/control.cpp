@@ -198,6 +198,11 @@ void write_text(const std::string& path, const std::string& text) {
   if (auto w = io::write_output(path, text); !w) throw RunError(w.error().message);
 }
 
+void write_text(const std::string& path, const Outcome<std::string>& text) {
+  if (!text) throw RunError(text.error().message);
+  write_text(path, *text);
+}
+
 // --- keygen --------------------------------------------------------------------------------------
 
 int run_keygen(const Globals& g, const std::string& out) {

@@ -81,5 +81,7 @@ std::string telemetry_csv(const std::vector<host::TelemetryRow>& rows, const std
 void write_telemetry_csv(const std::string& path, const std::vector<host::TelemetryRow>& rows);
 //! Writes a file's text whole, or not at all (a RunError with the reason otherwise).
 void write_text(const std::string& path, const std::string& text);
+//! The same for a text that may have failed to be made (an io::csv_table, say): its error as a RunError.
+void write_text(const std::string& path, const Outcome<std::string>& text);
 
 }  // namespace tripod::cli

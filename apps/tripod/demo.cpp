@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_util.hpp"
+#include "control.hpp"
 #include "report.hpp"
 #include "host/program.hpp"
 #include "sim/closed_loop.hpp"
@@ -174,9 +175,7 @@ std::string experiment_closed_loop(const Robot& r, const Experiment& x, const Pl
            nominal.link_error_max[1] * 1e3, nominal.link_error_max[2] * 1e3, nominal.link_error_max[3] * 1e3);
   {
     const std::string file = out_dir + "/fig9_line-cubic.csv";  // (simulate --compare's table)
-    auto text = io::csv_table(sim::compare_columns(), nominal.records, sim::compare_row);
-    if (!text) throw RunError(text.error().message);
-    if (auto w = io::write_output(file, *text); !w) throw RunError(w.error().message);
+    write_text(file, io::csv_table(sim::compare_columns(), nominal.records, sim::compare_row));
     t += "  program against measured -> " + file + "\n";
   }
   sim::SimOptions slow, slow_ind;

@@ -416,9 +416,7 @@ int run_pil(const Globals& g, const PilArgs& a) {
     const tripod::Columns columns = {{"tick", Q::count}, {"step_instructions", Q::count}, {"isr_instructions", Q::count}, {"status", Q::count}};
     std::vector<double> cells;
     for (const auto& c : pil.instructions_trace()) cells.insert(cells.end(), {double(c.tick), c.step, c.isr, double(c.status)});
-    auto text = io::csv_text(columns, cells);
-    if (!text) throw RunError(text.error().message);
-    write_text(a.trace, *text);
+    write_text(a.trace, io::csv_text(columns, cells));
     j["trace_csv"] = a.trace;
   }
   if (!a.telemetry.empty()) {

@@ -191,8 +191,8 @@ MoveRequest parse_move(const json& b) {
   if (b.contains("law")) {
     const std::string law = string_field(b, "law");
     const Outcome<Law> parsed = parse_law(law);
-    if (parsed) o.law = *parsed;
     if (!parsed) throw Refused(400, "value", "law: expected link-sine, line-cubic, line-soft or fastest, got '" + printable(law) + "'");
+    o.law = *parsed;
   }
   if (b.contains("phi_law")) {
     const std::string pl = string_field(b, "phi_law");

@@ -77,11 +77,6 @@ std::string sim_text(const SimAnswer& a) {
   return t;
 }
 
-void write_table(const std::string& path, const Outcome<std::string>& text) {
-  if (!text) throw RunError(text.error().message);
-  write_text(path, *text);
-}
-
 class SimulateCommand : public Command {
   std::string from_, to_, seed_ = "1", csv_, compare_, yaw_ = "0", report_, start_, telemetry_;
   std::vector<std::string> faults_, slow_;
@@ -105,9 +100,9 @@ class SimulateCommand : public Command {
   }
   void write_files(const sim::SimResult& res, json& j) const {
     // the measured trajectory in the trajectory's columns; the DCU's telemetry; program against measured
-    if (!csv_.empty()) write_table(csv_, io::csv_table(trajectory_columns(), res.records, sim::measured_row)), j["csv"] = csv_;
+    if (!csv_.empty()) write_text(csv_, io::csv_table(trajectory_columns(), res.records, sim::measured_row)), j["csv"] = csv_;
     if (!telemetry_.empty()) write_text(telemetry_, telemetry_csv(res.telemetry)), j["telemetry_csv"] = telemetry_;
-    if (!compare_.empty()) write_table(compare_, io::csv_table(sim::compare_columns(), res.records, sim::compare_row)), j["compare"] = compare_;
+    if (!compare_.empty()) write_text(compare_, io::csv_table(sim::compare_columns(), res.records, sim::compare_row)), j["compare"] = compare_;
   }
   void write_report_of(const Invocation& in, const Robot& r, const Robot& rx, const SimAnswer& a, const std::string& text) const {
     const Plan& p = a.plan;
