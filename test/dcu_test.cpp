@@ -1400,6 +1400,33 @@ TEST(Dcu, ASeekEndsAtItsTimeOutAndOnStopReleaseAndFaults) {  // SAFETY(seek-time
   }
 }
 
+// Outputs::seek_link names the rod an end search drives as the core's API numbers a link: 1..4, and 0 when
+// none is driven (no search, or one that ended)
+TEST(Dcu, SeekLinkNumbersTheSeekingRodOneToFourAndZeroForNone) {
+  static Core<float> core;
+  const Config<float> c = config();
+  for (int link = 1; link <= 4; ++link) {
+    Bench b(core, c, kA);
+    b.step();
+    EXPECT_EQ(b.out.seek_link, 0) << "no end search yet";
+    ASSERT_EQ(b.cmd(Op::seek, 300, uint16_t(link), 0.1f), Result::ok);
+    for (int k = 0; k < 50; ++k) {
+      b.step();
+      ASSERT_EQ(seek_bits(b.out.status), Seek::seeking) << link;
+      ASSERT_EQ(b.out.seek_link, link) << "tick " << k;
+    }
+    // (the rod the search drives is the one seek_link names)
+    for (int i = 0; i < 4; ++i) EXPECT_EQ(b.out.duty[i] > 0, i + 1 == link) << "link " << link << ", rod " << i + 1;
+    ASSERT_EQ(b.cmd(Op::stop), Result::ok);
+    b.step();
+    EXPECT_EQ(seek_bits(b.out.status), Seek::ended);
+    EXPECT_EQ(b.out.seek_link, 0) << "the search of link " << link << " ended";
+  }
+  // unconfigured: the safe state's outputs, no rod driven
+  static Core<float> idle;
+  EXPECT_EQ(idle.step(Inputs<float>{}).seek_link, 0);
+}
+
 TEST(Dcu, TheSeekingRodMayReadPastTheBandButNotAnOpenWire) {  // SAFETY(sensor-band)
   static Core<float> core;
   const Config<float> c = config();

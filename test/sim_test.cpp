@@ -218,3 +218,21 @@ TEST(Faults, ParsedInOnePlace) {
   EXPECT_FALSE(parse_law("Line-cubic"));
   EXPECT_FALSE(parse_law(""));
 }
+
+// sim::outside_limits lets only the rod of an end search past its soft limit, the rod Outputs::seek_link
+// names as a link 1..4 (0: none): link 2 seeking is rod index 1, and no other rod
+TEST(Rig, OutsideLimitsExemptsTheRodSeekLinkNamesOneToFour) {
+  dcu::Config<double> c;
+  for (int i = 0; i < 4; ++i) c.l_min[i] = 1.0, c.l_max[i] = 1.5;
+  c.soft_margin = 0.002;
+  for (int rod = 0; rod < 4; ++rod) {
+    dcu::Outputs<double> out{};
+    for (int i = 0; i < 4; ++i) out.length[i] = 1.25;
+    // the rod retracting at a seek's duty, 1 mm inside its soft margin
+    out.length[rod] = 1.001, out.in_b[rod] = true, out.duty[rod] = 0.1;
+    for (int link = 0; link <= 4; ++link) {
+      out.seek_link = link;
+      EXPECT_EQ(sim::outside_limits(c, out), link == rod + 1 ? 0 : 1) << "rod index " << rod << ", seek_link " << link;
+    }
+  }
+}

@@ -640,7 +640,7 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   out.home_method = home_method_, out.home_timeout_ticks = home_timeout_, out.home_offset = home_offset_;
   status_ = (status_ & ~kHomingMask) | (uint32_t(homing_ ? uint8_t(Homing::homing) : homing_in_) << kHomingShift);
   status_ = (status_ & ~kSeekMask) | (uint32_t(seek_) << kSeekShift);
-  out.seek_link = seeking() ? seek_link_ : -1;
+  out.seek_link = seeking() ? seek_link_ + 1 : 0;  // (the link 1..4; 0: none)
   if (status_ & kFaultLatched) {
     // the safe state: every bridge braked at duty 0, the turntable halted
     for (int i = 0; i < kLinks; ++i) out.duty[i] = 0, out.in_a[i] = out.in_b[i] = false;  // SAFETY(safe-state)

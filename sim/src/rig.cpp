@@ -62,7 +62,7 @@ int outside_limits(const dcu::Config<S>& c, const dcu::Outputs<S>& out) {
     const bool bad_duty = !(d >= 0 && d <= 1) || (out.in_a[i] && out.in_b[i]) || d * double(c.v_nominal) > double(c.v_limit) * (1 + 1e-6);
     const double lm = double(out.length[i]);
     // (the rod of an end search goes past its soft limit, as SEEK means it to, at a duty up to its bound)
-    const bool seeking = i == out.seek_link && d <= double(dcu::kSeekDutyMax) * (1 + 1e-6);
+    const bool seeking = i + 1 == out.seek_link && d <= double(dcu::kSeekDutyMax) * (1 + 1e-6);
     const bool into_limit = !seeking && ((out.in_a[i] && d > 0 && lm >= double(c.l_max[i]) - double(c.soft_margin)) ||
                                          (out.in_b[i] && d > 0 && lm <= double(c.l_min[i]) + double(c.soft_margin)));
     const bool unsafe = (out.status & dcu::kFaultLatched) && d > 0;

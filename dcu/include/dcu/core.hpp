@@ -181,7 +181,7 @@ struct Outputs {
   // turntable_homing while the core waits for the controller to finish it (the halt is then released)
   uint32_t turntable_home = 0;
   bool turntable_homing = false;
-  int seek_link = -1;               // the rod an end search (SEEK) drives now (0..3), or -1
+  int seek_link = 0;                // the rod an end search (SEEK) drives now (1..4), or 0 (none)
   uint16_t home_method = 0;
   uint32_t home_timeout_ticks = 0;
   S home_offset = 0;
@@ -309,13 +309,14 @@ class Core {
   uint16_t home_method_ = 0;
   S home_offset_ = 0;
   uint8_t homing_in_ = 0;
-  // the end search: its state, rod, mode, signed duty, ticks left and run, and how long the rod was slow
+  // the end search: its state, rod (an index 0..3), mode, signed duty, ticks left and run, and how long
+  // the rod was slow
   Seek seek_ = Seek::none;
   int seek_link_ = 0;
   bool seek_inside_ = false;
   S seek_duty_ = 0, seek_slow_ = 0;
   uint32_t seek_left_ = 0, seek_age_ = 0;
-  int seek_wide_ = -1;  // the rod of the last SEEK, read in the wide band until a program starts
+  int seek_wide_ = -1;  // the rod (index 0..3, -1: none) of the last SEEK, read in the wide band until a program starts
   bool seeking() const { return seek_ == Seek::seeking; }
   // a homing under way: the core's request, or the controller's, still winding one up
   bool homing_now() const { return homing_ || homing_in_ == uint8_t(Homing::homing); }
