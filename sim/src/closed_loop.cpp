@@ -66,6 +66,30 @@ struct KnotStream {
   }
 };
 
+// the DCU's refusal of the program before START: of its knots, or of the turntable's target (empty: none)
+template <class S>
+std::string refusal_before_start(dcu::Core<S>& core, const KnotStream<S>& knots, const SimOptions& opt) {
+  if (knots.fed != dcu::Result::ok)
+    return std::string(dcu::result_name(knots.fed)) + " (a knot outside the soft limits, 2 mm inside the ranges, or a "
+           "segment faster than the rods can run)";
+  if (opt.platform_target != 0) {
+    dcu::Command<S> tt;
+    tt.op = dcu::Op::turntable, tt.value = S(opt.platform_target);
+    if (core.command(tt) != dcu::Result::ok) return "turntable target out of range";
+  }
+  return {};
+}
+
+// START, after the unit's first step; the program's first tick in start_tick where taken
+template <class S>
+dcu::Result send_start(dcu::Core<S>& core, uint64_t& start_tick) {
+  dcu::Command<S> start;
+  start.op = dcu::Op::start, start.program = 1;
+  const dcu::Result sr = core.command(start);
+  if (sr == dcu::Result::ok) start_tick = core.tick() + 1;
+  return sr;
+}
+
 // the rig's options: the faults in the rig's time (the move's time 0 is the rig's t0)
 RigOptions rig_options_for(const SimOptions& opt, double t0) {
   RigOptions ro;
@@ -176,14 +200,7 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
     res.final_status = core.status();
     return res;
   };
-  if (knots.fed != dcu::Result::ok)
-    return refuse(std::string(dcu::result_name(knots.fed)) + " (a knot outside the soft limits, 2 mm inside the ranges, or a "
-                  "segment faster than the rods can run)");
-  if (opt.platform_target != 0) {
-    dcu::Command<S> tt;
-    tt.op = dcu::Op::turntable, tt.value = S(opt.platform_target);
-    if (core.command(tt) != dcu::Result::ok) return refuse("turntable target out of range");
-  }
+  if (const std::string why = refusal_before_start(core, knots, opt); !why.empty()) return refuse(why);
   // the planned path, for the contour error
   const host::PathMeter path(prog);
   const Vec3 planned_end = path.end();
@@ -211,12 +228,9 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
     out = core.step(in);
     if (k == 1) rig.reseed();  // the move's noise from its start (as the virtual DCU does)
     if (k == 0) {
-      dcu::Command<S> start;
-      start.op = dcu::Op::start, start.program = 1;
-      const dcu::Result sr = core.command(start);
+      const dcu::Result sr = send_start(core, start_tick);
       if (sr != dcu::Result::ok)
         return refuse(std::string(dcu::result_name(sr)) + " at START (the rods farther than 3 mm from the first knot)");
-      start_tick = core.tick() + 1;
     }
     knots.feed(core);
     // nothing outside the limits, whatever happened
