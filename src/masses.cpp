@@ -409,11 +409,11 @@ bool marginal_covariance(const MatP& info, const std::array<bool, kP>& free, con
 
 Outcome<ForceRegressor> force_regressor(const Robot& r, const Pose& q, const Vec4& qdd) { return Regressor(r)(q, qdd); }
 
-Outcome<MassEstimate> estimate_masses(const Robot& r, const std::vector<DriveSample>& s, const MassOptions& o) {
-  // the input
-  const double rate = r.spec.dcu.rate_hz;
-  const double length_delay = o.length_delay.value_or(0.5 * (r.spec.dcu.telemetry_period - 1 / rate));
-  const double duty_delay = o.duty_delay.value_or(0.5 / rate);
+namespace {
+
+// the options' ranges and the samples' values: finite, lengths positive, duties in [-1, 1], times
+// increasing over at least 3 s
+Outcome<void> check_mass_input(const std::vector<DriveSample>& s, const MassOptions& o, double length_delay, double duty_delay) {
   if (!(o.lag > 0 && o.lag < 1) || !(o.lag_sd >= 0 && o.lag_sd < 1) || !(o.speed_sd >= 0 && o.speed_sd < 1) ||
       !(std::abs(length_delay) < 1) || !(std::abs(duty_delay) < 1) || o.window < 1 || o.window > 10000 ||
       !(o.min_duty >= 0 && o.min_duty < 1) || !(o.z > 0 && o.z < 10) || !(o.max_relative_error > 0 && o.max_relative_error <= 1) ||
@@ -431,26 +431,35 @@ Outcome<MassEstimate> estimate_masses(const Robot& r, const std::vector<DriveSam
     if (k > 0 && !(x.t > s[k - 1].t)) return invalid("the samples' times do not increase");
   }
   if (s.back().t - s.front().t < 3) return invalid("too few samples: the masses need at least 3 s of a move's telemetry");
-  const Drive d(r);
-  Problem P;
-  P.d = &d;
-  for (int i = 0; i < 4; ++i) P.gain[i] = r.spec.sensor[i].gain;
-  const size_t n = s.size();
-  std::vector<double> t(n), h(n - 1);
-  for (size_t k = 0; k < n; ++k) t[k] = s[k].t;
-  for (size_t k = 1; k < n; ++k) h[k - 1] = t[k] - t[k - 1];
-  std::vector<double> hs = h;
-  std::nth_element(hs.begin(), hs.begin() + long(hs.size() / 2), hs.end());
-  const double h_med = hs[hs.size() / 2];
+  return {};
+}
 
-  // each sample's pose, rates and accelerations (local quadratic fits over +-0.25 s), and the forces
-  // per unit mass there
-  // (from the references where the samples have them: the rods follow them within millimetres, and
-  // they carry no noise of the readings, which would otherwise enter the forces' dynamic part and the
-  // lengths they are compared with alike)
+// the samples' times, the intervals between them and the median interval
+struct SampleClock {
+  std::vector<double> t, h;
+  double h_med = 0;
+  explicit SampleClock(const std::vector<DriveSample>& s) : t(s.size()), h(s.size() - 1) {
+    const size_t n = s.size();
+    for (size_t k = 0; k < n; ++k) t[k] = s[k].t;
+    for (size_t k = 1; k < n; ++k) h[k - 1] = t[k] - t[k - 1];
+    std::vector<double> hs = h;
+    std::nth_element(hs.begin(), hs.begin() + long(hs.size() / 2), hs.end());
+    h_med = hs[hs.size() / 2];
+  }
+};
+
+// each sample's pose, rates and accelerations (local quadratic fits over +-0.25 s), and the forces
+// per unit mass there (reg[k], where have[k]); returns the samples with a pose
+// (from the references where the samples have them: the rods follow them within millimetres, and
+// they carry no noise of the readings, which would otherwise enter the forces' dynamic part and the
+// lengths they are compared with alike)
+int sample_forces(const Robot& r, const std::vector<DriveSample>& s, const SampleClock& clock, std::vector<ForceRegressor>& reg,
+                  std::vector<char>& have) {
+  const size_t n = s.size();
+  const std::vector<double>& t = clock.t;
   bool refs = true;
   for (const DriveSample& x : s) refs = refs && x.reference[0] > 0 && x.reference[1] > 0 && x.reference[2] > 0 && x.reference[3] > 0;
-  const int half = std::max(2, static_cast<int>(std::lround((refs ? 0.1 : 0.25) / h_med)));
+  const int half = std::max(2, static_cast<int>(std::lround((refs ? 0.1 : 0.25) / clock.h_med)));
   std::array<std::vector<double>, 4> ld, ldd;
   for (int i = 0; i < 4; ++i) {
     std::vector<double> x(n), v;
@@ -458,8 +467,8 @@ Outcome<MassEstimate> estimate_masses(const Robot& r, const std::vector<DriveSam
     smooth(t, x, half, v, ld[i], ldd[i]);
   }
   const Regressor regressor(r);
-  std::vector<ForceRegressor> reg(n);
-  std::vector<char> have(n, 0);
+  reg.assign(n, ForceRegressor{});
+  have.assign(n, 0);
   int n_pose = 0;
   for (size_t k = 0; k < n; ++k) {
     auto q = forward_kinematics(r, s[k].l);
@@ -472,15 +481,20 @@ Outcome<MassEstimate> estimate_masses(const Robot& r, const std::vector<DriveSam
     if (!f) continue;
     reg[k] = *f, have[k] = 1, ++n_pose;
   }
-  if (n_pose == 0) return Error{Error::Code::not_assemblable, "no sample's lengths give a pose of this robot"};
+  return n_pose;
+}
 
-  // the duty nodes: each sample's duty at its time plus duty_delay; the forces there from the poses (at
-  // each sample's time less length_delay), linear between them
+// the duty nodes: each sample's duty at its time plus duty_delay; the forces there from the poses (at
+// each sample's time less length_delay), linear between them
+void duty_nodes(const std::vector<DriveSample>& s, const SampleClock& clock, const std::vector<ForceRegressor>& reg,
+                const std::vector<char>& have, double duty_delay, double length_delay, Problem& P) {
+  const size_t n = s.size();
+  const std::vector<double>& t = clock.t;
+  const double h_med = clock.h_med;
   P.x.resize(n), P.seg_ok.assign(n, 0);
   for (size_t k = 0; k < n; ++k) P.x[k] = t[k] + duty_delay;
   std::vector<char> node_ok(n, 0);
-  std::array<std::vector<double>, 4> raw;
-  for (int i = 0; i < 4; ++i) raw[i].resize(n), P.f[i].assign(n, Vec2::Zero());
+  for (int i = 0; i < 4; ++i) P.u[i].resize(n), P.f[i].assign(n, Vec2::Zero());
   const double shift = duty_delay + length_delay;  // from a sample's pose to its duty node
   for (size_t k = 0; k < n; ++k) {
     const double tp = t[k] + shift;
@@ -488,19 +502,23 @@ Outcome<MassEstimate> estimate_masses(const Robot& r, const std::vector<DriveSam
     const double w = std::clamp((tp - t[j - 1]) / (t[j] - t[j - 1]), 0.0, 1.0);
     node_ok[k] = have[j - 1] && have[j] && t[j] - t[j - 1] <= 1.5 * h_med;
     for (int i = 0; i < 4; ++i) {
-      raw[i][k] = s[k].duty[i];
+      P.u[i][k] = s[k].duty[i];
       if (node_ok[k])
         P.f[i][k] = Vec2((1 - w) * reg[j - 1].per_M[i] + w * reg[j].per_M[i], (1 - w) * reg[j - 1].per_A[i] + w * reg[j].per_A[i]);
     }
   }
-  for (size_t k = 0; k + 1 < n; ++k) P.seg_ok[k] = h[k] <= 1.5 * h_med && node_ok[k] && node_ok[k + 1];
-  for (int i = 0; i < 4; ++i) P.u[i] = raw[i];
+  for (size_t k = 0; k + 1 < n; ++k) P.seg_ok[k] = clock.h[k] <= 1.5 * h_med && node_ok[k] && node_ok[k + 1];
+}
 
-  // the rows, and the windows: consecutive rows where the rod was driven, and the lag settled since the
-  // last gap (five and a half lags, at the longest the prior allows)
+// the rows, and the windows: consecutive rows where the rod was driven, and the lag settled since the
+// last gap (five and a half lags, at the longest the prior allows)
+void rows_and_windows(const std::vector<DriveSample>& s, const SampleClock& clock, double length_delay, const MassOptions& o, Problem& P) {
+  const size_t n = s.size();
+  const std::vector<double>& t = clock.t;
   const double settle = 5.5 * (o.lag + 5 * o.lag_sd);
   for (int i = 0; i < 4; ++i) {
     auto& rows = P.rows[i];
+    const std::vector<double>& raw = P.u[i];
     int block = 0;
     size_t run_start = 0;
     double sum_u = 0, since = P.x[0];  // the last gap's end
@@ -513,7 +531,7 @@ Outcome<MassEstimate> estimate_masses(const Robot& r, const std::vector<DriveSam
         j = size_t(std::upper_bound(P.x.begin(), P.x.end(), v) - P.x.begin()) - 1;
         return true;
       };
-      bool good = h[k - 1] <= 1.5 * h_med && seg(row.a, row.ja) && seg(row.b, row.jb);
+      bool good = clock.h[k - 1] <= 1.5 * clock.h_med && seg(row.a, row.ja) && seg(row.b, row.jb);
       for (size_t j = row.ja; good && j <= row.jb; ++j) good = P.seg_ok[j];
       if (good && row.ja > 0 && !P.seg_ok[row.ja - 1]) since = std::max(since, P.x[row.ja]);
       if (!good) since = row.b;
@@ -523,7 +541,7 @@ Outcome<MassEstimate> estimate_masses(const Robot& r, const std::vector<DriveSam
         ++block, run_start = rows.size(), sum_u = 0;
         continue;
       }
-      sum_u += 0.5 * (std::abs(raw[i][k - 1]) + std::abs(raw[i][k]));
+      sum_u += 0.5 * (std::abs(raw[k - 1]) + std::abs(raw[k]));
       if (rows.size() - run_start == size_t(o.window)) {
         if (sum_u / o.window >= o.min_duty) P.ws.push_back({i, block, run_start, size_t(o.window)});
         else ++block;  // a window left out breaks the chain of shared ends
@@ -531,108 +549,157 @@ Outcome<MassEstimate> estimate_masses(const Robot& r, const std::vector<DriveSam
       }
     }
   }
+}
+
+// the windows per rod, counted as the load opposed or helped the motion at th0, and the rods driven
+// both ways in at least min_windows windows each
+std::array<bool, 4> rods_driven_both_ways(const Problem& P, const VecP& th0, const MassOptions& o, MassEstimate& est) {
+  std::vector<double> e;
+  std::vector<VecP> J;
+  std::vector<char> against;
+  P.residuals(th0, e, J, against);
+  for (size_t w = 0; w < P.ws.size(); ++w) {
+    const int i = P.ws[w].rod;
+    ++est.windows[i];
+    (against[w] ? est.informative[i] : est.helped[i]) += 1;
+  }
+  std::array<bool, 4> use{};
+  for (int i = 0; i < 4; ++i) use[i] = est.informative[i] >= o.min_windows && est.helped[i] >= o.min_windows;
+  return use;
+}
+
+// a mass's value, its standard error with the model's own error, and its interval; or why not
+void set_mass_value(MassValue& m, double v, double sd_fit, double sc, double rel, const char* name, const MassOptions& o) {
+  // the model's own error, relative to the mass (the robot file's where the estimate is not positive)
+  const double sd = std::hypot(sd_fit, rel * (v > 0 ? v : sc));
+  m.value = v, m.stddev = sd, m.stddev_fit = sd_fit, m.lo = v - o.z * sd, m.hi = v + o.z * sd;
+  m.observable = std::isfinite(sd) && sd <= o.max_relative_error * sc;
+  if (!m.observable) {
+    char b[200];
+    if (std::isfinite(sd))
+      std::snprintf(b, sizeof b, "its standard error, %.3g kg, is above %.0f %% of the robot file's %s", sd, 100 * o.max_relative_error, name);
+    else
+      std::snprintf(b, sizeof b, "the move gives no information on it");
+    m.why = b;
+    m.value = m.stddev = m.stddev_fit = m.lo = m.hi = kNaN;
+  }
+}
+
+void mark_not_driven(MassValue& m, const char* rods, const MassOptions& o) {
+  m.observable = false;
+  m.value = m.stddev = m.stddev_fit = m.lo = m.hi = kNaN;
+  m.why = std::string("no rod of ") + rods + " was driven both against its load and with it (at least " + std::to_string(o.min_windows) +
+          " windows of " + std::to_string(o.window) + " samples each way): a rod driven one way cannot tell the load's loss of speed from an error of its speed per duty";
+}
+
+// the fit's work shared by the mass fits: the problem, the start, the priors, the scales, the
+// parameters free and the rods used
+struct MassFitSetup {
+  const Problem& P;
+  const MassOptions& o;
+  VecP th0, scale;
+  Prior prior;
+  std::array<bool, kP> all{};
+  std::array<bool, 4> use{};
+  double scale_M = 0, scale_A = 0;
+};
+
+// the lag, the speeds and the noise as a fit found them
+void take_nuisance(MassEstimate& est, const MassFitSetup& F, const Fit& fit, const MatP& Cf, bool ok) {
+  est.lag = fit.th[kTau], est.lag_stddev = F.all[kTau] && ok ? std::sqrt(Cf(kTau, kTau)) : 0;
+  for (int i = 0; i < 4; ++i) est.speed[i] = fit.th[kV0 + i], est.speed_stddev[i] = F.all[kV0 + i] && ok ? std::sqrt(Cf(kV0 + i, kV0 + i)) : 0;
+  for (int i = 0; i < 4; ++i)
+    if (F.use[i]) est.noise_length[i] = fit.noise_l[i], est.noise_window[i] = fit.noise_w[i], est.rms[i] = fit.rms[i];
+  est.iterations = std::max(est.iterations, fit.iterations);
+}
+
+// both masses, where link 4 and a rod of links 1-3 can tell them
+void fit_both_masses(const MassFitSetup& F, MassEstimate& est) {
+  const Fit joint = gauss_newton(F.P, F.use, F.all, F.th0, F.prior);
+  MatP C;
+  const bool full = marginal_covariance(joint.info, F.all, F.scale, C);
+  if (full) {
+    // the masses' information (the lag and the speeds marginalised), scaled by the robot file's values
+    const Mat2 D = Vec2(F.scale_M, F.scale_A).asDiagonal();
+    conditioning(D * Mat2(C.topLeftCorner<2, 2>()).inverse() * D, est.eig_min, est.eig_max, est.condition);
+  }
+  set_mass_value(est.gripper, joint.th[kM], full ? std::sqrt(C(kM, kM)) : kInf, F.scale_M, F.o.model_error_M, "m + m_G", F.o);
+  set_mass_value(est.base, joint.th[kA], full ? std::sqrt(C(kA, kA)) : kInf, F.scale_A, F.o.model_error_A, "m_A", F.o);
+  take_nuisance(est, F, joint, C, full);
+  if (est.gripper.observable && est.base.observable) est.correlation = C(kM, kA) / (est.gripper.stddev * est.base.stddev);
+}
+
+// the mass at M from links 1-3 alone, where m_A does not enter (so that no assumed m_A leaks into it)
+void fit_mass_at_M_alone(const MassFitSetup& F, MassEstimate& est) {
+  std::array<bool, 4> u13 = F.use;
+  u13[3] = false;
+  std::array<bool, kP> fr = F.all;
+  fr[kA] = false, fr[kV0 + 3] = false;
+  const Fit fit = gauss_newton(F.P, u13, fr, F.th0, F.prior);
+  MatP C13;
+  const bool ok = marginal_covariance(fit.info, fr, F.scale, C13);
+  set_mass_value(est.gripper, fit.th[kM], ok ? std::sqrt(C13(kM, kM)) : kInf, F.scale_M, F.o.model_error_M, "m + m_G", F.o);
+  take_nuisance(est, F, fit, C13, ok);
+  est.correlation = 0, est.condition = kInf, est.eig_min = 0;
+  est.eig_max = ok ? F.scale_M * F.scale_M / C13(kM, kM) : 0;
+  if (est.gripper.observable) est.base.why += " (the mass at M is from links 1-3 alone, where m_A does not enter)";
+}
+
+}  // namespace
+
+Outcome<MassEstimate> estimate_masses(const Robot& r, const std::vector<DriveSample>& s, const MassOptions& o) {
+  // the input
+  const double rate = r.spec.dcu.rate_hz;
+  const double length_delay = o.length_delay.value_or(0.5 * (r.spec.dcu.telemetry_period - 1 / rate));
+  const double duty_delay = o.duty_delay.value_or(0.5 / rate);
+  if (auto checked = check_mass_input(s, o, length_delay, duty_delay); !checked) return checked.error();
+  const Drive d(r);
+  Problem P;
+  P.d = &d;
+  for (int i = 0; i < 4; ++i) P.gain[i] = r.spec.sensor[i].gain;
+  const SampleClock clock(s);
+  // the forces per unit mass at the samples, the duty nodes, the rows and their windows
+  std::vector<ForceRegressor> reg;
+  std::vector<char> have;
+  const int n_pose = sample_forces(r, s, clock, reg, have);
+  if (n_pose == 0) return Error{Error::Code::not_assemblable, "no sample's lengths give a pose of this robot"};
+  duty_nodes(s, clock, reg, have, duty_delay, length_delay, P);
+  rows_and_windows(s, clock, length_delay, o, P);
   // the rods that can tell the load's loss of speed from an error of their speed per unit duty: those
   // driven both against their load and with it (at the robot file's masses). One driven one way only
   // cannot: a duty sampled 0.1 % high (the telemetry samples it at one phase of the 5 ms knots: near a
   // move's ends it is that far off) reads as 1 % more load
-  const double scale_M = r.spec.m + r.spec.m_G, scale_A = r.spec.m_A;
-  VecP th0;
-  th0 << scale_M, scale_A, o.lag, d.v0, d.v0, d.v0, d.v0;
+  MassFitSetup F{P, o, {}, {}, {}, {}, {}, r.spec.m + r.spec.m_G, r.spec.m_A};
+  F.th0 << F.scale_M, F.scale_A, o.lag, d.v0, d.v0, d.v0, d.v0;
   MassEstimate est;
   est.samples = n_pose;
-  std::array<bool, 4> use{};
   P.lag_free = o.lag_sd > 0;
-  {
-    std::vector<double> e;
-    std::vector<VecP> J;
-    std::vector<char> against;
-    P.residuals(th0, e, J, against);
-    for (size_t w = 0; w < P.ws.size(); ++w) {
-      const int i = P.ws[w].rod;
-      ++est.windows[i];
-      (against[w] ? est.informative[i] : est.helped[i]) += 1;
-    }
-    for (int i = 0; i < 4; ++i) use[i] = est.informative[i] >= o.min_windows && est.helped[i] >= o.min_windows;
-  }
-  Prior prior;
-  prior.mean = th0;
-  prior.sd[kTau] = o.lag_sd;
-  for (int i = 0; i < 4; ++i) prior.sd[kV0 + i] = o.speed_sd * d.v0;
-  VecP scale;
-  scale << scale_M, scale_A, o.lag_sd > 0 ? o.lag_sd : o.lag, d.v0, d.v0, d.v0, d.v0;
-  std::array<bool, kP> all{true, true, o.lag_sd > 0, false, false, false, false};
-  for (int i = 0; i < 4; ++i) all[kV0 + i] = o.speed_sd > 0 && use[i];
-  auto set = [&](MassValue& m, double v, double sd_fit, double sc, double rel, const char* name) {
-    // the model's own error, relative to the mass (the robot file's where the estimate is not positive)
-    const double sd = std::hypot(sd_fit, rel * (v > 0 ? v : sc));
-    m.value = v, m.stddev = sd, m.stddev_fit = sd_fit, m.lo = v - o.z * sd, m.hi = v + o.z * sd;
-    m.observable = std::isfinite(sd) && sd <= o.max_relative_error * sc;
-    if (!m.observable) {
-      char b[200];
-      if (std::isfinite(sd))
-        std::snprintf(b, sizeof b, "its standard error, %.3g kg, is above %.0f %% of the robot file's %s", sd, 100 * o.max_relative_error, name);
-      else
-        std::snprintf(b, sizeof b, "the move gives no information on it");
-      m.why = b;
-      m.value = m.stddev = m.stddev_fit = m.lo = m.hi = kNaN;
-    }
-  };
-  auto not_driven = [&](MassValue& m, const char* rods) {
-    m.observable = false;
-    m.value = m.stddev = m.stddev_fit = m.lo = m.hi = kNaN;
-    m.why = std::string("no rod of ") + rods + " was driven both against its load and with it (at least " + std::to_string(o.min_windows) +
-            " windows of " + std::to_string(o.window) + " samples each way): a rod driven one way cannot tell the load's loss of speed from an error of its speed per duty";
-  };
-  auto nuisance = [&](const Fit& fit, const MatP& Cf, bool ok) {
-    est.lag = fit.th[kTau], est.lag_stddev = all[kTau] && ok ? std::sqrt(Cf(kTau, kTau)) : 0;
-    for (int i = 0; i < 4; ++i) est.speed[i] = fit.th[kV0 + i], est.speed_stddev[i] = all[kV0 + i] && ok ? std::sqrt(Cf(kV0 + i, kV0 + i)) : 0;
-    for (int i = 0; i < 4; ++i)
-      if (use[i]) est.noise_length[i] = fit.noise_l[i], est.noise_window[i] = fit.noise_w[i], est.rms[i] = fit.rms[i];
-    est.iterations = std::max(est.iterations, fit.iterations);
-  };
+  F.use = rods_driven_both_ways(P, F.th0, o, est);
+  F.prior.mean = F.th0;
+  F.prior.sd[kTau] = o.lag_sd;
+  for (int i = 0; i < 4; ++i) F.prior.sd[kV0 + i] = o.speed_sd * d.v0;
+  F.scale << F.scale_M, F.scale_A, o.lag_sd > 0 ? o.lag_sd : o.lag, d.v0, d.v0, d.v0, d.v0;
+  F.all = {true, true, o.lag_sd > 0, false, false, false, false};
+  for (int i = 0; i < 4; ++i) F.all[kV0 + i] = o.speed_sd > 0 && F.use[i];
   est.lag = o.lag;
   for (double& v : est.speed) v = d.v0;
-  const bool m13 = use[0] || use[1] || use[2];
+  const bool m13 = F.use[0] || F.use[1] || F.use[2];
   est.condition = kInf;
-  // both masses, where link 4 and a rod of links 1-3 can tell them
-  if (use[3] && m13) {
-    const Fit joint = gauss_newton(P, use, all, th0, prior);
-    MatP C;
-    const bool full = marginal_covariance(joint.info, all, scale, C);
-    if (full) {
-      // the masses' information (the lag and the speeds marginalised), scaled by the robot file's values
-      const Mat2 D = Vec2(scale_M, scale_A).asDiagonal();
-      conditioning(D * Mat2(C.topLeftCorner<2, 2>()).inverse() * D, est.eig_min, est.eig_max, est.condition);
-    }
-    set(est.gripper, joint.th[kM], full ? std::sqrt(C(kM, kM)) : kInf, scale_M, o.model_error_M, "m + m_G");
-    set(est.base, joint.th[kA], full ? std::sqrt(C(kA, kA)) : kInf, scale_A, o.model_error_A, "m_A");
-    nuisance(joint, C, full);
-    if (est.gripper.observable && est.base.observable) est.correlation = C(kM, kA) / (est.gripper.stddev * est.base.stddev);
-  } else if (use[3]) {
-    not_driven(est.gripper, "links 1-3");
+  if (F.use[3] && m13) {
+    fit_both_masses(F, est);
+  } else if (F.use[3]) {
+    mark_not_driven(est.gripper, "links 1-3", o);
     est.base.observable = false, est.base.value = est.base.stddev = est.base.stddev_fit = est.base.lo = est.base.hi = kNaN;
     est.base.why = "link 4 carries it with the mass at M, which no rod of links 1-3 was driven both ways to fix";
   } else {
-    not_driven(est.base, "link 4");
+    mark_not_driven(est.base, "link 4", o);
   }
   if (!est.base.observable && m13) {
-    // the mass at M from links 1-3 alone, where m_A does not enter (so that no assumed m_A leaks into it)
-    std::array<bool, 4> u13 = use;
-    u13[3] = false;
-    std::array<bool, kP> fr = all;
-    fr[kA] = false, fr[kV0 + 3] = false;
-    const Fit fit = gauss_newton(P, u13, fr, th0, prior);
-    MatP C13;
-    const bool ok = marginal_covariance(fit.info, fr, scale, C13);
-    set(est.gripper, fit.th[kM], ok ? std::sqrt(C13(kM, kM)) : kInf, scale_M, o.model_error_M, "m + m_G");
-    nuisance(fit, C13, ok);
-    est.correlation = 0, est.condition = kInf, est.eig_min = 0;
-    est.eig_max = ok ? scale_M * scale_M / C13(kM, kM) : 0;
-    if (est.gripper.observable) est.base.why += " (the mass at M is from links 1-3 alone, where m_A does not enter)";
+    fit_mass_at_M_alone(F, est);
   } else if (!m13) {
-    not_driven(est.gripper, "links 1-3");
+    mark_not_driven(est.gripper, "links 1-3", o);
   }
-  for (int i = 0; i < 4; ++i) est.used[i] = use[i];
+  for (int i = 0; i < 4; ++i) est.used[i] = F.use[i];
   est.payload = est.gripper;
   if (est.payload.observable) est.payload.value -= r.spec.m, est.payload.lo -= r.spec.m, est.payload.hi -= r.spec.m;
   return est;
