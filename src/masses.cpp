@@ -792,67 +792,102 @@ MassPrediction predict_masses(const Robot& r, const Trajectory& tr, const Predic
   return finish_prediction(r, info.total(o.min_driven), o.max_relative_error);
 }
 
-Outcome<MassDesign> design_mass_move(const Robot& r, const MassDesignOptions& o) {
+namespace {
+
+Outcome<void> check_design_options(const MassDesignOptions& o) {
   const bool finite = std::isfinite(o.payload_min) && std::isfinite(o.payload_max) && std::isfinite(o.m_A_min) && std::isfinite(o.m_A_max);
   if (!finite || o.payload_min < 0 || o.payload_max < o.payload_min || o.m_A_min < 0 || o.m_A_max < o.m_A_min)
     return invalid("design: the mass ranges must be finite, >= 0 and not inverted");
   if (o.candidates < 4 || o.candidates > 10000 || !(o.margin >= 0 && o.margin < 0.1) || !(o.T_factor >= 1 && o.T_factor <= 10) ||
       !(o.target_relative_error > 0 && o.target_relative_error < 1) || o.max_cycles < 1 || o.max_cycles > 1000)
     return invalid("design: candidates in [4, 1e4], margin in [0, 0.1) m, T_factor in [1, 10], a target in (0, 1), cycles in [1, 1000]");
-  // the robot the ends are drawn in: the ranges pulled in by the margin
-  RobotSpec ss = r.spec;
-  for (auto& rg : ss.length) rg.min += o.margin, rg.max -= o.margin;
-  auto inner = make_robot(ss);
-  if (!inner) return inner.error();
-  // the corners of the mass box (the forces and speed limits are linear in the masses)
-  struct Corner { Robot r; double payload; };
-  std::vector<Corner> corners;
+  return {};
+}
+
+// a corner of the mass box: the robot with its m_A, and the payload
+struct BoxCorner {
+  Robot r;
+  double payload;
+};
+// a candidate end of the cycle
+struct CandidateEnd {
+  Lengths l;
+  Pose q;
+};
+// a pair of ends, scored by its quick look (the smaller the better)
+struct CandidatePair {
+  double score;
+  int a, b;
+};
+
+// what the design's steps share: the robot, the robot the ends are drawn in (the ranges pulled in by
+// the margin), the box's corners, the drives, the duties' noise and the information's pieces
+struct MassDesignContext {
+  const Robot& r;
+  const Robot& inner;
+  const std::vector<BoxCorner>& corners;
+  const MassDesignOptions& o;
+  Drive d;
+  Vec4 sigma;
+  double dt;
+  Vec2 th;
+  Regressor regressor;
+  double sM, sA;  // the masses the score is relative to
+  MassDesignContext(const Robot& r_, const Robot& inner_, const std::vector<BoxCorner>& corners_, const MassDesignOptions& o_)
+      : r(r_), inner(inner_), corners(corners_), o(o_), d(r_), sigma(duty_noise(r_, o_.prediction.noise_counts)),
+        dt(r_.spec.dcu.telemetry_period), th(r_.spec.m + r_.spec.m_G, r_.spec.m_A), regressor(r_),
+        sM(o_.payload_min > 0 ? o_.payload_min : th[0]), sA(o_.m_A_max > 0 && o_.m_A_min > 0 ? o_.m_A_min : th[1]) {}
+  // the larger of the two predicted relative standard errors
+  double score_of(const MassPrediction& p) const { return std::max(p.stddev_M / sM, p.stddev_A / sA); }
+};
+
+// the corners of the mass box (the forces and speed limits are linear in the masses)
+Outcome<std::vector<BoxCorner>> mass_box_corners(const Robot& r, const Robot& inner, const MassDesignOptions& o) {
+  std::vector<BoxCorner> corners;
   const bool box_A = o.m_A_max > 0;
   for (double mA : {box_A ? o.m_A_min : r.spec.m_A, box_A ? o.m_A_max : r.spec.m_A})
     for (double mG : {o.payload_min, o.payload_max}) {
-      RobotSpec cs = inner->spec;
+      RobotSpec cs = inner.spec;
       cs.m_A = mA;
       auto cr = make_robot(cs);
       if (!cr) return invalid("design: m_A must be > 0");
       corners.push_back({*cr, mG});
     }
-  const Drive d(r);
-  const Vec4 sigma = duty_noise(r, o.prediction.noise_counts);
-  const double dt = r.spec.dcu.telemetry_period;
-  const Vec2 th(r.spec.m + r.spec.m_G, r.spec.m_A);
-  const Regressor regressor(r);
-  // candidate ends: lengths drawn (seeded) within the ranges, within every limit, holding every mass of
-  // the box at rest within 90 % of the force limit (the rest for the dynamics)
-  std::mt19937_64 rng(o.seed);
-  struct End { Lengths l; Pose q; };
-  std::vector<End> ends;
-  for (int tries = 0; static_cast<int>(ends.size()) < o.candidates && tries < 200 * o.candidates; ++tries) {
+  return corners;
+}
+
+// candidate ends: lengths drawn (seeded) within the ranges, within every limit, holding every mass of
+// the box at rest within 90 % of the force limit (the rest for the dynamics); ss: the inner robot's spec
+std::vector<CandidateEnd> draw_candidate_ends(const MassDesignContext& c, const RobotSpec& ss) {
+  std::mt19937_64 rng(c.o.seed);
+  std::vector<CandidateEnd> ends;
+  for (int tries = 0; static_cast<int>(ends.size()) < c.o.candidates && tries < 200 * c.o.candidates; ++tries) {
     Lengths l;
     for (int i = 0; i < 4; ++i) l[i] = std::uniform_real_distribution<double>(ss.length[i].min, ss.length[i].max)(rng);
-    auto q = forward_kinematics(*inner, l);
-    if (!q || !check_limits(*inner, *q, l).empty()) continue;
+    auto q = forward_kinematics(c.inner, l);
+    if (!q || !check_limits(c.inner, *q, l).empty()) continue;
     bool holds = true;
-    for (const Corner& c : corners) {
-      auto F = inverse_dynamics(c.r, *q, Vec4::Zero(), c.payload);
-      holds = holds && F && F->cwiseAbs().maxCoeff() <= 0.9 * r.spec.force_max;
+    for (const BoxCorner& k : c.corners) {
+      auto F = inverse_dynamics(k.r, *q, Vec4::Zero(), k.payload);
+      holds = holds && F && F->cwiseAbs().maxCoeff() <= 0.9 * c.r.spec.force_max;
     }
     if (holds) ends.push_back({l, *q});
   }
-  if (ends.size() < 2) return Error{Error::Code::not_reachable, "design: no configuration holds every mass of the box at rest"};
-  // a quick look at every pair, both ways: 16 points of the link-space line, static forces, at the
-  // duration the farthest rod's unloaded speed allows. The score: the larger of the two predicted
-  // relative standard errors of one cycle at the box's lightest masses (the payload's, where the box
-  // has one, and m_A's), the hardest case the move must serve; the smaller the better
-  const double sM = o.payload_min > 0 ? o.payload_min : th[0], sA = box_A && o.m_A_min > 0 ? o.m_A_min : th[1];
-  auto score_of = [&](const MassPrediction& p) { return std::max(p.stddev_M / sM, p.stddev_A / sA); };
-  struct Pair { double score; int a, b; };
-  std::vector<Pair> pairs;
+  return ends;
+}
+
+// a quick look at every pair, both ways: 16 points of the link-space line, static forces, at the
+// duration the farthest rod's unloaded speed allows. The score: the larger of the two predicted
+// relative standard errors of one cycle at the box's lightest masses (the payload's, where the box
+// has one, and m_A's), the hardest case the move must serve; sorted, the best first
+std::vector<CandidatePair> score_candidate_pairs(const MassDesignContext& c, const std::vector<CandidateEnd>& ends) {
+  std::vector<CandidatePair> pairs;
   constexpr int kPoints = 16;
   for (int a = 0; a < static_cast<int>(ends.size()); ++a)
     for (int b = a + 1; b < static_cast<int>(ends.size()); ++b) {
       Vec4 dl;
       for (int i = 0; i < 4; ++i) dl[i] = ends[b].l[i] - ends[a].l[i];
-      const double T = 2 * dl.cwiseAbs().maxCoeff() / d.v0;  // eq. 5's peak rate 2 |dl| / T
+      const double T = 2 * dl.cwiseAbs().maxCoeff() / c.d.v0;  // eq. 5's peak rate 2 |dl| / T
       if (!(T > 0)) continue;
       Information info;
       bool ok = true;
@@ -860,58 +895,81 @@ Outcome<MassDesign> design_mass_move(const Robot& r, const MassDesignOptions& o)
         const Timing tm = sine_timing((k + 0.5) / kPoints);
         Lengths l;
         for (int i = 0; i < 4; ++i) l[i] = ends[a].l[i] + tm.s * dl[i];
-        auto q = forward_kinematics(*inner, l);
-        auto f = q ? regressor(*q, Vec4::Zero()) : Outcome<ForceRegressor>(q.error());
+        auto q = forward_kinematics(c.inner, l);
+        auto f = q ? c.regressor(*q, Vec4::Zero()) : Outcome<ForceRegressor>(q.error());
         if (!f) { ok = false; break; }
         // out and back: the same point at the same speed, either way
-        info.add(d, Vec4(dl * tm.ds / T), *f, th, sigma, dt, o.prediction.min_duty);
-        info.add(d, Vec4(-dl * tm.ds / T), *f, th, sigma, dt, o.prediction.min_duty);
+        info.add(c.d, Vec4(dl * tm.ds / T), *f, c.th, c.sigma, c.dt, c.o.prediction.min_duty);
+        info.add(c.d, Vec4(-dl * tm.ds / T), *f, c.th, c.sigma, c.dt, c.o.prediction.min_duty);
       }
       if (!ok) continue;
-      info *= T / kPoints / dt;  // each point stands for the samples of its sixteenth
+      info *= T / kPoints / c.dt;  // each point stands for the samples of its sixteenth
       // (one cycle: a rod counts where it is driven both ways at all)
-      pairs.push_back({score_of(finish_prediction(r, info.total(0), o.prediction.max_relative_error)), a, b});
+      pairs.push_back({c.score_of(finish_prediction(c.r, info.total(0), c.o.prediction.max_relative_error)), a, b});
     }
-  std::sort(pairs.begin(), pairs.end(), [](const Pair& x, const Pair& y) { return x.score < y.score; });
-  // the best few planned: each leg's least certified T over the corners, then the leg certified at every
-  // corner at T_factor times it, and the cycle scored by its full prediction
+  std::sort(pairs.begin(), pairs.end(), [](const CandidatePair& x, const CandidatePair& y) { return x.score < y.score; });
+  return pairs;
+}
+
+// the cycle A -> B -> A planned: each leg's least certified T over the corners, then the leg certified
+// at every corner at T_factor times it, and its information (predict_masses' sum, kept as a matrix);
+// false where a leg cannot be planned or certified
+bool plan_design_cycle(const MassDesignContext& c, const CandidateEnd& A, const CandidateEnd& B, double (&T)[2], Information& info) {
+  for (int leg = 0; leg < 2; ++leg) {
+    const CandidateEnd &from = leg ? B : A, &to = leg ? A : B;
+    for (const BoxCorner& k : c.corners) {
+      PlanOptions po;
+      po.law = Law::link_sine, po.payload = k.payload, po.figures = false, po.end_lengths = to.l;
+      auto p = plan(k.r, from.l, to.q.p_OM, po);
+      if (!p || p->verdict == Plan::Verdict::no_duration || !p->least_T) return false;
+      T[leg] = std::max(T[leg], *p->least_T);
+    }
+    T[leg] *= c.o.T_factor;
+    const Trajectory tr = Trajectory::link_space(c.inner, from.l, to.l, T[leg]);
+    bool ok = true;
+    for (const BoxCorner& k : c.corners) ok = ok && certify(k.r, tr, k.payload).feasible();
+    if (!ok) return false;
+    // the leg's information: predict_masses' sum, kept as a matrix
+    const double Tl = tr.duration();
+    for (double t = 0.5 * c.dt; t < Tl; t += c.dt) {
+      const MotionState ms = tr.at(t);
+      auto f = ms.ok ? c.regressor(ms.q, ms.qdd) : Outcome<ForceRegressor>(Error{Error::Code::singular, ""});
+      if (f) info.add(c.d, Vec4(ms.ld[0], ms.ld[1], ms.ld[2], ms.ld[3]), *f, c.th, c.sigma, c.dt, c.o.prediction.min_duty);
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+Outcome<MassDesign> design_mass_move(const Robot& r, const MassDesignOptions& o) {
+  if (auto checked = check_design_options(o); !checked) return checked.error();
+  // the robot the ends are drawn in: the ranges pulled in by the margin
+  RobotSpec ss = r.spec;
+  for (auto& rg : ss.length) rg.min += o.margin, rg.max -= o.margin;
+  auto inner = make_robot(ss);
+  if (!inner) return inner.error();
+  auto corners = mass_box_corners(r, *inner, o);
+  if (!corners) return corners.error();
+  const MassDesignContext c(r, *inner, *corners, o);
+  const std::vector<CandidateEnd> ends = draw_candidate_ends(c, ss);
+  if (ends.size() < 2) return Error{Error::Code::not_reachable, "design: no configuration holds every mass of the box at rest"};
+  const std::vector<CandidatePair> pairs = score_candidate_pairs(c, ends);
+  // the best few planned, and the cycle scored by its full prediction
   MassDesign best;
   double best_score = kInf;
   int planned = 0;
-  for (const Pair& pr : pairs) {
+  for (const CandidatePair& pr : pairs) {
     if (planned >= 16) break;
     ++planned;
-    const End &A = ends[pr.a], &B = ends[pr.b];
+    const CandidateEnd &A = ends[pr.a], &B = ends[pr.b];
     double T[2] = {0, 0};
     Information info;
-    bool ok = true;
-    for (int leg = 0; leg < 2 && ok; ++leg) {
-      const End &from = leg ? B : A, &to = leg ? A : B;
-      for (const Corner& c : corners) {
-        PlanOptions po;
-        po.law = Law::link_sine, po.payload = c.payload, po.figures = false, po.end_lengths = to.l;
-        auto p = plan(c.r, from.l, to.q.p_OM, po);
-        if (!p || p->verdict == Plan::Verdict::no_duration || !p->least_T) { ok = false; break; }
-        T[leg] = std::max(T[leg], *p->least_T);
-      }
-      if (!ok) break;
-      T[leg] *= o.T_factor;
-      const Trajectory tr = Trajectory::link_space(*inner, from.l, to.l, T[leg]);
-      for (const Corner& c : corners) ok = ok && certify(c.r, tr, c.payload).feasible();
-      if (!ok) break;
-      // the leg's information: predict_masses' sum, kept as a matrix
-      const double Tl = tr.duration();
-      for (double t = 0.5 * dt; t < Tl; t += dt) {
-        const MotionState ms = tr.at(t);
-        auto f = ms.ok ? regressor(ms.q, ms.qdd) : Outcome<ForceRegressor>(Error{Error::Code::singular, ""});
-        if (f) info.add(d, Vec4(ms.ld[0], ms.ld[1], ms.ld[2], ms.ld[3]), *f, th, sigma, dt, o.prediction.min_duty);
-      }
-    }
-    if (!ok) continue;
+    if (!plan_design_cycle(c, A, B, T, info)) continue;
     ++best.certified;
     const MassPrediction one = finish_prediction(r, info.total(0), o.prediction.max_relative_error);
-    if (score_of(one) < best_score) {
-      best_score = score_of(one);
+    if (c.score_of(one) < best_score) {
+      best_score = c.score_of(one);
       best.start = A.l, best.end = B.l, best.q_start = A.q, best.q_end = B.q, best.T_out = T[0], best.T_back = T[1];
       best.one_cycle = one;
       // as many cycles as the target takes (the information adds up: the errors fall as 1/sqrt(cycles))
