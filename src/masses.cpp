@@ -137,7 +137,7 @@ double lag_integral_at(const std::vector<double>& x, const std::vector<double>& 
 
 // one sample interval of one rod, [a, b] in the lengths' time (each sample's mean length is the rod's
 // length_delay before the sample): the nodes' segments holding its ends, the length it gained
-struct Row {
+struct RodRow {
   double a = 0, b = 0, dl = 0;
   size_t ja = 0, jb = 0;
 };
@@ -162,7 +162,7 @@ struct Problem {
   std::vector<char> seg_ok;              // the segment from node j to j + 1 is there
   std::array<std::vector<double>, 4> u;  // duties at the nodes
   std::array<std::vector<Vec2>, 4> f;    // forces per unit mass at the nodes (per_M, per_A)
-  std::array<std::vector<Row>, 4> rows;
+  std::array<std::vector<RodRow>, 4> rows;
   std::vector<Window> ws;
 
   bool lag_free = true;                  // the lag is estimated: its derivative is needed
@@ -218,7 +218,7 @@ struct Problem {
     for (size_t w = 0; w < ws.size(); ++w) {
       const Window& win = ws[w];
       const int i = win.rod;
-      const Row &r0 = rows[i][win.first], &r1 = rows[i][win.first + win.count - 1];
+      const RodRow &r0 = rows[i][win.first], &r1 = rows[i][win.first + win.count - 1];
       for (int p = 0; p < kParts; ++p) {
         const auto &run = cache.run[i][p], &run_t = cache.run_t[i][p];
         cache.L[w][p] = lag_integral_at(x, g[i][p], run, tau, r1.jb, r1.b) - lag_integral_at(x, g[i][p], run, tau, r0.ja, r0.a);
@@ -523,7 +523,7 @@ void rows_and_windows(const std::vector<DriveSample>& s, const SampleClock& cloc
     size_t run_start = 0;
     double sum_u = 0, since = P.x[0];  // the last gap's end
     for (size_t k = 1; k < n; ++k) {
-      Row row;
+      RodRow row;
       row.a = t[k - 1] - length_delay, row.b = t[k] - length_delay, row.dl = s[k].l[i] - s[k - 1].l[i];
       // the segments of nodes holding the row's ends
       const auto seg = [&](double v, size_t& j) {
