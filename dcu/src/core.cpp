@@ -203,6 +203,71 @@ void Core<S>::trip(uint32_t bit, int link) {
   discard();
 }
 
+// The parts of command() and of step() (the members declared after discard() in core.hpp): each is
+// called from that member alone, in this file, and defined inline so that the compiler inlines it there
+// (the firmware's control interrupt has a budget of instructions: no calls, nothing passed by value but
+// scalars; the image holds no copy of them).
+// command()'s START, HOME and SEEK (running, fault: the status's bits when the command came)
+template <class S>
+inline Result Core<S>::command_start(const Command<S>& c, bool running, bool fault) {
+  if (fault || turntable_fault_) return Result::fault;
+  if (running || homing_now() || seeking()) return Result::state;  // SAFETY(start-homing)
+  if (program_ == 0 || c.program != program_) return Result::program;
+  if (head_ - knot_ < 2 || !have_prev_) return Result::start;
+  for (int i = 0; i < kLinks; ++i)
+    if (!(abs_(knot(knot_, i) - l_prev_[i]) <= c_.start_tolerance)) return Result::start;  // SAFETY(start-tolerance)
+  status_ = (status_ | kRunning) & ~(kDone | kHolding | kStopping | kStarved);
+  starting_ = true;  // the clock starts at the next tick
+  seek_wide_ = -1;   // SAFETY(seek-band): every rod inside its soft limits now, the band the configured one
+  kappa_hold_ = kappa_ring_ = 1;
+  held_for_ = 0;
+  return Result::ok;
+}
+
+template <class S>
+inline Result Core<S>::command_home(const Command<S>& c, bool running, bool fault) {
+  // the turntable's controller homes: knot_ticks the method, program the time-out [ticks], value the
+  // angle the home position is given
+  if (fault || turntable_fault_) return Result::fault;  // SAFETY(home-fault)
+  if (homing_in_ == uint8_t(Homing::none) || running || homing_now() || seeking()) return Result::state;  // SAFETY(home-idle)
+  const uint16_t m = c.knot_ticks;
+  const bool on_switch = m == kHomeSwitchPositive || m == kHomeSwitchNegative;
+  if (!on_switch && m != kHomeCurrent) return Result::value;
+  if (on_switch && !(c_.home_switch_speed > 0 && c_.home_zero_speed > 0)) return Result::value;
+  if (c.program == 0 || !finite_(c.value)) return Result::value;
+  if (!(c.value >= c_.turntable_min && c.value <= c_.turntable_max)) return Result::range;  // SAFETY(home-range)
+  homing_ = true;
+  ++home_seq_;
+  home_method_ = m, home_timeout_ = c.program, home_offset_ = c.value;
+  turntable_set_ = false;  // after it, the turntable stands until a TURNTABLE
+  status_ = (status_ & ~kHomingMask) | (uint32_t(Homing::homing) << kHomingShift);  // (in the ACK already)
+  return Result::ok;
+}
+
+template <class S>
+inline Result Core<S>::command_seek(const Command<S>& c, bool running, bool fault) {
+  // one rod driven at a low duty, past its soft limits, until it stands against its end (the rod's
+  // end found by where it stalls), or (kSeekInside) until it is back inside its soft limits
+  if (fault) return Result::fault;
+  if (running || homing_now() || seeking() || !have_prev_) return Result::state;  // SAFETY(seek-idle)
+  const int link = c.knot_ticks & 0xFF, mode = c.knot_ticks >> 8;
+  if (link < 1 || link > kLinks || mode > 1 || c.program == 0 || !finite_(c.value) || c.value == 0) return Result::value;
+  // back inside: only towards the range's middle
+  const int i = link - 1;
+  if (mode == 1 && (c.value > 0) != (l_prev_[i] < (lo_[i] + hi_[i]) / 2)) return Result::value;  // SAFETY(seek-inward)
+  if (abs_(c.value) > S(kSeekDutyMax) || c.program > kSeekTicksMax) return Result::range;  // SAFETY(seek-duty)
+  // the program (a move done, holding its end) discarded: no rod is servoed, the others braked, and
+  // none is driven back where a program had it once the search ends
+  discard();
+  status_ &= ~kDone;  // SAFETY(seek-discards)
+  seek_ = Seek::seeking;
+  seek_link_ = i, seek_inside_ = mode == 1, seek_duty_ = c.value;
+  seek_left_ = c.program, seek_age_ = 0, seek_slow_ = 0;
+  seek_wide_ = i;
+  status_ = (status_ & ~kSeekMask) | (uint32_t(Seek::seeking) << kSeekShift);  // (in the ACK already)
+  return Result::ok;
+}
+
 template <class S>
 Result Core<S>::command(const Command<S>& c) {
   if (!ready_) return c.op == Op::state ? Result::ok : Result::state;  // (unconfigured: a look only)
@@ -272,61 +337,10 @@ Result Core<S>::command(const Command<S>& c) {
       lease_left_ = c.knot_ticks;
       status_ |= kLeased;
       return Result::ok;
-    case Op::start: {
-      if (fault || turntable_fault_) return Result::fault;
-      if (running || homing_now() || seeking()) return Result::state;  // SAFETY(start-homing)
-      if (program_ == 0 || c.program != program_) return Result::program;
-      if (head_ - knot_ < 2 || !have_prev_) return Result::start;
-      for (int i = 0; i < kLinks; ++i)
-        if (!(abs_(knot(knot_, i) - l_prev_[i]) <= c_.start_tolerance)) return Result::start;  // SAFETY(start-tolerance)
-      status_ = (status_ | kRunning) & ~(kDone | kHolding | kStopping | kStarved);
-      starting_ = true;  // the clock starts at the next tick
-      seek_wide_ = -1;   // SAFETY(seek-band): every rod inside its soft limits now, the band the configured one
-      kappa_hold_ = kappa_ring_ = 1;
-      held_for_ = 0;
-      return Result::ok;
-    }
+    case Op::start: return command_start(c, running, fault);
     case Op::configure: return Result::op;  // (a CONFIG message's, through reconfigure(); not a COMMAND)
-    case Op::home: {
-      // the turntable's controller homes: knot_ticks the method, program the time-out [ticks], value the
-      // angle the home position is given
-      if (fault || turntable_fault_) return Result::fault;  // SAFETY(home-fault)
-      if (homing_in_ == uint8_t(Homing::none) || running || homing_now() || seeking()) return Result::state;  // SAFETY(home-idle)
-      const uint16_t m = c.knot_ticks;
-      const bool on_switch = m == kHomeSwitchPositive || m == kHomeSwitchNegative;
-      if (!on_switch && m != kHomeCurrent) return Result::value;
-      if (on_switch && !(c_.home_switch_speed > 0 && c_.home_zero_speed > 0)) return Result::value;
-      if (c.program == 0 || !finite_(c.value)) return Result::value;
-      if (!(c.value >= c_.turntable_min && c.value <= c_.turntable_max)) return Result::range;  // SAFETY(home-range)
-      homing_ = true;
-      ++home_seq_;
-      home_method_ = m, home_timeout_ = c.program, home_offset_ = c.value;
-      turntable_set_ = false;  // after it, the turntable stands until a TURNTABLE
-      status_ = (status_ & ~kHomingMask) | (uint32_t(Homing::homing) << kHomingShift);  // (in the ACK already)
-      return Result::ok;
-    }
-    case Op::seek: {
-      // one rod driven at a low duty, past its soft limits, until it stands against its end (the rod's
-      // end found by where it stalls), or (kSeekInside) until it is back inside its soft limits
-      if (fault) return Result::fault;
-      if (running || homing_now() || seeking() || !have_prev_) return Result::state;  // SAFETY(seek-idle)
-      const int link = c.knot_ticks & 0xFF, mode = c.knot_ticks >> 8;
-      if (link < 1 || link > kLinks || mode > 1 || c.program == 0 || !finite_(c.value) || c.value == 0) return Result::value;
-      // back inside: only towards the range's middle
-      const int i = link - 1;
-      if (mode == 1 && (c.value > 0) != (l_prev_[i] < (lo_[i] + hi_[i]) / 2)) return Result::value;  // SAFETY(seek-inward)
-      if (abs_(c.value) > S(kSeekDutyMax) || c.program > kSeekTicksMax) return Result::range;  // SAFETY(seek-duty)
-      // the program (a move done, holding its end) discarded: no rod is servoed, the others braked, and
-      // none is driven back where a program had it once the search ends
-      discard();
-      status_ &= ~kDone;  // SAFETY(seek-discards)
-      seek_ = Seek::seeking;
-      seek_link_ = i, seek_inside_ = mode == 1, seek_duty_ = c.value;
-      seek_left_ = c.program, seek_age_ = 0, seek_slow_ = 0;
-      seek_wide_ = i;
-      status_ = (status_ & ~kSeekMask) | (uint32_t(Seek::seeking) << kSeekShift);  // (in the ACK already)
-      return Result::ok;
-    }
+    case Op::home: return command_home(c, running, fault);
+    case Op::seek: return command_seek(c, running, fault);
   }
   return Result::op;
 }
@@ -452,16 +466,10 @@ void Core<S>::measured_mean(S out[kLinks]) const {
   for (int i = 0; i < kLinks; ++i) out[i] = w > 0 ? c_.adc_l0[i] + S(sum_mean_[i]) / S(w) * c_.adc_scale[i] : l_prev_[i];
 }
 
+// step()'s phases, in the order of a tick: each called once a tick, from step() alone
 template <class S>
-void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
-  out.sample_ready = false;
-  if (!ready_) {
-    out = Outputs<S>{};
-    out.status = kFaultLatched;
-    return;
-  }
+inline void Core<S>::read_sensors(const Inputs<S>& in, Outputs<S>& out, S (&l)[kLinks]) {
   // the lengths, and the sensors' and bridges' health
-  S l[kLinks];
   for (int i = 0; i < kLinks; ++i) {
     l[i] = c_.adc_l0[i] + S(in.adc[i]) * c_.adc_scale[i];
     // (the rod of an end search may read past the band, whose map is not yet known to be right, but not
@@ -474,6 +482,10 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
     if (in.diag_fault[i]) trip(kFaultDriver, i);  // SAFETY(diag)
     out.length[i] = l[i];
   }
+}
+
+template <class S>
+inline void Core<S>::read_turntable(const Inputs<S>& in) {
   if (finite_(in.turntable_angle)) turntable_angle_ = in.turntable_angle;
   // the turntable's controller in fault while it is commanded or a program runs: the machine is not
   // where the host's plan puts it (TURNTABLE and START are refused while it lasts)
@@ -485,27 +497,33 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   if (homing_ && in.turntable_home_taken == home_seq_ && homing_in_ != uint8_t(Homing::homing)) homing_ = false;
   if (status_ & kFaultLatched) homing_ = false;  // SAFETY(homing-fault)
   if ((status_ & kFaultLatched) && seeking()) seek_ = Seek::ended;  // SAFETY(seek-fault)
+}
+
+template <class S>
+inline void Core<S>::push_readings(const Inputs<S>& in) {
   // the readings' window: the mean's sum and the slope's sums move by one reading, exactly (integers)
-  {
-    const uint32_t at = hist_at_ & (kWindow - 1);
-    const uint32_t back_mean = (hist_at_ - uint32_t(c_.speed_window)) & (kWindow - 1);
-    const uint32_t back_slope = (hist_at_ - uint32_t(slope_n_)) & (kWindow - 1);
-    const bool full_mean = hist_n_ >= uint32_t(c_.speed_window), full_slope = hist_n_ >= uint32_t(slope_n_);
-    for (int i = 0; i < kLinks; ++i) {
-      const int32_t x = in.adc[i];
-      const int32_t old = full_slope ? int32_t(hist_[back_slope][i]) : 0;
-      sum_mean_[i] += x - (full_mean ? int32_t(hist_[back_mean][i]) : 0);
-      sum_jx_[i] += sum_x_[i] - slope_n_ * old;  // every reading a tick older, the oldest gone
-      sum_x_[i] += x - old;
-      hist_[at][i] = uint16_t(x);
-    }
-    hist_at_ = hist_at_ + 1;
-    if (hist_n_ < kWindow) ++hist_n_;
-    // the least-squares slope over the slope window (ages 0 .. n-1, newest first), in m/s
-    const bool slope_ok = hist_n_ >= uint32_t(slope_n_);
-    for (int i = 0; i < kLinks; ++i)
-      speed_[i] = slope_ok ? S(slope_sj_ * sum_x_[i] - slope_n_ * sum_jx_[i]) * speed_k_[i] : S(0);
+  const uint32_t at = hist_at_ & (kWindow - 1);
+  const uint32_t back_mean = (hist_at_ - uint32_t(c_.speed_window)) & (kWindow - 1);
+  const uint32_t back_slope = (hist_at_ - uint32_t(slope_n_)) & (kWindow - 1);
+  const bool full_mean = hist_n_ >= uint32_t(c_.speed_window), full_slope = hist_n_ >= uint32_t(slope_n_);
+  for (int i = 0; i < kLinks; ++i) {
+    const int32_t x = in.adc[i];
+    const int32_t old = full_slope ? int32_t(hist_[back_slope][i]) : 0;
+    sum_mean_[i] += x - (full_mean ? int32_t(hist_[back_mean][i]) : 0);
+    sum_jx_[i] += sum_x_[i] - slope_n_ * old;  // every reading a tick older, the oldest gone
+    sum_x_[i] += x - old;
+    hist_[at][i] = uint16_t(x);
   }
+  hist_at_ = hist_at_ + 1;
+  if (hist_n_ < kWindow) ++hist_n_;
+  // the least-squares slope over the slope window (ages 0 .. n-1, newest first), in m/s
+  const bool slope_ok = hist_n_ >= uint32_t(slope_n_);
+  for (int i = 0; i < kLinks; ++i)
+    speed_[i] = slope_ok ? S(slope_sj_ * sum_x_[i] - slope_n_ * sum_jx_[i]) * speed_k_[i] : S(0);
+}
+
+template <class S>
+inline void Core<S>::watch_host(const Inputs<S>& in) {
   // the link watchdog: armed by the first frame, then the host must keep its counter moving
   if (releasing_) {
     releasing_ = armed_ = false;
@@ -518,71 +536,91 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   } else if (armed_ && ++counter_age_ >= c_.watchdog_steps) {
     trip(kFaultWatchdog, -1);  // SAFETY(watchdog)
   }
-  const bool start_tick = starting_;
-  starting_ = false;
-  // the program clock: kappa from contour control, the hold ramp and the ring's fill
-  S kappa = 0;
-  const bool run = (status_ & kRunning) && !(status_ & kFaultLatched) && !start_tick;
-  if (run) {
-    // the lag behind the reference the clock stands at (the last tick's: the clock has not moved since)
-    S worst = 0;
-    int laggard = 0;
-    for (int i = 0; i < kLinks; ++i) {
-      const S e = abs_(ref_[i] - l[i]);
-      if (e > worst) worst = e, laggard = i;
-    }
-    const S kc = c_.contour ? clamp_((c_.contour_e1 - worst) * inv_contour_, S(0), S(1)) : S(1);
-    // a lease not renewed in time: a stop, faster than a hold's (the host that renewed it is gone)
-    const bool lapse = (status_ & kLeased) && !(status_ & kLapsed) && lease_left_ > 0 && --lease_left_ == 0;
-    if (lapse) status_ |= kLapsed | kStopping;  // SAFETY(lease)
-    const S down = (status_ & kLapsed) ? lease_ramp_ : ramp_;
-    kappa_hold_ = clamp_(kappa_hold_ + ((status_ & (kHolding | kStopping)) ? -down : ramp_), S(0), S(1));
-    S kr = 1;
-    if (!end_[(head_ - 1) & (kRing - 1)]) {
-      const S ahead = S(uint64_t(head_ - 1 - knot_) * knot_units_ - within_);
-      kr = clamp_(ahead / starve_units_, S(0), S(1));
-    }
-    kappa_ring_ = kr < kappa_ring_ + ramp_ ? kr : kappa_ring_ + ramp_;
-    kappa = kc < kappa_hold_ ? kc : kappa_hold_;
-    kappa = kappa < kappa_ring_ ? kappa : kappa_ring_;
-    status_ = kc < 1 ? status_ | kContourSlowed : status_ & ~kContourSlowed;
-    status_ = kappa_ring_ < 1 ? status_ | kStarved : status_ & ~kStarved;
-    // a clock held this long by the lag means the laggard cannot follow: a stall
-    held_for_ = kc < S(0.05) ? held_for_ + dt_ : S(0);
-    if (held_for_ >= c_.hold_time) trip(kFaultStall, laggard);  // SAFETY(stall-clock)
-    if (settling_) {
-      // at a move's end: stand until every link is there; one that cannot get there is stalled
-      kappa = 0;
-      bool there = true;
-      for (int i = 0; i < kLinks; ++i) there = there && abs_(ref_[i] - l[i]) <= c_.done_tolerance;
-      settling_for_ = there ? S(0) : settling_for_ + dt_;
-      if (settling_for_ >= c_.settle_time) trip(kFaultStall, laggard);  // SAFETY(settle-time)
-      if (there && settling_) {
-        settling_ = false;
-        ++moves_;
-        if (knot_ + 1 >= head_) status_ = (status_ & ~(kRunning | kHolding | kStarved)) | kDone;
-      }
-    }
-    if ((status_ & kStopping) && kappa_hold_ <= 0) discard();
-    if (status_ & kRunning) {
-      // advance; the clock never passes the last knot held, and stops at a move's end
-      within_ += uint32_t(kappa * S(kClockUnit) + S(0.5));
-      if (within_ >= knot_units_) {
-        if (knot_ + 1 < head_) {
-          within_ -= knot_units_;
-          ++knot_;
-          if (end_[knot_ & (kRing - 1)]) within_ = 0, settling_ = true, settling_for_ = 0;
-          if (knot_ + 1 >= head_) within_ = 0;
-        } else {
-          within_ = 0;
-        }
+}
+
+template <class S>
+inline S Core<S>::clock_rate(const S (&l)[kLinks], int& laggard) {
+  // the lag behind the reference the clock stands at (the last tick's: the clock has not moved since)
+  S worst = 0;
+  for (int i = 0; i < kLinks; ++i) {
+    const S e = abs_(ref_[i] - l[i]);
+    if (e > worst) worst = e, laggard = i;
+  }
+  const S kc = c_.contour ? clamp_((c_.contour_e1 - worst) * inv_contour_, S(0), S(1)) : S(1);
+  // a lease not renewed in time: a stop, faster than a hold's (the host that renewed it is gone)
+  const bool lapse = (status_ & kLeased) && !(status_ & kLapsed) && lease_left_ > 0 && --lease_left_ == 0;
+  if (lapse) status_ |= kLapsed | kStopping;  // SAFETY(lease)
+  const S down = (status_ & kLapsed) ? lease_ramp_ : ramp_;
+  kappa_hold_ = clamp_(kappa_hold_ + ((status_ & (kHolding | kStopping)) ? -down : ramp_), S(0), S(1));
+  S kr = 1;
+  if (!end_[(head_ - 1) & (kRing - 1)]) {
+    const S ahead = S(uint64_t(head_ - 1 - knot_) * knot_units_ - within_);
+    kr = clamp_(ahead / starve_units_, S(0), S(1));
+  }
+  kappa_ring_ = kr < kappa_ring_ + ramp_ ? kr : kappa_ring_ + ramp_;
+  S kappa = kc < kappa_hold_ ? kc : kappa_hold_;
+  kappa = kappa < kappa_ring_ ? kappa : kappa_ring_;
+  status_ = kc < 1 ? status_ | kContourSlowed : status_ & ~kContourSlowed;
+  status_ = kappa_ring_ < 1 ? status_ | kStarved : status_ & ~kStarved;
+  // a clock held this long by the lag means the laggard cannot follow: a stall
+  held_for_ = kc < S(0.05) ? held_for_ + dt_ : S(0);
+  if (held_for_ >= c_.hold_time) trip(kFaultStall, laggard);  // SAFETY(stall-clock)
+  return kappa;
+}
+
+template <class S>
+inline void Core<S>::settle(const S (&l)[kLinks], int laggard) {
+  // at a move's end: stand until every link is there; one that cannot get there is stalled
+  bool there = true;
+  for (int i = 0; i < kLinks; ++i) there = there && abs_(ref_[i] - l[i]) <= c_.done_tolerance;
+  settling_for_ = there ? S(0) : settling_for_ + dt_;
+  if (settling_for_ >= c_.settle_time) trip(kFaultStall, laggard);  // SAFETY(settle-time)
+  if (there && settling_) {
+    settling_ = false;
+    ++moves_;
+    if (knot_ + 1 >= head_) status_ = (status_ & ~(kRunning | kHolding | kStarved)) | kDone;
+  }
+}
+
+template <class S>
+inline void Core<S>::advance_clock(S kappa) {
+  if ((status_ & kStopping) && kappa_hold_ <= 0) discard();
+  if (status_ & kRunning) {
+    // advance; the clock never passes the last knot held, and stops at a move's end
+    within_ += uint32_t(kappa * S(kClockUnit) + S(0.5));
+    if (within_ >= knot_units_) {
+      if (knot_ + 1 < head_) {
+        within_ -= knot_units_;
+        ++knot_;
+        if (end_[knot_ & (kRing - 1)]) within_ = 0, settling_ = true, settling_for_ = 0;
+        if (knot_ + 1 >= head_) within_ = 0;
+      } else {
+        within_ = 0;
       }
     }
   }
-  // the program's lengths and rates at the clock
-  S ref[kLinks], rate[kLinks];
-  if (program_) references(ref, rate);
-  else for (int i = 0; i < kLinks; ++i) ref[i] = l[i], rate[i] = 0;
+}
+
+template <class S>
+inline S Core<S>::seek_speed(int i, S l) {
+  // the end search's rod: at its duty, past the soft limits (its end is what it looks for); its end is
+  // where it stalls, after its speed window has filled since the start
+  S v = seek_duty_ * c_.v_nominal;
+  if (v > c_.v_limit) v = c_.v_limit;  // SAFETY(seek-speed)
+  if (v < -c_.v_limit) v = -c_.v_limit;  // SAFETY(seek-speed)
+  ++seek_age_;
+  const S d = abs_(v) * inv_v_nominal_, along = v > 0 ? speed_[i] : -speed_[i];
+  const bool settled = seek_age_ > uint32_t(slope_n_) + uint32_t(c_.stall_time * c_.rate_hz);
+  seek_slow_ = settled && along < stall_k_ * d ? seek_slow_ + dt_ : (seek_slow_ > dt_ ? seek_slow_ - dt_ : S(0));
+  const bool inside = l >= lo_[i] + c_.done_tolerance && l <= hi_[i] - c_.done_tolerance;
+  if (seek_inside_ ? inside : seek_slow_ >= c_.stall_time) seek_ = Seek::reached, v = 0;
+  else if (--seek_left_ == 0) seek_ = Seek::ended, v = 0;  // SAFETY(seek-timeout)
+  return v;
+}
+
+template <class S>
+inline void Core<S>::drive(const S (&l)[kLinks], const S (&ref)[kLinks], const S (&rate)[kLinks], S kappa,
+                                   bool start_tick, Outputs<S>& out) {
   const bool servo = !(status_ & kFaultLatched) && !start_tick && (status_ & (kRunning | kDone));
   const S ff = (status_ & kRunning) ? kappa : S(0);
   bool limited = false;
@@ -595,18 +633,7 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
     if (v < -c_.v_limit) v = -c_.v_limit, limited = true;  // SAFETY(speed-limit)
     const bool seek = seeking() && i == seek_link_ && !(status_ & kFaultLatched);
     if (seek) {
-      // the end search's rod: at its duty, past the soft limits (its end is what it looks for); its end
-      // is where it stalls, after its speed window has filled since the start
-      v = seek_duty_ * c_.v_nominal;
-      if (v > c_.v_limit) v = c_.v_limit;  // SAFETY(seek-speed)
-      if (v < -c_.v_limit) v = -c_.v_limit;  // SAFETY(seek-speed)
-      ++seek_age_;
-      const S d = abs_(v) * inv_v_nominal_, along = v > 0 ? speed_[i] : -speed_[i];
-      const bool settled = seek_age_ > uint32_t(slope_n_) + uint32_t(c_.stall_time * c_.rate_hz);
-      seek_slow_ = settled && along < stall_k_ * d ? seek_slow_ + dt_ : (seek_slow_ > dt_ ? seek_slow_ - dt_ : S(0));
-      const bool inside = l[i] >= lo_[i] + c_.done_tolerance && l[i] <= hi_[i] - c_.done_tolerance;
-      if (seek_inside_ ? inside : seek_slow_ >= c_.stall_time) seek_ = Seek::reached, v = 0;
-      else if (--seek_left_ == 0) seek_ = Seek::ended, v = 0;  // SAFETY(seek-timeout)
+      v = seek_speed(i, l[i]);
     } else {
       if (v > 0 && l[i] >= hi_[i]) v = 0, limited = true;  // SAFETY(soft-limit-extend)
       if (v < 0 && l[i] <= lo_[i]) v = 0, limited = true;  // SAFETY(soft-limit-retract)
@@ -628,6 +655,10 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   }
   have_prev_ = true;
   status_ = limited ? status_ | kLimitActive : status_ & ~kLimitActive;
+}
+
+template <class S>
+inline void Core<S>::turntable_outputs(Outputs<S>& out) {
   // the turntable: halted until commanded, and in the safe state
   out.turntable_velocity = c_.turntable_velocity;
   out.turntable_acceleration = c_.turntable_acceleration;
@@ -638,9 +669,14 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   out.turntable_home = home_seq_;
   out.turntable_homing = homing_;
   out.home_method = home_method_, out.home_timeout_ticks = home_timeout_, out.home_offset = home_offset_;
+  // the homing's and the end search's codes in the status word
   status_ = (status_ & ~kHomingMask) | (uint32_t(homing_ ? uint8_t(Homing::homing) : homing_in_) << kHomingShift);
   status_ = (status_ & ~kSeekMask) | (uint32_t(seek_) << kSeekShift);
   out.seek_link = seeking() ? seek_link_ + 1 : 0;  // (the link 1..4; 0: none)
+}
+
+template <class S>
+inline void Core<S>::finish_outputs(const S (&ref)[kLinks], S& kappa, Outputs<S>& out) {
   if (status_ & kFaultLatched) {
     // the safe state: every bridge braked at duty 0, the turntable halted
     for (int i = 0; i < kLinks; ++i) out.duty[i] = 0, out.in_a[i] = out.in_b[i] = false;  // SAFETY(safe-state)
@@ -652,6 +688,11 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
   out.clock = clock();
   out.kappa = kappa;
   for (int i = 0; i < kLinks; ++i) out.reference[i] = ref[i];
+}
+
+template <class S>
+inline void Core<S>::telemetry(const S (&l)[kLinks], const S (&ref)[kLinks], S kappa, bool start_tick,
+                                       Outputs<S>& out) {
   // telemetry: the means over telemetry_ticks ticks; a program's start begins a fresh interval
   if (start_tick) {
     sum_n_ = 0;
@@ -680,6 +721,44 @@ void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
       sum_n_ = 0;
     }
   }
+}
+
+template <class S>
+void Core<S>::step(const Inputs<S>& in, Outputs<S>& out) {
+  out.sample_ready = false;
+  if (!ready_) {
+    out = Outputs<S>{};
+    out.status = kFaultLatched;
+    return;
+  }
+  // the sensors and the bridges, the turntable's controller, the readings' window, the host's watchdog
+  S l[kLinks];
+  read_sensors(in, out, l);
+  read_turntable(in);
+  push_readings(in);
+  watch_host(in);
+  const bool start_tick = starting_;
+  starting_ = false;
+  // the program clock: kappa from contour control, the hold ramp and the ring's fill
+  S kappa = 0;
+  if ((status_ & kRunning) && !(status_ & kFaultLatched) && !start_tick) {
+    int laggard = 0;
+    kappa = clock_rate(l, laggard);
+    if (settling_) {
+      kappa = 0;
+      settle(l, laggard);
+    }
+    advance_clock(kappa);
+  }
+  // the program's lengths and rates at the clock
+  S ref[kLinks], rate[kLinks];
+  if (program_) references(ref, rate);
+  else for (int i = 0; i < kLinks; ++i) ref[i] = l[i], rate[i] = 0;
+  // the control law and the duties (the end search's rod at its own), the turntable, the outputs
+  drive(l, ref, rate, kappa, start_tick, out);
+  turntable_outputs(out);
+  finish_outputs(ref, kappa, out);
+  telemetry(l, ref, kappa, start_tick, out);
 }
 
 template class Core<float>;

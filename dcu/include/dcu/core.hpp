@@ -268,6 +268,31 @@ class Core {
   void references(S ref[kLinks], S rate[kLinks]) const;
   void trip(uint32_t bit, int link);
   void discard();
+  // command()'s START, HOME and SEEK (defined in core.cpp, for command() alone); running, fault:
+  // the status's bits when the command came
+  inline Result command_start(const Command<S>& c, bool running, bool fault);
+  inline Result command_home(const Command<S>& c, bool running, bool fault);
+  inline Result command_seek(const Command<S>& c, bool running, bool fault);
+  // step()'s phases, in a tick's order (defined in core.cpp, for step() alone): the lengths and
+  // the sensors' and bridges' checks; the turntable's controller and the homing; the readings' window and
+  // the speeds; the host's watchdog; the program's clock (its rate, a move's end, its advance); the
+  // control law and the duties (the end search's rod by seek_speed); the turntable's and the status'
+  // outputs; the safe state and the tick's outputs; the telemetry. l, ref, rate: the tick's measured
+  // lengths and the program's lengths and rates, per rod (index 0..3).
+  inline void read_sensors(const Inputs<S>& in, Outputs<S>& out, S (&l)[kLinks]);
+  inline void read_turntable(const Inputs<S>& in);
+  inline void push_readings(const Inputs<S>& in);
+  inline void watch_host(const Inputs<S>& in);
+  inline S clock_rate(const S (&l)[kLinks], int& laggard);
+  inline void settle(const S (&l)[kLinks], int laggard);
+  inline void advance_clock(S kappa);
+  inline S seek_speed(int i, S l);
+  inline void drive(const S (&l)[kLinks], const S (&ref)[kLinks], const S (&rate)[kLinks], S kappa, bool start_tick,
+                    Outputs<S>& out);
+  inline void turntable_outputs(Outputs<S>& out);
+  inline void finish_outputs(const S (&ref)[kLinks], S& kappa, Outputs<S>& out);
+  inline void telemetry(const S (&l)[kLinks], const S (&ref)[kLinks], S kappa, bool start_tick,
+                        Outputs<S>& out);
 
   Config<S> c_{};
   bool ready_ = false;
