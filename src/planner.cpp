@@ -85,11 +85,11 @@ const char* verdict_name(Plan::Verdict v) {
   return "?";
 }
 
-std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note,
-                                       Certificate* at_least, bool from_estimate) {
+LeastDuration least_feasible_T(const Robot& r, const Plan& p, double payload, bool from_estimate) {
+  LeastDuration least;
   if (p.law == Law::fastest) {
-    if (note) *note = "the fastest law is its own least duration";
-    return p.T;
+    least.T = p.T, least.note = "the fastest law is its own least duration";
+    return least;
   }
   // the path's geometry is kept from one trial to the next
   CertifiedPath path(r, make_trajectory(r, p.law, p, kMaxDuration), payload);
@@ -97,15 +97,14 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
   // geometry first: a path outside the service area stays outside at every T
   const Certificate slow = certified(kMaxDuration);
   if (!slow.feasible()) {
-    if (!note) return std::nullopt;
     const Violation v = Violation::of_move(slow.kind, slow.link, slow.hinge, slow.t, slow.t, slow.amount);
     if (slow.verdict == Certificate::Verdict::undecided)
-      *note = "no duration certified: even a very slow move is " + describe(slow);
+      least.note = "no duration certified: even a very slow move is " + describe(slow);
     else if (geometric(v))
-      *note = "no duration: the path leaves the service area (" + short_reason(v) + ")";
+      least.note = "no duration: the path leaves the service area (" + short_reason(v) + ")";
     else
-      *note = "no duration: even a very slow move breaks a limit (" + short_reason(v) + ")";
-    return std::nullopt;
+      least.note = "no duration: even a very slow move breaks a limit (" + short_reason(v) + ")";
+    return least;
   }
   // From the instants' own least T (CertifiedPath::estimate): certified a hair above it, and the instant
   // that needs it broken for certain 1e-6 below that (so the least feasible T itself lies within 1e-6).
@@ -116,9 +115,9 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
       const Certificate c = certified(hi);
       if (!c.feasible()) continue;
       if (path.broken(hi / (1 + 1e-6), e.tau)) {
-        if (note) *note = "certified (every instant) at T; 1e-6 below it an instant breaks a limit";
-        if (at_least) *at_least = c;
-        return hi;
+        least.T = hi, least.note = "certified (every instant) at T; 1e-6 below it an instant breaks a limit";
+        least.certificate = c;
+        return least;
       }
       break;
     }
@@ -134,9 +133,9 @@ std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double pay
     const double m = 0.5 * (lo + hi);
     (certified(m).feasible() ? hi : lo) = m;
   }
-  if (note) *note = "certified (every instant) at T; bisection to 1e-6 relative";
-  if (at_least) *at_least = certified(hi);
-  return hi;
+  least.T = hi, least.note = "certified (every instant) at T; bisection to 1e-6 relative";
+  least.certificate = certified(hi);
+  return least;
 }
 
 std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const Vec3& from, const Vec3& to, double payload,
@@ -259,8 +258,12 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
       p.trajectory = make_trajectory(r, Law::link_sine, p, p.T);
     }
   } else {
-    if (opt.find_least_T || !opt.T) p.least_T = least_feasible_T(r, p, opt.payload, &p.least_T_note, &at_least);
-    else p.least_T_note = "not searched";
+    if (opt.find_least_T || !opt.T) {
+      LeastDuration least = least_feasible_T(r, p, opt.payload);
+      p.least_T = least.T, p.least_T_note = std::move(least.note), at_least = least.certificate;
+    } else {
+      p.least_T_note = "not searched";
+    }
     p.T_auto = !opt.T;
     if (opt.T) p.T = *opt.T;
     else if (p.least_T) p.T = *p.least_T;

@@ -743,10 +743,11 @@ TEST(Certify, TheLeastTFromTheEstimateAgreesWithTheBisection) {
       o.law = law, o.payload = ms[k].payload, o.T = 10.0, o.find_least_T = false;
       auto p = plan(r, ms[k].l0, ms[k].target, o);
       ASSERT_TRUE(p.ok());
-      std::string note_e, note_b;
-      Certificate ce, cb;
-      const auto te = least_feasible_T(r, *p, ms[k].payload, &note_e, &ce, true);
-      const auto tb = least_feasible_T(r, *p, ms[k].payload, &note_b, &cb, false);
+      const LeastDuration le = least_feasible_T(r, *p, ms[k].payload, true);
+      const LeastDuration lb = least_feasible_T(r, *p, ms[k].payload, false);
+      const auto &te = le.T, &tb = lb.T;
+      const std::string &note_e = le.note, &note_b = lb.note;
+      const Certificate &ce = le.certificate, &cb = lb.certificate;
       ASSERT_EQ(te.has_value(), tb.has_value()) << note_e << " / " << note_b;
       if (!te) continue;
       EXPECT_TRUE(ce.feasible()) << describe(ce);

@@ -398,7 +398,7 @@ TEST(Link, HandshakeStateAndAMoveToItsEnd) {
   const host::Program p = plan_program(l0, kTarget);
   host::MoveRun run(s, p, 1);
   ASSERT_TRUE(finish(net, run, 20));
-  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << tripod::message_of(run.failure());
   EXPECT_TRUE(run.lost().empty());
   EXPECT_EQ(run.expected(), run.received() + run.recovered());
   EXPECT_GT(run.expected(), uint32_t(p.duration() * 100) - 2);  // 100 Hz over the move
@@ -463,7 +463,7 @@ TEST(Link, ALossyLinkStillCompletesAndItsGapsAreExact) {
   const host::Program p = plan_program(l0, kTarget);
   host::MoveRun run(s, p, 1);
   ASSERT_TRUE(finish(net, run, 40));
-  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why() << std::hex << " status " << d->outputs().status;
+  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << tripod::message_of(run.failure()) << std::hex << " status " << d->outputs().status;
   EXPECT_GT(net.corrupted, 3);
   EXPECT_GT(d->unit().counters().crc, 0u);
   EXPECT_GT(s.counters().crc, 0u);
@@ -501,7 +501,7 @@ TEST(Link, ASerialLinesTimeIsNotTakenForLostKnots) {
   const host::Program p = plan_program(l0, kTarget);
   host::MoveRun run(s, p, 1);
   ASSERT_TRUE(finish(net, run, 20));
-  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why() << std::hex << " status " << d->outputs().status;
+  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << tripod::message_of(run.failure()) << std::hex << " status " << d->outputs().status;
   EXPECT_EQ(s.counters().knots_resent, 0u);
   EXPECT_TRUE(run.lost().empty());
   EXPECT_EQ(d->commands_outside_limits(), 0);
@@ -529,7 +529,7 @@ TEST(Link, ASerialLinesTimeIsNotTakenForLostKnots) {
       },
       20));
   EXPECT_TRUE(dropped);
-  ASSERT_EQ(run2.phase(), host::MoveRun::Phase::done) << run2.why();
+  ASSERT_EQ(run2.phase(), host::MoveRun::Phase::done) << tripod::message_of(run2.failure());
   EXPECT_GE(s2.counters().knots_rewound, 1u);
   // ... and costs the line about one window again (the chunks behind the lost one, each answered gap,
   // rewind the stream once between them, not once each: nine windows more here)
@@ -568,7 +568,7 @@ TEST(Link, ASilentHostPutsTheDcuInItsSafeStateAndANewSessionFinishes) {
   const host::Program p2 = plan_program(l1, kTarget);
   host::MoveRun run2(*s2, p2, 2);
   ASSERT_TRUE(finish(net, run2, 20));
-  ASSERT_EQ(run2.phase(), host::MoveRun::Phase::done) << run2.why();
+  ASSERT_EQ(run2.phase(), host::MoveRun::Phase::done) << tripod::message_of(run2.failure());
   const auto l = d->rig().lengths();
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(l[i], p2.knots.back()[i], 1e-3);
 }
@@ -587,7 +587,7 @@ TEST(Link, TheDcusPaceIsMeasuredAndASlowDcusSilenceSaysSo) {
     connect(net, s);
     EXPECT_FALSE(s.pace().has_value());  // less than a second between its ticks yet
     net.until([] { return false; }, 3.0);
-    ASSERT_EQ(s.state(), host::Session::State::ready) << s.why();
+    ASSERT_EQ(s.state(), host::Session::State::ready) << tripod::message_of(s.failure());
     ASSERT_TRUE(s.pace().has_value());
     // ticks a wall-clock second, to a tick over the three seconds and the 10 ms between samples
     EXPECT_NEAR(*s.pace(), pace, 0.01);
@@ -607,10 +607,12 @@ TEST(Link, TheDcusPaceIsMeasuredAndASlowDcusSilenceSaysSo) {
     EXPECT_LT(worst, 0.005);
     net.dcu_alive = false;
     EXPECT_TRUE(net.until([&] { return s.state() == host::Session::State::lost; }, 1.0));
-    EXPECT_EQ(s.why().rfind("no frame from the DCU for 300 ms of its time", 0), 0u) << s.why();
-    const bool named = s.why().find("its clock ran at 0.5 of the wall clock's, not the 1 its WELCOME announced") != std::string::npos;
-    EXPECT_EQ(named, pace == 0.5) << s.why();
-    EXPECT_EQ(s.why().find("its clock ran") != std::string::npos, pace < 0.9) << s.why();
+    ASSERT_TRUE(s.failure());
+    EXPECT_EQ(s.failure()->code, tripod::Error::Code::link);
+    EXPECT_EQ(tripod::message_of(s.failure()).rfind("no frame from the DCU for 300 ms of its time", 0), 0u) << tripod::message_of(s.failure());
+    const bool named = tripod::message_of(s.failure()).find("its clock ran at 0.5 of the wall clock's, not the 1 its WELCOME announced") != std::string::npos;
+    EXPECT_EQ(named, pace == 0.5) << tripod::message_of(s.failure());
+    EXPECT_EQ(tripod::message_of(s.failure()).find("its clock ran") != std::string::npos, pace < 0.9) << tripod::message_of(s.failure());
   }
 }
 
@@ -840,8 +842,10 @@ TEST(Link, TheHostRefusesAnotherSessionsFrameAndGivesUpAfterItsRetries) {
   s.command(dcu::Op::state);
   net.until([&] { return s.state() == host::Session::State::lost; }, 30);
   EXPECT_EQ(s.state(), host::Session::State::lost);
-  EXPECT_EQ(s.counters().retransmitted - r0, uint32_t(o.max_retries)) << s.why();
-  EXPECT_NE(s.why().find("did not answer"), std::string::npos) << s.why();
+  EXPECT_EQ(s.counters().retransmitted - r0, uint32_t(o.max_retries)) << tripod::message_of(s.failure());
+  EXPECT_NE(tripod::message_of(s.failure()).find("did not answer"), std::string::npos) << tripod::message_of(s.failure());
+  ASSERT_TRUE(s.failure());
+  EXPECT_EQ(s.failure()->code, tripod::Error::Code::link);
 }
 
 TEST(Link, ANewSessionHoldsARunningMoveAndTheOldOneIsRefused) {
@@ -927,7 +931,7 @@ TEST(Link, AnObserverLooksWithoutTakingOver) {
   EXPECT_GT(look.reply(id)->state.clock, 0u);
   // the move goes on under its own host, to its end, its telemetry all there at the first time of asking
   ASSERT_TRUE(finish(net, run, 20));
-  EXPECT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+  EXPECT_EQ(run.phase(), host::MoveRun::Phase::done) << tripod::message_of(run.failure());
   EXPECT_EQ(s.state(), host::Session::State::ready);
   EXPECT_EQ(run.recovered(), 0u);
   EXPECT_EQ(run.received(), run.expected());
@@ -949,7 +953,7 @@ TEST(Link, ALossyLinkOverManySeedsNeverStalls) {
     const bool ended = finish(net, run, 30);
     ASSERT_TRUE(ended) << "seed " << seed << ": stuck in phase " << int(run.phase()) << ", status " << std::hex << d->outputs().status
                        << std::dec << ", knots taken " << s.knots_taken() << " of " << s.knots_total() << ", clock " << d->outputs().clock;
-    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << "seed " << seed << ": " << run.why() << " status " << std::hex << run.fault_status();
+    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << "seed " << seed << ": " << tripod::message_of(run.failure()) << " status " << std::hex << run.fault_status();
   }
 }
 
@@ -965,7 +969,7 @@ TEST(Link, TheTurntableTurnsThroughTheEposFramesDuringAMove) {
   const host::Program p = plan_program(l0, kTarget);
   host::MoveRun run(s, p, 1, 0.5);
   ASSERT_TRUE(finish(net, run, 20));
-  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << tripod::message_of(run.failure());
   // the simulated drive turned the turntable there, commanded in profile position mode over its line
   const sim::EposSim* ep = d->rig().epos();
   ASSERT_NE(ep, nullptr);
@@ -1001,7 +1005,7 @@ TEST(Link, AnEposFaultStopsTheMoveAndClearBringsTheTurntableBack) {
   host::MoveRun run(s, p, 1, 1.0);
   ASSERT_TRUE(finish(net, run, 20));
   ASSERT_EQ(run.phase(), host::MoveRun::Phase::failed);
-  EXPECT_TRUE(run.fault_status() & dcu::kFaultTurntable) << run.why();
+  EXPECT_TRUE(run.fault_status() & dcu::kFaultTurntable) << tripod::message_of(run.failure());
   // the safe state within a few of the client's polls of the drive (10 ms each)
   ASSERT_GT(d->safe_tick(), 2000u);
   EXPECT_LT(d->safe_tick(), 2000u + 30u);
@@ -1033,7 +1037,7 @@ TEST(Link, ADeadEposLineStopsTheMoveWithinTheClientsTimeout) {
   host::MoveRun run(s, p, 1, 1.0);
   ASSERT_TRUE(finish(net, run, 20));
   ASSERT_EQ(run.phase(), host::MoveRun::Phase::failed);
-  EXPECT_TRUE(run.fault_status() & dcu::kFaultTurntable) << run.why() << " status " << std::hex << run.fault_status() << " at "
+  EXPECT_TRUE(run.fault_status() & dcu::kFaultTurntable) << tripod::message_of(run.failure()) << " status " << std::hex << run.fault_status() << " at "
                                                          << std::dec << d->safe_tick();
   EXPECT_TRUE(d->unit().epos().link_fault());
   // no answer for the client's 50 ticks: the safe state then, and not before the line died
@@ -1567,7 +1571,9 @@ TEST(Config, AnUnconfiguredDcuDrivesNothingUntilConfiguredAndThenEnforcesTheReco
   host::MoveRun run(s2, p, 7);
   finish(net, run, 20);
   EXPECT_EQ(run.phase(), host::MoveRun::Phase::failed);
-  EXPECT_NE(run.why().find("limits"), std::string::npos) << run.why();
+  EXPECT_NE(tripod::message_of(run.failure()).find("limits"), std::string::npos) << tripod::message_of(run.failure());
+  ASSERT_TRUE(run.failure());
+  EXPECT_EQ(run.failure()->code, tripod::Error::Code::refused);
   // (its first knots, inside the limits, may have started it: stopped, it is discarded)
   wait_reply(net, s2, s2.command(dcu::Op::stop));
   net.until([&] { return !(d.outputs().status & dcu::kRunning); }, 3.0);
@@ -1585,7 +1591,7 @@ TEST(Config, AnUnconfiguredDcuDrivesNothingUntilConfiguredAndThenEnforcesTheReco
   // its last knot stays inside the record's range)
   const double hard = up ? narrow.spec.length[link].max : narrow.spec.length[link].min;
   EXPECT_TRUE(up ? reached <= hard : reached >= hard) << "link " << link + 1 << " reached " << reached << ", the record's range ends at " << hard;
-  EXPECT_TRUE(up ? reached > soft - 2e-3 : reached < soft + 2e-3) << "the rod did not go to its limit: " << reached << " (" << run2.why() << ")";
+  EXPECT_TRUE(up ? reached > soft - 2e-3 : reached < soft + 2e-3) << "the rod did not go to its limit: " << reached << " (" << tripod::message_of(run2.failure()) << ")";
   EXPECT_EQ(d.commands_outside_limits(), 0);
   // another board rate: refused, nothing changed
   {
@@ -1621,7 +1627,7 @@ TEST(Config, AConfigWhileAProgramIsLoadedIsRefusedAndTheMoveGoesOn) {
   }, 2.0));
   EXPECT_EQ(s.reply(id)->result(), dcu::Result::state);
   ASSERT_TRUE(finish(net, run, 20));
-  EXPECT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+  EXPECT_EQ(run.phase(), host::MoveRun::Phase::done) << tripod::message_of(run.failure());
   EXPECT_FLOAT_EQ(d->config().l_max[0], float(paper_robot().spec.length[0].max));
   uint8_t kept[dcu::record::kRecordSize];
   EXPECT_FALSE(d->take_record(kept));
@@ -1686,7 +1692,7 @@ TEST(Calibration, PointsRecoverTheTrueMapsAndAMoveThenEndsOnItsTarget) {
     if (!p) continue;
     host::MoveRun run(s, *p, 40 + moved);
     ASSERT_TRUE(finish(net, run, 30));
-    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << tripod::message_of(run.failure());
     net.until([] { return false; }, 0.2);  // (at rest: the mean over 50 readings settles)
     record();
     ++moved;
@@ -1717,7 +1723,7 @@ TEST(Calibration, PointsRecoverTheTrueMapsAndAMoveThenEndsOnItsTarget) {
   {
     host::MoveRun run(s, *before, 60);
     ASSERT_TRUE(finish(net, run, 30));
-    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << tripod::message_of(run.failure());
   }
   double err_before = 0;
   for (int i = 0; i < 4; ++i) err_before = std::max(err_before, std::abs(d.rig().lengths()[i] - before->knots.back()[i]));
@@ -1741,13 +1747,13 @@ TEST(Calibration, PointsRecoverTheTrueMapsAndAMoveThenEndsOnItsTarget) {
   {
     host::MoveRun run(s2, *away, 61);
     ASSERT_TRUE(finish(net, run, 30));
-    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why() << "; status " << d.outputs().status;
+    ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << tripod::message_of(run.failure()) << "; status " << d.outputs().status;
   }
   auto after = plan_on(*calibrated, measured_now(net, s2), goal);
   ASSERT_TRUE(after.has_value());
   host::MoveRun run(s2, *after, 62);
   ASSERT_TRUE(finish(net, run, 30));
-  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << run.why();
+  ASSERT_EQ(run.phase(), host::MoveRun::Phase::done) << tripod::message_of(run.failure());
   double err_after = 0;
   for (int i = 0; i < 4; ++i) err_after = std::max(err_after, std::abs(d.rig().lengths()[i] - after->knots.back()[i]));
   EXPECT_LT(err_after, 1e-3) << "before calibration " << err_before * 1e3 << " mm";

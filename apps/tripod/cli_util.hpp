@@ -20,6 +20,12 @@ struct UsageError : std::runtime_error {
 struct RunError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+// a failure with an exit code of its own (3 no link, 4 the DCU refused or is faulted, 5 interrupted;
+// docs/cli.md): exit `code` with one line
+struct ExitError : std::runtime_error {
+  int code;
+  ExitError(int c, const std::string& what) : std::runtime_error(what), code(c) {}
+};
 
 // a finite number, or UsageError naming the option
 double parse_number(const std::string& option, const std::string& text);

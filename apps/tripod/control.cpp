@@ -77,11 +77,10 @@ double cpu_seconds() {
   return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
-// an exit with one line on stderr
-int fail(int code, const std::string& msg) {
-  std::cerr << "tripod: error: " << msg << "\n";
-  return code;
-}
+// an exit with its code and one line on stderr (the command line's edge prints it)
+[[noreturn]] void fail(int code, const std::string& msg) { throw ExitError(code, msg); }
+// the exit code of a link that failed: 5 when a signal stopped it, else 3
+int link_exit(const tripod::Error& e) { return e.code == tripod::Error::Code::stopped ? 5 : 3; }
 
 json status_names(uint32_t s) {
   static const char* names[] = {"running", "done", "fault", "sensor", "stall", "driver", "watchdog", "estop",
@@ -122,7 +121,7 @@ struct Client {
   host::Session* s = nullptr;
   void pump(int timeout_ms) { d.pump(timeout_ms); }
   template <class F>
-  bool until(F done, double timeout_s) {
+  tripod::Outcome<void> until(F done, double timeout_s) {
     return d.until(done, timeout_s, [] { return g_signal != 0; });
   }
 };
@@ -132,8 +131,10 @@ void check_link_url(const std::string& url) {
     throw UsageError("--dcu: expected udp://HOST:PORT or serial:///dev/ttyX, got '" + url + "'");
 }
 
-// connects (as an observer, when only looking) and checks the handshake; exit code 0 or 3
-int open_client(const Globals& g, const LinkArgs& a, const Robot& r, bool observe, Client& c, std::string& err, bool check_robot = true) {
+// connects (as an observer, when only looking) and checks the handshake; else ExitError 3 (5 when a
+// signal stopped it), its line begun with `what`
+void open_client(const Globals& g, const LinkArgs& a, const Robot& r, bool observe, Client& c, const std::string& what,
+                 bool check_robot = true) {
   const host::Key key = key_or_throw(a.key);
   check_link_url(a.dcu);
   if (!a.pcap.empty()) {
@@ -144,37 +145,36 @@ int open_client(const Globals& g, const LinkArgs& a, const Robot& r, bool observ
   host::SessionOptions o;
   o.observe = observe;
   if (check_robot) o.robot_hash = host::robot_hash(r.spec);
-  const int code = c.d.open(a.dcu, key, o, 10, [] { return g_signal != 0; });
-  if (!c.d.has_session()) {  // the link itself did not open
-    err = c.d.error();
-    return 3;
+  const auto opened = c.d.open(a.dcu, key, o, 10, [] { return g_signal != 0; });
+  if (opened) {
+    c.s = &c.d.session();
+    return;
   }
-  (void)code;
-  c.s = &c.d.session();
+  // another robot's hash: both named, and what to do
   const auto h = host::robot_hash(r.spec);
-  if (c.s->state() == host::Session::State::failed && c.s->welcome().rate_hz != 0 &&
-      std::memcmp(h.data(), c.s->welcome().robot_hash, 32) != 0) {
+  if (c.d.has_session() && c.d.session().welcome().rate_hz != 0 && std::memcmp(h.data(), c.d.session().welcome().robot_hash, 32) != 0) {
     static const uint8_t none[32] = {};
-    if (std::memcmp(c.s->welcome().robot_hash, none, 32) == 0)
-      err = "the DCU has no configuration (its hash 0000000000000000..., " + g.config + "'s " + host::hex(h.data(), 8) +
-            "...): tripod dcu configure sends it";
-    else
-      err = "the DCU is configured for another robot (its hash " + host::hex(c.s->welcome().robot_hash, 8) + "..., " +
-            g.config + "'s " + host::hex(h.data(), 8) + "...)";
-    return 3;
+    const uint8_t* theirs = c.d.session().welcome().robot_hash;
+    if (std::memcmp(theirs, none, 32) == 0)
+      fail(3, what + ": the DCU has no configuration (its hash 0000000000000000..., " + g.config + "'s " + host::hex(h.data(), 8) +
+                  "...): tripod dcu configure sends it");
+    fail(3, what + ": the DCU is configured for another robot (its hash " + host::hex(theirs, 8) + "..., " + g.config + "'s " +
+                host::hex(h.data(), 8) + "...)");
   }
-  if (c.s->state() != host::Session::State::ready) {
-    err = g_signal ? "interrupted" : c.s->why().empty() ? "no WELCOME from the DCU" : c.s->why();
-    return g_signal ? 5 : 3;
-  }
-  return 0;
+  fail(link_exit(opened.error()), what + ": " + opened.error().message);
 }
 
-// one command, answered; nullptr when the link failed
-const host::Reply* call(Client& c, dcu::Op op, uint32_t program = 0, uint16_t knot_ticks = 0, float value = 0) {
-  const uint32_t id = c.s->command(op, program, knot_ticks, value);
-  c.until([&] { return c.s->reply(id) != nullptr || c.s->state() != host::Session::State::ready; }, 10);
-  return c.s->reply(id);
+// one command, answered (whatever the DCU's result); else ExitError 3 or 5, its line begun with `what`
+host::Reply call(Client& c, const std::string& what, dcu::Op op, uint32_t program = 0, uint16_t knot_ticks = 0, float value = 0) {
+  auto rep = c.d.call(op, program, knot_ticks, value, 10, [] { return g_signal != 0; });
+  if (!rep) fail(link_exit(rep.error()), what + ": " + rep.error().message);
+  return *rep;
+}
+// ... for a command whose answer matters less than the exit: empty when the link failed
+std::optional<host::Reply> try_call(Client& c, dcu::Op op) {
+  auto rep = c.d.call(op, 0, 0, 0, 10, [] { return g_signal != 0; });
+  if (!rep) return std::nullopt;
+  return *rep;
 }
 
 }  // namespace
@@ -571,7 +571,7 @@ Streamed stream_move(const Globals& g, const Robot& r, Client& c, host::MoveRun&
   g_signal = 0;  // the interruption was the stop, done: the release is not to be cut short too
   if (c.s->state() == host::Session::State::ready && !(run.fault_status() & dcu::kFaultLatched) &&
       (run.phase() == host::MoveRun::Phase::done || run.phase() == host::MoveRun::Phase::stopped))
-    call(c, dcu::Op::release);
+    try_call(c, dcu::Op::release);
   return s;
 }
 
@@ -628,7 +628,7 @@ void explain_starvation(RunAnswer& a) {
   const double watchdog_wall = wl.rate_hz ? double(wl.watchdog_ticks) / wl.rate_hz / a.dcu_speed : 0.0;
   const double heartbeat_wall = host::SessionOptions{}.heartbeat / a.dcu_speed;
   a.starved = (a.fault & dcu::kFaultWatchdog) && watchdog_wall > 0 && a.streamed.max_gap >= watchdog_wall - 2 * heartbeat_wall;
-  a.why = a.run.why();
+  a.why = tripod::message_of(a.run.failure());
   if (a.starved)
     a.why = fmt("the DCU's watchdog tripped: this host did not run for %.0f ms of wall time, and the watchdog allows %.0f ms "
                 "(%u ticks at %u Hz, speed %g); the host needs a processor of its own%s",
@@ -758,24 +758,22 @@ int run_run(const Globals& g, const RunArgs& a) {
   const int realtime = parse_realtime(a.realtime);
   // a station holds this DCU: it is asked, not fought for the session
   if (auto st = station_holding(a.link.dcu))
-    return fail(3, "run: tripod station at " + *st + " holds this DCU: ask it (tripod move --to ...), or stop the station first");
+    fail(3, "run: tripod station at " + *st + " holds this DCU: ask it (tripod move --to ...), or stop the station first");
   // (before the link opens: a refusal sends nothing)
   if (realtime)
-    if (const std::string why = go_realtime(realtime); !why.empty()) return fail(1, "run: --realtime " + std::to_string(realtime) + ": " + why);
+    if (const std::string why = go_realtime(realtime); !why.empty()) fail(1, "run: --realtime " + std::to_string(realtime) + ": " + why);
   Client c;
-  std::string err;
-  if (int code = open_client(g, a.link, r, false, c, err)) return fail(code, "run: " + err);
+  open_client(g, a.link, r, false, c, "run");
   catch_signals();
   // the measured state, and the robot's ranges pulled in by the DCU's soft margin
-  const host::Reply* st = call(c, dcu::Op::state);
-  if (!st) return fail(3, "run: " + c.s->why());
+  const host::Reply st = call(c, "run", dcu::Op::state);
   // the DCU's watchdog runs from here: the longest this host went without a pass of its loop (planning
   // included), to tell a host kept off the processor from a fault of the unit's own
   const double last_pass = steady();
-  const auto& state = st->state;
+  const auto& state = st.state;
   if (state.status & dcu::kFaultLatched)
-    return fail(4, "run: the DCU is in its safe state (" + fault_name(state.status) + "): tripod dcu clear, once the cause is gone");
-  if (state.status & dcu::kRunning) return fail(4, "run: the DCU is running a program (tripod dcu stop)");
+    fail(4, "run: the DCU is in its safe state (" + fault_name(state.status) + "): tripod dcu clear, once the cause is gone");
+  if (state.status & dcu::kRunning) fail(4, "run: the DCU is running a program (tripod dcu stop)");
   Lengths l0{};
   for (int i = 0; i < 4; ++i) l0[i] = state.measured_mean[i];
   auto rx = host::executable_robot_for(r, c.s->welcome().soft_margin);
@@ -784,11 +782,11 @@ int run_run(const Globals& g, const RunArgs& a) {
   auto p = host::plan_from_state(*rx, l0, Vec3(to[0], to[1], to[2]), o, a.nearest);
   // a move refused here leaves the unit as it found it: released, not latched by its watchdog
   auto refuse = [&](const std::string& why) {
-    call(c, dcu::Op::release);
-    return fail(2, "run: " + why);
+    try_call(c, dcu::Op::release);
+    fail(2, "run: " + why);
   };
-  if (!p) return refuse(p.error().message + (p.error().code == tripod::Error::Code::not_reachable ? "; --nearest goes there" : ""));
-  if (const std::string why = host::infeasible_reason(*p); !why.empty()) return refuse("the move is not feasible: " + why);
+  if (!p) refuse(p.error().message + (p.error().code == tripod::Error::Code::not_reachable ? "; --nearest goes there" : ""));
+  if (const std::string why = host::infeasible_reason(*p); !why.empty()) refuse("the move is not feasible: " + why);
   return run_move_on_dcu(g, a, r, *rx, c, *p, l0, state.program, o.payload, realtime, last_pass, 0);
 }
 
@@ -800,15 +798,17 @@ int run_dcu_configure(const Globals& g, const LinkArgs& a, const Robot& r) {
   auto rec = host::dcu_record(r);
   if (!rec) throw RunError(g.config + ": " + rec.error().message);
   if (auto st = station_holding(a.dcu))
-    return fail(3, "dcu configure: tripod station at " + *st + " holds this DCU: stop the station first");
+    fail(3, "dcu configure: tripod station at " + *st + " holds this DCU: stop the station first");
   Client c;
-  std::string err;
-  if (int code = open_client(g, a, r, false, c, err, false)) return fail(code, "dcu configure: " + err);
+  open_client(g, a, r, false, c, "dcu configure", false);
   const std::string before = host::hex(c.s->welcome().robot_hash, 32);
   const uint32_t id = c.s->configure(rec->bytes);
-  c.until([&] { return c.s->reply(id) != nullptr || c.s->state() != host::Session::State::ready; }, 10);
+  const auto waited = c.until([&] { return c.s->reply(id) != nullptr || c.s->state() != host::Session::State::ready; }, 10);
   const host::Reply* rep = c.s->reply(id);
-  if (!rep) return fail(3, "dcu configure: " + c.s->why());
+  if (!rep) {
+    const tripod::Error e = !waited ? waited.error() : c.s->failure() ? *c.s->failure() : tripod::Error{tripod::Error::Code::link, "the link was lost"};
+    fail(link_exit(e), "dcu configure: " + e.message);
+  }
   const auto h = host::robot_hash(r.spec);
   const std::string robot = host::hex(h.data(), 32), record = host::hex(rec->hash(), 32);
   json j{{"command", "configure"}, {"result", dcu::result_name(rep->result())}, {"robot_before", before}, {"robot", robot},
@@ -821,7 +821,7 @@ int run_dcu_configure(const Globals& g, const LinkArgs& a, const Robot& r) {
     t = std::string("dcu configure: ") + dcu::result_name(rep->result()) +
         (rep->result() == dcu::Result::state ? ": a program is loaded (stop it first)" : rep->result() == dcu::Result::value ? ": the DCU refused a value" : "") + "\n";
   if (c.s->state() == host::Session::State::ready) {
-    const host::Reply* rel = call(c, dcu::Op::release);
+    const auto rel = try_call(c, dcu::Op::release);
     j["released"] = rel && rel->result() == dcu::Result::ok;
   }
   emit(g, j, t);
@@ -840,15 +840,15 @@ int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a
   if (!found) throw UsageError("dcu: expected status, hold, resume, stop, estop, clear or configure, got '" + verb + "'");
   if (op != dcu::Op::state)
     if (auto st = station_holding(a.dcu))
-      return fail(3, "dcu " + verb + ": tripod station at " + *st + " holds this DCU: ask it (tripod " + verb + "), or stop the station first");
+      fail(3, "dcu " + verb + ": tripod station at " + *st + " holds this DCU: ask it (tripod " + verb + "), or stop the station first");
   Client c;
-  std::string err;
   // (a look is allowed whatever the DCU's configuration: it says whose it is)
-  if (int code = open_client(g, a, r, op == dcu::Op::state, c, err, op != dcu::Op::state)) return fail(code, "dcu " + verb + ": " + err);
-  const host::Reply* rep = call(c, op);
-  if (!rep) return fail(3, "dcu " + verb + ": " + c.s->why());
+  open_client(g, a, r, op == dcu::Op::state, c, "dcu " + verb, op != dcu::Op::state);
+  const host::Reply reply = call(c, "dcu " + verb, op);
+  const host::Reply* rep = &reply;
   // the state after it, as an observer would see it
-  const host::Reply* st = op == dcu::Op::state ? rep : call(c, dcu::Op::state);
+  const std::optional<host::Reply> after = op == dcu::Op::state ? std::optional<host::Reply>(reply) : try_call(c, dcu::Op::state);
+  const host::Reply* st = after ? &*after : nullptr;
   json j{{"command", verb}, {"result", dcu::result_name(rep->result())}};
   std::string t = "dcu " + verb + ": " + dcu::result_name(rep->result()) + "\n";
   if (st && st->type == w::kState) {
@@ -881,7 +881,7 @@ int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a
   }
   if (op != dcu::Op::state && c.s->state() == host::Session::State::ready) {
     // a command's session ends with it; after a stop or a hold the unit stays where it is
-    const host::Reply* rel = call(c, dcu::Op::release);
+    const auto rel = try_call(c, dcu::Op::release);
     j["released"] = rel && rel->result() == dcu::Result::ok;
   }
   if (c.d.pcap) {

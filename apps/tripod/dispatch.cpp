@@ -165,6 +165,9 @@ int run_tool(int argc, char** argv, const CommandEntry* table, size_t count) {
   } catch (const RunError& e) {
     std::cerr << "tripod: error: " << one_line(e.what()) << "\n";
     return 1;
+  } catch (const ExitError& e) {
+    std::cerr << "tripod: error: " << one_line(e.what()) << "\n";
+    return e.code;
   } catch (const std::bad_alloc&) {
     std::cerr << "tripod: error: out of memory (an input far larger than the tool needs?)\n";
     return 1;

@@ -129,14 +129,14 @@ PilServed serve_link(sim::Pil& pil, host::Pty& pty, double speed, double exit_af
     // the ticks due (QEMU's pace may be short of them: the host is told the speed, and the report says
     // what was reached)
     const uint64_t due = uint64_t((now - t0) / tick_s);
-    bool ok = true;
+    tripod::Outcome<void> ok;
     for (int k = 0; k < 50 && pil.ticks() < due && ok; ++k) {
       ok = pil.step();
       s.seen |= pil.outputs().status;
       while ((n = pil.host_read(b, sizeof b)) > 0) pty.write(b, size_t(n)), s.host_out += uint64_t(n);
     }
     if (!ok) {
-      s.why = pil.error();
+      s.why = ok.error().message;
       break;
     }
     const double wait = std::max(0.0, t0 + double(pil.ticks() + 1) * tick_s - steady_seconds());
@@ -331,7 +331,7 @@ json pil_json(const PilAnswer& a) {
          {"plant_frames_resent", pil.resent()},
          {"qemu_kicks", pil.kicks()},
          {"firmware", a.po.firmware}};
-  if (!completed) j["why"] = a.run.why(), j["dcu_status"] = pil.outputs().status;
+  if (!completed) j["why"] = tripod::message_of(a.run.failure()), j["dcu_status"] = pil.outputs().status;
   if (a.yaw) {
     const auto* ep = pil.rig().epos();
     j["turntable"] = {{"target_rad", *a.yaw}, {"final_rad", pil.rig().yaw()},
@@ -383,14 +383,14 @@ int run_pil(const Globals& g, const PilArgs& a) {
   auto until = [&](auto done, double dcu_seconds) {
     const uint64_t end = pil.ticks() + uint64_t(dcu_seconds * pil.rate());
     while (!done() && pil.ticks() < end) {
-      if (!pil.step()) throw RunError("pil: at tick " + std::to_string(pil.ticks()) + ": " + pil.error());
+      if (auto stepped = pil.step(); !stepped) throw RunError("pil: at tick " + std::to_string(pil.ticks()) + ": " + stepped.error().message);
       d.pump(now(), read, write);
     }
     return done();
   };
   d.s.connect(now());
   if (!until([&] { return d.s.state() != host::Session::State::connecting; }, 5) || d.s.state() != host::Session::State::ready)
-    throw RunError("pil: no session with the firmware: " + d.s.why());
+    throw RunError("pil: no session with the firmware: " + (d.s.failure() ? d.s.failure()->message : std::string("no WELCOME")));
   const uint32_t st = d.s.command(dcu::Op::state);
   if (!until([&] { return d.s.reply(st) != nullptr; }, 2)) throw RunError("pil: no STATE from the firmware");
   Lengths l0{};

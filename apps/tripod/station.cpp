@@ -108,10 +108,6 @@ volatile sig_atomic_t g_stop = 0;
 
 using api::printable;
 
-int fail_line(int code, const std::string& msg) {
-  std::cerr << "tripod: error: " << printable(msg) << "\n";
-  return code;
-}
 void on_stop(int s) { g_stop = s; }
 
 double wall() { return double(host::wall_now_us()) * 1e-6; }
@@ -360,7 +356,7 @@ class Station {
       : r_(r), a_(a), key_(key), log_(log) {}
 
   //! Opens the DCU's session; 0 or run()'s exit code.
-  int connect(std::string& err);
+  tripod::Outcome<void> connect();
   //! One pass of the loop (DCU side), waiting up to wait_ms for a frame from the DCU.
   void pass(int wait_ms = 1);
   //! The DCU link's descriptor (-1: none), and a hook called before the link is replaced.
@@ -408,7 +404,7 @@ class Station {
     Plan plan;
     host::Program prog;
   };
-  std::optional<Splice> plan_splice(const Plan& end, const PlanOptions& o, double lead, std::string& why);
+  tripod::Outcome<Splice> plan_splice(const Plan& end, const PlanOptions& o, double lead);
   const Robot& executable();
   std::map<float, std::unique_ptr<Robot>> executable_;
   Answer verb(const std::string& v, const std::string& client);
@@ -437,7 +433,7 @@ class Station {
     if (s->latest() && s->latest()->tick > ack_tick_) return s->latest()->status;
     return ack_status_;
   }
-  const w::StateMsg* state_now(std::string& err);
+  tripod::Outcome<w::StateMsg> state_now();
   //! Where a move or a jog starts: the measured lengths (a STATE's mean), the DCU's counters, and the
   //! robot with its ranges pulled in by the DCU's soft margin; refused when the unit cannot start one.
   struct Start {
@@ -530,20 +526,13 @@ void Station::wire_session() {
   };
 }
 
-int Station::connect(std::string& err) {
+tripod::Outcome<void> Station::connect() {
   d_ = std::make_unique<host::Driver>();
   host::SessionOptions o;
   o.robot_hash = host::robot_hash(r_.spec);
   // (a serial line's DCU may be an emulator short of processor: its WELCOME is given longer)
   const double wait = a_.link.dcu.rfind("serial://", 0) == 0 ? 15 : 5;
-  const int code = d_->open(a_.link.dcu, key_, o, wait, [] { return g_stop != 0; });
-  if (code) {
-    err = d_->error();
-    if (d_->has_session() && d_->session().welcome().rate_hz && o.robot_hash &&
-        std::memcmp(o.robot_hash->data(), d_->session().welcome().robot_hash, 32) != 0)
-      err = "the DCU is configured for another robot";
-    return code;
-  }
+  if (auto opened = d_->open(a_.link.dcu, key_, o, wait, [] { return g_stop != 0; }); !opened) return opened.error();
   wire_session();
   auto& s = d_->session();
   // the first sample (the measured state) before anyone is served
@@ -551,26 +540,20 @@ int Station::connect(std::string& err) {
   // every sample from here on, asked for again when missed
   if (s.latest()) s.want(s.latest()->seq, 0);
   event("link", json{{"state", "ready"}, {"firmware", s.welcome().firmware}, {"speed", s.welcome().speed}});
-  return 0;
+  return {};
 }
 
-const w::StateMsg* Station::state_now(std::string& err) {
-  if (!d_ || !d_->ready()) {
-    err = "no session with the DCU" + (link_why_.empty() ? std::string() : " (" + link_why_ + ")");
-    return nullptr;
-  }
-  const host::Reply* r = d_->call(dcu::Op::state, 0, 0, 0, 2);
-  if (!r || r->type != w::kState) {
-    err = "the DCU did not answer STATE";
-    return nullptr;
-  }
-  return &r->state;
+tripod::Outcome<w::StateMsg> Station::state_now() {
+  if (!d_ || !d_->ready())
+    return Error{Error::Code::link, "no session with the DCU" + (link_why_.empty() ? std::string() : " (" + link_why_ + ")")};
+  const auto r = d_->call(dcu::Op::state, 0, 0, 0, 2);
+  if (!r || r->type != w::kState) return Error{Error::Code::link, "the DCU did not answer STATE"};
+  return r->state;
 }
 
 Station::Start Station::start() {
-  std::string err;
-  const w::StateMsg* st = state_now(err);
-  if (!st) throw Refused(503, "link", err);
+  const auto st = state_now();
+  if (!st) throw Refused(503, "link", st.error().message);
   if (st->status & dcu::kFaultLatched)
     throw Refused(409, "fault", "the DCU is in its safe state (" + fault_names(st->status) + "): tripod clear, once the cause is gone");
   if (st->status & dcu::kRunning) throw Refused(409, "state", "the DCU is running a program: tripod stop");
@@ -596,15 +579,14 @@ void Station::pass(int wait_ms) {
     }
     if (program_) end_program("lost", "the link to the DCU was lost");
     if (d_ && d_->has_session() && link_why_.empty()) {
-      link_why_ = d_->session().why();
+      link_why_ = message_of(d_->session().failure());
       event("link", json{{"state", "lost"}, {"why", link_why_}});
     }
     if (now >= reconnect_at_) {
       reconnect_at_ = now + 1.0;
       if (on_relink) on_relink();  // (the loop lets go of the old link's descriptor first)
-      std::string err;
-      if (connect(err) == 0) link_why_.clear();
-      else link_why_ = err;
+      const auto linked = connect();
+      link_why_ = linked ? std::string() : linked.error().message;
     }
     return;
   }
@@ -702,7 +684,7 @@ void Station::finish_move() {
          {"wall_s", host::steady_now() - m.t0},
          {"telemetry", {{"expected", run.expected()}, {"received", run.received()}, {"recovered", run.recovered()}, {"lost", lost.size()}}},
          {"fault", fs & dcu::kFaultLatched ? json(fault_names(fs)) : json(nullptr)}};
-  if (!run.why().empty() && outcome != "completed") j["why"] = run.why();
+  if (run.failure() && outcome != "completed") j["why"] = run.failure()->message;
   if (!m.stopped_by.empty()) j["stopped_by"] = m.stopped_by;
   if (last_pose) {
     const double dist = (last_pose->p_OM - target).norm();
@@ -982,7 +964,7 @@ const Robot& Station::executable() {
   return *slot;
 }
 
-std::optional<Station::Splice> Station::plan_splice(const Plan& end, const PlanOptions& o, double lead, std::string& why) {
+tripod::Outcome<Station::Splice> Station::plan_splice(const Plan& end, const PlanOptions& o, double lead) {
   auto& m = *move_;
   auto& s = d_->session();
   const double h = m.prog.knot_dt;
@@ -1000,6 +982,7 @@ std::optional<Station::Splice> Station::plan_splice(const Plan& end, const PlanO
   // blend is given 5 % more than its least certified one where that is certified too, so that it does
   // not ride a limit itself (the next re-target starts from it).
   std::optional<Splice> best;
+  std::string why;
   // (within a budget of the loop's time: the DCU's link is not pumped while this plans)
   const double t_start = host::steady_now();
   for (double delay : {0.0, 0.1, 0.2, 0.4, 0.7, 1.0}) {
@@ -1039,8 +1022,9 @@ std::optional<Station::Splice> Station::plan_splice(const Plan& end, const PlanO
     }
     if (ok) break;
   }
-  if (!best && why.empty()) why = fmt("the move ends within %.2f s of the DCU's time, too soon to take it over: let it end, then move", lead + 4 * h);
-  return best;
+  if (best) return std::move(*best);
+  if (why.empty()) why = fmt("the move ends within %.2f s of the DCU's time, too soon to take it over: let it end, then move", lead + 4 * h);
+  return Error{Error::Code::refused, why};
 }
 
 Answer Station::retarget_preview(const api::MoveRequest& req, const json& b) {
@@ -1058,7 +1042,6 @@ Answer Station::retarget_preview(const api::MoveRequest& req, const json& b) {
   // the end configuration, from where the move will be taken over (its reachability, its end lengths)
   const double speed = d_->session().welcome().speed > 0 ? d_->session().welcome().speed : 1;
   const double lead = 0.15 + 0.1 * speed;
-  std::string why;
   const Robot& rx = executable();
   PlanOptions eo = o;
   eo.T = 10, eo.find_least_T = false, eo.figures = false;
@@ -1069,8 +1052,8 @@ Answer Station::retarget_preview(const api::MoveRequest& req, const json& b) {
   auto end = host::plan_from_state(rx, at.l, target, eo, req.nearest);
   if (!end && end.error().code == Error::Code::not_reachable) unreachable(rx, at.l, target, eo, end.error().message);
   if (!end) throw Refused(422, "plan", end.error().message);
-  auto sp = plan_splice(*end, o, lead, why);
-  if (!sp) throw Refused(409, "state", why);
+  auto sp = plan_splice(*end, o, lead);
+  if (!sp) throw Refused(409, "state", sp.error().message);
   const Plan& p = sp->plan;
   Preview pv;
   pv.id = "p" + std::to_string(++next_preview_);
@@ -1101,15 +1084,14 @@ Answer Station::retarget_go(Preview& pv, const std::string& client) {
   double lead = 0.15 + 0.1 * speed;
   // planned afresh from a little ahead of the clock now; late (the clock got there first): further ahead
   for (int attempt = 0; attempt < 3; ++attempt, lead *= 2) {
-    std::string why;
-    auto sp = plan_splice(pv.end, pv.options, lead, why);
-    if (!sp) throw Refused(409, "state", why);
+    auto sp = plan_splice(pv.end, pv.options, lead);
+    if (!sp) throw Refused(409, "state", sp.error().message);
     if (sp->plan.verdict != Plan::Verdict::feasible) {
       std::string reason = sp->plan.verdict == Plan::Verdict::no_duration ? sp->plan.least_T_note : "";
       for (const auto& v : sp->plan.analysis.violations) reason += (reason.empty() ? "" : "; ") + describe(v);
       throw Refused(422, "infeasible", "the re-target from the move's state now is not feasible: " + reason);
     }
-    if (!s.splice(sp->knot, sp->prog.knots)) throw Refused(409, "state", "the move's stream cannot be spliced now (a splice pending, or its knots refused)");
+    if (auto spliced = s.splice(sp->knot, sp->prog.knots); !spliced) throw Refused(409, "state", "the move's stream cannot be spliced now: " + spliced.error().message);
     d_->until([&] { return s.splice_state() != host::Session::Splice::pending; }, std::max(0.5, 2 * lead / speed));
     if (s.splice_state() == host::Session::Splice::pending) throw Refused(503, "link", "the DCU did not answer the re-target's splice");
     if (s.splice_state() == host::Session::Splice::refused) {
@@ -1191,7 +1173,7 @@ Answer Station::verb(const std::string& v, const std::string& client) {
     return {200, json{{"api", kStationApi}, {"command", v}, {"result", "ok"}, {"move", move_->number},
                       {"note", "the move comes to rest along its path, then is discarded; the unit is then ready"}}};
   }
-  const host::Reply* r = d_->call(op, 0, 0, 0, 2);
+  const auto r = d_->call(op, 0, 0, 0, 2);
   if (!r) throw Refused(503, "link", "the DCU did not answer " + v);
   const auto res = r->result();
   if (r->type == w::kAck && r->ack.tick >= ack_tick_) ack_tick_ = r->ack.tick, ack_status_ = r->ack.status;
@@ -1365,7 +1347,7 @@ Answer Station::jog(const json& b, const std::string& client, const std::string&
   while (program_id == 0 || program_id == at.program) program_id = randombytes_random();
   jg->run = std::make_unique<host::JogRun>(d_->session(), *jg->rx, l0, spec, program_id, jo);
   jg->turntable = spec.kind == host::JogSpec::Kind::turntable;
-  if (jg->run->phase() == host::JogRun::Phase::failed) throw Refused(409, "edge", "jog " + what + ": " + jg->run->why());
+  if (jg->run->phase() == host::JogRun::Phase::failed) throw Refused(409, "edge", "jog " + what + ": " + message_of(jg->run->failure()));
   jg->number = ++next_move_;
   jg->client = client;
   jg->what = what;
@@ -1424,7 +1406,7 @@ void Station::finish_jog() {
          {"last_renewal_tick", run.last_lease_tick()}, {"rest_tick", rest ? json(rest) : json(nullptr)},
          {"rest_after_last_renewal_s", rest ? json(double(rest - run.last_lease_tick()) / rate) : json(nullptr)},
          {"wall_s", host::steady_now() - jg.t0}};
-  if (!run.why().empty()) j["why"] = run.why();
+  if (run.failure()) j["why"] = run.failure()->message;
   if (s.latest()) {
     Lengths lm{};
     for (int i = 0; i < 4; ++i) lm[i] = s.latest()->measured[i];
@@ -1441,9 +1423,8 @@ Answer Station::teach(const json& b) {
   only_fields(b, {"name"});
   if (!b.contains("name")) throw Refused(400, "value", "name: the point's name");
   const std::string name = point_name(b, "name");
-  std::string err;
-  const w::StateMsg* st = state_now(err);
-  if (!st) throw Refused(503, "link", err);
+  const auto st = state_now();
+  if (!st) throw Refused(503, "link", st.error().message);
   if (st->status & dcu::kRunning) throw Refused(409, "state", "a program is running: teach at rest");
   Point p;
   for (int i = 0; i < 4; ++i) p.l[i] = st->measured_mean[i];
@@ -1701,7 +1682,7 @@ Answer Station::seek(const json& b, const std::string& client) {
   if (!d_ || !d_->ready()) throw Refused(503, "link", "no session with the DCU");
   if (move_ || jog_ || program_ || home_) throw Refused(409, "busy", "a move, jog, program or homing is under way: stop it first");
   const uint16_t kt = uint16_t(rod | (b["to"] == "inside" ? dcu::kSeekInside : 0));
-  const host::Reply* r = d_->call(dcu::Op::seek, uint32_t(std::lround(timeout * rate)), kt, float(duty), 2);
+  const auto r = d_->call(dcu::Op::seek, uint32_t(std::lround(timeout * rate)), kt, float(duty), 2);
   if (!r) throw Refused(503, "link", "the DCU did not answer seek");
   const auto res = r->result();
   if (r->type == w::kAck && r->ack.tick >= ack_tick_) ack_tick_ = r->ack.tick, ack_status_ = r->ack.status;
@@ -1720,7 +1701,7 @@ Answer Station::home(const json& b, const std::string& client) {
   const tripod::DcuSettings& d = r_.spec.dcu;
   if (!d.epos) throw Refused(409, "state", "the robot file's turntable has no EPOS (dcu.epos.enabled: false): nothing to home");
   const double ticks = std::round(d.home_timeout * d.rate_hz);
-  const host::Reply* r = d_->call(dcu::Op::home, uint32_t(ticks), uint16_t(d.home_method), float(d.home_offset), 2);
+  const auto r = d_->call(dcu::Op::home, uint32_t(ticks), uint16_t(d.home_method), float(d.home_offset), 2);
   if (!r) throw Refused(503, "link", "the DCU did not answer home");
   const auto res = r->result();
   if (r->type == w::kAck && r->ack.tick >= ack_tick_) ack_tick_ = r->ack.tick, ack_status_ = r->ack.status;
@@ -2442,17 +2423,16 @@ int run_station(const Globals& g, const StationArgs& a) {
   catch_station_signals();
   // (before the link opens: a refusal sends nothing)
   if (realtime)
-    if (const std::string why = go_realtime(realtime); !why.empty()) return fail_line(1, "station: --realtime " + std::to_string(realtime) + ": " + why);
+    if (const std::string why = go_realtime(realtime); !why.empty()) throw RunError("station: --realtime " + std::to_string(realtime) + ": " + why);
   Station st(r, a, *key, log.get());
   {
     std::error_code ec;
     st.self_exe = std::filesystem::read_symlink("/proc/self/exe", ec).string();
     st.config = g.config;
   }
-  std::string err;
-  if (int code = st.connect(err)) {
-    log->event(wall(), "link", "refused: " + err);
-    return fail_line(code, "station: " + err);
+  if (auto linked = st.connect(); !linked) {
+    log->event(wall(), "link", "refused: " + linked.error().message);
+    throw ExitError(linked.error().code == Error::Code::stopped ? 5 : 3, "station: " + linked.error().message);
   }
   net::io_context ioc;
   ServerConfig cfg;
@@ -2461,7 +2441,7 @@ int run_station(const Globals& g, const StationArgs& a) {
   try {
     srv = std::make_unique<Server>(ioc, tcp::endpoint(listen.addr, listen.port), st, cfg);
   } catch (const boost::system::system_error& e) {
-    return fail_line(1, "station: --listen " + a.listen + ": " + e.code().message());
+    throw RunError("station: --listen " + a.listen + ": " + e.code().message());
   }
   const uint16_t bound = srv->port();
   const std::string url = "http://" + listen.host + ":" + std::to_string(bound);

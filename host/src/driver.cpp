@@ -13,25 +13,19 @@ uint64_t wall_now_us() {
   return uint64_t(std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
-int Driver::open(const std::string& url, const Key& key, const SessionOptions& o, double timeout,
-                 const std::function<bool()>& stop) {
+tripod::Outcome<void> Driver::open(const std::string& url, const Key& key, const SessionOptions& o, double timeout,
+                                   const std::function<bool()>& stop) {
   auto l = open_link(url);
-  if (!l) {
-    error_ = l.error().message;
-    return 3;
-  }
+  if (!l) return tripod::Error{tripod::Error::Code::link, l.error().message};
   link_ = std::move(l.value());
   s_ = std::make_unique<Session>(key.data(), o);
   if (pcap) s_->log = &log_;
   s_->connect(steady_now());
   until([&] { return s_->state() != Session::State::connecting; }, timeout, stop);
-  if (s_->state() == Session::State::ready) return 0;
-  if (stop && stop()) {
-    error_ = "interrupted";
-    return 5;
-  }
-  error_ = s_->why().empty() ? "no WELCOME from the DCU" : s_->why();
-  return 3;
+  if (s_->state() == Session::State::ready) return {};
+  if (stop && stop()) return tripod::Error{tripod::Error::Code::stopped, "interrupted"};
+  if (s_->failure()) return *s_->failure();
+  return tripod::Error{tripod::Error::Code::link, "no WELCOME from the DCU"};
 }
 
 void Driver::flush() {
@@ -61,20 +55,23 @@ void Driver::pump(int timeout_ms) {
   flush();
 }
 
-bool Driver::until(const std::function<bool()>& done, double timeout_s, const std::function<bool()>& stop) {
+tripod::Outcome<void> Driver::until(const std::function<bool()>& done, double timeout_s, const std::function<bool()>& stop) {
   const double end = steady_now() + timeout_s;
   while (!done()) {
-    if (steady_now() > end || (stop && stop())) return false;
+    if (stop && stop()) return tripod::Error{tripod::Error::Code::stopped, "interrupted"};
+    if (steady_now() > end) return tripod::Error{tripod::Error::Code::timeout, "no answer within " + std::to_string(timeout_s) + " s"};
     pump(2);
   }
-  return true;
+  return {};
 }
 
-const Reply* Driver::call(dcu::Op op, uint32_t program, uint16_t knot_ticks, float value, double timeout_s,
-                          const std::function<bool()>& stop) {
+tripod::Outcome<Reply> Driver::call(dcu::Op op, uint32_t program, uint16_t knot_ticks, float value, double timeout_s,
+                                    const std::function<bool()>& stop) {
   const uint32_t id = s_->command(op, program, knot_ticks, value);
-  until([&] { return s_->reply(id) != nullptr || s_->state() != Session::State::ready; }, timeout_s, stop);
-  return s_->reply(id);
+  auto waited = until([&] { return s_->reply(id) != nullptr || s_->state() != Session::State::ready; }, timeout_s, stop);
+  if (const Reply* r = s_->reply(id)) return *r;
+  if (!waited) return tripod::Error{waited.error().code, std::string(dcu::op_name(op)) + ": " + waited.error().message};
+  return s_->failure() ? *s_->failure() : tripod::Error{tripod::Error::Code::link, "the link was lost"};
 }
 
 }  // namespace host

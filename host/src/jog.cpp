@@ -61,8 +61,8 @@ JogRun::JogRun(Session& s, const tripod::Robot& r, const Lengths& l0, const JogS
     const double lo = double(w.turntable_min) + o_.turntable_margin, hi = double(w.turntable_max) - o_.turntable_margin;
     s_max_ = std::max(0.0, sign_ > 0 ? hi - theta0_ : theta0_ - lo);
     v_target_ = std::min(std::abs(spec.speed), o_.turntable_speed_max);
-    if (!s.latest()) phase_ = Phase::failed, why_ = "no telemetry yet: the turntable's angle is not known";
-    else if (s_max_ <= 1e-3) phase_ = Phase::failed, why_ = "the turntable is at its limit that way: no room to jog";
+    if (!s.latest()) phase_ = Phase::failed, failure_ = tripod::Error{tripod::Error::Code::refused, "no telemetry yet: the turntable's angle is not known"};
+    else if (s_max_ <= 1e-3) phase_ = Phase::failed, failure_ = tripod::Error{tripod::Error::Code::refused, "the turntable is at its limit that way: no room to jog"};
     return;
   }
   // the reach: the path marched in steps of 2 mm (2 mrad) until a limit, and the step that crossed it
@@ -71,7 +71,7 @@ JogRun::JogRun(Session& s, const tripod::Robot& r, const Lengths& l0, const JogS
   const double ds = 2e-3;
   if (!path_.at(0, o_.singular_margin)) {
     phase_ = Phase::failed;
-    why_ = "the machine is not within every limit where it stands: no jog from here";
+    failure_ = tripod::Error{tripod::Error::Code::refused, "the machine is not within every limit where it stands: no jog from here"};
     return;
   }
   double sm = 0;
@@ -94,7 +94,7 @@ JogRun::JogRun(Session& s, const tripod::Robot& r, const Lengths& l0, const JogS
   a_ = o_.rod_accel / g;
   if (s_max_ < 1e-3) {  // (less than a millimetre, or a milliradian: within the readings' noise of the limit)
     phase_ = Phase::failed;
-    why_ = "a limit right there: no room to jog that way";
+    failure_ = tripod::Error{tripod::Error::Code::refused, "a limit right there: no room to jog that way"};
   }
 }
 
@@ -159,7 +159,7 @@ JogRun::Phase JogRun::step_turntable() {
   if (tl->status & dcu::kFaultLatched) {
     fault_status_ = tl->status;
     phase_ = Phase::failed;
-    why_ = "the DCU faulted";
+    failure_ = tripod::Error{tripod::Error::Code::fault, "the DCU faulted"};
     return phase_;
   }
   const double theta = double(tl->turntable), rate = s_.welcome().rate_hz ? s_.welcome().rate_hz : 1000;
@@ -174,8 +174,8 @@ JogRun::Phase JogRun::step_turntable() {
   if (phase_ == Phase::running) {
     if (const Reply* r = tt_cmd_ ? s_.reply(tt_cmd_) : nullptr; r && r->result() != dcu::Result::ok) {
       phase_ = Phase::failed;
-      why_ = std::string("the DCU refused TURNTABLE: ") + dcu::result_name(r->result()) +
-             (r->result() == dcu::Result::unhomed ? " (the turntable is not homed: tripod home --turntable)" : "");
+      failure_ = tripod::Error{tripod::Error::Code::refused, std::string("the DCU refused TURNTABLE: ") + dcu::result_name(r->result()) +
+             (r->result() == dcu::Result::unhomed ? " (the turntable is not homed: tripod home --turntable)" : "")};
       return phase_;
     }
     // the confirmations stopped for a lease's time: no more targets; the turntable stops at the last (a
@@ -208,7 +208,7 @@ JogRun::Phase JogRun::step(double now) {
   if (phase_ == Phase::done || phase_ == Phase::failed) return phase_;
   if (s_.state() != Session::State::ready) {
     phase_ = Phase::failed;
-    why_ = s_.why();
+    failure_ = s_.failure() ? *s_.failure() : tripod::Error{tripod::Error::Code::link, "no session with the DCU"};
     return phase_;
   }
   if (turntable_) return step_turntable();
@@ -216,7 +216,7 @@ JogRun::Phase JogRun::step(double now) {
   if (started_ && tl && (tl->status & dcu::kFaultLatched)) {
     fault_status_ = tl->status;
     phase_ = Phase::failed;
-    why_ = "the DCU faulted";
+    failure_ = tripod::Error{tripod::Error::Code::fault, "the DCU faulted"};
     return phase_;
   }
   switch (phase_) {
@@ -227,7 +227,7 @@ JogRun::Phase JogRun::step(double now) {
       } else if (const Reply* r = s_.reply(cmd_)) {
         if (r->result() != dcu::Result::ok) {
           phase_ = Phase::failed;
-          why_ = std::string("the DCU refused BEGIN: ") + dcu::result_name(r->result());
+          failure_ = tripod::Error{tripod::Error::Code::refused, std::string("the DCU refused BEGIN: ") + dcu::result_name(r->result())};
           break;
         }
         s_.stream_open(program_, 5);
@@ -238,7 +238,7 @@ JogRun::Phase JogRun::step(double now) {
     case Phase::starting:
       if (auto bad = s_.knots_refused()) {
         phase_ = Phase::failed;
-        why_ = std::string("the DCU refused the jog's knots: ") + dcu::result_name(*bad);
+        failure_ = tripod::Error{tripod::Error::Code::refused, std::string("the DCU refused the jog's knots: ") + dcu::result_name(*bad)};
         break;
       }
       if (!lease_cmd_ && s_.knots_taken() >= 2) {
@@ -249,8 +249,8 @@ JogRun::Phase JogRun::step(double now) {
         const Reply* sr = s_.reply(cmd_);
         if (!lr || lr->result() != dcu::Result::ok || sr->result() != dcu::Result::ok) {
           phase_ = Phase::failed;
-          why_ = std::string("the DCU refused the jog's ") + (lr && lr->result() != dcu::Result::ok ? "LEASE: " + std::string(dcu::result_name(lr->result()))
-                                                                                                : "START: " + std::string(dcu::result_name(sr->result())));
+          failure_ = tripod::Error{tripod::Error::Code::refused, std::string("the DCU refused the jog's ") + (lr && lr->result() != dcu::Result::ok ? "LEASE: " + std::string(dcu::result_name(lr->result()))
+                                                                                                : "START: " + std::string(dcu::result_name(sr->result())))};
           break;
         }
         started_ = true;
@@ -262,7 +262,7 @@ JogRun::Phase JogRun::step(double now) {
     case Phase::running:
       if (auto bad = s_.knots_refused()) {
         phase_ = Phase::failed;
-        why_ = std::string("the DCU refused the jog's knots: ") + dcu::result_name(*bad);
+        failure_ = tripod::Error{tripod::Error::Code::refused, std::string("the DCU refused the jog's knots: ") + dcu::result_name(*bad)};
         break;
       }
       // renewed on the client's word, one LEASE at a time

@@ -16,7 +16,7 @@ void MoveRun::stop() {
 
 MoveRun::Phase MoveRun::step(double now) {
   if (s_.state() == Session::State::lost || s_.state() == Session::State::failed) {
-    if (phase_ != Phase::done && phase_ != Phase::stopped) phase_ = Phase::failed, why_ = s_.why();
+    if (phase_ != Phase::done && phase_ != Phase::stopped) phase_ = Phase::failed, failure_ = s_.failure() ? *s_.failure() : tripod::Error{tripod::Error::Code::link, "the link was lost"};
     return phase_;
   }
   const auto& tl = s_.latest();
@@ -24,7 +24,7 @@ MoveRun::Phase MoveRun::step(double now) {
   if (tl && (tl->status & dcu::kFaultLatched) && tl->seq >= first_ && first_ && phase_ != Phase::done) {
     fault_status_ = tl->status;
     phase_ = Phase::failed;
-    why_ = "the DCU faulted";
+    failure_ = tripod::Error{tripod::Error::Code::fault, "the DCU faulted"};
   }
   switch (phase_) {
     case Phase::turning:
@@ -34,8 +34,8 @@ MoveRun::Phase MoveRun::step(double now) {
       } else if (const Reply* r = s_.reply(cmd_)) {
         if (r->result() != dcu::Result::ok) {
           phase_ = Phase::failed;
-          why_ = std::string("the DCU refused TURNTABLE: ") + dcu::result_name(r->result()) +
-                 (r->result() == dcu::Result::unhomed ? " (the turntable is not homed: tripod home --turntable)" : "");
+          failure_ = tripod::Error{tripod::Error::Code::refused, std::string("the DCU refused TURNTABLE: ") + dcu::result_name(r->result()) +
+                 (r->result() == dcu::Result::unhomed ? " (the turntable is not homed: tripod home --turntable)" : "")};
           fault_status_ = r->ack.status & dcu::kFaultLatched ? r->ack.status : 0;
           break;
         }
@@ -49,7 +49,7 @@ MoveRun::Phase MoveRun::step(double now) {
       } else if (const Reply* r = s_.reply(cmd_)) {
         if (r->result() != dcu::Result::ok) {
           phase_ = Phase::failed;
-          why_ = std::string("the DCU refused BEGIN: ") + dcu::result_name(r->result());
+          failure_ = tripod::Error{tripod::Error::Code::refused, std::string("the DCU refused BEGIN: ") + dcu::result_name(r->result())};
           fault_status_ = r->ack.status & dcu::kFaultLatched ? r->ack.status : 0;
           break;
         }
@@ -60,7 +60,7 @@ MoveRun::Phase MoveRun::step(double now) {
     case Phase::filling: {
       if (auto bad = s_.knots_refused()) {
         phase_ = Phase::failed;
-        why_ = std::string("the DCU refused the program's knots: ") + dcu::result_name(*bad);
+        failure_ = tripod::Error{tripod::Error::Code::refused, std::string("the DCU refused the program's knots: ") + dcu::result_name(*bad)};
         break;
       }
       const uint32_t ring = s_.welcome().ring ? s_.welcome().ring : dcu::kRing;
@@ -74,7 +74,7 @@ MoveRun::Phase MoveRun::step(double now) {
       if (const Reply* r = s_.reply(cmd_)) {
         if (r->result() != dcu::Result::ok) {
           phase_ = Phase::failed;
-          why_ = std::string("the DCU refused START: ") + dcu::result_name(r->result());
+          failure_ = tripod::Error{tripod::Error::Code::refused, std::string("the DCU refused START: ") + dcu::result_name(r->result())};
           break;
         }
         start_tick_ = r->ack.tick;
@@ -87,7 +87,7 @@ MoveRun::Phase MoveRun::step(double now) {
       if (auto bad = s_.knots_refused()) {
         // the DCU stops at the last knot it took; stop the program cleanly, and ask why: a fault that
         // discarded the program is the reason, not the refusal it brought
-        why_ = std::string("the DCU refused the program's knots: ") + dcu::result_name(*bad);
+        failure_ = tripod::Error{tripod::Error::Code::refused, std::string("the DCU refused the program's knots: ") + dcu::result_name(*bad)};
         cmd_ = s_.command(dcu::Op::stop);
         state_cmd_ = s_.command(dcu::Op::state);
         refused_at_ = now;
@@ -111,7 +111,7 @@ MoveRun::Phase MoveRun::step(double now) {
     case Phase::refused: {
       const Reply* r = s_.reply(state_cmd_);
       const uint32_t st = r ? r->state.status : 0;
-      if (st & dcu::kFaultLatched) fault_status_ = st, why_ = "the DCU faulted";
+      if (st & dcu::kFaultLatched) fault_status_ = st, failure_ = tripod::Error{tripod::Error::Code::fault, "the DCU faulted"};
       const double speed = s_.welcome().speed > 0 ? s_.welcome().speed : 1;
       if (r || (now - refused_at_) * speed > 1.0) phase_ = Phase::failed;
       break;

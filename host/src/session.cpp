@@ -77,16 +77,16 @@ void Session::send_hello(double now) {
 
 void Session::connect(double now) {
   state_ = State::connecting;
-  why_.clear();
+  failure_.reset();
   connect_at_ = now;
   last_tx_ = now;
   send_hello(now);
 }
 
-void Session::lose(const std::string& why) {
+void Session::lose(tripod::Error::Code code, const std::string& why) {
   if (state_ == State::ready) state_ = State::lost;
   else state_ = State::failed;
-  why_ = why;
+  failure_ = tripod::Error{code, why};
 }
 
 uint32_t Session::command(dcu::Op op, uint32_t program, uint16_t knot_ticks, float value) {
@@ -146,11 +146,15 @@ void Session::stream(uint32_t program, const Program& pr) {
   replaced_.clear();
 }
 
-bool Session::splice(uint32_t first, const std::vector<std::array<double, 4>>& knots) {
+tripod::Outcome<void> Session::splice(uint32_t first, const std::vector<std::array<double, 4>>& knots) {
   // (within the knots the DCU has confirmed taking: a splice beyond its head would wait for knots that
   // are no longer sent)
-  if (!program_ || knots_refused_ || knots.empty() || first == 0 || first > acked_ || first > knots_.size() || splice_state_ == Splice::pending)
-    return false;
+  const auto refuse = [](const std::string& why) { return tripod::Error{tripod::Error::Code::refused, "splice: " + why}; };
+  if (!program_ || knots_refused_) return refuse(program_ ? "the DCU refused the program's knots" : "no program streamed");
+  if (knots.empty()) return refuse("no knots");
+  if (splice_state_ == Splice::pending) return refuse("the last splice is not yet answered");
+  if (first == 0 || first > acked_ || first > knots_.size())
+    return refuse("knot " + std::to_string(first) + " is not within the " + std::to_string(acked_) + " the DCU has taken");
   replaced_.assign(knots_.begin() + first, knots_.end());
   replaced_open_ = open_;
   knots_.resize(first);
@@ -164,7 +168,7 @@ bool Session::splice(uint32_t first, const std::vector<std::array<double, 4>>& k
   acked_ = std::min(acked_, first);
   tail_ = std::min(tail_, first);
   progress_at_ = -1e300;  // (sent at once)
-  return true;
+  return {};
 }
 
 void Session::stream_open(uint32_t program, uint16_t knot_ticks) {
@@ -246,7 +250,7 @@ std::vector<uint32_t> Session::missing() const {
 void Session::poll(double now) {
   if (state_ == State::connecting) {
     if (now - connect_at_ >= o_.connect_timeout) {
-      lose("no WELCOME from the DCU: nothing there, or it does not have this key");
+      lose(tripod::Error::Code::link, "no WELCOME from the DCU: nothing there, or it does not have this key");
       return;
     }
     if (now - hello_at_ >= o_.hello_retry) send_hello(now);
@@ -261,7 +265,7 @@ void Session::poll(double now) {
       std::snprintf(b, sizeof b, " (its clock ran at %.3g of the wall clock's, not the %.3g its WELCOME announced)", *pace(), speed_);
       why += b;
     }
-    lose(why);
+    lose(tripod::Error::Code::link, why);
     return;
   }
   // commands, one at a time
@@ -272,7 +276,7 @@ void Session::poll(double now) {
       cmd_tries_ = 0;
     } else if (t - dcu_time(cmd_sent_at_) >= o_.retransmit) {
       if (++cmd_tries_ > o_.max_retries) {
-        lose(std::string("the DCU did not answer ") + dcu::op_name(dcu::Op(queue_.front().m.op)));
+        lose(tripod::Error::Code::link, std::string("the DCU did not answer ") + dcu::op_name(dcu::Op(queue_.front().m.op)));
         return;
       }
       send_command();
@@ -341,12 +345,12 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
     }
     ++n_.accepted;
     if (c.reason == w::kOtherVersion) {
-      lose("the DCU speaks protocol " + std::to_string(c.major) + "." + std::to_string(c.minor) + ", this host " +
+      lose(tripod::Error::Code::refused, "the DCU speaks protocol " + std::to_string(c.major) + "." + std::to_string(c.minor) + ", this host " +
            std::to_string(w::kVersion) + "." + std::to_string(w::kMinor));
       return;
     }
     if (c.reason != w::kChallenged) {
-      lose("the DCU refused the HELLO (reason " + std::to_string(c.reason) + ")");
+      lose(tripod::Error::Code::refused, "the DCU refused the HELLO (reason " + std::to_string(c.reason) + ")");
       return;
     }
     // HELLO again at once with the DCU's challenge; a challenge already tried waits for the retry timer
@@ -369,18 +373,18 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
     }
     if (m.major != w::kVersion) {
       ++n_.accepted;
-      lose("the DCU speaks protocol " + std::to_string(m.major) + "." + std::to_string(m.minor) + ", this host " +
+      lose(tripod::Error::Code::refused, "the DCU speaks protocol " + std::to_string(m.major) + "." + std::to_string(m.minor) + ", this host " +
            std::to_string(w::kVersion) + "." + std::to_string(w::kMinor));
       return;
     }
     if (!(m.speed > 0 && m.speed <= 1000) || m.rate_hz == 0 || m.telemetry_ticks == 0 || m.ring == 0) {
       ++n_.malformed;
-      lose("the DCU's WELCOME is not one a DCU could send");
+      lose(tripod::Error::Code::refused, "the DCU's WELCOME is not one a DCU could send");
       return;
     }
     if (o_.robot_hash && std::memcmp(o_.robot_hash->data(), m.robot_hash, 32) != 0) {
       welcome_ = m;
-      lose("the DCU is configured for another robot");
+      lose(tripod::Error::Code::refused, "the DCU is configured for another robot");
       return;
     }
     welcome_ = m;

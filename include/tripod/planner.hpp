@@ -127,9 +127,13 @@ std::optional<Vec3> farthest_holdable(const Robot& r, const Lengths& l0, const V
 //! itself lies within 1e-6. Where that does not close, a bracket by doubling and a bisection, every
 //! trial certified (within 1e-6 of the least certified T); `from_estimate` = false takes that way
 //! alone. The path does not depend on T, so limits of the service area make every T infeasible:
-//! nullopt then. With `at_least`, also the certificate at the duration found (from the same kept
-//! geometry).
-std::optional<double> least_feasible_T(const Robot& r, const Plan& p, double payload, std::string* note,
-                                       Certificate* at_least = nullptr, bool from_estimate = true);
+//! no T then. The answer also says how T was found, or why there is none, and gives the certificate at
+//! T (from the same kept geometry).
+struct LeastDuration {
+  std::optional<double> T;   //!< the least certified duration [s]; empty: none is certified
+  std::string note;          //!< how T was found, or why there is none (a Plan's least_T_note)
+  Certificate certificate;   //!< at T (undecided without one)
+};
+LeastDuration least_feasible_T(const Robot& r, const Plan& p, double payload, bool from_estimate = true);
 
 }  // namespace tripod

@@ -50,18 +50,6 @@ struct TripodError : std::runtime_error {
   TripodError(const std::string& m, std::string c) : std::runtime_error(m), code(std::move(c)) {}
 };
 
-const char* code_name(Error::Code c) {
-  switch (c) {
-    case Error::Code::invalid_argument: return "invalid_argument";
-    case Error::Code::invalid_robot: return "invalid_robot";
-    case Error::Code::not_assemblable: return "not_assemblable";
-    case Error::Code::singular: return "singular";
-    case Error::Code::not_reachable: return "not_reachable";
-    case Error::Code::internal: return "internal";
-  }
-  return "internal";
-}
-
 [[noreturn]] void fail(const std::string& message, const char* code = "invalid_argument") { throw TripodError(message, code); }
 [[noreturn]] void fail(const std::string& prefix, const Error& e) { throw TripodError(prefix + e.message, code_name(e.code)); }
 

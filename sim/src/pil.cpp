@@ -208,13 +208,13 @@ tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const P
   std::vector<uint8_t> frame;
   const double timeout = p->o_.timeout;
   p->o_.timeout = 0.1;
-  bool ready = false;
+  tripod::Outcome<void> ready = Error{Error::Code::timeout, "no frame from the firmware"};
   for (int k = 0; k < int(timeout / 0.1) && !ready; ++k) {
     if (!write_all(p->plant_, e, m + 2)) return fail("the plant link is down");
     ready = p->read_frame(&type, frame);
   }
   p->o_.timeout = timeout;
-  if (!ready) return fail(p->error_);
+  if (!ready) return fail(ready.error().message);
   if (type != plant::kReady || frame.size() < 2 || frame[1] != 1)
     return fail("the firmware did not start (no key, or it refused its configuration)");
   // the firmware runs with its key: the key's record, the sockets' names (all four connected) and the
@@ -227,7 +227,7 @@ tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const P
   return p;
 }
 
-bool Pil::read_frame(uint8_t* type, std::vector<uint8_t>& frame) {
+tripod::Outcome<void> Pil::read_frame(uint8_t* type, std::vector<uint8_t>& frame) {
   const double end = now() + o_.timeout;
   for (;;) {
     // a whole frame already collected?
@@ -251,7 +251,7 @@ bool Pil::read_frame(uint8_t* type, std::vector<uint8_t>& frame) {
         continue;
       }
       *type = frame[0];
-      return true;
+      return {};
     }
     // 2 ms, then QEMU's main loop woken (kick()), and again; the host's and the EPOS's lines read
     // meanwhile (drain())
@@ -265,18 +265,15 @@ bool Pil::read_frame(uint8_t* type, std::vector<uint8_t>& frame) {
       uint8_t b[512];
       const ssize_t n = ::recv(plant_, b, sizeof b, MSG_DONTWAIT);
       if (n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) {
-        error_ = "the firmware's plant link closed";
-        return false;
+        return Error{Error::Code::link, "the firmware's plant link closed"};
       }
       if (n > 0) plant_buf_.insert(plant_buf_.end(), b, b + n);
       drain();
     } else if (now() > end) {
-      error_ = "the firmware stopped answering (no frame for " + std::to_string(int(o_.timeout)) + " s)";
-      return false;
+      return Error{Error::Code::timeout, "the firmware stopped answering (no frame for " + std::to_string(int(o_.timeout)) + " s)"};
     }
   }
-  error_ = "the plant link failed";
-  return false;
+  return Error{Error::Code::link, "the plant link failed"};
 }
 
 void Pil::drain() {
@@ -344,14 +341,14 @@ std::string Pil::where() {
   return "the monitor did not answer (QEMU's main loop is stuck; its threads: " + (threads.empty() ? std::string("none seen") : threads) + ")";
 }
 
-bool Pil::step() {
+tripod::Outcome<void> Pil::step() {
+  if (failure_) return *failure_;
   const double t = double(ticks_) / cfg_.rate_hz;
   // the host link's bytes for this tick, and the firmware done reading them before the tick
   if (!host_tx_.empty()) {
     const size_t n = std::min(host_tx_.size(), size_t(o_.host_bytes_per_tick));
     if (!write_all(host_, host_tx_.data(), n)) {
-      error_ = "the host link is down";
-      return false;
+      return failed(Error::Code::link, "the host link is down");
     }
     host_tx_.erase(host_tx_.begin(), host_tx_.begin() + long(n));
     // (QEMU takes a USART's bytes one at a time, and its main loop can sleep between them: woken when
@@ -362,8 +359,7 @@ bool Pil::step() {
     while (ioctl(host_, SIOCOUTQ, &unread) == 0 && unread > 0) {
       const double t_now = now();
       if (t_now > end) {
-        error_ = "the firmware stopped reading its host link (" + where() + ")";
-        return false;
+        return failed(Error::Code::timeout, "the firmware stopped reading its host link (" + where() + ")");
       }
       if (unread != last) last = unread, since = t_now;
       else if (t_now - since > 200e-6) kick(), since = t_now;
@@ -376,8 +372,7 @@ bool Pil::step() {
   if (!epos_rx_.empty()) rig_.epos_in(epos_rx_.data(), epos_rx_.size()), epos_rx_.clear();
   dcu::Inputs<float> in;
   if (!rig_.read(t, in)) {
-    error_ = "the rods reached lengths that cannot be assembled";
-    return false;
+    return failed(Error::Code::not_assemblable, "the rods reached lengths that cannot be assembled");
   }
   plant::Sensors s;
   s.tick = uint32_t(ticks_);
@@ -389,8 +384,7 @@ bool Pil::step() {
   const size_t m = w::cobs_encode(f, n, e + 1);
   e[m + 1] = 0;
   if (!write_all(plant_, e, m + 2)) {
-    error_ = "the plant link is down";
-    return false;
+    return failed(Error::Code::link, "the plant link is down");
   }
   uint8_t type = 0;
   std::vector<uint8_t> frame;
@@ -405,7 +399,7 @@ bool Pil::step() {
   } restore{o_.timeout, timeout};
   double said_at = now() + 1.0;
   for (;;) {
-    if (!read_frame(&type, frame)) {
+    if (auto got = read_frame(&type, frame); !got) {
       if (now() > said_at) {
         // a stall: where the processor is, for whoever reads the log (twice: is it moving?)
         std::fprintf(stderr, "pil: tick %llu: no answer for %.1f s; %s; %s\n", (unsigned long long)ticks_, now() - (end - timeout),
@@ -413,20 +407,17 @@ bool Pil::step() {
         said_at = now() + 2.0;
       }
       if (now() > end) {
-        error_ = "the firmware stopped answering (no frame for " + std::to_string(int(timeout)) + " s; " + where() + ")";
-        return false;
+        return failed(Error::Code::timeout, "the firmware stopped answering (no frame for " + std::to_string(int(timeout)) + " s; " + where() + ")");
       }
-      if (error_.find("closed") != std::string::npos) return false;
+      if (got.error().code == Error::Code::link) return failed(got.error().code, got.error().message);
       ++resent_;
       if (!write_all(plant_, e, m + 2)) {
-        error_ = "the plant link is down";
-        return false;
+        return failed(Error::Code::link, "the plant link is down");
       }
       continue;
     }
     if (type == plant::kStopped) {
-      error_ = "the firmware stopped (a fault handler ran)";
-      return false;
+      return failed(Error::Code::fault, "the firmware stopped (a fault handler ran)");
     }
     // a configuration's record for the flash (after the last tick's outputs)
     if (type == plant::kStored && frame.size() == 1 + dcu::record::kRecordSize + 4) {
@@ -460,8 +451,7 @@ bool Pil::step() {
     size_t k;
     while ((k = rig_.epos_out(b, sizeof b)))
       if (!write_all(epos_, b, k)) {
-        error_ = "the EPOS link is down";
-        return false;
+        return failed(Error::Code::link, "the EPOS link is down");
       }
   }
   // the previous step's cost: SysTick counts the core's 168 MHz of virtual time, 2^shift ns an instruction
@@ -473,7 +463,7 @@ bool Pil::step() {
     if (o_.keep_trace) trace_.push_back({ticks_ - 1, float(instr), float(isr), status_});
   }
   ++ticks_;
-  return true;
+  return {};
 }
 
 tripod::Outcome<plant::Stats> Pil::stats() {
@@ -486,7 +476,7 @@ tripod::Outcome<plant::Stats> Pil::stats() {
   uint8_t type = 0;
   std::vector<uint8_t> frame;
   for (int k = 0; k < 100; ++k) {
-    if (!read_frame(&type, frame)) return fail(error_);
+    if (auto got = read_frame(&type, frame); !got) return fail(got.error().message);
     plant::Stats s;
     if (type == plant::kStats && plant::decode_stats(frame.data(), frame.size(), s)) return s;
   }

@@ -73,7 +73,8 @@ class JogRun {
   //! The client let go: the lease cut to a tick, so the DCU's clock comes to rest at once.
   void release();
   Phase phase() const { return phase_; }
-  const std::string& why() const { return why_; }
+  //! Why it failed (or, for a move whose knots were refused, why it is ending): empty until then.
+  const std::optional<tripod::Error>& failure() const { return failure_; }
   double reach() const { return s_max_; }         //!< how far the path goes within the limits [m or rad]
   double travelled() const { return pos_; }         //!< the coordinate of the last knot made
   double speed() const { return v_target_; }      //!< the speed asked, limited by the rods' [m/s or rad/s]
@@ -95,7 +96,7 @@ class JogRun {
   JogOptions o_;
   uint32_t program_;
   Phase phase_ = Phase::begin;
-  std::string why_;
+  std::optional<tripod::Error> failure_;
   double pos_ = 0, v_ = 0, s_max_ = 0, v_target_ = 0, a_ = 0, knot_dt_ = 0.005;
   uint32_t made_ = 0;
   uint32_t cmd_ = 0, lease_cmd_ = 0;

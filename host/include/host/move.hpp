@@ -29,7 +29,8 @@ class MoveRun {
   //! A controlled stop (Ctrl-C): STOP, then wait until the DCU stands.
   void stop();
   Phase phase() const { return phase_; }
-  const std::string& why() const { return why_; }  //!< why it failed
+  //! Why it failed (or, for a move whose knots were refused, why it is ending): empty until then.
+  const std::optional<tripod::Error>& failure() const { return failure_; }
   uint32_t fault_status() const { return fault_status_; }  //!< the status word with the fault, if one
 
   uint64_t start_tick() const { return start_tick_; }
@@ -53,7 +54,7 @@ class MoveRun {
   uint32_t program_;
   std::optional<double> yaw_;
   Phase phase_ = Phase::begin;
-  std::string why_;
+  std::optional<tripod::Error> failure_;
   uint32_t cmd_ = 0;
   uint64_t start_tick_ = 0;
   uint32_t first_ = 0, last_ = 0;

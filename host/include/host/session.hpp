@@ -20,6 +20,7 @@
 #include "dcu/core.hpp"
 #include "dcu/wire.hpp"
 #include "host/program.hpp"
+#include "tripod/result.hpp"
 
 namespace host {
 
@@ -84,7 +85,8 @@ class Session {
   size_t next_frame(uint8_t* out);
 
   State state() const { return state_; }
-  const std::string& why() const { return why_; }  //!< why the link failed or was lost
+  //! Why the link failed or was lost (code link or refused), empty while it has not.
+  const std::optional<tripod::Error>& failure() const { return failure_; }
   const dcu::wire::Welcome& welcome() const { return welcome_; }
   uint64_t session() const { return session_; }
 
@@ -112,10 +114,10 @@ class Session {
   size_t knots_total() const { return knots_.size(); }
   std::optional<dcu::Result> knots_refused() const { return knots_refused_; }
   //! A re-target: the knots from `first` on replaced by `knots` (the last ending the move), sent as a
-  //! splice (docs/protocol.md, KNOTS), nothing else streamed until the DCU has answered it. False (and
+  //! splice (docs/protocol.md, KNOTS), nothing else streamed until the DCU has answered it. Refused (and
   //! nothing changed) without a streamed program, past the knots the DCU has confirmed taking, or while a
   //! splice is pending.
-  bool splice(uint32_t first, const std::vector<std::array<double, 4>>& knots);
+  tripod::Outcome<void> splice(uint32_t first, const std::vector<std::array<double, 4>>& knots);
   //! The last splice: pending (no answer yet), taken, or refused (with the DCU's result: late when its
   //! clock had reached it; the knots as they were before it are streamed on).
   enum class Splice { none, pending, taken, refused };
@@ -161,13 +163,13 @@ class Session {
   void send_command();
   void send_knots(double now);
   double dcu_time(double wall) const { return wall * speed_; }
-  void lose(const std::string& why);
+  void lose(tripod::Error::Code code, const std::string& why);
   void clocked(uint64_t tick, double now);
 
   SodiumMac mac_;
   SessionOptions o_;
   State state_ = State::idle;
-  std::string why_;
+  std::optional<tripod::Error> failure_;
   uint8_t nonce_[dcu::wire::kNonce]{};
   uint64_t challenge_ = 0, challenge_sent_ = 0;  // the DCU's latest CHALLENGE; the one the last HELLO carried
   double hello_at_ = 0, connect_at_ = 0;

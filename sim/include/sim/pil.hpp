@@ -5,9 +5,8 @@
 // firmware's SysTick counts its instructions: each outputs frame carries the cycles of the step before.
 
 #include <memory>
+#include <optional>
 #include <string>
-#include <vector>
-
 #include <vector>
 
 #include "dcu/core.hpp"
@@ -49,9 +48,10 @@ class Pil {
   static tripod::Outcome<std::unique_ptr<Pil>> start(const tripod::Robot& r, const PilOptions& o, const uint8_t key[32]);
   ~Pil();
 
-  //! One control tick in lockstep: the sensors to the firmware, its outputs to the plant. False when the
-  //! firmware stopped answering or faulted (error()).
-  bool step();
+  //! One control tick in lockstep: the sensors to the firmware, its outputs to the plant. An error when
+  //! a line is down (link), the firmware stopped answering (timeout) or ran its fault handler (fault), or
+  //! the rods cannot be assembled (not_assemblable); kept (failure()), and returned by every later step.
+  tripod::Outcome<void> step();
   uint64_t ticks() const { return ticks_; }
   //! What the firmware's main loop has cost so far and its stack's high-water mark (between ticks).
   tripod::Outcome<fw::plant::Stats> stats();
@@ -79,7 +79,7 @@ class Pil {
     uint32_t status;
   };
   const std::vector<StepCost>& instructions_trace() const { return trace_; }
-  const std::string& error() const { return error_; }
+  const std::optional<tripod::Error>& failure() const { return failure_; }
   //! Sensors frames sent again for want of an answer within 0.2 s.
   uint64_t resent() const { return resent_; }
   //! QEMU's main loop woken through its monitor, an answer being 2 ms late.
@@ -91,7 +91,8 @@ class Pil {
 
  private:
   Pil(const tripod::Robot& r, const PilOptions& o, const dcu::Config<float>& c);
-  bool read_frame(uint8_t* type, std::vector<uint8_t>& frame);
+  tripod::Outcome<void> read_frame(uint8_t* type, std::vector<uint8_t>& frame);
+  tripod::Error failed(tripod::Error::Code code, const std::string& why) { return *(failure_ = tripod::Error{code, why}); }
   void kick();
   //! What the firmware sent on its host and EPOS lines, read now into host_rx_ and epos_rx_: QEMU's
   //! serial line writes a byte at a time, and once its socket holds a few hundred unread bytes its writer
@@ -116,7 +117,7 @@ class Pil {
   double sum_ = 0, max_ = 0, isr_sum_ = 0, isr_max_ = 0;
   uint64_t n_ = 0, resent_ = 0, kicks_ = 0;
   std::vector<StepCost> trace_;
-  std::string error_;
+  std::optional<tripod::Error> failure_;
 };
 
 }  // namespace sim
