@@ -159,14 +159,13 @@ LinkFrame link_frame(const Robot& r, const Pose& q, double sin_phi, double cos_p
   return f;
 }
 
-bool pose_rates(const LinkFrame& f, const Vec4& ld, Vec4& qd) {
-  if (f.sing.singular) return false;
+Outcome<Vec4> pose_rates(const LinkFrame& f, const Vec4& ld) {
+  if (f.sing.singular) return Error{Error::Code::singular, "singular pose: its Jacobian cannot be inverted"};
   // the tilt from link 4 alone; then E Mdot = (ld1 - J14 phidot, ld2, ld3) by the triple products
   const double phid = ld[3] / f.J44;
   const Vec3 b(ld[0] - f.J14 * phid, ld[1], ld[2]);
   const Vec3 Md = (b[0] * f.c23 + b[1] * f.c31 + b[2] * f.c12) / f.det;
-  qd << Md, phid;
-  return true;
+  return Vec4(Md[0], Md[1], Md[2], phid);
 }
 
 Vec4 length_rates(const LinkFrame& f, const Vec4& qd) {

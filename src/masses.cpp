@@ -474,9 +474,12 @@ int sample_forces(const Robot& r, const std::vector<DriveSample>& s, const Sampl
     auto q = forward_kinematics(r, s[k].l);
     if (!q) continue;
     const LinkFrame fr = link_frame(r, *q);
-    Vec4 qd, qdd;
     const Vec4 ldk(ld[0][k], ld[1][k], ld[2][k], ld[3][k]), lddk(ldd[0][k], ldd[1][k], ldd[2][k], ldd[3][k]);
-    if (!pose_rates(fr, ldk, qd) || !pose_rates(fr, lddk - velocity_terms(fr, qd), qdd)) continue;
+    const auto qd = pose_rates(fr, ldk);
+    if (!qd) continue;
+    const auto qdd_k = pose_rates(fr, lddk - velocity_terms(fr, *qd));
+    if (!qdd_k) continue;
+    const Vec4& qdd = *qdd_k;
     auto f = regressor(*q, qdd);
     if (!f) continue;
     reg[k] = *f, have[k] = 1, ++n_pose;

@@ -207,9 +207,13 @@ MotionState Trajectory::at(double t, LinkFrame* frame) const {
     if (!q) return m.ok = false, m;
     m.q = *q;
     const LinkFrame f = link_frame(*r_, m.q, sn, cs);
-    if (!pose_rates(f, ld, m.qd)) return m.ok = false, m;
+    const auto qd = pose_rates(f, ld);
+    if (!qd) return m.ok = false, m;
+    m.qd = *qd;
     // J qdd = ldd - c(q, qd)
-    if (!pose_rates(f, ldd - velocity_terms(f, m.qd), m.qdd)) return m.ok = false, m;
+    const auto qdd = pose_rates(f, ldd - velocity_terms(f, m.qd));
+    if (!qdd) return m.ok = false, m;
+    m.qdd = *qdd;
     if (frame) *frame = f;
     return m;
   }

@@ -304,9 +304,9 @@ TEST(Kinematics, LinkFrameAgreesWithTheOneAtATimeFunctions) {
     auto Ji = inverse_jacobian(r, q);
     ASSERT_TRUE(Ji.ok());
     const Vec4 ld(0.01, -0.02, 0.015, 0.005);
-    Vec4 qd2;
-    ASSERT_TRUE(pose_rates(f, ld, qd2));
-    EXPECT_LT((qd2 - *Ji * ld).cwiseAbs().maxCoeff(), 1e-12);
+    const auto qd2 = pose_rates(f, ld);
+    ASSERT_TRUE(qd2.ok());
+    EXPECT_LT((*qd2 - *Ji * ld).cwiseAbs().maxCoeff(), 1e-12);
     // c(q, qd) = d2l/dt2 along q + qd t (no acceleration), by central differences
     const double h = 1e-4;
     auto along = [&](double t) { return inverse_kinematics(r, Pose{q.p_OM + qd.head<3>() * t, q.phi + qd[3] * t}); };
@@ -319,8 +319,9 @@ TEST(Kinematics, LinkFrameAgreesWithTheOneAtATimeFunctions) {
   // at a singular pose the frame refuses to give rates, as inverse_jacobian() does
   const Pose flat{Vec3(0.1, 0, 0.5), 0.0};  // M in the plane x-z through A, B, C at phi = 0
   const LinkFrame fs = link_frame(r, flat);
-  Vec4 qd;
   EXPECT_TRUE(fs.sing.singular);
-  EXPECT_FALSE(pose_rates(fs, Vec4(0.01, 0, 0, 0), qd));
+  const auto refused = pose_rates(fs, Vec4(0.01, 0, 0, 0));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, Error::Code::singular);
   EXPECT_FALSE(inverse_jacobian(r, flat).ok());
 }

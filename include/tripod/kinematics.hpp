@@ -73,8 +73,8 @@ struct LinkFrame {
 LinkFrame link_frame(const Robot& r, const Pose& q);
 //! The same, given sin(phi) and cos(phi) already.
 LinkFrame link_frame(const Robot& r, const Pose& q, double sin_phi, double cos_phi);
-//! qdot from ldot at the frame's pose; false (qd untouched) where it is singular.
-bool pose_rates(const LinkFrame& f, const Vec4& ldot, Vec4& qd);
+//! qdot from ldot at the frame's pose; Error singular where the frame is.
+Outcome<Vec4> pose_rates(const LinkFrame& f, const Vec4& ldot);
 //! ldot = J qdot at the frame's pose.
 Vec4 length_rates(const LinkFrame& f, const Vec4& qd);
 //! The velocity-product terms c of ldd = J qdd + c(q, qd) at the frame's pose.
