@@ -122,7 +122,7 @@ void BM_Certify(benchmark::State& st) {
   if (st.range(1) == 0) o.T = 12.0, o.find_least_T = false;
   const Plan p = *plan(robot(), l0, Vec3(0.1, 1.4, 0.2), o);
   Certificate c;
-  for (auto _ : st) benchmark::DoNotOptimize(c = certify(robot(), p.trajectory, 15));
+  for (auto _ : st) benchmark::DoNotOptimize(c = *certify(robot(), p.trajectory, 15));
   st.SetLabel(std::string(law_name(o.law)) + (st.range(1) ? " at the least T, " : " at 12 s, ") +
               std::to_string(c.intervals) + " sub-intervals");
 }

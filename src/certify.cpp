@@ -1061,9 +1061,11 @@ bool valid(const Trajectory& tr, double payload) {
 
 }  // namespace
 
-Certificate certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt) {
+Outcome<Certificate> certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt) {
   const detail::FlushTiny flush;
-  if (!valid(tr, payload)) return Certificate{};
+  if (!(tr.duration() > 0 && std::isfinite(tr.duration())))
+    return Error{Error::Code::invalid_argument, "certify: the move's duration is not positive and finite"};
+  if (!(payload >= 0 && std::isfinite(payload))) return Error{Error::Code::invalid_argument, "certify: the payload is not a finite mass >= 0"};
   Checker ck;
   set_up(ck, r, tr, payload);
   ck.tol = opt.tolerance;

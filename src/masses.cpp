@@ -930,7 +930,10 @@ bool plan_design_cycle(const MassDesignContext& c, const CandidateEnd& A, const 
     T[leg] *= c.o.T_factor;
     const Trajectory tr = Trajectory::link_space(c.inner, from.l, to.l, T[leg]);
     bool ok = true;
-    for (const BoxCorner& k : c.corners) ok = ok && certify(k.r, tr, k.payload).feasible();
+    for (const BoxCorner& k : c.corners) {
+      const auto cert = certify(k.r, tr, k.payload);
+      ok = ok && cert && cert->feasible();
+    }
     if (!ok) return false;
     // the leg's information: predict_masses' sum, kept as a matrix
     const double Tl = tr.duration();

@@ -274,7 +274,13 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
   const CertifyOptions copt;
   // at the least T the search has just certified it
   const bool searched = p.T_auto && p.least_T && p.T == *p.least_T && p.law != Law::fastest;
-  p.certificate = searched ? at_least : certify(r, p.trajectory, opt.payload, copt);
+  if (searched) {
+    p.certificate = at_least;
+  } else {
+    auto cert = certify(r, p.trajectory, opt.payload, copt);
+    if (!cert) return cert.error();
+    p.certificate = std::move(*cert);
+  }
   // the verdict is the certificate's: a violation between the samples is shown by its witness, and one
   // on a sample within the certificate's tolerance (a move that touches a limit) is none
   const Certificate& c = p.certificate;
@@ -322,11 +328,19 @@ Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& en
   p.qk = end.qk;
   p.lk = end.lk;
   auto blend = [&](double T) { return Trajectory::blend(r, p.l0, ld, ldd, p.lk, T); };
+  // each duration's certificate; the first refusal is kept, and answered after the search
+  std::optional<Error> refused;
+  auto certified = [&](double T) {
+    auto c = certify(r, blend(T), opt.payload);
+    if (c) return std::move(*c);
+    if (!refused) refused = c.error();
+    return Certificate{};
+  };
   Certificate cert;
   if (opt.T) {
     p.T = *opt.T;
     p.least_T_note = "not searched";
-    cert = certify(r, blend(p.T), opt.payload);
+    cert = certified(p.T);
   } else {
     p.T_auto = true;
     double travel = 0;
@@ -335,13 +349,13 @@ Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& en
     // bisected between the last not certified and the first certified
     double T = std::max(0.05, 1.875 * travel / r.spec.speed_unloaded), lo = 0, hi = 0;
     Certificate at_hi;
-    cert = certify(r, blend(T), opt.payload);
+    cert = certified(T);
     if (cert.feasible()) {
       hi = T, at_hi = cert;
       for (int k = 0; k < 40 && lo == 0; ++k) {
         const double down = hi / 1.1;
         if (down < 0.05) break;
-        const Certificate c = certify(r, blend(down), opt.payload);
+        const Certificate c = certified(down);
         if (c.feasible()) hi = down, at_hi = c;
         else lo = down;
       }
@@ -349,7 +363,7 @@ Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& en
       lo = T;
       while (hi == 0 && lo * 1.1 <= kMaxBlend) {
         const double up = lo * 1.1;
-        const Certificate c = certify(r, blend(up), opt.payload);
+        const Certificate c = certified(up);
         if (c.feasible()) hi = up, at_hi = c;
         else lo = up;
       }
@@ -358,7 +372,7 @@ Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& en
     if (found && lo > 0)
       while (hi - lo > 2e-3 * hi) {
         const double m = 0.5 * (lo + hi);
-        const Certificate c = certify(r, blend(m), opt.payload);
+        const Certificate c = certified(m);
         if (c.feasible()) hi = m, at_hi = c;
         else lo = m;
       }
@@ -371,9 +385,10 @@ Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& en
       p.T = kMaxBlend;
       p.verdict = Plan::Verdict::no_duration;
       p.least_T_note = "no duration up to " + std::to_string(int(kMaxBlend)) + " s is certified from this state";
-      cert = certify(r, blend(p.T), opt.payload);
+      cert = certified(p.T);
     }
   }
+  if (refused) return *refused;
   p.trajectory = blend(p.T);
   p.certificate = cert;
   if (opt.figures) p.analysis = analyse(r, p.trajectory, opt.payload, opt.dt);

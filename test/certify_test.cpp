@@ -379,6 +379,24 @@ TEST(Certify, TheTimingsRatesHoldEverySampleAndLittleMore) {
 
 // every sample of the move within the bounds of any sub-interval that holds it; narrow sub-intervals
 // give narrow bounds
+TEST(Certify, APayloadItCannotCheckIsRefusedNotUndecided) {
+  const Robot& r = test::paper_robot();
+  const auto ms = moves(r, 1, 3);
+  PlanOptions o;
+  o.law = Law::link_sine, o.payload = ms[0].payload, o.T = 8, o.find_least_T = false;
+  auto p = plan(r, ms[0].l0, ms[0].target, o);
+  ASSERT_TRUE(p.ok());
+  for (double bad : {-1.0, std::nan(""), HUGE_VAL}) {
+    const auto c = certify(r, p->trajectory, bad);
+    ASSERT_FALSE(c.ok()) << bad;
+    EXPECT_EQ(c.error().code, Error::Code::invalid_argument);
+    EXPECT_NE(c.error().message.find("payload"), std::string::npos) << c.error().message;
+  }
+  const auto ok = certify(r, p->trajectory, ms[0].payload);
+  ASSERT_TRUE(ok.ok()) << ok.error().message;
+  EXPECT_NE(ok->verdict, Certificate::Verdict::undecided);
+}
+
 TEST(Certify, BoundsHoldEverySampleOfTheirSubInterval) {
   const Robot& r = test::paper_robot();
   const auto ms = moves(r, 12, 3);
@@ -588,7 +606,7 @@ TEST(Certify, AViolationBetweenTheSamplesIsFoundWithItsWitness) {
         const Dense d = dense(r, tr, ms[k].payload);
         if (d.worst >= 0 || !feasible(r, tr, ms[k].payload, 0.01)) continue;
         // the old check passes, the move breaks a limit: the certificate says so
-        const Certificate c = certify(r, tr, ms[k].payload);
+        const Certificate c = *certify(r, tr, ms[k].payload);
         ASSERT_EQ(c.verdict, Certificate::Verdict::infeasible) << describe(c);
         EXPECT_EQ(c.kind, d.kind);
         // the witness lies strictly between two of the old samples, and the move breaks the limit there
@@ -654,7 +672,7 @@ TEST(Certify, EveryLimitIsCheckedOnItsOwn) {
             const auto kinds = broken(r, tr, payload, 0.02);
             if (kinds.size() != 1 || found[*kinds.begin()] >= 2) continue;
             const K kind = *kinds.begin();
-            const Certificate c = certify(r, tr, payload);
+            const Certificate c = *certify(r, tr, payload);
             ASSERT_EQ(c.verdict, Certificate::Verdict::infeasible) << kind_name(kind) << ": " << describe(c);
             EXPECT_EQ(c.kind, kind) << describe(c);
             EXPECT_TRUE(witnessed(r, tr, payload, c)) << "the witness " << describe(c);
@@ -684,7 +702,7 @@ TEST(Certify, TheFastestLawsTableIsCertifiedSegmentsAndAll) {
       auto tp = fastest_timing(r, p->l0, p->lk, mv.payload, 800, margin);
       if (!tp) continue;
       const Trajectory tr = Trajectory::link_space_timed(r, p->l0, p->lk, tp->timing);
-      const Certificate c = certify(r, tr, mv.payload);
+      const Certificate c = *certify(r, tr, mv.payload);
       const Dense d = dense(r, tr, mv.payload);
       const double segments = static_cast<double>(tp->timing.t.size() - 1);
       if (d.worst < 0) ++dense_broken;
@@ -713,10 +731,10 @@ TEST(Certify, TheFastestLawsTableIsCertifiedSegmentsAndAll) {
     auto p = plan(r, mv.l0, mv.target, o);
     ASSERT_TRUE(p.ok() && p->trajectory.law() == Law::fastest);
     TabulatedTiming tb = p->trajectory.timing();
-    ASSERT_TRUE(certify(r, p->trajectory, mv.payload).feasible());
+    ASSERT_TRUE(certify(r, p->trajectory, mv.payload)->feasible());
     tb.sd.back() = 10;
     const Trajectory tr = Trajectory::link_space_timed(r, p->l0, p->lk, tb);
-    const Certificate c = certify(r, tr, mv.payload);
+    const Certificate c = *certify(r, tr, mv.payload);
     ASSERT_EQ(c.verdict, Certificate::Verdict::infeasible) << describe(c);
     EXPECT_EQ(c.kind, Violation::Kind::speed);
     EXPECT_EQ(c.t, tr.duration());
@@ -801,8 +819,8 @@ TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
       if (!p->least_T) continue;
       for (double f : {0.97, 1.0 + 1e-6, 1.01, 1.05, 1.5, 4.0}) {
         const Trajectory tr = make(r, *p, *p->least_T * f);
-        const Certificate a = certify(r, tr, ms[k].payload, with), b = certify(r, tr, ms[k].payload, without);
-        const Certificate c = certify(r, tr, ms[k].payload, one_at_a_time);
+        const Certificate a = *certify(r, tr, ms[k].payload, with), b = *certify(r, tr, ms[k].payload, without);
+        const Certificate c = *certify(r, tr, ms[k].payload, one_at_a_time);
         ASSERT_EQ(a.verdict, b.verdict) << "move " << k << " " << law_name(law) << " x" << f << ": " << describe(a) << " / " << describe(b);
         EXPECT_EQ(a.intervals, b.intervals) << "move " << k << " " << law_name(law) << " x" << f;
         EXPECT_EQ(a.kind, b.kind);
@@ -817,7 +835,7 @@ TEST(Certify, TheFirstLookInIntervalsChangesNoVerdict) {
         EXPECT_EQ(a.intervals, c.intervals);
         EXPECT_EQ(a.verdict, c.verdict);
         // deeper
-        const Certificate e = certify(r, tr, ms[k].payload, deeper);
+        const Certificate e = *certify(r, tr, ms[k].payload, deeper);
         const bool decided = e.intervals != a.intervals || e.natural != a.natural;
         if (decided) {
           EXPECT_TRUE(e.feasible()) << "move " << k << " " << law_name(law) << " x" << f << ": " << describe(e);
@@ -1034,7 +1052,7 @@ TEST(Certify, BlendsHaveNoFalseFeasibleAndTheirWitnessesHold) {
   ASSERT_GE(bs.size(), 20u);
   int feasible = 0, infeasible = 0;
   for (const auto& [tr, payload] : bs) {
-    const Certificate c = certify(r, tr, payload);
+    const Certificate c = *certify(r, tr, payload);
     if (c.feasible()) {
       ++feasible;
       const Dense d = dense(r, tr, payload, 2e-3);
@@ -1047,7 +1065,7 @@ TEST(Certify, BlendsHaveNoFalseFeasibleAndTheirWitnessesHold) {
     const MotionState s0 = tr.at(0);
     const Trajectory fast = Trajectory::blend(r, tr.l0(), Vec4(s0.ld[0], s0.ld[1], s0.ld[2], s0.ld[3]),
                                               Vec4(s0.ldd[0], s0.ldd[1], s0.ldd[2], s0.ldd[3]), tr.lk(), 0.2);
-    const Certificate cf = certify(r, fast, payload);
+    const Certificate cf = *certify(r, fast, payload);
     if (cf.verdict == Certificate::Verdict::infeasible) {
       ++infeasible;
       EXPECT_TRUE(witnessed(r, fast, payload, cf)) << describe(cf);

@@ -158,7 +158,7 @@ TEST(Masses, TheDesignedMoveIsFeasibleForEveryMassOfTheBox) {
       const Robot rm = machine(mA);
       for (int leg = 0; leg < 2; ++leg) {
         const Trajectory tr = leg ? Trajectory::link_space(rm, d.end, d.start, d.T_back) : Trajectory::link_space(rm, d.start, d.end, d.T_out);
-        const Certificate c = certify(rm, tr, mG);
+        const Certificate c = *certify(rm, tr, mG);
         EXPECT_TRUE(c.feasible()) << "m_A " << mA << " m_G " << mG << " leg " << leg << ": " << describe(c);
       }
     }

@@ -323,9 +323,9 @@ TEST(Analysis, ARetargetIsPlannedFromTheRunningMovesState) {
       EXPECT_NEAR(b0.ld[i], s.ld[i], 1e-14);
       EXPECT_NEAR(b->trajectory.at(b->T).l[i], end->lk[i], 1e-14);
     }
-    EXPECT_TRUE(certify(r, b->trajectory, o.payload).feasible());
+    EXPECT_TRUE(certify(r, b->trajectory, o.payload)->feasible());
     EXPECT_FALSE(certify(r, Trajectory::blend(r, s.l, Vec4(s.ld[0], s.ld[1], s.ld[2], s.ld[3]), Vec4(s.ldd[0], s.ldd[1], s.ldd[2], s.ldd[3]),
-                                              end->lk, b->T * (1 - 2.5e-3)), o.payload).feasible())
+                                              end->lk, b->T * (1 - 2.5e-3)), o.payload)->feasible())
         << "certified a little below the least T found";
     // dense samples (every 2 ms) of the plan keep every rod speed and force limit
     for (double t = 0; t <= b->T; t += 2e-3) {
@@ -413,7 +413,7 @@ TEST(Planner, VerdictFeasibleForTheDemosMove) {
   EXPECT_TRUE(p->analysis.feasible);
   EXPECT_TRUE(p->analysis.violations.empty());
   EXPECT_TRUE(p->certificate.feasible());
-  EXPECT_TRUE(certify(r, p->trajectory, 0).feasible());
+  EXPECT_TRUE(certify(r, p->trajectory, 0)->feasible());
   // its reasons: the certificate's line, then how T was found
   ASSERT_EQ(p->reasons.size(), 2u);
   EXPECT_EQ(p->reasons[0], describe(p->certificate));
@@ -445,7 +445,7 @@ TEST(Planner, VerdictInfeasibleBelowTheLeastDurationNamesTheLimit) {
   EXPECT_FALSE(p->T_auto);
   EXPECT_FALSE(p->analysis.feasible);
   EXPECT_EQ(p->certificate.verdict, Certificate::Verdict::infeasible);
-  EXPECT_FALSE(certify(r, p->trajectory, 0).feasible());
+  EXPECT_FALSE(certify(r, p->trajectory, 0)->feasible());
   // one reason per violation, each its description, then the least feasible T; the limit the samples
   // broke among them
   ASSERT_EQ(p->reasons.size(), p->analysis.violations.size() + 1);
@@ -475,7 +475,7 @@ TEST(Planner, VerdictNoDurationForAPayloadTheLinksCannotHoldAtRest) {
   EXPECT_FALSE(p->least_T.has_value());
   EXPECT_FALSE(p->analysis.feasible);
   EXPECT_FALSE(p->certificate.feasible());
-  EXPECT_FALSE(certify(r, p->trajectory, 500).feasible());
+  EXPECT_FALSE(certify(r, p->trajectory, 500)->feasible());
   ASSERT_FALSE(p->reasons.empty());
   EXPECT_EQ(p->reasons[0], p->least_T_note);
   EXPECT_EQ(p->reasons[0].rfind("no duration", 0), 0u) << p->reasons[0];

@@ -76,8 +76,9 @@ struct MoveBounds {
 };
 MoveBounds bounds(const Robot& r, const Trajectory& tr, double payload, double t0, double t1);
 
-//! Certifies trajectory tr (every law) with payload [kg].
-Certificate certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt = {});
+//! Certifies trajectory tr (every law) with payload [kg]. Error invalid_argument for a duration that is
+//! not positive and finite or a payload that is not a finite mass >= 0.
+Outcome<Certificate> certify(const Robot& r, const Trajectory& tr, double payload, const CertifyOptions& opt = {});
 
 //! One law's path (link_sine, line_cubic, line_soft: the path of a trajectory, whose T does not matter)
 //! certified at one duration after another: what does not depend on T (the geometry of up to

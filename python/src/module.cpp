@@ -1196,12 +1196,13 @@ PYBIND11_MODULE(_tripod, m) {
               if (!(v >= kMinDuration && v <= kMaxDuration)) fail("certify: T: expected a duration in [1e-3, 1e4] s");
               tr = retimed(*s.robot, s.p, v);
             }
-            Certificate c;
+            std::optional<Outcome<Certificate>> c;
             {
               py::gil_scoped_release nogil;
               c = certify(*s.robot, tr ? *tr : s.p.trajectory, payload, co);
             }
-            return certificate_dict(c);
+            if (!*c) fail("", c->error());
+            return certificate_dict(**c);
           },
           py::arg("T") = py::none(), py::arg("payload") = py::none(), py::kw_only(), py::arg("initial") = 8, py::arg("min_width") = 1e-9,
           py::arg("max_intervals") = 200000, py::arg("tolerance") = 1e-12,
