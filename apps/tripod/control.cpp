@@ -494,19 +494,19 @@ int run_dcu_sim(const Globals& g, const DcuSimArgs& a) {
 
 // --realtime: the host's loop ahead of every ordinary process on its processor (SCHED_FIFO) and its
 // memory locked (no page fault mid-move), so that the DCU's watchdog does not see a host kept off the
-// processor. Both or neither: a refusal undoes the lock. Empty: done; else why not.
-std::string go_realtime(int priority) {
+// processor. Both or neither: a refusal undoes the lock, and is a RunError begun with `what`.
+void go_realtime(int priority, const std::string& what) {
+  const std::string head = what + ": --realtime " + std::to_string(priority) + ": ";
   if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
-    return std::string("cannot lock the memory (") + std::strerror(errno) + "): run as root, or raise the user's memlock limit";
+    throw RunError(head + "cannot lock the memory (" + std::strerror(errno) + "): run as root, or raise the user's memlock limit");
   sched_param sp{};
   sp.sched_priority = priority;
   if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
     const int e = errno;
     munlockall();
-    return std::string("SCHED_FIFO at priority ") + std::to_string(priority) + " refused (" + std::strerror(e) +
-           "): run as root, or give the user an rtprio limit (limits.conf)";
+    throw RunError(head + "SCHED_FIFO at priority " + std::to_string(priority) + " refused (" + std::strerror(e) +
+                   "): run as root, or give the user an rtprio limit (limits.conf)");
   }
-  return {};
 }
 
 int parse_realtime(const std::string& text) {
@@ -761,7 +761,7 @@ int run_run(const Globals& g, const RunArgs& a) {
     fail(3, "run: tripod station at " + *st + " holds this DCU: ask it (tripod move --to ...), or stop the station first");
   // (before the link opens: a refusal sends nothing)
   if (realtime)
-    if (const std::string why = go_realtime(realtime); !why.empty()) fail(1, "run: --realtime " + std::to_string(realtime) + ": " + why);
+    go_realtime(realtime, "run");
   Client c;
   open_client(g, a.link, r, false, c, "run");
   catch_signals();

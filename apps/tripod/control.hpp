@@ -47,9 +47,9 @@ int run_run(const Globals& g, const RunArgs& a);
 
 int run_dcu_command(const Globals& g, const std::string& verb, const LinkArgs& a);
 
-//! This process under SCHED_FIFO at `priority` with its memory locked (both or neither); empty when
-//! done, else why it was refused (run --realtime, station --realtime).
-std::string go_realtime(int priority);
+//! This process under SCHED_FIFO at `priority` with its memory locked (both or neither); a RunError
+//! begun with `what` (the command) when refused (run --realtime, station --realtime).
+void go_realtime(int priority, const std::string& what);
 //! --realtime P: a SCHED_FIFO priority 1..99, 0 when not given (run, station).
 int parse_realtime(const std::string& text);
 

@@ -2423,7 +2423,7 @@ int run_station(const Globals& g, const StationArgs& a) {
   catch_station_signals();
   // (before the link opens: a refusal sends nothing)
   if (realtime)
-    if (const std::string why = go_realtime(realtime); !why.empty()) throw RunError("station: --realtime " + std::to_string(realtime) + ": " + why);
+    go_realtime(realtime, "station");
   Station st(r, a, *key, log.get());
   {
     std::error_code ec;

@@ -112,7 +112,7 @@ void watch_faults(std::vector<FaultReport>& reports, double t, double hc, const 
     if (link_fault && rep.t_safe < 0) {
       // (the duty the rod was driven at over the last period, and whether it could move)
       const int i = rep.fault.link - 1;
-      const bool stuck_and_driven = rig.stalled(i) && last_duty[i] >= double(cfg.stall_duty);
+      const bool stuck_and_driven = rig.stalled(rep.fault.link) && last_duty[i] >= double(cfg.stall_duty);
       if (!stuck_and_driven) rep.t_driven = -1;
       else if (rep.t_driven < 0) rep.t_driven = t - hc;
     }

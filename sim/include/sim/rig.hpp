@@ -99,8 +99,8 @@ class Rig {
   size_t epos_out(uint8_t* out, size_t cap);
   const EposSim* epos() const { return epos_.get(); }
   bool at_rest() const;
-  //! Rod i cannot move as driven: jammed, its clutch slipping, or against an end stop.
-  bool stalled(int i) const { return jammed_[i] || act_[i].stalled; }
+  //! Link (rod) 1..4 cannot move as driven: jammed, its clutch slipping, or against an end stop.
+  bool stalled(int link) const { return jammed_[link - 1] || act_[link - 1].stalled; }
   const RigOptions& options() const { return o_; }
 
  private:
