@@ -16,6 +16,7 @@
 #include "dcu/config_record.hpp"
 #include "dcu/sha256.hpp"
 #include "host/dcu_config.hpp"
+#include "host/jog.hpp"
 #include "host/link.hpp"
 #include "host/move.hpp"
 #include "host/program.hpp"
@@ -382,6 +383,32 @@ TEST(Wire, MessagesRoundTrip) {
   EXPECT_FALSE(k2.decode(b, 43));
   w::put16(b + 8, 33);  // more knots than a frame may carry
   EXPECT_FALSE(k2.decode(b, 12 + 16 * 33));
+}
+
+// --- a jog's rod, numbered 1..4 as every public API numbers the links --------------------------------
+
+TEST(Link, AJogNamesItsRodOneToFourAndRefusesAnyOther) {
+  const tripod::Robot& r = paper_robot();
+  const tripod::Lengths l0{1.400, 1.500, 1.352, 0.903};
+  for (int link = 1; link <= 4; ++link) {
+    host::JogSpec spec;
+    spec.kind = host::JogSpec::Kind::rod, spec.link = link, spec.speed = 0.01;
+    const host::JogPath path(r, l0, spec);
+    const auto l = path.at(1e-3, 1.0);
+    ASSERT_TRUE(l) << "link " << link;
+    for (int i = 0; i < 4; ++i) EXPECT_DOUBLE_EQ((*l)[i], l0[i] + (i == link - 1 ? 1e-3 : 0.0)) << "link " << link << ", rod " << i + 1;
+  }
+  const auto key = key_of(9);
+  host::Session s(key.data());
+  for (int link : {0, 5, -1}) {
+    host::JogSpec spec;
+    spec.kind = host::JogSpec::Kind::rod, spec.link = link, spec.speed = 0.01;
+    EXPECT_FALSE(host::JogPath(r, l0, spec).at(1e-3, 1.0)) << link;
+    host::JogRun run(s, r, l0, spec, 1);
+    EXPECT_EQ(run.phase(), host::JogRun::Phase::failed) << link;
+    ASSERT_TRUE(run.failure()) << link;
+    EXPECT_EQ(run.failure()->code, tripod::Error::Code::invalid_argument);
+  }
 }
 
 // --- the session against the virtual DCU ---------------------------------------------------------

@@ -1324,12 +1324,12 @@ Answer Station::jog(const json& b, const std::string& client, const std::string&
   std::string what;
   jo.rod_speed_max = *std::min_element(v_lim.begin(), v_lim.end());
   if (req.rod) {
-    spec.kind = host::JogSpec::Kind::rod, spec.index = req.rod - 1;
-    spec.speed = req.speed * v_lim[spec.index];
-    jo.rod_speed_max = v_lim[spec.index];
+    spec.kind = host::JogSpec::Kind::rod, spec.link = req.rod;
+    spec.speed = req.speed * v_lim[req.rod - 1];
+    jo.rod_speed_max = v_lim[req.rod - 1];
     what = fmt("rod %d at %.2f of its limit (%.4f m/s)", req.rod, req.speed, spec.speed);
   } else if (req.axis >= 0) {
-    spec.kind = host::JogSpec::Kind::axis, spec.index = req.axis;
+    spec.kind = host::JogSpec::Kind::axis, spec.axis = req.axis;
     spec.speed = req.speed;
     what = fmt("the gripper along %c at %.4f m/s", char('x' + req.axis), spec.speed);
   } else if (req.turntable) {

@@ -22,15 +22,17 @@ std::optional<Lengths> JogPath::at(double s, double singular_margin) const {
   Pose q = q0_;
   switch (spec_.kind) {
     case JogSpec::Kind::rod: {
-      l[spec_.index] += d;
+      if (spec_.link < 1 || spec_.link > 4) return std::nullopt;
+      l[spec_.link - 1] += d;
       auto fk = tripod::forward_kinematics(r_, l);
       if (!fk) return std::nullopt;
       q = *fk;
       break;
     }
     case JogSpec::Kind::axis: {
+      if (spec_.axis < 0 || spec_.axis > 2) return std::nullopt;
       Vec3 e = Vec3::Zero();
-      e[spec_.index] = 1;
+      e[spec_.axis] = 1;
       q.p_OM += d * e;
       l = tripod::inverse_kinematics(r_, q);
       break;
@@ -52,6 +54,12 @@ JogRun::JogRun(Session& s, const tripod::Robot& r, const Lengths& l0, const JogS
     : s_(s), path_(r, l0, spec), o_(o), program_(program) {
   const double rate = s.welcome().rate_hz ? s.welcome().rate_hz : 1000;
   knot_dt_ = 5 / rate;
+  if ((spec.kind == JogSpec::Kind::rod && !(spec.link >= 1 && spec.link <= 4)) || (spec.kind == JogSpec::Kind::axis && !(spec.axis >= 0 && spec.axis <= 2)) ||
+      !std::isfinite(spec.speed)) {
+    phase_ = Phase::failed;
+    failure_ = tripod::Error{tripod::Error::Code::invalid_argument, "jog: a rod 1..4, an axis 0..2 and a finite speed"};
+    return;
+  }
   if (spec.kind == JogSpec::Kind::turntable) {
     // from where it stands to its limit (less a margin) on the side it turns
     turntable_ = true;

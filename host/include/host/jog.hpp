@@ -30,7 +30,8 @@ namespace host {
 struct JogSpec {
   enum class Kind { rod, axis, tilt, turntable };
   Kind kind = Kind::rod;
-  int index = 0;        //!< the rod 0..3, or the axis 0..2 (x, y, z of the base frame)
+  int link = 1;         //!< Kind::rod: the rod, 1..4
+  int axis = 0;         //!< Kind::axis: 0, 1, 2 for x, y, z of the base frame
   double speed = 0;     //!< signed: [m/s] for a rod or an axis, [rad/s] for the tilt
 };
 
