@@ -333,179 +333,24 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
   }
   const uint8_t* p = f + w::kHeader;
   if (h.type == w::kChallenge) {
-    w::Challenge c;
-    if (!c.decode(p, h.length)) {
-      ++n_.malformed;
-      return;
-    }
-    // an answer to this HELLO (its nonce), outside any session
-    if (state_ != State::connecting || std::memcmp(c.host_nonce, nonce_, sizeof nonce_) != 0 || h.session != 0 || h.seq != 0) {
-      ++n_.replay;
-      return;
-    }
-    ++n_.accepted;
-    if (c.reason == w::kOtherVersion) {
-      lose(tripod::Error::Code::refused, "the DCU speaks protocol " + std::to_string(c.major) + "." + std::to_string(c.minor) + ", this host " +
-           std::to_string(w::kVersion) + "." + std::to_string(w::kMinor));
-      return;
-    }
-    if (c.reason != w::kChallenged) {
-      lose(tripod::Error::Code::refused, "the DCU refused the HELLO (reason " + std::to_string(c.reason) + ")");
-      return;
-    }
-    // HELLO again at once with the DCU's challenge; a challenge already tried waits for the retry timer
-    // (another host took the one we had: the DCU draws a new one for each WELCOME)
-    challenge_ = c.challenge;
-    if (challenge_ != challenge_sent_) send_hello(now);
+    on_challenge(h, p, now);
     return;
   }
   if (h.type == w::kWelcome) {
-    w::Welcome m;
-    if (!m.decode(p, h.length)) {
-      ++n_.malformed;
-      return;
-    }
-    // an answer to this HELLO (not a recorded one), in the session both nonces give
-    if (state_ != State::connecting || std::memcmp(m.host_nonce, nonce_, sizeof nonce_) != 0 ||
-        h.session != mac_.session_id(nonce_, m.dcu_nonce) || h.seq != 1) {
-      ++n_.replay;
-      return;
-    }
-    if (m.major != w::kVersion) {
-      ++n_.accepted;
-      lose(tripod::Error::Code::refused, "the DCU speaks protocol " + std::to_string(m.major) + "." + std::to_string(m.minor) + ", this host " +
-           std::to_string(w::kVersion) + "." + std::to_string(w::kMinor));
-      return;
-    }
-    if (!(m.speed > 0 && m.speed <= 1000) || m.rate_hz == 0 || m.telemetry_ticks == 0 || m.ring == 0) {
-      ++n_.malformed;
-      lose(tripod::Error::Code::refused, "the DCU's WELCOME is not one a DCU could send");
-      return;
-    }
-    if (o_.robot_hash && std::memcmp(o_.robot_hash->data(), m.robot_hash, 32) != 0) {
-      welcome_ = m;
-      lose(tripod::Error::Code::refused, "the DCU is configured for another robot");
-      return;
-    }
-    welcome_ = m;
-    speed_ = m.speed;
-    session_ = h.session;
-    win_ = {};
-    win_.accept(h.seq);
-    tx_seq_ = 0;
-    state_ = State::ready;
-    last_rx_ = now;
-    ++n_.accepted;
-    if (!o_.observe) send(w::kHeartbeat, nullptr, 0);  // the DCU makes the session current at our first frame in it
-    last_tx_ = now;
+    on_welcome(h, p, now);
     return;
   }
   if (state_ != State::ready || h.session != session_ || !win_.fresh(h.seq)) {
     ++n_.replay;
     return;
   }
-  bool ok = false;
-  // the answer to a command: the queue's next one is sent once this one is answered
-  auto answered = [&](uint32_t id, const Reply& r) {
-    if (r.type == w::kAck && r.ack.result == uint8_t(dcu::Result::busy)) {
-      // not taken (the DCU's queue was full): sent again when the retransmission time is up
-      ++n_.busy;
-      return;
-    }
-    if (!queue_.empty() && queue_.front().id == id) {
-      queue_.pop_front();
-      cmd_sent_at_ = -1;
-    }
-    replies_[id] = r;
-  };
+  bool ok = false;  // the payload decoded (its effects, if any, taken by the frame's type)
   switch (h.type) {
     case w::kAck:
-    case w::kState: {
-      Reply r;
-      r.type = h.type;
-      ok = h.type == w::kAck ? r.ack.decode(p, h.length) : r.state.decode(p, h.length);
-      if (!ok) break;
-      answered(h.type == w::kAck ? r.ack.id : r.state.id, r);
-      if (h.type == w::kState) last_state_ = r.state;
-      break;
-    }
-    case w::kKnotsAck: {
-      w::KnotsAck a;
-      ok = a.decode(p, h.length);
-      if (!ok || a.program != program_) break;
-      if (a.result == uint8_t(dcu::Result::busy)) {
-        // not looked at (the DCU's queue was full; its next, tail and free are 0): the retransmission
-        // timer sends it again
-        ++n_.busy;
-        break;
-      }
-      if (splice_state_ == Splice::pending) {
-        const auto res = dcu::Result(a.result);
-        if (a.epoch == splice_epoch_ && res == dcu::Result::ok) {
-          // taken: the stream goes on from the DCU's next in the new epoch
-          epoch_ = splice_epoch_;
-          splice_state_ = Splice::taken;
-          replaced_.clear();
-          acked_ = std::min<uint32_t>(a.next, uint32_t(knots_.size())), progress_at_ = now;
-          sent_ = acked_;
-          tail_ = std::min(a.tail, acked_);
-        } else if (a.epoch == epoch_ && res != dcu::Result::ok && res != dcu::Result::gap && res != dcu::Result::full &&
-                   res != dcu::Result::stale) {
-          // refused (late: the clock was there): the knots as they were, streamed on from the DCU's next
-          splice_state_ = Splice::refused;
-          splice_refusal_ = res;
-          knots_.resize(splice_first_);
-          knots_.insert(knots_.end(), replaced_.begin(), replaced_.end());
-          replaced_.clear();
-          open_ = replaced_open_;
-          acked_ = std::min<uint32_t>(a.next, uint32_t(knots_.size())), progress_at_ = now;
-          sent_ = acked_;
-          tail_ = std::max(tail_, std::min(a.tail, acked_));
-        }
-        break;  // (an answer to knots sent before the splice: nothing to take from it)
-      }
-      if (a.epoch != epoch_) break;  // (an answer from before the last splice)
-      if (a.next > acked_) acked_ = std::min<uint32_t>(a.next, uint32_t(knots_.size())), progress_at_ = now;
-      sent_ = std::max(sent_, acked_);  // a late answer to knots sent before a rewind: taken, not to send again
-      tail_ = std::max(tail_, std::min(a.tail, acked_));
-      const auto res = dcu::Result(a.result);
-      // full or gap: back to the DCU's next. The chunks already behind a lost one each answer gap with
-      // the same next: one rewind serves them all, unless the retransmit time has passed since
-      if (res == dcu::Result::full || res == dcu::Result::gap) {
-        if (a.next != rewound_to_ || dcu_time(now) - dcu_time(rewound_at_) >= o_.retransmit) {
-          sent_ = std::max(acked_, std::min(sent_, a.next));
-          rewound_to_ = a.next, rewound_at_ = now;
-          ++n_.knots_rewound;
-        }
-      } else if (res != dcu::Result::ok) {
-        knots_refused_ = res;
-      }
-      break;
-    }
-    case w::kTelemetry: {
-      w::TelemetryMsg m;
-      ok = m.decode(p, h.length);
-      if (!ok) break;
-      if (!telemetry_.count(m.seq)) {
-        telemetry_[m.seq] = m;
-        if (m.flags & 1) recovered_.insert(m.seq);
-        if (on_sample) on_sample(m, m.flags & 1);
-      }
-      if (!(m.flags & 1)) clocked(m.tick, now);
-      if (!latest_ || m.seq > latest_->seq) latest_ = m;
-      if (want_from_ && m.seq > want_to_) want_to_ = m.seq;
-      // the clock's knot: the ring's room as the DCU runs, should its KNOTS_ACKs be lost
-      if (m.program == program_ && program_ && knot_ticks_ > 0)
-        tail_ = std::max(tail_, std::min<uint32_t>(uint32_t(m.clock / (uint64_t(dcu::kClockUnit) * knot_ticks_)), acked_));
-      break;
-    }
-    case w::kGone: {
-      w::Gone g;
-      ok = g.decode(p, h.length);
-      if (!ok) break;
-      for (uint32_t k = 0; k < std::min<uint32_t>(g.count, w::kMaxResend); ++k) gone_.insert(g.first + k);
-      break;
-    }
+    case w::kState: ok = on_reply(h, p); break;
+    case w::kKnotsAck: ok = on_knots_ack(h, p, now); break;
+    case w::kTelemetry: ok = on_telemetry(h, p, now); break;
+    case w::kGone: ok = on_gone(h, p); break;
     default: break;
   }
   if (!ok) {
@@ -515,6 +360,180 @@ void Session::on_frame(const uint8_t* f, size_t n, double now) {
   win_.accept(h.seq);
   last_rx_ = now;
   ++n_.accepted;
+}
+
+void Session::on_challenge(const w::Header& h, const uint8_t* p, double now) {
+  w::Challenge c;
+  if (!c.decode(p, h.length)) {
+    ++n_.malformed;
+    return;
+  }
+  // an answer to this HELLO (its nonce), outside any session
+  if (state_ != State::connecting || std::memcmp(c.host_nonce, nonce_, sizeof nonce_) != 0 || h.session != 0 || h.seq != 0) {
+    ++n_.replay;
+    return;
+  }
+  ++n_.accepted;
+  if (c.reason == w::kOtherVersion) {
+    lose(tripod::Error::Code::refused, "the DCU speaks protocol " + std::to_string(c.major) + "." + std::to_string(c.minor) + ", this host " +
+         std::to_string(w::kVersion) + "." + std::to_string(w::kMinor));
+    return;
+  }
+  if (c.reason != w::kChallenged) {
+    lose(tripod::Error::Code::refused, "the DCU refused the HELLO (reason " + std::to_string(c.reason) + ")");
+    return;
+  }
+  // HELLO again at once with the DCU's challenge; a challenge already tried waits for the retry timer
+  // (another host took the one we had: the DCU draws a new one for each WELCOME)
+  challenge_ = c.challenge;
+  if (challenge_ != challenge_sent_) send_hello(now);
+}
+
+void Session::on_welcome(const w::Header& h, const uint8_t* p, double now) {
+  w::Welcome m;
+  if (!m.decode(p, h.length)) {
+    ++n_.malformed;
+    return;
+  }
+  // an answer to this HELLO (not a recorded one), in the session both nonces give
+  if (state_ != State::connecting || std::memcmp(m.host_nonce, nonce_, sizeof nonce_) != 0 ||
+      h.session != mac_.session_id(nonce_, m.dcu_nonce) || h.seq != 1) {
+    ++n_.replay;
+    return;
+  }
+  if (m.major != w::kVersion) {
+    ++n_.accepted;
+    lose(tripod::Error::Code::refused, "the DCU speaks protocol " + std::to_string(m.major) + "." + std::to_string(m.minor) + ", this host " +
+         std::to_string(w::kVersion) + "." + std::to_string(w::kMinor));
+    return;
+  }
+  if (!(m.speed > 0 && m.speed <= 1000) || m.rate_hz == 0 || m.telemetry_ticks == 0 || m.ring == 0) {
+    ++n_.malformed;
+    lose(tripod::Error::Code::refused, "the DCU's WELCOME is not one a DCU could send");
+    return;
+  }
+  if (o_.robot_hash && std::memcmp(o_.robot_hash->data(), m.robot_hash, 32) != 0) {
+    welcome_ = m;
+    lose(tripod::Error::Code::refused, "the DCU is configured for another robot");
+    return;
+  }
+  welcome_ = m;
+  speed_ = m.speed;
+  session_ = h.session;
+  win_ = {};
+  win_.accept(h.seq);
+  tx_seq_ = 0;
+  state_ = State::ready;
+  last_rx_ = now;
+  ++n_.accepted;
+  if (!o_.observe) send(w::kHeartbeat, nullptr, 0);  // the DCU makes the session current at our first frame in it
+  last_tx_ = now;
+}
+
+// the answer to a command: the queue's next one is sent once this one is answered
+void Session::answered(uint32_t id, const Reply& r) {
+  if (r.type == w::kAck && r.ack.result == uint8_t(dcu::Result::busy)) {
+    // not taken (the DCU's queue was full): sent again when the retransmission time is up
+    ++n_.busy;
+    return;
+  }
+  if (!queue_.empty() && queue_.front().id == id) {
+    queue_.pop_front();
+    cmd_sent_at_ = -1;
+  }
+  replies_[id] = r;
+}
+
+bool Session::on_reply(const w::Header& h, const uint8_t* p) {
+  Reply r;
+  r.type = h.type;
+  const bool ok = h.type == w::kAck ? r.ack.decode(p, h.length) : r.state.decode(p, h.length);
+  if (!ok) return false;
+  answered(h.type == w::kAck ? r.ack.id : r.state.id, r);
+  if (h.type == w::kState) last_state_ = r.state;
+  return true;
+}
+
+bool Session::on_knots_ack(const w::Header& h, const uint8_t* p, double now) {
+  w::KnotsAck a;
+  if (!a.decode(p, h.length)) return false;
+  if (a.program != program_) return true;
+  if (a.result == uint8_t(dcu::Result::busy)) {
+    // not looked at (the DCU's queue was full; its next, tail and free are 0): the retransmission
+    // timer sends it again
+    ++n_.busy;
+    return true;
+  }
+  if (splice_state_ == Splice::pending) {
+    on_splice_answer(a, now);
+    return true;  // (an answer to knots sent before the splice: nothing to take from it)
+  }
+  if (a.epoch != epoch_) return true;  // (an answer from before the last splice)
+  if (a.next > acked_) acked_ = std::min<uint32_t>(a.next, uint32_t(knots_.size())), progress_at_ = now;
+  sent_ = std::max(sent_, acked_);  // a late answer to knots sent before a rewind: taken, not to send again
+  tail_ = std::max(tail_, std::min(a.tail, acked_));
+  const auto res = dcu::Result(a.result);
+  // full or gap: back to the DCU's next. The chunks already behind a lost one each answer gap with
+  // the same next: one rewind serves them all, unless the retransmit time has passed since
+  if (res == dcu::Result::full || res == dcu::Result::gap) {
+    if (a.next != rewound_to_ || dcu_time(now) - dcu_time(rewound_at_) >= o_.retransmit) {
+      sent_ = std::max(acked_, std::min(sent_, a.next));
+      rewound_to_ = a.next, rewound_at_ = now;
+      ++n_.knots_rewound;
+    }
+  } else if (res != dcu::Result::ok) {
+    knots_refused_ = res;
+  }
+  return true;
+}
+
+void Session::on_splice_answer(const w::KnotsAck& a, double now) {
+  const auto res = dcu::Result(a.result);
+  if (a.epoch == splice_epoch_ && res == dcu::Result::ok) {
+    // taken: the stream goes on from the DCU's next in the new epoch
+    epoch_ = splice_epoch_;
+    splice_state_ = Splice::taken;
+    replaced_.clear();
+    acked_ = std::min<uint32_t>(a.next, uint32_t(knots_.size())), progress_at_ = now;
+    sent_ = acked_;
+    tail_ = std::min(a.tail, acked_);
+  } else if (a.epoch == epoch_ && res != dcu::Result::ok && res != dcu::Result::gap && res != dcu::Result::full &&
+             res != dcu::Result::stale) {
+    // refused (late: the clock was there): the knots as they were, streamed on from the DCU's next
+    splice_state_ = Splice::refused;
+    splice_refusal_ = res;
+    knots_.resize(splice_first_);
+    knots_.insert(knots_.end(), replaced_.begin(), replaced_.end());
+    replaced_.clear();
+    open_ = replaced_open_;
+    acked_ = std::min<uint32_t>(a.next, uint32_t(knots_.size())), progress_at_ = now;
+    sent_ = acked_;
+    tail_ = std::max(tail_, std::min(a.tail, acked_));
+  }
+}
+
+bool Session::on_telemetry(const w::Header& h, const uint8_t* p, double now) {
+  w::TelemetryMsg m;
+  if (!m.decode(p, h.length)) return false;
+  if (!telemetry_.count(m.seq)) {
+    telemetry_[m.seq] = m;
+    if (m.flags & 1) recovered_.insert(m.seq);
+    if (on_sample) on_sample(m, m.flags & 1);
+  }
+  if (!(m.flags & 1)) clocked(m.tick, now);
+  if (!latest_ || m.seq > latest_->seq) latest_ = m;
+  if (want_from_ && m.seq > want_to_) want_to_ = m.seq;
+  // the clock's knot: the ring's room as the DCU runs, should its KNOTS_ACKs be lost
+  if (m.program == program_ && program_ && knot_ticks_ > 0)
+    tail_ = std::max(tail_, std::min<uint32_t>(uint32_t(m.clock / (uint64_t(dcu::kClockUnit) * knot_ticks_)), acked_));
+  return true;
+}
+
+bool Session::on_gone(const w::Header& h, const uint8_t* p) {
+  w::Gone g;
+  if (!g.decode(p, h.length)) return false;
+  for (uint32_t k = 0; k < std::min<uint32_t>(g.count, w::kMaxResend); ++k) gone_.insert(g.first + k);
+  return true;
 }
 
 }  // namespace host

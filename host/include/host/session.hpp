@@ -165,6 +165,17 @@ class Session {
   double dcu_time(double wall) const { return wall * speed_; }
   void lose(tripod::Error::Code code, const std::string& why);
   void clocked(uint64_t tick, double now);
+  // on_frame's frames by type, once wire::open has checked the frame (p: its payload). The handshake's
+  // take the frame's counting on themselves; the others only decode and act, answering whether the
+  // payload decoded, and on_frame checks the session and window before and counts after.
+  void on_challenge(const dcu::wire::Header& h, const uint8_t* p, double now);
+  void on_welcome(const dcu::wire::Header& h, const uint8_t* p, double now);
+  bool on_reply(const dcu::wire::Header& h, const uint8_t* p);  // an ACK or a STATE
+  void answered(uint32_t id, const Reply& r);
+  bool on_knots_ack(const dcu::wire::Header& h, const uint8_t* p, double now);
+  void on_splice_answer(const dcu::wire::KnotsAck& a, double now);  // a KNOTS_ACK while a splice is pending
+  bool on_telemetry(const dcu::wire::Header& h, const uint8_t* p, double now);
+  bool on_gone(const dcu::wire::Header& h, const uint8_t* p);
 
   SodiumMac mac_;
   SessionOptions o_;
