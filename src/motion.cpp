@@ -111,29 +111,39 @@ Trajectory Trajectory::link_space_timed(const Robot& r, const Lengths& l0, const
   return tr;
 }
 
-bool Trajectory::place(double t, Lengths& l, Pose& q) const {
+namespace {
+bool in_link_space(Law law) { return law == Law::blend || law == Law::link_sine || law == Law::fastest; }
+}  // namespace
+
+Lengths Trajectory::lengths(double t) const {
   const double tc = std::clamp(t, 0.0, T_);
+  Lengths l{};
   if (law_ == Law::blend) {
     Vec4 p, dp, ddp;
     poly_at(T_ > 0 ? tc / T_ : 1, p, dp, ddp);
     for (int i = 0; i < 4; ++i) l[i] = p[i];
-    auto pq = forward_kinematics(*r_, l, branch_);
-    if (!pq) return false;
-    q = *pq;
-    return true;
+    return l;
   }
   if (law_ == Law::link_sine || law_ == Law::fastest) {
     const double s = law_ == Law::link_sine ? sine_timing(T_ > 0 ? tc / T_ : 1).s : tab_.at(tc).s;
     for (int i = 0; i < 4; ++i) l[i] = l0_[i] + (lk_[i] - l0_[i]) * s;
-    auto p = forward_kinematics(*r_, l, branch_);
-    if (!p) return false;
-    q = *p;
-    return true;
+    return l;
   }
   const double s = law_ == Law::line_cubic ? cubic_timing(T_ > 0 ? tc / T_ : 1).s : quintic_timing(T_ > 0 ? tc / T_ : 1).s;
-  q = Pose{q0_.p_OM + s * (qk_.p_OM - q0_.p_OM), q0_.phi + s * (qk_.phi - q0_.phi)};
-  l = inverse_kinematics(*r_, q);
-  return true;
+  return inverse_kinematics(*r_, Pose{q0_.p_OM + s * (qk_.p_OM - q0_.p_OM), q0_.phi + s * (qk_.phi - q0_.phi)});
+}
+
+Outcome<Trajectory::Placement> Trajectory::place(double t) const {
+  if (in_link_space(law_)) {
+    const Lengths l = lengths(t);
+    auto q = forward_kinematics(*r_, l, branch_);
+    if (!q) return Error{Error::Code::not_assemblable, "the move's lengths at t = " + std::to_string(t) + " s have no pose: " + q.error().message};
+    return Placement{l, *q};
+  }
+  const double tc = std::clamp(t, 0.0, T_);
+  const double s = law_ == Law::line_cubic ? cubic_timing(T_ > 0 ? tc / T_ : 1).s : quintic_timing(T_ > 0 ? tc / T_ : 1).s;
+  const Pose q{q0_.p_OM + s * (qk_.p_OM - q0_.p_OM), q0_.phi + s * (qk_.phi - q0_.phi)};
+  return Placement{inverse_kinematics(*r_, q), q};
 }
 
 double Trajectory::rate(double t, int i) const {
@@ -175,7 +185,7 @@ MotionState Trajectory::at(double t, LinkFrame* frame) const {
   if (law_ == Law::link_sine || law_ == Law::fastest || law_ == Law::blend) {
     // link space: s(t) scales every link's change (blend: each link its own quintic); the pose by
     // forward kinematics
-    Timing tm;
+    Timing tm{};
     Vec4 p, dp, ddp;
     if (law_ == Law::blend) {
       poly_at(T_ > 0 ? tc / T_ : 1, p, dp, ddp);

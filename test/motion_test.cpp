@@ -119,9 +119,11 @@ TEST(Motion, PlaceAgreesWithTheFullState) {
   for (const Trajectory& tr : {link_sine(7.1), line(Law::line_cubic, 9.0), line(Law::line_soft, 9.0)})
     for (int k = 0; k <= 20; ++k) {
       const double t = tr.duration() * k / 20;
-      Lengths l{};
-      Pose q;
-      ASSERT_TRUE(tr.place(t, l, q));
+      const auto at = tr.place(t);
+      ASSERT_TRUE(at.ok());
+      const Lengths& l = at->l;
+      const Pose& q = at->q;
+      EXPECT_EQ(tr.lengths(t), l);
       const MotionState m = tr.at(t);
       for (int i = 0; i < 4; ++i) EXPECT_EQ(l[i], m.l[i]);
       EXPECT_EQ((q.p_OM - m.q.p_OM).norm(), 0.0);
@@ -218,9 +220,10 @@ TEST(Motion, ABlendStartsFromAMovingStateAndEndsAtRest) {
   expect_consistent_derivatives(b);
   for (int k = 0; k <= 20; ++k) {
     const double t = T * k / 20;
-    Lengths l{};
-    Pose q;
-    ASSERT_TRUE(b.place(t, l, q));
+    const auto at = b.place(t);
+    ASSERT_TRUE(at.ok());
+    const Lengths& l = at->l;
+    EXPECT_EQ(b.lengths(t), l);
     const MotionState m = b.at(t);
     for (int i = 0; i < 4; ++i) {
       EXPECT_EQ(l[i], m.l[i]);

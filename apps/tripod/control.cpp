@@ -594,9 +594,10 @@ Measured measure_move(const Robot& r, const Plan& p, const host::PathMeter& mete
     m.final_error = (q->p_OM - meter.end()).norm();
     sim::SimRecord rec;
     rec.t = row.t, rec.progress = row.clock, rec.measured = lm, rec.actual = q->p_OM, rec.phi = q->phi, rec.contour_error = e;
-    tripod::Pose pq;
-    p.trajectory.place(std::clamp(row.t, 0.0, p.T), rec.program, pq);
-    rec.planned = pq.p_OM;
+    const double tp = std::clamp(row.t, 0.0, p.T);
+    const auto planned = p.trajectory.place(tp);
+    rec.program = planned ? planned->l : p.trajectory.lengths(tp);
+    rec.planned = planned ? planned->q.p_OM : Vec3::Constant(std::nan(""));  // (a planned move has its poses)
     for (int i = 0; i < 4; ++i) rec.rates[i] = std::nan(""), rec.force[i] = std::nan("");  // (not measured: the telemetry has lengths)
     rec.yaw = row.turntable, rec.status = row.status;
     m.records.push_back(rec);

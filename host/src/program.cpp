@@ -21,9 +21,7 @@ Program make_program(const tripod::Trajectory& tr, uint16_t knot_ticks, double r
   p.knots.resize(n < 2 ? 2 : n);
   for (size_t k = 0; k < p.knots.size(); ++k) {
     const double t = std::min(T, double(k) * p.knot_dt);
-    tripod::Lengths l{};
-    tripod::Pose q;
-    tr.place(t, l, q);
+    const tripod::Lengths l = tr.lengths(t);
     for (int i = 0; i < 4; ++i) p.knots[k][i] = l[i];
   }
   return p;

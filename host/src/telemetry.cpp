@@ -45,11 +45,10 @@ std::array<double, 24> telemetry_cells(const TelemetryRow& r) {
 }
 
 PathMeter::PathMeter(const tripod::Trajectory& tr, int n) : T_(tr.duration()) {
+  // (a point without a pose, which a planned move does not have, is the last one that had one)
   for (int k = 0; k <= n; ++k) {
-    tripod::Lengths l{};
-    tripod::Pose q;
-    tr.place(T_ * k / n, l, q);
-    path_.push_back(q.p_OM);
+    const auto at = tr.place(T_ * k / n);
+    path_.push_back(at ? at->q.p_OM : path_.empty() ? tr.q0().p_OM : path_.back());
   }
 }
 

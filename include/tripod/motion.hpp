@@ -66,8 +66,15 @@ class Trajectory {
   MotionState at(double t) const { return at(t, nullptr); }
   //! The same, leaving the pose's LinkFrame in *frame (when not null, and the pose was found).
   MotionState at(double t, LinkFrame* frame) const;
-  //! Only the lengths and the pose at t (no rates): false where the pose cannot be found.
-  bool place(double t, Lengths& l, Pose& q) const;
+  //! Only the lengths and the pose at t (no rates): Error not_assemblable where the pose cannot be
+  //! found (lengths(t) still gives the lengths).
+  struct Placement {
+    Lengths l;
+    Pose q;
+  };
+  Outcome<Placement> place(double t) const;
+  //! Only the lengths at t.
+  Lengths lengths(double t) const;
   //! Only link i's rate (i = 0..3) at t [m/s], as at(t).ld[i] gives it, for less work.
   double rate(double t, int i) const;
   const Lengths& l0() const { return l0_; }

@@ -133,9 +133,10 @@ void record_step(const tripod::Trajectory& prog, const host::PathMeter& path, co
   const double T = prog.duration();
   SimRecord rec;
   rec.t = tm, rec.progress = double(out.clock) / dcu::kClockUnit * hc, rec.status = out.status, rec.yaw = rig.yaw();
-  tripod::Pose pq;
-  prog.place(std::min(tm, T), rec.program, pq);
-  rec.measured = l, rec.planned = pq.p_OM, rec.actual = q.p_OM, rec.phi = q.phi;
+  const auto planned = prog.place(std::min(tm, T));
+  rec.program = planned ? planned->l : prog.lengths(std::min(tm, T));
+  rec.planned = planned ? planned->q.p_OM : tripod::Vec3::Constant(std::nan(""));  // (a planned move has its poses)
+  rec.measured = l, rec.actual = q.p_OM, rec.phi = q.phi;
   rec.rates = rig.rates();
   for (int i = 0; i < 4; ++i) rec.force[i] = rig.forces()[i];
   rec.contour_error = path.distance(q.p_OM, rec.progress);
