@@ -62,7 +62,7 @@ void gather(const Robot& r, const detail::SampleBlock& b, int j, Gather& g) {
 double bisect_rate(const Trajectory& tr, int i, double a, double b, bool pos_a) {
   for (int it = 0; it < 60; ++it) {
     const double m = 0.5 * (a + b);
-    ((tr.rate(m, i) > 0) == pos_a ? a : b) = m;
+    ((tr.rate(m, i + 1) > 0) == pos_a ? a : b) = m;
   }
   return 0.5 * (a + b);
 }
@@ -157,7 +157,7 @@ Analysis analyse(const Robot& r, const Trajectory& tr, double payload, double dt
             const double ld_prev = j > 0 ? rate[j - 1] : prev_rate[i];
             const double tc = ld_prev == 0 || (ld_prev > 0) == (ld > 0)
                                   ? bisect_rate(tr, i, t_prev, t, prev_ld[i] > 0)
-                                  : detail::illinois([&](double tm) { return tr.rate(tm, i); }, t_prev, t, ld_prev, ld);
+                                  : detail::illinois([&](double tm) { return tr.rate(tm, i + 1); }, t_prev, t, ld_prev, ld);
             an.change_times[i].push_back(tc);
             const double lc = tr.at(tc).l[i];
             an.rod_travel[i] += std::abs(lc - last_root[i]);

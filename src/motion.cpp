@@ -146,7 +146,9 @@ Outcome<Trajectory::Placement> Trajectory::place(double t) const {
   return Placement{inverse_kinematics(*r_, q), q};
 }
 
-double Trajectory::rate(double t, int i) const {
+double Trajectory::rate(double t, int link) const {
+  if (link < 1 || link > 4) return std::numeric_limits<double>::quiet_NaN();
+  const int i = link - 1;
   const double tc = std::clamp(t, 0.0, T_);
   if (law_ == Law::blend) {
     if (t > T_) return 0;

@@ -142,9 +142,10 @@ TEST(Motion, OneRateAgreesWithTheFullState) {
       const double t = tr.duration() * k / 80;
       const MotionState m = tr.at(t);
       for (int i = 0; i < 4; ++i) {
-        EXPECT_NEAR(tr.rate(t, i), m.ld[i], 1e-15) << law_name(tr.law()) << " t " << t << " link " << i + 1;
+        EXPECT_NEAR(tr.rate(t, i + 1), m.ld[i], 1e-15) << law_name(tr.law()) << " t " << t << " link " << i + 1;
         worst = std::max(worst, std::abs(m.ld[i]));
       }
+      EXPECT_TRUE(std::isnan(tr.rate(t, 0)) && std::isnan(tr.rate(t, 5)));  // links are 1..4
     }
   EXPECT_GT(worst, 0.01);  // the rates compared are not all zero
 }
@@ -227,7 +228,7 @@ TEST(Motion, ABlendStartsFromAMovingStateAndEndsAtRest) {
     const MotionState m = b.at(t);
     for (int i = 0; i < 4; ++i) {
       EXPECT_EQ(l[i], m.l[i]);
-      EXPECT_NEAR(b.rate(t, i), m.ld[i], 1e-15);
+      EXPECT_NEAR(b.rate(t, i + 1), m.ld[i], 1e-15);
     }
   }
   // from rest it is the quintic timing on the straight link-space line (line-soft's timing)

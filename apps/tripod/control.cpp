@@ -787,7 +787,7 @@ int run_run(const Globals& g, const RunArgs& a) {
     fail(2, "run: " + why);
   };
   if (!p) refuse(p.error().message + (p.error().code == tripod::Error::Code::not_reachable ? "; --nearest goes there" : ""));
-  if (const std::string why = host::infeasible_reason(*p); !why.empty()) refuse("the move is not feasible: " + why);
+  if (const auto go = host::runnable(*p); !go) refuse("the move is not feasible: " + go.error().message);
   return run_move_on_dcu(g, a, r, *rx, c, *p, l0, state.program, o.payload, realtime, last_pass, 0);
 }
 

@@ -49,12 +49,12 @@ tripod::Outcome<tripod::Plan> plan_from_state(const tripod::Robot& rx, const tri
   return p;
 }
 
-std::string infeasible_reason(const tripod::Plan& p) {
-  if (p.verdict == tripod::Plan::Verdict::no_duration) return p.least_T_note;
+tripod::Outcome<void> runnable(const tripod::Plan& p) {
+  if (p.verdict == tripod::Plan::Verdict::feasible) return {};
+  if (p.verdict == tripod::Plan::Verdict::no_duration) return tripod::Error{tripod::Error::Code::refused, p.least_T_note};
   std::string why;
   for (const auto& v : p.analysis.violations) why += (why.empty() ? "" : "; ") + tripod::describe(v);
-  if (p.verdict == tripod::Plan::Verdict::feasible) return "";
-  return why.empty() ? "not certified" : why;
+  return tripod::Error{tripod::Error::Code::refused, why.empty() ? "not certified" : why};
 }
 
 }  // namespace host

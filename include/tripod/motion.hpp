@@ -75,8 +75,9 @@ class Trajectory {
   Outcome<Placement> place(double t) const;
   //! Only the lengths at t.
   Lengths lengths(double t) const;
-  //! Only link i's rate (i = 0..3) at t [m/s], as at(t).ld[i] gives it, for less work.
-  double rate(double t, int i) const;
+  //! Only link `link`'s rate (1..4) at t [m/s], as at(t).ld[link - 1] gives it, for less work (NaN for
+  //! another link number).
+  double rate(double t, int link) const;
   const Lengths& l0() const { return l0_; }
   const Lengths& lk() const { return lk_; }
   const Pose& q0() const { return q0_; }

@@ -38,11 +38,11 @@ tripod::Outcome<tripod::Robot> executable_robot_for(const tripod::Robot& r, floa
 //! A move planned from a DCU's measured state (its STATE's measured_mean) to `target`, for the robot
 //! `rx` (executable_robot_for): the certified planner's plan. A target outside the service area is an
 //! error (not_reachable) naming why and the nearest reachable point, unless `nearest` (the plan then
-//! goes there); the plan may still be infeasible (infeasible_reason says why). `tripod run` and
+//! goes there); the plan may still be infeasible (runnable says why). `tripod run` and
 //! `tripod station` plan through this.
 tripod::Outcome<tripod::Plan> plan_from_state(const tripod::Robot& rx, const tripod::Lengths& measured, const tripod::Vec3& target,
                                               const tripod::PlanOptions& o, bool nearest);
-//! Why a plan is not to be run: no duration, or its violations, in words; empty when it is feasible.
-std::string infeasible_reason(const tripod::Plan& p);
+//! Whether a plan may be run: refused (no duration, or its violations, in words) unless it is feasible.
+tripod::Outcome<void> runnable(const tripod::Plan& p);
 
 }  // namespace host
