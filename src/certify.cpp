@@ -1065,7 +1065,7 @@ Outcome<Certificate> certify(const Robot& r, const Trajectory& tr, double payloa
   const detail::FlushTiny flush;
   if (!(tr.duration() > 0 && std::isfinite(tr.duration())))
     return Error{Error::Code::invalid_argument, "certify: the move's duration is not positive and finite"};
-  if (!(payload >= 0 && std::isfinite(payload))) return Error{Error::Code::invalid_argument, "certify: the payload is not a finite mass >= 0"};
+  if (auto m = check_payload(payload, "certify: payload"); !m) return m.error();
   Checker ck;
   set_up(ck, r, tr, payload);
   ck.tol = opt.tolerance;
@@ -1208,9 +1208,11 @@ bool CertifiedPath::broken(double T, double tau) {
   return check(ck.p, g, k1, sqr(k1), ck.tol).state == 2;
 }
 
-Certificate CertifiedPath::at(double T) {
+Outcome<Certificate> CertifiedPath::at(double T) {
   const detail::FlushTiny flush;
-  if (!ok_ || !(T > 0) || !std::isfinite(T)) return Certificate{};
+  if (!ok_)
+    return Error{Error::Code::invalid_argument, "certify: a kept path is link-sine's, line-cubic's or line-soft's, with a finite payload >= 0"};
+  if (!(T > 0) || !std::isfinite(T)) return Error{Error::Code::invalid_argument, "certify: the move's duration is not positive and finite"};
   Checker& ck = impl_->ck;
   ck.p.T = T;
   ck.k1 = Enc(1.0) / Enc(T);

@@ -21,8 +21,8 @@ Pose pose_of(const Vec4& q) { return Pose{q.head<3>(), q[3]}; }
 }  // namespace
 
 Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, double payload) {
-  if (!q.p_OM.allFinite() || !std::isfinite(q.phi) || !qdd.allFinite() || !std::isfinite(payload) || payload < 0)
-    return Error{Error::Code::invalid_argument, "pose, accelerations and payload must be finite (payload >= 0)"};
+  if (!q.p_OM.allFinite() || !std::isfinite(q.phi) || !qdd.allFinite()) return Error{Error::Code::invalid_argument, "pose and accelerations must be finite"};
+  if (auto m = check_payload(payload); !m) return m.error();
   // J^T F = Mq qdd + G, solved by its block structure: the gripper's three rows give F1..F3 through the
   // unit link vectors e1, e2, e3 (Cramer's rule with their triple product), the tilt row then gives F4
   const double OA = r.spec.OA, s = std::sin(q.phi), c = std::cos(q.phi), g = r.spec.gravity;
@@ -52,8 +52,8 @@ Outcome<Vec4> inverse_dynamics(const Robot& r, const Pose& q, const Vec4& qdd, d
 }
 
 Outcome<Vec4> inverse_dynamics(const Robot& r, const LinkFrame& f, const Vec4& qdd, double payload) {
-  if (!qdd.allFinite() || !std::isfinite(payload) || payload < 0)
-    return Error{Error::Code::invalid_argument, "accelerations and payload must be finite (payload >= 0)"};
+  if (!qdd.allFinite()) return Error{Error::Code::invalid_argument, "accelerations must be finite"};
+  if (auto m = check_payload(payload); !m) return m.error();
   if (f.sing.singular) return Error{Error::Code::singular, "singular pose, the link forces are not determined"};
   const double OA = r.spec.OA, g = r.spec.gravity, m = gripper_mass(r, payload);
   const Vec3 b = (m / f.det) * (qdd.head<3>() + Vec3(0, 0, g));
@@ -96,8 +96,8 @@ Vec4 forward_dynamics(const Robot& r, const Pose& q, const Vec4& F, double paylo
 }
 
 Outcome<Vec4> forward_dynamics_checked(const Robot& r, const Pose& q, const Vec4& F, double payload) {
-  if (!q.p_OM.allFinite() || !std::isfinite(q.phi) || !F.allFinite() || !std::isfinite(payload) || payload < 0)
-    return Error{Error::Code::invalid_argument, "pose, forces and payload must be finite (payload >= 0)"};
+  if (!q.p_OM.allFinite() || !std::isfinite(q.phi) || !F.allFinite()) return Error{Error::Code::invalid_argument, "pose and forces must be finite"};
+  if (auto m = check_payload(payload); !m) return m.error();
   if (singularity(r, q).singular) return Error{Error::Code::singular, "singular pose, the link directions are not determined"};
   const Vec4 a = forward_dynamics(r, q, F, payload);
   if (!a.allFinite()) return Error{Error::Code::invalid_argument, "the accelerations are not finite (the forces are too large)"};

@@ -93,9 +93,18 @@ LeastDuration least_feasible_T(const Robot& r, const Plan& p, double payload, bo
   }
   // the path's geometry is kept from one trial to the next
   CertifiedPath path(r, make_trajectory(r, p.law, p, kMaxDuration), payload);
-  auto certified = [&](double T) { return path.at(T); };
-  // geometry first: a path outside the service area stays outside at every T
-  const Certificate slow = certified(kMaxDuration);
+  // geometry first: a path outside the service area stays outside at every T. (A path the check
+  // refuses is refused at the first T; every later T lies in (0, kMaxDuration] and is taken.)
+  const auto slow_or = path.at(kMaxDuration);
+  if (!slow_or) {
+    least.note = "no duration certified: " + slow_or.error().message;
+    return least;
+  }
+  auto certified = [&](double T) {
+    auto c = path.at(T);
+    return c ? *c : Certificate{};
+  };
+  const Certificate slow = *slow_or;
   if (!slow.feasible()) {
     const Violation v = Violation::of_move(slow.kind, slow.link, slow.hinge, slow.t, slow.t, slow.amount);
     if (slow.verdict == Certificate::Verdict::undecided)
@@ -191,7 +200,7 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
   if (!(opt.dt >= 1e-4 && opt.dt <= 10)) return Error{Error::Code::invalid_argument, "dt must be within [1e-4, 10] s"};
   if (opt.T && *opt.T / opt.dt > 1e6)
     return Error{Error::Code::invalid_argument, "T / dt must be at most 1e6 samples"};
-  if (!(opt.payload >= 0 && std::isfinite(opt.payload))) return Error{Error::Code::invalid_argument, "payload must be >= 0"};
+  if (auto m = check_payload(opt.payload); !m) return m.error();
   auto q0 = forward_kinematics(r, l0);
   if (!q0) return Error{Error::Code::invalid_argument, "start lengths: " + q0.error().message};
   const bool line = opt.law == Law::line_cubic || opt.law == Law::line_soft;
@@ -312,7 +321,7 @@ Outcome<Plan> plan_once(const Robot& r, const Lengths& l0, const Vec3& target, c
 Outcome<Plan> plan_blend(const Robot& r, const MotionState& from, const Plan& end, const PlanOptions& opt) {
   if (opt.T && !(*opt.T >= kMinDuration && *opt.T <= kMaxDuration))
     return Error{Error::Code::invalid_argument, "T must be within [1e-3, 1e4] s"};
-  if (!(opt.payload >= 0 && std::isfinite(opt.payload))) return Error{Error::Code::invalid_argument, "payload must be >= 0"};
+  if (auto m = check_payload(opt.payload); !m) return m.error();
   for (int i = 0; i < 4; ++i)
     if (!std::isfinite(from.l[i]) || !std::isfinite(from.ld[i]) || !std::isfinite(from.ldd[i]) || !std::isfinite(end.lk[i]))
       return Error{Error::Code::invalid_argument, "blend: a state or an end that is not finite"};

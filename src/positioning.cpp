@@ -201,8 +201,8 @@ Outcome<Positioning> position(const Robot& r, const Lengths& l0, const Vec3& p, 
   if (!p.allFinite()) return Error{Error::Code::invalid_argument, "the target must be finite"};
   if (!(opt.hold_fraction > 0 && opt.hold_fraction <= 1))
     return Error{Error::Code::invalid_argument, "the hold fraction must be in (0, 1]"};
-  if (opt.hold_payload && !(*opt.hold_payload >= 0 && std::isfinite(*opt.hold_payload)))
-    return Error{Error::Code::invalid_argument, "the held payload must be >= 0"};
+  if (opt.hold_payload)
+    if (auto m = check_payload(*opt.hold_payload, "the held payload"); !m) return m.error();
   Positioning out;
   out.target = p;
   Vec3 goal = p;

@@ -8,7 +8,9 @@
 #include <cstdio>
 
 #include "test_util.hpp"
+#include "tripod/certify.hpp"
 #include "tripod/dynamics.hpp"
+#include "tripod/kinematics.hpp"
 
 using namespace tripod;
 using tripod::test::paper_robot;
@@ -17,6 +19,38 @@ namespace {
 const Lengths kL0{1.400, 1.500, 1.352, 0.903};
 const Vec3 kTarget(0.1, 1.4, 0.2);
 }  // namespace
+
+// One check of a payload, where each call takes it: the same range and the same one line everywhere
+TEST(Planner, EveryCallThatTakesAPayloadHoldsItToOneRange) {
+  const Robot& r = paper_robot();
+  const auto q = forward_kinematics(r, kL0);
+  ASSERT_TRUE(q.ok());
+  PlanOptions o;
+  o.T = 10, o.find_least_T = false;
+  auto good = plan(r, kL0, kTarget, o);
+  ASSERT_TRUE(good.ok());
+  for (double m : {-1e-9, 1e6 * (1 + 1e-12), std::nan(""), HUGE_VAL}) {
+    o.payload = m;
+    const std::vector<Outcome<void>> checks = {
+        check_payload(m),
+        [&]() -> Outcome<void> { auto p = plan(r, kL0, kTarget, o); if (!p) return p.error(); return {}; }(),
+        [&]() -> Outcome<void> { auto c = certify(r, good->trajectory, m); if (!c) return c.error(); return {}; }(),
+        [&]() -> Outcome<void> { auto f = inverse_dynamics(r, *q, Vec4::Zero(), m); if (!f) return f.error(); return {}; }(),
+        [&]() -> Outcome<void> { auto a = forward_dynamics_checked(r, *q, Vec4::Zero(), m); if (!a) return a.error(); return {}; }(),
+    };
+    for (size_t k = 0; k < checks.size(); ++k) {
+      ASSERT_FALSE(checks[k].ok()) << "payload " << m << ", call " << k;
+      EXPECT_EQ(checks[k].error().code, Error::Code::invalid_argument);
+      const std::string& msg = checks[k].error().message;
+      EXPECT_NE(msg.find("expected a mass in [0, 1e6] kg"), std::string::npos) << "call " << k << ": " << msg;
+    }
+  }
+  // its ends are in
+  for (double m : {0.0, 1e6}) {
+    EXPECT_TRUE(check_payload(m).ok()) << m;
+    EXPECT_TRUE(inverse_dynamics(r, *q, Vec4::Zero(), m).ok()) << m;
+  }
+}
 
 TEST(Analysis, SpeedLimitByHand) {
   const Robot& r = paper_robot();

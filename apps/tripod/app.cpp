@@ -116,8 +116,7 @@ double parse_hold_fraction(const std::string& text, bool hold_forces) {
 double parse_payload(const std::string& text) {
   if (text.empty()) return 0;
   const double m = parse_number("--payload", text);
-  // (a thousand tonnes: far past any actuator, and the forces of any motion stay finite numbers)
-  if (!(m >= 0 && m <= 1e6)) throw UsageError("--payload: expected a mass in [0, 1e6] kg");
+  if (auto ok = check_payload(m, "--payload"); !ok) throw UsageError(ok.error().message);
   return m;
 }
 

@@ -209,7 +209,7 @@ MoveRequest parse_move(const json& b) {
     else if (o.law == Law::fastest) throw Refused(400, "value", "T: the fastest law finds its own duration");
     else o.T = number_field(b, "T", kMinDuration, kMaxDuration);
   }
-  if (b.contains("payload")) o.payload = number_field(b, "payload", 0, 1e6);
+  if (b.contains("payload")) o.payload = number_field(b, "payload", 0, kPhysical.mass_max);
   o.hold_forces = bool_field(b, "hold_forces");
   if (b.contains("hold_fraction")) {
     if (!o.hold_forces) throw Refused(400, "value", "hold_fraction needs hold_forces");
@@ -236,7 +236,7 @@ JogRequest parse_jog(const json& b) {
   if (given != 1) throw Refused(400, "value", "give exactly one of rod (1..4), axis (x, y, z), tilt and turntable");
   if (!b.contains("speed")) throw Refused(400, "value", "speed: a rod's fraction of its limit, m/s along an axis, rad/s of tilt");
   JogRequest j;
-  if (b.contains("payload")) j.payload = number_field(b, "payload", 0, 1e6);
+  if (b.contains("payload")) j.payload = number_field(b, "payload", 0, kPhysical.mass_max);
   if (b.contains("rod")) {
     const double n = number_field(b, "rod", 1, 4);
     if (n != std::floor(n)) throw Refused(400, "value", "rod: 1, 2, 3 or 4");

@@ -83,7 +83,8 @@ Outcome<Certificate> certify(const Robot& r, const Trajectory& tr, double payloa
 //! One law's path (link_sine, line_cubic, line_soft: the path of a trajectory, whose T does not matter)
 //! certified at one duration after another: what does not depend on T (the geometry of up to
 //! kKeptGeometry sub-intervals) is computed once and kept. at(T) answers as certify() does for the
-//! trajectory of duration T; a fastest-law trajectory gets undecided.
+//! trajectory of duration T; for a fastest-law or blend trajectory (whose path is not kept), a payload
+//! certify() refuses, or a T not positive and finite, an invalid_argument error.
 class CertifiedPath {
  public:
   static constexpr size_t kKeptGeometry = 4096;  //!< at most about 6.5 MB
@@ -91,7 +92,7 @@ class CertifiedPath {
   ~CertifiedPath();
   CertifiedPath(const CertifiedPath&) = delete;
   CertifiedPath& operator=(const CertifiedPath&) = delete;
-  Certificate at(double T);
+  Outcome<Certificate> at(double T);
 
   //! The least duration at which sampled instants keep the rod speeds and forces: at an instant the
   //! least T has a closed form (F = P/T^2 + c, dl/dt = Q/T, the load-dependent speed a quadratic in 1/T),

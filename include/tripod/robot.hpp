@@ -115,6 +115,15 @@ struct PhysicalRanges {
 };
 inline constexpr PhysicalRanges kPhysical{};
 
+//! A payload [kg] within [0, kPhysical.mass_max]: the one check of it, made where it enters (the
+//! command line's --payload, the Python module's payload=, each library call that takes one). `what`
+//! names it in the error's one line.
+inline Outcome<void> check_payload(double kg, const char* what = "payload") {
+  static_assert(kPhysical.mass_max == 1e6, "the message says 1e6");
+  if (kg >= 0 && kg <= kPhysical.mass_max) return {};
+  return Error{Error::Code::invalid_argument, std::string(what) + ": expected a mass in [0, 1e6] kg"};
+}
+
 //! What a robot file gives, in SI units; validated and completed by make_robot().
 struct RobotSpec {
   std::string name = "robot";

@@ -432,8 +432,7 @@ py::dict motion_dict(const MotionState& m) {
 // ---- argument checks (the tool's, naming the keyword instead of the option) --------------------------
 
 double payload_of(double m) {
-  // (a thousand tonnes: far past any actuator, and the forces of any motion stay finite numbers)
-  if (!(m >= 0 && m <= 1e6)) fail("payload: expected a mass in [0, 1e6] kg");
+  if (auto ok = check_payload(m); !ok) fail(ok.error().message);
   return m;
 }
 

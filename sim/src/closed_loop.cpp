@@ -23,8 +23,9 @@ namespace {
 // the options' ranges, for a move of duration T
 tripod::Outcome<void> check_run_options(const SimOptions& opt, double T) {
   using tripod::Error;
-  if (!(opt.control_rate > 0) || opt.plant_substeps < 1 || !(opt.payload >= 0) || !(opt.record_dt > 0))
-    return Error{Error::Code::invalid_argument, "rates, steps and payload must be positive"};
+  if (!(opt.control_rate > 0) || opt.plant_substeps < 1 || !(opt.record_dt > 0))
+    return Error{Error::Code::invalid_argument, "rates and steps must be positive"};
+  if (auto m = tripod::check_payload(opt.payload); !m) return m.error();
   if (!(T > 0 && T + opt.extra_time <= 3600) || !(opt.extra_time >= 0))
     return Error{Error::Code::invalid_argument, "the move and its extra time must last at most 3600 s"};
   if (opt.control_rate > 1e5 || opt.control_rate < 100 || opt.plant_substeps > 100 || opt.record_dt < 1e-4)

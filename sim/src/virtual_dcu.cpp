@@ -13,9 +13,9 @@ tripod::Outcome<std::unique_ptr<VirtualDcu>> VirtualDcu::make(const tripod::Robo
                                                               const uint8_t key[dcu::wire::kKeySize], const dcu::Identity& id,
                                                               const uint8_t* entropy, size_t n) {
   using tripod::Error;
-  if (!(o.rig.control_rate >= 100 && o.rig.control_rate <= 10000) || o.rig.plant_substeps < 1 || o.rig.plant_substeps > 100 ||
-      !(o.rig.payload >= 0))
-    return Error{Error::Code::invalid_argument, "dcu-sim: 100 Hz to 10 kHz control, 1 to 100 plant steps, payload >= 0"};
+  if (!(o.rig.control_rate >= 100 && o.rig.control_rate <= 10000) || o.rig.plant_substeps < 1 || o.rig.plant_substeps > 100)
+    return Error{Error::Code::invalid_argument, "dcu-sim: 100 Hz to 10 kHz control, 1 to 100 plant steps"};
+  if (auto m = tripod::check_payload(o.rig.payload, "dcu-sim: payload"); !m) return m.error();
   for (int i = 0; i < 4; ++i)
     if (!r.spec.length[i].contains(o.start[i]))
       return Error{Error::Code::invalid_argument, "dcu-sim: --start: link " + std::to_string(i + 1) + " outside its range"};

@@ -50,9 +50,7 @@ std::string comment(const std::string& s) {
 }  // namespace
 
 Outcome<std::string> mjcf_model(const Robot& r, double payload) {
-  if (!std::isfinite(payload) || payload < 0 || payload > kPhysical.mass_max)
-    return Error{Error::Code::invalid_argument,
-                 "payload: expected a mass in [0, " + num(kPhysical.mass_max) + "] kg, got " + num(payload)};
+  if (auto m = check_payload(payload); !m) return m.error();
   const RobotSpec& s = r.spec;
   const double m = s.m + payload;
   if (!std::isfinite(m))
