@@ -89,21 +89,16 @@ class Reader {
   std::map<std::string, int>& lines_;
 };
 
-RobotSpec read_spec(const YAML::Node& root, Reader& rd) {
-  RobotSpec s = paper_spec();  // hinge defaults; every other field is required below
-  rd.keys(root, "", {"name", "geometry", "links", "actuator", "masses", "gravity", "singularity_threshold",
-                     "hinge_limits", "sensors", "dcu"});
-  const YAML::Node name = rd.child(root, "", "name");
-  if (!name.IsScalar()) throw Fail{Reader::line_of(name), "name", "expected a string"};
-  s.name = name.Scalar();
-
+void read_geometry(const YAML::Node& root, Reader& rd, RobotSpec& s) {
   const YAML::Node geo = rd.child(root, "", "geometry");
   rd.keys(geo, "geometry", {"OB", "OA", "OK", "DK"});
   s.OB = rd.number_at(geo, "geometry", "OB");
   s.OA = rd.number_at(geo, "geometry", "OA");
   s.OK = rd.number_at(geo, "geometry", "OK");
   s.DK = rd.number_at(geo, "geometry", "DK");
+}
 
+void read_links(const YAML::Node& root, Reader& rd, RobotSpec& s) {
   const YAML::Node links = rd.child(root, "", "links");
   rd.keys(links, "links", {"l1", "l2", "l3", "l4"});
   for (int i = 0; i < 4; ++i) {
@@ -112,122 +107,173 @@ RobotSpec read_spec(const YAML::Node& root, Reader& rd) {
     rd.keys(l, path, {"min", "max"});
     s.length[i] = Range{rd.number_at(l, path, "min"), rd.number_at(l, path, "max")};
   }
+}
 
+void read_actuator(const YAML::Node& root, Reader& rd, RobotSpec& s) {
   const YAML::Node act = rd.child(root, "", "actuator");
   rd.keys(act, "actuator", {"force_max", "speed_unloaded", "speed_full_load"});
   s.force_max = rd.number_at(act, "actuator", "force_max");
   s.speed_unloaded = rd.number_at(act, "actuator", "speed_unloaded");
   s.speed_full_load = rd.number_at(act, "actuator", "speed_full_load");
+}
 
+void read_masses(const YAML::Node& root, Reader& rd, RobotSpec& s) {
   const YAML::Node ms = rd.child(root, "", "masses");
   rd.keys(ms, "masses", {"m", "m_A", "m_G"});
   s.m = rd.number_at(ms, "masses", "m");
   s.m_A = rd.number_at(ms, "masses", "m_A");
   s.m_G = rd.number_at(ms, "masses", "m_G");
+}
 
+// optional: the paper's hinge limits where a hinge or a key is not given
+void read_hinge_limits(const YAML::Node& root, Reader& rd, RobotSpec& s) {
+  const YAML::Node hl = root["hinge_limits"];
+  if (!hl) return;
+  rd.keys(hl, "hinge_limits", {"enabled", "A", "B", "C", "D", "A4"});
+  if (hl["enabled"]) s.hinge_limits = rd.boolean(hl["enabled"], "hinge_limits.enabled");
+  for (int i = 0; i < kHingeCount; ++i) {
+    const std::string k = hinge_name(static_cast<HingeId>(i)), path = "hinge_limits." + k;
+    const YAML::Node h = hl[k];
+    if (!h) continue;
+    rd.keys(h, path, {"enabled", "axis", "half_angle"});
+    HingeLimit& lim = s.hinge[i];
+    if (h["enabled"]) lim.enabled = rd.boolean(h["enabled"], path + ".enabled");
+    lim.axis = rd.vec3(rd.child(h, path, "axis"), path + ".axis");
+    lim.half_angle = rd.number_at(h, path, "half_angle");
+  }
+}
+
+// the sensors' maps and the DCU's settings: optional, key by key (docs/model.md)
+void opt_number(const YAML::Node& n, Reader& rd, const std::string& path, const char* k, double& v) {
+  if (n[k]) v = rd.number_at(n, path, k);
+}
+
+int adc_count(const YAML::Node& n, Reader& rd, const std::string& key) {
+  const double v = rd.number(n, key);
+  if (v != std::floor(v) || v < 0 || v > 4095) throw Fail{Reader::line_of(n), key, "expected a whole count in 0..4095"};
+  return int(v);
+}
+
+void read_sensors(const YAML::Node& root, Reader& rd, RobotSpec& s) {
+  const YAML::Node sn = root["sensors"];
+  if (!sn) return;
+  DcuSettings& d = s.dcu;
+  rd.keys(sn, "sensors", {"valid", "l1", "l2", "l3", "l4"});
+  if (const YAML::Node v = sn["valid"]) {
+    if (!v.IsSequence() || v.size() != 2) throw Fail{Reader::line_of(v), "sensors.valid", "expected [min, max] in counts"};
+    d.adc_valid_min = adc_count(v[0], rd, "sensors.valid"), d.adc_valid_max = adc_count(v[1], rd, "sensors.valid");
+  }
+  for (int i = 0; i < 4; ++i) {
+    const std::string k = "l" + std::to_string(i + 1), path = "sensors." + k;
+    const YAML::Node m = sn[k];
+    if (!m) continue;
+    rd.keys(m, path, {"offset", "gain"});
+    s.sensor[i].offset = rd.number_at(m, path, "offset");
+    s.sensor[i].gain = rd.number_at(m, path, "gain");
+    s.sensor[i].given = true;
+  }
+}
+
+// dcu's own keys, in the order they are read
+void read_dcu_settings(const YAML::Node& dn, Reader& rd, DcuSettings& d) {
+  opt_number(dn, rd, "dcu", "rate_hz", d.rate_hz);
+  opt_number(dn, rd, "dcu", "soft_margin", d.soft_margin);
+  opt_number(dn, rd, "dcu", "kp", d.kp);
+  if (dn["contour"]) d.contour = rd.boolean(dn["contour"], "dcu.contour");
+  opt_number(dn, rd, "dcu", "contour_start", d.contour_start);
+  opt_number(dn, rd, "dcu", "contour_stop", d.contour_stop);
+  opt_number(dn, rd, "dcu", "done_tolerance", d.done_tolerance);
+  opt_number(dn, rd, "dcu", "start_tolerance", d.start_tolerance);
+  opt_number(dn, rd, "dcu", "ramp_time", d.ramp_time);
+  opt_number(dn, rd, "dcu", "starve_time", d.starve_time);
+  opt_number(dn, rd, "dcu", "telemetry_period", d.telemetry_period);
+  opt_number(dn, rd, "dcu", "watchdog", d.watchdog);
+  opt_number(dn, rd, "dcu", "jump_max", d.jump_max);
+  opt_number(dn, rd, "dcu", "hold_time", d.hold_time);
+  opt_number(dn, rd, "dcu", "settle_time", d.settle_time);
+  opt_number(dn, rd, "dcu", "lease_ramp_time", d.lease_ramp_time);
+  opt_number(dn, rd, "dcu", "lease_max", d.lease_max);
+  opt_number(dn, rd, "dcu", "knot_period_max", d.knot_period_max);
+}
+
+void read_dcu_stall(const YAML::Node& dn, Reader& rd, DcuSettings& d) {
+  const YAML::Node st = dn["stall"];
+  if (!st) return;
+  rd.keys(st, "dcu.stall", {"duty", "fraction", "time"});
+  opt_number(st, rd, "dcu.stall", "duty", d.stall_duty);
+  opt_number(st, rd, "dcu.stall", "fraction", d.stall_fraction);
+  opt_number(st, rd, "dcu.stall", "time", d.stall_time);
+}
+
+void read_dcu_turntable(const YAML::Node& dn, Reader& rd, DcuSettings& d) {
+  const YAML::Node tt = dn["turntable"];
+  if (!tt) return;
+  rd.keys(tt, "dcu.turntable", {"min", "max", "velocity", "acceleration"});
+  opt_number(tt, rd, "dcu.turntable", "min", d.turntable.min);
+  opt_number(tt, rd, "dcu.turntable", "max", d.turntable.max);
+  opt_number(tt, rd, "dcu.turntable", "velocity", d.turntable_velocity);
+  opt_number(tt, rd, "dcu.turntable", "acceleration", d.turntable_acceleration);
+}
+
+void read_dcu_epos(const YAML::Node& dn, Reader& rd, DcuSettings& d) {
+  const YAML::Node ep = dn["epos"];
+  if (!ep) return;
+  rd.keys(ep, "dcu.epos", {"enabled", "encoder_counts_per_rev", "gear", "timeout", "poll"});
+  if (ep["enabled"]) d.epos = rd.boolean(ep["enabled"], "dcu.epos.enabled");
+  opt_number(ep, rd, "dcu.epos", "encoder_counts_per_rev", d.encoder_counts_per_rev);
+  opt_number(ep, rd, "dcu.epos", "gear", d.gear);
+  opt_number(ep, rd, "dcu.epos", "timeout", d.epos_timeout);
+  opt_number(ep, rd, "dcu.epos", "poll", d.epos_poll);
+}
+
+void read_dcu_homing(const YAML::Node& dn, Reader& rd, DcuSettings& d) {
+  const YAML::Node hm = dn["homing"];
+  if (!hm) return;
+  rd.keys(hm, "dcu.homing", {"required", "method", "switch_speed", "zero_speed", "offset", "timeout"});
+  if (hm["required"]) d.home_required = rd.boolean(hm["required"], "dcu.homing.required");
+  if (const YAML::Node m = hm["method"]) {
+    const std::string v = m.IsScalar() ? m.Scalar() : std::string();
+    if (v == "current") d.home_method = 35;
+    else if (v == "switch_positive") d.home_method = 23;
+    else if (v == "switch_negative") d.home_method = 27;
+    else throw Fail{Reader::line_of(m), "dcu.homing.method", "expected current, switch_positive or switch_negative"};
+  }
+  opt_number(hm, rd, "dcu.homing", "switch_speed", d.home_switch_speed);
+  opt_number(hm, rd, "dcu.homing", "zero_speed", d.home_zero_speed);
+  opt_number(hm, rd, "dcu.homing", "offset", d.home_offset);
+  opt_number(hm, rd, "dcu.homing", "timeout", d.home_timeout);
+}
+
+void read_dcu(const YAML::Node& root, Reader& rd, DcuSettings& d) {
+  const YAML::Node dn = root["dcu"];
+  if (!dn) return;
+  rd.keys(dn, "dcu", {"rate_hz", "soft_margin", "kp", "contour", "contour_start", "contour_stop", "done_tolerance",
+                      "start_tolerance", "ramp_time", "starve_time", "telemetry_period", "watchdog", "jump_max", "stall",
+                      "hold_time", "settle_time", "lease_ramp_time", "lease_max", "knot_period_max", "turntable", "epos", "homing"});
+  read_dcu_settings(dn, rd, d);
+  read_dcu_stall(dn, rd, d);
+  read_dcu_turntable(dn, rd, d);
+  read_dcu_epos(dn, rd, d);
+  read_dcu_homing(dn, rd, d);
+}
+
+RobotSpec read_spec(const YAML::Node& root, Reader& rd) {
+  RobotSpec s = paper_spec();  // hinge defaults; every other field is required below
+  rd.keys(root, "", {"name", "geometry", "links", "actuator", "masses", "gravity", "singularity_threshold",
+                     "hinge_limits", "sensors", "dcu"});
+  const YAML::Node name = rd.child(root, "", "name");
+  if (!name.IsScalar()) throw Fail{Reader::line_of(name), "name", "expected a string"};
+  s.name = name.Scalar();
+
+  read_geometry(root, rd, s);
+  read_links(root, rd, s);
+  read_actuator(root, rd, s);
+  read_masses(root, rd, s);
   if (root["gravity"]) s.gravity = rd.number_at(root, "", "gravity");
   if (root["singularity_threshold"]) s.singularity_threshold = rd.number_at(root, "", "singularity_threshold");
-
-  if (const YAML::Node hl = root["hinge_limits"]) {
-    rd.keys(hl, "hinge_limits", {"enabled", "A", "B", "C", "D", "A4"});
-    if (hl["enabled"]) s.hinge_limits = rd.boolean(hl["enabled"], "hinge_limits.enabled");
-    for (int i = 0; i < kHingeCount; ++i) {
-      const std::string k = hinge_name(static_cast<HingeId>(i)), path = "hinge_limits." + k;
-      const YAML::Node h = hl[k];
-      if (!h) continue;
-      rd.keys(h, path, {"enabled", "axis", "half_angle"});
-      HingeLimit& lim = s.hinge[i];
-      if (h["enabled"]) lim.enabled = rd.boolean(h["enabled"], path + ".enabled");
-      lim.axis = rd.vec3(rd.child(h, path, "axis"), path + ".axis");
-      lim.half_angle = rd.number_at(h, path, "half_angle");
-    }
-  }
-
-  // the sensors' maps and the DCU's settings: optional, key by key (docs/model.md)
-  DcuSettings& d = s.dcu;
-  auto opt = [&](const YAML::Node& n, const std::string& path, const char* k, double& v) {
-    if (n[k]) v = rd.number_at(n, path, k);
-  };
-  auto count = [&](const YAML::Node& n, const std::string& key) {
-    const double v = rd.number(n, key);
-    if (v != std::floor(v) || v < 0 || v > 4095) throw Fail{Reader::line_of(n), key, "expected a whole count in 0..4095"};
-    return int(v);
-  };
-  if (const YAML::Node sn = root["sensors"]) {
-    rd.keys(sn, "sensors", {"valid", "l1", "l2", "l3", "l4"});
-    if (const YAML::Node v = sn["valid"]) {
-      if (!v.IsSequence() || v.size() != 2) throw Fail{Reader::line_of(v), "sensors.valid", "expected [min, max] in counts"};
-      d.adc_valid_min = count(v[0], "sensors.valid"), d.adc_valid_max = count(v[1], "sensors.valid");
-    }
-    for (int i = 0; i < 4; ++i) {
-      const std::string k = "l" + std::to_string(i + 1), path = "sensors." + k;
-      const YAML::Node m = sn[k];
-      if (!m) continue;
-      rd.keys(m, path, {"offset", "gain"});
-      s.sensor[i].offset = rd.number_at(m, path, "offset");
-      s.sensor[i].gain = rd.number_at(m, path, "gain");
-      s.sensor[i].given = true;
-    }
-  }
-  if (const YAML::Node dn = root["dcu"]) {
-    rd.keys(dn, "dcu", {"rate_hz", "soft_margin", "kp", "contour", "contour_start", "contour_stop", "done_tolerance",
-                        "start_tolerance", "ramp_time", "starve_time", "telemetry_period", "watchdog", "jump_max", "stall",
-                        "hold_time", "settle_time", "lease_ramp_time", "lease_max", "knot_period_max", "turntable", "epos", "homing"});
-    opt(dn, "dcu", "rate_hz", d.rate_hz);
-    opt(dn, "dcu", "soft_margin", d.soft_margin);
-    opt(dn, "dcu", "kp", d.kp);
-    if (dn["contour"]) d.contour = rd.boolean(dn["contour"], "dcu.contour");
-    opt(dn, "dcu", "contour_start", d.contour_start);
-    opt(dn, "dcu", "contour_stop", d.contour_stop);
-    opt(dn, "dcu", "done_tolerance", d.done_tolerance);
-    opt(dn, "dcu", "start_tolerance", d.start_tolerance);
-    opt(dn, "dcu", "ramp_time", d.ramp_time);
-    opt(dn, "dcu", "starve_time", d.starve_time);
-    opt(dn, "dcu", "telemetry_period", d.telemetry_period);
-    opt(dn, "dcu", "watchdog", d.watchdog);
-    opt(dn, "dcu", "jump_max", d.jump_max);
-    opt(dn, "dcu", "hold_time", d.hold_time);
-    opt(dn, "dcu", "settle_time", d.settle_time);
-    opt(dn, "dcu", "lease_ramp_time", d.lease_ramp_time);
-    opt(dn, "dcu", "lease_max", d.lease_max);
-    opt(dn, "dcu", "knot_period_max", d.knot_period_max);
-    if (const YAML::Node st = dn["stall"]) {
-      rd.keys(st, "dcu.stall", {"duty", "fraction", "time"});
-      opt(st, "dcu.stall", "duty", d.stall_duty);
-      opt(st, "dcu.stall", "fraction", d.stall_fraction);
-      opt(st, "dcu.stall", "time", d.stall_time);
-    }
-    if (const YAML::Node tt = dn["turntable"]) {
-      rd.keys(tt, "dcu.turntable", {"min", "max", "velocity", "acceleration"});
-      opt(tt, "dcu.turntable", "min", d.turntable.min);
-      opt(tt, "dcu.turntable", "max", d.turntable.max);
-      opt(tt, "dcu.turntable", "velocity", d.turntable_velocity);
-      opt(tt, "dcu.turntable", "acceleration", d.turntable_acceleration);
-    }
-    if (const YAML::Node ep = dn["epos"]) {
-      rd.keys(ep, "dcu.epos", {"enabled", "encoder_counts_per_rev", "gear", "timeout", "poll"});
-      if (ep["enabled"]) d.epos = rd.boolean(ep["enabled"], "dcu.epos.enabled");
-      opt(ep, "dcu.epos", "encoder_counts_per_rev", d.encoder_counts_per_rev);
-      opt(ep, "dcu.epos", "gear", d.gear);
-      opt(ep, "dcu.epos", "timeout", d.epos_timeout);
-      opt(ep, "dcu.epos", "poll", d.epos_poll);
-    }
-    if (const YAML::Node hm = dn["homing"]) {
-      rd.keys(hm, "dcu.homing", {"required", "method", "switch_speed", "zero_speed", "offset", "timeout"});
-      if (hm["required"]) d.home_required = rd.boolean(hm["required"], "dcu.homing.required");
-      if (const YAML::Node m = hm["method"]) {
-        const std::string v = m.IsScalar() ? m.Scalar() : std::string();
-        if (v == "current") d.home_method = 35;
-        else if (v == "switch_positive") d.home_method = 23;
-        else if (v == "switch_negative") d.home_method = 27;
-        else throw Fail{Reader::line_of(m), "dcu.homing.method", "expected current, switch_positive or switch_negative"};
-      }
-      opt(hm, "dcu.homing", "switch_speed", d.home_switch_speed);
-      opt(hm, "dcu.homing", "zero_speed", d.home_zero_speed);
-      opt(hm, "dcu.homing", "offset", d.home_offset);
-      opt(hm, "dcu.homing", "timeout", d.home_timeout);
-    }
-  }
+  read_hinge_limits(root, rd, s);
+  read_sensors(root, rd, s);
+  read_dcu(root, rd, s.dcu);
   return s;
 }
 
