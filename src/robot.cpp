@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <optional>
 #include <string>
 
 #include "tripod/kinematics.hpp"
@@ -92,18 +93,12 @@ bool link4_hinges_ok(const Robot& r, double phi) {
   return true;
 }
 
-}  // namespace
+// every number against a physical range (robot.hpp, kPhysical): a value no machine of this kind has
+// (a file in the wrong units, a typo of exponent) is refused where it enters. Each check below answers
+// the first value it refuses, nothing when all pass
 
-SensorMap nominal_sensor(const Range& length) {
-  SensorMap m;
-  m.gain = (length.max - length.min) / 3995.0;
-  m.offset = length.min - 50 * m.gain;
-  return m;
-}
-
-Outcome<Robot> make_robot(const RobotSpec& spec) {
-  // every number against a physical range (robot.hpp, kPhysical): a value no machine of this kind has
-  // (a file in the wrong units, a typo of exponent) is refused here, where it enters
+// the geometry's lengths and the links' ranges
+std::optional<Error> check_lengths(const RobotSpec& spec) {
   const PhysicalRanges& P = kPhysical;
   auto length_ok = [&](double v) { return finite(v) && v >= P.length_min && v <= P.length_max; };
   const std::string lengths = "a length in [" + num(P.length_min) + ", " + num(P.length_max) + "] m";
@@ -120,6 +115,11 @@ Outcome<Robot> make_robot(const RobotSpec& spec) {
     if (!length_ok(rg.max)) return bad(key + ".max: expected " + lengths + ", got " + num(rg.max));
     if (rg.min >= rg.max) return bad(key + ": expected min < max, got min " + num(rg.min) + " >= max " + num(rg.max));
   }
+  return std::nullopt;
+}
+
+std::optional<Error> check_actuator(const RobotSpec& spec) {
+  const PhysicalRanges& P = kPhysical;
   if (!finite(spec.force_max) || spec.force_max <= 0 || spec.force_max > P.force_max)
     return bad("actuator.force_max: expected a force in (0, " + num(P.force_max) + "] N, got " + num(spec.force_max));
   if (!finite(spec.speed_unloaded) || spec.speed_unloaded <= 0 || spec.speed_unloaded > P.speed_max)
@@ -127,6 +127,12 @@ Outcome<Robot> make_robot(const RobotSpec& spec) {
   if (!finite(spec.speed_full_load) || spec.speed_full_load <= 0 || spec.speed_full_load > P.speed_max)
     return bad("actuator.speed_full_load: expected a speed in (0, " + num(P.speed_max) + "] m/s, got " + num(spec.speed_full_load));
   if (spec.speed_full_load > spec.speed_unloaded) return bad("actuator.speed_full_load: expected at most speed_unloaded");
+  return std::nullopt;
+}
+
+// the masses, gravity and the singularity threshold
+std::optional<Error> check_masses_and_scalars(const RobotSpec& spec) {
+  const PhysicalRanges& P = kPhysical;
   const std::string masses = num(P.mass_max) + "] kg, got ";
   if (!finite(spec.m) || spec.m <= 0 || spec.m > P.mass_max) return bad("masses.m: expected a mass in (0, " + masses + num(spec.m));
   if (!finite(spec.m_A) || spec.m_A <= 0 || spec.m_A > P.mass_max)
@@ -137,31 +143,35 @@ Outcome<Robot> make_robot(const RobotSpec& spec) {
     return bad("gravity: expected a value in [0, " + num(P.gravity_max) + "] m/s^2, got " + num(spec.gravity));
   if (!finite(spec.singularity_threshold) || spec.singularity_threshold <= 0 || spec.singularity_threshold >= 1)
     return bad("singularity_threshold: expected a value in (0, 1)");
+  return std::nullopt;
+}
 
-  // the sensors: a map that gives every length of the stroke within the valid band, rising with the
-  // counts (the DCU's own checks are its record's: host::dcu_contents)
-  const DcuSettings& d = spec.dcu;
-  if (!(d.adc_valid_min >= 0 && d.adc_valid_min < d.adc_valid_max && d.adc_valid_max <= 4095))
-    return bad("sensors.valid: expected counts 0 <= min < max <= 4095");
-  Robot r;
-  r.spec = spec;
+// the sensors: a map that gives every length of the stroke within the valid band, rising with the
+// counts (the DCU's own checks are its record's: host::dcu_contents); a map not given is the nominal one
+std::optional<Error> complete_sensors(RobotSpec& s) {
+  const DcuSettings& d = s.dcu;
   for (int i = 0; i < 4; ++i) {
-    SensorMap& m = r.spec.sensor[i];
+    SensorMap& m = s.sensor[i];
     const std::string key = "sensors.l" + std::to_string(i + 1);
     if (!m.given) {
-      m = nominal_sensor(spec.length[i]);
+      m = nominal_sensor(s.length[i]);
       continue;
     }
     if (!finite(m.offset) || !finite(m.gain) || m.gain <= 0 || m.gain > 1e-2)
       return bad(key + ".gain: expected a positive gain in m per count (at most 0.01), got " + num(m.gain));
-    const double c_lo = (spec.length[i].min - m.offset) / m.gain, c_hi = (spec.length[i].max - m.offset) / m.gain;
+    const double c_lo = (s.length[i].min - m.offset) / m.gain, c_hi = (s.length[i].max - m.offset) / m.gain;
     if (c_lo < d.adc_valid_min || c_hi > d.adc_valid_max)
-      return bad(key + ": the stroke [" + num(spec.length[i].min) + ", " + num(spec.length[i].max) + "] m reads counts [" +
+      return bad(key + ": the stroke [" + num(s.length[i].min) + ", " + num(s.length[i].max) + "] m reads counts [" +
                  num(c_lo) + ", " + num(c_hi) + "], outside the valid band [" + std::to_string(d.adc_valid_min) + ", " +
                  std::to_string(d.adc_valid_max) + "]");
   }
+  return std::nullopt;
+}
+
+// the hinges' cones: a unit axis and the cosine of the half angle
+std::optional<Error> complete_hinges(RobotSpec& s) {
   for (int i = 0; i < kHingeCount; ++i) {
-    HingeLimit& h = r.spec.hinge[i];
+    HingeLimit& h = s.hinge[i];
     const std::string key = std::string("hinge_limits.") + hinge_name(static_cast<HingeId>(i));
     if (!h.axis.allFinite() || h.axis.norm() < 1e-9) return bad(key + ".axis: expected a non-zero 3-vector");
     if (!finite(h.half_angle) || h.half_angle <= 0 || h.half_angle > std::numbers::pi)
@@ -169,7 +179,12 @@ Outcome<Robot> make_robot(const RobotSpec& spec) {
     h.axis.normalize();
     h.cos_half_angle = std::cos(h.half_angle);
   }
+  return std::nullopt;
+}
 
+// the geometry's derived quantities and link 4's length range as a phi interval
+std::optional<Error> derive_geometry(Robot& r) {
+  const RobotSpec& spec = r.spec;
   r.R_DK = std::hypot(spec.OK, spec.DK);
   r.psi = std::atan2(spec.DK, spec.OK);
   r.sin_psi = std::sin(r.psi);
@@ -179,7 +194,7 @@ Outcome<Robot> make_robot(const RobotSpec& spec) {
   r.c_l4 = spec.OK * spec.OK + spec.DK * spec.DK + spec.OA * spec.OA;
   r.inv_2OA_R = 1 / (2 * spec.OA * r.R_DK);
 
-  // link 4's length range as a phi interval; l4 falls as phi rises on the working root
+  // l4 falls as phi rises on the working root
   const double l4_reach_min = std::abs(r.R_DK - spec.OA), l4_reach_max = r.R_DK + spec.OA;
   const Range& l4 = spec.length[3];
   if (l4.max < l4_reach_min || l4.min > l4_reach_max)
@@ -194,32 +209,60 @@ Outcome<Robot> make_robot(const RobotSpec& spec) {
   for (const double v : {spec.OB, spec.OA, spec.OK, spec.length[0].min, spec.length[0].max, spec.length[1].min, spec.length[1].max,
                          spec.length[2].min, spec.length[2].max, spec.length[3].min, spec.length[3].max})
     if (!std::isnormal(v * v) || !std::isfinite(v * v * v * v)) return bad("geometry: the lengths underflow or overflow in their squares (" + num(v) + " m)");
+  return std::nullopt;
+}
 
-  // link 4's hinges narrow the interval; they must leave one piece
-  if (r.spec.hinge_limits) {
-    const int n = 4000;
-    const double a = r.phi_range_lengths.min, b = r.phi_range_lengths.max;
-    int first = -1, last = -1, pieces = 0;
-    bool prev = false;
-    for (int i = 0; i <= n; ++i) {
-      const bool ok = link4_hinges_ok(r, a + (b - a) * i / n);
-      if (ok && !prev) ++pieces;
-      if (ok) { if (first < 0) first = i; last = i; }
-      prev = ok;
+// link 4's hinges narrow the interval; they must leave one piece
+std::optional<Error> narrow_by_link4_hinges(Robot& r) {
+  const int n = 4000;
+  const double a = r.phi_range_lengths.min, b = r.phi_range_lengths.max;
+  int first = -1, last = -1, pieces = 0;
+  bool prev = false;
+  for (int i = 0; i <= n; ++i) {
+    const bool ok = link4_hinges_ok(r, a + (b - a) * i / n);
+    if (ok && !prev) ++pieces;
+    if (ok) { if (first < 0) first = i; last = i; }
+    prev = ok;
+  }
+  if (pieces == 0) return bad("hinge_limits: link 4's hinges D and A4 allow no tilt within its length range (impossible geometry)");
+  if (pieces > 1) return bad("hinge_limits: link 4's hinges D and A4 split the tilt range in pieces; expected one interval");
+  // refine each end by bisection between the last failing and first passing sample
+  auto refine = [&](double in, double out) {
+    for (int k = 0; k < 60; ++k) {
+      const double mid = 0.5 * (in + out);
+      (link4_hinges_ok(r, mid) ? in : out) = mid;
     }
-    if (pieces == 0) return bad("hinge_limits: link 4's hinges D and A4 allow no tilt within its length range (impossible geometry)");
-    if (pieces > 1) return bad("hinge_limits: link 4's hinges D and A4 split the tilt range in pieces; expected one interval");
-    // refine each end by bisection between the last failing and first passing sample
-    auto refine = [&](double in, double out) {
-      for (int k = 0; k < 60; ++k) {
-        const double mid = 0.5 * (in + out);
-        (link4_hinges_ok(r, mid) ? in : out) = mid;
-      }
-      return in;
-    };
-    const double h = (b - a) / n;
-    r.phi_range.min = first == 0 ? a : refine(a + first * h, a + (first - 1) * h);
-    r.phi_range.max = last == n ? b : refine(a + last * h, a + (last + 1) * h);
+    return in;
+  };
+  const double h = (b - a) / n;
+  r.phi_range.min = first == 0 ? a : refine(a + first * h, a + (first - 1) * h);
+  r.phi_range.max = last == n ? b : refine(a + last * h, a + (last + 1) * h);
+  return std::nullopt;
+}
+
+}  // namespace
+
+SensorMap nominal_sensor(const Range& length) {
+  SensorMap m;
+  m.gain = (length.max - length.min) / 3995.0;
+  m.offset = length.min - 50 * m.gain;
+  return m;
+}
+
+Outcome<Robot> make_robot(const RobotSpec& spec) {
+  if (auto e = check_lengths(spec)) return *e;
+  if (auto e = check_actuator(spec)) return *e;
+  if (auto e = check_masses_and_scalars(spec)) return *e;
+  const DcuSettings& d = spec.dcu;
+  if (!(d.adc_valid_min >= 0 && d.adc_valid_min < d.adc_valid_max && d.adc_valid_max <= 4095))
+    return bad("sensors.valid: expected counts 0 <= min < max <= 4095");
+  Robot r;
+  r.spec = spec;
+  if (auto e = complete_sensors(r.spec)) return *e;
+  if (auto e = complete_hinges(r.spec)) return *e;
+  if (auto e = derive_geometry(r)) return *e;
+  if (r.spec.hinge_limits) {
+    if (auto e = narrow_by_link4_hinges(r)) return *e;
   }
 
   if (spec.length[1].max <= spec.OB || spec.length[2].max <= spec.OB)
