@@ -49,6 +49,18 @@ class MoveRun {
   uint32_t end_seq() const { return last_ ? last_ : (s_.latest() ? s_.latest()->seq : 0); }
 
  private:
+  // step()'s parts: the session lost, a latched fault, and each phase's own work
+  void on_lost();
+  void check_fault(const std::optional<dcu::wire::TelemetryMsg>& tl);
+  void step_turning();
+  void step_begin();
+  void step_filling();
+  void step_starting();
+  void step_running(double now, const std::optional<dcu::wire::TelemetryMsg>& tl);
+  void step_finishing(double now);
+  void step_refused(double now);
+  void step_stopping(const std::optional<dcu::wire::TelemetryMsg>& tl);
+
   Session& s_;
   const Program& p_;
   uint32_t program_;
