@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
-#include <optional>
 #include <string>
 
 #include "tripod/kinematics.hpp"
@@ -98,7 +97,7 @@ bool link4_hinges_ok(const Robot& r, double phi) {
 // the first value it refuses, nothing when all pass
 
 // the geometry's lengths and the links' ranges
-std::optional<Error> check_lengths(const RobotSpec& spec) {
+Outcome<void> check_lengths(const RobotSpec& spec) {
   const PhysicalRanges& P = kPhysical;
   auto length_ok = [&](double v) { return finite(v) && v >= P.length_min && v <= P.length_max; };
   const std::string lengths = "a length in [" + num(P.length_min) + ", " + num(P.length_max) + "] m";
@@ -115,10 +114,10 @@ std::optional<Error> check_lengths(const RobotSpec& spec) {
     if (!length_ok(rg.max)) return bad(key + ".max: expected " + lengths + ", got " + num(rg.max));
     if (rg.min >= rg.max) return bad(key + ": expected min < max, got min " + num(rg.min) + " >= max " + num(rg.max));
   }
-  return std::nullopt;
+  return {};
 }
 
-std::optional<Error> check_actuator(const RobotSpec& spec) {
+Outcome<void> check_actuator(const RobotSpec& spec) {
   const PhysicalRanges& P = kPhysical;
   if (!finite(spec.force_max) || spec.force_max <= 0 || spec.force_max > P.force_max)
     return bad("actuator.force_max: expected a force in (0, " + num(P.force_max) + "] N, got " + num(spec.force_max));
@@ -127,11 +126,11 @@ std::optional<Error> check_actuator(const RobotSpec& spec) {
   if (!finite(spec.speed_full_load) || spec.speed_full_load <= 0 || spec.speed_full_load > P.speed_max)
     return bad("actuator.speed_full_load: expected a speed in (0, " + num(P.speed_max) + "] m/s, got " + num(spec.speed_full_load));
   if (spec.speed_full_load > spec.speed_unloaded) return bad("actuator.speed_full_load: expected at most speed_unloaded");
-  return std::nullopt;
+  return {};
 }
 
 // the masses, gravity and the singularity threshold
-std::optional<Error> check_masses_and_scalars(const RobotSpec& spec) {
+Outcome<void> check_masses_and_scalars(const RobotSpec& spec) {
   const PhysicalRanges& P = kPhysical;
   const std::string masses = num(P.mass_max) + "] kg, got ";
   if (!finite(spec.m) || spec.m <= 0 || spec.m > P.mass_max) return bad("masses.m: expected a mass in (0, " + masses + num(spec.m));
@@ -143,12 +142,12 @@ std::optional<Error> check_masses_and_scalars(const RobotSpec& spec) {
     return bad("gravity: expected a value in [0, " + num(P.gravity_max) + "] m/s^2, got " + num(spec.gravity));
   if (!finite(spec.singularity_threshold) || spec.singularity_threshold <= 0 || spec.singularity_threshold >= 1)
     return bad("singularity_threshold: expected a value in (0, 1)");
-  return std::nullopt;
+  return {};
 }
 
 // the sensors: a map that gives every length of the stroke within the valid band, rising with the
 // counts (the DCU's own checks are its record's: host::dcu_contents); a map not given is the nominal one
-std::optional<Error> complete_sensors(RobotSpec& s) {
+Outcome<void> complete_sensors(RobotSpec& s) {
   const DcuSettings& d = s.dcu;
   for (int i = 0; i < 4; ++i) {
     SensorMap& m = s.sensor[i];
@@ -165,11 +164,11 @@ std::optional<Error> complete_sensors(RobotSpec& s) {
                  num(c_lo) + ", " + num(c_hi) + "], outside the valid band [" + std::to_string(d.adc_valid_min) + ", " +
                  std::to_string(d.adc_valid_max) + "]");
   }
-  return std::nullopt;
+  return {};
 }
 
 // the hinges' cones: a unit axis and the cosine of the half angle
-std::optional<Error> complete_hinges(RobotSpec& s) {
+Outcome<void> complete_hinges(RobotSpec& s) {
   for (int i = 0; i < kHingeCount; ++i) {
     HingeLimit& h = s.hinge[i];
     const std::string key = std::string("hinge_limits.") + hinge_name(static_cast<HingeId>(i));
@@ -179,11 +178,11 @@ std::optional<Error> complete_hinges(RobotSpec& s) {
     h.axis.normalize();
     h.cos_half_angle = std::cos(h.half_angle);
   }
-  return std::nullopt;
+  return {};
 }
 
 // the geometry's derived quantities and link 4's length range as a phi interval
-std::optional<Error> derive_geometry(Robot& r) {
+Outcome<void> derive_geometry(Robot& r) {
   const RobotSpec& spec = r.spec;
   r.R_DK = std::hypot(spec.OK, spec.DK);
   r.psi = std::atan2(spec.DK, spec.OK);
@@ -209,11 +208,11 @@ std::optional<Error> derive_geometry(Robot& r) {
   for (const double v : {spec.OB, spec.OA, spec.OK, spec.length[0].min, spec.length[0].max, spec.length[1].min, spec.length[1].max,
                          spec.length[2].min, spec.length[2].max, spec.length[3].min, spec.length[3].max})
     if (!std::isnormal(v * v) || !std::isfinite(v * v * v * v)) return bad("geometry: the lengths underflow or overflow in their squares (" + num(v) + " m)");
-  return std::nullopt;
+  return {};
 }
 
 // link 4's hinges narrow the interval; they must leave one piece
-std::optional<Error> narrow_by_link4_hinges(Robot& r) {
+Outcome<void> narrow_by_link4_hinges(Robot& r) {
   const int n = 4000;
   const double a = r.phi_range_lengths.min, b = r.phi_range_lengths.max;
   int first = -1, last = -1, pieces = 0;
@@ -237,7 +236,7 @@ std::optional<Error> narrow_by_link4_hinges(Robot& r) {
   const double h = (b - a) / n;
   r.phi_range.min = first == 0 ? a : refine(a + first * h, a + (first - 1) * h);
   r.phi_range.max = last == n ? b : refine(a + last * h, a + (last + 1) * h);
-  return std::nullopt;
+  return {};
 }
 
 }  // namespace
@@ -250,19 +249,19 @@ SensorMap nominal_sensor(const Range& length) {
 }
 
 Outcome<Robot> make_robot(const RobotSpec& spec) {
-  if (auto e = check_lengths(spec)) return *e;
-  if (auto e = check_actuator(spec)) return *e;
-  if (auto e = check_masses_and_scalars(spec)) return *e;
+  if (auto c = check_lengths(spec); !c) return c.error();
+  if (auto c = check_actuator(spec); !c) return c.error();
+  if (auto c = check_masses_and_scalars(spec); !c) return c.error();
   const DcuSettings& d = spec.dcu;
   if (!(d.adc_valid_min >= 0 && d.adc_valid_min < d.adc_valid_max && d.adc_valid_max <= 4095))
     return bad("sensors.valid: expected counts 0 <= min < max <= 4095");
   Robot r;
   r.spec = spec;
-  if (auto e = complete_sensors(r.spec)) return *e;
-  if (auto e = complete_hinges(r.spec)) return *e;
-  if (auto e = derive_geometry(r)) return *e;
+  if (auto c = complete_sensors(r.spec); !c) return c.error();
+  if (auto c = complete_hinges(r.spec); !c) return c.error();
+  if (auto c = derive_geometry(r); !c) return c.error();
   if (r.spec.hinge_limits) {
-    if (auto e = narrow_by_link4_hinges(r)) return *e;
+    if (auto c = narrow_by_link4_hinges(r); !c) return c.error();
   }
 
   if (spec.length[1].max <= spec.OB || spec.length[2].max <= spec.OB)
