@@ -127,31 +127,49 @@ tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const P
   auto cfg = host::dcu_config<float>(r);
   if (!cfg) return cfg.error();
   std::unique_ptr<Pil> p(new Pil(r, o, *cfg));
+  if (auto ok = p->make_folder(key, rec_of_robot.bytes, sizeof rec_of_robot.bytes); !ok) return ok.error();
+  if (auto ok = p->launch(p->qemu_args()); !ok) return ok.error();
+  if (auto ok = p->connect_sockets(); !ok) return ok.error();
+  if (auto ok = p->handshake(); !ok) return ok.error();
+  // the firmware runs with its key: the key's record, the sockets' names (all four connected) and the
+  // log's name are needed no more. Gone now, nothing is left behind however this process ends (QEMU,
+  // killed with it, keeps the log's open file to itself)
+  std::error_code ec;
+  std::filesystem::remove_all(p->dir_, ec);
+  if (ec) return fail("cannot remove " + p->dir_ + ": " + ec.message());
+  p->dir_.clear();
+  return p;
+}
+
+tripod::Outcome<void> Pil::make_folder(const uint8_t key[32], const uint8_t* robot_record, size_t robot_record_size) {
   char tmpl[] = "/tmp/tripod_pil_XXXXXX";
   if (!mkdtemp(tmpl)) return fail("cannot make a temporary folder");
-  p->dir_ = tmpl;
+  dir_ = tmpl;
   // the key sector, as scripts/flash.sh writes it: magic, key, CRC-32
   uint8_t rec[fw::kKeyRecordSize];
   fw::make_key_record(key, rec);
-  const std::string key_file = p->dir_ + "/key.bin";
   {
-    std::ofstream k(key_file, std::ios::binary);
+    std::ofstream k(dir_ + "/key.bin", std::ios::binary);
     k.write(reinterpret_cast<const char*>(rec), sizeof rec);
   }
   sodium_memzero(rec, sizeof rec);
   // the configuration's sector, as a host's CONFIG leaves it: the robot file's record, the one given, or none
-  const std::string config_file = p->dir_ + "/config.bin";
   {
-    std::ofstream c(config_file, std::ios::binary);
-    if (!o.record.empty()) c.write(reinterpret_cast<const char*>(o.record.data()), std::streamsize(o.record.size()));
-    else if (!o.unconfigured) c.write(reinterpret_cast<const char*>(rec_of_robot.bytes), sizeof rec_of_robot.bytes);
+    std::ofstream c(dir_ + "/config.bin", std::ios::binary);
+    if (!o_.record.empty()) c.write(reinterpret_cast<const char*>(o_.record.data()), std::streamsize(o_.record.size()));
+    else if (!o_.unconfigured) c.write(reinterpret_cast<const char*>(robot_record), std::streamsize(robot_record_size));
     else c.write("\xff\xff\xff\xff", 4);  // (erased flash)
   }
-  const std::string sock[3] = {p->dir_ + "/plant.sock", p->dir_ + "/host.sock", p->dir_ + "/epos.sock"};
-  const std::string monitor = p->dir_ + "/monitor.sock";
+  return {};
+}
+
+std::vector<std::string> Pil::qemu_args() const {
+  const std::string key_file = dir_ + "/key.bin", config_file = dir_ + "/config.bin";
+  const std::string sock[3] = {dir_ + "/plant.sock", dir_ + "/host.sock", dir_ + "/epos.sock"};
+  const std::string monitor = dir_ + "/monitor.sock";
   const char* names[3] = {"plant", "host", "epos"};
-  std::vector<std::string> args = {o.qemu, "-M", "netduinoplus2", "-nographic", "-monitor", "unix:" + monitor + ",server=on,wait=off", "-icount",
-                                   "shift=" + std::to_string(o.icount_shift) + ",sleep=off", "-kernel", o.firmware, "-device",
+  std::vector<std::string> args = {o_.qemu, "-M", "netduinoplus2", "-nographic", "-monitor", "unix:" + monitor + ",server=on,wait=off", "-icount",
+                                   "shift=" + std::to_string(o_.icount_shift) + ",sleep=off", "-kernel", o_.firmware, "-device",
                                    "loader,file=" + key_file + ",addr=0x080E0000,force-raw=on", "-device",
                                    "loader,file=" + config_file + ",addr=0x080C0000,force-raw=on"};
   // (a debugging aid: QEMU's log of exceptions and guest errors, where TRIPOD_PIL_QEMU_LOG says)
@@ -165,10 +183,14 @@ tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const P
     args.push_back("-serial");
     args.push_back(std::string("chardev:") + names[i]);
   }
-  const std::string log = p->dir_ + "/qemu.log";
+  return args;
+}
+
+tripod::Outcome<void> Pil::launch(std::vector<std::string> args) {
+  const std::string log = dir_ + "/qemu.log";
   const pid_t parent = getpid();
-  p->pid_ = fork();
-  if (p->pid_ == 0) {
+  pid_ = fork();
+  if (pid_ == 0) {
     // QEMU goes with this process, however it ends (killed, it runs no destructor): left alone, QEMU
     // would keep spinning its -icount clock on a core, and its sockets' folder would stay
     if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0 || getppid() != parent) _exit(127);
@@ -180,24 +202,34 @@ tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const P
     execvp(argv[0], argv.data());
     _exit(127);
   }
-  if (p->pid_ < 0) return fail("cannot start " + o.qemu);
-  p->plant_ = connect_unix(sock[0], 10, p->pid_);
-  if (p->plant_ >= 0) p->host_ = connect_unix(sock[1], 10, p->pid_);
-  if (p->host_ >= 0) p->epos_ = connect_unix(sock[2], 10, p->pid_);
-  if (p->epos_ >= 0) p->monitor_ = connect_unix(monitor, 10, p->pid_);
-  if (p->plant_ < 0 || p->host_ < 0 || p->epos_ < 0 || p->monitor_ < 0) {
-    std::ifstream l(log);
+  if (pid_ < 0) return fail("cannot start " + o_.qemu);
+  return {};
+}
+
+tripod::Outcome<void> Pil::connect_sockets() {
+  const std::string sock[3] = {dir_ + "/plant.sock", dir_ + "/host.sock", dir_ + "/epos.sock"};
+  const std::string monitor = dir_ + "/monitor.sock";
+  plant_ = connect_unix(sock[0], 10, pid_);
+  if (plant_ >= 0) host_ = connect_unix(sock[1], 10, pid_);
+  if (host_ >= 0) epos_ = connect_unix(sock[2], 10, pid_);
+  if (epos_ >= 0) monitor_ = connect_unix(monitor, 10, pid_);
+  if (plant_ < 0 || host_ < 0 || epos_ < 0 || monitor_ < 0) {
+    std::ifstream l(dir_ + "/qemu.log");
     std::string first;
     std::getline(l, first);
-    return fail("QEMU did not start (" + o.qemu + (first.empty() ? std::string(")") : "): " + first));
+    return fail("QEMU did not start (" + o_.qemu + (first.empty() ? std::string(")") : "): " + first));
   }
-  fcntl(p->host_, F_SETFL, fcntl(p->host_, F_GETFL) | O_NONBLOCK);
-  fcntl(p->epos_, F_SETFL, fcntl(p->epos_, F_GETFL) | O_NONBLOCK);
-  fcntl(p->monitor_, F_SETFL, fcntl(p->monitor_, F_GETFL) | O_NONBLOCK);
+  fcntl(host_, F_SETFL, fcntl(host_, F_GETFL) | O_NONBLOCK);
+  fcntl(epos_, F_SETFL, fcntl(epos_, F_GETFL) | O_NONBLOCK);
+  fcntl(monitor_, F_SETFL, fcntl(monitor_, F_GETFL) | O_NONBLOCK);
+  return {};
+}
+
+tripod::Outcome<void> Pil::handshake() {
   // HELLO: the board's entropy and pace; then READY
   plant::Hello h;
   randombytes_buf(h.entropy, sizeof h.entropy);
-  h.speed = o.speed;
+  h.speed = o_.speed;
   uint8_t f[64], e[80];
   const size_t n = plant::encode_hello(h, f);
   e[0] = 0;
@@ -206,25 +238,18 @@ tripod::Outcome<std::unique_ptr<Pil>> Pil::start(const tripod::Robot& r, const P
   // again until it answers: the USART drops what comes before the firmware has enabled it
   uint8_t type = 0;
   std::vector<uint8_t> frame;
-  const double timeout = p->o_.timeout;
-  p->o_.timeout = 0.1;
+  const double timeout = o_.timeout;
+  o_.timeout = 0.1;
   tripod::Outcome<void> ready = Error{Error::Code::timeout, "no frame from the firmware"};
   for (int k = 0; k < int(timeout / 0.1) && !ready; ++k) {
-    if (!write_all(p->plant_, e, m + 2)) return fail("the plant link is down");
-    ready = p->read_frame(&type, frame);
+    if (!write_all(plant_, e, m + 2)) return fail("the plant link is down");
+    ready = read_frame(&type, frame);
   }
-  p->o_.timeout = timeout;
+  o_.timeout = timeout;
   if (!ready) return fail(ready.error().message);
   if (type != plant::kReady || frame.size() < 2 || frame[1] != 1)
     return fail("the firmware did not start (no key, or it refused its configuration)");
-  // the firmware runs with its key: the key's record, the sockets' names (all four connected) and the
-  // log's name are needed no more. Gone now, nothing is left behind however this process ends (QEMU,
-  // killed with it, keeps the log's open file to itself)
-  std::error_code ec;
-  std::filesystem::remove_all(p->dir_, ec);
-  if (ec) return fail("cannot remove " + p->dir_ + ": " + ec.message());
-  p->dir_.clear();
-  return p;
+  return {};
 }
 
 tripod::Outcome<void> Pil::read_frame(uint8_t* type, std::vector<uint8_t>& frame) {
@@ -344,48 +369,73 @@ std::string Pil::where() {
 tripod::Outcome<void> Pil::step() {
   if (failure_) return *failure_;
   const double t = double(ticks_) / cfg_.rate_hz;
+  if (auto ok = feed_host(); !ok) return ok;
+  dcu::Inputs<float> in;
+  if (auto ok = sense(t, in); !ok) return ok;
+  plant::Sensors s;
+  uint8_t e[48];
+  size_t m = 0;
+  if (auto ok = send_sensors(in, s, e, m); !ok) return ok;
+  if (auto ok = await_outputs(s.tick, e, m); !ok) return ok;
+  apply_outputs(s, t);
+  if (auto ok = answer_epos(); !ok) return ok;
+  count_cost();
+  ++ticks_;
+  return {};
+}
+
+tripod::Outcome<void> Pil::feed_host() {
   // the host link's bytes for this tick, and the firmware done reading them before the tick
-  if (!host_tx_.empty()) {
-    const size_t n = std::min(host_tx_.size(), size_t(o_.host_bytes_per_tick));
-    if (!write_all(host_, host_tx_.data(), n)) {
-      return failed(Error::Code::link, "the host link is down");
-    }
-    host_tx_.erase(host_tx_.begin(), host_tx_.begin() + long(n));
-    // (QEMU takes a USART's bytes one at a time, and its main loop can sleep between them: woken when
-    // one has not gone in 200 us)
-    const double end = now() + o_.timeout;
-    int unread = 0, last = -1;
-    double since = now();
-    while (ioctl(host_, SIOCOUTQ, &unread) == 0 && unread > 0) {
-      const double t_now = now();
-      if (t_now > end) {
-        return failed(Error::Code::timeout, "the firmware stopped reading its host link (" + where() + ")");
-      }
-      if (unread != last) last = unread, since = t_now;
-      else if (t_now - since > 200e-6) kick(), since = t_now;
-      drain();  // (the firmware may be writing while it reads)
-      std::this_thread::sleep_for(std::chrono::microseconds(20));
-    }
+  if (host_tx_.empty()) return {};
+  const size_t n = std::min(host_tx_.size(), size_t(o_.host_bytes_per_tick));
+  if (!write_all(host_, host_tx_.data(), n)) {
+    return failed(Error::Code::link, "the host link is down");
   }
+  host_tx_.erase(host_tx_.begin(), host_tx_.begin() + long(n));
+  // (QEMU takes a USART's bytes one at a time, and its main loop can sleep between them: woken when
+  // one has not gone in 200 us)
+  const double end = now() + o_.timeout;
+  int unread = 0, last = -1;
+  double since = now();
+  while (ioctl(host_, SIOCOUTQ, &unread) == 0 && unread > 0) {
+    const double t_now = now();
+    if (t_now > end) {
+      return failed(Error::Code::timeout, "the firmware stopped reading its host link (" + where() + ")");
+    }
+    if (unread != last) last = unread, since = t_now;
+    else if (t_now - since > 200e-6) kick(), since = t_now;
+    drain();  // (the firmware may be writing while it reads)
+    std::this_thread::sleep_for(std::chrono::microseconds(20));
+  }
+  return {};
+}
+
+tripod::Outcome<void> Pil::sense(double t, dcu::Inputs<float>& in) {
   // the EPOS's line: what the firmware sent it since the last tick
   drain();
   if (!epos_rx_.empty()) rig_.epos_in(epos_rx_.data(), epos_rx_.size()), epos_rx_.clear();
-  dcu::Inputs<float> in;
   if (!rig_.read(t, in)) {
     return failed(Error::Code::not_assemblable, "the rods reached lengths that cannot be assembled");
   }
-  plant::Sensors s;
+  return {};
+}
+
+tripod::Outcome<void> Pil::send_sensors(const dcu::Inputs<float>& in, fw::plant::Sensors& s, uint8_t (&e)[48], size_t& m) {
   s.tick = uint32_t(ticks_);
   s.diag = 0;
   for (int i = 0; i < 4; ++i) s.adc[i] = in.adc[i], s.diag |= uint8_t((in.diag_fault[i] ? 1 : 0) << i);
-  uint8_t f[32], e[48];
+  uint8_t f[32];
   const size_t n = plant::encode_sensors(s, f);  // (18 bytes)
   e[0] = 0;
-  const size_t m = w::cobs_encode(f, n, e + 1);
+  m = w::cobs_encode(f, n, e + 1);
   e[m + 1] = 0;
   if (!write_all(plant_, e, m + 2)) {
     return failed(Error::Code::link, "the plant link is down");
   }
+  return {};
+}
+
+tripod::Outcome<void> Pil::await_outputs(uint32_t tick, const uint8_t* e, size_t m) {
   uint8_t type = 0;
   std::vector<uint8_t> frame;
   // the answer, asking again every 0.2 s (the firmware answers a tick it has stepped again without
@@ -425,8 +475,11 @@ tripod::Outcome<void> Pil::step() {
       ++stores_;
       continue;
     }
-    if (type == plant::kOutputs && plant::decode_outputs(frame.data(), frame.size(), out_) && out_.tick == s.tick) break;
+    if (type == plant::kOutputs && plant::decode_outputs(frame.data(), frame.size(), out_) && out_.tick == tick) return {};
   }
+}
+
+void Pil::apply_outputs(const fw::plant::Sensors& s, double t) {
   // the firmware's outputs as the core gave them, for the plant and the limits' check
   dcu::Outputs<float> o;
   for (int i = 0; i < 4; ++i) {
@@ -445,15 +498,20 @@ tripod::Outcome<void> Pil::step() {
   if ((o.status & dcu::kRunning) && !(status_ & dcu::kRunning)) rig_.reseed();
   status_ = o.status;
   rig_.apply(o, t);
+}
+
+tripod::Outcome<void> Pil::answer_epos() {
   // ... and what the drive answered within the period
-  {
-    uint8_t b[64];
-    size_t k;
-    while ((k = rig_.epos_out(b, sizeof b)))
-      if (!write_all(epos_, b, k)) {
-        return failed(Error::Code::link, "the EPOS link is down");
-      }
-  }
+  uint8_t b[64];
+  size_t k;
+  while ((k = rig_.epos_out(b, sizeof b)))
+    if (!write_all(epos_, b, k)) {
+      return failed(Error::Code::link, "the EPOS link is down");
+    }
+  return {};
+}
+
+void Pil::count_cost() {
   // the previous step's cost: SysTick counts the core's 168 MHz of virtual time, 2^shift ns an instruction
   if (ticks_ >= 2 && out_.cycles > 0) {
     const double per = 0.168 * double(1u << o_.icount_shift);
@@ -462,8 +520,6 @@ tripod::Outcome<void> Pil::step() {
     isr_sum_ += isr, isr_max_ = std::max(isr_max_, isr);
     if (o_.keep_trace) trace_.push_back({ticks_ - 1, float(instr), float(isr), status_});
   }
-  ++ticks_;
-  return {};
 }
 
 tripod::Outcome<plant::Stats> Pil::stats() {

@@ -100,6 +100,22 @@ class Pil {
   void drain();
   //! Where the processor is, from QEMU's monitor ("PC 0x08001234, xPSR ..."): for a firmware that stopped answering.
   std::string where();
+  // start()'s steps: the temporary folder with the key's and the configuration's sectors, QEMU's
+  // command line, QEMU started, its four sockets connected, HELLO and READY
+  tripod::Outcome<void> make_folder(const uint8_t key[32], const uint8_t* robot_record, size_t robot_record_size);
+  std::vector<std::string> qemu_args() const;
+  tripod::Outcome<void> launch(std::vector<std::string> args);
+  tripod::Outcome<void> connect_sockets();
+  tripod::Outcome<void> handshake();
+  // step()'s steps: the host link's bytes in, the EPOS line and the sensors read, the sensors sent, the
+  // answer awaited (sent again while it does not come), the outputs applied, the EPOS answered, the cost
+  tripod::Outcome<void> feed_host();
+  tripod::Outcome<void> sense(double t, dcu::Inputs<float>& in);
+  tripod::Outcome<void> send_sensors(const dcu::Inputs<float>& in, fw::plant::Sensors& s, uint8_t (&e)[48], size_t& m);
+  tripod::Outcome<void> await_outputs(uint32_t tick, const uint8_t* e, size_t m);
+  void apply_outputs(const fw::plant::Sensors& s, double t);
+  tripod::Outcome<void> answer_epos();
+  void count_cost();
   const tripod::Robot* r_;
   PilOptions o_;
   dcu::Config<float> cfg_;
