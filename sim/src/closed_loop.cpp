@@ -220,8 +220,9 @@ tripod::Outcome<SimResult> run(const Robot& r, const tripod::Trajectory& prog, c
   double last_duty[4] = {0, 0, 0, 0};
   for (int k = 0; k <= steps; ++k) {
     const double t = k * hc;  // since the rig's start; the move's time is t - hc
-    dcu::Inputs<S> in{};
-    if (!rig.read(t, in)) return Error{Error::Code::internal, "simulate: the rods reached lengths that cannot be assembled"};
+    auto sensed = rig.read<S>(t);
+    if (!sensed) return Error{Error::Code::not_assemblable, "simulate: " + sensed.error().message};
+    dcu::Inputs<S> in = *sensed;
     // the host: one frame per step (unless lost), START before the first
     if (!rig.lost_commands(t)) ++counter;
     in.host_counter = counter;

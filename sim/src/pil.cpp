@@ -370,12 +370,12 @@ tripod::Outcome<void> Pil::step() {
   if (failure_) return *failure_;
   const double t = double(ticks_) / cfg_.rate_hz;
   if (auto ok = feed_host(); !ok) return ok;
-  dcu::Inputs<float> in;
-  if (auto ok = sense(t, in); !ok) return ok;
+  const auto in = sense(t);
+  if (!in) return in.error();
   plant::Sensors s;
   uint8_t e[48];
   size_t m = 0;
-  if (auto ok = send_sensors(in, s, e, m); !ok) return ok;
+  if (auto ok = send_sensors(*in, s, e, m); !ok) return ok;
   if (auto ok = await_outputs(s.tick, e, m); !ok) return ok;
   apply_outputs(s, t);
   if (auto ok = answer_epos(); !ok) return ok;
@@ -410,14 +410,13 @@ tripod::Outcome<void> Pil::feed_host() {
   return {};
 }
 
-tripod::Outcome<void> Pil::sense(double t, dcu::Inputs<float>& in) {
+tripod::Outcome<dcu::Inputs<float>> Pil::sense(double t) {
   // the EPOS's line: what the firmware sent it since the last tick
   drain();
   if (!epos_rx_.empty()) rig_.epos_in(epos_rx_.data(), epos_rx_.size()), epos_rx_.clear();
-  if (!rig_.read(t, in)) {
-    return failed(Error::Code::not_assemblable, "the rods reached lengths that cannot be assembled");
-  }
-  return {};
+  auto in = rig_.read<float>(t);
+  if (!in) return failed(in.error().code, in.error().message);
+  return in;
 }
 
 tripod::Outcome<void> Pil::send_sensors(const dcu::Inputs<float>& in, fw::plant::Sensors& s, uint8_t (&e)[48], size_t& m) {

@@ -128,7 +128,8 @@ bool Rig::at_rest() const {
 }
 
 template <class S>
-bool Rig::read(double t, dcu::Inputs<S>& in) {
+tripod::Outcome<dcu::Inputs<S>> Rig::read(double t) {
+  dcu::Inputs<S> in;
   // faults due now
   for (const Fault& f : o_.faults) {
     if (t < f.t) continue;
@@ -150,7 +151,7 @@ bool Rig::read(double t, dcu::Inputs<S>& in) {
   Vec4 ld;
   for (int i = 0; i < 4; ++i) ld[i] = act_[i].v;
   auto q = tripod::forward_kinematics(*r_, l);
-  if (!q) return false;
+  if (!q) return tripod::Error{tripod::Error::Code::not_assemblable, "the rods reached lengths that cannot be assembled"};
   q_ = *q;
   // rates from the rods' rates (the inverse Jacobian), then the loads by eq. 3
   F_ = Vec4::Zero();
@@ -163,10 +164,10 @@ bool Rig::read(double t, dcu::Inputs<S>& in) {
   }
   for (int i = 0; i < 4; ++i) in.adc[i] = sensors_[i].read(act_[i].l, rng_), in.diag_fault[i] = bridge_[i].fault;
   in.turntable_angle = S(platform_.angle);
-  return true;
+  return in;
 }
-template bool Rig::read<float>(double, dcu::Inputs<float>&);
-template bool Rig::read<double>(double, dcu::Inputs<double>&);
+template tripod::Outcome<dcu::Inputs<float>> Rig::read<float>(double);
+template tripod::Outcome<dcu::Inputs<double>> Rig::read<double>(double);
 
 template <class S>
 void Rig::apply(const dcu::Outputs<S>& out, double t) {

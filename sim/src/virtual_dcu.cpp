@@ -39,8 +39,7 @@ tripod::Outcome<std::unique_ptr<VirtualDcu>> VirtualDcu::make(const tripod::Robo
     ok = v->unit_.init(rec, key, id, entropy, n, o.rig.epos);
   }
   if (!ok) return Error{Error::Code::internal, "dcu-sim: the unit refused its configuration"};
-  dcu::Inputs<float> in;
-  if (!v->rig_.read(0, in)) return Error{Error::Code::not_assemblable, "dcu-sim: --start: the lengths cannot be assembled"};
+  if (!v->rig_.read<float>(0)) return Error{Error::Code::not_assemblable, "dcu-sim: --start: the lengths cannot be assembled"};
   return v;
 }
 
@@ -57,11 +56,12 @@ void VirtualDcu::receive_stream(const uint8_t* b, size_t n) {
 void VirtualDcu::run_to(uint64_t k) {
   while (ticks_ < k && rig_ok_) {
     const double t = time();
-    dcu::Inputs<float> in;
-    if (!rig_.read(t, in)) {
+    const auto sensed = rig_.read<float>(t);
+    if (!sensed) {
       rig_ok_ = false;
       break;
     }
+    const dcu::Inputs<float>& in = *sensed;
     const uint32_t before = out_.status;
     if (unit_.accepted() != accepted_seen_) accepted_seen_ = unit_.accepted(), last_frame_ = ticks_;
     out_ = unit_.tick(in);

@@ -110,7 +110,7 @@ class Pil {
   // step()'s steps: the host link's bytes in, the EPOS line and the sensors read, the sensors sent, the
   // answer awaited (sent again while it does not come), the outputs applied, the EPOS answered, the cost
   tripod::Outcome<void> feed_host();
-  tripod::Outcome<void> sense(double t, dcu::Inputs<float>& in);
+  tripod::Outcome<dcu::Inputs<float>> sense(double t);
   tripod::Outcome<void> send_sensors(const dcu::Inputs<float>& in, fw::plant::Sensors& s, uint8_t (&e)[48], size_t& m);
   tripod::Outcome<void> await_outputs(uint32_t tick, const uint8_t* e, size_t m);
   void apply_outputs(const fw::plant::Sensors& s, double t);

@@ -76,10 +76,10 @@ class Rig {
   Rig(const tripod::Robot& r, const RigOptions& o, const tripod::Lengths& start);
 
   //! The board's inputs at time t [s] since the rig's start: ADC counts, DIAG lines, the turntable's
-  //! angle (host_counter is the caller's). Faults due by t are injected first. False when the rods
-  //! reached lengths that cannot be assembled.
+  //! angle (host_counter is the caller's). Faults due by t are injected first. Error not_assemblable
+  //! when the rods reached lengths that cannot be assembled.
   template <class S>
-  bool read(double t, dcu::Inputs<S>& in);
+  tripod::Outcome<dcu::Inputs<S>> read(double t);
   //! The DCU's outputs applied over one control period from time t.
   template <class S>
   void apply(const dcu::Outputs<S>& out, double t);
