@@ -409,6 +409,13 @@ TEST(Link, AJogNamesItsRodOneToFourAndRefusesAnyOther) {
     ASSERT_TRUE(run.failure()) << link;
     EXPECT_EQ(run.failure()->code, tripod::Error::Code::invalid_argument);
   }
+  for (double speed : {std::nan(""), HUGE_VAL}) {  // a speed that is not a number is refused the same way
+    host::JogSpec spec;
+    spec.kind = host::JogSpec::Kind::rod, spec.link = 2, spec.speed = speed;
+    host::JogRun run(s, r, l0, spec, 1);
+    ASSERT_TRUE(run.failure()) << speed;
+    EXPECT_EQ(run.failure()->code, tripod::Error::Code::invalid_argument) << speed;
+  }
 }
 
 // --- the session against the virtual DCU ---------------------------------------------------------

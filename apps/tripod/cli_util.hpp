@@ -26,6 +26,8 @@ struct ExitError : std::runtime_error {
   int code;
   ExitError(int c, const std::string& what) : std::runtime_error(what), code(c) {}
 };
+// the exit code of a link that failed: 5 when a signal stopped it (Error::Code::stopped), else 3
+inline int link_exit(const Error& e) { return e.code == Error::Code::stopped ? 5 : 3; }
 
 // a finite number, or UsageError naming the option
 double parse_number(const std::string& option, const std::string& text);

@@ -79,8 +79,6 @@ double cpu_seconds() {
 
 // an exit with its code and one line on stderr (the command line's edge prints it)
 [[noreturn]] void fail(int code, const std::string& msg) { throw ExitError(code, msg); }
-// the exit code of a link that failed: 5 when a signal stopped it, else 3
-int link_exit(const tripod::Error& e) { return e.code == tripod::Error::Code::stopped ? 5 : 3; }
 
 json status_names(uint32_t s) {
   static const char* names[] = {"running", "done", "fault", "sensor", "stall", "driver", "watchdog", "estop",

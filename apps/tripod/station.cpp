@@ -2432,7 +2432,7 @@ int run_station(const Globals& g, const StationArgs& a) {
   }
   if (auto linked = st.connect(); !linked) {
     log->event(wall(), "link", "refused: " + linked.error().message);
-    throw ExitError(linked.error().code == Error::Code::stopped ? 5 : 3, "station: " + linked.error().message);
+    throw ExitError(link_exit(linked.error()), "station: " + linked.error().message);
   }
   net::io_context ioc;
   ServerConfig cfg;
